@@ -1,0 +1,104 @@
+"""Timed events and audio chunks that flow between stages.
+
+Every time is in seconds on the media timeline of the utterance's audio, so the
+mapper and animator never need a wall clock. All events are frozen so that a
+stage can keep them without copying.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Union
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class AudioChunk:
+    """Mono float32 samples in [-1, 1]; `start_sample` places them on the timeline."""
+
+    samples: np.ndarray = field(repr=False)
+    start_sample: int
+    sample_rate: int
+
+    @property
+    def start(self) -> float:
+        return self.start_sample / self.sample_rate
+
+    @property
+    def end_sample(self) -> int:
+        return self.start_sample + len(self.samples)
+
+    @property
+    def end(self) -> float:
+        return self.end_sample / self.sample_rate
+
+
+@dataclass(frozen=True)
+class Phoneme:
+    start: float
+    end: float
+    symbol: str
+    alphabet: str = "espeak"
+
+
+@dataclass(frozen=True)
+class Word:
+    start: float
+    end: float
+    text: str
+    char_start: int = -1
+    """Position of the word in the original marked text (-1 when unknown)."""
+    char_end: int = -1
+
+
+@dataclass(frozen=True)
+class Sentence:
+    start: float
+    end: float
+
+
+@dataclass(frozen=True)
+class Mark:
+    """A named SSML mark, sounded at `start`."""
+
+    start: float
+    name: str
+
+    @property
+    def end(self) -> float:
+        return self.start
+
+
+@dataclass(frozen=True)
+class Emotion:
+    """From `start` on the face shows `name` at `intensity` (0..1) until the next Emotion."""
+
+    start: float
+    name: str
+    intensity: float = 1.0
+
+    @property
+    def end(self) -> float:
+        return self.start
+
+
+@dataclass(frozen=True)
+class Viseme:
+    """A mouth shape named in the canonical set (see plugins/visemes), already mapped."""
+
+    start: float
+    end: float
+    name: str
+
+
+Event = Union[Phoneme, Word, Sentence, Mark, Emotion, Viseme]
+EVENT_TYPES: dict[str, type] = {
+    "phoneme": Phoneme,
+    "word": Word,
+    "sentence": Sentence,
+    "mark": Mark,
+    "emotion": Emotion,
+    "viseme": Viseme,
+}
+EVENT_NAMES: dict[type, str] = {cls: name for name, cls in EVENT_TYPES.items()}

@@ -1,0 +1,150 @@
+"""Plugin loading: every plugin, built-in or not, comes through entry points of group "mimika".
+
+A fresh manager per pipeline (and per test) keeps runs independent. A plugin that
+fails to import is reported and skipped, so one broken package cannot stop the
+rest loading (MIMIKA_STRICT_PLUGINS=1 makes it fatal); MIMIKA_PLUGINS=a,b limits
+what loads.
+"""
+
+from __future__ import annotations
+
+import difflib
+import logging
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from importlib import metadata
+from typing import Any
+
+import pluggy
+
+from . import hookspecs
+from .errors import PluginError
+
+log = logging.getLogger(__name__)
+
+ENTRY_POINT_GROUP = "mimika"
+
+KIND_HOOKS: dict[str, str] = {
+    "synthesizer": "mimika_synthesizers",
+    "mapper": "mimika_mappers",
+    "animator": "mimika_animators",
+    "renderer": "mimika_renderers",
+    "audio": "mimika_audio_sinks",
+    "transcript_format": "mimika_transcript_formats",
+    "face_model": "mimika_face_models",
+    "responder": "mimika_responders",
+}
+
+
+@dataclass(frozen=True)
+class Registration:
+    kind: str
+    name: str
+    factory: Any
+    plugin: str
+
+
+@dataclass(frozen=True)
+class PluginInfo:
+    name: str
+    source: str
+    """The distribution (and version) that declared the entry point, or "direct"."""
+    module: str
+    error: str | None = None
+
+
+@dataclass
+class Registry:
+    """Everything the loaded plugins registered, by kind and name."""
+
+    items: dict[str, dict[str, Registration]] = field(default_factory=lambda: {k: {} for k in KIND_HOOKS})
+    plugins: list[PluginInfo] = field(default_factory=list)
+
+    def add(self, kind: str, name: str, factory: Any, plugin: str) -> None:
+        existing = self.items[kind].get(name)
+        if existing is not None:
+            raise PluginError(
+                f"plugins '{existing.plugin}' and '{plugin}' both register a {kind} named '{name}'"
+            )
+        self.items[kind][name] = Registration(kind, name, factory, plugin)
+
+    def names(self, kind: str) -> list[str]:
+        return sorted(self.items[kind])
+
+    def get(self, kind: str, name: str) -> Registration:
+        try:
+            return self.items[kind][name]
+        except KeyError:
+            raise PluginError(unknown_name_message(kind, name, self.names(kind))) from None
+
+
+def unknown_name_message(kind: str, name: str, installed: Iterable[str]) -> str:
+    installed = sorted(installed)
+    hint = did_you_mean(name, installed)
+    listing = ", ".join(installed) if installed else "none"
+    return f"unknown {kind} '{name}'{hint} (installed: {listing})"
+
+
+def did_you_mean(word: str, choices: Iterable[str]) -> str:
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def make_plugin_manager(extra_plugins: Iterable[tuple[str, object]] = ()) -> tuple[pluggy.PluginManager, list[PluginInfo]]:
+    """A new manager with every entry-point plugin, plus `extra_plugins` (name, module)."""
+    pm = pluggy.PluginManager("mimika")
+    pm.add_hookspecs(hookspecs)
+    infos: list[PluginInfo] = []
+    strict = os.environ.get("MIMIKA_STRICT_PLUGINS", "") not in ("", "0")
+    wanted = _wanted_plugins()
+    for entry_point in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        if wanted is not None and entry_point.name not in wanted:
+            continue
+        source = _source_of(entry_point)
+        if pm.has_plugin(entry_point.name):
+            raise PluginError(f"two distributions declare a plugin named '{entry_point.name}' (one is {source})")
+        try:
+            module = entry_point.load()
+        except Exception as exc:  # a plugin's import may fail in any way; report, don't crash
+            message = f"plugin '{entry_point.name}' ({source}) failed to import: {type(exc).__name__}: {exc}"
+            if strict:
+                raise PluginError(message) from exc
+            log.warning("%s; skipped", message)
+            infos.append(PluginInfo(entry_point.name, source, entry_point.value, error=str(exc)))
+            continue
+        pm.register(module, name=entry_point.name)
+        infos.append(PluginInfo(entry_point.name, source, entry_point.value))
+    for name, module in extra_plugins:
+        pm.register(module, name=name)
+        infos.append(PluginInfo(name, "direct", getattr(module, "__name__", repr(module))))
+    pm.check_pending()
+    return pm, infos
+
+
+def build_registry(pm: pluggy.PluginManager, infos: list[PluginInfo] | None = None) -> Registry:
+    """Ask each plugin's hooks, one plugin at a time, so that every name knows its plugin."""
+    registry = Registry(plugins=list(infos or []))
+    for kind, hook_name in KIND_HOOKS.items():
+        for impl in getattr(pm.hook, hook_name).get_hookimpls():
+
+            def register(name: str, factory: Any, _kind: str = kind, _plugin: str = impl.plugin_name) -> None:
+                registry.add(_kind, name, factory, _plugin)
+
+            impl.function(register=register)
+    return registry
+
+
+def load_registry(extra_plugins: Iterable[tuple[str, object]] = ()) -> Registry:
+    pm, infos = make_plugin_manager(extra_plugins)
+    return build_registry(pm, infos)
+
+
+def _wanted_plugins() -> set[str] | None:
+    value = os.environ.get("MIMIKA_PLUGINS", "").strip()
+    return {name.strip() for name in value.split(",") if name.strip()} if value else None
+
+
+def _source_of(entry_point: metadata.EntryPoint) -> str:
+    dist = getattr(entry_point, "dist", None)
+    return f"{dist.name} {dist.version}" if dist is not None else "unknown distribution"

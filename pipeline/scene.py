@@ -1,0 +1,67 @@
+"""What the animator hands the renderer: fixed topology once, vertex data per frame.
+
+The topology of every part (triangles, texture coordinates, texture) is fixed for
+a whole run, so a renderer uploads it once and then only the per-frame vertex
+buffers, which the animator writes in the layout the GPU takes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+VERTEX_FLOATS = 6
+"""Per-frame vertex layout: position xyz, unit normal xyz, float32, interleaved."""
+
+
+@dataclass(frozen=True)
+class PartTopology:
+    """One surface of the model (the head, an eye, ...), fixed for the run."""
+
+    name: str
+    indices: np.ndarray = field(repr=False)
+    """uint32 (T, 3) triangles into the part's vertices."""
+    uv: np.ndarray = field(repr=False)
+    """float32 (N, 2) texture coordinates, one per vertex."""
+    texture: np.ndarray | None = field(default=None, repr=False)
+    """uint8 (H, W, 3) image, or None for the part's flat `color`."""
+    color: tuple[float, float, float] = (0.8, 0.8, 0.8)
+    specular: float = 0.2
+    shininess: float = 24.0
+
+    @property
+    def vertex_count(self) -> int:
+        return len(self.uv)
+
+
+@dataclass
+class Mesh:
+    """One posed frame: vertex data for each part, in the order of `Scene.parts`."""
+
+    vertices: tuple[np.ndarray, ...]
+    """Each float32 (N, VERTEX_FLOATS), position and normal interleaved."""
+    model: np.ndarray = field(default_factory=lambda: np.eye(4, dtype=np.float32))
+    """Head transform (sway, nod) applied to every part."""
+    time: float = 0.0
+
+
+@dataclass(frozen=True)
+class AudioTrack:
+    """The whole utterance's audio, for renderers that mux it into a file."""
+
+    samples: np.ndarray = field(repr=False)
+    sample_rate: int
+
+    @property
+    def duration(self) -> float:
+        return len(self.samples) / self.sample_rate
+
+
+@dataclass(frozen=True)
+class Scene:
+    parts: tuple[PartTopology, ...]
+    duration: float | None = None
+    """Length of the run in seconds; None for an open-ended live session."""
+    audio: AudioTrack | None = None
+    """Known in the offline driver only."""

@@ -1,0 +1,152 @@
+"""The five stage kinds. A plugin subclasses one, and its nested Config says what
+the profile section may contain (unknown keys are errors, with a "did you mean")."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar, Literal
+
+from pydantic import BaseModel, ConfigDict, PositiveFloat
+
+from .clock import Clock
+from .events import AudioChunk, Event
+from .scene import Mesh, PartTopology, Scene
+from .text import MarkedText
+from .track import FaceTrack
+
+if TYPE_CHECKING:
+    from .plugins import Registry
+
+
+class StageConfig(BaseModel):
+    """Base of every stage's Config: strict, so a misspelt key is caught."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+@dataclass
+class BuildContext:
+    """What a stage may need beyond its own section: other plugins, where the profile lives."""
+
+    registry: Registry | None = None
+    base_dir: Path = field(default_factory=Path.cwd)
+    """Relative paths in the profile are read from here."""
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def resolve(self, path: str | Path) -> Path:
+        path = Path(path).expanduser()
+        return path if path.is_absolute() else self.base_dir / path
+
+
+class Stage(ABC):  # noqa: B024 (every kind below adds its abstract methods)
+    kind: ClassVar[str]
+    Config: ClassVar[type[StageConfig]] = StageConfig
+
+    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+        self.config = config if config is not None else self.Config()
+        self.context = context or BuildContext()
+
+    def close(self) -> None:
+        """Release devices, threads and files; safe to call twice."""
+
+
+class Synthesizer(Stage):
+    """Text in, audio chunks and timed events out, on one media timeline."""
+
+    kind = "synthesizer"
+    sample_rate: int = 22050
+    alphabet: str = "espeak"
+    emits: ClassVar[frozenset[str]] = frozenset({"phoneme", "word", "mark"})
+    timing: ClassVar[Literal["exact", "estimated", "recorded"]] = "exact"
+
+    @abstractmethod
+    def synthesize(self, text: MarkedText) -> Iterator[AudioChunk | Event]:
+        """Stream the utterance; events may come before or after the chunks they fall in."""
+
+
+class Mapper(Stage):
+    """Timed events in, a FaceTrack out; incremental, so live events can keep arriving."""
+
+    kind = "mapper"
+
+    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+        super().__init__(config, context)
+        self.track = self.new_track()
+
+    @abstractmethod
+    def new_track(self) -> FaceTrack:
+        """An empty track with this mapper's channels."""
+
+    @abstractmethod
+    def feed(self, event: Event) -> None:
+        """Take one event; keys may be written to the track later, once context is known."""
+
+    def finish(self, end_time: float) -> None:
+        """The utterance ended at `end_time`: write what is still pending."""
+
+    def advance(self, until: float) -> None:
+        """Write time-driven keys (idle life) up to `until`; called on a schedule when live."""
+
+    def map(self, events: Iterable[Event], end_time: float) -> FaceTrack:
+        for event in events:
+            self.feed(event)
+        self.finish(end_time)
+        self.advance(end_time)
+        return self.track
+
+
+class Animator(Stage):
+    """Pose at a time: samples the FaceTrack and produces vertex data."""
+
+    kind = "animator"
+
+    @abstractmethod
+    def bind(self, track: FaceTrack) -> None:
+        """The track to follow from now on."""
+
+    @abstractmethod
+    def topology(self) -> tuple[PartTopology, ...]:
+        """Fixed for the whole run."""
+
+    @abstractmethod
+    def mesh_at(self, time: float) -> Mesh: ...
+
+
+class Renderer(Stage):
+    kind = "renderer"
+    writes_file: ClassVar[bool] = False
+    """True when the Config has a `path` that `-o` sets."""
+
+    class Config(StageConfig):
+        fps: PositiveFloat = 30.0
+
+    @abstractmethod
+    def open(self, scene: Scene) -> None: ...
+
+    @abstractmethod
+    def draw(self, mesh: Mesh, time: float) -> None: ...
+
+
+class AudioSink(Stage):
+    """Plays or writes audio, and owns the clock that says which sample is heard now."""
+
+    kind = "audio"
+    clock: Clock
+
+    @abstractmethod
+    def open(self, sample_rate: int) -> None: ...
+
+    @abstractmethod
+    def write(self, chunk: AudioChunk) -> None: ...
+
+
+STAGE_KINDS: dict[str, type[Stage]] = {
+    "synthesizer": Synthesizer,
+    "mapper": Mapper,
+    "animator": Animator,
+    "renderer": Renderer,
+    "audio": AudioSink,
+}

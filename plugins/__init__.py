@@ -1,0 +1,1 @@
+"""Mimika's built-in plugins; each subpackage is one entry point of group "mimika"."""
