@@ -91,7 +91,9 @@ def did_you_mean(word: str, choices: Iterable[str]) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-def make_plugin_manager(extra_plugins: Iterable[tuple[str, object]] = ()) -> tuple[pluggy.PluginManager, list[PluginInfo]]:
+def make_plugin_manager(
+    extra_plugins: Iterable[tuple[str, object]] = (),
+) -> tuple[pluggy.PluginManager, list[PluginInfo]]:
     """A new manager with every entry-point plugin, plus `extra_plugins` (name, module)."""
     pm = pluggy.PluginManager("mimika")
     pm.add_hookspecs(hookspecs)
@@ -103,7 +105,9 @@ def make_plugin_manager(extra_plugins: Iterable[tuple[str, object]] = ()) -> tup
             continue
         source = _source_of(entry_point)
         if pm.has_plugin(entry_point.name):
-            raise PluginError(f"two distributions declare a plugin named '{entry_point.name}' (one is {source})")
+            raise PluginError(
+                f"two distributions declare a plugin named '{entry_point.name}' (one is {source})"
+            )
         try:
             module = entry_point.load()
         except Exception as exc:  # a plugin's import may fail in any way; report, don't crash

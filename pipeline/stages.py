@@ -41,7 +41,7 @@ class BuildContext:
         return path if path.is_absolute() else self.base_dir / path
 
 
-class Stage(ABC):  # noqa: B024 (every kind below adds its abstract methods)
+class Stage(ABC):
     kind: ClassVar[str]
     Config: ClassVar[type[StageConfig]] = StageConfig
 

@@ -211,7 +211,10 @@ class _Parser:
         if not match:
             raise TextError("malformed tag (write \\< for a literal '<')", column)
         closing, name, raw_attrs, self_closing = match.groups()
-        attrs = {m.group(1): m.group(2) if m.group(2) is not None else m.group(3) for m in _ATTR.finditer(raw_attrs)}
+        attrs = {
+            m.group(1): m.group(2) if m.group(2) is not None else m.group(3)
+            for m in _ATTR.finditer(raw_attrs)
+        }
         position = len(self.text)
         if name == "speak":
             pass

@@ -15,7 +15,7 @@ import numpy as np
 
 
 class _Curve:
-    __slots__ = ("times", "values", "cursor", "base")
+    __slots__ = ("base", "cursor", "times", "values")
 
     def __init__(self) -> None:
         self.times: list[float] = []
