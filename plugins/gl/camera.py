@@ -1,0 +1,126 @@
+"""Camera, lights and view settings shared by every renderer's Config, and the matrices.
+
+Matrices are numpy row-major in the maths convention (column vectors, translation
+in m[:3, 3]); they are transposed only when uploaded to GL.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from pydantic import Field, field_validator
+
+from pipeline.errors import ConfigError
+from pipeline.stages import Renderer, StageConfig
+
+MIN_SIDE = 16
+MAX_SIDE = 8192
+
+Vec3 = tuple[float, float, float]
+
+
+class CameraConfig(StageConfig):
+    """Orbit camera around `target`: yaw turns it to the head's left (+x), pitch raises it."""
+
+    distance: float = Field(0.75, gt=0.0)
+    yaw: float = 0.0
+    """Degrees; 0 looks at the face (+z side), 35 is a three-quarter view."""
+    pitch: float = 0.0
+    """Degrees; positive looks down from above."""
+    fov: float = Field(30.0, gt=1.0, lt=170.0)
+    """Vertical field of view in degrees."""
+    target: Vec3 = (0.0, 0.0, 0.0)
+    near: float = Field(0.01, gt=0.0)
+    far: float = Field(20.0, gt=0.0)
+
+
+class LightConfig(StageConfig):
+    """A directional light; `direction` points from the surface toward the light, in camera space."""
+
+    direction: Vec3
+    color: Vec3 = (1.0, 1.0, 1.0)
+    intensity: float = Field(1.0, ge=0.0)
+
+
+class LightsConfig(StageConfig):
+    key: LightConfig = LightConfig(direction=(0.55, 0.6, 0.8), color=(1.0, 0.97, 0.92), intensity=1.0)
+    fill: LightConfig = LightConfig(direction=(-0.7, 0.1, 0.6), color=(0.85, 0.9, 1.0), intensity=0.35)
+    rim: LightConfig = LightConfig(direction=(0.0, 0.3, -1.0), color=(1.0, 1.0, 1.0), intensity=0.35)
+    """The rim brightens silhouettes (grazing view angles) rather than lighting from a direction."""
+    ambient: float = Field(0.12, ge=0.0)
+
+
+def _check_size(value: tuple[int, int], key: str = "size") -> tuple[int, int]:
+    w, h = value
+    if not (MIN_SIDE <= w <= MAX_SIDE and MIN_SIDE <= h <= MAX_SIDE):
+        raise ConfigError(
+            f"renderer.{key}: {w}x{h} is out of range (each side {MIN_SIDE}..{MAX_SIDE} pixels)"
+        )
+    return (int(w), int(h))
+
+
+class ViewConfig(Renderer.Config):
+    """What every drawing renderer shares: image size, background, camera, lights, MSAA."""
+
+    size: tuple[int, int] = (640, 640)
+    background: Vec3 = (0.16, 0.17, 0.2)
+    """RGB 0..1, used where no background image is given."""
+    background_image: Path | None = None
+    """An image file, scaled to cover the frame."""
+    camera: CameraConfig = CameraConfig()
+    lights: LightsConfig = LightsConfig()
+    samples: int = Field(4, ge=0, le=16)
+    """Multisampling: samples per pixel (0 or 1: off)."""
+
+    @field_validator("size")
+    @classmethod
+    def _size_in_range(cls, value: tuple[int, int]) -> tuple[int, int]:
+        return _check_size(value)
+
+
+def look_at(eye: np.ndarray, target: np.ndarray, up: np.ndarray) -> np.ndarray:
+    forward = target - eye
+    forward = forward / np.linalg.norm(forward)
+    side = np.cross(forward, up)
+    if np.linalg.norm(side) < 1e-9:  # looking straight up or down
+        side = np.cross(forward, np.array([0.0, 0.0, -1.0]))
+    side = side / np.linalg.norm(side)
+    true_up = np.cross(side, forward)
+    view = np.eye(4)
+    view[0, :3], view[1, :3], view[2, :3] = side, true_up, -forward
+    view[:3, 3] = -view[:3, :3] @ eye
+    return view
+
+
+def perspective(fov_deg: float, aspect: float, near: float, far: float) -> np.ndarray:
+    f = 1.0 / math.tan(math.radians(fov_deg) / 2.0)
+    proj = np.zeros((4, 4))
+    proj[0, 0] = f / aspect
+    proj[1, 1] = f
+    proj[2, 2] = (far + near) / (near - far)
+    proj[2, 3] = 2.0 * far * near / (near - far)
+    proj[3, 2] = -1.0
+    return proj
+
+
+def view_matrix(camera: CameraConfig) -> np.ndarray:
+    yaw, pitch = math.radians(camera.yaw), math.radians(camera.pitch)
+    target = np.asarray(camera.target, dtype=np.float64)
+    offset = camera.distance * np.array(
+        [math.sin(yaw) * math.cos(pitch), math.sin(pitch), math.cos(yaw) * math.cos(pitch)]
+    )
+    return look_at(target + offset, target, np.array([0.0, 1.0, 0.0]))
+
+
+def projection_matrix(camera: CameraConfig, aspect: float, flip_y: bool = False) -> np.ndarray:
+    proj = perspective(camera.fov, aspect, camera.near, camera.far)
+    if flip_y:  # draw upside down so that glReadPixels returns rows top first, as images want
+        proj = np.diag([1.0, -1.0, 1.0, 1.0]) @ proj
+    return proj
+
+
+def gl_bytes(matrix: np.ndarray) -> bytes:
+    """A maths-convention matrix in the column-major float32 layout GLSL reads."""
+    return np.ascontiguousarray(matrix.T, dtype=np.float32).tobytes()

@@ -1,0 +1,76 @@
+"""Offscreen drawing: a headless context, an MSAA framebuffer resolved into a plain one,
+and reads of the result into preallocated memory. Used by snapshot, frames and video."""
+
+from __future__ import annotations
+
+import moderngl
+import numpy as np
+
+from pipeline.errors import ConfigError, StageError
+from pipeline.scene import Mesh, PartTopology
+
+from .camera import ViewConfig
+from .context import create_headless_context, max_size
+from .scene import GLScene
+
+
+class Offscreen:
+    """Renders meshes to RGB images of `config.size`, rows top first."""
+
+    def __init__(
+        self, parts: tuple[PartTopology, ...], config: ViewConfig, ctx: moderngl.Context | None = None
+    ):
+        self.ctx = ctx or create_headless_context()
+        self._own_ctx = ctx is None
+        w, h = self.size = tuple(config.size)
+        limit = max_size(self.ctx)
+        if w > limit or h > limit:
+            self.release()
+            raise ConfigError(f"renderer.size: {w}x{h} is larger than this OpenGL allows ({limit} a side)")
+        samples = min(config.samples, int(self.ctx.max_samples))
+        self.samples = samples if samples > 1 else 0
+        ctx_ = self.ctx
+        self.resolved = ctx_.framebuffer(
+            color_attachments=[ctx_.renderbuffer(self.size, 4)],
+            depth_attachment=ctx_.depth_renderbuffer(self.size),
+        )
+        self.msaa: moderngl.Framebuffer | None = None
+        if self.samples:
+            self.msaa = ctx_.framebuffer(
+                color_attachments=[ctx_.renderbuffer(self.size, 4, samples=self.samples)],
+                depth_attachment=ctx_.depth_renderbuffer(self.size, samples=self.samples),
+            )
+        self.scene = GLScene(ctx_, parts, config, self.size, flip_y=True)
+
+    def render(self, mesh: Mesh) -> None:
+        """Draw `mesh`; the result waits in `resolved` until read."""
+        target = self.msaa or self.resolved
+        target.use()
+        self.scene.draw(mesh)
+        if self.msaa is not None:
+            self.ctx.copy_framebuffer(self.resolved, self.msaa)
+
+    def read_into(self, out: np.ndarray | memoryview, components: int = 3) -> None:
+        """Copy the last render into `out` (h*w*components bytes, rows top first)."""
+        try:
+            self.resolved.read_into(out, components=components, alignment=1)
+        except Exception as exc:  # moderngl reports a short buffer as a plain Error
+            raise StageError(f"reading the rendered frame failed: {exc}") from None
+
+    def image(self, mesh: Mesh) -> np.ndarray:
+        """Render and return a new uint8 (h, w, 3) array."""
+        self.render(mesh)
+        w, h = self.size
+        out = np.empty((h, w, 3), dtype=np.uint8)
+        self.read_into(out)
+        return out
+
+    def release(self) -> None:
+        for name in ("scene", "msaa", "resolved"):
+            obj = getattr(self, name, None)
+            if obj is not None:
+                obj.release()
+                setattr(self, name, None)
+        if self._own_ctx and self.ctx is not None:
+            self.ctx.release()
+            self.ctx = None

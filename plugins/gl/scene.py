@@ -1,0 +1,175 @@
+"""The one scene every renderer draws: parts uploaded once, vertices written per frame.
+
+`GLScene` owns programs, buffers and textures on a moderngl context and draws a
+Mesh into whatever framebuffer is bound (an offscreen MSAA one or a window's).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import moderngl
+import numpy as np
+from PIL import Image
+
+from pipeline.errors import ConfigError, StageError
+from pipeline.scene import VERTEX_FLOATS, Mesh, PartTopology
+
+from . import shaders
+from .camera import CameraConfig, LightsConfig, ViewConfig, gl_bytes, projection_matrix, view_matrix
+
+_BACKGROUND_QUAD = np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype=np.float32)
+
+
+class _Part:
+    """GPU side of one PartTopology: static uv and index buffers, one dynamic vertex buffer."""
+
+    def __init__(self, ctx: moderngl.Context, program: moderngl.Program, part: PartTopology) -> None:
+        self.topology = part
+        n = part.vertex_count
+        self.vertices = ctx.buffer(reserve=n * VERTEX_FLOATS * 4, dynamic=True)
+        self.uv = ctx.buffer(np.ascontiguousarray(part.uv, dtype=np.float32).tobytes())
+        self.indices = ctx.buffer(np.ascontiguousarray(part.indices, dtype=np.uint32).tobytes())
+        self.vao = ctx.vertex_array(
+            program,
+            [(self.vertices, "3f 3f", "in_position", "in_normal"), (self.uv, "2f", "in_uv")],
+            index_buffer=self.indices,
+            index_element_size=4,
+        )
+        self.texture: moderngl.Texture | None = None
+        if part.texture is not None:
+            image = np.ascontiguousarray(np.asarray(part.texture, dtype=np.uint8)[::-1, :, :3])
+            self.texture = ctx.texture((image.shape[1], image.shape[0]), 3, image.tobytes())
+            self.texture.build_mipmaps()
+            self.texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+            self.texture.repeat_y = False
+
+    def write(self, vertices: np.ndarray) -> None:
+        if vertices.dtype != np.float32 or vertices.shape != (self.topology.vertex_count, VERTEX_FLOATS):
+            raise StageError(
+                f"part '{self.topology.name}': vertex data is {vertices.dtype} {vertices.shape}, "
+                f"expected float32 ({self.topology.vertex_count}, {VERTEX_FLOATS})"
+            )
+        self.vertices.write(vertices if vertices.flags.c_contiguous else np.ascontiguousarray(vertices))
+
+    def release(self) -> None:
+        for obj in (self.vao, self.vertices, self.uv, self.indices, self.texture):
+            if obj is not None:
+                obj.release()
+
+
+def load_background(path: Path, size: tuple[int, int]) -> np.ndarray:
+    """The image scaled and centre-cropped to cover `size`, as uint8 RGB rows top first."""
+    try:
+        with Image.open(path) as image:
+            image = image.convert("RGB")
+            w, h = size
+            scale = max(w / image.width, h / image.height)
+            scaled = image.resize((max(w, round(image.width * scale)), max(h, round(image.height * scale))))
+            left, top = (scaled.width - w) // 2, (scaled.height - h) // 2
+            return np.asarray(scaled.crop((left, top, left + w, top + h)))
+    except FileNotFoundError:
+        raise ConfigError(f"renderer.background_image: file '{path}' does not exist") from None
+    except OSError as exc:
+        raise ConfigError(f"renderer.background_image: cannot read '{path}' as an image ({exc})") from None
+
+
+class GLScene:
+    """Draws the parts with the configured camera, lights and background.
+
+    `flip_y` draws upside down, so that a framebuffer read returns image rows top
+    first with no copy (offscreen renderers); a window leaves it False.
+    """
+
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        parts: tuple[PartTopology, ...],
+        config: ViewConfig,
+        size: tuple[int, int],
+        flip_y: bool = False,
+    ) -> None:
+        self.ctx = ctx
+        self.config = config
+        self.flip_y = flip_y
+        self.program = ctx.program(
+            vertex_shader=shaders.SURFACE_VERTEX, fragment_shader=shaders.SURFACE_FRAGMENT
+        )
+        self.parts = [_Part(ctx, self.program, part) for part in parts]
+        self.size = size
+        self.camera = config.camera
+        self.set_lights(config.lights)
+        self._background: (
+            tuple[moderngl.Program, moderngl.Buffer, moderngl.VertexArray, moderngl.Texture] | None
+        )
+        self._background = None
+        if config.background_image is not None:
+            self._set_background_image(load_background(config.background_image, size))
+        self.set_camera(config.camera)
+
+    def set_camera(self, camera: CameraConfig, size: tuple[int, int] | None = None) -> None:
+        """New view or new frame size (a resized window)."""
+        self.camera = camera
+        if size is not None:
+            self.size = size
+        w, h = self.size
+        self.program["u_view"].write(gl_bytes(view_matrix(camera)))
+        self.program["u_proj"].write(gl_bytes(projection_matrix(camera, w / h, self.flip_y)))
+
+    def set_lights(self, lights: LightsConfig) -> None:
+        for name in ("key", "fill", "rim"):
+            light = getattr(lights, name)
+            self.program[f"u_{name}_dir"].value = tuple(light.direction)
+            self.program[f"u_{name}_color"].value = tuple(c * light.intensity for c in light.color)
+        self.program["u_ambient"].value = lights.ambient
+
+    def _set_background_image(self, image: np.ndarray) -> None:
+        program = self.ctx.program(
+            vertex_shader=shaders.BACKGROUND_VERTEX, fragment_shader=shaders.BACKGROUND_FRAGMENT
+        )
+        program["u_flip"].value = -1.0 if self.flip_y else 1.0
+        quad = self.ctx.buffer(_BACKGROUND_QUAD.tobytes())
+        vao = self.ctx.vertex_array(program, [(quad, "2f", "in_pos")])
+        texture = self.ctx.texture(
+            (image.shape[1], image.shape[0]), 3, np.ascontiguousarray(image[::-1]).tobytes()
+        )
+        texture.repeat_x = texture.repeat_y = False
+        self._background = (program, quad, vao, texture)
+
+    def draw(self, mesh: Mesh) -> None:
+        """Clear the bound framebuffer and draw `mesh` into it."""
+        if len(mesh.vertices) != len(self.parts):
+            raise StageError(f"mesh has {len(mesh.vertices)} parts, the scene has {len(self.parts)}")
+        ctx = self.ctx
+        ctx.front_face = "cw" if self.flip_y else "ccw"
+        r, g, b = self.config.background
+        ctx.clear(r, g, b, 1.0, depth=1.0)
+        if self._background is not None:
+            ctx.disable(moderngl.DEPTH_TEST)
+            self._background[3].use(0)
+            self._background[2].render(moderngl.TRIANGLE_STRIP)
+        ctx.enable(moderngl.DEPTH_TEST)
+        self.program["u_model"].write(gl_bytes(np.asarray(mesh.model)))
+        for part, vertices in zip(self.parts, mesh.vertices, strict=True):
+            part.write(vertices)
+            topo = part.topology
+            self.program["u_specular"].value = topo.specular
+            self.program["u_shininess"].value = topo.shininess
+            if part.texture is not None:
+                part.texture.use(0)
+                self.program["u_texture"].value = 0
+                self.program["u_textured"].value = True
+            else:
+                self.program["u_textured"].value = False
+                self.program["u_color"].value = tuple(topo.color)
+            part.vao.render(moderngl.TRIANGLES)
+
+    def release(self) -> None:
+        for part in self.parts:
+            part.release()
+        self.parts = []
+        if self._background is not None:
+            for obj in self._background:
+                obj.release()
+            self._background = None
+        self.program.release()

@@ -1,0 +1,86 @@
+"""GLSL for the head (Blinn-Phong, key + fill + rim) and for a background image."""
+
+from __future__ import annotations
+
+SURFACE_VERTEX = """
+#version 330
+uniform mat4 u_model;
+uniform mat4 u_view;
+uniform mat4 u_proj;
+in vec3 in_position;
+in vec3 in_normal;
+in vec2 in_uv;
+out vec3 v_pos;
+out vec3 v_normal;
+out vec2 v_uv;
+void main() {
+    vec4 view_pos = u_view * (u_model * vec4(in_position, 1.0));
+    v_pos = view_pos.xyz;
+    v_normal = mat3(u_view) * (mat3(u_model) * in_normal);
+    v_uv = in_uv;
+    gl_Position = u_proj * view_pos;
+}
+"""
+
+SURFACE_FRAGMENT = """
+#version 330
+uniform vec3 u_color;
+uniform bool u_textured;
+uniform sampler2D u_texture;
+uniform float u_specular;
+uniform float u_shininess;
+uniform vec3 u_key_dir;
+uniform vec3 u_key_color;
+uniform vec3 u_fill_dir;
+uniform vec3 u_fill_color;
+uniform vec3 u_rim_dir;
+uniform vec3 u_rim_color;
+uniform float u_ambient;
+in vec3 v_pos;
+in vec3 v_normal;
+in vec2 v_uv;
+out vec4 f_color;
+
+vec3 blinn_phong(vec3 n, vec3 v, vec3 l, vec3 color, vec3 base) {
+    float diffuse = max(dot(n, l), 0.0);
+    vec3 h = normalize(l + v);
+    float spec = diffuse > 0.0 ? pow(max(dot(n, h), 0.0), u_shininess) * u_specular : 0.0;
+    return color * (base * diffuse + vec3(spec));
+}
+
+void main() {
+    vec3 n = normalize(v_normal);
+    if (!gl_FrontFacing) n = -n;  // inner sides (mouth cavity) lit as seen
+    vec3 v = normalize(-v_pos);
+    vec3 base = u_textured ? texture(u_texture, v_uv).rgb : u_color;
+    base = pow(base, vec3(2.2));  // shade in linear light
+    vec3 light = u_ambient * base;
+    light += blinn_phong(n, v, normalize(u_key_dir), u_key_color, base);
+    light += blinn_phong(n, v, normalize(u_fill_dir), u_fill_color, base);
+    float grazing = pow(1.0 - max(dot(n, v), 0.0), 3.0);
+    float behind = 0.5 + 0.5 * max(dot(n, normalize(u_rim_dir)), 0.0);
+    light += u_rim_color * grazing * behind * mix(base, vec3(1.0), 0.5);
+    f_color = vec4(pow(clamp(light, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
+}
+"""
+
+BACKGROUND_VERTEX = """
+#version 330
+uniform float u_flip;
+in vec2 in_pos;
+out vec2 v_uv;
+void main() {
+    v_uv = vec2(in_pos.x * 0.5 + 0.5, in_pos.y * u_flip * 0.5 + 0.5);
+    gl_Position = vec4(in_pos, 0.0, 1.0);
+}
+"""
+
+BACKGROUND_FRAGMENT = """
+#version 330
+uniform sampler2D u_image;
+in vec2 v_uv;
+out vec4 f_color;
+void main() {
+    f_color = vec4(texture(u_image, v_uv).rgb, 1.0);
+}
+"""

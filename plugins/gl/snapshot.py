@@ -1,0 +1,82 @@
+"""`snapshot`: one PNG of a chosen moment, to look at the head; and `render_png` for scripts."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from pipeline.errors import StageError
+from pipeline.scene import Mesh, PartTopology, Scene
+from pipeline.stages import Renderer
+
+from .camera import CameraConfig, ViewConfig
+from .files import check_output_file, temporary_sibling
+from .offscreen import Offscreen
+
+PNG = (".png",)
+
+
+def save_png(image: np.ndarray, path: Path) -> None:
+    """Write atomically: a temporary file next to `path`, renamed over it."""
+    tmp = temporary_sibling(path)
+    try:
+        Image.fromarray(image).save(tmp, format="PNG")
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise StageError(f"cannot write '{path}': {exc.strerror or exc}") from None
+
+
+def render_png(
+    parts: tuple[PartTopology, ...],
+    mesh: Mesh,
+    path: str | Path,
+    size: tuple[int, int] = (512, 512),
+    camera: CameraConfig | None = None,
+    **view: object,
+) -> np.ndarray:
+    """Draw one mesh to a PNG file (for looking at a head from a script); returns the image."""
+    config = ViewConfig(size=size, camera=camera or CameraConfig(), **view)
+    path = check_output_file(Path(path), PNG, key="path")
+    offscreen = Offscreen(parts, config)
+    try:
+        image = offscreen.image(mesh)
+    finally:
+        offscreen.release()
+    save_png(image, path)
+    return image
+
+
+class SnapshotRenderer(Renderer):
+    """Keeps the frame nearest `at` seconds (default: the middle of the run) and writes it as PNG."""
+
+    writes_file = True
+
+    class Config(ViewConfig):
+        path: Path = Path("snapshot.png")
+        at: float | None = None
+        """Seconds into the run; None: half the scene's duration (the first frame if open-ended)."""
+
+    def open(self, scene: Scene) -> None:
+        self.config: SnapshotRenderer.Config
+        self.path = check_output_file(self.context.resolve(self.config.path), PNG)
+        self.at = self.config.at if self.config.at is not None else (scene.duration or 0.0) / 2.0
+        self.offscreen = Offscreen(scene.parts, self.config)
+        self.best: tuple[float, np.ndarray] | None = None
+
+    def draw(self, mesh: Mesh, time: float) -> None:
+        if self.best is not None and abs(time - self.at) >= abs(self.best[0] - self.at):
+            return
+        self.best = (time, self.offscreen.image(mesh))
+
+    def close(self) -> None:
+        offscreen = getattr(self, "offscreen", None)
+        if offscreen is None:
+            return
+        offscreen.release()
+        self.offscreen = None
+        if self.best is not None:
+            save_png(self.best[1], self.path)

@@ -1,0 +1,91 @@
+"""Snapshot renderer and render_png: real EGL drawing, checked by looking at pixels."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from pipeline.errors import ConfigError, StageError
+from pipeline.plugins import load_registry
+from pipeline.scene import Scene
+from plugins.gl.camera import CameraConfig
+from plugins.gl.context import create_headless_context
+from plugins.gl.shapes import sphere_mesh, uv_sphere_topology
+from plugins.gl.snapshot import SnapshotRenderer, render_png
+
+BACKGROUND = (0.1, 0.2, 0.3)
+
+
+def test_render_png_draws_the_sphere_centred_and_lit(tmp_path):
+    path = tmp_path / "s.png"
+    image = render_png((uv_sphere_topology(),), sphere_mesh(), path, size=(128, 96), background=BACKGROUND)
+    saved = np.asarray(Image.open(path))
+    assert saved.shape == (96, 128, 3)
+    np.testing.assert_array_equal(saved, image)
+    bg = np.round(np.array(BACKGROUND) * 255)
+    assert np.abs(saved[0, 0] - bg).max() <= 1  # corner is background
+    centre = saved[48, 64].astype(int)
+    assert np.abs(centre - bg).max() > 60  # the head covers the centre
+    # the key light is up and to the right: upper right of the head brighter than lower left
+    assert saved[30, 80].sum() > saved[66, 48].sum()
+
+
+def test_image_rows_are_top_first(tmp_path):
+    """The sphere moved up (+y) shows in the upper half of the PNG."""
+    mesh = sphere_mesh()
+    mesh.model = np.eye(4, dtype=np.float32)
+    mesh.model[1, 3] = 0.1
+    image = render_png(
+        (uv_sphere_topology(),), mesh, tmp_path / "up.png", size=(64, 64), background=(0, 0, 0)
+    )
+    lit = image.sum(axis=2) > 30
+    rows = np.nonzero(lit.any(axis=1))[0]
+    assert rows.mean() < 28
+
+
+def test_snapshot_renderer_keeps_the_frame_nearest_at(tmp_path):
+    reg = load_registry()
+    cls = reg.get("renderer", "snapshot").factory
+    assert cls is SnapshotRenderer and cls.writes_file
+    path = tmp_path / "mid.png"
+    renderer = cls(cls.Config(path=path, size=(64, 64), at=0.5, camera=CameraConfig(distance=0.5)))
+    renderer.open(Scene(parts=(uv_sphere_topology(32, 32),), duration=1.0))
+    for i in range(11):
+        renderer.draw(sphere_mesh(32, 32, mouth_open=1.0 if i == 5 else 0.0, time=i / 10), i / 10)
+    renderer.close()
+    renderer.close()
+    open_image = np.asarray(Image.open(path))
+    closed = render_png(
+        (uv_sphere_topology(32, 32),),
+        sphere_mesh(32, 32),
+        tmp_path / "c.png",
+        size=(64, 64),
+        camera=CameraConfig(distance=0.5),
+    )
+    assert np.abs(open_image.astype(int) - closed).max() > 20  # the open-mouth frame was kept
+
+
+def test_bad_sizes_are_one_line_config_errors():
+    for size in [(0, 0), (100000, 100000), (640, 0)]:
+        with pytest.raises(ConfigError, match=r"renderer\.size: .* out of range") as err:
+            SnapshotRenderer.Config(size=size)
+        assert "\n" not in str(err.value)
+
+
+def test_bad_paths_are_config_errors(tmp_path):
+    for path, message in [
+        (tmp_path / "missing" / "a.png", "does not exist"),
+        (tmp_path / "a.jpg", "extension '.jpg'"),
+    ]:
+        renderer = SnapshotRenderer(SnapshotRenderer.Config(path=path, size=(32, 32)))
+        with pytest.raises(ConfigError, match=message):
+            renderer.open(Scene(parts=(uv_sphere_topology(8, 8),)))
+        renderer.close()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_missing_egl_is_one_line_stage_error():
+    with pytest.raises(StageError, match="no headless OpenGL through EGL") as err:
+        create_headless_context(libegl="/nonexistent/libEGL.so.1")
+    assert "\n" not in str(err.value)
