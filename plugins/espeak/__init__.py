@@ -1,1 +1,21 @@
-"""Not yet built: registers nothing."""
+"""espeak plugin: the "espeak" synthesizer (libespeak-ng via ctypes) and the `mimika voices` command."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pipeline.hookspecs import Register, hookimpl
+
+
+@hookimpl
+def mimika_synthesizers(register: Register) -> None:
+    from .synth import EspeakSynthesizer
+
+    register("espeak", EspeakSynthesizer)
+
+
+@hookimpl
+def mimika_commands(cli: Any) -> None:
+    from .commands import add_voices_command
+
+    add_voices_command(cli)

@@ -1,0 +1,167 @@
+"""The espeak synthesizer stage: libespeak-ng, streamed, with exact phoneme/word/mark times.
+
+libespeak-ng is a process-wide singleton (its state is global C data), so every
+EspeakSynthesizer in the process shares one engine and one lock
+(`binding.LOCK`): one synthesis runs at a time, others wait for it. espeak_Synth
+runs in a worker thread in synchronous mode; its callback puts each 20 ms PCM
+buffer, with its events, on a small bounded queue that `synthesize()` yields
+from, so a long text starts sounding at once and memory stays flat. Closing the
+iterator early stops the synthesis.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections.abc import Iterator
+from typing import Literal
+
+from pydantic import Field
+
+from pipeline.errors import ConfigError, StageError
+from pipeline.events import AudioChunk, Event
+from pipeline.stages import BuildContext, StageConfig, Synthesizer
+from pipeline.text import MarkedText, TextError, parse_marked_text
+
+from . import binding
+from .timeline import Timeline
+
+_consumers: set[int] = set()
+"""Threads now iterating a synthesis: starting a second one there would wait on itself forever."""
+_consumers_lock = threading.Lock()
+
+
+def check_not_consuming(what: str) -> None:
+    """Fail at once, rather than deadlock, when this thread is inside a running synthesis."""
+    with _consumers_lock:
+        if threading.get_ident() in _consumers:
+            raise StageError(
+                f"{what}: this thread is still iterating another espeak synthesis; libespeak-ng runs one "
+                "at a time per process, so finish or close that iterator first"
+            )
+
+
+def coerce_text(text: MarkedText | str, max_chars: int) -> MarkedText:
+    """Marked text to speak, or a one-line ConfigError for empty, marker-only or oversized text."""
+    if isinstance(text, str):
+        if len(text) > max_chars:
+            raise ConfigError(f"text is {len(text):,} characters; synthesizer.max_chars is {max_chars:,}")
+        try:
+            text = parse_marked_text(text)
+        except TextError as exc:
+            raise ConfigError(f"marked text, {exc}") from None
+    if len(text.text) > max_chars:
+        raise ConfigError(
+            f"text is {len(text.text):,} characters; synthesizer.max_chars is {max_chars:,} "
+            "(raise it in the profile, or split the text)"
+        )
+    if not text.text.strip():
+        if text.markers:
+            raise ConfigError("nothing to say: the text holds only markers, no words")
+        raise ConfigError("nothing to say: the text is empty")
+    return text
+
+
+class EspeakSynthesizer(Synthesizer):
+    """espeak-ng through our own ctypes binding; one synthesis at a time per process (see module doc)."""
+
+    emits = frozenset({"phoneme", "word", "sentence", "mark", "emotion"})
+    timing = "exact"
+
+    class Config(StageConfig):
+        voice: str = "en-us"
+        """A language (en-us, en, uk ...) or voice identifier, optionally +variant (en-us+f3)."""
+        rate: int = Field(175, ge=80, le=450)
+        """Words per minute."""
+        pitch: int = Field(50, ge=0, le=100)
+        pitch_range: int = Field(50, ge=0, le=100)
+        volume: int = Field(100, ge=0, le=200)
+        alphabet: Literal["espeak", "ipa"] = "espeak"
+        """Phoneme names: espeak's ASCII mnemonics or IPA."""
+        library: str | None = None
+        """Path of another libespeak-ng; default is the one in the espeakng-loader wheel."""
+        data: str | None = None
+        """espeak-ng-data directory for `library` (default: the wheel's, or the library's own)."""
+        max_chars: int = Field(500_000, ge=1)
+        """Longer texts are refused with an error rather than synthesized for hours."""
+        queue_chunks: int = Field(16, ge=1, le=1024)
+        """How many 20 ms buffers synthesis may run ahead of the consumer."""
+
+    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+        super().__init__(config, context)
+        cfg: EspeakSynthesizer.Config = self.config  # type: ignore[assignment]
+        library = cfg.library
+        if library and "/" in library:  # a path, read relative to the profile; a bare name goes to dlopen
+            library = str(self.context.resolve(library))
+        data = str(self.context.resolve(cfg.data)) if cfg.data else None
+        self.engine = binding.engine(library, data)
+        self.sample_rate = self.engine.sample_rate
+        self.alphabet = cfg.alphabet
+        check_not_consuming("espeak voice check")
+        with binding.LOCK:
+            self.engine.set_voice(cfg.voice)  # validates the voice now, so `mimika check` catches it
+
+    def synthesize(self, text: MarkedText | str) -> Iterator[AudioChunk | Event]:
+        """Check the text now (errors raise here), then stream chunks and events lazily."""
+        cfg: EspeakSynthesizer.Config = self.config  # type: ignore[assignment]
+        marked = coerce_text(text, cfg.max_chars)
+        return self._stream(marked)
+
+    def _stream(self, text: MarkedText) -> Iterator[AudioChunk | Event]:
+        cfg: EspeakSynthesizer.Config = self.config  # type: ignore[assignment]
+        check_not_consuming("espeak synthesize()")
+        ssml = text.to_ssml()
+        items: queue.Queue = queue.Queue(maxsize=cfg.queue_chunks)
+        stop = threading.Event()
+
+        def put(item: object) -> bool:
+            while not stop.is_set():
+                try:
+                    items.put(item, timeout=0.05)
+                    return True
+                except queue.Full:
+                    continue
+            return False
+
+        def work() -> None:
+            outcome: object = None
+            try:
+                with binding.LOCK:
+                    self.engine.set_voice(cfg.voice)
+                    self.engine.set_prosody(cfg.rate, cfg.pitch, cfg.volume, cfg.pitch_range)
+                    self.engine.synth(
+                        ssml.ssml, lambda pcm, raw: put((pcm, raw)), ssml=True, ipa=cfg.alphabet == "ipa"
+                    )
+            except Exception as exc:  # handed to the consumer, which raises it in its own thread
+                outcome = exc
+            put(outcome if outcome is not None else _DONE)
+
+        me = threading.get_ident()
+        with _consumers_lock:
+            _consumers.add(me)
+        worker = threading.Thread(target=work, name="espeak-synth", daemon=True)
+        worker.start()
+        timeline = Timeline(text, ssml, self.sample_rate, self.alphabet)
+        try:
+            while True:
+                item = items.get()
+                if item is _DONE:
+                    break
+                if isinstance(item, Exception):
+                    if isinstance(item, (ConfigError, StageError)):
+                        raise item
+                    raise StageError(f"espeak synthesis failed: {type(item).__name__}: {item}")
+                yield from timeline.feed(*item)
+            yield from timeline.finish()
+        finally:
+            stop.set()
+            worker.join()
+            with _consumers_lock:
+                _consumers.discard(me)
+
+    def voices(self) -> list[binding.VoiceInfo]:
+        with binding.LOCK:
+            return self.engine.voices()
+
+
+_DONE = object()

@@ -1,0 +1,148 @@
+"""Turn espeak's raw callback events into the pipeline's timed events, on the chunks' sample line.
+
+espeak reports where each phoneme, word, sentence and mark begins (the sample
+index from the start of the message); ends are the next thing's start. So each
+event is held until what follows it is known, then released in start order:
+Phoneme, Word, Mark and Emotion events come sorted by start, a Sentence comes
+when it ends. Phonemes tile the audio exactly: a silence "_" fills the start,
+zero-length ones are dropped, and the last ends with the last sample.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from collections.abc import Iterator
+
+import numpy as np
+
+from pipeline.events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Word
+from pipeline.text import EmotionMarker, MarkedText, SsmlText
+
+from . import binding
+
+PAUSE = "_"
+
+
+def is_pause(symbol: str) -> bool:
+    return not symbol or symbol.startswith("_")
+
+
+class Timeline:
+    """Feed it each callback's PCM and events; it yields chunks and finished events."""
+
+    def __init__(self, text: MarkedText, ssml: SsmlText, sample_rate: int, alphabet: str) -> None:
+        self.text = text
+        self.ssml = ssml
+        self.rate = sample_rate
+        self.alphabet = alphabet
+        self.samples_out = 0
+        self._phoneme: tuple[int, str] = (0, PAUSE)
+        self._word: tuple[int, int, int] | None = None  # start sample, first and last plain index
+        self._sentence: int | None = None
+        self._waiting: list[str | tuple[int, int]] = []
+        """Marks (names) and words (plain spans) reported, waiting for their first phoneme."""
+        self._ready: list[tuple[int, int, Event]] = []
+        self._seq = itertools.count()
+
+    def feed(self, pcm: bytes, raw: list[binding.RawEvent]) -> Iterator[AudioChunk | Event]:
+        if pcm:
+            samples = np.frombuffer(pcm, dtype=np.int16).astype(np.float32) * np.float32(1.0 / 32768.0)
+            chunk = AudioChunk(samples, self.samples_out, self.rate)
+            self.samples_out += len(samples)
+            yield chunk
+        for kind, text_position, length, sample, name in raw:
+            self._event(kind, text_position, length, max(sample, self._phoneme[0]), name)
+        yield from self._release()
+
+    def finish(self) -> Iterator[Event]:
+        end = max(self.samples_out, self._phoneme[0])
+        self._close_phoneme(end)
+        self._anchor(end, pause=False)
+        self._close_word(end)
+        self._close_sentence(end)
+        self._phoneme = (end, PAUSE)
+        yield from self._release(final=True)
+
+    # ------------------------------------------------------------------------------------
+    def _event(self, kind: int, text_position: int, length: int, sample: int, name: str) -> None:
+        if kind == binding.EVENT_PHONEME:
+            symbol = name or PAUSE
+            self._close_phoneme(sample)
+            self._phoneme = (sample, symbol)
+            self._anchor(sample, pause=is_pause(symbol))
+        elif kind == binding.EVENT_WORD:
+            span = self._plain_span(text_position, length)
+            if span is not None:
+                self._waiting.append(span)
+        elif kind == binding.EVENT_SENTENCE:
+            self._close_sentence(sample)
+            self._sentence = sample
+        elif kind == binding.EVENT_MARK:
+            self._waiting.append(name)
+
+    def _anchor(self, sample: int, pause: bool) -> None:
+        """Start waiting words and marks where the next phoneme starts, so they share its boundary.
+
+        espeak reports a word or mark slightly before the audio of its first phoneme
+        (a few ms); the phoneme's position is the one the sound follows.
+        """
+        if pause:
+            self._close_word(sample)
+        kept: list[str | tuple[int, int]] = []
+        for item in self._waiting:
+            if isinstance(item, str):
+                self._push(sample, self._mark(sample / self.rate, item))
+            elif pause:
+                kept.append(item)
+            else:
+                self._close_word(sample)
+                self._word = (sample, *item)
+        self._waiting = kept
+
+    def _mark(self, time: float, name: str) -> Event:
+        if name.startswith("emotion:") and name[8:].isdigit():
+            index = int(name[8:])
+            if index < len(self.text.markers):
+                marker = self.text.markers[index]
+                if isinstance(marker, EmotionMarker):
+                    return Emotion(time, marker.name, marker.intensity)
+        return Mark(time, name)
+
+    def _plain_span(self, text_position: int, length: int) -> tuple[int, int] | None:
+        first = max(0, text_position - 1)
+        indices = [i for i in self.ssml.plain_index[first : first + max(1, length)] if i >= 0]
+        return (indices[0], indices[-1]) if indices else None
+
+    def _close_phoneme(self, sample: int) -> None:
+        start, symbol = self._phoneme
+        if sample > start:
+            self._push(start, Phoneme(start / self.rate, sample / self.rate, symbol, self.alphabet))
+
+    def _close_word(self, sample: int) -> None:
+        if self._word is None:
+            return
+        start, first, last = self._word
+        self._word = None
+        end = max(sample, start)
+        source_start = self.text.source_position(first)
+        source_end = self.text.source_position(last) + 1
+        spoken = self.text.text[first : last + 1]
+        self._push(start, Word(start / self.rate, end / self.rate, spoken, source_start, source_end))
+
+    def _close_sentence(self, sample: int) -> None:
+        if self._sentence is not None and sample > self._sentence:
+            self._push(self._sentence, Sentence(self._sentence / self.rate, sample / self.rate), now=True)
+        self._sentence = None
+
+    def _push(self, start: int, event: Event, now: bool = False) -> None:
+        heapq.heappush(self._ready, (-1 if now else start, next(self._seq), event))
+
+    def _release(self, final: bool = False) -> Iterator[Event]:
+        """Events that start before everything still open; nothing later can come before them."""
+        horizon = self._phoneme[0]
+        if self._word is not None:
+            horizon = min(horizon, self._word[0])
+        ready = self._ready
+        while ready and (final or ready[0][0] <= horizon):
+            yield heapq.heappop(ready)[2]
