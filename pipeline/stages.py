@@ -129,6 +129,10 @@ class Renderer(Stage):
     @abstractmethod
     def draw(self, mesh: Mesh, time: float) -> None: ...
 
+    def abort(self) -> None:
+        """The run failed: discard partial output (never leave it under the final name)."""
+        self.close()
+
 
 class AudioSink(Stage):
     """Plays or writes audio, and owns the clock that says which sample is heard now."""

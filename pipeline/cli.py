@@ -1,0 +1,209 @@
+"""The `mimika` command. User mistakes end in one line on stderr and exit 2, never a traceback."""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+import click
+
+from .audio import write_wav
+from .errors import ConfigError, MimikaError
+from .plugins import load_registry, make_plugin_manager
+from .profile import list_profiles, load_profile, read_profile_file
+from .runner import build_pipeline, run_offline, synthesize_all
+from .progress import ProgressBar
+from .text import MarkedText, TextError, parse_marked_text
+from .transcript import Transcript, write_transcript
+
+log = logging.getLogger("mimika")
+
+profile_option = click.option("--profile", "-p", default="default", show_default=True, help="Profile name or path.")
+set_option = click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE", help="Override a key.")
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.option("-v", "--verbose", count=True, help="More logging (-vv for debug).")
+@click.option("-q", "--quiet", is_flag=True, help="Only errors.")
+@click.version_option(package_name="mimika")
+@click.pass_context
+def cli(ctx: click.Context, verbose: int, quiet: bool) -> None:
+    """Text with emotion markers in, a talking NURBS head in sync with the speech out."""
+    level = logging.ERROR if quiet else (logging.INFO, logging.DEBUG)[min(verbose, 1)] if verbose else logging.WARNING
+    logging.basicConfig(level=level, format="mimika: %(message)s", force=True)
+    ctx.obj = {"quiet": quiet}
+
+
+def read_text(text: str | None, text_file: Path | None) -> MarkedText:
+    if text is not None and text_file is not None:
+        raise ConfigError("give the text or --text-file, not both")
+    where = "text"
+    if text_file is not None:
+        where = str(text_file)
+        try:
+            text = text_file.read_bytes().decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise ConfigError(f"{text_file}: not UTF-8 text (byte {exc.start})") from None
+        except OSError as exc:
+            raise ConfigError(f"{text_file}: cannot read ({exc.strerror})") from None
+    if text is None:
+        raise ConfigError("nothing to say: give TEXT, --text-file or --transcript")
+    try:
+        return parse_marked_text(text)
+    except TextError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+@cli.command()
+@click.argument("text", required=False)
+@click.option("--text-file", type=click.Path(path_type=Path), help="Read the marked text from a UTF-8 file.")
+@click.option("--transcript", type=click.Path(path_type=Path), help="Render a recorded or imported transcription.")
+@click.option("--audio", type=click.Path(path_type=Path), help="WAV to play with --transcript.")
+@click.option("--format", "transcript_format", help="Transcript format, when the extension does not tell.")
+@click.option("-o", "--output", type=click.Path(path_type=Path), help="Output file (sets renderer.path).")
+@click.option("--export", "export_path", type=click.Path(path_type=Path), help="Also export the lip sync.")
+@profile_option
+@set_option
+@click.pass_context
+def render(ctx, text, text_file, transcript, audio, transcript_format, output, export_path, profile, overrides):
+    """Render TEXT (or a transcription) to a video, frames, or nothing, as the profile says."""
+    overrides = list(overrides)
+    if transcript is not None:
+        if text is not None or text_file is not None:
+            raise ConfigError("give TEXT/--text-file or --transcript, not both")
+        overrides += ["synthesizer.use=replay", f"synthesizer.transcript={transcript}"]
+        overrides += [f"synthesizer.audio={audio}"] if audio else []
+        overrides += [f"synthesizer.format={transcript_format}"] if transcript_format else []
+        marked = MarkedText.plain("")
+    else:
+        if audio is not None:
+            raise ConfigError("--audio goes with --transcript")
+        marked = read_text(text, text_file)
+    registry = load_registry()
+    if output is not None:
+        renderer = load_profile(profile, registry, overrides, sections=["renderer"]).stages["renderer"]
+        if not renderer.factory.writes_file:
+            raise ConfigError(f"renderer '{renderer.use}' writes no file; drop -o or pick a renderer with a path")
+        overrides.append(f"renderer.path={output}")
+    pipeline = build_pipeline(profile, overrides, registry)
+    try:
+        fps = float(getattr(pipeline.renderer.config, "fps", 30.0))
+        progress = None if ctx.obj["quiet"] else ProgressBar(fps)
+        result = run_offline(pipeline, marked, progress)
+        if export_path is not None:
+            from plugins.interop import export_run
+
+            run_transcript = result.transcript(marked.source, pipeline.synthesizer.alphabet)
+            export_run(run_transcript, pipeline.mapper.track, export_path, fps, registry)
+    finally:
+        pipeline.close()
+    where = getattr(pipeline.renderer.config, "path", None)
+    if not ctx.obj["quiet"]:
+        target = f" -> {where}" if where else ""
+        click.echo(f"rendered {result.frames} frames, {result.duration:.2f} s of speech{target}", err=True)
+
+
+@cli.command()
+@click.argument("text", required=False)
+@click.option("--text-file", type=click.Path(path_type=Path), help="Read the marked text from a UTF-8 file.")
+@click.option("-o", "--output", "base", required=True, type=click.Path(path_type=Path), help="Writes BASE.jsonl, BASE.wav.")
+@profile_option
+@set_option
+def record(text, text_file, base, profile, overrides):
+    """Synthesize TEXT and keep it as a transcription (BASE.jsonl beside BASE.wav)."""
+    marked = read_text(text, text_file)
+    registry = load_registry()
+    spec = load_profile(profile, registry, overrides, sections=["synthesizer"]).stages["synthesizer"]
+    base = Path(base)
+    if base.suffix in (".jsonl", ".wav"):
+        base = base.with_suffix("")
+    if not base.parent.is_dir():
+        raise ConfigError(f"-o {base}: folder {base.parent} does not exist")
+    from .stages import BuildContext
+
+    synthesizer = spec.factory(spec.config, BuildContext(registry=registry))
+    try:
+        chunks, events = synthesize_all(synthesizer, marked)
+    finally:
+        synthesizer.close()
+    if not chunks:
+        raise ConfigError("the synthesizer produced no audio for this text")
+    wav_path, jsonl_path = base.with_suffix(".wav"), base.with_suffix(".jsonl")
+    write_wav(wav_path, chunks, chunks[0].sample_rate)
+    duration = max(c.end_sample for c in chunks) / chunks[0].sample_rate
+    transcript = Transcript(
+        events=tuple(events),
+        sample_rate=chunks[0].sample_rate,
+        text=marked.source,
+        alphabet=synthesizer.alphabet,
+        timing=synthesizer.timing,
+        duration=duration,
+    )
+    write_transcript(transcript, jsonl_path, audio_name=wav_path.name)
+    click.echo(f"wrote {jsonl_path} ({len(events)} events) and {wav_path} ({duration:.2f} s)", err=True)
+
+
+@cli.command()
+def plugins():
+    """Each plugin, where it came from, and what it registers."""
+    registry = load_registry()
+    provided: dict[str, list[str]] = {}
+    for kind, items in registry.items.items():
+        for name, registration in items.items():
+            provided.setdefault(registration.plugin, []).append(f"{kind} {name}")
+    for info in sorted(registry.plugins, key=lambda p: p.name):
+        status = f"FAILED: {info.error}" if info.error else ", ".join(sorted(provided.get(info.name, []))) or "-"
+        click.echo(f"{info.name:<12} {info.source:<16} {info.module:<28} {status}")
+
+
+@cli.command()
+def profiles():
+    """The profiles found by name (profiles/ and MIMIKA_PROFILE_PATH)."""
+    for name, path in list_profiles().items():
+        description = read_profile_file(path).get("description", "")
+        click.echo(f"{name:<20} {description}")
+
+
+@cli.command()
+@click.argument("profile")
+@set_option
+def check(profile, overrides):
+    """Validate PROFILE (name or path) against the installed plugins."""
+    loaded = load_profile(profile, load_registry(), overrides)
+    chosen = ", ".join(f"{section} {spec.use}" for section, spec in loaded.stages.items())
+    click.echo(f"{loaded.path}: ok ({chosen})")
+
+
+def _add_plugin_commands() -> None:
+    try:
+        pm, _ = make_plugin_manager()
+        pm.hook.mimika_commands(cli=cli)
+    except MimikaError as exc:
+        click.echo(f"mimika: error: {exc}", err=True)
+        sys.exit(exc.exit_code)
+    try:
+        from .live_cli import say
+    except ImportError:
+        return
+    cli.add_command(say)
+
+
+def main() -> None:
+    _add_plugin_commands()
+    try:
+        cli.main(standalone_mode=False)
+    except click.exceptions.Exit as exc:
+        sys.exit(exc.exit_code)
+    except click.ClickException as exc:
+        exc.show()
+        sys.exit(exc.exit_code)
+    except click.exceptions.Abort:
+        click.echo("mimika: aborted", err=True)
+        sys.exit(130)
+    except MimikaError as exc:
+        click.echo(f"mimika: error: {exc}", err=True)
+        sys.exit(exc.exit_code)
+    except KeyboardInterrupt:
+        click.echo("mimika: interrupted", err=True)
+        sys.exit(130)

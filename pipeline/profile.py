@@ -1,0 +1,237 @@
+"""YAML profiles: which plugin runs each stage, and its settings, validated up front.
+
+Every mistake is one line that names the file and the key path, with a "did you
+mean" where a near name exists, e.g.
+`profiles/x.yaml: renderer.sise: unknown key (did you mean 'size'?)`.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from .errors import ConfigError, PluginError
+from .plugins import Registry, did_you_mean
+from .stages import STAGE_KINDS, Stage, StageConfig
+
+STAGE_SECTIONS: tuple[str, ...] = tuple(STAGE_KINDS)
+DEFAULT_USE: dict[str, str] = {
+    "synthesizer": "espeak",
+    "mapper": "visemes",
+    "animator": "nurbs",
+    "renderer": "null",
+    "audio": "null",
+}
+OTHER_KEYS: tuple[str, ...] = ("extends", "description", "live")
+PROFILES_DIR = Path(__file__).resolve().parent.parent / "profiles"
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    section: str
+    use: str
+    factory: type[Stage]
+    config: StageConfig
+    plugin: str
+
+
+@dataclass(frozen=True)
+class Profile:
+    name: str
+    path: Path | None
+    stages: dict[str, StageSpec]
+    data: dict[str, Any] = field(repr=False)
+    """The merged YAML, after `extends:` and `--set`."""
+
+    def section(self, name: str) -> dict[str, Any]:
+        return dict(self.data.get(name) or {})
+
+
+def profile_dirs() -> list[Path]:
+    extra = [Path(p) for p in os.environ.get("MIMIKA_PROFILE_PATH", "").split(os.pathsep) if p]
+    return [*extra, PROFILES_DIR]
+
+
+def list_profiles() -> dict[str, Path]:
+    found: dict[str, Path] = {}
+    for folder in profile_dirs():
+        for path in sorted(folder.glob("*.yaml")) if folder.is_dir() else ():
+            found.setdefault(path.stem, path)
+    return found
+
+
+def find_profile(name_or_path: str) -> Path:
+    candidate = Path(name_or_path).expanduser()
+    if candidate.suffix in (".yaml", ".yml") or os.sep in name_or_path:
+        if not candidate.is_file():
+            raise ConfigError(f"{name_or_path}: profile file not found")
+        return candidate
+    known = list_profiles()
+    if name_or_path not in known:
+        raise ConfigError(
+            f"unknown profile '{name_or_path}'{did_you_mean(name_or_path, known)}"
+            f" (available: {', '.join(sorted(known)) or 'none'})"
+        )
+    return known[name_or_path]
+
+
+def read_profile_file(path: Path) -> dict[str, Any]:
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{shown(path)}: cannot read profile ({exc})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"{shown(path)}:{mark.line + 1}" if mark else shown(path)
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"{where}: invalid YAML ({problem})") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{shown(path)}: a profile must be a mapping of sections, not {type(data).__name__}")
+    return data
+
+
+def shown(path: Path | str) -> str:
+    """`path` as the user would type it: relative to the working folder when inside it."""
+    path = Path(path)
+    try:
+        return str(path.resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+class _Origins:
+    """Which file set each section's keys, so an error points at the file to edit."""
+
+    def __init__(self) -> None:
+        self.by_section: dict[str, str] = {}
+
+    def of(self, section: str, fallback: str) -> str:
+        return self.by_section.get(section, fallback)
+
+
+def _load_merged(path: Path, origins: _Origins, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+    resolved = path.resolve()
+    if resolved in seen:
+        chain = " -> ".join(p.name for p in (*seen, resolved))
+        raise ConfigError(f"{shown(path)}: extends: profiles extend each other in a loop ({chain})")
+    data = read_profile_file(path)
+    for key in data:
+        if key not in STAGE_SECTIONS and key not in OTHER_KEYS:
+            hint = did_you_mean(str(key), STAGE_SECTIONS + OTHER_KEYS)
+            raise ConfigError(f"{shown(path)}: {key}: unknown section{hint}")
+    merged: dict[str, Any] = {}
+    parent = data.get("extends")
+    if parent is not None:
+        if not isinstance(parent, str):
+            raise ConfigError(f"{shown(path)}: extends: must be a profile name or path")
+        parent_path = find_profile(parent) if not parent.endswith((".yaml", ".yml")) else path.parent / parent
+        merged = _load_merged(parent_path, origins, (*seen, resolved))
+    for key, value in data.items():
+        if key == "extends":
+            continue
+        if key in STAGE_SECTIONS or key == "live":
+            if value is None:
+                value = {}
+            if not isinstance(value, dict):
+                raise ConfigError(f"{shown(path)}: {key}: must be a mapping such as {{use: name, ...}}")
+            base = merged.get(key) or {}
+            if "use" in value and value["use"] != base.get("use"):
+                base = {}  # another plugin: the parent's settings were for the old one
+            merged[key] = {**base, **value}
+            origins.by_section[key] = shown(path)
+        else:
+            merged[key] = value
+    return merged
+
+
+def apply_overrides(data: dict[str, Any], overrides: Iterable[str], origins: _Origins) -> None:
+    """`section.key=value` (value read as YAML, so 60 is an int and [1, 2] a list)."""
+    for item in overrides:
+        key_path, sep, raw = item.partition("=")
+        parts = key_path.strip().split(".")
+        if not sep or len(parts) < 2 or not all(parts):
+            raise ConfigError(f"--set {item}: expected section.key=value, e.g. renderer.fps=60")
+        section = parts[0]
+        if section not in STAGE_SECTIONS and section != "live":
+            raise ConfigError(f"--set {item}: unknown section '{section}'{did_you_mean(section, STAGE_SECTIONS)}")
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else ""
+        except yaml.YAMLError:
+            value = raw
+        target = data.setdefault(section, {})
+        if parts[1] == "use" and len(parts) == 2 and value != target.get("use"):
+            target.clear()
+        for part in parts[1:-1]:
+            target = target.setdefault(part, {})
+            if not isinstance(target, dict):
+                raise ConfigError(f"--set {item}: {'.'.join(parts[:-1])} is not a mapping")
+        target[parts[-1]] = value
+        origins.by_section[section] = "--set"
+
+
+def load_profile(
+    name_or_path: str, registry: Registry, overrides: Iterable[str] = (), sections: Iterable[str] | None = None
+) -> Profile:
+    """Read, merge and validate a profile; `sections` limits which stages are checked."""
+    path = find_profile(name_or_path)
+    origins = _Origins()
+    data = _load_merged(path, origins)
+    apply_overrides(data, overrides, origins)
+    wanted = tuple(sections) if sections is not None else STAGE_SECTIONS
+    stages = {s: _stage_spec(s, data.get(s) or {}, registry, origins.of(s, shown(path))) for s in wanted}
+    return Profile(name=path.stem, path=path, stages=stages, data=data)
+
+
+def _stage_spec(section: str, raw: dict[str, Any], registry: Registry, origin: str) -> StageSpec:
+    settings = dict(raw)
+    use = settings.pop("use", DEFAULT_USE[section])
+    if use is None:
+        use = "null"  # YAML reads a bare `use: null` as nothing; the null plugin is what is meant
+    if not isinstance(use, str):
+        raise ConfigError(f"{origin}: {section}.use: must be a plugin name")
+    try:
+        registration = registry.get(section, use)
+    except PluginError as exc:
+        raise ConfigError(f"{origin}: {section}.use: {exc}") from None
+    factory = registration.factory
+    config = validate_section(factory.Config, settings, f"{origin}: {section}")
+    return StageSpec(section, use, factory, config, registration.plugin)
+
+
+def validate_section(model: type[BaseModel], settings: dict[str, Any], where: str) -> Any:
+    try:
+        return model.model_validate(settings)
+    except ValidationError as exc:
+        raise ConfigError(f"{where}.{_describe(model, exc)}") from None
+
+
+def _describe(model: type[BaseModel], exc: ValidationError) -> str:
+    error = exc.errors()[0]
+    loc = [str(part) for part in error["loc"]]
+    key = ".".join(loc)
+    if error["type"] == "extra_forbidden":
+        return f"{key}: unknown key{did_you_mean(loc[-1], _field_names(model, loc[:-1]))}"
+    if error["type"] == "missing":
+        return f"{key}: required key is missing"
+    return f"{key}: {error['msg'].lower()} (got {error.get('input')!r})"
+
+
+def _field_names(model: type[BaseModel], path: list[str]) -> list[str]:
+    """Field names of the (nested) model at `path`, for "did you mean"."""
+    for part in path:
+        info = model.model_fields.get(part)
+        annotation = getattr(info, "annotation", None)
+        if not (isinstance(annotation, type) and issubclass(annotation, BaseModel)):
+            return []
+        model = annotation
+    return list(model.model_fields)

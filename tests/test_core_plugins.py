@@ -1,0 +1,84 @@
+"""Plugin loading through real entry points: a test distribution, a broken plugin, duplicates."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from pipeline.errors import PluginError
+from pipeline.plugins import build_registry, load_registry, make_plugin_manager
+
+
+def make_distribution(root: Path, dist: str, plugin: str, source: str) -> None:
+    """A minimal installed distribution: dist-info with entry points, and its module."""
+    info = root / f"{dist}-1.0.dist-info"
+    info.mkdir(parents=True)
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text(f"[mimika]\n{plugin} = {dist}_mod\n")
+    (root / f"{dist}_mod.py").write_text(source)
+
+
+@pytest.fixture
+def site(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield tmp_path
+    for name in [n for n in sys.modules if n.endswith("_mod")]:
+        del sys.modules[name]
+
+
+def test_builtins_and_third_party_come_through_entry_points():
+    registry = load_registry()
+    plugins = {info.name: info for info in registry.plugins}
+    assert plugins["core"].source.startswith("mimika ")
+    assert plugins["testplugin"].source == "mimika-testplugin 0.1"
+    assert registry.get("renderer", "null").plugin == "core"
+    assert registry.get("synthesizer", "tone").plugin == "testplugin"
+
+
+def test_broken_plugin_is_reported_and_skipped(site, caplog):
+    make_distribution(site, "brokenpkg", "broken", "raise RuntimeError('boom')\n")
+    registry = load_registry()
+    broken = next(info for info in registry.plugins if info.name == "broken")
+    assert broken.error == "boom"
+    assert "plugin 'broken' (brokenpkg 1.0) failed to import" in caplog.text
+    assert registry.get("renderer", "null")  # the others still loaded
+
+
+def test_broken_plugin_is_fatal_when_strict(site, monkeypatch):
+    make_distribution(site, "brokenpkg", "broken", "import does_not_exist\n")
+    monkeypatch.setenv("MIMIKA_STRICT_PLUGINS", "1")
+    with pytest.raises(PluginError, match="plugin 'broken'.*failed to import.*does_not_exist"):
+        make_plugin_manager()
+
+
+def test_mimika_plugins_limits_what_loads(monkeypatch):
+    monkeypatch.setenv("MIMIKA_PLUGINS", "core")
+    registry = load_registry()
+    assert [info.name for info in registry.plugins] == ["core"]
+    assert registry.names("synthesizer") == ["replay"]
+
+
+def test_two_plugins_with_one_name_is_an_error_naming_both(site):
+    source = (
+        "from pipeline.hookspecs import hookimpl\n"
+        "from plugins.core.null_renderer import NullRenderer\n"
+        "@hookimpl\ndef mimika_renderers(register):\n    register('null', NullRenderer)\n"
+    )
+    make_distribution(site, "clashpkg", "clash", source)
+    with pytest.raises(PluginError, match="plugins '(core|clash)' and '(core|clash)' both register a renderer named 'null'"):
+        load_registry()
+
+
+def test_unknown_name_suggests_and_lists():
+    registry = load_registry()
+    with pytest.raises(PluginError, match=r"unknown renderer 'nul' \(did you mean 'null'\?\) \(installed: .*null"):
+        registry.get("renderer", "nul")
+
+
+def test_each_manager_is_fresh():
+    first, _ = make_plugin_manager()
+    second, _ = make_plugin_manager()
+    assert first is not second
+    assert build_registry(first).names("audio") == build_registry(second).names("audio")
