@@ -118,7 +118,7 @@ def read_transcript(path: Path) -> Transcript:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: not UTF-8 (byte {exc.start})") from None
-    lines = [(n, line) for n, line in enumerate(text.splitlines(), 1) if line.strip()]
+    lines = [(n, line) for n, line in enumerate(text.split("\n"), 1) if line.strip()]  # not splitlines: JSON strings may hold U+0085
     if not lines:
         raise ConfigError(f"{path}:1: empty file, expected a {FORMAT_NAME} header line")
     header = _json_line(path, *lines[0])
