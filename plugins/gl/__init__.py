@@ -7,6 +7,10 @@ from pipeline.hookspecs import Register, hookimpl
 
 @hookimpl
 def mimika_renderers(register: Register) -> None:
+    from .frames import FramesRenderer
     from .snapshot import SnapshotRenderer
+    from .video import VideoRenderer
 
     register("snapshot", SnapshotRenderer)
+    register("video", VideoRenderer)
+    register("frames", FramesRenderer)

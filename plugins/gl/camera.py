@@ -12,7 +12,6 @@ from pathlib import Path
 import numpy as np
 from pydantic import Field, field_validator
 
-from pipeline.errors import ConfigError
 from pipeline.stages import Renderer, StageConfig
 
 MIN_SIDE = 16
@@ -52,12 +51,11 @@ class LightsConfig(StageConfig):
     ambient: float = Field(0.12, ge=0.0)
 
 
-def _check_size(value: tuple[int, int], key: str = "size") -> tuple[int, int]:
+def _check_size(value: tuple[int, int]) -> tuple[int, int]:
+    """A ValueError, which the profile loader reports on one line with the file and key."""
     w, h = value
     if not (MIN_SIDE <= w <= MAX_SIDE and MIN_SIDE <= h <= MAX_SIDE):
-        raise ConfigError(
-            f"renderer.{key}: {w}x{h} is out of range (each side {MIN_SIDE}..{MAX_SIDE} pixels)"
-        )
+        raise ValueError(f"{w}x{h} is out of range (each side {MIN_SIDE}..{MAX_SIDE} pixels)")
     return (int(w), int(h))
 
 
@@ -73,6 +71,8 @@ class ViewConfig(Renderer.Config):
     lights: LightsConfig = LightsConfig()
     samples: int = Field(4, ge=0, le=16)
     """Multisampling: samples per pixel (0 or 1: off)."""
+    cull_back_faces: bool = True
+    """Skip triangles facing away (the head is closed, CCW outside): half the raster work."""
 
     @field_validator("size")
     @classmethod

@@ -32,8 +32,11 @@ def check_writable_dir(folder: Path, key: str, path: Path | None = None) -> None
         raise ConfigError(f"{key}: cannot write '{shown}': folder '{folder}' is not writable")
 
 
-def temporary_sibling(path: Path) -> Path:
+def temporary_sibling(path: Path, key: str = "renderer.path") -> Path:
     """A fresh, hidden file name next to `path` with the same suffix (renamed over it on success)."""
-    fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".part{path.suffix}", dir=path.parent or ".")
+    try:
+        fd, name = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".part{path.suffix}", dir=path.parent)
+    except OSError as exc:
+        raise ConfigError(f"{key}: cannot write '{path}': {exc.strerror or exc}") from None
     os.close(fd)
     return Path(name)

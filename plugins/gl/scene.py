@@ -145,10 +145,14 @@ class GLScene:
         r, g, b = self.config.background
         ctx.clear(r, g, b, 1.0, depth=1.0)
         if self._background is not None:
-            ctx.disable(moderngl.DEPTH_TEST)
+            ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
             self._background[3].use(0)
             self._background[2].render(moderngl.TRIANGLE_STRIP)
         ctx.enable(moderngl.DEPTH_TEST)
+        if self.config.cull_back_faces:
+            ctx.enable(moderngl.CULL_FACE)
+        else:
+            ctx.disable(moderngl.CULL_FACE)
         self.program["u_model"].write(gl_bytes(np.asarray(mesh.model)))
         for part, vertices in zip(self.parts, mesh.vertices, strict=True):
             part.write(vertices)

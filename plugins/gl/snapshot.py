@@ -19,11 +19,11 @@ from .offscreen import Offscreen
 PNG = (".png",)
 
 
-def save_png(image: np.ndarray, path: Path) -> None:
+def save_png(image: np.ndarray, path: Path, compress_level: int = 6) -> None:
     """Write atomically: a temporary file next to `path`, renamed over it."""
     tmp = temporary_sibling(path)
     try:
-        Image.fromarray(image).save(tmp, format="PNG")
+        Image.fromarray(image).save(tmp, format="PNG", compress_level=compress_level)
         os.replace(tmp, path)
     except OSError as exc:
         tmp.unlink(missing_ok=True)

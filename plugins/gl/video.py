@@ -1,0 +1,110 @@
+"""`video`: offscreen frames encoded to MP4 (H.264 + AAC) or WebM (VP9 + Opus) with the audio."""
+
+from __future__ import annotations
+
+import sys
+from fractions import Fraction
+from pathlib import Path
+
+import av
+from pydantic import Field
+
+from pipeline.errors import ConfigError, StageError
+from pipeline.scene import Mesh, Scene
+from pipeline.stages import Renderer
+
+from .camera import ViewConfig
+from .encode import FORMATS, Encoder, EncoderSettings
+from .files import check_output_file
+from .offscreen import Offscreen
+
+
+def frame_rate(fps: float) -> Fraction:
+    """30 -> 30/1, 29.97 -> 30000/1001: the exact rational the container's time base takes."""
+    return Fraction(fps).limit_denominator(1001)
+
+
+class VideoRenderer(Renderer):
+    writes_file = True
+
+    class Config(ViewConfig):
+        path: Path = Path("out.mp4")
+        """.mp4/.m4v/.mov/.mkv: H.264 + AAC; .webm: VP9 + Opus."""
+        preset: str = "veryfast"
+        """libx264 speed preset (ultrafast .. veryslow)."""
+        tune: str | None = "animation"
+        crf: int = Field(20, ge=0, le=51)
+        """Constant quality, lower is better (H.264 scale; VP9 uses crf + 12)."""
+        threads: int = Field(0, ge=0)
+        """Encoder threads; 0 lets the codec choose."""
+        audio_bitrate: int = Field(128_000, ge=8_000)
+        queue: int = Field(6, ge=1, le=120)
+        """Frames that may wait for the encoder."""
+
+    def open(self, scene: Scene) -> None:
+        config: VideoRenderer.Config = self.config
+        self.path = check_output_file(self.context.resolve(config.path), tuple(FORMATS))
+        w, h = config.size
+        if w % 2 or h % 2:
+            raise ConfigError(f"renderer.size: {w}x{h} must be even on both sides for yuv420p video")
+        self.expected_frames = int(scene.duration * config.fps + 1e-6) if scene.duration else 0
+        self.drawn = 0
+        self.offscreen = Offscreen(scene.parts, config)
+        settings = EncoderSettings(
+            size=(w, h),
+            fps=frame_rate(config.fps),
+            preset=config.preset,
+            tune=config.tune,
+            crf=config.crf,
+            threads=config.threads,
+            audio_bitrate=config.audio_bitrate,
+            queue_size=config.queue,
+        )
+        try:
+            self.encoder: Encoder | None = Encoder(self.path, settings, scene.audio)
+        except BaseException:
+            self.offscreen.release()
+            raise
+
+    def draw(self, mesh: Mesh, time: float) -> None:
+        w, h = self.config.size
+        frame = av.VideoFrame(w, h, "rgb24")
+        self.offscreen.render(mesh)
+        plane = frame.planes[0]
+        if plane.line_size == w * 3:
+            self.offscreen.read_into(plane)  # straight into the frame PyAV encodes: no copy
+        else:
+            frame = av.VideoFrame.from_ndarray(self.offscreen.image(mesh), format="rgb24")
+        self.encoder.put(frame)
+        self.drawn += 1
+
+    def abort(self) -> None:
+        """Drop the output: nothing is left under the final name."""
+        if getattr(self, "encoder", None) is not None:
+            self.encoder.abort()
+            self.encoder = None
+        self._release()
+
+    def close(self) -> None:
+        encoder = getattr(self, "encoder", None)
+        if encoder is None:
+            return
+        if sys.exc_info()[0] is not None:  # closed while an error propagates: the file is incomplete
+            self.abort()
+            return
+        if self.drawn < self.expected_frames:
+            self.abort()
+            raise StageError(
+                f"video: only {self.drawn} of {self.expected_frames} frames were drawn; "
+                f"'{self.path}' not written"
+            )
+        self.encoder = None
+        try:
+            encoder.finish()
+        finally:
+            self._release()
+
+    def _release(self) -> None:
+        if getattr(self, "offscreen", None) is not None:
+            self.offscreen.release()
+            self.offscreen = None
