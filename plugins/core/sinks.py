@@ -1,8 +1,10 @@
 """The `null` and `wav` audio sinks: the same clock interface as a sound card, without one.
 
-The null sink's clock is paced by the wall clock from the first write, clamped to
-the audio it was given, so a live driver on a machine with no audio device still
-runs at speaking pace and never shows a pose ahead of its sound.
+Both are paced sinks (plugins/sounddevice_sink/placed.py): from open() their clock
+runs at the wall clock's pace over one session timeline, consuming placed audio in
+blocks as a sound card would, so a live driver on a machine with no audio device
+still runs at speaking pace, counts late audio as underruns, and fades on interrupt
+exactly as it would with sound. The offline driver ignores the clock.
 """
 
 from __future__ import annotations
@@ -11,76 +13,74 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.audio import write_wav
-from pipeline.clock import WallClock
+from pipeline.audio import concat_chunks, write_wav
 from pipeline.errors import ConfigError
 from pipeline.events import AudioChunk
-from pipeline.stages import AudioSink, StageConfig
+from pipeline.stages import StageConfig
+from plugins.sounddevice_sink.placed import PacedSink
 
 
-class _PacedClock:
-    """Wall-clock media time that starts with the first sample and stops at the last one written."""
-
-    def __init__(self) -> None:
-        self._wall = WallClock()
-        self.started = False
-        self.written_until = 0.0
-
-    def start(self) -> None:
-        if not self.started:
-            self._wall.start()
-            self.started = True
-
-    def now(self) -> float:
-        return min(self._wall.now(), self.written_until) if self.started else 0.0
-
-
-class NullSink(AudioSink):
+class NullSink(PacedSink):
     """Discards the audio; counts it."""
 
-    def __init__(self, config=None, context=None) -> None:
-        super().__init__(config, context)
-        self.clock = _PacedClock()
-        self.sample_rate = 0
-        self.samples_written = 0
+    class Config(StageConfig):
+        log: str | None = None
+        """Write the block log (sample index, wall-paced DAC time) as JSON lines here on close."""
 
-    def open(self, sample_rate: int) -> None:
-        self.sample_rate = sample_rate
-
-    def write(self, chunk: AudioChunk) -> None:
-        self.clock.start()
-        self.samples_written = max(self.samples_written, chunk.end_sample)
-        self.clock.written_until = self.samples_written / chunk.sample_rate
+    @property
+    def name(self) -> str:
+        return "null"
 
 
 class WavSink(NullSink):
-    """Writes every chunk it is given to a 16-bit WAV file when closed."""
+    """Writes every chunk it is given, at its place on the timeline, to a 16-bit WAV when closed."""
 
     class Config(StageConfig):
         path: str = "out.wav"
+        log: str | None = None
 
     def __init__(self, config=None, context=None) -> None:
         super().__init__(config, context)
         self.path: Path = self.context.resolve(self.config.path)
         self._chunks: list[AudioChunk] = []
+        self._faded_at: int | None = None
+
+    @property
+    def name(self) -> str:
+        return "wav"
 
     def open(self, sample_rate: int) -> None:
-        super().open(sample_rate)
         if not self.path.parent.is_dir():
             raise ConfigError(f"audio.path: folder {self.path.parent} does not exist")
+        super().open(sample_rate)
         self._chunks = []
 
     def write(self, chunk: AudioChunk) -> None:
         super().write(chunk)
         self._chunks.append(chunk)
 
+    def fade_out(self, seconds: float) -> int:
+        """Fade as played; the file keeps what was heard (the interrupted rest is cut)."""
+        end = super().fade_out(seconds)
+        fade = max(1, end - (self.buffer.cursor if self.buffer is not None else end))
+        kept: list[AudioChunk] = []
+        for chunk in self._chunks:
+            if chunk.start_sample >= end:
+                continue
+            samples = chunk.samples[: max(0, end - chunk.start_sample)].astype(np.float32, copy=True)
+            k = np.arange(chunk.start_sample, chunk.start_sample + len(samples))
+            ramp = np.clip((end - k - 1) / fade, 0.0, 1.0).astype(np.float32)
+            samples *= np.where(k >= end - fade, ramp, np.float32(1.0))
+            kept.append(AudioChunk(samples, chunk.start_sample, chunk.sample_rate))
+        self._chunks = kept
+        return end
+
     def close(self) -> None:
-        if self.sample_rate:
+        if self.sample_rate and self.buffer is not None:
             write_wav(self.path, self._chunks, self.sample_rate)
             self._chunks = []
-            self.sample_rate = 0
+        super().close()
+        self.sample_rate = 0
 
     def samples(self) -> np.ndarray:
-        from pipeline.audio import concat_chunks
-
         return concat_chunks(self._chunks)

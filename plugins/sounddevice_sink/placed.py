@@ -1,0 +1,182 @@
+"""Sinks for live playback: chunks placed on one session timeline, a clock that is the audio.
+
+`PlacedSink` is what the live driver (pipeline/live.py) needs from a sink beyond the
+AudioSink contract: where the next utterance may start, a fade-out for interrupts,
+a hold that turns missing data into counted underruns, and an optional block log.
+`PacedSink` consumes its buffer at the wall clock's pace: a sound card's stand-in
+for machines without one (the `null` sink uses it).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from pathlib import Path
+
+from pipeline.errors import StageError
+from pipeline.events import AudioChunk
+from pipeline.stages import AudioSink
+
+from .buffer import DacClock, PlaybackBuffer, WallPacer
+
+log = logging.getLogger(__name__)
+
+
+class PlacedSink(AudioSink):
+    """Common part of the live sinks; subclasses start and stop whatever consumes the buffer."""
+
+    latency: float = 0.0
+    """Seconds from handing a block to the device to hearing its first sample."""
+    guard_samples: int = 0
+    """Margin before a new utterance so the device never reads past its head mid-write."""
+
+    def __init__(self, config=None, context=None) -> None:
+        super().__init__(config, context)
+        self.sample_rate = 0
+        self.buffer: PlaybackBuffer | None = None
+        self.clock: DacClock = DacClock(1)
+        self.error: StageError | None = None
+        """Set when the device failed; the driver stops on it."""
+        self.device_underflows = 0
+        """Blocks the host API flagged as output underflow."""
+        self.samples_written = 0
+
+    # --- what a subclass provides -------------------------------------------------
+    def _start(self) -> None:
+        """Start consuming `self.buffer` and anchoring `self.clock`."""
+
+    def _stop(self) -> None:
+        """Stop consuming; safe to call twice."""
+
+    # --- the AudioSink contract ------------------------------------------------------
+    def open(self, sample_rate: int) -> None:
+        if self.buffer is not None:
+            self.close()
+        self.sample_rate = int(sample_rate)
+        self.buffer = PlaybackBuffer(self.sample_rate)
+        self.clock = DacClock(self.sample_rate)
+        if getattr(self.config, "log", None):
+            self.clock.log = []
+        self.error = None
+        self.device_underflows = 0
+        self._start()
+
+    def write(self, chunk: AudioChunk) -> None:
+        """Queue `chunk` at its start_sample on the session timeline (late parts are dropped
+        and counted)."""
+        if self.error is not None:
+            raise self.error
+        if self.buffer is None:
+            raise StageError(f"audio '{self.name}': write() before open()")
+        if chunk.sample_rate != self.sample_rate:
+            raise StageError(
+                f"audio '{self.name}': chunk at {chunk.sample_rate} Hz"
+                f" on a sink opened at {self.sample_rate} Hz"
+            )
+        self.buffer.write(chunk.start_sample, chunk.samples)
+        self.samples_written = max(self.samples_written, chunk.end_sample)
+
+    def close(self) -> None:
+        self._stop()
+        if self.buffer is not None:
+            self.buffer.wake()
+            self.write_block_log()
+        self.buffer = None
+
+    # --- what the live driver uses ---------------------------------------------------
+    @property
+    def name(self) -> str:
+        return type(self).__name__
+
+    def next_free_sample(self) -> int:
+        """Where an utterance written now can start: right after what is queued, never
+        under the device's read position."""
+        if self.buffer is None:
+            return 0
+        return self.buffer.next_free(self.guard_samples)
+
+    def hold(self, from_sample: int) -> None:
+        if self.buffer is not None:
+            self.buffer.hold(from_sample)
+
+    def release(self) -> None:
+        if self.buffer is not None:
+            self.buffer.release()
+
+    def fade_out(self, seconds: float) -> int:
+        """Fade what is playing to silence over `seconds` and drop what is queued after;
+        returns the sample where the sound ends (heard `latency` later)."""
+        if self.buffer is None:
+            return 0
+        return self.buffer.fade_out(math.ceil(seconds * self.sample_rate))
+
+    def wait_for_room(self, max_ahead_seconds: float, timeout: float) -> bool:
+        if self.buffer is None:
+            return True
+        return self.buffer.wait_for_room(int(max_ahead_seconds * self.sample_rate), timeout)
+
+    @property
+    def underruns(self) -> int:
+        """Host-flagged underflows plus blocks that found no data mid-utterance."""
+        return self.device_underflows + (self.buffer.underruns if self.buffer is not None else 0)
+
+    @property
+    def late_samples(self) -> int:
+        return self.buffer.late_samples if self.buffer is not None else 0
+
+    def write_block_log(self) -> None:
+        """JSON lines, one per block: {"sample", "frames", "dac"} (dac in monotonic seconds)."""
+        path = getattr(self.config, "log", None)
+        if not path or self.clock.log is None:
+            return
+        target = self.context.resolve(path)
+        with Path(target).open("w", encoding="utf-8") as out:
+            out.write(json.dumps({"kind": "blocks", "sample_rate": self.sample_rate}) + "\n")
+            for sample, frames, dac in self.clock.log:
+                out.write(json.dumps({"sample": sample, "frames": frames, "dac": dac}) + "\n")
+        self.clock.log = []
+
+
+class PacedSink(PlacedSink):
+    """Plays nothing, consumes its buffer at the wall clock's pace from open()."""
+
+    block_samples = 256
+
+    def __init__(self, config=None, context=None) -> None:
+        super().__init__(config, context)
+        self._pacer: WallPacer | None = None
+
+    def _start(self) -> None:
+        assert self.buffer is not None
+        self._pacer = WallPacer(self.buffer, self.clock, self.block_samples)
+        self.clock._pump = self._pacer.pump
+        self.guard_samples = self.block_samples
+        self._pacer.start()
+
+    def _stop(self) -> None:
+        self._pacer = None
+        self.clock._pump = None
+
+    def write(self, chunk: AudioChunk) -> None:
+        if self._pacer is not None:
+            self._pacer.pump()
+        super().write(chunk)
+
+    def next_free_sample(self) -> int:
+        if self._pacer is not None:
+            self._pacer.pump()
+        return super().next_free_sample()
+
+    def wait_for_room(self, max_ahead_seconds: float, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        limit = int(max_ahead_seconds * self.sample_rate)
+        while self.buffer is not None and self._pacer is not None:
+            self._pacer.pump()
+            if self.buffer.ahead() <= limit:
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(min(0.01, max(0.0, deadline - time.monotonic())))
+        return True
