@@ -9,6 +9,7 @@ utterances never interleave. The library and its data come from the
 
 from __future__ import annotations
 
+import _ctypes
 import ctypes
 import difflib
 import os
@@ -96,28 +97,48 @@ class Espeak:
     """One initialised libespeak-ng. Get it with `engine()`; call methods only under LOCK."""
 
     def __init__(self, library_path: str, data_path: str | None) -> None:
-        try:
-            self.lib = ctypes.CDLL(library_path)
-        except OSError as exc:
-            raise ConfigError(
-                f"cannot load libespeak-ng from '{library_path}': {exc} "
-                "(install the espeakng-loader wheel, or the system package libespeak-ng1)"
-            ) from None
         self.library_path = library_path
-        self._declare()
-        data = data_path.encode() if data_path else None
-        options = INITIALIZE_PHONEME_EVENTS
-        rate = self.lib.espeak_Initialize(AUDIO_OUTPUT_SYNCHRONOUS, BUFFER_MS, data, options)
-        if rate <= 0:
-            raise ConfigError(
-                f"libespeak-ng '{library_path}' found no data at '{data_path}' (espeak_Initialize failed)"
-            )
-        self.sample_rate = int(rate)
+        self.data_path = data_path
         self._sink: SynthSink | None = None
         self._callback = _CALLBACK(self._on_synth)  # kept referenced for the library's lifetime
+        self._voices: list[VoiceInfo] | None = None
+        self._load()
+
+    def _load(self) -> None:
+        try:
+            self.lib = ctypes.CDLL(self.library_path)
+        except OSError as exc:
+            raise ConfigError(
+                f"cannot load libespeak-ng from '{self.library_path}': {exc} "
+                "(install the espeakng-loader wheel, or the system package libespeak-ng1)"
+            ) from None
+        self._declare()
+        data = self.data_path.encode() if self.data_path else None
+        rate = self.lib.espeak_Initialize(
+            AUDIO_OUTPUT_SYNCHRONOUS, BUFFER_MS, data, INITIALIZE_PHONEME_EVENTS
+        )
+        if rate <= 0:
+            raise ConfigError(
+                f"libespeak-ng '{self.library_path}' found no data at '{self.data_path}' (espeak_Initialize failed)"
+            )
+        self.sample_rate = int(rate)
         self.lib.espeak_SetSynthCallback(self._callback)
         self._voice: str | None = None
-        self._voices: list[VoiceInfo] | None = None
+
+    def reload(self) -> None:
+        """Unload and load the library again, so the next synthesis starts from fresh C state.
+
+        Why: libespeak-ng keeps synthesis state in statics that neither a call nor
+        espeak_Terminate resets (the pitch-flutter phase in wavegen.c, and more), so
+        the same text comes out a little different each time. A freshly loaded copy
+        repeats exactly; it costs about 3 ms. When something else in the process
+        holds the same library, dlclose keeps it and the state carries over.
+        """
+        self.lib.espeak_Terminate()
+        handle = self.lib._handle
+        del self.lib
+        _ctypes.dlclose(handle)
+        self._load()
 
     def _declare(self) -> None:
         lib = self.lib
@@ -138,6 +159,8 @@ class Espeak:
         lib.espeak_Synth.restype = ctypes.c_int
         lib.espeak_TextToPhonemes.argtypes = (ctypes.POINTER(ctypes.c_void_p), ctypes.c_int, ctypes.c_int)
         lib.espeak_TextToPhonemes.restype = ctypes.c_char_p
+        lib.espeak_Terminate.argtypes = ()
+        lib.espeak_Terminate.restype = ctypes.c_int
         self.has_phoneme_switch = hasattr(lib, "espeak_ng_SetPhonemeEvents")
         if self.has_phoneme_switch:
             lib.espeak_ng_SetPhonemeEvents.argtypes = (ctypes.c_int, ctypes.c_int)
@@ -194,7 +217,10 @@ class Espeak:
 
     # synthesis ----------------------------------------------------------------------------
     def synth(self, text: str, sink: SynthSink, *, ssml: bool, ipa: bool) -> None:
-        """Synthesize `text` in this thread, handing each buffer to `sink` as it is made."""
+        """Synthesize `text` in this thread, handing each buffer to `sink` as it is made.
+
+        Call `reload()` and `set_voice()` first for output that repeats exactly.
+        """
         if self.has_phoneme_switch:
             self.lib.espeak_ng_SetPhonemeEvents(1, 1 if ipa else 0)
         elif ipa:
@@ -291,5 +317,28 @@ def engine(library: str | None = None, data: str | None = None) -> Espeak:
     with LOCK:
         found = _ENGINES.get(key)
         if found is None:
+            if "/" in library:
+                _hold_system_library()
             found = _ENGINES[key] = Espeak(library, data)
         return found
+
+
+_SYSTEM: list[ctypes.CDLL] = []
+
+
+def _hold_system_library() -> None:
+    """Load the system libespeak-ng (if any) before a private copy, and keep it loaded.
+
+    Why: both carry the soname libespeak-ng.so.1, and dlopen("libespeak-ng.so.1")
+    (what pyttsx3's espeak driver calls) returns any loaded library of that soname.
+    Were ours loaded first, pyttsx3 would re-initialise our engine under us; loaded
+    this way round, each stays its own engine.
+    """
+    if _SYSTEM:
+        return
+    for name in ("libespeak-ng.so.1", "libespeak-ng.so"):
+        try:
+            _SYSTEM.append(ctypes.CDLL(name))
+            return
+        except OSError:
+            continue

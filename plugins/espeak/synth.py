@@ -127,6 +127,7 @@ class EspeakSynthesizer(Synthesizer):
             outcome: object = None
             try:
                 with binding.LOCK:
+                    self.engine.reload()
                     self.engine.set_voice(cfg.voice)
                     self.engine.set_prosody(cfg.rate, cfg.pitch, cfg.volume, cfg.pitch_range)
                     self.engine.synth(
