@@ -1,0 +1,36 @@
+"""`mimika export`: turn a transcription from one format into another, or into channel weights."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from pipeline.errors import ConfigError
+
+
+@click.command("export")
+@click.option("--transcript", "source", required=True, type=click.Path(path_type=Path),
+              help="Transcription to read (Rhubarb, Polly, Azure, TextGrid, .pho, .jsonl).")  # fmt: skip
+@click.option("-o", "--output", required=True, type=click.Path(path_type=Path),
+              help="Written by extension: .json (Rhubarb), .tsv, .jsonl, .csv ...")  # fmt: skip
+@click.option("--format", "source_format", help="Format of --transcript, when its extension does not tell.")
+@click.option("--to", "target_format", help="Format to write, when the output's extension does not tell.")
+@click.option("--fps", type=float, default=30.0, show_default=True, help="Frame rate of a .csv export.")
+def export_command(source: Path, output: Path, source_format: str | None, target_format: str | None,
+                   fps: float) -> None:  # fmt: skip
+    """Read a transcription and write it as OUTPUT's format says."""
+    from pipeline.plugins import load_registry
+    from pipeline.transcript import pick_format
+
+    from .export import export_run, transcript_formats
+
+    if not source.is_file():
+        raise ConfigError(f"--transcript {source}: file not found")
+    if not fps > 0:
+        raise ConfigError(f"--fps must be positive, got {fps:g}")
+    registry = load_registry()
+    formats = transcript_formats(registry)
+    transcript = pick_format(source, formats, source_format).read(source)
+    export_run(transcript, None, output, fps, registry, format_name=target_format)
+    click.echo(f"wrote {output} ({len(transcript.events)} events, {transcript.end_time():.2f} s)", err=True)

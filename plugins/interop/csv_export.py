@@ -1,0 +1,59 @@
+"""Per-frame channel weights as CSV, for tools that key blend shapes from a table
+(Blender drivers, Unreal curve tables, a spreadsheet).
+
+Columns: `time` (seconds), the canonical visemes by name (sil, PP, FF, ...), the
+emotions (joy, sadness, ...), blink, then any other channel the track has (gaze,
+head, breath). A required column the track lacks is written as 0.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.channels import EXPRESSIONS, VISEMES
+from pipeline.errors import ConfigError
+from pipeline.track import FaceTrack
+
+REQUIRED: tuple[str, ...] = (*VISEMES, *EXPRESSIONS, "blink")
+
+
+def channel_columns(track: FaceTrack) -> list[str]:
+    return list(REQUIRED) + [c for c in track.channels if c not in REQUIRED]
+
+
+def frame_count(fps: float, duration: float) -> int:
+    """Frames at i/fps for every i with i/fps <= duration (at least one, at t = 0)."""
+    return math.floor(duration * fps + 1e-9) + 1
+
+
+def write_channel_csv(track: FaceTrack, path: Path, fps: float, duration: float) -> None:
+    """Sample `track` at i/fps from 0 to `duration` and write one row per frame, atomically."""
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
+        raise ConfigError(f"--fps must be a positive number, got {fps!r}")
+    if not (math.isfinite(duration) and duration >= 0):
+        raise ConfigError(f"duration must be a finite number >= 0, got {duration!r}")
+    path = Path(path)
+    columns = channel_columns(track)
+    source = [track.index.get(name, -1) for name in columns]
+    values = np.empty(len(track.channels), dtype=np.float64)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as out:
+            writer = csv.writer(out, lineterminator="\n")
+            writer.writerow(["time", *columns])
+            for i in range(frame_count(fps, duration)):
+                t = i / fps
+                track.sample(t, values)
+                row = [f"{t:.6f}"]
+                row += [f"{values[j]:.4f}" if j >= 0 else "0.0000" for j in source]
+                writer.writerow(row)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

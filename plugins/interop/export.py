@@ -1,0 +1,89 @@
+"""Export a run (or any transcription) by the output file's extension.
+
+.json Rhubarb JSON, .tsv Rhubarb TSV, .xml Rhubarb XML, .jsonl the project's own
+format, .csv per-frame channel weights; any other writable transcript format
+registered by a plugin is found by its extension too (.TextGrid, .pho, .marks,
+.azure.json ...). The longest matching extension wins, so `x.azure.json` is
+Azure, not Rhubarb.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from pipeline.errors import ConfigError
+from pipeline.track import FaceTrack
+from pipeline.transcript import MimikaFormat, Transcript, TranscriptFormat
+
+from .csv_export import write_channel_csv
+from .formats import builtin_formats
+
+if TYPE_CHECKING:
+    from pipeline.plugins import Registry
+
+
+def transcript_formats(registry: Registry | None) -> dict[str, TranscriptFormat]:
+    """Every registered format, or (no registry) this plugin's and the project's own."""
+    if registry is not None:
+        found = {name: reg.factory for name, reg in registry.items["transcript_format"].items()}
+        if found:
+            return found
+    return {"mimika": MimikaFormat(), **builtin_formats()}
+
+
+def writer_for(path: Path, formats: dict[str, TranscriptFormat], name: str | None = None) -> TranscriptFormat:
+    """The format named `name`, else the writable one with the longest extension `path` ends with."""
+    writable = {n: f for n, f in formats.items() if getattr(f, "can_write", False)}
+    if name is not None:
+        if name not in writable:
+            raise ConfigError(
+                f"cannot write transcript format '{name}' (writable: {', '.join(sorted(writable))})"
+            )
+        return writable[name]
+    filename = Path(path).name.lower()
+    best: tuple[int, TranscriptFormat] | None = None
+    for fmt in writable.values():
+        for ext in fmt.extensions:
+            if filename.endswith(ext.lower()) and (best is None or len(ext) > best[0]):
+                best = (len(ext), fmt)
+    if best is None:
+        known = sorted({e for f in writable.values() for e in f.extensions} | {".csv"})
+        raise ConfigError(f"{path}: cannot tell what to export by this extension (known: {', '.join(known)})")
+    return best[1]
+
+
+def map_transcript(transcript: Transcript, registry: Registry | None) -> FaceTrack:
+    """The FaceTrack the "visemes" mapper makes of the transcription's events."""
+    if registry is None:
+        from pipeline.plugins import load_registry
+
+        registry = load_registry()
+    from pipeline.stages import BuildContext
+
+    factory = registry.get("mapper", "visemes").factory
+    mapper = factory(None, BuildContext(registry=registry))
+    try:
+        return mapper.map(transcript.events, transcript.end_time())
+    finally:
+        mapper.close()
+
+
+def export_run(
+    transcript: Transcript,
+    track: FaceTrack | None,
+    path: Path,
+    fps: float,
+    registry: Registry | None,
+    format_name: str | None = None,
+) -> None:
+    """Write `transcript` (and, for .csv, `track`, or the visemes mapper's track) to `path`."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise ConfigError(f"{path}: folder {path.parent} does not exist")
+    if format_name in (None, "csv") and (format_name == "csv" or path.suffix.lower() == ".csv"):
+        if track is None:
+            track = map_transcript(transcript, registry)
+        write_channel_csv(track, path, fps, transcript.end_time())
+        return
+    writer_for(path, transcript_formats(registry), format_name).write(transcript, path)

@@ -1,0 +1,25 @@
+"""The transcript formats this plugin registers, in the order `pick_format` should try them
+(compound extensions such as .azure.json before plain .json)."""
+
+from __future__ import annotations
+
+from pipeline.transcript import TranscriptFormat
+
+from .azure import AzureVisemes
+from .mbrola import MbrolaPho
+from .polly import PollySpeechMarks
+from .rhubarb import RhubarbJson, RhubarbTsv, RhubarbXml
+from .textgrid import TextGrid
+
+
+def builtin_formats() -> dict[str, TranscriptFormat]:
+    formats: list[TranscriptFormat] = [
+        AzureVisemes(),
+        PollySpeechMarks(),
+        RhubarbJson(),
+        RhubarbTsv(),
+        RhubarbXml(),
+        TextGrid(),
+        MbrolaPho(),
+    ]
+    return {fmt.name: fmt for fmt in formats}
