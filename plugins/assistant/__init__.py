@@ -1,1 +1,32 @@
-"""Not yet built: registers nothing."""
+"""assistant plugin: the real-time talking assistant.
+
+Responders (`echo`, `command`, `rules`) answer a user's line; `mimika chat` speaks
+the answers sentence by sentence; `mimika serve` drives the face over a WebSocket
+JSON protocol (docs/protocol.md); `Assistant` is the Python API under both.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pipeline.hookspecs import Register, hookimpl
+
+
+@hookimpl
+def mimika_responders(register: Register) -> None:
+    from .command import CommandResponder
+    from .responders import EchoResponder
+    from .rules import RulesResponder
+
+    register("echo", EchoResponder)
+    register("command", CommandResponder)
+    register("rules", RulesResponder)
+
+
+@hookimpl
+def mimika_commands(cli: Any) -> None:
+    try:
+        from .commands import add_commands
+    except ImportError:  # the commands module is optional while the live driver is missing
+        return
+    add_commands(cli)

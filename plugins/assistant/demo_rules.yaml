@@ -1,0 +1,33 @@
+description: A small demo assistant for `mimika chat --responder rules`; no network needed.
+rules:
+  - match: "\\b(hello|hi|hey|good (morning|afternoon|evening))\\b"
+    reply:
+      - "[joy 60%] Hello! Nice to see you. What shall we talk about?"
+      - "[joy 40%] Hi again. I am listening."
+  - match: "\\bmy name is (?P<name>[\\w'-]+)"
+    reply: "[joy 50%] Pleased to meet you, {name}. I am Mimika."
+  - match: "\\b(your name|who are you|what are you)\\b"
+    reply: "I am Mimika, a talking head made of NURBS surfaces. [joy 30%] My lips follow the speech you hear."
+  - match: "\\bhow are you\\b"
+    reply: "[joy 50%] I am very well, thank you. My surfaces are smooth today."
+  - match: "\\b(sad|unhappy|depressed|lonely)\\b"
+    reply: "[sadness 60%] I am sorry to hear that. [neutral] Would you like to tell me more?"
+  - match: "\\b(angry|annoyed|furious)\\b"
+    reply: "[sadness 30%] That sounds frustrating. [neutral] Let us take it one step at a time."
+  - match: "\\b(joke|funny)\\b"
+    reply:
+      - "[joy 70%] Why did the spline cross the road? [surprise 50%] To reach the next control point!"
+      - "[joy 60%] I told my renderer a joke. It did not get it, it only draws conclusions."
+  - match: "\\b(surprise|wow|amazing)\\b"
+    reply: "[surprise 80%] Oh! That is amazing. [joy 40%] Tell me more."
+  - match: "\\b(scary|afraid|spider)\\b"
+    reply: "[fear 60%] Oh no, that sounds frightening. [neutral] But you are safe here."
+  - match: "\\b(help|what can you do)\\b"
+    reply: "I can talk with you and show how I feel. Try saying hello, ask me a joke, or tell me how you feel."
+  - match: "\\b(bye|goodbye|see you)\\b"
+    reply: "[joy 40%] Goodbye! It was nice talking to you."
+  - match: "\\b(thanks|thank you)\\b"
+    reply: "[joy 50%] You are welcome."
+fallback:
+  - "[neutral] Hmm. I am only a small demo, and I did not understand that. Try asking for help."
+  - "[neutral] I see. Tell me more, or ask me for a joke."

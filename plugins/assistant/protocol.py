@@ -1,0 +1,170 @@
+"""The JSON message protocol of `mimika serve` (docs/protocol.md is the reference).
+
+Every message is one JSON object in one WebSocket text frame, with a `type`.
+Parsing is strict and total: anything a client sends either becomes one of the
+message classes below or a `ProtocolError` with a stable `code`, which the server
+sends back as an `error` event; nothing a client sends can stop the server.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from pipeline.emotions import canonical_emotion, known_emotion_names
+from pipeline.text import TextError, parse_marked_text
+
+PROTOCOL_VERSION = 1
+
+
+@dataclass(frozen=True)
+class Limits:
+    max_message_bytes: int = 16 * 1024
+    """Larger messages get a `too_large` error (the connection stays open)."""
+    max_frame_bytes: int = 1024 * 1024
+    """Larger frames are refused by the WebSocket layer itself: the connection closes (1009)."""
+    max_queue: int = 16
+    """Utterances waiting to be spoken, all clients together; more get `queue_full`."""
+    max_text_chars: int = 4000
+
+
+class ProtocolError(ValueError):
+    def __init__(self, code: str, message: str, ref: Any = None) -> None:
+        super().__init__(message)
+        self.code = code
+        self.message = message
+        self.ref = ref
+
+
+@dataclass(frozen=True)
+class Say:
+    text: str
+    ref: Any = None
+
+
+@dataclass(frozen=True)
+class Interrupt:
+    ref: Any = None
+
+
+@dataclass(frozen=True)
+class Cancel:
+    id: int
+    ref: Any = None
+
+
+@dataclass(frozen=True)
+class SetEmotion:
+    name: str
+    intensity: float
+    ref: Any = None
+
+
+@dataclass(frozen=True)
+class Ping:
+    ref: Any = None
+
+
+ClientMessage = Say | Interrupt | Cancel | SetEmotion | Ping
+_FIELDS: dict[str, set[str]] = {
+    "say": {"text"},
+    "interrupt": set(),
+    "cancel": {"id"},
+    "emotion": {"name", "intensity"},
+    "ping": set(),
+}
+
+
+def parse_message(raw: str | bytes, limits: Limits) -> ClientMessage:
+    """One client frame to a message, or ProtocolError (code, message, the client's `ref`)."""
+    if isinstance(raw, bytes):
+        raise ProtocolError("binary", "binary frames are not part of the protocol; send JSON text")
+    size = len(raw.encode("utf-8", errors="surrogatepass"))
+    if size > limits.max_message_bytes:
+        raise ProtocolError(
+            "too_large", f"message is {size:,} bytes; the limit is {limits.max_message_bytes:,}"
+        )
+    try:
+        data = json.loads(raw)
+    except (ValueError, RecursionError) as exc:
+        raise ProtocolError("not_json", f"not JSON ({str(exc).splitlines()[0][:120]})") from None
+    if not isinstance(data, dict):
+        raise ProtocolError("not_object", f"a message is a JSON object with a 'type', not {_json_kind(data)}")
+    ref = data.get("ref")
+    if ref is not None and not (isinstance(ref, (str, int)) and not isinstance(ref, bool)):
+        raise ProtocolError("bad_field", "ref: must be a string or an integer")
+    kind = data.get("type")
+    if kind not in _FIELDS:
+        known = ", ".join(_FIELDS)
+        what = "missing" if kind is None else f"{kind!r} is not a message type"
+        raise ProtocolError("bad_type", f"type: {what} (known: {known})", ref)
+    unknown = set(data) - _FIELDS[kind] - {"type", "ref"}
+    if unknown:
+        raise ProtocolError("bad_field", f"{kind}: unknown field '{sorted(unknown)[0]}'", ref)
+    if kind == "say":
+        return Say(_text(data, limits, ref), ref)
+    if kind == "interrupt":
+        return Interrupt(ref)
+    if kind == "ping":
+        return Ping(ref)
+    if kind == "cancel":
+        ident = data.get("id")
+        if not isinstance(ident, int) or isinstance(ident, bool) or ident < 0:
+            raise ProtocolError("bad_field", "cancel: id: must be the utterance id from `queued`", ref)
+        return Cancel(ident, ref)
+    return _emotion(data, ref)
+
+
+def _text(data: dict[str, Any], limits: Limits, ref: Any) -> str:
+    text = data.get("text")
+    if not isinstance(text, str):
+        raise ProtocolError("bad_field", "say: text: required, a string of marked text", ref)
+    if len(text) > limits.max_text_chars:
+        raise ProtocolError(
+            "too_large", f"say: text is {len(text):,} characters; the limit is {limits.max_text_chars:,}", ref
+        )
+    try:
+        marked = parse_marked_text(text)
+    except TextError as exc:
+        raise ProtocolError("bad_text", f"say: text: {exc}", ref) from None
+    if not marked.text.strip():
+        raise ProtocolError("bad_text", "say: text: nothing to say (no words)", ref)
+    return text
+
+
+def _emotion(data: dict[str, Any], ref: Any) -> SetEmotion:
+    name = data.get("name")
+    emotion = canonical_emotion(name) if isinstance(name, str) else None
+    if emotion is None:
+        known = ", ".join(known_emotion_names())
+        raise ProtocolError("bad_field", f"emotion: name: {name!r} is not an emotion (known: {known})", ref)
+    intensity = data.get("intensity", 1.0)
+    if (
+        not isinstance(intensity, (int, float))
+        or isinstance(intensity, bool)
+        or not math.isfinite(intensity)
+        or not 0.0 <= intensity <= 1.0
+    ):
+        message = f"emotion: intensity: must be a number from 0 to 1 (got {intensity!r})"
+        raise ProtocolError("bad_field", message, ref)
+    return SetEmotion(emotion, float(intensity), ref)
+
+
+def _json_kind(value: Any) -> str:
+    return {list: "an array", str: "a string", bool: "a boolean", type(None): "null"}.get(
+        type(value), "a number"
+    )
+
+
+def encode(event: dict[str, Any]) -> str:
+    """Server events as compact JSON; times rounded to the microsecond."""
+    return json.dumps({k: round(v, 6) if isinstance(v, float) else v for k, v in event.items()})
+
+
+def error_event(code: str, message: str, ref: Any = None) -> dict[str, Any]:
+    event: dict[str, Any] = {"type": "error", "code": code, "message": message}
+    if ref is not None:
+        event["ref"] = ref
+    return event
