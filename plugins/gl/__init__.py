@@ -10,7 +10,9 @@ def mimika_renderers(register: Register) -> None:
     from .frames import FramesRenderer
     from .snapshot import SnapshotRenderer
     from .video import VideoRenderer
+    from .window import WindowRenderer
 
     register("snapshot", SnapshotRenderer)
     register("video", VideoRenderer)
     register("frames", FramesRenderer)
+    register("window", WindowRenderer)

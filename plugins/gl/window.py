@@ -1,0 +1,130 @@
+"""`window`: a real, resizable window through moderngl-window (pyglet), for live playback.
+
+The live driver calls draw(mesh, t) in its loop; the swap is where the frame becomes
+visible, so `last_swap_time` (time.monotonic() right after it) is what a sync log
+compares with the audio clock.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import moderngl
+import numpy as np
+from pydantic import Field
+
+from pipeline.errors import StageError
+from pipeline.scene import Mesh, Scene
+from pipeline.stages import Renderer
+
+from .camera import ViewConfig
+from .scene import GLScene
+
+
+class WindowRenderer(Renderer):
+    class Config(ViewConfig):
+        fps: float = Field(60.0, gt=0)
+        """The display rate the live driver aims at (vsync decides the real one)."""
+        title: str = "Mimika"
+        vsync: bool = True
+        resizable: bool = True
+        fullscreen: bool = False
+        backend: str = "pyglet"
+        """moderngl-window backend (pyglet, glfw, sdl2, ...), if installed."""
+
+    should_close: bool = False
+    last_swap_time: float = 0.0
+
+    def open(self, scene: Scene) -> None:
+        config: WindowRenderer.Config = self.config
+        self.window = _create_window(config)
+        self.ctx: moderngl.Context = self.window.ctx
+        self.window.resize_func = self._resized
+        self.window.close_func = self._close_requested
+        self.scene = GLScene(self.ctx, scene.parts, config, self.window.buffer_size, flip_y=False)
+        self.should_close = False
+        self.frames = 0
+
+    def _resized(self, width: int, height: int) -> None:
+        if width > 0 and height > 0:
+            self.scene.set_camera(self.scene.camera, (width, height))
+
+    def _close_requested(self) -> None:
+        self.should_close = True
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """The framebuffer size now (it changes when the user resizes the window)."""
+        return tuple(self.window.buffer_size)
+
+    def draw(self, mesh: Mesh, time_: float) -> None:
+        window = self.window
+        window.use()
+        self.scene.draw(mesh)
+        window.swap_buffers()  # also dispatches events: Esc, close button, resize
+        self.last_swap_time = time.monotonic()
+        self.frames += 1
+        if window.is_closing:
+            self.should_close = True
+
+    def read_screen(self) -> np.ndarray:
+        """What the back buffer holds now, as uint8 (h, w, 3) rows top first (for tests)."""
+        w, h = self.window.buffer_size
+        data = self.ctx.screen.read(viewport=(0, 0, w, h), components=3, alignment=1)
+        return np.frombuffer(data, dtype=np.uint8).reshape(h, w, 3)[::-1]
+
+    def close(self) -> None:
+        window = getattr(self, "window", None)
+        if window is None:
+            return
+        self.window = None
+        if getattr(self, "scene", None) is not None:
+            self.scene.release()
+            self.scene = None
+        try:
+            if not window.is_closing:
+                window.close()
+            else:
+                window._window.close()  # the close button only flagged it
+        except Exception:  # the display went away; nothing left to release
+            pass
+        window.destroy()
+        self.should_close = True
+
+
+def _create_window(config: WindowRenderer.Config):
+    try:
+        import moderngl_window
+    except ImportError as exc:
+        raise StageError(f"renderer window: moderngl-window is not installed ({exc})") from None
+    try:
+        window_cls = moderngl_window.get_local_window_cls(config.backend)
+    except Exception as exc:  # pyglet connects to the display on import
+        if "Display" in type(exc).__name__ or "connect" in str(exc).lower():
+            raise StageError(f"renderer window: cannot open a window ({_no_display(exc)})") from None
+        raise StageError(f"renderer.backend: cannot load window backend '{config.backend}': {exc}") from None
+    kwargs = dict(
+        title=config.title,
+        gl_version=(3, 3),
+        size=tuple(config.size),
+        resizable=config.resizable,
+        fullscreen=config.fullscreen,
+        vsync=config.vsync,
+    )
+    errors = []
+    for samples in dict.fromkeys((config.samples if config.samples > 1 else 0, 0)):
+        try:
+            window = window_cls(samples=samples, **kwargs)
+        except Exception as exc:  # no display, or no visual with that many samples
+            errors.append(" ".join(str(exc).split()) or type(exc).__name__)
+            continue
+        moderngl_window.activate_context(window=window)
+        return window
+    raise StageError(f"renderer window: cannot open a window ({errors[-1]}); is DISPLAY a running X server?")
+
+
+def _no_display(exc: Exception) -> str:
+    display = os.environ.get("DISPLAY")
+    where = f"DISPLAY={display}" if display else "DISPLAY is not set"
+    return f"no X display: {where}; {' '.join(str(exc).split())}"

@@ -1,0 +1,196 @@
+"""Window renderer under a real X server (Xvfb started here): what the window shows,
+Esc, the close button, resizing."""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from pipeline.scene import Scene
+from plugins.gl.camera import CameraConfig
+from plugins.gl.offscreen import Offscreen
+from plugins.gl.shapes import sphere_mesh, uv_sphere_topology
+from plugins.gl.window import WindowRenderer
+
+ROWS = 48
+SIZE = (320, 240)
+CAMERA = CameraConfig(distance=0.6, yaw=20.0, pitch=5.0)
+
+
+@pytest.fixture(scope="module")
+def display():
+    if shutil.which("Xvfb") is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("Xvfb is required in CI")
+        pytest.skip("Xvfb is not installed")
+    number = 90 + os.getpid() % 100
+    while os.path.exists(f"/tmp/.X11-unix/X{number}"):
+        number += 1
+    server = subprocess.Popen(
+        ["Xvfb", f":{number}", "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    name = f":{number}"
+    deadline = time.monotonic() + 10
+    while not os.path.exists(f"/tmp/.X11-unix/X{number}"):
+        if server.poll() is not None or time.monotonic() > deadline:
+            pytest.fail(f"Xvfb {name} did not start")
+        time.sleep(0.05)
+    old = os.environ.get("DISPLAY")
+    os.environ["DISPLAY"] = name
+    yield name
+    if old is None:
+        os.environ.pop("DISPLAY", None)
+    else:
+        os.environ["DISPLAY"] = old
+    server.terminate()
+    server.wait(timeout=10)
+
+
+def open_window(**config) -> WindowRenderer:
+    config.setdefault("size", SIZE)
+    renderer = WindowRenderer(WindowRenderer.Config(samples=0, vsync=False, camera=CAMERA, **config))
+    renderer.open(Scene(parts=(uv_sphere_topology(ROWS, ROWS),)))
+    return renderer
+
+
+def pump(renderer: WindowRenderer, frames: int = 5, mouth_open: float = 0.0) -> None:
+    for i in range(frames):
+        renderer.draw(sphere_mesh(ROWS, ROWS, mouth_open=mouth_open), i / 60)
+        if renderer.should_close:
+            return
+        time.sleep(0.01)
+
+
+def x_screenshot(display: str, renderer: WindowRenderer) -> np.ndarray:
+    from PIL import ImageGrab
+
+    x, y = renderer.window._window.get_location()
+    w, h = renderer.size
+    return np.asarray(ImageGrab.grab(bbox=(x, y, x + w, y + h), xdisplay=display).convert("RGB"))
+
+
+def test_screenshot_matches_the_offscreen_frame(display):
+    renderer = open_window()
+    try:
+        pump(renderer, 5, mouth_open=1.0)
+        assert renderer.last_swap_time > 0 and renderer.frames == 5
+        shot = x_screenshot(display, renderer)
+    finally:
+        renderer.close()
+    offscreen = Offscreen(
+        (uv_sphere_topology(ROWS, ROWS),), WindowRenderer.Config(size=SIZE, samples=0, camera=CAMERA)
+    )
+    try:
+        expected = offscreen.image(sphere_mesh(ROWS, ROWS, mouth_open=1.0))
+    finally:
+        offscreen.release()
+    assert shot.shape == expected.shape
+    diff = np.abs(shot.astype(int) - expected).max(axis=2)
+    assert expected.std() > 10
+    assert np.mean(diff > 8) < 0.005, f"{np.mean(diff > 8):.4f} of pixels differ"
+
+
+def _xlib():
+    from pyglet.libs.x11 import xlib
+
+    return xlib
+
+
+def press_escape(renderer: WindowRenderer) -> None:
+    """A real key press through the XTEST extension, as a keyboard would make it."""
+    xlib = _xlib()
+    xtst = ctypes.CDLL("libXtst.so.6")
+    dpy = xlib.XOpenDisplay(None)
+    try:
+        xlib.XSetInputFocus(dpy, renderer.window._window._window, xlib.RevertToParent, xlib.CurrentTime)
+        keycode = xlib.XKeysymToKeycode(dpy, 0xFF1B)  # XK_Escape
+        for down in (True, False):
+            xtst.XTestFakeKeyEvent(ctypes.c_void_p(ctypes.addressof(dpy.contents)), keycode, down, 0)
+        xlib.XFlush(dpy)
+    finally:
+        xlib.XCloseDisplay(dpy)
+
+
+def click_close_button(renderer: WindowRenderer) -> None:
+    """What a window manager sends when the close button is clicked: WM_DELETE_WINDOW."""
+    xlib = _xlib()
+    dpy = xlib.XOpenDisplay(None)
+    try:
+        window = renderer.window._window._window
+        event = xlib.XEvent()
+        event.xclient.type = xlib.ClientMessage
+        event.xclient.window = window
+        event.xclient.message_type = xlib.XInternAtom(dpy, b"WM_PROTOCOLS", False)
+        event.xclient.format = 32
+        event.xclient.data.l[0] = xlib.XInternAtom(dpy, b"WM_DELETE_WINDOW", False)
+        event.xclient.data.l[1] = xlib.CurrentTime
+        xlib.XSendEvent(dpy, window, False, xlib.NoEventMask, ctypes.byref(event))
+        xlib.XFlush(dpy)
+    finally:
+        xlib.XCloseDisplay(dpy)
+
+
+@pytest.mark.parametrize("action", [press_escape, click_close_button])
+def test_escape_and_close_button_set_should_close(display, action):
+    renderer = open_window()
+    try:
+        pump(renderer, 2)
+        assert not renderer.should_close
+        action(renderer)
+        deadline = time.monotonic() + 5
+        while not renderer.should_close and time.monotonic() < deadline:
+            pump(renderer, 1)
+        assert renderer.should_close
+    finally:
+        renderer.close()
+    renderer.close()  # twice is fine
+
+
+def test_resize_keeps_the_head_centred(display):
+    renderer = open_window()
+    try:
+        pump(renderer, 2)
+        renderer.window.size = (400, 200)
+        deadline = time.monotonic() + 5
+        while renderer.size != (400, 200) and time.monotonic() < deadline:
+            pump(renderer, 1)
+        assert renderer.size == (400, 200)
+        pump(renderer, 2)
+        screen = renderer.read_screen()
+    finally:
+        renderer.close()
+    assert screen.shape == (200, 400, 3)
+    lit = np.abs(screen.astype(int) - screen[0, 0]).sum(axis=2) > 30
+    cols = np.nonzero(lit.any(axis=0))[0]
+    rows = np.nonzero(lit.any(axis=1))[0]
+    assert abs(cols.mean() - 200) < 20 and abs(rows.mean() - 100) < 20
+    assert np.ptp(cols) < 1.3 * np.ptp(rows)  # still round: the aspect follows the window
+
+
+def test_no_display_is_one_line_error(tmp_path):
+    """In a fresh process (pyglet keeps its first display for the process's life)."""
+    script = (
+        "from pipeline.errors import StageError\n"
+        "from pipeline.scene import Scene\n"
+        "from plugins.gl.shapes import uv_sphere_topology\n"
+        "from plugins.gl.window import WindowRenderer\n"
+        "r = WindowRenderer(WindowRenderer.Config())\n"
+        "try:\n"
+        "    r.open(Scene(parts=(uv_sphere_topology(8, 8),)))\n"
+        "except StageError as e:\n"
+        "    print('StageError:', e)\n"
+    )
+    env = dict(os.environ, DISPLAY=":4242")
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=60)
+    lines = run.stdout.strip().splitlines()
+    assert run.returncode == 0, run.stderr
+    assert len(lines) == 1 and lines[0].startswith("StageError: renderer window: cannot open a window"), lines

@@ -1,0 +1,154 @@
+"""Offline rendering speed: per-frame split (pose, draw, read back, encode) and the whole
+video renderer end to end (encoder thread beside drawing), as median of several runs.
+
+    .venv/bin/python tools/bench_render.py                      # nurbs head if installed, else a sphere
+    .venv/bin/python tools/bench_render.py --mesh sphere --rows 112 --seconds 60 --runs 3
+    .venv/bin/python tools/bench_render.py --samples 0 4 --preset veryfast ultrafast
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from fractions import Fraction
+from pathlib import Path
+
+import av
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from pipeline.channels import ALL_CHANNELS, VISEMES
+from pipeline.errors import MimikaError
+from pipeline.plugins import load_registry
+from pipeline.scene import AudioTrack, Mesh, PartTopology, Scene
+from pipeline.track import FaceTrack
+from plugins.gl.camera import ViewConfig
+from plugins.gl.offscreen import Offscreen
+from plugins.gl.shapes import sphere_vertices, uv_sphere_topology
+from plugins.gl.video import VideoRenderer
+
+
+def speech_like_track(seconds: float) -> FaceTrack:
+    """Visemes changing about 8 times a second, a blink every 3 s, joy rising and falling."""
+    track = FaceTrack(ALL_CHANNELS)
+    rng = np.random.default_rng(1)
+    t = 0.0
+    while t < seconds:
+        viseme = VISEMES[int(rng.integers(1, len(VISEMES)))]
+        for name in VISEMES:
+            track.add_key(name, t, 1.0 if name == viseme else 0.0)
+        t += 0.125
+    for k in np.arange(0.0, seconds, 3.0):
+        track.add_keys("blink", [k, k + 0.08, k + 0.16], [0.0, 1.0, 0.0])
+    track.add_keys("joy", [0.0, seconds / 2, seconds], [0.0, 1.0, 0.0])
+    return track
+
+
+def mesh_source(kind: str, rows: int, seconds: float) -> tuple[str, tuple[PartTopology, ...], Callable]:
+    if kind in ("nurbs", "auto"):
+        try:
+            animator = load_registry().get("animator", "nurbs").factory()
+            animator.bind(speech_like_track(seconds))
+            parts = animator.topology()
+            counts = "+".join(str(p.vertex_count) for p in parts)
+            return f"nurbs animator ({counts} vertices)", parts, animator.mesh_at
+        except MimikaError as exc:
+            if kind == "nurbs":
+                raise
+            print(f"(no nurbs animator: {exc}; using a sphere)")
+    parts = (uv_sphere_topology(rows, rows),)
+
+    def mesh_at(t: float) -> Mesh:
+        return Mesh(vertices=(sphere_vertices(rows, rows, mouth_open=0.5 + 0.5 * np.sin(12 * t)),), time=t)
+
+    return f"sphere {rows}x{rows} ({rows * rows} vertices)", parts, mesh_at
+
+
+def split(parts, mesh_at, size, samples, preset, fps, frames=120) -> dict[str, float]:
+    """Each stage alone, one after another, in ms per frame (median)."""
+    config = ViewConfig(size=size, samples=samples)
+    offscreen = Offscreen(parts, config)
+    codec = av.CodecContext.create("libx264", "w")
+    codec.width, codec.height = size
+    codec.pix_fmt = "yuv420p"
+    codec.time_base = Fraction(1) / Fraction(fps)
+    codec.options = {"preset": preset, "tune": "animation", "crf": "20"}
+    times: dict[str, list[float]] = {"pose": [], "draw": [], "read back": [], "encode": []}
+    w, h = size
+    for i in range(frames):
+        t0 = time.perf_counter()
+        mesh = mesh_at(i / fps)
+        t1 = time.perf_counter()
+        offscreen.render(mesh)
+        offscreen.ctx.finish()
+        t2 = time.perf_counter()
+        frame = av.VideoFrame(w, h, "rgb24")
+        offscreen.read_into(frame.planes[0])
+        t3 = time.perf_counter()
+        frame.pts = i
+        codec.encode(frame)
+        t4 = time.perf_counter()
+        for key, dt in zip(times, (t1 - t0, t2 - t1, t3 - t2, t4 - t3), strict=True):
+            times[key].append(dt * 1000)
+    codec.encode(None)
+    offscreen.release()
+    return {key: statistics.median(values[10:]) for key, values in times.items()}
+
+
+def end_to_end(parts, mesh_at, size, samples, preset, fps, seconds) -> float:
+    """Wall seconds for the video renderer to write `seconds` of video with audio."""
+    rate = 22050
+    audio = AudioTrack((0.1 * np.sin(np.arange(int(seconds * rate)) * 0.05)).astype(np.float32), rate)
+    frames = round(seconds * fps)
+    with tempfile.TemporaryDirectory() as folder:
+        config = VideoRenderer.Config(
+            path=Path(folder) / "bench.mp4", size=size, fps=fps, samples=samples, preset=preset
+        )
+        renderer = VideoRenderer(config)
+        started = time.perf_counter()
+        renderer.open(Scene(parts=parts, duration=frames / fps, audio=audio))
+        for i in range(frames):
+            renderer.draw(mesh_at(i / fps), i / fps)
+        renderer.close()
+        return time.perf_counter() - started
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--mesh", choices=["auto", "nurbs", "sphere"], default="auto")
+    parser.add_argument("--rows", type=int, default=112, help="sphere grid side")
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--size", type=int, default=640)
+    parser.add_argument("--fps", type=float, default=30.0)
+    parser.add_argument("--samples", type=int, nargs="+", default=[VideoRenderer.Config().samples])
+    parser.add_argument("--preset", nargs="+", default=[VideoRenderer.Config().preset])
+    parser.add_argument("--runs", type=int, default=3)
+    args = parser.parse_args()
+    size = (args.size, args.size)
+    name, parts, mesh_at = mesh_source(args.mesh, args.rows, args.seconds)
+    print(f"mesh: {name}; {args.size}x{args.size} at {args.fps:g} fps, {args.seconds:g} s, {args.runs} runs")
+    for samples in args.samples:
+        for preset in args.preset:
+            parts_ms = split(parts, mesh_at, size, samples, preset, args.fps)
+            walls = [
+                end_to_end(parts, mesh_at, size, samples, preset, args.fps, args.seconds)
+                for _ in range(args.runs)
+            ]
+            wall = statistics.median(walls)
+            shown = ", ".join(f"{k} {v:.2f}" for k, v in parts_ms.items())
+            print(
+                f"samples={samples} preset={preset}: per frame ms (alone): {shown}; sum {sum(parts_ms.values()):.2f}\n"
+                f"    end to end: {wall:.2f} s (runs {', '.join(f'{w:.2f}' for w in walls)}), "
+                f"{args.seconds / wall:.2f}x real time, {wall / (args.seconds * args.fps) * 1000:.2f} ms/frame"
+            )
+
+
+if __name__ == "__main__":
+    main()
