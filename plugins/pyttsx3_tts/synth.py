@@ -1,0 +1,284 @@
+"""The pyttsx3 synthesizer: the platform's own engine (SAPI5, NSSS, espeak), with estimated timing.
+
+pyttsx3 hands back audio (save_to_file) and word callbacks that carry no audio
+time, so the timing is derived: espeak-ng's text-to-phonemes (our binding) says
+which phonemes, `align` says where, from the audio's speech/silence structure and
+typical durations. Hence `timing = "estimated"`. The text is spoken a sentence at
+a time, which streams, keeps memory flat, and lets each sentence's estimate start
+from its own silence. Markers have no place in pyttsx3's plain text: emotions and
+marks become events at the start of the word that follows them, breaks become
+inserted silence. pyttsx3 engines are process-wide too: one synthesis at a time.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import difflib
+import io
+import itertools
+import os
+import re
+import tempfile
+import threading
+import wave
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+from pydantic import Field
+
+from pipeline.errors import ConfigError, StageError
+from pipeline.events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Word
+from pipeline.stages import BuildContext, StageConfig, Synthesizer
+from pipeline.text import Break, EmotionMarker, MarkedText, NamedMark
+from plugins.espeak import binding
+from plugins.espeak.synth import check_not_consuming, coerce_text
+
+from .align import align, is_pause
+
+LOCK = threading.Lock()
+"""pyttsx3 keeps one engine per driver per process; it is not safe to use from two threads."""
+
+CHUNK_SAMPLES = 2048
+_WORD = re.compile(r"\w+(?:['’-]\w+)*")
+_SENTENCE_END = re.compile(r"[.!?…]+[\"')\]]*\s+|\n\s*")
+_CLAUSE_PUNCT = re.compile(r"[,;:.!?…—–()]")
+
+
+class Pyttsx3Synthesizer(Synthesizer):
+    """pyttsx3's engine for audio; phoneme and word times are estimated (see the module doc)."""
+
+    emits = frozenset({"phoneme", "word", "sentence", "mark", "emotion"})
+    timing = "estimated"
+
+    class Config(StageConfig):
+        driver: str | None = None
+        """pyttsx3 driver name (sapi5, nsss, espeak); default: the platform's."""
+        voice: str | None = None
+        """A voice id or name as pyttsx3 lists it (on espeak also a language like en-us)."""
+        rate: int = Field(175, ge=50, le=500)
+        """Words per minute."""
+        volume: float = Field(1.0, ge=0.0, le=1.0)
+        phoneme_voice: str | None = None
+        """espeak-ng voice for text-to-phonemes; default: `voice` where espeak knows it, else en-us."""
+        alphabet: str = Field("espeak", pattern="^(espeak|ipa)$")
+        max_chars: int = Field(500_000, ge=1)
+
+    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+        super().__init__(config, context)
+        cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
+        self.alphabet = cfg.alphabet
+        self.phonemizer = binding.engine()
+        self.phoneme_voice = self._choose_phoneme_voice(cfg)
+        with LOCK:
+            self.engine = _engine(cfg.driver)
+            self._configure()
+            probe = self._speak("a")
+        self.sample_rate = probe[1]
+
+    # engine ---------------------------------------------------------------------------------
+    def _choose_phoneme_voice(self, cfg: Pyttsx3Synthesizer.Config) -> str:
+        check_not_consuming("pyttsx3 phonemes")
+        candidates = [cfg.phoneme_voice] if cfg.phoneme_voice else [cfg.voice, "en-us"]
+        with binding.LOCK:
+            for name in candidates:
+                if not name:
+                    continue
+                try:
+                    self.phonemizer.set_voice(name)
+                    return name
+                except ConfigError:
+                    if cfg.phoneme_voice:
+                        raise
+        return "en-us"
+
+    def _configure(self) -> None:
+        cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
+        engine = self.engine
+        if cfg.voice:
+            try:
+                engine.setProperty("voice", cfg.voice)
+            except (ValueError, KeyError, RuntimeError) as exc:
+                raise ConfigError(_unknown_voice(engine, cfg.voice, exc)) from None
+        engine.setProperty("rate", cfg.rate)
+        engine.setProperty("volume", cfg.volume)
+
+    def _speak(self, text: str) -> tuple[np.ndarray, int]:
+        """int16 samples of `text` and their rate, through save_to_file (call under LOCK)."""
+        handle, path = tempfile.mkstemp(suffix=".wav", prefix="mimika-pyttsx3-")
+        os.close(handle)
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):  # the espeak driver prints "Audio saved to"
+                self.engine.save_to_file(text, path)
+                self.engine.runAndWait()
+            try:
+                with wave.open(path, "rb") as wav:
+                    if wav.getsampwidth() != 2:
+                        raise StageError(f"pyttsx3 wrote {8 * wav.getsampwidth()}-bit audio; 16-bit expected")
+                    rate, channels = wav.getframerate(), wav.getnchannels()
+                    pcm = np.frombuffer(wav.readframes(wav.getnframes()), dtype="<i2")
+            except (wave.Error, EOFError) as exc:
+                raise StageError(f"pyttsx3 wrote no usable WAV for {text[:40]!r}: {exc}") from None
+            if channels > 1:
+                pcm = pcm.reshape(-1, channels)[:, 0]
+            return pcm.copy(), rate
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(path)
+
+    # synthesis ------------------------------------------------------------------------------
+    def synthesize(self, text: MarkedText | str) -> Iterator[AudioChunk | Event]:
+        cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
+        marked = coerce_text(text, cfg.max_chars)
+        return self._stream(marked)
+
+    def _stream(self, text: MarkedText) -> Iterator[AudioChunk | Event]:
+        offset = 0
+        rate = self.sample_rate
+        pending = sorted(text.markers, key=lambda m: m.position)  # stable: source order at one position
+        pieces = _pieces(text)
+        for number, (start, end) in enumerate(pieces):
+            final = number == len(pieces) - 1
+            here = [m for m in pending if m.position < end or final]
+            pending = pending[len(here) :]
+            # a break stands where a piece starts (pieces are cut there), or at the very end
+            lead = sum(m.seconds for m in here if isinstance(m, Break) and m.position <= start)
+            tail = sum(m.seconds for m in here if isinstance(m, Break) and m.position > start)
+            events: list[Event] = []
+            words: list[tuple[int, Word]] = []
+            speech = np.zeros(0, dtype=np.int16)
+            piece = text.text[start:end]
+            silence_before = np.zeros(round(lead * rate), dtype=np.int16)
+            speech_offset = offset + len(silence_before)
+            if _WORD.search(piece):
+                with LOCK:
+                    self._configure()
+                    speech, got = self._speak(piece)
+                if got != rate:
+                    raise StageError(f"pyttsx3 changed sample rate from {rate} to {got} Hz")
+                events, words = self._estimate(text, start, piece, speech, speech_offset)
+            marks = [m for m in here if not isinstance(m, Break)]
+            if not final:  # a mark after this piece's last word belongs to the next piece's first
+                last_word = words[-1][0] if words else -1
+                pending = [m for m in marks if m.position > last_word] + pending
+                marks = [m for m in marks if m.position <= last_word]
+            events += self._marker_events(marks, words, speech_offset + len(speech))
+            silence_after = np.zeros(round(tail * rate), dtype=np.int16)
+            if len(silence_before):
+                events.append(self._phoneme(offset, speech_offset, "_"))
+            if len(silence_after):
+                after = speech_offset + len(speech)
+                events.append(self._phoneme(after, after + len(silence_after), "_"))
+            audio = np.concatenate([silence_before, speech, silence_after])
+            for i in range(0, len(audio), CHUNK_SAMPLES):
+                samples = audio[i : i + CHUNK_SAMPLES].astype(np.float32) * np.float32(1.0 / 32768.0)
+                yield AudioChunk(samples, offset + i, rate)
+            if len(speech):
+                events.append(Sentence(speech_offset / rate, (speech_offset + len(speech)) / rate))
+            yield from sorted(events, key=lambda e: (isinstance(e, Sentence), e.start))
+            offset += len(audio)
+
+    def _estimate(
+        self, text: MarkedText, start: int, piece: str, audio: np.ndarray, offset: int
+    ) -> tuple[list[Event], list[tuple[int, Word]]]:
+        """Estimated phonemes and words of one piece; words also with their plain-text start."""
+        found = list(_WORD.finditer(piece))
+        phonemes = self._phonemes(piece, [m.group(0) for m in found])
+        breaks = {
+            i for i, m in enumerate(found[:-1]) if _CLAUSE_PUNCT.search(piece[m.end() : found[i + 1].start()])
+        }
+        samples = audio.astype(np.float32) / 32768.0
+        segments, spans = align(samples, self.sample_rate, phonemes, breaks)
+        events: list[Event] = [self._phoneme(offset + s.start, offset + s.end, s.symbol) for s in segments]
+        rate = self.sample_rate
+        words: list[tuple[int, Word]] = []
+        for match, (a, b) in zip(found, spans, strict=True):
+            first, last = start + match.start(), start + match.end() - 1
+            source_start, source_end = text.source_position(first), text.source_position(last) + 1
+            word = Word((offset + a) / rate, (offset + b) / rate, match.group(0), source_start, source_end)
+            words.append((first, word))
+            events.append(word)
+        return events, words
+
+    def _phoneme(self, start: int, end: int, symbol: str) -> Phoneme:
+        return Phoneme(start / self.sample_rate, end / self.sample_rate, symbol or "_", self.alphabet)
+
+    def _phonemes(self, piece: str, words: list[str]) -> list[list[str]]:
+        """Each word's phonemes; the piece is phonemized whole so that context shapes them."""
+        ipa = self.alphabet == "ipa"
+        check_not_consuming("pyttsx3 phonemes")
+        with binding.LOCK:
+            self.phonemizer.set_voice(self.phoneme_voice)
+            groups = [g for clause in self.phonemizer.text_to_phonemes(piece, ipa) for g in clause.split()]
+            if len(groups) != len(words):
+                # numbers and abbreviations make several phoneme words: count them word by word
+                counts = [len(" ".join(self.phonemizer.text_to_phonemes(w, ipa)).split()) for w in words]
+                if sum(counts) != len(groups):
+                    return [_split(" ".join(self.phonemizer.text_to_phonemes(w, ipa))) for w in words]
+                merged, i = [], 0
+                for count in counts:
+                    merged.append(" ".join(groups[i : i + count]))
+                    i += count
+                groups = merged
+        return [_split(group) for group in groups]
+
+    def _marker_events(self, markers: list[Any], words: list[tuple[int, Word]], end: int) -> list[Event]:
+        """Emotion and Mark events at the start of the first word at or after each marker."""
+        out: list[Event] = []
+        for marker in markers:
+            if isinstance(marker, Break):
+                continue
+            following = [w for plain, w in words if plain >= marker.position]
+            when = (
+                following[0].start if following else (words[-1][1].end if words else end / self.sample_rate)
+            )
+            if isinstance(marker, EmotionMarker):
+                out.append(Emotion(when, marker.name, marker.intensity))
+            elif isinstance(marker, NamedMark):
+                out.append(Mark(when, marker.name))
+        return out
+
+    def close(self) -> None:
+        """The pyttsx3 engine is shared by the process and stays for the next stage."""
+
+
+def _split(group: str) -> list[str]:
+    return [p for p in re.split(r"[|\s]+", group) if p and not is_pause(p)]
+
+
+def _pieces(text: MarkedText) -> list[tuple[int, int]]:
+    """(start, end) plain-text ranges, one sentence each, also cut wherever a break stands."""
+    cuts = {0, len(text.text)}
+    cuts.update(m.end() for m in _SENTENCE_END.finditer(text.text))
+    cuts.update(m.position for m in text.markers if isinstance(m, Break))
+    edges = sorted(cuts)
+    return [(a, b) for a, b in itertools.pairwise(edges) if b > a] or [(0, len(text.text))]
+
+
+_ENGINES: dict[str | None, Any] = {}
+
+
+def _engine(driver: str | None) -> Any:
+    if driver not in _ENGINES:
+        try:
+            import pyttsx3
+        except ImportError:
+            raise ConfigError("the pyttsx3 synthesizer needs pyttsx3: pip install pyttsx3") from None
+        try:
+            _ENGINES[driver] = pyttsx3.init(driver) if driver else pyttsx3.init()
+        except Exception as exc:  # pyttsx3 drivers fail in many ways; all mean "no engine here"
+            hint = (
+                " (on Linux install the system package libespeak-ng1)" if driver in (None, "espeak") else ""
+            )
+            raise ConfigError(f"pyttsx3 driver {driver or 'default'} cannot start: {exc}{hint}") from None
+    return _ENGINES[driver]
+
+
+def _unknown_voice(engine: Any, wanted: str, exc: Exception) -> str:
+    names: list[str] = []
+    with contextlib.suppress(Exception):
+        for voice in engine.getProperty("voices"):
+            names.extend([voice.id, voice.name])
+    close = difflib.get_close_matches(wanted, names, n=5, cutoff=0.5)
+    hint = f"; close matches: {', '.join(close)}" if close else ""
+    return f"pyttsx3 has no voice '{wanted}'{hint} ({type(exc).__name__}: {exc})"
