@@ -96,10 +96,8 @@ class Pyttsx3Synthesizer(Synthesizer):
         cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
         engine = self.engine
         if cfg.voice:
-            try:
-                engine.setProperty("voice", cfg.voice)
-            except (ValueError, KeyError, RuntimeError) as exc:
-                raise ConfigError(_unknown_voice(engine, cfg.voice, exc)) from None
+            _check_voice(engine, cfg.voice)  # pyttsx3 queues setProperty: its errors come too late
+            engine.setProperty("voice", cfg.voice)
         engine.setProperty("rate", cfg.rate)
         engine.setProperty("volume", cfg.volume)
 
@@ -274,11 +272,15 @@ def _engine(driver: str | None) -> Any:
     return _ENGINES[driver]
 
 
-def _unknown_voice(engine: Any, wanted: str, exc: Exception) -> str:
+def _check_voice(engine: Any, wanted: str) -> None:
+    """Refuse a voice the engine does not list (by id, name or language), naming close ones."""
     names: list[str] = []
     with contextlib.suppress(Exception):
         for voice in engine.getProperty("voices"):
-            names.extend([voice.id, voice.name])
-    close = difflib.get_close_matches(wanted, names, n=5, cutoff=0.5)
+            names.extend([voice.id, voice.name, *(str(lang) for lang in (voice.languages or []))])
+    lowered = {n.lower() for n in names if n}
+    if not lowered or wanted.lower() in lowered or wanted.split("+", 1)[0].lower() in lowered:
+        return
+    close = difflib.get_close_matches(wanted.lower(), sorted(lowered), n=5, cutoff=0.5)
     hint = f"; close matches: {', '.join(close)}" if close else ""
-    return f"pyttsx3 has no voice '{wanted}'{hint} ({type(exc).__name__}: {exc})"
+    raise ConfigError(f"pyttsx3 has no voice '{wanted}'{hint}")
