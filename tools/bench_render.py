@@ -9,7 +9,9 @@ video renderer end to end (encoder thread beside drawing), as median of several 
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -118,6 +120,58 @@ def end_to_end(parts, mesh_at, size, samples, preset, fps, seconds) -> float:
         return time.perf_counter() - started
 
 
+def start_xvfb() -> tuple[subprocess.Popen | None, str]:
+    """A private X server, unless DISPLAY is already set."""
+    if os.environ.get("DISPLAY"):
+        return None, os.environ["DISPLAY"]
+    number = 140 + os.getpid() % 100
+    while os.path.exists(f"/tmp/.X11-unix/X{number}"):
+        number += 1
+    server = subprocess.Popen(["Xvfb", f":{number}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"])
+    while not os.path.exists(f"/tmp/.X11-unix/X{number}"):
+        time.sleep(0.05)
+    os.environ["DISPLAY"] = f":{number}"
+    return server, f":{number}"
+
+
+def bench_window(name, parts, mesh_at, size, samples, seconds, runs) -> None:
+    """Paced at 60 Hz as the live loop is: pose + draw + swap per frame, then sleep to the deadline."""
+    from plugins.gl.window import WindowRenderer
+
+    server, display = start_xvfb()
+    try:
+        for run in range(runs):
+            renderer = WindowRenderer(WindowRenderer.Config(size=size, samples=samples, vsync=False))
+            renderer.open(Scene(parts=parts))
+            period = 1 / 60
+            work, swaps = [], []
+            start = time.perf_counter()
+            deadline = start
+            for i in range(round(seconds * 60)):
+                t0 = time.perf_counter()
+                renderer.draw(mesh_at(i * period), i * period)
+                work.append((time.perf_counter() - t0) * 1000)
+                swaps.append(renderer.last_swap_time)
+                deadline += period
+                pause = deadline - time.perf_counter()
+                if pause > 0:
+                    time.sleep(pause)
+            elapsed = time.perf_counter() - start
+            renderer.close()
+            intervals = np.diff(swaps) * 1000
+            print(
+                f"window {size[0]}x{size[1]} on {display}, {name}, samples={samples}, run {run + 1}: "
+                f"{len(work) / elapsed:.1f} fps; pose+draw+swap median {np.median(work):.2f} ms, "
+                f"p99 {np.percentile(work, 99):.2f} ms, max {max(work):.2f} ms; "
+                f"swap interval p99 {np.percentile(intervals, 99):.2f} ms; "
+                f"frames over 16.7 ms: {sum(w > 1000 / 60 for w in work)}/{len(work)}"
+            )
+    finally:
+        if server is not None:
+            server.terminate()
+            server.wait()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -130,9 +184,13 @@ def main() -> None:
     parser.add_argument("--samples", type=int, nargs="+", default=[VideoRenderer.Config().samples])
     parser.add_argument("--preset", nargs="+", default=[VideoRenderer.Config().preset])
     parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--window", action="store_true", help="time the window renderer under Xvfb instead")
     args = parser.parse_args()
     size = (args.size, args.size)
     name, parts, mesh_at = mesh_source(args.mesh, args.rows, args.seconds)
+    if args.window:
+        bench_window(name, parts, mesh_at, size, args.samples[0], args.seconds, args.runs)
+        return
     print(f"mesh: {name}; {args.size}x{args.size} at {args.fps:g} fps, {args.seconds:g} s, {args.runs} runs")
     for samples in args.samples:
         for preset in args.preset:
@@ -143,10 +201,13 @@ def main() -> None:
             ]
             wall = statistics.median(walls)
             shown = ", ".join(f"{k} {v:.2f}" for k, v in parts_ms.items())
+            runs = ", ".join(f"{w:.2f}" for w in walls)
+            per_frame = wall / (args.seconds * args.fps) * 1000
+            print(f"samples={samples} preset={preset}")
+            print(f"    per frame, each stage alone (ms): {shown}; sum {sum(parts_ms.values()):.2f}")
             print(
-                f"samples={samples} preset={preset}: per frame ms (alone): {shown}; sum {sum(parts_ms.values()):.2f}\n"
-                f"    end to end: {wall:.2f} s (runs {', '.join(f'{w:.2f}' for w in walls)}), "
-                f"{args.seconds / wall:.2f}x real time, {wall / (args.seconds * args.fps) * 1000:.2f} ms/frame"
+                f"    end to end: {wall:.2f} s for {args.seconds:g} s (runs {runs}), "
+                f"{args.seconds / wall:.2f}x real time, {per_frame:.2f} ms/frame"
             )
 
 

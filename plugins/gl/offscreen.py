@@ -44,8 +44,7 @@ class Offscreen:
 
     def render(self, mesh: Mesh) -> None:
         """Draw `mesh`; the result waits in `resolved` until read."""
-        target = self.msaa or self.resolved
-        target.use()
+        (self.msaa or self.resolved).use()
         self.scene.draw(mesh)
         if self.msaa is not None:
             self.ctx.copy_framebuffer(self.resolved, self.msaa)

@@ -42,3 +42,18 @@ def sphere_vertices(
 
 def sphere_mesh(rows: int = 96, cols: int = 96, mouth_open: float = 0.0, time: float = 0.0) -> Mesh:
     return Mesh(vertices=(sphere_vertices(rows, cols, mouth_open=mouth_open),), time=time)
+
+
+MOUTH_CENTRE = np.array([0.0, -0.045, 0.11], dtype=np.float32)
+
+
+def head_with_mouth_topology(rows: int = 48) -> tuple[PartTopology, PartTopology]:
+    """The sphere head plus a dark 'mouth' sphere in front that grows as the mouth opens."""
+    mouth = uv_sphere_topology(16, 16, name="mouth", color=(0.12, 0.03, 0.03))
+    return uv_sphere_topology(rows, rows), mouth
+
+
+def head_with_mouth_mesh(rows: int, mouth_open: float, time: float = 0.0) -> Mesh:
+    mouth = sphere_vertices(16, 16, radius=0.004 + 0.03 * float(np.clip(mouth_open, 0.0, 1.0)))
+    mouth[:, :3] += MOUTH_CENTRE
+    return Mesh(vertices=(sphere_vertices(rows, rows), mouth), time=time)
