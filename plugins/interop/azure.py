@@ -81,7 +81,7 @@ class AzureVisemes:
 
 
 def azure_events(transcript: Transcript) -> list[dict[str, int]]:
-    """One event per viseme change; a gap, and the end, get viseme 0 (silence)."""
+    """One event per viseme change; a gap between visemes, and the end, get viseme 0 (silence)."""
     out: list[dict[str, int]] = []
     t = 0.0
 
@@ -94,7 +94,7 @@ def azure_events(transcript: Transcript) -> list[dict[str, int]]:
 
     visemes = run_visemes(transcript)
     for event in visemes:
-        if event.start > t:
+        if event.start > t and out:
             emit(t, 0)
         emit(max(event.start, t), sets.to_azure(event.name))
         t = max(t, event.end)

@@ -33,8 +33,10 @@ MAX_BYTES = 64 * 1024 * 1024
 """A transcription is text a person could read; anything larger is a mistake."""
 
 
-def read_text(path: Path) -> str:
-    """The file as text: UTF-8 (a BOM is allowed), or UTF-16 when it starts with a BOM."""
+def read_text(path: Path, latin1_fallback: bool = False) -> str:
+    """The file as text: UTF-8 (a BOM is allowed), or UTF-16 when it starts with a BOM;
+    `latin1_fallback` reads non-UTF-8 bytes as ISO Latin-1, as Praat itself does (its
+    default output encoding writes Latin-1 when the text fits)."""
     path = Path(path)
     try:
         size = path.stat().st_size
@@ -43,6 +45,11 @@ def read_text(path: Path) -> str:
         raw = path.read_bytes()
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    if latin1_fallback and not raw.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
+        try:
+            raw.decode("utf-8-sig")
+        except UnicodeDecodeError:
+            return decode_text(raw.decode("latin-1").encode("utf-8"), path)
     return decode_text(raw, path)
 
 

@@ -51,9 +51,14 @@ def write_channel_csv(track: FaceTrack, path: Path, fps: float, duration: float)
                 t = i / fps
                 track.sample(t, values)
                 row = [f"{t:.6f}"]
-                row += [f"{values[j]:.4f}" if j >= 0 else "0.0000" for j in source]
+                row += [_weight(values[j]) if j >= 0 else "0.0000" for j in source]
                 writer.writerow(row)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _weight(value: float) -> str:
+    text = f"{value:.4f}"
+    return "0.0000" if text == "-0.0000" else text

@@ -165,6 +165,28 @@ def _viseme(mark: _Mark, end: float) -> Event:
     return Viseme(mark.time, end, converted(sets.from_polly, mark.value, mark.where))
 
 
+def _sentence_spans(transcript: Transcript) -> dict[float, tuple[int, int]]:
+    """Each sentence's characters: from its first word to the next sentence's first word."""
+    starts = sorted({e.start for e in transcript.events if isinstance(e, Sentence)})
+    words = sorted(
+        (e for e in transcript.events if isinstance(e, Word) and 0 <= e.char_start <= e.char_end),
+        key=lambda e: e.start,
+    )
+    firsts: list[tuple[float, int]] = []
+    for i, start in enumerate(starts):
+        limit = starts[i + 1] if i + 1 < len(starts) else float("inf")
+        inside = [w for w in words if start <= w.start < limit]
+        if inside:
+            firsts.append((start, inside[0].char_start))
+    spans = {}
+    for i, (start, char_start) in enumerate(firsts):
+        char_end = firsts[i + 1][1] if i + 1 < len(firsts) else len(transcript.text)
+        value = transcript.text[char_start:char_end].rstrip()
+        if value:
+            spans[start] = (char_start, char_start + len(value))
+    return spans
+
+
 def _ms(seconds: float) -> int:
     return round(seconds * 1000.0)
 
@@ -173,9 +195,17 @@ def polly_marks(transcript: Transcript) -> list[dict]:
     """Speech marks in time order; words carry byte offsets into the text when they know theirs."""
     text_bytes = transcript.text.encode("utf-8")
     out: list[tuple[float, int, dict]] = []
+    sentence_text = _sentence_spans(transcript)
     for event in transcript.events:
         if isinstance(event, Sentence):
-            out.append((event.start, 0, {"time": _ms(event.start), "type": "sentence", "value": ""}))
+            record = {"time": _ms(event.start), "type": "sentence"}
+            span = sentence_text.get(event.start)
+            if span is not None:
+                start = len(transcript.text[: span[0]].encode("utf-8"))
+                value = transcript.text[span[0] : span[1]]
+                record.update(start=start, end=start + len(value.encode("utf-8")))
+            record["value"] = transcript.text[span[0] : span[1]] if span else ""
+            out.append((event.start, 0, record))
         elif isinstance(event, Word):
             record: dict = {"time": _ms(event.start), "type": "word"}
             if 0 <= event.char_start <= event.char_end <= len(transcript.text):

@@ -1,4 +1,4 @@
-"""Praat TextGrid (long and short text formats, UTF-8 or UTF-16 with a BOM).
+"""Praat TextGrid (long and short text formats; UTF-8, UTF-16 with a BOM, or Latin-1).
 
 Tiers are chosen by name: the last word of the name (so MFA's "speaker - phones"
 counts) is phones/phone/phonemes/phoneme/segments/segment for phonemes,
@@ -6,10 +6,11 @@ words/word for words, visemes/viseme for canonical visemes, and point tiers give
 marks (emotion markers as in common.mark_event). With no such names the interval
 tier with the most labelled intervals is the phone tier and a tier with fewer,
 longer labels the word tier. Empty labels and the aligners' silence labels
-(sil, sp, spn, <sil>, #, _) are gaps, not phonemes. The alphabet is guessed:
-ARPAbet when every label is an ARPAbet phone (stress digits allowed, as Montreal
-Forced Aligner writes them) and one is clearly ARPAbet; IPA when a label is not
-ASCII; X-SAMPA otherwise. Pass `alphabet=` to say it instead.
+(sil, sp, spn, <sil>, #, _) are gaps, not phonemes. Bytes that are not UTF-8 are
+read as ISO Latin-1, as Praat does. The alphabet is guessed: ARPAbet when every
+label is an ARPAbet phone (stress digits allowed, as Montreal Forced Aligner
+writes them) and one is clearly ARPAbet; IPA when a label is not ASCII; X-SAMPA
+otherwise. Pass `alphabet=` to say it instead.
 """
 
 from __future__ import annotations
@@ -72,7 +73,7 @@ class Tier:
 
 def parse_textgrid(path: Path) -> tuple[float, float, list[Tier]]:
     """xmin, xmax and the tiers of a text TextGrid; every mistake names its line."""
-    text = read_text(path)
+    text = read_text(path, latin1_fallback=True)
     cur = Cursor(tokenize(text, path), path)
     file_type = cur.string('File type = "ooTextFile"')
     if file_type != "ooTextFile":
@@ -178,7 +179,7 @@ def guess_alphabet(symbols: list[str]) -> str:
     return "x-sampa"
 
 
-def _spans(tier: Tier, path: Path, what: str, make) -> list[Event]:
+def _spans(tier: Tier, path: Path, what: str, make, silence: frozenset[str] = SILENCE) -> list[Event]:
     events: list[Event] = []
     lines: list[str] = []
     previous: float | None = None
@@ -190,7 +191,7 @@ def _spans(tier: Tier, path: Path, what: str, make) -> list[Event]:
         check_order(item.start, previous, where)
         previous = item.start
         label = item.text.strip()
-        if label.lower() in SILENCE:
+        if label.lower() in silence:
             continue
         events.append(make(item, label, where))
         lines.append(where)
@@ -227,7 +228,7 @@ class TextGrid:
                 phone_tier, path, "phone", lambda it, s, w: Phoneme(it.start, it.end, s, alphabet)
             )
         if "visemes" in chosen:
-            events += _spans(chosen["visemes"], path, "viseme", _viseme)
+            events += _spans(chosen["visemes"], path, "viseme", _viseme, frozenset({""}))
         text = ""
         if "words" in chosen:
             words = _spans(chosen["words"], path, "word", lambda it, s, w: Word(it.start, it.end, s))
