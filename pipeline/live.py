@@ -46,7 +46,8 @@ class LiveConfig(BaseModel):
     """The profile's `live:` section."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
-    fps: float = Field(60.0, gt=0)
+    fps: float | None = Field(None, gt=0)
+    """Frames per second of the render loop; None takes the renderer's fps (else 60)."""
     compensation: float | None = None
     """Seconds added to the clock for the pose drawn; None measures render latency each frame."""
     display_latency: float = 0.0
@@ -471,7 +472,8 @@ class LiveDriver:
     def _frames(self, until: Callable[[], bool] | None) -> None:
         renderer, clock = self.renderer, self.sink.clock
         media_at = getattr(clock, "media_at", None)
-        period = 1.0 / self.config.fps
+        fps = self.config.fps or float(getattr(getattr(renderer, "config", None), "fps", 0) or 60.0)
+        period = 1.0 / fps
         measured = self.config.compensation is None
         next_frame = time.monotonic()
         last_advance = last_forget = -math.inf

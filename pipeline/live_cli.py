@@ -1,0 +1,64 @@
+"""`mimika say`: speak marked text live, in a window with sound (profile `say`)."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import click
+
+from .errors import StageError
+from .live import LiveConfig, LiveDriver
+from .profile import validate_section
+from .runner import build_pipeline
+
+log = logging.getLogger("mimika")
+
+TAIL = 0.3
+"""Seconds the face keeps going after the last sound, so it settles before the window closes."""
+
+
+@click.command("say")
+@click.argument("text", required=False)
+@click.option("--text-file", type=click.Path(path_type=Path), help="Read the marked text from a UTF-8 file.")
+@click.option("--profile", "-p", default="say", show_default=True, help="Profile name or path.")
+@click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE", help="Override a key.")
+def say(text, text_file, profile, overrides):
+    """Speak TEXT live: a window with sound (the `say` profile), or headless with `renderer.use: null`."""
+    from .cli import read_text  # the group's module imports this one
+
+    marked = read_text(text, text_file)
+    pipeline = build_pipeline(profile, list(overrides))
+    try:
+        where = f"{pipeline.profile.path}: live"
+        config = validate_section(LiveConfig, pipeline.profile.section("live"), where)
+        driver = LiveDriver(
+            pipeline.synthesizer,
+            pipeline.mapper,
+            pipeline.animator,
+            pipeline.renderer,
+            pipeline.audio,
+            config,
+        )
+        handle = driver.say(marked)
+
+        def finished() -> bool:
+            end = handle.end
+            return handle.done() and (end is None or driver.sink.clock.now() >= end + TAIL)
+
+        driver.run(until=finished)
+        if handle.state in ("queued", "speaking"):
+            click.echo("mimika: stopped before the end", err=True)
+        elif handle.error is not None:
+            raise handle.error
+        duration = (handle.end or 0.0) - (handle.start or 0.0)
+        log.info(
+            "spoke %.2f s; %d frames, compensation %.1f ms, %d underruns",
+            duration, driver.frames, 1e3 * driver.compensation, driver.underruns,
+        )  # fmt: skip
+        if driver.underruns:
+            click.echo(f"mimika: {driver.underruns} audio underruns", err=True)
+    except KeyboardInterrupt:
+        raise StageError("interrupted") from None
+    finally:
+        pipeline.close()

@@ -1,0 +1,7 @@
+description: Speaks live in a window with sound (mimika say); audio.use null runs without a sound card.
+synthesizer: {use: espeak, voice: en-us, rate: 170}
+mapper: {use: visemes, coarticulation: dominance}
+animator: {use: nurbs, model: head, tessellation: 64}
+renderer: {use: window, size: [640, 640], fps: 60}
+audio: {use: sounddevice, device: auto, latency: 0.05}
+live: {fps: 60}

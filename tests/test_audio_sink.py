@@ -1,0 +1,167 @@
+"""The sounddevice sink against a real PulseAudio null sink: what is heard is what was
+written, the clock is the DAC's, underruns are counted, failures are one line."""
+
+from __future__ import annotations
+
+import itertools
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pulse_server
+import pytest
+from pulse_server import PulseServer, align, require_pulse
+
+from pipeline.errors import StageError
+from pipeline.events import AudioChunk
+from plugins.sounddevice_sink.sink import SounddeviceSink
+
+RATE = 22050
+pulse = pulse_server.pulse
+
+
+def chirp(seconds: float, seed: int = 1) -> np.ndarray:
+    """A signal with no period, so any gap or shift shows in the correlation."""
+    rng = np.random.default_rng(seed)
+    freq = np.convolve(rng.uniform(150, 1500, int(seconds * RATE)), np.ones(200) / 200, mode="same")
+    return (0.3 * np.sin(2 * np.pi * np.cumsum(freq) / RATE)).astype(np.float32)
+
+
+def play(sink: SounddeviceSink, signal: np.ndarray, chunk: int = 441) -> int:
+    start = sink.next_free_sample()
+    sink.hold(start)
+    for begin in range(0, len(signal), chunk):
+        sink.write(AudioChunk(signal[begin : begin + chunk], start + begin, RATE))
+    sink.release()
+    return start
+
+
+def test_what_is_heard_is_what_was_written(pulse, tmp_path):
+    sink = SounddeviceSink(SounddeviceSink.Config(device="auto", log=str(tmp_path / "blocks.jsonl")))
+    sink.open(RATE)
+    try:
+        assert sink.device_name != "null (fallback)"
+        recorder = pulse.record()
+        recorder.wait_started()
+        signal = chirp(1.5)
+        start = play(sink, signal)
+        deadline = time.monotonic() + 10
+        while sink.clock.now() < (start + len(signal)) / RATE + 0.1 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        recorded = recorder.stop()
+        blocks = list(sink.clock.log or [])
+        underruns = sink.underruns
+        late = sink.late_samples
+    finally:
+        sink.close()
+    _, ncc = align(recorded, signal)
+    assert ncc >= 0.99, f"heard audio differs from what was written (ncc {ncc:.4f})"
+    assert underruns == 0 and late == 0
+    starts = [b[0] for b in blocks]
+    assert all(b[0] + b[1] == nxt for b, nxt in zip(blocks, starts[1:], strict=False)), "a block was dropped"
+    assert (tmp_path / "blocks.jsonl").read_text().count("\n") == len(blocks) + 1
+
+
+def test_clock_is_the_dac_and_runs_at_the_audio_rate(pulse):
+    sink = SounddeviceSink()
+    sink.open(RATE)
+    try:
+        first_wall, first_media = time.monotonic(), sink.clock.now()
+        readings = []
+        for _ in range(40):
+            time.sleep(0.025)
+            readings.append(sink.clock.now())
+        wall, media = time.monotonic() - first_wall, sink.clock.now() - first_media
+        cursor = sink.buffer.cursor
+        _start, dac, _ = sink.clock._anchor
+    finally:
+        sink.close()
+    assert all(b >= a for a, b in itertools.pairwise(readings)), "the clock went back"
+    assert abs(media / wall - 1.0) < 0.05
+    assert readings[-1] <= cursor / RATE, "the clock ran past the audio handed to the device"
+    assert dac > time.monotonic() - 1.0, "the DAC time is not on the monotonic clock"
+
+
+def test_underrun_is_counted_when_data_is_missing_mid_utterance(pulse):
+    sink = SounddeviceSink()
+    sink.open(RATE)
+    try:
+        start = sink.next_free_sample()
+        sink.hold(start)
+        sink.write(AudioChunk(chirp(0.1), start, RATE))
+        time.sleep(0.4)  # the utterance is still open but nothing more comes
+        assert sink.underruns > 0
+        sink.release()
+        before = sink.underruns
+        time.sleep(0.2)
+        assert sink.underruns == before, "silence after an utterance is no underrun"
+    finally:
+        sink.close()
+
+
+def test_fade_out_ends_the_sound_within_30_ms(pulse):
+    sink = SounddeviceSink()
+    sink.open(RATE)
+    try:
+        recorder = pulse.record()
+        recorder.wait_started()
+        play(sink, np.full(RATE * 2, 0.5, np.float32))
+        time.sleep(0.5)
+        end = sink.fade_out(0.02)
+        cursor = sink.buffer.cursor
+        time.sleep(0.4)
+        recorded = recorder.stop()
+    finally:
+        sink.close()
+    assert end - cursor <= int(0.03 * RATE)
+    loud = np.flatnonzero(np.abs(recorded) > 0.01)
+    tail = recorded[loud[-1] - int(0.02 * RATE) : loud[-1] + 1]
+    assert np.all(np.diff(np.abs(tail)) <= 1e-3), "the fade is not a ramp down"
+    assert len(loud) < 1.0 * RATE, "audio kept playing after fade_out"
+
+
+def test_named_device_that_is_missing_names_the_null_sink_option(pulse):
+    sink = SounddeviceSink(SounddeviceSink.Config(device="no such card"))
+    with pytest.raises(StageError, match=r"audio.use: null"):
+        sink.open(RATE)
+
+
+def test_no_device_auto_falls_back_to_null_with_one_line(tmp_path):
+    require_pulse()
+    code = (
+        "import logging, time; logging.basicConfig(level=logging.WARNING, format='%(message)s')\n"
+        "from plugins.sounddevice_sink.sink import SounddeviceSink\n"
+        "from pipeline.events import AudioChunk\n"
+        "import numpy as np\n"
+        "s = SounddeviceSink(); s.open(22050); s.write(AudioChunk(np.zeros(2205, np.float32), 0, 22050))\n"
+        "time.sleep(0.2); print('clock', s.clock.now() > 0.1, s.device_name); s.close()\n"
+    )
+    env = {"PULSE_SERVER": f"unix:{tmp_path}/none", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
+    result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert "clock True null (fallback)" in result.stdout
+    lines = [line for line in result.stderr.splitlines() if "null sink" in line]
+    assert len(lines) == 1 and "auto" in lines[0]
+
+
+def test_device_lost_mid_playback_is_one_stage_error():
+    require_pulse()
+    server = PulseServer().start()
+    sink = SounddeviceSink()
+    try:
+        sink.open(RATE)
+        play(sink, chirp(2.0))
+        time.sleep(0.3)
+        server.kill()
+        deadline = time.monotonic() + 5
+        while sink.error is None and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert isinstance(sink.error, StageError)
+        assert "stopped during playback" in str(sink.error) and "\n" not in str(sink.error)
+        with pytest.raises(StageError):
+            sink.write(AudioChunk(chirp(0.1), sink.next_free_sample(), RATE))
+    finally:
+        sink.close()
+        server.stop()
+    assert sink._stream is None

@@ -1,0 +1,225 @@
+"""The live driver with real small stages (tests/testdist) on the wall-paced null sink:
+one session timeline, callbacks when heard, interrupt, faults, clean shutdown."""
+
+from __future__ import annotations
+
+import _thread
+import itertools
+import threading
+import time
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
+
+from pipeline.errors import StageError
+from pipeline.events import AudioChunk, Event, Word
+from pipeline.live import LiveConfig, LiveDriver
+from pipeline.scene import Scene
+from pipeline.text import MarkedText
+from plugins.core.null_renderer import NullRenderer
+from plugins.core.sinks import NullSink
+
+
+class StreamingTone(ToneSynthesizer):
+    """The tone synthesizer, but audio first and each word's events as its audio goes out,
+    the way a streaming engine interleaves them; `fail_after` raises mid-stream."""
+
+    fail_after: int | None = None
+
+    def synthesize(self, text: MarkedText) -> Iterator[AudioChunk | Event]:
+        items = list(super().synthesize(text))
+        chunks = [i for i in items if isinstance(i, AudioChunk)]
+        events = sorted((i for i in items if not isinstance(i, AudioChunk)), key=lambda e: e.start)
+        for n, chunk in enumerate(chunks):
+            if self.fail_after is not None and n >= self.fail_after:
+                raise RuntimeError("engine crashed")
+            yield chunk
+            while events and events[0].start * self.sample_rate < chunk.end_sample:
+                yield events.pop(0)
+        yield from events
+
+
+class IdleMapper(OpenMapper):
+    """Writes a blink key on every advance, so forgetting old keys is visible."""
+
+    def __init__(self, config=None, context=None) -> None:
+        super().__init__(config, context)
+        self.advanced: list[float] = []
+
+    def new_track(self):
+        from pipeline.track import FaceTrack
+
+        track = FaceTrack(["open", "joy", "blink"])
+        for channel in track.channels:
+            track.add_key(channel, 0.0, 0.0)
+        return track
+
+    def advance(self, until: float) -> None:
+        if not self.advanced or until > self.advanced[-1]:
+            self.track.add_key("blink", until, float(len(self.advanced) % 2))
+            self.advanced.append(until)
+
+
+class BrokenWindow(NullRenderer):
+    def open(self, scene: Scene) -> None:
+        raise RuntimeError("cannot connect to display :99")
+
+
+def make(renderer="null", synth=None, mapper=None, **config) -> LiveDriver:
+    renderer = NullRenderer() if renderer == "null" else renderer
+    return LiveDriver(
+        synth or StreamingTone(),
+        mapper or OpenMapper(),
+        TriangleAnimator(),
+        renderer,
+        NullSink(),
+        LiveConfig(fps=100, **config),
+    )
+
+
+def no_driver_threads() -> bool:
+    return not [t for t in threading.enumerate() if t.name.startswith("mimika-")]
+
+
+def test_utterances_share_one_timeline_and_events_are_shifted():
+    driver = make()
+    words: list[tuple[int, Word, float]] = []
+    order: list[str] = []
+    driver.on("word", lambda u, w: words.append((u.id, w, driver.sink.clock.now())))
+    driver.on("utterance_started", lambda u: order.append(f"start {u.id}"))
+    driver.on("utterance_finished", lambda u: order.append(f"end {u.id} {u.state}"))
+    with driver:
+        first, second = driver.say("one two"), driver.say("three four")
+        assert second.wait(5) and first.done()
+        time.sleep(0.05)
+    assert first.state == second.state == "done"
+    assert second.start_sample == first.end_sample, "the second utterance does not follow the first"
+    assert order == ["start 1", "end 1 done", "start 2", "end 2 done"]
+    assert [w.text for _, w, _ in words] == ["one", "two", "three", "four"]
+    # events on the session timeline: the tone's words are 0.25 s apart from the utterance start
+    second_words = [w for uid, w, _ in words if uid == 2]
+    assert second_words[0].start == pytest.approx(second.start, abs=1e-9)
+    assert second_words[1].start == pytest.approx(second.start + 0.25, abs=1e-9)
+    # fired when heard: never early, within a few frames
+    for _, word, heard_then in words:
+        assert word.start <= heard_then + 1e-3 < word.start + 0.08
+    # the mapper saw the shifted phonemes: the mouth is open during the second utterance's first word
+    track = driver.mapper.track
+    assert track.value("open", second.start + 0.1) > 0.1
+    assert driver.underruns == 0 and no_driver_threads()
+
+
+def test_first_sample_reaches_the_sink_quickly():
+    with make() as driver:
+        handle = driver.say("hello")
+        handle.wait(5)
+    assert handle.first_write_at - handle.said_at < 0.06
+
+
+def test_interrupt_fades_audio_cancels_the_queue_and_eases_the_face():
+    driver = make(ease=0.1)
+    with driver:
+        speaking = driver.say("a long line of many many words to be cut short")
+        queued = driver.say("never heard")
+        while driver.sink.clock.now() < (speaking.start or 9) + 0.3:
+            time.sleep(0.01)
+        driver.interrupt()
+        buffer = driver.sink.buffer
+        assert buffer.end - buffer.cursor <= int(0.03 * driver.sample_rate)
+        assert speaking.state == "cancelled" and queued.state == "cancelled"
+        t0 = driver._ease.t0
+        neutral = driver.animator.mesh_at(t0 + 0.1 + 1e-3).vertices[0][2, 1]
+        assert neutral == pytest.approx(-0.2), "the mouth is not back to neutral after the ease"
+        old = driver._ease.old
+        assert driver._ease.value("open", t0) == pytest.approx(old.value("open", t0)), "the face jumped"
+        for k in range(1, 10):  # on the way from the speaking pose to neutral (0), never beyond
+            t = t0 + k * 0.01
+            assert 0.0 <= driver._ease.value("open", t) <= old.value("open", t) + 1e-9
+        after = driver.say("again")
+        assert after.wait(5) and after.state == "done"
+    assert after.start_sample >= speaking.start_sample
+
+
+def test_synthesizer_failing_mid_stream_stops_cleanly_with_one_line():
+    synth = StreamingTone()
+    synth.fail_after = 3
+    driver = make(synth=synth)
+    errors = []
+    driver.on("error", errors.append)
+    driver.start()
+    handle = driver.say("this will break")
+    with pytest.raises(StageError, match="mid-utterance: RuntimeError: engine crashed"):
+        handle.wait(5)
+    driver.close()
+    assert driver.error is not None and "\n" not in str(driver.error)
+    assert errors == [driver.error]
+    assert driver.sink.buffer is None, "the sink was not closed"
+    assert no_driver_threads()
+    assert driver.say("after").state == "failed"
+
+
+def test_renderer_that_cannot_open_stops_everything():
+    driver = make(renderer=BrokenWindow())
+    with pytest.raises(StageError, match=r"could not open: RuntimeError: cannot connect.*renderer.use: null"):
+        driver.start()
+    assert driver.sink.buffer is None and no_driver_threads()
+
+
+def test_ctrl_c_in_run_joins_threads_and_closes_streams():
+    driver = make()
+    driver.say("talking while the user presses control c")
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    timer.start()
+    started = time.monotonic()
+    driver.run()
+    assert time.monotonic() - started < 3
+    assert driver.sink.buffer is None and no_driver_threads()
+
+
+def test_idle_life_advances_and_old_keys_are_forgotten():
+    mapper = IdleMapper()
+    driver = make(mapper=mapper, history=0.2, horizon=0.1)
+    with driver:
+        time.sleep(1.5)
+        now = driver.sink.clock.now()
+        keys = mapper.track.key_count()
+    assert len(mapper.advanced) > 20
+    assert mapper.advanced[-1] == pytest.approx(now + 0.1, abs=0.06)
+    assert keys < 40, f"{keys} keys kept: forget_before is not called"
+
+
+def test_headless_without_renderer_and_threads_calling_say():
+    stages = (StreamingTone(), OpenMapper(), TriangleAnimator())
+    driver = LiveDriver(*stages, None, NullSink(), LiveConfig(fps=50))
+    handles = []
+    lock = threading.Lock()
+
+    def speaker(n: int) -> None:
+        handle = driver.say(f"word{n}")
+        with lock:
+            handles.append(handle)
+
+    with driver:
+        threads = [threading.Thread(target=speaker, args=(n,)) for n in range(6)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        for handle in handles:
+            assert handle.wait(10)
+        record = list(driver.frame_log)
+    spans = sorted((h.start_sample, h.end_sample) for h in handles)
+    assert len({h.id for h in handles}) == 6
+    assert all(a[1] <= b[0] for a, b in itertools.pairwise(spans)), "utterances overlap on the timeline"
+    assert driver.frames > 0 and record == []
+
+
+def test_frame_log_offsets_on_the_null_sink(tmp_path):
+    driver = make(frame_log=str(tmp_path / "frames.jsonl"))
+    with driver:
+        driver.say("one two three").wait(5)
+    offsets = np.array([drawn - heard for drawn, _, heard in driver.frame_log])
+    assert abs(np.median(offsets)) < 0.005 and np.percentile(np.abs(offsets), 95) < 0.015
+    assert (tmp_path / "frames.jsonl").read_text().count("\n") == len(offsets) + 1
