@@ -1,0 +1,76 @@
+"""Exact rational NURBS primitives (the eyes) and shell patches (the eyelids)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .surface import NurbsSurface
+
+_CIRCLE_KNOTS = np.array([0, 0, 0, 0.25, 0.25, 0.5, 0.5, 0.75, 0.75, 1, 1, 1], float)
+_HALF_KNOTS = np.array([0, 0, 0, 0.5, 0.5, 1, 1, 1], float)
+_R2 = np.sqrt(0.5)
+
+
+def _circle() -> tuple[np.ndarray, np.ndarray]:
+    """9 control points (cos, sin) and weights of the rational quadratic unit circle."""
+    angles = np.linspace(0.0, 2 * np.pi, 9)
+    pts = np.stack([np.cos(angles), np.sin(angles)], 1)
+    w = np.ones(9)
+    w[1::2] = _R2
+    pts[1::2] /= _R2  # corner points of the control square
+    return pts, w
+
+
+def _half_circle() -> tuple[np.ndarray, np.ndarray]:
+    """5 control points from -90 to +90 degrees (cos, sin) and weights."""
+    angles = np.linspace(-np.pi / 2, np.pi / 2, 5)
+    pts = np.stack([np.cos(angles), np.sin(angles)], 1)
+    w = np.ones(5)
+    w[1::2] = _R2
+    pts[1::2] /= _R2
+    return pts, w
+
+
+def sphere_net(center: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """Control points (9, 5, 3) and weights of an exact sphere with its poles on the x axis.
+
+    u runs round the x axis, v from the +x pole to the -x pole; S_u x S_v points out.
+    The poles sit at the sides, where an eye is hidden in its socket.
+    """
+    circle, wc = _circle()
+    half, wh = _half_circle()
+    pts = np.empty((9, 5, 3))
+    pts[..., 0] = half[None, :, 1]
+    pts[..., 1] = circle[:, None, 0] * half[None, :, 0]
+    pts[..., 2] = circle[:, None, 1] * half[None, :, 0]
+    return np.asarray(center) + radius * pts, wc[:, None] * wh[None, :]
+
+
+def sphere(center: np.ndarray, radius: float) -> NurbsSurface:
+    pts, w = sphere_net(center, radius)
+    return NurbsSurface(pts, w, _CIRCLE_KNOTS, _HALF_KNOTS, 2, 2)
+
+
+SPHERE_KNOTS = (_CIRCLE_KNOTS, _HALF_KNOTS)
+
+
+def shell_net(
+    center: np.ndarray,
+    radius: float,
+    azimuth: tuple[float, float],
+    elevation: tuple[float, float],
+    shape: tuple[int, int] = (6, 4),
+) -> np.ndarray:
+    """Control points (na, ne, 3) on a sphere patch: azimuth about +y (0 = +z), elevation from the xz plane.
+
+    The points lie on a sphere slightly larger than `radius` so that the cubic patch
+    they control stays at about `radius` (a B-spline lies inside its control net).
+    """
+    na, ne = shape
+    az = np.linspace(*azimuth, na)
+    el = np.linspace(*elevation, ne)
+    step = max(abs(azimuth[1] - azimuth[0]) / (na - 1), abs(elevation[1] - elevation[0]) / (ne - 1))
+    r = radius / np.cos(step / 2) ** 0.5
+    a, e = np.meshgrid(az, el, indexing="ij")
+    pts = np.stack([np.sin(a) * np.cos(e), np.sin(e), np.cos(a) * np.cos(e)], -1)
+    return np.asarray(center) + r * pts
