@@ -16,3 +16,10 @@ def mimika_renderers(register: Register) -> None:
     register("video", VideoRenderer)
     register("frames", FramesRenderer)
     register("window", WindowRenderer)
+
+
+@hookimpl
+def mimika_commands(cli) -> None:
+    from .commands import add_commands
+
+    add_commands(cli)
