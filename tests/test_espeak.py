@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import threading
 
 import click
@@ -64,7 +65,7 @@ def test_hello_joy_world_phonemes_tile_the_audio_and_emotion_falls_between_words
 
     phonemes = of(events, Phoneme)
     assert phonemes[0].start == 0.0 and phonemes[-1].end == pytest.approx(total, abs=1e-9)
-    for a, b in zip(phonemes, phonemes[1:]):
+    for a, b in itertools.pairwise(phonemes):
         assert a.end == b.start and a.start < a.end
     starts = [e.start for e in events if not isinstance(e, Sentence)]
     assert starts == sorted(starts)
@@ -222,3 +223,29 @@ def test_voices_command_lists_voices() -> None:
     assert "en-us" in result.output and len(result.output.splitlines()) > 50
     result = CliRunner().invoke(cli, ["voices", "-l", "xx-nope"])
     assert result.exit_code != 0 and "no voice" in result.output
+
+
+def test_long_text_goes_in_sections_on_one_continuous_timeline(synth, monkeypatch) -> None:
+    import plugins.espeak.synth as module
+
+    monkeypatch.setattr(module, "SECTION_CHARS", 120)
+    sentences = [f"Sentence number {i} [joy {10 * i}%] is <emphasis>here</emphasis> now." for i in range(8)]
+    text = parse_marked_text(" ".join(sentences))
+    parts = list(module.sections(text))
+    assert len(parts) >= 3 and "".join(p.text for p in parts) == text.text
+    chunks, events = run(synth, text.source)
+    position = 0
+    for chunk in chunks:
+        assert chunk.start_sample == position
+        position = chunk.end_sample
+    phonemes = of(events, Phoneme)
+    assert phonemes[0].start == 0 and phonemes[-1].end == pytest.approx(position / synth.sample_rate)
+    assert all(a.end == b.start for a, b in itertools.pairwise(phonemes))
+    emotions = of(events, Emotion)
+    assert [round(e.intensity, 2) for e in emotions] == [round(0.1 * i, 2) for i in range(8)]
+    words = of(events, Word)
+    assert all(text.source[w.char_start : w.char_end] == w.text for w in words)
+    here = [w for w in words if w.text == "here"]
+    assert len(here) == 8
+    for emotion, word in zip(emotions, here, strict=True):
+        assert emotion.start < word.start

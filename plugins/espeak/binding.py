@@ -119,7 +119,7 @@ class Espeak:
         )
         if rate <= 0:
             raise ConfigError(
-                f"libespeak-ng '{self.library_path}' found no data at '{self.data_path}' (espeak_Initialize failed)"
+                f"libespeak-ng '{self.library_path}' found no espeak-ng-data at '{self.data_path}'"
             )
         self.sample_rate = int(rate)
         self.lib.espeak_SetSynthCallback(self._callback)
@@ -132,8 +132,11 @@ class Espeak:
         espeak_Terminate resets (the pitch-flutter phase in wavegen.c, and more), so
         the same text comes out a little different each time. A freshly loaded copy
         repeats exactly; it costs about 3 ms. When something else in the process
-        holds the same library, dlclose keeps it and the state carries over.
+        holds the same library, dlclose keeps it and the state carries over; a library
+        named by soname alone (library: libespeak-ng.so.1) is never reloaded.
         """
+        if "/" not in self.library_path:
+            return  # a soname dlopen shares with others (pyttsx3): terminating it would break them
         self.lib.espeak_Terminate()
         handle = self.lib._handle
         del self.lib

@@ -12,16 +12,19 @@ iterator early stops the synthesis.
 from __future__ import annotations
 
 import queue
+import re
 import threading
 from collections.abc import Iterator
+from dataclasses import replace
 from typing import Literal
 
+import numpy as np
 from pydantic import Field
 
 from pipeline.errors import ConfigError, StageError
 from pipeline.events import AudioChunk, Event
 from pipeline.stages import BuildContext, StageConfig, Synthesizer
-from pipeline.text import MarkedText, TextError, parse_marked_text
+from pipeline.text import MarkedText, SsmlText, TextError, parse_marked_text
 
 from . import binding
 from .timeline import Timeline
@@ -110,7 +113,6 @@ class EspeakSynthesizer(Synthesizer):
     def _stream(self, text: MarkedText) -> Iterator[AudioChunk | Event]:
         cfg: EspeakSynthesizer.Config = self.config  # type: ignore[assignment]
         check_not_consuming("espeak synthesize()")
-        ssml = text.to_ssml()
         items: queue.Queue = queue.Queue(maxsize=cfg.queue_chunks)
         stop = threading.Event()
 
@@ -130,9 +132,13 @@ class EspeakSynthesizer(Synthesizer):
                     self.engine.reload()
                     self.engine.set_voice(cfg.voice)
                     self.engine.set_prosody(cfg.rate, cfg.pitch, cfg.volume, cfg.pitch_range)
-                    self.engine.synth(
-                        ssml.ssml, lambda pcm, raw: put((pcm, raw)), ssml=True, ipa=cfg.alphabet == "ipa"
-                    )
+                    for section in sections(text):
+                        ssml = section.to_ssml()
+                        if stop.is_set() or not put((section, ssml)):
+                            break
+                        self.engine.synth(
+                            ssml.ssml, lambda pcm, raw: put((pcm, raw)), ssml=True, ipa=cfg.alphabet == "ipa"
+                        )
             except Exception as exc:  # handed to the consumer, which raises it in its own thread
                 outcome = exc
             put(outcome if outcome is not None else _DONE)
@@ -142,7 +148,7 @@ class EspeakSynthesizer(Synthesizer):
             _consumers.add(me)
         worker = threading.Thread(target=work, name="espeak-synth", daemon=True)
         worker.start()
-        timeline = Timeline(text, ssml, self.sample_rate, self.alphabet)
+        timeline = Timeline(text, _EMPTY_SSML, self.sample_rate, self.alphabet)
         try:
             while True:
                 item = items.get()
@@ -152,6 +158,9 @@ class EspeakSynthesizer(Synthesizer):
                     if isinstance(item, (ConfigError, StageError)):
                         raise item
                     raise StageError(f"espeak synthesis failed: {type(item).__name__}: {item}")
+                if isinstance(item[0], MarkedText):
+                    timeline.begin(*item)
+                    continue
                 yield from timeline.feed(*item)
             yield from timeline.finish()
         finally:
@@ -166,3 +175,59 @@ class EspeakSynthesizer(Synthesizer):
 
 
 _DONE = object()
+_EMPTY_SSML = SsmlText("", ())
+
+SECTION_CHARS = 3000
+"""A long text goes to espeak in sentence-aligned sections of about this many characters, so
+that its SSML is built as synthesis proceeds and the first audio comes at once."""
+_SENTENCE_END = re.compile(r"[.!?…]+[\"')\]]*\s+|\n\s*\n\s*")
+
+
+def sections(text: MarkedText, size: int | None = None) -> Iterator[MarkedText]:
+    """`text` cut after sentence ends (never inside an <emphasis>/<prosody> span) into parts."""
+    size = size or SECTION_CHARS
+    length = len(text.text)
+    if length <= size:
+        yield text
+        return
+    inside = np.zeros(length + 1, dtype=np.int32)
+    for span in text.spans:
+        inside[span.start + 1 : span.end] += 1  # a cut at i is inside when start < i < end
+    ends = [m.end() for m in _SENTENCE_END.finditer(text.text) if not inside[m.end()]]
+    start, cursor = 0, 0
+    while start < length:
+        limit = start + size
+        if limit >= length:
+            cut = length
+        else:
+            while cursor < len(ends) and ends[cursor] <= limit:
+                cursor += 1
+            best = ends[cursor - 1] if cursor and ends[cursor - 1] > start else None
+            cut = best if best is not None else _fallback_cut(text.text, start, limit, inside)
+        yield _slice(text, start, cut, final=cut >= length)
+        start = cut
+
+
+def _fallback_cut(plain: str, start: int, limit: int, inside: np.ndarray) -> int:
+    """No sentence end in reach: cut at the last space outside spans, else at the next sentence end."""
+    space = plain.rfind(" ", start + 1, limit)
+    while space > start and inside[space + 1]:
+        space = plain.rfind(" ", start + 1, space)
+    if space > start:
+        return space + 1
+    free = np.flatnonzero(inside[limit:] == 0)
+    return limit + int(free[0]) if len(free) else len(plain)
+
+
+def _slice(text: MarkedText, start: int, end: int, final: bool) -> MarkedText:
+    """Characters [start, end) of `text`, with its markers and spans, still pointing at the source."""
+    markers = tuple(
+        replace(m, position=m.position - start)
+        for m in text.markers
+        if start <= m.position < end or (final and m.position == end)
+    )
+    spans = tuple(
+        replace(s, start=s.start - start, end=s.end - start) for s in text.spans if start <= s.start < end
+    )
+    offsets = text.source_offsets[start : end + 1] if text.source_offsets else tuple(range(start, end + 1))
+    return MarkedText(text.source, text.text[start:end], markers, spans, offsets)

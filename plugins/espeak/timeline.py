@@ -44,6 +44,13 @@ class Timeline:
         """Marks (names) and words (plain spans) reported, waiting for their first phoneme."""
         self._ready: list[tuple[int, int, Event]] = []
         self._seq = itertools.count()
+        self._base = 0
+        """Sample where the current espeak message began (a long text is several messages)."""
+
+    def begin(self, text: MarkedText, ssml: SsmlText) -> None:
+        """The next PCM and events belong to a new message, which speaks `text` as `ssml`."""
+        self.text, self.ssml = text, ssml
+        self._base = self.samples_out
 
     def feed(self, pcm: bytes, raw: list[binding.RawEvent]) -> Iterator[AudioChunk | Event]:
         if pcm:
@@ -52,7 +59,7 @@ class Timeline:
             self.samples_out += len(samples)
             yield chunk
         for kind, text_position, length, sample, name in raw:
-            self._event(kind, text_position, length, max(sample, self._phoneme[0]), name)
+            self._event(kind, text_position, length, max(self._base + sample, self._phoneme[0]), name)
         yield from self._release()
 
     def finish(self) -> Iterator[Event]:

@@ -40,6 +40,7 @@ LOCK = threading.Lock()
 """pyttsx3 keeps one engine per driver per process; it is not safe to use from two threads."""
 
 CHUNK_SAMPLES = 2048
+MAX_PIECE_CHARS = 1000
 _WORD = re.compile(r"\w+(?:['’-]\w+)*")
 _SENTENCE_END = re.compile(r"[.!?…]+[\"')\]]*\s+|\n\s*")
 _CLAUSE_PUNCT = re.compile(r"[,;:.!?…—–()]")
@@ -250,6 +251,13 @@ def _pieces(text: MarkedText) -> list[tuple[int, int]]:
     cuts.update(m.end() for m in _SENTENCE_END.finditer(text.text))
     cuts.update(m.position for m in text.markers if isinstance(m, Break))
     edges = sorted(cuts)
+    limited: list[int] = [0]
+    for edge in edges[1:]:  # a run-on "sentence" is cut at spaces, so that no piece is huge
+        while edge - limited[-1] > MAX_PIECE_CHARS:
+            space = text.text.rfind(" ", limited[-1] + 1, limited[-1] + MAX_PIECE_CHARS)
+            limited.append(space + 1 if space > limited[-1] else limited[-1] + MAX_PIECE_CHARS)
+        limited.append(edge)
+    edges = limited
     return [(a, b) for a, b in itertools.pairwise(edges) if b > a] or [(0, len(text.text))]
 
 
