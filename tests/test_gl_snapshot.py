@@ -89,3 +89,21 @@ def test_missing_egl_is_one_line_stage_error():
     with pytest.raises(StageError, match="no headless OpenGL through EGL") as err:
         create_headless_context(libegl="/nonexistent/libEGL.so.1")
     assert "\n" not in str(err.value)
+
+
+def test_two_offscreen_contexts_in_one_thread_do_not_mix():
+    """Each binds its own context to draw: the older one still draws its own scene."""
+    from plugins.gl.camera import ViewConfig
+    from plugins.gl.offscreen import Offscreen
+
+    a = Offscreen((uv_sphere_topology(16, 16),), ViewConfig(size=(32, 32), background=(1, 0, 0)))
+    b = Offscreen((uv_sphere_topology(24, 24),), ViewConfig(size=(48, 48), background=(0, 0, 1)))
+    try:
+        image_a = a.image(sphere_mesh(16, 16))
+        image_b = b.image(sphere_mesh(24, 24))
+        again_a = a.image(sphere_mesh(16, 16))
+    finally:
+        a.release()
+        b.release()
+    assert tuple(image_a[0, 0]) == (255, 0, 0) and tuple(image_b[0, 0]) == (0, 0, 255)
+    np.testing.assert_array_equal(image_a, again_a)

@@ -78,7 +78,7 @@ def contact_sheet(
             animator.bind(pose_track(pose.weights))
             mesh = animator.mesh_at(SETTLE_S)
             camera: CameraConfig = view.camera.model_copy(update={"yaw": view.camera.yaw + pose.yaw})
-            offscreen.scene.set_camera(camera)
+            offscreen.set_camera(camera)
             image = offscreen.image(mesh)
             x, y = (i % columns) * tile, (i // columns) * (tile + label_h)
             sheet.paste(Image.fromarray(image), (x, y))

@@ -6,6 +6,7 @@ when EGL is missing.
 
 from __future__ import annotations
 
+import ctypes
 import os
 
 import moderngl
@@ -32,6 +33,21 @@ def create_headless_context(libegl: str | None = None) -> moderngl.Context:
             f"or set {EGL_LIBRARY_ENV} to a working libEGL.so"
         ) from None
     return ctx
+
+
+def release_current_egl() -> None:
+    """Unbind whatever EGL context this thread has current, so that a window's GLX context
+    can be created and detected (GLVND allows one current context per thread). Offscreen
+    contexts bind themselves again when they draw."""
+    try:
+        egl = ctypes.CDLL(os.environ.get(EGL_LIBRARY_ENV) or "libEGL.so.1")
+    except OSError:
+        return
+    egl.eglGetCurrentDisplay.restype = ctypes.c_void_p
+    egl.eglMakeCurrent.argtypes = [ctypes.c_void_p] * 4
+    display = egl.eglGetCurrentDisplay()
+    if display:
+        egl.eglMakeCurrent(display, None, None, None)
 
 
 def max_size(ctx: moderngl.Context) -> int:

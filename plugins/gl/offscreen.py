@@ -9,7 +9,7 @@ import numpy as np
 from pipeline.errors import ConfigError, StageError
 from pipeline.scene import Mesh, PartTopology
 
-from .camera import ViewConfig
+from .camera import CameraConfig, ViewConfig
 from .context import create_headless_context, max_size
 from .scene import GLScene
 
@@ -44,15 +44,21 @@ class Offscreen:
 
     def render(self, mesh: Mesh) -> None:
         """Draw `mesh`; the result waits in `resolved` until read."""
-        (self.msaa or self.resolved).use()
-        self.scene.draw(mesh)
-        if self.msaa is not None:
-            self.ctx.copy_framebuffer(self.resolved, self.msaa)
+        with self.ctx:  # several contexts may live in one thread: bind this one
+            (self.msaa or self.resolved).use()
+            self.scene.draw(mesh)
+            if self.msaa is not None:
+                self.ctx.copy_framebuffer(self.resolved, self.msaa)
+
+    def set_camera(self, camera: CameraConfig) -> None:
+        with self.ctx:
+            self.scene.set_camera(camera)
 
     def read_into(self, out: np.ndarray | memoryview, components: int = 3) -> None:
         """Copy the last render into `out` (h*w*components bytes, rows top first)."""
         try:
-            self.resolved.read_into(out, components=components, alignment=1)
+            with self.ctx:
+                self.resolved.read_into(out, components=components, alignment=1)
         except Exception as exc:  # moderngl reports a short buffer as a plain Error
             raise StageError(f"reading the rendered frame failed: {exc}") from None
 
@@ -65,11 +71,13 @@ class Offscreen:
         return out
 
     def release(self) -> None:
-        for name in ("scene", "msaa", "resolved"):
-            obj = getattr(self, name, None)
-            if obj is not None:
-                obj.release()
-                setattr(self, name, None)
+        if self.ctx is not None:
+            with self.ctx:
+                for name in ("scene", "msaa", "resolved"):
+                    obj = getattr(self, name, None)
+                    if obj is not None:
+                        obj.release()
+                        setattr(self, name, None)
         if self._own_ctx and self.ctx is not None:
             self.ctx.release()
             self.ctx = None

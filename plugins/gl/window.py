@@ -19,6 +19,7 @@ from pipeline.scene import Mesh, Scene
 from pipeline.stages import Renderer
 
 from .camera import ViewConfig
+from .context import release_current_egl
 from .scene import GLScene
 
 
@@ -60,6 +61,7 @@ class WindowRenderer(Renderer):
 
     def draw(self, mesh: Mesh, time_: float) -> None:
         window = self.window
+        window._window.switch_to()  # an offscreen context may have been bound since
         window.use()
         self.scene.draw(mesh)
         window.swap_buffers()  # also dispatches events: Esc, close button, resize
@@ -112,6 +114,7 @@ def _create_window(config: WindowRenderer.Config):
         fullscreen=config.fullscreen,
         vsync=config.vsync,
     )
+    release_current_egl()
     errors = []
     for samples in dict.fromkeys((config.samples if config.samples > 1 else 0, 0)):
         try:
