@@ -42,8 +42,9 @@ PARAM_VOLUME = 2
 PARAM_PITCH = 3
 PARAM_RANGE = 4
 
-BUFFER_MS = 20
-"""Length of the PCM buffer each callback receives; small, so the first audio comes quickly."""
+BUFFER_MS = 60
+"""Length of the PCM buffer each callback receives: espeak's smallest (1,323 samples at 22,050 Hz);
+the first one still comes about 3 ms after espeak_Synth starts."""
 
 RawEvent = tuple[int, int, int, int, str]
 """(type, text_position 1-based, length, sample index from the start of the message, name)."""

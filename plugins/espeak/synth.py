@@ -3,7 +3,7 @@
 libespeak-ng is a process-wide singleton (its state is global C data), so every
 EspeakSynthesizer in the process shares one engine and one lock
 (`binding.LOCK`): one synthesis runs at a time, others wait for it. espeak_Synth
-runs in a worker thread in synchronous mode; its callback puts each 20 ms PCM
+runs in a worker thread in synchronous mode; its callback puts each 60 ms PCM
 buffer, with its events, on a small bounded queue that `synthesize()` yields
 from, so a long text starts sounding at once and memory stays flat. Closing the
 iterator early stops the synthesis.
@@ -28,6 +28,9 @@ from pipeline.text import MarkedText, SsmlText, TextError, parse_marked_text
 
 from . import binding
 from .timeline import Timeline
+
+# Times: each event's `sample` field (its exact sample from the start of the message; the
+# ms `audio_position` is the same instant rounded), offset onto the chunks' sample line.
 
 _consumers: set[int] = set()
 """Threads now iterating a synthesis: starting a second one there would wait on itself forever."""
@@ -88,7 +91,7 @@ class EspeakSynthesizer(Synthesizer):
         max_chars: int = Field(500_000, ge=1)
         """Longer texts are refused with an error rather than synthesized for hours."""
         queue_chunks: int = Field(16, ge=1, le=1024)
-        """How many 20 ms buffers synthesis may run ahead of the consumer."""
+        """How many 60 ms buffers synthesis may run ahead of the consumer."""
 
     def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
         super().__init__(config, context)
@@ -209,7 +212,8 @@ def sections(text: MarkedText, size: int | None = None) -> Iterator[MarkedText]:
 
 
 def _fallback_cut(plain: str, start: int, limit: int, inside: np.ndarray) -> int:
-    """No sentence end in reach: cut at the last space outside spans, else at the next sentence end."""
+    """No sentence end in reach: cut at the last space outside spans, else at the first point after
+    `limit` that is outside every span."""
     space = plain.rfind(" ", start + 1, limit)
     while space > start and inside[space + 1]:
         space = plain.rfind(" ", start + 1, space)

@@ -73,7 +73,7 @@ class Pyttsx3Synthesizer(Synthesizer):
         self.phoneme_voice = self._choose_phoneme_voice(cfg)
         with LOCK:
             self.engine = _engine(cfg.driver)
-            self._configure()
+            self._configure(check=True)
             probe = self._speak("a")
         self.sample_rate = probe[1]
 
@@ -93,11 +93,12 @@ class Pyttsx3Synthesizer(Synthesizer):
                         raise
         return "en-us"
 
-    def _configure(self) -> None:
+    def _configure(self, check: bool = False) -> None:
         cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
         engine = self.engine
         if cfg.voice:
-            _check_voice(engine, cfg.voice)  # pyttsx3 queues setProperty: its errors come too late
+            if check:  # pyttsx3 queues setProperty, so its own errors would come too late
+                _check_voice(engine, cfg.voice)
             engine.setProperty("voice", cfg.voice)
         engine.setProperty("rate", cfg.rate)
         engine.setProperty("volume", cfg.volume)
