@@ -2,6 +2,10 @@
 
 `GLScene` owns programs, buffers and textures on a moderngl context and draws a
 Mesh into whatever framebuffer is bound (an offscreen MSAA one or a window's).
+
+Conventions: `Mesh.model` is a maths-convention matrix (column vectors, translation in
+model[:3, 3]); texture images are rows top first and uv (0, 0) is the image's bottom-left
+corner (v = 1 is row 0), as in OpenGL and OBJ.
 """
 
 from __future__ import annotations

@@ -1,0 +1,80 @@
+"""The shared scene: textures, background images, lights and camera all change the picture
+the way they say."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from pipeline.errors import ConfigError
+from plugins.gl.camera import CameraConfig, LightConfig, LightsConfig, ViewConfig
+from plugins.gl.offscreen import Offscreen
+from plugins.gl.shapes import sphere_mesh, uv_sphere_topology
+
+ROWS = 32
+SIZE = (64, 64)
+
+
+def render(parts=None, mesh=None, **view) -> np.ndarray:
+    view.setdefault("camera", CameraConfig(distance=0.5))
+    offscreen = Offscreen(parts or (uv_sphere_topology(ROWS, ROWS),), ViewConfig(size=SIZE, **view))
+    try:
+        return offscreen.image(mesh or sphere_mesh(ROWS, ROWS)).astype(int)
+    finally:
+        offscreen.release()
+
+
+def test_texture_colours_the_part():
+    texture = np.zeros((8, 16, 3), np.uint8)
+    texture[:4] = (230, 30, 30)  # top rows of the image: v near 1
+    texture[4:] = (30, 30, 230)
+    part = dataclasses.replace(uv_sphere_topology(ROWS, ROWS), texture=texture)
+    image = render((part,), background=(0, 0, 0))
+    # the sphere's v runs from the top (v=0) down: image rows top first land at v=1, the bottom
+    upper, lower = image[20, 32], image[44, 32]
+    assert upper[2] > upper[0] + 40 and lower[0] > lower[2] + 40
+
+
+def test_background_image_fills_the_frame(tmp_path):
+    picture = np.zeros((20, 40, 3), np.uint8)
+    picture[:, :20] = (0, 200, 0)
+    picture[:, 20:] = (200, 200, 0)
+    Image.fromarray(picture).save(tmp_path / "bg.png")
+    image = render(background_image=tmp_path / "bg.png")
+    assert abs(image[2, 2] - (0, 200, 0)).max() <= 3  # left half green, right yellow: not mirrored
+    assert abs(image[61, 61] - (200, 200, 0)).max() <= 3
+    assert abs(image[32, 32] - (0, 200, 0)).max() > 40  # the head in front
+
+
+def test_missing_background_image_is_a_config_error(tmp_path):
+    with pytest.raises(ConfigError, match=r"renderer\.background_image: file .*nope\.png' does not exist"):
+        render(background_image=tmp_path / "nope.png")
+
+
+def test_lights_light_the_head():
+    normal = render(background=(0, 0, 0))
+    dark = LightsConfig(
+        key=LightConfig(direction=(0, 0, 1), intensity=0.0),
+        fill=LightConfig(direction=(0, 0, 1), intensity=0.0),
+        rim=LightConfig(direction=(0, 0, -1), intensity=0.0),
+        ambient=0.05,
+    )
+    unlit = render(background=(0, 0, 0), lights=dark)
+    assert normal[32, 32].sum() > 3 * unlit[32, 32].sum()
+
+
+def test_camera_yaw_and_distance():
+    mesh = sphere_mesh(ROWS, ROWS)
+    mesh.model = np.eye(4, dtype=np.float32)
+    mesh.model[0, 3] = 0.08  # head moved to its left (+x)
+    front = render(mesh=mesh, background=(0, 0, 0), samples=0)
+    far = render(mesh=mesh, background=(0, 0, 0), samples=0, camera=CameraConfig(distance=1.5))
+    lit = front.sum(axis=2) > 30
+    assert np.nonzero(lit.any(axis=0))[0].mean() > 36  # +x is image right when facing the face
+    assert (far.sum(axis=2) > 30).sum() < lit.sum() / 4
+    side = render(mesh=mesh, background=(0, 0, 0), samples=0, camera=CameraConfig(distance=0.5, yaw=90))
+    # seen from +x, the head at +x sits in the middle of the view and looks bigger (nearer)
+    assert abs(np.nonzero((side.sum(axis=2) > 30).any(axis=0))[0].mean() - 32) < 3
