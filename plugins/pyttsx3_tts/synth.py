@@ -70,17 +70,19 @@ class Pyttsx3Synthesizer(Synthesizer):
         cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
         self.alphabet = cfg.alphabet
         self.phonemizer = binding.engine()
-        self.phoneme_voice = self._choose_phoneme_voice(cfg)
         with LOCK:
             self.engine = _engine(cfg.driver)
             self._configure(check=True)
             probe = self._speak("a")
         self.sample_rate = probe[1]
+        self.phoneme_voice = self._choose_phoneme_voice(cfg)
 
     # engine ---------------------------------------------------------------------------------
     def _choose_phoneme_voice(self, cfg: Pyttsx3Synthesizer.Config) -> str:
         check_not_consuming("pyttsx3 phonemes")
-        candidates = [cfg.phoneme_voice] if cfg.phoneme_voice else [cfg.voice, "en-us"]
+        candidates = (
+            [cfg.phoneme_voice] if cfg.phoneme_voice else [cfg.voice, *self._voice_languages(), "en-us"]
+        )
         with binding.LOCK:
             for name in candidates:
                 if not name:
@@ -92,6 +94,21 @@ class Pyttsx3Synthesizer(Synthesizer):
                     if cfg.phoneme_voice:
                         raise
         return "en-us"
+
+    def _voice_languages(self) -> list[str]:
+        """The languages pyttsx3 lists for the configured voice, as espeak names them (en_US -> en-us)."""
+        cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
+        found: list[str] = []
+        with contextlib.suppress(Exception), LOCK:
+            wanted = (cfg.voice or self.engine.getProperty("voice") or "").lower()
+            for voice in self.engine.getProperty("voices"):
+                if wanted in (str(voice.id).lower(), str(voice.name).lower()):
+                    for language in voice.languages or []:
+                        if isinstance(language, bytes):
+                            language = language.decode("utf-8", "ignore").lstrip("\x05")
+                        code = str(language).replace("_", "-").lower()
+                        found += [code, code.split("-", 1)[0]]
+        return found
 
     def _configure(self, check: bool = False) -> None:
         cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
