@@ -249,3 +249,23 @@ def test_long_text_goes_in_sections_on_one_continuous_timeline(synth, monkeypatc
     assert len(here) == 8
     for emotion, word in zip(emotions, here, strict=True):
         assert emotion.start < word.start
+
+
+def test_sections_keep_spans_whole_and_every_marker_once() -> None:
+    from plugins.espeak.synth import sections
+
+    source = (
+        "no sentence ends here just words [joy] " * 6
+        + '<prosody rate="slow">a long slow span that must stay whole. and more of it. </prosody>'
+        + "then. [anger 30%] some end."
+    )
+    text = parse_marked_text(source)
+    parts = list(sections(text, size=50))
+    assert len(parts) >= 4 and "".join(p.text for p in parts) == text.text
+    assert sum(len(p.markers) for p in parts) == len(text.markers)
+    (span,) = [s for p in parts for s in p.spans]
+    whole = next(p for p in parts if p.spans)
+    assert whole.text[span.start : span.end].startswith("a long slow span") and span.end <= len(whole.text)
+    for part in parts:  # every part still points into the original source
+        assert part.source == source
+        assert all(source[part.source_position(i)] == c for i, c in enumerate(part.text))
