@@ -12,8 +12,9 @@ v from the mouth's inside to the neck. The steps:
    over the solid (rays from a centre inside the head, walked along a straight
    line in a stereographic chart of directions) to the ring at the base of the neck.
 4. The 25 x 30 = 750 control points are fitted to those curves by least squares.
-5. Eyes (exact rational spheres), eyelids, a dark mouth cavity, textures, targets
-   (visemes/emotions, see tools/head_targets.py) and regions are added and saved.
+5. Eyes (exact rational spheres), eyelids, a dark mouth cavity, textures, regions
+   and targets (VISEMES / EMOTIONS: recipes of named movements, see
+   plugins/nurbs/authoring.py) are added and saved.
 
 Run: .venv/bin/python tools/build_head.py [--out PATH]
 """
@@ -29,6 +30,10 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from plugins.nurbs.authoring import Movements, control_parameters, paint_texture, smoothstep, sparse_target  # noqa: E402
+from plugins.nurbs.basis import clamped_uniform_knots  # noqa: E402
+from plugins.nurbs.model import HeadModel, Part, save_model  # noqa: E402
+from plugins.nurbs.primitives import SPHERE_KNOTS, lid_net, sphere_net  # noqa: E402
 from plugins.nurbs.shaping import (  # noqa: E402
     Feature,
     capsule,
@@ -195,13 +200,189 @@ def build_head_net(dense_curves: int = 100) -> np.ndarray:
     return fit_net(curves, params)
 
 
+# -- eyes, lids, mouth cavity, colours ---------------------------------------------------
+
+LID = {"radius_gap": 0.0009, "azimuth": (-78, 78), "shape": (7, 4)}
+UPPER_LID = {"far": 80.0, "open": 22.0, "closed": -12.0}
+LOWER_LID = {"far": -80.0, "open": -30.0, "closed": -14.0}
+CAVITY = (np.array([0.0, -0.066, 0.058]), 0.02)
+JAW_HINGE = (0.0, -0.03, -0.02)
+
+SKIN = np.array([0.86, 0.66, 0.56])
+LIPS = np.array([0.72, 0.38, 0.38])
+MOUTH_INSIDE = np.array([0.16, 0.05, 0.05])
+HAIR = np.array([0.23, 0.16, 0.11])
+BROW = np.array([0.25, 0.17, 0.12])
+SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]), np.array([0.03, 0.03, 0.03])
+
+# -- targets: recipes of named movements (amounts; "jaw" in degrees) ---------------------
+
+VISEMES = {
+    "sil": {},
+    "PP": {"press": 1.0},
+    "FF": {"lower_lip_tuck": 1.0, "jaw": 1.5},
+    "TH": {"jaw": 4.0, "spread": 0.2},
+    "DD": {"jaw": 4.5, "spread": 0.3},
+    "kk": {"jaw": 5.5, "spread": 0.2},
+    "CH": {"jaw": 3.0, "round": 0.6, "protrude": 0.8},
+    "SS": {"jaw": 2.0, "spread": 0.6},
+    "nn": {"jaw": 3.5, "spread": 0.2},
+    "RR": {"jaw": 3.5, "round": 0.5, "protrude": 0.3},
+    "aa": {"jaw": 13.0, "spread": 0.1},
+    "E": {"jaw": 7.0, "spread": 0.7},
+    "ih": {"jaw": 4.0, "spread": 0.9},
+    "oh": {"jaw": 8.0, "round": 0.7, "protrude": 0.4},
+    "ou": {"jaw": 3.5, "round": 1.0, "protrude": 1.0},
+}
+VISEME_REGIONS = ("lips", "jaw", "cheeks")
+CLOSURES = {"PP": ("lips", "jaw"), "FF": ("lips",)}  # lip closure wins over the emotions here
+
+EMOTIONS = {
+    "neutral": ({}, {}),
+    "joy": ({"smile": 1.0, "cheek_raise": 1.0, "jaw": 1.0}, {"upper": -3.0, "lower": 9.0}),
+    "sadness": ({"frown": 1.0, "brow_inner_up": 1.0}, {"upper": -9.0}),
+    "anger": ({"brow_down": 1.0, "brow_together": 1.0, "press": 0.4}, {"upper": -5.0, "lower": 6.0}),
+    "fear": ({"brow_inner_up": 0.8, "brow_up": 0.5, "stretch": 1.0, "jaw": 2.5}, {"upper": 10.0}),
+    "disgust": ({"upper_lip_raise": 1.0, "nose_wrinkle": 1.0, "brow_down": 0.5, "frown": 0.4}, {"lower": 7.0}),
+    "surprise": ({"brow_up": 1.0, "jaw": 8.0, "round": 0.3}, {"upper": 12.0}),
+}
+EMOTION_REGIONS = ("lips", "jaw", "cheeks", "brows", "nose")
+
+
+def head_regions(net: np.ndarray, v_peak: np.ndarray) -> dict[str, np.ndarray]:
+    """Control-point regions by where the neutral points sit."""
+    n, m = net.shape[:2]
+    x, y, z = net[..., 0], net[..., 1], net[..., 2]
+    v = np.broadcast_to(v_peak[None, :], (n, m))
+    lips = v <= LIP_SHARE + 0.045
+    front = z > 0.0
+    jaw = ~lips & (y < MOUTH[1] + 0.002) & (z > -0.03) & (y > -0.16)
+    cheeks = ~lips & ~jaw & (np.abs(x) > 0.012) & (np.abs(x) < 0.075) & (y > -0.075) & (y < 0.004) & front
+    nose = ~lips & ~cheeks & (np.abs(x) < 0.02) & (y > -0.052) & (y < 0.015) & (z > 0.08)
+    brows = ~lips & (y > 0.004) & (y < 0.065) & (z > 0.035) & (np.abs(x) < 0.07)
+    regions = {"lips": lips, "jaw": jaw, "cheeks": cheeks, "nose": nose, "brows": brows}
+    return {name: np.flatnonzero(mask.ravel()) for name, mask in regions.items()}
+
+
+def lip_gap(surface, nu: int = 97, nv: int = 97) -> float:
+    """Smallest distance between upper-lip and lower-lip vertices at the centre of the mouth."""
+    tess = surface.tessellate(nu, nv)
+    v = np.linspace(0, 1, nv)
+    rows = v <= LIP_SHARE
+    upper = tess.points[0, rows]  # u = 0 runs up from the mouth centre
+    lower = tess.points[nu // 2, rows]  # u = 1/2 runs down
+    return float(np.min(np.linalg.norm(upper[:, None] - lower[None, :], axis=-1)))
+
+
+def skin_colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    x, y, z = points[..., 0], points[..., 1], points[..., 2]
+    rgb = np.broadcast_to(SKIN, points.shape).copy()
+    # a little colour in the cheeks
+    cheek = np.exp(-((np.hypot(np.abs(x) - 0.038, y + 0.022) / 0.018) ** 2)) * (z > 0.04)
+    rgb += cheek[..., None] * np.array([0.04, -0.03, -0.03])
+    # hair: above a hairline that falls from the forehead to the nape
+    hairline = 0.078 - 0.11 * smoothstep(0.07, -0.09, z) + 0.02 * smoothstep(0.03, 0.07, np.abs(x)) * (z > -0.02)
+    hair = smoothstep(hairline - 0.004, hairline + 0.006, y) * (z < 0.1)
+    rgb = rgb * (1 - hair[..., None]) + HAIR * hair[..., None]
+    # brows: arcs above the eyes
+    for ex in (0.032, -0.032):
+        t = (x - ex) / 0.022
+        arc_y = EYE_CENTRES[0][1] + 0.019 + 0.004 * (1 - t**2) - 0.002 * t * np.sign(ex)
+        brow = (np.abs(t) < 1.0) * smoothstep(0.0035, 0.002, np.abs(y - arc_y)) * (z > 0.055)
+        brow *= smoothstep(1.0, 0.7, np.abs(t))
+        rgb = rgb * (1 - brow[..., None]) + BROW * brow[..., None]
+    # nostrils: dark ovals on the underside of the nose
+    for nx in (0.0075, -0.0075):
+        d = np.hypot((x - nx) / 0.0045, (z - 0.099) / 0.006)
+        nostril = smoothstep(1.0, 0.6, d) * (np.abs(y + 0.039) < 0.008) * (normals[..., 1] < -0.3)
+        rgb = rgb * (1 - nostril[..., None]) + np.array([0.25, 0.12, 0.1]) * nostril[..., None]
+    # lips, and the dark inside of the mouth on the innermost rows
+    lip = smoothstep(LIP_SHARE + 0.004, LIP_SHARE - 0.01, v)
+    rgb = rgb * (1 - lip[..., None]) + LIPS * lip[..., None]
+    inside = smoothstep(MOUTH[2] - 0.004, MOUTH[2] - 0.01, z + ARCH * x**2) * (v < LIP_SHARE)
+    return rgb * (1 - inside[..., None]) + MOUTH_INSIDE * inside[..., None]
+
+
+def eye_colour(centre: np.ndarray):
+    def colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        d = points - centre
+        angle = np.degrees(np.arccos(np.clip(d[..., 2] / np.linalg.norm(d, axis=-1), -1, 1)))
+        iris = smoothstep(31.0, 29.0, angle)
+        pupil = smoothstep(13.0, 11.5, angle)
+        ring = np.exp(-(((angle - 29.5) / 2.0) ** 2)) * 0.5
+        rgb = SCLERA * (1 - iris[..., None]) + (IRIS * (1 - 0.6 * ring[..., None])) * iris[..., None]
+        return rgb * (1 - pupil[..., None]) + PUPIL * pupil[..., None]
+
+    return colour
+
+
+def lid_colour(side: str):
+    def colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        margin = v if side == "upper" else 1 - v
+        lash = smoothstep(0.12, 0.0, margin) * (0.9 if side == "upper" else 0.5)
+        rgb = np.broadcast_to(SKIN * 0.97, points.shape)
+        return rgb * (1 - lash[..., None]) + np.array([0.12, 0.08, 0.07]) * lash[..., None]
+
+    return colour
+
+
+def build_model(dense_curves: int = 100) -> HeadModel:
+    n, m = NET
+    net = build_head_net(dense_curves)
+    knots_u = np.linspace(0, 1, n + 1)
+    knots_v = clamped_uniform_knots(m, DEGREE)
+    head = Part("head", "head", net, np.ones((n, m)), knots_u, knots_v, DEGREE, DEGREE, closed_u=True,
+                color=tuple(SKIN), specular=0.15, shininess=20.0)
+    parts = [head]
+    for side_name, centre in zip(("left", "right"), EYE_CENTRES):
+        pts, w = sphere_net(centre, EYE_RADIUS)
+        eye = Part(f"eye_{side_name}", "eye", pts, w, *SPHERE_KNOTS, 2, 2, color=tuple(SCLERA),
+                   specular=0.6, shininess=80.0, params={"centre": centre.tolist(), "radius": EYE_RADIUS})
+        eye.texture = paint_texture(eye, 128, eye_colour(centre))
+        parts.append(eye)
+    for side_name, centre in zip(("left", "right"), EYE_CENTRES):
+        for side, angles in (("upper", UPPER_LID), ("lower", LOWER_LID)):
+            params = {"eye": f"eye_{side_name}", "side": side, "centre": centre.tolist(),
+                      "radius": EYE_RADIUS + LID["radius_gap"], "azimuth": list(LID["azimuth"]),
+                      "shape": list(LID["shape"]), **angles}
+            na, ne = LID["shape"]
+            lid = Part(f"lid_{side}_{side_name}", "lid", lid_net(params, angles["open"]), np.ones((na, ne)),
+                       clamped_uniform_knots(na, 3), clamped_uniform_knots(ne, 3), 3, 3, color=tuple(SKIN),
+                       specular=0.15, shininess=20.0, params=params)
+            lid.texture = paint_texture(lid, 32, lid_colour(side))
+            parts.append(lid)
+    pts, w = sphere_net(*CAVITY)
+    parts.append(Part("mouth_cavity", "static", pts, w, *SPHERE_KNOTS, 2, 2, color=tuple(MOUTH_INSIDE * 0.6),
+                      specular=0.02, shininess=4.0))
+    head.texture = paint_texture(head, 512, skin_colour)
+    info = {"mouth": MOUTH.tolist(), "lip_share": LIP_SHARE, "mouth_half_width": LIP_ROWS[2][0],
+            "jaw_hinge": list(JAW_HINGE), "eye_x": float(EYE_CENTRES[0][0]), "eye_y": float(EYE_CENTRES[0][1]),
+            "neck_base": NECK_BASE, "lip_gap": lip_gap(head.surface())}
+    _, v_peak = control_parameters(n, m, DEGREE)
+    psi = curve_angles(n)  # column i is fitted to curves near angle psi_i
+    u_peak, _ = control_parameters(n, m, DEGREE)
+    psi = np.interp(u_peak, np.arange(n + 1) / n, np.r_[curve_angles(n), curve_angles(n)[0] - 2 * np.pi])
+    regions = head_regions(net, v_peak)
+    moves = Movements(net, psi, v_peak, info)
+    targets = {}
+    for name, recipe in VISEMES.items():
+        targets[name] = sparse_target(name, "viseme", moves.build(recipe), regions, VISEME_REGIONS,
+                                      dominates=CLOSURES.get(name, ()))
+    for name, (recipe, lids) in EMOTIONS.items():
+        targets[name] = sparse_target(name, "emotion", moves.build(recipe), regions, EMOTION_REGIONS, lids=lids)
+    return HeadModel("head", parts, targets, regions, info)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "plugins/nurbs/models/head.npz")
     args = parser.parse_args(argv)
-    net = build_head_net()
-    np.save("/tmp/head_net.npy", net)
-    print(f"net {net.shape} -> {args.out}")
+    model = build_model()
+    save_model(model, args.out)
+    counts = {name: len(t.index) for name, t in model.targets.items()}
+    print(f"head net {model.head.control.shape[:2]} = {model.head.control[..., 0].size} control points")
+    print("control points moved per target: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    print(f"neutral lip gap {model.info['lip_gap'] * 1000:.2f} mm; wrote {args.out}")
     return 0
 
 

@@ -74,3 +74,20 @@ def shell_net(
     a, e = np.meshgrid(az, el, indexing="ij")
     pts = np.stack([np.sin(a) * np.cos(e), np.sin(e), np.cos(a) * np.cos(e)], -1)
     return np.asarray(center) + r * pts
+
+
+def lid_net(params: dict, margin_degrees: float) -> np.ndarray:
+    """An eyelid's control points with its margin at `margin_degrees` of elevation round its eye.
+
+    Upper lids run from the margin up to `far` (hidden under the brow), lower lids from
+    `far` up to the margin, so that S_u x S_v points away from the eye in both.
+    """
+    far = params["far"]
+    elevation = (margin_degrees, far) if params["side"] == "upper" else (far, margin_degrees)
+    return shell_net(
+        np.asarray(params["centre"]),
+        params["radius"],
+        tuple(np.radians(params["azimuth"])),
+        tuple(np.radians(elevation)),
+        tuple(params["shape"]),
+    )

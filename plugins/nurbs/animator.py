@@ -1,0 +1,255 @@
+"""The `nurbs` animator: FaceTrack weights -> posed control nets -> tessellated vertices.
+
+Per frame only control points move (fixed knots, fixed topology, PAPER.md section 2):
+the head net is the base plus weighted target displacements (or the paper's
+midpoint blending), the eyes rotate with the gaze channels, the eyelids' nets are
+rebuilt at the margin angles that blink and emotion ask for, and head sway goes
+into the model matrix. Each surface is then evaluated by its precomputed
+tessellator straight into the renderer's float32 layout.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from pipeline.channels import EXPRESSIONS, VISEMES
+from pipeline.errors import ConfigError
+from pipeline.scene import Mesh, PartTopology
+from pipeline.stages import Animator, BuildContext, StageConfig
+from pipeline.track import FaceTrack
+
+from .blend import midpoint_blend, weighted_pose
+from .model import HeadModel, Part, default_model_path, load_model
+from .primitives import lid_net
+from .shaping import rotation
+from .surface import grid_indices, grid_uv
+from .texture import photo_texture
+
+PIVOT = np.array([0.0, -0.11, -0.01])  # head sway turns about the top of the neck
+_ACTIVE = 1e-4
+
+
+class NurbsAnimator(Animator):
+    """Poses the paper's NURBS head from a FaceTrack."""
+
+    class Config(StageConfig):
+        model: str = "head"
+        """A face model registered through `mimika_face_models`, or a path to a .npz file."""
+        tessellation: int = Field(96, ge=4, le=1024)
+        """Vertices per side of the head's uniform tessellation."""
+        blend: Literal["weighted", "midpoint"] = "weighted"
+        texture: str | None = None
+        """A frontal photo to map onto the face instead of the built-in skin texture."""
+        eye_tessellation: int = Field(24, ge=4, le=256)
+
+    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+        super().__init__(config, context)
+        cfg = self.config
+        self.model = resolve_model(cfg.model, self.context)
+        head = self.model.head
+        self.head = head
+        self.base = head.control.astype(np.float64)
+        self.shape = self.base.shape
+        size = cfg.tessellation
+        self._head_tess = head.surface().tessellator(size, size)
+        self._sizes: dict[str, tuple[int, int]] = {head.name: (size, size)}
+        self._tess = {head.name: self._head_tess}
+        for part in self.model.parts:
+            if part.kind == "head":
+                continue
+            e = cfg.eye_tessellation
+            grid = (e, e * 2 // 3 + 1) if part.kind in ("eye", "static") else (max(8, e // 2), max(6, e // 3))
+            self._sizes[part.name] = grid
+            self._tess[part.name] = part.surface().tessellator(*grid)
+        self._static = {p.name: self._tess[p.name].evaluate().copy() for p in self.model.parts if p.kind == "static"}
+        self._init_targets()
+        self._track: FaceTrack | None = None
+        self._channel_index: dict[str, int] = {}
+        self._values: np.ndarray | None = None
+        self._topology = self._make_topology()
+
+    # -- set-up ------------------------------------------------------------------------
+
+    def _init_targets(self) -> None:
+        flat = self.base.size
+        targets = self.model.targets
+
+        def dense(names: list[str]) -> np.ndarray:
+            d = np.zeros((len(names), flat))
+            for k, name in enumerate(names):
+                t = targets[name]
+                rows = d[k].reshape(-1, 3)
+                rows[t.index] = t.delta
+            return d
+
+        self.viseme_names = [v for v in VISEMES if v in targets]
+        self.emotion_names = [e for e in EXPRESSIONS if e in targets]
+        self.viseme_deltas = dense(self.viseme_names)
+        self.emotion_deltas = dense(self.emotion_names)
+        self.closure_names = [n for n in self.viseme_names if targets[n].dominates]
+        mask = np.zeros(flat // 3)
+        for name in self.closure_names:
+            for region in targets[name].dominates:
+                mask[self.model.regions[region]] = 1.0
+        self.closure_mask = mask
+        self.emotion_lids = np.array(
+            [[targets[e].lids.get("upper", 0.0), targets[e].lids.get("lower", 0.0)] for e in self.emotion_names]
+        ).reshape(-1, 2)
+        # breath: the neck's lowest rows swell and rise a little
+        v_rows = np.linspace(0, 1, self.shape[1])
+        w = np.clip((v_rows - 0.85) / 0.15, 0, 1)[None, :, None]
+        radial = self.base.copy()
+        radial[..., 1] = 0.0
+        radial[..., 0] -= 0.0
+        radial[..., 2] -= PIVOT[2]
+        radial /= np.maximum(np.linalg.norm(radial, axis=-1, keepdims=True), 1e-9)
+        self.breath_delta = (w * (0.0015 * radial + np.array([0.0, 0.001, 0.0]))).reshape(-1)
+        self._pose = np.empty(flat)
+
+    def _make_topology(self) -> tuple[PartTopology, ...]:
+        parts = []
+        for part in self.model.parts:
+            nu, nv = self._sizes[part.name]
+            uv = grid_uv(nu, nv)
+            texture = part.texture
+            if part.kind == "head" and self.config.texture:
+                neutral = self._head_tess.evaluate()[:, :3]
+                path = self.context.resolve(self.config.texture)
+                texture, uv = photo_texture(path, neutral)
+            parts.append(
+                PartTopology(
+                    name=part.name,
+                    indices=grid_indices(nu, nv),
+                    uv=uv,
+                    texture=texture,
+                    color=tuple(float(c) for c in part.color),
+                    specular=part.specular,
+                    shininess=part.shininess,
+                )
+            )
+        return tuple(parts)
+
+    # -- the stage -----------------------------------------------------------------------
+
+    def bind(self, track: FaceTrack) -> None:
+        self._track = track
+        self._channel_index = dict(track.index)
+        self._values = np.empty(len(track.channels))
+
+    def topology(self) -> tuple[PartTopology, ...]:
+        return self._topology
+
+    def weights_at(self, time: float) -> dict[str, float]:
+        """The channel values the pose at `time` uses (zeros without a track)."""
+        if self._track is None or self._values is None:
+            return {}
+        values = self._track.sample(time, out=self._values)
+        return {name: float(values[i]) for name, i in self._channel_index.items()}
+
+    def pose(self, weights: dict[str, float]) -> np.ndarray:
+        """The head's control net (n, m, 3) for channel weights."""
+        vw = np.array([weights.get(n, 0.0) for n in self.viseme_names])
+        ew = np.array([weights.get(n, 0.0) for n in self.emotion_names])
+        if self.config.blend == "midpoint":
+            net = self._midpoint(vw, ew)
+        else:
+            closure = sum(weights.get(n, 0.0) for n in self.closure_names)
+            net = weighted_pose(
+                self.base, vw, self.viseme_deltas, ew, self.emotion_deltas, closure, self.closure_mask, out=self._pose
+            )
+        breath = weights.get("breath", 0.0)
+        if breath:
+            net = net + breath * self.breath_delta.reshape(self.shape)
+        return net
+
+    def _midpoint(self, vw: np.ndarray, ew: np.ndarray) -> np.ndarray:
+        """Definition 3: each active target morphed by its weight; the strongest viseme dominates."""
+        flat = self.base.reshape(-1)
+        nets, strength = [], []
+        for w, d in zip(np.r_[vw, ew], np.vstack([self.viseme_deltas, self.emotion_deltas])):
+            if w > _ACTIVE and np.any(d):
+                nets.append(flat + w * d)
+                strength.append(w)
+        if not nets:
+            return self.base.copy()
+        n_vis = int(np.sum((vw > _ACTIVE) & np.any(self.viseme_deltas, axis=1))) if len(vw) else 0
+        candidates = range(n_vis) if n_vis else range(len(nets))
+        dominant = max(candidates, key=lambda k: strength[k])
+        order = [dominant] + [k for k in range(len(nets)) if k != dominant]
+        stacked = np.stack([nets[k] for k in order]).reshape(len(nets), -1, 3)
+        return midpoint_blend(stacked).reshape(self.shape)
+
+    def mesh_at(self, time: float) -> Mesh:
+        weights = self.weights_at(time)
+        vertices = []
+        gaze = (weights.get("gaze_x", 0.0), weights.get("gaze_y", 0.0))
+        upper, lower = self._lid_angles(weights)
+        for part in self.model.parts:
+            tess = self._tess[part.name]
+            if part.kind == "head":
+                out = tess.evaluate(self.pose(weights), out=np.empty((tess.vertex_count, 6), np.float32))
+            elif part.kind == "eye":
+                out = tess.evaluate(self._eye_net(part, *gaze), out=np.empty((tess.vertex_count, 6), np.float32))
+            elif part.kind == "lid":
+                margin = upper[part.params["eye"]] if part.params["side"] == "upper" else lower[part.params["eye"]]
+                out = tess.evaluate(lid_net(part.params, margin), out=np.empty((tess.vertex_count, 6), np.float32))
+            else:
+                out = self._static[part.name]
+            vertices.append(out)
+        return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
+
+    def _eye_net(self, part: Part, gaze_x: float, gaze_y: float) -> np.ndarray:
+        if gaze_x == 0.0 and gaze_y == 0.0:
+            return part.control
+        centre = np.asarray(part.params["centre"])
+        r = rotation((0, 1, 0), gaze_x) @ rotation((1, 0, 0), -gaze_y)
+        return (part.control - centre) @ r.T + centre
+
+    def _lid_angles(self, weights: dict[str, float]) -> tuple[dict[str, float], dict[str, float]]:
+        ew = np.array([weights.get(n, 0.0) for n in self.emotion_names])
+        offset = ew @ self.emotion_lids if len(ew) else np.zeros(2)
+        blink = float(np.clip(weights.get("blink", 0.0), 0.0, 1.0))
+        look = np.degrees(weights.get("gaze_y", 0.0))
+        upper, lower = {}, {}
+        for part in self.model.parts:
+            if part.kind != "lid":
+                continue
+            p = part.params
+            i = 0 if p["side"] == "upper" else 1
+            opened = p["open"] + offset[i] + 0.6 * look
+            value = opened + (p["closed"] - opened) * blink
+            (upper if i == 0 else lower)[p["eye"]] = float(value)
+        return upper, lower
+
+
+def head_matrix(weights: dict[str, float]) -> np.ndarray:
+    """Model matrix: yaw (toward +x), pitch (up), roll, about the top of the neck."""
+    r = (
+        rotation((0, 1, 0), weights.get("head_yaw", 0.0))
+        @ rotation((1, 0, 0), -weights.get("head_pitch", 0.0))
+        @ rotation((0, 0, 1), weights.get("head_roll", 0.0))
+    )
+    m = np.eye(4)
+    m[:3, :3] = r
+    m[:3, 3] = PIVOT - r @ PIVOT
+    return m.astype(np.float32)
+
+
+def resolve_model(name: str, context: BuildContext) -> HeadModel:
+    """A registered face model by name, else a path; ConfigError naming what is installed."""
+    registry = context.registry
+    if registry is not None and name in registry.items.get("face_model", {}):
+        factory = registry.get("face_model", name).factory
+        found = factory() if callable(factory) else factory
+        return found if isinstance(found, HeadModel) else load_model(Path(found))
+    if name == "head":
+        return load_model(default_model_path())
+    path = context.resolve(name)
+    if path.suffix == ".npz" or path.exists():
+        return load_model(path)
+    installed = sorted(registry.items.get("face_model", {})) if registry is not None else ["head"]
+    raise ConfigError(f"animator.model: unknown face model '{name}' (installed: {', '.join(installed)})")
