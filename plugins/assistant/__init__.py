@@ -30,3 +30,12 @@ def mimika_commands(cli: Any) -> None:
     except ImportError:  # the commands module is optional while the live driver is missing
         return
     add_commands(cli)
+
+
+def __getattr__(name: str) -> Any:
+    """`from plugins.assistant import Assistant` without loading the live driver at plugin load."""
+    if name == "Assistant":
+        from .assistant import Assistant
+
+        return Assistant
+    raise AttributeError(name)

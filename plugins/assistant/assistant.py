@@ -1,0 +1,312 @@
+"""The Assistant API: a talking face you can say things to, from Python.
+
+```python
+from plugins.assistant import Assistant
+
+with Assistant.from_profile("assistant-headless") as face:
+    face.on("word", lambda e: print(e.text, round(e.time, 2)))
+    first = face.say("[joy 60%] Hello! Nice to see you.")
+    face.say("This sentence waits its turn.")
+    first.wait()
+    face.set_emotion("surprise", 0.8)
+    face.interrupt()                      # stop now, drop what is queued
+```
+It is a thin layer over the live driver (pipeline/live.py): the driver speaks and
+draws; this adds one event stream (callbacks or an iterator) with plain records
+(plugins/assistant/events.py), lookups by utterance id, set_emotion(), and
+building everything from a profile.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+from pipeline.errors import ConfigError, StageError
+from pipeline.events import Emotion, Word
+from pipeline.live import LiveConfig, LiveDriver, Utterance
+from pipeline.plugins import Registry, load_registry
+from pipeline.profile import validate_section
+from pipeline.runner import Pipeline, build_pipeline
+from pipeline.text import MarkedText, TextError, parse_marked_text
+
+from .events import (
+    EVENT_NAMES,
+    AssistantEvent,
+    AssistantFailed,
+    EmotionChanged,
+    UtteranceFinished,
+    UtteranceStarted,
+    WordSpoken,
+)
+
+Listener = Callable[[AssistantEvent], None]
+_CLOSED = object()
+
+
+class Assistant:
+    """Say, interrupt, set the emotion; hear of every start, word, emotion and finish."""
+
+    def __init__(self, driver: LiveDriver, pipeline: Pipeline | None = None) -> None:
+        self.driver = driver
+        self.pipeline = pipeline
+        self._lock = threading.Lock()
+        self._listeners: list[Listener] = []
+        self._live: dict[int, Utterance] = {}
+        self._closed = False
+        driver.on("utterance_started", self._started)
+        driver.on("utterance_finished", self._finished)
+        driver.on("word", self._word)
+        driver.on("emotion", self._emotion)
+        driver.on("error", self._failed)
+
+    @classmethod
+    def from_profile(
+        cls,
+        profile: str = "assistant",
+        overrides: Iterable[str] = (),
+        registry: Registry | None = None,
+    ) -> Assistant:
+        """Build the five stages and the live driver from a profile (name or path); not started."""
+        registry = registry or load_registry()
+        pipeline = build_pipeline(profile, list(overrides), registry)
+        try:
+            where = f"{pipeline.profile.path or profile}: live"
+            config = validate_section(LiveConfig, pipeline.profile.section("live"), where)
+            driver = LiveDriver(
+                pipeline.synthesizer,
+                pipeline.mapper,
+                pipeline.animator,
+                pipeline.renderer,
+                pipeline.audio,
+                config,
+            )
+        except BaseException:
+            pipeline.close()
+            raise
+        return cls(driver, pipeline)
+
+    # --- running ---------------------------------------------------------------------
+
+    def start(self) -> Assistant:
+        """Start speaking and drawing in background threads (headless use, or any window
+        renderer that may run off the main thread); returns self."""
+        self.driver.start(background_loop=True)
+        return self
+
+    def run(self, until: Callable[[], bool] | None = None) -> None:
+        """Run the render loop in this thread (a window wants the main thread) until
+        `until()` is true, the window closes, or Ctrl-C; then close everything."""
+        try:
+            self.driver.run(until)
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Stop the driver and the stages; iterators from events() end. Safe to call twice."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.driver.close()
+        finally:
+            if self.pipeline is not None:
+                for stage in (self.pipeline.synthesizer, self.pipeline.mapper, self.pipeline.animator):
+                    stage.close()
+            with self._lock:
+                listeners = list(self._listeners)
+            for listener in listeners:
+                if isinstance(listener, _Subscription):
+                    listener.end()
+
+    def __enter__(self) -> Assistant:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- speaking -----------------------------------------------------------------------
+
+    def say(self, text: str | MarkedText) -> Utterance:
+        """Queue marked text; returns its handle (id, done(), wait(), cancel()).
+
+        The text is checked here, so a mistake is a ConfigError for this call and never
+        reaches the driver's worker.
+        """
+        if isinstance(text, str):
+            try:
+                text = parse_marked_text(text)
+            except TextError as exc:
+                raise ConfigError(f"marked text, {exc}") from None
+        if not text.text.strip():
+            raise ConfigError("nothing to say: the text has no words")
+        with self._lock:
+            utterance = self.driver.say(text)
+            if not utterance.done():
+                self._live[utterance.id] = utterance
+        if utterance.error is not None:
+            raise StageError(f"cannot speak: {utterance.error}")
+        return utterance
+
+    def interrupt(self) -> None:
+        """Stop what is being said now and drop everything queued (barge-in)."""
+        self.driver.interrupt()
+
+    def cancel(self, utterance_id: int) -> bool:
+        """Cancel one utterance by id; False when it is unknown or already over."""
+        with self._lock:
+            utterance = self._live.get(utterance_id)
+        if utterance is None or utterance.done():
+            return False
+        utterance.cancel()
+        return True
+
+    def set_emotion(self, name: str, intensity: float = 1.0) -> None:
+        """Show `name` at `intensity` (0..1) from now on, until a marker or another call."""
+        from pipeline.emotions import canonical_emotion, known_emotion_names
+
+        emotion = canonical_emotion(name)
+        if emotion is None:
+            raise ConfigError(f"unknown emotion '{name}' (known: {', '.join(known_emotion_names())})")
+        if not 0.0 <= intensity <= 1.0:
+            raise ConfigError(f"emotion intensity {intensity} is outside 0..1")
+        when = self.now() + self.driver.compensation
+        native = getattr(self.driver, "set_emotion", None)
+        if native is not None:
+            native(emotion, intensity)
+        else:
+            _feed_emotion(self.driver, Emotion(when, emotion, intensity))
+        self._emit(EmotionChanged(None, emotion, intensity, when, self.now(), time.monotonic()))
+
+    def now(self) -> float:
+        """Media time being heard now (seconds on the session timeline)."""
+        return float(self.driver.sink.clock.now())
+
+    def pending(self) -> int:
+        """Utterances queued or being spoken."""
+        with self._lock:
+            return sum(1 for u in self._live.values() if not u.done())
+
+    def idle(self) -> bool:
+        return self.driver.idle()
+
+    # --- events ---------------------------------------------------------------------------
+
+    def add_listener(self, listener: Listener) -> Callable[[], None]:
+        """Call `listener(event)` for every event (on the driver's event thread); returns
+        a function that removes it."""
+        with self._lock:
+            self._listeners.append(listener)
+
+        def remove() -> None:
+            with self._lock:
+                if listener in self._listeners:
+                    self._listeners.remove(listener)
+
+        return remove
+
+    def on(self, kind: str, callback: Listener) -> Callable[[], None]:
+        """`kind` is started, word, emotion, finished or error (the protocol's names)."""
+        if kind not in EVENT_NAMES.values():
+            raise ConfigError(f"unknown assistant event '{kind}' (known: {', '.join(EVENT_NAMES.values())})")
+        return self.add_listener(lambda event: callback(event) if EVENT_NAMES[type(event)] == kind else None)
+
+    def events(self, timeout: float | None = None) -> Iterator[AssistantEvent]:
+        """Every event from now on, in order; ends when the assistant closes, or after
+        `timeout` seconds with no event."""
+        subscription = _Subscription()
+        remove = self.add_listener(subscription)
+        try:
+            yield from subscription.drain(timeout)
+        finally:
+            remove()
+
+    # --- from the driver's event thread ---------------------------------------------------
+
+    def _emit(self, event: AssistantEvent) -> None:
+        with self._lock:
+            listeners = list(self._listeners)
+        for listener in listeners:
+            listener(event)
+
+    def _started(self, utterance: Utterance) -> None:
+        latency = None
+        if utterance.first_write_at is not None:
+            latency = utterance.first_write_at - utterance.said_at
+        start = utterance.start if utterance.start is not None else self.now()
+        self._emit(
+            UtteranceStarted(
+                utterance.id, utterance.text.text.strip(), start, self.now(), time.monotonic(), latency
+            )
+        )
+
+    def _finished(self, utterance: Utterance) -> None:
+        with self._lock:
+            self._live.pop(utterance.id, None)
+        end = utterance.end if utterance.state == "done" and utterance.end is not None else self.now()
+        error = str(utterance.error) if utterance.error is not None else None
+        self._emit(UtteranceFinished(utterance.id, utterance.state, end, self.now(), time.monotonic(), error))
+
+    def _word(self, utterance: Utterance, word: Word) -> None:
+        self._emit(
+            WordSpoken(
+                utterance.id,
+                word.text,
+                word.start,
+                word.end,
+                word.char_start,
+                word.char_end,
+                self.now(),
+                time.monotonic(),
+            )
+        )
+
+    def _emotion(self, utterance: Utterance, emotion: Emotion) -> None:
+        self._emit(
+            EmotionChanged(
+                utterance.id, emotion.name, emotion.intensity, emotion.start, self.now(), time.monotonic()
+            )
+        )
+
+    def _failed(self, error: BaseException) -> None:
+        self._emit(AssistantFailed(str(error), self.now(), time.monotonic()))
+
+
+class _Subscription:
+    """A listener that queues events for one events() iterator."""
+
+    def __init__(self) -> None:
+        self.queue: queue.Queue[Any] = queue.Queue()
+
+    def __call__(self, event: AssistantEvent) -> None:
+        self.queue.put(event)
+
+    def end(self) -> None:
+        self.queue.put(_CLOSED)
+
+    def drain(self, timeout: float | None) -> Iterator[AssistantEvent]:
+        while True:
+            try:
+                item = self.queue.get(timeout=timeout)
+            except queue.Empty:
+                return
+            if item is _CLOSED:
+                return
+            yield item
+
+
+def _feed_emotion(driver: LiveDriver, emotion: Emotion) -> None:
+    """set_emotion() on a driver without one: an Emotion event fed to its mapper at `now`.
+
+    The driver swaps in a fresh mapper on interrupt(), so it is looked up each time,
+    under the driver's mapper lock.
+    """
+    lock = getattr(driver, "_mapper_lock", None)
+    if lock is None:
+        driver.mapper.feed(emotion)
+        return
+    with lock:
+        driver.mapper.feed(emotion)

@@ -1,0 +1,227 @@
+"""`mimika serve`: the assistant's face, driven over a WebSocket with JSON messages.
+
+One face, many clients: every client may queue speech, and every client sees every
+event (`started`, `word`, `emotion`, `finished`), so a caption display and a
+chat client can share one face. Events come from the live driver's threads and
+are handed to the asyncio loop; each carries `clock`, the sink's media time read
+just before it is sent, so a client can tell how late it is (see docs/protocol.md).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import hmac
+import ipaddress
+import logging
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from http import HTTPStatus
+from typing import Any
+from urllib.parse import parse_qs, urlsplit
+
+import websockets
+from websockets.asyncio.server import ServerConnection, serve
+from websockets.http11 import Request, Response
+
+from pipeline.errors import ConfigError, MimikaError
+
+from .events import AssistantEvent, event_to_message
+from .protocol import (
+    PROTOCOL_VERSION,
+    Cancel,
+    Interrupt,
+    Limits,
+    Ping,
+    ProtocolError,
+    Say,
+    SetEmotion,
+    encode,
+    error_event,
+    parse_message,
+)
+
+log = logging.getLogger(__name__)
+
+
+def is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def check_binding(host: str, token: str | None) -> None:
+    """Anything but loopback lets other machines drive the face: that needs a token."""
+    token = token or None
+    if token is not None and len(token) < 8:
+        raise ConfigError("--token: use at least 8 characters")
+    if not is_loopback(host) and not token:
+        raise ConfigError(
+            f"--host {host}: binding to a non-loopback address needs --token (or MIMIKA_TOKEN), "
+            "so that only clients who know it can drive the face"
+        )
+
+
+@dataclass
+class ServerOptions:
+    host: str = "127.0.0.1"
+    port: int = 8765
+    token: str | None = None
+    limits: Limits = field(default_factory=Limits)
+
+
+class AssistantServer:
+    """Serves one Assistant (the Python API) to any number of WebSocket clients."""
+
+    def __init__(self, assistant: Any, options: ServerOptions) -> None:
+        check_binding(options.host, options.token)
+        self.assistant = assistant
+        self.options = options
+        self.clients: set[ServerConnection] = set()
+        self.loop: asyncio.AbstractEventLoop | None = None
+        self.port: int | None = None
+        self._stop: asyncio.Event | None = None
+        self._unsubscribe: Callable[[], None] | None = None
+
+    # --- events from the driver's threads ------------------------------------------
+
+    def _on_event(self, event: AssistantEvent) -> None:
+        loop = self.loop
+        if loop is not None and not loop.is_closed():
+            with contextlib.suppress(RuntimeError):  # the loop is closing
+                loop.call_soon_threadsafe(self._broadcast, event)
+
+    def _broadcast(self, event: AssistantEvent) -> None:
+        message = event_to_message(event)
+        message["clock"] = self.assistant.now()
+        message["mono"] = time.monotonic()
+        websockets.broadcast(self.clients, encode(message))
+
+    # --- clients ---------------------------------------------------------------------
+
+    def _authorize(self, connection: ServerConnection, request: Request) -> Response | None:
+        token = self.options.token
+        if not token:
+            return None
+        query = parse_qs(urlsplit(request.path).query).get("token", [""])[0]
+        header = request.headers.get("Authorization", "")
+        given = header[7:] if header.startswith("Bearer ") else query
+        if hmac.compare_digest(given.encode(), token.encode()):
+            return None
+        return connection.respond(HTTPStatus.UNAUTHORIZED, "a valid token is needed (?token=... or Bearer)\n")
+
+    async def _handle(self, connection: ServerConnection) -> None:
+        self.clients.add(connection)
+        try:
+            await connection.send(
+                encode(
+                    {
+                        "type": "ready",
+                        "protocol": PROTOCOL_VERSION,
+                        "clock": self.assistant.now(),
+                        "max_message_bytes": self.options.limits.max_message_bytes,
+                        "max_queue": self.options.limits.max_queue,
+                    }
+                )
+            )
+            async for raw in connection:
+                reply = self._answer(raw)
+                if reply is not None:
+                    await connection.send(encode(reply))
+        except websockets.ConnectionClosed:
+            pass
+        finally:
+            self.clients.discard(connection)
+
+    def _answer(self, raw: str | bytes) -> dict[str, Any] | None:
+        """What to send back to the sender alone; never raises."""
+        ref = None
+        try:
+            message = parse_message(raw, self.options.limits)
+            ref = message.ref
+            return self._dispatch(message)
+        except ProtocolError as exc:
+            return error_event(exc.code, exc.message, exc.ref)
+        except MimikaError as exc:  # e.g. the synthesizer refused the text
+            return error_event("failed", str(exc), ref)
+        except Exception as exc:  # a bug must not stop the server: report it and go on
+            log.exception("message handling failed")
+            return error_event("internal", f"{type(exc).__name__}: {exc}")
+
+    def _dispatch(self, message: Any) -> dict[str, Any] | None:
+        assistant = self.assistant
+        if isinstance(message, Say):
+            if assistant.pending() >= self.options.limits.max_queue:
+                raise ProtocolError(
+                    "queue_full",
+                    f"{self.options.limits.max_queue} utterances are already waiting; try again later",
+                    message.ref,
+                )
+            handle = assistant.say(message.text)
+            return _with_ref({"type": "queued", "id": handle.id, "clock": assistant.now()}, message.ref)
+        if isinstance(message, Interrupt):
+            assistant.interrupt()
+            return None
+        if isinstance(message, Cancel):
+            if not assistant.cancel(message.id):
+                raise ProtocolError(
+                    "unknown_id", f"cancel: no waiting or speaking utterance {message.id}", message.ref
+                )
+            return None
+        if isinstance(message, SetEmotion):
+            assistant.set_emotion(message.name, message.intensity)
+            return None
+        if isinstance(message, Ping):
+            return _with_ref({"type": "pong", "clock": assistant.now(), "time": time.time()}, message.ref)
+        raise ProtocolError("bad_type", f"unhandled message {type(message).__name__}")
+
+    # --- running ----------------------------------------------------------------------
+
+    async def run(self, ready: Callable[[str], None] | None = None) -> None:
+        """Serve until stop() (or SIGINT/SIGTERM); `ready` gets the URL once bound."""
+        self.loop = asyncio.get_running_loop()
+        self._stop = asyncio.Event()
+        self._unsubscribe = self.assistant.add_listener(self._on_event)
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
+                self.loop.add_signal_handler(sig, self._stop.set)
+        limits = self.options.limits
+        try:
+            async with serve(
+                self._handle,
+                self.options.host,
+                self.options.port,
+                process_request=self._authorize,
+                max_size=limits.max_frame_bytes,
+                max_queue=32,
+                compression=None,
+            ) as server:
+                sockets = list(server.sockets)
+                self.port = sockets[0].getsockname()[1] if sockets else self.options.port
+                host = self.options.host
+                shown = f"[{host}]" if ":" in host else host
+                if ready is not None:
+                    ready(f"ws://{shown}:{self.port}/")
+                await self._stop.wait()
+        except OSError as exc:
+            where = f"--host {self.options.host} --port {self.options.port}"
+            raise ConfigError(f"{where}: cannot listen ({exc.strerror or exc})") from None
+        finally:
+            if self._unsubscribe is not None:
+                self._unsubscribe()
+
+    def stop(self) -> None:
+        if self.loop is not None and self._stop is not None and not self.loop.is_closed():
+            with contextlib.suppress(RuntimeError):  # closed meanwhile: it has stopped already
+                self.loop.call_soon_threadsafe(self._stop.set)
+
+
+def _with_ref(event: dict[str, Any], ref: Any) -> dict[str, Any]:
+    if ref is not None:
+        event["ref"] = ref
+    return event

@@ -1,0 +1,272 @@
+"""`mimika serve` as users run it: a real subprocess (assistant-headless, real espeak-ng, the
+live driver) and a real `websockets` client, on 127.0.0.1 only."""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import websockets
+from conftest import ROOT, run_mimika
+
+PROFILE_OVERRIDES: list[str] = ["mapper.use=open", "animator.use=triangle"]  # DEV ONLY
+LATE_LIMIT = 0.030
+"""A word event must reach the client within 30 ms of the audio clock reaching the word."""
+
+
+class Server:
+    def __init__(self, *args: str) -> None:
+        command = [sys.executable, "-m", "pipeline", "serve", "-p", "assistant-headless", "--port", "0"]
+        for item in PROFILE_OVERRIDES:
+            command += ["--set", item]
+        self.process = subprocess.Popen(
+            [*command, *args], cwd=ROOT, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True
+        )
+        self.log: list[str] = []
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            line = self.process.stderr.readline()
+            if not line:
+                break
+            self.log.append(line)
+            found = re.search(r"listening on (ws://127\.0\.0\.1:\d+/)", line)
+            if found:
+                self.url = found.group(1)
+                return
+        self.process.kill()
+        raise AssertionError("server did not start: " + "".join(self.log) + self.process.stderr.read())
+
+    def stop(self) -> tuple[int, str]:
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+        try:
+            _, err = self.process.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            _, err = self.process.communicate()
+        return self.process.returncode, "".join(self.log) + err
+
+
+@pytest.fixture(scope="module")
+def server():
+    running = Server()
+    yield running
+    code, log = running.stop()
+    assert code == 0, log
+    assert "Traceback" not in log and "mimika serve: stopped" in log
+
+
+class Client:
+    """Receives in the background and stamps each event with its arrival (monotonic)."""
+
+    def __init__(self, connection) -> None:
+        self.connection = connection
+        self.events: list[dict] = []
+        self._new = asyncio.Event()
+        self._task = asyncio.create_task(self._receive())
+
+    async def _receive(self) -> None:
+        async for raw in self.connection:
+            event = json.loads(raw)
+            event["arrived"] = time.monotonic()
+            self.events.append(event)
+            self._new.set()
+
+    async def send(self, message: dict | str) -> None:
+        await self.connection.send(message if isinstance(message, str) else json.dumps(message))
+
+    async def wait_for(self, test, timeout: float = 20.0) -> dict:
+        deadline = time.monotonic() + timeout
+        seen = 0
+        while True:
+            for event in self.events[seen:]:
+                if test(event):
+                    return event
+            seen = len(self.events)
+            self._new.clear()
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise AssertionError(f"timed out; events so far: {self.events}")
+            with contextlib.suppress(asyncio.TimeoutError):
+                await asyncio.wait_for(self._new.wait(), remaining)
+
+    def of(self, ident: int, kind: str | None = None) -> list[dict]:
+        return [e for e in self.events if e.get("id") == ident and (kind is None or e["type"] == kind)]
+
+
+async def _session(url: str) -> dict:
+    async with websockets.connect(url) as connection:
+        client = Client(connection)
+        ready = await client.wait_for(lambda e: e["type"] == "ready")
+        assert ready["protocol"] == 1
+        texts = [
+            "[joy 60%] Hello! Nice to see you.",
+            "This second sentence is long enough to be interrupted in the middle of its words.",
+            "The third one was queued behind it.",
+        ]
+        for ref, text in enumerate(texts):
+            await client.send({"type": "say", "text": text, "ref": ref})
+        queued = [
+            await client.wait_for(lambda e, r=r: e["type"] == "queued" and e.get("ref") == r)
+            for r in range(3)
+        ]
+        ids = [q["id"] for q in queued]
+        assert len(set(ids)) == 3
+
+        await client.wait_for(lambda e: e["type"] == "word" and e["id"] == ids[1] and e["text"] == "long")
+        await client.send({"type": "interrupt"})
+        await client.wait_for(lambda e: e["type"] == "finished" and e["id"] == ids[2])
+
+        await client.send("{not json")
+        malformed = await client.wait_for(lambda e: e["type"] == "error")
+        await client.send({"type": "say", "text": "x" * 40_000, "ref": "big"})
+        oversized = await client.wait_for(lambda e: e["type"] == "error" and e["code"] == "too_large")
+        await client.send({"type": "emotion", "name": "surprise", "intensity": 0.7})
+        emotion = await client.wait_for(lambda e: e["type"] == "emotion" and e["id"] is None)
+
+        # still serving: a fourth utterance is spoken to the end
+        await client.send({"type": "say", "text": "Still here.", "ref": "after"})
+        after = await client.wait_for(lambda e: e["type"] == "queued" and e.get("ref") == "after")
+        await client.wait_for(lambda e: e["type"] == "finished" and e["id"] == after["id"])
+        await client.send({"type": "ping", "ref": 9})
+        await client.wait_for(lambda e: e["type"] == "pong" and e.get("ref") == 9)
+        return {
+            "client": client,
+            "ids": [*ids, after["id"]],
+            "malformed": malformed,
+            "oversized": oversized,
+            "emotion": emotion,
+        }
+
+
+def test_three_utterances_an_interrupt_and_bad_messages(server):
+    result = asyncio.run(_session(server.url))
+    client, ids = result["client"], result["ids"]
+    first, second, third, fourth = ids
+
+    # order: each utterance queued, started, its words, finished; one at a time
+    for ident, state in ((first, "done"), (second, "cancelled"), (third, "cancelled"), (fourth, "done")):
+        mine = client.of(ident)
+        kinds = [e["type"] for e in mine]
+        assert kinds[0] == "queued" and kinds[-1] == "finished", kinds
+        assert client.of(ident, "finished")[0]["state"] == state
+        if ident != third:
+            assert kinds[1] == "started" and "word" in kinds
+            words = client.of(ident, "word")
+            times = [w["time"] for w in words]
+            assert times == sorted(times)
+            started = client.of(ident, "started")[0]
+            assert started["time"] <= times[0] and words[-1]["arrived"] <= mine[-1]["arrived"]
+    assert "started" not in [e["type"] for e in client.of(third)]  # dropped by the interrupt
+    assert [w["text"] for w in client.of(first, "word")] == ["Hello", "Nice", "to", "see", "you"]
+    assert [w["text"] for w in client.of(fourth, "word")] == ["Still", "here"]
+    spoken_second = [w["text"] for w in client.of(second, "word")]
+    assert spoken_second[:4] == ["This", "second", "sentence", "is"] and "words" not in spoken_second
+    assert client.of(first, "finished")[0]["arrived"] <= client.of(second, "started")[0]["arrived"]
+    # the marker's emotion came as an event, in the first utterance
+    assert [(e["name"], e["intensity"]) for e in client.of(first, "emotion")] == [("joy", 0.6)]
+    # the first word of an utterance starts where the utterance does, or just after
+    hello = client.of(first, "word")[0]
+    assert 0 <= hello["time"] - client.of(first, "started")[0]["time"] < 0.2
+    assert (hello["char_start"], hello["char_end"]) == (10, 15)
+
+    # timing: every word reached us within 30 ms of the audio clock reaching it
+    for word in (e for e in client.events if e["type"] == "word"):
+        at_send = word["clock"] - word["time"]
+        in_transit = word["arrived"] - word["mono"]
+        assert at_send >= -0.002 and in_transit >= 0, word
+        assert at_send + in_transit <= LATE_LIMIT, word
+
+    assert result["malformed"]["code"] == "not_json"
+    assert "40,041 bytes; the limit is 16,384" in result["oversized"]["message"]
+    assert result["emotion"]["name"] == "surprise" and result["emotion"]["intensity"] == 0.7
+
+
+async def _second_client(url: str) -> list[dict]:
+    async with websockets.connect(url) as connection:
+        client = Client(connection)
+        await client.wait_for(lambda e: e["type"] == "ready")
+        for raw in ('{"type": "say"}', "[]", '{"type": "dance"}', '{"type": "emotion", "name": "glee"}'):
+            await client.send(raw)
+        await client.wait_for(lambda e: sum(x["type"] == "error" for x in client.events) == 4)
+        # a frame over the hard limit closes only this connection (1009), not the server
+        await client.send("y" * (2 * 1024 * 1024))
+        with pytest.raises(websockets.ConnectionClosed) as info:
+            for _ in range(50):
+                await connection.send('{"type": "ping"}')
+                await asyncio.sleep(0.05)
+        assert info.value.rcvd is not None and info.value.rcvd.code == 1009
+        return [e for e in client.events if e["type"] == "error"]
+
+
+def test_malformed_messages_get_errors_and_a_huge_frame_closes_only_its_connection(server):
+    errors = asyncio.run(_second_client(server.url))
+    assert [e["code"] for e in errors] == ["bad_field", "not_object", "bad_type", "bad_field"]
+
+    async def still_serving() -> str:
+        async with websockets.connect(server.url) as connection:
+            await connection.send('{"type": "ping", "ref": "alive"}')
+            while True:
+                event = json.loads(await asyncio.wait_for(connection.recv(), 10))
+                if event["type"] == "pong":
+                    return event["ref"]
+
+    assert asyncio.run(still_serving()) == "alive"
+
+
+def test_token_and_queue_limit():
+    running = Server("--token", "s3cret-token", "--max-queue", "2")
+    try:
+
+        async def scenario() -> list[dict]:
+            with pytest.raises(websockets.InvalidStatus) as refused:
+                async with websockets.connect(running.url):
+                    pass
+            assert refused.value.response.status_code == 401
+            with pytest.raises(websockets.InvalidStatus):
+                async with websockets.connect(running.url + "?token=wrong-token"):
+                    pass
+            async with websockets.connect(running.url + "?token=s3cret-token") as connection:
+                client = Client(connection)
+                await client.wait_for(lambda e: e["type"] == "ready")
+                for ref in range(3):
+                    await client.send({"type": "say", "text": f"Number {ref}.", "ref": ref})
+                await client.wait_for(lambda e: e.get("ref") == 2)
+                await client.send({"type": "interrupt"})
+                return client.events
+
+        events = asyncio.run(scenario())
+        by_ref = {e.get("ref"): e for e in events if e["type"] in ("queued", "error")}
+        assert by_ref[0]["type"] == by_ref[1]["type"] == "queued"
+        assert by_ref[2]["type"] == "error" and by_ref[2]["code"] == "queue_full"
+    finally:
+        code, log = running.stop()
+    assert code == 0, log
+
+
+def test_non_loopback_binding_needs_a_token():
+    result = run_mimika("serve", "-p", "assistant-headless", "--host", "0.0.0.0", env={"MIMIKA_TOKEN": ""})
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        "mimika: error: --host 0.0.0.0: binding to a non-loopback address needs --token (or MIMIKA_TOKEN), "
+        "so that only clients who know it can drive the face"
+    ]
+
+
+def test_port_in_use_is_one_line(server):
+    port = server.url.rsplit(":", 1)[1].strip("/")
+    args = ["serve", "-p", "assistant-headless", "--port", port]
+    for item in PROFILE_OVERRIDES:
+        args += ["--set", item]
+    result = run_mimika(*args, cwd=Path(os.getcwd()))
+    assert result.returncode == 2, result.stderr
+    assert "cannot listen" in result.stderr and "Traceback" not in result.stderr
