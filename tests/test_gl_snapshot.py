@@ -12,7 +12,7 @@ from pipeline.plugins import load_registry
 from pipeline.scene import Scene
 from plugins.gl.camera import CameraConfig
 from plugins.gl.context import create_headless_context
-from plugins.gl.shapes import sphere_mesh, uv_sphere_topology
+from plugins.gl.shapes import head_with_mouth_mesh, head_with_mouth_topology, sphere_mesh, uv_sphere_topology
 from plugins.gl.snapshot import SnapshotRenderer, render_png
 
 BACKGROUND = (0.1, 0.2, 0.3)
@@ -50,21 +50,30 @@ def test_snapshot_renderer_keeps_the_frame_nearest_at(tmp_path):
     cls = reg.get("renderer", "snapshot").factory
     assert cls is SnapshotRenderer and cls.writes_file
     path = tmp_path / "mid.png"
-    renderer = cls(cls.Config(path=path, size=(64, 64), at=0.5, camera=CameraConfig(distance=0.5)))
-    renderer.open(Scene(parts=(uv_sphere_topology(32, 32),), duration=1.0))
+    camera = CameraConfig(distance=0.5)
+    renderer = cls(cls.Config(path=path, size=(64, 64), at=0.5, camera=camera))
+    renderer.open(Scene(parts=head_with_mouth_topology(24), duration=1.0))
     for i in range(11):
-        renderer.draw(sphere_mesh(32, 32, mouth_open=1.0 if i == 5 else 0.0, time=i / 10), i / 10)
+        renderer.draw(head_with_mouth_mesh(24, 1.0 if i == 5 else 0.0, i / 10), i / 10)
     renderer.close()
     renderer.close()
-    open_image = np.asarray(Image.open(path))
+    kept = np.asarray(Image.open(path)).astype(int)
+    opened = render_png(
+        head_with_mouth_topology(24),
+        head_with_mouth_mesh(24, 1.0),
+        tmp_path / "o.png",
+        size=(64, 64),
+        camera=camera,
+    )
     closed = render_png(
-        (uv_sphere_topology(32, 32),),
-        sphere_mesh(32, 32),
+        head_with_mouth_topology(24),
+        head_with_mouth_mesh(24, 0.0),
         tmp_path / "c.png",
         size=(64, 64),
-        camera=CameraConfig(distance=0.5),
+        camera=camera,
     )
-    assert np.abs(open_image.astype(int) - closed).max() > 20  # the open-mouth frame was kept
+    np.testing.assert_array_equal(kept, opened)  # the frame at 0.5 s, the open mouth, was kept
+    assert np.abs(kept - closed).max() > 60
 
 
 def test_bad_sizes_are_refused_naming_the_key():

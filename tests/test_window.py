@@ -57,7 +57,8 @@ def display():
 
 def open_window(**config) -> WindowRenderer:
     config.setdefault("size", SIZE)
-    renderer = WindowRenderer(WindowRenderer.Config(samples=0, vsync=False, camera=CAMERA, **config))
+    config.setdefault("samples", 0)
+    renderer = WindowRenderer(WindowRenderer.Config(vsync=False, camera=CAMERA, **config))
     renderer.open(Scene(parts=(uv_sphere_topology(ROWS, ROWS),)))
     return renderer
 
@@ -78,11 +79,13 @@ def x_screenshot(display: str, renderer: WindowRenderer) -> np.ndarray:
     return np.asarray(ImageGrab.grab(bbox=(x, y, x + w, y + h), xdisplay=display).convert("RGB"))
 
 
-def test_screenshot_matches_the_offscreen_frame(display):
-    renderer = open_window()
+@pytest.mark.parametrize("samples", [0, 4])
+def test_screenshot_matches_the_offscreen_frame(display, samples):
+    renderer = open_window(samples=samples)
     try:
         pump(renderer, 5, mouth_open=1.0)
         assert renderer.last_swap_time > 0 and renderer.frames == 5
+        assert renderer.samples == samples
         shot = x_screenshot(display, renderer)
     finally:
         renderer.close()
@@ -96,7 +99,10 @@ def test_screenshot_matches_the_offscreen_frame(display):
     assert shot.shape == expected.shape
     diff = np.abs(shot.astype(int) - expected).max(axis=2)
     assert expected.std() > 10
-    assert np.mean(diff > 8) < 0.005, f"{np.mean(diff > 8):.4f} of pixels differ"
+    # the offscreen frame is drawn upside down (rows come back top first): MSAA sample
+    # positions mirror with it, so edge pixels may differ a little; nothing else may
+    assert np.mean(diff > 8) < (0.005 if samples == 0 else 0.02), f"{np.mean(diff > 8):.4f} of pixels differ"
+    assert diff.mean() < 1.0
 
 
 def _xlib():
@@ -156,7 +162,7 @@ def test_escape_and_close_button_set_should_close(display, action):
 
 
 def test_resize_keeps_the_head_centred(display):
-    renderer = open_window()
+    renderer = open_window(samples=4)
     try:
         pump(renderer, 2)
         renderer.window.size = (400, 200)

@@ -69,8 +69,9 @@ class ViewConfig(Renderer.Config):
     """An image file, scaled to cover the frame."""
     camera: CameraConfig = CameraConfig()
     lights: LightsConfig = LightsConfig()
-    samples: int = Field(4, ge=0, le=16)
-    """Multisampling: samples per pixel (0 or 1: off)."""
+    samples: int | None = Field(None, ge=0, le=16)
+    """Multisampling: samples per pixel (0 or 1: off); None: 4 on a GPU, off on a
+    software rasterizer such as llvmpipe, where 4x costs about twice the frame."""
     cull_back_faces: bool = True
     """Skip triangles facing away (the head is closed, CCW outside): half the raster work."""
 

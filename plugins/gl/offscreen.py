@@ -12,6 +12,7 @@ from pipeline.scene import Mesh, PartTopology
 from .camera import CameraConfig, ViewConfig
 from .context import create_headless_context, max_size
 from .scene import GLScene
+from .targets import MsaaTarget, effective_samples
 
 
 class Offscreen:
@@ -27,28 +28,22 @@ class Offscreen:
         if w > limit or h > limit:
             self.release()
             raise ConfigError(f"renderer.size: {w}x{h} is larger than this OpenGL allows ({limit} a side)")
-        samples = min(config.samples, int(self.ctx.max_samples))
-        self.samples = samples if samples > 1 else 0
+        self.samples = effective_samples(self.ctx, config.samples)
         ctx_ = self.ctx
         self.resolved = ctx_.framebuffer(
             color_attachments=[ctx_.renderbuffer(self.size, 4)],
             depth_attachment=ctx_.depth_renderbuffer(self.size),
         )
-        self.msaa: moderngl.Framebuffer | None = None
-        if self.samples:
-            self.msaa = ctx_.framebuffer(
-                color_attachments=[ctx_.renderbuffer(self.size, 4, samples=self.samples)],
-                depth_attachment=ctx_.depth_renderbuffer(self.size, samples=self.samples),
-            )
+        self.msaa = MsaaTarget(ctx_, self.size, self.samples) if self.samples else None
         self.scene = GLScene(ctx_, parts, config, self.size, flip_y=True)
 
     def render(self, mesh: Mesh) -> None:
         """Draw `mesh`; the result waits in `resolved` until read."""
         with self.ctx:  # several contexts may live in one thread: bind this one
-            (self.msaa or self.resolved).use()
+            (self.msaa.fbo if self.msaa is not None else self.resolved).use()
             self.scene.draw(mesh)
             if self.msaa is not None:
-                self.ctx.copy_framebuffer(self.resolved, self.msaa)
+                self.msaa.resolve(self.resolved)
 
     def set_camera(self, camera: CameraConfig) -> None:
         with self.ctx:

@@ -21,6 +21,7 @@ from pipeline.stages import Renderer
 from .camera import ViewConfig
 from .context import release_current_egl
 from .scene import GLScene
+from .targets import MsaaTarget, effective_samples
 
 
 class WindowRenderer(Renderer):
@@ -43,13 +44,18 @@ class WindowRenderer(Renderer):
         self.ctx: moderngl.Context = self.window.ctx
         self.window.resize_func = self._resized
         self.window.close_func = self._close_requested
-        self.scene = GLScene(self.ctx, scene.parts, config, self.window.buffer_size, flip_y=False)
+        size = tuple(self.window.buffer_size)
+        self.samples = effective_samples(self.ctx, config.samples)
+        self.msaa = MsaaTarget(self.ctx, size, self.samples) if self.samples else None
+        self.scene = GLScene(self.ctx, scene.parts, config, size, flip_y=False)
         self.should_close = False
         self.frames = 0
 
     def _resized(self, width: int, height: int) -> None:
         if width > 0 and height > 0:
             self.scene.set_camera(self.scene.camera, (width, height))
+            if self.msaa is not None:
+                self.msaa.resize((width, height))
 
     def _close_requested(self) -> None:
         self.should_close = True
@@ -62,8 +68,13 @@ class WindowRenderer(Renderer):
     def draw(self, mesh: Mesh, time_: float) -> None:
         window = self.window
         window._window.switch_to()  # an offscreen context may have been bound since
-        window.use()
-        self.scene.draw(mesh)
+        if self.msaa is not None:
+            self.msaa.fbo.use()
+            self.scene.draw(mesh)
+            self.msaa.resolve(self.ctx.screen)
+        else:
+            window.use()
+            self.scene.draw(mesh)
         window.swap_buffers()  # also dispatches events: Esc, close button, resize
         self.last_swap_time = time.monotonic()
         self.frames += 1
@@ -84,6 +95,9 @@ class WindowRenderer(Renderer):
         if getattr(self, "scene", None) is not None:
             self.scene.release()
             self.scene = None
+        if getattr(self, "msaa", None) is not None:
+            self.msaa.release()
+            self.msaa = None
         try:
             if not window.is_closing:
                 window.close()
@@ -115,16 +129,15 @@ def _create_window(config: WindowRenderer.Config):
         vsync=config.vsync,
     )
     release_current_egl()
-    errors = []
-    for samples in dict.fromkeys((config.samples if config.samples > 1 else 0, 0)):
-        try:
-            window = window_cls(samples=samples, **kwargs)
-        except Exception as exc:  # no display, or no visual with that many samples
-            errors.append(" ".join(str(exc).split()) or type(exc).__name__)
-            continue
-        moderngl_window.activate_context(window=window)
-        return window
-    raise StageError(f"renderer window: cannot open a window ({errors[-1]}); is DISPLAY a running X server?")
+    try:
+        window = window_cls(samples=0, **kwargs)  # multisampling happens in an FBO
+    except Exception as exc:  # no display, no GLX, no OpenGL 3.3
+        detail = " ".join(str(exc).split()) or type(exc).__name__
+        raise StageError(
+            f"renderer window: cannot open a window ({detail}); is DISPLAY a running X server?"
+        ) from None
+    moderngl_window.activate_context(window=window)
+    return window
 
 
 def _no_display(exc: Exception) -> str:
