@@ -66,7 +66,9 @@ def contact_sheet(
     """Render each pose with `animator` and lay the tiles out with their labels."""
     poses = list(poses if poses is not None else standard_poses())
     view = view or ViewConfig()
-    view = view.model_copy(update={"size": (tile, tile)})
+    view = view.model_copy(
+        update={"size": (tile, tile), "samples": 4 if view.samples is None else view.samples}
+    )
     label_h = max(16, tile // 10)
     rows = -(-len(poses) // columns)
     sheet = Image.new("RGB", (columns * tile, rows * (tile + label_h)), (250, 250, 248))

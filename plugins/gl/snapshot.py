@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
+from pydantic import Field
 
 from pipeline.errors import StageError
 from pipeline.scene import Mesh, PartTopology, Scene
@@ -39,6 +40,7 @@ def render_png(
     **view: object,
 ) -> np.ndarray:
     """Draw one mesh to a PNG file (for looking at a head from a script); returns the image."""
+    view.setdefault("samples", 4)  # one picture: quality over speed
     config = ViewConfig(size=size, camera=camera or CameraConfig(), **view)
     path = check_output_file(Path(path), PNG, key="path")
     offscreen = Offscreen(parts, config)
@@ -57,6 +59,8 @@ class SnapshotRenderer(Renderer):
 
     class Config(ViewConfig):
         path: Path = Path("snapshot.png")
+        samples: int | None = Field(4, ge=0, le=16)
+        """One picture: 4x multisampling even on a software rasterizer."""
         at: float | None = None
         """Seconds into the run; None: half the scene's duration (the first frame if open-ended)."""
 
