@@ -86,7 +86,7 @@ def test_estimate_is_close_to_espeaks_exact_events(synth) -> None:
         reference = of(run(exact, sentence)[1], Phoneme)
         errors.extend(boundary_errors(estimated, reference))
     assert len(errors) >= 40
-    assert np.median(errors) < 0.06  # a proportional spread without the audio's pauses is ~0.1 s off
+    assert np.median(errors) < 0.06  # spread with no regard to the pauses: ~0.07 s (tools/bench_synth.py)
 
 
 def test_breaks_become_silence_and_marks_land_on_words(synth) -> None:

@@ -1,7 +1,8 @@
 """Speech synthesis benchmarks: latency, speed, memory on a long text, and timing accuracy.
 
-    .venv/bin/python tools/bench_synth.py            # everything (about half a minute)
-    .venv/bin/python tools/bench_synth.py --runs 9   # more runs per median
+    .venv/bin/python tools/bench_synth.py              # everything (about half a minute)
+    .venv/bin/python tools/bench_synth.py --runs 9     # more runs per median
+    .venv/bin/python tools/bench_synth.py --accuracy-only
 
 Figures are medians of several runs. The long-text memory figure runs in a
 subprocess of its own so that its peak RSS is not the rest of the benchmark's.
@@ -111,40 +112,37 @@ def stream_long_text(chars: int) -> dict:
     }
 
 
-def accuracy(runs_note: str) -> None:
-    import plugins.pyttsx3_tts.align as align
+def accuracy(note: str) -> None:
     from plugins.pyttsx3_tts.accuracy import boundary_errors
+    from plugins.pyttsx3_tts.align import DEFAULT_MODEL, DurationModel
     from plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
 
     exact = EspeakSynthesizer(EspeakSynthesizer.Config(voice="en-us", rate=175))
     estimated = Pyttsx3Synthesizer(Pyttsx3Synthesizer.Config(voice="en-us", rate=175))
     references = {t: [e for e in exact.synthesize(t) if isinstance(e, Phoneme)] for t in ACCURACY_TEXTS}
+    plain = DurationModel({}, 1.0, 1.0)
     variants = {
-        "adapter (pauses + durations + pre-pause lengthening + energy snap)": (True, 1.6, 1.2),
-        "  without energy snap": (False, 1.6, 1.2),
-        "  without pre-pause lengthening or snap (baseline)": (False, 1.0, 1.0),
+        "adapter: pauses + class durations + pre-pause stretch + energy snap": (DEFAULT_MODEL, True, True),
+        "  without energy snap": (DEFAULT_MODEL, False, True),
+        "  pauses + class durations only": (plain, False, True),
+        "  baseline: class durations spread over the whole speech": (plain, False, False),
     }
-    print(f"\npyttsx3 timing estimate vs espeak's exact events, {len(ACCURACY_TEXTS)} sentences {runs_note}")
-    saved = (align.SNAP, align.PRE_PAUSE_VOWEL, align.PRE_PAUSE_CONSONANT)
-    results = {}
-    try:
-        for name, (snap, vowel, consonant) in variants.items():
-            align.SNAP, align.PRE_PAUSE_VOWEL, align.PRE_PAUSE_CONSONANT = snap, vowel, consonant
-            errors = []
-            for text in ACCURACY_TEXTS:
-                guess = [e for e in estimated.synthesize(text) if isinstance(e, Phoneme)]
-                errors.extend(boundary_errors(guess, references[text]))
-            errors_ms = np.asarray(errors) * 1000.0
-            results[name] = errors_ms
-            print(
-                f"  {name:<68} median {np.median(errors_ms):5.1f} ms"
-                f"   p95 {np.percentile(errors_ms, 95):6.1f} ms   ({len(errors_ms)} matched phonemes)"
-            )
-    finally:
-        align.SNAP, align.PRE_PAUSE_VOWEL, align.PRE_PAUSE_CONSONANT = saved
-    names = list(results)
-    base, full = np.median(results[names[-1]]), np.median(results[names[0]])
-    print(f"  median error, baseline / adapter: {base / full:.2f}x")
+    print(f"\npyttsx3 timing estimate vs espeak's exact events, {len(ACCURACY_TEXTS)} sentences {note}")
+    medians = []
+    for name, (model, snap, pauses) in variants.items():
+        estimated.durations, estimated.snap, estimated.clause_pauses = model, snap, pauses
+        errors = []
+        for text in ACCURACY_TEXTS:
+            guess = [e for e in estimated.synthesize(text) if isinstance(e, Phoneme)]
+            errors.extend(boundary_errors(guess, references[text]))
+        errors_ms = np.asarray(errors) * 1000.0
+        medians.append(float(np.median(errors_ms)))
+        print(
+            f"  {name:<68} median {np.median(errors_ms):5.1f} ms"
+            f"   p95 {np.percentile(errors_ms, 95):6.1f} ms   ({len(errors_ms)} matched phonemes)"
+        )
+    estimated.durations, estimated.snap, estimated.clause_pauses = DEFAULT_MODEL, True, True
+    print(f"  median error, baseline / adapter: {medians[-1] / medians[0]:.2f}x")
     rtf, seconds = real_time_factor(estimated, PARAGRAPH, 3)
     print(f"  pyttsx3 synthesis speed: {rtf:.1f}x real time ({seconds:.1f} s of audio; sentence at a time)")
     print(f"  pyttsx3 first chunk, 12-word sentence: {first_chunk_ms(estimated, SENTENCE_12, 5):.1f} ms")
@@ -155,7 +153,11 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=7)
     parser.add_argument("--chars", type=int, default=100_000)
     parser.add_argument("--stream-only", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--accuracy-only", action="store_true", help="only the pyttsx3 timing accuracy")
     args = parser.parse_args()
+    if args.accuracy_only:
+        accuracy("(rate 175)")
+        return
     if args.stream_only:
         print(json.dumps(stream_long_text(args.chars)))
         return

@@ -5,14 +5,16 @@ Three steps, each using what the audio plainly shows:
 1. speech and silence from the short-time energy: the leading and trailing
    silence, and the pauses between clauses (a comma or a full stop makes one);
 2. each clause's phonemes are spread over its stretch of speech in proportion to
-   typical phoneme durations (vowels long, stressed ones longer, stops short);
+   typical phoneme durations by class (vowels long, stressed and long vowels
+   longer, reduced ones short, stops short), the clause's last syllable
+   stretched as speech slows into a pause;
 3. each consonant-vowel boundary moves to the steepest energy rise or fall near
    it, since a vowel is the loudest part of a syllable.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -87,6 +89,26 @@ def typical_duration(symbol: str) -> float:
     return 0.055  # liquids, glides, taps and the rest
 
 
+@dataclass(frozen=True)
+class DurationModel:
+    """Typical duration per phoneme symbol, and how much a clause's last syllable stretches."""
+
+    table: dict[str, float] = field(default_factory=dict)
+    """Per-symbol durations in seconds that override the class-based ones."""
+    pre_pause_vowel: float = 1.6
+    pre_pause_consonant: float = 1.2
+
+    def duration(self, symbol: str) -> float:
+        found = self.table.get(symbol)
+        if found is None:
+            core = symbol.lstrip("'ˈˌ,%=")
+            found = next((self.table[k] for k in (core, "'" + core, "ˈ" + core) if k in self.table), None)
+        return found if found is not None else typical_duration(symbol)
+
+
+DEFAULT_MODEL = DurationModel()
+
+
 def energy_db(audio: np.ndarray, sample_rate: int) -> tuple[np.ndarray, int]:
     """Short-time RMS level in dB per 5 ms hop (10 ms window), and the hop in samples."""
     hop = max(1, round(sample_rate * HOP_SECONDS))
@@ -121,7 +143,12 @@ def silent_runs(mask: np.ndarray, min_frames: int) -> list[tuple[int, int]]:
 
 
 def align(
-    audio: np.ndarray, sample_rate: int, words: list[list[str]], breaks_after: set[int]
+    audio: np.ndarray,
+    sample_rate: int,
+    words: list[list[str]],
+    breaks_after: set[int],
+    model: DurationModel = DEFAULT_MODEL,
+    snap: bool = True,
 ) -> tuple[list[Segment], list[tuple[int, int]]]:
     """Phoneme segments tiling the audio ("_" for silence), and each word's (start, end) sample.
 
@@ -139,7 +166,7 @@ def align(
 
     groups = _clauses(len(words), breaks_after)
     pauses = [(a * hop, b * hop) for a, b in silent_runs(mask, round(MIN_PAUSE_SECONDS / HOP_SECONDS))]
-    regions = _regions(words, groups, pauses, speech_start, speech_end)
+    regions = _regions(words, groups, pauses, speech_start, speech_end, model)
 
     segments: list[Segment] = []
     word_spans: list[list[int]] = [[-1, -1] for _ in words]
@@ -148,8 +175,9 @@ def align(
         if start > cursor:
             segments.append(Segment(cursor, start, "_"))
         items = [(w, p) for w in range(first_word, last_word + 1) for p in words[w]]
-        bounds = _spread(_durations([p for _, p in items], breaks_after, [w for w, _ in items]), start, end)
-        if SNAP:
+        symbols = [p for _, p in items]
+        bounds = _spread(_durations(symbols, breaks_after, [w for w, _ in items], model), start, end)
+        if snap:
             bounds = _snap(bounds, [p for _, p in items], level, hop)
         for (w, symbol), a, b in zip(items, bounds[:-1], bounds[1:], strict=True):
             if b > a:
@@ -164,15 +192,11 @@ def align(
     return segments, spans
 
 
-PRE_PAUSE_VOWEL = 1.6
-PRE_PAUSE_CONSONANT = 1.2
-SNAP = True
-"""Step 3 on; off leaves the proportional spread (tools/bench_synth.py measures both)."""
-
-
-def _durations(symbols: list[str], breaks_after: set[int], word_of: list[int]) -> list[float]:
+def _durations(
+    symbols: list[str], breaks_after: set[int], word_of: list[int], model: DurationModel
+) -> list[float]:
     """Typical durations, with the clause's last syllable lengthened as speech slows into a pause."""
-    durations = [typical_duration(p) for p in symbols]
+    durations = [model.duration(p) for p in symbols]
     ends_clause = [
         i
         for i in range(len(symbols))
@@ -181,10 +205,10 @@ def _durations(symbols: list[str], breaks_after: set[int], word_of: list[int]) -
     for last in ends_clause:
         i = last
         while i >= 0 and word_of[i] == word_of[last] and not is_vowel(symbols[i]):
-            durations[i] *= PRE_PAUSE_CONSONANT
+            durations[i] *= model.pre_pause_consonant
             i -= 1
         if i >= 0 and word_of[i] == word_of[last]:
-            durations[i] *= PRE_PAUSE_VOWEL
+            durations[i] *= model.pre_pause_vowel
     return durations
 
 
@@ -203,9 +227,10 @@ def _regions(
     pauses: list[tuple[int, int]],
     speech_start: int,
     speech_end: int,
+    model: DurationModel,
 ) -> list[tuple[int, int, int, int]]:
     """(first word, last word, start, end sample) of each stretch of speech between pauses."""
-    weights = [sum(typical_duration(p) for w in range(a, b + 1) for p in words[w]) for a, b in groups]
+    weights = [sum(model.duration(p) for w in range(a, b + 1) for p in words[w]) for a, b in groups]
     total_weight = sum(weights) or 1.0
     span = speech_end - speech_start
     expected = []  # where each clause break is expected, in samples

@@ -34,7 +34,7 @@ from pipeline.text import Break, EmotionMarker, MarkedText, NamedMark
 from plugins.espeak import binding
 from plugins.espeak.synth import check_not_consuming, coerce_text
 
-from .align import align, is_pause
+from .align import DEFAULT_MODEL, DurationModel, align, is_pause
 
 LOCK = threading.Lock()
 """pyttsx3 keeps one engine per driver per process; it is not safe to use from two threads."""
@@ -76,6 +76,12 @@ class Pyttsx3Synthesizer(Synthesizer):
             probe = self._speak("a")
         self.sample_rate = probe[1]
         self.phoneme_voice = self._choose_phoneme_voice(cfg)
+        self.durations: DurationModel = DEFAULT_MODEL
+        """The duration model the estimate uses (tools/bench_synth.py swaps it to compare)."""
+        self.snap = True
+        """Step 3 of align: move boundaries to energy changes."""
+        self.clause_pauses = True
+        """Step 1 of align: give each clause its own stretch between the audio's pauses."""
 
     # engine ---------------------------------------------------------------------------------
     def _choose_phoneme_voice(self, cfg: Pyttsx3Synthesizer.Config) -> str:
@@ -205,7 +211,9 @@ class Pyttsx3Synthesizer(Synthesizer):
             i for i, m in enumerate(found[:-1]) if _CLAUSE_PUNCT.search(piece[m.end() : found[i + 1].start()])
         }
         samples = audio.astype(np.float32) / 32768.0
-        segments, spans = align(samples, self.sample_rate, phonemes, breaks)
+        if not self.clause_pauses:
+            breaks = set()
+        segments, spans = align(samples, self.sample_rate, phonemes, breaks, self.durations, self.snap)
         events: list[Event] = [self._phoneme(offset + s.start, offset + s.end, s.symbol) for s in segments]
         rate = self.sample_rate
         words: list[tuple[int, Word]] = []
