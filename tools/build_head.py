@@ -203,8 +203,8 @@ def build_head_net(dense_curves: int = 100) -> np.ndarray:
 # -- eyes, lids, mouth cavity, colours ---------------------------------------------------
 
 LID = {"radius_gap": 0.0009, "azimuth": (-78, 78), "shape": (7, 4)}
-UPPER_LID = {"far": 80.0, "open": 22.0, "closed": -12.0}
-LOWER_LID = {"far": -80.0, "open": -30.0, "closed": -14.0}
+UPPER_LID = {"far": 80.0, "open": 18.0, "closed": -12.0}
+LOWER_LID = {"far": -80.0, "open": -28.0, "closed": -14.0}
 CAVITY = (np.array([0.0, -0.066, 0.058]), 0.02)
 JAW_HINGE = (0.0, -0.03, -0.02)
 
@@ -294,7 +294,7 @@ def skin_colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.nd
     # nostrils: dark ovals on the underside of the nose
     for nx in (0.0075, -0.0075):
         d = np.hypot((x - nx) / 0.0045, (z - 0.099) / 0.006)
-        nostril = smoothstep(1.0, 0.6, d) * (np.abs(y + 0.039) < 0.008) * (normals[..., 1] < -0.3)
+        nostril = smoothstep(1.0, 0.5, d) * (np.abs(y + 0.039) < 0.006) * smoothstep(-0.5, -0.8, normals[..., 1])
         rgb = rgb * (1 - nostril[..., None]) + np.array([0.25, 0.12, 0.1]) * nostril[..., None]
     # lips, and the dark inside of the mouth on the innermost rows
     lip = smoothstep(LIP_SHARE + 0.004, LIP_SHARE - 0.01, v)

@@ -184,7 +184,7 @@ def sparse_target(
     field: np.ndarray,
     regions: dict[str, np.ndarray],
     allowed: tuple[str, ...],
-    threshold: float = 2.5e-4,
+    threshold: float = 4e-4,
     lids: dict[str, float] | None = None,
     dominates: tuple[str, ...] = (),
 ) -> Target:

@@ -36,9 +36,10 @@ def check_knots(knots: np.ndarray, degree: int, count: int, direction: str) -> N
     inner = knots[degree : count + 1]
     if inner[-1] <= inner[0]:
         raise ValueError(f"knots_{direction} leave an empty domain [{inner[0]}, {inner[-1]}]")
-    _, multiplicity = np.unique(knots[1:-1], return_counts=True)
-    if multiplicity.size and multiplicity.max() > degree + 1:
-        raise ValueError(f"knots_{direction}: an interior knot repeats more than degree + 1 times")
+    interior = knots[(knots > inner[0]) & (knots < inner[-1])]
+    _, multiplicity = np.unique(interior, return_counts=True)
+    if multiplicity.size and multiplicity.max() > degree:
+        raise ValueError(f"knots_{direction}: an interior knot repeats more than degree ({degree}) times")
 
 
 def clamped_uniform_knots(count: int, degree: int) -> np.ndarray:

@@ -80,16 +80,19 @@ class NurbsSurface:
         if not np.all(w > 0):
             raise ValueError(f"weights must all be > 0 (smallest is {w.min():g})")
         self.degree_u, self.degree_v = int(degree_u), int(degree_v)
+        for direction, degree, count in (("u", self.degree_u, n), ("v", self.degree_v, m)):
+            if not 1 <= degree <= 5:
+                raise ValueError(f"degree_{direction} must be 1..5, got {degree}")
+            if count <= degree:
+                raise ValueError(
+                    f"{direction}: {count} control points cannot carry degree {degree} (need > degree)"
+                )
         self.closed_u = bool(closed_u)
         self.shape = (n, m)
         self.control_points = points
         self.weights = w
         if self.closed_u:
             p = self.degree_u
-            if not 1 <= p <= 5:
-                raise ValueError(f"degree_u must be 1..5, got {p}")
-            if n < p + 1:
-                raise ValueError(f"closed u: {n} control columns cannot carry degree {p} (need > degree)")
             breaks = np.linspace(0.0, 1.0, n + 1) if knots_u is None else np.asarray(knots_u, float)
             if breaks.ndim != 1 or len(breaks) != n + 1:
                 raise ValueError(
