@@ -16,6 +16,7 @@ import contextlib
 import difflib
 import io
 import itertools
+import logging
 import os
 import re
 import tempfile
@@ -35,6 +36,8 @@ from plugins.espeak import binding
 from plugins.espeak.synth import check_not_consuming, coerce_text
 
 from .align import DEFAULT_MODEL, DurationModel, align, is_pause
+
+log = logging.getLogger(__name__)
 
 LOCK = threading.Lock()
 """pyttsx3 keeps one engine per driver per process; it is not safe to use from two threads."""
@@ -149,6 +152,18 @@ class Pyttsx3Synthesizer(Synthesizer):
             with contextlib.suppress(OSError):
                 os.unlink(path)
 
+    def _speak_piece(self, piece: str, tries: int = 3) -> tuple[np.ndarray, int]:
+        """Audio of a piece that has words. pyttsx3's espeak driver (espeak's own thread, in
+        retrieval mode) was seen once to hand back an empty file; such a result is retried."""
+        for attempt in range(tries):
+            with LOCK:
+                self._configure()
+                speech, got = self._speak(piece)
+            if len(speech) >= 0.02 * got:
+                return speech, got
+            log.warning("pyttsx3 returned no audio for %r (try %d of %d)", piece[:40], attempt + 1, tries)
+        raise StageError(f"pyttsx3 returned no audio for {piece[:40]!r}, {tries} times")
+
     # synthesis ------------------------------------------------------------------------------
     def synthesize(self, text: MarkedText | str) -> Iterator[AudioChunk | Event]:
         cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
@@ -174,9 +189,7 @@ class Pyttsx3Synthesizer(Synthesizer):
             silence_before = np.zeros(round(lead * rate), dtype=np.int16)
             speech_offset = offset + len(silence_before)
             if _WORD.search(piece):
-                with LOCK:
-                    self._configure()
-                    speech, got = self._speak(piece)
+                speech, got = self._speak_piece(piece)
                 if got != rate:
                     raise StageError(f"pyttsx3 changed sample rate from {rate} to {got} Hz")
                 events, words = self._estimate(text, start, piece, speech, speech_offset)
