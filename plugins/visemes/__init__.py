@@ -1,1 +1,15 @@
-"""Not yet built: registers nothing."""
+"""Viseme and emotion mapper: timed phonemes and emotion events in, a FaceTrack out.
+
+`sets` holds the viseme sets and phoneme tables (used by the interop formats too).
+"""
+
+from __future__ import annotations
+
+from pipeline.hookspecs import Register, hookimpl
+
+
+@hookimpl
+def mimika_mappers(register: Register) -> None:
+    from .mapper import VisemeMapper
+
+    register("visemes", VisemeMapper)

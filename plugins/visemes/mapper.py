@@ -1,0 +1,170 @@
+"""The "visemes" mapper: phonemes, visemes and emotions in, a FaceTrack out, incrementally.
+
+feed() takes events as the synthesizer produces them; viseme keys follow once the
+coarticulation context is known, emotion ramps once nothing can interrupt them,
+idle life when advance() is called. finish() flushes an utterance. With
+`keep_history` set (live sessions), advance() also forgets keys older than that,
+so a session that talks for hours keeps a bounded track.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Literal
+
+from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
+
+from pipeline.channels import ALL_CHANNELS, VISEMES
+from pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word
+from pipeline.stages import BuildContext, Mapper, StageConfig
+from pipeline.track import FaceTrack
+
+from .emotion import EmotionWriter
+from .idle import IdleLife, IdleSettings
+from .sets import normalize_alphabet, phoneme_to_visemes
+from .stream import VisemeStream
+
+log = logging.getLogger(__name__)
+
+SPEECH_GAP = 0.35
+"""Phonemes closer than this count as one stretch of speech (for idle damping)."""
+SPEECH_RAMP = 0.25
+
+
+class VisemeMapper(Mapper):
+    """Canonical visemes with linear or dominance coarticulation, emotion ramps, idle life."""
+
+    class Config(StageConfig):
+        coarticulation: Literal["linear", "dominance"] = "dominance"
+        min_hold: NonNegativeFloat = Field(0.1, le=1.0)
+        """Shorter mouth shapes merge into a neighbour (PP and FF excepted); 0 turns it off."""
+        anticipation: PositiveFloat = Field(0.05, le=0.3)
+        """Dominance width before a segment: its shape starts to show this early (s)."""
+        release: PositiveFloat = Field(0.06, le=0.3)
+        """Dominance width after a segment (s)."""
+        lead: NonNegativeFloat = Field(0.02, le=0.1)
+        """The mouth reaches each shape this much before its sound (s)."""
+        transition: PositiveFloat = Field(0.08, le=0.5)
+        """Linear model: time to morph from one viseme state to the next (s)."""
+        closure: float = Field(0.97, ge=0.0, le=1.0)
+        """Weight PP and FF reach at their centre whatever their neighbours."""
+        step: PositiveFloat = Field(0.01, le=0.05)
+        """Sampling step of the viseme curves before redundant keys are dropped (s)."""
+        emotion_ramp: NonNegativeFloat = 0.25
+        """Onset: seconds an emotion takes to come in."""
+        emotion_release: NonNegativeFloat | None = None
+        """Offset: seconds an emotion takes to go (default: emotion_ramp)."""
+        seed: int = 0
+        blink: bool = True
+        blink_interval: tuple[PositiveFloat, PositiveFloat] = (2.0, 6.0)
+        blink_duration: PositiveFloat = Field(0.15, le=1.0)
+        gaze: bool = True
+        head_motion: bool = True
+        breathing: bool = True
+        idle_amplitude: NonNegativeFloat = Field(1.0, le=3.0)
+        speaking_damping: float = Field(0.5, ge=0.0, le=1.0)
+        keep_history: PositiveFloat | None = None
+        """Seconds of keys kept behind the latest advance(); None keeps everything (offline)."""
+
+        @model_validator(mode="after")
+        def _check(self) -> VisemeMapper.Config:
+            lo, hi = self.blink_interval
+            if lo > hi:
+                raise ValueError(f"blink_interval [{lo}, {hi}]: the first must not exceed the second")
+            return self
+
+    config: Config
+
+    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+        super().__init__(config, context)
+        c = self.config
+        self.visemes = VisemeStream(
+            self.track,
+            c.coarticulation,
+            c.min_hold,
+            c.anticipation,
+            c.release,
+            c.lead,
+            c.closure,
+            c.step,
+            c.transition,
+        )
+        release = c.emotion_ramp if c.emotion_release is None else c.emotion_release
+        self.emotions = EmotionWriter(self.track, c.emotion_ramp, release)
+        idle = IdleSettings(
+            c.blink, c.blink_interval, c.blink_duration, c.gaze, c.head_motion, c.breathing, c.idle_amplitude,
+            c.speaking_damping,
+        )  # fmt: skip
+        self.idle = IdleLife(self.track, idle, c.seed, self.speaking)
+        self._speech: list[list[float]] = []
+        self._horizon = 0.0
+        self._bad_alphabets: set[str] = set()
+
+    def new_track(self) -> FaceTrack:
+        return FaceTrack(ALL_CHANNELS, defaults={"sil": 1.0})
+
+    def feed(self, event: Event) -> None:
+        self.track.finished = False
+        if isinstance(event, Phoneme):
+            self._phoneme(event.symbol, event.alphabet, event.start, event.end)
+        elif isinstance(event, Viseme):
+            name = event.name if event.name in VISEMES else None
+            visemes = (name,) if name else phoneme_to_visemes(event.name, "viseme")
+            self._add(visemes, event.start, event.end)
+        elif isinstance(event, Emotion):
+            self.emotions.set(event.start, event.name, event.intensity)
+        elif isinstance(event, (Word, Sentence, Mark)):
+            pass  # timing only; phonemes carry what the mouth needs
+        else:
+            log.debug("visemes mapper ignores %r", event)
+        self._horizon = max(self._horizon, event.end)
+        self.emotions.flush(self._horizon)
+
+    def _phoneme(self, symbol: str, alphabet: str, start: float, end: float) -> None:
+        try:
+            normalize_alphabet(alphabet)
+        except ValueError:
+            if alphabet not in self._bad_alphabets:
+                self._bad_alphabets.add(alphabet)
+                log.warning("phoneme alphabet '%s' unknown; its symbols are read as IPA", alphabet)
+            alphabet = "ipa"
+        self._add(phoneme_to_visemes(symbol, alphabet), start, end)
+
+    def _add(self, visemes: tuple[str, ...], start: float, end: float) -> None:
+        self.visemes.add(visemes, start, end)
+        if any(v != "sil" for v in visemes) and end > start:
+            if self._speech and start - self._speech[-1][1] < SPEECH_GAP:
+                self._speech[-1][1] = max(self._speech[-1][1], end)
+            else:
+                self._speech.append([start, end])
+        self.visemes.commit(max(self._horizon, end))
+
+    def finish(self, end_time: float) -> None:
+        self.visemes.flush(end_time)
+        self.emotions.flush(math.inf)
+        self._horizon = max(self._horizon, end_time)
+        self.track.finished = True
+
+    def advance(self, until: float) -> None:
+        self.idle.advance(until)
+        self.emotions.flush(until)
+        self._speech = [s for s in self._speech if s[1] + 5.0 >= until] or self._speech[-1:]
+        if self.config.keep_history is not None:
+            self.forget_before(until - self.config.keep_history)
+
+    def forget_before(self, time: float) -> None:
+        """Drop track keys wholly before `time` (what the face showed long ago)."""
+        self.track.forget_before(time)
+
+    def speaking(self, time: float) -> float:
+        """1 while speech is known to sound at `time`, easing to 0 over SPEECH_RAMP around it."""
+        best = 0.0
+        for start, end in reversed(self._speech):
+            if end + SPEECH_RAMP < time:
+                break
+            if start - SPEECH_RAMP > time:
+                continue
+            distance = max(start - time, time - end, 0.0)
+            best = max(best, 1.0 - distance / SPEECH_RAMP)
+        return best

@@ -1,0 +1,166 @@
+"""Writes viseme keys incrementally: segments arrive, keys go out once their context is known.
+
+A FaceTrack takes keys in time order only, and coarticulation at time t depends on
+segments up to `reach` seconds later. So segments wait in `pending` until the one
+after them is known (then their hold decision is final: "frozen"), and keys are
+written up to the point no future segment can still influence.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+
+from pipeline.channels import VISEMES
+from pipeline.track import FaceTrack
+
+from .coarticulation import (
+    PROTECTED,
+    Segment,
+    dominance_weights,
+    hold,
+    linear_weights,
+    reach,
+    simplify,
+)
+
+GAP = 0.03
+"""A silence shorter than this between phonemes is closed up rather than shown."""
+GLIDE_FIRST = 0.6
+"""Share of a glide's (diphthong's) time its first shape gets."""
+
+
+class VisemeStream:
+    def __init__(
+        self,
+        track: FaceTrack,
+        mode: Literal["linear", "dominance"],
+        min_hold: float,
+        anticipation: float,
+        release: float,
+        lead: float,
+        closure: float,
+        step: float,
+        transition: float,
+    ) -> None:
+        self.track = track
+        self.mode = mode
+        self.min_hold = min_hold
+        self.anticipation = anticipation
+        self.release = release
+        self.lead = lead
+        self.closure = closure
+        self.step = step
+        self.transition = transition
+        self.reach = reach(anticipation, release) if mode == "dominance" else 0.5 * transition
+        self._frozen: list[Segment] = []
+        self._pending: list[Segment] = []
+        self._last_end = 0.0
+        self._written = -math.inf
+        """Keys are written for times up to and including this."""
+
+    @property
+    def written_until(self) -> float:
+        return self._written
+
+    @property
+    def last_end(self) -> float:
+        return self._last_end
+
+    def add(self, visemes: tuple[str, ...], start: float, end: float) -> None:
+        """One phoneme's visemes (a glide's several, a modifier's none) over [start, end]."""
+        floor = self._written + self.lead + self.reach if self._written > -math.inf else 0.0
+        start = max(start, self._last_end, floor)
+        if end <= start:
+            return
+        gap = start - self._last_end
+        if gap > 0:
+            if gap < GAP and self._pending:
+                self._pending[-1].end = start
+            else:
+                self._pending.append(Segment("sil", self._last_end, start))
+        if not visemes:
+            if self._pending and self._pending[-1].end == start:
+                self._pending[-1].end = end
+            else:
+                self._pending.append(Segment("sil", start, end))
+        else:
+            n = len(visemes)
+            shares = [1.0] if n == 1 else [GLIDE_FIRST] + [(1 - GLIDE_FIRST) / (n - 1)] * (n - 1)
+            t = start
+            for i, (viseme, share) in enumerate(zip(visemes, shares, strict=True)):
+                t_next = end if i == n - 1 else t + share * (end - start)
+                self._pending.append(Segment(viseme, t, t_next))
+                t = t_next
+        self._last_end = end
+
+    def commit(self, horizon: float) -> None:
+        """Freeze what `horizon` (the latest time any event has reached) settles, write keys."""
+        self._settle(horizon, final=False)
+
+    def flush(self, end_time: float) -> None:
+        """The utterance is over: silence until `end_time`, freeze all, write all keys."""
+        if end_time > self._last_end:
+            self.add(("sil",), self._last_end, end_time)
+        self._settle(math.inf, final=True)
+        limit = max(self._last_end, end_time)
+        self._write(limit)
+
+    def _settle(self, horizon: float, final: bool) -> None:
+        context = self._frozen[-1:]
+        held = hold(context + self._pending, self.min_hold, frozen=len(context), horizon=horizon)
+        rest = held[len(context) :]
+        count = len(rest) if final else 0
+        if not final:
+            while count + 1 < len(rest) and rest[count + 1].end <= horizon:
+                count += 1
+        self._frozen.extend(rest[:count])
+        self._pending = rest[count:]
+        if self._frozen and not final:
+            self._write(self._frozen[-1].end - self.lead - self.reach)
+
+    def _write(self, limit: float) -> None:
+        start = self._written if self._written > -math.inf else -1e-9
+        if limit <= start or not self._frozen:
+            return
+        first = math.floor(start / self.step) + 1
+        grid = np.arange(first, math.floor(limit / self.step + 1e-9) + 1) * self.step
+        extra = [s.centre - self.lead for s in self._frozen if s.viseme in PROTECTED]
+        if self.mode == "linear":
+            for s in self._frozen:
+                ramp = min(0.5 * self.transition, 0.5 * s.duration)
+                extra += [s.start + ramp - self.lead, s.end - ramp - self.lead]
+        extra.append(limit)
+        extra_arr = np.asarray([t for t in extra if start < t <= limit])
+        times = np.unique(np.concatenate((grid[grid > start], extra_arr)))
+        if len(times) == 0:
+            return
+        shifted = [
+            Segment(s.viseme, s.start - self.lead, s.end - self.lead)
+            for s in self._frozen
+            if s.end - self.lead + self.reach >= times[0] and s.start - self.lead - self.reach <= times[-1]
+        ]
+        if self.mode == "dominance":
+            weights = dominance_weights(shifted, times, self.anticipation, self.release, self.closure)
+        else:
+            weights = linear_weights(shifted, times, self.transition, self.closure)
+        for k, name in enumerate(VISEMES):
+            column = weights[:, k]
+            keep = simplify(times, column)
+            self.track.add_keys(name, times[keep], column[keep])
+        self._written = float(times[-1])
+        self._prune()
+
+    def _prune(self) -> None:
+        """Drop frozen segments that can no longer shape any unwritten time (keep the last)."""
+        cut = 0
+        while cut + 1 < len(self._frozen) and self._frozen[cut].end - self.lead + self.reach < self._written:
+            cut += 1
+        if cut:
+            del self._frozen[:cut]
+
+    def segments(self) -> list[Segment]:
+        """Frozen and pending segments still held (for tests and plots)."""
+        return [*self._frozen, *self._pending]
