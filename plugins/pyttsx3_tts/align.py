@@ -175,6 +175,12 @@ def align(
         if start > cursor:
             segments.append(Segment(cursor, start, "_"))
         items = [(w, p) for w in range(first_word, last_word + 1) for p in words[w]]
+        if not items:  # words with no known phonemes: the stretch stays unlabelled, as silence
+            segments.append(Segment(start, end, "_"))
+            for w in range(first_word, last_word + 1):
+                word_spans[w] = [start, end]
+            cursor = end
+            continue
         symbols = [p for _, p in items]
         bounds = _spread(_durations(symbols, breaks_after, [w for w, _ in items], model), start, end)
         if snap:
@@ -188,7 +194,10 @@ def align(
         cursor = end
     if total > cursor:
         segments.append(Segment(cursor, total, "_"))
-    spans = [(s, e) if s >= 0 else (cursor, cursor) for s, e in word_spans]
+    spans: list[tuple[int, int]] = []
+    for s, e in word_spans:  # a word without phonemes sits where the one before it ended
+        previous = spans[-1][1] if spans else 0
+        spans.append((s, e) if s >= 0 else (previous, previous))
     return segments, spans
 
 
