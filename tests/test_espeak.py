@@ -269,3 +269,13 @@ def test_sections_keep_spans_whole_and_every_marker_once() -> None:
     for part in parts:  # every part still points into the original source
         assert part.source == source
         assert all(source[part.source_position(i)] == c for i, c in enumerate(part.text))
+
+
+def test_repeatable_reloads_the_library_and_can_be_turned_off() -> None:
+    steady = EspeakSynthesizer(Config(repeatable=False))
+    before = steady.engine.lib
+    chunks, events = run(steady, "Still speaks.")
+    assert chunks and of(events, Phoneme) and steady.engine.lib is before
+    fresh = EspeakSynthesizer(Config(repeatable=True))
+    run(fresh, "Speaks from a freshly loaded library.")
+    assert fresh.engine.lib is not before

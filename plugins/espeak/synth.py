@@ -90,6 +90,10 @@ class EspeakSynthesizer(Synthesizer):
         """espeak-ng-data directory for `library` (default: the wheel's, or the library's own)."""
         max_chars: int = Field(500_000, ge=1)
         """Longer texts are refused with an error rather than synthesized for hours."""
+        repeatable: bool = True
+        """Reload libespeak-ng before each utterance so the same text gives the same samples
+        (espeak carries state between utterances otherwise). Costs ~3 ms and ~3 KB of memory
+        that dlclose does not give back, per utterance; a long live session may turn it off."""
         queue_chunks: int = Field(16, ge=1, le=1024)
         """How many 60 ms buffers synthesis may run ahead of the consumer."""
 
@@ -132,7 +136,8 @@ class EspeakSynthesizer(Synthesizer):
             outcome: object = None
             try:
                 with binding.LOCK:
-                    self.engine.reload()
+                    if cfg.repeatable:
+                        self.engine.reload()
                     self.engine.set_voice(cfg.voice)
                     self.engine.set_prosody(cfg.rate, cfg.pitch, cfg.volume, cfg.pitch_range)
                     for section in sections(text):
