@@ -205,7 +205,7 @@ def build_head_net(dense_curves: int = 100) -> np.ndarray:
 LID = {"radius_gap": 0.0009, "azimuth": (-78, 78), "shape": (7, 4)}
 UPPER_LID = {"far": 80.0, "open": 18.0, "closed": -12.0}
 LOWER_LID = {"far": -80.0, "open": -28.0, "closed": -14.0}
-CAVITY = (np.array([0.0, -0.066, 0.058]), 0.02)
+CAVITY = (np.array([0.0, -0.07, 0.062]), np.array([0.027, 0.024, 0.02]))  # centre, radii
 JAW_HINGE = (0.0, -0.03, -0.02)
 
 SKIN = np.array([0.86, 0.66, 0.56])
@@ -220,7 +220,7 @@ SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]),
 VISEMES = {
     "sil": {},
     "PP": {"press": 1.0},
-    "FF": {"lower_lip_tuck": 1.0, "jaw": 1.5},
+    "FF": {"lower_lip_tuck": 1.0, "jaw": 0.5},
     "TH": {"jaw": 4.0, "spread": 0.2},
     "DD": {"jaw": 4.5, "spread": 0.3},
     "kk": {"jaw": 5.5, "spread": 0.2},
@@ -256,7 +256,7 @@ def head_regions(net: np.ndarray, v_peak: np.ndarray) -> dict[str, np.ndarray]:
     v = np.broadcast_to(v_peak[None, :], (n, m))
     lips = v <= LIP_SHARE + 0.045
     front = z > 0.0
-    jaw = ~lips & (y < MOUTH[1] + 0.002) & (z > -0.03) & (y > -0.16)
+    jaw = ~lips & (y < MOUTH[1] + 0.002) & (z > 0.0) & (y > -0.14)
     cheeks = ~lips & ~jaw & (np.abs(x) > 0.012) & (np.abs(x) < 0.075) & (y > -0.075) & (y < 0.004) & front
     nose = ~lips & ~cheeks & (np.abs(x) < 0.02) & (y > -0.052) & (y < 0.015) & (z > 0.08)
     brows = ~lips & (y > 0.004) & (y < 0.065) & (z > 0.035) & (np.abs(x) < 0.07)
@@ -264,14 +264,14 @@ def head_regions(net: np.ndarray, v_peak: np.ndarray) -> dict[str, np.ndarray]:
     return {name: np.flatnonzero(mask.ravel()) for name, mask in regions.items()}
 
 
-def lip_gap(surface, nu: int = 97, nv: int = 97) -> float:
-    """Smallest distance between upper-lip and lower-lip vertices at the centre of the mouth."""
+def lip_gap(surface, nu: int = 97, nv: int = 193) -> float:
+    """Opening at the mouth's centre: upper lip's lowest vertex above the lower lip's highest."""
     tess = surface.tessellate(nu, nv)
     v = np.linspace(0, 1, nv)
     rows = v <= LIP_SHARE
     upper = tess.points[0, rows]  # u = 0 runs up from the mouth centre
     lower = tess.points[nu // 2, rows]  # u = 1/2 runs down
-    return float(np.min(np.linalg.norm(upper[:, None] - lower[None, :], axis=-1)))
+    return float(upper[:, 1].min() - lower[:, 1].max())
 
 
 def skin_colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -351,7 +351,8 @@ def build_model(dense_curves: int = 100) -> HeadModel:
                        specular=0.15, shininess=20.0, params=params)
             lid.texture = paint_texture(lid, 32, lid_colour(side))
             parts.append(lid)
-    pts, w = sphere_net(*CAVITY)
+    pts, w = sphere_net(CAVITY[0], 1.0)
+    pts = CAVITY[0] + (pts - CAVITY[0]) * CAVITY[1]  # an affine map keeps the ellipsoid exact
     parts.append(Part("mouth_cavity", "static", pts, w, *SPHERE_KNOTS, 2, 2, color=tuple(MOUTH_INSIDE * 0.6),
                       specular=0.02, shininess=4.0))
     head.texture = paint_texture(head, 512, skin_colour)

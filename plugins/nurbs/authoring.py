@@ -58,8 +58,8 @@ class Movements:
         hinge = np.asarray(self.info["jaw_hinge"])
         lower_lip = self.lip * smoothstep(0.35, -0.35, self.up)
         below = smoothstep(self.mouth[1] + 0.004, self.mouth[1] - 0.012, self.y)
-        front = smoothstep(-0.02, 0.03, self.z)
-        neck_fade = smoothstep(-0.15, -0.11, self.y)
+        front = smoothstep(0.0, 0.04, self.z)
+        neck_fade = smoothstep(-0.135, -0.1, self.y)
         w = np.maximum(lower_lip, (1 - self.lip) * below * front * neck_fade)
         r = rotation((1, 0, 0), np.radians(degrees))
         moved = (self.net - hinge) @ r.T + hinge
@@ -77,7 +77,7 @@ class Movements:
         """F/V: the lower lip rises and tucks back under the upper teeth."""
         lower = self.lip * smoothstep(0.2, -0.5, self.up)
         d = self.zero()
-        d[..., 1] = (0.0025 + self.info["lip_gap"] * 0.5) * lower * amount
+        d[..., 1] = (0.0035 + self.info["lip_gap"]) * lower * amount
         d[..., 2] = -0.004 * lower * amount
         return d
 

@@ -70,9 +70,10 @@ class Tessellator:
 
     def _find_degenerate(self) -> None:
         """Vertices where a tangent vanishes (a pole) take the normal of their v-neighbour."""
-        out = self.evaluate()
-        length = np.linalg.norm(out[:, 3:], axis=1)
-        bad = np.flatnonzero(length < 0.5)
+        self.evaluate()
+        tu = np.linalg.norm(self._tu.astype(np.float64), axis=0).ravel()
+        tv = np.linalg.norm(self._tv.astype(np.float64), axis=0).ravel()
+        bad = np.flatnonzero((tu < 1e-5 * np.median(tu)) | (tv < 1e-5 * np.median(tv)))
         if bad.size:
             j = bad % self.nv
             step = np.where(j < self.nv // 2, 1, -1)
