@@ -241,20 +241,25 @@ def _resist(
     return weights
 
 
-def simplify(times: np.ndarray, values: np.ndarray, tolerance: float = 1e-3) -> list[int]:
+def simplify(times: Sequence[float], values: Sequence[float], tolerance: float = 1e-3) -> list[int]:
     """Indices of the samples to keep so that linear interpolation between them stays
-    within `tolerance` of every sample (greedy: each kept key reaches as far as it can)."""
-    n = len(times)
+    within `tolerance` of every sample (greedy: each kept key reaches as far as it can).
+    Plain Python: batches are a few dozen samples, where numpy's call overhead dominates."""
+    n = len(values)
     if n <= 2:
         return list(range(n))
+    first = values[0]
+    if all(abs(v - first) <= tolerance for v in values):
+        return [0, n - 1]
     keep = [0]
     anchor = 0
     for i in range(2, n):
-        span = slice(anchor + 1, i)
         t0, v0, t1, v1 = times[anchor], values[anchor], times[i], values[i]
-        line = v0 + (v1 - v0) * (times[span] - t0) / (t1 - t0) if t1 > t0 else np.full(i - anchor - 1, v1)
-        if np.abs(values[span] - line).max() > tolerance:
-            anchor = i - 1
-            keep.append(anchor)
+        slope = (v1 - v0) / (t1 - t0) if t1 > t0 else 0.0
+        for j in range(anchor + 1, i):
+            if abs(values[j] - (v0 + slope * (times[j] - t0))) > tolerance:
+                anchor = i - 1
+                keep.append(anchor)
+                break
     keep.append(n - 1)
     return keep

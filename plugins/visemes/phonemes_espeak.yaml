@@ -7,6 +7,7 @@
 "": [sil]
 _: [sil]
 "_:": [sil]
+"_\x01": [sil]      # internal pause (phonPAUSE_NOLINK)
 "_::": [sil]
 "_:::": [sil]
 _!: [sil]

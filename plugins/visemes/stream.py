@@ -28,6 +28,10 @@ from .coarticulation import (
 
 GAP = 0.03
 """A silence shorter than this between phonemes is closed up rather than shown."""
+BATCH = 0.1
+"""Keys are written in batches at least this long (s), except when an utterance ends."""
+TOLERANCE = 1e-3
+"""Keys are dropped where linear interpolation of the rest stays this close."""
 GLIDE_FIRST = 0.6
 """Share of a glide's (diphthong's) time its first shape gets."""
 
@@ -59,6 +63,9 @@ class VisemeStream:
         self._pending: list[Segment] = []
         self._last_end = 0.0
         self._written = -math.inf
+        self._held = np.zeros(len(VISEMES))
+        """Value of each channel's last key."""
+        self._started = False
         """Keys are written for times up to and including this."""
 
     @property
@@ -119,7 +126,9 @@ class VisemeStream:
         self._frozen.extend(rest[:count])
         self._pending = rest[count:]
         if self._frozen and not final:
-            self._write(self._frozen[-1].end - self.lead - self.reach)
+            limit = self._frozen[-1].end - self.lead - self.reach
+            if limit - self._written >= BATCH:
+                self._write(limit)
 
     def _write(self, limit: float) -> None:
         start = self._written if self._written > -math.inf else -1e-9
@@ -146,10 +155,18 @@ class VisemeStream:
             weights = dominance_weights(shifted, times, self.anticipation, self.release, self.closure)
         else:
             weights = linear_weights(shifted, times, self.transition, self.closure)
-        for k, name in enumerate(VISEMES):
-            column = weights[:, k]
-            keep = simplify(times, column)
-            self.track.add_keys(name, times[keep], column[keep])
+        time_list = times.tolist()
+        # a channel still at the value of its last key needs no key in this batch
+        still = np.abs(weights - self._held).max(axis=0) <= TOLERANCE
+        if limit >= self._last_end or not self._started:
+            still[:] = False
+        self._started = True
+        for k, (name, column) in enumerate(zip(VISEMES, weights.T.tolist(), strict=True)):
+            if still[k]:
+                continue
+            keep = simplify(time_list, column, TOLERANCE)
+            self.track.add_keys(name, [time_list[i] for i in keep], [column[i] for i in keep])
+        self._held[~still] = weights[-1, ~still]
         self._written = float(times[-1])
         self._prune()
 
