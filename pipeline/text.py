@@ -226,6 +226,8 @@ class _Parser:
         elif name == "mark":
             if "name" not in attrs:
                 raise TextError("<mark> needs a name attribute", column)
+            if attrs["name"].startswith("emotion:"):
+                raise TextError("mark names starting with 'emotion:' are reserved for [emotion] markers", column)
             self.markers.append(NamedMark(position, attrs["name"]))
         elif name == "break":
             self.markers.append(Break(position, _break_seconds(attrs, column)))

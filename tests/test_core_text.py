@@ -72,3 +72,8 @@ def test_bracket_soup_never_crashes(parts):
         parse_marked_text(text)
     except TextError:
         pass
+
+
+def test_mark_names_of_emotion_markers_are_reserved():
+    with pytest.raises(TextError, match="reserved"):
+        parse_marked_text('a <mark name="emotion:0"/> b')
