@@ -120,14 +120,14 @@ def test_eyes_have_iris_and_pupil(model: HeadModel) -> None:
     h, w = tex.shape[:2]
     for index, check in ((front, lambda c: c.max() < 60), (side, lambda c: c.min() > 200)):
         u, v = t.uv[index]
-        assert check(tex[int(round((1 - v) * (h - 1))), int(round(u * (w - 1)))].astype(int))
+        assert check(tex[round((1 - v) * (h - 1)), round(u * (w - 1))].astype(int))
 
 
 def test_head_texture_has_skin_lips_and_a_dark_mouth_inside(model: HeadModel) -> None:
     tex = model.head.texture.astype(int)
     h, w = tex.shape[:2]
     share = model.info["lip_share"]
-    row = lambda v: int(round((1 - v) * (h - 1)))  # noqa: E731
+    row = lambda v: round((1 - v) * (h - 1))  # noqa: E731
     inside, lips, skin = tex[row(0.0), w // 4], tex[row(share * 0.85), w // 4], tex[row(0.4), w // 2]
     assert inside.max() < 70
     assert lips[0] > lips[1] + 40  # red

@@ -10,7 +10,9 @@ from plugins.nurbs.primitives import sphere
 from plugins.nurbs.surface import NurbsSurface, grid_indices
 
 
-def random_surface(rng: np.random.Generator, p: int, q: int, closed: bool, n: int = 8, m: int = 7) -> NurbsSurface:
+def random_surface(
+    rng: np.random.Generator, p: int, q: int, closed: bool, n: int = 8, m: int = 7
+) -> NurbsSurface:
     points = rng.normal(size=(n, m, 3))
     weights = rng.uniform(0.3, 3.0, (n, m))
     if closed:
@@ -66,7 +68,9 @@ def test_tessellator_follows_a_moved_net() -> None:
     moved = s.control_points + np.random.default_rng(4).normal(scale=0.1, size=s.control_points.shape)
     weights = s.weights * 1.5
     got = tess.evaluate(moved, weights)
-    want = NurbsSurface(moved, weights, s.knots_u, s.knots_v, 3, 2, closed_u=True).tessellate(12, 10, "reference")
+    want = NurbsSurface(moved, weights, s.knots_u, s.knots_v, 3, 2, closed_u=True).tessellate(
+        12, 10, "reference"
+    )
     np.testing.assert_allclose(got[:, :3], want.points.reshape(-1, 3), atol=1e-9)
     np.testing.assert_allclose(got[:, 3:], want.normals.reshape(-1, 3), atol=1e-9)
 
@@ -104,15 +108,18 @@ def test_polynomial_pieces_match_the_recursion() -> None:
     u = np.linspace(0, 1, 41)
     spans = find_spans(knots, p, count, u)
     values = horner(tables[0][spans], (u - knots[spans])[:, None])
-    for k, (x, span) in enumerate(zip(u, spans)):
+    for k, (x, span) in enumerate(zip(u, spans, strict=False)):
         for r in range(p + 1):
             assert values[k, r] == pytest.approx(cox_de_boor(knots, span - p + r, p, x, 1.0), abs=1e-12)
     np.testing.assert_allclose(values.sum(axis=1), 1.0, atol=1e-12)  # partition of unity
 
 
 def test_grid_triangles_wind_counter_clockwise_around_the_normal() -> None:
-    s = NurbsSurface(np.dstack([*np.meshgrid(np.arange(4.0), np.arange(5.0), indexing="ij"), np.zeros((4, 5))]),
-                     degree_u=2, degree_v=2)
+    s = NurbsSurface(
+        np.dstack([*np.meshgrid(np.arange(4.0), np.arange(5.0), indexing="ij"), np.zeros((4, 5))]),
+        degree_u=2,
+        degree_v=2,
+    )
     tess = s.tessellate(4, 4)
     pts = tess.points.reshape(-1, 3)
     tri = pts[grid_indices(4, 4)]

@@ -184,7 +184,7 @@ def lip_polyline(psi: float, border: np.ndarray, per_row: int = 12) -> np.ndarra
 def fit_net(curves: list[np.ndarray], params: list[np.ndarray]) -> np.ndarray:
     n, m = NET
     per_curve = np.stack(
-        [fit_open(v, c, m, DEGREE, smooth=1e-5) for c, v in zip(curves, params)]
+        [fit_open(v, c, m, DEGREE, smooth=1e-5) for c, v in zip(curves, params, strict=False)]
     )  # (K, m, 3)
     k = len(curves)
     u = np.arange(k) / k
@@ -202,9 +202,9 @@ def build_head_net(dense_curves: int = 100) -> np.ndarray:
 
 # -- eyes, lids, mouth cavity, colours ---------------------------------------------------
 
-LID = {"radius_gap": 0.0009, "azimuth": (-78, 78), "shape": (7, 4)}
-UPPER_LID = {"far": 80.0, "open": 18.0, "closed": -12.0}
-LOWER_LID = {"far": -80.0, "open": -28.0, "closed": -14.0}
+LID = {"azimuth": (-78, 78), "shape": (7, 4)}
+UPPER_LID = {"far": 80.0, "open": 18.0, "closed": -17.0, "gap": 0.0011}
+LOWER_LID = {"far": -80.0, "open": -28.0, "closed": -13.0, "gap": 0.0008}  # closed lids overlap
 CAVITY = (np.array([0.0, -0.07, 0.062]), np.array([0.027, 0.024, 0.02]))  # centre, radii
 JAW_HINGE = (0.0, -0.03, -0.02)
 
@@ -243,7 +243,10 @@ EMOTIONS = {
     "sadness": ({"frown": 1.0, "brow_inner_up": 1.0}, {"upper": -9.0}),
     "anger": ({"brow_down": 1.0, "brow_together": 1.0, "press": 0.4}, {"upper": -5.0, "lower": 6.0}),
     "fear": ({"brow_inner_up": 0.8, "brow_up": 0.5, "stretch": 1.0, "jaw": 2.5}, {"upper": 10.0}),
-    "disgust": ({"upper_lip_raise": 1.0, "nose_wrinkle": 1.0, "brow_down": 0.5, "frown": 0.4}, {"lower": 7.0}),
+    "disgust": (
+        {"upper_lip_raise": 1.0, "nose_wrinkle": 1.0, "brow_down": 0.5, "frown": 0.4},
+        {"lower": 7.0},
+    ),
     "surprise": ({"brow_up": 1.0, "jaw": 8.0, "round": 0.3}, {"upper": 12.0}),
 }
 EMOTION_REGIONS = ("lips", "jaw", "cheeks", "brows", "nose")
@@ -281,7 +284,9 @@ def skin_colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.nd
     cheek = np.exp(-((np.hypot(np.abs(x) - 0.038, y + 0.022) / 0.018) ** 2)) * (z > 0.04)
     rgb += cheek[..., None] * np.array([0.04, -0.03, -0.03])
     # hair: above a hairline that falls from the forehead to the nape
-    hairline = 0.078 - 0.11 * smoothstep(0.07, -0.09, z) + 0.02 * smoothstep(0.03, 0.07, np.abs(x)) * (z > -0.02)
+    hairline = (
+        0.078 - 0.11 * smoothstep(0.07, -0.09, z) + 0.02 * smoothstep(0.03, 0.07, np.abs(x)) * (z > -0.02)
+    )
     hair = smoothstep(hairline - 0.004, hairline + 0.006, y) * (z < 0.1)
     rgb = rgb * (1 - hair[..., None]) + HAIR * hair[..., None]
     # brows: arcs above the eyes
@@ -294,7 +299,9 @@ def skin_colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.nd
     # nostrils: dark ovals on the underside of the nose
     for nx in (0.0075, -0.0075):
         d = np.hypot((x - nx) / 0.0045, (z - 0.099) / 0.006)
-        nostril = smoothstep(1.0, 0.5, d) * (np.abs(y + 0.039) < 0.006) * smoothstep(-0.5, -0.8, normals[..., 1])
+        nostril = (
+            smoothstep(1.0, 0.5, d) * (np.abs(y + 0.039) < 0.006) * smoothstep(-0.5, -0.8, normals[..., 1])
+        )
         rgb = rgb * (1 - nostril[..., None]) + np.array([0.25, 0.12, 0.1]) * nostril[..., None]
     # lips, and the dark inside of the mouth on the innermost rows
     lip = smoothstep(LIP_SHARE + 0.004, LIP_SHARE - 0.01, v)
@@ -331,34 +338,93 @@ def build_model(dense_curves: int = 100) -> HeadModel:
     net = build_head_net(dense_curves)
     knots_u = np.linspace(0, 1, n + 1)
     knots_v = clamped_uniform_knots(m, DEGREE)
-    head = Part("head", "head", net, np.ones((n, m)), knots_u, knots_v, DEGREE, DEGREE, closed_u=True,
-                color=tuple(SKIN), specular=0.15, shininess=20.0)
+    head = Part(
+        "head",
+        "head",
+        net,
+        np.ones((n, m)),
+        knots_u,
+        knots_v,
+        DEGREE,
+        DEGREE,
+        closed_u=True,
+        color=tuple(SKIN),
+        specular=0.15,
+        shininess=20.0,
+    )
     parts = [head]
-    for side_name, centre in zip(("left", "right"), EYE_CENTRES):
+    for side_name, centre in zip(("left", "right"), EYE_CENTRES, strict=False):
         pts, w = sphere_net(centre, EYE_RADIUS)
-        eye = Part(f"eye_{side_name}", "eye", pts, w, *SPHERE_KNOTS, 2, 2, color=tuple(SCLERA),
-                   specular=0.6, shininess=80.0, params={"centre": centre.tolist(), "radius": EYE_RADIUS})
+        eye = Part(
+            f"eye_{side_name}",
+            "eye",
+            pts,
+            w,
+            *SPHERE_KNOTS,
+            2,
+            2,
+            color=tuple(SCLERA),
+            specular=0.6,
+            shininess=80.0,
+            params={"centre": centre.tolist(), "radius": EYE_RADIUS},
+        )
         eye.texture = paint_texture(eye, 128, eye_colour(centre))
         parts.append(eye)
-    for side_name, centre in zip(("left", "right"), EYE_CENTRES):
+    for side_name, centre in zip(("left", "right"), EYE_CENTRES, strict=False):
         for side, angles in (("upper", UPPER_LID), ("lower", LOWER_LID)):
-            params = {"eye": f"eye_{side_name}", "side": side, "centre": centre.tolist(),
-                      "radius": EYE_RADIUS + LID["radius_gap"], "azimuth": list(LID["azimuth"]),
-                      "shape": list(LID["shape"]), **angles}
+            params = {
+                "eye": f"eye_{side_name}",
+                "side": side,
+                "centre": centre.tolist(),
+                "radius": EYE_RADIUS + angles["gap"],
+                "azimuth": list(LID["azimuth"]),
+                "shape": list(LID["shape"]),
+                **angles,
+            }
             na, ne = LID["shape"]
-            lid = Part(f"lid_{side}_{side_name}", "lid", lid_net(params, angles["open"]), np.ones((na, ne)),
-                       clamped_uniform_knots(na, 3), clamped_uniform_knots(ne, 3), 3, 3, color=tuple(SKIN),
-                       specular=0.15, shininess=20.0, params=params)
+            lid = Part(
+                f"lid_{side}_{side_name}",
+                "lid",
+                lid_net(params, angles["open"]),
+                np.ones((na, ne)),
+                clamped_uniform_knots(na, 3),
+                clamped_uniform_knots(ne, 3),
+                3,
+                3,
+                color=tuple(SKIN),
+                specular=0.15,
+                shininess=20.0,
+                params=params,
+            )
             lid.texture = paint_texture(lid, 32, lid_colour(side))
             parts.append(lid)
     pts, w = sphere_net(CAVITY[0], 1.0)
     pts = CAVITY[0] + (pts - CAVITY[0]) * CAVITY[1]  # an affine map keeps the ellipsoid exact
-    parts.append(Part("mouth_cavity", "static", pts, w, *SPHERE_KNOTS, 2, 2, color=tuple(MOUTH_INSIDE * 0.6),
-                      specular=0.02, shininess=4.0))
+    parts.append(
+        Part(
+            "mouth_cavity",
+            "static",
+            pts,
+            w,
+            *SPHERE_KNOTS,
+            2,
+            2,
+            color=tuple(MOUTH_INSIDE * 0.6),
+            specular=0.02,
+            shininess=4.0,
+        )
+    )
     head.texture = paint_texture(head, 512, skin_colour)
-    info = {"mouth": MOUTH.tolist(), "lip_share": LIP_SHARE, "mouth_half_width": LIP_ROWS[2][0],
-            "jaw_hinge": list(JAW_HINGE), "eye_x": float(EYE_CENTRES[0][0]), "eye_y": float(EYE_CENTRES[0][1]),
-            "neck_base": NECK_BASE, "lip_gap": lip_gap(head.surface())}
+    info = {
+        "mouth": MOUTH.tolist(),
+        "lip_share": LIP_SHARE,
+        "mouth_half_width": LIP_ROWS[2][0],
+        "jaw_hinge": list(JAW_HINGE),
+        "eye_x": float(EYE_CENTRES[0][0]),
+        "eye_y": float(EYE_CENTRES[0][1]),
+        "neck_base": NECK_BASE,
+        "lip_gap": lip_gap(head.surface()),
+    }
     _, v_peak = control_parameters(n, m, DEGREE)
     psi = curve_angles(n)  # column i is fitted to curves near angle psi_i
     u_peak, _ = control_parameters(n, m, DEGREE)
@@ -367,10 +433,13 @@ def build_model(dense_curves: int = 100) -> HeadModel:
     moves = Movements(net, psi, v_peak, info)
     targets = {}
     for name, recipe in VISEMES.items():
-        targets[name] = sparse_target(name, "viseme", moves.build(recipe), regions, VISEME_REGIONS,
-                                      dominates=CLOSURES.get(name, ()))
+        targets[name] = sparse_target(
+            name, "viseme", moves.build(recipe), regions, VISEME_REGIONS, dominates=CLOSURES.get(name, ())
+        )
     for name, (recipe, lids) in EMOTIONS.items():
-        targets[name] = sparse_target(name, "emotion", moves.build(recipe), regions, EMOTION_REGIONS, lids=lids)
+        targets[name] = sparse_target(
+            name, "emotion", moves.build(recipe), regions, EMOTION_REGIONS, lids=lids
+        )
     return HeadModel("head", parts, targets, regions, info)
 
 

@@ -65,7 +65,9 @@ class NurbsAnimator(Animator):
             grid = (e, e * 2 // 3 + 1) if part.kind in ("eye", "static") else (max(8, e // 2), max(6, e // 3))
             self._sizes[part.name] = grid
             self._tess[part.name] = part.surface().tessellator(*grid)
-        self._static = {p.name: self._tess[p.name].evaluate().copy() for p in self.model.parts if p.kind == "static"}
+        self._static = {
+            p.name: self._tess[p.name].evaluate().copy() for p in self.model.parts if p.kind == "static"
+        }
         self._init_targets()
         self._track: FaceTrack | None = None
         self._channel_index: dict[str, int] = {}
@@ -97,7 +99,10 @@ class NurbsAnimator(Animator):
                 mask[self.model.regions[region]] = 1.0
         self.closure_mask = mask
         self.emotion_lids = np.array(
-            [[targets[e].lids.get("upper", 0.0), targets[e].lids.get("lower", 0.0)] for e in self.emotion_names]
+            [
+                [targets[e].lids.get("upper", 0.0), targets[e].lids.get("lower", 0.0)]
+                for e in self.emotion_names
+            ]
         ).reshape(-1, 2)
         # breath: the neck's lowest rows swell and rise a little
         v_rows = np.linspace(0, 1, self.shape[1])
@@ -159,7 +164,14 @@ class NurbsAnimator(Animator):
         else:
             closure = sum(weights.get(n, 0.0) for n in self.closure_names)
             net = weighted_pose(
-                self.base, vw, self.viseme_deltas, ew, self.emotion_deltas, closure, self.closure_mask, out=self._pose
+                self.base,
+                vw,
+                self.viseme_deltas,
+                ew,
+                self.emotion_deltas,
+                closure,
+                self.closure_mask,
+                out=self._pose,
             )
         breath = weights.get("breath", 0.0)
         if breath:
@@ -170,7 +182,7 @@ class NurbsAnimator(Animator):
         """Definition 3: each active target morphed by its weight; the strongest viseme dominates."""
         flat = self.base.reshape(-1)
         nets, strength = [], []
-        for w, d in zip(np.r_[vw, ew], np.vstack([self.viseme_deltas, self.emotion_deltas])):
+        for w, d in zip(np.r_[vw, ew], np.vstack([self.viseme_deltas, self.emotion_deltas]), strict=False):
             if w > _ACTIVE and np.any(d):
                 nets.append(flat + w * d)
                 strength.append(w)
@@ -193,10 +205,16 @@ class NurbsAnimator(Animator):
             if part.kind == "head":
                 out = tess.evaluate(self.pose(weights), out=np.empty((tess.vertex_count, 6), np.float32))
             elif part.kind == "eye":
-                out = tess.evaluate(self._eye_net(part, *gaze), out=np.empty((tess.vertex_count, 6), np.float32))
+                out = tess.evaluate(
+                    self._eye_net(part, *gaze), out=np.empty((tess.vertex_count, 6), np.float32)
+                )
             elif part.kind == "lid":
-                margin = upper[part.params["eye"]] if part.params["side"] == "upper" else lower[part.params["eye"]]
-                out = tess.evaluate(lid_net(part.params, margin), out=np.empty((tess.vertex_count, 6), np.float32))
+                margin = (
+                    upper[part.params["eye"]] if part.params["side"] == "upper" else lower[part.params["eye"]]
+                )
+                out = tess.evaluate(
+                    lid_net(part.params, margin), out=np.empty((tess.vertex_count, 6), np.float32)
+                )
             else:
                 out = self._static[part.name]
             vertices.append(out)

@@ -25,7 +25,9 @@ def smoothstep(edge0: float, edge1: float, x: np.ndarray) -> np.ndarray:
 def control_parameters(n: int, m: int, degree: int) -> tuple[np.ndarray, np.ndarray]:
     """Where each control column (closed u) and row (clamped v) has most influence, in [0, 1]."""
     dense = np.linspace(0, 1, 2001)
-    bu, _ = basis_matrices(periodic_knots(np.linspace(0, 1, n + 1), degree), degree, n + degree, dense, fold=degree)
+    bu, _ = basis_matrices(
+        periodic_knots(np.linspace(0, 1, n + 1), degree), degree, n + degree, dense, fold=degree
+    )
     bv, _ = basis_matrices(clamped_uniform_knots(m, degree), degree, m, dense)
     return dense[bu.argmax(0)], dense[bv.argmax(0)]
 
@@ -48,7 +50,9 @@ class Movements:
         corner_x = half * np.sign(self.x + 1e-9)
         d_corner = np.hypot(self.x - corner_x, self.y - self.mouth[1])
         self.corner = np.exp(-((d_corner / 0.016) ** 2)) * (self.z > 0.03)
-        self.near_mouth = np.exp(-((np.hypot(self.x / 1.6, self.y - self.mouth[1]) / 0.03) ** 2)) * (self.z > 0.03)
+        self.near_mouth = np.exp(-((np.hypot(self.x / 1.6, self.y - self.mouth[1]) / 0.03) ** 2)) * (
+            self.z > 0.03
+        )
 
     def zero(self) -> np.ndarray:
         return np.zeros_like(self.net)
@@ -93,7 +97,11 @@ class Movements:
         w = np.maximum(self.lip, 0.5 * self.near_mouth)
         d = self.zero()
         d[..., 0] = -0.4 * amount * self.x * w
-        d[..., 1] = amount * self.lip * (0.25 * (self.y - self.mouth[1]) + 0.0022 * np.sign(self.up) * np.abs(self.up))
+        d[..., 1] = (
+            amount
+            * self.lip
+            * (0.25 * (self.y - self.mouth[1]) + 0.0022 * np.sign(self.up) * np.abs(self.up))
+        )
         return d
 
     def protrude(self, amount: float) -> np.ndarray:

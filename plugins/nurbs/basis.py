@@ -179,9 +179,11 @@ def basis_matrices(
     spans, values, derivs = local_basis(knots, degree, count, u, tables)
     width = count - fold
     rows = np.repeat(np.arange(len(spans)), degree + 1)
-    cols = ((spans[:, None] - degree + np.arange(degree + 1)) % width).ravel() if fold else (
-        spans[:, None] - degree + np.arange(degree + 1)
-    ).ravel()
+    cols = (
+        ((spans[:, None] - degree + np.arange(degree + 1)) % width).ravel()
+        if fold
+        else (spans[:, None] - degree + np.arange(degree + 1)).ravel()
+    )
     value_matrix = np.zeros((len(spans), width))
     deriv_matrix = np.zeros((len(spans), width))
     np.add.at(value_matrix, (rows, cols), values.ravel())

@@ -69,7 +69,9 @@ def midpoint_blend(points: np.ndarray) -> np.ndarray:
     return result
 
 
-def midpoint_blend_reference(points: list[list[tuple[float, float, float]]]) -> list[tuple[float, float, float]]:
+def midpoint_blend_reference(
+    points: list[list[tuple[float, float, float]]],
+) -> list[tuple[float, float, float]]:
     """Definition 3, literally: points[s][i] is control point i of surface s; surface 0 dominates."""
     result = []
     for i in range(len(points[0])):

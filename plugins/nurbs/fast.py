@@ -81,7 +81,10 @@ class Tessellator:
             self.evaluate()
 
     def evaluate(
-        self, control_points: np.ndarray | None = None, weights: np.ndarray | None = None, out: np.ndarray | None = None
+        self,
+        control_points: np.ndarray | None = None,
+        weights: np.ndarray | None = None,
+        out: np.ndarray | None = None,
     ) -> np.ndarray:
         """(nu*nv, 6) positions and unit normals for this control net (the base net if None)."""
         nu, nv, n, m = self.nu, self.nv, self.n, self.m

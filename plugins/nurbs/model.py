@@ -114,7 +114,13 @@ def save_model(model: HeadModel, path: Path) -> None:
         arrays[f"target/{t.name}/index"] = t.index.astype(np.int64)
         arrays[f"target/{t.name}/delta"] = t.delta.astype(np.float64)
         targets_meta.append(
-            {"name": t.name, "kind": t.kind, "regions": list(t.regions), "lids": t.lids, "dominates": list(t.dominates)}
+            {
+                "name": t.name,
+                "kind": t.kind,
+                "regions": list(t.regions),
+                "lids": t.lids,
+                "dominates": list(t.dominates),
+            }
         )
     for name, idx in model.regions.items():
         arrays[f"region/{name}"] = idx.astype(np.int64)
@@ -143,7 +149,9 @@ def load_model(path: Path) -> HeadModel:
     try:
         meta = json.loads(str(data["meta"]))
         if meta.get("format") != FORMAT:
-            raise ConfigError(f"head model file '{path}': format is {meta.get('format')!r}, expected '{FORMAT}'")
+            raise ConfigError(
+                f"head model file '{path}': format is {meta.get('format')!r}, expected '{FORMAT}'"
+            )
         parts = []
         for pm in meta["parts"]:
             key = f"part/{pm['name']}"
@@ -158,7 +166,7 @@ def load_model(path: Path) -> HeadModel:
                     degree_u=int(pm["degree_u"]),
                     degree_v=int(pm["degree_v"]),
                     closed_u=bool(pm["closed_u"]),
-                    texture=data[f"{key}/texture"] if f"{key}/texture" in data else None,
+                    texture=data.get(f"{key}/texture", None),
                     color=tuple(pm["color"]),
                     specular=float(pm["specular"]),
                     shininess=float(pm["shininess"]),

@@ -82,7 +82,9 @@ def combine(features: Sequence[Feature]) -> Field:
     return field
 
 
-def cast_rays(shape: Field, origin: np.ndarray, directions: np.ndarray, reach: float, steps: int = 160) -> np.ndarray:
+def cast_rays(
+    shape: Field, origin: np.ndarray, directions: np.ndarray, reach: float, steps: int = 160
+) -> np.ndarray:
     """Distance along each unit direction to the shape's outermost crossing (bisection refined)."""
     d = directions.reshape(-1, 3)
     s = np.linspace(0.0, reach, steps)
@@ -116,7 +118,9 @@ def shape_normal(shape: Field, p: np.ndarray, eps: float = 1e-4) -> np.ndarray:
 # -- least-squares fits with fixed knots -----------------------------------------------
 
 
-def fit_open(params: np.ndarray, samples: np.ndarray, count: int, degree: int, smooth: float = 1e-6) -> np.ndarray:
+def fit_open(
+    params: np.ndarray, samples: np.ndarray, count: int, degree: int, smooth: float = 1e-6
+) -> np.ndarray:
     """Control points (count, D) of a clamped uniform B-spline through samples (K, D) at params in [0, 1].
 
     A small second-difference penalty keeps unevenly covered spans from wiggling;
@@ -127,7 +131,9 @@ def fit_open(params: np.ndarray, samples: np.ndarray, count: int, degree: int, s
     return _solve(b, samples, count, smooth, fix_ends=True)
 
 
-def fit_periodic(params: np.ndarray, samples: np.ndarray, count: int, degree: int, smooth: float = 1e-6) -> np.ndarray:
+def fit_periodic(
+    params: np.ndarray, samples: np.ndarray, count: int, degree: int, smooth: float = 1e-6
+) -> np.ndarray:
     """Control points (count, D) of a uniform periodic B-spline on [0, 1) through samples."""
     knots = periodic_knots(np.linspace(0.0, 1.0, count + 1), degree)
     b, _ = basis_matrices(knots, degree, count + degree, np.mod(params, 1.0), fold=degree)

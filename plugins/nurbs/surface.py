@@ -143,7 +143,9 @@ class NurbsSurface:
 
     # -- evaluation ----------------------------------------------------------------
 
-    def evaluate(self, u: np.ndarray, v: np.ndarray, method: Method = "fast") -> tuple[np.ndarray, np.ndarray]:
+    def evaluate(
+        self, u: np.ndarray, v: np.ndarray, method: Method = "fast"
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Points and unit normals at parameter arrays u, v (broadcast); shapes (..., 3)."""
         shape = np.broadcast_shapes(np.shape(u), np.shape(v))
         uu, vv = self._check_params(u, v)
@@ -164,7 +166,7 @@ class NurbsSurface:
         pu, pv = self.degree_u, self.degree_v
         nu_, nv_ = h.shape[:2]
         out = np.zeros((3, len(u), 4))
-        for k, (a, b) in enumerate(zip(u.tolist(), v.tolist())):
+        for k, (a, b) in enumerate(zip(u.tolist(), v.tolist(), strict=False)):
             for i in range(nu_):
                 bu = cox_de_boor(ku, i, pu, a, self.domain_u[1])
                 dbu = cox_de_boor_derivative(ku, i, pu, a, self.domain_u[1])
