@@ -18,7 +18,7 @@ import pytest
 import websockets
 from conftest import ROOT, run_mimika
 
-PROFILE_OVERRIDES: list[str] = ["mapper.use=open", "animator.use=triangle"]  # DEV ONLY
+PROFILE_OVERRIDES: list[str] = []
 LATE_LIMIT = 0.030
 """A word event must reach the client within 30 ms of the audio clock reaching the word."""
 

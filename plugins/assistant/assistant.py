@@ -13,8 +13,9 @@ with Assistant.from_profile("assistant-headless") as face:
 ```
 It is a thin layer over the live driver (pipeline/live.py): the driver speaks and
 draws; this adds one event stream (callbacks or an iterator) with plain records
-(plugins/assistant/events.py), lookups by utterance id, set_emotion(), and
-building everything from a profile.
+(plugins/assistant/events.py), raised on time by its own timer (timing.py) rather
+than once per rendered frame, lookups by utterance id, set_emotion(), and building
+everything from a profile.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ from .events import (
     UtteranceStarted,
     WordSpoken,
 )
+from .timing import EventTimer, tap_mapper
 
 Listener = Callable[[AssistantEvent], None]
 _CLOSED = object()
@@ -51,16 +53,19 @@ class Assistant:
     """Say, interrupt, set the emotion; hear of every start, word, emotion and finish."""
 
     def __init__(self, driver: LiveDriver, pipeline: Pipeline | None = None) -> None:
+        """`driver` must not be started yet: its mapper is replaced by a tapped one (timing.py)."""
         self.driver = driver
         self.pipeline = pipeline
         self._lock = threading.Lock()
         self._listeners: list[Listener] = []
         self._live: dict[int, Utterance] = {}
+        self._finished_ids: set[int] = set()
         self._closed = False
-        driver.on("utterance_started", self._started)
+        self.timer = EventTimer(driver, self._timed)
+        driver.mapper = tap_mapper(driver.mapper, self.timer.on_feed)
+        if pipeline is not None:
+            pipeline.mapper = driver.mapper
         driver.on("utterance_finished", self._finished)
-        driver.on("word", self._word)
-        driver.on("emotion", self._emotion)
         driver.on("error", self._failed)
 
     @classmethod
@@ -94,12 +99,33 @@ class Assistant:
     def start(self) -> Assistant:
         """Start speaking and drawing in background threads (headless use, or any window
         renderer that may run off the main thread); returns self."""
+        self.warm_up()
+        self.timer.start()
         self.driver.start(background_loop=True)
         return self
+
+    def warm_up(self) -> None:
+        """Synthesize and map one short sentence off the record, so the first reply does not
+        pay for loading voices and tables (that made its first words 40-60 ms late here)."""
+        from pipeline.runner import synthesize_all
+
+        live = self.driver.mapper
+        mapper = getattr(type(live), "untapped", type(live))(live.config, live.context)
+        try:
+            chunks, events = synthesize_all(self.driver.synthesizer, parse_marked_text("[joy 50%] Hello."))
+            end = max((c.end for c in chunks), default=1.0)
+            mapper.map(events, end)
+            if self.driver.animator is not None:
+                self.driver.animator.bind(mapper.track)
+                self.driver.animator.mesh_at(end / 2)
+        finally:
+            mapper.close()
 
     def run(self, until: Callable[[], bool] | None = None) -> None:
         """Run the render loop in this thread (a window wants the main thread) until
         `until()` is true, the window closes, or Ctrl-C; then close everything."""
+        self.warm_up()
+        self.timer.start()
         try:
             self.driver.run(until)
         finally:
@@ -112,6 +138,7 @@ class Assistant:
         self._closed = True
         try:
             self.driver.close()
+            self.timer.close()
         finally:
             if self.pipeline is not None:
                 for stage in (self.pipeline.synthesizer, self.pipeline.mapper, self.pipeline.animator):
@@ -147,6 +174,7 @@ class Assistant:
             utterance = self.driver.say(text)
             if not utterance.done():
                 self._live[utterance.id] = utterance
+                self.timer.track(utterance)
         if utterance.error is not None:
             raise StageError(f"cannot speak: {utterance.error}")
         return utterance
@@ -224,7 +252,7 @@ class Assistant:
         finally:
             remove()
 
-    # --- from the driver's event thread ---------------------------------------------------
+    # --- from the timer and the driver's event thread --------------------------------------
 
     def _emit(self, event: AssistantEvent) -> None:
         with self._lock:
@@ -232,44 +260,45 @@ class Assistant:
         for listener in listeners:
             listener(event)
 
-    def _started(self, utterance: Utterance) -> None:
-        latency = None
-        if utterance.first_write_at is not None:
-            latency = utterance.first_write_at - utterance.said_at
-        start = utterance.start if utterance.start is not None else self.now()
-        self._emit(
-            UtteranceStarted(
-                utterance.id, utterance.text.text.strip(), start, self.now(), time.monotonic(), latency
+    def _timed(self, kind: str, utterance: Utterance, payload: Any) -> None:
+        now, mono = self.now(), time.monotonic()
+        if kind == "started":
+            latency = None
+            if utterance.first_write_at is not None:
+                latency = utterance.first_write_at - utterance.said_at
+            start = utterance.start if utterance.start is not None else now
+            text = utterance.text.text.strip()
+            self._emit(UtteranceStarted(utterance.id, text, start, now, mono, latency))
+        elif kind == "word":
+            word: Word = payload
+            fields = (word.text, word.start, word.end, word.char_start, word.char_end)
+            self._emit(WordSpoken(utterance.id, *fields, now, mono))
+        elif kind == "emotion":
+            emotion: Emotion = payload
+            self._emit(
+                EmotionChanged(utterance.id, emotion.name, emotion.intensity, emotion.start, now, mono)
             )
-        )
+        elif kind == "finished":
+            end = utterance.end if utterance.end is not None else now
+            self._finish(utterance, "done", end, None)
+
+    def _finish(self, utterance: Utterance, state: str, end: float, error: str | None) -> None:
+        with self._lock:
+            if utterance.id in self._finished_ids:
+                return
+            self._finished_ids.add(utterance.id)
+            self._live.pop(utterance.id, None)
+        self.timer.forget(utterance)
+        self._emit(UtteranceFinished(utterance.id, state, end, self.now(), time.monotonic(), error))
 
     def _finished(self, utterance: Utterance) -> None:
-        with self._lock:
-            self._live.pop(utterance.id, None)
-        end = utterance.end if utterance.state == "done" and utterance.end is not None else self.now()
+        """The driver's callback: the only source of cancelled and failed; done comes from the timer."""
+        if utterance.state == "done":
+            end = utterance.end if utterance.end is not None else self.now()
+            self._finish(utterance, "done", end, None)
+            return
         error = str(utterance.error) if utterance.error is not None else None
-        self._emit(UtteranceFinished(utterance.id, utterance.state, end, self.now(), time.monotonic(), error))
-
-    def _word(self, utterance: Utterance, word: Word) -> None:
-        self._emit(
-            WordSpoken(
-                utterance.id,
-                word.text,
-                word.start,
-                word.end,
-                word.char_start,
-                word.char_end,
-                self.now(),
-                time.monotonic(),
-            )
-        )
-
-    def _emotion(self, utterance: Utterance, emotion: Emotion) -> None:
-        self._emit(
-            EmotionChanged(
-                utterance.id, emotion.name, emotion.intensity, emotion.start, self.now(), time.monotonic()
-            )
-        )
+        self._finish(utterance, utterance.state, self.now(), error)
 
     def _failed(self, error: BaseException) -> None:
         self._emit(AssistantFailed(str(error), self.now(), time.monotonic()))
