@@ -129,6 +129,9 @@ class Recorder:
         ]  # fmt: skip
         self.process = subprocess.Popen(command, env={**os.environ, **server.env}, stdout=subprocess.PIPE)
         self._chunks: list[bytes] = []
+        self._total = 0
+        self.arrivals: list[tuple[float, int]] = []
+        """(monotonic time, bytes read so far) after each read: when the monitor's samples came."""
         self._thread = threading.Thread(target=self._read, daemon=True)
         self._thread.start()
 
@@ -139,9 +142,11 @@ class Recorder:
             if not data:
                 return
             self._chunks.append(data)
+            self._total += len(data)
+            self.arrivals.append((time.monotonic(), self._total))
 
     def bytes_so_far(self) -> int:
-        return sum(len(c) for c in self._chunks)
+        return self._total
 
     def wait_started(self, timeout: float = 5.0) -> None:
         deadline = time.monotonic() + timeout
