@@ -54,7 +54,9 @@ def spoken_symbols(voice: str, alphabet: str, sentences: list[str]) -> set[str]:
 
 @pytest.mark.parametrize("alphabet", ["espeak", "ipa"])
 @pytest.mark.parametrize(
-    ("voice", "sentences"), [("en-us", ENGLISH), ("en", ENGLISH), ("uk", UKRAINIAN)], ids=["en-us", "en-gb", "uk"]
+    ("voice", "sentences"),
+    [("en-us", ENGLISH), ("en", ENGLISH), ("uk", UKRAINIAN)],
+    ids=["en-us", "en-gb", "uk"],
 )
 def test_every_symbol_espeak_emits_is_mapped(voice: str, sentences: list[str], alphabet: str) -> None:
     symbols = spoken_symbols(voice, alphabet, sentences)
@@ -171,7 +173,9 @@ def test_rhubarb_and_preston_blair() -> None:
 
 
 def test_polly_symbols() -> None:
-    assert set(sets.POLLY) == set("p t S T f k i r s u @ a e E o O sil".split())
+    assert set(sets.POLLY) == set(
+        ["p", "t", "S", "T", "f", "k", "i", "r", "s", "u", "@", "a", "e", "E", "o", "O", "sil"]
+    )
     assert sets.POLLY["p"] == "PP" and sets.POLLY["f"] == "FF" and sets.POLLY["sil"] == "sil"
     assert set(sets.POLLY.values()) <= set(VISEMES)
     assert sets.from_polly("u") == "ou"

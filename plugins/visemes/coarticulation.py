@@ -30,6 +30,8 @@ PROTECTED = frozenset({"PP", "FF"})
 """Visemes whose closure must show however short they are and whatever surrounds them."""
 EPS = 1e-6
 """Durations within this of the minimum hold count as held (float rounding)."""
+CLOSURE_EDGE = 0.02
+"""PP/FF reach full closure this far inside their segment (a quarter of it, if shorter)."""
 REACH_FACTOR = 3.0
 """Dominance is cut to 0 beyond this many widths from its segment (exp(-9) for c=2)."""
 
@@ -219,16 +221,16 @@ def linear_weights(
 def _resist(
     weights: np.ndarray, segments: Sequence[Segment], times: np.ndarray, closure: float
 ) -> np.ndarray:
-    """Raise PP/FF to `closure` at their centre (tapering to their edges), rescaling the rest."""
+    """Raise PP/FF to `closure` inside their segment (tapering at its edges), rescale the rest."""
     for seg in segments:
         if seg.viseme not in PROTECTED or seg.duration <= 0:
             continue
-        half = 0.5 * seg.duration
-        inside = np.abs(times - seg.centre) < half
+        edge = min(CLOSURE_EDGE, 0.25 * seg.duration)
+        inside = (times > seg.start) & (times < seg.end)
         if not inside.any():
             continue
-        x = np.abs(times[inside] - seg.centre) / half
-        floor = closure * np.where(x < 0.5, 1.0, 0.5 + 0.5 * np.cos(math.pi * (x - 0.5) / 0.5))
+        x = np.minimum(times[inside] - seg.start, seg.end - times[inside]) / edge
+        floor = closure * np.where(x >= 1.0, 1.0, 0.5 - 0.5 * np.cos(math.pi * np.clip(x, 0.0, 1.0)))
         rows = weights[inside]
         k = INDEX[seg.viseme]
         old = rows[:, k].copy()

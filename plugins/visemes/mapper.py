@@ -37,9 +37,9 @@ class VisemeMapper(Mapper):
 
     class Config(StageConfig):
         coarticulation: Literal["linear", "dominance"] = "dominance"
-        min_hold: NonNegativeFloat = Field(0.12, le=1.0)
+        min_hold: NonNegativeFloat = Field(0.14, le=1.0)
         """Shorter mouth shapes merge into a neighbour (PP and FF excepted); 0 turns it off."""
-        anticipation: PositiveFloat = Field(0.05, le=0.3)
+        anticipation: PositiveFloat = Field(0.045, le=0.3)
         """Dominance width before a segment: its shape starts to show this early (s)."""
         release: PositiveFloat = Field(0.06, le=0.3)
         """Dominance width after a segment (s)."""

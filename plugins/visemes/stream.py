@@ -66,6 +66,7 @@ class VisemeStream:
         self._held = np.zeros(len(VISEMES))
         """Value of each channel's last key."""
         self._started = False
+        self._skipped = np.zeros(len(VISEMES), dtype=bool)
         """Keys are written for times up to and including this."""
 
     @property
@@ -165,8 +166,13 @@ class VisemeStream:
             if still[k]:
                 continue
             keep = simplify(time_list, column, TOLERANCE)
-            self.track.add_keys(name, [time_list[i] for i in keep], [column[i] for i in keep])
+            key_times, key_values = [time_list[i] for i in keep], [column[i] for i in keep]
+            if self._skipped[k]:  # it held its value through skipped batches: say until when
+                key_times.insert(0, start)
+                key_values.insert(0, float(self._held[k]))
+            self.track.add_keys(name, key_times, key_values)
         self._held[~still] = weights[-1, ~still]
+        self._skipped = still
         self._written = float(times[-1])
         self._prune()
 
