@@ -126,16 +126,17 @@ def test_every_table_maps_bilabials_and_silence(alphabet: str) -> None:
 def test_unknown_symbol_warns_once_and_takes_its_letter_class(caplog: pytest.LogCaptureFixture) -> None:
     sets.phoneme_to_visemes.cache_clear()
     with caplog.at_level(logging.WARNING, logger="plugins.visemes.sets"):
-        first = sets.phoneme_to_viseme("ʘ", "ipa")  # bilabial click: not in the table
-        second = sets.phoneme_to_viseme("ʘ", "ipa")
+        first = sets.phoneme_to_viseme("ʬ", "ipa")  # bilabial percussive: not in the table
+        second = sets.phoneme_to_viseme("ʬ", "ipa")
         sets.phoneme_to_visemes.cache_clear()
-        third = sets.phoneme_to_viseme("ʘ", "ipa")
+        third = sets.phoneme_to_viseme("ʬ", "ipa")
         weird = sets.phoneme_to_viseme("§§", "espeak")
     assert first == second == third == "PP"
     assert weird in VISEMES
-    warnings = [r for r in caplog.records if "ʘ" in r.getMessage()]
+    warnings = [r for r in caplog.records if "ʬ" in r.getMessage()]
     assert len(warnings) == 1
-    assert not sets.is_known("ʘ", "ipa")
+    assert not sets.is_known("ʬ", "ipa")
+    assert sets.phoneme_to_viseme("ʘ", "ipa") == "PP"  # bilabial click, by its name's feature
 
 
 def test_unknown_alphabet_is_a_clear_error() -> None:
