@@ -114,8 +114,6 @@ class Chat:
             with self._lock:
                 self._current = turn
             self._answer(turn)
-            if self.interactive:
-                self._prompt()
         for handle in list(self._handles):  # let the last reply be heard to the end
             while not handle.done() and not self.finished.is_set():
                 handle.wait(0.1)
@@ -145,7 +143,11 @@ class Chat:
 
     def _on_event(self, event: object) -> None:
         if isinstance(event, UtteranceStarted):
-            self._out(CAPTION + event.text.strip())
+            if self.interactive:  # over the prompt, then the prompt again below
+                self._out("\r\x1b[K" + CAPTION + event.text.strip())
+                self._prompt()
+            else:
+                self._out(CAPTION + event.text.strip())
         elif isinstance(event, AssistantFailed):
             self.failed = event.message
             self._error(event.message)
