@@ -143,3 +143,11 @@ def test_mimika_export_bad_input_is_one_line_exit_2(tmp_path, mimika):
     result = mimika("export", "--transcript", str(bad), "-o", "x.tsv", "--format", "rubarb", cwd=tmp_path)
     assert result.returncode == 2
     assert "unknown transcript format 'rubarb'" in result.stderr
+
+
+def test_output_format_by_name_overrides_the_extension(tmp_path):
+    path = tmp_path / "cues.txt"
+    export_run(mfa(), None, path, 30.0, load_registry(), format_name="rhubarb-tsv")
+    assert path.read_text().splitlines()[1] == "0.120\tB"
+    with pytest.raises(ConfigError, match=r"cannot write transcript format 'nope' \(writable: azure-visemes"):
+        export_run(mfa(), None, path, 30.0, load_registry(), format_name="nope")

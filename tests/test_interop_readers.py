@@ -283,3 +283,22 @@ def test_overlaps_are_shortened_with_one_warning(tmp_path, caplog):
     messages = [r.getMessage() for r in caplog.records if r.name == "plugins.interop"]
     assert len(messages) == 1
     assert f"{path}:2:" in messages[0] and "2 in this file" in messages[0]
+
+
+def test_emotion_mark_convention(tmp_path):
+    path = tmp_path / "e.marks"
+    lines = [
+        '{"time":0,"type":"ssml","value":"emotion:sadness"}',
+        '{"time":10,"type":"ssml","value":"emotion:joy:35%"}',
+        '{"time":20,"type":"ssml","value":"smile"}',
+        '{"time":30,"type":"ssml","value":"emotion:0"}',
+        '{"time":40,"type":"ssml","value":"chapter-2"}',
+    ]
+    path.write_text("\n".join(lines))
+    assert read(path).events == (
+        Emotion(0.0, "sadness", 1.0),
+        Emotion(0.01, "joy", 0.35),
+        Emotion(0.02, "joy", 1.0),
+        Mark(0.03, "emotion:0"),  # Mimika's own numbered marker: only the text says which
+        Mark(0.04, "chapter-2"),
+    )

@@ -17,7 +17,17 @@ from pipeline.transcript import Transcript
 from plugins.visemes import sets
 
 from .alphabets import converted
-from .common import check_order, events_end, line_of, load_json, number, read_text, sort_events, time_value
+from .common import (
+    check_order,
+    events_end,
+    line_of,
+    load_json,
+    load_json_line,
+    number,
+    read_text,
+    sort_events,
+    time_value,
+)
 from .rhubarb import run_visemes
 
 TICKS_PER_SECOND = 10_000_000
@@ -32,18 +42,19 @@ def _field(record: dict, keys: tuple[str, ...], where: str) -> object:
     raise ConfigError(f"{where}: viseme event has no '{keys[0]}'")
 
 
-def _records(text: str, path: Path) -> list:
+def _records(text: str, path: Path) -> list[tuple[object, int]]:
+    """(record, line) for a JSON list, or for JSON Lines."""
     stripped = text.lstrip()
     if stripped.startswith("[") or not stripped:
         data = load_json(text, path)
         if not isinstance(data, list):
             raise ConfigError(f"{path}:1: expected a JSON list of viseme events")
-        return data
-    records = []
-    for number_, line in enumerate(text.splitlines(), 1):
-        if line.strip():
-            records.append(load_json(line, path, first_line=number_))
-    return records
+        return [(record, line_of(record)) for record in data]
+    return [
+        (load_json_line(line, path, number_), number_)
+        for number_, line in enumerate(text.splitlines(), 1)
+        if line.strip()
+    ]
 
 
 class AzureVisemes:
@@ -57,8 +68,8 @@ class AzureVisemes:
         path = Path(path)
         offsets: list[tuple[float, str, str]] = []
         previous: float | None = None
-        for record in _records(read_text(path), path):
-            where = f"{path}:{line_of(record)}"
+        for record, line in _records(read_text(path), path):
+            where = f"{path}:{line}"
             if not isinstance(record, dict):
                 raise ConfigError(f"{where}: a viseme event must be an object with audioOffset and visemeId")
             start = time_value(_field(record, OFFSET_KEYS, where), where, "audioOffset", TICKS_PER_SECOND)

@@ -140,12 +140,15 @@ def mark_event(start: float, name: str, where: str) -> Mark | Emotion:
 
     Convention: `emotion:NAME` or `emotion:NAME:PERCENT` (0-100, a trailing % allowed)
     is an Emotion, and so is a mark that is just an emotion's name ("joy", "smile");
-    a misspelt name after `emotion:` is an error naming the known ones.
+    a misspelt name after `emotion:` is an error naming the known ones. `emotion:0`
+    (how Mimika's own SSML numbers its markers) stays a Mark: only the text says which.
     """
     match = EMOTION_MARK.match(name.strip())
     if match is None:
         canonical = canonical_emotion(name) if name.strip() else None
         return Emotion(start, canonical) if canonical else Mark(start, name)
+    if match["name"].isdigit() and match["level"] is None:
+        return Mark(start, name)  # Mimika's own SSML numbers its markers: emotion:0 needs the text
     canonical = canonical_emotion(match["name"])
     if canonical is None:
         raise ConfigError(
@@ -231,6 +234,18 @@ def load_json(text: str, path: Path, first_line: int = 1) -> object:
         raise ConfigError(f"{path}:{first_line}: JSON nested too deeply") from None
     except ValueError as exc:  # e.g. an integer with more digits than Python converts
         raise ConfigError(f"{path}:{first_line}: invalid JSON ({exc})") from None
+
+
+def load_json_line(line: str, path: Path, number: int) -> object:
+    """One line of JSON Lines, with the fast C parser: its line number is already known."""
+    try:
+        return json.loads(line)
+    except json.JSONDecodeError as exc:
+        raise ConfigError(f"{path}:{number}: invalid JSON ({exc.msg} at column {exc.colno})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}:{number}: JSON nested too deeply") from None
+    except ValueError as exc:
+        raise ConfigError(f"{path}:{number}: invalid JSON ({exc})") from None
 
 
 def line_of(value: object, default: int = 1) -> int:

@@ -26,8 +26,7 @@ from .alphabets import converted, to_polly
 from .common import (
     check_order,
     emotion_mark_name,
-    line_of,
-    load_json,
+    load_json_line,
     mark_event,
     number,
     read_text,
@@ -64,8 +63,8 @@ def parse_marks(path: Path) -> list[_Mark]:
     for line_number, line in enumerate(read_text(path).splitlines(), 1):
         if not line.strip():
             continue
-        record = load_json(line, path, first_line=line_number)
-        where = f"{path}:{line_of(record, line_number)}"
+        record = load_json_line(line, path, line_number)
+        where = f"{path}:{line_number}"
         if not isinstance(record, dict):
             raise ConfigError(f"{where}: a speech mark must be a JSON object")
         kind = record.get("type")
