@@ -249,7 +249,7 @@ def test_azure_viseme_events():
 
 
 def test_azure_sdk_spelling_and_json_lines(tmp_path):
-    path = tmp_path / "log.azure.jsonl"
+    path = tmp_path / "log.azure.json"
     path.write_text('{"AudioOffset": 0, "VisemeId": 21}\n{"AudioOffset": 1000000, "VisemeId": 0}\n')
     assert of(read(path), Viseme) == [Viseme(0.0, 0.1, "PP"), Viseme(0.1, 0.1, "sil")]
     plain = tmp_path / "list.json"  # a plain .json holding a list is Azure's

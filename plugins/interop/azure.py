@@ -61,7 +61,7 @@ class AzureVisemes:
     """Reads and writes Azure viseme events (`.azure.json`)."""
 
     name = "azure-visemes"
-    extensions: tuple[str, ...] = (".azure.json", ".azure.jsonl")
+    extensions: tuple[str, ...] = (".azure.json",)
     can_write = True
 
     def read(self, path: Path) -> Transcript:
