@@ -30,7 +30,8 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from .errors import StageError
+from .emotions import canonical_emotion, known_emotion_names
+from .errors import ConfigError, StageError
 from .events import AudioChunk, Emotion, Event, Word
 from .scene import Scene
 from .stages import Animator, AudioSink, Mapper, Renderer, Synthesizer
@@ -188,7 +189,7 @@ class LiveDriver:
     # --- public API ----------------------------------------------------------------------
     def on(self, name: str, callback: Callable[..., Any]) -> Callable[..., Any]:
         """Register `callback` for one of CALLBACKS: utterance_started(u), utterance_finished(u),
-        word(u, Word), emotion(u, Emotion), error(StageError). Returns it (a decorator too)."""
+        word(u, Word), emotion(u or None, Emotion), error(StageError). Returns it (a decorator too)."""
         if name not in self._callbacks:
             raise ValueError(f"unknown live event '{name}' (known: {', '.join(CALLBACKS)})")
         self._callbacks[name].append(callback)
@@ -225,6 +226,19 @@ class LiveDriver:
                 self._ease = _EaseTrack(old, self.mapper.track, now + self.compensation, self.config.ease)
                 if self.animator is not None:
                     self.animator.bind(self._ease)
+
+    def set_emotion(self, name: str, intensity: float = 1.0) -> Emotion:
+        """Show emotion `name` from the pose drawn next on, until a marker or another call."""
+        canonical = canonical_emotion(name)
+        if canonical is None:
+            raise ConfigError(f"unknown emotion '{name}' (known: {', '.join(known_emotion_names())})")
+        if not 0.0 <= intensity <= 1.0:
+            raise ConfigError(f"emotion intensity {intensity} is outside 0..1")
+        emotion = Emotion(self.sink.clock.now() + self.compensation, canonical, float(intensity))
+        with self._mapper_lock:
+            self.mapper.feed(emotion)
+        self._emit("emotion", None, emotion)
+        return emotion
 
     def cancel(self, utterance: Utterance) -> None:
         """Drop a queued utterance, or interrupt it if it is being spoken."""

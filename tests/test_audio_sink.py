@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
@@ -145,23 +146,27 @@ def test_no_device_auto_falls_back_to_null_with_one_line(tmp_path):
     assert len(lines) == 1 and "auto" in lines[0]
 
 
-def test_device_lost_mid_playback_is_one_stage_error():
+def test_device_lost_mid_utterance_stops_the_driver_with_one_line():
     require_pulse()
+    from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
+
+    from pipeline.live import LiveConfig, LiveDriver
+
     server = PulseServer().start()
     sink = SounddeviceSink()
+    driver = LiveDriver(ToneSynthesizer(), OpenMapper(), TriangleAnimator(), None, sink, LiveConfig(fps=50))
     try:
-        sink.open(RATE)
-        play(sink, chirp(2.0))
-        time.sleep(0.3)
+        driver.start()
+        handle = driver.say("a long sentence that the lost device will never finish saying")
+        deadline = time.monotonic() + 10
+        while handle.state != "speaking" and time.monotonic() < deadline:
+            time.sleep(0.01)
         server.kill()
-        deadline = time.monotonic() + 5
-        while sink.error is None and time.monotonic() < deadline:
-            time.sleep(0.02)
-        assert isinstance(sink.error, StageError)
-        assert "stopped during playback" in str(sink.error) and "\n" not in str(sink.error)
-        with pytest.raises(StageError):
-            sink.write(AudioChunk(chirp(0.1), sink.next_free_sample(), RATE))
+        with pytest.raises(StageError, match=r"stopped during playback.*audio.use: null"):
+            handle.wait(10)
     finally:
-        sink.close()
+        driver.close()
         server.stop()
-    assert sink._stream is None
+    assert "\n" not in str(driver.error)
+    assert sink._stream is None and sink.buffer is None, "the stream was not closed"
+    assert not [t for t in threading.enumerate() if t.name.startswith("mimika-")]
