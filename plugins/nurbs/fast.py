@@ -5,11 +5,17 @@ the tessellation parameters are computed once; a frame is three matrix products
 into preallocated buffers, then the rational quotient, the cross product and the
 normalisation, done component by component with `out=` so that nothing is
 allocated, written straight into the (N, 6) float32 layout the renderer uploads.
+Intermediate arrays are component-planar (contiguous x, y, z planes), so every
+elementwise step runs on contiguous memory; only the final write interleaves.
+A net whose weights are all 1 is polynomial (W = 1 by partition of unity), so its
+frames skip the w component and the quotient.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from .blas import one_blas_thread
 
 
 class Tessellator:
@@ -35,17 +41,21 @@ class Tessellator:
         self.base_points = np.asarray(control_points, dtype=np.float64)
         self.base_weights = np.asarray(weights, dtype=np.float64)
         self.rational = not np.all(self.base_weights == 1.0)
-        # buffers
-        self._h = np.empty((m, n, 4), self.dtype)  # net, v-major so the first product is one GEMM
-        self._t = np.empty((2 * nv, n * 4), self.dtype)
-        self._t0 = np.empty((n, nv, 4), self.dtype)
-        self._t1 = np.empty((n, nv, 4), self.dtype)
-        self._ssu = np.empty((2 * nu, nv * 4), self.dtype)
-        self._sv = np.empty((nu, nv * 4), self.dtype)
+        # A net with all weights 1 is polynomial: W = 1, so the quotient rule drops out and
+        # only x, y, z go through the products. Rational nets carry w as a fourth component.
+        self.components = c = 4 if self.rational else 3
+        self._h = np.empty((m, c * n), self.dtype)  # v-major, component-planar: one GEMM contracts v
+        self._t = np.empty((2 * nv, c * n), self.dtype)
+        self._t0 = np.empty((c, n, nv), self.dtype)
+        self._t1 = np.empty((c, n, nv), self.dtype)
+        self._ssu = np.empty((c, 2 * nu, nv), self.dtype)  # point and u-derivative, planar
+        self._sv = np.empty((c, nu, nv), self.dtype)
         shape = (nu, nv)
-        self._inv_w = np.empty(shape, self.dtype)
+        self._p = np.empty((3, *shape), self.dtype)
         self._tu = np.empty((3, *shape), self.dtype)
         self._tv = np.empty((3, *shape), self.dtype)
+        self._n = np.empty((3, *shape), self.dtype)
+        self._inv_w = np.empty(shape, self.dtype)
         self._tmp = np.empty(shape, self.dtype)
         self._len = np.empty(shape, self.dtype)
         self._set_net(self.base_points, self.base_weights)
@@ -58,21 +68,25 @@ class Tessellator:
         return self.nu * self.nv
 
     def _set_net(self, points: np.ndarray, weights: np.ndarray | None) -> None:
-        h = self._h
-        pts = points.transpose(1, 0, 2)
-        if weights is None or (not self.rational and weights is self.base_weights):
-            h[..., :3] = pts
-            h[..., 3] = 1.0
+        h = self._h.reshape(self.m, self.components, self.n)
+        pts = points.transpose(1, 2, 0)  # (m, 3, n)
+        if not self.rational:
+            if weights is not None and weights is not self.base_weights and not np.all(weights == 1.0):
+                raise ValueError("this tessellator was built for a non-rational net; build one with weights")
+            h[...] = pts
         else:
-            w = weights.T
-            np.multiply(pts, w[..., None], out=h[..., :3], casting="unsafe")
-            h[..., 3] = w
+            w = (self.base_weights if weights is None else weights).T  # (m, n)
+            np.multiply(pts, w[:, None, :], out=h[:, :3], casting="unsafe")
+            h[:, 3] = w
 
     def _find_degenerate(self) -> None:
         """Vertices where a tangent vanishes (a pole) take the normal of their v-neighbour."""
         self.evaluate()
-        tu = np.linalg.norm(self._tu.astype(np.float64), axis=0).ravel()
-        tv = np.linalg.norm(self._tv.astype(np.float64), axis=0).ravel()
+        nu = self.nu
+        tu_all = self._tu if self.rational else self._ssu[:3, nu:]
+        tv_all = self._tv if self.rational else self._sv[:3]
+        tu = np.linalg.norm(tu_all.astype(np.float64), axis=0).ravel()
+        tv = np.linalg.norm(tv_all.astype(np.float64), axis=0).ravel()
         bad = np.flatnonzero((tu < 1e-5 * np.median(tu)) | (tv < 1e-5 * np.median(tv)))
         if bad.size:
             j = bad % self.nv
@@ -93,47 +107,50 @@ class Tessellator:
             self._set_net(pts, self.base_weights if weights is None else weights)
         if out is None:
             out = np.empty((nu * nv, 6), self.dtype)
-        # contract v (the first GEMM), then u for the point, its u- and v-derivatives
-        np.matmul(self.bvv, self._h.reshape(m, n * 4), out=self._t)
-        t = self._t.reshape(2 * nv, n, 4)
-        np.copyto(self._t0, t[:nv].transpose(1, 0, 2))
-        np.copyto(self._t1, t[nv:].transpose(1, 0, 2))
-        np.matmul(self.buu, self._t0.reshape(n, nv * 4), out=self._ssu)
-        np.matmul(self.bu, self._t1.reshape(n, nv * 4), out=self._sv)
-        s = self._ssu[:nu].reshape(nu, nv, 4)
-        su = self._ssu[nu:].reshape(nu, nv, 4)
-        sv = self._sv.reshape(nu, nv, 4)
-        grid = out.reshape(nu, nv, 6)
-        inv_w, tu, tv, tmp, length = self._inv_w, self._tu, self._tv, self._tmp, self._len
-        np.reciprocal(s[..., 3], out=inv_w)
-        for c in range(3):
-            p = grid[..., c]
-            np.multiply(s[..., c], inv_w, out=p)
-            np.multiply(p, su[..., 3], out=tmp)
-            np.subtract(su[..., c], tmp, out=tu[c])
-            np.multiply(p, sv[..., 3], out=tmp)
-            np.subtract(sv[..., c], tmp, out=tv[c])
-        nx, ny, nz = grid[..., 3], grid[..., 4], grid[..., 5]
-        np.multiply(tu[1], tv[2], out=nx)
+        # contract v (one GEMM), then u for the point, its u- and v-derivatives (batched per component)
+        c = self.components
+        with one_blas_thread():
+            np.matmul(self.bvv, self._h, out=self._t)
+            t = self._t.reshape(2 * nv, c, n)
+            np.copyto(self._t0, t[:nv].transpose(1, 2, 0))
+            np.copyto(self._t1, t[nv:].transpose(1, 2, 0))
+            np.matmul(self.buu, self._t0, out=self._ssu)
+            np.matmul(self.bu, self._t1, out=self._sv)
+        s, su, sv = self._ssu[:, :nu], self._ssu[:, nu:], self._sv
+        tmp, length = self._tmp, self._len
+        if self.rational:
+            p, tu, tv, inv_w = self._p, self._tu, self._tv, self._inv_w
+            np.reciprocal(s[3], out=inv_w)
+            for k in range(3):
+                np.multiply(s[k], inv_w, out=p[k])
+                np.multiply(p[k], su[3], out=tmp)
+                np.subtract(su[k], tmp, out=tu[k])
+                np.multiply(p[k], sv[3], out=tmp)
+                np.subtract(sv[k], tmp, out=tv[k])
+        else:
+            p, tu, tv = s, su, sv
+        nrm = self._n
+        np.multiply(tu[1], tv[2], out=nrm[0])
         np.multiply(tu[2], tv[1], out=tmp)
-        nx -= tmp
-        np.multiply(tu[2], tv[0], out=ny)
+        nrm[0] -= tmp
+        np.multiply(tu[2], tv[0], out=nrm[1])
         np.multiply(tu[0], tv[2], out=tmp)
-        ny -= tmp
-        np.multiply(tu[0], tv[1], out=nz)
+        nrm[1] -= tmp
+        np.multiply(tu[0], tv[1], out=nrm[2])
         np.multiply(tu[1], tv[0], out=tmp)
-        nz -= tmp
-        np.multiply(nx, nx, out=length)
-        np.multiply(ny, ny, out=tmp)
+        nrm[2] -= tmp
+        np.multiply(nrm[0], nrm[0], out=length)
+        np.multiply(nrm[1], nrm[1], out=tmp)
         length += tmp
-        np.multiply(nz, nz, out=tmp)
+        np.multiply(nrm[2], nrm[2], out=tmp)
         length += tmp
         np.sqrt(length, out=length)
         np.maximum(length, np.finfo(self.dtype).tiny, out=length)
         np.reciprocal(length, out=length)
-        nx *= length
-        ny *= length
-        nz *= length
+        grid = out.reshape(nu, nv, 6)
+        for k in range(3):
+            grid[..., k] = p[k]
+            np.multiply(nrm[k], length, out=grid[..., 3 + k])
         if self._fix_dst is not None:
             out[self._fix_dst, 3:] = out[self._fix_src, 3:]
         return out
