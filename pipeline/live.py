@@ -573,7 +573,7 @@ class LiveDriver:
         with self._lock:
             if self.error is None:
                 self.error = error
-                log.error("%s", error)
+                log.debug("live driver stopped: %s", error)
                 self._emit("error", error)
             self._stop.set()
             fade_out = getattr(self.sink, "fade_out", None)
