@@ -214,3 +214,21 @@ def test_out_of_order_and_odd_events_do_not_crash() -> None:
     m.advance(1.0)
     assert m.track.finished
     assert m.track.value("sil", 0.99) > 0.9
+
+
+def test_back_to_back_utterances_keep_their_timing(english) -> None:
+    """Live sessions: utterance after utterance on one timeline, each ended by finish()."""
+    events, end = english
+    m = mapper(**QUIET)
+    for e in events:
+        m.feed(e)
+    m.finish(end)
+    second = [Phoneme(end, end + 0.012, "_"), Phoneme(end + 0.012, end + 0.08, "p")]
+    second += [Phoneme(end + 0.08, end + 0.3, "A:"), Phoneme(end + 0.3, end + 0.6, "_")]
+    for e in second:
+        m.feed(e)
+    m.finish(end + 0.6)
+    lead = m.config.lead
+    assert m.track.value("PP", end + 0.046 - lead) >= 0.95
+    assert m.track.value("aa", end + 0.19 - lead) > 0.9
+    assert m.track.value("sil", end + 0.59) > 0.99

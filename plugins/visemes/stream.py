@@ -79,7 +79,7 @@ class VisemeStream:
 
     def add(self, visemes: tuple[str, ...], start: float, end: float) -> None:
         """One phoneme's visemes (a glide's several, a modifier's none) over [start, end]."""
-        floor = self._written + self.lead + self.reach if self._written > -math.inf else 0.0
+        floor = self._written + self.lead if self._written > -math.inf else 0.0
         start = max(start, self._last_end, floor)
         if end <= start:
             return
@@ -113,8 +113,11 @@ class VisemeStream:
         if end_time > self._last_end:
             self.add(("sil",), self._last_end, end_time)
         self._settle(math.inf, final=True)
-        limit = max(self._last_end, end_time)
-        self._write(limit)
+        # past the last sound's tail every weight has settled on silence, which the track
+        # holds; stopping there lets the next utterance anticipate its first sound
+        sounding = [s.end for s in self._frozen if s.viseme != "sil"]
+        settled = sounding[-1] - self.lead + self.reach + self.step if sounding else self._last_end
+        self._write(min(max(self._last_end, end_time), settled))
 
     def _settle(self, horizon: float, final: bool) -> None:
         context = self._frozen[-1:]
