@@ -223,3 +223,19 @@ def test_frame_log_offsets_on_the_null_sink(tmp_path):
     offsets = np.array([drawn - heard for drawn, _, heard in driver.frame_log])
     assert abs(np.median(offsets)) < 0.005 and np.percentile(np.abs(offsets), 95) < 0.015
     assert (tmp_path / "frames.jsonl").read_text().count("\n") == len(offsets) + 1
+
+
+def test_set_emotion_reaches_the_face_and_the_callbacks():
+    from pipeline.errors import ConfigError
+
+    driver = make()
+    seen = []
+    driver.on("emotion", lambda u, e: seen.append((u, e.name, e.intensity)))
+    with driver:
+        emotion = driver.set_emotion("happy", 0.5)
+        with pytest.raises(ConfigError, match="unknown emotion 'glee'"):
+            driver.set_emotion("glee")
+        time.sleep(0.1)
+        value = driver.mapper.track.value("joy", emotion.start + 0.01)
+    assert emotion.name == "joy" and value == pytest.approx(0.5)
+    assert seen == [(None, "joy", 0.5)]
