@@ -49,9 +49,8 @@ def main(argv: list[str] | None = None) -> int:
         k: os.environ.get(k, "(unset)")
         for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OPENBLAS_NUM_THREADS")
     }
-    print(
-        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores; numpy {np.__version__}"
-    )
+    cpu = platform.processor() or platform.machine()
+    print(f"machine: {cpu}, {os.cpu_count()} cores; numpy {np.__version__}")
     print("environment: " + ", ".join(f"{k}={v}" for k, v in env.items()))
     head = load_model(default_model_path()).head
     n, m = head.control.shape[:2]
@@ -85,12 +84,8 @@ def main(argv: list[str] | None = None) -> int:
     ref_ms = median_ms(lambda: rational.evaluate(u[:few], v[:few], method="reference"), 5, 1)
     ref_ns = ref_ms * 1e6 / few
     print(f"   fast (tessellation, float32): {fast_ns:10.1f} ns/point")
-    print(
-        f"   polynomial (Horner, numpy):   {poly_ns:10.1f} ns/point   fast is {poly_ns / fast_ns:7.0f}x faster"
-    )
-    print(
-        f"   reference (Cox-de Boor):      {ref_ns:10.1f} ns/point   fast is {ref_ns / fast_ns:7.0f}x faster"
-    )
+    print(f"   polynomial (Horner, numpy):   {poly_ns:10.1f} ns/point   fast is {poly_ns / fast_ns:7.0f}x")
+    print(f"   reference (Cox-de Boor):      {ref_ns:10.1f} ns/point   fast is {ref_ns / fast_ns:7.0f}x")
 
     print("\n3. whole animator frame (head + 2 eyes + 4 lids + cavity), pose from 3 targets")
     for size in (96, 128):

@@ -101,7 +101,7 @@ class Tessellator:
         out: np.ndarray | None = None,
     ) -> np.ndarray:
         """(nu*nv, 6) positions and unit normals for this control net (the base net if None)."""
-        nu, nv, n, m = self.nu, self.nv, self.n, self.m
+        nu, nv, n = self.nu, self.nv, self.n
         if control_points is not None or weights is not None:
             pts = self.base_points if control_points is None else control_points
             self._set_net(pts, self.base_weights if weights is None else weights)
