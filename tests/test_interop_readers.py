@@ -302,3 +302,20 @@ def test_emotion_mark_convention(tmp_path):
         Mark(0.03, "emotion:0"),  # Mimika's own numbered marker: only the text says which
         Mark(0.04, "chapter-2"),
     )
+
+
+def test_textgrid_phone_tier_may_name_its_alphabet(tmp_path):
+    from pipeline.transcript import Transcript
+
+    spoken = Transcript(
+        events=(Phoneme(0.0, 0.1, "h", "espeak"), Phoneme(0.1, 0.3, "@U", "espeak")), alphabet="espeak"
+    )
+    path = tmp_path / "espeak.TextGrid"
+    TextGrid().write(spoken, path)
+    assert 'name = "phones (espeak)"' in path.read_text()
+    back = read(path)
+    assert back.alphabet == "espeak" and back.events == spoken.events
+    grid = praat.Textgrid()  # a bracket that names no alphabet is a label, not an alphabet
+    grid.addTier(praat.IntervalTier("phones (speaker 1)", [(0.0, 0.1, "ʃ"), (0.1, 0.2, "i")], 0, 0.3))
+    grid.save(str(tmp_path / "s.TextGrid"), format="short_textgrid", includeBlankSpaces=True)
+    assert read(tmp_path / "s.TextGrid").alphabet == "ipa"

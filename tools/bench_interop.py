@@ -22,17 +22,18 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from pipeline.channels import ALL_CHANNELS  # noqa: E402
-from pipeline.events import Emotion, Phoneme, Viseme, Word  # noqa: E402
+from pipeline.events import Emotion, Phoneme, Sentence, Viseme, Word  # noqa: E402
 from pipeline.track import FaceTrack  # noqa: E402
 from pipeline.transcript import Transcript  # noqa: E402
 from plugins.interop import builtin_formats, write_channel_csv  # noqa: E402
+from plugins.interop.common import words_text  # noqa: E402
 from plugins.visemes import sets  # noqa: E402
 
 ARPABET = ["AA1", "AE0", "B", "CH", "D", "DH", "EH2", "ER0", "F", "HH", "IY1", "K", "L", "M", "N", "OW1", "S"]
 
 
 def speech(seconds: float, seed: int = 0) -> tuple[Transcript, Transcript]:
-    """(visemes, phonemes+words+emotions) transcripts of `seconds` of speech, 1 ms grid."""
+    """(visemes+words+sentences+emotions, phonemes+words+emotions) transcripts, 1 ms grid."""
     rng = random.Random(seed)
     visemes, phones, words = [], [], []
     t = 0
@@ -48,9 +49,13 @@ def speech(seconds: float, seed: int = 0) -> tuple[Transcript, Transcript]:
             word_start, in_word = t + length, 0
         t += length
     emotions = [Emotion(i * 10.0, "joy", 0.5) for i in range(int(seconds // 10))]
+    text, words = words_text(words)
+    sentences = [
+        Sentence(words[i].start, words[min(i + 9, len(words) - 1)].end) for i in range(0, len(words), 10)
+    ]
     return (
-        Transcript(events=tuple(visemes), duration=t / 1000),
-        Transcript(events=tuple(phones + words + emotions), duration=t / 1000, alphabet="arpabet"),
+        Transcript(events=tuple(visemes + words + sentences + emotions), duration=t / 1000, text=text),
+        Transcript(events=tuple(phones + words + emotions), duration=t / 1000, alphabet="arpabet", text=text),
     )
 
 
@@ -82,7 +87,8 @@ def main() -> None:
         ("textgrid", ".TextGrid", phones),
         ("mbrola", ".pho", phones),
     ]
-    print(f"{args.minutes:g} min of speech, {len(visemes.events)} visemes; median of {args.runs} runs")
+    count = sum(isinstance(e, Viseme) for e in visemes.events)
+    print(f"{args.minutes:g} min of speech, {count} visemes or phonemes; median of {args.runs} runs")
     print(f"{'format':<15} {'MB':>6} {'read s':>8} {'events/s':>10} {'write s':>8}")
     with tempfile.TemporaryDirectory() as folder:
         for name, suffix, transcript in cases:

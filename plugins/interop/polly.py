@@ -106,9 +106,11 @@ def _rebuild_text(marks: list[_Mark]) -> tuple[str, dict[int, tuple[int, int]]]:
                 placed[i] = (mark.byte_start, mark.byte_end)
     text = buffer.decode("utf-8", errors="replace")
     spans = {}
-    for i, (start, _end) in placed.items():
-        prefix = buffer[:start].decode("utf-8", errors="replace")
-        spans[i] = (len(prefix), len(prefix) + len(marks[i].value))
+    chars, done = 0, 0  # characters in buffer[:done], counted once, left to right
+    for i, (start, _end) in sorted(placed.items(), key=lambda item: item[1][0]):
+        chars += len(buffer[done:start].decode("utf-8", errors="replace"))
+        done = start
+        spans[i] = (chars, chars + len(marks[i].value))
     return text, spans
 
 

@@ -10,7 +10,9 @@ longer labels the word tier. Empty labels and the aligners' silence labels
 read as ISO Latin-1, as Praat does. The alphabet is guessed: ARPAbet when every
 label is an ARPAbet phone (stress digits allowed, as Montreal Forced Aligner
 writes them) and one is clearly ARPAbet; IPA when a label is not ASCII; X-SAMPA
-otherwise. Pass `alphabet=` to say it instead.
+otherwise. A phone tier named with its alphabet in brackets, "phones (espeak)", says
+it (the writer names it so; a bracket that names no alphabet, "phones (speaker 1)", is
+ignored), and `alphabet=` overrides both.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from pipeline.channels import VISEMES
 from pipeline.errors import ConfigError
 from pipeline.events import Emotion, Event, Mark, Phoneme, Viseme, Word
 from pipeline.transcript import Transcript
+from plugins.visemes import sets
 
 from .alphabets import check_alphabet
 from .common import (
@@ -121,8 +124,29 @@ def _parse_tier(cur: Cursor) -> Tier:
     return Tier(name, kind == "IntervalTier", tuple(items))
 
 
+_HINT = re.compile(r"^(?P<base>.*?)\s*\((?P<hint>[^()]*)\)\s*$")
+
+
+def _split_hint(name: str) -> tuple[str, str | None]:
+    """ "phones (ipa)" -> ("phones", "ipa"): the writer names the alphabet this way."""
+    match = _HINT.match(name)
+    return (match["base"], match["hint"].strip()) if match else (name, None)
+
+
+def tier_alphabet(name: str) -> str | None:
+    """The alphabet a tier's name declares, if it declares a known one (else None)."""
+    hint = _split_hint(name)[1]
+    if not hint:
+        return None
+    try:
+        sets.normalize_alphabet(hint)
+    except ValueError:
+        return None  # "phones (speaker 1)": not an alphabet
+    return hint
+
+
 def _role(name: str) -> str | None:
-    words = re.findall(r"[a-z]+", name.lower())
+    words = re.findall(r"[a-z]+", _split_hint(name)[0].lower())
     last = words[-1] if words else ""
     if last in PHONE_TIERS:
         return "phones"
@@ -221,7 +245,11 @@ class TextGrid:
                 f"name the phone tier one of {', '.join(PHONE_TIERS)}"
             )
         phone_tier = chosen.get("phones")
-        alphabet = self.alphabet or guess_alphabet(_labels(phone_tier) if phone_tier else [])
+        alphabet = (
+            self.alphabet
+            or (tier_alphabet(phone_tier.name) if phone_tier else None)
+            or guess_alphabet(_labels(phone_tier) if phone_tier else [])
+        )
         events: list[Event] = []
         if phone_tier is not None:
             events += _spans(
@@ -276,7 +304,7 @@ def format_textgrid(transcript: Transcript) -> str:
     xmax = max(transcript.end_time(), events_end(events))
     tiers: list[tuple[str, list[str]]] = []
     for name, spans, label in (
-        ("phones", phones, lambda e: e.symbol),
+        (f"phones ({_alphabet_of(transcript, phones)})", phones, lambda e: e.symbol),
         ("words", words, lambda e: e.text),
         ("visemes", visemes, lambda e: e.name),
     ):
@@ -305,6 +333,12 @@ def format_textgrid(transcript: Transcript) -> str:
             *body,
         ]
     return "\n".join(out) + "\n"
+
+
+def _alphabet_of(transcript: Transcript, phones: list[Phoneme]) -> str:
+    """The phonemes' alphabet (their own, when they agree), for the phone tier's name."""
+    alphabets = {p.alphabet for p in phones if p.alphabet}
+    return alphabets.pop() if len(alphabets) == 1 else transcript.alphabet
 
 
 def _interval_lines(spans: list, label, xmax: float) -> list[str]:
