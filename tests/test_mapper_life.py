@@ -258,3 +258,15 @@ def test_an_hour_of_talk_keeps_the_track_bounded() -> None:
     assert max(counts[-len(counts) // 60 :]) <= 1.5 * hour_start  # the last minute is no bigger
     assert len(m.visemes.segments()) < 20 and len(m._speech) < 10
     assert 0.0 <= m.track.value("sil", latest) <= 1.0
+
+
+def test_a_live_reader_sees_the_ramp_move() -> None:
+    m = mapper(**QUIET)
+    m.feed(Emotion(1.0, "joy", 1.0))
+    m.advance(1.1)  # the live loop: playback is at 1.1 s, no later event has come yet
+    assert m.track.value("joy", 1.1) == pytest.approx(0.4)
+    m.advance(1.2)
+    assert m.track.value("joy", 1.2) == pytest.approx(0.8)
+    m.feed(Emotion(1.2, "neutral", 1.0))
+    m.advance(2.0)
+    assert m.track.value("joy", 1.325) == pytest.approx(0.4) and m.track.value("joy", 1.5) == 0.0

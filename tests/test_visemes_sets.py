@@ -180,3 +180,13 @@ def test_polly_symbols() -> None:
     assert sets.POLLY["p"] == "PP" and sets.POLLY["f"] == "FF" and sets.POLLY["sil"] == "sil"
     assert set(sets.POLLY.values()) <= set(VISEMES)
     assert sets.from_polly("u") == "ou"
+
+
+def test_viseme_names_from_other_sets() -> None:
+    assert sets.viseme_from_name("PP") == "PP" and sets.viseme_from_name("pp") == "PP"
+    assert sets.viseme_from_name("E") == "E"  # canonical first, then the other sets
+    assert sets.viseme_from_name("A") == "PP"  # Rhubarb
+    assert sets.viseme_from_name("18") == "FF"  # Azure id
+    assert sets.viseme_from_name("MBP") == "PP"  # Preston Blair
+    assert sets.viseme_from_name("@") == "E"  # Polly
+    assert sets.viseme_from_name("gibberish") == "sil"

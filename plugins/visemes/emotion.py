@@ -73,13 +73,19 @@ class EmotionWriter:
         return v0 + (v1 - v0) * (time - t0) / (t1 - t0)
 
     def flush(self, until: float) -> None:
-        """Write the end key of every ramp that is over by `until`."""
+        """Write ramps up to `until`: the end key of those over, a key at `until` on the
+        rest (so a live reader sees the ramp move). A later event starts no earlier."""
         for channel in list(self._ramps):
-            _t0, _v0, t1, v1 = self._ramps[channel]
+            t0, _v0, t1, v1 = self._ramps[channel]
             if t1 <= until:
                 self.track.add_key(channel, t1, v1)
                 del self._ramps[channel]
                 self._time = max(self._time, t1)
+            elif until > t0:
+                value = self._value_at(channel, until)
+                self.track.add_key(channel, until, value)
+                self._ramps[channel] = (until, value, t1, v1)
+                self._time = max(self._time, until)
 
     def level(self, channel: str) -> float:
         """The level `channel` is at or heading to."""

@@ -15,14 +15,14 @@ from typing import Literal
 
 from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
 
-from pipeline.channels import ALL_CHANNELS, VISEMES
+from pipeline.channels import ALL_CHANNELS
 from pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word
 from pipeline.stages import BuildContext, Mapper, StageConfig
 from pipeline.track import FaceTrack
 
 from .emotion import EmotionWriter
 from .idle import IdleLife, IdleSettings
-from .sets import normalize_alphabet, phoneme_to_visemes
+from .sets import normalize_alphabet, phoneme_to_visemes, viseme_from_name
 from .stream import VisemeStream
 
 log = logging.getLogger(__name__)
@@ -30,6 +30,8 @@ log = logging.getLogger(__name__)
 SPEECH_GAP = 0.35
 """Phonemes closer than this count as one stretch of speech (for idle damping)."""
 SPEECH_RAMP = 0.25
+EVENT_SLACK = 0.5
+"""Events may come this much out of time order (a word's emotion after its first phonemes)."""
 
 
 class VisemeMapper(Mapper):
@@ -109,9 +111,7 @@ class VisemeMapper(Mapper):
         if isinstance(event, Phoneme):
             self._phoneme(event.symbol, event.alphabet, event.start, event.end)
         elif isinstance(event, Viseme):
-            name = event.name if event.name in VISEMES else None
-            visemes = (name,) if name else phoneme_to_visemes(event.name, "viseme")
-            self._add(visemes, event.start, event.end)
+            self._add((viseme_from_name(event.name),), event.start, event.end)
         elif isinstance(event, Emotion):
             self.emotions.set(event.start, event.name, event.intensity)
         elif isinstance(event, (Word, Sentence, Mark)):
@@ -119,7 +119,7 @@ class VisemeMapper(Mapper):
         else:
             log.debug("visemes mapper ignores %r", event)
         self._horizon = max(self._horizon, event.end)
-        self.emotions.flush(self._horizon)
+        self.emotions.flush(self._horizon - EVENT_SLACK)
 
     def _phoneme(self, symbol: str, alphabet: str, start: float, end: float) -> None:
         try:

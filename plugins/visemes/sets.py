@@ -138,9 +138,7 @@ def phoneme_to_visemes(symbol: str, alphabet: str = "espeak") -> tuple[str, ...]
     """All visemes `symbol` shows, in order: a glide gives several, a modifier none."""
     alphabet = normalize_alphabet(alphabet)
     if alphabet == "viseme":
-        if symbol in CANONICAL:
-            return (symbol,)
-        alphabet = "ipa"
+        return (viseme_from_name(symbol),)
     table = phoneme_table(alphabet)
     if symbol in table:
         return table[symbol]
@@ -162,6 +160,30 @@ def phoneme_to_visemes(symbol: str, alphabet: str = "espeak") -> tuple[str, ...]
     return (guess,)
 
 
+def viseme_from_name(name: str) -> str:
+    """A viseme named in any set this module knows: canonical (any case), Rhubarb letter,
+    Azure id, Polly symbol or Preston Blair shape; else one warning and "sil"."""
+    if name in CANONICAL:
+        return name
+    text = str(name).strip()
+    by_lower = {v.lower(): v for v in VISEMES}
+    sets_ = _sets()
+    for table in (
+        by_lower,
+        sets_["rhubarb"]["from"],
+        {str(k): v for k, v in sets_["azure"]["from"].items()},
+        POLLY,
+        sets_["preston_blair"]["from"],
+    ):
+        key = text.lower() if table is by_lower else text
+        if key in table:
+            return table[key]
+    if ("viseme", name) not in _warned:
+        _warned.add(("viseme", name))
+        log.warning("viseme %r is in no known viseme set; shown as 'sil'", name)
+    return "sil"
+
+
 def phoneme_to_viseme(symbol: str, alphabet: str = "espeak") -> str:
     """The main viseme of `symbol` (a glide's first part; "sil" for a bare modifier)."""
     visemes = phoneme_to_visemes(symbol, alphabet)
@@ -172,7 +194,7 @@ def is_known(symbol: str, alphabet: str = "espeak") -> bool:
     """True when a table maps `symbol` (directly, normalized or in pieces), with no guess."""
     alphabet = normalize_alphabet(alphabet)
     if alphabet == "viseme":
-        return symbol in CANONICAL
+        return symbol in CANONICAL or symbol.lower() in {v.lower() for v in VISEMES}
     table = phoneme_table(alphabet)
     key = _normalize(symbol, alphabet)
     return symbol in table or key in table or bool(key and _segment(key, table))
