@@ -268,7 +268,8 @@ class Assistant:
                 latency = utterance.first_write_at - utterance.said_at
             start = utterance.start if utterance.start is not None else now
             text = utterance.text.text.strip()
-            self._emit(UtteranceStarted(utterance.id, text, start, now, mono, latency))
+            first = utterance.first_write_at
+            self._emit(UtteranceStarted(utterance.id, text, start, now, mono, latency, first))
         elif kind == "word":
             word: Word = payload
             fields = (word.text, word.start, word.end, word.char_start, word.char_end)

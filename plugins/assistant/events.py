@@ -24,6 +24,8 @@ class UtteranceStarted:
     mono: float
     latency: float | None = None
     """Seconds from say() to its first audio sample reaching the sink."""
+    first_sample_mono: float | None = None
+    """Monotonic time its first sample reached the sink (same clock as `mono`)."""
 
 
 @dataclass(frozen=True)

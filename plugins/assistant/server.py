@@ -163,7 +163,8 @@ class AssistantServer:
                     message.ref,
                 )
             handle = assistant.say(message.text)
-            return _with_ref({"type": "queued", "id": handle.id, "clock": assistant.now()}, message.ref)
+            queued = {"type": "queued", "id": handle.id, "clock": assistant.now(), "mono": time.monotonic()}
+            return _with_ref(queued, message.ref)
         if isinstance(message, Interrupt):
             assistant.interrupt()
             return None
