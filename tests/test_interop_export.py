@@ -151,3 +151,14 @@ def test_output_format_by_name_overrides_the_extension(tmp_path):
     assert path.read_text().splitlines()[1] == "0.120\tB"
     with pytest.raises(ConfigError, match=r"cannot write transcript format 'nope' \(writable: azure-visemes"):
         export_run(mfa(), None, path, 30.0, load_registry(), format_name="nope")
+
+
+def test_exports_are_atomic_and_readable_by_others(tmp_path):
+    for name in ("a.json", "a.csv", "a.TextGrid"):
+        export_run(mfa(), None, tmp_path / name, 30.0, load_registry())
+        assert (tmp_path / name).stat().st_mode & 0o777 == 0o644
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "a.TextGrid",
+        "a.csv",
+        "a.json",
+    ]  # no temp files left

@@ -27,6 +27,7 @@ from .common import (
     read_text,
     sort_events,
     time_value,
+    write_text_atomic,
 )
 from .rhubarb import run_visemes
 
@@ -88,7 +89,7 @@ class AzureVisemes:
         )
 
     def write(self, transcript: Transcript, path: Path) -> None:
-        Path(path).write_text(json.dumps(azure_events(transcript), indent=1) + "\n", encoding="utf-8")
+        write_text_atomic(Path(path), json.dumps(azure_events(transcript), indent=1) + "\n")
 
 
 def azure_events(transcript: Transcript) -> list[dict[str, int]]:

@@ -18,7 +18,9 @@ import json.decoder
 import json.scanner
 import logging
 import math
+import os
 import re
+import tempfile
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -51,6 +53,26 @@ def read_text(path: Path, latin1_fallback: bool = False) -> str:
         except UnicodeDecodeError:
             return decode_text(raw.decode("latin-1").encode("utf-8"), path)
     return decode_text(raw, path)
+
+
+def atomic_output(path: Path):
+    """A temporary file beside `path` to write, renamed over it by `finish_output`:
+    a failed export never leaves half a file. Made rw-r--r--, not mkstemp's private rw-------."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.chmod(tmp, 0o644)
+    return fd, tmp
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    fd, tmp = atomic_output(path)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as out:
+            out.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def decode_text(raw: bytes, path: Path) -> str:

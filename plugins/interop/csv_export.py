@@ -11,7 +11,6 @@ from __future__ import annotations
 import csv
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +18,8 @@ import numpy as np
 from pipeline.channels import EXPRESSIONS, VISEMES
 from pipeline.errors import ConfigError
 from pipeline.track import FaceTrack
+
+from .common import atomic_output
 
 REQUIRED: tuple[str, ...] = (*VISEMES, *EXPRESSIONS, "blink")
 
@@ -42,7 +43,7 @@ def write_channel_csv(track: FaceTrack, path: Path, fps: float, duration: float)
     columns = channel_columns(track)
     source = [track.index.get(name, -1) for name in columns]
     values = np.empty(len(track.channels), dtype=np.float64)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    fd, tmp = atomic_output(path)
     try:
         with os.fdopen(fd, "w", encoding="utf-8", newline="") as out:
             writer = csv.writer(out, lineterminator="\n")

@@ -15,7 +15,7 @@ from pipeline.errors import ConfigError
 from pipeline.events import Phoneme
 from pipeline.transcript import Transcript
 
-from .common import number, read_text, sort_events
+from .common import number, read_text, sort_events, write_text_atomic
 
 SILENCE = "_"
 
@@ -70,7 +70,7 @@ class MbrolaPho:
         )
 
     def write(self, transcript: Transcript, path: Path) -> None:
-        Path(path).write_text(format_pho(transcript), encoding="utf-8")
+        write_text_atomic(Path(path), format_pho(transcript))
 
 
 def _duration(seconds: float) -> str:

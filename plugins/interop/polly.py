@@ -32,6 +32,7 @@ from .common import (
     read_text,
     sort_events,
     time_value,
+    write_text_atomic,
 )
 from .rhubarb import run_visemes
 
@@ -153,7 +154,7 @@ class PollySpeechMarks:
 
     def write(self, transcript: Transcript, path: Path) -> None:
         lines = [json.dumps(m, ensure_ascii=False) for m in polly_marks(transcript)]
-        Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+        write_text_atomic(Path(path), "\n".join(lines) + "\n")
 
 
 def _after(times: list[float], time: float) -> float | None:

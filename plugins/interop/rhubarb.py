@@ -31,6 +31,7 @@ from .common import (
     read_text,
     sort_events,
     time_value,
+    write_text_atomic,
 )
 
 
@@ -148,7 +149,7 @@ class RhubarbJson:
             },
             "mouthCues": [{"start": round(s, 3), "end": round(e, 3), "value": v} for s, e, v in cues],
         }
-        Path(path).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+        write_text_atomic(Path(path), json.dumps(data, indent=2) + "\n")
 
 
 class RhubarbTsv:
@@ -182,7 +183,7 @@ class RhubarbTsv:
         lines = [f"{s:.3f}\t{v}" for s, _e, v in cues]
         if not cues or cues[-1][2] != "X" or cues[-1][1] > cues[-1][0]:
             lines.append(f"{duration:.3f}\tX")
-        Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+        write_text_atomic(Path(path), "\n".join(lines) + "\n")
 
 
 class RhubarbXml:
@@ -215,7 +216,7 @@ class RhubarbXml:
             "  </mouthCues>",
             "</rhubarbResult>",
         ]
-        Path(path).write_text("\n".join(lines) + "\n", encoding="utf-8")
+        write_text_atomic(Path(path), "\n".join(lines) + "\n")
 
 
 class _CueParser:

@@ -39,6 +39,7 @@ from .common import (
     read_text,
     sort_events,
     words_text,
+    write_text_atomic,
 )
 from .praat_text import Cursor, quote, tokenize
 
@@ -271,7 +272,7 @@ class TextGrid:
         )
 
     def write(self, transcript: Transcript, path: Path) -> None:
-        Path(path).write_text(format_textgrid(transcript), encoding="utf-8")
+        write_text_atomic(Path(path), format_textgrid(transcript))
 
 
 def _viseme(item: Interval, label: str, where: str) -> Viseme:
