@@ -202,7 +202,9 @@ def test_rhubarb_sound_file_found_beside_the_result(tmp_path, name):
     shutil.copy(DATA / name, tmp_path / name)
     assert read(tmp_path / name).audio_path is None  # C:\Users\anna\lipsync\hello.wav is not here
     write_wav(tmp_path / "hello.wav", np.zeros(1000, np.float32), 16000)
-    assert read(tmp_path / name).audio_path == tmp_path / "hello.wav"
+    found = read(tmp_path / name)
+    assert found.audio_path == tmp_path / "hello.wav"
+    assert found.sample_rate == 16000
 
 
 # --- Amazon Polly ------------------------------------------------------------------------

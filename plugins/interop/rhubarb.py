@@ -11,6 +11,7 @@ glide's visemes sharing its time.
 from __future__ import annotations
 
 import json
+import wave
 import xml.parsers.expat
 from pathlib import Path, PureWindowsPath
 from xml.sax.saxutils import escape
@@ -66,10 +67,22 @@ def sound_file(name: object, path: Path) -> Path | None:
     return None
 
 
+def _wav_rate(path: Path | None) -> int:
+    """The sound file's sample rate (so an export to .jsonl states it), else the default."""
+    if path is not None:
+        try:
+            with wave.open(str(path), "rb") as src:
+                return src.getframerate()
+        except (OSError, EOFError, wave.Error):
+            pass
+    return Transcript.__dataclass_fields__["sample_rate"].default
+
+
 def _transcript(events: list[Event], duration: float | None, audio: Path | None) -> Transcript:
     end = events_end(events)
     return Transcript(
         events=sort_events(events),
+        sample_rate=_wav_rate(audio),
         alphabet="viseme",
         timing="recorded",
         audio_path=audio,
