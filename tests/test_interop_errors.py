@@ -146,7 +146,7 @@ fuzz = settings(max_examples=60, deadline=5000, suppress_health_check=[HealthChe
 @example(data=codecs.BOM_UTF16_LE + b"\x00\xd8")  # a lone surrogate
 @example(data=codecs.BOM_UTF16_BE + b"\x00")  # odd length
 @example(data=codecs.BOM_UTF8 + b"\xc3")  # cut in the middle of a character
-@example(data='File type = "ooTextFile"\n"TextGrid" 0 1 <exists> 1 "TextTier" "p" 0 1 1 0.5'.encode())
+@example(data=b'File type = "ooTextFile"\n"TextGrid" 0 1 <exists> 1 "TextTier" "p" 0 1 1 0.5')
 def test_fuzz_arbitrary_bytes(tmp_path, fmt, data):
     _read_or_config_error(fmt, tmp_path / ("fuzz" + FORMATS[fmt].extensions[0]), data)
 
