@@ -232,3 +232,16 @@ def test_back_to_back_utterances_keep_their_timing(english) -> None:
     assert m.track.value("PP", end + 0.046 - lead) >= 0.95
     assert m.track.value("aa", end + 0.19 - lead) > 0.9
     assert m.track.value("sil", end + 0.59) > 0.99
+
+
+def test_the_profile_can_retune_one_visemes_dominance() -> None:
+    events = [Phoneme(0.0, 0.3, "_"), Phoneme(0.3, 0.45, "k"), Phoneme(0.45, 0.7, "A:")]
+    events.append(Phoneme(0.7, 1.0, "_"))
+    plain = mapper(**QUIET).map(events, 1.0)
+    strong = mapper(dominance={"kk": {"magnitude": 3.0}}, **QUIET).map(events, 1.0)
+    t = 0.46 - 0.02  # just after /k/, where /a/ takes over
+    assert strong.value("kk", t) > plain.value("kk", t) + 0.1
+    with pytest.raises(pydantic.ValidationError, match="not visemes"):
+        VisemeMapper.Config(dominance={"KK": {"magnitude": 2.0}})
+    with pytest.raises(pydantic.ValidationError, match="magnitud"):
+        VisemeMapper.Config(dominance={"kk": {"magnitud": 2.0}})

@@ -77,8 +77,21 @@ def dominance_table() -> dict[str, Dominance]:
     return table
 
 
+def with_overrides(overrides: dict[str, dict[str, float]]) -> dict[str, Dominance]:
+    """The YAML table with a profile's per-viseme changes ({"PP": {"magnitude": 1.2}})."""
+    table = dict(dominance_table())
+    for name, fields in overrides.items():
+        changed = {k: float(v) for k, v in fields.items() if v is not None}
+        table[name] = Dominance(**{**table[name].__dict__, **changed})
+    return table
+
+
 def hold(
-    segments: list[Segment], min_hold: float, frozen: int = 0, horizon: float = math.inf
+    segments: list[Segment],
+    min_hold: float,
+    frozen: int = 0,
+    horizon: float = math.inf,
+    table: dict[str, Dominance] | None = None,
 ) -> list[Segment]:
     """Hold each segment for at least `min_hold`, least visible first (duration times
     dominance magnitude): by time its neighbours can spare, else by merging it into
@@ -92,7 +105,7 @@ def hold(
     out = _join_equal(segments, frozen)
     if min_hold <= 0:
         return out
-    table = dominance_table()
+    table = table or dominance_table()
 
     def salience(seg: Segment) -> float:
         return seg.duration * table[seg.viseme].magnitude
@@ -170,9 +183,10 @@ def dominance_weights(
     anticipation: float,
     release: float,
     closure: float,
+    table: dict[str, Dominance] | None = None,
 ) -> np.ndarray:
     """Weights (len(times), 15), rows summing to 1, from Cohen-Massaro dominance."""
-    table = dominance_table()
+    table = table or dominance_table()
     total = np.zeros((len(times), len(VISEMES)))
     span = reach(anticipation, release)
     log20 = math.log(20.0)

@@ -15,11 +15,12 @@ from typing import Literal
 
 from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
 
-from pipeline.channels import ALL_CHANNELS
+from pipeline.channels import ALL_CHANNELS, VISEMES
 from pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word
 from pipeline.stages import BuildContext, Mapper, StageConfig
 from pipeline.track import FaceTrack
 
+from .coarticulation import with_overrides
 from .emotion import EmotionWriter
 from .idle import IdleLife, IdleSettings
 from .sets import normalize_alphabet, phoneme_to_visemes, viseme_from_name
@@ -32,6 +33,15 @@ SPEECH_GAP = 0.35
 SPEECH_RAMP = 0.25
 EVENT_SLACK = 0.5
 """Events may come this much out of time order (a word's emotion after its first phonemes)."""
+
+
+class DominanceChange(StageConfig):
+    """A profile's change to one viseme's dominance (see dominance.yaml)."""
+
+    magnitude: PositiveFloat | None = Field(None, le=10.0)
+    before: PositiveFloat | None = Field(None, le=10.0)
+    after: PositiveFloat | None = Field(None, le=10.0)
+    exponent: float | None = Field(None, ge=0.5, le=3.0)
 
 
 class VisemeMapper(Mapper):
@@ -57,6 +67,8 @@ class VisemeMapper(Mapper):
         """Onset: seconds an emotion takes to come in."""
         emotion_release: NonNegativeFloat | None = None
         """Offset: seconds an emotion takes to go (default: emotion_ramp)."""
+        dominance: dict[str, DominanceChange] = Field(default_factory=dict)
+        """Per-viseme changes to dominance.yaml, e.g. {PP: {magnitude: 1.2}}."""
         seed: int = 0
         blink: bool = True
         blink_interval: tuple[PositiveFloat, PositiveFloat] = (2.0, 6.0)
@@ -74,6 +86,9 @@ class VisemeMapper(Mapper):
             lo, hi = self.blink_interval
             if lo > hi:
                 raise ValueError(f"blink_interval [{lo}, {hi}]: the first must not exceed the second")
+            unknown = sorted(set(self.dominance) - set(VISEMES))
+            if unknown:
+                raise ValueError(f"dominance: {unknown} are not visemes (known: {', '.join(VISEMES)})")
             return self
 
     config: Config
@@ -81,6 +96,7 @@ class VisemeMapper(Mapper):
     def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
         super().__init__(config, context)
         c = self.config
+        table = with_overrides({k: v.model_dump() for k, v in c.dominance.items()})
         self.visemes = VisemeStream(
             self.track,
             c.coarticulation,
@@ -91,6 +107,7 @@ class VisemeMapper(Mapper):
             c.closure,
             c.step,
             c.transition,
+            table,
         )
         release = c.emotion_ramp if c.emotion_release is None else c.emotion_release
         self.emotions = EmotionWriter(self.track, c.emotion_ramp, release)

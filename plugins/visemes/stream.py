@@ -18,7 +18,9 @@ from pipeline.track import FaceTrack
 
 from .coarticulation import (
     PROTECTED,
+    Dominance,
     Segment,
+    dominance_table,
     dominance_weights,
     hold,
     linear_weights,
@@ -48,6 +50,7 @@ class VisemeStream:
         closure: float,
         step: float,
         transition: float,
+        table: dict[str, Dominance] | None = None,
     ) -> None:
         self.track = track
         self.mode = mode
@@ -58,6 +61,7 @@ class VisemeStream:
         self.closure = closure
         self.step = step
         self.transition = transition
+        self.table = table or dominance_table()
         self.reach = reach(anticipation, release) if mode == "dominance" else 0.5 * transition
         self._frozen: list[Segment] = []
         self._pending: list[Segment] = []
@@ -121,7 +125,9 @@ class VisemeStream:
 
     def _settle(self, horizon: float, final: bool) -> None:
         context = self._frozen[-1:]
-        held = hold(context + self._pending, self.min_hold, frozen=len(context), horizon=horizon)
+        held = hold(
+            context + self._pending, self.min_hold, frozen=len(context), horizon=horizon, table=self.table
+        )
         rest = held[len(context) :]
         count = len(rest) if final else 0
         if not final:
@@ -156,7 +162,9 @@ class VisemeStream:
             if s.end - self.lead + self.reach >= times[0] and s.start - self.lead - self.reach <= times[-1]
         ]
         if self.mode == "dominance":
-            weights = dominance_weights(shifted, times, self.anticipation, self.release, self.closure)
+            weights = dominance_weights(
+                shifted, times, self.anticipation, self.release, self.closure, self.table
+            )
         else:
             weights = linear_weights(shifted, times, self.transition, self.closure)
         time_list = times.tolist()
