@@ -241,7 +241,7 @@ def test_the_profile_can_retune_one_visemes_dominance() -> None:
     strong = mapper(dominance={"kk": {"magnitude": 3.0}}, **QUIET).map(events, 1.0)
     t = 0.46 - 0.02  # just after /k/, where /a/ takes over
     assert strong.value("kk", t) > plain.value("kk", t) + 0.1
-    with pytest.raises(pydantic.ValidationError, match="not visemes"):
+    with pytest.raises(pydantic.ValidationError, match="not a viseme"):
         VisemeMapper.Config(dominance={"KK": {"magnitude": 2.0}})
     with pytest.raises(pydantic.ValidationError, match="magnitud"):
         VisemeMapper.Config(dominance={"kk": {"magnitud": 2.0}})

@@ -13,7 +13,7 @@ import logging
 import math
 from typing import Literal
 
-from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
+from pydantic import Field, NonNegativeFloat, PositiveFloat, field_validator
 
 from pipeline.channels import ALL_CHANNELS, VISEMES
 from pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word
@@ -81,15 +81,20 @@ class VisemeMapper(Mapper):
         keep_history: PositiveFloat | None = None
         """Seconds of keys kept behind the latest advance(); None keeps everything (offline)."""
 
-        @model_validator(mode="after")
-        def _check(self) -> VisemeMapper.Config:
-            lo, hi = self.blink_interval
-            if lo > hi:
-                raise ValueError(f"blink_interval [{lo}, {hi}]: the first must not exceed the second")
-            unknown = sorted(set(self.dominance) - set(VISEMES))
+        @field_validator("blink_interval")
+        @classmethod
+        def _ordered(cls, value: tuple[float, float]) -> tuple[float, float]:
+            if value[0] > value[1]:
+                raise ValueError(f"[{value[0]}, {value[1]}]: the shortest interval comes first")
+            return value
+
+        @field_validator("dominance")
+        @classmethod
+        def _visemes(cls, value: dict[str, DominanceChange]) -> dict[str, DominanceChange]:
+            unknown = sorted(set(value) - set(VISEMES))
             if unknown:
-                raise ValueError(f"dominance: {unknown} are not visemes (known: {', '.join(VISEMES)})")
-            return self
+                raise ValueError(f"{', '.join(unknown)}: not a viseme (known: {' '.join(VISEMES)})")
+            return value
 
     config: Config
 
