@@ -162,3 +162,36 @@ def test_exports_are_atomic_and_readable_by_others(tmp_path):
         "a.csv",
         "a.json",
     ]  # no temp files left
+
+
+def test_polly_export_gives_words_byte_offsets(tmp_path):
+    from pipeline.events import Word
+
+    path = tmp_path / "m.marks"
+    unplaced = Transcript(events=(Word(0.0, 0.2, "naïve"), Word(0.3, 0.5, "día")))  # no text, no offsets
+    for transcript in (mfa(), unplaced):
+        export_run(transcript, None, path, 30.0, None)
+        marks = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
+        words = [m for m in marks if m["type"] == "word"]
+        assert words, marks
+        text = FORMATS["polly"].read(path).text.encode("utf-8")
+        for mark in words:
+            assert text[mark["start"] : mark["end"]].decode("utf-8") == mark["value"]
+    assert [(w["start"], w["end"]) for w in words] == [(0, 6), (7, 11)]  # bytes: ï and í take two
+
+
+def test_mimika_export_with_audio_makes_a_replayable_transcript(tmp_path, mimika):
+    import numpy as np
+
+    from pipeline.audio import write_wav
+
+    write_wav(tmp_path / "speech.wav", np.zeros(8000, np.float32), 16000)
+    result = mimika("export", "--transcript", str(DATA / "hello_mfa.TextGrid"), "--audio", "speech.wav",
+                    "-o", "speech.jsonl", cwd=tmp_path)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    again = read_transcript(tmp_path / "speech.jsonl")
+    assert again.audio_path == tmp_path / "speech.wav"
+    assert again.sample_rate == 16000
+    result = mimika("export", "--transcript", str(DATA / "hello_mfa.TextGrid"), "--audio", "nope.wav",
+                    "-o", "x.jsonl", cwd=tmp_path)  # fmt: skip
+    assert result.returncode == 2 and "nope.wav" in result.stderr

@@ -2,11 +2,22 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import click
 
 from pipeline.errors import ConfigError
+from pipeline.transcript import Transcript
+
+
+def with_audio(transcript: Transcript, audio: Path) -> Transcript:
+    """The transcription with its WAV (checked), whose rate and length it then states."""
+    from pipeline.audio import read_wav
+
+    samples, rate = read_wav(audio)
+    duration = max(len(samples) / rate, transcript.end_time())
+    return dataclasses.replace(transcript, audio_path=audio.resolve(), sample_rate=rate, duration=duration)
 
 
 @click.command("export")
@@ -16,9 +27,12 @@ from pipeline.errors import ConfigError
               help="Written by extension: .json (Rhubarb), .tsv, .jsonl, .csv ...")  # fmt: skip
 @click.option("--format", "source_format", help="Format of --transcript, when its extension does not tell.")
 @click.option("--to", "target_format", help="Format to write, when the output's extension does not tell.")
+@click.option(
+    "--audio", type=click.Path(path_type=Path), help="WAV the transcription goes with (kept in .jsonl)."
+)
 @click.option("--fps", type=float, default=30.0, show_default=True, help="Frame rate of a .csv export.")
 def export_command(source: Path, output: Path, source_format: str | None, target_format: str | None,
-                   fps: float) -> None:  # fmt: skip
+                   audio: Path | None, fps: float) -> None:  # fmt: skip
     """Read a transcription and write it as OUTPUT's format says."""
     from pipeline.plugins import load_registry
     from pipeline.transcript import pick_format
@@ -32,5 +46,7 @@ def export_command(source: Path, output: Path, source_format: str | None, target
     registry = load_registry()
     formats = transcript_formats(registry)
     transcript = pick_format(source, formats, source_format).read(source)
+    if audio is not None:
+        transcript = with_audio(transcript, audio)
     export_run(transcript, None, output, fps, registry, format_name=target_format)
     click.echo(f"wrote {output} ({len(transcript.events)} events, {transcript.end_time():.2f} s)", err=True)

@@ -14,6 +14,7 @@ spaces), so each Word's char_start/char_end index Transcript.text.
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import json
 from pathlib import Path
 
@@ -32,6 +33,7 @@ from .common import (
     read_text,
     sort_events,
     time_value,
+    words_text,
     write_text_atomic,
 )
 from .rhubarb import run_visemes
@@ -193,28 +195,44 @@ def _ms(seconds: float) -> int:
     return round(seconds * 1000.0)
 
 
+def _located(word: Word, text: str) -> bool:
+    return (
+        0 <= word.char_start <= word.char_end <= len(text)
+        and text[word.char_start : word.char_end] == word.text
+    )
+
+
+def _with_text(transcript: Transcript) -> Transcript:
+    """Words need offsets into a text: when none points into `transcript.text`, join them."""
+    words = [e for e in transcript.events if isinstance(e, Word)]
+    if not words or any(_located(w, transcript.text) for w in words):
+        return transcript
+    text, placed = words_text(sorted(words, key=lambda w: w.start))
+    others = [e for e in transcript.events if not isinstance(e, Word)]
+    return dataclasses.replace(transcript, text=text, events=tuple(others + placed))
+
+
 def polly_marks(transcript: Transcript) -> list[dict]:
-    """Speech marks in time order; words carry byte offsets into the text when they know theirs."""
-    text_bytes = transcript.text.encode("utf-8")
+    """Speech marks in time order; words (and sentences) carry byte offsets into the text."""
+    transcript = _with_text(transcript)
+    text = transcript.text
+    byte_at = [0]  # byte offset of each character, counted once
+    for char in text:
+        byte_at.append(byte_at[-1] + len(char.encode("utf-8")))
     out: list[tuple[float, int, dict]] = []
     sentence_text = _sentence_spans(transcript)
     for event in transcript.events:
         if isinstance(event, Sentence):
-            record = {"time": _ms(event.start), "type": "sentence"}
+            record: dict = {"time": _ms(event.start), "type": "sentence"}
             span = sentence_text.get(event.start)
             if span is not None:
-                start = len(transcript.text[: span[0]].encode("utf-8"))
-                value = transcript.text[span[0] : span[1]]
-                record.update(start=start, end=start + len(value.encode("utf-8")))
-            record["value"] = transcript.text[span[0] : span[1]] if span else ""
+                record.update(start=byte_at[span[0]], end=byte_at[span[1]])
+            record["value"] = text[span[0] : span[1]] if span else ""
             out.append((event.start, 0, record))
         elif isinstance(event, Word):
-            record: dict = {"time": _ms(event.start), "type": "word"}
-            if 0 <= event.char_start <= event.char_end <= len(transcript.text):
-                start = len(transcript.text[: event.char_start].encode("utf-8"))
-                record.update(start=start, end=start + len(event.text.encode("utf-8")))
-                if text_bytes[start : record["end"]] != event.text.encode("utf-8"):
-                    record.pop("start"), record.pop("end")
+            record = {"time": _ms(event.start), "type": "word"}
+            if _located(event, text):
+                record.update(start=byte_at[event.char_start], end=byte_at[event.char_end])
             record["value"] = event.text
             out.append((event.start, 1, record))
         elif isinstance(event, (Mark, Emotion)):
