@@ -110,11 +110,14 @@ def hold(
     def salience(seg: Segment) -> float:
         return seg.duration * table[seg.viseme].magnitude
 
+    stuck: set[tuple[str, float, float]] = set()  # segments with only frozen or protected neighbours
     while True:
         best = -1
         for i in range(frozen, len(out)):
             seg = out[i]
             if seg.viseme in PROTECTED or seg.duration >= min_hold - EPS or seg.end >= horizon:
+                continue
+            if (seg.viseme, seg.start, seg.end) in stuck:
                 continue
             if best < 0 or salience(seg) < salience(out[best]):
                 best = i
@@ -124,7 +127,8 @@ def hold(
             continue
         target = _absorber(out, best, frozen)
         if target is None:
-            return out  # only frozen or protected neighbours: leave it (rare)
+            stuck.add((out[best].viseme, out[best].start, out[best].end))  # /b/ vowel /f/: stays short
+            continue
         seg, other = out[best], out[target]
         if other.viseme != "sil" and salience(seg) > salience(other):
             other.viseme = seg.viseme  # the more visible shape of the two stays
