@@ -59,7 +59,7 @@ def start_server(profile: str, overrides: list[str]) -> tuple[subprocess.Popen, 
             return process, found.group(1)
 
 
-async def session(url: str, utterances: int, pause: float) -> dict[str, list[float]]:
+async def session(url: str, utterances: int, pause: float, verbose: bool) -> dict[str, list[float]]:
     figures: dict[str, list[float]] = {
         "ws_to_sink": [],
         "api_to_sink": [],
@@ -93,6 +93,11 @@ async def session(url: str, utterances: int, pause: float) -> dict[str, list[flo
             figures["ws_to_sink"].append(started["first_sample_mono"] - sent)
             figures["api_to_sink"].append(started["latency"])
             figures["ws_to_heard"].append(started["time"] - queued["clock"] + queued["mono"] - sent)
+            if verbose:
+                print(
+                    f"  utterance {index + 1}: say->sink {1e3 * figures['ws_to_sink'][-1]:.1f} ms, "
+                    f"say->heard {1e3 * figures['ws_to_heard'][-1]:.1f} ms"
+                )
             await asyncio.sleep(pause)
     return figures
 
@@ -113,6 +118,7 @@ def main() -> None:
     parser.add_argument("--pause", type=float, default=0.3, help="idle seconds between utterances")
     parser.add_argument("--private-pulse", action="store_true", help="real sounddevice sink, private server")
     parser.add_argument("--json", type=Path, help="also write the figures here")
+    parser.add_argument("-v", "--verbose", action="store_true", help="print each utterance")
     args = parser.parse_args()
     overrides = list(args.overrides)
     profile = args.profile or ("assistant" if args.private_pulse else "assistant-headless")
@@ -128,7 +134,7 @@ def main() -> None:
         for run in range(args.runs):
             process, url = start_server(profile, overrides)
             try:
-                figures = asyncio.run(session(url, args.utterances, args.pause))
+                figures = asyncio.run(session(url, args.utterances, args.pause, args.verbose))
             finally:
                 process.send_signal(signal.SIGTERM)
                 process.wait(timeout=20)

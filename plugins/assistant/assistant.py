@@ -61,6 +61,7 @@ class Assistant:
         self._live: dict[int, Utterance] = {}
         self._finished_ids: set[int] = set()
         self._closed = False
+        self._prepared = False
         self.timer = EventTimer(driver, self._timed)
         driver.mapper = tap_mapper(driver.mapper, self.timer.on_feed)
         if pipeline is not None:
@@ -99,10 +100,23 @@ class Assistant:
     def start(self) -> Assistant:
         """Start speaking and drawing in background threads (headless use, or any window
         renderer that may run off the main thread); returns self."""
-        self.warm_up()
-        self.timer.start()
+        self._prepare()
         self.driver.start(background_loop=True)
         return self
+
+    def open(self) -> Assistant:
+        """Open the sink and start synthesis, ready to speak at once; run() then draws in the
+        calling thread. Opening a sound card can take a second (PulseAudio settles), so a
+        server opens first and listens after."""
+        self._prepare()
+        self.driver.start(background_loop=False)
+        return self
+
+    def _prepare(self) -> None:
+        if not self._prepared:
+            self._prepared = True
+            self.warm_up()
+            self.timer.start()
 
     def warm_up(self) -> None:
         """Synthesize and map one short sentence off the record, so the first reply does not
@@ -124,9 +138,8 @@ class Assistant:
     def run(self, until: Callable[[], bool] | None = None) -> None:
         """Run the render loop in this thread (a window wants the main thread) until
         `until()` is true, the window closes, or Ctrl-C; then close everything."""
-        self.warm_up()
-        self.timer.start()
         try:
+            self.open()
             self.driver.run(until)
         finally:
             self.close()

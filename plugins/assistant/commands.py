@@ -111,6 +111,11 @@ def serve(profile, overrides, host, port, token, max_message_bytes, max_queue):
     check_binding(host, token)  # before building anything: a refused binding costs nothing
     limits = Limits(max_message_bytes=max_message_bytes, max_queue=max_queue)
     assistant = _assistant(profile, overrides, load_registry())
+    try:
+        assistant.open()  # the sink is ready before the first client can connect
+    except BaseException:
+        assistant.close()
+        raise
     server = AssistantServer(assistant, ServerOptions(host, port, token, limits))
     bound = threading.Event()
     failure: list[BaseException] = []
