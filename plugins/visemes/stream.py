@@ -67,11 +67,12 @@ class VisemeStream:
         self._pending: list[Segment] = []
         self._last_end = 0.0
         self._written = -math.inf
+        """Keys are written for times up to and including this."""
         self._held = np.zeros(len(VISEMES))
         """Value of each channel's last key."""
-        self._started = False
         self._skipped = np.zeros(len(VISEMES), dtype=bool)
-        """Keys are written for times up to and including this."""
+        """Channels that got no key in the last batch (they held their value)."""
+        self._started = False
 
     @property
     def written_until(self) -> float:
