@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import subprocess
 import sys
 from pathlib import Path
 
@@ -78,3 +79,16 @@ def test_av_sync_cli(tmp_path, capsys):
     assert load_av_sync().main([str(path)]) == 0
     out = capsys.readouterr().out
     assert "within one frame" in out and "ms" in out
+
+
+def test_av_sync_reads_the_stream_timestamps(tmp_path):
+    """Audio delayed in the container (not in the samples) counts as the picture leading."""
+    path, shifted = tmp_path / "sync.mp4", tmp_path / "shifted.mp4"
+    make_video(path, 0.0)
+    subprocess.run(
+        ["ffmpeg", "-v", "error", "-y", "-i", str(path), "-itsoffset", "0.12", "-i", str(path),
+         "-map", "0:v", "-map", "1:a", "-c", "copy", str(shifted)],
+        check=True,
+    )  # fmt: skip
+    result = load_av_sync().measure(shifted)
+    assert abs(result.offset_ms - -120.0) < 12.0, result

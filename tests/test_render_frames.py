@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -36,6 +38,10 @@ def test_frames_are_numbered_pngs_of_the_head(tmp_path):
     assert images[0].std() > 10  # not a blank frame
     assert np.abs(images[0].astype(int) - images[2]).max() > 10  # the mouth moved
     assert sorted(p.name for p in tmp_path.iterdir()) == ["frames"]
+    mask = os.umask(0o022)
+    os.umask(mask)
+    assert out.stat().st_mode & 0o777 == 0o777 & ~mask
+    assert (out / names[0]).stat().st_mode & 0o777 == 0o666 & ~mask
 
 
 def test_aborted_run_leaves_nothing(tmp_path):

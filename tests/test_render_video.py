@@ -177,3 +177,11 @@ def test_close_with_missing_frames_writes_nothing(tmp_path):
     with pytest.raises(StageError, match="only 1 of 10 frames"):
         renderer.close()
     assert list(tmp_path.iterdir()) == []
+
+
+def test_output_has_ordinary_permissions(tmp_path):
+    path = tmp_path / "perm.mp4"
+    render(path, 2, None)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~mask

@@ -1,10 +1,10 @@
 """Estimate audio/video sync of a rendered file from what it shows and sounds.
 
-Decodes the video with PyAV, measures the mouth in every frame (mean darkness of a
-mouth region: the open mouth shows the dark cavity) and the audio's RMS envelope,
-and finds the offset that best aligns them by cross-correlation, to the millisecond.
-The mouth region is found by itself (the window whose darkness follows the audio
-best) unless --region is given.
+Decodes the video with PyAV, measures the mouth in every frame (the count of dark
+cavity pixels in the mouth region) and the audio's RMS envelope over each frame's
+span, and finds the offset that best aligns them by cross-correlation, to the
+millisecond. The mouth region is found from the picture alone (where it changes
+most) unless --region is given.
 
     .venv/bin/python tools/av_sync.py hello.mp4
     .venv/bin/python tools/av_sync.py hello.mp4 --region 0.4,0.55,0.2,0.15
@@ -23,7 +23,7 @@ from pathlib import Path
 import av
 import numpy as np
 
-DOWNSAMPLE = 4
+DOWNSAMPLE = 2
 MAX_LAG_S = 0.5
 
 
@@ -42,9 +42,11 @@ class SyncResult:
         return self.offset_ms * self.fps / 1000.0
 
 
-def decode(path: Path) -> tuple[np.ndarray, float, np.ndarray, int]:
-    """Luminance frames (n, h/4, w/4) float32, fps, mono audio float32, sample rate."""
+def decode(path: Path) -> tuple[np.ndarray, float, np.ndarray, int, float]:
+    """Luminance frames (n, h/2, w/2) float32, fps, mono audio float32, sample rate, and
+    how far the first audio sample's time is after the first frame's (from the timestamps)."""
     lumas, audio = [], []
+    first_video = first_audio = None
     with av.open(str(path)) as container:
         if not container.streams.video or not container.streams.audio:
             raise SystemExit(f"{path}: needs both a video and an audio stream")
@@ -53,6 +55,7 @@ def decode(path: Path) -> tuple[np.ndarray, float, np.ndarray, int]:
         rate = container.streams.audio[0].rate
         for frame in container.decode(video=0, audio=0):
             if isinstance(frame, av.VideoFrame):
+                first_video = frame.time if first_video is None else first_video
                 gray = frame.to_ndarray(format="gray").astype(np.float32)
                 h, w = (gray.shape[0] // DOWNSAMPLE) * DOWNSAMPLE, (gray.shape[1] // DOWNSAMPLE) * DOWNSAMPLE
                 small = (
@@ -62,13 +65,20 @@ def decode(path: Path) -> tuple[np.ndarray, float, np.ndarray, int]:
                 )
                 lumas.append(small)
             else:
+                first_audio = frame.time if first_audio is None else first_audio
                 samples = frame.to_ndarray().astype(np.float32)
                 audio.append(
                     samples.mean(axis=0)
                     if samples.ndim == 2 and samples.shape[0] > 1
                     else samples.reshape(-1)
                 )
-    return np.stack(lumas), fps, np.concatenate(audio), rate
+    return (
+        np.stack(lumas),
+        fps,
+        np.concatenate(audio),
+        rate,
+        float((first_audio or 0.0) - (first_video or 0.0)),
+    )
 
 
 def envelope(audio: np.ndarray, rate: int, fps: float, frames: int, shift_s: float) -> np.ndarray:
@@ -90,47 +100,58 @@ def correlation(mouth: np.ndarray, audio: np.ndarray, rate: int, fps: float, shi
     return float(np.mean(_z(mouth) * _z(envelope(audio, rate, fps, len(mouth), shift_s))))
 
 
-def region_signals(lumas: np.ndarray, size: int, stride: int) -> tuple[np.ndarray, list[tuple[int, int]]]:
-    """Mean darkness (255 - luma) of every size x size window (downsampled pixels), per frame."""
-    n, h, w = lumas.shape
-    integral = np.zeros((n, h + 1, w + 1), dtype=np.float64)
-    integral[:, 1:, 1:] = (255.0 - lumas).cumsum(1).cumsum(2)
-    corners = [(y, x) for y in range(0, h - size + 1, stride) for x in range(0, w - size + 1, stride)]
-    ys = np.array([c[0] for c in corners])
-    xs = np.array([c[1] for c in corners])
-    sums = (
-        integral[:, ys + size, xs + size]
-        - integral[:, ys, xs + size]
-        - integral[:, ys + size, xs]
-        + integral[:, ys, xs]
+def _window_sums(image: np.ndarray, size: int) -> np.ndarray:
+    """Sum of `image` over every size x size window (top-left corner indexing)."""
+    integral = np.zeros((image.shape[0] + 1, image.shape[1] + 1))
+    integral[1:, 1:] = image.cumsum(0).cumsum(1)
+    return (
+        integral[size:, size:] - integral[:-size, size:] - integral[size:, :-size] + integral[:-size, :-size]
     )
-    return sums / (size * size), corners
+
+
+def find_mouth(lumas: np.ndarray) -> tuple[int, int, int, int]:
+    """The window where the picture changes most: the mouth opening and closing over its
+    dark cavity (a silhouette edge or a blink changes a thinner or paler area)."""
+    _, h, w = lumas.shape
+    size = max(3, min(h, w) // 12)
+    sums = _window_sums(lumas.std(axis=0), size)
+    y, x = (int(i) for i in np.unravel_index(int(np.argmax(sums)), sums.shape))
+    # grow to twice the size around it, to hold the whole mouth
+    x0, y0 = max(0, x - size // 2), max(0, y - size // 2)
+    return x0, y0, min(w - x0, 2 * size), min(h - y0, 2 * size)
+
+
+def mouth_signal(lumas: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
+    """Per frame, how many pixels of the box are darker than anything but the cavity
+    (a third of the frame's median); mean darkness where that never changes."""
+    x, y, bw, bh = box
+    region = lumas[:, y : y + bh, x : x + bw]
+    threshold = np.median(lumas) / 3.0
+    count = (region < threshold).sum(axis=(1, 2)).astype(np.float64)
+    return count if count.std() > 0 else (255.0 - region).mean(axis=(1, 2))
 
 
 def measure(path: Path, region: tuple[float, float, float, float] | None = None) -> SyncResult:
-    lumas, fps, audio, rate = decode(path)
+    lumas, fps, audio, rate, audio_start = decode(path)
+    if audio_start > 0:  # put the audio on the video's timeline: silence before it starts
+        audio = np.concatenate([np.zeros(round(audio_start * rate), np.float32), audio])
+    elif audio_start < 0:
+        audio = audio[round(-audio_start * rate) :]
     n, h, w = lumas.shape
-    coarse = np.arange(-MAX_LAG_S, MAX_LAG_S + 1e-9, 1.0 / fps)
     if region is None:
-        size = max(2, min(h, w) // 6)
-        signals, corners = region_signals(lumas, size, max(1, size // 2))
-        envelopes = np.stack([_z(envelope(audio, rate, fps, n, s)) for s in coarse])  # (lags, n)
-        zs = np.stack([_z(s) for s in signals.T])  # (windows, n)
-        scores = (zs @ envelopes.T / n).max(axis=1)
-        best = int(np.argmax(scores))
-        y, x = corners[best]
-        box = (x, y, size, size)
+        box = find_mouth(lumas)
     else:
         fx, fy, fw, fh = region
         box = (int(fx * w), int(fy * h), max(1, int(fw * w)), max(1, int(fh * h)))
-    x, y, bw, bh = box
-    mouth = (255.0 - lumas[:, y : y + bh, x : x + bw]).mean(axis=(1, 2))
+    mouth = mouth_signal(lumas, box)
     # coarse (one-frame steps), then to the millisecond around the best
+    coarse = np.arange(-MAX_LAG_S, MAX_LAG_S + 1e-9, 1.0 / fps)
     best_shift = max(coarse, key=lambda s: correlation(mouth, audio, rate, fps, s))
     fine = np.arange(best_shift - 1.0 / fps, best_shift + 1.0 / fps + 1e-9, 0.001)
     scores = np.array([correlation(mouth, audio, rate, fps, s) for s in fine])
     # the envelope at time t + shift matches the mouth at t: the sound comes `shift` after the picture
     shift = float(fine[int(np.argmax(scores))])
+    x, y, bw, bh = box
     return SyncResult(
         offset_ms=-shift * 1000.0,
         fps=fps,

@@ -39,4 +39,12 @@ def temporary_sibling(path: Path, key: str = "renderer.path") -> Path:
     except OSError as exc:
         raise ConfigError(f"{key}: cannot write '{path}': {exc.strerror or exc}") from None
     os.close(fd)
+    os.chmod(name, 0o666 & ~umask())  # mkstemp makes it private; the output should not be
     return Path(name)
+
+
+def umask() -> int:
+    """The process umask (read by setting and restoring it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -14,7 +15,7 @@ from pipeline.scene import Mesh, Scene
 from pipeline.stages import Renderer
 
 from .camera import ViewConfig
-from .files import check_writable_dir
+from .files import check_writable_dir, umask
 from .offscreen import Offscreen
 from .snapshot import save_png
 
@@ -43,6 +44,7 @@ class FramesRenderer(Renderer):
         if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
             raise ConfigError(f"renderer.path: '{self.path}' exists and is not an empty folder")
         self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".part", dir=self.path.parent))
+        os.chmod(self.tmp, 0o777 & ~umask())  # mkdtemp makes it private
         self.offscreen = Offscreen(scene.parts, self.config)
         w, h = self.config.size
         self.image = np.empty((h, w, 3), dtype=np.uint8)
