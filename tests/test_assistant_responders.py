@@ -156,7 +156,7 @@ def test_command_gets_the_line_on_stdin_and_streams_stdout(tmp_path, registry):
         import sys, time
         line = sys.stdin.readline().strip()
         print(f"You said {line}.", flush=True)
-        time.sleep(0.4)
+        time.sleep(0.8)
         print("[joy] Done.", flush=True)
         """,
     )
@@ -167,7 +167,8 @@ def test_command_gets_the_line_on_stdin_and_streams_stdout(tmp_path, registry):
         arrivals.append((time.monotonic() - started, piece))
     text = "".join(piece for _, piece in arrivals)
     assert text == "You said hello world.\n[joy] Done.\n"
-    assert len(arrivals) >= 2 and arrivals[0][0] < arrivals[-1][0] - 0.3  # streamed, not buffered to the end
+    assert arrivals[0][1] == "You said hello world.\n"  # streamed: the first line came alone, at once
+    assert arrivals[-1][0] - arrivals[0][0] > 0.3
 
 
 def test_command_failure_is_one_line_with_status_and_stderr(tmp_path, registry):
