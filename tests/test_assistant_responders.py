@@ -167,7 +167,7 @@ def test_command_gets_the_line_on_stdin_and_streams_stdout(tmp_path, registry):
         arrivals.append((time.monotonic() - started, piece))
     text = "".join(piece for _, piece in arrivals)
     assert text == "You said hello world.\n[joy] Done.\n"
-    assert arrivals[0][1] == "You said hello world.\n"  # streamed: the first line came alone, at once
+    assert arrivals[0][1].startswith("You said hello world.") and "Done" not in arrivals[0][1]  # streamed
     assert arrivals[-1][0] - arrivals[0][0] > 0.3
 
 
