@@ -3,6 +3,8 @@ their tables live), with sets' ValueErrors turned into the user's ConfigErrors."
 
 from __future__ import annotations
 
+from functools import cache
+
 from pipeline.errors import ConfigError
 from plugins.visemes import sets
 
@@ -32,6 +34,7 @@ def converted(convert, value, where: str) -> str:
         raise ConfigError(f"{where}: {exc}") from None
 
 
+@cache
 def to_polly(name: str) -> str:
     """Canonical viseme -> Polly symbol: the first POLLY entry showing it; nn, which Polly
     folds into its alveolar "t" (t, d, n), goes there too."""

@@ -176,12 +176,13 @@ def _sentence_spans(transcript: Transcript) -> dict[float, tuple[int, int]]:
         (e for e in transcript.events if isinstance(e, Word) and 0 <= e.char_start <= e.char_end),
         key=lambda e: e.start,
     )
+    word_starts = [w.start for w in words]
     firsts: list[tuple[float, int]] = []
     for i, start in enumerate(starts):
         limit = starts[i + 1] if i + 1 < len(starts) else float("inf")
-        inside = [w for w in words if start <= w.start < limit]
-        if inside:
-            firsts.append((start, inside[0].char_start))
+        first = bisect.bisect_left(word_starts, start)
+        if first < len(words) and words[first].start < limit:
+            firsts.append((start, words[first].char_start))
     spans = {}
     for i, (start, char_start) in enumerate(firsts):
         char_end = firsts[i + 1][1] if i + 1 < len(firsts) else len(transcript.text)
