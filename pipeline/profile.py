@@ -223,7 +223,9 @@ def _describe(model: type[BaseModel], exc: ValidationError) -> str:
         return f"{key}: unknown key{did_you_mean(loc[-1], _field_names(model, loc[:-1]))}"
     if error["type"] == "missing":
         return f"{key}: required key is missing"
-    return f"{key}: {error['msg'].lower()} (got {error.get('input')!r})"
+    message = error["msg"]
+    message = message[:1].lower() + message[1:]
+    return f"{key}: {message} (got {error.get('input')!r})"
 
 
 def _field_names(model: type[BaseModel], path: list[str]) -> list[str]:

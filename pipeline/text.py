@@ -86,8 +86,12 @@ class MarkedText:
             return plain_index
         return self.source_offsets[max(0, min(plain_index, len(self.source_offsets) - 1))]
 
-    def to_ssml(self) -> SsmlText:
-        """SSML for a synthesizer; emotion marker i becomes <mark name="emotion:i"/>."""
+    def to_ssml(self, omit: frozenset[int] = frozenset()) -> SsmlText:
+        """SSML for a synthesizer; emotion marker i becomes <mark name="emotion:i"/>.
+
+        Markers whose index is in `omit` are left out (a synthesizer that places them
+        by other means, e.g. where its engine drops marks).
+        """
         opens: dict[int, list[Span]] = {}
         closes: dict[int, list[Span]] = {}
         for span in self.spans:
@@ -95,6 +99,8 @@ class MarkedText:
             closes.setdefault(span.end, []).append(span)
         at: dict[int, list[str]] = {}
         for index, marker in enumerate(self.markers):
+            if index in omit:
+                continue
             at.setdefault(marker.position, []).append(_marker_tag(index, marker))
         pieces: list[str] = []
         plain_index: list[int] = []

@@ -279,3 +279,19 @@ def test_repeatable_reloads_the_library_and_can_be_turned_off() -> None:
     fresh = EspeakSynthesizer(Config(repeatable=True))
     run(fresh, "Speaks from a freshly loaded library.")
     assert fresh.engine.lib is not before
+
+
+def test_a_marker_that_opens_a_sentence_lands_on_its_first_word():
+    """espeak drops an SSML mark at a sentence start; the synthesizer places it by the word instead."""
+    from pipeline.events import Emotion, Word
+    from pipeline.text import parse_marked_text
+    from plugins.espeak.synth import EspeakSynthesizer
+
+    text = parse_marked_text("Hello there. [surprise 60%] What a lovely day!")
+    events = [e for e in EspeakSynthesizer().synthesize(text) if isinstance(e, (Emotion, Word))]
+    words = [e for e in events if isinstance(e, Word)]
+    (emotion,) = [e for e in events if isinstance(e, Emotion)]
+    what = next(w for w in words if w.text == "What")
+    assert (emotion.name, emotion.intensity) == ("surprise", 0.6)
+    assert emotion.start == what.start > words[1].end
+    assert text.source[what.char_start : what.char_end] == "What"

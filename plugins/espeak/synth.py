@@ -27,7 +27,7 @@ from pipeline.stages import BuildContext, StageConfig, Synthesizer
 from pipeline.text import MarkedText, SsmlText, TextError, parse_marked_text
 
 from . import binding
-from .timeline import Timeline
+from .timeline import Timeline, word_anchored_markers
 
 # Times: each event's `sample` field (its exact sample from the start of the message; the
 # ms `audio_position` is the same instant rounded), offset onto the chunks' sample line.
@@ -141,7 +141,7 @@ class EspeakSynthesizer(Synthesizer):
                     self.engine.set_voice(cfg.voice)
                     self.engine.set_prosody(cfg.rate, cfg.pitch, cfg.volume, cfg.pitch_range)
                     for section in sections(text):
-                        ssml = section.to_ssml()
+                        ssml = section.to_ssml(omit=word_anchored_markers(section))
                         if stop.is_set() or not put((section, ssml)):
                             break
                         self.engine.synth(

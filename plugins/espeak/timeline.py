@@ -11,6 +11,7 @@ zero-length ones are dropped, and the last ends with the last sample.
 from __future__ import annotations
 
 import heapq
+import re
 import itertools
 from collections.abc import Iterator
 
@@ -22,6 +23,19 @@ from pipeline.text import EmotionMarker, MarkedText, SsmlText
 from . import binding
 
 PAUSE = "_"
+
+
+_SENTENCE_END = re.compile(r"[.!?…][\"')\]]*\s*$")
+
+
+def word_anchored_markers(text: MarkedText) -> frozenset[int]:
+    """Emotion markers that open a sentence after the first: espeak drops an SSML mark there (and
+    miscounts the next word's position), so these are placed at the next word's start instead."""
+    return frozenset(
+        i
+        for i, marker in enumerate(text.markers)
+        if isinstance(marker, EmotionMarker) and _SENTENCE_END.search(text.text[: marker.position])
+    )
 
 
 def is_pause(symbol: str) -> bool:
@@ -46,11 +60,14 @@ class Timeline:
         self._seq = itertools.count()
         self._base = 0
         """Sample where the current espeak message began (a long text is several messages)."""
+        self._by_word: list[tuple[int, int]] = []
+        """(plain position, marker index) of emotion markers placed by word events, not marks."""
 
     def begin(self, text: MarkedText, ssml: SsmlText) -> None:
         """The next PCM and events belong to a new message, which speaks `text` as `ssml`."""
         self.text, self.ssml = text, ssml
         self._base = self.samples_out
+        self._by_word = [(text.markers[i].position, i) for i in sorted(word_anchored_markers(text))]
 
     def feed(self, pcm: bytes, raw: list[binding.RawEvent]) -> Iterator[AudioChunk | Event]:
         if pcm:
@@ -67,6 +84,7 @@ class Timeline:
         self._close_phoneme(end)
         self._anchor(end, pause=False)
         self._close_word(end)
+        self._start_word_markers(end, None)
         self._close_sentence(end)
         self._phoneme = (end, PAUSE)
         yield from self._release(final=True)
@@ -105,7 +123,14 @@ class Timeline:
             else:
                 self._close_word(sample)
                 self._word = (sample, *item)
+                self._start_word_markers(sample, item[0])
         self._waiting = kept
+
+    def _start_word_markers(self, sample: int, first: int | None) -> None:
+        """Emotion markers left out of the SSML start with the first word at or after them."""
+        while self._by_word and (first is None or self._by_word[0][0] <= first):
+            _, index = self._by_word.pop(0)
+            self._push(sample, self._mark(sample / self.rate, f"emotion:{index}"))
 
     def _mark(self, time: float, name: str) -> Event:
         if name.startswith("emotion:") and name[8:].isdigit():
