@@ -47,11 +47,11 @@ from plugins.nurbs.shaping import (  # noqa: E402
 
 # -- the description (metres; +y up, +z toward the viewer, x to the head's left) ----------
 
-NET = (30, 25)  # control points: around the mouth (closed) x from the mouth to the neck
+NET = (32, 23)  # control points: around the mouth (closed) x from the mouth to the neck
 DEGREE = 3
 CENTRE = np.array([0.0, 0.0, -0.01])  # rays to the surface start here (the head is star-shaped from it)
 NECK_BASE = -0.19  # y of the ring where the curves end
-MOUTH = np.array([0.0, -0.062, 0.094])  # front of the closed lips at the centre
+MOUTH = np.array([0.0, -0.062, 0.097])  # front of the closed lips at the centre
 EYE_CENTRES = (np.array([0.032, 0.012, 0.062]), np.array([-0.032, 0.012, 0.062]))
 EYE_RADIUS = 0.0118
 
@@ -66,18 +66,23 @@ SHAPE = [
     Feature(ellipsoid((0, 0.055, -0.025), (0.076, 0.075, 0.085)), blend=0.02),  # parietal
     Feature(ellipsoid((0.05, 0.0, 0.045), (0.02, 0.014, 0.025)), blend=0.015),  # cheekbone (left)
     Feature(ellipsoid((-0.05, 0.0, 0.045), (0.02, 0.014, 0.025)), blend=0.015),  # cheekbone (right)
-    Feature(ellipsoid((0, -0.045, 0.022), (0.058, 0.062, 0.068)), blend=0.03),  # jaw and mouth mass
-    Feature(ellipsoid((0, -0.088, 0.058), (0.024, 0.02, 0.026)), blend=0.02),  # chin
+    Feature(ellipsoid((0, -0.045, 0.026), (0.058, 0.062, 0.068)), blend=0.03),  # jaw and mouth mass
+    Feature(ellipsoid((0, -0.089, 0.064), (0.024, 0.02, 0.026)), blend=0.02),  # chin
+    Feature(ellipsoid((0, 0.045, 0.03), (0.062, 0.052, 0.062)), blend=0.02),  # frontal bone
+    Feature(ellipsoid((0.047, -0.035, 0.012), (0.02, 0.036, 0.036)), blend=0.02),  # masseter (left)
+    Feature(ellipsoid((-0.047, -0.035, 0.012), (0.02, 0.036, 0.036)), blend=0.02),  # masseter (right)
+    Feature(ellipsoid((0.034, -0.042, 0.05), (0.022, 0.022, 0.028)), blend=0.02),  # lower cheek (left)
+    Feature(ellipsoid((-0.034, -0.042, 0.05), (0.022, 0.022, 0.028)), blend=0.02),  # lower cheek (right)
     Feature(ellipsoid((0.036, -0.015, 0.058), (0.026, 0.024, 0.03)), blend=0.02),  # cheek (left)
     Feature(ellipsoid((-0.036, -0.015, 0.058), (0.026, 0.024, 0.03)), blend=0.02),  # cheek (right)
     Feature(neck((0.0, -0.01), neck_radius, top=-0.02), blend=0.025),
     Feature(capsule((0.036, 0.028, 0.079), (-0.036, 0.028, 0.079), 0.011), blend=0.012),  # brow ridge
     Feature(capsule((0, 0.012, 0.088), (0, -0.024, 0.106), 0.0075), blend=0.008),  # nose bridge
-    Feature(ellipsoid((0, -0.027, 0.106), (0.013, 0.012, 0.014)), blend=0.008),  # nose tip
+    Feature(ellipsoid((0, -0.027, 0.102), (0.013, 0.012, 0.014)), blend=0.008),  # nose tip
     Feature(ellipsoid((0.014, -0.032, 0.092), (0.009, 0.008, 0.01)), blend=0.008),  # nostril wing
     Feature(ellipsoid((-0.014, -0.032, 0.092), (0.009, 0.008, 0.01)), blend=0.008),
-    Feature(ellipsoid((0.074, 0.004, -0.012), (0.012, 0.03, 0.02)), blend=0.008),  # ear (left)
-    Feature(ellipsoid((-0.074, 0.004, -0.012), (0.012, 0.03, 0.02)), blend=0.008),
+    Feature(ellipsoid((0.08, 0.002, -0.016), (0.011, 0.03, 0.019)), blend=0.006),  # ear (left)
+    Feature(ellipsoid((-0.08, 0.002, -0.016), (0.011, 0.03, 0.019)), blend=0.006),
     Feature(ellipsoid((0.032, 0.012, 0.082), (0.021, 0.013, 0.02)), op="carve", blend=0.008),  # eye socket
     Feature(ellipsoid((-0.032, 0.012, 0.082), (0.021, 0.013, 0.02)), op="carve", blend=0.008),
 ]
@@ -92,9 +97,10 @@ LIP_ROWS = [
     (0.0265, 0.0105, 0.0125, None),  # lip border: on the face (depth found on SHAPE)
 ]
 ARCH = 12.0  # the lips wrap round the teeth: depth -ARCH * x^2
-U_DENSITY = 0.8  # more curves over the upper face than under the chin
+U_DENSITY = (4.0, 1.0, 0.6)  # relative density of curves: over the top, at the sides, under the chin
 FACE_SPACING = 0.03  # v spacing grows like log(1 + s / FACE_SPACING) from the lip border
 LIP_SHARE = 0.2  # fraction of v on the lips
+SMOOTH_U = 1e-6  # second-difference penalty of the fit round the mouth (ripple against detail)
 LOG_SHARE = 0.45  # the rest: this much log spacing (dense near the mouth), the remainder even
 
 
@@ -122,9 +128,17 @@ def lip_ring(row: tuple, psi: np.ndarray, depth: np.ndarray | None = None) -> np
 
 
 def curve_angles(count: int) -> np.ndarray:
-    """Ray angles round the mouth (radians, 0 = +x, pi/2 = up), denser over the upper face."""
-    u = np.arange(count) / count
-    return np.pi / 2 - 2 * np.pi * u + U_DENSITY * np.sin(2 * np.pi * u)  # clockwise from the top
+    """Ray angles round the mouth (radians, 0 = +x, pi/2 = up), clockwise from the top.
+
+    Spaced by U_DENSITY: many curves over the nose and crown (the curves going up
+    cover the whole skull), a fair number over the cheeks and ears, few under the chin.
+    """
+    theta = np.linspace(np.pi / 2, np.pi / 2 - 2 * np.pi, 4001)
+    top, sides, base = U_DENSITY
+    density = base + sides * np.cos(theta) ** 2 + top * np.exp(-(((theta - np.pi / 2) / 0.45) ** 2))
+    density += top * np.exp(-(((theta + 3 * np.pi / 2) / 0.45) ** 2))  # the top again, at the end
+    cumulative = np.r_[0, np.cumsum(0.5 * (density[1:] + density[:-1]))]
+    return np.interp(np.arange(count) / count, cumulative / cumulative[-1], theta)
 
 
 def build_curves(shape, count: int, samples: int = 220) -> tuple[list[np.ndarray], list[np.ndarray]]:
@@ -190,7 +204,7 @@ def fit_net(curves: list[np.ndarray], params: list[np.ndarray]) -> np.ndarray:
     u = np.arange(k) / k
     net = np.empty((n, m, 3))
     for j in range(m):
-        net[:, j] = fit_periodic(u, per_curve[:, j], n, DEGREE, smooth=1e-6)
+        net[:, j] = fit_periodic(u, per_curve[:, j], n, DEGREE, smooth=SMOOTH_U)
     return net
 
 
@@ -206,12 +220,15 @@ LID = {"azimuth": (-78, 78), "shape": (7, 4)}
 UPPER_LID = {"far": 80.0, "open": 18.0, "closed": -17.0, "gap": 0.0011}
 LOWER_LID = {"far": -80.0, "open": -28.0, "closed": -13.0, "gap": 0.0008}  # closed lids overlap
 CAVITY = (np.array([0.0, -0.07, 0.062]), np.array([0.027, 0.024, 0.02]))  # centre, radii
+TEETH = {"radius": 0.022, "depth": 0.012, "angle": 62.0, "edge": -0.0015, "top": 0.009}  # upper front teeth
+TOOTH = np.array([0.93, 0.91, 0.85])
 JAW_HINGE = (0.0, -0.03, -0.02)
 
 SKIN = np.array([0.86, 0.66, 0.56])
 LIPS = np.array([0.72, 0.38, 0.38])
 MOUTH_INSIDE = np.array([0.16, 0.05, 0.05])
 HAIR = np.array([0.23, 0.16, 0.11])
+HAIRLINE = ([0, 25, 45, 70, 90, 112, 180], [0.079, 0.075, 0.056, 0.045, 0.036, -0.004, -0.05])  # degrees, y
 BROW = np.array([0.25, 0.17, 0.12])
 SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]), np.array([0.03, 0.03, 0.03])
 
@@ -239,9 +256,9 @@ CLOSURES = {"PP": ("lips", "jaw"), "FF": ("lips",)}  # lip closure wins over the
 
 EMOTIONS = {
     "neutral": ({}, {}),
-    "joy": ({"smile": 1.0, "cheek_raise": 1.0, "jaw": 1.0}, {"upper": -3.0, "lower": 9.0}),
-    "sadness": ({"frown": 1.0, "brow_inner_up": 1.0}, {"upper": -9.0}),
-    "anger": ({"brow_down": 1.0, "brow_together": 1.0, "press": 0.4}, {"upper": -5.0, "lower": 6.0}),
+    "joy": ({"smile": 1.7, "cheek_raise": 1.5, "jaw": 1.5, "spread": 0.3}, {"upper": -3.0, "lower": 9.0}),
+    "sadness": ({"frown": 1.5, "brow_inner_up": 1.3}, {"upper": -9.0}),
+    "anger": ({"brow_down": 1.4, "brow_together": 1.3, "press": 0.4}, {"upper": -5.0, "lower": 6.0}),
     "fear": ({"brow_inner_up": 0.8, "brow_up": 0.5, "stretch": 1.0, "jaw": 2.5}, {"upper": 10.0}),
     "disgust": (
         {"upper_lip_raise": 1.0, "nose_wrinkle": 1.0, "brow_down": 0.5, "frown": 0.4},
@@ -284,10 +301,9 @@ def skin_colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.nd
     cheek = np.exp(-((np.hypot(np.abs(x) - 0.038, y + 0.022) / 0.018) ** 2)) * (z > 0.04)
     rgb += cheek[..., None] * np.array([0.04, -0.03, -0.03])
     # hair: above a hairline that falls from the forehead to the nape
-    hairline = (
-        0.078 - 0.11 * smoothstep(0.07, -0.09, z) + 0.02 * smoothstep(0.03, 0.07, np.abs(x)) * (z > -0.02)
-    )
-    hair = smoothstep(hairline - 0.004, hairline + 0.006, y) * (z < 0.1)
+    around = np.degrees(np.abs(np.arctan2(x, z + 0.01)))  # 0 at the front, 180 at the back
+    hairline = np.interp(around, *HAIRLINE)
+    hair = smoothstep(hairline - 0.003, hairline + 0.005, y) * (z < 0.1)
     rgb = rgb * (1 - hair[..., None]) + HAIR * hair[..., None]
     # brows: arcs above the eyes
     for ex in (0.032, -0.032):
@@ -331,6 +347,37 @@ def lid_colour(side: str):
         return rgb * (1 - lash[..., None]) + np.array([0.12, 0.08, 0.07]) * lash[..., None]
 
     return colour
+
+
+def teeth_part() -> Part:
+    """The upper front teeth: an arc of a cylinder behind the upper lip, fixed to the skull."""
+    t = TEETH
+    radius = t["radius"]
+    angles = np.radians(np.linspace(-t["angle"], t["angle"], 7))
+    heights = MOUTH[1] + np.array([t["edge"], t["top"]])
+    axis_z = MOUTH[2] - t["depth"] - radius
+    a, y = np.meshgrid(angles, heights, indexing="ij")
+    pts = np.stack([radius * np.sin(a), y, axis_z + radius * np.cos(a)], -1)
+
+    def colour(p: np.ndarray, n: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        gaps = 0.82 + 0.18 * np.abs(np.cos(u * 18 * np.pi)) ** 0.3  # faint lines between teeth
+        return np.broadcast_to(TOOTH, p.shape) * gaps[..., None]
+
+    part = Part(
+        "teeth",
+        "static",
+        pts,
+        np.ones((7, 2)),
+        clamped_uniform_knots(7, 3),
+        clamped_uniform_knots(2, 1),
+        3,
+        1,
+        color=tuple(TOOTH),
+        specular=0.35,
+        shininess=40.0,
+    )
+    part.texture = paint_texture(part, 64, colour)
+    return part
 
 
 def build_model(dense_curves: int = 100) -> HeadModel:
@@ -414,6 +461,7 @@ def build_model(dense_curves: int = 100) -> HeadModel:
             shininess=4.0,
         )
     )
+    parts.append(teeth_part())
     head.texture = paint_texture(head, 512, skin_colour)
     info = {
         "mouth": MOUTH.tolist(),
