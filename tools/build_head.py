@@ -264,7 +264,7 @@ EMOTIONS = {
         {"upper_lip_raise": 1.0, "nose_wrinkle": 1.0, "brow_down": 0.5, "frown": 0.4},
         {"lower": 7.0},
     ),
-    "surprise": ({"brow_up": 1.0, "jaw": 8.0, "round": 0.3}, {"upper": 12.0}),
+    "surprise": ({"brow_up": 1.0, "jaw": 5.5, "round": 0.3}, {"upper": 12.0}),
 }
 EMOTION_REGIONS = ("lips", "jaw", "cheeks", "brows", "nose")
 

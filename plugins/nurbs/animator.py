@@ -69,6 +69,7 @@ class NurbsAnimator(Animator):
             p.name: self._tess[p.name].evaluate().copy() for p in self.model.parts if p.kind == "static"
         }
         self._init_targets()
+        self._lid_cache: dict[str, tuple[float, np.ndarray]] = {}
         self._track: FaceTrack | None = None
         self._channel_index: dict[str, int] = {}
         self._values: np.ndarray | None = None
@@ -213,12 +214,20 @@ class NurbsAnimator(Animator):
                     upper[part.params["eye"]] if part.params["side"] == "upper" else lower[part.params["eye"]]
                 )
                 out = tess.evaluate(
-                    lid_net(part.params, margin), out=np.empty((tess.vertex_count, 6), np.float32)
+                    self._lid_net(part, margin), out=np.empty((tess.vertex_count, 6), np.float32)
                 )
             else:
                 out = self._static[part.name]
             vertices.append(out)
         return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
+
+    def _lid_net(self, part: Part, margin: float) -> np.ndarray:
+        """The lid's net at `margin` degrees; the last one is kept, since lids are mostly still."""
+        cached = self._lid_cache.get(part.name)
+        if cached is None or cached[0] != margin:
+            cached = (margin, lid_net(part.params, margin))
+            self._lid_cache[part.name] = cached
+        return cached[1]
 
     def _eye_net(self, part: Part, gaze_x: float, gaze_y: float) -> np.ndarray:
         if gaze_x == 0.0 and gaze_y == 0.0:

@@ -87,7 +87,7 @@ def shell_net(
     e = np.linspace(*elevation, lv.shape[1])
     a, e = np.meshgrid(a, e, indexing="ij")
     pts = radius * np.stack([np.sin(a) * np.cos(e), np.sin(e), np.cos(a) * np.cos(e)], -1)
-    net = np.einsum("ik,klc,jl->ijc", lu, pts, lv)
+    net = np.matmul(lv, np.tensordot(lu, pts, axes=(1, 0)))  # (na, ne, 3), two small products
     return np.asarray(center) + net
 
 
