@@ -111,6 +111,14 @@ def test_missing_file_is_an_error(tmp_path, fmt):
         FORMATS[fmt].read(tmp_path / "nope")
 
 
+def test_long_runs_of_labels_do_not_backtrack(tmp_path):
+    """A skipped run of labels before a bad character once cost exponential time."""
+    path = tmp_path / "slow.TextGrid"
+    path.write_text('File type = "ooTextFile"\n' + "ab = " * 20_000 + "@")
+    with pytest.raises(ConfigError, match=r":2: unexpected character '@'"):
+        FORMATS["textgrid"].read(path)
+
+
 def test_deep_json_nesting_is_an_error_not_a_crash(tmp_path):
     path = tmp_path / "deep.json"
     path.write_text("[" * 100_000)

@@ -14,17 +14,20 @@ from pathlib import Path
 
 from pipeline.errors import ConfigError
 
+_SKIP = r"(?=(?P<skip>(?:[ \t\r\n\f\v=:]+|[A-Za-z_][A-Za-z0-9_?]*|\[[^\]\n]*\]|![^\n]*)*))(?P=skip)"
+"""Whitespace, labels (`xmin =`, `intervals:`), `[1]` and `!` comments: what Praat skips.
+The lookahead makes the group atomic (a lookahead is never re-entered), so a failed
+match costs linear time: without it, "ab ab ab ... @" backtracks exponentially."""
+_SKIP_ONLY = re.compile(_SKIP)
 _TOKEN = re.compile(
-    r"""
-    (?P<ws>[ \t\r\n\f\v]+)
-  | (?P<string>"(?:[^"]|"")*")
+    _SKIP
+    + r"""(?:
+    (?P<string>"(?:[^"]|"")*")
   | (?P<open>")
   | (?P<flag><[A-Za-z]+>)
   | (?P<number>[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)
-  | (?P<bracket>\[[^\]\n]*\])
-  | (?P<label>[A-Za-z_][A-Za-z0-9_?]*|[=:])
-  | (?P<comment>![^\n]*)
-    """,
+  | (?P<end>\Z)
+    )""",
     re.VERBOSE,
 )
 
@@ -38,25 +41,31 @@ class Token:
 
 
 def tokenize(text: str, path: Path) -> list[Token]:
+    """One regex match per real token (the skipped labels go in the same match)."""
     tokens: list[Token] = []
     line = 1
     pos = 0
-    end = len(text)
-    while pos < end:
-        match = _TOKEN.match(text, pos)
+    match_at = _TOKEN.match
+    while True:
+        match = match_at(text, pos)
         if match is None:
-            raise ConfigError(f"{path}:{line}: unexpected character {text[pos]!r}")
+            stop = _SKIP_ONLY.match(text, pos).end()
+            line += text.count("\n", pos, stop)
+            raise ConfigError(f"{path}:{line}: unexpected character {text[stop]!r}")
         kind = match.lastgroup
-        chunk = match.group()
+        start = match.start(kind)
+        line += text.count("\n", pos, start)
+        if kind == "end":
+            return tokens
         if kind == "open":
             raise ConfigError(f"{path}:{line}: string is not closed (a quote is missing)")
+        chunk = match.group(kind)
         if kind == "string":
             tokens.append(Token("string", chunk[1:-1].replace('""', '"'), line))
-        elif kind in ("number", "flag"):
+            line += chunk.count("\n")
+        else:
             tokens.append(Token(kind, chunk, line))
-        line += chunk.count("\n")
         pos = match.end()
-    return tokens
 
 
 class Cursor:
