@@ -47,7 +47,7 @@ from plugins.nurbs.shaping import (  # noqa: E402
 
 # -- the description (metres; +y up, +z toward the viewer, x to the head's left) ----------
 
-NET = (32, 23)  # control points: around the mouth (closed) x from the mouth to the neck
+NET = (34, 22)  # control points: around the mouth (closed) x from the mouth to the neck
 DEGREE = 3
 CENTRE = np.array([0.0, 0.0, -0.01])  # rays to the surface start here (the head is star-shaped from it)
 NECK_BASE = -0.19  # y of the ring where the curves end
@@ -93,11 +93,11 @@ LIP_ROWS = [
     (0.019, 0.008, 0.009, -0.02),  # inner lining, toward the gums
     (0.021, 0.004, 0.0045, -0.01),  # inner lip
     (0.0235, 0.0004, 0.0004, -0.003),  # the lip line: upper and lower lips meet
-    (0.0245, 0.0055, 0.0065, 0.003),  # vermilion, most forward
-    (0.0265, 0.0105, 0.0125, None),  # lip border: on the face (depth found on SHAPE)
+    (0.0255, 0.0055, 0.0065, 0.003),  # vermilion, most forward
+    (0.0295, 0.0105, 0.0125, None),  # lip border: on the face (depth found on SHAPE)
 ]
 ARCH = 12.0  # the lips wrap round the teeth: depth -ARCH * x^2
-U_DENSITY = (4.0, 1.0, 0.6)  # relative density of curves: over the top, at the sides, under the chin
+U_DENSITY = (5.0, 1.0, 0.9)  # relative density of curves: over the top, at the sides, under the chin
 FACE_SPACING = 0.03  # v spacing grows like log(1 + s / FACE_SPACING) from the lip border
 LIP_SHARE = 0.2  # fraction of v on the lips
 SMOOTH_U = 1e-6  # second-difference penalty of the fit round the mouth (ripple against detail)
@@ -220,7 +220,7 @@ LID = {"azimuth": (-78, 78), "shape": (7, 4)}
 UPPER_LID = {"far": 80.0, "open": 18.0, "closed": -17.0, "gap": 0.0011}
 LOWER_LID = {"far": -80.0, "open": -28.0, "closed": -13.0, "gap": 0.0008}  # closed lids overlap
 CAVITY = (np.array([0.0, -0.07, 0.062]), np.array([0.027, 0.024, 0.02]))  # centre, radii
-TEETH = {"radius": 0.022, "depth": 0.012, "angle": 62.0, "edge": -0.0015, "top": 0.009}  # upper front teeth
+TEETH = {"radius": 0.022, "depth": 0.012, "angle": 62.0, "edge": 0.0012, "top": 0.009}  # upper front teeth
 TOOTH = np.array([0.93, 0.91, 0.85])
 JAW_HINGE = (0.0, -0.03, -0.02)
 
