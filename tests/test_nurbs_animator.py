@@ -175,3 +175,25 @@ def test_unknown_model_and_bad_config_are_clear_errors(tmp_path: Path) -> None:
         NurbsAnimator.Config(tessellation=2)
     with pytest.raises(ValueError):
         NurbsAnimator.Config(blend="average")
+
+
+def test_a_third_party_head_registers_through_the_hook(tmp_path: Path) -> None:
+    import shutil
+    import types
+
+    from pipeline.hookspecs import hookimpl
+    from plugins.nurbs.model import default_model_path
+
+    copy = tmp_path / "other.npz"
+    shutil.copy(default_model_path(), copy)
+    plugin = types.ModuleType("myheads")
+
+    @hookimpl
+    def mimika_face_models(register) -> None:
+        register("other", str(copy))
+
+    plugin.mimika_face_models = mimika_face_models
+    registry = load_registry(extra_plugins=[("myheads", plugin)])
+    assert registry.get("face_model", "other").plugin == "myheads"
+    a = NurbsAnimator(NurbsAnimator.Config(model="other", tessellation=16), BuildContext(registry=registry))
+    assert a.topology()[0].vertex_count == 256
