@@ -78,3 +78,12 @@ def test_camera_yaw_and_distance():
     side = render(mesh=mesh, background=(0, 0, 0), samples=0, camera=CameraConfig(distance=0.5, yaw=90))
     # seen from +x, the head at +x sits in the middle of the view and looks bigger (nearer)
     assert abs(np.nonzero((side.sum(axis=2) > 30).any(axis=0))[0].mean() - 32) < 3
+
+
+def test_multisampling_blends_the_silhouette():
+    sharp = render(background=(0, 0, 0), samples=0)
+    smooth = render(background=(0, 0, 0), samples=4)
+    row_sharp, row_smooth = sharp[32].sum(axis=1), smooth[32].sum(axis=1)
+    edge = int(np.argmax(row_sharp > 0))  # first lit pixel from the left
+    assert row_smooth[edge] < 0.9 * row_sharp[edge] or row_smooth[edge - 1] > 0  # partly covered
+    assert np.abs(sharp - smooth).max() > 20 and np.abs(sharp - smooth).mean() < 3  # only at edges

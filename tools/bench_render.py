@@ -71,8 +71,9 @@ def mesh_source(kind: str, rows: int, seconds: float) -> tuple[str, tuple[PartTo
     return f"sphere {rows}x{rows} ({rows * rows} vertices)", parts, mesh_at
 
 
-def split(parts, mesh_at, size, samples, preset, fps, frames=120) -> dict[str, float]:
-    """Each stage alone, one after another, in ms per frame (median)."""
+def split(parts, mesh_at, size, samples, preset, fps, frames=120) -> dict[str, tuple[float, float]]:
+    """Each stage alone, one after another: (median, min) ms per frame. On a shared
+    machine the minimum is the better guess at the uncontended cost."""
     config = ViewConfig(size=size, samples=samples)
     offscreen = Offscreen(parts, config)
     codec = av.CodecContext.create("libx264", "w")
@@ -99,11 +100,11 @@ def split(parts, mesh_at, size, samples, preset, fps, frames=120) -> dict[str, f
             times[key].append(dt * 1000)
     codec.encode(None)
     offscreen.release()
-    return {key: statistics.median(values[10:]) for key, values in times.items()}
+    return {key: (statistics.median(values[10:]), min(values[10:])) for key, values in times.items()}
 
 
-def end_to_end(parts, mesh_at, size, samples, preset, fps, seconds) -> float:
-    """Wall seconds for the video renderer to write `seconds` of video with audio."""
+def end_to_end(parts, mesh_at, size, samples, preset, fps, seconds) -> tuple[float, float]:
+    """Wall and CPU seconds (all threads) for the video renderer to write `seconds` of video with audio."""
     rate = 22050
     audio = AudioTrack((0.1 * np.sin(np.arange(int(seconds * rate)) * 0.05)).astype(np.float32), rate)
     frames = round(seconds * fps)
@@ -112,12 +113,12 @@ def end_to_end(parts, mesh_at, size, samples, preset, fps, seconds) -> float:
             path=Path(folder) / "bench.mp4", size=size, fps=fps, samples=samples, preset=preset
         )
         renderer = VideoRenderer(config)
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         renderer.open(Scene(parts=parts, duration=frames / fps, audio=audio))
         for i in range(frames):
             renderer.draw(mesh_at(i / fps), i / fps)
         renderer.close()
-        return time.perf_counter() - started
+        return time.perf_counter() - started, time.process_time() - cpu
 
 
 def start_xvfb() -> tuple[subprocess.Popen | None, str]:
@@ -195,20 +196,25 @@ def main() -> None:
     for samples in args.samples:
         for preset in args.preset:
             parts_ms = split(parts, mesh_at, size, samples, preset, args.fps)
-            walls = [
+            results = [
                 end_to_end(parts, mesh_at, size, samples, preset, args.fps, args.seconds)
                 for _ in range(args.runs)
             ]
+            walls = [wall for wall, _ in results]
             wall = statistics.median(walls)
-            shown = ", ".join(f"{k} {v:.2f}" for k, v in parts_ms.items())
+            cpu = statistics.median(c for _, c in results)
+            shown = ", ".join(f"{k} {med:.2f} (min {low:.2f})" for k, (med, low) in parts_ms.items())
+            total = sum(med for med, _ in parts_ms.values())
             runs = ", ".join(f"{w:.2f}" for w in walls)
             per_frame = wall / (args.seconds * args.fps) * 1000
             print(f"samples={samples} preset={preset}")
-            print(f"    per frame, each stage alone (ms): {shown}; sum {sum(parts_ms.values()):.2f}")
+            print(f"    per frame, each stage alone, median ms: {shown}; sum {total:.2f}")
             print(
                 f"    end to end: {wall:.2f} s for {args.seconds:g} s (runs {runs}), "
-                f"{args.seconds / wall:.2f}x real time, {per_frame:.2f} ms/frame"
+                f"{args.seconds / wall:.2f}x real time, {per_frame:.2f} ms/frame; "
+                f"CPU {cpu:.2f} s over all threads ({cpu / wall:.2f} cores busy)"
             )
+    print(f"load average now: {', '.join(f'{x:.2f}' for x in os.getloadavg())} (2 cores, shared)")
 
 
 if __name__ == "__main__":

@@ -3,6 +3,8 @@ and reads of the result into preallocated memory. Used by snapshot, frames and v
 
 from __future__ import annotations
 
+import ctypes
+
 import moderngl
 import numpy as np
 
@@ -15,12 +17,31 @@ from .scene import GLScene
 from .targets import MsaaTarget, effective_samples
 
 
+def _load_gl_flush():
+    """glFlush, which moderngl does not expose: it starts rasterizing what is queued."""
+    for name in ("libOpenGL.so.0", "libGL.so.1"):
+        try:
+            return ctypes.CDLL(name).glFlush
+        except (OSError, AttributeError):
+            continue
+    return lambda: None
+
+
+gl_flush = _load_gl_flush()
+
+
 class Offscreen:
     """Renders meshes to RGB images of `config.size`, rows top first."""
 
     def __init__(
-        self, parts: tuple[PartTopology, ...], config: ViewConfig, ctx: moderngl.Context | None = None
+        self,
+        parts: tuple[PartTopology, ...],
+        config: ViewConfig,
+        ctx: moderngl.Context | None = None,
+        slots: int = 1,
     ):
+        """`slots` > 1 keeps that many finished frames, so that one can be read while the
+        next is still being rasterized (llvmpipe rasterizes in its own threads)."""
         self.ctx = ctx or create_headless_context()
         self._own_ctx = ctx is None
         w, h = self.size = tuple(config.size)
@@ -30,30 +51,36 @@ class Offscreen:
             raise ConfigError(f"renderer.size: {w}x{h} is larger than this OpenGL allows ({limit} a side)")
         self.samples = effective_samples(self.ctx, config.samples)
         ctx_ = self.ctx
-        self.resolved = ctx_.framebuffer(
-            color_attachments=[ctx_.renderbuffer(self.size, 4)],
-            depth_attachment=ctx_.depth_renderbuffer(self.size),
-        )
+        self.targets = [
+            ctx_.framebuffer(
+                color_attachments=[ctx_.renderbuffer(self.size, 4)],
+                depth_attachment=ctx_.depth_renderbuffer(self.size),
+            )
+            for _ in range(slots)
+        ]
         self.msaa = MsaaTarget(ctx_, self.size, self.samples) if self.samples else None
         self.scene = GLScene(ctx_, parts, config, self.size, flip_y=True)
 
-    def render(self, mesh: Mesh) -> None:
-        """Draw `mesh`; the result waits in `resolved` until read."""
+    def render(self, mesh: Mesh, slot: int = 0) -> None:
+        """Draw `mesh`; the result waits in target `slot` until read. Returns once the
+        triangles are queued: rasterizing goes on beside the caller until a read needs it."""
+        target = self.targets[slot]
         with self.ctx:  # several contexts may live in one thread: bind this one
-            (self.msaa.fbo if self.msaa is not None else self.resolved).use()
+            (self.msaa.fbo if self.msaa is not None else target).use()
             self.scene.draw(mesh)
             if self.msaa is not None:
-                self.msaa.resolve(self.resolved)
+                self.msaa.resolve(target)
+            gl_flush()
 
     def set_camera(self, camera: CameraConfig) -> None:
         with self.ctx:
             self.scene.set_camera(camera)
 
-    def read_into(self, out: np.ndarray | memoryview, components: int = 3) -> None:
-        """Copy the last render into `out` (h*w*components bytes, rows top first)."""
+    def read_into(self, out: np.ndarray | memoryview, components: int = 3, slot: int = 0) -> None:
+        """Copy the render in `slot` into `out` (h*w*components bytes, rows top first)."""
         try:
             with self.ctx:
-                self.resolved.read_into(out, components=components, alignment=1)
+                self.targets[slot].read_into(out, components=components, alignment=1)
         except Exception as exc:  # moderngl reports a short buffer as a plain Error
             raise StageError(f"reading the rendered frame failed: {exc}") from None
 
@@ -68,11 +95,16 @@ class Offscreen:
     def release(self) -> None:
         if self.ctx is not None:
             with self.ctx:
-                for name in ("scene", "msaa", "resolved"):
+                for name in ("scene", "msaa"):
                     obj = getattr(self, name, None)
                     if obj is not None:
                         obj.release()
                         setattr(self, name, None)
+                for target in getattr(self, "targets", ()):
+                    for attachment in (*target.color_attachments, target.depth_attachment):
+                        attachment.release()
+                    target.release()
+                self.targets = []
         if self._own_ctx and self.ctx is not None:
             self.ctx.release()
             self.ctx = None

@@ -53,14 +53,15 @@ void main() {
     if (!gl_FrontFacing) n = -n;  // inner sides (mouth cavity) lit as seen
     vec3 v = normalize(-v_pos);
     vec3 base = u_textured ? texture(u_texture, v_uv).rgb : u_color;
-    base = pow(base, vec3(2.2));  // shade in linear light
+    base = base * base;  // shade in (nearly) linear light: gamma 2, far cheaper than pow on llvmpipe
     vec3 light = u_ambient * base;
     light += blinn_phong(n, v, normalize(u_key_dir), u_key_color, base);
     light += blinn_phong(n, v, normalize(u_fill_dir), u_fill_color, base);
-    float grazing = pow(1.0 - max(dot(n, v), 0.0), 3.0);
+    float edge = 1.0 - max(dot(n, v), 0.0);
+    float grazing = edge * edge * edge;
     float behind = 0.5 + 0.5 * max(dot(n, normalize(u_rim_dir)), 0.0);
     light += u_rim_color * grazing * behind * mix(base, vec3(1.0), 0.5);
-    f_color = vec4(pow(clamp(light, 0.0, 1.0), vec3(1.0 / 2.2)), 1.0);
+    f_color = vec4(sqrt(clamp(light, 0.0, 1.0)), 1.0);
 }
 """
 

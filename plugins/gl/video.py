@@ -7,6 +7,7 @@ from fractions import Fraction
 from pathlib import Path
 
 import av
+import numpy as np
 from pydantic import Field
 
 from pipeline.errors import ConfigError, StageError
@@ -49,7 +50,9 @@ class VideoRenderer(Renderer):
             raise ConfigError(f"renderer.size: {w}x{h} must be even on both sides for yuv420p video")
         self.expected_frames = int(scene.duration * config.fps + 1e-6) if scene.duration else 0
         self.drawn = 0
-        self.offscreen = Offscreen(scene.parts, config)
+        self.offscreen = Offscreen(scene.parts, config, slots=2)
+        self.pending: int | None = None
+        """The slot of the frame drawn last and not yet read: read during the next draw."""
         settings = EncoderSettings(
             size=(w, h),
             fps=frame_rate(config.fps),
@@ -67,16 +70,28 @@ class VideoRenderer(Renderer):
             raise
 
     def draw(self, mesh: Mesh, time: float) -> None:
+        """Queue this frame's triangles, then read the previous frame, which the rasterizer
+        threads finished meanwhile: drawing, posing and reading overlap."""
+        slot = self.drawn % 2
+        self.offscreen.render(mesh, slot)
+        self._send_pending()
+        self.pending = slot
+        self.drawn += 1
+
+    def _send_pending(self) -> None:
+        if self.pending is None:
+            return
         w, h = self.config.size
         frame = av.VideoFrame(w, h, "rgb24")
-        self.offscreen.render(mesh)
         plane = frame.planes[0]
         if plane.line_size == w * 3:
-            self.offscreen.read_into(plane)  # straight into the frame PyAV encodes: no copy
+            self.offscreen.read_into(plane, slot=self.pending)  # straight into the frame PyAV encodes
         else:
-            frame = av.VideoFrame.from_ndarray(self.offscreen.image(mesh), format="rgb24")
+            image = np.empty((h, w, 3), dtype=np.uint8)
+            self.offscreen.read_into(image, slot=self.pending)
+            frame = av.VideoFrame.from_ndarray(image, format="rgb24")
+        self.pending = None
         self.encoder.put(frame)
-        self.drawn += 1
 
     def abort(self) -> None:
         """Drop the output: nothing is left under the final name."""
@@ -98,6 +113,11 @@ class VideoRenderer(Renderer):
                 f"video: only {self.drawn} of {self.expected_frames} frames were drawn; "
                 f"'{self.path}' not written"
             )
+        try:
+            self._send_pending()
+        except BaseException:
+            self.abort()
+            raise
         self.encoder = None
         try:
             encoder.finish()
