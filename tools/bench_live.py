@@ -36,8 +36,9 @@ PARAGRAPH = (
 )
 
 
-def build(profile: str, renderer: str, log_path: Path, frame_log: Path | None, fps: float):
+def build(profile: str, renderer: str, log_path: Path, frame_log: Path | None, fps: float, extra=()):
     overrides = [
+        *extra,
         f"renderer.use={renderer}",
         "audio.use=sounddevice",
         f"audio.log={log_path}",
@@ -63,7 +64,9 @@ def heard_at(sink, sample: int) -> float | None:
 
 
 def latency_run(args, workdir: Path) -> tuple[list[float], list[float], int]:
-    driver, pipeline, label = build(args.profile, args.renderer, workdir / "lat_blocks.jsonl", None, args.fps)
+    driver, pipeline, label = build(
+        args.profile, args.renderer, workdir / "lat_blocks.jsonl", None, args.fps, args.set
+    )
     written, heard = [], []
     try:
         driver.start()
@@ -142,7 +145,7 @@ def sync_run(args, workdir: Path, server=None) -> dict:
     from pipeline.audio import concat_chunks
 
     blocks, frames = workdir / "blocks.jsonl", workdir / "frames.jsonl"
-    driver, pipeline, _ = build(args.profile, args.renderer, blocks, frames, args.fps)
+    driver, pipeline, _ = build(args.profile, args.renderer, blocks, frames, args.fps, args.set)
     driver.record_frames = True
     stop = threading.Event()
 
@@ -173,6 +176,7 @@ def sync_run(args, workdir: Path, server=None) -> dict:
         stop.set()
         feeder.join()
         underruns, late = driver.underruns, driver.sink.late_samples
+        flagged = getattr(driver.sink, "device_underflows", 0)
         compensation = driver.compensation
     finally:
         driver.close()
@@ -184,8 +188,12 @@ def sync_run(args, workdir: Path, server=None) -> dict:
     _, frame_rows = sync_report.read_jsonl(frames)
     result = sync_report.report(frame_rows, block_rows, header["sample_rate"])
     result.update(underruns=underruns, late_samples=late, compensation_ms=1e3 * compensation)
+    result["underruns_flagged_by_host"] = flagged
     print(sync_report.format_report(result))
-    print(f"underruns {underruns}, late samples {late}, compensation {1e3 * compensation:.2f} ms")
+    print(
+        f"underruns {underruns} ({flagged} flagged by the host API, {underruns - flagged} blocks without data"
+        f" mid-utterance), late samples {late}, compensation {1e3 * compensation:.2f} ms"
+    )
     if recorder is not None:
         check = monitor_check(
             recorded, recorder.arrivals, concat_chunks(written), block_rows, header["sample_rate"]
@@ -209,6 +217,9 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=3, help="latency runs (median over all)")
     parser.add_argument("--seconds", type=float, default=60.0, help="length of the sync session")
     parser.add_argument("--private-pulse", action="store_true")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="profile override"
+    )
     parser.add_argument("--json", type=Path, help="also write the figures here")
     parser.add_argument("--keep", type=Path, help="keep the frame and block logs in this folder")
     args = parser.parse_args()
