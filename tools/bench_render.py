@@ -145,13 +145,16 @@ def bench_window(name, parts, mesh_at, size, samples, seconds, runs) -> None:
             renderer = WindowRenderer(WindowRenderer.Config(size=size, samples=samples, vsync=False))
             renderer.open(Scene(parts=parts))
             period = 1 / 60
-            work, swaps = [], []
+            work, swaps, poses = [], [], []
             start = time.perf_counter()
             deadline = start
             for i in range(round(seconds * 60)):
                 t0 = time.perf_counter()
-                renderer.draw(mesh_at(i * period), i * period)
+                mesh = mesh_at(i * period)
+                t1 = time.perf_counter()
+                renderer.draw(mesh, i * period)
                 work.append((time.perf_counter() - t0) * 1000)
+                poses.append((t1 - t0) * 1000)
                 swaps.append(renderer.last_swap_time)
                 deadline += period
                 pause = deadline - time.perf_counter()
@@ -164,6 +167,7 @@ def bench_window(name, parts, mesh_at, size, samples, seconds, runs) -> None:
                 f"window {size[0]}x{size[1]} on {display}, {name}, samples={samples}, run {run + 1}: "
                 f"{len(work) / elapsed:.1f} fps; pose+draw+swap median {np.median(work):.2f} ms, "
                 f"p99 {np.percentile(work, 99):.2f} ms, max {max(work):.2f} ms; "
+                f"of which pose median {np.median(poses):.2f} ms; "
                 f"swap interval p99 {np.percentile(intervals, 99):.2f} ms; "
                 f"frames over 16.7 ms: {sum(w > 1000 / 60 for w in work)}/{len(work)}"
             )

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 
 import moderngl
 import numpy as np
@@ -111,7 +112,9 @@ class WindowRenderer(Renderer):
 
 def _create_window(config: WindowRenderer.Config):
     try:
-        import moderngl_window
+        with warnings.catch_warnings():  # its scene module imports PyGLM the deprecated way
+            warnings.simplefilter("ignore", PendingDeprecationWarning)
+            import moderngl_window
     except ImportError as exc:
         raise StageError(f"renderer window: moderngl-window is not installed ({exc})") from None
     try:
