@@ -197,3 +197,15 @@ def test_a_third_party_head_registers_through_the_hook(tmp_path: Path) -> None:
     assert registry.get("face_model", "other").plugin == "myheads"
     a = NurbsAnimator(NurbsAnimator.Config(model="other", tessellation=16), BuildContext(registry=registry))
     assert a.topology()[0].vertex_count == 256
+
+
+def test_lower_teeth_follow_the_jaw(animator: NurbsAnimator) -> None:
+    assert animator.jaw_degrees({"aa": 1.0}) > animator.jaw_degrees({"ih": 1.0}) > 0.0
+    assert animator.jaw_degrees({"PP": 1.0, "surprise": 1.0}) == 0.0  # closure holds the jaw shut
+    animator.bind(track_with({"aa": 1.0}))
+    rest = part_vertices(animator, animator.mesh_at(0.0), "teeth_lower")
+    open_ = part_vertices(animator, animator.mesh_at(1.0), "teeth_lower")
+    assert open_[:, 1].mean() < rest[:, 1].mean() - 0.005
+    upper_open = part_vertices(animator, animator.mesh_at(1.0), "teeth")
+    upper_rest = part_vertices(animator, animator.mesh_at(0.0), "teeth")
+    np.testing.assert_array_equal(upper_open, upper_rest)  # the upper teeth stay with the skull

@@ -220,7 +220,14 @@ LID = {"azimuth": (-78, 78), "shape": (7, 4)}
 UPPER_LID = {"far": 80.0, "open": 18.0, "closed": -17.0, "gap": 0.0011}
 LOWER_LID = {"far": -80.0, "open": -28.0, "closed": -13.0, "gap": 0.0008}  # closed lids overlap
 CAVITY = (np.array([0.0, -0.07, 0.062]), np.array([0.027, 0.024, 0.02]))  # centre, radii
-TEETH = {"radius": 0.022, "depth": 0.012, "angle": 62.0, "edge": 0.0012, "top": 0.009}  # upper front teeth
+TEETH = {"radius": 0.022, "depth": 0.012, "angle": 62.0, "edge": 0.0025, "top": 0.0095}  # upper front teeth
+LOWER_TEETH = {
+    "radius": 0.02,
+    "depth": 0.0145,
+    "angle": 58.0,
+    "edge": -0.0035,
+    "top": -0.0095,
+}  # turn with the jaw
 TOOTH = np.array([0.93, 0.91, 0.85])
 JAW_HINGE = (0.0, -0.03, -0.02)
 
@@ -349,12 +356,11 @@ def lid_colour(side: str):
     return colour
 
 
-def teeth_part() -> Part:
-    """The upper front teeth: an arc of a cylinder behind the upper lip, fixed to the skull."""
-    t = TEETH
+def teeth_part(name: str, kind: str, t: dict) -> Part:
+    """Front teeth: an arc of a cylinder behind the lips (upper: fixed to the skull; lower: kind "jaw")."""
     radius = t["radius"]
     angles = np.radians(np.linspace(-t["angle"], t["angle"], 7))
-    heights = MOUTH[1] + np.array([t["edge"], t["top"]])
+    heights = MOUTH[1] + np.sort(np.array([t["edge"], t["top"]]))
     axis_z = MOUTH[2] - t["depth"] - radius
     a, y = np.meshgrid(angles, heights, indexing="ij")
     pts = np.stack([radius * np.sin(a), y, axis_z + radius * np.cos(a)], -1)
@@ -364,8 +370,8 @@ def teeth_part() -> Part:
         return np.broadcast_to(TOOTH, p.shape) * gaps[..., None]
 
     part = Part(
-        "teeth",
-        "static",
+        name,
+        kind,
         pts,
         np.ones((7, 2)),
         clamped_uniform_knots(7, 3),
@@ -375,6 +381,7 @@ def teeth_part() -> Part:
         color=tuple(TOOTH),
         specular=0.35,
         shininess=40.0,
+        params={"hinge": list(JAW_HINGE)} if kind == "jaw" else {},
     )
     part.texture = paint_texture(part, 64, colour)
     return part
@@ -461,7 +468,8 @@ def build_model(dense_curves: int = 100) -> HeadModel:
             shininess=4.0,
         )
     )
-    parts.append(teeth_part())
+    parts.append(teeth_part("teeth", "static", TEETH))
+    parts.append(teeth_part("teeth_lower", "jaw", LOWER_TEETH))
     head.texture = paint_texture(head, 512, skin_colour)
     info = {
         "mouth": MOUTH.tolist(),
@@ -482,11 +490,23 @@ def build_model(dense_curves: int = 100) -> HeadModel:
     targets = {}
     for name, recipe in VISEMES.items():
         targets[name] = sparse_target(
-            name, "viseme", moves.build(recipe), regions, VISEME_REGIONS, dominates=CLOSURES.get(name, ())
+            name,
+            "viseme",
+            moves.build(recipe),
+            regions,
+            VISEME_REGIONS,
+            dominates=CLOSURES.get(name, ()),
+            jaw=recipe.get("jaw", 0.0),
         )
     for name, (recipe, lids) in EMOTIONS.items():
         targets[name] = sparse_target(
-            name, "emotion", moves.build(recipe), regions, EMOTION_REGIONS, lids=lids
+            name,
+            "emotion",
+            moves.build(recipe),
+            regions,
+            EMOTION_REGIONS,
+            lids=lids,
+            jaw=recipe.get("jaw", 0.0),
         )
     return HeadModel("head", parts, targets, regions, info)
 

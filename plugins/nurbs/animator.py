@@ -99,6 +99,8 @@ class NurbsAnimator(Animator):
             for region in targets[name].dominates:
                 mask[self.model.regions[region]] = 1.0
         self.closure_mask = mask
+        self.viseme_jaw = np.array([targets[n].jaw for n in self.viseme_names])
+        self.emotion_jaw = np.array([targets[n].jaw for n in self.emotion_names])
         self.emotion_lids = np.array(
             [
                 [targets[e].lids.get("upper", 0.0), targets[e].lids.get("lower", 0.0)]
@@ -216,10 +218,32 @@ class NurbsAnimator(Animator):
                 out = tess.evaluate(
                     self._lid_net(part, margin), out=np.empty((tess.vertex_count, 6), np.float32)
                 )
+            elif part.kind == "jaw":
+                out = tess.evaluate(
+                    self._jaw_net(part, weights), out=np.empty((tess.vertex_count, 6), np.float32)
+                )
             else:
                 out = self._static[part.name]
             vertices.append(out)
         return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
+
+    def jaw_degrees(self, weights: dict[str, float]) -> float:
+        """How far the jaw is open: the targets' jaw angles, weighted as their displacements are."""
+        vw = np.array([weights.get(n, 0.0) for n in self.viseme_names])
+        ew = np.array([weights.get(n, 0.0) for n in self.emotion_names])
+        closure = min(1.0, sum(weights.get(n, 0.0) for n in self.closure_names))
+        emotion = float(ew @ self.emotion_jaw) if len(ew) else 0.0
+        if self.config.blend == "weighted":
+            emotion *= 1.0 - closure  # closure holds the jaw too
+        return (float(vw @ self.viseme_jaw) if len(vw) else 0.0) + emotion
+
+    def _jaw_net(self, part: Part, weights: dict[str, float]) -> np.ndarray:
+        degrees = self.jaw_degrees(weights)
+        if degrees == 0.0:
+            return part.control
+        hinge = np.asarray(part.params.get("hinge", self.model.info.get("jaw_hinge", (0.0, 0.0, 0.0))))
+        r = rotation((1, 0, 0), np.radians(degrees))
+        return (part.control - hinge) @ r.T + hinge
 
     def _lid_net(self, part: Part, margin: float) -> np.ndarray:
         """The lid's net at `margin` degrees; the last one is kept, since lids are mostly still."""

@@ -195,6 +195,7 @@ def sparse_target(
     threshold: float = 4e-4,
     lids: dict[str, float] | None = None,
     dominates: tuple[str, ...] = (),
+    jaw: float = 0.0,
 ) -> Target:
     """Keep the control points moved by more than `threshold` (metres) inside the allowed regions."""
     flat = field.reshape(-1, 3)
@@ -202,7 +203,7 @@ def sparse_target(
     for region in allowed:
         mask[regions[region]] = True
     moved = np.flatnonzero(mask & (np.linalg.norm(flat, axis=1) > threshold))
-    return Target(name, kind, moved, flat[moved].copy(), allowed, dict(lids or {}), dominates)
+    return Target(name, kind, moved, flat[moved].copy(), allowed, dict(lids or {}), dominates, jaw)
 
 
 def paint_texture(

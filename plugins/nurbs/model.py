@@ -22,7 +22,7 @@ VERSION = 1
 
 @dataclass
 class Part:
-    """One NURBS surface of the model. `kind`: "head", "eye", "lid" or "static"."""
+    """One NURBS surface of the model. `kind`: "head", "eye", "lid", "jaw" or "static"."""
 
     name: str
     kind: str
@@ -65,6 +65,8 @@ class Target:
     """Degrees added to the eyelid margins: {"upper": +10 (opens), "lower": +5 (raises)}."""
     dominates: tuple[str, ...] = ()
     """Regions where this target, when active, suppresses the emotions (lip closure)."""
+    jaw: float = 0.0
+    """Degrees the jaw opens at weight 1; parts of kind "jaw" (the lower teeth) turn with it."""
 
 
 @dataclass
@@ -120,6 +122,7 @@ def save_model(model: HeadModel, path: Path) -> None:
                 "regions": list(t.regions),
                 "lids": t.lids,
                 "dominates": list(t.dominates),
+                "jaw": t.jaw,
             }
         )
     for name, idx in model.regions.items():
@@ -184,6 +187,7 @@ def load_model(path: Path) -> HeadModel:
                 regions=tuple(tm["regions"]),
                 lids={k: float(v) for k, v in tm.get("lids", {}).items()},
                 dominates=tuple(tm.get("dominates", ())),
+                jaw=float(tm.get("jaw", 0.0)),
             )
         regions = {name: data[f"region/{name}"] for name in meta["regions"]}
     except KeyError as exc:
