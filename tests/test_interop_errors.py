@@ -185,3 +185,28 @@ def mangled(draw, sample: bytes):
 def test_fuzz_mangled_samples(tmp_path, fmt, data):
     sample = (DATA / SAMPLES[fmt]).read_bytes()
     _read_or_config_error(fmt, tmp_path / ("fuzz" + FORMATS[fmt].extensions[0]), data.draw(mangled(sample)))
+
+
+SOUPS = {  # fragments of each format, joined at random (labels and spaces weighted up)
+    "textgrid": ['File type = "ooTextFile"\n', '"TextGrid"', "xmin", " = ", " ", "\n", "item", "[1]", ":",
+                 '"a"', "0.5", "-1e3", "<exists>", "!c\n", '"', "(", "@"] + ["ab", " ", "=", "x"] * 4,
+    "rhubarb-json": ['{"mouthCues":[', '{"start":', "0.1", ',"end":', "2", ',"value":"X"}', "]", "}", ",", " ",
+                     "\n", '"', "-e9", "[", "{"],
+    "rhubarb-tsv": ["0.1", "\t", "X", "A", "\n", " ", "-", "e9", "."],
+    "rhubarb-xml": ["<rhubarbResult>", "<mouthCues>", '<mouthCue start="0" end="1">', "X", "</mouthCue>",
+                    "</mouthCues>", "<metadata>", "<duration>", "1.5", "</duration>", "&amp;", "<", ">", " ", "\n"],
+    "polly": ['{"time":', "0", "120", ',"type":', '"viseme"', '"word"', '"ssml"', '"sentence"', ',"value":',
+              '"p"', '"sil"', '"emotion:joy:5"', ',"start":1,"end":3', "}", "\n", " ", '"'],
+    "azure-visemes": ["[", '{"audioOffset":', "100000", ',"visemeId":', "21", "0", "}", ",", "]", "\n", " ", "-"],
+    "mbrola": ["_", "a", "@U", " ", "10.5", "50", "100", ";", "#", "\n", "\t", "-", "e"],
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("fmt", sorted(FORMATS))
+@fuzz
+@given(data=st.data())
+def test_fuzz_token_soup(tmp_path, fmt, data):
+    """The format's own fragments in random order and long runs: deep into the parser, and
+    runs that a backtracking regex would take exponential time over (the deadline catches it)."""
+    text = "".join(data.draw(st.lists(st.sampled_from(SOUPS[fmt]), min_size=20, max_size=600)))
+    _read_or_config_error(fmt, tmp_path / ("soup" + FORMATS[fmt].extensions[0]), text.encode("utf-8"))

@@ -125,13 +125,13 @@ def _parse_tier(cur: Cursor) -> Tier:
     return Tier(name, kind == "IntervalTier", tuple(items))
 
 
-_HINT = re.compile(r"^(?P<base>.*?)\s*\((?P<hint>[^()]*)\)\s*$")
-
-
 def _split_hint(name: str) -> tuple[str, str | None]:
     """ "phones (ipa)" -> ("phones", "ipa"): the writer names the alphabet this way."""
-    match = _HINT.match(name)
-    return (match["base"], match["hint"].strip()) if match else (name, None)
+    name = name.rstrip()
+    opening = name.rfind("(")
+    if not name.endswith(")") or opening < 0 or ")" in name[opening:-1]:
+        return name, None
+    return name[:opening].rstrip(), name[opening + 1 : -1].strip()
 
 
 def tier_alphabet(name: str) -> str | None:
