@@ -190,14 +190,16 @@ def test_fuzz_mangled_samples(tmp_path, fmt, data):
 SOUPS = {  # fragments of each format, joined at random (labels and spaces weighted up)
     "textgrid": ['File type = "ooTextFile"\n', '"TextGrid"', "xmin", " = ", " ", "\n", "item", "[1]", ":",
                  '"a"', "0.5", "-1e3", "<exists>", "!c\n", '"', "(", "@"] + ["ab", " ", "=", "x"] * 4,
-    "rhubarb-json": ['{"mouthCues":[', '{"start":', "0.1", ',"end":', "2", ',"value":"X"}', "]", "}", ",", " ",
-                     "\n", '"', "-e9", "[", "{"],
+    "rhubarb-json": ['{"mouthCues":[', '{"start":', "0.1", ',"end":', "2", ',"value":"X"}', "]", "}",
+                     ",", " ", "\n", '"', "-e9", "[", "{"],
     "rhubarb-tsv": ["0.1", "\t", "X", "A", "\n", " ", "-", "e9", "."],
     "rhubarb-xml": ["<rhubarbResult>", "<mouthCues>", '<mouthCue start="0" end="1">', "X", "</mouthCue>",
-                    "</mouthCues>", "<metadata>", "<duration>", "1.5", "</duration>", "&amp;", "<", ">", " ", "\n"],
+                    "</mouthCues>", "<metadata>", "<duration>", "1.5", "</duration>", "&amp;", "<", ">", " ",
+                    "\n"],
     "polly": ['{"time":', "0", "120", ',"type":', '"viseme"', '"word"', '"ssml"', '"sentence"', ',"value":',
               '"p"', '"sil"', '"emotion:joy:5"', ',"start":1,"end":3', "}", "\n", " ", '"'],
-    "azure-visemes": ["[", '{"audioOffset":', "100000", ',"visemeId":', "21", "0", "}", ",", "]", "\n", " ", "-"],
+    "azure-visemes": ["[", '{"audioOffset":', "100000", ',"visemeId":', "21", "0", "}", ",", "]", "\n",
+                      " ", "-"],
     "mbrola": ["_", "a", "@U", " ", "10.5", "50", "100", ";", "#", "\n", "\t", "-", "e"],
 }  # fmt: skip
 
