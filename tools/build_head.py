@@ -100,7 +100,8 @@ ARCH = 12.0  # the lips wrap round the teeth: depth -ARCH * x^2
 U_DENSITY = (5.0, 1.0, 0.9)  # relative density of curves: over the top, at the sides, under the chin
 FACE_SPACING = 0.03  # v spacing grows like log(1 + s / FACE_SPACING) from the lip border
 LIP_SHARE = 0.2  # fraction of v on the lips
-SMOOTH_U = 1e-6  # second-difference penalty of the fit round the mouth (ripple against detail)
+SMOOTH_U = 3e-3  # second-difference penalty of the fit round the mouth (ripple against detail)
+SMOOTH_V = 1e-4  # the same along each curve
 LOG_SHARE = 0.45  # the rest: this much log spacing (dense near the mouth), the remainder even
 
 
@@ -198,7 +199,7 @@ def lip_polyline(psi: float, border: np.ndarray, per_row: int = 12) -> np.ndarra
 def fit_net(curves: list[np.ndarray], params: list[np.ndarray]) -> np.ndarray:
     n, m = NET
     per_curve = np.stack(
-        [fit_open(v, c, m, DEGREE, smooth=1e-5) for c, v in zip(curves, params, strict=False)]
+        [fit_open(v, c, m, DEGREE, smooth=SMOOTH_V) for c, v in zip(curves, params, strict=False)]
     )  # (K, m, 3)
     k = len(curves)
     u = np.arange(k) / k
