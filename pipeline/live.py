@@ -168,6 +168,8 @@ class LiveDriver:
         self.frame_log: list[tuple[float, float, float]] = []
         """(media time drawn, swap time, media time heard at the swap) per frame."""
         self.record_frames = bool(self.config.frame_log)
+        self.interrupted_by_user = False
+        """run() ended on Ctrl-C (everything is closed by then)."""
         self._callbacks: dict[str, list[Callable[..., Any]]] = {name: [] for name in CALLBACKS}
         self._lock = threading.RLock()
         self._mapper_lock = threading.Lock()
@@ -289,7 +291,7 @@ class LiveDriver:
         try:
             self._render_loop(None, until)
         except KeyboardInterrupt:
-            log.info("interrupted")
+            self.interrupted_by_user = True
         finally:
             self.close()
         if self.error is not None:

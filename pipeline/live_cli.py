@@ -7,7 +7,6 @@ from pathlib import Path
 
 import click
 
-from .errors import StageError
 from .live import LiveConfig, LiveDriver
 from .profile import validate_section
 from .runner import build_pipeline
@@ -47,10 +46,12 @@ def say(text, text_file, profile, overrides):
             return handle.done() and (end is None or driver.sink.clock.now() >= end + TAIL)
 
         driver.run(until=finished)
-        if handle.state in ("queued", "speaking"):
-            click.echo("mimika: stopped before the end", err=True)
-        elif handle.error is not None:
+        if driver.interrupted_by_user:
+            raise KeyboardInterrupt
+        if handle.error is not None:
             raise handle.error
+        if handle.state != "done":
+            click.echo("mimika: the window was closed before the end", err=True)
         duration = (handle.end or 0.0) - (handle.start or 0.0)
         log.info(
             "spoke %.2f s; %d frames, compensation %.1f ms, %d underruns",
@@ -58,7 +59,5 @@ def say(text, text_file, profile, overrides):
         )  # fmt: skip
         if driver.underruns:
             click.echo(f"mimika: {driver.underruns} audio underruns", err=True)
-    except KeyboardInterrupt:
-        raise StageError("interrupted") from None
     finally:
         pipeline.close()

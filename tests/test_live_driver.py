@@ -239,3 +239,27 @@ def test_set_emotion_reaches_the_face_and_the_callbacks():
         value = driver.mapper.track.value("joy", emotion.start + 0.01)
     assert emotion.name == "joy" and value == pytest.approx(0.5)
     assert seen == [(None, "joy", 0.5)]
+
+
+def test_mimika_say_headless_and_ctrl_c(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    profile = tmp_path / "tone-live.yaml"
+    profile.write_text(
+        "synthesizer: {use: tone}\nmapper: {use: open}\nanimator: {use: triangle}\n"
+        "renderer: {use: 'null', fps: 30}\naudio: {use: 'null'}\n"
+    )
+    command = [sys.executable, "-m", "pipeline", "-v", "say", "--profile", str(profile)]
+    done = subprocess.run([*command, "one two"], capture_output=True, text=True, timeout=60, env=os.environ)
+    assert done.returncode == 0, done.stderr
+    assert "spoke 0.50 s" in done.stderr and "0 underruns" in done.stderr
+    long_text = " ".join(["word"] * 40)
+    process = subprocess.Popen([*command, long_text], stderr=subprocess.PIPE, text=True, env=os.environ)
+    time.sleep(2.0)
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=15)
+    assert process.returncode == 130 and "Traceback" not in stderr, stderr
+    assert stderr.strip().splitlines()[-1] in ("mimika: interrupted", "mimika: aborted")
