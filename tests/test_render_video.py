@@ -185,3 +185,14 @@ def test_output_has_ordinary_permissions(tmp_path):
     mask = os.umask(0o022)
     os.umask(mask)
     assert path.stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+def test_bad_encoder_settings_are_one_line_profile_errors():
+    registry = load_registry()
+    for override, message in [
+        ("renderer.preset=fastest", r"renderer\.preset: input should be 'ultrafast'"),
+        ("renderer.crf=99", r"renderer\.crf: input should be less than or equal to 51"),
+    ]:
+        with pytest.raises(ConfigError, match=message) as err:
+            load_profile("default", registry, [override], sections=["renderer"])
+        assert "\n" not in str(err.value)

@@ -43,7 +43,7 @@ _DONE = object()
 class EncoderSettings:
     size: tuple[int, int]
     fps: Fraction
-    preset: str = "veryfast"
+    preset: str = "ultrafast"
     tune: str | None = "animation"
     crf: int = 20
     threads: int = 0

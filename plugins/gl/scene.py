@@ -45,7 +45,8 @@ class _Part:
             image = np.ascontiguousarray(np.asarray(part.texture, dtype=np.uint8)[::-1, :, :3])
             self.texture = ctx.texture((image.shape[1], image.shape[0]), 3, image.tobytes())
             self.texture.build_mipmaps()
-            self.texture.filter = (moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR)
+            # nearest mip level, bilinear within it: trilinear costs llvmpipe ~7% of a frame
+            self.texture.filter = (moderngl.LINEAR_MIPMAP_NEAREST, moderngl.LINEAR)
             self.texture.repeat_y = False
 
     def write(self, vertices: np.ndarray) -> None:
@@ -123,7 +124,11 @@ class GLScene:
     def set_lights(self, lights: LightsConfig) -> None:
         for name in ("key", "fill", "rim"):
             light = getattr(lights, name)
-            self.program[f"u_{name}_dir"].value = tuple(light.direction)
+            direction = np.asarray(light.direction, dtype=np.float64)
+            norm = float(np.linalg.norm(direction))
+            if norm < 1e-9:
+                raise ConfigError(f"renderer.lights.{name}.direction: must not be zero")
+            self.program[f"u_{name}_dir"].value = tuple(direction / norm)
             self.program[f"u_{name}_color"].value = tuple(c * light.intensity for c in light.color)
         self.program["u_ambient"].value = lights.ambient
 

@@ -29,7 +29,7 @@ uniform bool u_textured;
 uniform sampler2D u_texture;
 uniform float u_specular;
 uniform float u_shininess;
-uniform vec3 u_key_dir;
+uniform vec3 u_key_dir;  // unit vectors, normalized once on the CPU
 uniform vec3 u_key_color;
 uniform vec3 u_fill_dir;
 uniform vec3 u_fill_color;
@@ -41,26 +41,22 @@ in vec3 v_normal;
 in vec2 v_uv;
 out vec4 f_color;
 
-vec3 blinn_phong(vec3 n, vec3 v, vec3 l, vec3 color, vec3 base) {
-    float diffuse = max(dot(n, l), 0.0);
-    vec3 h = normalize(l + v);
-    float spec = diffuse > 0.0 ? pow(max(dot(n, h), 0.0), u_shininess) * u_specular : 0.0;
-    return color * (base * diffuse + vec3(spec));
-}
-
+// Per-fragment work is what a software rasterizer (llvmpipe) pays for: one pow (the key's
+// highlight), gamma 2 (square and sqrt) instead of 2.2, a diffuse-only fill.
 void main() {
     vec3 n = normalize(v_normal);
     if (!gl_FrontFacing) n = -n;  // inner sides (mouth cavity) lit as seen
     vec3 v = normalize(-v_pos);
     vec3 base = u_textured ? texture(u_texture, v_uv).rgb : u_color;
-    base = base * base;  // shade in (nearly) linear light: gamma 2, far cheaper than pow on llvmpipe
-    vec3 light = u_ambient * base;
-    light += blinn_phong(n, v, normalize(u_key_dir), u_key_color, base);
-    light += blinn_phong(n, v, normalize(u_fill_dir), u_fill_color, base);
+    base = base * base;
+    float key = max(dot(n, u_key_dir), 0.0);
+    float facing = max(dot(n, normalize(u_key_dir + v)), 0.0);
+    float highlight = key > 0.0 ? pow(facing, u_shininess) * u_specular : 0.0;
+    vec3 light = base * (u_ambient + key * u_key_color + max(dot(n, u_fill_dir), 0.0) * u_fill_color);
+    light += highlight * u_key_color;
     float edge = 1.0 - max(dot(n, v), 0.0);
-    float grazing = edge * edge * edge;
-    float behind = 0.5 + 0.5 * max(dot(n, normalize(u_rim_dir)), 0.0);
-    light += u_rim_color * grazing * behind * mix(base, vec3(1.0), 0.5);
+    float behind = 0.5 + 0.5 * max(dot(n, u_rim_dir), 0.0);
+    light += u_rim_color * (edge * edge * edge * behind) * (0.5 * base + 0.5);
     f_color = vec4(sqrt(clamp(light, 0.0, 1.0)), 1.0);
 }
 """

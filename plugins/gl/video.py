@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from fractions import Fraction
 from pathlib import Path
+from typing import Literal
 
 import av
 import numpy as np
@@ -31,9 +32,15 @@ class VideoRenderer(Renderer):
     class Config(ViewConfig):
         path: Path = Path("out.mp4")
         """.mp4/.m4v/.mov/.mkv: H.264 + AAC; .webm: VP9 + Opus."""
-        preset: str = "veryfast"
-        """libx264 speed preset (ultrafast .. veryslow)."""
-        tune: str | None = "animation"
+        preset: Literal[
+            "ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow"
+        ] = "ultrafast"
+        """libx264 speed preset (ultrafast .. veryslow). Measured here at 640x640, crf 20:
+        ultrafast 2.1 ms/frame, 43.3 dB PSNR, 0.6 Mbit/s; veryfast 3.6 ms, 42.4 dB, 0.14 Mbit/s:
+        the same picture for 1.5 ms less CPU a frame, at 4x the (still small) bitrate."""
+        tune: Literal["animation", "film", "grain", "stillimage", "fastdecode", "zerolatency"] | None = (
+            "animation"
+        )
         crf: int = Field(20, ge=0, le=51)
         """Constant quality, lower is better (H.264 scale; VP9 uses crf + 12)."""
         threads: int = Field(0, ge=0)
