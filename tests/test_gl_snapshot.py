@@ -116,3 +116,24 @@ def test_two_offscreen_contexts_in_one_thread_do_not_mix():
         b.release()
     assert tuple(image_a[0, 0]) == (255, 0, 0) and tuple(image_b[0, 0]) == (0, 0, 255)
     np.testing.assert_array_equal(image_a, again_a)
+
+
+def test_snapshot_draws_only_the_frame_it_keeps(tmp_path):
+    drawn = []
+
+    class Counting(SnapshotRenderer):
+        def draw(self, mesh, time):
+            before = self.best
+            super().draw(mesh, time)
+            if self.best is not before:
+                drawn.append(time)
+
+    for at, expected in [(None, 1.0), (0.33, 0.3), (99.0, 1.9)]:
+        drawn.clear()
+        path = tmp_path / f"{at}.png"
+        renderer = Counting(Counting.Config(path=path, size=(32, 32), fps=10, at=at))
+        renderer.open(Scene(parts=(uv_sphere_topology(8, 8),), duration=2.0))
+        for i in range(20):
+            renderer.draw(sphere_mesh(8, 8), i / 10)
+        renderer.close()
+        assert drawn == [pytest.approx(expected)] and path.is_file()

@@ -67,11 +67,19 @@ class SnapshotRenderer(Renderer):
     def open(self, scene: Scene) -> None:
         self.config: SnapshotRenderer.Config
         self.path = check_output_file(self.context.resolve(self.config.path), PNG)
-        self.at = self.config.at if self.config.at is not None else (scene.duration or 0.0) / 2.0
+        at = self.config.at if self.config.at is not None else (scene.duration or 0.0) / 2.0
+        if scene.duration is not None:  # the last frame starts one frame before the end
+            at = min(at, max(0.0, scene.duration - 1.0 / self.config.fps))
+        self.at = at
+        self.window = 0.5 / self.config.fps + 1e-9
+        """Frames further than this from `at` are not drawn at all (a known duration has one nearer)."""
+        self.open_ended = scene.duration is None
         self.offscreen = Offscreen(scene.parts, self.config)
         self.best: tuple[float, np.ndarray] | None = None
 
     def draw(self, mesh: Mesh, time: float) -> None:
+        if not self.open_ended and abs(time - self.at) > self.window:
+            return
         if self.best is not None and abs(time - self.at) >= abs(self.best[0] - self.at):
             return
         self.best = (time, self.offscreen.image(mesh))
