@@ -1,0 +1,100 @@
+"""`mimika chat` on the `assistant` profile itself: a real window (under an Xvfb of the
+test's own) and real sound (sounddevice into a private PulseAudio null sink, recorded
+from its monitor). Skips where Xvfb or PulseAudio is missing, fails under CI."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from conftest import ROOT
+from pulse_server import PulseServer, require_pulse
+
+
+@pytest.fixture
+def display():
+    if shutil.which("Xvfb") is None:
+        if os.environ.get("CI") == "true":
+            pytest.fail("Xvfb is required in CI")
+        pytest.skip("Xvfb is not installed")
+    number = 120 + os.getpid() % 100
+    while os.path.exists(f"/tmp/.X11-unix/X{number}"):
+        number += 1
+    server = subprocess.Popen(
+        ["Xvfb", f":{number}", "-screen", "0", "800x700x24", "-nolisten", "tcp"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    deadline = time.monotonic() + 10
+    while not os.path.exists(f"/tmp/.X11-unix/X{number}"):
+        if server.poll() is not None or time.monotonic() > deadline:
+            pytest.fail(f"Xvfb :{number} did not start")
+        time.sleep(0.05)
+    try:
+        yield f":{number}"
+    finally:
+        server.terminate()
+        server.wait(timeout=10)
+
+
+def test_chat_speaks_in_a_window_with_sound(display, tmp_path):
+    from PIL import ImageGrab
+
+    require_pulse()
+    pulse = PulseServer().start()
+    try:
+        recorder = pulse.record()
+        recorder.wait_started()
+        chat = subprocess.Popen(
+            [sys.executable, "-m", "pipeline", "chat", "-p", "assistant", "-r", "rules"],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=ROOT,
+            env={**os.environ, **pulse.env, "DISPLAY": display},
+        )
+        try:
+            assert chat.stdin is not None
+            chat.stdin.write("hello\n")
+            chat.stdin.flush()
+            shots = []
+            deadline = time.monotonic() + 30
+            while len(shots) < 8 and time.monotonic() < deadline and chat.poll() is None:
+                time.sleep(0.4)
+                shots.append(np.asarray(ImageGrab.grab(xdisplay=display).convert("RGB")))
+            chat.stdin.close()
+            chat.wait(timeout=60)
+        finally:
+            if chat.poll() is None:
+                chat.kill()
+        out, err = chat.stdout.read(), chat.stderr.read()
+        heard = recorder.stop()
+    finally:
+        pulse.stop()
+    assert chat.returncode == 0, err
+    assert out.splitlines() == [
+        "mimika> Hello!",
+        "mimika> Nice to see you.",
+        "mimika> What shall we talk about?",
+    ]
+
+    # the reply was heard: a few seconds of speech on the sink's monitor
+    loud = np.abs(heard) > 0.05
+    assert loud.sum() / pulse.rate > 0.5, float(np.abs(heard).max(initial=0))
+
+    # the window showed the face (skin-coloured pixels), and it moved while speaking
+    faces = [shot for shot in shots if _skin_fraction(shot) > 0.05]
+    assert len(faces) >= 3, [round(_skin_fraction(s), 3) for s in shots]
+    changes = [np.abs(a.astype(int) - b.astype(int)).max() for a, b in zip(faces, faces[1:])]
+    assert max(changes) > 40  # the mouth moves between the shots
+
+
+def _skin_fraction(rgb: np.ndarray) -> float:
+    r, g, b = (rgb[..., i].astype(int) for i in range(3))
+    return float(np.mean((r > 150) & (r > g + 15) & (g > b + 5)))
