@@ -111,7 +111,8 @@ def run_offline(pipeline: Pipeline, text: MarkedText, progress: Progress | None 
     sample_rate = chunks[0].sample_rate if chunks else pipeline.synthesizer.sample_rate
     samples = concat_chunks(chunks)
     events_end = max((getattr(e, "end", e.start) for e in events), default=0.0)
-    duration = len(samples) / sample_rate if chunks else events_end
+    # Without audio (a silent transcription), its own length if it knows one, else the events' end.
+    duration = len(samples) / sample_rate if chunks else getattr(pipeline.synthesizer, "duration", events_end)
     if duration <= 0:
         raise ConfigError("nothing to render: the synthesizer produced no audio and no events")
 

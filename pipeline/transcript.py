@@ -118,7 +118,9 @@ def read_transcript(path: Path) -> Transcript:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: not UTF-8 (byte {exc.start})") from None
-    lines = [(n, line) for n, line in enumerate(text.split("\n"), 1) if line.strip()]  # not splitlines: JSON strings may hold U+0085
+    lines = [
+        (n, line) for n, line in enumerate(text.split("\n"), 1) if line.strip()
+    ]  # not splitlines: JSON strings may hold U+0085
     if not lines:
         raise ConfigError(f"{path}:1: empty file, expected a {FORMAT_NAME} header line")
     header = _json_line(path, *lines[0])
@@ -182,9 +184,14 @@ def pick_format(
         if name not in formats:
             raise ConfigError(f"unknown transcript format '{name}' (known: {', '.join(sorted(formats))})")
         return formats[name]
-    suffixes = "".join(Path(path).suffixes[-2:]).lower()
-    for fmt in formats.values():
-        if any(suffixes.endswith(ext) for ext in fmt.extensions):
-            return fmt
+    name_lower = Path(path).name.lower()
+    matches = [
+        (len(ext), fmt)
+        for fmt in formats.values()
+        for ext in fmt.extensions
+        if name_lower.endswith(ext.lower())
+    ]
+    if matches:
+        return max(matches, key=lambda match: match[0])[1]  # x.azure.json is Azure's, not plain .json
     known = ", ".join(sorted({ext for f in formats.values() for ext in f.extensions}))
     raise ConfigError(f"{path}: no transcript format reads this extension (known: {known}; or pass --format)")
