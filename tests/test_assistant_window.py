@@ -4,6 +4,7 @@ from its monitor). Skips where Xvfb or PulseAudio is missing, fails under CI."""
 
 from __future__ import annotations
 
+import itertools
 import os
 import shutil
 import subprocess
@@ -91,7 +92,7 @@ def test_chat_speaks_in_a_window_with_sound(display, tmp_path):
     # the window showed the face (skin-coloured pixels), and it moved while speaking
     faces = [shot for shot in shots if _skin_fraction(shot) > 0.05]
     assert len(faces) >= 3, [round(_skin_fraction(s), 3) for s in shots]
-    changes = [np.abs(a.astype(int) - b.astype(int)).max() for a, b in zip(faces, faces[1:])]
+    changes = [np.abs(a.astype(int) - b.astype(int)).max() for a, b in itertools.pairwise(faces)]
     assert max(changes) > 40  # the mouth moves between the shots
 
 
