@@ -5,9 +5,11 @@
 
 - latency: from say() to the first sample written to the sink, and to the first
   sample heard (its DAC time), for utterances said while idle (median of --utterances).
+- interrupt: from interrupt() to the end of the fade reaching the speaker (its DAC time).
 - sync: a session of continuous speech (espeak), frames drawn at the renderer's rate;
   the frame log and the sink's block log go through tools/sync_report.py.
-`--private-pulse` starts a PulseAudio null sink of its own (tests/pulse_server.py), so
+`--set audio.latency=low` trades underrun safety for latency. `--private-pulse` starts a
+PulseAudio null sink of its own (tests/pulse_server.py), so
 the figures come from a real audio server on machines without a sound card.
 """
 
@@ -53,6 +55,10 @@ def build(profile: str, renderer: str, log_path: Path, frame_log: Path | None, f
     stages = (pipeline.synthesizer, pipeline.mapper, pipeline.animator, pipeline.renderer, pipeline.audio)
     config = LiveConfig(fps=fps, frame_log=str(frame_log) if frame_log else None)
     return LiveDriver(*stages, config), pipeline, label
+
+
+def driver_fade_ms() -> float:
+    return 1e3 * LiveConfig().fade
 
 
 def heard_at(sink, sample: int) -> float | None:
@@ -136,6 +142,31 @@ def monitor_check(recorded, arrivals, session, blocks, rate: int) -> dict | None
         "p95_abs_ms": float(np.percentile(np.abs(diff - np.median(diff)), 95)),
         "drift_ms_per_min": slope,
     }
+
+
+def interrupt_run(args, workdir: Path, server) -> list[float]:
+    """interrupt() -> the end of the fade reaching the speaker (DAC time of its last sample)."""
+    driver, pipeline, _ = build(
+        args.profile, args.renderer, workdir / "int_blocks.jsonl", None, args.fps, args.set
+    )
+    heard = []
+    try:
+        driver.start()
+        for _ in range(5):
+            handle = driver.say(PARAGRAPH)
+            while driver.sink.clock.now() < (handle.start or 1e9) + 1.0:
+                time.sleep(0.01)
+            called = time.monotonic()
+            driver.interrupt()
+            end = driver.sink.buffer.end
+            time.sleep(0.5)
+            at = heard_at(driver.sink, end - 1)
+            if at is not None:
+                heard.append(at - called)
+    finally:
+        driver.close()
+        pipeline.close()
+    return heard
 
 
 def sync_run(args, workdir: Path, server=None) -> dict:
@@ -255,6 +286,13 @@ def main() -> int:
                 f"say() -> first sample in the sink: median {figures['say_to_sink_median_ms']:.1f} ms "
                 f"(max {figures['say_to_sink_max_ms']:.1f}) over {len(written)} utterances; "
                 f"-> heard: median {figures['say_to_heard_median_ms']:.1f} ms",
+                flush=True,
+            )
+            fades = interrupt_run(args, workdir, server)
+            figures["interrupt_to_silence_heard_median_ms"] = 1e3 * statistics.median(fades)
+            print(
+                f"interrupt() -> end of the {driver_fade_ms():.0f} ms fade heard: median "
+                f"{1e3 * statistics.median(fades):.1f} ms (max {1e3 * max(fades):.1f}) over {len(fades)}",
                 flush=True,
             )
             figures["sync"] = sync_run(args, workdir, server)
