@@ -101,9 +101,19 @@ def _implied(current: str, wanted: str, option: str) -> str:
     "--token", envvar="MIMIKA_TOKEN", help="Clients must send it; required off loopback [MIMIKA_TOKEN]."
 )
 @click.option(
-    "--max-message-bytes", default=Limits.max_message_bytes, show_default=True, type=click.IntRange(64)
+    "--max-message-bytes",
+    default=Limits.max_message_bytes,
+    show_default=True,
+    type=click.IntRange(64),
+    help="Larger messages get an error back.",
 )
-@click.option("--max-queue", default=Limits.max_queue, show_default=True, type=click.IntRange(1))
+@click.option(
+    "--max-queue",
+    default=Limits.max_queue,
+    show_default=True,
+    type=click.IntRange(1),
+    help="Utterances waiting at once, all clients together.",
+)
 def serve(profile, overrides, host, port, token, max_message_bytes, max_queue):
     """Drive the face over a WebSocket: JSON messages say, interrupt, emotion (docs/protocol.md)."""
     from .server import AssistantServer, ServerOptions, check_binding
