@@ -51,10 +51,14 @@ def speech_like_track(seconds: float) -> FaceTrack:
     return track
 
 
-def mesh_source(kind: str, rows: int, seconds: float) -> tuple[str, tuple[PartTopology, ...], Callable]:
+def mesh_source(
+    kind: str, rows: int, seconds: float, tessellation: int | None = None
+) -> tuple[str, tuple[PartTopology, ...], Callable]:
     if kind in ("nurbs", "auto"):
         try:
-            animator = load_registry().get("animator", "nurbs").factory()
+            factory = load_registry().get("animator", "nurbs").factory
+            options = {"tessellation": tessellation} if tessellation else {}
+            animator = factory(factory.Config(**options))
             animator.bind(speech_like_track(seconds))
             parts = animator.topology()
             counts = "+".join(str(p.vertex_count) for p in parts)
@@ -183,6 +187,7 @@ def main() -> None:
     )
     parser.add_argument("--mesh", choices=["auto", "nurbs", "sphere"], default="auto")
     parser.add_argument("--rows", type=int, default=112, help="sphere grid side")
+    parser.add_argument("--tessellation", type=int, help="nurbs head grid side (default: the animator's, 96)")
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--size", type=int, default=640)
     parser.add_argument("--fps", type=float, default=30.0)
@@ -192,7 +197,7 @@ def main() -> None:
     parser.add_argument("--window", action="store_true", help="time the window renderer under Xvfb instead")
     args = parser.parse_args()
     size = (args.size, args.size)
-    name, parts, mesh_at = mesh_source(args.mesh, args.rows, args.seconds)
+    name, parts, mesh_at = mesh_source(args.mesh, args.rows, args.seconds, args.tessellation)
     if args.window:
         bench_window(name, parts, mesh_at, size, args.samples[0], args.seconds, args.runs)
         return

@@ -25,21 +25,20 @@ from .camera import CameraConfig, ViewConfig
     "--tile", type=click.IntRange(64, 1024), default=256, show_default=True, help="Tile side in pixels."
 )
 @click.option("--columns", type=click.IntRange(1, 32), default=6, show_default=True)
-@click.option(
-    "--distance", type=click.FloatRange(min=0.05), default=CameraConfig().distance, show_default=True
-)
+@click.option("--distance", type=click.FloatRange(min=0.05), default=0.66, show_default=True)
+@click.option("--height", type=float, default=-0.025, show_default=True, help="Camera target height (y).")
 @click.option("--pitch", type=float, default=0.0, show_default=True, help="Camera pitch in degrees.")
 @click.option(
     "--yaw", "three_quarter", type=float, default=35.0, show_default=True, help="Three-quarter yaw."
 )
-def snapshot(output, profile, overrides, tile, columns, distance, pitch, three_quarter) -> None:
+def snapshot(output, profile, overrides, tile, columns, distance, height, pitch, three_quarter) -> None:
     """Contact sheet PNG: neutral front and 3/4, every viseme, every emotion at 100%, labelled."""
     from .contact import standard_poses, write_contact_sheet
 
     registry = load_registry()
     spec = load_profile(profile, registry, list(overrides), sections=["animator"]).stages["animator"]
     animator = spec.factory(spec.config, BuildContext(registry=registry))
-    view = ViewConfig(camera=CameraConfig(distance=distance, pitch=pitch))
+    view = ViewConfig(camera=CameraConfig(distance=distance, pitch=pitch, target=(0.0, height, 0.0)))
     try:
         path = write_contact_sheet(
             animator, output, poses=standard_poses(three_quarter), tile=tile, columns=columns, view=view
