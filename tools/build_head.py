@@ -100,8 +100,8 @@ ARCH = 12.0  # the lips wrap round the teeth: depth -ARCH * x^2
 U_DENSITY = (5.0, 1.0, 0.9)  # relative density of curves: over the top, at the sides, under the chin
 FACE_SPACING = 0.03  # v spacing grows like log(1 + s / FACE_SPACING) from the lip border
 LIP_SHARE = 0.2  # fraction of v on the lips
-SMOOTH_U = 3e-3  # second-difference penalty of the fit round the mouth (ripple against detail)
-SMOOTH_V = 1e-4  # the same along each curve
+SMOOTH_U = 3e-2  # second-difference penalty of the fit round the mouth (ripple against detail)
+SMOOTH_V = 1e-3  # the same along each curve
 LOG_SHARE = 0.45  # the rest: this much log spacing (dense near the mouth), the remainder even
 
 
@@ -232,6 +232,7 @@ LOWER_TEETH = {
 TOOTH = np.array([0.93, 0.91, 0.85])
 JAW_HINGE = (0.0, -0.03, -0.02)
 
+HEAD_TEXTURE = (2048, 768)  # texels across u (round the mouth) and along v
 SKIN = np.array([0.86, 0.66, 0.56])
 LIPS = np.array([0.72, 0.38, 0.38])
 MOUTH_INSIDE = np.array([0.16, 0.05, 0.05])
@@ -471,7 +472,7 @@ def build_model(dense_curves: int = 100) -> HeadModel:
     )
     parts.append(teeth_part("teeth", "static", TEETH))
     parts.append(teeth_part("teeth_lower", "jaw", LOWER_TEETH))
-    head.texture = paint_texture(head, 512, skin_colour)
+    head.texture = paint_texture(head, HEAD_TEXTURE, skin_colour)
     info = {
         "mouth": MOUTH.tolist(),
         "lip_share": LIP_SHARE,

@@ -207,15 +207,21 @@ def sparse_target(
 
 
 def paint_texture(
-    part: Part, size: int, colour: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+    part: Part,
+    size: int | tuple[int, int],
+    colour: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray],
 ) -> np.ndarray:
-    """An (size, size, 3) uint8 image in (u, v) space: colour(points, normals, u, v) -> (..., 3) in 0..1.
+    """An (height, width, 3) uint8 image in (u, v) space: colour(points, normals, u, v) -> (..., 3) in 0..1.
 
-    Row 0 is v = 1 (image convention; renderers flip rows on upload).
+    `size` is one side or (width, height); row 0 is v = 1 (image convention; renderers
+    flip rows on upload). The head needs more texels across u than along v: its
+    curves round the mouth are spaced unevenly, and the few over the crown cover
+    the whole skull.
     """
+    width, height = (size, size) if isinstance(size, int) else size
     surface: NurbsSurface = part.surface()
-    tess = surface.tessellate(size, size)
-    u, v = np.meshgrid(np.linspace(0, 1, size), np.linspace(0, 1, size), indexing="ij")
+    tess = surface.tessellate(width, height)
+    u, v = np.meshgrid(np.linspace(0, 1, width), np.linspace(0, 1, height), indexing="ij")
     rgb = colour(tess.points, tess.normals, u, v)  # (nu, nv, 3) indexed [u, v]
     image = np.transpose(rgb, (1, 0, 2))[::-1]  # rows v from 1 down to 0, columns u
     return np.clip(np.round(image * 255), 0, 255).astype(np.uint8)
