@@ -9,7 +9,9 @@ so the clock is re-anchored to the audio at every block and cannot drift.
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import os
 import threading
 import time
 from typing import Any, Literal
@@ -41,6 +43,9 @@ class SounddeviceSink(PlacedSink):
         warmup_timeout: float = Field(3.0, ge=0)
         """How long open() waits for the stream to run steadily (PulseAudio's ALSA plugin
         stalls for about a second after it starts)."""
+        realtime: bool = True
+        """Ask for real-time scheduling of the callback thread (ignored where not permitted):
+        on a busy machine it is what keeps the host from flagging underflows."""
         log: str | None = None
         """Write the block log (sample index, DAC time) as JSON lines here on close."""
 
@@ -52,6 +57,7 @@ class SounddeviceSink(PlacedSink):
         self.device_name = ""
         self.callbacks = 0
         self._delay_fallback = 0.0
+        self._prioritised = False
 
     @property
     def name(self) -> str:
@@ -159,6 +165,10 @@ class SounddeviceSink(PlacedSink):
         if buffer is None:
             outdata.fill(0)
             return
+        if not self._prioritised:
+            self._prioritised = True
+            if self.config.realtime:
+                _raise_priority()
         if status.output_underflow:
             self.device_underflows += 1
         if len(self._scratch) != frames:
@@ -206,6 +216,16 @@ class SounddeviceSink(PlacedSink):
         if self._fallback is not None:
             return self._fallback.wait_for_room(max_ahead_seconds, timeout)
         return super().wait_for_room(max_ahead_seconds, timeout)
+
+
+def _raise_priority() -> None:
+    """Real-time scheduling for the callback thread where the system allows it (a starved
+    callback is what makes the host flag underflows on a busy machine); else nothing."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+    except (AttributeError, OSError, PermissionError):
+        with contextlib.suppress(AttributeError, OSError, PermissionError):
+            os.nice(-5)
 
 
 def _output_devices(sd: Any) -> dict[int, str]:
