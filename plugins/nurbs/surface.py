@@ -11,6 +11,9 @@ Public API, usable without the rest of Mimika::
 Methods (`method=`): "reference" (Cox-de Boor recursion, eq. 2, point by point),
 "polynomial" (basis polynomials per knot span with Horner's scheme, eq. 4-9) and
 "fast" (the default: basis matrices and matrix products). They agree to rounding.
+"fast" pays off on a tessellation (matrices built once, reused every frame); at
+scattered parameters "polynomial", which touches only the degree+1 non-zero basis
+functions, is the cheaper one.
 
 A closed u direction is periodic: `control_points` holds the n distinct columns and
 `knots_u` the n + 1 breakpoints of one period (or None for uniform); internally the
@@ -193,14 +196,22 @@ class NurbsSurface:
         sv = np.einsum("ki,kj,kijc->kc", bu, dbv, block)
         return s, su, sv
 
-    def _derivs_fast(self, u: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        h = self.homogeneous()[: self.shape[0]]
-        bu, dbu = basis_matrices(self.ext_knots_u, self.degree_u, self.count_u, u, fold=self.fold_u)
-        bv, dbv = basis_matrices(self.knots_v, self.degree_v, self.shape[1], v)
-        s = np.einsum("ki,kj,ijc->kc", bu, bv, h)
-        su = np.einsum("ki,kj,ijc->kc", dbu, bv, h)
-        sv = np.einsum("ki,kj,ijc->kc", bu, dbv, h)
-        return s, su, sv
+    def _derivs_fast(
+        self, u: np.ndarray, v: np.ndarray, chunk: int = 16384
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Dense basis rows and matrix products, in chunks so that memory stays bounded."""
+        n, m = self.shape
+        h = self.homogeneous()[:n].reshape(n, m * 4)
+        out = np.empty((3, len(u), 4))
+        for start in range(0, len(u), chunk):
+            part = slice(start, start + chunk)
+            bu, dbu = basis_matrices(self.ext_knots_u, self.degree_u, self.count_u, u[part], fold=self.fold_u)
+            bv, dbv = basis_matrices(self.knots_v, self.degree_v, m, v[part])
+            along_u = (bu @ h).reshape(-1, m, 4)  # contract u first, then v per point
+            out[0, part] = np.einsum("kj,kjc->kc", bv, along_u)
+            out[1, part] = np.einsum("kj,kjc->kc", bv, (dbu @ h).reshape(-1, m, 4))
+            out[2, part] = np.einsum("kj,kjc->kc", dbv, along_u)
+        return out[0], out[1], out[2]
 
     # -- tessellation ----------------------------------------------------------------
 
