@@ -87,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"   polynomial (Horner, numpy):   {poly_ns:10.1f} ns/point   fast is {poly_ns / fast_ns:7.0f}x")
     print(f"   reference (Cox-de Boor):      {ref_ns:10.1f} ns/point   fast is {ref_ns / fast_ns:7.0f}x")
 
-    print("\n3. whole animator frame (head + 2 eyes + 4 lids + cavity), pose from 3 targets")
+    print("\n3. whole animator frame (head, 2 eyes, 4 lids, cavity, 2 teeth arcs), pose from 3 targets")
     for size in (96, 128):
         animator = NurbsAnimator(NurbsAnimator.Config(tessellation=size))
         weights_now = {"aa": 0.6, "ou": 0.3, "joy": 0.5, "blink": 0.2, "gaze_x": 0.1}
