@@ -11,7 +11,8 @@ v from the mouth's inside to the neck. The steps:
 3. For each of many angles round the mouth, a curve runs over the lip rings, then
    over the solid (rays from a centre inside the head, walked along a straight
    line in a stereographic chart of directions) to the ring at the base of the neck.
-4. The 25 x 30 = 750 control points are fitted to those curves by least squares.
+4. The 34 x 22 = 748 control points are fitted to those curves by least squares
+   (plugins/nurbs/curves.py does steps 3 and 4).
 5. Eyes (exact rational spheres), eyelids, a dark mouth cavity, textures, regions
    and targets (VISEMES / EMOTIONS: recipes of named movements, see
    plugins/nurbs/authoring.py) are added and saved.
@@ -32,18 +33,10 @@ sys.path.insert(0, str(ROOT))
 
 from plugins.nurbs.authoring import Movements, control_parameters, paint_texture, smoothstep, sparse_target  # noqa: E402
 from plugins.nurbs.basis import clamped_uniform_knots  # noqa: E402
+from plugins.nurbs.curves import CurveLayout, curve_angles, head_net  # noqa: E402
 from plugins.nurbs.model import HeadModel, Part, save_model  # noqa: E402
 from plugins.nurbs.primitives import SPHERE_KNOTS, lid_net, sphere_net  # noqa: E402
-from plugins.nurbs.shaping import (  # noqa: E402
-    Feature,
-    capsule,
-    combine,
-    ellipsoid,
-    fit_open,
-    fit_periodic,
-    neck,
-    surface_point,
-)
+from plugins.nurbs.shaping import Feature, capsule, combine, ellipsoid, neck  # noqa: E402
 
 # -- the description (metres; +y up, +z toward the viewer, x to the head's left) ----------
 
@@ -105,114 +98,31 @@ SMOOTH_V = 1e-3  # the same along each curve
 LOG_SHARE = 0.45  # the rest: this much log spacing (dense near the mouth), the remainder even
 
 
-# -- construction -----------------------------------------------------------------------
+# -- construction (plugins/nurbs/curves.py) ------------------------------------------------
 
 
-def to_chart(d: np.ndarray) -> np.ndarray:
-    """Stereographic chart of directions, the straight-down direction at infinity."""
-    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
-    return d[..., [0, 2]] / (1.0 + d[..., 1:2])
-
-
-def from_chart(c: np.ndarray) -> np.ndarray:
-    rho2 = (c**2).sum(-1, keepdims=True)
-    return np.concatenate([2 * c[..., :1], 1 - rho2, 2 * c[..., 1:]], -1) / (1 + rho2)
-
-
-def lip_ring(row: tuple, psi: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
-    a, bu, bd, dz = row
-    x = a * np.cos(psi)
-    s = np.sin(psi)
-    y = MOUTH[1] + np.where(s > 0, bu, bd) * s
-    z = MOUTH[2] + (dz if depth is None else depth) - ARCH * x**2
-    return np.stack([x, y, z], -1)
-
-
-def curve_angles(count: int) -> np.ndarray:
-    """Ray angles round the mouth (radians, 0 = +x, pi/2 = up), clockwise from the top.
-
-    Spaced by U_DENSITY: many curves over the nose and crown (the curves going up
-    cover the whole skull), a fair number over the cheeks and ears, few under the chin.
-    """
-    theta = np.linspace(np.pi / 2, np.pi / 2 - 2 * np.pi, 4001)
-    top, sides, base = U_DENSITY
-    density = base + sides * np.cos(theta) ** 2 + top * np.exp(-(((theta - np.pi / 2) / 0.45) ** 2))
-    density += top * np.exp(-(((theta + 3 * np.pi / 2) / 0.45) ** 2))  # the top again, at the end
-    cumulative = np.r_[0, np.cumsum(0.5 * (density[1:] + density[:-1]))]
-    return np.interp(np.arange(count) / count, cumulative / cumulative[-1], theta)
-
-
-def build_curves(shape, count: int, samples: int = 220) -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """For each angle, the curve's sample points and their v parameters."""
-    psi = curve_angles(count)
-    border = surface_point(shape, CENTRE, lip_ring(LIP_ROWS[-1], psi, depth=np.zeros(count)) - CENTRE, 0.3)
-    mouth_chart = to_chart(MOUTH - CENTRE)
-    base = NECK_BASE - CENTRE[1]
-    rn = neck_radius(np.array(NECK_BASE))
-    neck_chart_radius = float(np.linalg.norm(to_chart(np.array([rn, base, 0.0]))))
-    curves, params = [], []
-    for k in range(count):
-        b = to_chart(border[k] - CENTRE)
-        d = b - mouth_chart
-        d /= np.linalg.norm(d)
-        # distance from the mouth's chart point along d to the neck circle
-        pb = mouth_chart @ d
-        t_end = -pb + np.sqrt(pb**2 - mouth_chart @ mouth_chart + neck_chart_radius**2)
-        t_start = float((b - mouth_chart) @ d)
-        t = t_start + (t_end - t_start) * np.linspace(0, 1, samples) ** 1.6
-        chart = mouth_chart + t[:, None] * d
-        face = surface_point(shape, CENTRE, from_chart(chart), 0.35)
-        face[0] = border[k]
-        lips = lip_polyline(psi[k], border[k])
-        s_face = np.r_[0, np.cumsum(np.linalg.norm(np.diff(face, axis=0), axis=1))]
-        log_part = np.log1p(s_face / FACE_SPACING) / np.log1p(s_face[-1] / FACE_SPACING)
-        v_face = LIP_SHARE + (1 - LIP_SHARE) * (LOG_SHARE * log_part + (1 - LOG_SHARE) * s_face / s_face[-1])
-        s_lip = np.r_[0, np.cumsum(np.linalg.norm(np.diff(lips, axis=0), axis=1))]
-        v_lip = LIP_SHARE * s_lip / s_lip[-1]
-        curves.append(np.concatenate([lips[:-1], face]))
-        params.append(np.concatenate([v_lip[:-1], v_face]))
-    return curves, params
-
-
-def lip_polyline(psi: float, border: np.ndarray, per_row: int = 12) -> np.ndarray:
-    """Dense points through the lip rings (Catmull-Rom), ending on the border point."""
-    rows = [lip_ring(r, np.array([psi]))[0] for r in LIP_ROWS[:-1]] + [border]
-    pts = np.array(rows)
-    ext = np.vstack([2 * pts[0] - pts[1], pts, 2 * pts[-1] - pts[-2]])
-    out = []
-    for i in range(len(pts) - 1):
-        p0, p1, p2, p3 = ext[i : i + 4]
-        for t in np.linspace(0, 1, per_row, endpoint=False):
-            out.append(
-                0.5
-                * (
-                    2 * p1
-                    + (-p0 + p2) * t
-                    + (2 * p0 - 5 * p1 + 4 * p2 - p3) * t**2
-                    + (-p0 + 3 * p1 - 3 * p2 + p3) * t**3
-                )
-            )
-    out.append(pts[-1])
-    return np.array(out)
-
-
-def fit_net(curves: list[np.ndarray], params: list[np.ndarray]) -> np.ndarray:
-    n, m = NET
-    per_curve = np.stack(
-        [fit_open(v, c, m, DEGREE, smooth=SMOOTH_V) for c, v in zip(curves, params, strict=False)]
-    )  # (K, m, 3)
-    k = len(curves)
-    u = np.arange(k) / k
-    net = np.empty((n, m, 3))
-    for j in range(m):
-        net[:, j] = fit_periodic(u, per_curve[:, j], n, DEGREE, smooth=SMOOTH_U)
-    return net
+def layout() -> CurveLayout:
+    """The description above, as the curve builder takes it."""
+    return CurveLayout(
+        net=NET,
+        degree=DEGREE,
+        centre=CENTRE,
+        neck_base=NECK_BASE,
+        neck_radius=neck_radius,
+        mouth=MOUTH,
+        lip_rows=tuple(LIP_ROWS),
+        arch=ARCH,
+        u_density=U_DENSITY,
+        face_spacing=FACE_SPACING,
+        lip_share=LIP_SHARE,
+        log_share=LOG_SHARE,
+        smooth_u=SMOOTH_U,
+        smooth_v=SMOOTH_V,
+    )
 
 
 def build_head_net(dense_curves: int = 100) -> np.ndarray:
-    shape = combine(SHAPE)
-    curves, params = build_curves(shape, dense_curves)
-    return fit_net(curves, params)
+    return head_net(layout(), combine(SHAPE), dense_curves)
 
 
 # -- eyes, lids, mouth cavity, colours ---------------------------------------------------
@@ -483,10 +393,9 @@ def build_model(dense_curves: int = 100) -> HeadModel:
         "neck_base": NECK_BASE,
         "lip_gap": lip_gap(head.surface()),
     }
-    _, v_peak = control_parameters(n, m, DEGREE)
-    psi = curve_angles(n)  # column i is fitted to curves near angle psi_i
-    u_peak, _ = control_parameters(n, m, DEGREE)
-    psi = np.interp(u_peak, np.arange(n + 1) / n, np.r_[curve_angles(n), curve_angles(n)[0] - 2 * np.pi])
+    u_peak, v_peak = control_parameters(n, m, DEGREE)
+    angles = curve_angles(layout(), n)  # column i is fitted to the curves near angle psi_i
+    psi = np.interp(u_peak, np.arange(n + 1) / n, np.r_[angles, angles[0] - 2 * np.pi])
     regions = head_regions(net, v_peak)
     moves = Movements(net, psi, v_peak, info)
     targets = {}
