@@ -233,11 +233,11 @@ def skin_colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.nd
         rgb = rgb * (1 - brow[..., None]) + BROW * brow[..., None]
     # nostrils: dark ovals on the underside of the nose
     for nx in (0.0075, -0.0075):
-        d = np.hypot((x - nx) / 0.0045, (z - 0.099) / 0.006)
+        d = np.hypot((x - nx) / 0.004, (z - 0.097) / 0.0055)
         nostril = (
             smoothstep(1.0, 0.5, d) * (np.abs(y + 0.039) < 0.006) * smoothstep(-0.5, -0.8, normals[..., 1])
         )
-        rgb = rgb * (1 - nostril[..., None]) + np.array([0.25, 0.12, 0.1]) * nostril[..., None]
+        rgb = rgb * (1 - nostril[..., None]) + np.array([0.36, 0.2, 0.17]) * nostril[..., None]
     # lips, and the dark inside of the mouth on the innermost rows
     lip = smoothstep(LIP_SHARE + 0.004, LIP_SHARE - 0.01, v)
     rgb = rgb * (1 - lip[..., None]) + LIPS * lip[..., None]
