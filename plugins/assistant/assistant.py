@@ -26,6 +26,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
+from pipeline.emotions import canonical_emotion, known_emotion_names
 from pipeline.errors import ConfigError, StageError
 from pipeline.events import Emotion, Word
 from pipeline.live import LiveConfig, LiveDriver, Utterance
@@ -154,7 +155,8 @@ class Assistant:
             self.timer.close()
         finally:
             if self.pipeline is not None:
-                for stage in (self.pipeline.synthesizer, self.pipeline.mapper, self.pipeline.animator):
+                # the driver's mapper is the current one (interrupt() makes a fresh one)
+                for stage in (self.pipeline.synthesizer, self.driver.mapper, self.pipeline.animator):
                     stage.close()
             with self._lock:
                 listeners = list(self._listeners)
@@ -207,8 +209,6 @@ class Assistant:
 
     def set_emotion(self, name: str, intensity: float = 1.0) -> None:
         """Show `name` at `intensity` (0..1) from now on, until a marker or another call."""
-        from pipeline.emotions import canonical_emotion, known_emotion_names
-
         emotion = canonical_emotion(name)
         if emotion is None:
             raise ConfigError(f"unknown emotion '{name}' (known: {', '.join(known_emotion_names())})")
@@ -237,7 +237,8 @@ class Assistant:
     # --- events ---------------------------------------------------------------------------
 
     def add_listener(self, listener: Listener) -> Callable[[], None]:
-        """Call `listener(event)` for every event (on the driver's event thread); returns
+        """Call `listener(event)` for every event (from the event timer, the driver's event
+        thread, or set_emotion's caller: keep it quick); returns
         a function that removes it."""
         with self._lock:
             self._listeners.append(listener)

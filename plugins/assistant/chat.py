@@ -134,6 +134,8 @@ class Chat:
                     self._handles = [h for h in self._handles if not h.done()] + [handle]
         except MimikaError as exc:
             self._error(str(exc))
+        except Exception as exc:  # a third-party responder's bug ends its turn, not the chat
+            self._error(f"responder {type(self.responder).__name__} failed: {type(exc).__name__}: {exc}")
         finally:
             close = getattr(pieces, "close", None)
             if close is not None:
