@@ -3,12 +3,14 @@ with piped input; the face speaks into a WAV sink (assistant-headless), which is
 
 from __future__ import annotations
 
+import fcntl
 import os
 import pty
 import re
 import select
 import subprocess
 import sys
+import termios
 import time
 from pathlib import Path
 
@@ -25,8 +27,19 @@ class Terminal:
 
     def __init__(self, args: list[str]) -> None:
         master, slave = pty.openpty()
+
+        def controlling_terminal() -> None:  # as a login shell's child has: Ctrl-C becomes SIGINT
+            os.setsid()
+            fcntl.ioctl(0, termios.TIOCSCTTY, 0)
+
         self.process = subprocess.Popen(
-            args, stdin=slave, stdout=slave, stderr=slave, cwd=ROOT, close_fds=True, start_new_session=True
+            args,
+            stdin=slave,
+            stdout=slave,
+            stderr=slave,
+            cwd=ROOT,
+            close_fds=True,
+            preexec_fn=controlling_terminal,
         )
         os.close(slave)
         self.master = master
@@ -98,6 +111,19 @@ def test_chat_at_a_terminal_with_rules_and_barge_in(tmp_path):
     # three greetings, half a joke and an answer: several seconds of speech, not silence
     assert len(samples) / rate > 5.0
     assert float(np.sqrt(np.mean(samples**2))) > 0.02
+
+
+def test_ctrl_c_at_the_terminal_stops_speaking_and_quits():
+    term = Terminal(_chat("-r", "rules"))
+    term.read_until(r"you> $")
+    term.type("tell me a joke\n")
+    term.read_until(r"mimika> Why did the spline cross the road\?")
+    term.type("\x03")
+    started = time.monotonic()
+    code = term.finish(timeout=10)
+    assert code == 0, term.text()
+    assert time.monotonic() - started < 5  # at once, not after the joke
+    assert "To reach the next control point" not in term.text() and "Traceback" not in term.text()
 
 
 def test_piped_lines_are_spoken_in_order_to_the_end(tmp_path):

@@ -71,6 +71,9 @@ class Chat:
             self._turns.put(None)
             self.responder.close()
             worker.join(timeout=3.0)
+            if self.interactive:
+                sys.stdout.write("\n")  # the shell's prompt on a line of its own
+                sys.stdout.flush()
 
     # --- threads ---------------------------------------------------------------------
 
