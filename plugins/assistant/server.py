@@ -45,6 +45,9 @@ from .protocol import (
 
 log = logging.getLogger(__name__)
 
+MAX_UNREAD = 4 * 1024 * 1024
+"""Bytes of events waiting for one client before it is dropped as not reading."""
+
 
 def is_loopback(host: str) -> bool:
     if host == "localhost":
@@ -100,7 +103,22 @@ class AssistantServer:
         message = event_to_message(event)
         message["clock"] = self.assistant.now()
         message["mono"] = time.monotonic()
-        websockets.broadcast(self.clients, encode(message))
+        websockets.broadcast(self._readers(), encode(message))
+
+    def _readers(self) -> list[ServerConnection]:
+        """Clients that keep up; one that lets MAX_UNREAD pile up is dropped, since a
+        broadcast has no backpressure and would buffer for it without end."""
+        readers = []
+        for connection in list(self.clients):
+            transport = getattr(connection, "transport", None)
+            unread = transport.get_write_buffer_size() if transport is not None else 0
+            if unread > MAX_UNREAD and transport is not None:
+                self.clients.discard(connection)
+                log.warning("dropped a client that stopped reading (%d bytes unread)", unread)
+                transport.abort()  # a close frame would only queue behind the rest
+            else:
+                readers.append(connection)
+        return readers
 
     # --- clients ---------------------------------------------------------------------
 
