@@ -11,6 +11,7 @@ import select
 import subprocess
 import sys
 import termios
+import threading
 import time
 from pathlib import Path
 
@@ -146,6 +147,23 @@ def test_piped_lines_are_spoken_in_order_to_the_end(tmp_path):
     samples, rate = read_wav(wav)
     seconds = len(samples) / rate
     assert 2.5 < seconds < 10, seconds  # all of it was heard, none of it twice
+
+
+def test_piped_lines_are_spoken_as_they_arrive():
+    chat = subprocess.Popen(
+        _chat(), stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT
+    )
+    assert chat.stdin is not None and chat.stdout is not None
+    watchdog = threading.Timer(30, chat.kill)  # a chat that waited for EOF would block readline
+    watchdog.start()
+    chat.stdin.write("The first line arrives.\n")
+    chat.stdin.flush()
+    assert chat.stdout.readline() == "mimika> The first line arrives.\n"  # spoken before the next comes
+    chat.stdin.write("Then the second.\n")
+    chat.stdin.close()
+    assert chat.stdout.readline() == "mimika> Then the second.\n"
+    assert chat.wait(timeout=30) == 0, chat.stderr.read()
+    watchdog.cancel()
 
 
 def test_command_responder_failure_is_one_line_and_chat_goes_on(tmp_path):
