@@ -62,7 +62,13 @@ def mesh_source(
             animator.bind(speech_like_track(seconds))
             parts = animator.topology()
             counts = "+".join(str(p.vertex_count) for p in parts)
-            return f"nurbs animator ({counts} vertices)", parts, animator.mesh_at
+
+            def mesh_at(t: float) -> Mesh:
+                return animator.mesh_at(t)
+
+            if hasattr(animator, "weights_at") and hasattr(animator, "pose"):
+                mesh_at.blend_only = lambda t: animator.pose(animator.weights_at(t))  # type: ignore[attr-defined]
+            return f"nurbs animator ({counts} vertices)", parts, mesh_at
         except MimikaError as exc:
             if kind == "nurbs":
                 raise
@@ -86,13 +92,20 @@ def split(parts, mesh_at, size, samples, preset, fps, frames=120) -> dict[str, t
     codec.time_base = Fraction(1) / Fraction(fps)
     codec.options = {"preset": preset, "tune": "animation", "crf": "20"}
     times: dict[str, list[float]] = {"pose": [], "draw": [], "read back": [], "encode": []}
+    blend_only = getattr(mesh_at, "blend_only", None)
+    blends: list[float] = []
     w, h = size
     for i in range(frames):
         t0 = time.perf_counter()
         mesh = mesh_at(i / fps)
         t1 = time.perf_counter()
+        if blend_only is not None:  # the head's control net alone: the rest of a pose is tessellation
+            blend_only(i / fps)
+            blends.append((time.perf_counter() - t1) * 1000)
+            t1 = time.perf_counter()
         offscreen.render(mesh)
-        offscreen.ctx.finish()
+        with offscreen.ctx:  # one pixel read waits for the rasterizer threads (glFinish does not)
+            offscreen.targets[0].read(viewport=(0, 0, 1, 1))
         t2 = time.perf_counter()
         frame = av.VideoFrame(w, h, "rgb24")
         offscreen.read_into(frame.planes[0])
@@ -104,7 +117,16 @@ def split(parts, mesh_at, size, samples, preset, fps, frames=120) -> dict[str, t
             times[key].append(dt * 1000)
     codec.encode(None)
     offscreen.release()
-    return {key: (statistics.median(values[10:]), min(values[10:])) for key, values in times.items()}
+    result = {key: (statistics.median(values[10:]), min(values[10:])) for key, values in times.items()}
+    if blends:
+        pose_med, pose_min = result.pop("pose")
+        blend = (statistics.median(blends[10:]), min(blends[10:]))
+        result = {
+            "pose (weights + control net)": blend,
+            "tessellate (rest of mesh_at)": (pose_med - blend[0], pose_min - blend[1]),
+            **result,
+        }
+    return result
 
 
 def end_to_end(parts, mesh_at, size, samples, preset, fps, seconds) -> tuple[float, float]:
