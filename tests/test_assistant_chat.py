@@ -199,3 +199,20 @@ def test_chat_option_mistakes_are_one_line(tmp_path):
     result = subprocess.run(_chat("-r", "rulez"), capture_output=True, text=True, cwd=ROOT, input="")
     assert result.returncode == 2
     assert "unknown responder 'rulez' (did you mean 'rules'?)" in result.stderr
+
+
+def test_no_display_is_one_line_and_no_traceback():
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    result = subprocess.run(
+        [sys.executable, "-m", "pipeline", "chat", "--set", "audio.use=null"],  # profile assistant: a window
+        input="hi\n",
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=env,
+        timeout=60,
+    )
+    assert result.returncode == 1
+    assert "Traceback" not in result.stderr
+    errors = [line for line in result.stderr.splitlines() if "error" in line]
+    assert len(errors) == 1 and "cannot open a window" in errors[0] and "renderer.use: null" in errors[0]

@@ -119,7 +119,7 @@ class Chat:
             self._answer(turn)
         for handle in list(self._handles):  # let the last reply be heard to the end
             while not handle.done() and not self.finished.is_set():
-                handle.wait(0.1)
+                self.finished.wait(0.05)  # not handle.wait(): it raises the driver's error here
         self.finished.set()
 
     def _answer(self, turn: _Turn) -> None:
@@ -153,9 +153,8 @@ class Chat:
                 self._prompt()
             else:
                 self._out(CAPTION + event.text.strip())
-        elif isinstance(event, AssistantFailed):
+        elif isinstance(event, AssistantFailed):  # run() raises it, and the command prints it
             self.failed = event.message
-            self._error(event.message)
             self.finished.set()
 
     def _error(self, message: str) -> None:

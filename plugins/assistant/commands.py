@@ -11,7 +11,7 @@ from typing import Any
 
 import click
 
-from pipeline.errors import ConfigError
+from pipeline.errors import ConfigError, StageError
 from pipeline.plugins import load_registry
 from pipeline.stages import BuildContext
 
@@ -73,13 +73,8 @@ def chat(profile, overrides, responder, rules_path, command, timeout, responder_
         raise
     session = Chat(assistant, answerer, barge_in=not queue_lines)
     session.run()
-    if session.failed:
-        raise _Failed(session.failed)
-
-
-class _Failed(click.ClickException):
-    def show(self, file: Any = None) -> None:  # the error line was already printed
-        pass
+    if session.failed:  # the driver stopped (run() normally raises it already)
+        raise StageError(session.failed)
 
 
 def _implied(current: str, wanted: str, option: str) -> str:
