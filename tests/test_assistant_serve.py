@@ -58,7 +58,7 @@ class Server:
 
 @pytest.fixture(scope="module")
 def server():
-    running = Server()
+    running = Server("--responder", "rules")
     yield running
     code, log = running.stop()
     assert code == 0, log
@@ -223,6 +223,35 @@ def test_malformed_messages_get_errors_and_a_huge_frame_closes_only_its_connecti
     assert asyncio.run(still_serving()) == "alive"
 
 
+async def _chat(url: str) -> Client:
+    async with websockets.connect(url) as connection:
+        client = Client(connection)
+        await client.wait_for(lambda e: e["type"] == "ready")
+        await client.send({"type": "chat", "text": "Hello, Mimika!", "ref": "turn"})
+        replied = await client.wait_for(lambda e: e["type"] == "replied")
+        last = replied["ids"][-1]
+        await client.wait_for(lambda e: e["type"] == "finished" and e["id"] == last)
+        await client.send({"type": "chat", "text": "   ", "ref": "empty"})
+        await client.wait_for(lambda e: e["type"] == "error" and e.get("ref") == "empty")
+        return client
+
+
+def test_chat_message_answered_by_the_responder_sentence_by_sentence(server):
+    client = asyncio.run(_chat(server.url))
+    queued = [e for e in client.events if e["type"] == "queued" and e.get("ref") == "turn"]
+    assert [q["text"] for q in queued] == [
+        "[joy 60%] Hello!",
+        "Nice to see you.",
+        "What shall we talk about?",
+    ]
+    replied = next(e for e in client.events if e["type"] == "replied")
+    assert replied["ids"] == [q["id"] for q in queued] and replied["interrupted"] is False
+    for q in queued:
+        assert [e["state"] for e in client.of(q["id"], "finished")] == ["done"]
+    assert [w["text"] for w in client.of(queued[2]["id"], "word")] == ["What", "shall", "we", "talk", "about"]
+    assert next(e for e in client.events if e.get("ref") == "empty")["code"] == "bad_field"
+
+
 def test_token_and_queue_limit():
     running = Server("--token", "s3cret-token", "--max-queue", "2")
     try:
@@ -242,12 +271,15 @@ def test_token_and_queue_limit():
                     await client.send({"type": "say", "text": f"Number {ref}.", "ref": ref})
                 await client.wait_for(lambda e: e.get("ref") == 2)
                 await client.send({"type": "interrupt"})
+                await client.send({"type": "chat", "text": "hello", "ref": "chat"})
+                await client.wait_for(lambda e: e.get("ref") == "chat")
                 return client.events
 
         events = asyncio.run(scenario())
         by_ref = {e.get("ref"): e for e in events if e["type"] in ("queued", "error")}
         assert by_ref[0]["type"] == by_ref[1]["type"] == "queued"
         assert by_ref[2]["type"] == "error" and by_ref[2]["code"] == "queue_full"
+        assert by_ref["chat"]["code"] == "no_responder"  # started without --responder
     finally:
         code, log = running.stop()
     assert code == 0, log

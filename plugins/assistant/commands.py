@@ -16,7 +16,7 @@ from pipeline.plugins import load_registry
 from pipeline.stages import BuildContext
 
 from .protocol import Limits
-from .responders import build_responder, parse_options
+from .responders import Responder, build_responder, parse_options
 
 
 def add_commands(cli: Any) -> None:
@@ -30,24 +30,75 @@ def _assistant(profile: str, overrides: tuple[str, ...], registry: Any) -> Any:
     return Assistant.from_profile(profile, overrides, registry)
 
 
+def responder_options(default: str | None):
+    """The options that choose and set up a responder, shared by chat and serve."""
+
+    def decorate(function):
+        for option in reversed(
+            [
+                click.option(
+                    "--responder",
+                    "-r",
+                    default=default,
+                    show_default=default is not None,
+                    help="Who answers: echo, rules, command ...",
+                ),
+                click.option(
+                    "--rules", "rules_path", type=click.Path(path_type=Path), help="Rules file (-r rules)."
+                ),
+                click.option("--command", metavar="'PROGRAM ARGS'", help="Program per turn (-r command)."),
+                click.option("--timeout", type=float, help="Seconds a command turn may take (default 30)."),
+                click.option(
+                    "--responder-set",
+                    "responder_settings",
+                    multiple=True,
+                    metavar="KEY=VALUE",
+                    help="Responder option.",
+                ),
+            ]
+        ):
+            function = option(function)
+        return function
+
+    return decorate
+
+
+def make_responder(
+    registry: Any, name: str | None, rules_path, command, timeout, settings
+) -> Responder | None:
+    """The chosen responder, its options checked; None when none is chosen."""
+    options = parse_options(settings)
+    if rules_path is not None:
+        name, options["path"] = _implied(name, "rules", "--rules"), str(rules_path)
+    if command is not None:
+        name, options["command"] = _implied(name, "command", "--command"), command
+    if timeout is not None:
+        if name != "command":
+            raise ConfigError("--timeout goes with the command responder (--command)")
+        options["timeout"] = timeout
+    if name is None:
+        if options:
+            raise ConfigError("--responder-set needs --responder")
+        return None
+    return build_responder(registry, name, options, BuildContext(registry=registry))
+
+
+def _implied(current: str | None, wanted: str, option: str) -> str:
+    if current not in (None, "echo", wanted):
+        raise ConfigError(f"{option} goes with --responder {wanted}, not --responder {current}")
+    return wanted
+
+
 @click.command()
 @click.option("--profile", "-p", default="assistant", show_default=True, help="Profile name or path.")
 @click.option(
     "--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE", help="Override a profile key."
 )
-@click.option(
-    "--responder", "-r", default="echo", show_default=True, help="Who answers: echo, rules, command ..."
-)
-@click.option("--rules", "rules_path", type=click.Path(path_type=Path), help="Rules file (implies -r rules).")
-@click.option("--command", "command", metavar="'PROGRAM ARGS'", help="Program per turn (implies -r command).")
-@click.option("--timeout", type=float, help="Seconds a command turn may take (default 30).")
-@click.option(
-    "--responder-set", "responder_options", multiple=True, metavar="KEY=VALUE", help="Responder option."
-)
+@responder_options(default="echo")
 @click.option(
     "--queue/--barge-in", "queue_lines", default=False, help="At a terminal: queue new lines, or interrupt."
 )
-def chat(profile, overrides, responder, rules_path, command, timeout, responder_options, queue_lines):
+def chat(profile, overrides, responder, rules_path, command, timeout, responder_settings, queue_lines):
     """Type a line; the face speaks the reply, sentence by sentence.
 
     Piped input (`program | mimika chat`) is spoken line by line as it arrives,
@@ -55,17 +106,9 @@ def chat(profile, overrides, responder, rules_path, command, timeout, responder_
     """
     from .chat import Chat
 
-    options = parse_options(responder_options)
-    if rules_path is not None:
-        responder, options["path"] = _implied(responder, "rules", "--rules"), str(rules_path)
-    if command is not None:
-        responder, options["command"] = _implied(responder, "command", "--command"), command
-    if timeout is not None:
-        if responder != "command":
-            raise ConfigError("--timeout goes with the command responder (--command)")
-        options["timeout"] = timeout
     registry = load_registry()
-    answerer = build_responder(registry, responder, options, BuildContext(registry=registry))
+    answerer = make_responder(registry, responder, rules_path, command, timeout, responder_settings)
+    assert answerer is not None
     try:
         assistant = _assistant(profile, overrides, registry)
     except BaseException:
@@ -75,12 +118,6 @@ def chat(profile, overrides, responder, rules_path, command, timeout, responder_
     session.run()
     if session.failed:  # the driver stopped (run() normally raises it already)
         raise StageError(session.failed)
-
-
-def _implied(current: str, wanted: str, option: str) -> str:
-    if current not in ("echo", wanted):
-        raise ConfigError(f"{option} goes with --responder {wanted}, not --responder {current}")
-    return wanted
 
 
 @click.command()
@@ -109,19 +146,34 @@ def _implied(current: str, wanted: str, option: str) -> str:
     type=click.IntRange(1),
     help="Utterances waiting at once, all clients together.",
 )
-def serve(profile, overrides, host, port, token, max_message_bytes, max_queue):
-    """Drive the face over a WebSocket: JSON messages say, interrupt, emotion (docs/protocol.md)."""
+@responder_options(default=None)
+def serve(
+    profile, overrides, host, port, token, max_message_bytes, max_queue, **responder_choice
+):  # fmt: skip
+    """Drive the face over a WebSocket: JSON messages say, interrupt, emotion, and with a
+    --responder also chat (docs/protocol.md)."""
     from .server import AssistantServer, ServerOptions, check_binding
 
     check_binding(host, token)  # before building anything: a refused binding costs nothing
     limits = Limits(max_message_bytes=max_message_bytes, max_queue=max_queue)
-    assistant = _assistant(profile, overrides, load_registry())
+    registry = load_registry()
+    choice = responder_choice
+    answerer = make_responder(
+        registry, choice["responder"], choice["rules_path"], choice["command"], choice["timeout"],
+        choice["responder_settings"],
+    )  # fmt: skip
     try:
-        assistant.open()  # the sink is ready before the first client can connect
+        assistant = _assistant(profile, overrides, registry)
+        try:
+            assistant.open()  # the sink is ready before the first client can connect
+        except BaseException:
+            assistant.close()
+            raise
     except BaseException:
-        assistant.close()
+        if answerer is not None:
+            answerer.close()
         raise
-    server = AssistantServer(assistant, ServerOptions(host, port, token, limits))
+    server = AssistantServer(assistant, ServerOptions(host, port, token, limits), answerer)
     bound = threading.Event()
     failure: list[BaseException] = []
 
@@ -150,6 +202,8 @@ def serve(profile, overrides, host, port, token, max_message_bytes, max_queue):
         server.stop()
         thread.join(timeout=5.0)
         signal.signal(signal.SIGTERM, previous)
+        if answerer is not None:
+            answerer.close()
     if failure:
         raise failure[0]
     click.echo("mimika serve: stopped", err=True)

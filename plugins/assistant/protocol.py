@@ -67,13 +67,22 @@ class Ping:
     ref: Any = None
 
 
-ClientMessage = Say | Interrupt | Cancel | SetEmotion | Ping
+@dataclass(frozen=True)
+class Chat:
+    """The user's own words, for the server's responder to answer (plain text, not marked)."""
+
+    text: str
+    ref: Any = None
+
+
+ClientMessage = Say | Interrupt | Cancel | SetEmotion | Ping | Chat
 _FIELDS: dict[str, set[str]] = {
     "say": {"text"},
     "interrupt": set(),
     "cancel": {"id"},
     "emotion": {"name", "intensity"},
     "ping": set(),
+    "chat": {"text"},
 }
 
 
@@ -109,6 +118,14 @@ def parse_message(raw: str | bytes, limits: Limits) -> ClientMessage:
         return Interrupt(ref)
     if kind == "ping":
         return Ping(ref)
+    if kind == "chat":
+        text = data.get("text")
+        if not isinstance(text, str) or not text.strip():
+            raise ProtocolError("bad_field", "chat: text: required, the user's words", ref)
+        if len(text) > limits.max_text_chars:
+            message = f"chat: text is {len(text):,} characters; the limit is {limits.max_text_chars:,}"
+            raise ProtocolError("too_large", message, ref)
+        return Chat(text, ref)
     if kind == "cancel":
         ident = data.get("id")
         if not isinstance(ident, int) or isinstance(ident, bool) or ident < 0:

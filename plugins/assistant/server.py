@@ -17,6 +17,7 @@ import logging
 import signal
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from http import HTTPStatus
 from typing import Any
@@ -32,6 +33,7 @@ from .events import AssistantEvent, event_to_message
 from .protocol import (
     PROTOCOL_VERSION,
     Cancel,
+    Chat,
     Interrupt,
     Limits,
     Ping,
@@ -42,6 +44,7 @@ from .protocol import (
     error_event,
     parse_message,
 )
+from .responders import Responder, SentenceSplitter
 
 log = logging.getLogger(__name__)
 
@@ -81,10 +84,17 @@ class ServerOptions:
 class AssistantServer:
     """Serves one Assistant (the Python API) to any number of WebSocket clients."""
 
-    def __init__(self, assistant: Any, options: ServerOptions) -> None:
+    def __init__(self, assistant: Any, options: ServerOptions, responder: Responder | None = None) -> None:
         check_binding(options.host, options.token)
         self.assistant = assistant
         self.options = options
+        self.responder = responder
+        """Answers `chat` messages; None: they get a `no_responder` error."""
+        self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="mimika-responder")
+        self._turn_lock: asyncio.Lock | None = None
+        self._turn = 0
+        """Bumped by interrupt: a chat turn still being answered stops queuing sentences."""
+        self._tasks: set[asyncio.Future] = set()
         self.clients: set[ServerConnection] = set()
         self.loop: asyncio.AbstractEventLoop | None = None
         self.port: int | None = None
@@ -148,7 +158,7 @@ class AssistantServer:
                 )
             )
             async for raw in connection:
-                reply = self._answer(raw)
+                reply = self._answer(raw, connection)
                 if reply is not None:
                     await connection.send(encode(reply))
         except websockets.ConnectionClosed:
@@ -156,12 +166,15 @@ class AssistantServer:
         finally:
             self.clients.discard(connection)
 
-    def _answer(self, raw: str | bytes) -> dict[str, Any] | None:
+    def _answer(self, raw: str | bytes, connection: ServerConnection) -> dict[str, Any] | None:
         """What to send back to the sender alone; never raises."""
         ref = None
         try:
             message = parse_message(raw, self.options.limits)
             ref = message.ref
+            if isinstance(message, Chat):
+                self._start_chat(connection, message)
+                return None
             return self._dispatch(message)
         except ProtocolError as exc:
             return error_event(exc.code, exc.message, exc.ref)
@@ -184,6 +197,7 @@ class AssistantServer:
             queued = {"type": "queued", "id": handle.id, "clock": assistant.now(), "mono": time.monotonic()}
             return _with_ref(queued, message.ref)
         if isinstance(message, Interrupt):
+            self._turn += 1
             assistant.interrupt()
             return None
         if isinstance(message, Cancel):
@@ -233,11 +247,78 @@ class AssistantServer:
         finally:
             if self._unsubscribe is not None:
                 self._unsubscribe()
+            for task in list(self._tasks):
+                task.cancel()
+            self._executor.shutdown(wait=False, cancel_futures=True)
 
     def stop(self) -> None:
         if self.loop is not None and self._stop is not None and not self.loop.is_closed():
             with contextlib.suppress(RuntimeError):  # closed meanwhile: it has stopped already
                 self.loop.call_soon_threadsafe(self._stop.set)
+
+    # --- chat turns: the responder answers, its sentences are spoken as they come --------
+
+    def _start_chat(self, connection: ServerConnection, message: Chat) -> None:
+        if self.responder is None:
+            hint = "start the server with --responder (echo, rules, command ...)"
+            raise ProtocolError("no_responder", f"chat: this server has no responder; {hint}", message.ref)
+        task = asyncio.ensure_future(self._chat_turn(connection, message))
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
+
+    async def _chat_turn(self, connection: ServerConnection, message: Chat) -> None:
+        """One turn at a time; each sentence is queued as soon as the responder completes it."""
+        if self._turn_lock is None:
+            self._turn_lock = asyncio.Lock()
+        async with self._turn_lock:
+            loop = asyncio.get_running_loop()
+            turn, ids, ref = self._turn, [], message.ref
+            assert self.responder is not None
+            pieces = self.responder.respond(message.text)
+            splitter = SentenceSplitter()
+            try:
+                piece: str | None = ""
+                while piece is not None and self._turn == turn:
+                    piece = await loop.run_in_executor(self._executor, next, pieces, None)
+                    for sentence in splitter.flush() if piece is None else splitter.feed(piece):
+                        if self._turn != turn:
+                            break
+                        await _send(connection, self._say_sentence(sentence, ref, ids))
+                done = {"type": "replied", "ids": ids, "interrupted": self._turn != turn}
+                await _send(connection, _with_ref(done, ref))
+            except ProtocolError as exc:
+                await _send(connection, error_event(exc.code, exc.message, ref))
+            except MimikaError as exc:
+                await _send(connection, error_event("responder_failed", str(exc), ref))
+            except Exception as exc:  # a responder's bug ends its turn, not the server
+                log.exception("responder failed")
+                await _send(connection, error_event("responder_failed", f"{type(exc).__name__}: {exc}", ref))
+            finally:
+                with contextlib.suppress(Exception):
+                    await loop.run_in_executor(self._executor, _close, pieces)
+
+    def _say_sentence(self, sentence: str, ref: Any, ids: list[int]) -> dict[str, Any]:
+        if self.assistant.pending() >= self.options.limits.max_queue:
+            raise ProtocolError(
+                "queue_full", "chat: the queue is full; the rest of the reply is dropped", ref
+            )
+        handle = self.assistant.say(sentence)
+        ids.append(handle.id)
+        now = self.assistant.now()
+        return _with_ref(
+            {"type": "queued", "id": handle.id, "text": sentence, "clock": now, "mono": time.monotonic()}, ref
+        )
+
+
+async def _send(connection: ServerConnection, event: dict[str, Any]) -> None:
+    with contextlib.suppress(websockets.ConnectionClosed):
+        await connection.send(encode(event))
+
+
+def _close(pieces: Any) -> None:
+    close = getattr(pieces, "close", None)
+    if close is not None:
+        close()
 
 
 def _with_ref(event: dict[str, Any], ref: Any) -> dict[str, Any]:
