@@ -253,7 +253,8 @@ def test_chat_message_answered_by_the_responder_sentence_by_sentence(server):
 
 
 def test_token_and_queue_limit():
-    running = Server("--token", "s3cret-token", "--max-queue", "2")
+    failing = f"{sys.executable} -c 'import sys; sys.stderr.write(\"model missing\\n\"); sys.exit(3)'"
+    running = Server("--token", "s3cret-token", "--max-queue", "2", "--command", failing)
     try:
 
         async def scenario() -> list[dict]:
@@ -279,7 +280,8 @@ def test_token_and_queue_limit():
         by_ref = {e.get("ref"): e for e in events if e["type"] in ("queued", "error")}
         assert by_ref[0]["type"] == by_ref[1]["type"] == "queued"
         assert by_ref[2]["type"] == "error" and by_ref[2]["code"] == "queue_full"
-        assert by_ref["chat"]["code"] == "no_responder"  # started without --responder
+        failed = by_ref["chat"]
+        assert failed["code"] == "responder_failed" and failed["message"].endswith("status 3: model missing")
     finally:
         code, log = running.stop()
     assert code == 0, log
@@ -302,3 +304,11 @@ def test_port_in_use_is_one_line(server):
     result = run_mimika(*args, cwd=Path(os.getcwd()))
     assert result.returncode == 2, result.stderr
     assert "cannot listen" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_chat_without_a_responder_is_an_error():
+    from plugins.assistant.server import AssistantServer, ServerOptions
+
+    server = AssistantServer(assistant=None, options=ServerOptions())  # a chat never reaches the face
+    reply = server._answer('{"type": "chat", "text": "hi", "ref": 1}', connection=None)
+    assert reply is not None and reply["code"] == "no_responder" and reply["ref"] == 1
