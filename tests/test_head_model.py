@@ -14,7 +14,7 @@ from pipeline.plugins import load_registry
 from plugins.nurbs.model import HeadModel, default_model_path, load_model
 
 ROOT = Path(__file__).resolve().parents[1]
-CENTRE = np.array([0.0, 0.0, -0.01])  # the head is star-shaped from here (tools/build_head.py)
+CENTRE = np.array([0.0, -0.04, -0.02])  # the head is star-shaped from here (tools/build_head.py)
 
 
 @pytest.fixture(scope="module")

@@ -42,7 +42,7 @@ from plugins.nurbs.shaping import Feature, capsule, combine, ellipsoid, neck  # 
 
 NET = (34, 22)  # control points: around the mouth (closed) x from the mouth to the neck
 DEGREE = 3
-CENTRE = np.array([0.0, 0.0, -0.01])  # rays to the surface start here (the head is star-shaped from it)
+CENTRE = np.array([0.0, -0.04, -0.02])  # rays to the surface start here (the head is star-shaped from it)
 NECK_BASE = -0.19  # y of the ring where the curves end
 MOUTH = np.array([0.0, -0.062, 0.097])  # front of the closed lips at the centre
 EYE_CENTRES = (np.array([0.032, 0.012, 0.062]), np.array([-0.032, 0.012, 0.062]))
@@ -51,31 +51,36 @@ EYE_RADIUS = 0.0118
 
 def neck_radius(y: np.ndarray) -> np.ndarray:
     """A neck that widens toward the shoulders below y = -0.15."""
-    return 0.05 + 0.25 * np.maximum(0.0, -0.14 - y)
+    return 0.048 + 0.25 * np.maximum(0.0, -0.14 - y)
 
 
 SHAPE = [
-    Feature(ellipsoid((0, 0.03, -0.012), (0.077, 0.098, 0.098))),  # cranium
-    Feature(ellipsoid((0, 0.055, -0.025), (0.076, 0.075, 0.085)), blend=0.02),  # parietal
-    Feature(ellipsoid((0.05, 0.0, 0.045), (0.02, 0.014, 0.025)), blend=0.015),  # cheekbone (left)
-    Feature(ellipsoid((-0.05, 0.0, 0.045), (0.02, 0.014, 0.025)), blend=0.015),  # cheekbone (right)
-    Feature(ellipsoid((0, -0.045, 0.026), (0.058, 0.062, 0.068)), blend=0.03),  # jaw and mouth mass
-    Feature(ellipsoid((0, -0.089, 0.064), (0.024, 0.02, 0.026)), blend=0.02),  # chin
+    Feature(ellipsoid((0, 0.03, -0.004), (0.077, 0.098, 0.09))),  # cranium
+    Feature(ellipsoid((0, 0.05, -0.016), (0.076, 0.078, 0.077)), blend=0.02),  # parietal
+    Feature(ellipsoid((0, 0.012, -0.058), (0.06, 0.05, 0.04)), blend=0.02),  # occiput
+    Feature(ellipsoid((0.05, 0.0, 0.048), (0.021, 0.015, 0.026)), blend=0.015),  # cheekbone (left)
+    Feature(ellipsoid((-0.05, 0.0, 0.048), (0.021, 0.015, 0.026)), blend=0.015),  # cheekbone (right)
+    Feature(ellipsoid((0, -0.044, 0.03), (0.058, 0.058, 0.068)), blend=0.025),  # jaw and mouth mass
+    Feature(capsule((0.02, -0.094, 0.066), (0.05, -0.074, 0.0), 0.012), blend=0.02),  # mandible (left)
+    Feature(capsule((-0.02, -0.094, 0.066), (-0.05, -0.074, 0.0), 0.012), blend=0.02),  # mandible (right)
+    Feature(ellipsoid((0, -0.09, 0.068), (0.026, 0.02, 0.027)), blend=0.02),  # chin
+    Feature(ellipsoid((0, -0.1, 0.04), (0.034, 0.011, 0.036)), blend=0.015),  # under the chin
     Feature(ellipsoid((0, 0.045, 0.03), (0.062, 0.052, 0.062)), blend=0.02),  # frontal bone
-    Feature(ellipsoid((0.047, -0.035, 0.012), (0.02, 0.036, 0.036)), blend=0.02),  # masseter (left)
-    Feature(ellipsoid((-0.047, -0.035, 0.012), (0.02, 0.036, 0.036)), blend=0.02),  # masseter (right)
-    Feature(ellipsoid((0.034, -0.042, 0.05), (0.022, 0.022, 0.028)), blend=0.02),  # lower cheek (left)
-    Feature(ellipsoid((-0.034, -0.042, 0.05), (0.022, 0.022, 0.028)), blend=0.02),  # lower cheek (right)
-    Feature(ellipsoid((0.036, -0.015, 0.058), (0.026, 0.024, 0.03)), blend=0.02),  # cheek (left)
-    Feature(ellipsoid((-0.036, -0.015, 0.058), (0.026, 0.024, 0.03)), blend=0.02),  # cheek (right)
-    Feature(neck((0.0, -0.01), neck_radius, top=-0.02), blend=0.025),
-    Feature(capsule((0.036, 0.028, 0.079), (-0.036, 0.028, 0.079), 0.011), blend=0.012),  # brow ridge
-    Feature(capsule((0, 0.012, 0.088), (0, -0.024, 0.106), 0.0075), blend=0.008),  # nose bridge
-    Feature(ellipsoid((0, -0.027, 0.102), (0.013, 0.012, 0.014)), blend=0.008),  # nose tip
-    Feature(ellipsoid((0.014, -0.032, 0.092), (0.009, 0.008, 0.01)), blend=0.008),  # nostril wing
-    Feature(ellipsoid((-0.014, -0.032, 0.092), (0.009, 0.008, 0.01)), blend=0.008),
-    Feature(ellipsoid((0.08, 0.002, -0.016), (0.011, 0.03, 0.019)), blend=0.006),  # ear (left)
-    Feature(ellipsoid((-0.08, 0.002, -0.016), (0.011, 0.03, 0.019)), blend=0.006),
+    Feature(ellipsoid((0.048, -0.035, 0.015), (0.022, 0.038, 0.036)), blend=0.02),  # masseter (left)
+    Feature(ellipsoid((-0.048, -0.035, 0.015), (0.022, 0.038, 0.036)), blend=0.02),  # masseter (right)
+    Feature(ellipsoid((0.035, -0.042, 0.055), (0.024, 0.024, 0.03)), blend=0.02),  # lower cheek (left)
+    Feature(ellipsoid((-0.035, -0.042, 0.055), (0.024, 0.024, 0.03)), blend=0.02),  # lower cheek (right)
+    Feature(ellipsoid((0.037, -0.015, 0.061), (0.028, 0.026, 0.03)), blend=0.02),  # cheek (left)
+    Feature(ellipsoid((-0.037, -0.015, 0.061), (0.028, 0.026, 0.03)), blend=0.02),  # cheek (right)
+    Feature(neck((0.0, -0.02), neck_radius, top=-0.03), blend=0.014),
+    Feature(capsule((0.036, 0.028, 0.08), (-0.036, 0.028, 0.08), 0.011), blend=0.012),  # brow ridge
+    Feature(capsule((0, 0.012, 0.09), (0, -0.024, 0.109), 0.0075), blend=0.008),  # nose bridge
+    Feature(ellipsoid((0, -0.028, 0.106), (0.013, 0.012, 0.014)), blend=0.008),  # nose tip
+    Feature(ellipsoid((0.014, -0.033, 0.095), (0.009, 0.008, 0.01)), blend=0.008),  # nostril wing
+    Feature(ellipsoid((-0.014, -0.033, 0.095), (0.009, 0.008, 0.01)), blend=0.008),
+    Feature(ellipsoid((0.082, 0.004, -0.014), (0.013, 0.032, 0.02)), blend=0.005),  # ear (left)
+    Feature(ellipsoid((-0.082, 0.004, -0.014), (0.013, 0.032, 0.02)), blend=0.005),
+    Feature(ellipsoid((0, 0.045, -0.012), (0.08, 0.088, 0.088)), blend=0.01),  # hair volume over the skull
     Feature(ellipsoid((0.032, 0.012, 0.082), (0.021, 0.013, 0.02)), op="carve", blend=0.008),  # eye socket
     Feature(ellipsoid((-0.032, 0.012, 0.082), (0.021, 0.013, 0.02)), op="carve", blend=0.008),
 ]
@@ -147,7 +152,12 @@ SKIN = np.array([0.86, 0.66, 0.56])
 LIPS = np.array([0.72, 0.38, 0.38])
 MOUTH_INSIDE = np.array([0.16, 0.05, 0.05])
 HAIR = np.array([0.23, 0.16, 0.11])
-HAIRLINE = ([0, 25, 45, 70, 90, 112, 180], [0.079, 0.075, 0.056, 0.045, 0.036, -0.004, -0.05])  # degrees, y
+# hairline round the head (degrees from the front, y): forehead, temple, a sideburn in front of
+# the ear, over the ear, behind it, the nape
+HAIRLINE = (
+    [0, 25, 45, 58, 66, 72, 77, 81, 104, 112, 125, 180],
+    [0.08, 0.077, 0.066, 0.056, 0.045, 0.0, -0.004, 0.036, 0.036, 0.0, -0.03, -0.05],
+)
 BROW = np.array([0.25, 0.17, 0.12])
 SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]), np.array([0.03, 0.03, 0.03])
 
@@ -177,11 +187,17 @@ EMOTIONS = {
     "neutral": ({}, {}),
     "joy": ({"smile": 1.7, "cheek_raise": 1.5, "jaw": 1.5, "spread": 0.3}, {"upper": -3.0, "lower": 9.0}),
     "sadness": ({"frown": 1.5, "brow_inner_up": 1.3}, {"upper": -9.0}),
-    "anger": ({"brow_down": 1.4, "brow_together": 1.3, "press": 0.4}, {"upper": -5.0, "lower": 6.0}),
-    "fear": ({"brow_inner_up": 0.8, "brow_up": 0.5, "stretch": 1.0, "jaw": 2.5}, {"upper": 10.0}),
+    "anger": (
+        {"brow_down": 2.4, "brow_together": 2.2, "press": 1.0, "frown": 0.5, "nose_wrinkle": 0.6},
+        {"upper": -7.0, "lower": 10.0},
+    ),
+    "fear": (
+        {"brow_inner_up": 1.7, "brow_up": 0.9, "brow_together": 1.2, "stretch": 2.2, "jaw": 4.0},
+        {"upper": 16.0, "lower": -4.0},
+    ),
     "disgust": (
-        {"upper_lip_raise": 1.0, "nose_wrinkle": 1.0, "brow_down": 0.5, "frown": 0.4},
-        {"lower": 7.0},
+        {"sneer": 2.2, "upper_lip_raise": 1.0, "nose_wrinkle": 2.2, "brow_down": 1.0, "frown": 0.8},
+        {"upper": -4.0, "lower": 10.0},
     ),
     "surprise": ({"brow_up": 1.0, "jaw": 5.5, "round": 0.3}, {"upper": 12.0}),
 }
@@ -222,8 +238,13 @@ def skin_colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.nd
     # hair: above a hairline that falls from the forehead to the nape
     around = np.degrees(np.abs(np.arctan2(x, z + 0.01)))  # 0 at the front, 180 at the back
     hairline = np.interp(around, *HAIRLINE)
-    hair = smoothstep(hairline - 0.003, hairline + 0.005, y) * (z < 0.1)
+    hairline += 0.0015 * np.sin(np.radians(around) * 23.0)  # a slightly irregular line, not a cap's edge
+    hair = smoothstep(hairline - 0.004, hairline + 0.008, y) * (z < 0.1)
     rgb = rgb * (1 - hair[..., None]) + HAIR * hair[..., None]
+    # ears: a darker fold inside the rim, so that the ear reads from the side
+    d_ear = np.hypot((y - 0.004) / 0.032, (z + 0.014) / 0.02)
+    fold = np.exp(-(((d_ear - 0.55) / 0.16) ** 2)) * smoothstep(0.074, 0.084, np.abs(x)) * (1 - hair)
+    rgb *= 1 - 0.22 * fold[..., None]
     # brows: arcs above the eyes
     for ex in (0.032, -0.032):
         t = (x - ex) / 0.022
@@ -237,7 +258,7 @@ def skin_colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.nd
         nostril = (
             smoothstep(1.0, 0.5, d) * (np.abs(y + 0.039) < 0.006) * smoothstep(-0.5, -0.8, normals[..., 1])
         )
-        rgb = rgb * (1 - nostril[..., None]) + np.array([0.36, 0.2, 0.17]) * nostril[..., None]
+        rgb = rgb * (1 - 0.7 * nostril[..., None]) + np.array([0.45, 0.27, 0.23]) * 0.7 * nostril[..., None]
     # lips, and the dark inside of the mouth on the innermost rows
     lip = smoothstep(LIP_SHARE + 0.004, LIP_SHARE - 0.01, v)
     rgb = rgb * (1 - lip[..., None]) + LIPS * lip[..., None]

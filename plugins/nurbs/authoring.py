@@ -147,6 +147,16 @@ class Movements:
         d[..., 1] = 0.003 * amount * w
         return d
 
+    def sneer(self, amount: float) -> np.ndarray:
+        """Disgust, on the head's left side: the upper lip and the cheek beside the nose pull up."""
+        left = smoothstep(-0.004, 0.012, self.x)
+        lip = self.lip * smoothstep(-0.2, 0.5, self.up)
+        w = left * np.maximum(lip, self._blob(0.016, self.mouth[1] + 0.022, 0.016))
+        d = self.zero()
+        d[..., 1] = 0.0035 * amount * w
+        d[..., 2] = 0.001 * amount * w
+        return d
+
     def nose_wrinkle(self, amount: float) -> np.ndarray:
         w = self._blob(0.013, -0.012, 0.012, min_z=0.06)
         d = self.zero()
