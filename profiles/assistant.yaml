@@ -1,7 +1,8 @@
 description: The live assistant (mimika chat, mimika serve) in a window, through the speakers.
 synthesizer: {use: espeak, voice: en-us, rate: 170}
 mapper: {use: visemes, coarticulation: dominance}
-animator: {use: nurbs}
-renderer: {use: window, title: Mimika}
-audio: {use: sounddevice}
+# As the `say` profile: 64 x 64 vertices keep a pose to a few ms, so frames stay on time.
+animator: {use: nurbs, model: head, tessellation: 64}
+renderer: {use: window, size: [640, 640], title: Mimika}
+audio: {use: sounddevice, device: auto, latency: 0.05}
 live: {fps: 60}
