@@ -19,8 +19,12 @@ from .transcript import Transcript, write_transcript
 
 log = logging.getLogger("mimika")
 
-profile_option = click.option("--profile", "-p", default="default", show_default=True, help="Profile name or path.")
-set_option = click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE", help="Override a key.")
+profile_option = click.option(
+    "--profile", "-p", default="default", show_default=True, help="Profile name or path."
+)
+set_option = click.option(
+    "--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE", help="Override a key."
+)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -30,7 +34,13 @@ set_option = click.option("--set", "overrides", multiple=True, metavar="SECTION.
 @click.pass_context
 def cli(ctx: click.Context, verbose: int, quiet: bool) -> None:
     """Text with emotion markers in, a talking NURBS head in sync with the speech out."""
-    level = logging.ERROR if quiet else (logging.INFO, logging.DEBUG)[min(verbose, 1)] if verbose else logging.WARNING
+    level = (
+        logging.ERROR
+        if quiet
+        else (logging.INFO, logging.DEBUG)[min(verbose, 1)]
+        if verbose
+        else logging.WARNING
+    )
     logging.basicConfig(level=level, format="mimika: %(message)s", force=True)
     ctx.obj = {"quiet": quiet}
 
@@ -58,7 +68,9 @@ def read_text(text: str | None, text_file: Path | None) -> MarkedText:
 @cli.command()
 @click.argument("text", required=False)
 @click.option("--text-file", type=click.Path(path_type=Path), help="Read the marked text from a UTF-8 file.")
-@click.option("--transcript", type=click.Path(path_type=Path), help="Render a recorded or imported transcription.")
+@click.option(
+    "--transcript", type=click.Path(path_type=Path), help="Render a recorded or imported transcription."
+)
 @click.option("--audio", type=click.Path(path_type=Path), help="WAV to play with --transcript.")
 @click.option("--format", "transcript_format", help="Transcript format, when the extension does not tell.")
 @click.option("-o", "--output", type=click.Path(path_type=Path), help="Output file (sets renderer.path).")
@@ -66,7 +78,9 @@ def read_text(text: str | None, text_file: Path | None) -> MarkedText:
 @profile_option
 @set_option
 @click.pass_context
-def render(ctx, text, text_file, transcript, audio, transcript_format, output, export_path, profile, overrides):
+def render(
+    ctx, text, text_file, transcript, audio, transcript_format, output, export_path, profile, overrides
+):
     """Render TEXT (or a transcription) to a video, frames, or nothing, as the profile says."""
     overrides = list(overrides)
     if transcript is not None:
@@ -84,7 +98,9 @@ def render(ctx, text, text_file, transcript, audio, transcript_format, output, e
     if output is not None:
         renderer = load_profile(profile, registry, overrides, sections=["renderer"]).stages["renderer"]
         if not renderer.factory.writes_file:
-            raise ConfigError(f"renderer '{renderer.use}' writes no file; drop -o or pick a renderer with a path")
+            raise ConfigError(
+                f"renderer '{renderer.use}' writes no file; drop -o or pick a renderer with a path"
+            )
         overrides.append(f"renderer.path={output}")
     pipeline = build_pipeline(profile, overrides, registry)
     try:
@@ -107,7 +123,14 @@ def render(ctx, text, text_file, transcript, audio, transcript_format, output, e
 @cli.command()
 @click.argument("text", required=False)
 @click.option("--text-file", type=click.Path(path_type=Path), help="Read the marked text from a UTF-8 file.")
-@click.option("-o", "--output", "base", required=True, type=click.Path(path_type=Path), help="Writes BASE.jsonl, BASE.wav.")
+@click.option(
+    "-o",
+    "--output",
+    "base",
+    required=True,
+    type=click.Path(path_type=Path),
+    help="Writes BASE.jsonl, BASE.wav.",
+)
 @profile_option
 @set_option
 def record(text, text_file, base, profile, overrides):
@@ -153,7 +176,9 @@ def plugins():
         for name, registration in items.items():
             provided.setdefault(registration.plugin, []).append(f"{kind} {name}")
     for info in sorted(registry.plugins, key=lambda p: p.name):
-        status = f"FAILED: {info.error}" if info.error else ", ".join(sorted(provided.get(info.name, []))) or "-"
+        status = (
+            f"FAILED: {info.error}" if info.error else ", ".join(sorted(provided.get(info.name, []))) or "-"
+        )
         click.echo(f"{info.name:<12} {info.source:<16} {info.module:<28} {status}")
 
 
@@ -198,8 +223,8 @@ def main() -> None:
     except click.ClickException as exc:
         exc.show()
         sys.exit(exc.exit_code)
-    except click.exceptions.Abort:
-        click.echo("mimika: aborted", err=True)
+    except click.exceptions.Abort:  # click's name for Ctrl-C (and EOF at a prompt)
+        click.echo("mimika: interrupted", err=True)
         sys.exit(130)
     except MimikaError as exc:
         click.echo(f"mimika: error: {exc}", err=True)
