@@ -189,20 +189,28 @@ EMOTIONS = {
     "joy": ({"smile": 1.7, "cheek_raise": 1.5, "jaw": 1.5, "spread": 0.3}, {"upper": -3.0, "lower": 9.0}),
     "sadness": ({"frown": 1.5, "brow_inner_up": 1.3}, {"upper": -9.0}),
     "anger": (
-        {"brow_down": 2.4, "brow_together": 2.2, "press": 1.0, "frown": 0.5, "nose_wrinkle": 0.6},
+        {
+            "brow_down": 3.0,
+            "brow_inner_up": -3.0,
+            "brow_together": 3.5,
+            "press": 1.0,
+            "frown": 0.6,
+            "nose_wrinkle": 0.8,
+        },
         {"upper": -7.0, "lower": 10.0},
     ),
     "fear": (
-        {"brow_inner_up": 1.7, "brow_up": 0.9, "brow_together": 1.2, "stretch": 2.2, "jaw": 4.0},
+        {"brow_inner_up": 3.0, "brow_up": 1.4, "brow_together": 2.0, "stretch": 2.2, "jaw": 4.0},
         {"upper": 16.0, "lower": -4.0},
     ),
     "disgust": (
-        {"sneer": 2.2, "upper_lip_raise": 1.0, "nose_wrinkle": 2.2, "brow_down": 1.0, "frown": 0.8},
+        {"sneer": 2.2, "upper_lip_raise": 1.0, "nose_wrinkle": 3.0, "brow_down": 1.8, "frown": 0.8},
         {"upper": -4.0, "lower": 10.0},
     ),
     "surprise": ({"brow_up": 1.0, "jaw": 5.5, "round": 0.3}, {"upper": 12.0}),
 }
 EMOTION_REGIONS = ("lips", "jaw", "cheeks", "brows", "nose")
+TARGET_THRESHOLD = 1e-3  # metres: points a target moves less than this stay put (fewer points, same look)
 
 
 def head_regions(net: np.ndarray, v_peak: np.ndarray) -> dict[str, np.ndarray]:
@@ -430,6 +438,7 @@ def build_model(dense_curves: int = 100) -> HeadModel:
             VISEME_REGIONS,
             dominates=CLOSURES.get(name, ()),
             jaw=recipe.get("jaw", 0.0),
+            threshold=TARGET_THRESHOLD,
         )
     for name, (recipe, lids) in EMOTIONS.items():
         targets[name] = sparse_target(
@@ -440,6 +449,7 @@ def build_model(dense_curves: int = 100) -> HeadModel:
             EMOTION_REGIONS,
             lids=lids,
             jaw=recipe.get("jaw", 0.0),
+            threshold=TARGET_THRESHOLD,
         )
     return HeadModel("head", parts, targets, regions, info)
 
