@@ -12,8 +12,8 @@ from .audio import write_wav
 from .errors import ConfigError, MimikaError
 from .plugins import load_registry, make_plugin_manager
 from .profile import list_profiles, load_profile, read_profile_file
-from .runner import build_pipeline, run_offline, synthesize_all
 from .progress import ProgressBar
+from .runner import build_pipeline, run_offline, synthesize_all
 from .text import MarkedText, TextError, parse_marked_text
 from .transcript import Transcript, write_transcript
 

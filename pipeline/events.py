@@ -8,7 +8,6 @@ stage can keep them without copying.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Union
 
 import numpy as np
 
@@ -92,7 +91,7 @@ class Viseme:
     name: str
 
 
-Event = Union[Phoneme, Word, Sentence, Mark, Emotion, Viseme]
+Event = Phoneme | Word | Sentence | Mark | Emotion | Viseme
 EVENT_TYPES: dict[str, type] = {
     "phoneme": Phoneme,
     "word": Word,

@@ -96,7 +96,9 @@ def read_profile_file(path: Path) -> dict[str, Any]:
     if data is None:
         return {}
     if not isinstance(data, dict):
-        raise ConfigError(f"{shown(path)}: a profile must be a mapping of sections, not {type(data).__name__}")
+        raise ConfigError(
+            f"{shown(path)}: a profile must be a mapping of sections, not {type(data).__name__}"
+        )
     return data
 
 
@@ -163,7 +165,9 @@ def apply_overrides(data: dict[str, Any], overrides: Iterable[str], origins: _Or
             raise ConfigError(f"--set {item}: expected section.key=value, e.g. renderer.fps=60")
         section = parts[0]
         if section not in STAGE_SECTIONS and section != "live":
-            raise ConfigError(f"--set {item}: unknown section '{section}'{did_you_mean(section, STAGE_SECTIONS)}")
+            raise ConfigError(
+                f"--set {item}: unknown section '{section}'{did_you_mean(section, STAGE_SECTIONS)}"
+            )
         try:
             value = yaml.safe_load(raw) if raw.strip() else ""
         except yaml.YAMLError:
@@ -180,7 +184,10 @@ def apply_overrides(data: dict[str, Any], overrides: Iterable[str], origins: _Or
 
 
 def load_profile(
-    name_or_path: str, registry: Registry, overrides: Iterable[str] = (), sections: Iterable[str] | None = None
+    name_or_path: str,
+    registry: Registry,
+    overrides: Iterable[str] = (),
+    sections: Iterable[str] | None = None,
 ) -> Profile:
     """Read, merge and validate a profile; `sections` limits which stages are checked."""
     path = find_profile(name_or_path)

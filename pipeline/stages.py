@@ -49,7 +49,7 @@ class Stage(ABC):
         self.config = config if config is not None else self.Config()
         self.context = context or BuildContext()
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 (most stages hold nothing to release)
         """Release devices, threads and files; safe to call twice."""
 
 

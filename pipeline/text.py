@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
-from typing import Union
 
 from .emotions import canonical_emotion, known_emotion_names
 
@@ -53,7 +52,7 @@ class Span:
     attributes: tuple[tuple[str, str], ...] = ()
 
 
-Marker = Union[EmotionMarker, NamedMark, Break]
+Marker = EmotionMarker | NamedMark | Break
 
 
 @dataclass(frozen=True)
@@ -153,7 +152,7 @@ def parse_marked_text(source: str) -> MarkedText:
         text="".join(parser.text),
         markers=tuple(parser.markers),
         spans=tuple(sorted(parser.spans, key=lambda s: (s.start, -s.end))),
-        source_offsets=tuple(parser.offsets + [len(source)]),
+        source_offsets=(*parser.offsets, len(source)),
     )
 
 
@@ -233,7 +232,9 @@ class _Parser:
             if "name" not in attrs:
                 raise TextError("<mark> needs a name attribute", column)
             if attrs["name"].startswith("emotion:"):
-                raise TextError("mark names starting with 'emotion:' are reserved for [emotion] markers", column)
+                raise TextError(
+                    "mark names starting with 'emotion:' are reserved for [emotion] markers", column
+                )
             self.markers.append(NamedMark(position, attrs["name"]))
         elif name == "break":
             self.markers.append(Break(position, _break_seconds(attrs, column)))

@@ -86,7 +86,7 @@ class FaceTrack:
     def add_keys(self, channel: str, times: Iterable[float], values: Iterable[float]) -> None:
         with self._lock:
             curve = self._curves[self.index[channel]]
-            for time, value in zip(times, values):
+            for time, value in zip(times, values, strict=True):
                 curve.add(float(time), float(value))
                 self.end_time = max(self.end_time, float(time))
 
@@ -100,7 +100,7 @@ class FaceTrack:
         return out
 
     def sample_dict(self, time: float) -> dict[str, float]:
-        return dict(zip(self.channels, self.sample(time).tolist()))
+        return dict(zip(self.channels, self.sample(time).tolist(), strict=True))
 
     def value(self, channel: str, time: float) -> float:
         with self._lock:

@@ -19,7 +19,9 @@ os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(TESTDIST), os.envir
 os.environ["MIMIKA_PROFILE_PATH"] = str(TESTS / "profiles")
 
 
-def run_mimika(*args: str, cwd: Path | None = None, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+def run_mimika(
+    *args: str, cwd: Path | None = None, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess:
     """The real command line, in a subprocess, as a user runs it."""
     return subprocess.run(
         [sys.executable, "-m", "pipeline", *args],

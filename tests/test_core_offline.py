@@ -36,7 +36,9 @@ def test_the_same_input_gives_identical_frames_and_audio(tmp_path):
 
 
 def test_record_then_render_transcript_replays_deterministically(tmp_path, mimika):
-    recorded = mimika("record", "Hello [joy 60%] there friend", "-o", "hello", "--profile", "tone", cwd=tmp_path)
+    recorded = mimika(
+        "record", "Hello [joy 60%] there friend", "-o", "hello", "--profile", "tone", cwd=tmp_path
+    )
     assert recorded.returncode == 0, recorded.stderr
     assert (tmp_path / "hello.jsonl").is_file() and (tmp_path / "hello.wav").is_file()
     digests = []
@@ -50,7 +52,9 @@ def test_record_then_render_transcript_replays_deterministically(tmp_path, mimik
     assert np.array_equal(digests[0], original) and np.array_equal(digests[1], original)
 
     direct = run("tone", "Hello [joy 60%] there friend", tmp_path)
-    replay = run("tone", "", tmp_path, "synthesizer.use=replay", f"synthesizer.transcript={tmp_path / 'hello.jsonl'}")
+    replay = run(
+        "tone", "", tmp_path, "synthesizer.use=replay", f"synthesizer.transcript={tmp_path / 'hello.jsonl'}"
+    )
     assert replay[0].events == direct[0].events
     assert replay[1].digest == direct[1].digest
 

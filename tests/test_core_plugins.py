@@ -49,7 +49,7 @@ def test_broken_plugin_is_reported_and_skipped(site, caplog):
 def test_broken_plugin_is_fatal_when_strict(site, monkeypatch):
     make_distribution(site, "brokenpkg", "broken", "import does_not_exist\n")
     monkeypatch.setenv("MIMIKA_STRICT_PLUGINS", "1")
-    with pytest.raises(PluginError, match="plugin 'broken'.*failed to import.*does_not_exist"):
+    with pytest.raises(PluginError, match=r"plugin 'broken'.*failed to import.*does_not_exist"):
         make_plugin_manager()
 
 
@@ -67,13 +67,17 @@ def test_two_plugins_with_one_name_is_an_error_naming_both(site):
         "@hookimpl\ndef mimika_renderers(register):\n    register('null', NullRenderer)\n"
     )
     make_distribution(site, "clashpkg", "clash", source)
-    with pytest.raises(PluginError, match="plugins '(core|clash)' and '(core|clash)' both register a renderer named 'null'"):
+    with pytest.raises(
+        PluginError, match=r"plugins '(core|clash)' and '(core|clash)' both register a renderer named 'null'"
+    ):
         load_registry()
 
 
 def test_unknown_name_suggests_and_lists():
     registry = load_registry()
-    with pytest.raises(PluginError, match=r"unknown renderer 'nul' \(did you mean 'null'\?\) \(installed: .*null"):
+    with pytest.raises(
+        PluginError, match=r"unknown renderer 'nul' \(did you mean 'null'\?\) \(installed: .*null"
+    ):
         registry.get("renderer", "nul")
 
 

@@ -33,7 +33,9 @@ def write(folder: Path, name: str, text: str) -> Path:
 def test_extends_and_set_with_type_coercion(tmp_path, registry):
     write(tmp_path, "base.yaml", "synthesizer: {use: tone, pitch: 300}\nrenderer: {use: 'null', fps: 10}\n")
     child = write(tmp_path, "child.yaml", "extends: base.yaml\nrenderer: {fps: 20}\n")
-    profile = load_profile(str(child), registry, ["renderer.fps=60", "synthesizer.chunk=512"], ["synthesizer", "renderer"])
+    profile = load_profile(
+        str(child), registry, ["renderer.fps=60", "synthesizer.chunk=512"], ["synthesizer", "renderer"]
+    )
     assert profile.stages["renderer"].config.fps == 60.0
     assert profile.stages["synthesizer"].config.pitch == 300.0
     assert profile.stages["synthesizer"].config.chunk == 512
@@ -52,7 +54,11 @@ def test_changing_use_drops_the_parents_settings(tmp_path, registry):
         ("renderer: {use: nul}", [], "x.yaml: renderer.use: unknown renderer 'nul' (did you mean 'null'?)"),
         ("rendrer: {use: 'null'}", [], "x.yaml: rendrer: unknown section (did you mean 'renderer'?)"),
         ("renderer: {use: 'null', fps: -1}", [], "x.yaml: renderer.fps: input should be greater than 0"),
-        ("renderer: {use: 'null'}", ["renderer.fps=fast"], "--set: renderer.fps: input should be a valid number"),
+        (
+            "renderer: {use: 'null'}",
+            ["renderer.fps=fast"],
+            "--set: renderer.fps: input should be a valid number",
+        ),
         ("renderer: {use: 'null'}", ["renderer"], "--set renderer: expected section.key=value"),
         ("renderer: [1, 2]", [], "x.yaml: renderer: must be a mapping"),
         ("renderer: {use: 'null'\n", [], "x.yaml:2: invalid YAML"),

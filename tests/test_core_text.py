@@ -1,8 +1,10 @@
+import contextlib
+
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 from pipeline.text import Break, EmotionMarker, NamedMark, TextError, parse_marked_text
-import pytest
 
 
 def test_markers_with_positions_and_intensity():
@@ -41,7 +43,10 @@ def test_ssml_subset_round_trips_to_ssml():
     marked = parse_marked_text(source)
     assert marked.text == "Hi there you & me"
     assert NamedMark(3, "m1") in marked.markers and Break(8, 1.5) in marked.markers
-    assert [(s.tag, marked.text[s.start : s.end]) for s in marked.spans] == [("emphasis", "there"), ("prosody", "you")]
+    assert [(s.tag, marked.text[s.start : s.end]) for s in marked.spans] == [
+        ("emphasis", "there"),
+        ("prosody", "you"),
+    ]
     ssml = marked.to_ssml()
     again = parse_marked_text(ssml.ssml)
     assert again.text == marked.text and again.markers[1:] == marked.markers[1:]
@@ -65,13 +70,12 @@ def test_any_string_parses_or_gives_a_text_error(text):
     assert all(0 <= m.position <= len(marked.text) for m in marked.markers)
 
 
-@given(st.lists(st.sampled_from(["joy", "sadness", "word", " ", "[", "]", "\\", "<", "%", "60"]), max_size=20))
+@given(
+    st.lists(st.sampled_from(["joy", "sadness", "word", " ", "[", "]", "\\", "<", "%", "60"]), max_size=20)
+)
 def test_bracket_soup_never_crashes(parts):
-    text = "".join(parts)
-    try:
-        parse_marked_text(text)
-    except TextError:
-        pass
+    with contextlib.suppress(TextError):
+        parse_marked_text("".join(parts))
 
 
 def test_mark_names_of_emotion_markers_are_reserved():

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 
 import pytest
@@ -81,7 +82,5 @@ def test_malformed_lines_name_file_and_line(tmp_path, lines, message):
 def test_arbitrary_bytes_never_crash_the_reader(tmp_path, data):
     path = tmp_path / "fuzz.jsonl"
     path.write_bytes(HEADER.encode() + b"\n" + data)
-    try:
+    with contextlib.suppress(ConfigError):
         read_transcript(path)
-    except ConfigError:
-        pass

@@ -34,7 +34,9 @@ def speech_text(seconds: float) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--seconds", type=float, default=60.0, help="about this much speech")
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--profile", default="default")

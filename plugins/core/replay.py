@@ -36,7 +36,9 @@ class ReplaySynthesizer(Synthesizer):
         self.alphabet = self.transcript.alphabet
         self.sample_rate = self.transcript.sample_rate
         self.audio = None
-        audio_path = self.context.resolve(self.config.audio) if self.config.audio else self.transcript.audio_path
+        audio_path = (
+            self.context.resolve(self.config.audio) if self.config.audio else self.transcript.audio_path
+        )
         if audio_path is not None:
             self.audio, self.sample_rate = read_wav(audio_path)
 
@@ -46,7 +48,9 @@ class ReplaySynthesizer(Synthesizer):
             raise ConfigError(f"synthesizer.transcript: {path} does not exist")
         formats = {}
         if self.context.registry is not None:
-            formats = {name: reg.factory for name, reg in self.context.registry.items["transcript_format"].items()}
+            formats = {
+                name: reg.factory for name, reg in self.context.registry.items["transcript_format"].items()
+            }
         if not formats:
             from pipeline.transcript import MimikaFormat
 

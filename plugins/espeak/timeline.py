@@ -11,8 +11,8 @@ zero-length ones are dropped, and the last ends with the last sample.
 from __future__ import annotations
 
 import heapq
-import re
 import itertools
+import re
 from collections.abc import Iterator
 
 import numpy as np
