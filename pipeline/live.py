@@ -7,7 +7,7 @@ mapper sees them, so the mapper, the track and the animator only ever know media
 time. The render loop draws `animator.mesh_at(clock.now() + compensation)`, where
 compensation is the measured time from reading the clock to the buffer swap.
 
-Live sinks (plugins/sounddevice_sink/placed.py, and the core `null`/`wav` sinks)
+Live sinks (pipeline/live_sink.py: the core `null`/`wav` sinks, the `sounddevice` plugin)
 offer `next_free_sample()`, `wait_for_room()`, `hold()`/`release()`, `fade_out()`
 and `underruns`; a plain AudioSink works too, paced by its clock, without fades.
 """

@@ -20,9 +20,8 @@ import numpy as np
 from pydantic import Field
 
 from pipeline.errors import StageError
+from pipeline.live_sink import PacedSink, PlacedSink
 from pipeline.stages import StageConfig
-
-from .placed import PacedSink, PlacedSink
 
 log = logging.getLogger(__name__)
 

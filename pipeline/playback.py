@@ -1,5 +1,8 @@
 """Placed playback: audio waits at its own sample positions on one session timeline.
 
+It is the framework's (not a plugin's) because the live sinks share it: the core
+`null`/`wav` sinks as well as the `sounddevice` plugin; nothing here touches a device.
+
 A live session has one media timeline that keeps running between utterances
 (silence is played, so idle animation has a time to follow). Each chunk is
 written at its `start_sample`; the device (or a wall-clock pacer standing in for

@@ -1,10 +1,11 @@
-"""Sinks for live playback: chunks placed on one session timeline, a clock that is the audio.
+"""The base class of live sinks: chunks placed on one session timeline, a clock that is the audio.
 
 `PlacedSink` is what the live driver (pipeline/live.py) needs from a sink beyond the
 AudioSink contract: where the next utterance may start, a fade-out for interrupts,
 a hold that turns missing data into counted underruns, and an optional block log.
 `PacedSink` consumes its buffer at the wall clock's pace: a sound card's stand-in
-for machines without one (the `null` sink uses it).
+for machines without one (the core `null`/`wav` sinks are paced sinks). It lives in
+the framework so that core sinks and device plugins build on it alike; no device here.
 """
 
 from __future__ import annotations
@@ -15,11 +16,10 @@ import math
 import time
 from pathlib import Path
 
-from pipeline.errors import StageError
-from pipeline.events import AudioChunk
-from pipeline.stages import AudioSink
-
-from .buffer import DacClock, PlaybackBuffer, WallPacer
+from .errors import StageError
+from .events import AudioChunk
+from .playback import DacClock, PlaybackBuffer, WallPacer
+from .stages import AudioSink
 
 log = logging.getLogger(__name__)
 
