@@ -45,7 +45,7 @@ DEGREE = 3
 CENTRE = np.array([0.0, -0.04, -0.02])  # rays to the surface start here (the head is star-shaped from it)
 NECK_BASE = -0.19  # y of the ring where the curves end
 MOUTH = np.array([0.0, -0.062, 0.097])  # front of the closed lips at the centre
-EYE_CENTRES = (np.array([0.032, 0.012, 0.062]), np.array([-0.032, 0.012, 0.062]))
+EYE_CENTRES = (np.array([0.032, 0.012, 0.067]), np.array([-0.032, 0.012, 0.067]))
 EYE_RADIUS = 0.0118
 
 
@@ -61,17 +61,17 @@ SHAPE = [
     Feature(ellipsoid((0.05, 0.0, 0.048), (0.021, 0.015, 0.026)), blend=0.015),  # cheekbone (left)
     Feature(ellipsoid((-0.05, 0.0, 0.048), (0.021, 0.015, 0.026)), blend=0.015),  # cheekbone (right)
     Feature(ellipsoid((0, -0.044, 0.03), (0.058, 0.058, 0.068)), blend=0.025),  # jaw and mouth mass
-    Feature(capsule((0.02, -0.094, 0.066), (0.05, -0.074, 0.0), 0.012), blend=0.02),  # mandible (left)
-    Feature(capsule((-0.02, -0.094, 0.066), (-0.05, -0.074, 0.0), 0.012), blend=0.02),  # mandible (right)
+    Feature(capsule((0.02, -0.094, 0.066), (0.05, -0.074, 0.0), 0.012), blend=0.025),  # mandible (left)
+    Feature(capsule((-0.02, -0.094, 0.066), (-0.05, -0.074, 0.0), 0.012), blend=0.025),  # mandible (right)
     Feature(ellipsoid((0, -0.09, 0.068), (0.026, 0.02, 0.027)), blend=0.02),  # chin
     Feature(ellipsoid((0, -0.1, 0.04), (0.034, 0.011, 0.036)), blend=0.015),  # under the chin
     Feature(ellipsoid((0, 0.045, 0.03), (0.062, 0.052, 0.062)), blend=0.02),  # frontal bone
     Feature(ellipsoid((0.048, -0.035, 0.015), (0.022, 0.038, 0.036)), blend=0.02),  # masseter (left)
     Feature(ellipsoid((-0.048, -0.035, 0.015), (0.022, 0.038, 0.036)), blend=0.02),  # masseter (right)
-    Feature(ellipsoid((0.034, -0.045, 0.058), (0.025, 0.025, 0.031)), blend=0.02),  # lower cheek (left)
-    Feature(ellipsoid((-0.034, -0.045, 0.058), (0.025, 0.025, 0.031)), blend=0.02),  # lower cheek (right)
-    Feature(ellipsoid((0.036, -0.018, 0.063), (0.03, 0.028, 0.031)), blend=0.02),  # cheek (left)
-    Feature(ellipsoid((-0.036, -0.018, 0.063), (0.03, 0.028, 0.031)), blend=0.02),  # cheek (right)
+    Feature(ellipsoid((0.034, -0.05, 0.056), (0.025, 0.032, 0.031)), blend=0.03),  # lower cheek (left)
+    Feature(ellipsoid((-0.034, -0.05, 0.056), (0.025, 0.032, 0.031)), blend=0.03),  # lower cheek (right)
+    Feature(ellipsoid((0.036, -0.02, 0.061), (0.03, 0.028, 0.031)), blend=0.025),  # cheek (left)
+    Feature(ellipsoid((-0.036, -0.02, 0.061), (0.03, 0.028, 0.031)), blend=0.025),  # cheek (right)
     Feature(neck((0.0, -0.02), neck_radius, top=-0.03), blend=0.014),
     Feature(capsule((0.036, 0.028, 0.08), (-0.036, 0.028, 0.08), 0.011), blend=0.012),  # brow ridge
     Feature(capsule((0, 0.012, 0.09), (0, -0.024, 0.109), 0.0075), blend=0.008),  # nose bridge
@@ -82,8 +82,8 @@ SHAPE = [
     Feature(ellipsoid((0.082, 0.004, -0.014), (0.013, 0.032, 0.02)), blend=0.005),  # ear (left)
     Feature(ellipsoid((-0.082, 0.004, -0.014), (0.013, 0.032, 0.02)), blend=0.005),
     Feature(ellipsoid((0, 0.045, -0.012), (0.08, 0.088, 0.088)), blend=0.01),  # hair volume over the skull
-    Feature(ellipsoid((0.032, 0.012, 0.082), (0.021, 0.013, 0.02)), op="carve", blend=0.008),  # eye socket
-    Feature(ellipsoid((-0.032, 0.012, 0.082), (0.021, 0.013, 0.02)), op="carve", blend=0.008),
+    Feature(ellipsoid((0.032, 0.012, 0.087), (0.021, 0.013, 0.02)), op="carve", blend=0.008),  # eye socket
+    Feature(ellipsoid((-0.032, 0.012, 0.087), (0.021, 0.013, 0.02)), op="carve", blend=0.008),
 ]
 
 # Lip rings, from inside the mouth to the lip border: half width, half height above and
@@ -96,7 +96,7 @@ LIP_ROWS = [
     (0.0295, 0.0105, 0.0125, None),  # lip border: on the face (depth found on SHAPE)
 ]
 ARCH = 12.0  # the lips wrap round the teeth: depth -ARCH * x^2
-U_DENSITY = (5.0, 1.0, 0.9)  # relative density of curves: over the top, at the sides, under the chin
+U_DENSITY = (7.0, 1.1, 0.75)  # relative density of curves: over the top, at the sides, under the chin
 FACE_SPACING = 0.03  # v spacing grows like log(1 + s / FACE_SPACING) from the lip border
 LIP_SHARE = 0.2  # fraction of v on the lips
 SMOOTH_U = 3e-2  # second-difference penalty of the fit round the mouth (ripple against detail)
