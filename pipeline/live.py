@@ -7,136 +7,39 @@ mapper sees them, so the mapper, the track and the animator only ever know media
 time. The render loop draws `animator.mesh_at(clock.now() + compensation)`, where
 compensation is the measured time from reading the clock to the buffer swap.
 
-Live sinks (pipeline/live_sink.py: the core `null`/`wav` sinks, the `sounddevice` plugin)
-offer `next_free_sample()`, `wait_for_room()`, `hold()`/`release()`, `fade_out()`
-and `underruns`; a plain AudioSink works too, paced by its clock, without fades.
+Its parts: the Utterance handle (utterance.py), the `live:` config (live_config.py),
+the frame loop (live_frames.py), the callbacks' thread (live_callbacks.py), the sink as
+the driver sees it, live or plain (live_output.py), and the ease-back track drawn after
+an interrupt (ease_track.py). This module keeps the threads, the queue and the timeline.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import heapq
 import itertools
-import json
 import logging
 import math
 import queue
 import threading
 import time
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
-import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
-
+from .ease_track import EaseTrack
 from .emotions import canonical_emotion, known_emotion_names
 from .errors import ConfigError, StageError
 from .events import AudioChunk, Emotion, Event, Word
-from .scene import Scene
+from .live_callbacks import CALLBACKS, Callbacks, Cues
+from .live_config import LiveConfig
+from .live_frames import FrameLoop
+from .live_output import LiveOutput
 from .stages import Animator, AudioSink, Mapper, Renderer, Synthesizer
 from .text import MarkedText, parse_marked_text
-from .track import FaceTrack
+from .utterance import Utterance
+
+__all__ = ["CALLBACKS", "LiveConfig", "LiveDriver", "Utterance"]
 
 log = logging.getLogger(__name__)
-
-CALLBACKS = ("utterance_started", "utterance_finished", "word", "emotion", "error")
-
-
-class LiveConfig(BaseModel):
-    """The profile's `live:` section."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    fps: float | None = Field(None, gt=0)
-    """Frames per second of the render loop; None takes the renderer's fps (else 60)."""
-    compensation: float | None = None
-    """Seconds added to the clock for the pose drawn; None measures render latency each frame."""
-    display_latency: float = 0.0
-    """Added to the measured compensation: scan-out time after the swap, if known."""
-    horizon: float = Field(0.25, ge=0)
-    """mapper.advance(now + horizon): how far ahead idle keys are written."""
-    history: float = Field(2.0, gt=0)
-    """Track keys older than this (seconds before now) are forgotten."""
-    buffer_ahead: float = Field(1.0, gt=0)
-    """At most this much audio waits in the sink; synthesis pauses beyond it."""
-    fade: float = Field(0.02, ge=0, le=0.03)
-    """interrupt(): the audio fades out over this long."""
-    ease: float = Field(0.15, ge=0)
-    """interrupt(): the face eases back to neutral over this long."""
-    frame_log: str | None = None
-    """JSON lines, one per frame: media time drawn, swap time, media time heard at the swap."""
-
-
-class Utterance:
-    """The handle say() returns: what happened to one line of text."""
-
-    def __init__(self, uid: int, text: MarkedText, driver: LiveDriver) -> None:
-        self.id = uid
-        self.text = text
-        self.state = "queued"
-        """queued -> speaking -> done, or cancelled / failed."""
-        self.error: BaseException | None = None
-        self.start_sample: int | None = None
-        self.end_sample: int | None = None
-        self.sample_rate = 0
-        self.said_at = time.monotonic()
-        self.first_write_at: float | None = None
-        """Monotonic time its first sample reached the sink."""
-        self._driver = driver
-        self._done = threading.Event()
-        self._started = False
-
-    @property
-    def start(self) -> float | None:
-        return None if self.start_sample is None else self.start_sample / self.sample_rate
-
-    @property
-    def end(self) -> float | None:
-        return None if self.end_sample is None else self.end_sample / self.sample_rate
-
-    def done(self) -> bool:
-        return self._done.is_set()
-
-    def wait(self, timeout: float | None = None) -> bool:
-        """True once heard to the end (or cancelled); raises the driver's error if it failed."""
-        finished = self._done.wait(timeout)
-        if finished and self.error is not None:
-            raise self.error
-        return finished
-
-    def cancel(self) -> None:
-        self._driver.cancel(self)
-
-    def __repr__(self) -> str:
-        return f"<Utterance {self.id} {self.state} {self.text.text[:30]!r}>"
-
-
-class _EaseTrack(FaceTrack):
-    """After an interrupt: the old track's pose eases into the new (neutral) track."""
-
-    def __init__(self, old: FaceTrack, new: FaceTrack, start: float, ease: float) -> None:
-        super().__init__(old.channels)
-        self.old, self.new, self.t0, self.ease = old, new, start, max(ease, 1e-6)
-        self._a = np.empty(len(old.channels))
-        self._b = np.empty(len(old.channels))
-
-    def weight(self, time: float) -> float:
-        x = min(1.0, max(0.0, (time - self.t0) / self.ease))
-        return x * x * (3 - 2 * x)
-
-    def sample(self, time: float, out: np.ndarray | None = None) -> np.ndarray:
-        w = self.weight(time)
-        a = self.old.sample(time, self._a)
-        b = self.new.sample(time, self._b)
-        result = a + (b - a) * w
-        if out is None:
-            return result
-        out[:] = result
-        return out
-
-    def value(self, channel: str, time: float) -> float:
-        a, b = self.old.value(channel, time), self.new.value(channel, time)
-        return a + (b - a) * self.weight(time)
 
 
 def _shift(event: Event, seconds: float) -> Event:
@@ -162,29 +65,24 @@ class LiveDriver:
         self.renderer, self.sink = renderer, sink
         self.config = config or LiveConfig()
         self.sample_rate = int(synthesizer.sample_rate)
-        self.compensation = self.config.compensation if self.config.compensation is not None else 0.0
         self.error: StageError | None = None
-        self.frames = 0
-        self.frame_log: list[tuple[float, float, float]] = []
-        """(media time drawn, swap time, media time heard at the swap) per frame."""
-        self.record_frames = bool(self.config.frame_log)
+        self._frames = FrameLoop(renderer, animator, self.config)
         self.interrupted_by_user = False
         """run() ended on Ctrl-C (everything is closed by then)."""
-        self._callbacks: dict[str, list[Callable[..., Any]]] = {name: [] for name in CALLBACKS}
+        self._callbacks = Callbacks()
+        self._out = LiveOutput(sink, self.sample_rate)
         self._lock = threading.RLock()
         self._mapper_lock = threading.Lock()
         self._stop = threading.Event()
         self._queue: queue.Queue[Utterance] = queue.Queue()
-        self._events: queue.Queue[tuple[str, tuple[Any, ...]] | None] = queue.Queue()
-        self._timed: list[tuple[float, int, str, Utterance, Event]] = []
-        self._order = itertools.count()
+        self._cues = Cues()
         self._ids = itertools.count(1)
         self._playing: list[Utterance] = []
         self._gen = 0
-        self._written_end = 0
-        self._ease: _EaseTrack | None = None
+        self._ease: EaseTrack | None = None
         self._threads: list[threading.Thread] = []
         self._loop_thread: threading.Thread | None = None
+        self._last_advance = self._last_forget = -math.inf
         self._opened = False
         self._closed = False
 
@@ -192,10 +90,7 @@ class LiveDriver:
     def on(self, name: str, callback: Callable[..., Any]) -> Callable[..., Any]:
         """Register `callback` for one of CALLBACKS: utterance_started(u), utterance_finished(u),
         word(u, Word), emotion(u or None, Emotion), error(StageError). Returns it (a decorator too)."""
-        if name not in self._callbacks:
-            raise ValueError(f"unknown live event '{name}' (known: {', '.join(CALLBACKS)})")
-        self._callbacks[name].append(callback)
-        return callback
+        return self._callbacks.on(name, callback)
 
     def say(self, text: str | MarkedText) -> Utterance:
         """Queue `text` (marked text) to be spoken after what is queued; returns its handle."""
@@ -214,18 +109,16 @@ class LiveDriver:
         with self._lock:
             self._gen += 1
             self._drain_queue()
-            fade_out = getattr(self.sink, "fade_out", None)
-            if fade_out is not None and self._opened:
-                end = fade_out(self.config.fade)
-                self._written_end = min(self._written_end, end)
+            if self._opened:
+                self._out.fade_out(self.config.fade)
             for utterance in list(self._playing):
                 self._end(utterance, "cancelled")
-            self._timed.clear()
+            self._cues.clear()
             now = self.sink.clock.now()
             with self._mapper_lock:
                 old = self._ease if self._ease is not None else self.mapper.track
                 self.mapper = type(self.mapper)(self.mapper.config, self.mapper.context)
-                self._ease = _EaseTrack(old, self.mapper.track, now + self.compensation, self.config.ease)
+                self._ease = EaseTrack(old, self.mapper.track, now + self.compensation, self.config.ease)
                 if self.animator is not None:
                     self.animator.bind(self._ease)
 
@@ -273,7 +166,7 @@ class LiveDriver:
         if self.animator is not None:
             self.animator.bind(self.mapper.track)
         self._spawn(self._work, "mimika-synth")
-        self._spawn(self._dispatch, "mimika-events")
+        self._callbacks.start()
         if background_loop:
             ready = threading.Event()
             self._loop_thread = self._spawn(lambda: self._render_loop(ready), "mimika-render")
@@ -306,25 +199,18 @@ class LiveDriver:
             return
         self._closed = True
         self._stop.set()
-        buffer_wake = getattr(getattr(self.sink, "buffer", None), "wake", None)
-        if buffer_wake is not None:
-            buffer_wake()
+        self._out.wake()
         current = threading.current_thread()
-        dispatcher = None
         for thread in self._threads:
-            if thread.name == "mimika-events":
-                dispatcher = thread
-            elif thread is not current:
+            if thread is not current:
                 thread.join(timeout=5.0)
         self._drain_queue()
         for utterance in list(self._playing):
             self._end(utterance, "cancelled" if self.error is None else "failed", self.error)
         if self._opened:
             self.sink.close()
-        self._events.put(None)
-        if dispatcher is not None and dispatcher is not current:
-            dispatcher.join(timeout=5.0)
-        self._write_frame_log()
+        self._callbacks.close()
+        self._frames.write_log()
 
     def __enter__(self) -> LiveDriver:
         return self.start()
@@ -335,6 +221,28 @@ class LiveDriver:
     @property
     def underruns(self) -> int:
         return int(getattr(self.sink, "underruns", 0))
+
+    @property
+    def compensation(self) -> float:
+        """Seconds the pose drawn is ahead of the clock (measured, unless the profile sets it)."""
+        return self._frames.compensation
+
+    @property
+    def frames(self) -> int:
+        return self._frames.frames
+
+    @property
+    def frame_log(self) -> list[tuple[float, float, float]]:
+        """(media time drawn, swap time, media time heard at the swap) per frame, when recorded."""
+        return self._frames.frame_log
+
+    @property
+    def record_frames(self) -> bool:
+        return self._frames.record_frames
+
+    @record_frames.setter
+    def record_frames(self, value: bool) -> None:
+        self._frames.record_frames = value
 
     # --- synthesis worker ----------------------------------------------------------------
     def _work(self) -> None:
@@ -380,8 +288,7 @@ class LiveDriver:
                         if gen != self._gen:
                             return
                         placed = AudioChunk(item.samples, item.start_sample + offset, item.sample_rate)
-                        self.sink.write(placed)
-                        self._written_end = max(self._written_end, item.end_sample + offset)
+                        self._out.write(placed)
                     if utterance.first_write_at is None:
                         utterance.first_write_at = time.monotonic()
                     end = max(end, item.end_sample)
@@ -405,37 +312,20 @@ class LiveDriver:
             utterance.end_sample = offset + end
             with self._mapper_lock:
                 self.mapper.finish(utterance.end_sample / self.sample_rate)
-            release = getattr(self.sink, "release", None)
-            if release is not None:
-                release()
+            self._out.release()
 
     def _place(self, utterance: Utterance) -> int:
         """The session sample where this utterance's audio starts."""
         with self._lock:
-            next_free = getattr(self.sink, "next_free_sample", None)
-            if next_free is not None:
-                offset = int(next_free())
-            else:
-                offset = max(self._written_end, math.ceil(self.sink.clock.now() * self.sample_rate))
+            offset = self._out.next_free()
             utterance.start_sample = offset
-            hold = getattr(self.sink, "hold", None)
-            if hold is not None:
-                hold(offset)
+            self._out.hold(offset)
             return offset
 
     def _wait_for_room(self, gen: int) -> bool:
-        wait = getattr(self.sink, "wait_for_room", None)
         while not self._stop.is_set() and gen == self._gen:
-            sink_error = getattr(self.sink, "error", None)
-            if sink_error is not None:
-                raise sink_error
-            if wait is not None:
-                if wait(self.config.buffer_ahead, 0.05):
-                    return True
-            elif self._written_end / self.sample_rate - self.sink.clock.now() <= self.config.buffer_ahead:
+            if self._out.wait_for_room(self.config.buffer_ahead, 0.05):
                 return True
-            else:
-                time.sleep(0.01)
         return False
 
     def _feed(self, event: Event, offset: int, utterance: Utterance, gen: int) -> None:
@@ -447,23 +337,13 @@ class LiveDriver:
         kind = "word" if isinstance(shifted, Word) else "emotion" if isinstance(shifted, Emotion) else None
         if kind is not None:
             with self._lock:
-                heapq.heappush(self._timed, (shifted.start, next(self._order), kind, utterance, shifted))
+                self._cues.add(shifted.start, kind, utterance, shifted)
 
     # --- render loop -------------------------------------------------------------------
     def _render_loop(self, ready: threading.Event | None, until: Callable[[], bool] | None = None) -> None:
-        renderer, animator = self.renderer, self.animator
+        self._frames.renderer, self._frames.animator = self.renderer, self.animator
         try:
-            if renderer is not None and animator is not None:
-                try:
-                    renderer.open(Scene(parts=animator.topology(), duration=None))
-                except StageError as exc:
-                    raise StageError(f"{exc}; set renderer.use: null to run without a window") from None
-                except Exception as exc:
-                    name = type(renderer).__name__
-                    raise StageError(
-                        f"renderer {name} could not open: {type(exc).__name__}: {exc};"
-                        " set renderer.use: null to run without a window"
-                    ) from None
+            self._frames.open()
         except StageError as exc:
             self._fail(exc)
             if ready is not None:
@@ -473,67 +353,31 @@ class LiveDriver:
         if ready is not None:
             ready.set()
         try:
-            self._frames(until)
+            self._frames.run(
+                self.sink.clock, self._on_frame, self._stop, lambda: self.error is not None, until
+            )
         except StageError as exc:
             self._fail(exc)
         except Exception as exc:
             self._fail(StageError(f"render loop failed: {type(exc).__name__}: {exc}"))
         finally:
-            if renderer is not None:
-                try:
-                    renderer.close()
-                except Exception as exc:
-                    log.warning("renderer close failed: %s", exc)
+            self._frames.close()
 
-    def _frames(self, until: Callable[[], bool] | None) -> None:
-        renderer, clock = self.renderer, self.sink.clock
-        media_at = getattr(clock, "media_at", None)
-        fps = self.config.fps or float(getattr(getattr(renderer, "config", None), "fps", 0) or 60.0)
-        period = 1.0 / fps
-        measured = self.config.compensation is None
-        next_frame = time.monotonic()
-        last_advance = last_forget = -math.inf
-        while not self._stop.is_set() and self.error is None:
-            if until is not None and until():
-                break
-            sampled = time.monotonic()
-            now = clock.now()
-            self._tick(now)
-            if now - last_advance >= 0.03:
-                with self._mapper_lock:
-                    self.mapper.advance(now + self.config.horizon)
-                last_advance = now
-            if now - last_forget >= 1.0:
-                with self._mapper_lock:
-                    self.mapper.track.forget_before(now - self.config.history)
-                last_forget = now
-            drawn = now + self.compensation
-            if renderer is not None and self.animator is not None:
-                renderer.draw(self.animator.mesh_at(drawn), drawn)
-                swap = getattr(renderer, "last_swap_time", None) or time.monotonic()
-                if getattr(renderer, "should_close", False):
-                    self._stop.set()
-            else:
-                swap = time.monotonic()
-            heard = media_at(swap) if media_at is not None else clock.now()
-            if measured:
-                latency = swap - sampled + self.config.display_latency
-                self.compensation += (latency - self.compensation) * (0.3 if self.frames < 10 else 0.05)
-            if self.record_frames:
-                self.frame_log.append((drawn, swap, heard))
-            self.frames += 1
-            next_frame += period
-            delay = next_frame - time.monotonic()
-            if delay > 0:
-                self._stop.wait(delay)
-            elif delay < -period:
-                next_frame = time.monotonic()
+    def _on_frame(self, now: float) -> None:
+        """Each frame, before drawing: events heard by now, idle keys ahead, old keys gone."""
+        self._tick(now)
+        if now - self._last_advance >= 0.03:
+            with self._mapper_lock:
+                self.mapper.advance(now + self.config.horizon)
+            self._last_advance = now
+        if now - self._last_forget >= 1.0:
+            with self._mapper_lock:
+                self.mapper.track.forget_before(now - self.config.history)
+            self._last_forget = now
 
     def _tick(self, now: float) -> None:
         """Utterance starts and ends, word and emotion events, as the audio reaches them."""
-        sink_error = getattr(self.sink, "error", None)
-        if sink_error is not None:
-            raise sink_error
+        self._out.check()
         with self._lock:
             for utterance in list(self._playing):
                 start, end = utterance.start, utterance.end
@@ -543,8 +387,7 @@ class LiveDriver:
                     self._emit("utterance_started", utterance)
                 if end is not None and now >= end and utterance._started:
                     self._end(utterance, "done")
-            while self._timed and self._timed[0][0] <= now:
-                _, _, kind, utterance, event = heapq.heappop(self._timed)
+            for kind, utterance, event in self._cues.due(now):
                 if not utterance.done():
                     self._emit(kind, utterance, event)
             if self._ease is not None and now > self._ease.t0 + self._ease.ease + 0.1:
@@ -578,10 +421,9 @@ class LiveDriver:
                 log.debug("live driver stopped: %s", error)
                 self._emit("error", error)
             self._stop.set()
-            fade_out = getattr(self.sink, "fade_out", None)
-            if fade_out is not None and self._opened:
+            if self._opened:
                 try:
-                    fade_out(self.config.fade)
+                    self._out.fade_out(self.config.fade)
                 except Exception as exc:
                     log.debug("fade after failure: %s", exc)
             self._drain_queue()
@@ -589,31 +431,10 @@ class LiveDriver:
                 self._end(utterance, "failed", error)
 
     def _emit(self, name: str, *args: Any) -> None:
-        if self._callbacks[name]:
-            self._events.put((name, args))
-
-    def _dispatch(self) -> None:
-        while True:
-            item = self._events.get()
-            if item is None:
-                return
-            name, args = item
-            for callback in self._callbacks[name]:
-                try:
-                    callback(*args)
-                except Exception:
-                    log.exception("live %s callback failed", name)
+        self._callbacks.emit(name, *args)
 
     def _spawn(self, target: Callable[[], None], name: str) -> threading.Thread:
         thread = threading.Thread(target=target, name=name, daemon=True)
         self._threads.append(thread)
         thread.start()
         return thread
-
-    def _write_frame_log(self) -> None:
-        if not self.config.frame_log:
-            return
-        with Path(self.config.frame_log).open("w", encoding="utf-8") as out:
-            out.write(json.dumps({"kind": "frames", "compensation": self.compensation}) + "\n")
-            for drawn, swap, heard in self.frame_log:
-                out.write(json.dumps({"media": drawn, "swap": swap, "heard": heard}) + "\n")

@@ -1,0 +1,40 @@
+"""The face track drawn just after an interrupt: the old pose eases into the new track.
+
+An interrupt swaps in a fresh mapper (neutral, idle life only); drawing its track at
+once would make the face jump, so for `ease` seconds the animator is bound to this
+blend of the two, with a smoothstep weight.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .track import FaceTrack
+
+
+class EaseTrack(FaceTrack):
+    """After an interrupt: the old track's pose eases into the new (neutral) track."""
+
+    def __init__(self, old: FaceTrack, new: FaceTrack, start: float, ease: float) -> None:
+        super().__init__(old.channels)
+        self.old, self.new, self.t0, self.ease = old, new, start, max(ease, 1e-6)
+        self._a = np.empty(len(old.channels))
+        self._b = np.empty(len(old.channels))
+
+    def weight(self, time: float) -> float:
+        x = min(1.0, max(0.0, (time - self.t0) / self.ease))
+        return x * x * (3 - 2 * x)
+
+    def sample(self, time: float, out: np.ndarray | None = None) -> np.ndarray:
+        w = self.weight(time)
+        a = self.old.sample(time, self._a)
+        b = self.new.sample(time, self._b)
+        result = a + (b - a) * w
+        if out is None:
+            return result
+        out[:] = result
+        return out
+
+    def value(self, channel: str, time: float) -> float:
+        a, b = self.old.value(channel, time), self.new.value(channel, time)
+        return a + (b - a) * self.weight(time)

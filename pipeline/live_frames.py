@@ -1,0 +1,115 @@
+"""The live render loop: draw the face at the media time being heard, frame after frame.
+
+Its own piece because it is the part that owns the window: it opens and closes the
+renderer, paces frames at `fps`, and measures the compensation (time from reading the
+clock to the buffer swap, plus `display_latency`) by which the pose drawn is ahead of
+the clock, so that the pose is the one heard when the frame shows. The driver
+(pipeline/live.py) gives it the clock and a per-frame callback for its bookkeeping.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from .clock import Clock
+from .errors import StageError
+from .live_config import LiveConfig
+from .scene import Scene
+from .stages import Animator, Renderer
+
+log = logging.getLogger(__name__)
+
+NULL_RENDERER_HINT = "set renderer.use: null to run without a window"
+
+
+class FrameLoop:
+    """Opens the renderer, draws `animator.mesh_at(clock.now() + compensation)` at `fps`."""
+
+    def __init__(self, renderer: Renderer | None, animator: Animator | None, config: LiveConfig) -> None:
+        self.renderer, self.animator, self.config = renderer, animator, config
+        self.compensation = config.compensation if config.compensation is not None else 0.0
+        self.frames = 0
+        self.frame_log: list[tuple[float, float, float]] = []
+        """(media time drawn, swap time, media time heard at the swap) per frame."""
+        self.record_frames = bool(config.frame_log)
+
+    def open(self) -> None:
+        """Open the window on the animator's topology; a StageError that says how to do without."""
+        renderer, animator = self.renderer, self.animator
+        if renderer is None or animator is None:
+            return
+        try:
+            renderer.open(Scene(parts=animator.topology(), duration=None))
+        except StageError as exc:
+            raise StageError(f"{exc}; {NULL_RENDERER_HINT}") from None
+        except Exception as exc:
+            name = type(renderer).__name__
+            raise StageError(
+                f"renderer {name} could not open: {type(exc).__name__}: {exc}; {NULL_RENDERER_HINT}"
+            ) from None
+
+    def run(
+        self,
+        clock: Clock,
+        on_frame: Callable[[float], None],
+        stop: threading.Event,
+        failed: Callable[[], bool],
+        until: Callable[[], bool] | None = None,
+    ) -> None:
+        """Frames until `stop` is set, `failed()`, `until()`, or the window asks to close
+        (which sets `stop`). `on_frame(now)` runs first in each frame, with the clock read."""
+        renderer = self.renderer
+        media_at = getattr(clock, "media_at", None)
+        fps = self.config.fps or float(getattr(getattr(renderer, "config", None), "fps", 0) or 60.0)
+        period = 1.0 / fps
+        measured = self.config.compensation is None
+        next_frame = time.monotonic()
+        while not stop.is_set() and not failed():
+            if until is not None and until():
+                break
+            sampled = time.monotonic()
+            now = clock.now()
+            on_frame(now)
+            drawn = now + self.compensation
+            if renderer is not None and self.animator is not None:
+                renderer.draw(self.animator.mesh_at(drawn), drawn)
+                swap = getattr(renderer, "last_swap_time", None) or time.monotonic()
+                if getattr(renderer, "should_close", False):
+                    stop.set()
+            else:
+                swap = time.monotonic()
+            heard = media_at(swap) if media_at is not None else clock.now()
+            if measured:
+                latency = swap - sampled + self.config.display_latency
+                self.compensation += (latency - self.compensation) * (0.3 if self.frames < 10 else 0.05)
+            if self.record_frames:
+                self.frame_log.append((drawn, swap, heard))
+            self.frames += 1
+            next_frame += period
+            delay = next_frame - time.monotonic()
+            if delay > 0:
+                stop.wait(delay)
+            elif delay < -period:
+                next_frame = time.monotonic()
+
+    def close(self) -> None:
+        """Close the renderer; a failure there is logged, not raised (the session is over)."""
+        if self.renderer is not None:
+            try:
+                self.renderer.close()
+            except Exception as exc:
+                log.warning("renderer close failed: %s", exc)
+
+    def write_log(self) -> None:
+        """The frame log as JSON lines to `frame_log`, when the profile asks for one."""
+        if not self.config.frame_log:
+            return
+        with Path(self.config.frame_log).open("w", encoding="utf-8") as out:
+            out.write(json.dumps({"kind": "frames", "compensation": self.compensation}) + "\n")
+            for drawn, swap, heard in self.frame_log:
+                out.write(json.dumps({"media": drawn, "swap": swap, "heard": heard}) + "\n")
