@@ -54,24 +54,28 @@ def neck_radius(y: np.ndarray) -> np.ndarray:
     return 0.048 + 0.25 * np.maximum(0.0, -0.14 - y)
 
 
+def pair(
+    centre: tuple[float, float, float], radii: tuple[float, float, float], blend: float
+) -> list[Feature]:
+    """The same ellipsoid on both sides of the face (centre given for the head's left, +x)."""
+    x, y, z = centre
+    return [Feature(ellipsoid((side * x, y, z), radii), blend=blend) for side in (1.0, -1.0)]
+
+
 SHAPE = [
     Feature(ellipsoid((0, 0.03, -0.004), (0.077, 0.098, 0.09))),  # cranium
     Feature(ellipsoid((0, 0.05, -0.016), (0.076, 0.078, 0.077)), blend=0.02),  # parietal
     Feature(ellipsoid((0, 0.012, -0.058), (0.06, 0.05, 0.04)), blend=0.02),  # occiput
-    Feature(ellipsoid((0.05, 0.0, 0.048), (0.021, 0.015, 0.026)), blend=0.015),  # cheekbone (left)
-    Feature(ellipsoid((-0.05, 0.0, 0.048), (0.021, 0.015, 0.026)), blend=0.015),  # cheekbone (right)
-    Feature(ellipsoid((0, -0.044, 0.03), (0.058, 0.058, 0.068)), blend=0.025),  # jaw and mouth mass
+    *pair((0.05, 0.0, 0.036), (0.019, 0.014, 0.028), blend=0.012),  # cheekbones
+    Feature(ellipsoid((0, -0.046, 0.028), (0.05, 0.056, 0.07)), blend=0.02),  # jaw and mouth mass
     Feature(capsule((0.02, -0.094, 0.066), (0.05, -0.074, 0.0), 0.012), blend=0.025),  # mandible (left)
     Feature(capsule((-0.02, -0.094, 0.066), (-0.05, -0.074, 0.0), 0.012), blend=0.025),  # mandible (right)
     Feature(ellipsoid((0, -0.09, 0.068), (0.026, 0.02, 0.027)), blend=0.02),  # chin
     Feature(ellipsoid((0, -0.1, 0.04), (0.034, 0.011, 0.036)), blend=0.015),  # under the chin
     Feature(ellipsoid((0, 0.045, 0.03), (0.062, 0.052, 0.062)), blend=0.02),  # frontal bone
-    Feature(ellipsoid((0.048, -0.035, 0.015), (0.022, 0.038, 0.036)), blend=0.02),  # masseter (left)
-    Feature(ellipsoid((-0.048, -0.035, 0.015), (0.022, 0.038, 0.036)), blend=0.02),  # masseter (right)
-    Feature(ellipsoid((0.034, -0.05, 0.056), (0.025, 0.032, 0.031)), blend=0.03),  # lower cheek (left)
-    Feature(ellipsoid((-0.034, -0.05, 0.056), (0.025, 0.032, 0.031)), blend=0.03),  # lower cheek (right)
-    Feature(ellipsoid((0.036, -0.02, 0.061), (0.03, 0.028, 0.031)), blend=0.025),  # cheek (left)
-    Feature(ellipsoid((-0.036, -0.02, 0.061), (0.03, 0.028, 0.031)), blend=0.025),  # cheek (right)
+    *pair((0.05, -0.04, 0.01), (0.02, 0.036, 0.034), blend=0.02),  # masseters
+    *pair((0.028, -0.05, 0.052), (0.02, 0.028, 0.03), blend=0.02),  # lower cheeks, beside the mouth
+    *pair((0.032, -0.018, 0.058), (0.024, 0.024, 0.028), blend=0.02),  # cheeks, under the eyes
     Feature(neck((0.0, -0.02), neck_radius, top=-0.03), blend=0.014),
     Feature(capsule((0.036, 0.028, 0.08), (-0.036, 0.028, 0.08), 0.011), blend=0.012),  # brow ridge
     Feature(capsule((0, 0.012, 0.09), (0, -0.024, 0.109), 0.0075), blend=0.008),  # nose bridge
