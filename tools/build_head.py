@@ -68,15 +68,15 @@ SHAPE = [
     Feature(ellipsoid((0, 0.012, -0.058), (0.06, 0.05, 0.04)), blend=0.02),  # occiput
     *pair((0.05, 0.0, 0.036), (0.019, 0.014, 0.028), blend=0.012),  # cheekbones
     Feature(ellipsoid((0, -0.046, 0.028), (0.05, 0.056, 0.07)), blend=0.02),  # jaw and mouth mass
-    Feature(capsule((0.02, -0.094, 0.066), (0.05, -0.074, 0.0), 0.012), blend=0.025),  # mandible (left)
-    Feature(capsule((-0.02, -0.094, 0.066), (-0.05, -0.074, 0.0), 0.012), blend=0.025),  # mandible (right)
+    Feature(capsule((0.02, -0.094, 0.066), (0.054, -0.07, -0.01), 0.011), blend=0.022),  # mandible (left)
+    Feature(capsule((-0.02, -0.094, 0.066), (-0.054, -0.07, -0.01), 0.011), blend=0.022),  # mandible (right)
     Feature(ellipsoid((0, -0.09, 0.068), (0.026, 0.02, 0.027)), blend=0.02),  # chin
     Feature(ellipsoid((0, -0.1, 0.04), (0.034, 0.011, 0.036)), blend=0.015),  # under the chin
     Feature(ellipsoid((0, 0.045, 0.03), (0.062, 0.052, 0.062)), blend=0.02),  # frontal bone
-    *pair((0.05, -0.04, 0.01), (0.02, 0.036, 0.034), blend=0.02),  # masseters
-    *pair((0.028, -0.05, 0.052), (0.02, 0.028, 0.03), blend=0.02),  # lower cheeks, beside the mouth
+    *pair((0.051, -0.036, 0.006), (0.019, 0.034, 0.031), blend=0.022),  # masseters
+    *pair((0.028, -0.052, 0.056), (0.022, 0.028, 0.03), blend=0.02),  # lower cheeks, beside the mouth
     *pair((0.032, -0.018, 0.058), (0.024, 0.024, 0.028), blend=0.02),  # cheeks, under the eyes
-    Feature(neck((0.0, -0.02), neck_radius, top=-0.03), blend=0.014),
+    Feature(neck((0.0, -0.02), neck_radius, top=-0.03), blend=0.018),
     Feature(capsule((0.036, 0.028, 0.08), (-0.036, 0.028, 0.08), 0.011), blend=0.012),  # brow ridge
     Feature(capsule((0, 0.012, 0.09), (0, -0.024, 0.109), 0.0075), blend=0.008),  # nose bridge
     Feature(ellipsoid((0, -0.028, 0.106), (0.013, 0.012, 0.014)), blend=0.01),  # nose tip
