@@ -74,7 +74,7 @@ SHAPE = [
     Feature(ellipsoid((0, -0.1, 0.04), (0.034, 0.011, 0.036)), blend=0.015),  # under the chin
     Feature(ellipsoid((0, 0.045, 0.03), (0.062, 0.052, 0.062)), blend=0.02),  # frontal bone
     *pair((0.051, -0.036, 0.006), (0.019, 0.034, 0.031), blend=0.022),  # masseters
-    *pair((0.028, -0.052, 0.056), (0.022, 0.028, 0.03), blend=0.02),  # lower cheeks, beside the mouth
+    *pair((0.029, -0.051, 0.054), (0.021, 0.028, 0.03), blend=0.02),  # lower cheeks, beside the mouth
     *pair((0.032, -0.018, 0.058), (0.024, 0.024, 0.028), blend=0.02),  # cheeks, under the eyes
     Feature(neck((0.0, -0.02), neck_radius, top=-0.03), blend=0.018),
     Feature(capsule((0.036, 0.028, 0.08), (-0.036, 0.028, 0.08), 0.011), blend=0.012),  # brow ridge
@@ -155,7 +155,7 @@ JAW_HINGE = (0.0, -0.03, -0.02)
 HEAD_TEXTURE = (2048, 768)  # texels across u (round the mouth) and along v
 SKIN = np.array([0.86, 0.66, 0.56])
 LIPS = np.array([0.72, 0.38, 0.38])
-MOUTH_INSIDE = np.array([0.16, 0.05, 0.05])
+MOUTH_INSIDE = np.array([0.19, 0.06, 0.06])
 HAIR = np.array([0.23, 0.16, 0.11])
 # hairline round the head (degrees from the front, y): forehead, temple, a sideburn in front of
 # the ear, over the ear, behind it, the nape
