@@ -15,6 +15,7 @@ an interrupt (ease_track.py). This module keeps the threads, the queue and the t
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import itertools
 import logging
@@ -27,12 +28,13 @@ from typing import Any
 
 from .ease_track import EaseTrack
 from .emotions import canonical_emotion, known_emotion_names
-from .errors import ConfigError, StageError
+from .errors import ConfigError, MimikaError, StageError
 from .events import AudioChunk, Emotion, Event, Word
 from .live_callbacks import CALLBACKS, Callbacks, Cues
 from .live_config import LiveConfig
 from .live_frames import FrameLoop
 from .live_output import LiveOutput
+from .live_synthesis import UtteranceFailed, synthesis_stream
 from .stages import Animator, AudioSink, Mapper, Renderer, Synthesizer
 from .text import MarkedText, parse_marked_text
 from .utterance import Utterance
@@ -66,7 +68,6 @@ class LiveDriver:
         self.config = config or LiveConfig()
         self.sample_rate = int(synthesizer.sample_rate)
         self.error: StageError | None = None
-        self._frames = FrameLoop(renderer, animator, self.config)
         self.interrupted_by_user = False
         """run() ended on Ctrl-C (everything is closed by then)."""
         self._callbacks = Callbacks()
@@ -74,6 +75,7 @@ class LiveDriver:
         self._lock = threading.RLock()
         self._mapper_lock = threading.Lock()
         self._stop = threading.Event()
+        self._frames = FrameLoop(renderer, animator, self.config, self._stop)
         self._queue: queue.Queue[Utterance] = queue.Queue()
         self._cues = Cues()
         self._ids = itertools.count(1)
@@ -89,7 +91,9 @@ class LiveDriver:
     # --- public API ----------------------------------------------------------------------
     def on(self, name: str, callback: Callable[..., Any]) -> Callable[..., Any]:
         """Register `callback` for one of CALLBACKS: utterance_started(u), utterance_finished(u),
-        word(u, Word), emotion(u or None, Emotion), error(StageError). Returns it (a decorator too)."""
+        word(u, Word), emotion(u or None, Emotion), error(u or None, MimikaError): None when the
+        driver stopped (then `error` is driver.error), else the one utterance that failed (the
+        driver goes on). Returns it (a decorator too)."""
         return self._callbacks.on(name, callback)
 
     def say(self, text: str | MarkedText) -> Utterance:
@@ -132,7 +136,7 @@ class LiveDriver:
         emotion = Emotion(self.sink.clock.now() + self.compensation, canonical, float(intensity))
         with self._mapper_lock:
             self.mapper.feed(emotion)
-        self._emit("emotion", None, emotion)
+        self._callbacks.emit("emotion", None, emotion)
         return emotion
 
     def cancel(self, utterance: Utterance) -> None:
@@ -267,52 +271,55 @@ class LiveDriver:
         offset: int | None = None
         pending: list[Event] = []
         end = 0
+        failure: MimikaError | None = None
         with self._lock:
             self._playing.append(utterance)
-        stream = self.synthesizer.synthesize(utterance.text)
-        try:
-            for item in stream:
-                if gen != self._gen or self._stop.is_set():
-                    return
-                if isinstance(item, AudioChunk):
-                    if item.sample_rate != self.sample_rate:
-                        message = f"synthesizer gave {item.sample_rate} Hz audio, not {self.sample_rate} Hz"
-                        raise StageError(message)
-                    if offset is None:
-                        offset = self._place(utterance)
-                        for event in pending:
-                            self._feed(event, offset, utterance, gen)
-                    if not self._wait_for_room(gen):
+        stream = synthesis_stream(self.synthesizer, utterance.text, self.sample_rate)
+        with contextlib.closing(stream):
+            try:
+                for item in stream:
+                    if gen != self._gen or self._stop.is_set():
                         return
-                    with self._lock:
-                        if gen != self._gen:
+                    if isinstance(item, AudioChunk):
+                        if offset is None:
+                            offset = self._place(utterance)
+                            for event in pending:
+                                self._feed(event, offset, utterance, gen)
+                        if not self._wait_for_room(gen):
                             return
-                        placed = AudioChunk(item.samples, item.start_sample + offset, item.sample_rate)
-                        self._out.write(placed)
-                    if utterance.first_write_at is None:
-                        utterance.first_write_at = time.monotonic()
-                    end = max(end, item.end_sample)
-                elif offset is None:
-                    pending.append(item)
-                else:
-                    self._feed(item, offset, utterance, gen)
-                    end = max(end, math.ceil(getattr(item, "end", item.start) * self.sample_rate))
-        finally:
-            close = getattr(stream, "close", None)
-            if close is not None:
-                close()
+                        with self._lock:
+                            if gen != self._gen:
+                                return
+                            self._out.write(
+                                AudioChunk(item.samples, item.start_sample + offset, item.sample_rate)
+                            )
+                        if utterance.first_write_at is None:
+                            utterance.first_write_at = time.monotonic()
+                        end = max(end, item.end_sample)
+                    elif offset is None:
+                        pending.append(item)
+                    else:
+                        self._feed(item, offset, utterance, gen)
+                        end = max(end, math.ceil(getattr(item, "end", item.start) * self.sample_rate))
+            except UtteranceFailed as failed:
+                failure = failed.error
         with self._lock:
             if gen != self._gen:
                 return
-            if offset is None:
+            if offset is None and failure is None:
                 offset = self._place(utterance)
                 for event in pending:
                     self._feed(event, offset, utterance, gen)
                     end = max(end, math.ceil(getattr(event, "end", event.start) * self.sample_rate))
-            utterance.end_sample = offset + end
-            with self._mapper_lock:
-                self.mapper.finish(utterance.end_sample / self.sample_rate)
-            self._out.release()
+            if offset is not None:  # what was written plays out, the face settles after it
+                utterance.end_sample = offset + end
+                with self._mapper_lock:
+                    self.mapper.finish(utterance.end_sample / self.sample_rate)
+                self._out.release()
+            if failure is not None:
+                log.debug("utterance %d failed: %s", utterance.id, failure)
+                self._callbacks.emit("error", utterance, failure)
+                self._end(utterance, "failed", failure)
 
     def _place(self, utterance: Utterance) -> int:
         """The session sample where this utterance's audio starts."""
@@ -342,26 +349,7 @@ class LiveDriver:
     # --- render loop -------------------------------------------------------------------
     def _render_loop(self, ready: threading.Event | None, until: Callable[[], bool] | None = None) -> None:
         self._frames.renderer, self._frames.animator = self.renderer, self.animator
-        try:
-            self._frames.open()
-        except StageError as exc:
-            self._fail(exc)
-            if ready is not None:
-                ready.set()
-                return
-            raise
-        if ready is not None:
-            ready.set()
-        try:
-            self._frames.run(
-                self.sink.clock, self._on_frame, self._stop, lambda: self.error is not None, until
-            )
-        except StageError as exc:
-            self._fail(exc)
-        except Exception as exc:
-            self._fail(StageError(f"render loop failed: {type(exc).__name__}: {exc}"))
-        finally:
-            self._frames.close()
+        self._frames.serve(self.sink.clock, self._on_frame, self._fail, self._failed, ready, until)
 
     def _on_frame(self, now: float) -> None:
         """Each frame, before drawing: events heard by now, idle keys ahead, old keys gone."""
@@ -384,12 +372,12 @@ class LiveDriver:
                 if not utterance._started and start is not None and now >= start:
                     utterance._started = True
                     utterance.state = "speaking"
-                    self._emit("utterance_started", utterance)
+                    self._callbacks.emit("utterance_started", utterance)
                 if end is not None and now >= end and utterance._started:
                     self._end(utterance, "done")
             for kind, utterance, event in self._cues.due(now):
                 if not utterance.done():
-                    self._emit(kind, utterance, event)
+                    self._callbacks.emit(kind, utterance, event)
             if self._ease is not None and now > self._ease.t0 + self._ease.ease + 0.1:
                 if self.animator is not None:
                     self.animator.bind(self._ease.new)
@@ -404,7 +392,7 @@ class LiveDriver:
             if utterance in self._playing:
                 self._playing.remove(utterance)
             utterance._done.set()
-            self._emit("utterance_finished", utterance)
+            self._callbacks.emit("utterance_finished", utterance)
 
     def _drain_queue(self) -> None:
         while True:
@@ -419,7 +407,7 @@ class LiveDriver:
             if self.error is None:
                 self.error = error
                 log.debug("live driver stopped: %s", error)
-                self._emit("error", error)
+                self._callbacks.emit("error", None, error)
             self._stop.set()
             if self._opened:
                 try:
@@ -430,8 +418,8 @@ class LiveDriver:
             for utterance in list(self._playing):
                 self._end(utterance, "failed", error)
 
-    def _emit(self, name: str, *args: Any) -> None:
-        self._callbacks.emit(name, *args)
+    def _failed(self) -> bool:
+        return self.error is not None
 
     def _spawn(self, target: Callable[[], None], name: str) -> threading.Thread:
         thread = threading.Thread(target=target, name=name, daemon=True)

@@ -30,8 +30,12 @@ NULL_RENDERER_HINT = "set renderer.use: null to run without a window"
 class FrameLoop:
     """Opens the renderer, draws `animator.mesh_at(clock.now() + compensation)` at `fps`."""
 
-    def __init__(self, renderer: Renderer | None, animator: Animator | None, config: LiveConfig) -> None:
+    def __init__(
+        self, renderer: Renderer | None, animator: Animator | None, config: LiveConfig, stop: threading.Event
+    ) -> None:
         self.renderer, self.animator, self.config = renderer, animator, config
+        self.stop = stop
+        """Set to end the loop; the loop sets it when the window asks to close."""
         self.compensation = config.compensation if config.compensation is not None else 0.0
         self.frames = 0
         self.frame_log: list[tuple[float, float, float]] = []
@@ -53,17 +57,47 @@ class FrameLoop:
                 f"renderer {name} could not open: {type(exc).__name__}: {exc}; {NULL_RENDERER_HINT}"
             ) from None
 
+    def serve(
+        self,
+        clock: Clock,
+        on_frame: Callable[[float], None],
+        fail: Callable[[StageError], None],
+        failed: Callable[[], bool],
+        ready: threading.Event | None = None,
+        until: Callable[[], bool] | None = None,
+    ) -> None:
+        """open(), run(), close(), every error passed to `fail`. With `ready` (the loop in a
+        thread of its own) that is set once the window is open or could not open; without,
+        a window that cannot open raises too."""
+        try:
+            self.open()
+        except StageError as exc:
+            fail(exc)
+            if ready is not None:
+                ready.set()
+                return
+            raise
+        if ready is not None:
+            ready.set()
+        try:
+            self.run(clock, on_frame, failed, until)
+        except StageError as exc:
+            fail(exc)
+        except Exception as exc:
+            fail(StageError(f"render loop failed: {type(exc).__name__}: {exc}"))
+        finally:
+            self.close()
+
     def run(
         self,
         clock: Clock,
         on_frame: Callable[[float], None],
-        stop: threading.Event,
         failed: Callable[[], bool],
         until: Callable[[], bool] | None = None,
     ) -> None:
         """Frames until `stop` is set, `failed()`, `until()`, or the window asks to close
         (which sets `stop`). `on_frame(now)` runs first in each frame, with the clock read."""
-        renderer = self.renderer
+        renderer, stop = self.renderer, self.stop
         media_at = getattr(clock, "media_at", None)
         fps = self.config.fps or float(getattr(getattr(renderer, "config", None), "fps", 0) or 60.0)
         period = 1.0 / fps

@@ -13,10 +13,12 @@ import numpy as np
 import pytest
 from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
 
-from pipeline.errors import StageError
+from pipeline.errors import ConfigError, StageError
 from pipeline.events import AudioChunk, Event, Word
 from pipeline.live import LiveConfig, LiveDriver
+from pipeline.plugins import load_registry
 from pipeline.scene import Scene
+from pipeline.stages import BuildContext
 from pipeline.text import MarkedText
 from plugins.core.null_renderer import NullRenderer
 from plugins.core.sinks import NullSink
@@ -39,6 +41,18 @@ class StreamingTone(ToneSynthesizer):
             while events and events[0].start * self.sample_rate < chunk.end_sample:
                 yield events.pop(0)
         yield from events
+
+
+class RefusingTone(StreamingTone):
+    """Streams two chunks of a text that says "refuse", then raises StageError for it."""
+
+    def synthesize(self, text: MarkedText) -> Iterator[AudioChunk | Event]:
+        chunks = 0
+        for item in super().synthesize(text):
+            if "refuse" in text.text and chunks == 2:
+                raise StageError("tone: this text is refused")
+            chunks += isinstance(item, AudioChunk)
+            yield item
 
 
 class IdleMapper(OpenMapper):
@@ -147,17 +161,60 @@ def test_synthesizer_failing_mid_stream_stops_cleanly_with_one_line():
     synth.fail_after = 3
     driver = make(synth=synth)
     errors = []
-    driver.on("error", errors.append)
+    driver.on("error", lambda u, e: errors.append((u, e)))
     driver.start()
     handle = driver.say("this will break")
     with pytest.raises(StageError, match="mid-utterance: RuntimeError: engine crashed"):
         handle.wait(5)
     driver.close()
     assert driver.error is not None and "\n" not in str(driver.error)
-    assert errors == [driver.error]
+    assert errors == [(None, driver.error)]
     assert driver.sink.buffer is None, "the sink was not closed"
     assert no_driver_threads()
     assert driver.say("after").state == "failed"
+
+
+def test_a_text_the_synthesizer_refuses_fails_alone_and_the_next_is_spoken():
+    """Real espeak: a text of markers only is a ConfigError for that utterance, not the driver."""
+    registry = load_registry()
+    factory = registry.get("synthesizer", "espeak").factory
+    synth = factory(factory.Config(), BuildContext(registry=registry))
+    driver = LiveDriver(synth, OpenMapper(), TriangleAnimator(), None, NullSink(), LiveConfig(fps=100))
+    errors, finished, words = [], [], []
+    driver.on("error", lambda u, e: errors.append((u, e)))
+    driver.on("utterance_finished", lambda u: finished.append((u.id, u.state)))
+    driver.on("word", lambda u, w: words.append((u.id, w.text)))
+    with driver:
+        refused, spoken = driver.say("[joy]"), driver.say("Hello there.")
+        with pytest.raises(ConfigError, match="only markers"):
+            refused.wait(10)
+        assert spoken.wait(10)
+        assert driver.error is None
+    assert refused.state == "failed" and refused.start_sample is None, "the refused text took timeline"
+    assert errors == [(refused, refused.error)] and "\n" not in str(refused.error)
+    assert finished == [(refused.id, "failed"), (spoken.id, "done")]
+    assert spoken.state == "done" and [text for uid, text in words if uid == spoken.id] == ["Hello", "there"]
+    # OpenMapper opens the mouth to 0.2 for espeak's phonemes (its symbols are not single vowels)
+    mouth = [driver.mapper.track.value("open", spoken.start + k * 0.01) for k in range(50)]
+    assert max(mouth) > 0.1, "the face did not speak the utterance after the refused one"
+    assert driver.underruns == 0 and no_driver_threads()
+
+
+def test_a_refusal_after_some_audio_lets_that_audio_play_and_the_next_follow():
+    driver = make(synth=RefusingTone())
+    errors = []
+    driver.on("error", lambda u, e: errors.append((u, e)))
+    with driver:
+        refused, after = driver.say("please refuse this line"), driver.say("after")
+        with pytest.raises(StageError, match="this text is refused"):
+            refused.wait(5)
+        assert after.wait(5) and after.state == "done" and driver.error is None
+    audio_end = refused.start_sample + 2 * ToneSynthesizer.Config().chunk  # the two chunks written
+    first_word_end = refused.start_sample + round(0.2 * ToneSynthesizer.sample_rate)  # fed with them
+    assert refused.state == "failed" and refused.end_sample == max(audio_end, first_word_end)
+    assert after.start_sample >= audio_end, "the next utterance overlaps the refused one's audio"
+    assert errors == [(refused, refused.error)]
+    assert driver.underruns == 0 and no_driver_threads()
 
 
 def test_renderer_that_cannot_open_stops_everything():

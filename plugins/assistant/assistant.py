@@ -315,8 +315,11 @@ class Assistant:
         error = str(utterance.error) if utterance.error is not None else None
         self._finish(utterance, utterance.state, self.now(), error)
 
-    def _failed(self, error: BaseException) -> None:
-        self._emit(AssistantFailed(str(error), self.now(), time.monotonic()))
+    def _failed(self, utterance: Utterance | None, error: BaseException) -> None:
+        """The driver's error callback: only a driver that stopped is AssistantFailed; one
+        utterance the synthesizer refused is its `finished` event, state "failed"."""
+        if utterance is None:
+            self._emit(AssistantFailed(str(error), self.now(), time.monotonic()))
 
 
 class _Subscription:
