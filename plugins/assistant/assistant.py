@@ -26,7 +26,6 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
-from pipeline.emotions import canonical_emotion, known_emotion_names
 from pipeline.errors import ConfigError, StageError
 from pipeline.events import Emotion, Word
 from pipeline.live import LiveConfig, LiveDriver, Utterance
@@ -208,19 +207,11 @@ class Assistant:
         return True
 
     def set_emotion(self, name: str, intensity: float = 1.0) -> None:
-        """Show `name` at `intensity` (0..1) from now on, until a marker or another call."""
-        emotion = canonical_emotion(name)
-        if emotion is None:
-            raise ConfigError(f"unknown emotion '{name}' (known: {', '.join(known_emotion_names())})")
-        if not 0.0 <= intensity <= 1.0:
-            raise ConfigError(f"emotion intensity {intensity} is outside 0..1")
-        when = self.now() + self.driver.compensation
-        native = getattr(self.driver, "set_emotion", None)
-        if native is not None:
-            native(emotion, intensity)
-        else:
-            _feed_emotion(self.driver, Emotion(when, emotion, intensity))
-        self._emit(EmotionChanged(None, emotion, intensity, when, self.now(), time.monotonic()))
+        """Show `name` at `intensity` (0..1) from now on, until a marker or another call;
+        an unknown name or an intensity outside 0..1 is a ConfigError (the driver checks)."""
+        emotion = self.driver.set_emotion(name, intensity)
+        fields = (emotion.name, emotion.intensity, emotion.start)
+        self._emit(EmotionChanged(None, *fields, self.now(), time.monotonic()))
 
     def now(self) -> float:
         """Media time being heard now (seconds on the session timeline)."""
@@ -343,17 +334,3 @@ class _Subscription:
             if item is _CLOSED:
                 return
             yield item
-
-
-def _feed_emotion(driver: LiveDriver, emotion: Emotion) -> None:
-    """set_emotion() on a driver without one: an Emotion event fed to its mapper at `now`.
-
-    The driver swaps in a fresh mapper on interrupt(), so it is looked up each time,
-    under the driver's mapper lock.
-    """
-    lock = getattr(driver, "_mapper_lock", None)
-    if lock is None:
-        driver.mapper.feed(emotion)
-        return
-    with lock:
-        driver.mapper.feed(emotion)
