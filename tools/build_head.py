@@ -79,7 +79,7 @@ SHAPE = [
     Feature(neck((0.0, -0.02), neck_radius, top=-0.03), blend=0.018),
     Feature(capsule((0.036, 0.028, 0.08), (-0.036, 0.028, 0.08), 0.011), blend=0.012),  # brow ridge
     Feature(capsule((0, 0.012, 0.09), (0, -0.024, 0.109), 0.0075), blend=0.008),  # nose bridge
-    Feature(ellipsoid((0, -0.028, 0.106), (0.013, 0.012, 0.014)), blend=0.01),  # nose tip
+    Feature(ellipsoid((0, -0.027, 0.104), (0.013, 0.012, 0.014)), blend=0.01),  # nose tip
     Feature(ellipsoid((0, -0.046, 0.09), (0.022, 0.009, 0.011)), blend=0.01),  # upper lip, under the nose
     Feature(ellipsoid((0.014, -0.033, 0.095), (0.009, 0.008, 0.01)), blend=0.012),  # nostril wing
     Feature(ellipsoid((-0.014, -0.033, 0.095), (0.009, 0.008, 0.01)), blend=0.012),
@@ -265,13 +265,13 @@ def skin_colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.nd
         brow = (np.abs(t) < 1.0) * smoothstep(0.0035, 0.002, np.abs(y - arc_y)) * (z > 0.055)
         brow *= smoothstep(1.0, 0.7, np.abs(t))
         rgb = rgb * (1 - brow[..., None]) + BROW * brow[..., None]
-    # nostrils: dark ovals on the underside of the nose
+    # nostrils: faint ovals on the underside of the nose (dark ones blur into a moustache)
     for nx in (0.0075, -0.0075):
-        d = np.hypot((x - nx) / 0.004, (z - 0.097) / 0.0055)
+        d = np.hypot((x - nx) / 0.0035, (z - 0.1) / 0.005)
         nostril = (
-            smoothstep(1.0, 0.5, d) * (np.abs(y + 0.039) < 0.006) * smoothstep(-0.5, -0.8, normals[..., 1])
+            smoothstep(1.0, 0.4, d) * (np.abs(y + 0.04) < 0.006) * smoothstep(-0.7, -0.9, normals[..., 1])
         )
-        rgb = rgb * (1 - 0.7 * nostril[..., None]) + np.array([0.45, 0.27, 0.23]) * 0.7 * nostril[..., None]
+        rgb = rgb * (1 - 0.2 * nostril[..., None]) + np.array([0.45, 0.27, 0.23]) * 0.2 * nostril[..., None]
     # lips, and the dark inside of the mouth on the innermost rows
     lip = smoothstep(LIP_SHARE + 0.004, LIP_SHARE - 0.01, v)
     rgb = rgb * (1 - lip[..., None]) + LIPS * lip[..., None]
