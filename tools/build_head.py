@@ -76,6 +76,7 @@ SHAPE = [
     *pair((0.051, -0.036, 0.006), (0.019, 0.034, 0.031), blend=0.022),  # masseters
     *pair((0.029, -0.051, 0.054), (0.021, 0.028, 0.03), blend=0.02),  # lower cheeks, beside the mouth
     *pair((0.032, -0.018, 0.058), (0.024, 0.024, 0.028), blend=0.02),  # cheeks, under the eyes
+    *pair((0.045, -0.042, 0.028), (0.02, 0.034, 0.034), blend=0.025),  # between cheek and masseter
     Feature(neck((0.0, -0.02), neck_radius, top=-0.03), blend=0.018),
     Feature(capsule((0.036, 0.028, 0.08), (-0.036, 0.028, 0.08), 0.011), blend=0.012),  # brow ridge
     Feature(capsule((0, 0.012, 0.09), (0, -0.024, 0.109), 0.0075), blend=0.008),  # nose bridge
