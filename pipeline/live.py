@@ -9,14 +9,14 @@ compensation is the measured time from reading the clock to the buffer swap.
 
 Its parts: the Utterance handle (utterance.py), the `live:` config (live_config.py),
 the frame loop (live_frames.py), the callbacks' thread (live_callbacks.py), the sink as
-the driver sees it, live or plain (live_output.py), and the ease-back track drawn after
-an interrupt (ease_track.py). This module keeps the threads, the queue and the timeline.
+the driver sees it, live or plain (live_output.py), the synthesizer's stream with its
+errors sorted (live_synthesis.py), and the ease-back track drawn after an interrupt
+(ease_track.py). This module keeps the threads, the queue and the timeline.
 """
 
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import itertools
 import logging
 import math
@@ -34,7 +34,7 @@ from .live_callbacks import CALLBACKS, Callbacks, Cues
 from .live_config import LiveConfig
 from .live_frames import FrameLoop
 from .live_output import LiveOutput
-from .live_synthesis import UtteranceFailed, synthesis_stream
+from .live_synthesis import UtteranceFailed, shift, synthesis_stream
 from .stages import Animator, AudioSink, Mapper, Renderer, Synthesizer
 from .text import MarkedText, parse_marked_text
 from .utterance import Utterance
@@ -42,12 +42,6 @@ from .utterance import Utterance
 __all__ = ["CALLBACKS", "LiveConfig", "LiveDriver", "Utterance"]
 
 log = logging.getLogger(__name__)
-
-
-def _shift(event: Event, seconds: float) -> Event:
-    names = {f.name for f in dataclasses.fields(event)}
-    changes = {k: getattr(event, k) + seconds for k in ("start", "end") if k in names}
-    return dataclasses.replace(event, **changes)
 
 
 class LiveDriver:
@@ -160,12 +154,7 @@ class LiveDriver:
         the window."""
         if self._opened:
             return self
-        try:
-            self.sink.open(self.sample_rate)
-        except StageError:
-            raise
-        except Exception as exc:
-            raise StageError(f"audio sink could not open: {type(exc).__name__}: {exc}") from None
+        self._out.open()
         self._opened = True
         if self.animator is not None:
             self.animator.bind(self.mapper.track)
@@ -267,6 +256,8 @@ class LiveDriver:
                 self._fail(StageError(f"synthesizer {name} failed mid-utterance: {why}"))
 
     def _speak(self, utterance: Utterance) -> None:
+        """Stream one utterance onto the timeline: placed at its first audio, written while
+        there is room, its events fed shifted; a refusal by the synthesizer fails it alone."""
         gen = self._gen
         offset: int | None = None
         pending: list[Event] = []
@@ -282,9 +273,7 @@ class LiveDriver:
                         return
                     if isinstance(item, AudioChunk):
                         if offset is None:
-                            offset = self._place(utterance)
-                            for event in pending:
-                                self._feed(event, offset, utterance, gen)
+                            offset = self._place(utterance, pending, gen)
                         if not self._wait_for_room(gen):
                             return
                         with self._lock:
@@ -307,9 +296,8 @@ class LiveDriver:
             if gen != self._gen:
                 return
             if offset is None and failure is None:
-                offset = self._place(utterance)
+                offset = self._place(utterance, pending, gen)
                 for event in pending:
-                    self._feed(event, offset, utterance, gen)
                     end = max(end, math.ceil(getattr(event, "end", event.start) * self.sample_rate))
             if offset is not None:  # what was written plays out, the face settles after it
                 utterance.end_sample = offset + end
@@ -321,13 +309,16 @@ class LiveDriver:
                 self._callbacks.emit("error", utterance, failure)
                 self._end(utterance, "failed", failure)
 
-    def _place(self, utterance: Utterance) -> int:
-        """The session sample where this utterance's audio starts."""
+    def _place(self, utterance: Utterance, pending: list[Event], gen: int) -> int:
+        """Put the utterance on the timeline (where its audio starts, returned) and feed the
+        events that came before its first audio."""
         with self._lock:
             offset = self._out.next_free()
             utterance.start_sample = offset
             self._out.hold(offset)
-            return offset
+        for event in pending:
+            self._feed(event, offset, utterance, gen)
+        return offset
 
     def _wait_for_room(self, gen: int) -> bool:
         while not self._stop.is_set() and gen == self._gen:
@@ -336,7 +327,7 @@ class LiveDriver:
         return False
 
     def _feed(self, event: Event, offset: int, utterance: Utterance, gen: int) -> None:
-        shifted = _shift(event, offset / self.sample_rate)
+        shifted = shift(event, offset / self.sample_rate)
         with self._mapper_lock:
             if gen != self._gen:
                 return

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import time
 
+from .errors import StageError
 from .events import AudioChunk
 from .stages import AudioSink
 
@@ -22,6 +23,15 @@ class LiveOutput:
         self.sink, self.sample_rate = sink, sample_rate
         self.written_end = 0
         """End (session sample) of the audio written and not faded away."""
+
+    def open(self) -> None:
+        """Open the sink at the session rate; any failure there is a one-line StageError."""
+        try:
+            self.sink.open(self.sample_rate)
+        except StageError:
+            raise
+        except Exception as exc:
+            raise StageError(f"audio sink could not open: {type(exc).__name__}: {exc}") from None
 
     def next_free(self) -> int:
         """The session sample where an utterance written now starts."""
