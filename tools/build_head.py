@@ -215,7 +215,7 @@ EMOTIONS = {
     "surprise": ({"brow_up": 1.0, "jaw": 5.5, "round": 0.3}, {"upper": 12.0}),
 }
 EMOTION_REGIONS = ("lips", "jaw", "cheeks", "brows", "nose")
-TARGET_THRESHOLD = 1e-3  # metres: points a target moves less than this stay put (fewer points, same look)
+TARGET_THRESHOLD = 1.5e-3  # metres: points a target moves less than this stay put (fewer points, same look)
 
 
 def head_regions(net: np.ndarray, v_peak: np.ndarray) -> dict[str, np.ndarray]:
