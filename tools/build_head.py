@@ -87,8 +87,8 @@ SHAPE = [
     Feature(ellipsoid((0.082, 0.004, -0.014), (0.013, 0.032, 0.02)), blend=0.005),  # ear (left)
     Feature(ellipsoid((-0.082, 0.004, -0.014), (0.013, 0.032, 0.02)), blend=0.005),
     Feature(ellipsoid((0, 0.045, -0.012), (0.08, 0.088, 0.088)), blend=0.01),  # hair volume over the skull
-    Feature(ellipsoid((0.032, 0.012, 0.087), (0.021, 0.013, 0.02)), op="carve", blend=0.008),  # eye socket
-    Feature(ellipsoid((-0.032, 0.012, 0.087), (0.021, 0.013, 0.02)), op="carve", blend=0.008),
+    Feature(ellipsoid((0.032, 0.012, 0.087), (0.024, 0.0135, 0.02)), op="carve", blend=0.008),  # eye socket
+    Feature(ellipsoid((-0.032, 0.012, 0.087), (0.024, 0.0135, 0.02)), op="carve", blend=0.008),
 ]
 
 # Lip rings, from inside the mouth to the lip border: half width, half height above and
@@ -138,7 +138,7 @@ def build_head_net(dense_curves: int = 100) -> np.ndarray:
 
 # -- eyes, lids, mouth cavity, colours ---------------------------------------------------
 
-LID = {"azimuth": (-78, 78), "shape": (7, 4)}
+LID = {"azimuth": (-84, 84), "shape": (7, 4)}
 UPPER_LID = {"far": 80.0, "open": 18.0, "closed": -17.0, "gap": 0.0011}
 LOWER_LID = {"far": -80.0, "open": -28.0, "closed": -13.0, "gap": 0.0008}  # closed lids overlap
 CAVITY = (np.array([0.0, -0.07, 0.062]), np.array([0.027, 0.024, 0.02]))  # centre, radii
@@ -254,7 +254,11 @@ def skin_colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.nd
     hairline = np.interp(around, *HAIRLINE)
     hairline += 0.0015 * np.sin(np.radians(around) * 23.0)  # a slightly irregular line, not a cap's edge
     hair = smoothstep(hairline - 0.004, hairline + 0.008, y) * (z < 0.1)
-    rgb = rgb * (1 - hair[..., None]) + HAIR * hair[..., None]
+    # strands: fine, slightly irregular light and dark bands running back from the hairline
+    a = np.radians(around)
+    strands = 0.6 * np.sin(a * 90.0 + y * 160.0) + 0.4 * np.sin(a * 151.0 - y * 110.0)
+    hair_rgb = HAIR * (1.0 + 0.14 * strands[..., None])
+    rgb = rgb * (1 - hair[..., None]) + hair_rgb * hair[..., None]
     # ears: a darker fold inside the rim, so that the ear reads from the side
     d_ear = np.hypot((y - 0.004) / 0.032, (z + 0.014) / 0.02)
     fold = np.exp(-(((d_ear - 0.55) / 0.16) ** 2)) * smoothstep(0.074, 0.084, np.abs(x)) * (1 - hair)
