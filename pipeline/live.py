@@ -24,7 +24,7 @@ import queue
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .ease_track import EaseTrack
 from .emotions import canonical_emotion, known_emotion_names
@@ -35,9 +35,13 @@ from .live_config import LiveConfig
 from .live_frames import FrameLoop
 from .live_output import LiveOutput
 from .live_synthesis import UtteranceFailed, shift, synthesis_stream
+from .profile import validate_section
 from .stages import Animator, AudioSink, Mapper, Renderer, Synthesizer
 from .text import MarkedText, parse_marked_text
 from .utterance import Utterance
+
+if TYPE_CHECKING:
+    from .runner import Pipeline
 
 __all__ = ["CALLBACKS", "LiveConfig", "LiveDriver", "Utterance"]
 
@@ -81,6 +85,20 @@ class LiveDriver:
         self._last_advance = self._last_forget = -math.inf
         self._opened = False
         self._closed = False
+
+    @classmethod
+    def from_pipeline(cls, pipeline: Pipeline) -> LiveDriver:
+        """The driver for a built pipeline, with the profile's `live:` section validated."""
+        where = f"{pipeline.profile.path or pipeline.profile.name}: live"
+        config = validate_section(LiveConfig, pipeline.profile.section("live"), where)
+        return cls(
+            pipeline.synthesizer,
+            pipeline.mapper,
+            pipeline.animator,
+            pipeline.renderer,
+            pipeline.audio,
+            config,
+        )
 
     # --- public API ----------------------------------------------------------------------
     def on(self, name: str, callback: Callable[..., Any]) -> Callable[..., Any]:

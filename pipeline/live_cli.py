@@ -7,8 +7,7 @@ from pathlib import Path
 
 import click
 
-from .live import LiveConfig, LiveDriver
-from .profile import validate_section
+from .live import LiveDriver
 from .runner import build_pipeline
 
 log = logging.getLogger("mimika")
@@ -29,16 +28,7 @@ def say(text, text_file, profile, overrides):
     marked = read_text(text, text_file)
     pipeline = build_pipeline(profile, list(overrides))
     try:
-        where = f"{pipeline.profile.path}: live"
-        config = validate_section(LiveConfig, pipeline.profile.section("live"), where)
-        driver = LiveDriver(
-            pipeline.synthesizer,
-            pipeline.mapper,
-            pipeline.animator,
-            pipeline.renderer,
-            pipeline.audio,
-            config,
-        )
+        driver = LiveDriver.from_pipeline(pipeline)
         handle = driver.say(marked)
 
         def finished() -> bool:

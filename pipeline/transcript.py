@@ -123,7 +123,7 @@ def read_transcript(path: Path) -> Transcript:
     ]  # not splitlines: JSON strings may hold U+0085
     if not lines:
         raise ConfigError(f"{path}:1: empty file, expected a {FORMAT_NAME} header line")
-    header = _json_line(path, *lines[0])
+    header = load_json_line(lines[0][1], path, lines[0][0])
     if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
         raise ConfigError(f"{path}:{lines[0][0]}: first line is not a {FORMAT_NAME} header")
     if header.get("version") != FORMAT_VERSION:
@@ -133,7 +133,7 @@ def read_transcript(path: Path) -> Transcript:
         raise ConfigError(f"{path}:{lines[0][0]}: sample_rate must be an integer between 1000 and 384000")
     events = []
     for number, line in lines[1:]:
-        record = _json_line(path, number, line)
+        record = load_json_line(line, path, number)
         if not isinstance(record, dict):
             raise ConfigError(f"{path}:{number}: expected a JSON object")
         events.append(event_from_json(record, f"{path}:{number}"))
@@ -152,11 +152,16 @@ def read_transcript(path: Path) -> Transcript:
     )
 
 
-def _json_line(path: Path, number: int, line: str) -> object:
+def load_json_line(line: str, path: Path, number: int) -> object:
+    """One line of JSON Lines; any failure is `file:line: what is wrong`."""
     try:
         return json.loads(line)
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{path}:{number}: invalid JSON ({exc.msg} at column {exc.colno})") from None
+    except RecursionError:
+        raise ConfigError(f"{path}:{number}: JSON nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer with more digits than Python converts
+        raise ConfigError(f"{path}:{number}: invalid JSON ({exc})") from None
 
 
 class MimikaFormat:

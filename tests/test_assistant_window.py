@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import itertools
 import os
-import shutil
 import subprocess
 import sys
 import time
@@ -15,32 +14,13 @@ import numpy as np
 import pytest
 from conftest import ROOT
 from pulse_server import PulseServer, require_pulse
+from xvfb_server import xvfb
 
 
 @pytest.fixture
 def display():
-    if shutil.which("Xvfb") is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("Xvfb is required in CI")
-        pytest.skip("Xvfb is not installed")
-    number = 120 + os.getpid() % 100
-    while os.path.exists(f"/tmp/.X11-unix/X{number}"):
-        number += 1
-    server = subprocess.Popen(
-        ["Xvfb", f":{number}", "-screen", "0", "800x700x24", "-nolisten", "tcp"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    deadline = time.monotonic() + 10
-    while not os.path.exists(f"/tmp/.X11-unix/X{number}"):
-        if server.poll() is not None or time.monotonic() > deadline:
-            pytest.fail(f"Xvfb :{number} did not start")
-        time.sleep(0.05)
-    try:
-        yield f":{number}"
-    finally:
-        server.terminate()
-        server.wait(timeout=10)
+    with xvfb("800x700x24", first=120) as name:
+        yield name
 
 
 def test_chat_speaks_in_a_window_with_sound(display, tmp_path):

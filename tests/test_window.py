@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import ctypes
 import os
-import shutil
 import subprocess
 import sys
 import time
 
 import numpy as np
 import pytest
+from xvfb_server import xvfb
 
 from pipeline.scene import Scene
 from plugins.gl.camera import CameraConfig
@@ -26,33 +26,16 @@ CAMERA = CameraConfig(distance=0.6, yaw=20.0, pitch=5.0)
 
 @pytest.fixture(scope="module")
 def display():
-    if shutil.which("Xvfb") is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("Xvfb is required in CI")
-        pytest.skip("Xvfb is not installed")
-    number = 90 + os.getpid() % 100
-    while os.path.exists(f"/tmp/.X11-unix/X{number}"):
-        number += 1
-    server = subprocess.Popen(
-        ["Xvfb", f":{number}", "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    name = f":{number}"
-    deadline = time.monotonic() + 10
-    while not os.path.exists(f"/tmp/.X11-unix/X{number}"):
-        if server.poll() is not None or time.monotonic() > deadline:
-            pytest.fail(f"Xvfb {name} did not start")
-        time.sleep(0.05)
-    old = os.environ.get("DISPLAY")
-    os.environ["DISPLAY"] = name
-    yield name
-    if old is None:
-        os.environ.pop("DISPLAY", None)
-    else:
-        os.environ["DISPLAY"] = old
-    server.terminate()
-    server.wait(timeout=10)
+    with xvfb("1024x768x24", first=90) as name:
+        old = os.environ.get("DISPLAY")
+        os.environ["DISPLAY"] = name
+        try:
+            yield name
+        finally:
+            if old is None:
+                os.environ.pop("DISPLAY", None)
+            else:
+                os.environ["DISPLAY"] = old
 
 
 def open_window(**config) -> WindowRenderer:

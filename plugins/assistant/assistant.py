@@ -28,9 +28,8 @@ from typing import Any
 
 from pipeline.errors import ConfigError, StageError
 from pipeline.events import Emotion, Word
-from pipeline.live import LiveConfig, LiveDriver, Utterance
+from pipeline.live import LiveDriver, Utterance
 from pipeline.plugins import Registry, load_registry
-from pipeline.profile import validate_section
 from pipeline.runner import Pipeline, build_pipeline
 from pipeline.text import MarkedText, TextError, parse_marked_text
 
@@ -80,16 +79,7 @@ class Assistant:
         registry = registry or load_registry()
         pipeline = build_pipeline(profile, list(overrides), registry)
         try:
-            where = f"{pipeline.profile.path or profile}: live"
-            config = validate_section(LiveConfig, pipeline.profile.section("live"), where)
-            driver = LiveDriver(
-                pipeline.synthesizer,
-                pipeline.mapper,
-                pipeline.animator,
-                pipeline.renderer,
-                pipeline.audio,
-                config,
-            )
+            driver = LiveDriver.from_pipeline(pipeline)
         except BaseException:
             pipeline.close()
             raise

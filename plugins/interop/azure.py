@@ -13,7 +13,7 @@ from pathlib import Path
 
 from pipeline.errors import ConfigError
 from pipeline.events import Event, Viseme
-from pipeline.transcript import Transcript
+from pipeline.transcript import Transcript, load_json_line
 from plugins.visemes import sets
 
 from .alphabets import converted
@@ -22,7 +22,6 @@ from .common import (
     events_end,
     line_of,
     load_json,
-    load_json_line,
     number,
     read_text,
     sort_events,

@@ -258,17 +258,5 @@ def load_json(text: str, path: Path, first_line: int = 1) -> object:
         raise ConfigError(f"{path}:{first_line}: invalid JSON ({exc})") from None
 
 
-def load_json_line(line: str, path: Path, number: int) -> object:
-    """One line of JSON Lines, with the fast C parser: its line number is already known."""
-    try:
-        return json.loads(line)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(f"{path}:{number}: invalid JSON ({exc.msg} at column {exc.colno})") from None
-    except RecursionError:
-        raise ConfigError(f"{path}:{number}: JSON nested too deeply") from None
-    except ValueError as exc:
-        raise ConfigError(f"{path}:{number}: invalid JSON ({exc})") from None
-
-
 def line_of(value: object, default: int = 1) -> int:
     return getattr(value, "line", default)

@@ -20,14 +20,13 @@ from pathlib import Path
 
 from pipeline.errors import ConfigError
 from pipeline.events import Emotion, Event, Mark, Sentence, Viseme, Word
-from pipeline.transcript import Transcript
+from pipeline.transcript import Transcript, load_json_line
 from plugins.visemes import sets
 
 from .alphabets import converted, to_polly
 from .common import (
     check_order,
     emotion_mark_name,
-    load_json_line,
     mark_event,
     number,
     read_text,
