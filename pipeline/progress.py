@@ -10,7 +10,9 @@ from typing import TextIO
 class ProgressBar:
     """Redraws at most ten times a second on a terminal, and every 10% elsewhere (logs stay short)."""
 
-    def __init__(self, fps: float, label: str = "render", stream: TextIO | None = None, width: int = 28) -> None:
+    def __init__(
+        self, fps: float, label: str = "render", stream: TextIO | None = None, width: int = 28
+    ) -> None:
         self.fps = fps
         self.label = label
         self.stream = stream or sys.stderr
