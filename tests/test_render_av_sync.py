@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import subprocess
 import sys
@@ -42,7 +43,7 @@ def syllables(seconds: float, seed: int = 3) -> np.ndarray:
     return env
 
 
-def make_video(path: Path, picture_delay_s: float) -> None:
+def make_video(path: Path, picture_delay_s: float, cavity: tuple[float, float, float] | None = None) -> None:
     env = syllables(SECONDS)
     t = np.arange(len(env)) / RATE
     audio = (0.4 * env * np.sin(2 * np.pi * 180 * t)).astype(np.float32)
@@ -52,9 +53,10 @@ def make_video(path: Path, picture_delay_s: float) -> None:
             path=path, size=(128, 128), fps=FPS, samples=0, camera=CameraConfig(distance=0.45)
         )
     )
-    renderer.open(
-        Scene(parts=head_with_mouth_topology(24), duration=frames / FPS, audio=AudioTrack(audio, RATE))
-    )
+    head, mouth = head_with_mouth_topology(24)
+    if cavity is not None:
+        mouth = dataclasses.replace(mouth, color=cavity)
+    renderer.open(Scene(parts=(head, mouth), duration=frames / FPS, audio=AudioTrack(audio, RATE)))
     for i in range(frames):
         seen = i / FPS - picture_delay_s  # the picture shows the sound of `delay` ago
         opening = env[int(np.clip(seen * RATE, 0, len(env) - 1))] if seen >= 0 else 0.0
@@ -71,6 +73,18 @@ def test_av_sync_finds_the_offset(tmp_path, delay_ms):
     assert abs(result.offset_ms - delay_ms) < 12.0, result
     x, y, w, h = result.region  # the dark mouth is below the centre of the frame
     assert 30 <= x + w / 2 <= 98 and 64 <= y + h / 2 <= 110, result.region
+
+
+@pytest.mark.parametrize("cavity", [(0.0, 0.0, 0.0), (0.45, 0.2, 0.2), (0.5, 0.225, 0.225)])
+def test_av_sync_does_not_depend_on_the_cavity_shade(tmp_path, cavity):
+    """Black, or pale enough to sit at a fixed 'dark' threshold (here a third of the frame's
+    median, luma ~55), where codec noise flips cavity pixels in and out: the mouth is still
+    measured (a third of the median found -22 ms at correlation 0.20 for the last)."""
+    path = tmp_path / "sync.mp4"
+    make_video(path, 0.033, cavity)
+    result = load_av_sync().measure(path)
+    assert result.correlation > 0.6, result
+    assert abs(result.offset_ms - 33.0) < 12.0, result
 
 
 def test_av_sync_cli(tmp_path, capsys):

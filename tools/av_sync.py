@@ -1,10 +1,10 @@
 """Estimate audio/video sync of a rendered file from what it shows and sounds.
 
-Decodes the video with PyAV, measures the mouth in every frame (the count of dark
-cavity pixels in the mouth region) and the audio's RMS envelope over each frame's
-span, and finds the offset that best aligns them by cross-correlation, to the
-millisecond. The mouth region is found from the picture alone (where it changes
-most) unless --region is given.
+Decodes the video with PyAV, measures the mouth in every frame (the area of dark
+cavity in the mouth region, with levels set from that region over the whole clip)
+and the audio's RMS envelope over each frame's span, and finds the offset that best
+aligns them by cross-correlation, to the millisecond. The mouth region is found
+from the picture alone (where it changes most) unless --region is given.
 
     .venv/bin/python tools/av_sync.py hello.mp4
     .venv/bin/python tools/av_sync.py hello.mp4 --region 0.4,0.55,0.2,0.15
@@ -25,6 +25,10 @@ import numpy as np
 
 DOWNSAMPLE = 2
 MAX_LAG_S = 0.5
+CAVITY_PERCENTILE = 1.0
+"""Of the mouth box's luminance over the clip: the cavity is open in some frames."""
+MIN_CONTRAST = 8.0
+"""Luma steps between the cavity's and the lips' levels below which there is no cavity."""
 
 
 @dataclass(frozen=True)
@@ -122,13 +126,23 @@ def find_mouth(lumas: np.ndarray) -> tuple[int, int, int, int]:
 
 
 def mouth_signal(lumas: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
-    """Per frame, how many pixels of the box are darker than anything but the cavity
-    (a third of the frame's median); mean darkness where that never changes."""
+    """Per frame, the area of the box covered by the dark cavity, as a soft count.
+
+    The levels come from the box's own luminance over the whole clip, not from fixed
+    numbers: the cavity's shade is its 1st percentile, the lips' and skin's its median.
+    A pixel counts fully at the cavity's shade or darker, not at all halfway to the
+    median or lighter, and linearly between, so codec noise on a near-black cavity
+    (video black decodes at 12-16) moves the count a little instead of flipping pixels
+    in and out of a hard threshold. Mean darkness where the box has no darker part.
+    """
     x, y, bw, bh = box
-    region = lumas[:, y : y + bh, x : x + bw]
-    threshold = np.median(lumas) / 3.0
-    count = (region < threshold).sum(axis=(1, 2)).astype(np.float64)
-    return count if count.std() > 0 else (255.0 - region).mean(axis=(1, 2))
+    region = lumas[:, y : y + bh, x : x + bw].astype(np.float64)
+    cavity, body = np.percentile(region, [CAVITY_PERCENTILE, 50.0])
+    top = cavity + 0.5 * (body - cavity)
+    if top - cavity < MIN_CONTRAST:
+        return 255.0 - region.mean(axis=(1, 2))
+    weight = np.clip((top - region) / (top - cavity), 0.0, 1.0)
+    return weight.sum(axis=(1, 2))
 
 
 def measure(path: Path, region: tuple[float, float, float, float] | None = None) -> SyncResult:
