@@ -12,6 +12,7 @@ inserted silence. pyttsx3 engines are process-wide too: one synthesis at a time.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import difflib
 import io
@@ -301,6 +302,12 @@ def _pieces(text: MarkedText) -> list[tuple[int, int]]:
 
 
 _ENGINES: dict[str | None, Any] = {}
+
+
+@atexit.register
+def _release_engines() -> None:
+    """Drop the engines while the interpreter is whole: pyttsx3's own __del__ fails at teardown."""
+    _ENGINES.clear()
 
 
 def _engine(driver: str | None) -> Any:
