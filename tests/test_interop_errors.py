@@ -26,7 +26,7 @@ CASES = [
     ("rhubarb-json", "a.json", '{"mouthCues": [\n{"start": 0.3, "end": 0.1, "value": "A"}]}', 2,
      r"ends \(0.1 s\) before it starts"),
     ("rhubarb-json", "a.json",
-     '{"mouthCues": [\n{"start": 0.3, "end": 0.4, "value": "A"},\n{"start": 0.1, "end": 0.2, "value": "B"}]}', 3,  # noqa: E501
+     '{"mouthCues": [\n{"start": 0.3, "end": 0.4, "value": "A"},\n{"start": 0.1, "end": 0.2, "value": "B"}]}', 3,
      r"out of order"),
     ("rhubarb-json", "a.json", '{"mouthCues": [\n{"start": "soon", "end": 0.4, "value": "A"}]}', 2,
      r"start must be a number, got 'soon'"),
@@ -51,14 +51,14 @@ CASES = [
      r"Polly viseme must be one of p t S T f k i r s u @ a e E o O sil, not 'x'"),
     ("polly", "a.marks", '{"time":10,"type":"viseme","value":"p"}\n{"time":5,"type":"viseme","value":"t"}', 2,
      r"out of order"),
-    ("polly", "a.marks", '{"time":0,"type":"word","start":4,"end":2,"value":"x"}', 1, r"'end' \(2\) is before"),  # noqa: E501
+    ("polly", "a.marks", '{"time":0,"type":"word","start":4,"end":2,"value":"x"}', 1, r"'end' \(2\) is before"),
     ("polly", "a.marks", '{"time":0,"type":"ssml","value":"emotion:glee:50"}', 1,
      r"unknown emotion 'glee' in mark 'emotion:glee:50' \(known: .*joy"),
     ("polly", "a.marks", '{"time":0,"type":"ssml","value":"emotion:joy:150"}', 1, r"not between 0 and 100"),
     ("polly", "a.marks", '{"type":"viseme","value":"p"}', 1, r"has no 'time'"),
     ("azure-visemes", "a.azure.json", '[\n{"audioOffset": 0, "visemeId": 25}]', 2,
      r"Azure viseme id must be 0-21, not 25"),
-    ("azure-visemes", "a.azure.json", '[\n{"audioOffset": -5, "visemeId": 2}]', 2, r"audioOffset is negative"),  # noqa: E501
+    ("azure-visemes", "a.azure.json", '[\n{"audioOffset": -5, "visemeId": 2}]', 2, r"audioOffset is negative"),
     ("azure-visemes", "a.azure.json", '[\n{"audioOffset": 0, "visemeId": 2.5}]', 2, r"whole number 0-21"),
     ("azure-visemes", "a.azure.json", '[\n{"audioOffset": 0}]', 2, r"has no 'visemeId'"),
     ("azure-visemes", "a.azure.json", '{"audioOffset": 9}\n{"audioOffset": 3, "visemeId": 1}', 1,
@@ -75,7 +75,7 @@ CASES = [
     ("textgrid", "a.TextGrid", 'File type = "ooTextFile"\nObject class = "TextGrid"\n0\n1\n<exists>\n1\n'
      '"IntervalTier"\n"phones"\n0\n1\n1\n-0.5\n1\n"a"\n', 12, r"negative time"),
     ("textgrid", "a.TextGrid", 'File type = "ooTextFile"\nObject class = "Sound"\n', 2, r"not 'TextGrid'"),
-    ("textgrid", "a.TextGrid", 'File type = "ooTextFile"\nObject class = "TextGrid"\n0\n1\n<exists>\n1e9\n', 6,  # noqa: E501
+    ("textgrid", "a.TextGrid", 'File type = "ooTextFile"\nObject class = "TextGrid"\n0\n1\n<exists>\n1e9\n', 6,
      r"the number of tiers is 1000000000, but the file ends sooner"),
     ("mbrola", "a.pho", "; test\n_ 50\na 80 50\n", 3, r"pitch points come in pairs"),
     ("mbrola", "a.pho", "a 80 150 120\n", 1, r"pitch position 150 is not between 0 and 100"),
