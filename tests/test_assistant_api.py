@@ -70,3 +70,18 @@ def test_say_queue_cancel_interrupt_emotion_and_events(tmp_path):
     heard = (third.end - first.start) if third.end and first.start else 0
     assert len(samples) / rate > heard > 2.0
     assert float(np.abs(samples).max()) > 0.1
+
+
+def test_set_emotion_while_speaking_is_announced_once():
+    face = Assistant.from_profile("assistant-headless")
+    emotions: list[EmotionChanged] = []
+    words: list[WordSpoken] = []
+    face.on("emotion", emotions.append)
+    face.on("word", words.append)
+    with face:
+        spoken = face.say("A fairly long sentence, so that the emotion changes while it is heard.")
+        while not words:
+            spoken.wait(0.01)
+        face.set_emotion("surprise", 0.8)
+        assert spoken.wait(15)
+    assert [(e.id, e.name, e.intensity) for e in emotions] == [(None, "surprise", 0.8)]

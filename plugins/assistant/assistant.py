@@ -42,7 +42,7 @@ from .events import (
     UtteranceStarted,
     WordSpoken,
 )
-from .timing import EventTimer, tap_mapper
+from .timing import EventTimer, caller_feed, tap_mapper
 
 Listener = Callable[[AssistantEvent], None]
 _CLOSED = object()
@@ -199,7 +199,8 @@ class Assistant:
     def set_emotion(self, name: str, intensity: float = 1.0) -> None:
         """Show `name` at `intensity` (0..1) from now on, until a marker or another call;
         an unknown name or an intensity outside 0..1 is a ConfigError (the driver checks)."""
-        emotion = self.driver.set_emotion(name, intensity)
+        with caller_feed():
+            emotion = self.driver.set_emotion(name, intensity)
         fields = (emotion.name, emotion.intensity, emotion.start)
         self._emit(EmotionChanged(None, *fields, self.now(), time.monotonic()))
 

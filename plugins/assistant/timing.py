@@ -12,10 +12,11 @@ until the sink's clock reaches the next one.
 
 from __future__ import annotations
 
+import contextlib
 import heapq
 import itertools
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from pipeline.events import Emotion, Event, Word
@@ -41,6 +42,20 @@ def tap_mapper(mapper: Mapper, on_feed: Callable[[Event], None]) -> Mapper:
     tapped = type(base.__name__, (base,), {"feed": feed, "__module__": base.__module__, "untapped": base})
     mapper.close()
     return tapped(mapper.config, mapper.context)
+
+
+_caller_feed = threading.local()
+
+
+@contextlib.contextmanager
+def caller_feed() -> Iterator[None]:
+    """Events fed to the mapper inside this block are the caller's own (set_emotion), which the
+    caller announces itself; the timer must not credit them to the utterance being spoken."""
+    _caller_feed.active = True
+    try:
+        yield
+    finally:
+        _caller_feed.active = False
 
 
 class EventTimer:
@@ -83,7 +98,7 @@ class EventTimer:
 
     def on_feed(self, event: Event) -> None:
         """From the driver's synthesis thread, inside mapper.feed(): schedule words and emotions."""
-        if not isinstance(event, (Word, Emotion)):
+        if not isinstance(event, (Word, Emotion)) or getattr(_caller_feed, "active", False):
             return
         with self._lock:
             placed = [u for u in self._utterances if u.start_sample is not None and not u.done()]
