@@ -169,6 +169,11 @@ class PacedSink(PlacedSink):
             self._pacer.pump()
         return super().next_free_sample()
 
+    def fade_out(self, seconds: float) -> int:
+        if self._pacer is not None:  # bring the cursor to now, or the fade lands in the past
+            self._pacer.pump()
+        return super().fade_out(seconds)
+
     def wait_for_room(self, max_ahead_seconds: float, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
         limit = int(max_ahead_seconds * self.sample_rate)
