@@ -7,6 +7,7 @@ stage can keep them without copying.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -92,6 +93,13 @@ class Viseme:
 
 
 Event = Phoneme | Word | Sentence | Mark | Emotion | Viseme
+
+
+def events_end(events: Iterable[Event]) -> float:
+    """When the last of `events` ends (0 for none); marks and emotions end where they start."""
+    return max((event.end for event in events), default=0.0)
+
+
 EVENT_TYPES: dict[str, type] = {
     "phoneme": Phoneme,
     "word": Word,

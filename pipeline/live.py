@@ -307,7 +307,7 @@ class LiveDriver:
                         pending.append(item)
                     else:
                         self._feed(item, offset, utterance, gen)
-                        end = max(end, math.ceil(getattr(item, "end", item.start) * self.sample_rate))
+                        end = max(end, math.ceil(item.end * self.sample_rate))
             except UtteranceFailed as failed:
                 failure = failed.error
         with self._lock:
@@ -316,7 +316,7 @@ class LiveDriver:
             if offset is None and failure is None:
                 offset = self._place(utterance, pending, gen)
                 for event in pending:
-                    end = max(end, math.ceil(getattr(event, "end", event.start) * self.sample_rate))
+                    end = max(end, math.ceil(event.end * self.sample_rate))
             if offset is not None:  # what was written plays out, the face settles after it
                 utterance.end_sample = offset + end
                 with self._mapper_lock:

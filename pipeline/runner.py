@@ -16,7 +16,7 @@ from pathlib import Path
 
 from .audio import concat_chunks
 from .errors import ConfigError, StageError
-from .events import AudioChunk, Event
+from .events import AudioChunk, Event, events_end
 from .plugins import Registry, load_registry
 from .profile import STAGE_SECTIONS, Profile, load_profile
 from .scene import AudioTrack, Scene
@@ -110,9 +110,12 @@ def run_offline(pipeline: Pipeline, text: MarkedText, progress: Progress | None 
     seconds["synthesize"] = time.perf_counter() - started
     sample_rate = chunks[0].sample_rate if chunks else pipeline.synthesizer.sample_rate
     samples = concat_chunks(chunks)
-    events_end = max((getattr(e, "end", e.start) for e in events), default=0.0)
     # Without audio (a silent transcription), its own length if it knows one, else the events' end.
-    duration = len(samples) / sample_rate if chunks else getattr(pipeline.synthesizer, "duration", events_end)
+    duration = (
+        len(samples) / sample_rate
+        if chunks
+        else getattr(pipeline.synthesizer, "duration", events_end(events))
+    )
     if duration <= 0:
         raise ConfigError("nothing to render: the synthesizer produced no audio and no events")
 

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 from .errors import ConfigError
-from .events import EVENT_NAMES, EVENT_TYPES, Event
+from .events import EVENT_NAMES, EVENT_TYPES, Event, events_end
 
 FORMAT_NAME = "mimika-transcript"
 FORMAT_VERSION = 1
@@ -41,7 +41,7 @@ class Transcript:
     def end_time(self) -> float:
         if self.duration is not None:
             return self.duration
-        return max((getattr(e, "end", e.start) for e in self.events), default=0.0)
+        return events_end(self.events)
 
 
 @runtime_checkable
@@ -81,7 +81,7 @@ def event_from_json(record: dict, where: str) -> Event:
         value = getattr(event, name, 0.0) if name in fields else 0.0
         if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
             raise ConfigError(f"{where}: {kind} event: '{name}' must be a finite number")
-    if event.start < 0 or getattr(event, "end", event.start) < event.start:
+    if event.start < 0 or event.end < event.start:
         raise ConfigError(f"{where}: {kind} event: times must satisfy 0 <= start <= end")
     return event
 

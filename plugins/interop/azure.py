@@ -12,14 +12,13 @@ import json
 from pathlib import Path
 
 from pipeline.errors import ConfigError
-from pipeline.events import Event, Viseme
+from pipeline.events import Event, Viseme, events_end
 from pipeline.transcript import Transcript, load_json_line
 from plugins.visemes import sets
 
 from .alphabets import converted
 from .common import (
     check_order,
-    events_end,
     line_of,
     load_json,
     number,

@@ -219,10 +219,6 @@ def words_text(words: Sequence[Word]) -> tuple[str, list[Word]]:
     return " ".join(parts), out
 
 
-def events_end(events: Sequence[Event]) -> float:
-    return max((getattr(e, "end", e.start) for e in events), default=0.0)
-
-
 class LineDict(dict):
     """A JSON object that knows the line it starts on, for `file:line` messages."""
 

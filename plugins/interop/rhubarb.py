@@ -17,7 +17,7 @@ from pathlib import Path, PureWindowsPath
 from xml.sax.saxutils import escape
 
 from pipeline.errors import ConfigError
-from pipeline.events import Event, Phoneme, Viseme
+from pipeline.events import Event, Phoneme, Viseme, events_end
 from pipeline.transcript import Transcript
 from plugins.visemes import sets
 
@@ -26,7 +26,6 @@ from .common import (
     check_order,
     check_span,
     clip_overlaps,
-    events_end,
     line_of,
     load_json,
     read_text,

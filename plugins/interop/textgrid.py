@@ -24,7 +24,7 @@ from pathlib import Path
 
 from pipeline.channels import VISEMES
 from pipeline.errors import ConfigError
-from pipeline.events import Emotion, Event, Mark, Phoneme, Viseme, Word
+from pipeline.events import Emotion, Event, Mark, Phoneme, Viseme, Word, events_end
 from pipeline.transcript import Transcript
 from plugins.visemes import sets
 
@@ -34,7 +34,6 @@ from .common import (
     check_span,
     clip_overlaps,
     emotion_mark_name,
-    events_end,
     mark_event,
     read_text,
     sort_events,
