@@ -3,8 +3,6 @@ synthesizer we drive (they all produce 16-bit samples), so a replay is bit-ident
 
 from __future__ import annotations
 
-import os
-import tempfile
 import wave
 from collections.abc import Iterable
 from pathlib import Path
@@ -13,6 +11,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .events import AudioChunk
+from .files import atomic_output
 
 
 def to_int16(samples: np.ndarray) -> np.ndarray:
@@ -23,18 +22,11 @@ def write_wav(path: Path, chunks: Iterable[AudioChunk] | np.ndarray, sample_rate
     """Write atomically: a failed write never leaves a half file under `path`."""
     path = Path(path)
     samples = chunks if isinstance(chunks, np.ndarray) else concat_chunks(list(chunks))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
-    os.close(fd)
-    try:
-        with wave.open(tmp, "wb") as out:
-            out.setnchannels(1)
-            out.setsampwidth(2)
-            out.setframerate(sample_rate)
-            out.writeframes(to_int16(samples).tobytes())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_output(path) as tmp, wave.open(str(tmp), "wb") as out:
+        out.setnchannels(1)
+        out.setsampwidth(2)
+        out.setframerate(sample_rate)
+        out.writeframes(to_int16(samples).tobytes())
 
 
 def read_wav(path: Path) -> tuple[np.ndarray, int]:

@@ -14,13 +14,13 @@ import dataclasses
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 from .errors import ConfigError
 from .events import EVENT_NAMES, EVENT_TYPES, Event, events_end
+from .files import atomic_output
 
 FORMAT_NAME = "mimika-transcript"
 FORMAT_VERSION = 1
@@ -101,10 +101,8 @@ def write_transcript(transcript: Transcript, path: Path, audio_name: str | None 
     }
     lines = [json.dumps(header, ensure_ascii=False)]
     lines += [json.dumps(event_to_json(e), ensure_ascii=False) for e in transcript.events]
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as out:
-        out.write("\n".join(lines) + "\n")
-    os.replace(tmp, path)
+    with atomic_output(path) as tmp:
+        tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
 
 
 def read_transcript(path: Path) -> Transcript:

@@ -18,9 +18,7 @@ import json.decoder
 import json.scanner
 import logging
 import math
-import os
 import re
-import tempfile
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -28,6 +26,7 @@ from pathlib import Path
 from pipeline.emotions import canonical_emotion, known_emotion_names
 from pipeline.errors import ConfigError
 from pipeline.events import Emotion, Event, Mark, Word
+from pipeline.files import atomic_output
 
 log = logging.getLogger("plugins.interop")
 
@@ -55,24 +54,9 @@ def read_text(path: Path, latin1_fallback: bool = False) -> str:
     return decode_text(raw, path)
 
 
-def atomic_output(path: Path):
-    """A temporary file beside `path` to write, renamed over it by `finish_output`:
-    a failed export never leaves half a file. Made rw-r--r--, not mkstemp's private rw-------."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.chmod(tmp, 0o644)
-    return fd, tmp
-
-
 def write_text_atomic(path: Path, text: str) -> None:
-    fd, tmp = atomic_output(path)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as out:
-            out.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_output(path) as tmp, tmp.open("w", encoding="utf-8", newline="") as out:
+        out.write(text)
 
 
 def decode_text(raw: bytes, path: Path) -> str:

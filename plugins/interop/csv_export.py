@@ -10,16 +10,14 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
 from pipeline.channels import EXPRESSIONS, VISEMES
 from pipeline.errors import ConfigError
+from pipeline.files import atomic_output
 from pipeline.track import FaceTrack
-
-from .common import atomic_output
 
 REQUIRED: tuple[str, ...] = (*VISEMES, *EXPRESSIONS, "blink")
 
@@ -43,21 +41,15 @@ def write_channel_csv(track: FaceTrack, path: Path, fps: float, duration: float)
     columns = channel_columns(track)
     source = [track.index.get(name, -1) for name in columns]
     values = np.empty(len(track.channels), dtype=np.float64)
-    fd, tmp = atomic_output(path)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as out:
-            writer = csv.writer(out, lineterminator="\n")
-            writer.writerow(["time", *columns])
-            for i in range(frame_count(fps, duration)):
-                t = i / fps
-                track.sample(t, values)
-                row = [f"{t:.6f}"]
-                row += [_weight(values[j]) if j >= 0 else "0.0000" for j in source]
-                writer.writerow(row)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_output(path) as tmp, tmp.open("w", encoding="utf-8", newline="") as out:
+        writer = csv.writer(out, lineterminator="\n")
+        writer.writerow(["time", *columns])
+        for i in range(frame_count(fps, duration)):
+            t = i / fps
+            track.sample(t, values)
+            row = [f"{t:.6f}"]
+            row += [_weight(values[j]) if j >= 0 else "0.0000" for j in source]
+            writer.writerow(row)
 
 
 def _weight(value: float) -> str:
