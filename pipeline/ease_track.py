@@ -27,12 +27,14 @@ class EaseTrack(FaceTrack):
 
     def sample(self, time: float, out: np.ndarray | None = None) -> np.ndarray:
         w = self.weight(time)
+        if w >= 1.0:  # eased all the way: the old track no longer counts
+            return self.new.sample(time, out)
         a = self.old.sample(time, self._a)
         b = self.new.sample(time, self._b)
-        result = a + (b - a) * w
-        if out is None:
-            return result
-        out[:] = result
+        out = np.empty_like(a) if out is None else out
+        np.subtract(b, a, out=out)
+        out *= w
+        out += a
         return out
 
     def value(self, channel: str, time: float) -> float:

@@ -117,11 +117,11 @@ class FrameLoop:
                     stop.set()
             else:
                 swap = time.monotonic()
-            heard = media_at(swap) if media_at is not None else clock.now()
             if measured:
                 latency = swap - sampled + self.config.display_latency
                 self.compensation += (latency - self.compensation) * (0.3 if self.frames < 10 else 0.05)
-            if self.record_frames:
+            if self.record_frames:  # what is heard at the swap: only the sync log needs it
+                heard = media_at(swap) if media_at is not None else clock.now()
                 self.frame_log.append((drawn, swap, heard))
             self.frames += 1
             next_frame += period

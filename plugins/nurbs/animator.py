@@ -112,7 +112,6 @@ class NurbsAnimator(Animator):
         w = np.clip((v_rows - 0.85) / 0.15, 0, 1)[None, :, None]
         radial = self.base.copy()
         radial[..., 1] = 0.0
-        radial[..., 0] -= 0.0
         radial[..., 2] -= PIVOT[2]
         radial /= np.maximum(np.linalg.norm(radial, axis=-1, keepdims=True), 1e-9)
         self.breath_delta = (w * (0.0015 * radial + np.array([0.0, 0.001, 0.0]))).reshape(-1)

@@ -58,7 +58,7 @@ def midpoint_blend(points: np.ndarray) -> np.ndarray:
         nearest = np.argmin(np.linalg.norm(mids - first[None], axis=2), axis=0)  # (P,)
         order = np.arange(mids.shape[0])[:, None]
         is_first = order == nearest[None]
-        rest_rank = np.cumsum(~is_first, axis=0) - 1 + 1  # others keep their order after the dominant
+        rest_rank = np.cumsum(~is_first, axis=0)  # others keep their order after the dominant
         rank = np.where(is_first, 0, rest_rank)
         reordered = np.empty_like(mids)
         np.put_along_axis(reordered, np.broadcast_to(rank[..., None], mids.shape), mids, axis=0)
