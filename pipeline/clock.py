@@ -19,7 +19,7 @@ class Clock(Protocol):
 
 
 class ManualClock:
-    """A clock moved by hand: the offline driver sets it to each frame's time."""
+    """A clock moved by hand: for tests and tools that step media time themselves."""
 
     def __init__(self, start: float = 0.0) -> None:
         self._time = start

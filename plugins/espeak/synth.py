@@ -141,8 +141,9 @@ class EspeakSynthesizer(Synthesizer):
                     self.engine.set_voice(cfg.voice)
                     self.engine.set_prosody(cfg.rate, cfg.pitch, cfg.volume, cfg.pitch_range)
                     for section in sections(text):
-                        ssml = section.to_ssml(omit=word_anchored_markers(section))
-                        if stop.is_set() or not put((section, ssml)):
+                        by_word = word_anchored_markers(section)
+                        ssml = section.to_ssml(omit=by_word)
+                        if stop.is_set() or not put((section, ssml, by_word)):
                             break
                         self.engine.synth(
                             ssml.ssml, lambda pcm, raw: put((pcm, raw)), ssml=True, ipa=cfg.alphabet == "ipa"

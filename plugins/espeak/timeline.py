@@ -63,11 +63,12 @@ class Timeline:
         self._by_word: list[tuple[int, int]] = []
         """(plain position, marker index) of emotion markers placed by word events, not marks."""
 
-    def begin(self, text: MarkedText, ssml: SsmlText) -> None:
-        """The next PCM and events belong to a new message, which speaks `text` as `ssml`."""
+    def begin(self, text: MarkedText, ssml: SsmlText, by_word: frozenset[int] = frozenset()) -> None:
+        """The next PCM and events belong to a new message, which speaks `text` as `ssml`;
+        the emotion markers in `by_word` were left out of it, to be placed by word events."""
         self.text, self.ssml = text, ssml
         self._base = self.samples_out
-        self._by_word = [(text.markers[i].position, i) for i in sorted(word_anchored_markers(text))]
+        self._by_word = [(text.markers[i].position, i) for i in sorted(by_word)]
 
     def feed(self, pcm: bytes, raw: list[binding.RawEvent]) -> Iterator[AudioChunk | Event]:
         if pcm:

@@ -160,24 +160,31 @@ def phoneme_to_visemes(symbol: str, alphabet: str = "espeak") -> tuple[str, ...]
     return (guess,)
 
 
+@cache
+def _name_tables() -> tuple[dict[str, str], ...]:
+    """Canonical names by lower case, then Rhubarb, Azure (ids as text), Polly, Preston Blair."""
+    sets_ = _sets()
+    return (
+        {v.lower(): v for v in VISEMES},
+        sets_["rhubarb"]["from"],
+        {str(k): v for k, v in sets_["azure"]["from"].items()},
+        POLLY,
+        sets_["preston_blair"]["from"],
+    )
+
+
 def viseme_from_name(name: str) -> str:
     """A viseme named in any set this module knows: canonical (any case), Rhubarb letter,
     Azure id, Polly symbol or Preston Blair shape; else one warning and "sil"."""
     if name in CANONICAL:
         return name
     text = str(name).strip()
-    by_lower = {v.lower(): v for v in VISEMES}
-    sets_ = _sets()
-    for table in (
-        by_lower,
-        sets_["rhubarb"]["from"],
-        {str(k): v for k, v in sets_["azure"]["from"].items()},
-        POLLY,
-        sets_["preston_blair"]["from"],
-    ):
-        key = text.lower() if table is by_lower else text
-        if key in table:
-            return table[key]
+    by_lower, *others = _name_tables()
+    if text.lower() in by_lower:
+        return by_lower[text.lower()]
+    for table in others:
+        if text in table:
+            return table[text]
     if ("viseme", name) not in _warned:
         _warned.add(("viseme", name))
         log.warning("viseme %r is in no known viseme set; shown as 'sil'", name)
@@ -194,7 +201,7 @@ def is_known(symbol: str, alphabet: str = "espeak") -> bool:
     """True when a table maps `symbol` (directly, normalized or in pieces), with no guess."""
     alphabet = normalize_alphabet(alphabet)
     if alphabet == "viseme":
-        return symbol in CANONICAL or symbol.lower() in {v.lower() for v in VISEMES}
+        return symbol in CANONICAL or symbol.lower() in _name_tables()[0]
     table = phoneme_table(alphabet)
     key = _normalize(symbol, alphabet)
     return symbol in table or key in table or bool(key and _segment(key, table))
