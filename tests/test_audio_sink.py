@@ -4,6 +4,7 @@ written, the clock is the DAC's, underruns are counted, failures are one line.""
 from __future__ import annotations
 
 import itertools
+import json
 import subprocess
 import sys
 import threading
@@ -51,7 +52,6 @@ def test_what_is_heard_is_what_was_written(pulse, tmp_path):
         while sink.clock.now() < (start + len(signal)) / RATE + 0.1 and time.monotonic() < deadline:
             time.sleep(0.02)
         recorded = recorder.stop()
-        blocks = list(sink.clock.log or [])
         underruns = sink.underruns
         late = sink.late_samples
     finally:
@@ -59,9 +59,13 @@ def test_what_is_heard_is_what_was_written(pulse, tmp_path):
     _, ncc = align(recorded, signal)
     assert ncc >= 0.99, f"heard audio differs from what was written (ncc {ncc:.4f})"
     assert underruns == 0 and late == 0
-    starts = [b[0] for b in blocks]
-    assert all(b[0] + b[1] == nxt for b, nxt in zip(blocks, starts[1:], strict=False)), "a block was dropped"
-    assert (tmp_path / "blocks.jsonl").read_text().count("\n") == len(blocks) + 1
+    header, *blocks = [json.loads(line) for line in (tmp_path / "blocks.jsonl").read_text().splitlines()]
+    assert header == {"kind": "blocks", "sample_rate": RATE}
+    assert sum(b["frames"] for b in blocks) > len(signal), "the log holds less than was played"
+    assert all(b["sample"] + b["frames"] == nxt["sample"] for b, nxt in itertools.pairwise(blocks)), (
+        "a block was dropped"
+    )
+    assert all(b["dac"] < nxt["dac"] for b, nxt in itertools.pairwise(blocks)), "DAC times go backwards"
 
 
 def test_clock_is_the_dac_and_runs_at_the_audio_rate(pulse):
