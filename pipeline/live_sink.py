@@ -42,6 +42,9 @@ class PlacedSink(AudioSink):
         self.device_underflows = 0
         """Blocks the host API flagged as output underflow."""
         self.samples_written = 0
+        self.device_name = ""
+        self._fallback: PlacedSink | None = None
+        """The sink that plays instead, when this one's device could not be reached."""
 
     # --- what a subclass provides -------------------------------------------------
     def _start(self) -> None:
@@ -49,6 +52,16 @@ class PlacedSink(AudioSink):
 
     def _stop(self) -> None:
         """Stop consuming; safe to call twice."""
+
+    def _fall_back(self, sink: PlacedSink, why: str, instead: str) -> None:
+        """Play through `sink` instead, saying why in one line: its buffer and clock become
+        this one's, so the driver sees one sink whichever device plays."""
+        log.warning("audio: %s; %s instead", why, instead)
+        sink.open(self.sample_rate)
+        self._fallback = sink
+        self.buffer, self.clock = sink.buffer, sink.clock
+        self.guard_samples = sink.guard_samples
+        self.device_name = sink.device_name or f"{sink.name} (fallback)"
 
     # --- the AudioSink contract ------------------------------------------------------
     def open(self, sample_rate: int) -> None:
@@ -66,6 +79,10 @@ class PlacedSink(AudioSink):
     def write(self, chunk: AudioChunk) -> None:
         """Queue `chunk` at its start_sample on the session timeline (late parts are dropped
         and counted)."""
+        if self._fallback is not None:
+            self._fallback.write(chunk)
+            self.samples_written = self._fallback.samples_written
+            return
         if self.error is not None:
             raise self.error
         if self.buffer is None:
@@ -80,6 +97,9 @@ class PlacedSink(AudioSink):
 
     def close(self) -> None:
         self._stop()
+        if self._fallback is not None:
+            self._fallback.close()
+            self._fallback = None
         if self.buffer is not None:
             self.buffer.wake()
             self.write_block_log()
@@ -93,6 +113,8 @@ class PlacedSink(AudioSink):
     def next_free_sample(self) -> int:
         """Where an utterance written now can start: right after what is queued, never
         under the device's read position."""
+        if self._fallback is not None:
+            return self._fallback.next_free_sample()
         if self.buffer is None:
             return 0
         return self.buffer.next_free(self.guard_samples)
@@ -108,11 +130,15 @@ class PlacedSink(AudioSink):
     def fade_out(self, seconds: float) -> int:
         """Fade what is playing to silence over `seconds` and drop what is queued after;
         returns the sample where the sound ends (heard `latency` later)."""
+        if self._fallback is not None:
+            return self._fallback.fade_out(seconds)
         if self.buffer is None:
             return 0
         return self.buffer.fade_out(math.ceil(seconds * self.sample_rate))
 
     def wait_for_room(self, max_ahead_seconds: float, timeout: float) -> bool:
+        if self._fallback is not None:
+            return self._fallback.wait_for_room(max_ahead_seconds, timeout)
         if self.buffer is None:
             return True
         return self.buffer.wait_for_room(int(max_ahead_seconds * self.sample_rate), timeout)

@@ -21,6 +21,11 @@ from collections.abc import Callable
 import numpy as np
 
 
+def fade_ramp(first: int, stop: int, length: int) -> np.ndarray:
+    """Gains for samples `first` to `stop` of a linear fade to silence `length` samples long."""
+    return (1.0 - (np.arange(first, stop, dtype=np.float64) + 1) / max(1, length)).astype(np.float32)
+
+
 class PlaybackBuffer:
     """Thread-safe samples placed on the session timeline, read block by block."""
 
@@ -103,12 +108,14 @@ class PlaybackBuffer:
             self._room.notify_all()
         return start
 
-    def fade_out(self, fade_samples: int) -> int:
-        """Ramp what is queued down to silence over `fade_samples` from the read position,
-        drop the rest; return the sample where the sound has ended."""
+    def fade_out(self, fade_samples: int, ramp_start: int | None = None) -> int:
+        """Ramp what is queued down to silence over `fade_samples` from `ramp_start` (the read
+        position by default; a sink that rewrites what it already handed on fades that part
+        itself and starts the ramp earlier), drop the rest; return where the sound ends."""
         with self._lock:
             self._hold_from = None
-            start, stop = self.cursor, self.cursor + max(0, fade_samples)
+            origin = self.cursor if ramp_start is None else ramp_start
+            start, stop = max(self.cursor, origin), origin + max(0, fade_samples)
             kept: deque[tuple[int, np.ndarray]] = deque()
             for seg_start, data in self._segments:
                 seg_end = seg_start + len(data)
@@ -116,8 +123,7 @@ class PlaybackBuffer:
                 if hi <= lo:
                     continue
                 part = data[lo - seg_start : hi - seg_start].copy()
-                ramp = 1.0 - (np.arange(lo, hi, dtype=np.float64) - start + 1) / max(1, stop - start)
-                part *= ramp.astype(np.float32)
+                part *= fade_ramp(lo - origin, hi - origin, stop - origin)
                 kept.append((lo, part))
             self._segments = kept
             self.end = min(self.end, stop) if kept else min(self.end, start)

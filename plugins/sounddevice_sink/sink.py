@@ -51,9 +51,7 @@ class SounddeviceSink(PlacedSink):
     def __init__(self, config=None, context=None) -> None:
         super().__init__(config, context)
         self._stream: Any = None
-        self._fallback: PacedSink | None = None
         self._scratch = np.zeros(0, np.float32)
-        self.device_name = ""
         self.callbacks = 0
         self._delay_fallback = 0.0
         self._prioritised = False
@@ -102,12 +100,12 @@ class SounddeviceSink(PlacedSink):
             import sounddevice as sd
         except OSError as exc:  # no PortAudio library on this machine
             if self.config.device == "auto":
-                return self._fall_back(f"PortAudio is not available ({exc})")
+                return self._fall_back_silently(f"PortAudio is not available ({exc})")
             message = f"audio 'sounddevice': PortAudio is not available ({exc}); {NULL_HINT}"
             raise StageError(message) from None
         device = self._resolve_device(sd)
         if device is None:
-            return self._fall_back("no audio output device found")
+            return self._fall_back_silently("no audio output device found")
         self.device_name = str(sd.query_devices(device)["name"])
         self._failed_event = threading.Event()
         try:
@@ -134,13 +132,8 @@ class SounddeviceSink(PlacedSink):
         self._warm_up()
         log.debug("audio: %s, %d Hz, latency %.1f ms", self.device_name, self.sample_rate, 1e3 * self.latency)
 
-    def _fall_back(self, why: str) -> None:
-        log.warning("audio: %s; device 'auto' plays silently on the null sink instead", why)
-        fallback = PacedSink(None, self.context)
-        fallback.open(self.sample_rate)
-        self._fallback = fallback
-        self.buffer, self.clock = fallback.buffer, fallback.clock
-        self.guard_samples = fallback.guard_samples
+    def _fall_back_silently(self, why: str) -> None:
+        self._fall_back(PacedSink(None, self.context), why, "device 'auto' plays silently on the null sink")
         self.device_name = "null (fallback)"
 
     def _warm_up(self) -> None:
@@ -195,26 +188,6 @@ class SounddeviceSink(PlacedSink):
                 log.debug("audio: abort failed: %s", exc)
             finally:
                 stream.close(ignore_errors=True)
-        if self._fallback is not None:
-            self._fallback.close()
-            self._fallback = None
-
-    def write(self, chunk) -> None:
-        if self._fallback is not None:
-            self._fallback.write(chunk)
-            self.samples_written = self._fallback.samples_written
-            return
-        super().write(chunk)
-
-    def next_free_sample(self) -> int:
-        if self._fallback is not None:
-            return self._fallback.next_free_sample()
-        return super().next_free_sample()
-
-    def wait_for_room(self, max_ahead_seconds: float, timeout: float) -> bool:
-        if self._fallback is not None:
-            return self._fallback.wait_for_room(max_ahead_seconds, timeout)
-        return super().wait_for_room(max_ahead_seconds, timeout)
 
 
 def _raise_priority() -> None:

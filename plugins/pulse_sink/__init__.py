@@ -1,0 +1,11 @@
+"""The `pulse` audio sink: a native PulseAudio stream (libpulse through ctypes), loaded on
+machines without libpulse too; the library is opened only when a stream opens."""
+
+from pipeline.hookspecs import hookimpl
+
+from .sink import PulseSink
+
+
+@hookimpl
+def mimika_audio_sinks(register):
+    register("pulse", PulseSink)

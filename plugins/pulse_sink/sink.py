@@ -1,0 +1,246 @@
+"""The `pulse` sink: a native PulseAudio stream with a deep buffer that stays rewritable.
+
+A live face needs two things of its audio that pull apart on a busy machine: a deep
+device buffer, so that a scheduling stall of a hundred milliseconds is not heard as a
+gap, and a quick response, so that an interrupt fades within 30 ms and a new utterance
+starts at once. The server's queue gives both: it holds `buffer` seconds (silence
+between utterances), and whatever of it has not been heard yet can be rewritten in
+place (`pa_stream_write` with a seek). So an utterance starts, and an interrupt
+fades, `margin` after the sample being heard, wherever the queue's end is.
+
+Stream sample k is session sample k: the stream is written contiguously from 0.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+
+import numpy as np
+from pydantic import Field
+
+from pipeline.errors import StageError
+from pipeline.events import AudioChunk
+from pipeline.live_sink import PlacedSink
+from pipeline.playback import fade_ramp
+from pipeline.stages import StageConfig
+
+from .libpulse import Connection, PulseError
+
+log = logging.getLogger(__name__)
+
+NULL_HINT = "set audio.use: null in the profile (or --set audio.use=null) to run without sound"
+
+
+class SentAudio:
+    """The last samples handed to the server, by session sample: what a rewrite starts from."""
+
+    def __init__(self, capacity: int) -> None:
+        self._ring = np.zeros(1 << max(10, math.ceil(math.log2(capacity))), np.float32)
+        self.end = 0
+
+    def store(self, start: int, samples: np.ndarray) -> None:
+        index = np.arange(start, start + len(samples)) & (len(self._ring) - 1)
+        self._ring[index] = samples
+        self.end = max(self.end, start + len(samples))
+
+    def copy(self, start: int, stop: int) -> np.ndarray:
+        """Samples `start` to `stop`; all of them must still be in the ring."""
+        assert self.end - start <= len(self._ring), "rewrite reaches back past what was kept"
+        return self._ring[np.arange(start, stop) & (len(self._ring) - 1)]
+
+
+class PulseSink(PlacedSink):
+    """Plays through PulseAudio (or PipeWire's pulse server); `server: auto` falls back to the
+    `sounddevice` sink when no server answers."""
+
+    class Config(StageConfig):
+        server: str = "auto"
+        """"auto" (the session's server, as PULSE_SERVER or the desktop says; falls back to
+        the sounddevice sink when there is none) or a server address (unix:/path, tcp:host)."""
+        sink: str | None = None
+        """A sink name as `pactl list short sinks` gives it; None takes the server's default."""
+        buffer: float = Field(0.5, ge=0.02, le=2.0)
+        """Seconds of latency asked of the server; it queues about half of it for this stream
+        (the rest is the sink's), and what it queues is the longest stall ridden out."""
+        margin: float = Field(0.008, ge=0.002, le=0.1)
+        """Rewrites (a new utterance, an interrupt's fade) begin this long after the sample
+        being heard: the server's timing estimate and its rewind need this much."""
+        warmup_timeout: float = Field(3.0, ge=0)
+        """How long open() waits for the server to start taking audio (a null sink that was
+        idle keeps a stale schedule of up to two seconds; a sound card starts at once)."""
+        lead: float = Field(0.025, ge=0.0, le=0.5)
+        """A new utterance starts this much after the margin, time for its first chunk to
+        be synthesized before its place is heard."""
+        log: str | None = None
+        """Write the block log (sample index, DAC time) as JSON lines here on close."""
+
+    def __init__(self, config=None, context=None) -> None:
+        super().__init__(config, context)
+        self._connection: Connection | None = None
+        self._sent = SentAudio(1)
+        self._scratch = np.zeros(0, np.float32)
+        self._ready = threading.Event()
+        self._taking = threading.Event()
+        """Set at each request: the server is consuming."""
+        self._fade_end = 0
+        """Where the last interrupt's fade ends: the next utterance starts after it."""
+        self.callbacks = 0
+
+    @property
+    def name(self) -> str:
+        return "pulse"
+
+    # --- PlacedSink -------------------------------------------------------------------------
+    def _start(self) -> None:
+        server = None if self.config.server == "auto" else self.config.server
+        rate = self.sample_rate
+        self._sent = SentAudio(int(2 * self.config.buffer * rate) + rate)
+        self._margin = math.ceil(self.config.margin * rate)
+        self.guard_samples = math.ceil(self.config.lead * rate)
+        self._ready.clear()
+        try:
+            self._connection = Connection(
+                rate,
+                self.config.buffer,
+                0.01,
+                self._on_request,
+                self._on_underflow,
+                self._on_failure,
+                server=server,
+                sink=self.config.sink,
+            )
+        except PulseError as exc:
+            if server is None and self.config.sink is None:
+                from plugins.sounddevice_sink.sink import SounddeviceSink
+
+                instead = "playing through the 'sounddevice' sink (device 'auto')"
+                return self._fall_back(SounddeviceSink(None, self.context), f"PulseAudio: {exc}", instead)
+            where = f"server '{server}'" if server else "the default server"
+            raise StageError(f"audio 'pulse': {where}: {exc}; {NULL_HINT}") from None
+        connection = self._connection
+        with connection.locked():
+            self.device_name = connection.device_name()
+            self._ready.set()
+            self._on_request(connection.writable_bytes())  # asked for before we were ready
+            self._taking.clear()
+        if not self._taking.wait(self.config.warmup_timeout):
+            log.debug(
+                "audio: pulse sink %s took no audio within %.1f s",
+                self.device_name,
+                self.config.warmup_timeout,
+            )
+        with connection.locked():
+            heard = connection.heard_sample()
+            self.latency = (self.buffer.cursor - (heard or 0.0)) / rate
+        log.debug("audio: pulse sink %s, %d Hz, %.0f ms queued", self.device_name, rate, 1e3 * self.latency)
+
+    def _stop(self) -> None:
+        connection, self._connection = self._connection, None
+        self._ready.clear()
+        if connection is not None:
+            connection.close()
+
+    # --- the mainloop's thread (its lock held) ------------------------------------------
+    def _on_request(self, nbytes: int) -> None:
+        """The server has room: hand it the next block from the buffer, silence where empty."""
+        connection, buffer = self._connection, self.buffer
+        if connection is None or buffer is None or not self._ready.is_set():
+            return
+        frames = nbytes // 4
+        if frames <= 0:
+            return
+        if len(self._scratch) != frames:
+            self._scratch = np.zeros(frames, np.float32)
+        start = buffer.read_into(self._scratch)
+        try:
+            connection.write(self._scratch, start)
+        except PulseError as exc:  # the stream is going away; its state callback says why
+            log.debug("audio: pulse write failed: %s", exc)
+            return
+        self._sent.store(start, self._scratch)
+        heard = connection.heard_sample()
+        now = time.monotonic()
+        dac = now + (start - heard) / self.sample_rate if heard is not None else now + self.latency
+        self.clock.anchor(start, frames, dac)
+        self.callbacks += 1
+        self._taking.set()
+
+    def _on_underflow(self) -> None:
+        self.device_underflows += 1
+
+    def _on_failure(self) -> None:
+        self.error = StageError(f"audio server connection lost ('{self.device_name}'); {NULL_HINT}")
+        if self.buffer is not None:
+            self.buffer.wake()
+
+    # --- rewriting what the server holds ------------------------------------------------
+    def _earliest_rewrite(self, connection: Connection) -> int:
+        """The first sample that may still be replaced: `margin` after the one being heard."""
+        heard = connection.heard_sample()
+        return (math.ceil(heard) if heard is not None else self.buffer.cursor) + self._margin
+
+    def next_free_sample(self) -> int:
+        connection, buffer = self._connection, self.buffer
+        if self._fallback is not None or connection is None or buffer is None:
+            return super().next_free_sample()
+        with connection.locked():
+            earliest = self._earliest_rewrite(connection) + self.guard_samples
+            return max(buffer.end, self._fade_end, earliest)
+
+    def write(self, chunk: AudioChunk) -> None:
+        """What falls before the buffer's read position replaces the queued silence at the
+        server (if not heard yet); the rest waits in the buffer as with any placed sink."""
+        connection, buffer = self._connection, self.buffer
+        if self._fallback is not None or connection is None or buffer is None:
+            return super().write(chunk)
+        if self.error is not None:
+            raise self.error
+        with connection.locked():
+            cursor = buffer.cursor
+            if chunk.start_sample < cursor:
+                first = max(chunk.start_sample, self._earliest_rewrite(connection))
+                buffer.late_samples += max(0, min(first, chunk.end_sample) - chunk.start_sample)
+                if first < min(cursor, chunk.end_sample):
+                    region = self._sent.copy(first, cursor)
+                    part = chunk.samples[first - chunk.start_sample : cursor - chunk.start_sample]
+                    region[: len(part)] = part
+                    self._rewrite(connection, first, region)
+                rest = max(0, cursor - chunk.start_sample)
+                chunk = AudioChunk(chunk.samples[rest:], chunk.start_sample + rest, chunk.sample_rate)
+            if len(chunk.samples):
+                super().write(chunk)
+            self.samples_written = max(self.samples_written, chunk.end_sample)
+
+    def fade_out(self, seconds: float) -> int:
+        connection, buffer = self._connection, self.buffer
+        if self._fallback is not None or connection is None or buffer is None:
+            return super().fade_out(seconds)
+        fade = math.ceil(seconds * self.sample_rate)
+        with connection.locked():
+            first, cursor = self._earliest_rewrite(connection), buffer.cursor
+            if first >= cursor:  # nothing handed on is still unheard: fade in the buffer
+                return buffer.fade_out(fade)
+            region = self._sent.copy(first, cursor)
+            faded = min(fade, len(region))
+            region[:faded] *= fade_ramp(0, faded, fade)
+            region[faded:] = 0.0
+            self._rewrite(connection, first, region)
+            buffer.fade_out(fade, ramp_start=first)
+            self._fade_end = first + fade
+            return self._fade_end
+
+    def _rewrite(self, connection: Connection, first: int, region: np.ndarray) -> None:
+        """Replace the server's queue from `first` up to the buffer's read position."""
+        region = np.ascontiguousarray(region, np.float32)
+        connection.write(region, first)
+        self._sent.store(first, region)
+
+    def hold(self, from_sample: int) -> None:
+        """Nothing to hold: a block read before the synthesizer got there is rewritten when
+        the audio comes, so only audio later than the margin (late samples) is lost."""
+
+    def release(self) -> None:
+        """See hold()."""

@@ -1,0 +1,182 @@
+"""The `pulse` sink against a real PulseAudio server: what is heard is what was written,
+utterances start and interrupts fade right after the sample being heard (not after the
+deep queue), the clock is the server's, a lost server is one line."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pulse_server
+import pytest
+from pulse_server import PulseServer, align, require_pulse
+
+from pipeline.errors import StageError
+from pipeline.events import AudioChunk
+from plugins.pulse_sink.sink import PulseSink
+
+RATE = 22050
+pulse = pulse_server.pulse
+
+
+def chirp(seconds: float, seed: int = 1) -> np.ndarray:
+    """A signal with no period, so any gap or shift shows in the correlation."""
+    rng = np.random.default_rng(seed)
+    freq = np.convolve(rng.uniform(150, 1500, int(seconds * RATE)), np.ones(200) / 200, mode="same")
+    return (0.3 * np.sin(2 * np.pi * np.cumsum(freq) / RATE)).astype(np.float32)
+
+
+def play(sink: PulseSink, signal: np.ndarray, chunk: int = 441) -> int:
+    start = sink.next_free_sample()
+    for begin in range(0, len(signal), chunk):
+        sink.write(AudioChunk(signal[begin : begin + chunk], start + begin, RATE))
+    return start
+
+
+def wait_until_heard(sink: PulseSink, sample: int, timeout: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout
+    while sink.clock.now() * RATE < sample and time.monotonic() < deadline:
+        time.sleep(0.005)
+
+
+def test_what_is_heard_is_what_was_written(pulse, tmp_path):
+    sink = PulseSink(PulseSink.Config(log=str(tmp_path / "blocks.jsonl")))
+    sink.open(RATE)
+    try:
+        assert sink.device_name == pulse_server.SINK
+        recorder = pulse.record()
+        recorder.wait_started()
+        signal = chirp(1.5)
+        start = play(sink, signal)
+        wait_until_heard(sink, start + len(signal) + RATE // 10)
+        recorded = recorder.stop()
+        underruns, late = sink.underruns, sink.late_samples
+    finally:
+        sink.close()
+    _, ncc = align(recorded, signal)
+    assert ncc >= 0.99, f"heard audio differs from what was written (ncc {ncc:.4f})"
+    assert underruns == 0 and late == 0
+    header, *blocks = [json.loads(line) for line in (tmp_path / "blocks.jsonl").read_text().splitlines()]
+    assert header == {"kind": "blocks", "sample_rate": RATE}
+    assert all(b["sample"] + b["frames"] == nxt["sample"] for b, nxt in itertools.pairwise(blocks))
+
+
+def test_an_utterance_starts_right_after_what_is_heard_not_after_the_queue(pulse):
+    sink = PulseSink()
+    sink.open(RATE)
+    try:
+        recorder = pulse.record()
+        recorder.wait_started()
+        time.sleep(0.3)
+        heard = sink.clock.now() * RATE
+        signal = chirp(0.5, seed=3)
+        start = play(sink, signal)
+        queued_to = sink.buffer.cursor
+        wait_until_heard(sink, start + len(signal) + RATE // 10)
+        recorded = recorder.stop()
+        late = sink.late_samples
+    finally:
+        sink.close()
+    config = PulseSink.Config()
+    assert queued_to - heard > 0.1 * RATE, "the server's queue is not deep"
+    assert start - heard <= (config.margin + config.lead + 0.01) * RATE, "the utterance waited for the queue"
+    _, ncc = align(recorded, signal)
+    assert ncc >= 0.99 and late == 0, f"the rewritten start was not heard whole (ncc {ncc:.4f})"
+
+
+def test_fade_out_is_heard_as_a_ramp_right_after_the_call(pulse):
+    sink = PulseSink()
+    sink.open(RATE)
+    try:
+        recorder = pulse.record()
+        recorder.wait_started()
+        signal = chirp(3.0, seed=4)
+        start = play(sink, signal)
+        wait_until_heard(sink, start + RATE // 2)
+        heard = sink.clock.now() * RATE
+        end = sink.fade_out(0.02)
+        time.sleep(0.6)
+        recorded = recorder.stop()
+    finally:
+        sink.close()
+    assert end - heard <= 0.03 * RATE, "the fade ends later than 30 ms after the call"
+    fade = int(0.02 * RATE)
+    expected = signal[: end - start].copy()
+    expected[-fade:] *= np.linspace(1, 0, fade + 1, dtype=np.float32)[1:]
+    lag, ncc = align(recorded, expected)
+    assert ncc >= 0.99, f"what was heard is not the audio faded where planned (ncc {ncc:.4f})"
+    after = recorded[lag + len(expected) : lag + len(expected) + RATE // 2]
+    assert np.max(np.abs(after)) < 0.01, "audio kept playing after the fade"
+
+
+def test_clock_is_the_servers_and_runs_at_the_audio_rate(pulse):
+    sink = PulseSink()
+    sink.open(RATE)
+    try:
+        first_wall, first_media = time.monotonic(), sink.clock.now()
+        readings = []
+        for _ in range(40):
+            time.sleep(0.025)
+            readings.append(sink.clock.now())
+        wall, media = time.monotonic() - first_wall, sink.clock.now() - first_media
+        cursor = sink.buffer.cursor
+    finally:
+        sink.close()
+    assert all(b >= a for a, b in itertools.pairwise(readings)), "the clock went back"
+    assert abs(media / wall - 1.0) < 0.05
+    assert readings[-1] <= cursor / RATE - 0.1, "the clock is not behind the queue it was handed"
+
+
+def test_a_named_server_that_is_not_there_is_one_line(tmp_path):
+    require_pulse()
+    sink = PulseSink(PulseSink.Config(server=f"unix:{tmp_path}/none"))
+    with pytest.raises(StageError, match=r"audio 'pulse': server .*none.*audio.use: null") as caught:
+        sink.open(RATE)
+    assert "\n" not in str(caught.value)
+
+
+def test_no_server_auto_falls_back_to_sounddevice_and_says_so(tmp_path):
+    require_pulse()
+    code = (
+        "import logging, time; logging.basicConfig(level=logging.WARNING, format='%(message)s')\n"
+        "from plugins.pulse_sink.sink import PulseSink\n"
+        "s = PulseSink(); s.open(22050); time.sleep(0.2)\n"
+        "print('clock', s.clock.now() > 0.1, s.device_name); s.close()\n"
+    )
+    env = {"PULSE_SERVER": f"unix:{tmp_path}/none", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
+    result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert "clock True" in result.stdout
+    lines = [line for line in result.stderr.splitlines() if "'sounddevice'" in line]
+    assert len(lines) == 1 and lines[0].startswith("audio: PulseAudio: "), result.stderr
+
+
+def test_server_lost_mid_utterance_stops_the_driver_with_one_line():
+    require_pulse()
+    from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
+
+    from pipeline.live import LiveConfig, LiveDriver
+
+    server = PulseServer().start()
+    sink = PulseSink()
+    driver = LiveDriver(ToneSynthesizer(), OpenMapper(), TriangleAnimator(), None, sink, LiveConfig(fps=50))
+    try:
+        driver.start()
+        handle = driver.say("a long sentence that the lost server will never finish saying")
+        deadline = time.monotonic() + 10
+        while handle.state != "speaking" and time.monotonic() < deadline:
+            time.sleep(0.01)
+        server.kill()
+        with pytest.raises(StageError, match=r"connection lost.*audio.use: null"):
+            handle.wait(10)
+    finally:
+        driver.close()
+        server.stop()
+    assert "\n" not in str(driver.error)
+    assert sink._connection is None and sink.buffer is None, "the stream was not closed"
+    assert not [t for t in threading.enumerate() if t.name.startswith("mimika-")]
