@@ -126,9 +126,10 @@ class PlaybackBuffer:
                 part *= fade_ramp(lo - origin, hi - origin, stop - origin)
                 kept.append((lo, part))
             self._segments = kept
-            self.end = min(self.end, stop) if kept else min(self.end, start)
+            faded_before = origin < self.cursor
+            self.end = min(self.end, stop if kept or faded_before else start)
             self._room.notify_all()
-            return max(self.end, start)
+            return self.end if faded_before else max(self.end, start)
 
     def wait_for_room(self, max_ahead: int, timeout: float) -> bool:
         """Block while more than `max_ahead` samples are queued (the bound on the buffer)."""
@@ -169,6 +170,11 @@ class DacClock:
         self._anchor = (block_start, dac_monotonic, block_start + frames)
         if self.log is not None:
             self.log.append((block_start, frames, dac_monotonic))
+
+    def reading(self, heard_sample: float, at_monotonic: float, handed_to: int) -> None:
+        """Anchor on a reading of the device's own clock (sample `heard_sample` heard at
+        `at_monotonic`), for devices that can say what is heard now; not logged."""
+        self._anchor = (0, at_monotonic - heard_sample / self.sample_rate, handed_to)
 
     def media_at(self, monotonic: float) -> float:
         """Media time heard at monotonic time `monotonic` (near now), from the latest block."""

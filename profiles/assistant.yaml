@@ -4,5 +4,5 @@ mapper: {use: visemes, coarticulation: dominance}
 # As the `say` profile: 64 x 64 vertices keep a pose to a few ms, so frames stay on time.
 animator: {use: nurbs, model: head, tessellation: 64}
 renderer: {use: window, size: [640, 640], title: Mimika}
-audio: {use: sounddevice, device: auto, latency: 0.05}
+audio: {use: pulse}  # falls back to sounddevice (PortAudio) where no PulseAudio server answers
 live: {fps: 60}

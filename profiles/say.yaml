@@ -3,5 +3,5 @@ synthesizer: {use: espeak, voice: en-us, rate: 170}
 mapper: {use: visemes, coarticulation: dominance}
 animator: {use: nurbs, model: head, tessellation: 64}
 renderer: {use: window, size: [640, 640], fps: 60}
-audio: {use: sounddevice, device: auto, latency: 0.05}
+audio: {use: pulse}  # falls back to sounddevice (PortAudio) where no PulseAudio server answers
 live: {fps: 60}

@@ -1,5 +1,5 @@
 """`mimika chat` on the `assistant` profile itself: a real window (under an Xvfb of the
-test's own) and real sound (sounddevice into a private PulseAudio null sink, recorded
+test's own) and real sound (the profile's pulse sink into a private PulseAudio null sink, recorded
 from its monitor). Skips where Xvfb or PulseAudio is missing, fails under CI."""
 
 from __future__ import annotations

@@ -23,6 +23,7 @@ from pipeline.plugins import load_registry
 from pipeline.stages import BuildContext
 from pipeline.text import parse_marked_text
 from plugins.core.null_renderer import NullRenderer
+from plugins.pulse_sink.sink import PulseSink
 from plugins.sounddevice_sink.sink import SounddeviceSink
 
 pulse = pulse_server.pulse
@@ -46,12 +47,13 @@ def espeak():
     return lambda: factory(factory.Config(), BuildContext(registry=registry))
 
 
-def test_heard_is_synthesized_and_mouth_within_20ms(pulse, espeak, tmp_path):
+@pytest.mark.parametrize("sink_class", [PulseSink, SounddeviceSink], ids=["pulse", "sounddevice"])
+def test_heard_is_synthesized_and_mouth_within_20ms(pulse, espeak, tmp_path, sink_class):
     synth = espeak()
     items = synth.synthesize(parse_marked_text(TEXT))
     reference = concat_chunks([i for i in items if isinstance(i, AudioChunk)])
     blocks_path, frames_path = tmp_path / "blocks.jsonl", tmp_path / "frames.jsonl"
-    sink = SounddeviceSink(SounddeviceSink.Config(log=str(blocks_path)))
+    sink = sink_class(sink_class.Config(log=str(blocks_path)))
     config = LiveConfig(fps=60, frame_log=str(frames_path))
     driver = LiveDriver(synth, OpenMapper(), TriangleAnimator(), NullRenderer(), sink, config)
     words = []
@@ -86,11 +88,12 @@ def test_heard_is_synthesized_and_mouth_within_20ms(pulse, espeak, tmp_path):
     assert cli.returncode == 0 and "offset (drawn - heard)" in cli.stdout
 
 
-def test_mimika_say_speaks_headless_with_sound(pulse, mimika, tmp_path):
+@pytest.mark.parametrize("sink", ["pulse", "sounddevice"])
+def test_mimika_say_speaks_headless_with_sound(pulse, mimika, tmp_path, sink):
     profile = tmp_path / "live.yaml"
     profile.write_text(
         "synthesizer: {use: espeak}\nmapper: {use: open}\nanimator: {use: triangle}\n"
-        "renderer: {use: 'null', fps: 30}\naudio: {use: sounddevice, device: auto}\n"
+        f"renderer: {{use: 'null', fps: 30}}\naudio: {{use: {sink}}}\n"
     )
     recorder = pulse.record()
     recorder.wait_started()

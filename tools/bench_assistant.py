@@ -1,7 +1,7 @@
 """Latency of the assistant: from a `say` message to the first audio sample at the sink.
 
     python tools/bench_assistant.py                      # assistant-headless (null sink)
-    python tools/bench_assistant.py --private-pulse      # sounddevice into a private PulseAudio
+    python tools/bench_assistant.py --private-pulse      # the pulse sink into a private PulseAudio
 
 Runs `mimika serve` in a subprocess and drives it with a real websockets client on
 127.0.0.1. Each utterance is said while the face is idle, and these are timed (all on
@@ -116,7 +116,9 @@ def main() -> None:
     parser.add_argument("--utterances", type=int, default=20, help="per run")
     parser.add_argument("--runs", type=int, default=3, help="server processes, one after another")
     parser.add_argument("--pause", type=float, default=0.3, help="idle seconds between utterances")
-    parser.add_argument("--private-pulse", action="store_true", help="real sounddevice sink, private server")
+    parser.add_argument(
+        "--private-pulse", action="store_true", help="the profile's real sink, a private server"
+    )
     parser.add_argument("--json", type=Path, help="also write the figures here")
     parser.add_argument("-v", "--verbose", action="store_true", help="print each utterance")
     args = parser.parse_args()

@@ -8,7 +8,8 @@
 - interrupt: from interrupt() to the end of the fade reaching the speaker (its DAC time).
 - sync: a session of continuous speech (espeak), frames drawn at the renderer's rate;
   the frame log and the sink's block log go through tools/sync_report.py.
-`--set audio.latency=low` trades underrun safety for latency. `--private-pulse` starts a
+The profile's sink plays (`pulse` in `say`); `--set audio.use=sounddevice` measures the
+PortAudio sink instead, where `--set audio.latency=low` trades underrun safety for latency. `--private-pulse` starts a
 PulseAudio null sink of its own (tests/pulse_server.py), so
 the figures come from a real audio server on machines without a sound card.
 """
@@ -42,7 +43,6 @@ def build(profile: str, renderer: str, log_path: Path, frame_log: Path | None, f
     overrides = [
         *extra,
         f"renderer.use={renderer}",
-        "audio.use=sounddevice",
         f"audio.log={log_path}",
         f"renderer.fps={fps}",
     ]

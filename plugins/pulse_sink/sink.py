@@ -17,6 +17,7 @@ import logging
 import math
 import threading
 import time
+from collections import deque
 
 import numpy as np
 from pydantic import Field
@@ -30,6 +31,9 @@ from pipeline.stages import StageConfig
 from .libpulse import Connection, PulseError
 
 log = logging.getLogger(__name__)
+
+READ_EVERY = 0.004
+"""Seconds between readings of the server's clock (each takes libpulse's lock)."""
 
 NULL_HINT = "set audio.use: null in the profile (or --set audio.use=null) to run without sound"
 
@@ -84,9 +88,10 @@ class PulseSink(PlacedSink):
         self._scratch = np.zeros(0, np.float32)
         self._ready = threading.Event()
         self._taking = threading.Event()
+        self._unheard: deque[tuple[int, int]] = deque()
+        """Blocks handed to the server and not yet heard (for the block log)."""
+        self._read_at = -math.inf
         """Set at each request: the server is consuming."""
-        self._fade_end = 0
-        """Where the last interrupt's fade ends: the next utterance starts after it."""
         self.callbacks = 0
 
     @property
@@ -101,6 +106,8 @@ class PulseSink(PlacedSink):
         self._margin = math.ceil(self.config.margin * rate)
         self.guard_samples = math.ceil(self.config.lead * rate)
         self._ready.clear()
+        self._unheard.clear()
+        self._read_at = -math.inf
         try:
             self._connection = Connection(
                 rate,
@@ -132,16 +139,42 @@ class PulseSink(PlacedSink):
                 self.device_name,
                 self.config.warmup_timeout,
             )
+        self.clock._pump = self._read_clock
+        self._read_clock()
         with connection.locked():
-            heard = connection.heard_sample()
-            self.latency = (self.buffer.cursor - (heard or 0.0)) / rate
+            self.latency = (self.buffer.cursor - (connection.heard_sample() or 0.0)) / rate
         log.debug("audio: pulse sink %s, %d Hz, %.0f ms queued", self.device_name, rate, 1e3 * self.latency)
 
     def _stop(self) -> None:
+        if self._connection is not None and self._ready.is_set():
+            self._read_clock(final=True)
         connection, self._connection = self._connection, None
         self._ready.clear()
         if connection is not None:
             connection.close()
+
+    # --- the clock: the server's reading of what is heard now ----------------------------
+    def _read_clock(self, final: bool = False) -> None:
+        """Anchor the clock on the server's playback time (interpolated by libpulse), at
+        most every few ms; log each block as it starts to be heard, timed by the reading
+        nearest to it rather than by a forecast made when it was queued (the server's
+        estimate moves when a sink changes its latency, as when a recorder connects)."""
+        connection, buffer = self._connection, self.buffer
+        now = time.monotonic()
+        if connection is None or buffer is None or (now - self._read_at < READ_EVERY and not final):
+            return
+        with connection.locked():  # also what keeps _unheard in step with _on_request
+            heard = connection.heard_sample()
+            now = time.monotonic()
+            if heard is None:
+                return
+            self._read_at = now
+            self.clock.reading(heard, now, buffer.cursor)
+            log, unheard, rate = self.clock.log, self._unheard, self.sample_rate
+            while unheard and (unheard[0][0] <= heard or final):
+                start, frames = unheard.popleft()
+                if log is not None:
+                    log.append((start, frames, now + (start - heard) / rate))
 
     # --- the mainloop's thread (its lock held) ------------------------------------------
     def _on_request(self, nbytes: int) -> None:
@@ -161,10 +194,8 @@ class PulseSink(PlacedSink):
             log.debug("audio: pulse write failed: %s", exc)
             return
         self._sent.store(start, self._scratch)
-        heard = connection.heard_sample()
-        now = time.monotonic()
-        dac = now + (start - heard) / self.sample_rate if heard is not None else now + self.latency
-        self.clock.anchor(start, frames, dac)
+        if self.clock.log is not None:
+            self._unheard.append((start, frames))
         self.callbacks += 1
         self._taking.set()
 
@@ -188,7 +219,7 @@ class PulseSink(PlacedSink):
             return super().next_free_sample()
         with connection.locked():
             earliest = self._earliest_rewrite(connection) + self.guard_samples
-            return max(buffer.end, self._fade_end, earliest)
+            return max(buffer.end, earliest)
 
     def write(self, chunk: AudioChunk) -> None:
         """What falls before the buffer's read position replaces the queued silence at the
@@ -228,9 +259,7 @@ class PulseSink(PlacedSink):
             region[:faded] *= fade_ramp(0, faded, fade)
             region[faded:] = 0.0
             self._rewrite(connection, first, region)
-            buffer.fade_out(fade, ramp_start=first)
-            self._fade_end = first + fade
-            return self._fade_end
+            return buffer.fade_out(fade, ramp_start=first)
 
     def _rewrite(self, connection: Connection, first: int, region: np.ndarray) -> None:
         """Replace the server's queue from `first` up to the buffer's read position."""
