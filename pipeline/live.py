@@ -47,6 +47,9 @@ __all__ = ["CALLBACKS", "LiveConfig", "LiveDriver", "Utterance"]
 
 log = logging.getLogger(__name__)
 
+CUE_MAX_SLEEP = 0.02
+"""Seconds between clock checks when nothing is due (the clock may jump, e.g. after a stall)."""
+
 
 class LiveDriver:
     """Runs the five built stages live. Thread-safe: say(), interrupt() and cancel() from any
@@ -76,6 +79,8 @@ class LiveDriver:
         self._frames = FrameLoop(renderer, animator, self.config, self._stop)
         self._queue: queue.Queue[Utterance] = queue.Queue()
         self._cues = Cues()
+        self._cue_wake = threading.Event()
+        """Set when something new may be due sooner: a cue, a placed start, a known end."""
         self._ids = itertools.count(1)
         self._playing: list[Utterance] = []
         self._gen = 0
@@ -178,6 +183,7 @@ class LiveDriver:
             self.animator.bind(self.mapper.track)
         self._spawn(self._work, "mimika-synth")
         self._callbacks.start()
+        self._spawn(self._cue_loop, "mimika-cues")
         if background_loop:
             ready = threading.Event()
             self._loop_thread = self._spawn(lambda: self._render_loop(ready), "mimika-render")
@@ -210,6 +216,7 @@ class LiveDriver:
             return
         self._closed = True
         self._stop.set()
+        self._cue_wake.set()
         self._out.wake()
         current = threading.current_thread()
         for thread in self._threads:
@@ -319,6 +326,7 @@ class LiveDriver:
                     end = max(end, math.ceil(event.end * self.sample_rate))
             if offset is not None:  # what was written plays out, the face settles after it
                 utterance.end_sample = offset + end
+                self._cue_wake.set()
                 with self._mapper_lock:
                     self.mapper.finish(utterance.end_sample / self.sample_rate)
                 self._out.release()
@@ -334,6 +342,7 @@ class LiveDriver:
             offset = self._out.next_free()
             utterance.start_sample = offset
             self._out.hold(offset)
+        self._cue_wake.set()
         for event in pending:
             self._feed(event, offset, utterance, gen)
         return offset
@@ -354,6 +363,7 @@ class LiveDriver:
         if kind is not None:
             with self._lock:
                 self._cues.add(shifted.start, kind, utterance, shifted)
+            self._cue_wake.set()
 
     # --- render loop -------------------------------------------------------------------
     def _render_loop(self, ready: threading.Event | None, until: Callable[[], bool] | None = None) -> None:
@@ -361,8 +371,9 @@ class LiveDriver:
         self._frames.serve(self.sink.clock, self._on_frame, self._fail, self._failed, ready, until)
 
     def _on_frame(self, now: float) -> None:
-        """Each frame, before drawing: events heard by now, idle keys ahead, old keys gone."""
-        self._tick(now)
+        """Each frame, before drawing: a failed device stops the loop, idle keys are written
+        ahead, old keys go, an eased interrupt hands the face back to the mapper's track."""
+        self._out.check()
         if now - self._last_advance >= 0.03:
             with self._mapper_lock:
                 self.mapper.advance(now + self.config.horizon)
@@ -371,26 +382,55 @@ class LiveDriver:
             with self._mapper_lock:
                 self.mapper.track.forget_before(now - self.config.history)
             self._last_forget = now
-
-    def _tick(self, now: float) -> None:
-        """Utterance starts and ends, word and emotion events, as the audio reaches them."""
-        self._out.check()
         with self._lock:
-            for utterance in list(self._playing):
-                start, end = utterance.start, utterance.end
-                if not utterance._started and start is not None and now >= start:
-                    utterance._started = True
-                    utterance.state = "speaking"
-                    self._callbacks.emit("utterance_started", utterance)
-                if end is not None and now >= end and utterance._started:
-                    self._end(utterance, "done")
-            for kind, utterance, event in self._cues.due(now):
-                if not utterance.done():
-                    self._callbacks.emit(kind, utterance, event)
             if self._ease is not None and now > self._ease.t0 + self._ease.ease + 0.1:
                 if self.animator is not None:
                     self.animator.bind(self._ease.new)
                 self._ease = None
+
+    # --- cues: starts, ends, words, emotions on the audio clock ------------------------
+    def _cue_loop(self) -> None:
+        """Its own thread, keyed to the clock rather than to frames, so that a slow frame
+        never makes a caption late: it sleeps until the next cue is due."""
+        while not self._stop.is_set():
+            self._cue_wake.clear()
+            wait = self._tick(self.sink.clock.now())  # the sink makes a new clock when it opens
+            self._cue_wake.wait(min(CUE_MAX_SLEEP, max(wait, 0.0005)))
+
+    def _tick(self, now: float) -> float:
+        """Raise what the audio has reached, in media-time order (at one instant an end
+        before the next start, a start before its words); return seconds to the next."""
+        due: list[tuple[float, int, str, Utterance, Event | None]] = []
+        with self._lock:
+            for utterance in self._playing:
+                start, end = utterance.start, utterance.end
+                if not utterance._started and start is not None and now >= start:
+                    utterance._started = True
+                    utterance.state = "speaking"
+                    due.append((start, 1, "utterance_started", utterance, None))
+                if end is not None and now >= end and utterance._started:
+                    due.append((end, 0, "done", utterance, None))
+            due += [(time, 2, kind, utterance, event) for time, kind, utterance, event in self._cues.due(now)]
+            due.sort(key=lambda item: item[:2])
+            for _, _, kind, utterance, event in due:
+                if kind == "done":
+                    self._end(utterance, "done")
+                elif kind == "utterance_started":
+                    self._callbacks.emit(kind, utterance)
+                elif not utterance.done():
+                    self._callbacks.emit(kind, utterance, event)
+            return self._next_cue() - now
+
+    def _next_cue(self) -> float:
+        """Media time of the next start, end or cue (caller holds the lock)."""
+        times = [t for t in (self._cues.next_time(),) if t is not None]
+        for utterance in self._playing:
+            start, end = utterance.start, utterance.end
+            if not utterance._started and start is not None:
+                times.append(start)
+            elif end is not None:
+                times.append(end)
+        return min(times, default=math.inf)
 
     # --- bookkeeping ---------------------------------------------------------------------
     def _end(self, utterance: Utterance, state: str, error: BaseException | None = None) -> None:

@@ -2,7 +2,8 @@
 
 A thread of their own so that a slow or failing callback never holds up synthesis or
 the frame loop; in order so that a listener sees `utterance_started` before its words.
-Word and emotion events wait in `Cues` until the audio reaches them.
+Word and emotion events wait in `Cues` until the audio reaches them (the driver's cue
+thread sleeps until the next one is due).
 """
 
 from __future__ import annotations
@@ -74,11 +75,14 @@ class Cues:
     def add(self, time: float, kind: str, utterance: Any, event: Any) -> None:
         heapq.heappush(self._heap, (time, next(self._order), kind, utterance, event))
 
-    def due(self, now: float) -> Iterator[tuple[str, Any, Any]]:
-        """(kind, utterance, event) of every cue at or before `now`, in time order; taken off."""
+    def due(self, now: float) -> Iterator[tuple[float, str, Any, Any]]:
+        """(time, kind, utterance, event) of every cue at or before `now`, in time order; taken off."""
         while self._heap and self._heap[0][0] <= now:
-            _, _, kind, utterance, event = heapq.heappop(self._heap)
-            yield kind, utterance, event
+            time, _, kind, utterance, event = heapq.heappop(self._heap)
+            yield time, kind, utterance, event
+
+    def next_time(self) -> float | None:
+        return self._heap[0][0] if self._heap else None
 
     def clear(self) -> None:
         self._heap.clear()

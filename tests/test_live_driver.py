@@ -125,6 +125,26 @@ def test_utterances_share_one_timeline_and_events_are_shifted():
     assert driver.underruns == 0 and no_driver_threads()
 
 
+class SlowRenderer(NullRenderer):
+    """A frame that takes 150 ms: a big window on a slow machine."""
+
+    def draw(self, mesh, time_: float) -> None:
+        time.sleep(0.15)
+        super().draw(mesh, time_)
+
+
+def test_words_are_raised_when_heard_even_when_frames_are_slow():
+    driver = make(renderer=SlowRenderer())
+    heard: list[tuple[Word, float]] = []
+    driver.on("word", lambda u, w: heard.append((w, driver.sink.clock.now())))
+    with driver:
+        assert driver.say("one two three four five six").wait(10)
+    assert [w.text for w, _ in heard] == ["one", "two", "three", "four", "five", "six"]
+    lateness = [now - word.start for word, now in heard]
+    assert min(lateness) >= -1e-3, "a word was raised before it was heard"
+    assert max(lateness) < 0.02, f"words were raised with the frames, not the clock: {lateness}"
+
+
 def test_first_sample_reaches_the_sink_quickly():
     with make() as driver:
         handle = driver.say("hello")

@@ -11,11 +11,11 @@ with Assistant.from_profile("assistant-headless") as face:
     face.set_emotion("surprise", 0.8)
     face.interrupt()                      # stop now, drop what is queued
 ```
-It is a thin layer over the live driver (pipeline/live.py): the driver speaks and
-draws; this adds one event stream (callbacks or an iterator) with plain records
-(plugins/assistant/events.py), raised on time by its own timer (timing.py) rather
-than once per rendered frame, lookups by utterance id, set_emotion(), and building
-everything from a profile.
+It is a thin layer over the live driver (pipeline/live.py): the driver speaks, draws
+and raises its callbacks when the audio clock reaches them; this turns them into one
+event stream (callbacks or an iterator) of plain records (plugins/assistant/events.py)
+with the media time and the clock at which each was raised, and adds lookups by
+utterance id, set_emotion(), and building everything from a profile.
 """
 
 from __future__ import annotations
@@ -42,7 +42,6 @@ from .events import (
     UtteranceStarted,
     WordSpoken,
 )
-from .timing import EventTimer, caller_feed, tap_mapper
 
 Listener = Callable[[AssistantEvent], None]
 _CLOSED = object()
@@ -52,7 +51,6 @@ class Assistant:
     """Say, interrupt, set the emotion; hear of every start, word, emotion and finish."""
 
     def __init__(self, driver: LiveDriver, pipeline: Pipeline | None = None) -> None:
-        """`driver` must not be started yet: its mapper is replaced by a tapped one (timing.py)."""
         self.driver = driver
         self.pipeline = pipeline
         self._lock = threading.Lock()
@@ -61,10 +59,9 @@ class Assistant:
         self._finished_ids: set[int] = set()
         self._closed = False
         self._prepared = False
-        self.timer = EventTimer(driver, self._timed)
-        driver.mapper = tap_mapper(driver.mapper, self.timer.on_feed)
-        if pipeline is not None:
-            pipeline.mapper = driver.mapper
+        driver.on("utterance_started", self._started)
+        driver.on("word", self._word)
+        driver.on("emotion", self._emotion)
         driver.on("utterance_finished", self._finished)
         driver.on("error", self._failed)
 
@@ -106,7 +103,6 @@ class Assistant:
         if not self._prepared:
             self._prepared = True
             self.warm_up()
-            self.timer.start()
 
     def warm_up(self) -> None:
         """Synthesize and map one short sentence off the record, so the first reply does not
@@ -114,7 +110,7 @@ class Assistant:
         from pipeline.runner import synthesize_all
 
         live = self.driver.mapper
-        mapper = getattr(type(live), "untapped", type(live))(live.config, live.context)
+        mapper = type(live)(live.config, live.context)
         try:
             chunks, events = synthesize_all(self.driver.synthesizer, parse_marked_text("[joy 50%] Hello."))
             end = max((c.end for c in chunks), default=1.0)
@@ -141,7 +137,6 @@ class Assistant:
         self._closed = True
         try:
             self.driver.close()
-            self.timer.close()
         finally:
             if self.pipeline is not None:
                 # the driver's mapper is the current one (interrupt() makes a fresh one)
@@ -178,7 +173,6 @@ class Assistant:
             utterance = self.driver.say(text)
             if not utterance.done():
                 self._live[utterance.id] = utterance
-                self.timer.track(utterance)
         if utterance.error is not None:
             raise StageError(f"cannot speak: {utterance.error}")
         return utterance
@@ -199,10 +193,7 @@ class Assistant:
     def set_emotion(self, name: str, intensity: float = 1.0) -> None:
         """Show `name` at `intensity` (0..1) from now on, until a marker or another call;
         an unknown name or an intensity outside 0..1 is a ConfigError (the driver checks)."""
-        with caller_feed():
-            emotion = self.driver.set_emotion(name, intensity)
-        fields = (emotion.name, emotion.intensity, emotion.start)
-        self._emit(EmotionChanged(None, *fields, self.now(), time.monotonic()))
+        self.driver.set_emotion(name, intensity)  # announced by the driver's emotion callback
 
     def now(self) -> float:
         """Media time being heard now (seconds on the session timeline)."""
@@ -219,9 +210,8 @@ class Assistant:
     # --- events ---------------------------------------------------------------------------
 
     def add_listener(self, listener: Listener) -> Callable[[], None]:
-        """Call `listener(event)` for every event (from the event timer, the driver's event
-        thread, or set_emotion's caller: keep it quick); returns
-        a function that removes it."""
+        """Call `listener(event)` for every event (on the driver's event thread: keep it
+        quick); returns a function that removes it."""
         with self._lock:
             self._listeners.append(listener)
 
@@ -248,7 +238,7 @@ class Assistant:
         finally:
             remove()
 
-    # --- from the timer and the driver's event thread --------------------------------------
+    # --- from the driver's event thread --------------------------------------------------
 
     def _emit(self, event: AssistantEvent) -> None:
         with self._lock:
@@ -256,28 +246,23 @@ class Assistant:
         for listener in listeners:
             listener(event)
 
-    def _timed(self, kind: str, utterance: Utterance, payload: Any) -> None:
-        now, mono = self.now(), time.monotonic()
-        if kind == "started":
-            latency = None
-            if utterance.first_write_at is not None:
-                latency = utterance.first_write_at - utterance.said_at
-            start = utterance.start if utterance.start is not None else now
-            text = utterance.text.text.strip()
-            first = utterance.first_write_at
-            self._emit(UtteranceStarted(utterance.id, text, start, now, mono, latency, first))
-        elif kind == "word":
-            word: Word = payload
-            fields = (word.text, word.start, word.end, word.char_start, word.char_end)
-            self._emit(WordSpoken(utterance.id, *fields, now, mono))
-        elif kind == "emotion":
-            emotion: Emotion = payload
-            self._emit(
-                EmotionChanged(utterance.id, emotion.name, emotion.intensity, emotion.start, now, mono)
-            )
-        elif kind == "finished":
-            end = utterance.end if utterance.end is not None else now
-            self._finish(utterance, "done", end, None)
+    def _started(self, utterance: Utterance) -> None:
+        now = self.now()
+        first = utterance.first_write_at
+        latency = first - utterance.said_at if first is not None else None
+        start = utterance.start if utterance.start is not None else now
+        text = utterance.text.text.strip()
+        self._emit(UtteranceStarted(utterance.id, text, start, now, time.monotonic(), latency, first))
+
+    def _word(self, utterance: Utterance, word: Word) -> None:
+        fields = (word.text, word.start, word.end, word.char_start, word.char_end)
+        self._emit(WordSpoken(utterance.id, *fields, self.now(), time.monotonic()))
+
+    def _emotion(self, utterance: Utterance | None, emotion: Emotion) -> None:
+        """A marker reached (its utterance's), or set_emotion() (None)."""
+        owner = utterance.id if utterance is not None else None
+        fields = (emotion.name, emotion.intensity, emotion.start)
+        self._emit(EmotionChanged(owner, *fields, self.now(), time.monotonic()))
 
     def _finish(self, utterance: Utterance, state: str, end: float, error: str | None) -> None:
         with self._lock:
@@ -285,11 +270,9 @@ class Assistant:
                 return
             self._finished_ids.add(utterance.id)
             self._live.pop(utterance.id, None)
-        self.timer.forget(utterance)
         self._emit(UtteranceFinished(utterance.id, state, end, self.now(), time.monotonic(), error))
 
     def _finished(self, utterance: Utterance) -> None:
-        """The driver's callback: the only source of cancelled and failed; done comes from the timer."""
         if utterance.state == "done":
             end = utterance.end if utterance.end is not None else self.now()
             self._finish(utterance, "done", end, None)
