@@ -209,3 +209,16 @@ def test_lower_teeth_follow_the_jaw(animator: NurbsAnimator) -> None:
     upper_open = part_vertices(animator, animator.mesh_at(1.0), "teeth")
     upper_rest = part_vertices(animator, animator.mesh_at(0.0), "teeth")
     np.testing.assert_array_equal(upper_open, upper_rest)  # the upper teeth stay with the skull
+
+
+def test_still_parts_are_handed_back_frozen_and_unchanged(animator: NurbsAnimator) -> None:
+    """Eyes, lids and jaw are evaluated only when they move; the renderer skips uploading the
+    same read-only array, so it must really be the same pose."""
+    animator.bind(track_with({"gaze_x": 0.3}, at=1.0))
+    first, again, moved = animator.mesh_at(2.0), animator.mesh_at(3.0), animator.mesh_at(0.5)
+    eye = [p.name for p in animator.topology()].index("eye_left")
+    assert again.vertices[eye] is first.vertices[eye] and not first.vertices[eye].flags.writeable
+    assert moved.vertices[eye] is not first.vertices[eye]
+    assert not np.array_equal(moved.vertices[eye], first.vertices[eye])
+    head = [p.name for p in animator.topology()].index("head")
+    assert again.vertices[head] is not first.vertices[head]  # the head is evaluated every frame

@@ -40,6 +40,7 @@ class _Part:
             index_buffer=self.indices,
             index_element_size=4,
         )
+        self._written: np.ndarray | None = None
         self.texture: moderngl.Texture | None = None
         if part.texture is not None:
             image = np.ascontiguousarray(np.asarray(part.texture, dtype=np.uint8)[::-1, :, :3])
@@ -50,12 +51,18 @@ class _Part:
             self.texture.repeat_y = False
 
     def write(self, vertices: np.ndarray) -> None:
+        """Upload this frame's vertices. A read-only array that is the very one uploaded last
+        time is not sent again: an animator hands back its frozen array for a part that did
+        not move (a writable one may have been refilled in place, so it always goes)."""
+        if vertices is self._written and not vertices.flags.writeable:
+            return
         if vertices.dtype != np.float32 or vertices.shape != (self.topology.vertex_count, VERTEX_FLOATS):
             raise StageError(
                 f"part '{self.topology.name}': vertex data is {vertices.dtype} {vertices.shape}, "
                 f"expected float32 ({self.topology.vertex_count}, {VERTEX_FLOATS})"
             )
         self.vertices.write(vertices if vertices.flags.c_contiguous else np.ascontiguousarray(vertices))
+        self._written = vertices
 
     def release(self) -> None:
         for obj in (self.vao, self.vertices, self.uv, self.indices, self.texture):

@@ -10,6 +10,7 @@ tessellator straight into the renderer's float32 layout.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import Literal
 
@@ -66,10 +67,13 @@ class NurbsAnimator(Animator):
             self._sizes[part.name] = grid
             self._tess[part.name] = part.surface().tessellator(*grid)
         self._static = {
-            p.name: self._tess[p.name].evaluate().copy() for p in self.model.parts if p.kind == "static"
+            p.name: _frozen(self._tess[p.name].evaluate().copy())
+            for p in self.model.parts
+            if p.kind == "static"
         }
         self._init_targets()
-        self._lid_cache: dict[str, tuple[float, np.ndarray]] = {}
+        self._evaluated: dict[str, tuple[object, np.ndarray]] = {}
+        """Per moving part other than the head: (its pose, its frozen vertices)."""
         self._track: FaceTrack | None = None
         self._channel_index: dict[str, int] = {}
         self._values: np.ndarray | None = None
@@ -199,32 +203,38 @@ class NurbsAnimator(Animator):
 
     def mesh_at(self, time: float) -> Mesh:
         weights = self.weights_at(time)
-        vertices = []
         gaze = (weights.get("gaze_x", 0.0), weights.get("gaze_y", 0.0))
         upper, lower = self._lid_angles(weights)
+        degrees = self.jaw_degrees(weights)
+        vertices = []
         for part in self.model.parts:
-            tess = self._tess[part.name]
             if part.kind == "head":
+                tess = self._tess[part.name]
                 out = tess.evaluate(self.pose(weights), out=np.empty((tess.vertex_count, 6), np.float32))
             elif part.kind == "eye":
-                out = tess.evaluate(
-                    self._eye_net(part, *gaze), out=np.empty((tess.vertex_count, 6), np.float32)
-                )
+                out = self._moved(part, gaze, lambda p=part: self._eye_net(p, *gaze))
             elif part.kind == "lid":
-                margin = (
-                    upper[part.params["eye"]] if part.params["side"] == "upper" else lower[part.params["eye"]]
-                )
-                out = tess.evaluate(
-                    self._lid_net(part, margin), out=np.empty((tess.vertex_count, 6), np.float32)
-                )
+                side = upper if part.params["side"] == "upper" else lower
+                margin = side[part.params["eye"]]
+                out = self._moved(part, margin, lambda p=part, m=margin: lid_net(p.params, m))
             elif part.kind == "jaw":
-                out = tess.evaluate(
-                    self._jaw_net(part, weights), out=np.empty((tess.vertex_count, 6), np.float32)
-                )
+                out = self._moved(part, degrees, lambda p=part: self._jaw_net(p, degrees))
             else:
                 out = self._static[part.name]
             vertices.append(out)
         return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
+
+    def _moved(self, part: Part, pose: object, net: Callable[[], np.ndarray]) -> np.ndarray:
+        """The part's vertices at `pose` (gaze, lid margin, jaw angle), evaluated only when it
+        changed: eyes, lids and the jaw are mostly still, and the same frozen array tells the
+        renderer that nothing needs uploading."""
+        cached = self._evaluated.get(part.name)
+        if cached is not None and cached[0] == pose:
+            return cached[1]
+        tess = self._tess[part.name]
+        out = _frozen(tess.evaluate(net(), out=np.empty((tess.vertex_count, 6), np.float32)))
+        self._evaluated[part.name] = (pose, out)
+        return out
 
     def jaw_degrees(self, weights: dict[str, float]) -> float:
         """How far the jaw is open: the targets' jaw angles, weighted as their displacements are."""
@@ -236,21 +246,12 @@ class NurbsAnimator(Animator):
             emotion *= 1.0 - closure  # closure holds the jaw too
         return (float(vw @ self.viseme_jaw) if len(vw) else 0.0) + emotion
 
-    def _jaw_net(self, part: Part, weights: dict[str, float]) -> np.ndarray:
-        degrees = self.jaw_degrees(weights)
+    def _jaw_net(self, part: Part, degrees: float) -> np.ndarray:
         if degrees == 0.0:
             return part.control
         hinge = np.asarray(part.params.get("hinge", self.model.info.get("jaw_hinge", (0.0, 0.0, 0.0))))
         r = rotation((1, 0, 0), np.radians(degrees))
         return (part.control - hinge) @ r.T + hinge
-
-    def _lid_net(self, part: Part, margin: float) -> np.ndarray:
-        """The lid's net at `margin` degrees; the last one is kept, since lids are mostly still."""
-        cached = self._lid_cache.get(part.name)
-        if cached is None or cached[0] != margin:
-            cached = (margin, lid_net(part.params, margin))
-            self._lid_cache[part.name] = cached
-        return cached[1]
 
     def _eye_net(self, part: Part, gaze_x: float, gaze_y: float) -> np.ndarray:
         if gaze_x == 0.0 and gaze_y == 0.0:
@@ -274,6 +275,11 @@ class NurbsAnimator(Animator):
             value = opened + (p["closed"] - opened) * blink
             (upper if i == 0 else lower)[p["eye"]] = float(value)
         return upper, lower
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array
 
 
 def head_matrix(weights: dict[str, float]) -> np.ndarray:
