@@ -88,10 +88,10 @@ class PulseSink(PlacedSink):
         self._scratch = np.zeros(0, np.float32)
         self._ready = threading.Event()
         self._taking = threading.Event()
+        """Set at each request: the server is consuming."""
         self._unheard: deque[tuple[int, int]] = deque()
         """Blocks handed to the server and not yet heard (for the block log)."""
         self._read_at = -math.inf
-        """Set at each request: the server is consuming."""
         self.callbacks = 0
 
     @property
