@@ -60,6 +60,8 @@ class PlacedSink(AudioSink):
         sink.open(self.sample_rate)
         self._fallback = sink
         self.buffer, self.clock = sink.buffer, sink.clock
+        if getattr(self.config, "log", None):  # this sink's block log, whoever plays
+            self.clock.log = []
         self.guard_samples = sink.guard_samples
         self.device_name = sink.device_name or f"{sink.name} (fallback)"
 

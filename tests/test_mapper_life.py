@@ -240,7 +240,7 @@ def test_same_events_and_seed_give_the_same_track() -> None:
 
 @pytest.mark.slow
 def test_an_hour_of_talk_keeps_the_track_bounded() -> None:
-    m = mapper(keep_history=5.0)
+    m = mapper()
     counts, next_tick, latest = [], 0.0, 0.0
     for event in synthetic_speech(3600.0):
         m.feed(event)
@@ -248,6 +248,7 @@ def test_an_hour_of_talk_keeps_the_track_bounded() -> None:
         if latest >= next_tick:  # a live loop: advance, read the face just behind, forget
             m.advance(latest)
             m.track.sample(latest - 0.5)
+            m.track.forget_before(latest - 5.0)
             counts.append(m.track.key_count())
             next_tick = latest + 0.25
     m.finish(latest)

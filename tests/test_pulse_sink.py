@@ -145,8 +145,8 @@ def test_no_server_auto_falls_back_to_sounddevice_and_says_so(tmp_path):
     code = (
         "import logging, time; logging.basicConfig(level=logging.WARNING, format='%(message)s')\n"
         "from plugins.pulse_sink.sink import PulseSink\n"
-        "s = PulseSink(); s.open(22050); time.sleep(0.2)\n"
-        "print('clock', s.clock.now() > 0.1, s.device_name); s.close()\n"
+        f"s = PulseSink(PulseSink.Config(log={str(tmp_path / 'blocks.jsonl')!r})); s.open(22050)\n"
+        "time.sleep(0.2); print('clock', s.clock.now() > 0.1, s.device_name); s.close()\n"
     )
     env = {"PULSE_SERVER": f"unix:{tmp_path}/none", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
     result = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
@@ -154,6 +154,8 @@ def test_no_server_auto_falls_back_to_sounddevice_and_says_so(tmp_path):
     assert "clock True" in result.stdout
     lines = [line for line in result.stderr.splitlines() if "'sounddevice'" in line]
     assert len(lines) == 1 and lines[0].startswith("audio: PulseAudio: "), result.stderr
+    blocks = (tmp_path / "blocks.jsonl").read_text().splitlines()
+    assert len(blocks) > 10, "the block log was lost in the fallback"
 
 
 def test_server_lost_mid_utterance_stops_the_driver_with_one_line():

@@ -2,9 +2,9 @@
 
 feed() takes events as the synthesizer produces them; viseme keys follow once the
 coarticulation context is known, emotion ramps once nothing can interrupt them,
-idle life when advance() is called. finish() flushes an utterance. With
-`keep_history` set (live sessions), advance() also forgets keys older than that,
-so a session that talks for hours keeps a bounded track.
+idle life when advance() is called. finish() flushes an utterance. A live session
+keeps the track bounded by `track.forget_before()` (the live driver does it, keeping
+`live.history` seconds); the mapper's own state is bounded already.
 """
 
 from __future__ import annotations
@@ -78,8 +78,6 @@ class VisemeMapper(Mapper):
         breathing: bool = True
         idle_amplitude: NonNegativeFloat = Field(1.0, le=3.0)
         speaking_damping: float = Field(0.5, ge=0.0, le=1.0)
-        keep_history: PositiveFloat | None = None
-        """Seconds of keys kept behind the latest advance(); None keeps everything (offline)."""
 
         @field_validator("blink_interval")
         @classmethod
@@ -172,12 +170,6 @@ class VisemeMapper(Mapper):
         self.idle.advance(until)
         self.emotions.flush(until)
         self._speech = [s for s in self._speech if s[1] + 5.0 >= until] or self._speech[-1:]
-        if self.config.keep_history is not None:
-            self.forget_before(until - self.config.keep_history)
-
-    def forget_before(self, time: float) -> None:
-        """Drop track keys wholly before `time` (what the face showed long ago)."""
-        self.track.forget_before(time)
 
     def speaking(self, time: float) -> float:
         """1 while speech is known to sound at `time`, easing to 0 over SPEECH_RAMP around it."""
