@@ -8,7 +8,8 @@ time. The render loop draws `animator.mesh_at(clock.now() + compensation)`, wher
 compensation is the measured time from reading the clock to the buffer swap.
 
 Its parts: the Utterance handle (utterance.py), the `live:` config (live_config.py),
-the frame loop (live_frames.py), the callbacks' thread (live_callbacks.py), the sink as
+the frame loop (live_frames.py), the callbacks' thread (live_callbacks.py), the cues
+raised when the audio clock reaches them (live_cues.py), the sink as
 the driver sees it, live or plain (live_output.py), the synthesizer's stream with its
 errors sorted (live_synthesis.py), and the ease-back track drawn after an interrupt
 (ease_track.py). This module keeps the threads, the queue and the timeline.
@@ -30,8 +31,9 @@ from .ease_track import EaseTrack
 from .emotions import canonical_emotion, known_emotion_names
 from .errors import ConfigError, MimikaError, StageError
 from .events import AudioChunk, Emotion, Event, Word
-from .live_callbacks import CALLBACKS, Callbacks, Cues
+from .live_callbacks import CALLBACKS, Callbacks
 from .live_config import LiveConfig
+from .live_cues import CueDispatcher
 from .live_frames import FrameLoop
 from .live_output import LiveOutput
 from .live_synthesis import UtteranceFailed, shift, synthesis_stream
@@ -46,9 +48,6 @@ if TYPE_CHECKING:
 __all__ = ["CALLBACKS", "LiveConfig", "LiveDriver", "Utterance"]
 
 log = logging.getLogger(__name__)
-
-CUE_MAX_SLEEP = 0.02
-"""Seconds between clock checks when nothing is due (the clock may jump, e.g. after a stall)."""
 
 
 class LiveDriver:
@@ -78,11 +77,9 @@ class LiveDriver:
         self._stop = threading.Event()
         self._frames = FrameLoop(renderer, animator, self.config, self._stop)
         self._queue: queue.Queue[Utterance] = queue.Queue()
-        self._cues = Cues()
-        self._cue_wake = threading.Event()
-        """Set when something new may be due sooner: a cue, a placed start, a known end."""
         self._ids = itertools.count(1)
         self._playing: list[Utterance] = []
+        self._cues = CueDispatcher(self._lock, self._playing, self._callbacks, self._end)
         self._gen = 0
         self._ease: EaseTrack | None = None
         self._threads: list[threading.Thread] = []
@@ -134,7 +131,7 @@ class LiveDriver:
                 self._out.fade_out(self.config.fade)
             for utterance in list(self._playing):
                 self._end(utterance, "cancelled")
-            self._cues.clear()
+            self._cues.cues.clear()
             now = self.sink.clock.now()
             with self._mapper_lock:
                 old = self._ease if self._ease is not None else self.mapper.track
@@ -183,7 +180,8 @@ class LiveDriver:
             self.animator.bind(self.mapper.track)
         self._spawn(self._work, "mimika-synth")
         self._callbacks.start()
-        self._spawn(self._cue_loop, "mimika-cues")
+        # the clock looked up each time: the sink makes a new one when it opens
+        self._spawn(lambda: self._cues.run(lambda: self.sink.clock.now(), self._stop), "mimika-cues")
         if background_loop:
             ready = threading.Event()
             self._loop_thread = self._spawn(lambda: self._render_loop(ready), "mimika-render")
@@ -216,7 +214,7 @@ class LiveDriver:
             return
         self._closed = True
         self._stop.set()
-        self._cue_wake.set()
+        self._cues.wake()
         self._out.wake()
         current = threading.current_thread()
         for thread in self._threads:
@@ -326,7 +324,7 @@ class LiveDriver:
                     end = max(end, math.ceil(event.end * self.sample_rate))
             if offset is not None:  # what was written plays out, the face settles after it
                 utterance.end_sample = offset + end
-                self._cue_wake.set()
+                self._cues.wake()
                 with self._mapper_lock:
                     self.mapper.finish(utterance.end_sample / self.sample_rate)
                 self._out.release()
@@ -342,7 +340,7 @@ class LiveDriver:
             offset = self._out.next_free()
             utterance.start_sample = offset
             self._out.hold(offset)
-        self._cue_wake.set()
+        self._cues.wake()
         for event in pending:
             self._feed(event, offset, utterance, gen)
         return offset
@@ -361,9 +359,7 @@ class LiveDriver:
             self.mapper.feed(shifted)
         kind = "word" if isinstance(shifted, Word) else "emotion" if isinstance(shifted, Emotion) else None
         if kind is not None:
-            with self._lock:
-                self._cues.add(shifted.start, kind, utterance, shifted)
-            self._cue_wake.set()
+            self._cues.add(shifted.start, kind, utterance, shifted)
 
     # --- render loop -------------------------------------------------------------------
     def _render_loop(self, ready: threading.Event | None, until: Callable[[], bool] | None = None) -> None:
@@ -387,50 +383,6 @@ class LiveDriver:
                 if self.animator is not None:
                     self.animator.bind(self._ease.new)
                 self._ease = None
-
-    # --- cues: starts, ends, words, emotions on the audio clock ------------------------
-    def _cue_loop(self) -> None:
-        """Its own thread, keyed to the clock rather than to frames, so that a slow frame
-        never makes a caption late: it sleeps until the next cue is due."""
-        while not self._stop.is_set():
-            self._cue_wake.clear()
-            wait = self._tick(self.sink.clock.now())  # the sink makes a new clock when it opens
-            self._cue_wake.wait(min(CUE_MAX_SLEEP, max(wait, 0.0005)))
-
-    def _tick(self, now: float) -> float:
-        """Raise what the audio has reached, in media-time order (at one instant an end
-        before the next start, a start before its words); return seconds to the next."""
-        due: list[tuple[float, int, str, Utterance, Event | None]] = []
-        with self._lock:
-            for utterance in self._playing:
-                start, end = utterance.start, utterance.end
-                if not utterance._started and start is not None and now >= start:
-                    utterance._started = True
-                    utterance.state = "speaking"
-                    due.append((start, 1, "utterance_started", utterance, None))
-                if end is not None and now >= end and utterance._started:
-                    due.append((end, 0, "done", utterance, None))
-            due += [(time, 2, kind, utterance, event) for time, kind, utterance, event in self._cues.due(now)]
-            due.sort(key=lambda item: item[:2])
-            for _, _, kind, utterance, event in due:
-                if kind == "done":
-                    self._end(utterance, "done")
-                elif kind == "utterance_started":
-                    self._callbacks.emit(kind, utterance)
-                elif not utterance.done():
-                    self._callbacks.emit(kind, utterance, event)
-            return self._next_cue() - now
-
-    def _next_cue(self) -> float:
-        """Media time of the next start, end or cue (caller holds the lock)."""
-        times = [t for t in (self._cues.next_time(),) if t is not None]
-        for utterance in self._playing:
-            start, end = utterance.start, utterance.end
-            if not utterance._started and start is not None:
-                times.append(start)
-            elif end is not None:
-                times.append(end)
-        return min(times, default=math.inf)
 
     # --- bookkeeping ---------------------------------------------------------------------
     def _end(self, utterance: Utterance, state: str, error: BaseException | None = None) -> None:

@@ -2,18 +2,15 @@
 
 A thread of their own so that a slow or failing callback never holds up synthesis or
 the frame loop; in order so that a listener sees `utterance_started` before its words.
-Word and emotion events wait in `Cues` until the audio reaches them (the driver's cue
-thread sleeps until the next one is due).
+When each is raised is live_cues.py's business.
 """
 
 from __future__ import annotations
 
-import heapq
-import itertools
 import logging
 import queue
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import Any
 
 log = logging.getLogger(__name__)
@@ -63,26 +60,3 @@ class Callbacks:
                     callback(*args)
                 except Exception:
                     log.exception("live %s callback failed", name)
-
-
-class Cues:
-    """Events (with the utterance they belong to) waiting for their media time to be heard."""
-
-    def __init__(self) -> None:
-        self._heap: list[tuple[float, int, str, Any, Any]] = []
-        self._order = itertools.count()
-
-    def add(self, time: float, kind: str, utterance: Any, event: Any) -> None:
-        heapq.heappush(self._heap, (time, next(self._order), kind, utterance, event))
-
-    def due(self, now: float) -> Iterator[tuple[float, str, Any, Any]]:
-        """(time, kind, utterance, event) of every cue at or before `now`, in time order; taken off."""
-        while self._heap and self._heap[0][0] <= now:
-            time, _, kind, utterance, event = heapq.heappop(self._heap)
-            yield time, kind, utterance, event
-
-    def next_time(self) -> float | None:
-        return self._heap[0][0] if self._heap else None
-
-    def clear(self) -> None:
-        self._heap.clear()
