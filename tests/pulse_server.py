@@ -7,6 +7,7 @@ Where PulseAudio is not installed the tests skip, except under CI=true, where th
 
 from __future__ import annotations
 
+import itertools
 import os
 import shutil
 import signal
@@ -181,3 +182,61 @@ def pulse():
         yield server
     finally:
         server.stop()
+
+
+def chirp(seconds: float, seed: int = 1, rate: int = RATE) -> np.ndarray:
+    """A signal with no period, so any gap or shift shows in the correlation."""
+    rng = np.random.default_rng(seed)
+    freq = np.convolve(rng.uniform(150, 1500, int(seconds * rate)), np.ones(200) / 200, mode="same")
+    return (0.3 * np.sin(2 * np.pi * np.cumsum(freq) / rate)).astype(np.float32)
+
+
+def lose_server_mid_utterance(sink) -> tuple[BaseException | None, object]:
+    """Speak into `sink` through a live driver on a private server of its own, kill the
+    server once the utterance is heard; return what the handle's wait() raised and the
+    driver, closed."""
+    from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
+
+    from pipeline.live import LiveConfig, LiveDriver
+
+    require_pulse()
+    server = PulseServer().start()
+    driver = LiveDriver(ToneSynthesizer(), OpenMapper(), TriangleAnimator(), None, sink, LiveConfig(fps=50))
+    raised: BaseException | None = None
+    try:
+        driver.start()
+        handle = driver.say("a long sentence that the lost server will never finish saying")
+        deadline = time.monotonic() + 10
+        while handle.state != "speaking" and time.monotonic() < deadline:
+            time.sleep(0.01)
+        server.kill()
+        try:
+            handle.wait(10)
+        except BaseException as exc:  # what the test expects to see
+            raised = exc
+    finally:
+        driver.close()
+        server.stop()
+    return raised, driver
+
+
+def watch_clock(sink, reads: int = 40) -> tuple[list[float], float]:
+    """Read an open sink's clock every 25 ms: the readings, and its rate against the wall."""
+    first_wall, first_media = time.monotonic(), sink.clock.now()
+    readings = []
+    for _ in range(reads):
+        time.sleep(0.025)
+        readings.append(sink.clock.now())
+    return readings, (sink.clock.now() - first_media) / (time.monotonic() - first_wall)
+
+
+def assert_block_log_whole(path: Path, played: int, rate: int = RATE) -> None:
+    """A sink's block log covers what was played, block after block, in time order."""
+    import json
+
+    header, *blocks = [json.loads(line) for line in path.read_text().splitlines()]
+    assert header == {"kind": "blocks", "sample_rate": rate}
+    assert sum(b["frames"] for b in blocks) > played, "the log holds less than was played"
+    pairs = list(itertools.pairwise(blocks))
+    assert all(b["sample"] + b["frames"] == nxt["sample"] for b, nxt in pairs), "a block was dropped"
+    assert all(b["dac"] < nxt["dac"] for b, nxt in pairs), "DAC times go backwards"

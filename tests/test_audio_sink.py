@@ -4,7 +4,7 @@ written, the clock is the DAC's, underruns are counted, failures are one line.""
 from __future__ import annotations
 
 import itertools
-import json
+import re
 import subprocess
 import sys
 import threading
@@ -13,7 +13,14 @@ import time
 import numpy as np
 import pulse_server
 import pytest
-from pulse_server import PulseServer, align, require_pulse
+from pulse_server import (
+    align,
+    assert_block_log_whole,
+    chirp,
+    lose_server_mid_utterance,
+    require_pulse,
+    watch_clock,
+)
 
 from pipeline.errors import StageError
 from pipeline.events import AudioChunk
@@ -21,13 +28,6 @@ from plugins.sounddevice_sink.sink import SounddeviceSink
 
 RATE = 22050
 pulse = pulse_server.pulse
-
-
-def chirp(seconds: float, seed: int = 1) -> np.ndarray:
-    """A signal with no period, so any gap or shift shows in the correlation."""
-    rng = np.random.default_rng(seed)
-    freq = np.convolve(rng.uniform(150, 1500, int(seconds * RATE)), np.ones(200) / 200, mode="same")
-    return (0.3 * np.sin(2 * np.pi * np.cumsum(freq) / RATE)).astype(np.float32)
 
 
 def play(sink: SounddeviceSink, signal: np.ndarray, chunk: int = 441) -> int:
@@ -40,7 +40,10 @@ def play(sink: SounddeviceSink, signal: np.ndarray, chunk: int = 441) -> int:
 
 
 def test_what_is_heard_is_what_was_written(pulse, tmp_path):
-    sink = SounddeviceSink(SounddeviceSink.Config(device="auto", log=str(tmp_path / "blocks.jsonl")))
+    # a deep buffer: this machine's VM stalls for up to 160 ms now and then, which a 50 ms
+    # buffer turns into a gap; this test is about the path, not about riding out stalls
+    config = SounddeviceSink.Config(device="auto", latency=0.25, log=str(tmp_path / "blocks.jsonl"))
+    sink = SounddeviceSink(config)
     sink.open(RATE)
     try:
         assert sink.device_name != "null (fallback)"
@@ -59,31 +62,20 @@ def test_what_is_heard_is_what_was_written(pulse, tmp_path):
     _, ncc = align(recorded, signal)
     assert ncc >= 0.99, f"heard audio differs from what was written (ncc {ncc:.4f})"
     assert underruns == 0 and late == 0
-    header, *blocks = [json.loads(line) for line in (tmp_path / "blocks.jsonl").read_text().splitlines()]
-    assert header == {"kind": "blocks", "sample_rate": RATE}
-    assert sum(b["frames"] for b in blocks) > len(signal), "the log holds less than was played"
-    assert all(b["sample"] + b["frames"] == nxt["sample"] for b, nxt in itertools.pairwise(blocks)), (
-        "a block was dropped"
-    )
-    assert all(b["dac"] < nxt["dac"] for b, nxt in itertools.pairwise(blocks)), "DAC times go backwards"
+    assert_block_log_whole(tmp_path / "blocks.jsonl", len(signal))
 
 
 def test_clock_is_the_dac_and_runs_at_the_audio_rate(pulse):
     sink = SounddeviceSink()
     sink.open(RATE)
     try:
-        first_wall, first_media = time.monotonic(), sink.clock.now()
-        readings = []
-        for _ in range(40):
-            time.sleep(0.025)
-            readings.append(sink.clock.now())
-        wall, media = time.monotonic() - first_wall, sink.clock.now() - first_media
+        readings, rate = watch_clock(sink)
         cursor = sink.buffer.cursor
         _start, dac, _ = sink.clock._anchor
     finally:
         sink.close()
     assert all(b >= a for a, b in itertools.pairwise(readings)), "the clock went back"
-    assert abs(media / wall - 1.0) < 0.05
+    assert abs(rate - 1.0) < 0.05
     assert readings[-1] <= cursor / RATE, "the clock ran past the audio handed to the device"
     assert dac > time.monotonic() - 1.0, "the DAC time is not on the monotonic clock"
 
@@ -151,26 +143,11 @@ def test_no_device_auto_falls_back_to_null_with_one_line(tmp_path):
 
 
 def test_device_lost_mid_utterance_stops_the_driver_with_one_line():
-    require_pulse()
-    from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
-
-    from pipeline.live import LiveConfig, LiveDriver
-
-    server = PulseServer().start()
     sink = SounddeviceSink()
-    driver = LiveDriver(ToneSynthesizer(), OpenMapper(), TriangleAnimator(), None, sink, LiveConfig(fps=50))
-    try:
-        driver.start()
-        handle = driver.say("a long sentence that the lost device will never finish saying")
-        deadline = time.monotonic() + 10
-        while handle.state != "speaking" and time.monotonic() < deadline:
-            time.sleep(0.01)
-        server.kill()
-        with pytest.raises(StageError, match=r"stopped during playback.*audio.use: null"):
-            handle.wait(10)
-    finally:
-        driver.close()
-        server.stop()
+    raised, driver = lose_server_mid_utterance(sink)
+    assert isinstance(raised, StageError) and re.search(
+        r"stopped during playback.*audio.use: null", str(raised)
+    ), raised
     assert "\n" not in str(driver.error)
     assert sink._stream is None and sink.buffer is None, "the stream was not closed"
     assert not [t for t in threading.enumerate() if t.name.startswith("mimika-")]

@@ -47,13 +47,17 @@ def espeak():
     return lambda: factory(factory.Config(), BuildContext(registry=registry))
 
 
-@pytest.mark.parametrize("sink_class", [PulseSink, SounddeviceSink], ids=["pulse", "sounddevice"])
-def test_heard_is_synthesized_and_mouth_within_20ms(pulse, espeak, tmp_path, sink_class):
+@pytest.mark.parametrize(
+    ("sink_class", "options"),
+    [(PulseSink, {}), (SounddeviceSink, {"latency": 0.25})],  # 0.25: rides out this VM's stalls
+    ids=["pulse", "sounddevice"],
+)
+def test_heard_is_synthesized_and_mouth_within_20ms(pulse, espeak, tmp_path, sink_class, options):
     synth = espeak()
     items = synth.synthesize(parse_marked_text(TEXT))
     reference = concat_chunks([i for i in items if isinstance(i, AudioChunk)])
     blocks_path, frames_path = tmp_path / "blocks.jsonl", tmp_path / "frames.jsonl"
-    sink = sink_class(sink_class.Config(log=str(blocks_path)))
+    sink = sink_class(sink_class.Config(log=str(blocks_path), **options))
     config = LiveConfig(fps=60, frame_log=str(frames_path))
     driver = LiveDriver(synth, OpenMapper(), TriangleAnimator(), NullRenderer(), sink, config)
     words = []

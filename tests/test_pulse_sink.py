@@ -5,7 +5,7 @@ deep queue), the clock is the server's, a lost server is one line."""
 from __future__ import annotations
 
 import itertools
-import json
+import re
 import subprocess
 import sys
 import threading
@@ -14,7 +14,14 @@ import time
 import numpy as np
 import pulse_server
 import pytest
-from pulse_server import PulseServer, align, require_pulse
+from pulse_server import (
+    align,
+    assert_block_log_whole,
+    chirp,
+    lose_server_mid_utterance,
+    require_pulse,
+    watch_clock,
+)
 
 from pipeline.errors import StageError
 from pipeline.events import AudioChunk
@@ -22,13 +29,6 @@ from plugins.pulse_sink.sink import PulseSink
 
 RATE = 22050
 pulse = pulse_server.pulse
-
-
-def chirp(seconds: float, seed: int = 1) -> np.ndarray:
-    """A signal with no period, so any gap or shift shows in the correlation."""
-    rng = np.random.default_rng(seed)
-    freq = np.convolve(rng.uniform(150, 1500, int(seconds * RATE)), np.ones(200) / 200, mode="same")
-    return (0.3 * np.sin(2 * np.pi * np.cumsum(freq) / RATE)).astype(np.float32)
 
 
 def play(sink: PulseSink, signal: np.ndarray, chunk: int = 441) -> int:
@@ -61,9 +61,7 @@ def test_what_is_heard_is_what_was_written(pulse, tmp_path):
     _, ncc = align(recorded, signal)
     assert ncc >= 0.99, f"heard audio differs from what was written (ncc {ncc:.4f})"
     assert underruns == 0 and late == 0
-    header, *blocks = [json.loads(line) for line in (tmp_path / "blocks.jsonl").read_text().splitlines()]
-    assert header == {"kind": "blocks", "sample_rate": RATE}
-    assert all(b["sample"] + b["frames"] == nxt["sample"] for b, nxt in itertools.pairwise(blocks))
+    assert_block_log_whole(tmp_path / "blocks.jsonl", len(signal))
 
 
 def test_an_utterance_starts_right_after_what_is_heard_not_after_the_queue(pulse):
@@ -118,17 +116,12 @@ def test_clock_is_the_servers_and_runs_at_the_audio_rate(pulse):
     sink = PulseSink()
     sink.open(RATE)
     try:
-        first_wall, first_media = time.monotonic(), sink.clock.now()
-        readings = []
-        for _ in range(40):
-            time.sleep(0.025)
-            readings.append(sink.clock.now())
-        wall, media = time.monotonic() - first_wall, sink.clock.now() - first_media
+        readings, rate = watch_clock(sink)
         cursor = sink.buffer.cursor
     finally:
         sink.close()
     assert all(b >= a for a, b in itertools.pairwise(readings)), "the clock went back"
-    assert abs(media / wall - 1.0) < 0.05
+    assert abs(rate - 1.0) < 0.05
     assert readings[-1] <= cursor / RATE - 0.1, "the clock is not behind the queue it was handed"
 
 
@@ -159,26 +152,11 @@ def test_no_server_auto_falls_back_to_sounddevice_and_says_so(tmp_path):
 
 
 def test_server_lost_mid_utterance_stops_the_driver_with_one_line():
-    require_pulse()
-    from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
-
-    from pipeline.live import LiveConfig, LiveDriver
-
-    server = PulseServer().start()
     sink = PulseSink()
-    driver = LiveDriver(ToneSynthesizer(), OpenMapper(), TriangleAnimator(), None, sink, LiveConfig(fps=50))
-    try:
-        driver.start()
-        handle = driver.say("a long sentence that the lost server will never finish saying")
-        deadline = time.monotonic() + 10
-        while handle.state != "speaking" and time.monotonic() < deadline:
-            time.sleep(0.01)
-        server.kill()
-        with pytest.raises(StageError, match=r"connection lost.*audio.use: null"):
-            handle.wait(10)
-    finally:
-        driver.close()
-        server.stop()
+    raised, driver = lose_server_mid_utterance(sink)
+    assert isinstance(raised, StageError) and re.search(r"connection lost.*audio.use: null", str(raised)), (
+        raised
+    )
     assert "\n" not in str(driver.error)
     assert sink._connection is None and sink.buffer is None, "the stream was not closed"
     assert not [t for t in threading.enumerate() if t.name.startswith("mimika-")]

@@ -138,13 +138,15 @@ class SounddeviceSink(PlacedSink):
 
     def _warm_up(self) -> None:
         """Wait until the device consumes audio at its real pace, so the first utterance is
-        not held by the host's start-up stall."""
+        not held by the host's start-up stall. The first device buffer goes in at once, so
+        the pace counts only after it, over a window of two buffers."""
         assert self.buffer is not None
         deadline = time.monotonic() + self.config.warmup_timeout
+        prefill, window = self.latency * self.sample_rate, max(0.15, 2 * self.latency)
         history: list[tuple[float, int]] = []
         while time.monotonic() < deadline and self.error is None:
             history.append((time.monotonic(), self.buffer.cursor))
-            old = [h for h in history if history[-1][0] - h[0] >= 0.15]
+            old = [h for h in history if history[-1][0] - h[0] >= window and h[1] >= prefill]
             if old:
                 span = history[-1][0] - old[-1][0]
                 if (history[-1][1] - old[-1][1]) >= 0.7 * span * self.sample_rate:
