@@ -28,7 +28,9 @@ DEFAULT_USE: dict[str, str] = {
     "renderer": "null",
     "audio": "null",
 }
-OTHER_KEYS: tuple[str, ...] = ("extends", "description", "live")
+MAPPING_SECTIONS: tuple[str, ...] = ("live", "responder")
+"""Sections that are mappings but not stages: the live driver's, the assistant's responder's."""
+OTHER_KEYS: tuple[str, ...] = ("extends", "description", *MAPPING_SECTIONS)
 PROFILES_DIR = Path(__file__).resolve().parent.parent / "profiles"
 
 
@@ -48,9 +50,16 @@ class Profile:
     stages: dict[str, StageSpec]
     data: dict[str, Any] = field(repr=False)
     """The merged YAML, after `extends:` and `--set`."""
+    origins: dict[str, str] = field(default_factory=dict, repr=False)
+    """Which file (or --set) each section came from, for error messages."""
 
     def section(self, name: str) -> dict[str, Any]:
         return dict(self.data.get(name) or {})
+
+    def origin(self, section: str) -> str:
+        if section in self.origins:
+            return self.origins[section]
+        return shown(self.path) if self.path else self.name
 
 
 def profile_dirs() -> list[Path]:
@@ -141,7 +150,7 @@ def _load_merged(path: Path, origins: _Origins, seen: tuple[Path, ...] = ()) -> 
     for key, value in data.items():
         if key == "extends":
             continue
-        if key in STAGE_SECTIONS or key == "live":
+        if key in STAGE_SECTIONS or key in MAPPING_SECTIONS:
             if value is None:
                 value = {}
             if not isinstance(value, dict):
@@ -164,10 +173,9 @@ def apply_overrides(data: dict[str, Any], overrides: Iterable[str], origins: _Or
         if not sep or len(parts) < 2 or not all(parts):
             raise ConfigError(f"--set {item}: expected section.key=value, e.g. renderer.fps=60")
         section = parts[0]
-        if section not in STAGE_SECTIONS and section != "live":
-            raise ConfigError(
-                f"--set {item}: unknown section '{section}'{did_you_mean(section, STAGE_SECTIONS)}"
-            )
+        if section not in STAGE_SECTIONS and section not in MAPPING_SECTIONS:
+            known = STAGE_SECTIONS + MAPPING_SECTIONS
+            raise ConfigError(f"--set {item}: unknown section '{section}'{did_you_mean(section, known)}")
         try:
             value = yaml.safe_load(raw) if raw.strip() else ""
         except yaml.YAMLError:
@@ -196,7 +204,7 @@ def load_profile(
     apply_overrides(data, overrides, origins)
     wanted = tuple(sections) if sections is not None else STAGE_SECTIONS
     stages = {s: _stage_spec(s, data.get(s) or {}, registry, origins.of(s, shown(path))) for s in wanted}
-    return Profile(name=path.stem, path=path, stages=stages, data=data)
+    return Profile(name=path.stem, path=path, stages=stages, data=data, origins=dict(origins.by_section))
 
 
 def _stage_spec(section: str, raw: dict[str, Any], registry: Registry, origin: str) -> StageSpec:

@@ -216,3 +216,23 @@ def test_no_display_is_one_line_and_no_traceback():
     assert "Traceback" not in result.stderr
     errors = [line for line in result.stderr.splitlines() if "error" in line]
     assert len(errors) == 1 and "cannot open a window" in errors[0] and "renderer.use: null" in errors[0]
+
+
+def test_the_profile_chooses_the_responder_and_the_command_line_wins(tmp_path):
+    profile = tmp_path / "helper.yaml"
+    profile.write_text("extends: assistant-headless\nresponder: {use: rules}\n")
+    ask = {"input": "hello\n", "capture_output": True, "text": True, "cwd": ROOT, "timeout": 60}
+    by_profile = subprocess.run(_chat("-p", str(profile)), **ask)
+    assert by_profile.returncode == 0, by_profile.stderr
+    assert by_profile.stdout.splitlines()[0] == "mimika> Hello!"  # the demo rules' greeting, not an echo
+    by_option = subprocess.run(_chat("-p", str(profile), "-r", "echo"), **ask)
+    assert by_option.stdout.splitlines() == ["mimika> hello"]
+    by_set = subprocess.run(_chat("--set", "responder.use=rules"), **ask)
+    assert by_set.stdout.splitlines()[0] == "mimika> Hello!"
+
+    profile.write_text("extends: assistant-headless\nresponder: {use: rules, pth: mine.yaml}\n")
+    mistake = subprocess.run(_chat("-p", str(profile)), **ask)
+    assert mistake.returncode == 2
+    assert mistake.stderr.strip().splitlines() == [
+        f"mimika: error: {profile}: responder.pth: unknown key (did you mean 'path'?)"
+    ]

@@ -13,6 +13,7 @@ import click
 
 from pipeline.errors import ConfigError, StageError
 from pipeline.plugins import load_registry
+from pipeline.profile import load_profile
 from pipeline.stages import BuildContext
 
 from .protocol import Limits
@@ -30,8 +31,10 @@ def _assistant(profile: str, overrides: tuple[str, ...], registry: Any) -> Any:
     return Assistant.from_profile(profile, overrides, registry)
 
 
-def responder_options(default: str | None):
-    """The options that choose and set up a responder, shared by chat and serve."""
+def responder_options(fallback: str | None):
+    """The options that choose and set up a responder, shared by chat and serve; without
+    them the profile's `responder:` section chooses, else `fallback` (None: no responder)."""
+    otherwise = f", else {fallback}" if fallback else ", else none"
 
     def decorate(function):
         for option in reversed(
@@ -39,9 +42,7 @@ def responder_options(default: str | None):
                 click.option(
                     "--responder",
                     "-r",
-                    default=default,
-                    show_default=default is not None,
-                    help="Who answers: echo, rules, command ...",
+                    help=f"Who answers: echo, rules, command ... [default: the profile's responder:{otherwise}]",
                 ),
                 click.option(
                     "--rules", "rules_path", type=click.Path(path_type=Path), help="Rules file (-r rules)."
@@ -64,10 +65,20 @@ def responder_options(default: str | None):
 
 
 def make_responder(
-    registry: Any, name: str | None, rules_path, command, timeout, settings
+    registry: Any, name: str | None, rules_path, command, timeout, settings, profile: Any = None
 ) -> Responder | None:
-    """The chosen responder, its options checked; None when none is chosen."""
+    """The chosen responder, its options checked; None when none is chosen. The command line
+    wins; without --responder (or --rules, --command) the profile's `responder:` section
+    chooses, and --responder-set adds to its options."""
     options = parse_options(settings)
+    where = None
+    chosen = dict(profile.section("responder")) if profile is not None else {}
+    if name is None and rules_path is None and command is None and chosen:
+        where = f"{profile.origin('responder')}: responder"
+        name = chosen.pop("use", None)
+        if not isinstance(name, str):
+            raise ConfigError(f"{where}.use: must be a responder name (echo, rules, command ...)")
+        options = {**chosen, **options}
     if rules_path is not None:
         name, options["path"] = _implied(name, "rules", "--rules"), str(rules_path)
     if command is not None:
@@ -80,7 +91,7 @@ def make_responder(
         if options:
             raise ConfigError("--responder-set needs --responder")
         return None
-    return build_responder(registry, name, options, BuildContext(registry=registry))
+    return build_responder(registry, name, options, BuildContext(registry=registry), where)
 
 
 def _implied(current: str | None, wanted: str, option: str) -> str:
@@ -94,7 +105,7 @@ def _implied(current: str | None, wanted: str, option: str) -> str:
 @click.option(
     "--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE", help="Override a profile key."
 )
-@responder_options(default="echo")
+@responder_options(fallback="echo")
 @click.option(
     "--queue/--barge-in", "queue_lines", default=False, help="At a terminal: queue new lines, or interrupt."
 )
@@ -107,8 +118,10 @@ def chat(profile, overrides, responder, rules_path, command, timeout, responder_
     from .chat import Chat
 
     registry = load_registry()
-    answerer = make_responder(registry, responder, rules_path, command, timeout, responder_settings)
-    assert answerer is not None
+    chosen = load_profile(profile, registry, overrides, sections=())
+    answerer = make_responder(registry, responder, rules_path, command, timeout, responder_settings, chosen)
+    if answerer is None:
+        answerer = build_responder(registry, "echo")
     try:
         assistant = _assistant(profile, overrides, registry)
     except BaseException:
@@ -146,7 +159,7 @@ def chat(profile, overrides, responder, rules_path, command, timeout, responder_
     type=click.IntRange(1),
     help="Utterances waiting at once, all clients together.",
 )
-@responder_options(default=None)
+@responder_options(fallback=None)
 def serve(
     profile, overrides, host, port, token, max_message_bytes, max_queue, **responder_choice
 ):  # fmt: skip
@@ -158,9 +171,10 @@ def serve(
     limits = Limits(max_message_bytes=max_message_bytes, max_queue=max_queue)
     registry = load_registry()
     choice = responder_choice
+    chosen = load_profile(profile, registry, overrides, sections=())
     answerer = make_responder(
         registry, choice["responder"], choice["rules_path"], choice["command"], choice["timeout"],
-        choice["responder_settings"],
+        choice["responder_settings"], chosen,
     )  # fmt: skip
     try:
         assistant = _assistant(profile, overrides, registry)

@@ -142,13 +142,18 @@ def parse_options(items: Iterable[str]) -> dict[str, Any]:
 
 
 def build_responder(
-    registry: Registry, name: str, options: dict[str, Any] | None = None, context: BuildContext | None = None
+    registry: Registry,
+    name: str,
+    options: dict[str, Any] | None = None,
+    context: BuildContext | None = None,
+    where: str | None = None,
 ) -> Responder:
-    """The responder registered as `name`, its options validated (unknown keys are errors)."""
+    """The responder registered as `name`, its options validated (unknown keys are errors);
+    `where` names the profile section it came from, for the error messages."""
     try:
         registration = registry.get("responder", name)
     except PluginError as exc:
-        raise ConfigError(f"--responder: {exc}") from None
+        raise ConfigError(f"{where + '.use' if where else '--responder'}: {exc}") from None
     factory = registration.factory
-    config = validate_section(factory.Config, dict(options or {}), f"responder {name}")
+    config = validate_section(factory.Config, dict(options or {}), where or f"responder {name}")
     return factory(config, context or BuildContext(registry=registry))
