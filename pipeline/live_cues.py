@@ -76,21 +76,24 @@ class CueDispatcher:
             self._wake.wait(min(MAX_SLEEP, max(wait, 0.0005)))
 
     def tick(self, now: float) -> float:
-        """Raise what the audio has reached, in media-time order (at one instant an end
-        before the next start, a start before its words); return seconds to the next."""
-        due: list[tuple[float, int, str, Utterance, Any]] = []
+        """Raise what the audio has reached, in media-time order; at one instant, utterance
+        by utterance (an end before the next one's start), each start, words, end (so even
+        an utterance of no length, a lone marker, starts before it ends). Returns seconds
+        to the next."""
+        due: list[tuple[float, int, int, str, Utterance, Any]] = []
         with self._lock:
             for utterance in self._playing:
                 start, end = utterance.start, utterance.end
                 if not utterance._started and start is not None and now >= start:
                     utterance._started = True
                     utterance.state = "speaking"
-                    due.append((start, 1, "utterance_started", utterance, None))
+                    due.append((start, utterance.id, 0, "utterance_started", utterance, None))
                 if end is not None and now >= end and utterance._started:
-                    due.append((end, 0, "done", utterance, None))
-            due += [(time, 2, kind, utterance, event) for time, kind, utterance, event in self.cues.due(now)]
-            due.sort(key=lambda item: item[:2])
-            for _, _, kind, utterance, event in due:
+                    due.append((end, utterance.id, 2, "done", utterance, None))
+            for time, kind, utterance, event in self.cues.due(now):
+                due.append((time, utterance.id, 1, kind, utterance, event))
+            due.sort(key=lambda item: item[:3])
+            for _, _, _, kind, utterance, event in due:
                 if kind == "done":
                     self._end(utterance, "done")
                 elif kind == "utterance_started":

@@ -1,6 +1,6 @@
 """The handle LiveDriver.say() returns: what became of one line of text.
 
-Apart from the driver so that code holding handles (the assistant, its timer) need
+Apart from the driver so that code holding handles (the assistant, the cue thread) need
 not know the driver; the driver alone sets its fields, under its own lock.
 """
 

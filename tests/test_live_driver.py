@@ -340,3 +340,37 @@ def test_mimika_say_headless_and_ctrl_c(tmp_path):
     _, stderr = process.communicate(timeout=15)
     assert process.returncode == 130 and "Traceback" not in stderr, stderr
     assert stderr.strip().splitlines()[-1] in ("mimika: interrupted", "mimika: aborted")
+
+
+def test_an_utterance_of_no_length_starts_before_it_finishes():
+    """A lone marker: start, its emotion and its end fall on one instant, in that order;
+    and a finish comes before the next utterance's start at the same instant."""
+    import threading as _threading
+
+    from pipeline.events import Emotion
+    from pipeline.live_callbacks import Callbacks
+    from pipeline.live_cues import CueDispatcher
+    from pipeline.text import parse_marked_text
+    from pipeline.utterance import Utterance
+
+    lone, next_one = (Utterance(n, parse_marked_text("x"), None) for n in (1, 2))
+    for utterance, (start, end) in zip((lone, next_one), ((100, 100), (100, 300)), strict=True):
+        utterance.sample_rate, utterance.start_sample, utterance.end_sample = 100, start, end
+    playing, ended = [lone, next_one], []
+    callbacks = Callbacks()
+    order: list[str] = []
+    for name in ("utterance_started", "emotion", "utterance_finished"):
+        callbacks.on(name, lambda u, *rest, name=name: order.append(f"{name} {u.id}"))
+
+    def end(utterance, state):  # as the driver's _end: done, and announced in the same queue
+        ended.append(utterance)
+        utterance._done.set()
+        callbacks.emit("utterance_finished", utterance)
+
+    cues = CueDispatcher(_threading.RLock(), playing, callbacks, end)
+    cues.add(1.0, "emotion", lone, Emotion(1.0, "joy", 0.5))
+    callbacks.start()
+    cues.tick(1.0)
+    callbacks.close()
+    assert order == ["utterance_started 1", "emotion 1", "utterance_finished 1", "utterance_started 2"]
+    assert ended == [lone]

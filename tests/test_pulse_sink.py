@@ -160,3 +160,27 @@ def test_server_lost_mid_utterance_stops_the_driver_with_one_line():
     assert "\n" not in str(driver.error)
     assert sink._connection is None and sink.buffer is None, "the stream was not closed"
     assert not [t for t in threading.enumerate() if t.name.startswith("mimika-")]
+
+
+def test_short_utterances_back_to_back_follow_each_other(pulse):
+    """Both fit in the server's queue, so neither moves the buffer's end: the second must
+    still start after the first, and the interrupt's fade must not be overwritten."""
+    sink = PulseSink()
+    sink.open(RATE)
+    try:
+        recorder = pulse.record()
+        recorder.wait_started()
+        first, second = chirp(0.12, seed=5), chirp(0.12, seed=6)
+        at_first = play(sink, first)
+        at_second = play(sink, second)
+        wait_until_heard(sink, at_second + len(second) + RATE // 10)
+        recorded = recorder.stop()
+        played_third = play(sink, chirp(1.0, seed=7))
+        wait_until_heard(sink, played_third + RATE // 4)
+        end = sink.fade_out(0.02)
+        assert sink.next_free_sample() >= end, "the next utterance would start inside the fade"
+    finally:
+        sink.close()
+    assert at_second >= at_first + len(first), "the second utterance was placed over the first"
+    _, ncc = align(recorded, np.concatenate([first, second]))
+    assert ncc >= 0.99, f"the two were not heard one after the other (ncc {ncc:.4f})"

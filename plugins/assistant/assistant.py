@@ -192,7 +192,8 @@ class Assistant:
 
     def set_emotion(self, name: str, intensity: float = 1.0) -> None:
         """Show `name` at `intensity` (0..1) from now on, until a marker or another call;
-        an unknown name or an intensity outside 0..1 is a ConfigError (the driver checks)."""
+        an unknown name or an intensity outside 0..1 is a ConfigError (the driver checks).
+        Its EmotionChanged event (id None) comes from the event thread, just after."""
         self.driver.set_emotion(name, intensity)  # announced by the driver's emotion callback
 
     def now(self) -> float:

@@ -6,6 +6,8 @@ reconnecting. The native API can (`pa_stream_write` with a seek), so the server 
 hold a deep buffer against scheduling stalls while an interrupt still fades within
 milliseconds. Everything runs on a `pa_threaded_mainloop`: callbacks come on its
 thread, and every other call is made holding its lock (`Connection.locked`).
+Tested against PulseAudio 16; PipeWire's pulse server speaks the same protocol,
+seeks included, but is not tested here.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import ctypes.util
+import threading
 from collections.abc import Callable, Iterator
 
 FLOAT32LE = 5
@@ -114,18 +117,24 @@ class Connection:
     ) -> None:
         self.lib = lib = _load()
         self.rate = rate
-        self._loop = lib.pa_threaded_mainloop_new()
+        self._loop = loop = lib.pa_threaded_mainloop_new()
+        self._alive = threading.Lock()
+        """Taken to lock the mainloop and to free it: no thread locks a loop being freed."""
         self._context = self._stream = None
         self._ready = False
         """The stream is playing; a state change then is a failure (not our own close)."""
         # kept referenced: libpulse holds only the raw pointers
         self._callbacks = (
-            _STATE_CB(lambda *_: lib.pa_threaded_mainloop_signal(self._loop, 0)),
+            _STATE_CB(lambda *_: lib.pa_threaded_mainloop_signal(loop, 0)),
             _REQUEST_CB(lambda _stream, nbytes, _ud: on_request(int(nbytes))),
             _NOTIFY_CB(lambda *_: on_underflow()),
-            _STATE_CB(lambda *_: self._stream_state_changed(on_failure)),
+            _STATE_CB(lambda *_: self._stream_state_changed(loop, on_failure)),
         )
-        if not self._loop or lib.pa_threaded_mainloop_start(self._loop) < 0:
+        if not self._loop:
+            raise PulseError("cannot make libpulse's mainloop")
+        if lib.pa_threaded_mainloop_start(self._loop) < 0:
+            lib.pa_threaded_mainloop_free(self._loop)
+            self._loop = None
             raise PulseError("cannot start libpulse's mainloop")
         try:
             with self.locked():
@@ -167,8 +176,8 @@ class Connection:
             lib.pa_threaded_mainloop_wait(self._loop)
         self._ready = True
 
-    def _stream_state_changed(self, on_failure: Callable[[], None]) -> None:
-        self.lib.pa_threaded_mainloop_signal(self._loop, 0)
+    def _stream_state_changed(self, loop: int, on_failure: Callable[[], None]) -> None:
+        self.lib.pa_threaded_mainloop_signal(loop, 0)
         if self._ready and self.failed():
             self._ready = False
             on_failure()
@@ -183,12 +192,17 @@ class Connection:
 
     @contextlib.contextmanager
     def locked(self) -> Iterator[None]:
-        """Hold the mainloop's lock (not from inside a callback, which already holds it)."""
-        self.lib.pa_threaded_mainloop_lock(self._loop)
+        """Hold the mainloop's lock (not from inside a callback, which already holds it);
+        PulseError once the connection is closed."""
+        with self._alive:
+            loop = self._loop
+            if not loop:
+                raise PulseError("the audio stream is closed")
+            self.lib.pa_threaded_mainloop_lock(loop)
         try:
             yield
         finally:
-            self.lib.pa_threaded_mainloop_unlock(self._loop)
+            self.lib.pa_threaded_mainloop_unlock(loop)
 
     # --- with the lock held -------------------------------------------------------------
     def write(self, samples: ctypes.Array | object, at_sample: int) -> None:
@@ -221,11 +235,14 @@ class Connection:
 
     # --- lifetime -----------------------------------------------------------------------
     def close(self) -> None:
-        """Disconnect and free everything; safe to call twice."""
-        lib, loop = self.lib, self._loop
+        """Disconnect and free everything; safe to call twice, and from any thread."""
+        lib = self.lib
+        with self._alive:
+            loop, self._loop = self._loop, None  # from now on locked() refuses
         if not loop:
             return
-        with self.locked():
+        lib.pa_threaded_mainloop_lock(loop)  # waits for whoever holds it now
+        try:
             self._ready = False
             if self._stream:
                 lib.pa_stream_set_write_callback(self._stream, _REQUEST_CB(), None)
@@ -235,6 +252,7 @@ class Connection:
                 lib.pa_context_disconnect(self._context)
                 lib.pa_context_unref(self._context)
             self._stream = self._context = None
+        finally:
+            lib.pa_threaded_mainloop_unlock(loop)
         lib.pa_threaded_mainloop_stop(loop)
         lib.pa_threaded_mainloop_free(loop)
-        self._loop = None

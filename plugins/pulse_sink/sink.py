@@ -92,6 +92,8 @@ class PulseSink(PlacedSink):
         self._unheard: deque[tuple[int, int]] = deque()
         """Blocks handed to the server and not yet heard (for the block log)."""
         self._read_at = -math.inf
+        self._placed_end = 0
+        """End of the audio placed so far (written over the queue or into the buffer)."""
         self.callbacks = 0
 
     @property
@@ -108,6 +110,7 @@ class PulseSink(PlacedSink):
         self._ready.clear()
         self._unheard.clear()
         self._read_at = -math.inf
+        self._placed_end = 0
         try:
             self._connection = Connection(
                 rate,
@@ -146,6 +149,7 @@ class PulseSink(PlacedSink):
         log.debug("audio: pulse sink %s, %d Hz, %.0f ms queued", self.device_name, rate, 1e3 * self.latency)
 
     def _stop(self) -> None:
+        self.clock._pump = None  # a late clock reading must not reach a closed connection
         if self._connection is not None and self._ready.is_set():
             self._read_clock(final=True)
         connection, self._connection = self._connection, None
@@ -163,22 +167,35 @@ class PulseSink(PlacedSink):
         now = time.monotonic()
         if connection is None or buffer is None or (now - self._read_at < READ_EVERY and not final):
             return
-        with connection.locked():  # also what keeps _unheard in step with _on_request
-            heard = connection.heard_sample()
-            now = time.monotonic()
-            if heard is None:
-                return
-            self._read_at = now
-            self.clock.reading(heard, now, buffer.cursor)
-            log, unheard, rate = self.clock.log, self._unheard, self.sample_rate
-            while unheard and (unheard[0][0] <= heard or final):
-                start, frames = unheard.popleft()
-                if log is not None:
-                    log.append((start, frames, now + (start - heard) / rate))
+        try:
+            with connection.locked():  # also what keeps _unheard in step with _on_request
+                heard = connection.heard_sample()
+                now = time.monotonic()
+                if heard is None:
+                    return
+                self._read_at = now
+                self.clock.reading(heard, now, buffer.cursor)
+                log, unheard, rate = self.clock.log, self._unheard, self.sample_rate
+                while unheard and (unheard[0][0] <= heard or final):
+                    start, frames = unheard.popleft()
+                    if log is not None:
+                        log.append((start, frames, now + (start - heard) / rate))
+        except PulseError:  # closed meanwhile
+            return
 
     # --- the mainloop's thread (its lock held) ------------------------------------------
     def _on_request(self, nbytes: int) -> None:
-        """The server has room: hand it the next block from the buffer, silence where empty."""
+        """The server has room: hand it the next block from the buffer, silence where empty.
+        An exception must not escape into libpulse (ctypes would print it and go on), so
+        it stops playback with one line instead."""
+        try:
+            self._hand_over(nbytes)
+        except Exception as exc:
+            self.error = StageError(f"audio 'pulse': handing audio to the server failed: {exc}")
+            if self.buffer is not None:
+                self.buffer.wake()
+
+    def _hand_over(self, nbytes: int) -> None:
         connection, buffer = self._connection, self.buffer
         if connection is None or buffer is None or not self._ready.is_set():
             return
@@ -217,9 +234,12 @@ class PulseSink(PlacedSink):
         connection, buffer = self._connection, self.buffer
         if self._fallback is not None or connection is None or buffer is None:
             return super().next_free_sample()
-        with connection.locked():
-            earliest = self._earliest_rewrite(connection) + self.guard_samples
-            return max(buffer.end, earliest)
+        try:
+            with connection.locked():
+                earliest = self._earliest_rewrite(connection) + self.guard_samples
+                return max(buffer.end, self._placed_end, earliest)
+        except PulseError:  # closed meanwhile
+            return super().next_free_sample()
 
     def write(self, chunk: AudioChunk) -> None:
         """What falls before the buffer's read position replaces the queued silence at the
@@ -229,37 +249,48 @@ class PulseSink(PlacedSink):
             return super().write(chunk)
         if self.error is not None:
             raise self.error
-        with connection.locked():
-            cursor = buffer.cursor
-            if chunk.start_sample < cursor:
-                first = max(chunk.start_sample, self._earliest_rewrite(connection))
-                buffer.late_samples += max(0, min(first, chunk.end_sample) - chunk.start_sample)
-                if first < min(cursor, chunk.end_sample):
-                    region = self._sent.copy(first, cursor)
-                    part = chunk.samples[first - chunk.start_sample : cursor - chunk.start_sample]
-                    region[: len(part)] = part
-                    self._rewrite(connection, first, region)
-                rest = max(0, cursor - chunk.start_sample)
-                chunk = AudioChunk(chunk.samples[rest:], chunk.start_sample + rest, chunk.sample_rate)
-            if len(chunk.samples):
-                super().write(chunk)
-            self.samples_written = max(self.samples_written, chunk.end_sample)
+        try:
+            with connection.locked():
+                self._placed_end = max(self._placed_end, chunk.end_sample)
+                cursor = buffer.cursor
+                if chunk.start_sample < cursor:
+                    first = max(chunk.start_sample, self._earliest_rewrite(connection))
+                    buffer.late_samples += max(0, min(first, chunk.end_sample) - chunk.start_sample)
+                    if first < min(cursor, chunk.end_sample):
+                        region = self._sent.copy(first, cursor)
+                        part = chunk.samples[first - chunk.start_sample : cursor - chunk.start_sample]
+                        region[: len(part)] = part
+                        self._rewrite(connection, first, region)
+                    rest = max(0, cursor - chunk.start_sample)
+                    chunk = AudioChunk(chunk.samples[rest:], chunk.start_sample + rest, chunk.sample_rate)
+                if len(chunk.samples):
+                    super().write(chunk)
+                self.samples_written = max(self.samples_written, chunk.end_sample)
+        except PulseError as exc:  # closed or refused meanwhile
+            raise StageError(f"audio 'pulse': {exc}; {NULL_HINT}") from None
 
     def fade_out(self, seconds: float) -> int:
         connection, buffer = self._connection, self.buffer
         if self._fallback is not None or connection is None or buffer is None:
             return super().fade_out(seconds)
         fade = math.ceil(seconds * self.sample_rate)
-        with connection.locked():
-            first, cursor = self._earliest_rewrite(connection), buffer.cursor
-            if first >= cursor:  # nothing handed on is still unheard: fade in the buffer
-                return buffer.fade_out(fade)
-            region = self._sent.copy(first, cursor)
-            faded = min(fade, len(region))
-            region[:faded] *= fade_ramp(0, faded, fade)
-            region[faded:] = 0.0
-            self._rewrite(connection, first, region)
-            return buffer.fade_out(fade, ramp_start=first)
+        try:
+            with connection.locked():
+                first, cursor = self._earliest_rewrite(connection), buffer.cursor
+                if first >= cursor:  # nothing handed on is still unheard: fade in the buffer
+                    self._placed_end = buffer.fade_out(fade)
+                    return self._placed_end
+                region = self._sent.copy(first, cursor)
+                faded = min(fade, len(region))
+                region[:faded] *= fade_ramp(0, faded, fade)
+                region[faded:] = 0.0
+                self._rewrite(connection, first, region)
+                buffer.fade_out(fade, ramp_start=first)
+                # the sound ends with the fade, or earlier if it was ending anyway
+                self._placed_end = min(self._placed_end, first + fade)
+                return self._placed_end
+        except PulseError:  # closed meanwhile
+            return super().fade_out(seconds)
 
     def _rewrite(self, connection: Connection, first: int, region: np.ndarray) -> None:
         """Replace the server's queue from `first` up to the buffer's read position."""
