@@ -240,3 +240,15 @@ def assert_block_log_whole(path: Path, played: int, rate: int = RATE) -> None:
     pairs = list(itertools.pairwise(blocks))
     assert all(b["sample"] + b["frames"] == nxt["sample"] for b, nxt in pairs), "a block was dropped"
     assert all(b["dac"] < nxt["dac"] for b, nxt in pairs), "DAC times go backwards"
+
+
+def play(sink, signal: np.ndarray, chunk: int = 441, rate: int = RATE) -> int:
+    """Write `signal` as one utterance where the sink says the next may start; its start."""
+    from pipeline.events import AudioChunk
+
+    start = sink.next_free_sample()
+    sink.hold(start)
+    for begin in range(0, len(signal), chunk):
+        sink.write(AudioChunk(signal[begin : begin + chunk], start + begin, rate))
+    sink.release()
+    return start

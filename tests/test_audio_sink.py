@@ -18,6 +18,7 @@ from pulse_server import (
     assert_block_log_whole,
     chirp,
     lose_server_mid_utterance,
+    play,
     require_pulse,
     watch_clock,
 )
@@ -28,15 +29,6 @@ from plugins.sounddevice_sink.sink import SounddeviceSink
 
 RATE = 22050
 pulse = pulse_server.pulse
-
-
-def play(sink: SounddeviceSink, signal: np.ndarray, chunk: int = 441) -> int:
-    start = sink.next_free_sample()
-    sink.hold(start)
-    for begin in range(0, len(signal), chunk):
-        sink.write(AudioChunk(signal[begin : begin + chunk], start + begin, RATE))
-    sink.release()
-    return start
 
 
 def test_what_is_heard_is_what_was_written(pulse, tmp_path):

@@ -19,23 +19,16 @@ from pulse_server import (
     assert_block_log_whole,
     chirp,
     lose_server_mid_utterance,
+    play,
     require_pulse,
     watch_clock,
 )
 
 from pipeline.errors import StageError
-from pipeline.events import AudioChunk
 from plugins.pulse_sink.sink import PulseSink
 
 RATE = 22050
 pulse = pulse_server.pulse
-
-
-def play(sink: PulseSink, signal: np.ndarray, chunk: int = 441) -> int:
-    start = sink.next_free_sample()
-    for begin in range(0, len(signal), chunk):
-        sink.write(AudioChunk(signal[begin : begin + chunk], start + begin, RATE))
-    return start
 
 
 def wait_until_heard(sink: PulseSink, sample: int, timeout: float = 10.0) -> None:

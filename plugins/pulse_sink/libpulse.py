@@ -22,7 +22,7 @@ FLOAT32LE = 5
 SEEK_ABSOLUTE = 1
 STREAM_INTERPOLATE_TIMING = 0x0002
 STREAM_AUTO_TIMING_UPDATE = 0x0008
-STREAM_ADJUST_LATENCY = 0x2000
+STREAM_EARLY_REQUESTS = 0x4000
 CONTEXT_NOAUTOSPAWN = 0x0001
 _CONTEXT_READY, _CONTEXT_FAILED, _CONTEXT_TERMINATED = 4, 5, 6
 _STREAM_READY, _STREAM_FAILED, _STREAM_TERMINATED = 2, 3, 4
@@ -165,8 +165,11 @@ class Connection:
         lib.pa_stream_set_state_callback(self._stream, self._callbacks[3], None)
         lib.pa_stream_set_write_callback(self._stream, self._callbacks[1], None)
         lib.pa_stream_set_underflow_callback(self._stream, self._callbacks[2], None)
+        # early requests: the sink is set to `request` of latency and asks for that much as soon
+        # as it is free, so `target` is this stream's own queue (adjusted latency would split it
+        # with the sink, whose part then comes in big blocks and rides out only half the stall)
         attr = BufferAttr(_NO_VALUE, self.bytes(target), _NO_VALUE, self.bytes(request), _NO_VALUE)
-        flags = STREAM_INTERPOLATE_TIMING | STREAM_AUTO_TIMING_UPDATE | STREAM_ADJUST_LATENCY
+        flags = STREAM_INTERPOLATE_TIMING | STREAM_AUTO_TIMING_UPDATE | STREAM_EARLY_REQUESTS
         device = sink.encode() if sink else None
         if lib.pa_stream_connect_playback(self._stream, device, ctypes.byref(attr), flags, None, None) < 0:
             raise PulseError(self._last_error("cannot connect the playback stream"))

@@ -67,8 +67,8 @@ class PulseSink(PlacedSink):
         sink: str | None = None
         """A sink name as `pactl list short sinks` gives it; None takes the server's default."""
         buffer: float = Field(0.5, ge=0.02, le=2.0)
-        """Seconds of latency asked of the server; it queues about half of it for this stream
-        (the rest is the sink's), and what it queues is the longest stall ridden out."""
+        """Seconds queued at the server for this stream: the longest stall ridden out. The
+        sink renders only one request (10 ms) ahead of it, so nearly all of it can be rewritten."""
         margin: float = Field(0.008, ge=0.002, le=0.1)
         """Rewrites (a new utterance, an interrupt's fade) begin this long after the sample
         being heard: the server's timing estimate and its rewind need this much."""
