@@ -131,7 +131,7 @@ class LiveDriver:
                 self._out.fade_out(self.config.fade)
             for utterance in list(self._playing):
                 self._end(utterance, "cancelled")
-            self._cues.cues.clear()
+            self._cues.clear()
             now = self.sink.clock.now()
             with self._mapper_lock:
                 old = self._ease if self._ease is not None else self.mapper.track

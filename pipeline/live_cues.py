@@ -64,6 +64,10 @@ class CueDispatcher:
             self.cues.add(time, kind, utterance, event)
         self._wake.set()
 
+    def clear(self) -> None:
+        """Drop every cue waiting (an interrupt); the caller holds the driver's lock."""
+        self.cues.clear()
+
     def wake(self) -> None:
         """Something may be due sooner than the thread thinks (or it should stop)."""
         self._wake.set()

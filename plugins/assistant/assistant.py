@@ -56,7 +56,6 @@ class Assistant:
         self._lock = threading.Lock()
         self._listeners: list[Listener] = []
         self._live: dict[int, Utterance] = {}
-        self._finished_ids: set[int] = set()
         self._closed = False
         self._prepared = False
         driver.on("utterance_started", self._started)
@@ -265,21 +264,14 @@ class Assistant:
         fields = (emotion.name, emotion.intensity, emotion.start)
         self._emit(EmotionChanged(owner, *fields, self.now(), time.monotonic()))
 
-    def _finish(self, utterance: Utterance, state: str, end: float, error: str | None) -> None:
-        with self._lock:
-            if utterance.id in self._finished_ids:
-                return
-            self._finished_ids.add(utterance.id)
-            self._live.pop(utterance.id, None)
-        self._emit(UtteranceFinished(utterance.id, state, end, self.now(), time.monotonic(), error))
-
     def _finished(self, utterance: Utterance) -> None:
-        if utterance.state == "done":
-            end = utterance.end if utterance.end is not None else self.now()
-            self._finish(utterance, "done", end, None)
-            return
-        error = str(utterance.error) if utterance.error is not None else None
-        self._finish(utterance, utterance.state, self.now(), error)
+        """The driver raises this once per utterance, whatever became of it."""
+        with self._lock:
+            self._live.pop(utterance.id, None)
+        done = utterance.state == "done"
+        end = utterance.end if done and utterance.end is not None else self.now()
+        error = None if done or utterance.error is None else str(utterance.error)
+        self._emit(UtteranceFinished(utterance.id, utterance.state, end, self.now(), time.monotonic(), error))
 
     def _failed(self, utterance: Utterance | None, error: BaseException) -> None:
         """The driver's error callback: only a driver that stopped is AssistantFailed; one

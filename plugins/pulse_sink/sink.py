@@ -225,33 +225,37 @@ class PulseSink(PlacedSink):
             self.buffer.wake()
 
     # --- rewriting what the server holds ------------------------------------------------
+    def _playing(self) -> Connection | None:
+        """The connection while this sink plays itself (open, not fallen back), else None."""
+        return self._connection if self._fallback is None and self.buffer is not None else None
+
     def _earliest_rewrite(self, connection: Connection) -> int:
         """The first sample that may still be replaced: `margin` after the one being heard."""
         heard = connection.heard_sample()
         return (math.ceil(heard) if heard is not None else self.buffer.cursor) + self._margin
 
     def next_free_sample(self) -> int:
-        connection, buffer = self._connection, self.buffer
-        if self._fallback is not None or connection is None or buffer is None:
+        connection = self._playing()
+        if connection is None:
             return super().next_free_sample()
         try:
-            with connection.locked():
-                earliest = self._earliest_rewrite(connection) + self.guard_samples
-                return max(buffer.end, self._placed_end, earliest)
+            with connection.locked():  # _placed_end is never behind the buffer's end
+                return max(self._placed_end, self._earliest_rewrite(connection) + self.guard_samples)
         except PulseError:  # closed meanwhile
             return super().next_free_sample()
 
     def write(self, chunk: AudioChunk) -> None:
         """What falls before the buffer's read position replaces the queued silence at the
         server (if not heard yet); the rest waits in the buffer as with any placed sink."""
-        connection, buffer = self._connection, self.buffer
-        if self._fallback is not None or connection is None or buffer is None:
+        connection, buffer = self._playing(), self.buffer
+        if connection is None:
             return super().write(chunk)
         if self.error is not None:
             raise self.error
         try:
             with connection.locked():
                 self._placed_end = max(self._placed_end, chunk.end_sample)
+                self.samples_written = max(self.samples_written, chunk.end_sample)
                 cursor = buffer.cursor
                 if chunk.start_sample < cursor:
                     first = max(chunk.start_sample, self._earliest_rewrite(connection))
@@ -265,13 +269,12 @@ class PulseSink(PlacedSink):
                     chunk = AudioChunk(chunk.samples[rest:], chunk.start_sample + rest, chunk.sample_rate)
                 if len(chunk.samples):
                     super().write(chunk)
-                self.samples_written = max(self.samples_written, chunk.end_sample)
         except PulseError as exc:  # closed or refused meanwhile
             raise StageError(f"audio 'pulse': {exc}; {NULL_HINT}") from None
 
     def fade_out(self, seconds: float) -> int:
-        connection, buffer = self._connection, self.buffer
-        if self._fallback is not None or connection is None or buffer is None:
+        connection, buffer = self._playing(), self.buffer
+        if connection is None:
             return super().fade_out(seconds)
         fade = math.ceil(seconds * self.sample_rate)
         try:
