@@ -23,3 +23,24 @@ def atomic_output(path: Path) -> Iterator[Path]:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def read_limited(path: Path, limit: int, where: str, env: str = "MIMIKA_MAX_FILE_BYTES") -> bytes:
+    """At most `limit` bytes of `path`, refusing a longer one after reading `limit + 1`: a size
+    check alone misses /dev/zero, a FIFO or a file that grows while it is read."""
+    from .errors import ConfigError
+
+    try:
+        with open(path, "rb") as src:
+            data = src.read(limit + 1)
+    except FileNotFoundError:
+        raise ConfigError(f"{where}: file not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{where}: is a folder, not a file") from None
+    except OSError as exc:
+        raise ConfigError(f"{where}: cannot read ({exc.strerror or exc})") from None
+    if len(data) > limit:
+        raise ConfigError(
+            f"{where}: more than {limit:,} bytes; the limit is {limit:,} (set {env} to raise it)"
+        )
+    return data
