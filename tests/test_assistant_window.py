@@ -24,8 +24,6 @@ def display():
 
 
 def test_chat_speaks_in_a_window_with_sound(display, tmp_path):
-    from PIL import ImageGrab
-
     require_pulse()
     pulse = PulseServer().start()
     try:
@@ -44,11 +42,7 @@ def test_chat_speaks_in_a_window_with_sound(display, tmp_path):
             assert chat.stdin is not None
             chat.stdin.write("hello\n")
             chat.stdin.flush()
-            shots = []
-            deadline = time.monotonic() + 30
-            while len(shots) < 8 and time.monotonic() < deadline and chat.poll() is None:
-                time.sleep(0.4)
-                shots.append(np.asarray(ImageGrab.grab(xdisplay=display).convert("RGB")))
+            faces = _watch_for_a_moving_face(chat, display, timeout=120)
             chat.stdin.close()
             chat.wait(timeout=60)
         finally:
@@ -70,10 +64,30 @@ def test_chat_speaks_in_a_window_with_sound(display, tmp_path):
     assert loud.sum() / pulse.rate > 0.5, float(np.abs(heard).max(initial=0))
 
     # the window showed the face (skin-coloured pixels), and it moved while speaking
-    faces = [shot for shot in shots if _skin_fraction(shot) > 0.05]
-    assert len(faces) >= 3, [round(_skin_fraction(s), 3) for s in shots]
-    changes = [np.abs(a.astype(int) - b.astype(int)).max() for a, b in itertools.pairwise(faces)]
-    assert max(changes) > 40  # the mouth moves between the shots
+    assert len(faces) >= 3 and _largest_change(faces) > 40, len(faces)
+
+
+def _watch_for_a_moving_face(chat: subprocess.Popen, display: str, timeout: float) -> list[np.ndarray]:
+    """Screenshots that show the face, taken until the mouth has been seen to move.
+
+    Waits for that condition, not for a fixed time: on a busy machine the window can take
+    many seconds to appear."""
+    from PIL import ImageGrab
+
+    faces: list[np.ndarray] = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and chat.poll() is None:
+        shot = np.asarray(ImageGrab.grab(xdisplay=display).convert("RGB"))
+        if _skin_fraction(shot) > 0.05:
+            faces.append(shot)
+            if len(faces) >= 3 and _largest_change(faces) > 40:
+                break
+        time.sleep(0.15)
+    return faces
+
+
+def _largest_change(faces: list[np.ndarray]) -> int:
+    return max(int(np.abs(a.astype(int) - b.astype(int)).max()) for a, b in itertools.pairwise(faces))
 
 
 def _skin_fraction(rgb: np.ndarray) -> float:

@@ -30,8 +30,13 @@ class Tessellator:
         control_points: np.ndarray,
         weights: np.ndarray,
         dtype: type = np.float32,
+        closed_u: bool = False,
     ) -> None:
         self.dtype = np.dtype(dtype)
+        # A closed u direction repeats its first row of vertices as its last. Equal basis
+        # rows do not give equal results: a BLAS kernel may order the sums of two rows
+        # differently, so the seam is made exact by copying, not by arithmetic.
+        self.closed_u = bool(closed_u)
         self.nu, self.n = bu.shape
         self.nv, self.m = bv.shape
         nu, nv, n, m = self.nu, self.nv, self.n, self.m
@@ -153,4 +158,6 @@ class Tessellator:
             np.multiply(nrm[k], length, out=grid[..., 3 + k])
         if self._fix_dst is not None:
             out[self._fix_dst, 3:] = out[self._fix_src, 3:]
+        if self.closed_u:
+            grid[-1] = grid[0]
         return out

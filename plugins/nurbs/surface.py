@@ -237,10 +237,10 @@ class NurbsSurface:
         """A per-frame evaluator with the basis matrices at the uniform parameters precomputed."""
         us, vs = self.grid_parameters(nu, nv)
         bu, dbu = basis_matrices(self.ext_knots_u, self.degree_u, self.count_u, us, fold=self.fold_u)
-        if self.closed_u:  # bitwise-identical seam: the last column is the first
-            bu[-1], dbu[-1] = bu[0], dbu[0]
         bv, dbv = basis_matrices(self.knots_v, self.degree_v, self.shape[1], vs)
-        return Tessellator(bu, dbu, bv, dbv, self.control_points, self.weights, dtype=dtype)
+        return Tessellator(
+            bu, dbu, bv, dbv, self.control_points, self.weights, dtype=dtype, closed_u=self.closed_u
+        )
 
 
 def rational_points_normals(s: np.ndarray, su: np.ndarray, sv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
