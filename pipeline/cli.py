@@ -10,7 +10,7 @@ import click
 
 from .audio import write_wav
 from .errors import ConfigError, MimikaError
-from .plugins import load_registry, make_plugin_manager
+from .plugins import call_each_guarded, load_registry, make_plugin_manager
 from .profile import list_profiles, load_profile, read_profile_file
 from .progress import ProgressBar
 from .runner import build_pipeline, run_offline, synthesize_all
@@ -203,7 +203,7 @@ def check(profile, overrides):
 def _add_plugin_commands() -> None:
     try:
         pm, _ = make_plugin_manager()
-        pm.hook.mimika_commands(cli=cli)
+        call_each_guarded(pm, "mimika_commands", cli=cli)
     except MimikaError as exc:
         click.echo(f"mimika: error: {exc}", err=True)
         sys.exit(exc.exit_code)

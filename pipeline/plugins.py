@@ -12,7 +12,7 @@ import difflib
 import logging
 import os
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import metadata
 from typing import Any
 
@@ -98,7 +98,7 @@ def make_plugin_manager(
     pm = pluggy.PluginManager("mimika")
     pm.add_hookspecs(hookspecs)
     infos: list[PluginInfo] = []
-    strict = os.environ.get("MIMIKA_STRICT_PLUGINS", "") not in ("", "0")
+    strict = _strict()
     wanted = _wanted_plugins()
     for entry_point in metadata.entry_points(group=ENTRY_POINT_GROUP):
         if wanted is not None and entry_point.name not in wanted:
@@ -127,21 +127,61 @@ def make_plugin_manager(
 
 
 def build_registry(pm: pluggy.PluginManager, infos: list[PluginInfo] | None = None) -> Registry:
-    """Ask each plugin's hooks, one plugin at a time, so that every name knows its plugin."""
+    """Ask each plugin's hooks, one plugin at a time, so that every name knows its plugin.
+
+    A hook that raises (say, its lazy import of a missing dependency) is reported and
+    skipped like a failed import: its plugin's other hooks still count, and `mimika
+    plugins` shows the error. MIMIKA_STRICT_PLUGINS=1 makes it fatal."""
     registry = Registry(plugins=list(infos or []))
     for kind, hook_name in KIND_HOOKS.items():
         for impl in getattr(pm.hook, hook_name).get_hookimpls():
+            offered: list[tuple[str, Any]] = []
 
-            def register(name: str, factory: Any, _kind: str = kind, _plugin: str = impl.plugin_name) -> None:
-                registry.add(_kind, name, factory, _plugin)
+            def register(name: str, factory: Any, _offered: list[tuple[str, Any]] = offered) -> None:
+                _offered.append((name, factory))
 
-            impl.function(register=register)
+            try:
+                impl.function(register=register)
+            except Exception as exc:  # a plugin's hook may fail in any way; report, don't crash
+                _record_hook_failure(registry, impl.plugin_name, hook_name, exc)
+                continue
+            for name, factory in offered:
+                registry.add(kind, name, factory, impl.plugin_name)
     return registry
+
+
+def call_each_guarded(pm: pluggy.PluginManager, hook_name: str, **kwargs: Any) -> None:
+    """Call a hook plugin by plugin with the same report-and-skip policy as imports."""
+    for impl in getattr(pm.hook, hook_name).get_hookimpls():
+        try:
+            impl.function(**kwargs)
+        except Exception as exc:  # a plugin's hook may fail in any way; report, don't crash
+            message = f"plugin '{impl.plugin_name}' failed in {hook_name}: {type(exc).__name__}: {exc}"
+            if _strict():
+                raise PluginError(message) from exc
+            log.warning("%s; skipped", message)
+
+
+def _record_hook_failure(registry: Registry, plugin: str, hook_name: str, exc: Exception) -> None:
+    message = f"plugin '{plugin}' failed in {hook_name}: {type(exc).__name__}: {exc}"
+    if _strict():
+        raise PluginError(message) from exc
+    log.warning("%s; skipped", message)
+    for i, info in enumerate(registry.plugins):
+        if info.name == plugin:
+            error = f"{info.error}; {message}" if info.error else message
+            registry.plugins[i] = replace(info, error=error)
+            return
+    registry.plugins.append(PluginInfo(plugin, "direct", plugin, error=message))
 
 
 def load_registry(extra_plugins: Iterable[tuple[str, object]] = ()) -> Registry:
     pm, infos = make_plugin_manager(extra_plugins)
     return build_registry(pm, infos)
+
+
+def _strict() -> bool:
+    return os.environ.get("MIMIKA_STRICT_PLUGINS", "") not in ("", "0")
 
 
 def _wanted_plugins() -> set[str] | None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +32,17 @@ DEFAULT_USE: dict[str, str] = {
 MAPPING_SECTIONS: tuple[str, ...] = ("live", "responder")
 """Sections that are mappings but not stages: the live driver's, the assistant's responder's."""
 OTHER_KEYS: tuple[str, ...] = ("extends", "description", *MAPPING_SECTIONS)
-PROFILES_DIR = Path(__file__).resolve().parent.parent / "profiles"
+
+
+def shipped_profiles_dir() -> Path:
+    """The ready profiles: package data of an installed wheel, or the checkout's profiles/ folder."""
+    try:
+        return Path(str(resources.files("mimika_profiles")))
+    except ModuleNotFoundError:  # running from a source tree that was never installed
+        return Path(__file__).resolve().parent.parent / "profiles"
+
+
+PROFILES_DIR = shipped_profiles_dir()
 
 
 @dataclass(frozen=True)
