@@ -34,9 +34,9 @@ def read_limited(path: Path, limit: int, where: str, env: str = "MIMIKA_MAX_FILE
         with open(path, "rb") as src:
             data = src.read(limit + 1)
     except FileNotFoundError:
-        raise ConfigError(f"{where}: file not found") from None
+        raise ConfigError(f"{where}: cannot read: file not found") from None
     except IsADirectoryError:
-        raise ConfigError(f"{where}: is a folder, not a file") from None
+        raise ConfigError(f"{where}: cannot read: a folder, not a file") from None
     except OSError as exc:
         raise ConfigError(f"{where}: cannot read ({exc.strerror or exc})") from None
     if len(data) > limit:

@@ -29,10 +29,10 @@ class Limits:
     """Longest single utterance the live driver and the server will speak (seconds)."""
     max_text_bytes: int = 1024 * 1024
     """Largest marked text read from a file or argument (UTF-8 bytes)."""
-    max_file_bytes: int = 64 * 1024 * 1024
+    max_file_bytes: int = 32 * 1024 * 1024
     """Largest transcript, profile or interop file read (bytes; WAVs are bounded by duration)."""
-    max_events: int = 500_000
-    """Most events (phonemes, words, visemes, ...) one file may hold."""
+    max_events: int = 250_000
+    """Most events (phonemes, words, visemes, ...) one file may hold (an hour of speech is ~150,000)."""
     max_queue_depth: int = 16
     """Most utterances waiting in the server's queue."""
     max_message_bytes: int = 16 * 1024
@@ -41,15 +41,22 @@ class Limits:
     """Deepest nesting of mappings and lists in a YAML profile or a --set value."""
 
 
+FIELDS = {item.name: item for item in dataclasses.fields(Limits)}
+
+
 def limits() -> Limits:
     """The defaults with any `MIMIKA_MAX_*` environment variable applied (read on every call,
     so a test or a wrapper script can change one without a restart)."""
-    overrides: dict[str, int | float] = {}
-    for item in dataclasses.fields(Limits):
-        raw = os.environ.get(ENV_PREFIX + item.name.upper())
-        if raw is not None and raw.strip():
-            overrides[item.name] = _parse(item.name, raw, item.type)
-    return Limits(**overrides)
+    return Limits(**{name: limit(name) for name in FIELDS})
+
+
+def limit(name: str) -> int | float:
+    """One limit, its environment variable applied: cheap enough for a reader's inner loop."""
+    item = FIELDS[name]
+    raw = os.environ.get(ENV_PREFIX + name.upper())
+    if raw is None or not raw.strip():
+        return item.default  # type: ignore[return-value]
+    return _parse(name, raw, item.type)
 
 
 def _parse(name: str, raw: str, kind: object) -> int | float:
@@ -65,27 +72,27 @@ def _parse(name: str, raw: str, kind: object) -> int | float:
 
 
 def check_media_seconds(seconds: float, where: str, what: str = "media") -> None:
-    """Refuse a duration past `max_media_seconds` (or not finite) before anything is sized by it."""
-    cap = limits().max_media_seconds
+    """Refuse a time past `max_media_seconds` (or not finite) before anything is sized by it."""
+    cap = limit("max_media_seconds")
     if not math.isfinite(seconds) or seconds > cap:
         raise ConfigError(
-            f"{where}: {what} spans {_seconds(seconds)}; the limit is {cap:g} s"
+            f"{where}: {what} ({_seconds(seconds)}) is past the media limit of {cap:g} s"
             f" (set {ENV_PREFIX}MAX_MEDIA_SECONDS to raise it)"
         )
 
 
 def check_events(count: int, where: str) -> None:
     """Refuse a file holding more events than `max_events`."""
-    cap = limits().max_events
+    cap = limit("max_events")
     if count > cap:
         raise ConfigError(
-            f"{where}: more than {cap:,} events; the limit is {cap:,} (set {ENV_PREFIX}MAX_EVENTS to raise it)"
+            f"{where}: more than {cap:,} events (set {ENV_PREFIX}MAX_EVENTS to raise the limit)"
         )
 
 
 def check_file_size(size: int, where: str) -> None:
     """Refuse a file larger than `max_file_bytes` before reading it."""
-    cap = limits().max_file_bytes
+    cap = limit("max_file_bytes")
     if size > cap:
         raise ConfigError(
             f"{where}: file is {size:,} bytes; the limit is {cap:,}"

@@ -18,9 +18,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, runtime_checkable
 
-from .errors import ConfigError
-from .events import EVENT_NAMES, EVENT_TYPES, Event, events_end
-from .files import atomic_output
+from .channels import VISEMES
+from .emotions import canonical_emotion
+from .errors import ConfigError, MimikaError
+from .events import EVENT_NAMES, EVENT_TYPES, Emotion, Event, Viseme, events_end
+from .files import atomic_output, read_limited
+from .limits import check_events, check_file_size, check_media_seconds, limits
 
 FORMAT_NAME = "mimika-transcript"
 FORMAT_VERSION = 1
@@ -37,6 +40,8 @@ class Transcript:
     """The WAV beside the transcript, if there is one."""
     duration: float | None = field(default=None)
     """Length of the audio, or of the events when there is no audio."""
+    audio_key: str = "audio"
+    """The key of the file that named `audio_path` (e.g. metadata.soundFile), for error messages."""
 
     def end_time(self) -> float:
         if self.duration is not None:
@@ -63,16 +68,28 @@ def event_to_json(event: Event) -> dict:
     return record
 
 
+STRING_FIELDS: dict[str, tuple[str, ...]] = {
+    "phoneme": ("symbol", "alphabet"),
+    "word": ("text",),
+    "mark": ("name",),
+    "emotion": ("name",),
+    "viseme": ("name",),
+}
+INT_FIELDS: tuple[str, ...] = ("char_start", "char_end")
+
+
 def event_from_json(record: dict, where: str) -> Event:
+    """One event line, checked field by field against docs/transcript-format.md."""
     kind = record.get("type")
     cls = EVENT_TYPES.get(kind) if isinstance(kind, str) else None
     if cls is None:
-        raise ConfigError(f"{where}: unknown event type {kind!r} (known: {', '.join(EVENT_TYPES)})")
+        raise ConfigError(f"{where}: unknown event type {_short(kind)} (known: {', '.join(EVENT_TYPES)})")
     fields = {f.name: f for f in dataclasses.fields(cls)}
     values = {k: v for k, v in record.items() if k != "type"}
     unknown = set(values) - set(fields)
     if unknown:
         raise ConfigError(f"{where}: {kind} event has no field '{sorted(unknown)[0]}'")
+    _check_field_types(kind, values, where)
     try:
         event = cls(**values)
     except TypeError as exc:
@@ -83,7 +100,41 @@ def event_from_json(record: dict, where: str) -> Event:
             raise ConfigError(f"{where}: {kind} event: '{name}' must be a finite number")
     if event.start < 0 or event.end < event.start:
         raise ConfigError(f"{where}: {kind} event: times must satisfy 0 <= start <= end")
+    check_media_seconds(event.end, where, f"{kind} event's end")
+    return _checked_names(event, kind, where)
+
+
+def _check_field_types(kind: str, values: dict, where: str) -> None:
+    """Strings where the format has strings, whole numbers where it has offsets."""
+    for name in STRING_FIELDS.get(kind, ()):
+        if name in values and not isinstance(values[name], str):
+            raise ConfigError(f"{where}: {kind} event: '{name}' must be a string, got {_short(values[name])}")
+    for name in INT_FIELDS:
+        value = values.get(name, -1)
+        if not isinstance(value, int) or isinstance(value, bool) or value < -1:
+            raise ConfigError(f"{where}: {kind} event: '{name}' must be a whole number >= -1")
+
+
+def _checked_names(event: Event, kind: str, where: str) -> Event:
+    """Viseme names from the canonical set, emotions by name (aliases made canonical), 0..1."""
+    if isinstance(event, Viseme) and event.name not in VISEMES:
+        raise ConfigError(
+            f"{where}: viseme event: unknown viseme {_short(event.name)} (known: {' '.join(VISEMES)})"
+        )
+    if isinstance(event, Emotion):
+        canonical = canonical_emotion(event.name)
+        if canonical is None:
+            raise ConfigError(f"{where}: emotion event: unknown emotion {_short(event.name)}")
+        if not 0.0 <= event.intensity <= 1.0:
+            raise ConfigError(f"{where}: emotion event: 'intensity' must be between 0 and 1")
+        if canonical != event.name:
+            return dataclasses.replace(event, name=canonical)
     return event
+
+
+def _short(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def write_transcript(transcript: Transcript, path: Path, audio_name: str | None = None) -> None:
@@ -108,10 +159,7 @@ def write_transcript(transcript: Transcript, path: Path, audio_name: str | None 
 def read_transcript(path: Path) -> Transcript:
     """Read the project's format; every mistake is reported as `file:line: what is wrong`."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    raw = read_limited(path, limits().max_file_bytes, str(path))
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -121,14 +169,8 @@ def read_transcript(path: Path) -> Transcript:
     ]  # not splitlines: JSON strings may hold U+0085
     if not lines:
         raise ConfigError(f"{path}:1: empty file, expected a {FORMAT_NAME} header line")
-    header = load_json_line(lines[0][1], path, lines[0][0])
-    if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
-        raise ConfigError(f"{path}:{lines[0][0]}: first line is not a {FORMAT_NAME} header")
-    if header.get("version") != FORMAT_VERSION:
-        raise ConfigError(f"{path}:{lines[0][0]}: unsupported version {header.get('version')!r}")
-    sample_rate = header.get("sample_rate", 22050)
-    if not isinstance(sample_rate, int) or isinstance(sample_rate, bool) or not 1000 <= sample_rate <= 384000:
-        raise ConfigError(f"{path}:{lines[0][0]}: sample_rate must be an integer between 1000 and 384000")
+    check_events(len(lines) - 1, str(path))
+    header = _read_header(lines[0][1], path, lines[0][0])
     events = []
     for number, line in lines[1:]:
         record = load_json_line(line, path, number)
@@ -136,18 +178,111 @@ def read_transcript(path: Path) -> Transcript:
             raise ConfigError(f"{path}:{number}: expected a JSON object")
         events.append(event_from_json(record, f"{path}:{number}"))
     audio = header.get("audio")
-    duration = header.get("duration")
     return Transcript(
         events=tuple(sorted(events, key=lambda e: e.start)),
-        sample_rate=sample_rate,
-        text=str(header.get("text", "")),
-        alphabet=str(header.get("alphabet", "espeak")),
-        timing=str(header.get("timing", "recorded")),
+        sample_rate=header["sample_rate"],
+        text=header["text"],
+        alphabet=header["alphabet"],
+        timing=header["timing"],
         audio_path=(path.parent / audio) if isinstance(audio, str) and audio else None,
-        duration=float(duration)
-        if isinstance(duration, (int, float)) and not isinstance(duration, bool)
-        else None,
+        duration=header["duration"],
     )
+
+
+def _read_header(line: str, path: Path, number: int) -> dict:
+    """The header line, every key of the right type (defaults filled in), or `file:line: key: ...`."""
+    where = f"{path}:{number}"
+    header = load_json_line(line, path, number)
+    if not isinstance(header, dict) or header.get("format") != FORMAT_NAME:
+        raise ConfigError(f"{where}: first line is not a {FORMAT_NAME} header")
+    version = header.get("version")
+    if type(version) is not int or version != FORMAT_VERSION:
+        raise ConfigError(
+            f"{where}: version: unsupported version {_short(version)} (expected {FORMAT_VERSION})"
+        )
+    out = dict(header)
+    sample_rate = header.get("sample_rate", 22050)
+    if type(sample_rate) is not int or not 1000 <= sample_rate <= 384000:
+        raise ConfigError(f"{where}: sample_rate must be an integer between 1000 and 384000")
+    out["sample_rate"] = sample_rate
+    for key, default in (("text", ""), ("alphabet", "espeak"), ("timing", "recorded")):
+        value = header.get(key, default)
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: {key}: must be a string, got {_short(value)}")
+        out[key] = value
+    audio = header.get("audio")
+    if audio is not None and not isinstance(audio, str):
+        raise ConfigError(f"{where}: audio: must be the WAV's file name or null, got {_short(audio)}")
+    duration = header.get("duration")
+    if duration is not None:
+        if (
+            not isinstance(duration, (int, float))
+            or isinstance(duration, bool)
+            or not math.isfinite(duration)
+        ):
+            raise ConfigError(
+                f"{where}: duration: must be a finite number of seconds, got {_short(duration)}"
+            )
+        if duration < 0:
+            raise ConfigError(f"{where}: duration: is negative ({duration:g} s)")
+        check_media_seconds(duration, where, "duration")
+        duration = float(duration)
+    out["duration"] = duration
+    return out
+
+
+def check_transcript(transcript: Transcript, where: str) -> Transcript:
+    """What every reader's result must satisfy before anything is sized by it: at most
+    `max_events` events, finite times and a media length within `max_media_seconds`."""
+    check_events(len(transcript.events), where)
+    for event in transcript.events:
+        end = getattr(event, "end", event.start)
+        if not (math.isfinite(event.start) and math.isfinite(end)) or event.start < 0 or end < event.start:
+            raise ConfigError(f"{where}: an event at {event.start!r} s has times out of order or not finite")
+    duration = transcript.duration
+    if duration is not None and not (math.isfinite(duration) and duration >= 0):
+        raise ConfigError(f"{where}: duration is not a finite number of seconds >= 0 ({duration!r})")
+    check_media_seconds(max(transcript.end_time(), events_end(transcript.events)), where, "the end")
+    return transcript
+
+
+def confine_audio(transcript: Transcript, path: Path, allow_outside: bool = False) -> Path | None:
+    """The WAV the transcript names, refused when it lies outside the transcript's own folder
+    (a received file must not pick any WAV on the machine) unless `allow_outside`."""
+    audio = transcript.audio_path
+    if audio is None or allow_outside:
+        return audio
+    folder = Path(path).resolve().parent
+    try:
+        target = Path(audio).resolve()  # readers join the name to the transcript's folder
+    except (OSError, RuntimeError, ValueError):
+        target = None
+    if target is None or not target.is_relative_to(folder):
+        raise ConfigError(
+            f"{path}: {transcript.audio_key}: {str(audio)!r} is outside the transcript's folder"
+            f" (pass --audio FILE, or --allow-outside-audio to follow it)"
+        )
+    return audio
+
+
+def load_transcript(path: Path, formats: dict[str, TranscriptFormat], name: str | None = None) -> Transcript:
+    """Read `path` with the format its name (or `name`) picks, checked against the limits;
+    a plugin reader's own exception becomes a one-line error naming the file."""
+    path = Path(path)
+    try:
+        check_file_size(path.stat().st_size, str(path))
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    reader = pick_format(path, formats, name)
+    try:
+        transcript = reader.read(path)
+    except MimikaError:
+        raise
+    except RecursionError:
+        raise ConfigError(f"{path}: nested too deeply to read") from None
+    except (ValueError, TypeError, KeyError, IndexError, OverflowError, UnicodeError) as exc:
+        raise ConfigError(f"{path}: cannot read as {reader.name} ({type(exc).__name__}: {exc})") from None
+    return check_transcript(transcript, str(path))
 
 
 def load_json_line(line: str, path: Path, number: int) -> object:

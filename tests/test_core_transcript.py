@@ -13,7 +13,7 @@ from pipeline.errors import ConfigError
 from pipeline.events import Emotion, Mark, Phoneme, Sentence, Viseme, Word
 from pipeline.transcript import Transcript, read_transcript, write_transcript
 
-times = st.floats(0, 1e4, allow_nan=False, allow_infinity=False)
+times = st.floats(0, 3000, allow_nan=False, allow_infinity=False)  # under the default max_media_seconds
 names = st.text(min_size=1, max_size=12)
 
 

@@ -13,10 +13,14 @@ from pydantic import PositiveFloat
 
 from pipeline.audio import read_wav
 from pipeline.errors import ConfigError
-from pipeline.events import AudioChunk, Event
+from pipeline.events import AudioChunk, Event, events_end
 from pipeline.stages import StageConfig, Synthesizer
 from pipeline.text import MarkedText
-from pipeline.transcript import Transcript, pick_format
+from pipeline.transcript import Transcript, confine_audio, load_transcript, pick_format
+
+AUDIO_SLACK_SECONDS = 0.05
+"""How far a transcript may run past its WAV (or a recorded header's duration differ from it):
+the rounding of hand-made and exported files, never a missing piece of audio."""
 
 
 class ReplaySynthesizer(Synthesizer):
@@ -29,21 +33,48 @@ class ReplaySynthesizer(Synthesizer):
         """A WAV to play with it; overrides the one the transcription names."""
         format: str | None = None
         chunk_ms: PositiveFloat = 20.0
+        allow_outside_audio: bool = False
+        """Follow a WAV the transcription names outside its own folder (off: a received file
+        must not pick any WAV on the machine)."""
 
     def __init__(self, config=None, context=None) -> None:
         super().__init__(config, context)
+        self.path = self.context.resolve(self.config.transcript)
         self.transcript = self._load()
         self.alphabet = self.transcript.alphabet
         self.sample_rate = self.transcript.sample_rate
         self.audio = None
-        audio_path = (
-            self.context.resolve(self.config.audio) if self.config.audio else self.transcript.audio_path
-        )
+        if self.config.audio:
+            audio_path = self.context.resolve(self.config.audio)
+        else:
+            audio_path = confine_audio(self.transcript, self.path, self.config.allow_outside_audio)
         if audio_path is not None:
             self.audio, self.sample_rate = read_wav(audio_path)
+            self._check_audio(audio_path)
+
+    def _check_audio(self, audio_path: Path) -> None:
+        """The WAV must cover the transcription: a shorter one would silently cut the face off,
+        and a recorded pair whose header disagrees with its WAV is not a pair."""
+        assert self.audio is not None
+        seconds = len(self.audio) / self.sample_rate
+        events_until = events_end(self.transcript.events)
+        if not len(self.audio) and self.transcript.events:
+            raise ConfigError(f"{audio_path}: the WAV holds no samples, but {self.path} has events")
+        if events_until > seconds + AUDIO_SLACK_SECONDS:
+            raise ConfigError(
+                f"{audio_path}: the WAV lasts {seconds:.2f} s, but {self.path}'s events run to"
+                f" {events_until:.2f} s (a WAV that does not go with this transcription?)"
+            )
+        claimed = self.transcript.duration
+        recorded_pair = self._format_name == "mimika" and not self.config.audio
+        if recorded_pair and claimed is not None and abs(claimed - seconds) > AUDIO_SLACK_SECONDS:
+            raise ConfigError(
+                f"{self.path}: duration: the header says {claimed:.2f} s, but {audio_path}"
+                f" lasts {seconds:.2f} s (the two files are not one recording)"
+            )
 
     def _load(self) -> Transcript:
-        path = self.context.resolve(self.config.transcript)
+        path = self.path
         if not Path(path).is_file():
             raise ConfigError(f"synthesizer.transcript: {path} does not exist")
         formats = {}
@@ -55,7 +86,8 @@ class ReplaySynthesizer(Synthesizer):
             from pipeline.transcript import MimikaFormat
 
             formats = {"mimika": MimikaFormat()}
-        return pick_format(path, formats, self.config.format).read(path)
+        self._format_name = pick_format(path, formats, self.config.format).name
+        return load_transcript(path, formats, self.config.format)
 
     @property
     def duration(self) -> float:

@@ -18,6 +18,7 @@ from plugins.visemes import sets
 
 from .alphabets import converted
 from .common import (
+    EventBudget,
     check_order,
     line_of,
     load_json,
@@ -67,7 +68,9 @@ class AzureVisemes:
         path = Path(path)
         offsets: list[tuple[float, str, str]] = []
         previous: float | None = None
-        for record, line in _records(read_text(path), path):
+        records = _records(read_text(path), path)
+        EventBudget(path).take(f"{path}:{records[-1][1] if records else 1}", len(records))
+        for record, line in records:
             where = f"{path}:{line}"
             if not isinstance(record, dict):
                 raise ConfigError(f"{where}: a viseme event must be an object with audioOffset and visemeId")

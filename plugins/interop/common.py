@@ -26,26 +26,18 @@ from pathlib import Path
 from pipeline.emotions import canonical_emotion, known_emotion_names
 from pipeline.errors import ConfigError
 from pipeline.events import Emotion, Event, Mark, Word
-from pipeline.files import atomic_output
+from pipeline.files import atomic_output, read_limited
+from pipeline.limits import check_media_seconds, limit
 
 log = logging.getLogger("plugins.interop")
-
-MAX_BYTES = 64 * 1024 * 1024
-"""A transcription is text a person could read; anything larger is a mistake."""
 
 
 def read_text(path: Path, latin1_fallback: bool = False) -> str:
     """The file as text: UTF-8 (a BOM is allowed), or UTF-16 when it starts with a BOM;
     `latin1_fallback` reads non-UTF-8 bytes as ISO Latin-1, as Praat itself does (its
-    default output encoding writes Latin-1 when the text fits)."""
+    default output encoding writes Latin-1 when the text fits). At most max_file_bytes."""
     path = Path(path)
-    try:
-        size = path.stat().st_size
-        if size > MAX_BYTES:
-            raise ConfigError(f"{path}: {size} bytes is too large for a transcription")
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    raw = read_limited(path, int(limit("max_file_bytes")), str(path))
     if latin1_fallback and not raw.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
         try:
             raw.decode("utf-8-sig")
@@ -90,11 +82,31 @@ def number(value: object, where: str, what: str) -> float:
 
 
 def time_value(value: object, where: str, what: str = "time", per_second: float = 1.0) -> float:
-    """A time in seconds (`value / per_second`: 1000 for ms, 1e7 for 100 ns ticks), never negative."""
+    """A time in seconds (`value / per_second`: 1000 for ms, 1e7 for 100 ns ticks), never
+    negative, and within max_media_seconds: a later stage sizes arrays by it."""
     seconds = number(value, where, what) / per_second
     if seconds < 0:
         raise ConfigError(f"{where}: {what} is negative ({seconds:g} s)")
+    check_media_seconds(seconds, where, what)
     return seconds
+
+
+class EventBudget:
+    """Counts what a reader collects, refusing the file once it holds more than max_events:
+    checked as it goes, so a file of tiny lines cannot fill the memory first."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.cap = int(limit("max_events"))
+        self.count = 0
+
+    def take(self, where: str, count: int = 1) -> None:
+        self.count += count
+        if self.count > self.cap:
+            raise ConfigError(
+                f"{where}: more than {self.cap:,} events in this file"
+                " (set MIMIKA_MAX_EVENTS to raise the limit)"
+            )
 
 
 def check_span(start: float, end: float, where: str) -> None:

@@ -13,9 +13,10 @@ from pathlib import Path
 
 from pipeline.errors import ConfigError
 from pipeline.events import Phoneme
+from pipeline.limits import check_media_seconds
 from pipeline.transcript import Transcript
 
-from .common import number, read_text, sort_events, write_text_atomic
+from .common import EventBudget, number, read_text, sort_events, write_text_atomic
 
 SILENCE = "_"
 
@@ -36,11 +37,13 @@ class MbrolaPho:
         path = Path(path)
         events: list[Phoneme] = []
         clock_ms = 0.0
+        budget = EventBudget(path)
         for number_, raw in enumerate(read_text(path).splitlines(), 1):
             line = raw.split(";", 1)[0].strip()
             if not line or line == "#":
                 continue
             where = f"{path}:{number_}"
+            budget.take(where)
             fields = line.split()
             if len(fields) < 2:
                 raise ConfigError(
@@ -60,6 +63,7 @@ class MbrolaPho:
                 if hertz <= 0:
                     raise ConfigError(f"{where}: pitch {hertz:g} Hz is not positive")
             start_ms, clock_ms = clock_ms, clock_ms + duration
+            check_media_seconds(clock_ms / 1000.0, where, "the phonemes' end")
             if symbol != SILENCE:
                 events.append(Phoneme(start_ms / 1000.0, clock_ms / 1000.0, symbol, self.alphabet))
         return Transcript(

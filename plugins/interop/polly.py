@@ -25,6 +25,7 @@ from plugins.visemes import sets
 
 from .alphabets import converted, to_polly
 from .common import (
+    EventBudget,
     check_order,
     emotion_mark_name,
     mark_event,
@@ -62,11 +63,13 @@ def _offset(record: dict, key: str, where: str) -> int:
 def parse_marks(path: Path) -> list[_Mark]:
     marks: list[_Mark] = []
     last: dict[str, float] = {}
+    budget = EventBudget(path)
     for line_number, line in enumerate(read_text(path).splitlines(), 1):
         if not line.strip():
             continue
-        record = load_json_line(line, path, line_number)
         where = f"{path}:{line_number}"
+        budget.take(where)
+        record = load_json_line(line, path, line_number)
         if not isinstance(record, dict):
             raise ConfigError(f"{where}: a speech mark must be a JSON object")
         kind = record.get("type")

@@ -13,6 +13,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline.errors import ConfigError
+from pipeline.limits import limit
+
+TOKENS_PER_EVENT = 4
+"""An interval is three tokens (xmin, xmax, text); a tier's header a few more."""
 
 _SKIP = r"(?=(?P<skip>(?:[ \t\r\n\f\v=:]+|[A-Za-z_][A-Za-z0-9_?]*|\[[^\]\n]*\]|![^\n]*)*))(?P=skip)"
 """Whitespace, labels (`xmin =`, `intervals:`), `[1]` and `!` comments: what Praat skips.
@@ -46,7 +50,13 @@ def tokenize(text: str, path: Path) -> list[Token]:
     line = 1
     pos = 0
     match_at = _TOKEN.match
+    cap = TOKENS_PER_EVENT * int(limit("max_events")) + 1024
     while True:
+        if len(tokens) > cap:
+            raise ConfigError(
+                f"{path}:{line}: more than {int(limit('max_events')):,} events' worth of values"
+                " (set MIMIKA_MAX_EVENTS to raise the limit)"
+            )
         match = match_at(text, pos)
         if match is None:
             stop = _SKIP_ONLY.match(text, pos).end()

@@ -11,11 +11,11 @@ glide's visemes sharing its time.
 from __future__ import annotations
 
 import json
-import wave
 import xml.parsers.expat
 from pathlib import Path, PureWindowsPath
 from xml.sax.saxutils import escape
 
+from pipeline.audio import wav_info
 from pipeline.errors import ConfigError
 from pipeline.events import Event, Phoneme, Viseme, events_end
 from pipeline.transcript import Transcript
@@ -23,6 +23,7 @@ from plugins.visemes import sets
 
 from .alphabets import converted
 from .common import (
+    EventBudget,
     check_order,
     check_span,
     clip_overlaps,
@@ -70,10 +71,9 @@ def _wav_rate(path: Path | None) -> int:
     """The sound file's sample rate (so an export to .jsonl states it), else the default."""
     if path is not None:
         try:
-            with wave.open(str(path), "rb") as src:
-                return src.getframerate()
-        except (OSError, EOFError, wave.Error):
-            pass
+            return wav_info(path).rate
+        except ConfigError:
+            pass  # the replay reads it again and reports what is wrong with it
     return Transcript.__dataclass_fields__["sample_rate"].default
 
 
@@ -135,6 +135,7 @@ class RhubarbJson:
         metadata = data.get("metadata", {})
         if not isinstance(metadata, dict):
             raise ConfigError(f"{path}:{line_of(data)}: 'metadata' must be an object")
+        EventBudget(path).take(f"{path}:{line_of(data)}", len(cue_list))
         cues = []
         for cue in cue_list:
             where = f"{path}:{line_of(cue, line_of(data))}"
@@ -174,10 +175,12 @@ class RhubarbTsv:
     def read(self, path: Path) -> Transcript:
         path = Path(path)
         starts: list[tuple[float, str, str]] = []
+        budget = EventBudget(path)
         for number, raw in enumerate(read_text(path).splitlines(), 1):
             if not raw.strip():
                 continue
             where = f"{path}:{number}"
+            budget.take(where)
             fields = raw.split()
             if len(fields) != 2:
                 raise ConfigError(f"{where}: expected 'start<TAB>shape', got {raw.strip()[:40]!r}")
@@ -242,6 +245,7 @@ class _CueParser:
         self._stack: list[str] = []
         self._text: list[str] = []
         self._cue: tuple[float, float, str] | None = None
+        self._budget = EventBudget(path)
         self._parser = xml.parsers.expat.ParserCreate()
         self._parser.StartElementHandler = self._start
         self._parser.EndElementHandler = self._end
@@ -270,6 +274,7 @@ class _CueParser:
         self._text.clear()
         if name == "mouthCue":
             where = self.where()
+            self._budget.take(where)
             for key in ("start", "end"):
                 if key not in attrs:
                     raise ConfigError(f"{where}: <mouthCue> has no '{key}' attribute")

@@ -25,6 +25,7 @@ from pathlib import Path
 from pipeline.channels import VISEMES
 from pipeline.errors import ConfigError
 from pipeline.events import Emotion, Event, Mark, Phoneme, Viseme, Word, events_end
+from pipeline.limits import check_media_seconds
 from pipeline.transcript import Transcript
 from plugins.visemes import sets
 
@@ -88,6 +89,7 @@ def parse_textgrid(path: Path) -> tuple[float, float, list[Tier]]:
         raise ConfigError(f"{path}:{cur.line}: object class is {object_class!r}, not 'TextGrid'")
     xmin = cur.number("xmin")
     xmax = cur.number("xmax")
+    check_media_seconds(xmax, f"{path}:{cur.line}", "xmax")
     tiers: list[Tier] = []
     if cur.peek_kind() is None:
         return xmin, xmax, tiers
@@ -120,6 +122,7 @@ def _parse_tier(cur: Cursor) -> Tier:
         else:
             start = end = cur.number("a point's time")
             label = cur.string("a point's mark")
+        check_media_seconds(end, f"{cur.path}:{line}", "the interval" if start != end else "the point")
         items.append(Interval(start, end, label, line))
     return Tier(name, kind == "IntervalTier", tuple(items))
 
