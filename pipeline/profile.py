@@ -18,6 +18,8 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from .errors import ConfigError, PluginError
+from .files import read_limited
+from .limits import limit
 from .plugins import Registry, did_you_mean
 from .stages import STAGE_KINDS, Stage, StageConfig
 
@@ -101,18 +103,18 @@ def find_profile(name_or_path: str) -> Path:
     return known[name_or_path]
 
 
+MAX_VALUES = 100_000
+"""Most values (scalars, lists, mappings) one profile may hold: YAML aliases can make a
+small file stand for billions, and everything after the parse walks them."""
+
+
 def read_profile_file(path: Path) -> dict[str, Any]:
+    raw = read_limited(path, int(limit("max_file_bytes")), shown(path))
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{shown(path)}: cannot read profile ({exc})") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"{shown(path)}:{mark.line + 1}" if mark else shown(path)
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError(f"{where}: invalid YAML ({problem})") from None
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{shown(path)}: cannot read profile (not UTF-8: byte {exc.start})") from None
+    data = load_yaml(text, shown(path))
     if data is None:
         return {}
     if not isinstance(data, dict):
@@ -120,6 +122,40 @@ def read_profile_file(path: Path) -> dict[str, Any]:
             f"{shown(path)}: a profile must be a mapping of sections, not {type(data).__name__}"
         )
     return data
+
+
+def load_yaml(text: str, where: str) -> Any:
+    """`yaml.safe_load`, with every failure (a syntax error, nesting deeper than max_nesting,
+    an alias bomb) as one line naming `where`."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f"{where}:{mark.line + 1}" if mark else where
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"{at}: invalid YAML ({problem})") from None
+    except RecursionError:
+        raise ConfigError(f"{where}: nested more than {limit('max_nesting')} levels deep") from None
+    check_shape(data, where)
+    return data
+
+
+def check_shape(data: Any, where: str) -> None:
+    """At most max_nesting levels of lists and mappings and MAX_VALUES values in all,
+    walked without recursion (so the walk itself cannot overflow or run for ever)."""
+    cap = int(limit("max_nesting"))
+    stack: list[tuple[Any, int]] = [(data, 0)]
+    seen = 0
+    while stack:
+        value, depth = stack.pop()
+        seen += 1
+        if seen > MAX_VALUES:
+            raise ConfigError(f"{where}: more than {MAX_VALUES:,} values (YAML aliases that expand?)")
+        if isinstance(value, (dict, list)):
+            if depth >= cap:
+                raise ConfigError(f"{where}: nested more than {cap} levels deep")
+            children = value.values() if isinstance(value, dict) else value
+            stack.extend((child, depth + 1) for child in children)
 
 
 def shown(path: Path | str) -> str:
@@ -187,9 +223,13 @@ def apply_overrides(data: dict[str, Any], overrides: Iterable[str], origins: _Or
         if section not in STAGE_SECTIONS and section not in MAPPING_SECTIONS:
             known = STAGE_SECTIONS + MAPPING_SECTIONS
             raise ConfigError(f"--set {item}: unknown section '{section}'{did_you_mean(section, known)}")
+        if len(parts) > int(limit("max_nesting")):
+            raise ConfigError(f"--set {item[:60]}: nested more than {limit('max_nesting')} levels deep")
         try:
-            value = yaml.safe_load(raw) if raw.strip() else ""
-        except yaml.YAMLError:
+            value = load_yaml(raw, f"--set {key_path}") if raw.strip() else ""
+        except ConfigError as exc:
+            if "invalid YAML" not in str(exc):
+                raise
             value = raw
         target = data.setdefault(section, {})
         if parts[1] == "use" and len(parts) == 2 and value != target.get("use"):

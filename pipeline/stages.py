@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, PositiveFloat
+from pydantic import BaseModel, ConfigDict, Field
 
 from .clock import Clock
 from .events import AudioChunk, Event
@@ -22,9 +22,10 @@ if TYPE_CHECKING:
 
 
 class StageConfig(BaseModel):
-    """Base of every stage's Config: strict, so a misspelt key is caught."""
+    """Base of every stage's Config: strict, so a misspelt key is caught; no inf or NaN
+    (`fps: 1e999` reads as inf, and overflowed deep inside the encoder)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 @dataclass
@@ -121,7 +122,8 @@ class Renderer(Stage):
     """True when the Config has a `path` that `-o` sets."""
 
     class Config(StageConfig):
-        fps: PositiveFloat = 30.0
+        fps: float = Field(30.0, ge=1.0, le=1000.0)
+        """Frames per second, 1 to 1000 (1e-300 made a frame rate of 1/0 in the encoder)."""
 
     @abstractmethod
     def open(self, scene: Scene) -> None: ...

@@ -13,13 +13,14 @@ import re
 from dataclasses import dataclass, field
 
 from .emotions import canonical_emotion, known_emotion_names
+from .limits import limit
 
 
 class TextError(ValueError):
-    """A mistake in marked text, with the 1-based column it was found at."""
+    """A mistake in marked text, with the 1-based column it was found at (None: the whole text)."""
 
-    def __init__(self, message: str, column: int) -> None:
-        super().__init__(f"column {column}: {message}")
+    def __init__(self, message: str, column: int | None) -> None:
+        super().__init__(f"column {column}: {message}" if column is not None else message)
         self.column = column
 
 
@@ -143,8 +144,14 @@ _SPAN_TAGS = {"emphasis": (), "prosody": ("rate", "pitch", "volume")}
 _BREAK_STRENGTH = {"none": 0.0, "x-weak": 0.1, "weak": 0.2, "medium": 0.4, "strong": 0.7, "x-strong": 1.0}
 
 
+_NOT_TEXT = re.compile("[\x00\ud800-\udfff]")
+"""NUL (a C engine stops reading there, dropping the rest) and lone surrogates (no UTF-8
+encodes them, so the engine fails late): refused before any work is done."""
+
+
 def parse_marked_text(source: str) -> MarkedText:
     """Parse `source`; raise TextError naming the column of the first mistake."""
+    check_text(source)
     parser = _Parser(source)
     parser.run()
     return MarkedText(
@@ -156,6 +163,25 @@ def parse_marked_text(source: str) -> MarkedText:
     )
 
 
+def check_text(source: str) -> None:
+    """The size (max_text_bytes, checked first: parsing 10 MB takes seconds) and the
+    characters no synthesizer can take."""
+    cap = int(limit("max_text_bytes"))
+    if len(source) > cap or (len(source) * 4 > cap and len(source.encode("utf-8", "surrogatepass")) > cap):
+        raise TextError(
+            f"text is more than {cap:,} bytes (set MIMIKA_MAX_TEXT_BYTES to raise the limit)", None
+        )
+    bad = _NOT_TEXT.search(source)
+    if bad is not None:
+        char = bad.group()
+        what = (
+            "a NUL character (\\0) is not allowed in text"
+            if char == "\x00"
+            else f"U+{ord(char):04X} is a lone surrogate, not a character (text that was not valid UTF-8?)"
+        )
+        raise TextError(what, bad.start() + 1)
+
+
 class _Parser:
     def __init__(self, source: str) -> None:
         self.source = source
@@ -164,6 +190,7 @@ class _Parser:
         self.markers: list[Marker] = []
         self.spans: list[Span] = []
         self.open_tags: list[tuple[str, int, tuple[tuple[str, str], ...], int]] = []
+        self.break_seconds = 0.0
 
     def run(self) -> None:
         src, i = self.source, 0
@@ -237,7 +264,12 @@ class _Parser:
                 )
             self.markers.append(NamedMark(position, attrs["name"]))
         elif name == "break":
-            self.markers.append(Break(position, _break_seconds(attrs, column)))
+            seconds = _break_seconds(attrs, column)
+            self.break_seconds += seconds
+            cap = limit("max_media_seconds")
+            if self.break_seconds > cap:
+                raise TextError(f"the breaks add up to more than {cap:g} s (the media limit)", column)
+            self.markers.append(Break(position, seconds))
         elif name in _SPAN_TAGS:
             unknown = set(attrs) - set(_SPAN_TAGS[name]) - {"level"}
             if unknown:

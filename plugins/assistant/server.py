@@ -64,6 +64,10 @@ def is_loopback(host: str) -> bool:
 def check_binding(host: str, token: str | None) -> None:
     """Anything but loopback lets other machines drive the face: that needs a token."""
     token = token or None
+    if token is not None and not token.strip():
+        raise ConfigError("--token: is only whitespace; use at least 8 characters that are not")
+    if token is not None and token != token.strip():
+        raise ConfigError("--token: has whitespace at its start or end (a stray newline in MIMIKA_TOKEN?)")
     if token is not None and len(token) < 8:
         raise ConfigError("--token: use at least 8 characters")
     if not is_loopback(host) and not token:

@@ -52,19 +52,29 @@ def _cues_to_events(cues: list[tuple[float, float, str, str]], path: Path) -> li
 
 def sound_file(name: object, path: Path) -> Path | None:
     """The sound file a result names, if it exists: as written (relative to the result's
-    folder), or by its bare name beside the result (Rhubarb writes absolute paths)."""
+    folder) when that stays inside the folder, else by its bare name beside the result
+    (Rhubarb writes absolute paths), else as written anywhere: the replay refuses that
+    one unless told to follow it (pipeline.transcript.confine_audio)."""
     if not isinstance(name, str) or not name.strip():
         return None
     named = Path(name)
-    candidates = [named if named.is_absolute() else path.parent / named]
-    candidates.append(path.parent / PureWindowsPath(name).name)
-    for candidate in candidates:
+    written = named if named.is_absolute() else path.parent / named
+    beside = path.parent / PureWindowsPath(name).name
+    inside = _inside(written, path.parent)
+    for candidate in (written, beside) if inside else (beside, written):
         try:
             if candidate.is_file():
                 return candidate
         except (OSError, ValueError):
             continue
     return None
+
+
+def _inside(candidate: Path, folder: Path) -> bool:
+    try:
+        return candidate.resolve().is_relative_to(folder.resolve())
+    except (OSError, RuntimeError, ValueError):
+        return False
 
 
 def _wav_rate(path: Path | None) -> int:
@@ -77,9 +87,12 @@ def _wav_rate(path: Path | None) -> int:
     return Transcript.__dataclass_fields__["sample_rate"].default
 
 
-def _transcript(events: list[Event], duration: float | None, audio: Path | None) -> Transcript:
+def _transcript(
+    events: list[Event], duration: float | None, audio: Path | None, audio_key: str = "soundFile"
+) -> Transcript:
     end = events_end(events)
     return Transcript(
+        audio_key=audio_key,
         events=sort_events(events),
         sample_rate=_wav_rate(audio),
         alphabet="viseme",
@@ -151,7 +164,8 @@ class RhubarbJson:
         duration = None
         if metadata.get("duration") is not None:
             duration = time_value(metadata["duration"], f"{path}:{line_of(metadata)}", "metadata.duration")
-        return _transcript(_cues_to_events(cues, path), duration, sound_file(metadata.get("soundFile"), path))
+        audio = sound_file(metadata.get("soundFile"), path)
+        return _transcript(_cues_to_events(cues, path), duration, audio, "metadata.soundFile")
 
     def write(self, transcript: Transcript, path: Path) -> None:
         cues, duration = rhubarb_cues(transcript)
@@ -212,9 +226,8 @@ class RhubarbXml:
         path = Path(path)
         parser = _CueParser(path)
         parser.parse(read_text(path))
-        return _transcript(
-            _cues_to_events(parser.cues, path), parser.duration, sound_file(parser.sound, path)
-        )
+        audio = sound_file(parser.sound, path)
+        return _transcript(_cues_to_events(parser.cues, path), parser.duration, audio, "<soundFile>")
 
     def write(self, transcript: Transcript, path: Path) -> None:
         cues, duration = rhubarb_cues(transcript)
