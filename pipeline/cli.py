@@ -8,14 +8,18 @@ from pathlib import Path
 
 import click
 
-from .audio import write_wav
 from .errors import ConfigError, MimikaError
-from .plugins import call_each_guarded, load_registry, make_plugin_manager
-from .profile import list_profiles, load_profile, read_profile_file
+from .files import read_limited
+from .limits import limit
+from .live_config import LiveConfig
+from .plugins import Registry, call_each_guarded, load_registry, make_plugin_manager
+from .profile import Profile, list_profiles, load_profile, read_profile_file, validate_section
 from .progress import ProgressBar
+from .recording import write_recording
 from .runner import build_pipeline, run_offline, synthesize_all
+from .signals import Terminated, cleans_up_on_signals
 from .text import MarkedText, TextError, parse_marked_text
-from .transcript import Transcript, write_transcript
+from .transcript import Transcript
 
 log = logging.getLogger("mimika")
 
@@ -51,12 +55,11 @@ def read_text(text: str | None, text_file: Path | None) -> MarkedText:
     where = "text"
     if text_file is not None:
         where = str(text_file)
+        raw = read_limited(text_file, int(limit("max_text_bytes")), where, "MIMIKA_MAX_TEXT_BYTES")
         try:
-            text = text_file.read_bytes().decode("utf-8")
+            text = raw.decode("utf-8")
         except UnicodeDecodeError as exc:
             raise ConfigError(f"{text_file}: not UTF-8 text (byte {exc.start})") from None
-        except OSError as exc:
-            raise ConfigError(f"{text_file}: cannot read ({exc.strerror})") from None
     if text is None:
         raise ConfigError("nothing to say: give TEXT, --text-file or --transcript")
     try:
@@ -75,11 +78,27 @@ def read_text(text: str | None, text_file: Path | None) -> MarkedText:
 @click.option("--format", "transcript_format", help="Transcript format, when the extension does not tell.")
 @click.option("-o", "--output", type=click.Path(path_type=Path), help="Output file (sets renderer.path).")
 @click.option("--export", "export_path", type=click.Path(path_type=Path), help="Also export the lip sync.")
+@click.option(
+    "--allow-outside-audio",
+    is_flag=True,
+    help="Play a WAV the transcript names outside its own folder (refused by default).",
+)
 @profile_option
 @set_option
 @click.pass_context
+@cleans_up_on_signals
 def render(
-    ctx, text, text_file, transcript, audio, transcript_format, output, export_path, profile, overrides
+    ctx,
+    text,
+    text_file,
+    transcript,
+    audio,
+    transcript_format,
+    output,
+    export_path,
+    allow_outside_audio,
+    profile,
+    overrides,
 ):
     """Render TEXT (or a transcription) to a video, frames, or nothing, as the profile says."""
     overrides = list(overrides)
@@ -87,6 +106,7 @@ def render(
         if text is not None or text_file is not None:
             raise ConfigError("give TEXT/--text-file or --transcript, not both")
         overrides += ["synthesizer.use=replay", f"synthesizer.transcript={transcript}"]
+        overrides += ["synthesizer.allow_outside_audio=true"] if allow_outside_audio else []
         overrides += [f"synthesizer.audio={audio}"] if audio else []
         overrides += [f"synthesizer.format={transcript_format}"] if transcript_format else []
         marked = MarkedText.plain("")
@@ -133,6 +153,7 @@ def render(
 )
 @profile_option
 @set_option
+@cleans_up_on_signals
 def record(text, text_file, base, profile, overrides):
     """Synthesize TEXT and keep it as a transcription (BASE.jsonl beside BASE.wav)."""
     marked = read_text(text, text_file)
@@ -153,7 +174,6 @@ def record(text, text_file, base, profile, overrides):
     if not chunks:
         raise ConfigError("the synthesizer produced no audio for this text")
     wav_path, jsonl_path = base.with_suffix(".wav"), base.with_suffix(".jsonl")
-    write_wav(wav_path, chunks, chunks[0].sample_rate)
     duration = max(c.end_sample for c in chunks) / chunks[0].sample_rate
     transcript = Transcript(
         events=tuple(events),
@@ -163,7 +183,7 @@ def record(text, text_file, base, profile, overrides):
         timing=synthesizer.timing,
         duration=duration,
     )
-    write_transcript(transcript, jsonl_path, audio_name=wav_path.name)
+    write_recording(wav_path, jsonl_path, chunks, transcript)
     click.echo(f"wrote {jsonl_path} ({len(events)} events) and {wav_path} ({duration:.2f} s)", err=True)
 
 
@@ -195,9 +215,23 @@ def profiles():
 @set_option
 def check(profile, overrides):
     """Validate PROFILE (name or path) against the installed plugins."""
-    loaded = load_profile(profile, load_registry(), overrides)
+    registry = load_registry()
+    loaded = load_profile(profile, registry, overrides)
+    check_live_sections(loaded, registry)
     chosen = ", ".join(f"{section} {spec.use}" for section, spec in loaded.stages.items())
     click.echo(f"{loaded.path}: ok ({chosen})")
+
+
+def check_live_sections(loaded: Profile, registry: Registry) -> None:
+    """What serve and chat check beyond the stages, checked the same way: the live driver's
+    `live:` section and the `responder:` (built, as serve builds it, then closed)."""
+    validate_section(LiveConfig, loaded.section("live"), f"{loaded.origin('live')}: live")
+    if loaded.section("responder"):
+        from plugins.assistant.commands import make_responder
+
+        responder = make_responder(registry, None, None, None, None, (), loaded)
+        if responder is not None:
+            responder.close()
 
 
 def _add_plugin_commands() -> None:
@@ -232,3 +266,6 @@ def main() -> None:
     except KeyboardInterrupt:
         click.echo("mimika: interrupted", err=True)
         sys.exit(130)
+    except Terminated as exc:
+        click.echo(f"mimika: {exc}", err=True)
+        sys.exit(exc.exit_code)
