@@ -15,11 +15,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from .audio import concat_chunks
-from .errors import ConfigError, StageError
+from .errors import ConfigError
 from .events import AudioChunk, Event, events_end
 from .plugins import Registry, load_registry
 from .profile import STAGE_SECTIONS, Profile, load_profile
 from .scene import AudioTrack, Scene
+from .signals import Interrupted
 from .stages import Animator, AudioSink, BuildContext, Mapper, Renderer, Stage, Synthesizer
 from .text import MarkedText
 from .transcript import Transcript
@@ -145,7 +146,7 @@ def run_offline(pipeline: Pipeline, text: MarkedText, progress: Progress | None 
         pipeline.renderer.abort()
         sink.close()
         if isinstance(exc, KeyboardInterrupt):
-            raise StageError("interrupted; no output was written") from None
+            raise Interrupted("interrupted; no output was written") from None
         raise
     pipeline.renderer.close()
     sink.close()

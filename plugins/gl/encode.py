@@ -14,8 +14,9 @@ from pathlib import Path
 import av
 import numpy as np
 
-from pipeline.errors import StageError
+from pipeline.errors import MimikaError, StageError
 from pipeline.scene import AudioTrack
+from pipeline.signals import signals_deferred
 
 from .files import temporary_sibling
 
@@ -59,21 +60,25 @@ class Encoder:
         self.path = path
         self.settings = settings
         self.format = FORMATS[path.suffix.lower()]
-        self.tmp = temporary_sibling(path)
         self.frames = 0
         self._queue: queue.Queue = queue.Queue(maxsize=settings.queue_size)
         self._error: BaseException | None = None
-        try:
-            self.container = av.open(str(self.tmp), mode="w", format=_muxer(path))
-            self.video = self._add_video()
-            self.audio, self._samples = self._add_audio(audio) if audio is not None else (None, None)
-        except Exception as exc:
-            self._discard()
-            raise StageError(f"cannot start encoding '{path}': {exc}") from None
         self._audio_pos = 0
         self._audio_rate = audio.sample_rate if audio is not None else 0
         self._thread = threading.Thread(target=self._run, name="mimika-encoder", daemon=True)
-        self._thread.start()
+        self.tmp: Path | None = None
+        try:
+            with signals_deferred():  # SIGTERM inside mkstemp would lose the new file's name
+                self.tmp = temporary_sibling(path)
+            self.container = av.open(str(self.tmp), mode="w", format=_muxer(path))
+            self.video = self._add_video()
+            self.audio, self._samples = self._add_audio(audio) if audio is not None else (None, None)
+            self._thread.start()
+        except BaseException as exc:  # SIGTERM or Ctrl-C too (start() waits): the .part file goes
+            self.abort()
+            if not isinstance(exc, Exception) or isinstance(exc, MimikaError):
+                raise
+            raise StageError(f"cannot start encoding '{path}': {exc}") from None
 
     def _add_video(self) -> av.VideoStream:
         s = self.settings
@@ -142,7 +147,8 @@ class Encoder:
             with contextlib.suppress(Exception):  # already broken; the file goes anyway
                 container.close()
             self.container = None
-        self.tmp.unlink(missing_ok=True)
+        if self.tmp is not None:
+            self.tmp.unlink(missing_ok=True)
 
     # encoder thread
 

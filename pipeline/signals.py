@@ -1,0 +1,113 @@
+"""SIGTERM and SIGHUP as exceptions, so a killed render still runs its clean-up.
+
+By default either signal ends Python at once: no `finally`, no `except`, so the
+encoder's hidden `.NAME.XXXX.part.mp4` stays behind for good. Inside
+`terminate_cleanly()` they raise `Terminated` instead (a BaseException, as
+KeyboardInterrupt is, so that no `except Exception` swallows it) and the command
+exits 128 + the signal number, as a shell expects of a process killed by it.
+
+An exception can still land between the moment a file is created and the moment
+its name is kept for the clean-up (inside `mkstemp`); `signals_deferred()` holds a
+signal back over such a step and raises it right after.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import signal
+from collections.abc import Callable, Iterator
+from types import FrameType
+from typing import Any, TypeVar
+
+from .errors import StageError
+
+F = TypeVar("F", bound=Callable[..., Any])
+HANDLED: tuple[signal.Signals, ...] = (signal.SIGTERM, signal.SIGHUP, signal.SIGINT)
+
+
+class Terminated(BaseException):
+    """Raised in the main thread when SIGTERM or SIGHUP arrives."""
+
+    def __init__(self, signo: int) -> None:
+        self.signo = signo
+        super().__init__(f"terminated by {signal.Signals(signo).name}")
+
+    @property
+    def exit_code(self) -> int:
+        return 128 + self.signo
+
+
+class Interrupted(StageError):
+    """Ctrl-C (SIGINT) during a run that cleaned up after itself: exit 130, as a shell expects."""
+
+    exit_code = 130
+
+
+class _State:
+    deferring = 0
+    """Depth of signals_deferred() blocks: a signal arriving inside one waits for its end."""
+    pending: int | None = None
+    terminated = False
+    """Terminated was raised once; a second SIGTERM must not break into the clean-up."""
+
+
+def _deliver(signo: int) -> None:
+    if signo == signal.SIGINT:
+        raise KeyboardInterrupt
+    if not _State.terminated:
+        _State.terminated = True
+        raise Terminated(signo)
+
+
+def _handler(signo: int, frame: FrameType | None) -> None:
+    if _State.deferring:
+        _State.pending = _State.pending or signo
+        return
+    _deliver(signo)
+
+
+def _installable(signo: signal.Signals) -> bool:
+    """Only where the default stands: an ignored signal (nohup, `&` in a script) stays ignored."""
+    current = signal.getsignal(signo)
+    if signo == signal.SIGINT:
+        return current is signal.default_int_handler
+    return current is signal.SIG_DFL
+
+
+@contextlib.contextmanager
+def terminate_cleanly() -> Iterator[None]:
+    """Within the block SIGTERM and SIGHUP raise Terminated, and Ctrl-C KeyboardInterrupt as
+    usual, each held back over a signals_deferred() step."""
+    previous = {signo: signal.signal(signo, _handler) for signo in HANDLED if _installable(signo)}
+    _State.terminated, _State.pending = False, None
+    try:
+        yield
+    finally:
+        for signo, old in previous.items():
+            signal.signal(signo, old)  # type: ignore[arg-type]
+
+
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """A step a signal must not break into (a file created, its name not yet kept): the signal
+    is raised when the step is done. Without terminate_cleanly() around it, a plain block."""
+    _State.deferring += 1
+    try:
+        yield
+    finally:
+        _State.deferring -= 1
+    if not _State.deferring and _State.pending is not None:
+        signo, _State.pending = _State.pending, None
+        _deliver(signo)
+
+
+def cleans_up_on_signals(function: F) -> F:
+    """`function` run inside terminate_cleanly(): for the commands that write files."""
+
+    @functools.wraps(function)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        with terminate_cleanly():
+            return function(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
