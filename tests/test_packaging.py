@@ -1,0 +1,67 @@
+"""The package builds cleanly, and nothing shipped names a folder of the machine it was made on."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SHIPPED = ("README.md", "pyproject.toml", "Makefile", "docs", "pipeline", "plugins", "profiles", "tools")
+TEXT_SUFFIXES = {".md", ".py", ".toml", ".yaml", ".yml", ".txt", ".sh", ".glsl", ""}
+MACHINE_PATH = re.compile(r"(?<![\w.~])/(?:" + "|".join(["work", "home", "root", "tmp"]) + r")/")
+SYSTEM_PATHS = ("/tmp/.X11-unix/",)
+"""Paths every Linux machine has (the X server's sockets), not this one's."""
+
+
+def shipped_files() -> list[Path]:
+    files: list[Path] = []
+    for name in SHIPPED:
+        path = ROOT / name
+        candidates = [path] if path.is_file() else sorted(path.rglob("*"))
+        files += [
+            p
+            for p in candidates
+            if p.is_file() and p.suffix in TEXT_SUFFIXES and "__pycache__" not in p.parts
+        ]
+    return files
+
+
+def test_no_shipped_file_names_an_absolute_machine_path():
+    found = []
+    for path in shipped_files():
+        for number, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+            cleaned = line
+            for allowed in SYSTEM_PATHS:
+                cleaned = cleaned.replace(allowed, "")
+            if MACHINE_PATH.search(cleaned):
+                found.append(f"{path.relative_to(ROOT)}:{number}: {line.strip()}")
+    assert found == []
+
+
+def test_the_wheel_builds_without_warnings(tmp_path):
+    build = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-w", str(tmp_path), str(ROOT)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+    )
+    output = build.stdout + build.stderr
+    if build.returncode != 0:
+        if os.environ.get("CI") == "true":
+            pytest.fail(output[-3000:])
+        pytest.skip(f"pip cannot build here (no package index?): {output.strip().splitlines()[-1:]}")
+    warnings = [line.strip() for line in output.splitlines() if "warn" in line.lower()]
+    assert warnings == []
+    metadata = subprocess.run(
+        [sys.executable, "-m", "zipfile", "-l", str(next(tmp_path.glob("mimika-*.whl")))],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert "plugins/nurbs/models/head.npz" in metadata
