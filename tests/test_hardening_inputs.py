@@ -390,3 +390,14 @@ def test_a_deep_profile_through_the_command_line_is_one_line(tmp_path, mimika):
         result.returncode == 2
         and result.stderr == "mimika: error: deep.yaml: nested more than 100 levels deep\n"
     )
+
+
+def test_export_checks_the_limits_and_its_fps(tmp_path, mimika):
+    (tmp_path / "big.tsv").write_text("0.00\tX\n0.09\tC\n100000.0\tX\n")
+    result = mimika("export", "--transcript", "big.tsv", "-o", "out.csv", cwd=tmp_path)
+    assert result.returncode == 2 and "big.tsv:3: start (100000 s) is past the media limit" in result.stderr
+    (tmp_path / "ok.tsv").write_text("0.00\tX\n0.09\tC\n1.0\tX\n")
+    for fps in ("1e9", "nan", "0.5"):
+        result = mimika("export", "--transcript", "ok.tsv", "-o", "out.csv", "--fps", fps, cwd=tmp_path)
+        assert result.returncode == 2 and "--fps must be between 1 and 1000" in result.stderr, result.stderr
+    assert not (tmp_path / "out.csv").exists()

@@ -10,6 +10,9 @@ import click
 from pipeline.errors import ConfigError
 from pipeline.transcript import Transcript
 
+MAX_FPS = 1000.0
+"""As for a renderer's fps: a CSV row per frame, so 1e9 would write for ever."""
+
 
 def with_audio(transcript: Transcript, audio: Path) -> Transcript:
     """The transcription with its WAV (checked), whose rate and length it then states."""
@@ -35,17 +38,17 @@ def export_command(source: Path, output: Path, source_format: str | None, target
                    audio: Path | None, fps: float) -> None:  # fmt: skip
     """Read a transcription and write it as OUTPUT's format says."""
     from pipeline.plugins import load_registry
-    from pipeline.transcript import pick_format
+    from pipeline.transcript import load_transcript
 
     from .export import export_run, transcript_formats
 
     if not source.is_file():
         raise ConfigError(f"--transcript {source}: file not found")
-    if not fps > 0:
-        raise ConfigError(f"--fps must be positive, got {fps:g}")
+    if not 1.0 <= fps <= MAX_FPS:  # also false for NaN
+        raise ConfigError(f"--fps must be between 1 and {MAX_FPS:g}, got {fps:g}")
     registry = load_registry()
     formats = transcript_formats(registry)
-    transcript = pick_format(source, formats, source_format).read(source)
+    transcript = load_transcript(source, formats, source_format)
     if audio is not None:
         transcript = with_audio(transcript, audio)
     export_run(transcript, None, output, fps, registry, format_name=target_format)
