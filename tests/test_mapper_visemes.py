@@ -1,4 +1,4 @@
-"""The visemes mapper's mouth: closure, changes per second, anticipation, streaming."""
+"""The visemes mapper's mouth: closure, every shape shown, anticipation, streaming."""
 
 from __future__ import annotations
 
@@ -102,22 +102,15 @@ def test_bilabials_and_labiodentals_close_whatever_their_neighbours(mode: str, e
 
 @pytest.mark.parametrize("mode", ["dominance", "linear"])
 @pytest.mark.parametrize("language", ["en-us", "uk"])
-def test_continuous_speech_changes_shape_at_most_8_times_a_second(mode: str, language: str, english) -> None:
+def test_continuous_speech_shows_every_shape(mode: str, language: str, english) -> None:
+    """No shape is merged away: the argmax changes about as often as the phonemes do
+    (the old 0.14 s hold kept it under 8 a second and lost half the shapes)."""
     events, end = english if language == "en-us" else speak(UKRAINIAN, "uk")
-    held = changes_per_second(mapper(coarticulation=mode, **QUIET).map(events, end), events)
-    raw = changes_per_second(mapper(coarticulation=mode, min_hold=0.0, **QUIET).map(events, end), events)
-    print(f"{language} {mode}: {held:.2f} viseme changes/s with min_hold, {raw:.2f} without")
-    assert 3.0 < held <= 8.0
-    assert raw > held + 2.0  # the hold is what brings it down
-
-
-def test_fast_speech_stays_near_8_changes_a_second() -> None:
-    """At 230 words a minute (espeak's default is 175) the bilabial-heavy text stays near 8:
-    every /p b m f v/ must still close, which the hold never merges away."""
-    events, end = speak(ENGLISH, rate=230)
-    rate = changes_per_second(mapper(**QUIET).map(events, end), events)
-    print(f"en-us at 230 wpm: {rate:.2f} changes/s")
-    assert rate <= 8.5
+    rate = changes_per_second(mapper(coarticulation=mode, **QUIET).map(events, end), events)
+    sounding = [e for e in events if isinstance(e, Phoneme) and sets.phoneme_to_viseme(e.symbol) != "sil"]
+    phonemes = len(sounding) / (sounding[-1].end - sounding[0].start)
+    print(f"{language} {mode}: {rate:.2f} viseme changes/s, {phonemes:.2f} phonemes/s")
+    assert rate > 0.7 * phonemes
 
 
 def test_the_mouth_anticipates_its_sound() -> None:
@@ -142,7 +135,7 @@ def test_weights_are_a_partition_of_one(mode: str, english) -> None:
 
 
 def test_linear_mode_holds_each_state_and_morphs_linearly() -> None:
-    m = mapper(coarticulation="linear", min_hold=0.0, **QUIET)
+    m = mapper(coarticulation="linear", **QUIET)
     track = m.map([Phoneme(0.0, 0.5, "_"), Phoneme(0.5, 1.0, "A:"), Phoneme(1.0, 1.5, "u:")], 1.5)
     lead, ramp = m.config.lead, m.config.transition / 2
     assert track.value("aa", 0.75 - lead) == pytest.approx(1.0)
@@ -162,7 +155,7 @@ def test_viseme_events_pass_through() -> None:
 
 
 def test_glides_show_both_shapes() -> None:
-    m = mapper(min_hold=0.0, **QUIET)
+    m = mapper(**QUIET)
     track = m.map([Phoneme(0.0, 0.4, "_"), Phoneme(0.4, 0.9, "aI"), Phoneme(0.9, 1.3, "_")], 1.3)
     assert max(track.value("aa", t) for t in np.arange(0.4, 0.9, 0.01)) > 0.9
     assert max(track.value("ih", t) for t in np.arange(0.4, 0.9, 0.01)) > 0.6

@@ -1,51 +1,86 @@
-"""Properties of the minimum hold, on random segment sequences."""
+"""Properties of the coarticulation constraints (they replace the old minimum hold, which
+merged short shapes away), on random segment sequences."""
 
 from __future__ import annotations
 
 import itertools
 
+import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pipeline.channels import VISEMES
-from plugins.visemes.coarticulation import EPS, PROTECTED, Segment, hold, simplify
+from plugins.visemes.coarticulation import (
+    INDEX,
+    PROTECTED,
+    Segment,
+    closure_windows,
+    constrain,
+    dominance_table,
+    dominance_weights,
+    join_equal,
+    simplify,
+)
 
-MIN_HOLD = 0.12
+CLOSURE, CLOSURE_TIME = 0.97, 0.045
 
 segment_lists = st.lists(
-    st.tuples(st.sampled_from(VISEMES), st.floats(0.01, 0.4)),
+    st.tuples(st.sampled_from(VISEMES), st.floats(0.02, 0.3)),
     min_size=1,
-    max_size=40,
+    max_size=30,
 )
 
 
 def build(pairs: list[tuple[str, float]]) -> list[Segment]:
-    out, t = [], 0.0
+    out, t = [Segment("sil", 0.0, 0.3)], 0.3
     for viseme, duration in pairs:
         out.append(Segment(viseme, t, t + duration))
         t += duration
-    return out
+    out.append(Segment("sil", t, t + 0.3))
+    return join_equal(out)
 
 
-@settings(max_examples=300, deadline=None)
+def weights_of(segments: list[Segment], times: np.ndarray) -> np.ndarray:
+    raw = dominance_weights(segments, times, 0.045, 0.06)
+    return constrain(raw, segments, times, CLOSURE, CLOSURE_TIME)
+
+
+@settings(max_examples=150, deadline=None)
 @given(segment_lists)
-def test_hold_keeps_time_and_closures_and_holds_the_rest(pairs: list[tuple[str, float]]) -> None:
-    source = build(pairs)
-    protected = [(s.start, s.end) for s in source if s.viseme in PROTECTED]
-    out = hold([Segment(s.viseme, s.start, s.end) for s in source], MIN_HOLD)
-    # the same stretch of time, contiguous, in order
-    assert out[0].start == source[0].start and abs(out[-1].end - source[-1].end) < 1e-9
-    for a, b in itertools.pairwise(out):
-        assert abs(a.end - b.start) < 1e-9 and a.viseme != b.viseme
-    # every closure still there, at its time (adjacent ones joined)
-    for start, end in protected:
-        assert any(s.viseme in PROTECTED and s.start <= start + 1e-9 and end <= s.end + 1e-9 for s in out)
-    # what is short is a closure, or walled in by closures, or at the very end (no right neighbour)
-    for i, s in enumerate(out):
-        if s.viseme in PROTECTED or s.duration >= MIN_HOLD - EPS:
+def test_every_shape_shows_and_every_closure_holds(pairs: list[tuple[str, float]]) -> None:
+    segments = build(pairs)
+    times = np.arange(0.0, segments[-1].end, 0.001)
+    weights = weights_of(segments, times)
+    assert weights.min() >= -1e-9 and np.abs(weights.sum(axis=1) - 1.0).max() < 1e-9
+    windows = closure_windows(segments, CLOSURE_TIME)
+    table = dominance_table()
+    for seg in segments:
+        column = weights[:, INDEX[seg.viseme]]
+        if seg.viseme in PROTECTED:
             continue
-        neighbours = [out[j] for j in (i - 1, i + 1) if 0 <= j < len(out)]
-        assert i == len(out) - 1 or all(n.viseme in PROTECTED for n in neighbours), (i, out)
+        if seg.viseme != "sil":
+            inside = (times > seg.start) & (times < seg.end)
+            blocked = np.zeros_like(inside)
+            for w in windows:  # a closure may cover a short shape between two of them
+                blocked |= (times >= w.start - 0.02) & (times <= w.end + 0.02)
+            if (inside & ~blocked).any():
+                assert column[inside].max() >= 1.0 - table[seg.viseme].deformability - 0.02, seg
+    for w in windows:
+        held = weights[(times >= w.start) & (times <= w.end), INDEX[w.viseme]]
+        assert w.end - w.start >= CLOSURE_TIME - 1e-9, w
+        assert held.min() >= CLOSURE - 1e-9, w
+    for a, b in itertools.pairwise(windows):  # different closures never overlap
+        assert a.viseme == b.viseme or a.end < b.start, (a, b)
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(0.01, 0.2))
+def test_a_short_closure_is_centred_on_its_segment(duration: float) -> None:
+    segments = [Segment("sil", 0.0, 0.3), Segment("aa", 0.3, 0.5), Segment("PP", 0.5, 0.5 + duration)]
+    segments += [Segment("ou", 0.5 + duration, 0.7 + duration), Segment("sil", 0.7 + duration, 1.2)]
+    (window,) = closure_windows(segments, CLOSURE_TIME)
+    assert abs(0.5 * (window.start + window.end) - (0.5 + 0.5 * duration)) < 1e-9
+    assert window.end - window.start >= CLOSURE_TIME - 1e-9
 
 
 @settings(max_examples=200, deadline=None)

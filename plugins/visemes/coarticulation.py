@@ -6,14 +6,23 @@ Two models, chosen by the profile:
 - `dominance`, Cohen and Massaro: each segment has a dominance that is flat over the
   segment and decays before and after it, D = alpha * exp(-theta * d^c) with d the
   distance from the segment; a viseme's weight is its share sum(D_v) / sum(D).
-  Bilabials and labiodentals resist coarticulation (Cosi's "resistance"): at their
-  centre their weight is raised to `closure` whatever the neighbours.
-Before either, `hold` merges segments shorter than a minimum hold into a
-neighbour, which is what keeps continuous speech near 7 mouth changes a second.
+
+Blending never deletes a shape. After either model, constraints (`constrain`) make
+every segment show:
+- each viseme has a deformability (dominance.yaml): how far its neighbours may pull
+  it from its target. At its segment's centre a viseme keeps at least
+  1 - deformability of its weight, whatever the neighbours;
+- bilabials and labiodentals (PP, FF) resist fully (Cosi's "resistance"): they reach
+  `closure` over at least `closure_time` seconds centred on their segment, reaching
+  into the neighbours' time when the segment is shorter (espeak's /p/ lasts 33 ms);
+- "weak" segments (/h/, a schwa between consonants) are the documented exceptions:
+  phonetics gives them their neighbours' shape, so their dominance is scaled down
+  and they get no floor.
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -28,10 +37,18 @@ from pipeline.channels import VISEMES
 INDEX = {name: i for i, name in enumerate(VISEMES)}
 PROTECTED = frozenset({"PP", "FF"})
 """Visemes whose closure must show however short they are and whatever surrounds them."""
-EPS = 1e-6
-"""Durations within this of the minimum hold count as held (float rounding)."""
+VOWELS = frozenset({"aa", "E", "ih", "oh", "ou"})
+"""Visemes of vowels and glides; the rest but silence are consonants."""
 CLOSURE_EDGE = 0.02
-"""PP/FF reach full closure this far inside their segment (a quarter of it, if shorter)."""
+"""PP/FF close this far inside a segment long enough to keep `closure_time` closed."""
+RAMP = 0.02
+"""Constraint floors ease in and out over this long (s), outside their closed span."""
+TARGET_EDGE = 0.25
+"""A deformability floor is full over the middle half of its segment, eased to its edges."""
+WEAK_FACTOR = 0.2
+"""Dominance of a weak segment (/h/, schwa between consonants) relative to its viseme's."""
+WINDOW_GAP = 0.01
+"""Two different closures back to back keep this much time between them to move."""
 REACH_FACTOR = 3.0
 """Dominance is cut to 0 beyond this many widths from its segment (exp(-9) for c=2)."""
 
@@ -43,6 +60,10 @@ class Segment:
     viseme: str
     start: float
     end: float
+    kind: str = ""
+    """"h" or "schwa" for the phonemes that may take their neighbours' shape."""
+    weak: bool = False
+    """Takes its neighbours' shape (an /h/, or a schwa found between consonants)."""
 
     @property
     def duration(self) -> float:
@@ -53,6 +74,10 @@ class Segment:
         return 0.5 * (self.start + self.end)
 
 
+def is_consonant(viseme: str) -> bool:
+    return viseme != "sil" and viseme not in VOWELS
+
+
 @dataclass(frozen=True)
 class Dominance:
     magnitude: float
@@ -61,6 +86,8 @@ class Dominance:
     after: float
     """Rate multiplier of the carry-over side (1: falls to 5% at `release`)."""
     exponent: float
+    deformability: float = 0.5
+    """0: always reaches its target; 1: may take its neighbours' shape entirely."""
 
 
 @lru_cache(maxsize=1)
@@ -71,10 +98,19 @@ def dominance_table() -> dict[str, Dominance]:
     table = {}
     for name in VISEMES:
         entry = {**default, **(raw.get("visemes", {}).get(name) or {})}
-        table[name] = Dominance(
-            float(entry["magnitude"]), float(entry["before"]), float(entry["after"]), float(entry["exponent"])
-        )
+        table[name] = Dominance(**{k: float(v) for k, v in entry.items()})
     return table
+
+
+@lru_cache(maxsize=1)
+def transparent_symbols() -> dict[str, dict[str, frozenset[str]]]:
+    """kind ("h", "schwa") -> alphabet -> symbols, from dominance.yaml's `transparent`."""
+    with open(Path(__file__).parent / "dominance.yaml", encoding="utf-8") as handle:
+        raw = yaml.safe_load(handle)
+    return {
+        kind: {alphabet: frozenset(str(s) for s in symbols) for alphabet, symbols in by_alphabet.items()}
+        for kind, by_alphabet in raw["transparent"].items()
+    }
 
 
 def with_overrides(overrides: dict[str, dict[str, float]]) -> dict[str, Dominance]:
@@ -86,93 +122,20 @@ def with_overrides(overrides: dict[str, dict[str, float]]) -> dict[str, Dominanc
     return table
 
 
-def hold(
-    segments: list[Segment],
-    min_hold: float,
-    frozen: int = 0,
-    horizon: float = math.inf,
-    table: dict[str, Dominance] | None = None,
-) -> list[Segment]:
-    """Hold each segment for at least `min_hold`, least visible first (duration times
-    dominance magnitude): by time its neighbours can spare, else by merging it into
-    a neighbour, the merged segment showing the more visible shape of the two.
-
-    The first `frozen` segments are already written and stay as they are; a segment
-    reaching `horizon` is not merged yet (its right neighbour may still come).
-    Protected visemes (PP, FF) are never merged away nor grown; silence takes a
-    short segment only when nothing else can. Adjacent equal visemes are joined.
-    """
-    out = _join_equal(segments, frozen)
-    if min_hold <= 0:
-        return out
-    table = table or dominance_table()
-
-    def salience(seg: Segment) -> float:
-        return seg.duration * table[seg.viseme].magnitude
-
-    stuck: set[tuple[str, float, float]] = set()  # segments with only frozen or protected neighbours
-    while True:
-        best = -1
-        for i in range(frozen, len(out)):
-            seg = out[i]
-            if seg.viseme in PROTECTED or seg.duration >= min_hold - EPS or seg.end >= horizon:
-                continue
-            if (seg.viseme, seg.start, seg.end) in stuck:
-                continue
-            if best < 0 or salience(seg) < salience(out[best]):
-                best = i
-        if best < 0:
-            return out
-        if _lend(out, best, frozen, min_hold):
-            continue
-        target = _absorber(out, best, frozen)
-        if target is None:
-            stuck.add((out[best].viseme, out[best].start, out[best].end))  # /b/ vowel /f/: stays short
-            continue
-        seg, other = out[best], out[target]
-        if other.viseme != "sil" and salience(seg) > salience(other):
-            other.viseme = seg.viseme  # the more visible shape of the two stays
-        other.start, other.end = min(other.start, seg.start), max(other.end, seg.end)
-        del out[best]
-        out = _join_equal(out, frozen)
-
-
-def _lend(out: list[Segment], i: int, frozen: int, min_hold: float) -> bool:
-    """Hold segment i for `min_hold` by taking time from neighbours that can spare it,
-    the earlier one first (a mouth slightly early is seen as in sync; late is not)."""
-    seg = out[i]
-    need = min_hold - seg.duration
-    left = out[i - 1] if i - 1 >= frozen and out[i - 1].viseme not in PROTECTED else None
-    right = out[i + 1] if i + 1 < len(out) and out[i + 1].viseme not in PROTECTED else None
-    spare_l = max(0.0, left.duration - min_hold) if left else 0.0
-    spare_r = max(0.0, right.duration - min_hold) if right else 0.0
-    if spare_l + spare_r < need:
-        return False
-    take = min(need, spare_l)
-    if left is not None and take > 0:
-        left.end -= take
-        seg.start -= take
-    if right is not None and need - take > 0:
-        right.start += need - take
-        seg.end += need - take
-    return True
-
-
-def _absorber(out: list[Segment], i: int, frozen: int) -> int | None:
-    """The neighbour that takes over segment i: not frozen, not protected, the shorter."""
-    candidates = [j for j in (i - 1, i + 1) if frozen <= j < len(out) and out[j].viseme not in PROTECTED]
-    if not candidates:
-        return None
-    return min(candidates, key=lambda j: (out[j].viseme == "sil", out[j].duration, j))
-
-
-def _join_equal(segments: list[Segment], frozen: int) -> list[Segment]:
+def join_equal(segments: Sequence[Segment], frozen: int = 0) -> list[Segment]:
+    """Adjacent segments of one viseme (and weakness) as one; the first `frozen` stay as they are."""
     out: list[Segment] = []
     for i, seg in enumerate(segments):
-        if out and i > frozen and len(out) > frozen and out[-1].viseme == seg.viseme:
-            out[-1].end = max(out[-1].end, seg.end)
+        last = out[-1] if out else None
+        if (
+            last is not None
+            and i > frozen
+            and len(out) > frozen
+            and (last.viseme, last.weak) == (seg.viseme, seg.weak)
+        ):
+            last.end = max(last.end, seg.end)
         else:
-            out.append(seg if i < frozen else Segment(seg.viseme, seg.start, seg.end))
+            out.append(seg if i < frozen else Segment(seg.viseme, seg.start, seg.end, seg.kind, seg.weak))
     return out
 
 
@@ -186,7 +149,6 @@ def dominance_weights(
     times: np.ndarray,
     anticipation: float,
     release: float,
-    closure: float,
     table: dict[str, Dominance] | None = None,
 ) -> np.ndarray:
     """Weights (len(times), 15), rows summing to 1, from Cohen-Massaro dominance."""
@@ -203,23 +165,25 @@ def dominance_weights(
         after = np.clip(times - seg.end, 0.0, None)
         theta_b = dom.before * log20 / anticipation**c
         theta_a = dom.after * log20 / release**c
-        d = dom.magnitude * np.exp(-theta_b * before**c - theta_a * after**c)
+        magnitude = dom.magnitude * (WEAK_FACTOR if seg.weak else 1.0)
+        d = magnitude * np.exp(-theta_b * before**c - theta_a * after**c)
         d[(before > span) | (after > span)] = 0.0
         total[:, INDEX[seg.viseme]] += d
     sums = total.sum(axis=1, keepdims=True)
     weights = np.divide(total, sums, out=np.zeros_like(total), where=sums > 0)
     weights[sums[:, 0] <= 0, INDEX["sil"]] = 1.0
-    return _resist(weights, segments, times, closure)
+    return weights
 
 
-def linear_weights(
-    segments: Sequence[Segment], times: np.ndarray, transition: float, closure: float
-) -> np.ndarray:
-    """The paper's morphing: full state over each segment's core, linear between states."""
+def linear_weights(segments: Sequence[Segment], times: np.ndarray, transition: float) -> np.ndarray:
+    """The paper's morphing: full state over each segment's core, linear between states
+    (a weak segment has no state of its own: the face moves through it)."""
     weights = np.zeros((len(times), len(VISEMES)))
     knots_t: list[float] = []
     knots_v: list[int] = []
     for seg in segments:
+        if seg.weak:
+            continue
         ramp = min(0.5 * transition, 0.5 * seg.duration)
         for t in (seg.start + ramp, seg.end - ramp):
             if knots_t and t <= knots_t[-1]:
@@ -233,31 +197,85 @@ def linear_weights(
     for channel in set(knots_v):
         values = np.asarray([1.0 if v == channel else 0.0 for v in knots_v])
         weights[:, channel] = np.interp(times, kt, values)
-    return _resist(weights, segments, times, closure)
+    return weights
 
 
-def _resist(
-    weights: np.ndarray, segments: Sequence[Segment], times: np.ndarray, closure: float
-) -> np.ndarray:
-    """Raise PP/FF to `closure` inside their segment (tapering at its edges), rescale the rest."""
+@dataclass
+class Window:
+    """Where a PP or FF is held at `closure`, from `start` to `end` (s)."""
+
+    viseme: str
+    start: float
+    end: float
+    segment: Segment
+
+
+def closure_windows(segments: Sequence[Segment], closure_time: float) -> list[Window]:
+    """Each PP/FF segment's closed span: the segment less CLOSURE_EDGE each side, widened to
+    `closure_time` about its centre when shorter. Two different closures that would overlap
+    ("top five") meet between their segments, WINDOW_GAP apart, each keeping `closure_time`
+    by reaching away from the other."""
+    out = []
     for seg in segments:
-        if seg.viseme not in PROTECTED or seg.duration <= 0:
+        if seg.viseme in PROTECTED and seg.duration > 0:
+            half = max(0.5 * seg.duration - CLOSURE_EDGE, 0.5 * closure_time)
+            out.append(Window(seg.viseme, seg.centre - half, seg.centre + half, seg))
+    for a, b in itertools.pairwise(out):
+        if a.viseme == b.viseme or a.end + WINDOW_GAP <= b.start:
             continue
-        edge = min(CLOSURE_EDGE, 0.25 * seg.duration)
+        middle = 0.5 * (a.segment.end + b.segment.start)
+        a.end = middle - 0.5 * WINDOW_GAP
+        a.start = min(a.start, a.end - closure_time)
+        b.start = middle + 0.5 * WINDOW_GAP
+        b.end = max(b.end, b.start + closure_time)
+    return out
+
+
+def _ease(x: np.ndarray) -> np.ndarray:
+    """0 at x <= 0, 1 at x >= 1, a half cosine between."""
+    return 0.5 - 0.5 * np.cos(math.pi * np.clip(x, 0.0, 1.0))
+
+
+def _raise(weights: np.ndarray, channel: int, floor: np.ndarray) -> None:
+    """Lift one channel to `floor` where it is lower, scaling the others to keep the sum."""
+    rows = np.nonzero(floor > weights[:, channel])[0]
+    if len(rows) == 0:
+        return
+    old = weights[rows, channel]
+    new = floor[rows]
+    rest = 1.0 - old
+    scale = np.divide(1.0 - new, rest, out=np.zeros_like(rest), where=rest > 1e-12)
+    weights[rows] *= scale[:, None]
+    weights[rows, channel] = new
+
+
+def constrain(
+    weights: np.ndarray,
+    segments: Sequence[Segment],
+    times: np.ndarray,
+    closure: float,
+    closure_time: float,
+    table: dict[str, Dominance] | None = None,
+) -> np.ndarray:
+    """Every segment shows: its viseme keeps 1 - deformability at its centre, and PP/FF
+    reach `closure` over their windows (last, so a closure wins over any neighbour)."""
+    table = table or dominance_table()
+    for seg in segments:
+        level = 1.0 - table[seg.viseme].deformability
+        if seg.weak or seg.viseme == "sil" or seg.viseme in PROTECTED or level <= 0 or seg.duration <= 0:
+            continue
         inside = (times > seg.start) & (times < seg.end)
-        if not inside.any():
-            continue
-        x = np.minimum(times[inside] - seg.start, seg.end - times[inside]) / edge
-        floor = closure * np.where(x >= 1.0, 1.0, 0.5 - 0.5 * np.cos(math.pi * np.clip(x, 0.0, 1.0)))
-        rows = weights[inside]
-        k = INDEX[seg.viseme]
-        old = rows[:, k].copy()
-        new = np.maximum(old, floor)
-        rest = 1.0 - old
-        scale = np.divide(1.0 - new, rest, out=np.zeros_like(rest), where=rest > 1e-12)
-        rows *= scale[:, None]
-        rows[:, k] = new
-        weights[inside] = rows
+        if inside.any():
+            x = np.minimum(times - seg.start, seg.end - times) / (TARGET_EDGE * seg.duration)
+            _raise(weights, INDEX[seg.viseme], np.where(inside, level * _ease(x), 0.0))
+    windows = closure_windows(segments, closure_time)
+    for w in windows:
+        distance = np.maximum(w.start - times, times - w.end)
+        floor = closure * _ease(1.0 - np.maximum(distance, 0.0) / RAMP)
+        for other in windows:
+            if other.viseme != w.viseme:  # inside another closure, this one's ramp gives way
+                floor[(times >= other.start) & (times <= other.end)] = 0.0
+        _raise(weights, INDEX[w.viseme], floor)
     return weights
 
 

@@ -3,21 +3,39 @@
 # `anticipation` (before) and `release` (after) widths, where D falls to 5%; `before`
 # and `after` multiply those rates (larger: the shape spreads less to its neighbours).
 # Lips that must close or touch the teeth dominate; tongue-only shapes (kk, DD, nn)
-# take their neighbours' mouth, as in real speech.
-default: {magnitude: 0.6, before: 1.0, after: 1.0, exponent: 1.0}
+# spread less to their neighbours' mouth.
+#
+# deformability (0..1): how far the neighbours may pull a viseme from its target. At the
+# centre of its segment a viseme keeps at least 1 - deformability of its weight, so no
+# phoneme's shape is lost however short (coarticulation blends shapes, never deletes
+# them). PP and FF are not deformable: they reach the mapper's `closure` over at least
+# its `closure_time`.
+default: {magnitude: 0.6, before: 1.0, after: 1.0, exponent: 1.0, deformability: 0.4}
 visemes:
-  sil: {magnitude: 0.5}
-  PP: {magnitude: 1.0, before: 1.5, after: 1.5, exponent: 1.5}
-  FF: {magnitude: 1.0, before: 1.5, after: 1.5, exponent: 1.5}
-  TH: {magnitude: 0.7}
-  DD: {magnitude: 0.45}
-  kk: {magnitude: 0.35}
-  CH: {magnitude: 0.8}
-  SS: {magnitude: 0.6}
-  nn: {magnitude: 0.45}
-  RR: {magnitude: 0.6}
-  aa: {magnitude: 0.6}
-  E: {magnitude: 0.55}
-  ih: {magnitude: 0.55}
-  oh: {magnitude: 0.7}
-  ou: {magnitude: 0.8}
+  sil: {magnitude: 0.5, deformability: 1.0}
+  PP: {magnitude: 1.0, before: 1.5, after: 1.5, exponent: 1.5, deformability: 0.0}
+  FF: {magnitude: 1.0, before: 1.5, after: 1.5, exponent: 1.5, deformability: 0.0}
+  TH: {magnitude: 0.7, deformability: 0.35}
+  DD: {magnitude: 0.45, deformability: 0.4}
+  kk: {magnitude: 0.35, deformability: 0.4}
+  CH: {magnitude: 0.8, deformability: 0.3}
+  SS: {magnitude: 0.6, deformability: 0.35}
+  nn: {magnitude: 0.45, deformability: 0.4}
+  RR: {magnitude: 0.6, deformability: 0.35}
+  aa: {magnitude: 0.6, deformability: 0.35}
+  E: {magnitude: 0.55, deformability: 0.35}
+  ih: {magnitude: 0.55, deformability: 0.35}
+  oh: {magnitude: 0.7, deformability: 0.3}
+  ou: {magnitude: 0.8, deformability: 0.25}
+
+# The documented exceptions to "every phoneme shows": phonemes phonetics gives their
+# neighbours' shape. /h/ is breath through the mouth of the next vowel; a schwa between
+# two consonants ("picked a peck") is too short and lax to shape the lips. The mapper
+# scales their dominance down and sets them no floor (a schwa only between consonants).
+transparent:
+  h: {espeak: [h], ipa: [h, ɦ], arpabet: [HH], xsampa: [h, h\]}
+  schwa:
+    espeak: ["@", "@-", "@2", "@5", "@#", "#@", "a#", "I#"]
+    ipa: [ə, ɐ, ᵻ]
+    arpabet: [AH0, AX]
+    xsampa: ["@", "6"]

@@ -20,7 +20,7 @@ from pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Wor
 from pipeline.stages import BuildContext, Mapper, StageConfig
 from pipeline.track import FaceTrack
 
-from .coarticulation import with_overrides
+from .coarticulation import transparent_symbols, with_overrides
 from .emotion import EmotionWriter
 from .idle import IdleLife, IdleSettings
 from .sets import normalize_alphabet, phoneme_to_visemes, viseme_from_name
@@ -35,6 +35,21 @@ EVENT_SLACK = 0.5
 """Events may come this much out of time order (a word's emotion after its first phonemes)."""
 
 
+def transparent_kind(symbol: str, alphabet: str) -> str:
+    """ "h" or "schwa" for the phonemes that may take their neighbours' shape (dominance.yaml's
+    `transparent`), else "". Stress and length marks do not count."""
+    try:
+        alphabet = normalize_alphabet(alphabet)
+    except ValueError:
+        alphabet = "ipa"
+    bare = symbol.strip().lstrip("'\",=%ˈˌ").rstrip("ːˑ:")
+    for kind, by_alphabet in transparent_symbols().items():
+        symbols = by_alphabet.get(alphabet, frozenset())
+        if symbol in symbols or bare in symbols:
+            return kind
+    return ""
+
+
 class DominanceChange(StageConfig):
     """A profile's change to one viseme's dominance (see dominance.yaml)."""
 
@@ -42,6 +57,7 @@ class DominanceChange(StageConfig):
     before: PositiveFloat | None = Field(None, le=10.0)
     after: PositiveFloat | None = Field(None, le=10.0)
     exponent: float | None = Field(None, ge=0.5, le=3.0)
+    deformability: float | None = Field(None, ge=0.0, le=1.0)
 
 
 class VisemeMapper(Mapper):
@@ -49,8 +65,6 @@ class VisemeMapper(Mapper):
 
     class Config(StageConfig):
         coarticulation: Literal["linear", "dominance"] = "dominance"
-        min_hold: NonNegativeFloat = Field(0.14, le=1.0)
-        """Shorter mouth shapes merge into a neighbour (PP and FF excepted); 0 turns it off."""
         anticipation: PositiveFloat = Field(0.045, le=0.3)
         """Dominance width before a segment: its shape starts to show this early (s)."""
         release: PositiveFloat = Field(0.06, le=0.3)
@@ -60,7 +74,10 @@ class VisemeMapper(Mapper):
         transition: PositiveFloat = Field(0.08, le=0.5)
         """Linear model: time to morph from one viseme state to the next (s)."""
         closure: float = Field(0.97, ge=0.0, le=1.0)
-        """Weight PP and FF reach at their centre whatever their neighbours."""
+        """Weight PP and FF reach whatever their neighbours."""
+        closure_time: NonNegativeFloat = Field(0.045, le=0.2)
+        """PP and FF hold `closure` at least this long, centred on their sound (s): a
+        33 ms /p/ still shows a closed frame at 30 fps."""
         step: PositiveFloat = Field(0.01, le=0.05)
         """Sampling step of the viseme curves before redundant keys are dropped (s)."""
         emotion_ramp: NonNegativeFloat = 0.25
@@ -103,11 +120,11 @@ class VisemeMapper(Mapper):
         self.visemes = VisemeStream(
             self.track,
             c.coarticulation,
-            c.min_hold,
             c.anticipation,
             c.release,
             c.lead,
             c.closure,
+            c.closure_time,
             c.step,
             c.transition,
             table,
@@ -149,10 +166,10 @@ class VisemeMapper(Mapper):
                 self._bad_alphabets.add(alphabet)
                 log.warning("phoneme alphabet '%s' unknown; its symbols are read as IPA", alphabet)
             alphabet = "ipa"
-        self._add(phoneme_to_visemes(symbol, alphabet), start, end)
+        self._add(phoneme_to_visemes(symbol, alphabet), start, end, transparent_kind(symbol, alphabet))
 
-    def _add(self, visemes: tuple[str, ...], start: float, end: float) -> None:
-        self.visemes.add(visemes, start, end)
+    def _add(self, visemes: tuple[str, ...], start: float, end: float, kind: str = "") -> None:
+        self.visemes.add(visemes, start, end, kind)
         if any(v != "sil" for v in visemes) and end > start:
             if self._speech and start - self._speech[-1][1] < SPEECH_GAP:
                 self._speech[-1][1] = max(self._speech[-1][1], end)

@@ -2,8 +2,8 @@
 
 A FaceTrack takes keys in time order only, and coarticulation at time t depends on
 segments up to `reach` seconds later. So segments wait in `pending` until the one
-after them is known (then their hold decision is final: "frozen"), and keys are
-written up to the point no future segment can still influence.
+after them is known (then whether a schwa sits between consonants is known: "frozen"),
+and keys are written up to the point no future segment can still influence.
 """
 
 from __future__ import annotations
@@ -17,12 +17,15 @@ from pipeline.channels import VISEMES
 from pipeline.track import FaceTrack
 
 from .coarticulation import (
-    PROTECTED,
+    RAMP,
     Dominance,
     Segment,
+    closure_windows,
+    constrain,
     dominance_table,
     dominance_weights,
-    hold,
+    is_consonant,
+    join_equal,
     linear_weights,
     reach,
     simplify,
@@ -38,27 +41,41 @@ GLIDE_FIRST = 0.6
 """Share of a glide's (diphthong's) time its first shape gets."""
 
 
+def split_glide(visemes: tuple[str, ...], start: float, end: float) -> list[tuple[str, float, float]]:
+    """A phoneme's visemes with their share of its time (a glide's first part gets GLIDE_FIRST)."""
+    n = len(visemes)
+    if n == 0:
+        return []
+    shares = [1.0] if n == 1 else [GLIDE_FIRST] + [(1 - GLIDE_FIRST) / (n - 1)] * (n - 1)
+    out, t = [], start
+    for i, (viseme, share) in enumerate(zip(visemes, shares, strict=True)):
+        t_next = end if i == n - 1 else t + share * (end - start)
+        out.append((viseme, t, t_next))
+        t = t_next
+    return out
+
+
 class VisemeStream:
     def __init__(
         self,
         track: FaceTrack,
         mode: Literal["linear", "dominance"],
-        min_hold: float,
         anticipation: float,
         release: float,
         lead: float,
         closure: float,
+        closure_time: float,
         step: float,
         transition: float,
         table: dict[str, Dominance] | None = None,
     ) -> None:
         self.track = track
         self.mode = mode
-        self.min_hold = min_hold
         self.anticipation = anticipation
         self.release = release
         self.lead = lead
         self.closure = closure
+        self.closure_time = closure_time
         self.step = step
         self.transition = transition
         self.table = table or dominance_table()
@@ -82,8 +99,9 @@ class VisemeStream:
     def last_end(self) -> float:
         return self._last_end
 
-    def add(self, visemes: tuple[str, ...], start: float, end: float) -> None:
-        """One phoneme's visemes (a glide's several, a modifier's none) over [start, end]."""
+    def add(self, visemes: tuple[str, ...], start: float, end: float, kind: str = "") -> None:
+        """One phoneme's visemes (a glide's several, a modifier's none) over [start, end];
+        `kind` "h" or "schwa" marks a phoneme that may take its neighbours' shape."""
         floor = self._written + self.lead if self._written > -math.inf else 0.0
         start = max(start, self._last_end, floor)
         if end <= start:
@@ -100,14 +118,18 @@ class VisemeStream:
             else:
                 self._pending.append(Segment("sil", start, end))
         else:
-            n = len(visemes)
-            shares = [1.0] if n == 1 else [GLIDE_FIRST] + [(1 - GLIDE_FIRST) / (n - 1)] * (n - 1)
-            t = start
-            for i, (viseme, share) in enumerate(zip(visemes, shares, strict=True)):
-                t_next = end if i == n - 1 else t + share * (end - start)
-                self._pending.append(Segment(viseme, t, t_next))
-                t = t_next
+            self._weaken_schwa(visemes[0], start)
+            for viseme, a, b in split_glide(visemes, start, end):
+                self._pending.append(Segment(viseme, a, b, kind, weak=kind == "h"))
         self._last_end = end
+
+    def _weaken_schwa(self, following: str, start: float) -> None:
+        """The last segment, a schwa, is weak when it sits between consonants, `following` the next."""
+        if not self._pending or self._pending[-1].kind != "schwa" or self._pending[-1].end != start:
+            return
+        before = [*self._frozen[-1:], *self._pending[:-1]]
+        if before and before[-1].end == self._pending[-1].start:
+            self._pending[-1].weak = is_consonant(before[-1].viseme) and is_consonant(following)
 
     def commit(self, horizon: float) -> None:
         """Freeze what `horizon` (the latest time any event has reached) settles, write keys."""
@@ -126,10 +148,7 @@ class VisemeStream:
 
     def _settle(self, horizon: float, final: bool) -> None:
         context = self._frozen[-1:]
-        held = hold(
-            context + self._pending, self.min_hold, frozen=len(context), horizon=horizon, table=self.table
-        )
-        rest = held[len(context) :]
+        rest = join_equal(context + self._pending, frozen=len(context))[len(context) :]
         count = len(rest) if final else 0
         if not final:
             while count + 1 < len(rest) and rest[count + 1].end <= horizon:
@@ -143,11 +162,19 @@ class VisemeStream:
 
     def _write(self, limit: float) -> None:
         start = self._written if self._written > -math.inf else -1e-9
+        # times the track has forgotten are never drawn: a long silence (or a fresh track
+        # after an interrupt) costs no weights from its start
+        start = max(start, self.track.forgotten)
         if limit <= start or not self._frozen:
             return
         first = math.floor(start / self.step) + 1
         grid = np.arange(first, math.floor(limit / self.step + 1e-9) + 1) * self.step
-        extra = [s.centre - self.lead for s in self._frozen if s.viseme in PROTECTED]
+        shifted = [
+            Segment(s.viseme, s.start - self.lead, s.end - self.lead, s.kind, s.weak) for s in self._frozen
+        ]
+        extra = []
+        for w in closure_windows(shifted, self.closure_time):  # exact closed spans and ramp ends
+            extra += [w.start - RAMP, w.start, w.segment.centre, w.end, w.end + RAMP]
         if self.mode == "linear":
             for s in self._frozen:
                 ramp = min(0.5 * self.transition, 0.5 * s.duration)
@@ -157,17 +184,12 @@ class VisemeStream:
         times = np.unique(np.concatenate((grid[grid > start], extra_arr)))
         if len(times) == 0:
             return
-        shifted = [
-            Segment(s.viseme, s.start - self.lead, s.end - self.lead)
-            for s in self._frozen
-            if s.end - self.lead + self.reach >= times[0] and s.start - self.lead - self.reach <= times[-1]
-        ]
+        shifted = [s for s in shifted if s.end + self.reach >= times[0] and s.start - self.reach <= times[-1]]
         if self.mode == "dominance":
-            weights = dominance_weights(
-                shifted, times, self.anticipation, self.release, self.closure, self.table
-            )
+            weights = dominance_weights(shifted, times, self.anticipation, self.release, self.table)
         else:
-            weights = linear_weights(shifted, times, self.transition, self.closure)
+            weights = linear_weights(shifted, times, self.transition)
+        weights = constrain(weights, shifted, times, self.closure, self.closure_time, self.table)
         time_list = times.tolist()
         # a channel still at the value of its last key needs no key in this batch
         still = np.abs(weights - self._held).max(axis=0) <= TOLERANCE
