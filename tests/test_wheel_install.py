@@ -6,6 +6,7 @@ cache); skips where it cannot, except under CI."""
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import venv
@@ -27,7 +28,9 @@ def _run(args: list[str], cwd: Path, timeout: float = 600) -> subprocess.Complet
 def installed(tmp_path_factory) -> Path:
     """A venv holding the wheel built from this tree, and its dependencies."""
     base = tmp_path_factory.mktemp("wheel")
-    build = _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(base), str(ROOT)], base)
+    source = base / "source"  # setuptools builds in the source folder: keep its build/ out of the checkout
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(".*", "build", "*.egg-info", "__pycache__"))
+    build = _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(base), str(source)], base)
     assert build.returncode == 0, build.stderr
     wheel = next(base.glob("mimika-*.whl"))
     env_dir = base / "venv"
