@@ -1,58 +1,115 @@
-"""Build-time hooks. Each takes a `register` callback, as simonw/llm's do; none runs per frame."""
+"""Build-time hooks. Each takes a `register` callback, as simonw/llm's do; none runs per frame.
+
+Every hook below is called once per plugin when a pipeline's plugin manager is built
+(`pipeline.plugins.build_registry`), before any profile is read. A hook that raises is
+reported and its registrations are skipped (fatal under MIMIKA_STRICT_PLUGINS=1), so keep
+imports of heavy or optional dependencies inside the hook body. Two plugins registering
+the same name for one kind is an error that names both.
+"""
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import pluggy
+
+if TYPE_CHECKING:
+    from .stages import Animator, AudioSink, Mapper, Renderer, Synthesizer
+    from .transcript import TranscriptFormat
 
 hookspec = pluggy.HookspecMarker("mimika")
 hookimpl = pluggy.HookimplMarker("mimika")
 
 Register = Callable[[str, Any], None]
+"""register(name, factory): the callback every registering hook receives."""
+RegisterSynthesizer = Callable[[str, "type[Synthesizer]"], None]
+RegisterMapper = Callable[[str, "type[Mapper]"], None]
+RegisterAnimator = Callable[[str, "type[Animator]"], None]
+RegisterRenderer = Callable[[str, "type[Renderer]"], None]
+RegisterAudioSink = Callable[[str, "type[AudioSink]"], None]
+RegisterTranscriptFormat = Callable[[str, "TranscriptFormat"], None]
 
 
 @hookspec
-def mimika_synthesizers(register: Register) -> None:
-    """register("espeak", EspeakSynthesizer): a Synthesizer subclass."""
+def mimika_synthesizers(register: RegisterSynthesizer) -> None:
+    """Register text-to-speech stages.
+
+    :param register: call ``register("espeak", EspeakSynthesizer)`` once per synthesizer; the
+        factory is a :class:`~pipeline.stages.Synthesizer` subclass, built with its parsed
+        ``Config`` and a ``BuildContext`` when a profile names it under ``synthesizer.use``.
+    """
 
 
 @hookspec
-def mimika_mappers(register: Register) -> None:
-    """register("visemes", VisemeMapper): a Mapper subclass."""
+def mimika_mappers(register: RegisterMapper) -> None:
+    """Register event-to-FaceTrack stages.
+
+    :param register: ``register("visemes", VisemeMapper)``; the factory is a
+        :class:`~pipeline.stages.Mapper` subclass, chosen by ``mapper.use``.
+    """
 
 
 @hookspec
-def mimika_animators(register: Register) -> None:
-    """register("nurbs", NurbsAnimator): an Animator subclass."""
+def mimika_animators(register: RegisterAnimator) -> None:
+    """Register FaceTrack-to-mesh stages.
+
+    :param register: ``register("nurbs", NurbsAnimator)``; the factory is an
+        :class:`~pipeline.stages.Animator` subclass, chosen by ``animator.use``.
+    """
 
 
 @hookspec
-def mimika_renderers(register: Register) -> None:
-    """register("video", VideoRenderer): a Renderer subclass."""
+def mimika_renderers(register: RegisterRenderer) -> None:
+    """Register mesh-to-pixels stages (files, windows, or nothing at all).
+
+    :param register: ``register("video", VideoRenderer)``; the factory is a
+        :class:`~pipeline.stages.Renderer` subclass, chosen by ``renderer.use``.
+    """
 
 
 @hookspec
-def mimika_audio_sinks(register: Register) -> None:
-    """register("wav", WavSink): an AudioSink subclass."""
+def mimika_audio_sinks(register: RegisterAudioSink) -> None:
+    """Register audio outputs; the chosen one owns the clock the face follows.
+
+    :param register: ``register("wav", WavSink)``; the factory is an
+        :class:`~pipeline.stages.AudioSink` subclass, chosen by ``audio.use``.
+    """
 
 
 @hookspec
-def mimika_transcript_formats(register: Register) -> None:
-    """register("rhubarb-json", TranscriptFormat(...)): readers and writers of transcriptions."""
+def mimika_transcript_formats(register: RegisterTranscriptFormat) -> None:
+    """Register readers and writers of recorded transcriptions (``--transcript``, ``--export``).
+
+    :param register: ``register("rhubarb-json", fmt)``; ``fmt`` is an object following the
+        :class:`~pipeline.transcript.TranscriptFormat` protocol (an instance, not a class).
+    """
 
 
 @hookspec
 def mimika_face_models(register: Register) -> None:
-    """register("head", path_or_loader): a head model the nurbs animator can load by name."""
+    """Register head models the nurbs animator can load by name (``animator.model``).
+
+    :param register: ``register("head", path_or_loader)``: a path to a model file, or a
+        callable returning a loaded model.
+    """
 
 
 @hookspec
 def mimika_responders(register: Register) -> None:
-    """register("echo", EchoResponder): what the assistant answers a user's line with."""
+    """Register what the assistant answers a user's line with (``responder.use``, ``-r``).
+
+    :param register: ``register("echo", EchoResponder)``: a responder class built with its
+        profile section.
+    """
 
 
 @hookspec
 def mimika_commands(cli: Any) -> None:
-    """Add click commands to the `mimika` group."""
+    """Add click commands to the ``mimika`` group.
+
+    Called once when the command line starts, before arguments are parsed, so it must be
+    cheap: import a command's module inside the hook, not at the plugin's top level.
+
+    :param cli: the ``click.Group`` to call ``cli.add_command(...)`` on.
+    """
