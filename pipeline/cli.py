@@ -188,9 +188,26 @@ def record(text, text_file, base, profile, overrides):
 
 
 @cli.command()
-def plugins():
+@click.option(
+    "--options",
+    "options_of",
+    is_flag=False,
+    flag_value="",
+    default=None,
+    metavar="[NAME]",
+    help="Print each stage's options (or only stage NAME's) with types, defaults and docs.",
+)
+def plugins(options_of):
     """Each plugin, where it came from, and what it registers."""
     registry = load_registry()
+    if options_of is not None:
+        from .options import describe_stages
+
+        lines = list(describe_stages(registry, options_of or None))
+        if not lines:
+            raise ConfigError(f"--options: no stage named '{options_of}'")
+        click.echo("\n".join(lines))
+        return
     provided: dict[str, list[str]] = {}
     for kind, items in registry.items.items():
         for name, registration in items.items():

@@ -1,0 +1,72 @@
+"""Each stage's options, read from its Config: what `mimika plugins --options` prints.
+
+Generated from the pydantic models themselves (types, defaults, and the attribute
+docstrings that StageConfig keeps), so the listing cannot drift from what a profile accepts.
+"""
+
+from __future__ import annotations
+
+import typing
+from collections.abc import Iterator
+from pathlib import PurePath
+
+from pydantic import BaseModel
+from pydantic.fields import FieldInfo
+from pydantic_core import PydanticUndefined
+
+from .plugins import Registry
+
+
+def describe_type(annotation: object) -> str:
+    """A short, readable spelling of a field's type: `int`, `Path | None`, `'a' | 'b'`."""
+    origin = typing.get_origin(annotation)
+    if origin is typing.Literal:
+        return " | ".join(repr(a) for a in typing.get_args(annotation))
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        return " | ".join(describe_type(a) for a in typing.get_args(annotation))
+    if origin is typing.Annotated:
+        return describe_type(typing.get_args(annotation)[0])
+    if origin is not None:
+        args = ", ".join(describe_type(a) for a in typing.get_args(annotation))
+        return f"{getattr(origin, '__name__', str(origin))}[{args}]"
+    if annotation is type(None):
+        return "None"
+    return getattr(annotation, "__name__", str(annotation).replace("typing.", ""))
+
+
+def describe_default(info: FieldInfo) -> str:
+    if info.default is not PydanticUndefined:
+        if isinstance(info.default, PurePath):
+            return repr(str(info.default))
+        return repr(info.default)
+    if info.default_factory is not None:
+        return "(computed)"
+    return "(required)"
+
+
+def option_lines(config: type[BaseModel], prefix: str = "") -> Iterator[str]:
+    """One line per option, nested models expanded as `section.key`."""
+    for name, info in config.model_fields.items():
+        annotation = info.annotation
+        key = f"{prefix}{name}"
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            yield from option_lines(annotation, f"{key}.")
+            continue
+        yield f"{key}: {describe_type(annotation)} = {describe_default(info)}"
+        doc = " ".join((info.description or "").split())
+        if doc:
+            yield f"    {doc}"
+
+
+def describe_stages(registry: Registry, only: str | None = None) -> Iterator[str]:
+    """Every registered stage (or the ones named `only`) with its options."""
+    for kind, items in registry.items.items():
+        for name, registration in sorted(items.items()):
+            if only is not None and name != only:
+                continue
+            config = getattr(registration.factory, "Config", None)
+            if not (isinstance(config, type) and issubclass(config, BaseModel)):
+                continue
+            yield f"{kind} {name} ({registration.plugin})"
+            lines = list(option_lines(config))
+            yield from (f"  {line}" for line in lines) if lines else ["  (no options)"]
