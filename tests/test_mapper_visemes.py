@@ -121,8 +121,9 @@ def test_the_mouth_anticipates_its_sound() -> None:
     first_10 = 1.0 - times[np.argmax(aa >= 0.1)]
     first_50 = 1.0 - times[np.argmax(aa >= 0.5)]
     print(f"aa shows 10% {first_10 * 1000:.0f} ms and 50% {first_50 * 1000:.0f} ms before its sound")
-    assert 0.040 <= first_10 <= 0.060
-    assert 0.0 <= first_50 <= 0.040
+    lead = m.config.lead  # the whole mouth leads by this; anticipation starts it earlier still
+    assert 0.02 <= first_10 - lead <= 0.045
+    assert -0.01 <= first_50 - lead <= 0.02
 
 
 @pytest.mark.parametrize("mode", ["dominance", "linear"])

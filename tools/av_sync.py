@@ -3,14 +3,20 @@
 Decodes the video with PyAV, measures the mouth in every frame (the area of dark
 cavity in the mouth region, with levels set from that region over the whole clip)
 and the audio's RMS envelope over each frame's span, and finds the offset that best
-aligns them by cross-correlation, to the millisecond. The mouth region is found
-from the picture alone (where it changes most) unless --region is given.
+aligns them: the envelope is correlated with the mouth over sliding windows (2 s,
+every 0.5 s), for every offset within +-0.25 s to the millisecond, and the windows'
+curves are averaged. One correlation over a whole clip can peak on a repeated
+syllable rhythm or a weak stretch; windows that each agree on the offset cannot.
+The confidence (0..1) is the least of: the windows' agreement (share within one frame
+of the answer), how far the peak stands above the best rival one frame or more away,
+and the peak's height; 0 for a peak at the end of the range. Below --min-confidence it is an error, not a guess.
 
     .venv/bin/python tools/av_sync.py hello.mp4
-    .venv/bin/python tools/av_sync.py hello.mp4 --region 0.4,0.55,0.2,0.15
+    .venv/bin/python tools/av_sync.py a.mp4 b.mp4 --region 0.4,0.55,0.2,0.15
 
 Positive offsets mean the picture lags the sound (sound leads); negative, the mouth
-moves first. Exit status 1 if |offset| exceeds one frame.
+moves first ("lead" is the opposite sign). Exit status 1 if |offset| exceeds one frame
+(or --lead MIN,MAX is not met), 2 if a file cannot be measured with confidence.
 """
 
 from __future__ import annotations
@@ -24,11 +30,26 @@ import av
 import numpy as np
 
 DOWNSAMPLE = 2
-MAX_LAG_S = 0.5
+MAX_LAG_S = 0.25
+"""Offsets searched: +-0.25 s. Farther, a syllable rhythm (4-6 a second) repeats the peak."""
+STEP_S = 0.001
+WINDOW_S = 2.0
+HOP_S = 0.5
+MIN_CONFIDENCE = 0.5
+PEAK_FULL = 0.4
+"""A windows-averaged peak correlation this high counts as fully confident."""
+MARGIN_FULL = 0.15
+"""A peak standing this far above its best rival counts as fully confident."""
+MOUTH_SPREAD = 0.3
+"""The mouth box covers the connected area changing at least this share of its peak."""
 CAVITY_PERCENTILE = 1.0
 """Of the mouth box's luminance over the clip: the cavity is open in some frames."""
 MIN_CONTRAST = 8.0
 """Luma steps between the cavity's and the lips' levels below which there is no cavity."""
+
+
+class SyncError(Exception):
+    """A clip whose offset cannot be told with confidence (or cannot be read)."""
 
 
 @dataclass(frozen=True)
@@ -40,10 +61,18 @@ class SyncResult:
     region: tuple[int, int, int, int]
     """x, y, w, h in pixels of the mouth region used."""
     frames: int
+    confidence: float = 1.0
+    """0..1: windows' agreement, peak margin and height, the least of them."""
+    windows: int = 1
 
     @property
     def offset_frames(self) -> float:
         return self.offset_ms * self.fps / 1000.0
+
+    @property
+    def lead_ms(self) -> float:
+        """> 0: the mouth moves before its sound."""
+        return -self.offset_ms
 
 
 def decode(path: Path) -> tuple[np.ndarray, float, np.ndarray, int, float]:
@@ -53,7 +82,7 @@ def decode(path: Path) -> tuple[np.ndarray, float, np.ndarray, int, float]:
     first_video = first_audio = None
     with av.open(str(path)) as container:
         if not container.streams.video or not container.streams.audio:
-            raise SystemExit(f"{path}: needs both a video and an audio stream")
+            raise SyncError("needs both a video and an audio stream")
         video = container.streams.video[0]
         fps = float(video.average_rate or video.guessed_rate)
         rate = container.streams.audio[0].rate
@@ -104,6 +133,62 @@ def correlation(mouth: np.ndarray, audio: np.ndarray, rate: int, fps: float, shi
     return float(np.mean(_z(mouth) * _z(envelope(audio, rate, fps, len(mouth), shift_s))))
 
 
+def envelopes(audio: np.ndarray, rate: int, fps: float, frames: int, shifts: np.ndarray) -> np.ndarray:
+    """envelope() for every shift at once: (len(shifts), frames)."""
+    cumsum = np.concatenate([[0.0], np.cumsum(audio.astype(np.float64) ** 2)])
+    centres = np.arange(frames)[None, :] / fps + shifts[:, None]
+    lo = np.clip(np.round((centres - 0.5 / fps) * rate).astype(int), 0, len(audio))
+    hi = np.clip(np.round((centres + 0.5 / fps) * rate).astype(int), 0, len(audio))
+    return np.sqrt((cumsum[hi] - cumsum[lo]) / np.maximum(hi - lo, 1))
+
+
+def _z_rows(x: np.ndarray) -> np.ndarray:
+    sd = x.std(axis=-1, keepdims=True)
+    return np.divide(x - x.mean(axis=-1, keepdims=True), sd, out=np.zeros_like(x), where=sd > 1e-9)
+
+
+def window_curves(mouth: np.ndarray, env: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Correlation against shift in each sliding window (n_windows, n_shifts), and each
+    window's weight (the mouth's spread there: a still stretch says nothing)."""
+    n = len(mouth)
+    size = max(4, round(WINDOW_S * fps))
+    hop = max(1, round(HOP_S * fps))
+    starts = list(range(0, max(1, n - size + 1), hop)) if n > size else [0]
+    curves, weights = [], []
+    for s in starts:
+        m = mouth[s : s + size]
+        if m.std() <= 1e-9:
+            continue
+        curves.append((_z_rows(env[:, s : s + size]) * _z_rows(m)[None, :]).mean(axis=1))
+        weights.append(m.std())
+    if not curves:
+        raise SyncError("the mouth never moves")
+    return np.array(curves), np.array(weights)
+
+
+def best_offset(
+    mouth: np.ndarray, audio: np.ndarray, rate: int, fps: float
+) -> tuple[float, float, float, int]:
+    """(shift s, peak correlation, confidence, windows): the envelope at t + shift matches
+    the mouth at t, so the sound comes `shift` after the picture."""
+    shifts = np.arange(-MAX_LAG_S, MAX_LAG_S + 1e-9, STEP_S)
+    curves, weights = window_curves(mouth, envelopes(audio, rate, fps, len(mouth), shifts), fps)
+    mean = (curves * weights[:, None]).sum(axis=0) / weights.sum()
+    best = int(np.argmax(mean))
+    frame = 1.0 / fps
+    agree = np.abs(shifts[np.argmax(curves, axis=1)] - shifts[best]) <= frame + 1e-9
+    agreement = float(weights[agree].sum() / weights.sum())
+    far = np.abs(shifts - shifts[best]) >= frame
+    # the rival is the best local peak away from the answer (not the slope down from it)
+    peaks = far & (mean >= np.roll(mean, 1)) & (mean >= np.roll(mean, -1))
+    rival = float(mean[peaks].max()) if peaks.any() else float(mean[far].max(initial=-1.0))
+    margin = float(mean[best]) - rival
+    confidence = min(agreement, margin / MARGIN_FULL, float(mean[best]) / PEAK_FULL, 1.0)
+    if best in (0, len(mean) - 1):  # still rising at the end of the range: the peak is beyond it
+        confidence = 0.0
+    return float(shifts[best]), float(mean[best]), max(0.0, confidence), len(curves)
+
+
 def _window_sums(image: np.ndarray, size: int) -> np.ndarray:
     """Sum of `image` over every size x size window (top-left corner indexing)."""
     integral = np.zeros((image.shape[0] + 1, image.shape[1] + 1))
@@ -114,15 +199,36 @@ def _window_sums(image: np.ndarray, size: int) -> np.ndarray:
 
 
 def find_mouth(lumas: np.ndarray) -> tuple[int, int, int, int]:
-    """The window where the picture changes most: the mouth opening and closing over its
-    dark cavity (a silhouette edge or a blink changes a thinner or paler area)."""
+    """The window where the picture changes most (the mouth opening and closing over its
+    dark cavity; a silhouette edge or a blink changes a thinner or paler area), grown over
+    the connected area that changes at least MOUTH_SPREAD as much: a close-up's mouth is
+    wider than any fixed window, and a small box sees only part of it."""
     _, h, w = lumas.shape
     size = max(3, min(h, w) // 12)
-    sums = _window_sums(lumas.std(axis=0), size)
+    spread = lumas.std(axis=0)
+    sums = _window_sums(spread, size)
     y, x = (int(i) for i in np.unravel_index(int(np.argmax(sums)), sums.shape))
-    # grow to twice the size around it, to hold the whole mouth
+    # at least twice the window around it, to hold the whole mouth
     x0, y0 = max(0, x - size // 2), max(0, y - size // 2)
-    return x0, y0, min(w - x0, 2 * size), min(h - y0, 2 * size)
+    x1, y1 = min(w, x0 + 2 * size), min(h, y0 + 2 * size)
+    mask = spread >= MOUTH_SPREAD * spread[y : y + size, x : x + size].max()
+    grown = np.zeros_like(mask)
+    grown[y : y + size, x : x + size] = mask[y : y + size, x : x + size]
+    while True:  # flood the changing area from the window (4-neighbour dilation inside the mask)
+        more = grown.copy()
+        more[1:] |= grown[:-1]
+        more[:-1] |= grown[1:]
+        more[:, 1:] |= grown[:, :-1]
+        more[:, :-1] |= grown[:, 1:]
+        more &= mask
+        if (more == grown).all():
+            break
+        grown = more
+    ys, xs = np.nonzero(grown)
+    if len(ys):
+        x0, y0 = min(x0, int(xs.min())), min(y0, int(ys.min()))
+        x1, y1 = max(x1, int(xs.max()) + 1), max(y1, int(ys.max()) + 1)
+    return x0, y0, x1 - x0, y1 - y0
 
 
 def mouth_signal(lumas: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
@@ -145,57 +251,128 @@ def mouth_signal(lumas: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarra
     return weight.sum(axis=(1, 2))
 
 
-def measure(path: Path, region: tuple[float, float, float, float] | None = None) -> SyncResult:
-    lumas, fps, audio, rate, audio_start = decode(path)
-    if audio_start > 0:  # put the audio on the video's timeline: silence before it starts
+def load(path: Path) -> tuple[np.ndarray, float, np.ndarray, int]:
+    """Luminance frames, fps, and the audio on the video's timeline (silence before it starts)."""
+    try:
+        lumas, fps, audio, rate, audio_start = decode(path)
+    except (av.error.FFmpegError, ValueError) as exc:  # not a video, or one without frames
+        raise SyncError(f"cannot read: {exc}") from None
+    if audio_start > 0:
         audio = np.concatenate([np.zeros(round(audio_start * rate), np.float32), audio])
     elif audio_start < 0:
         audio = audio[round(-audio_start * rate) :]
-    n, h, w = lumas.shape
+    return lumas, fps, audio, rate
+
+
+def mouth_box(
+    lumas: np.ndarray, region: tuple[float, float, float, float] | None
+) -> tuple[int, int, int, int]:
+    _, h, w = lumas.shape
     if region is None:
-        box = find_mouth(lumas)
-    else:
-        fx, fy, fw, fh = region
-        box = (int(fx * w), int(fy * h), max(1, int(fw * w)), max(1, int(fh * h)))
+        return find_mouth(lumas)
+    fx, fy, fw, fh = region
+    return (int(fx * w), int(fy * h), max(1, int(fw * w)), max(1, int(fh * h)))
+
+
+def measure_signals(
+    mouth: np.ndarray, audio: np.ndarray, rate: int, fps: float, min_confidence: float = MIN_CONFIDENCE
+) -> tuple[float, float, float, int]:
+    """(offset ms, correlation, confidence, windows) of a mouth signal against its audio;
+    SyncError when the confidence is below `min_confidence`."""
+    shift, peak, confidence, windows = best_offset(mouth, audio, rate, fps)
+    if confidence < min_confidence:
+        raise SyncError(
+            f"no reliable offset: confidence {confidence:.2f} < {min_confidence:.2f} "
+            f"(best {-shift * 1000:+.0f} ms at correlation {peak:.2f} over {windows} windows)"
+        )
+    return -shift * 1000.0, peak, confidence, windows
+
+
+def measure(
+    path: Path,
+    region: tuple[float, float, float, float] | None = None,
+    min_confidence: float = MIN_CONFIDENCE,
+) -> SyncResult:
+    lumas, fps, audio, rate = load(path)
+    box = mouth_box(lumas, region)
     mouth = mouth_signal(lumas, box)
-    # coarse (one-frame steps), then to the millisecond around the best
-    coarse = np.arange(-MAX_LAG_S, MAX_LAG_S + 1e-9, 1.0 / fps)
-    best_shift = max(coarse, key=lambda s: correlation(mouth, audio, rate, fps, s))
-    fine = np.arange(best_shift - 1.0 / fps, best_shift + 1.0 / fps + 1e-9, 0.001)
-    scores = np.array([correlation(mouth, audio, rate, fps, s) for s in fine])
-    # the envelope at time t + shift matches the mouth at t: the sound comes `shift` after the picture
-    shift = float(fine[int(np.argmax(scores))])
+    offset_ms, peak, confidence, windows = measure_signals(mouth, audio, rate, fps, min_confidence)
     x, y, bw, bh = box
     return SyncResult(
-        offset_ms=-shift * 1000.0,
+        offset_ms=offset_ms,
         fps=fps,
-        correlation=float(scores.max()),
+        correlation=peak,
         region=(x * DOWNSAMPLE, y * DOWNSAMPLE, bw * DOWNSAMPLE, bh * DOWNSAMPLE),
-        frames=n,
+        frames=len(mouth),
+        confidence=confidence,
+        windows=windows,
     )
+
+
+def _pair(text: str | None, flag: str) -> tuple[float, float] | None:
+    if text is None:
+        return None
+    try:
+        low, high = (float(v) for v in text.split(","))
+    except ValueError:
+        raise SystemExit(f"av_sync: {flag} {text!r}: expected two numbers, MIN,MAX") from None
+    return low, high
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("video", type=Path)
+    parser.add_argument("videos", type=Path, nargs="+")
     parser.add_argument("--region", help="mouth region x,y,w,h as fractions of the frame (default: found)")
+    parser.add_argument("--min-confidence", type=float, default=MIN_CONFIDENCE)
+    parser.add_argument("--lead", help="MIN,MAX ms the mouth must lead by (default: |offset| <= one frame)")
     args = parser.parse_args(argv)
-    if not args.video.is_file():
-        print(f"av_sync: {args.video}: no such file", file=sys.stderr)
-        return 2
-    region = tuple(float(v) for v in args.region.split(",")) if args.region else None
-    result = measure(args.video, region)
+    region = None
+    if args.region:
+        try:
+            region = tuple(float(v) for v in args.region.split(","))
+        except ValueError:
+            region = ()
+        if len(region) != 4:
+            print(f"av_sync: --region {args.region!r}: expected four fractions x,y,w,h", file=sys.stderr)
+            return 2
+    lead = _pair(args.lead, "--lead")
+    status, leads = 0, []
+    for path in args.videos:
+        if not path.is_file():
+            print(f"av_sync: {path}: no such file", file=sys.stderr)
+            status = 2
+            continue
+        try:
+            result = measure(path, region, args.min_confidence)
+        except SyncError as exc:
+            print(f"av_sync: {path}: {exc}", file=sys.stderr)
+            status = 2
+            continue
+        leads.append(result.lead_ms)
+        ok = lead[0] <= result.lead_ms <= lead[1] if lead else abs(result.offset_frames) <= 1.0
+        status = max(status, 0 if ok else 1)
+        print(_line(path, result, ok, lead))
+    if len(leads) > 1:
+        print(f"overall: {len(leads)} clips, mouth leads by median {np.median(leads):+.1f} ms, "
+              f"range {min(leads):+.1f} .. {max(leads):+.1f} ms")  # fmt: skip
+    return status
+
+
+def _line(path: Path, result: SyncResult, ok: bool, lead: tuple[float, float] | None) -> str:
     x, y, w, h = result.region
-    verdict = "within one frame" if abs(result.offset_frames) <= 1.0 else "MORE than one frame"
-    lead = "picture lags sound" if result.offset_ms > 0 else "mouth moves first"
-    print(
-        f"{args.video}: {result.frames} frames at {result.fps:g} fps; mouth region x={x} y={y} {w}x{h} px; "
-        f"offset {result.offset_ms:+.1f} ms = {result.offset_frames:+.2f} frames ({lead}); "
-        f"correlation {result.correlation:.2f}; {verdict}"
+    if lead:
+        verdict = f"lead {'within' if ok else 'OUTSIDE'} [{lead[0]:g}, {lead[1]:g}] ms"
+    else:
+        verdict = "within one frame" if ok else "MORE than one frame"
+    side = "picture lags sound" if result.offset_ms > 0 else "mouth moves first"
+    return (
+        f"{path}: {result.frames} frames at {result.fps:g} fps; mouth region x={x} y={y} {w}x{h} px; "
+        f"offset {result.offset_ms:+.1f} ms = {result.offset_frames:+.2f} frames ({side}); "
+        f"correlation {result.correlation:.2f}; confidence {result.confidence:.2f} "
+        f"over {result.windows} windows; {verdict}"
     )
-    return 0 if abs(result.offset_frames) <= 1.0 else 1
 
 
 if __name__ == "__main__":

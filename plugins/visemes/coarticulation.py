@@ -22,6 +22,7 @@ every segment show:
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Sequence
@@ -64,6 +65,8 @@ class Segment:
     """"h" or "schwa" for the phonemes that may take their neighbours' shape."""
     weak: bool = False
     """Takes its neighbours' shape (an /h/, or a schwa found between consonants)."""
+    earliest: float = -math.inf
+    """No constraint reaches before this (the media start, or keys already written)."""
 
     @property
     def duration(self) -> float:
@@ -135,7 +138,7 @@ def join_equal(segments: Sequence[Segment], frozen: int = 0) -> list[Segment]:
         ):
             last.end = max(last.end, seg.end)
         else:
-            out.append(seg if i < frozen else Segment(seg.viseme, seg.start, seg.end, seg.kind, seg.weak))
+            out.append(seg if i < frozen else dataclasses.replace(seg))
     return out
 
 
@@ -214,7 +217,8 @@ def closure_windows(segments: Sequence[Segment], closure_time: float) -> list[Wi
     """Each PP/FF segment's closed span: the segment less CLOSURE_EDGE each side, widened to
     `closure_time` about its centre when shorter. Two different closures that would overlap
     ("top five") meet between their segments, WINDOW_GAP apart, each keeping `closure_time`
-    by reaching away from the other."""
+    by reaching away from the other. A closure never starts before its segment's `earliest`
+    (a /p/ at the media start closes from there, for `closure_time`)."""
     out = []
     for seg in segments:
         if seg.viseme in PROTECTED and seg.duration > 0:
@@ -228,6 +232,10 @@ def closure_windows(segments: Sequence[Segment], closure_time: float) -> list[Wi
         a.start = min(a.start, a.end - closure_time)
         b.start = middle + 0.5 * WINDOW_GAP
         b.end = max(b.end, b.start + closure_time)
+    for w in out:
+        if w.start < w.segment.earliest:
+            w.start = w.segment.earliest
+            w.end = max(w.end, w.start + closure_time)
     return out
 
 

@@ -69,8 +69,10 @@ class VisemeMapper(Mapper):
         """Dominance width before a segment: its shape starts to show this early (s)."""
         release: PositiveFloat = Field(0.06, le=0.3)
         """Dominance width after a segment (s)."""
-        lead: NonNegativeFloat = Field(0.02, le=0.1)
-        """The mouth reaches each shape this much before its sound (s)."""
+        lead: NonNegativeFloat = Field(0.047, le=0.1)
+        """The mouth reaches each shape this much before its sound (s). Measured on rendered
+        MP4s (tools/bench_lipsync.py) the mouth then leads by 0-60 ms, median ~30: carry-over
+        is longer than anticipation, so the opening's centre lags the shifted segments."""
         transition: PositiveFloat = Field(0.08, le=0.5)
         """Linear model: time to morph from one viseme state to the next (s)."""
         closure: float = Field(0.97, ge=0.0, le=1.0)

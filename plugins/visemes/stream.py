@@ -8,6 +8,7 @@ and keys are written up to the point no future segment can still influence.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Literal
 
@@ -119,8 +120,9 @@ class VisemeStream:
                 self._pending.append(Segment("sil", start, end))
         else:
             self._weaken_schwa(visemes[0], start)
+            earliest = max(self._written, 0.0)
             for viseme, a, b in split_glide(visemes, start, end):
-                self._pending.append(Segment(viseme, a, b, kind, weak=kind == "h"))
+                self._pending.append(Segment(viseme, a, b, kind, weak=kind == "h", earliest=earliest))
         self._last_end = end
 
     def _weaken_schwa(self, following: str, start: float) -> None:
@@ -170,7 +172,7 @@ class VisemeStream:
         first = math.floor(start / self.step) + 1
         grid = np.arange(first, math.floor(limit / self.step + 1e-9) + 1) * self.step
         shifted = [
-            Segment(s.viseme, s.start - self.lead, s.end - self.lead, s.kind, s.weak) for s in self._frozen
+            dataclasses.replace(s, start=s.start - self.lead, end=s.end - self.lead) for s in self._frozen
         ]
         extra = []
         for w in closure_windows(shifted, self.closure_time):  # exact closed spans and ramp ends
