@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import pydantic
 import yaml
 
 from pipeline.audio import concat_chunks
@@ -102,6 +103,9 @@ def load_corpus(path: Path) -> list[Entry]:
         unknown = set(item) - {"text", "voice", "rate", "quick"}
         if unknown:
             raise SystemExit(f"bench_lipsync: {path}: sentences[{i}]: unknown key {sorted(unknown)[0]!r}")
+        for key, kind in (("voice", str), ("rate", int), ("quick", bool)):
+            if key in item and not isinstance(item[key], kind):
+                raise SystemExit(f"bench_lipsync: {path}: sentences[{i}].{key}: expected {kind.__name__}")
         out.append(Entry(**item))
     return out
 
@@ -497,8 +501,10 @@ def parse_set(items: list[str]) -> dict:
         out[key] = yaml.safe_load(value)
     try:
         VisemeMapper.Config(**out)
-    except ValueError as exc:
-        raise SystemExit(f"bench_lipsync: --set: {str(exc).splitlines()[1:3]}") from None
+    except pydantic.ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"])
+        raise SystemExit(f"bench_lipsync: --set {where}: {first['msg']}") from None
     return out
 
 
