@@ -2,7 +2,9 @@
 
 An interrupt swaps in a fresh mapper (neutral, idle life only); drawing its track at
 once would make the face jump, so for `ease` seconds the animator is bound to this
-blend of the two, with a smoothstep weight.
+blend of the two, with a smoothstep weight. An interrupt during an ease eases from this
+blend, so eases chain; `settled()` drops the links already eased through, which keeps a
+storm of interrupts from holding every old mapper's track.
 """
 
 from __future__ import annotations
@@ -25,6 +27,15 @@ class EaseTrack(FaceTrack):
         x = min(1.0, max(0.0, (time - self.t0) / self.ease))
         return x * x * (3 - 2 * x)
 
+    def settled(self, time: float) -> FaceTrack:
+        """This track as it is from `time` on: the new track once eased, else itself with
+        the older eases it still blends from cut the same way (sampled forward only)."""
+        if self.weight(time) >= 1.0:
+            return self.new
+        if isinstance(self.old, EaseTrack):
+            self.old = self.old.settled(time)
+        return self
+
     def sample(self, time: float, out: np.ndarray | None = None) -> np.ndarray:
         w = self.weight(time)
         if w >= 1.0:  # eased all the way: the old track no longer counts
@@ -38,5 +49,8 @@ class EaseTrack(FaceTrack):
         return out
 
     def value(self, channel: str, time: float) -> float:
+        w = self.weight(time)
+        if w >= 1.0:
+            return self.new.value(channel, time)
         a, b = self.old.value(channel, time), self.new.value(channel, time)
-        return a + (b - a) * self.weight(time)
+        return a + (b - a) * w

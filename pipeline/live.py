@@ -133,10 +133,14 @@ class LiveDriver:
                 self._end(utterance, "cancelled")
             self._cues.clear()
             now = self.sink.clock.now()
+            start = now + self.compensation
             with self._mapper_lock:
-                old = self._ease if self._ease is not None else self.mapper.track
+                # an ease still running is eased from; the links it has eased through go
+                old = self._ease.settled(start) if self._ease is not None else self.mapper.track
                 self.mapper = type(self.mapper)(self.mapper.config, self.mapper.context)
-                self._ease = EaseTrack(old, self.mapper.track, now + self.compensation, self.config.ease)
+                # the fresh track is drawn from now on: its mapper writes nothing before now
+                self.mapper.track.forget_before(now)
+                self._ease = EaseTrack(old, self.mapper.track, start, self.config.ease)
                 if self.animator is not None:
                     self.animator.bind(self._ease)
 

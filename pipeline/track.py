@@ -8,6 +8,7 @@ walks a per-channel cursor, so a frame costs O(channels) however long the sessio
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Iterable, Sequence
 
@@ -77,6 +78,9 @@ class FaceTrack:
         """The latest time any key was added at: the track is known up to here."""
         self.finished = False
         """Set by the mapper when no more keys will come for the current utterance."""
+        self.forgotten = -math.inf
+        """forget_before()'s latest time: nothing before it is sampled any more, so writers
+        (idle life, the viseme stream) skip keys for those times instead of computing them."""
 
     def add_key(self, channel: str, time: float, value: float) -> None:
         with self._lock:
@@ -107,7 +111,10 @@ class FaceTrack:
             return self._curves[self.index[channel]].sample(time)
 
     def forget_before(self, time: float) -> None:
+        """Drop keys only times before `time` need; the track is not sampled before it again
+        (a fresh track made at `time` is told so this way, and writes nothing earlier)."""
         with self._lock:
+            self.forgotten = max(self.forgotten, float(time))
             for curve in self._curves:
                 curve.forget_before(time)
 
