@@ -173,12 +173,13 @@ def check_text(source: str) -> None:
         )
     bad = _NOT_TEXT.search(source)
     if bad is not None:
-        char = bad.group()
-        what = (
-            "a NUL character (\\0) is not allowed in text"
-            if char == "\x00"
-            else f"U+{ord(char):04X} is a lone surrogate, not a character (text that was not valid UTF-8?)"
-        )
+        code = ord(bad.group())
+        if code == 0:
+            what = "a NUL character (\\0) is not allowed in text"
+        elif 0xDC80 <= code <= 0xDCFF:  # how Python decodes a command line's non-UTF-8 byte
+            what = f"byte 0x{code - 0xDC00:02X} is not UTF-8 (read as the lone surrogate U+{code:04X})"
+        else:
+            what = f"U+{code:04X} is a lone surrogate, not a character (text that was not valid UTF-8?)"
         raise TextError(what, bad.start() + 1)
 
 

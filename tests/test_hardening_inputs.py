@@ -303,7 +303,8 @@ def test_render_allow_outside_audio_flag(tmp_path, mimika):
     "text, message",
     [
         ("Hello \x00 world", r"column 7: a NUL character"),
-        ("Hi \udc80 there", r"column 4: U\+DC80 is a lone surrogate"),
+        ("Hi \udc80 there", r"column 4: byte 0x80 is not UTF-8 \(read as the lone surrogate U\+DC80\)"),
+        ('{"say": "\ud800"}', r"column 10: U\+D800 is a lone surrogate"),
         (
             'a <break time="3000s"/> b <break time="700s"/>',
             r"column 27: the breaks add up to more than 3600 s",
@@ -401,3 +402,14 @@ def test_export_checks_the_limits_and_its_fps(tmp_path, mimika):
         result = mimika("export", "--transcript", "ok.tsv", "-o", "out.csv", "--fps", fps, cwd=tmp_path)
         assert result.returncode == 2 and "--fps must be between 1 and 1000" in result.stderr, result.stderr
     assert not (tmp_path / "out.csv").exists()
+
+
+def test_a_command_line_byte_that_is_not_utf8_is_named(tmp_path, mimika):
+    import os
+
+    result = mimika("render", os.fsdecode(b"caf\xe9"), "--profile", "tone", cwd=tmp_path)
+    assert result.returncode == 2, result.stderr
+    assert (
+        result.stderr
+        == "mimika: error: text: column 4: byte 0xE9 is not UTF-8 (read as the lone surrogate U+DCE9)\n"
+    )
