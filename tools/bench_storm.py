@@ -30,7 +30,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TEXTS = [
     "Hello! Nice to see you.",
     "[joy 50%] The weather is lovely today.",
-    "What shall we talk about? <break time=\"300ms\"/> Anything you like.",
+    'What shall we talk about? <break time="300ms"/> Anything you like.',
     "[surprise] Oh! I did not expect that.",
 ]
 GOAL_MB = 20.0
@@ -41,7 +41,9 @@ def start_server(profile: str, overrides: list[str]) -> tuple[subprocess.Popen, 
     command = [sys.executable, "-m", "pipeline", "serve", "-p", profile, "--port", "0"]
     for item in overrides:
         command += ["--set", item]
-    process = subprocess.Popen(command, cwd=ROOT, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+    process = subprocess.Popen(
+        command, cwd=ROOT, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True
+    )
     assert process.stderr is not None
     lines = []
     while True:
@@ -82,7 +84,9 @@ class Watch:
             await asyncio.sleep(every)
 
 
-async def receive(connection, counts: collections.Counter, sent_at: dict[int, float], lags: list[float]) -> None:
+async def receive(
+    connection, counts: collections.Counter, sent_at: dict[int, float], lags: list[float]
+) -> None:
     """Read every server message (a client that does not read is dropped by the server);
     a `say`'s answer (queued or error, with its ref) tells how far behind the server is."""
     async for raw in connection:
@@ -117,7 +121,9 @@ async def storm(url: str, pid: int, args: argparse.Namespace) -> dict[str, float
             await connection.send(json.dumps(message))
             sent += 1
             if sent % (10 * args.rate) == 0:
-                print(f"  {time.monotonic() - began:5.0f} s: {sent} sent, RSS {watch.read():.0f} MB", flush=True)
+                print(
+                    f"  {time.monotonic() - began:5.0f} s: {sent} sent, RSS {watch.read():.0f} MB", flush=True
+                )
             delay = began + sent * period - time.monotonic()
             await asyncio.sleep(max(0.0, delay))
         stormed = time.monotonic() - began
