@@ -141,16 +141,14 @@ def load_av_sync():
     return module
 
 
-@pytest.fixture(scope="module")
-def rendered(tmp_path_factory) -> Path:
-    """A sentence rendered to a small MP4 with the default head and mapper (idle life off)."""
-    events, audio, rate, end = speak("Please buy a pound of plums before five. How now, brown cow?")
+def render_sentence(text: str, path: Path) -> Path:
+    """`text` rendered to a small MP4 with the default head and mapper (idle life off)."""
+    events, audio, rate, end = speak(text)
     track = VisemeMapper(VisemeMapper.Config(**QUIET)).map(events, end)
     registry = load_registry()
     animator_cls = registry.get("animator", "nurbs").factory
     renderer_cls = registry.get("renderer", "video").factory
     animator = animator_cls(animator_cls.Config(model="head", tessellation=48))
-    path = tmp_path_factory.mktemp("lipsync") / "clip.mp4"
     renderer = renderer_cls(renderer_cls.Config(path=path, size=(160, 160), fps=30))
     animator.bind(track)
     frames = int(np.ceil(end * 30))
@@ -159,6 +157,12 @@ def rendered(tmp_path_factory) -> Path:
         renderer.draw(animator.mesh_at(i / 30), i / 30)
     renderer.close()
     return path
+
+
+@pytest.fixture(scope="module")
+def rendered(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("lipsync") / "clip.mp4"
+    return render_sentence("Please buy a pound of plums before five. How now, brown cow?", path)
 
 
 def test_the_mouth_leads_the_sound_on_a_rendered_clip(rendered: Path) -> None:
@@ -203,3 +207,16 @@ def test_av_sync_says_so_instead_of_guessing(rendered: Path, tmp_path: Path, cap
     assert av_sync.main([str(other)]) == 2
     err = capsys.readouterr().err
     assert "reversed.mp4: no reliable offset" in err and "Traceback" not in err
+
+
+def test_av_sync_does_not_guess_on_rounded_speech(tmp_path: Path) -> None:
+    """The mouth's dark area alone follows loudness poorly when the lips are rounded: on this
+    clip it answered a lead of -224 ms at confidence 0.53. With the movement cue the answer
+    is in range or an error."""
+    path = render_sentence("What do you think of my new shoes?", tmp_path / "rounded.mp4")
+    av_sync = load_av_sync()
+    try:
+        result = av_sync.measure(path)
+    except av_sync.SyncError:
+        return
+    assert 0.0 <= result.lead_ms <= 60.0, result

@@ -36,7 +36,7 @@ STEP_S = 0.001
 WINDOW_S = 2.0
 HOP_S = 0.5
 MIN_CONFIDENCE = 0.5
-PEAK_FULL = 0.4
+PEAK_FULL = 0.3
 """A windows-averaged peak correlation this high counts as fully confident."""
 MARGIN_FULL = 0.15
 """A peak standing this far above its best rival counts as fully confident."""
@@ -147,32 +147,57 @@ def _z_rows(x: np.ndarray) -> np.ndarray:
     return np.divide(x - x.mean(axis=-1, keepdims=True), sd, out=np.zeros_like(x), where=sd > 1e-9)
 
 
-def window_curves(mouth: np.ndarray, env: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
+def window_curves(signal: np.ndarray, env: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
     """Correlation against shift in each sliding window (n_windows, n_shifts), and each
-    window's weight (the mouth's spread there: a still stretch says nothing)."""
-    n = len(mouth)
+    window's weight (the signal's spread there: a still stretch says nothing, weight 0)."""
+    n = len(signal)
     size = max(4, round(WINDOW_S * fps))
     hop = max(1, round(HOP_S * fps))
     starts = list(range(0, max(1, n - size + 1), hop)) if n > size else [0]
-    curves, weights = [], []
-    for s in starts:
-        m = mouth[s : s + size]
-        if m.std() <= 1e-9:
-            continue
-        curves.append((_z_rows(env[:, s : s + size]) * _z_rows(m)[None, :]).mean(axis=1))
-        weights.append(m.std())
-    if not curves:
-        raise SyncError("the mouth never moves")
-    return np.array(curves), np.array(weights)
+    curves = np.zeros((len(starts), env.shape[0]))
+    weights = np.zeros(len(starts))
+    for i, s in enumerate(starts):
+        m = signal[s : s + size]
+        if m.std() > 1e-9:
+            curves[i] = (_z_rows(env[:, s : s + size]) * _z_rows(m)[None, :]).mean(axis=1)
+            weights[i] = 1.0
+    return curves, weights
+
+
+def motion_signal(lumas: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
+    """Per pair of frames, how much the mouth box changes (mean absolute luma step)."""
+    x, y, bw, bh = box
+    region = lumas[:, y : y + bh, x : x + bw].astype(np.float64)
+    return np.abs(np.diff(region, axis=0)).mean(axis=(1, 2))
 
 
 def best_offset(
-    mouth: np.ndarray, audio: np.ndarray, rate: int, fps: float
+    mouth: np.ndarray, audio: np.ndarray, rate: int, fps: float, motion: np.ndarray | None = None
 ) -> tuple[float, float, float, int]:
     """(shift s, peak correlation, confidence, windows): the envelope at t + shift matches
-    the mouth at t, so the sound comes `shift` after the picture."""
+    the mouth at t, so the sound comes `shift` after the picture.
+
+    Two cues, averaged window by window: the mouth's opening against loudness, and (with
+    `motion`) how much the mouth moves between frames against how much the loudness
+    changes. Opening alone misreads rounded speech ("Who knew the blue moon"), where
+    the mouth is small while the sound is loud; movement sees the rounding come and go."""
     shifts = np.arange(-MAX_LAG_S, MAX_LAG_S + 1e-9, STEP_S)
-    curves, weights = window_curves(mouth, envelopes(audio, rate, fps, len(mouth), shifts), fps)
+    env = envelopes(audio, rate, fps, len(mouth), shifts)
+    if motion is None:
+        curves, weights = window_curves(mouth, env, fps)
+    else:
+        n = min(len(motion), len(mouth) - 1)
+        opening, w_open = window_curves(mouth[:n], env[:, :n], fps)
+        moving, w_move = window_curves(motion[:n], np.abs(np.diff(env, axis=1))[:, :n], fps)
+        weights = w_open + w_move
+        curves = np.divide(
+            opening * w_open[:, None] + moving * w_move[:, None],
+            weights[:, None],
+            out=np.zeros_like(opening),
+            where=weights[:, None] > 0,
+        )
+    if weights.sum() <= 0:
+        raise SyncError("the mouth never moves")
     mean = (curves * weights[:, None]).sum(axis=0) / weights.sum()
     best = int(np.argmax(mean))
     frame = 1.0 / fps
@@ -186,7 +211,7 @@ def best_offset(
     confidence = min(agreement, margin / MARGIN_FULL, float(mean[best]) / PEAK_FULL, 1.0)
     if best in (0, len(mean) - 1):  # still rising at the end of the range: the peak is beyond it
         confidence = 0.0
-    return float(shifts[best]), float(mean[best]), max(0.0, confidence), len(curves)
+    return float(shifts[best]), float(mean[best]), max(0.0, confidence), int((weights > 0).sum())
 
 
 def _window_sums(image: np.ndarray, size: int) -> np.ndarray:
@@ -275,11 +300,16 @@ def mouth_box(
 
 
 def measure_signals(
-    mouth: np.ndarray, audio: np.ndarray, rate: int, fps: float, min_confidence: float = MIN_CONFIDENCE
+    mouth: np.ndarray,
+    audio: np.ndarray,
+    rate: int,
+    fps: float,
+    min_confidence: float = MIN_CONFIDENCE,
+    motion: np.ndarray | None = None,
 ) -> tuple[float, float, float, int]:
     """(offset ms, correlation, confidence, windows) of a mouth signal against its audio;
     SyncError when the confidence is below `min_confidence`."""
-    shift, peak, confidence, windows = best_offset(mouth, audio, rate, fps)
+    shift, peak, confidence, windows = best_offset(mouth, audio, rate, fps, motion)
     if confidence < min_confidence:
         raise SyncError(
             f"no reliable offset: confidence {confidence:.2f} < {min_confidence:.2f} "
@@ -296,7 +326,8 @@ def measure(
     lumas, fps, audio, rate = load(path)
     box = mouth_box(lumas, region)
     mouth = mouth_signal(lumas, box)
-    offset_ms, peak, confidence, windows = measure_signals(mouth, audio, rate, fps, min_confidence)
+    motion = motion_signal(lumas, box)
+    offset_ms, peak, confidence, windows = measure_signals(mouth, audio, rate, fps, min_confidence, motion)
     x, y, bw, bh = box
     return SyncResult(
         offset_ms=offset_ms,

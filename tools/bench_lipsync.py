@@ -393,9 +393,10 @@ def measure(clip: Clip, cal: Calibration, cache: Path) -> Result:
 
 def sync(res: Result, path: Path) -> None:
     lumas, fps, audio, rate = av_sync.load(path)
-    mouth = av_sync.mouth_signal(lumas, av_sync.find_mouth(lumas))
+    box = av_sync.find_mouth(lumas)
+    mouth, motion = av_sync.mouth_signal(lumas, box), av_sync.motion_signal(lumas, box)
     try:
-        offset, _, res.confidence, _ = av_sync.measure_signals(mouth, audio, rate, fps)
+        offset, _, res.confidence, _ = av_sync.measure_signals(mouth, audio, rate, fps, motion=motion)
     except av_sync.SyncError as exc:
         res.sync_error = str(exc)
         return
@@ -404,7 +405,7 @@ def sync(res: Result, path: Path) -> None:
         n = round(abs(shift_ms) * rate / 1000)
         moved = np.concatenate([np.zeros(n, audio.dtype), audio])[: len(audio)] if shift_ms > 0 else audio[n:]
         try:
-            got, _, _, _ = av_sync.measure_signals(mouth, moved, rate, fps)
+            got, _, _, _ = av_sync.measure_signals(mouth, moved, rate, fps, motion=motion)
         except av_sync.SyncError:
             res.shift_errors_ms.append(float("inf"))
             continue
