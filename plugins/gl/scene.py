@@ -42,9 +42,13 @@ class _Part:
         )
         self._written: np.ndarray | None = None
         self.texture: moderngl.Texture | None = None
+        self.trimmed = False
         if part.texture is not None:
-            image = np.ascontiguousarray(np.asarray(part.texture, dtype=np.uint8)[::-1, :, :3])
-            self.texture = ctx.texture((image.shape[1], image.shape[0]), 3, image.tobytes())
+            # a fourth channel is a trimming mask: the fragment shader discards where it is 0
+            channels = 4 if np.shape(part.texture)[-1] == 4 else 3
+            self.trimmed = channels == 4
+            image = np.ascontiguousarray(np.asarray(part.texture, dtype=np.uint8)[::-1, :, :channels])
+            self.texture = ctx.texture((image.shape[1], image.shape[0]), channels, image.tobytes())
             self.texture.build_mipmaps()
             # nearest mip level, bilinear within it: trilinear costs llvmpipe ~7% of a frame
             self.texture.filter = (moderngl.LINEAR_MIPMAP_NEAREST, moderngl.LINEAR)
@@ -179,7 +183,9 @@ class GLScene:
                 part.texture.use(0)
                 self.program["u_texture"].value = 0
                 self.program["u_textured"].value = True
+                self.program["u_trimmed"].value = part.trimmed
             else:
+                self.program["u_trimmed"].value = False
                 self.program["u_textured"].value = False
                 self.program["u_color"].value = tuple(topo.color)
             part.vao.render(moderngl.TRIANGLES)

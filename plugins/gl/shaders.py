@@ -26,6 +26,7 @@ SURFACE_FRAGMENT = """
 #version 330
 uniform vec3 u_color;
 uniform bool u_textured;
+uniform bool u_trimmed;  // the texture's alpha is a trimming mask (openings of a fitted surface)
 uniform sampler2D u_texture;
 uniform float u_specular;
 uniform float u_shininess;
@@ -47,7 +48,9 @@ void main() {
     vec3 n = normalize(v_normal);
     if (!gl_FrontFacing) n = -n;  // inner sides (mouth cavity) lit as seen
     vec3 v = normalize(-v_pos);
-    vec3 base = u_textured ? texture(u_texture, v_uv).rgb : u_color;
+    vec4 texel = u_textured ? texture(u_texture, v_uv) : vec4(u_color, 1.0);
+    if (u_trimmed && texel.a < 0.5) discard;
+    vec3 base = texel.rgb;
     base = base * base;
     float key = max(dot(n, u_key_dir), 0.0);
     float facing = max(dot(n, normalize(u_key_dir + v)), 0.0);

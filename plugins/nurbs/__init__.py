@@ -1,6 +1,8 @@
 """The paper's NURBS head: surface engine, head model, and the `nurbs` animator.
 
-Registers the animator "nurbs" and the face model "head" (plugins/nurbs/models/head.npz).
+Registers the animator "nurbs" and the face models "head" and "classic" (the hand-built
+748-point head, plugins/nurbs/models/head.npz) and "ict" (fitted to the ICT Face Model by
+tools/fit_head.py, plugins/nurbs/models/ict.npz, with ICT's licence beside it).
 A third-party plugin adds a head the same way: register("myhead", "/path/to/head.npz")
 or register("myhead", callable_returning_a_HeadModel_or_path).
 """
@@ -9,7 +11,7 @@ from __future__ import annotations
 
 from pipeline.hookspecs import Register, hookimpl
 
-from .model import default_model_path
+from .model import default_model_path, ict_model_path
 
 
 @hookimpl
@@ -22,3 +24,5 @@ def mimika_animators(register: Register) -> None:
 @hookimpl
 def mimika_face_models(register: Register) -> None:
     register("head", default_model_path())
+    register("classic", default_model_path())
+    register("ict", ict_model_path())

@@ -26,6 +26,7 @@ from pipeline.track import FaceTrack
 from .blend import midpoint_blend, weighted_pose
 from .model import HeadModel, Part, default_model_path, load_model
 from .primitives import lid_net
+from .rig import RECIPES, ArkitRig
 from .shaping import rotation
 from .surface import grid_indices, grid_uv
 from .texture import photo_texture
@@ -46,6 +47,9 @@ class NurbsAnimator(Animator):
         texture: str | None = None
         """A frontal photo to map onto the face instead of the built-in skin texture."""
         eye_tessellation: int = Field(24, ge=4, le=256)
+        recipes: str | None = None
+        """For ARKit-rigged models (model: ict): a YAML table of visemes and emotions as ARKit
+        weights, instead of the built-in plugins/nurbs/recipes.yaml."""
 
     def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
         super().__init__(config, context)
@@ -55,12 +59,24 @@ class NurbsAnimator(Animator):
         self.head = head
         self.base = head.control.astype(np.float64)
         self.shape = self.base.shape
-        size = cfg.tessellation
+        self.rig: ArkitRig | None = None
+        if self.model.info.get("rig") == "arkit":
+            recipes = self.context.resolve(cfg.recipes) if cfg.recipes else RECIPES
+            self.rig = ArkitRig(self.model, recipes)
+        size = _skin_size(head, cfg.tessellation)
         self._head_tess = head.surface().tessellator(size, size)
         self._sizes: dict[str, tuple[int, int]] = {head.name: (size, size)}
         self._tess = {head.name: self._head_tess}
         for part in self.model.parts:
             if part.kind == "head":
+                continue
+            if part.kind == "mesh":
+                self._sizes[part.name] = (part.control.shape[0], 1)
+                continue
+            if part.kind == "skin":
+                skin = _skin_size(part, cfg.tessellation)
+                self._sizes[part.name] = (skin, skin)
+                self._tess[part.name] = part.surface().tessellator(skin, skin)
                 continue
             e = cfg.eye_tessellation
             grid = (e, e * 2 // 3 + 1) if part.kind in ("eye", "static") else (max(8, e // 2), max(6, e // 3))
@@ -125,6 +141,18 @@ class NurbsAnimator(Animator):
         parts = []
         for part in self.model.parts:
             nu, nv = self._sizes[part.name]
+            if part.kind == "mesh":
+                parts.append(
+                    PartTopology(
+                        name=part.name,
+                        indices=part.arrays["triangles"].astype(np.uint32),
+                        uv=np.zeros((nu, 2), np.float32),
+                        color=tuple(float(c) for c in part.color),
+                        specular=part.specular,
+                        shininess=part.shininess,
+                    )
+                )
+                continue
             uv = grid_uv(nu, nv)
             texture = part.texture
             if part.kind == "head" and self.config.texture:
@@ -163,6 +191,8 @@ class NurbsAnimator(Animator):
 
     def pose(self, weights: dict[str, float]) -> np.ndarray:
         """The head's control net (n, m, 3) for channel weights."""
+        if self.rig is not None:
+            return self.rig.net(self.rig.skin_pose(self.rig.arkit_weights(weights)), 0).copy()
         vw = np.array([weights.get(n, 0.0) for n in self.viseme_names])
         ew = np.array([weights.get(n, 0.0) for n in self.emotion_names])
         if self.config.blend == "midpoint":
@@ -203,6 +233,8 @@ class NurbsAnimator(Animator):
 
     def mesh_at(self, time: float) -> Mesh:
         weights = self.weights_at(time)
+        if self.rig is not None:
+            return self._rigged_mesh(weights, time)
         gaze = (weights.get("gaze_x", 0.0), weights.get("gaze_y", 0.0))
         upper, lower = self._lid_angles(weights)
         degrees = self.jaw_degrees(weights)
@@ -222,6 +254,28 @@ class NurbsAnimator(Animator):
             else:
                 out = self._static[part.name]
             vertices.append(out)
+        return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
+
+    def _rigged_mesh(self, weights: dict[str, float], time: float) -> Mesh:
+        """ARKit-rigged model: skin nets and meshes from the ARKit weights, eyes turned by gaze."""
+        rig = self.rig
+        assert rig is not None
+        arkit = rig.arkit_weights(weights)
+        pose = rig.skin_pose(arkit)
+        gaze = (weights.get("gaze_x", 0.0), weights.get("gaze_y", 0.0))
+        vertices, skin = [], 0
+        for part in self.model.parts:
+            if part.kind in ("head", "skin"):
+                tess = self._tess[part.name]
+                net = rig.net(pose, skin)
+                skin += 1
+                vertices.append(tess.evaluate(net, out=np.empty((tess.vertex_count, 6), np.float32)))
+            elif part.kind == "mesh":
+                vertices.append(rig.mesh_vertices(part, arkit))
+            elif part.kind == "eye":
+                vertices.append(self._moved(part, gaze, lambda p=part: self._eye_net(p, *gaze)))
+            else:
+                vertices.append(self._static[part.name])
         return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
 
     def _moved(self, part: Part, pose: object, net: Callable[[], np.ndarray]) -> np.ndarray:
@@ -275,6 +329,11 @@ class NurbsAnimator(Animator):
             value = opened + (p["closed"] - opened) * blink
             (upper if i == 0 else lower)[p["eye"]] = float(value)
         return upper, lower
+
+
+def _skin_size(part: Part, tessellation: int) -> int:
+    """Vertices per side of a skin surface: the animator's tessellation times the part's share."""
+    return max(4, round(tessellation * float(part.params.get("tessellation", 1.0))))
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:

@@ -22,7 +22,8 @@ VERSION = 1
 
 @dataclass
 class Part:
-    """One NURBS surface of the model. `kind`: "head", "eye", "lid", "jaw" or "static"."""
+    """One part of the model. `kind`: "head", "skin" (more skin surfaces posed by the same
+    targets), "eye", "lid", "jaw", "static" or "mesh" (a triangle mesh, moved by vertex deltas)."""
 
     name: str
     kind: str
@@ -39,6 +40,9 @@ class Part:
     shininess: float = 24.0
     params: dict = field(default_factory=dict)
     """Kind-specific: an eye's centre and radius; a lid's eye, side and angles."""
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    """Kind-specific arrays: a "mesh" part's `triangles` (T, 3) and `normals` (N, 3); its
+    vertices are `control` (N, 1, 3)."""
 
     def surface(self, control: np.ndarray | None = None) -> NurbsSurface:
         return NurbsSurface(
@@ -67,6 +71,8 @@ class Target:
     """Regions where this target, when active, suppresses the emotions (lip closure)."""
     jaw: float = 0.0
     """Degrees the jaw opens at weight 1; parts of kind "jaw" (the lower teeth) turn with it."""
+    meshes: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    """Mesh part name -> (vertex indices, (k, 3) deltas) this target moves it by at weight 1."""
 
 
 @dataclass
@@ -98,6 +104,8 @@ def save_model(model: HeadModel, path: Path) -> None:
         arrays[f"{key}/knots_v"] = np.asarray(p.knots_v, np.float64)
         if p.texture is not None:
             arrays[f"{key}/texture"] = p.texture.astype(np.uint8)
+        for name, array in p.arrays.items():
+            arrays[f"{key}/array/{name}"] = array
         parts_meta.append(
             {
                 "name": p.name,
@@ -109,12 +117,18 @@ def save_model(model: HeadModel, path: Path) -> None:
                 "specular": p.specular,
                 "shininess": p.shininess,
                 "params": p.params,
+                "arrays": sorted(p.arrays),
             }
         )
     targets_meta = []
     for t in model.targets.values():
         arrays[f"target/{t.name}/index"] = t.index.astype(np.int64)
-        arrays[f"target/{t.name}/delta"] = t.delta.astype(np.float64)
+        arrays[f"target/{t.name}/delta"] = (
+            t.delta if t.delta.dtype == np.float32 else t.delta.astype(np.float64)
+        )
+        for part, (index, delta) in t.meshes.items():
+            arrays[f"target/{t.name}/mesh/{part}/index"] = index.astype(np.int32)
+            arrays[f"target/{t.name}/mesh/{part}/delta"] = delta.astype(np.float32)
         targets_meta.append(
             {
                 "name": t.name,
@@ -123,6 +137,7 @@ def save_model(model: HeadModel, path: Path) -> None:
                 "lids": t.lids,
                 "dominates": list(t.dominates),
                 "jaw": t.jaw,
+                "meshes": sorted(t.meshes),
             }
         )
     for name, idx in model.regions.items():
@@ -174,6 +189,7 @@ def load_model(path: Path) -> HeadModel:
                     specular=float(pm["specular"]),
                     shininess=float(pm["shininess"]),
                     params=pm.get("params", {}),
+                    arrays={a: data[f"{key}/array/{a}"] for a in pm.get("arrays", [])},
                 )
             )
         targets = {}
@@ -188,6 +204,10 @@ def load_model(path: Path) -> HeadModel:
                 lids={k: float(v) for k, v in tm.get("lids", {}).items()},
                 dominates=tuple(tm.get("dominates", ())),
                 jaw=float(tm.get("jaw", 0.0)),
+                meshes={
+                    m: (data[f"target/{name}/mesh/{m}/index"], data[f"target/{name}/mesh/{m}/delta"])
+                    for m in tm.get("meshes", [])
+                },
             )
         regions = {name: data[f"region/{name}"] for name in meta["regions"]}
     except KeyError as exc:
@@ -200,3 +220,8 @@ def load_model(path: Path) -> HeadModel:
 
 def default_model_path() -> Path:
     return Path(__file__).resolve().parent / "models" / "head.npz"
+
+
+def ict_model_path() -> Path:
+    """The head fitted to the ICT Face Model (tools/fit_head.py)."""
+    return Path(__file__).resolve().parent / "models" / "ict.npz"

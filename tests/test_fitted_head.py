@@ -1,0 +1,146 @@
+"""The head fitted to the ICT Face Model (model: ict): the committed file, its rig, and refits.
+
+Tests that refit need ../shared/ict-facekit/ict_face_model.npz; they skip without it,
+except under CI, where the data is present and they must run.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
+from pipeline.errors import ConfigError
+from pipeline.plugins import load_registry
+from pipeline.stages import BuildContext
+from pipeline.track import FaceTrack
+from plugins.nurbs.animator import NurbsAnimator
+from plugins.nurbs.model import HeadModel, ict_model_path, load_model
+from plugins.nurbs.rig import RECIPES, ArkitRig, load_recipes
+
+ROOT = Path(__file__).resolve().parents[1]
+NPZ = ROOT.parent / "shared" / "ict-facekit" / "ict_face_model.npz"
+
+
+def needs_ict() -> None:
+    if not NPZ.exists():
+        if os.environ.get("CI"):
+            pytest.fail(f"CI is set but {NPZ} is missing")
+        pytest.skip("the ICT Face Model npz is not here")
+
+
+@pytest.fixture(scope="module")
+def model() -> HeadModel:
+    return load_model(ict_model_path())
+
+
+@pytest.fixture(scope="module")
+def animator() -> NurbsAnimator:
+    return NurbsAnimator(
+        NurbsAnimator.Config(model="ict", tessellation=48), BuildContext(registry=load_registry())
+    )
+
+
+def track_with(values: dict[str, float], at: float = 1.0) -> FaceTrack:
+    track = FaceTrack((*ALL_CHANNELS, *sorted(v for v in values if v not in ALL_CHANNELS)))
+    for name, value in values.items():
+        track.add_key(name, 0.0, 0.0)
+        track.add_key(name, at, value)
+    return track
+
+
+def posed(animator: NurbsAnimator, values: dict[str, float]) -> dict[str, np.ndarray]:
+    animator.bind(track_with(values))
+    mesh = animator.mesh_at(1.0)
+    return {p.name: v for p, v in zip(animator.topology(), mesh.vertices, strict=True)}
+
+
+def test_the_model_file_is_small_and_carries_the_licence(model: HeadModel) -> None:
+    path = ict_model_path()
+    assert path.stat().st_size < 6e6
+    licence = (path.parent / "ICT-LICENSE").read_text()
+    assert "MIT" in licence and "Permission is hereby granted" in licence
+    assert {"face", "scalp", "mouth", "eye_left", "eye_right", "teeth", "gums", "lashes"} <= {
+        p.name for p in model.parts
+    }
+    assert len([t for t in model.targets.values() if t.kind == "arkit"]) == 53
+
+
+def test_skin_textures_trim_the_eyes_and_mouth(model: HeadModel) -> None:
+    alpha = model.head.texture[..., 3]
+    h, w = alpha.shape
+    assert alpha[h // 2, w // 2] == 255  # the nose
+    # the mouth hole sits on the centre line a little above the chart's middle (v = 0.43)
+    column = alpha[:, w // 2]
+    assert np.any(column[int(h * 0.5) : int(h * 0.62)] == 0)
+    assert 0.02 < np.mean(alpha == 0) < 0.2
+
+
+def test_every_recipe_names_real_channels_and_all_visemes_and_emotions_have_one(model: HeadModel) -> None:
+    names = [t.name for t in model.targets.values()]
+    recipes, closures = load_recipes(RECIPES, names)
+    assert set(VISEMES) <= set(recipes) and set(EXPRESSIONS) <= set(recipes)
+    assert set(closures) == {"PP", "FF"}
+    assert recipes["PP"]["mouthClose"] == recipes["PP"]["jawOpen"]  # mouthClose sits on top of jawOpen
+
+
+def test_a_bad_recipe_is_one_clear_error(model: HeadModel, tmp_path: Path) -> None:
+    bad = tmp_path / "r.yaml"
+    bad.write_text("visemes:\n  aa: {jawOpn: 0.5}\n")
+    with pytest.raises(ConfigError, match=r"r.yaml: visemes.aa.jawOpn: not an ARKit channel"):
+        ArkitRig(model, bad)
+    bad.write_text("emotions:\n  glee: {mouthSmile: 1}\n")
+    with pytest.raises(ConfigError, match=r"emotions.glee: unknown emotion"):
+        ArkitRig(model, bad)
+
+
+def test_open_vowels_open_the_jaw_and_move_the_lower_teeth(animator: NurbsAnimator) -> None:
+    rest = posed(animator, {})
+    open_ = posed(animator, {"aa": 1.0})
+    drop = rest["teeth"][:, 1] - open_["teeth"][:, 1]
+    assert drop.max() > 0.005  # the lower teeth go down with jawOpen
+    assert np.percentile(drop, 10) < 1e-4  # the upper teeth stay
+    assert np.max(rest["face"][:, 1] - open_["face"][:, 1]) > 0.006  # the chin goes down
+
+
+def test_blink_closes_the_lids_and_arkit_channels_drive_the_face(animator: NurbsAnimator) -> None:
+    rest = posed(animator, {})
+    blink = posed(animator, {"blink": 1.0})
+    moved = np.linalg.norm(blink["face"][:, :3] - rest["face"][:, :3], axis=1)
+    assert moved.max() > 0.004
+    assert np.all(blink["teeth"] == rest["teeth"])
+    smile = posed(animator, {"mouthSmile_L": 1.0})
+    side = smile["face"][:, 0] - rest["face"][:, 0]
+    assert side.max() > 0.004 and side.min() > -0.004  # the left corner (+x) pulls out
+
+
+def test_lips_close_for_pp_under_a_smile(animator: NurbsAnimator) -> None:
+    rig = animator.rig
+    assert rig is not None
+    smile = rig.arkit_weights({"joy": 1.0})
+    both = rig.arkit_weights({"joy": 1.0, "PP": 1.0})
+    k = rig.index["mouthSmile_L"]
+    assert both[k] < 0.05 < smile[k]  # the smile yields to the closure
+    assert both[rig.index["cheekSquint_L"]] == smile[rig.index["cheekSquint_L"]]
+
+
+def test_refit_of_the_mouth_chart_meets_its_bar() -> None:
+    needs_ict()
+    sys.path.insert(0, str(ROOT))
+    from tools import fit_head
+
+    ict = fit_head.Ict(NPZ)
+    mouth = [p for p in fit_head.skin_parts(ict) if p.name == "mouth"]
+    fit_head.fit_skin(mouth)
+    (row,) = fit_head.fit_table(mouth)
+    assert row[2] < 0.5 and row[3] < 1.5 and row[5] == 0  # RMS, p99 (mm), folds left
+    jaw = ict.expression_names.index("jawOpen")
+    delta = ict.expressions[jaw][mouth[0].chart.vertex].astype(np.float64)
+    from plugins.nurbs.charts import fit_displacement
+
+    index, _, err = fit_displacement(mouth[0].chart, mouth[0].fit, delta, 0.5e-3)
+    assert err <= 0.5e-3 and 0 < len(index) < 400

@@ -1,0 +1,227 @@
+"""Fit the NURBS head to the ICT Face Model: skin surfaces, ARKit targets, parts; print the table.
+
+    .venv/bin/python tools/fit_head.py [PATH_TO_NPZ] [--out plugins/nurbs/models/ict.npz]
+
+PATH_TO_NPZ defaults to ../shared/ict-facekit/ict_face_model.npz (ICT-FaceKit, MIT
+licence; see plugins/nurbs/models/ICT-LICENSE). The skin is fitted over the mesh's
+own UV charts (plugins/nurbs/charts.py): one bicubic surface for the face chart
+(M_Face), one for the back of the head and neck (M_BackHead), one for the mouth's
+inside (the mouth socket island), each trimmed by a mask in texture space. Each of
+the 53 blendshapes becomes a sparse displacement of the skin's control points.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import pickle
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from plugins.nurbs.charts import (  # noqa: E402
+    Chart,
+    ChartFit,
+    chart_mask,
+    fit_chart,
+    fit_displacement,
+    make_chart,
+    measure,
+    trim_folds,
+)
+from plugins.nurbs.model import save_model  # noqa: E402
+from tools.ict_model import build_model  # noqa: E402
+
+DEFAULT_NPZ = ROOT.parent / "shared" / "ict-facekit" / "ict_face_model.npz"
+UNIT = 0.01  # ICT is in centimetres; the model is in metres
+EYE_TARGET = np.array([0.0, 0.012, 0.067])  # where the classic head's eyes are: the camera frames that
+NARROW_FACE = 6705  # ICT's narrow face area is vertices 0..6705
+MOUTH_SOCKET = (11248, 13293)
+TARGET_TOLERANCE = 0.5e-3  # metres RMS over the vertices a target moves
+
+
+@dataclass
+class SkinPart:
+    """One fitted chart: its name, samples, fit, trimming mask and measured error."""
+
+    name: str
+    chart: Chart
+    shape: tuple[int, int]
+    fit: ChartFit | None = None
+    mask: np.ndarray | None = None
+    error: np.ndarray | None = None
+    folded: int = 0
+    folds_left: int = 0
+    """Test texels where the untrimmed fit folded over (cut away by the mask)."""
+
+
+class Ict:
+    """The arrays of the ICT npz, positions moved into the model's frame (metres)."""
+
+    def __init__(self, path: Path) -> None:
+        try:
+            data = np.load(path)
+            self.neutral_cm = data["neutral"].astype(np.float64)
+            self.uv = data["uv"].astype(np.float64)
+            sizes = data["face_sizes"].astype(np.int64)
+            self.face_material = data["face_material"]
+            self.materials = [str(m) for m in data["materials"]]
+            vertex_index, uv_index = data["face_vertex_indices"], data["face_uv_indices"]
+            self.expression_names = [str(n) for n in data["expression_names"]]
+            self.expressions = data["expression_deltas"].astype(np.float32) * UNIT
+            self.identities = data["identity_deltas"].astype(np.float32) * UNIT
+        except FileNotFoundError:
+            raise SystemExit(f"fit_head: error: '{path}' does not exist (the ICT Face Model npz)") from None
+        except (KeyError, OSError, ValueError) as exc:
+            raise SystemExit(f"fit_head: error: '{path}' is not the ICT Face Model npz: {exc}") from None
+        starts = np.r_[0, np.cumsum(sizes)]
+        self.polygons_v = [vertex_index[a:b] for a, b in itertools.pairwise(starts)]
+        self.polygons_uv = [uv_index[a:b] for a, b in itertools.pairwise(starts)]
+        sclera = [self.material_vertices("M_ScleraLeft"), self.material_vertices("M_ScleraRight")]
+        eyes_cm = np.array([self.neutral_cm[s].mean(0) for s in sclera])
+        self.offset = EYE_TARGET - np.array([0.0, *(eyes_cm.mean(0)[1:] * UNIT)])
+        self.neutral = self.neutral_cm * UNIT + self.offset
+
+    def material_polygons(self, name: str) -> np.ndarray:
+        return np.flatnonzero(self.face_material == self.materials.index(name))
+
+    def material_vertices(self, name: str) -> np.ndarray:
+        return np.unique(np.concatenate([self.polygons_v[i] for i in self.material_polygons(name)]))
+
+    def chart(self, name: str, material: str, keep, box: tuple[float, float, float, float]) -> Chart:
+        """The polygons of `material` whose vertices pass `keep`, over the uv `box`."""
+        polys = [i for i in self.material_polygons(material) if keep(self.polygons_v[i])]
+        return make_chart(
+            name,
+            self.neutral,
+            self.uv,
+            [self.polygons_v[i] for i in polys],
+            [self.polygons_uv[i] for i in polys],
+            box,
+        )
+
+
+def skin_parts(ict: Ict, scale: float = 1.0) -> list[SkinPart]:
+    """The three skin charts and their control-net sizes."""
+    lo, hi = MOUTH_SOCKET
+    face = ict.chart("face", "M_Face", lambda v: True, (0.0, 0.0, 1.0, 1.0))
+    back = ict.chart("scalp", "M_BackHead", lambda v: v.max() < lo, (1.0, 0.0, 2.0, 1.0))
+    mouth = ict.chart("mouth", "M_BackHead", lambda v: np.any((v >= lo) & (v <= hi)), (1.0, 0.66, 1.26, 1.0))
+    s = lambda n: max(8, round(n * scale))  # noqa: E731
+    return [
+        SkinPart("face", face, (s(72), s(72))),
+        SkinPart("scalp", back, (s(36), s(36))),
+        SkinPart("mouth", mouth, (s(20), s(20))),
+    ]
+
+
+def fit_skin(parts: list[SkinPart], rounds: int = 5, mask_size: int = 1024) -> None:
+    for part in parts:
+        part.fit = fit_chart(part.chart, part.shape, rounds=rounds)
+        size = mask_size if part.name == "face" else mask_size // 2
+        part.mask, part.folded, part.folds_left = trim_folds(
+            part.chart, part.fit, chart_mask(part.chart, size), size // 2
+        )
+        part.error = measure(part.chart, part.fit, part.mask)
+
+
+def rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(x**2))) * 1000.0
+
+
+def fit_table(parts: list[SkinPart]) -> list[tuple[str, int, float, float, float, int]]:
+    """Rows (region, vertices, RMS mm, p99 mm, max mm, folded texels left after trimming)."""
+    rows = []
+    for part in parts:
+        assert part.error is not None and part.fit is not None
+        err, vertex = part.error, part.chart.vertex
+        groups = [("all", np.ones(len(err), bool))]
+        if part.name == "face":
+            groups = [
+                ("narrow face (0-6705)", vertex <= NARROW_FACE),
+                ("rest of face chart", vertex > NARROW_FACE),
+            ]
+        fold = part.folds_left
+        for label, sel in groups:
+            e = err[sel]
+            rows.append(
+                (
+                    f"{part.name}: {label}",
+                    int(sel.sum()),
+                    rms(e),
+                    1000 * np.percentile(e, 99),
+                    1000 * e.max(),
+                    fold,
+                )
+            )
+    return rows
+
+
+def print_fit_table(parts: list[SkinPart]) -> None:
+    total = sum(p.shape[0] * p.shape[1] for p in parts)
+    print(
+        f"skin control points: {' + '.join(f'{p.name} {p.shape[0]}x{p.shape[1]}' for p in parts)} = {total}"
+    )
+    print(f"{'region':34s} {'vertices':>8s} {'RMS mm':>7s} {'p99 mm':>7s} {'max mm':>7s} {'folds':>5s}")
+    for label, count, r, p99, mx, fold in fit_table(parts):
+        print(f"{label:34s} {count:8d} {r:7.3f} {p99:7.3f} {mx:7.2f} {fold:5d}")
+    for p in parts:
+        print(f"{p.name}: {p.folded} of {p.mask.size // 4} fold-test texels folded before trimming; cut away")
+
+
+def fit_targets(ict: Ict, parts: list[SkinPart]) -> dict[str, list[tuple[np.ndarray, np.ndarray, float]]]:
+    """Per ARKit name, per skin part: (flat indices, deltas, RMS) of the sparsest good target."""
+    out = {}
+    for e, name in enumerate(ict.expression_names):
+        out[name] = []
+        for part in parts:
+            assert part.fit is not None
+            delta = ict.expressions[e][part.chart.vertex].astype(np.float64)
+            out[name].append(fit_displacement(part.chart, part.fit, delta, TARGET_TOLERANCE))
+    return out
+
+
+def print_target_table(names: list[str], targets: dict, parts: list[SkinPart]) -> None:
+    print(f"{'target':18s} {'points':>6s} " + " ".join(f"{p.name + ' mm':>9s}" for p in parts))
+    for name in names:
+        count = sum(len(t[0]) for t in targets[name])
+        print(f"{name:18s} {count:6d} " + " ".join(f"{1000 * t[2]:9.3f}" for t in targets[name]))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("npz", nargs="?", type=Path, default=DEFAULT_NPZ)
+    parser.add_argument("--out", type=Path, default=ROOT / "plugins/nurbs/models/ict.npz")
+    parser.add_argument("--scale", type=float, default=1.0, help="control points per side, times this")
+    parser.add_argument("--no-targets", action="store_true", help="fit the skin only")
+    parser.add_argument("--skin-cache", type=Path, help="reuse (or write) the fitted skin here (a pickle)")
+    args = parser.parse_args(argv)
+    start = time.perf_counter()
+    ict = Ict(args.npz)
+    if args.skin_cache and args.skin_cache.exists():
+        parts = pickle.loads(args.skin_cache.read_bytes())
+    else:
+        parts = skin_parts(ict, args.scale)
+        fit_skin(parts)
+        if args.skin_cache:
+            args.skin_cache.write_bytes(pickle.dumps(parts))
+    print_fit_table(parts)
+    print(f"(skin fitted in {time.perf_counter() - start:.0f} s)")
+    if args.no_targets:
+        return 0
+    targets = fit_targets(ict, parts)
+    print_target_table(ict.expression_names, targets, parts)
+    model = build_model(ict, parts, targets)
+    save_model(model, args.out)
+    print(f"wrote {args.out} ({args.out.stat().st_size / 1e6:.1f} MB) in {time.perf_counter() - start:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

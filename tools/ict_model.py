@@ -1,0 +1,175 @@
+"""Assemble the fitted ICT head (tools/fit_head.py) into a HeadModel: skin, eyes, meshes, targets.
+
+Parts, in drawing order: the three fitted skin surfaces (face of kind "head", scalp
+and mouth of kind "skin", each with an RGBA texture whose alpha is the trimming
+mask), the eyeballs (exact rational spheres placed and sized from ICT's scleras),
+and ICT's own meshes of teeth, gums with tongue, and eyelashes (kind "mesh", moved
+by the blendshapes' own vertex deltas, so the lower teeth follow jawOpen exactly).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from plugins.nurbs.authoring import paint_texture, smoothstep
+from plugins.nurbs.model import HeadModel, Part, Target
+from plugins.nurbs.primitives import SPHERE_KNOTS, sphere_net
+
+SKIN = np.array([0.86, 0.66, 0.56])
+LIPS = np.array([0.74, 0.42, 0.40])
+BROW = np.array([0.30, 0.21, 0.15])
+MOUTH_INSIDE = np.array([0.42, 0.16, 0.15])
+TOOTH = np.array([0.93, 0.91, 0.85])
+GUMS = np.array([0.72, 0.36, 0.36])
+LASH = np.array([0.08, 0.06, 0.05])
+SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]), np.array([0.03, 0.03, 0.03])
+TESSELLATION = {"face": 1.6, "scalp": 0.6, "mouth": 0.35}
+"""Vertices per side of each skin part, times the animator's `tessellation`."""
+MESHES = (
+    ("teeth", "M_Teeth", TOOTH, 0.35, 40.0),
+    ("gums", "M_GumsTongue", GUMS, 0.25, 24.0),
+    ("lashes", "M_EyeLashes", LASH, 0.05, 8.0),
+)
+
+
+def _gauss(u: np.ndarray, v: np.ndarray, cu: float, cv: float, su: float, sv: float) -> np.ndarray:
+    return np.exp(-(((u - cu) / su) ** 2 + ((v - cv) / sv) ** 2))
+
+
+def face_colour(mask: np.ndarray):
+    """Skin with lips round the mouth hole and brows above the eyes, in the face chart's (u, v)."""
+
+    def colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        lips = np.clip(1.6 * _gauss(u, v, 0.5, 0.438, 0.085, 0.030), 0, 1) ** 1.5
+        brows = sum(_gauss(u, v, c, 0.775, 0.075, 0.014) for c in (0.31, 0.69))
+        rgb = SKIN * (1 - lips[..., None]) + LIPS * lips[..., None]
+        rgb = rgb * (1 - 0.8 * brows[..., None]) + BROW * 0.8 * brows[..., None]
+        return rgb
+
+    return colour
+
+
+def skin_part(part, kind: str, colour, texture_size: int) -> Part:
+    """A fitted chart as a Part, with an RGBA texture: alpha 0 where the mask trims."""
+    fit = part.fit
+    n, m = fit.grid.shape
+    result = Part(
+        part.name,
+        kind,
+        fit.net.copy(),
+        np.ones((n, m)),
+        fit.grid.knots_u,
+        fit.grid.knots_v,
+        3,
+        3,
+        color=tuple(SKIN),
+        specular=0.15,
+        shininess=20.0,
+        params={"tessellation": TESSELLATION[part.name]},
+    )
+    rgb = paint_texture(result, texture_size, colour)
+    alpha = _resize_mask(part.mask, texture_size)
+    result.texture = np.dstack([rgb, alpha.astype(np.uint8) * 255])
+    return result
+
+
+def _resize_mask(mask: np.ndarray, size: int) -> np.ndarray:
+    step = mask.shape[0] / size
+    idx = (np.arange(size) * step + step / 2).astype(int)
+    return mask[np.ix_(idx, idx)]
+
+
+def eye_parts(ict) -> list[Part]:
+    parts = []
+    for side, material in (("left", "M_ScleraLeft"), ("right", "M_ScleraRight")):
+        pts = ict.neutral[ict.material_vertices(material)]
+        centre = pts.mean(0)
+        radius = float(np.median(np.linalg.norm(pts - centre, axis=1)))
+        net, w = sphere_net(centre, radius)
+        eye = Part(
+            f"eye_{side}", "eye", net, w, *SPHERE_KNOTS, 2, 2, color=tuple(SCLERA), specular=0.6,
+            shininess=80.0, params={"centre": centre.tolist(), "radius": radius},
+        )  # fmt: skip
+        eye.texture = paint_texture(eye, 128, _eye_colour(centre))
+        parts.append(eye)
+    return parts
+
+
+def _eye_colour(centre: np.ndarray):
+    def colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        d = points - centre
+        angle = np.degrees(np.arccos(np.clip(d[..., 2] / np.linalg.norm(d, axis=-1), -1, 1)))
+        iris = smoothstep(36.0, 34.0, angle)
+        pupil = smoothstep(14.0, 12.5, angle)
+        ring = np.exp(-(((angle - 34.5) / 2.0) ** 2)) * 0.5
+        rgb = SCLERA * (1 - iris[..., None]) + (IRIS * (1 - 0.6 * ring[..., None])) * iris[..., None]
+        return rgb * (1 - pupil[..., None]) + PUPIL * pupil[..., None]
+
+    return colour
+
+
+def mesh_part(
+    ict, name: str, material: str, color: np.ndarray, specular: float, shininess: float
+) -> tuple[Part, np.ndarray]:
+    """One ICT material as a triangle mesh part; returns it and its ICT vertex indices."""
+    polys = ict.material_polygons(material)
+    vertices = np.unique(np.concatenate([ict.polygons_v[i] for i in polys]))
+    local = {int(g): k for k, g in enumerate(vertices)}
+    tris = []
+    for i in polys:
+        c = [local[int(g)] for g in ict.polygons_v[i]]
+        tris.extend([c[0], c[k], c[k + 1]] for k in range(1, len(c) - 1))
+    tris = np.array(tris, np.int64)
+    pts = ict.neutral[vertices]
+    normals = vertex_normals(pts, tris)
+    part = Part(
+        name, "mesh", pts[:, None, :], np.ones((len(pts), 1)), np.zeros(0), np.zeros(0), 1, 1,
+        color=tuple(color), specular=specular, shininess=shininess,
+        arrays={"triangles": tris.astype(np.int32), "normals": normals.astype(np.float32)},
+    )  # fmt: skip
+    return part, vertices
+
+
+def vertex_normals(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """Area-weighted vertex normals, oriented outward from the mesh's centre on average."""
+    face = np.cross(points[tris[:, 1]] - points[tris[:, 0]], points[tris[:, 2]] - points[tris[:, 0]])
+    normals = np.zeros_like(points)
+    for k in range(3):
+        np.add.at(normals, tris[:, k], face)
+    return normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+
+
+def build_model(ict, skin, targets: dict) -> HeadModel:
+    kinds = {"face": "head", "scalp": "skin", "mouth": "skin"}
+    colours = {
+        "face": face_colour(None),
+        "scalp": lambda p, n, u, v: np.broadcast_to(SKIN, p.shape),
+        "mouth": lambda p, n, u, v: np.broadcast_to(MOUTH_INSIDE, p.shape),
+    }
+    sizes = {"face": 1024, "scalp": 256, "mouth": 128}
+    parts = [skin_part(s, kinds[s.name], colours[s.name], sizes[s.name]) for s in skin]
+    parts += eye_parts(ict)
+    meshes = {}
+    for name, material, color, spec, shine in MESHES:
+        part, vertices = mesh_part(ict, name, material, color, spec, shine)
+        parts.append(part)
+        meshes[name] = vertices
+    offsets = np.cumsum([0] + [s.fit.net.shape[0] * s.fit.net.shape[1] for s in skin])
+    model_targets = {}
+    for e, name in enumerate(ict.expression_names):
+        index = np.concatenate([idx + off for (idx, _, _), off in zip(targets[name], offsets, strict=False)])
+        delta = np.concatenate([d for _, d, _ in targets[name]]).astype(np.float32)
+        t = Target(name, "arkit", index.astype(np.int64), delta)
+        for mesh_name, vertices in meshes.items():
+            d = ict.expressions[e][vertices]
+            moved = np.flatnonzero(np.linalg.norm(d, axis=1) > 1e-5)
+            t.meshes[mesh_name] = (moved, d[moved].astype(np.float32))
+        model_targets[name] = t
+    info = {
+        "rig": "arkit",
+        "skin": [s.name for s in skin],
+        "source": "ICT Face Model (USC ICT, MIT licence), fitted by tools/fit_head.py",
+        "offset": ict.offset.tolist(),
+        "fit_mm": {s.name: float(np.sqrt(np.mean(s.error**2)) * 1000) for s in skin},
+    }
+    return HeadModel("ict", parts, model_targets, {}, info)
