@@ -428,6 +428,7 @@ def table(results: list[Result], seconds: float) -> str:
     edit = sum(r.edit for r in results) / max(1, sum(r.ref_len for r in results))
     edit_all = sum(r.edit_all for r in results) / max(1, sum(r.ref_len_all for r in results))
     in_range = sum(0.0 <= x <= 60.0 for x in leads)
+    refused = sum(bool(r.sync_error) for r in results)
     rows = [
         (
             "edit distance to the phoneme reference",
@@ -457,11 +458,16 @@ def table(results: list[Result], seconds: float) -> str:
             else "-",
             "[0, +60] every clip",
         ),
-        ("clips with lead in [0, 60] ms", pct(in_range, len(results)), "100%"),
+        (
+            "clips with lead in [0, 60] ms",
+            pct(in_range, len(results)) + f"; av_sync refused {refused}",
+            "100%",
+        ),
         (
             "av_sync recovers +-40/+-100 ms shifts within 5 ms",
             pct(sum(e <= SHIFT_TOLERANCE_MS for e in shifts), len(shifts))
-            + (f", worst {max(shifts):.1f} ms" if shifts else ""),
+            + f"; {sum(e == float('inf') for e in shifts)} refused, worst answer off by "
+            + f"{max([e for e in shifts if e != float('inf')], default=0.0):.1f} ms",
             "100%",
         ),
     ]
