@@ -285,10 +285,51 @@ def load_transcript(path: Path, formats: dict[str, TranscriptFormat], name: str 
     return check_transcript(transcript, str(path))
 
 
+class JsonBudget:
+    """Counts the objects and numbers a JSON parse makes, and stops it past its caps: 32 MB
+    of `{},` is ten million dicts (5.7 GB) before any reader could count its events."""
+
+    def __init__(self, where: str, objects: int, values: int, hint: str = "") -> None:
+        self.where, self.max_objects, self.max_values, self.hint = where, objects, values, hint
+        self.objects = self.values = 0
+
+    def count_object(self) -> None:
+        self.objects += 1
+        if self.objects > self.max_objects:
+            raise ConfigError(f"{self.where}: more than {self.max_objects:,} JSON objects{self.hint}")
+
+    def pairs(self, pairs: list) -> dict:
+        self.count_object()
+        return dict(pairs)
+
+    def number(self, text: str) -> int | float:
+        self.values += 1
+        if self.values > self.max_values:
+            raise ConfigError(f"{self.where}: more than {self.max_values:,} JSON numbers{self.hint}")
+        return (
+            float(text)
+            if any(c in text for c in ".eE") or text in ("NaN", "Infinity", "-Infinity")
+            else int(text)
+        )
+
+
+LINE_OBJECTS, LINE_NUMBERS = 16, 256
+"""What one line of a JSON Lines format may hold: an event or a header is one flat object."""
+
+
 def load_json_line(line: str, path: Path, number: int) -> object:
     """One line of JSON Lines; any failure is `file:line: what is wrong`."""
+    budget = JsonBudget(
+        f"{path}:{number}", LINE_OBJECTS, LINE_NUMBERS, " on one line (an event is one flat object)"
+    )
     try:
-        return json.loads(line)
+        return json.loads(
+            line,
+            object_pairs_hook=budget.pairs,
+            parse_int=budget.number,
+            parse_float=budget.number,
+            parse_constant=budget.number,
+        )
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{path}:{number}: invalid JSON ({exc.msg} at column {exc.colno})") from None
     except RecursionError:

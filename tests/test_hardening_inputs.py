@@ -413,3 +413,25 @@ def test_a_command_line_byte_that_is_not_utf8_is_named(tmp_path, mimika):
         result.stderr
         == "mimika: error: text: column 4: byte 0xE9 is not UTF-8 (read as the lone surrogate U+DCE9)\n"
     )
+
+
+def test_json_parsing_stops_at_the_event_limit_not_after_the_file(tmp_path, monkeypatch):
+    monkeypatch.setenv("MIMIKA_MAX_EVENTS", "5")
+    path = tmp_path / "a.azure.json"
+    path.write_text("[" + ",".join(["{}"] * 2000) + "]")  # 1,029 objects pass; the parse stops there
+    with pytest.raises(ConfigError, match=r"a.azure.json:1: more than 1,029 JSON objects"):
+        load_transcript(path, FORMATS)
+    path = tmp_path / "b.json"
+    path.write_text('{"mouthCues": [], "x": [' + ",".join(["0"] * 2000) + "]}")
+    with pytest.raises(ConfigError, match=r"b.json:1: more than 1,064 JSON numbers"):
+        load_transcript(path, FORMATS)
+
+
+def test_a_json_lines_line_is_one_flat_object(tmp_path):
+    nested = {"type": "mark", "start": 0, "name": [{}] * 20}
+    with pytest.raises(ConfigError, match=r"t.jsonl:2: more than 16 JSON objects on one line"):
+        read_transcript(jsonl(tmp_path / "t.jsonl", HEADER, nested))
+    line = json.dumps({"time": 0, "type": "viseme", "value": "p", "x": list(range(300))})
+    (tmp_path / "a.marks").write_text(line + "\n")
+    with pytest.raises(ConfigError, match=r"a.marks:1: more than 256 JSON numbers on one line"):
+        load_transcript(tmp_path / "a.marks", FORMATS)

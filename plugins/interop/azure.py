@@ -21,6 +21,7 @@ from .common import (
     EventBudget,
     check_order,
     line_of,
+    lines,
     load_json,
     number,
     read_text,
@@ -50,11 +51,13 @@ def _records(text: str, path: Path) -> list[tuple[object, int]]:
         if not isinstance(data, list):
             raise ConfigError(f"{path}:1: expected a JSON list of viseme events")
         return [(record, line_of(record)) for record in data]
-    return [
-        (load_json_line(line, path, number_), number_)
-        for number_, line in enumerate(text.splitlines(), 1)
-        if line.strip()
-    ]
+    budget = EventBudget(path)
+    records: list[tuple[object, int]] = []
+    for number_, line in enumerate(lines(text), 1):
+        if line.strip():
+            budget.take(f"{path}:{number_}")  # before the parse: the list would fill the memory first
+            records.append((load_json_line(line, path, number_), number_))
+    return records
 
 
 class AzureVisemes:
@@ -69,7 +72,7 @@ class AzureVisemes:
         offsets: list[tuple[float, str, str]] = []
         previous: float | None = None
         records = _records(read_text(path), path)
-        EventBudget(path).take(f"{path}:{records[-1][1] if records else 1}", len(records))
+        EventBudget(path).take(f"{path}:{records[-1][1] if records else 1}", len(records))  # a JSON list's
         for record, line in records:
             where = f"{path}:{line}"
             if not isinstance(record, dict):

@@ -19,7 +19,7 @@ import json.scanner
 import logging
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import replace
 from pathlib import Path
 
@@ -28,6 +28,7 @@ from pipeline.errors import ConfigError
 from pipeline.events import Emotion, Event, Mark, Word
 from pipeline.files import atomic_output, read_limited
 from pipeline.limits import check_media_seconds, limit
+from pipeline.transcript import JsonBudget
 
 log = logging.getLogger("plugins.interop")
 
@@ -44,6 +45,24 @@ def read_text(path: Path, latin1_fallback: bool = False) -> str:
         except UnicodeDecodeError:
             return decode_text(raw.decode("latin-1").encode("utf-8"), path)
     return decode_text(raw, path)
+
+
+def lines(text: str) -> Iterator[str]:
+    """The lines of `text` (ended by \\n, \\r\\n or \\r) one at a time: `splitlines()` makes
+    every line of a 32 MB file at once, hundreds of MB before a reader can refuse it."""
+    start, size = 0, len(text)
+    while start < size:
+        end = text.find("\n", start)
+        if end < 0:
+            end = size
+        line = text[start:end]
+        start = end + 1
+        if line.endswith("\r"):
+            line = line[:-1]
+        if "\r" in line:
+            yield from line.split("\r")
+        else:
+            yield line
 
 
 def write_text_atomic(path: Path, text: str) -> None:
@@ -228,14 +247,25 @@ def load_json(text: str, path: Path, first_line: int = 1) -> object:
     def line_of(pos: int) -> int:
         return bisect.bisect_left(newlines, pos) + first_line
 
+    events = int(limit("max_events"))
+    budget = JsonBudget(
+        f"{path}:{first_line}",
+        events + 1024,
+        8 * events + 1024,
+        " (set MIMIKA_MAX_EVENTS to raise the limit)",
+    )
+
     def parse_object(s_and_end, strict, scan_once, object_hook, object_pairs_hook, memo=None):
         start = s_and_end[1] - 1
+        budget.count_object()
         value, end = json.decoder.JSONObject(s_and_end, strict, scan_once, None, object_pairs_hook, memo)
         obj = LineDict(value)
         obj.line = line_of(start)
         return obj, end
 
-    decoder = json.JSONDecoder()
+    decoder = json.JSONDecoder(
+        parse_int=budget.number, parse_float=budget.number, parse_constant=budget.number
+    )
     decoder.parse_object = parse_object  # type: ignore[attr-defined]
     decoder.scan_once = json.scanner.py_make_scanner(decoder)  # type: ignore[attr-defined]
     try:

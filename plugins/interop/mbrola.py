@@ -16,7 +16,7 @@ from pipeline.events import Phoneme
 from pipeline.limits import check_media_seconds
 from pipeline.transcript import Transcript
 
-from .common import EventBudget, number, read_text, sort_events, write_text_atomic
+from .common import EventBudget, lines, number, read_text, sort_events, write_text_atomic
 
 SILENCE = "_"
 
@@ -38,7 +38,7 @@ class MbrolaPho:
         events: list[Phoneme] = []
         clock_ms = 0.0
         budget = EventBudget(path)
-        for number_, raw in enumerate(read_text(path).splitlines(), 1):
+        for number_, raw in enumerate(lines(read_text(path)), 1):
             line = raw.split(";", 1)[0].strip()
             if not line or line == "#":
                 continue

@@ -28,6 +28,7 @@ from .common import (
     EventBudget,
     check_order,
     emotion_mark_name,
+    lines,
     mark_event,
     number,
     read_text,
@@ -64,7 +65,7 @@ def parse_marks(path: Path) -> list[_Mark]:
     marks: list[_Mark] = []
     last: dict[str, float] = {}
     budget = EventBudget(path)
-    for line_number, line in enumerate(read_text(path).splitlines(), 1):
+    for line_number, line in enumerate(lines(read_text(path)), 1):
         if not line.strip():
             continue
         where = f"{path}:{line_number}"

@@ -28,6 +28,7 @@ from .common import (
     check_span,
     clip_overlaps,
     line_of,
+    lines,
     load_json,
     read_text,
     sort_events,
@@ -190,7 +191,7 @@ class RhubarbTsv:
         path = Path(path)
         starts: list[tuple[float, str, str]] = []
         budget = EventBudget(path)
-        for number, raw in enumerate(read_text(path).splitlines(), 1):
+        for number, raw in enumerate(lines(read_text(path)), 1):
             if not raw.strip():
                 continue
             where = f"{path}:{number}"
