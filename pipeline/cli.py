@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from .errors import ConfigError, MimikaError
+from .errors import ConfigError, MimikaError, one_line
 from .files import read_limited
 from .limits import limit
 from .live_config import LiveConfig
@@ -256,7 +256,7 @@ def _add_plugin_commands() -> None:
         pm, _ = make_plugin_manager()
         call_each_guarded(pm, "mimika_commands", cli=cli)
     except MimikaError as exc:
-        click.echo(f"mimika: error: {exc}", err=True)
+        click.echo(f"mimika: error: {one_line(str(exc))}", err=True)
         sys.exit(exc.exit_code)
     try:
         from .live_cli import say
@@ -278,7 +278,7 @@ def main() -> None:
         click.echo("mimika: interrupted", err=True)
         sys.exit(130)
     except MimikaError as exc:
-        click.echo(f"mimika: error: {exc}", err=True)
+        click.echo(f"mimika: error: {one_line(str(exc))}", err=True)
         sys.exit(exc.exit_code)
     except KeyboardInterrupt:
         click.echo("mimika: interrupted", err=True)

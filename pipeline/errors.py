@@ -21,3 +21,10 @@ class PluginError(ConfigError):
 
 class StageError(MimikaError):
     """A stage that failed while running (a device lost, an encoder that refused)."""
+
+
+def one_line(message: str) -> str:
+    """`message` as the CLI prints it: control characters (a newline inside a key the user
+    wrote, a terminal escape sequence) are shown escaped, so the error stays on one line and
+    a received file cannot drive the terminal."""
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in message)

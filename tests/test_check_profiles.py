@@ -56,3 +56,12 @@ def test_set_overrides_of_live_are_checked(tmp_path, mimika):
     result = mimika("check", "tone", "--set", "live.ease=-1", cwd=tmp_path)
     assert result.returncode == 2
     assert "live.ease: input should be greater than or equal to 0" in last_line(result)
+
+
+def test_a_key_with_a_newline_or_escape_is_still_one_line(tmp_path, mimika):
+    (tmp_path / "p.yaml").write_text('extends: tone\n"bad\\nsection\\e[31m": {}\n')
+    result = mimika("check", "p.yaml", cwd=tmp_path)
+    assert result.returncode == 2
+    lines = result.stderr.splitlines()
+    assert all(line.startswith("mimika: ") for line in lines) and "\x1b" not in result.stderr, lines
+    assert lines[-1].startswith("mimika: error: p.yaml: bad\\nsection\\x1b[31m: unknown section")
