@@ -70,6 +70,7 @@ class IdleLife:
     def advance(self, until: float) -> None:
         if until <= self._until:
             return
+        self._skip_forgotten()
         if self.s.blink:
             self._blinks(until)
         if self.s.gaze:
@@ -77,6 +78,19 @@ class IdleLife:
         if self.s.head_motion or self.s.breathing:
             self._grid(until)
         self._until = until
+
+    def _skip_forgotten(self) -> None:
+        """A track that forgets before F (a fresh one after an interrupt) is never drawn
+        before F: start life there, each next event kept as far after F as it was after
+        the last advance, rather than writing keys from 0 that are dropped at once."""
+        gap = self.track.forgotten - self._until
+        if gap <= 0:
+            return
+        self._next_blink += gap
+        self._next_gaze += gap
+        self._next_nod += gap
+        self._grid_next = max(self._grid_next, math.ceil(self.track.forgotten / GRID - 1e-9))
+        self._until = self.track.forgotten
 
     def _blinks(self, until: float) -> None:
         lo, hi = self.s.blink_interval
