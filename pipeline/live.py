@@ -31,6 +31,7 @@ from .ease_track import EaseTrack
 from .emotions import canonical_emotion, known_emotion_names
 from .errors import ConfigError, MimikaError, StageError
 from .events import AudioChunk, Emotion, Event, Word
+from .limits import limit
 from .live_callbacks import CALLBACKS, Callbacks
 from .live_config import LiveConfig
 from .live_cues import CueDispatcher
@@ -290,6 +291,7 @@ class LiveDriver:
         pending: list[Event] = []
         end = 0
         failure: MimikaError | None = None
+        cap = limit("max_utterance_seconds")
         with self._lock:
             self._playing.append(utterance)
         stream = synthesis_stream(self.synthesizer, utterance.text, self.sample_rate)
@@ -298,6 +300,16 @@ class LiveDriver:
                 for item in stream:
                     if gen != self._gen or self._stop.is_set():
                         return
+                    if _past(item, cap):  # cut off: the audio up to the cap plays, nothing after
+                        if not isinstance(item, AudioChunk):
+                            continue
+                        failure = ConfigError(
+                            f"utterance {utterance.id} is longer than {cap:g} s (max_utterance_seconds; "
+                            "set MIMIKA_MAX_UTTERANCE_SECONDS to raise it): cut off there"
+                        )
+                        item = _cut(item, cap)
+                        if not len(item.samples):
+                            break
                     if isinstance(item, AudioChunk):
                         if offset is None:
                             offset = self._place(utterance, pending, gen)
@@ -317,6 +329,8 @@ class LiveDriver:
                     else:
                         self._feed(item, offset, utterance, gen)
                         end = max(end, math.ceil(item.end * self.sample_rate))
+                    if failure is not None:
+                        break
             except UtteranceFailed as failed:
                 failure = failed.error
         with self._lock:
@@ -431,3 +445,16 @@ class LiveDriver:
         self._threads.append(thread)
         thread.start()
         return thread
+
+
+def _past(item: AudioChunk | Event, seconds: float) -> bool:
+    """Whether a synthesizer's item (utterance time) ends after an utterance's cap."""
+    if isinstance(item, AudioChunk):
+        return item.end_sample > seconds * item.sample_rate
+    return item.end > seconds
+
+
+def _cut(chunk: AudioChunk, seconds: float) -> AudioChunk:
+    """The part of `chunk` before `seconds` (utterance time)."""
+    keep = max(0, round(seconds * chunk.sample_rate) - chunk.start_sample)
+    return AudioChunk(chunk.samples[:keep], chunk.start_sample, chunk.sample_rate)

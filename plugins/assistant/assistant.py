@@ -28,6 +28,7 @@ from typing import Any
 
 from pipeline.errors import ConfigError, StageError
 from pipeline.events import Emotion, Word
+from pipeline.limits import limit
 from pipeline.live import LiveDriver, Utterance
 from pipeline.plugins import Registry, load_registry
 from pipeline.runner import Pipeline, build_pipeline
@@ -42,6 +43,7 @@ from .events import (
     UtteranceStarted,
     WordSpoken,
 )
+from .protocol import break_seconds
 
 Listener = Callable[[AssistantEvent], None]
 _CLOSED = object()
@@ -168,6 +170,12 @@ class Assistant:
                 raise ConfigError(f"marked text, {exc}") from None
         if not text.text.strip():
             raise ConfigError("nothing to say: the text has no words")
+        pauses, cap = break_seconds(text), limit("max_utterance_seconds")
+        if pauses > cap:  # refused now rather than cut off after holding the face that long
+            raise ConfigError(
+                f"marked text: its breaks add up to {pauses:g} s; an utterance may last at most "
+                f"{cap:g} s (MIMIKA_MAX_UTTERANCE_SECONDS)"
+            )
         with self._lock:
             utterance = self.driver.say(text)
             if not utterance.done():

@@ -10,10 +10,12 @@ from pathlib import Path
 from typing import Any
 
 import click
+from pydantic import BaseModel, ConfigDict, Field
 
 from pipeline.errors import ConfigError, StageError
+from pipeline.limits import limit
 from pipeline.plugins import load_registry
-from pipeline.profile import load_profile
+from pipeline.profile import load_profile, validate_section
 from pipeline.stages import BuildContext
 
 from .protocol import Limits
@@ -133,6 +135,23 @@ def chat(profile, overrides, responder, rules_path, command, timeout, responder_
         raise StageError(session.failed)
 
 
+class ServeConfig(BaseModel):
+    """A profile's `serve:` section (the command line adds to it)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+    allow_origin: list[str] = Field(default_factory=list)
+    """Web pages (their Origin, scheme://host[:port]) that may connect, as --allow-origin."""
+
+
+def serve_origins(profile: Any, given: tuple[str, ...]) -> tuple[str, ...]:
+    """The allowed origins of the profile's `serve:` section and of --allow-origin, checked."""
+    from .server import check_origins
+
+    where = f"{profile.origin('serve')}: serve"
+    config = validate_section(ServeConfig, profile.section("serve"), where)
+    return check_origins(config.allow_origin, f"{where}.allow_origin") + check_origins(given)
+
+
 @click.command()
 @click.option("--profile", "-p", default="assistant", show_default=True, help="Profile name or path.")
 @click.option(
@@ -146,22 +165,29 @@ def chat(profile, overrides, responder, rules_path, command, timeout, responder_
     "--token", envvar="MIMIKA_TOKEN", help="Clients must send it; required off loopback [MIMIKA_TOKEN]."
 )
 @click.option(
+    "--allow-origin",
+    "allow_origins",
+    multiple=True,
+    metavar="ORIGIN",
+    help="A web page's origin (http://host:port) that may connect; repeatable [profile: serve.allow_origin].",
+)
+@click.option(
     "--max-message-bytes",
-    default=Limits.max_message_bytes,
-    show_default=True,
+    default=lambda: int(limit("max_message_bytes")),
+    show_default="16384, or MIMIKA_MAX_MESSAGE_BYTES",
     type=click.IntRange(64),
     help="Larger messages get an error back.",
 )
 @click.option(
     "--max-queue",
-    default=Limits.max_queue,
-    show_default=True,
+    default=lambda: int(limit("max_queue_depth")),
+    show_default="16, or MIMIKA_MAX_QUEUE_DEPTH",
     type=click.IntRange(1),
     help="Utterances waiting at once, all clients together.",
 )
 @responder_options(fallback=None)
 def serve(
-    profile, overrides, host, port, token, max_message_bytes, max_queue, **responder_choice
+    profile, overrides, host, port, token, allow_origins, max_message_bytes, max_queue, **responder_choice
 ):  # fmt: skip
     """Drive the face over a WebSocket: JSON messages say, interrupt, emotion, and with a
     --responder also chat (docs/protocol.md)."""
@@ -172,6 +198,7 @@ def serve(
     registry = load_registry()
     choice = responder_choice
     chosen = load_profile(profile, registry, overrides, sections=())
+    origins = serve_origins(chosen, allow_origins)
     answerer = make_responder(
         registry, choice["responder"], choice["rules_path"], choice["command"], choice["timeout"],
         choice["responder_settings"], chosen,
@@ -187,7 +214,7 @@ def serve(
         if answerer is not None:
             answerer.close()
         raise
-    server = AssistantServer(assistant, ServerOptions(host, port, token, limits), answerer)
+    server = AssistantServer(assistant, ServerOptions(host, port, token, limits, origins), answerer)
     bound = threading.Event()
     failure: list[BaseException] = []
 

@@ -10,24 +10,31 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from pipeline.emotions import canonical_emotion, known_emotion_names
-from pipeline.text import TextError, parse_marked_text
+from pipeline.limits import limit
+from pipeline.text import Break, MarkedText, TextError, check_text, parse_marked_text
 
 PROTOCOL_VERSION = 1
 
 
 @dataclass(frozen=True)
 class Limits:
-    max_message_bytes: int = 16 * 1024
+    """The server's limits; the defaults come from pipeline/limits.py (and its MIMIKA_MAX_*
+    environment variables), read when the server is set up."""
+
+    max_message_bytes: int = field(default_factory=lambda: int(limit("max_message_bytes")))
     """Larger messages get a `too_large` error (the connection stays open)."""
     max_frame_bytes: int = 1024 * 1024
     """Larger frames are refused by the WebSocket layer itself: the connection closes (1009)."""
-    max_queue: int = 16
+    max_queue: int = field(default_factory=lambda: int(limit("max_queue_depth")))
     """Utterances waiting to be spoken, all clients together; more get `queue_full`."""
     max_text_chars: int = 4000
+    max_utterance_seconds: float = field(default_factory=lambda: float(limit("max_utterance_seconds")))
+    """A `say` whose breaks alone add up to more is refused (`bad_text`); the live driver
+    cuts any utterance off at this length."""
 
 
 class ProtocolError(ValueError):
@@ -105,9 +112,14 @@ def parse_message(raw: str | bytes, limits: Limits) -> ClientMessage:
     if ref is not None and not (isinstance(ref, (str, int)) and not isinstance(ref, bool)):
         raise ProtocolError("bad_field", "ref: must be a string or an integer")
     kind = data.get("type")
-    if kind not in _FIELDS:
+    if not isinstance(kind, str) or kind not in _FIELDS:
         known = ", ".join(_FIELDS)
-        what = "missing" if kind is None else f"{kind!r} is not a message type"
+        if kind is None:
+            what = "missing"
+        elif isinstance(kind, str):
+            what = f"{kind[:40]!r} is not a message type"
+        else:
+            what = f"must be a string, not {_json_kind(kind)}"
         raise ProtocolError("bad_type", f"type: {what} (known: {known})", ref)
     unknown = set(data) - _FIELDS[kind] - {"type", "ref"}
     if unknown:
@@ -125,6 +137,10 @@ def parse_message(raw: str | bytes, limits: Limits) -> ClientMessage:
         if len(text) > limits.max_text_chars:
             message = f"chat: text is {len(text):,} characters; the limit is {limits.max_text_chars:,}"
             raise ProtocolError("too_large", message, ref)
+        try:
+            check_text(text)  # a NUL would cut a program's input short, a surrogate fail late
+        except TextError as exc:
+            raise ProtocolError("bad_text", f"chat: text: {exc}", ref) from None
         return Chat(text, ref)
     if kind == "cancel":
         ident = data.get("id")
@@ -148,7 +164,19 @@ def _text(data: dict[str, Any], limits: Limits, ref: Any) -> str:
         raise ProtocolError("bad_text", f"say: text: {exc}", ref) from None
     if not marked.text.strip():
         raise ProtocolError("bad_text", "say: text: nothing to say (no words)", ref)
+    pauses = break_seconds(marked)
+    if pauses > limits.max_utterance_seconds:
+        message = (
+            f"say: text: its breaks add up to {pauses:g} s; an utterance may last at most "
+            f"{limits.max_utterance_seconds:g} s (MIMIKA_MAX_UTTERANCE_SECONDS)"
+        )
+        raise ProtocolError("bad_text", message, ref)
     return text
+
+
+def break_seconds(marked: MarkedText) -> float:
+    """The silence a text's <break> tags ask for, which is known before synthesis."""
+    return sum(m.seconds for m in marked.markers if isinstance(m, Break))
 
 
 def _emotion(data: dict[str, Any], ref: Any) -> SetEmotion:
@@ -156,21 +184,30 @@ def _emotion(data: dict[str, Any], ref: Any) -> SetEmotion:
     emotion = canonical_emotion(name) if isinstance(name, str) else None
     if emotion is None:
         known = ", ".join(known_emotion_names())
-        raise ProtocolError("bad_field", f"emotion: name: {name!r} is not an emotion (known: {known})", ref)
+        raise ProtocolError(
+            "bad_field", f"emotion: name: {_shown(name)} is not an emotion (known: {known})", ref
+        )
     intensity = data.get("intensity", 1.0)
     if (
         not isinstance(intensity, (int, float))
         or isinstance(intensity, bool)
+        or not (-2.0 <= intensity <= 2.0)  # before math: an integer of 400 digits overflows a float
         or not math.isfinite(intensity)
         or not 0.0 <= intensity <= 1.0
     ):
-        message = f"emotion: intensity: must be a number from 0 to 1 (got {intensity!r})"
+        message = f"emotion: intensity: must be a number from 0 to 1 (got {_shown(intensity)})"
         raise ProtocolError("bad_field", message, ref)
     return SetEmotion(emotion, float(intensity), ref)
 
 
+def _shown(value: Any) -> str:
+    """A client's value in a message, cut short: an error must not echo 16 KiB back."""
+    text = repr(value)
+    return text if len(text) <= 60 else f"{text[:57]}..."
+
+
 def _json_kind(value: Any) -> str:
-    return {list: "an array", str: "a string", bool: "a boolean", type(None): "null"}.get(
+    return {list: "an array", dict: "an object", str: "a string", bool: "a boolean", type(None): "null"}.get(
         type(value), "a number"
     )
 

@@ -16,7 +16,7 @@ import ipaddress
 import logging
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from http import HTTPStatus
@@ -25,6 +25,7 @@ from urllib.parse import parse_qs, urlsplit
 
 import websockets
 from websockets.asyncio.server import ServerConnection, serve
+from websockets.datastructures import MultipleValuesError
 from websockets.http11 import Request, Response
 
 from pipeline.errors import ConfigError, MimikaError
@@ -61,6 +62,45 @@ def is_loopback(host: str) -> bool:
         return False
 
 
+DEFAULT_PORTS = {"http": 80, "https": 443, "ws": 80, "wss": 443}
+
+
+def normal_origin(value: str) -> str | None:
+    """An Origin as the browser serializes it (scheme://host[:port], lower case, no default
+    port), or None when `value` is not one."""
+    try:
+        parts = urlsplit(value.strip())
+        port = parts.port
+    except ValueError:
+        return None
+    scheme, host = parts.scheme.lower(), (parts.hostname or "").lower()
+    if not scheme or not host or parts.path not in ("", "/") or parts.query or parts.fragment:
+        return None
+    if parts.username is not None or parts.password is not None:
+        return None
+    if ":" in host:
+        host = f"[{host}]"
+    return (
+        f"{scheme}://{host}"
+        if port is None or DEFAULT_PORTS.get(scheme) == port
+        else f"{scheme}://{host}:{port}"
+    )
+
+
+def check_origins(origins: Iterable[str], where: str = "--allow-origin") -> tuple[str, ...]:
+    """The allowed origins, normalized; a value that is not an origin is a one-line error."""
+    checked = []
+    for value in origins:
+        origin = normal_origin(value) if isinstance(value, str) else None
+        if origin is None:
+            raise ConfigError(
+                f"{where}: {value!r} is not an origin; write it as a browser sends it, "
+                "scheme://host[:port], e.g. http://localhost:3000"
+            )
+        checked.append(origin)
+    return tuple(dict.fromkeys(checked))
+
+
 def check_binding(host: str, token: str | None) -> None:
     """Anything but loopback lets other machines drive the face: that needs a token."""
     token = token or None
@@ -83,6 +123,9 @@ class ServerOptions:
     port: int = 8765
     token: str | None = None
     limits: Limits = field(default_factory=Limits)
+    allow_origins: tuple[str, ...] = ()
+    """Web pages (by Origin) that may connect; clients that send no Origin (not browsers)
+    always may. Any page can open ws://127.0.0.1, so the rest are refused (403)."""
 
 
 class AssistantServer:
@@ -90,6 +133,7 @@ class AssistantServer:
 
     def __init__(self, assistant: Any, options: ServerOptions, responder: Responder | None = None) -> None:
         check_binding(options.host, options.token)
+        self._origins = frozenset(check_origins(options.allow_origins))
         self.assistant = assistant
         self.options = options
         self.responder = responder
@@ -135,6 +179,23 @@ class AssistantServer:
         return readers
 
     # --- clients ---------------------------------------------------------------------
+
+    def _check_request(self, connection: ServerConnection, request: Request) -> Response | None:
+        """The handshake: a web page's Origin must be allowed, then the token must match."""
+        refused = self._check_origin(connection, request)
+        return refused if refused is not None else self._authorize(connection, request)
+
+    def _check_origin(self, connection: ServerConnection, request: Request) -> Response | None:
+        try:
+            origin = request.headers.get("Origin")
+        except MultipleValuesError:
+            return connection.respond(HTTPStatus.FORBIDDEN, "more than one Origin header\n")
+        if origin is None or normal_origin(origin) in self._origins:
+            return None
+        shown = origin[:100]
+        log.info("refused a connection from origin %s", shown)
+        hint = f"start the server with --allow-origin {shown} to let its pages connect"
+        return connection.respond(HTTPStatus.FORBIDDEN, f"origin {shown} is not allowed; {hint}\n")
 
     def _authorize(self, connection: ServerConnection, request: Request) -> Response | None:
         token = self.options.token
@@ -233,7 +294,7 @@ class AssistantServer:
                 self._handle,
                 self.options.host,
                 self.options.port,
-                process_request=self._authorize,
+                process_request=self._check_request,
                 max_size=limits.max_frame_bytes,
                 max_queue=32,
                 compression=None,
@@ -266,17 +327,23 @@ class AssistantServer:
         if self.responder is None:
             hint = "start the server with --responder (echo, rules, command ...)"
             raise ProtocolError("no_responder", f"chat: this server has no responder; {hint}", message.ref)
-        task = asyncio.ensure_future(self._chat_turn(connection, message))
+        task = asyncio.ensure_future(self._chat_turn(connection, message, self._turn))
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
 
-    async def _chat_turn(self, connection: ServerConnection, message: Chat) -> None:
-        """One turn at a time; each sentence is queued as soon as the responder completes it."""
+    async def _chat_turn(self, connection: ServerConnection, message: Chat, turn: int) -> None:
+        """One turn at a time; each sentence is queued as soon as the responder completes it.
+        `turn` is the interrupt count when the message came: a turn still waiting when an
+        interrupt comes is dropped with the rest (answered `replied`, interrupted, no ids)."""
         if self._turn_lock is None:
             self._turn_lock = asyncio.Lock()
         async with self._turn_lock:
             loop = asyncio.get_running_loop()
-            turn, ids, ref = self._turn, [], message.ref
+            ids: list[int] = []
+            ref = message.ref
+            if self._turn != turn:
+                await _send(connection, _with_ref({"type": "replied", "ids": ids, "interrupted": True}, ref))
+                return
             assert self.responder is not None
             pieces = self.responder.respond(message.text)
             splitter = SentenceSplitter()
