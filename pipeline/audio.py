@@ -157,8 +157,10 @@ def read_wav(path: Path) -> tuple[np.ndarray, int]:
 def _decode(raw: bytes, info: WavInfo) -> np.ndarray:
     """Interleaved samples as float32 in [-1, 1] (float input clipped, NaN made silence)."""
     if info.floating:
-        data = np.frombuffer(raw, "<f4" if info.bits == 32 else "<f8").astype(np.float32)
-        return np.clip(np.nan_to_num(data, nan=0.0, posinf=1.0, neginf=-1.0), -1.0, 1.0)
+        data = np.frombuffer(raw, "<f4" if info.bits == 32 else "<f8")
+        # Clipped before the cast: a float64 sample of 1e300 overflows float32 (and numpy warns).
+        data = np.clip(np.nan_to_num(data, nan=0.0, posinf=1.0, neginf=-1.0), -1.0, 1.0)
+        return data.astype(np.float32)
     if info.bits == 8:
         return (np.frombuffer(raw, np.uint8).astype(np.float32) - 128.0) / 128.0
     if info.bits == 16:

@@ -26,6 +26,7 @@ import sys
 import tempfile
 import time
 import traceback
+import warnings
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -34,7 +35,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(Path(__file__).resolve().parent)]
 
-FAILURES = ("traceback", "timeout", "memory", "rss", "multiline", "over_limit", "crash")
+FAILURES = ("traceback", "warning", "timeout", "memory", "rss", "multiline", "over_limit", "crash")
 MIB = 1024 * 1024
 STARTUP_SECONDS = 120.0
 SAVED_PER_SIGNATURE = 3
@@ -187,6 +188,7 @@ def worker_main(connection: Any, memory_cap: int) -> None:
         worker = Worker(Path(folder))
         cap = vm_size() + memory_cap
         resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+        warnings.simplefilter("error")  # a warning a case prints reaches the user's terminal too
         connection.send("ready")
         while (message := connection.recv()) is not None:
             connection.send(run_case(worker, *message))
@@ -218,6 +220,8 @@ def run_case(worker: Worker, target: str, payload: Any) -> Outcome:
         on_terminal = target != "message"  # a protocol error travels as a JSON string, not a line
         multiline = on_terminal and "\n" in message.strip()
         outcome = Outcome("multiline", message) if multiline else Outcome("clean", message)
+    except Warning:
+        outcome = Outcome("warning", traceback.format_exc(limit=-6))
     except Exception:  # anything else is what the fuzzer is looking for
         outcome = Outcome("traceback", traceback.format_exc(limit=-12))
     outcome.seconds = time.perf_counter() - started
@@ -409,7 +413,7 @@ def print_summary(score: Score, seconds: float, args: argparse.Namespace) -> Non
     for target in sorted(score.counts):
         c = score.counts[target]
         total.update(c)
-        other = sum(c[k] for k in ("rss", "multiline", "over_limit", "crash"))
+        other = sum(c[k] for k in ("warning", "rss", "multiline", "over_limit", "crash"))
         print(f"{target:<26}{sum(c.values()):>7}{c['clean']:>7}{c['accepted']:>7}{c['traceback']:>7}"
               f"{c['timeout']:>7}{c['memory']:>5}{other:>6}{score.peak_rss[target] / MIB:>9.0f}"
               f"{score.growth[target] / MIB:>9.0f}{score.slowest[target]:>7.2f}s")  # fmt: skip
@@ -419,7 +423,7 @@ def print_summary(score: Score, seconds: float, args: argparse.Namespace) -> Non
         f"\nfuzz: {sum(total.values())} cases in {seconds:.0f} s (seed {args.seed}): "
         f"{total['clean']} clean errors, {total['accepted']} accepted, {total['traceback']} tracebacks, "
         f"{total['timeout']} timeouts, {total['memory']} memory-cap hits, "
-        f"{sum(total[k] for k in ('rss', 'multiline', 'over_limit', 'crash'))} other failures; "
+        f"{sum(total[k] for k in ('warning', 'rss', 'multiline', 'over_limit', 'crash'))} other failures; "
         f"peak RSS per case {peak:.0f} MiB (at most {growth:.0f} MiB above the worker's idle; cap "
         f"{args.rss_cap_mb} MiB, address space capped at +{args.memory_mb} MiB)"
     )
