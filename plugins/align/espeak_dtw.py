@@ -1,0 +1,93 @@
+"""Forced alignment by synthesis and warping (the method of aeneas), for every espeak voice.
+
+espeak speaks the text at about the recording's rate (its speech length measured against a
+first synthesis); DTW matches the two recordings' MFCC frames; every reference event time
+then moves along that warp onto the recording. The confidence compares the matched frames'
+warp's cost with that of the reference played backwards (see `match_score`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.events import Event
+from pipeline.text import MarkedText
+
+from . import dtw, features
+from .decode import resample
+from .dtw import edge_map, warp
+from .reference import DEFAULT_RATE, Reference, speak
+
+MIN_RATE, MAX_RATE = 80, 450
+FEMALE = "+f2"
+
+
+@dataclass(frozen=True)
+class Alignment:
+    events: tuple[Event, ...]
+    confidence: float
+    method: str
+
+
+def align_espeak(samples: np.ndarray, rate: int, text: MarkedText, voice: str) -> Alignment:
+    """`samples` at `rate` Hz, said as `text` in espeak's `voice`: its events on the recording.
+
+    The reference is spoken in the voice's male and female variants (unless the voice names
+    one), and the one whose spectra match the recording better is kept: MFCCs still carry
+    the vocal tract's length, and a match of sexes roughly halves the warp's distances."""
+    audio = resample(samples, rate, features.RATE)
+    y = features.mfcc(audio)
+    y_speech = y[features.speech_frames(audio)]
+    best: tuple[float, str, Reference, np.ndarray] | None = None
+    for name in [voice] if "+" in voice else [voice, voice + FEMALE]:
+        ref = speak(text, name, DEFAULT_RATE)
+        ref_audio = resample(ref.samples, ref.rate, features.RATE)
+        score = match_score(features.mfcc(ref_audio)[features.speech_frames(ref_audio)], y_speech)
+        if best is None or score > best[0]:
+            best = (score, name, ref, ref_audio)
+    assert best is not None
+    score, name, ref, ref_audio = best
+    ratio = features.speech_frames(ref_audio).sum() / max(1, len(y_speech))
+    wpm = int(np.clip(round(DEFAULT_RATE * ratio), MIN_RATE, MAX_RATE))
+    if abs(wpm - DEFAULT_RATE) >= 5:
+        ref = speak(text, name, wpm)
+        ref_audio = resample(ref.samples, ref.rate, features.RATE)
+    return warp_reference(ref, ref_audio, audio, y, score)
+
+
+def warp_reference(
+    ref: Reference, ref_audio: np.ndarray, audio: np.ndarray, y: np.ndarray, score: float
+) -> Alignment:
+    """Move `ref`'s events (both audios at features.RATE; `y` the recording's features) along
+    the DTW warp onto `audio`."""
+    x = features.mfcc(ref_audio)
+    w = warp(x, y)
+    edges = edge_map(w.path, len(x)) * features.frame_seconds()
+    grid = np.arange(len(edges)) * features.frame_seconds()
+    end = len(audio) / features.RATE
+
+    def move(t: float) -> float:
+        return float(min(end, np.interp(t, grid, edges)))
+
+    events = tuple(_moved(e, move) for e in ref.events)
+    return Alignment(events, score, "espeak+dtw")
+
+
+def _moved(event: Event, move) -> Event:
+    changes = {"start": move(event.start)}
+    if hasattr(event, "end") and "end" in {f.name for f in dataclasses.fields(event)}:
+        changes["end"] = max(changes["start"], move(event.end))
+    return dataclasses.replace(event, **changes)
+
+
+def match_score(x: np.ndarray, y: np.ndarray) -> float:
+    """How much better `x` warps onto `y` than `x` played backwards does, at 20 ms frames:
+    1 - cost / cost reversed. The reversed reference has the same sounds in the wrong order,
+    so it is what a text that does not match looks like; near 0 means no match."""
+    if min(len(x), len(y)) < 2 * dtw.FACTOR:
+        return 0.0
+    xc, yc = dtw.pool(dtw.pool(x)), dtw.pool(dtw.pool(y))
+    return float(1.0 - dtw.warp(xc, yc).mean_cost / max(dtw.warp(xc[::-1], yc).mean_cost, 1e-9))
