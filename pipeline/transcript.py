@@ -14,6 +14,7 @@ import dataclasses
 import json
 import math
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol, runtime_checkable
@@ -23,7 +24,7 @@ from .emotions import canonical_emotion
 from .errors import ConfigError, MimikaError
 from .events import EVENT_NAMES, EVENT_TYPES, Emotion, Event, Viseme, events_end
 from .files import atomic_output, read_limited
-from .limits import check_events, check_file_size, check_media_seconds, limits
+from .limits import check_events, check_file_size, check_media_seconds, limit
 
 FORMAT_NAME = "mimika-transcript"
 FORMAT_VERSION = 1
@@ -159,20 +160,21 @@ def write_transcript(transcript: Transcript, path: Path, audio_name: str | None 
 def read_transcript(path: Path) -> Transcript:
     """Read the project's format; every mistake is reported as `file:line: what is wrong`."""
     path = Path(path)
-    raw = read_limited(path, limits().max_file_bytes, str(path))
+    raw = read_limited(path, int(limit("max_file_bytes")), str(path))
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{path}: not UTF-8 (byte {exc.start})") from None
-    lines = [
-        (n, line) for n, line in enumerate(text.split("\n"), 1) if line.strip()
-    ]  # not splitlines: JSON strings may hold U+0085
-    if not lines:
+    numbered = _nonblank_lines(text)
+    first = next(numbered, None)
+    if first is None:
         raise ConfigError(f"{path}:1: empty file, expected a {FORMAT_NAME} header line")
-    check_events(len(lines) - 1, str(path))
-    header = _read_header(lines[0][1], path, lines[0][0])
+    header = _read_header(first[1], path, first[0])
+    cap = int(limit("max_events"))
     events = []
-    for number, line in lines[1:]:
+    for number, line in numbered:
+        if len(events) >= cap:
+            check_events(cap + 1, f"{path}:{number}")
         record = load_json_line(line, path, number)
         if not isinstance(record, dict):
             raise ConfigError(f"{path}:{number}: expected a JSON object")
@@ -187,6 +189,23 @@ def read_transcript(path: Path) -> Transcript:
         audio_path=(path.parent / audio) if isinstance(audio, str) and audio else None,
         duration=header["duration"],
     )
+
+
+SLICE_CHARS = 1 << 20
+
+
+def _nonblank_lines(text: str) -> Iterator[tuple[int, str]]:
+    """(number, line) for each line with something on it, split at \\n only (JSON strings may
+    hold U+0085 or U+2028, where splitlines() would split). Split about 1 MB at a time, so
+    ten million lines are never one list, and blank runs are skipped quickly."""
+    number, start, size = 1, 0, len(text)
+    while start <= size:
+        end = text.find("\n", min(start + SLICE_CHARS, size))
+        end = size if end < 0 else end
+        parts = text[start:end].split("\n")
+        yield from ((number + i, line) for i, line in enumerate(parts) if line.strip())
+        number += len(parts)
+        start = end + 1
 
 
 def _read_header(line: str, path: Path, number: int) -> dict:
@@ -319,17 +338,18 @@ LINE_OBJECTS, LINE_NUMBERS = 16, 256
 
 def load_json_line(line: str, path: Path, number: int) -> object:
     """One line of JSON Lines; any failure is `file:line: what is wrong`."""
-    budget = JsonBudget(
-        f"{path}:{number}", LINE_OBJECTS, LINE_NUMBERS, " on one line (an event is one flat object)"
-    )
-    try:
-        return json.loads(
-            line,
-            object_pairs_hook=budget.pairs,
-            parse_int=budget.number,
-            parse_float=budget.number,
-            parse_constant=budget.number,
+    containers = line.count("{") + line.count("[")
+    if containers > limit("max_text_bytes") + LINE_OBJECTS:  # lists pass no hook: bound them by count
+        raise ConfigError(f"{path}:{number}: more than {containers - 1:,} brackets on one line")
+    hooks: dict = {}
+    if containers > LINE_OBJECTS or line.count(",") > LINE_NUMBERS:  # else the commas bound the values
+        budget = JsonBudget(
+            f"{path}:{number}", LINE_OBJECTS, LINE_NUMBERS, " on one line (an event is one flat object)"
         )
+        hooks = {"object_pairs_hook": budget.pairs, "parse_int": budget.number, "parse_float": budget.number}
+        hooks["parse_constant"] = budget.number
+    try:
+        return json.loads(line, **hooks)
     except json.JSONDecodeError as exc:
         raise ConfigError(f"{path}:{number}: invalid JSON ({exc.msg} at column {exc.colno})") from None
     except RecursionError:

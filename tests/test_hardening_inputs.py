@@ -421,6 +421,11 @@ def test_json_parsing_stops_at_the_event_limit_not_after_the_file(tmp_path, monk
     path.write_text("[" + ",".join(["{}"] * 2000) + "]")  # 1,029 objects pass; the parse stops there
     with pytest.raises(ConfigError, match=r"a.azure.json:1: more than 1,029 JSON objects"):
         load_transcript(path, FORMATS)
+    (tmp_path / "c.json").write_text(
+        '{"mouthCues": [], "x": [' + ",".join(["[]"] * 2000) + "]}"
+    )  # lists count
+    with pytest.raises(ConfigError, match=r"c.json:1: more than 1,029 JSON objects"):
+        load_transcript(tmp_path / "c.json", FORMATS)
     path = tmp_path / "b.json"
     path.write_text('{"mouthCues": [], "x": [' + ",".join(["0"] * 2000) + "]}")
     with pytest.raises(ConfigError, match=r"b.json:1: more than 1,064 JSON numbers"):

@@ -53,12 +53,10 @@ def lines(text: str) -> Iterator[str]:
     start, size = 0, len(text)
     while start < size:
         end = text.find("\n", start)
-        if end < 0:
-            end = size
+        end = size if end < 0 else end
         line = text[start:end]
         start = end + 1
-        if line.endswith("\r"):
-            line = line[:-1]
+        line = line[:-1] if line.endswith("\r") else line
         if "\r" in line:
             yield from line.split("\r")
         else:
@@ -241,7 +239,8 @@ class LineDict(dict):
 
 
 def load_json(text: str, path: Path, first_line: int = 1) -> object:
-    """Parse JSON, giving every object its line; mistakes become `file:line: ...`."""
+    """Parse JSON, giving every object its line; mistakes become `file:line: ...`. Objects and
+    lists together are capped at max_events + 1024, numbers at 8 x max_events, as they are made."""
     newlines = [i for i, c in enumerate(text) if c == "\n"]
 
     def line_of(pos: int) -> int:
@@ -263,10 +262,15 @@ def load_json(text: str, path: Path, first_line: int = 1) -> object:
         obj.line = line_of(start)
         return obj, end
 
+    def parse_array(s_and_end, scan_once):
+        budget.count_object()
+        return json.decoder.JSONArray(s_and_end, scan_once)
+
     decoder = json.JSONDecoder(
         parse_int=budget.number, parse_float=budget.number, parse_constant=budget.number
     )
     decoder.parse_object = parse_object  # type: ignore[attr-defined]
+    decoder.parse_array = parse_array  # type: ignore[attr-defined]
     decoder.scan_once = json.scanner.py_make_scanner(decoder)  # type: ignore[attr-defined]
     try:
         return decoder.decode(text)
