@@ -1,0 +1,151 @@
+"""One recording, with or without its text, to timed events: the method chosen by language.
+
+- text, English: PocketSphinx forced alignment (phones in ARPAbet);
+- text, any espeak voice (and English with method "espeak"): espeak + DTW;
+- no text: PocketSphinx's phone decoder, English phones; for another language it is an
+  approximation, and the result says so.
+Every path with text is scored by `espeak_dtw.match_score`, and refused below
+`MIN_CONFIDENCE` (see tools/bench_align.py for where that threshold comes from).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.errors import ConfigError
+from pipeline.events import Emotion, Event, Mark, Phoneme, Word
+from pipeline.text import EmotionMarker, MarkedText, NamedMark
+from plugins.espeak import binding
+
+from . import espeak_dtw, features, sphinx
+from .decode import resample
+from .reference import DEFAULT_RATE, speak
+
+MIN_CONFIDENCE = 0.06
+"""Text that matches scores 0.10-0.70 on espeak and human speech, a different sentence
+-0.08-0.09 (tools/bench_align.py --confidence); below this the text does not match."""
+METHODS = ("auto", "espeak", "sphinx")
+
+
+@dataclass(frozen=True)
+class Result:
+    events: tuple[Event, ...]
+    timing: str
+    """"aligned" (with text) or "recognized" (without)."""
+    method: str
+    confidence: float | None
+    note: str = ""
+
+
+def is_english(language: str) -> bool:
+    return language.lower().split("+")[0].split("-")[0] == "en"
+
+
+def align(
+    samples: np.ndarray, rate: int, text: MarkedText | None, language: str = "en-us", method: str = "auto"
+) -> Result:
+    """Events on `samples`' timeline. ConfigError when the text plainly does not match."""
+    audio = resample(samples, rate, features.RATE)
+    if text is None:
+        return recognize(audio, language)
+    use_sphinx = method == "sphinx" or (method == "auto" and is_english(language))
+    if method == "sphinx" and not is_english(language):
+        raise ConfigError(f"--method sphinx: PocketSphinx has an English model only, not '{language}'")
+    voice = "en-us" if language.lower() == "en" else language
+    if use_sphinx:
+        result = align_sphinx(audio, text, voice)
+    else:
+        found = espeak_dtw.align_espeak(audio, features.RATE, text, voice)
+        result = Result(found.events, "aligned", found.method, found.confidence)
+    if result.confidence is None or result.confidence < MIN_CONFIDENCE:
+        shown = "none" if result.confidence is None else f"{result.confidence:.2f}"
+        raise ConfigError(
+            f"--text does not match the recording (alignment confidence {shown}, "
+            f"below {MIN_CONFIDENCE:.2f}); check that the text is what is said"
+        )
+    return result
+
+
+def align_sphinx(audio: np.ndarray, text: MarkedText, voice: str) -> Result:
+    spans = sphinx.words_of(text.text)
+    tokens = [text.text[a:b] for a, b in spans]
+    found = sphinx.force_align(audio, tokens, lambda w: espeak_phonemes(w, voice))
+    if found is None:
+        return Result((), "aligned", "pocketsphinx", None)
+    ref = speak(text, voice, DEFAULT_RATE)
+    ref_audio = resample(ref.samples, ref.rate, features.RATE)
+    score = espeak_dtw.match_score(
+        features.mfcc(ref_audio)[features.speech_frames(ref_audio)],
+        features.mfcc(audio)[features.speech_frames(audio)],
+    )
+    return Result(
+        sphinx_events(found, text, spans, len(audio) / features.RATE), "aligned", "pocketsphinx", score
+    )
+
+
+def sphinx_events(
+    found: sphinx.SphinxResult, text: MarkedText, spans: list[tuple[int, int]], end: float
+) -> tuple[Event, ...]:
+    """Phonemes tiling the audio, words with their places in the source, markers on words."""
+    events: list[Event] = []
+    cursor = 0.0
+    words: list[Word] = []
+    index = 0
+    for word, phones in found.words:
+        for phone in phones:
+            if phone.start > cursor:
+                events.append(Phoneme(cursor, phone.start, "SIL", "arpabet"))
+            events.append(Phoneme(phone.start, max(phone.end, phone.start), phone.label, "arpabet"))
+            cursor = max(cursor, phone.end)
+        name = word.label.split("(")[0]
+        if name.startswith("<") or name.startswith("[") or name == "(NULL)" or index >= len(spans):
+            continue
+        a, b = spans[index]
+        index += 1
+        words.append(
+            Word(
+                word.start, word.end, text.text[a:b], text.source_position(a), text.source_position(b - 1) + 1
+            )
+        )
+    if end > cursor:
+        events.append(Phoneme(cursor, end, "SIL", "arpabet"))
+    events += words
+    events += markers_on_words(text, [(s, w) for s, w in zip(spans, words, strict=False)], end)
+    return tuple(sorted(events, key=lambda e: e.start))
+
+
+def markers_on_words(text: MarkedText, placed: list[tuple[tuple[int, int], Word]], end: float) -> list[Event]:
+    """Each emotion marker and named mark starts with the first word at or after it."""
+    out: list[Event] = []
+    for marker in text.markers:
+        time = next((w.start for (a, _), w in placed if a >= marker.position), end)
+        if isinstance(marker, EmotionMarker):
+            out.append(Emotion(time, marker.name, marker.intensity))
+        elif isinstance(marker, NamedMark):
+            out.append(Mark(time, marker.name))
+    return out
+
+
+def recognize(audio: np.ndarray, language: str) -> Result:
+    found = sphinx.recognize_phones(audio)
+    events = [Phoneme(p.start, p.end, p.label, "arpabet") for _, phones in found.words for p in phones]
+    note = (
+        ""
+        if is_english(language)
+        else f"phones of '{language}' recognized with the English model (an approximation)"
+    )
+    return Result(tuple(events), "recognized", "pocketsphinx-phones", None, note)
+
+
+def espeak_phonemes(word: str, voice: str) -> list[str]:
+    """espeak's phoneme mnemonics for one word (a number is read out, as espeak says it)."""
+    from plugins.espeak.synth import check_not_consuming
+
+    check_not_consuming("espeak phonemes")
+    engine = binding.engine()
+    with binding.LOCK:
+        engine.set_voice(voice)
+        clauses = engine.text_to_phonemes(word)
+    return [p for clause in clauses for w in clause.split() for p in w.split("|") if p]

@@ -1,0 +1,143 @@
+"""English through PocketSphinx: forced alignment with its alignment API, and its phone
+decoder (the phone loop with the en-us phone language model, as Rhubarb Lip Sync does) when
+there is no text. The en-us model ships inside the pocketsphinx wheel.
+
+A word missing from CMUdict gets its pronunciation from espeak's phonemes, mapped to
+ARPAbet. Times come in 10 ms frames.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+
+from pipeline.errors import ConfigError
+
+RATE = 16000
+FRAME = 0.01
+
+# espeak's en-us phoneme mnemonics -> ARPAbet, for words CMUdict lacks
+ESPEAK_ARPABET = {
+    "a": "AE", "a#": "AH", "aa": "AA", "A:": "AA", "A@": "AA R", "@": "AH", "@2": "AH", "@5": "AH",
+    "3": "ER", "3:": "ER", "@L": "AH L", "e": "EH", "E": "EH", "e@": "EH R", "i": "IY", "i:": "IY",
+    "I": "IH", "I2": "IH", "I#": "IH", "i@": "IH R", "i@3": "IH R", "0": "AA", "O": "AO", "O:": "AO",
+    "O@": "AO R", "o@": "AO R", "u": "UW", "u:": "UW", "U": "UH", "U@": "UH R", "V": "AH",
+    "aI": "AY", "aI@": "AY ER", "aI3": "AY ER", "aU": "AW", "aU@": "AW ER", "eI": "EY", "OI": "OY",
+    "oU": "OW", "p": "P", "b": "B", "m": "M", "f": "F", "v": "V", "w": "W", "T": "TH", "D": "DH",
+    "t": "T", "d": "D", "t#": "T", "n": "N", "N": "NG", "l": "L", "r": "R", "s": "S", "z": "Z",
+    "S": "SH", "Z": "ZH", "tS": "CH", "dZ": "JH", "j": "Y", "k": "K", "g": "G", "h": "HH",
+}  # fmt: skip
+_WORD = re.compile(r"[A-Za-z0-9]+(?:['’][A-Za-z0-9]+)*")
+
+
+@dataclass(frozen=True)
+class Segment:
+    start: float
+    end: float
+    label: str
+
+
+@dataclass(frozen=True)
+class SphinxResult:
+    words: tuple[tuple[Segment, tuple[Segment, ...]], ...]
+    """Each word with its phones (ARPAbet; silences are words '<sil>' with phone 'SIL')."""
+    score: float
+    """Mean acoustic log-likelihood per frame (PocketSphinx's logmath units)."""
+
+
+def pcm16(samples: np.ndarray) -> bytes:
+    return (np.clip(samples, -1.0, 1.0) * 32767).astype("<i2").tobytes()
+
+
+def words_of(text: str) -> list[tuple[int, int]]:
+    """The (start, end) spans of the words PocketSphinx is given."""
+    return [m.span() for m in _WORD.finditer(text)]
+
+
+@cache
+def _model() -> tuple[str, str]:
+    from pocketsphinx import get_model_path
+
+    return get_model_path("en-us/en-us"), get_model_path("en-us/cmudict-en-us.dict")
+
+
+def _decoder(**options):
+    from pocketsphinx import Decoder
+
+    hmm, dictionary = _model()
+    return Decoder(samprate=RATE, hmm=hmm, dict=dictionary, lm=None, loglevel="FATAL", **options)
+
+
+def force_align(samples: np.ndarray, words: list[str], pronounce) -> SphinxResult | None:
+    """Align `words` (16 kHz `samples`); None when PocketSphinx finds no path through them (the
+    text does not match the audio). `pronounce(word)` gives espeak phonemes for an unknown word."""
+    decoder = _decoder(bestpath=False)
+    spoken = []
+    for word in words:
+        key = word.lower().replace("’", "'")
+        if decoder.lookup_word(key) is None:
+            phones = to_arpabet(pronounce(word))
+            if not phones:
+                continue
+            decoder.add_word(key, " ".join(phones), True)
+        spoken.append(key)
+    if not spoken:
+        return None
+    pcm = pcm16(samples)
+    try:
+        decoder.set_align_text(" ".join(spoken))
+        decoder.start_utt()
+        decoder.process_raw(pcm, full_utt=True)
+        decoder.end_utt()
+        decoder.set_alignment()
+        decoder.start_utt()
+        decoder.process_raw(pcm, full_utt=True)
+        decoder.end_utt()
+        alignment = decoder.get_alignment()
+    except RuntimeError:
+        return None
+    if alignment is None:
+        return None
+    out, total = [], 0.0
+    for word in alignment:
+        phones = tuple(Segment(p.start * FRAME, (p.start + p.duration) * FRAME, p.name) for p in word)
+        total += word.score
+        out.append((Segment(word.start * FRAME, (word.start + word.duration) * FRAME, word.name), phones))
+    frames = max(1, decoder.n_frames())
+    return SphinxResult(tuple(out), total / frames)
+
+
+def recognize_phones(samples: np.ndarray) -> SphinxResult:
+    """The phone loop's best phone sequence; noise labels (+NSN+, +SPN+ ...) become silence."""
+    from pocketsphinx import get_model_path
+
+    decoder = _decoder(
+        allphone=get_model_path("en-us/en-us-phone.lm.bin"), lw=2.0, pip=0.1, beam=1e-20, pbeam=1e-20
+    )
+    decoder.start_utt()
+    decoder.process_raw(pcm16(samples), full_utt=True)
+    decoder.end_utt()
+    phones = []
+    total = 0.0
+    for seg in decoder.seg():
+        label = "SIL" if seg.word.startswith("+") or seg.word.startswith("<") else seg.word
+        phones.append(Segment(seg.start_frame * FRAME, (seg.end_frame + 1) * FRAME, label))
+        total += seg.ascore
+    if not phones:
+        raise ConfigError("PocketSphinx recognized nothing in the recording")
+    frames = max(1, decoder.n_frames())
+    return SphinxResult(((Segment(phones[0].start, phones[-1].end, ""), tuple(phones)),), total / frames)
+
+
+def to_arpabet(espeak_phonemes: list[str]) -> list[str]:
+    """espeak mnemonics (stress marks stripped) as ARPAbet; unknown ones are left out."""
+    out: list[str] = []
+    for symbol in espeak_phonemes:
+        key = symbol.strip("'ˈˌ,%=!")
+        mapped = ESPEAK_ARPABET.get(key) or ESPEAK_ARPABET.get(key.rstrip(":;"))
+        if mapped:
+            out += mapped.split()
+    return out
