@@ -4,7 +4,9 @@ An interrupt swaps in a fresh mapper (neutral, idle life only); drawing its trac
 once would make the face jump, so for `ease` seconds the animator is bound to this
 blend of the two, with a smoothstep weight. An interrupt during an ease eases from this
 blend, so eases chain; `settled()` drops the links already eased through, which keeps a
-storm of interrupts from holding every old mapper's track.
+storm of interrupts from holding every old mapper's track, and any past MAX_LINKS (a
+burst faster than the ease: the oldest blends jump to their end rather than each frame
+sampling, recursively, hundreds of tracks).
 """
 
 from __future__ import annotations
@@ -12,6 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from .track import FaceTrack
+
+MAX_LINKS = 16
+"""Eases kept blending at once; a burst of interrupts beyond this cuts the oldest short."""
 
 
 class EaseTrack(FaceTrack):
@@ -27,13 +32,14 @@ class EaseTrack(FaceTrack):
         x = min(1.0, max(0.0, (time - self.t0) / self.ease))
         return x * x * (3 - 2 * x)
 
-    def settled(self, time: float) -> FaceTrack:
-        """This track as it is from `time` on: the new track once eased, else itself with
-        the older eases it still blends from cut the same way (sampled forward only)."""
-        if self.weight(time) >= 1.0:
+    def settled(self, time: float, depth: int = 1) -> FaceTrack:
+        """This track as it is from `time` on: the new track once eased (or when `depth`
+        links are already kept), else itself with the older eases it blends from cut the
+        same way. Sampled forward only, so a dropped link is never needed again."""
+        if self.weight(time) >= 1.0 or depth > MAX_LINKS:
             return self.new
         if isinstance(self.old, EaseTrack):
-            self.old = self.old.settled(time)
+            self.old = self.old.settled(time, depth + 1)
         return self
 
     def sample(self, time: float, out: np.ndarray | None = None) -> np.ndarray:

@@ -24,7 +24,7 @@ from conftest import ROOT, run_mimika
 from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
 from test_assistant_serve import Client
 
-from pipeline.ease_track import EaseTrack
+from pipeline.ease_track import MAX_LINKS, EaseTrack
 from pipeline.errors import ConfigError
 from pipeline.events import Phoneme
 from pipeline.live import LiveConfig, LiveDriver
@@ -71,9 +71,29 @@ def test_an_interrupt_storm_keeps_only_the_eases_still_running() -> None:
         newest = driver._ease
         assert newest is not None and newest.t0 - started > 0.3, "the storm was shorter than six eases"
         links = _chain(newest)
-    assert len(links) < 100, f"{len(links)} eases chained: every interrupt kept the old tracks"
+    assert len(links) <= MAX_LINKS + 1, f"{len(links)} eases chained: every interrupt kept the old tracks"
     for link in links[1:]:  # each kept link still blends at the newest interrupt
         assert link.t0 + link.ease > newest.t0
+
+
+def test_a_burst_of_interrupts_faster_than_the_ease_keeps_at_most_max_links() -> None:
+    """A thousand interrupts inside one ease: each frame sampled them all, recursively
+    (past Python's recursion limit); now the oldest are cut short and the pose stays sane."""
+    driver = LiveDriver(
+        ToneSynthesizer(),
+        OpenMapper(),
+        TriangleAnimator(),
+        NullRenderer(),
+        NullSink(),
+        LiveConfig(fps=100, ease=60.0),
+    )
+    with driver:
+        for _ in range(1000):
+            driver.interrupt()
+        links = _chain(driver._ease)
+        pose = driver._ease.sample(driver.sink.clock.now() + 1.0)
+    assert len(links) <= MAX_LINKS + 1
+    assert pose.shape == (2,) and 0.0 <= pose.min() <= pose.max() <= 1.0
 
 
 def test_a_fresh_track_is_written_from_its_start_not_from_zero() -> None:
