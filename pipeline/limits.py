@@ -30,7 +30,9 @@ class Limits:
     max_text_bytes: int = 1024 * 1024
     """Largest marked text read from a file or argument (UTF-8 bytes)."""
     max_file_bytes: int = 32 * 1024 * 1024
-    """Largest transcript, profile or interop file read (bytes; WAVs are bounded by duration)."""
+    """Largest transcript or interop file read (bytes; WAVs are bounded by duration)."""
+    max_profile_bytes: int = 256 * 1024
+    """Largest YAML profile (bytes): PyYAML reads about 100 KB/s, and a profile is a few hundred bytes."""
     max_events: int = 250_000
     """Most events (phonemes, words, visemes, ...) one file may hold (an hour of speech is ~150,000)."""
     max_queue_depth: int = 16

@@ -110,7 +110,7 @@ small file stand for billions, and everything after the parse walks them."""
 
 
 def read_profile_file(path: Path) -> dict[str, Any]:
-    raw = read_limited(path, int(limit("max_file_bytes")), shown(path))
+    raw = read_limited(path, int(limit("max_profile_bytes")), shown(path), "MIMIKA_MAX_PROFILE_BYTES")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:

@@ -440,3 +440,12 @@ def test_a_json_lines_line_is_one_flat_object(tmp_path):
     (tmp_path / "a.marks").write_text(line + "\n")
     with pytest.raises(ConfigError, match=r"a.marks:1: more than 256 JSON numbers on one line"):
         load_transcript(tmp_path / "a.marks", FORMATS)
+
+
+def test_a_profile_larger_than_max_profile_bytes_is_refused_before_yaml_reads_it(tmp_path):
+    from pipeline.profile import read_profile_file
+
+    path = tmp_path / "big.yaml"
+    path.write_text("renderer:\n" + "".join(f"  k{i}: {i}\n" for i in range(30000)))  # ~390 KB
+    with pytest.raises(ConfigError, match=r"big.yaml: more than 262,144 bytes.*MIMIKA_MAX_PROFILE_BYTES"):
+        read_profile_file(path)
