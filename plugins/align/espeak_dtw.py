@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.events import Event
+from pipeline.events import Event, Phoneme
 from pipeline.text import MarkedText
 
 from . import dtw, features
@@ -23,6 +23,9 @@ from .reference import DEFAULT_RATE, Reference, speak
 
 MIN_RATE, MAX_RATE = 80, 450
 FEMALE = "+f2"
+PAD_SECONDS = 0.25
+"""Silence added around the reference, so a recording's leading and trailing pauses have
+silence to match (espeak starts speaking at once)."""
 
 
 @dataclass(frozen=True)
@@ -63,17 +66,22 @@ def warp_reference(
 ) -> Alignment:
     """Move `ref`'s events (both audios at features.RATE; `y` the recording's features) along
     the DTW warp onto `audio`."""
-    x = features.mfcc(ref_audio)
+    pad = int(PAD_SECONDS * features.RATE)
+    x = features.mfcc(np.pad(ref_audio, pad))
     w = warp(x, y)
     edges = edge_map(w.path, len(x)) * features.frame_seconds()
     grid = np.arange(len(edges)) * features.frame_seconds()
     end = len(audio) / features.RATE
 
     def move(t: float) -> float:
-        return float(min(end, np.interp(t, grid, edges)))
+        return float(min(end, np.interp(t + PAD_SECONDS, grid, edges)))
 
-    events = tuple(_moved(e, move) for e in ref.events)
-    return Alignment(events, score, "espeak+dtw")
+    events = [_moved(e, move) for e in ref.events]
+    phonemes = [i for i, e in enumerate(events) if isinstance(e, Phoneme)]
+    if phonemes:  # the phonemes tile the recording, as they tiled the reference
+        events[phonemes[0]] = dataclasses.replace(events[phonemes[0]], start=0.0)
+        events[phonemes[-1]] = dataclasses.replace(events[phonemes[-1]], end=end)
+    return Alignment(tuple(events), score, "espeak+dtw")
 
 
 def _moved(event: Event, move) -> Event:

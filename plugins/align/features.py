@@ -44,12 +44,24 @@ def log_mel(samples: np.ndarray) -> np.ndarray:
     return np.log(spectrum @ _filterbank().T + 1e-8)
 
 
+ENERGY_WEIGHT = 2.5
+"""Weight of the normalized log energy beside the cepstra: it tells speech from pauses, which
+the cepstra alone (loudness removed) confuse in a noisy human recording."""
+ENERGY_FLOOR_DB = 50.0
+DITHER = 10 ** (-70 / 20)
+
+
 def mfcc(samples: np.ndarray) -> np.ndarray:
-    """(n, COEFFS - 1 + COEFFS - 1) normalized cepstra without c0 and their deltas."""
-    ceps = log_mel(samples) @ _dct().T
-    ceps = ceps[:, 1:]
-    feats = np.hstack([ceps, delta(ceps)])
-    return normalize(feats)
+    """(n, 2 * (COEFFS - 1) + 1): normalized cepstra without c0, their deltas, and log energy
+    (floored ENERGY_FLOOR_DB below the peak). A fixed, seeded dither keeps digital silence
+    from being -inf dB."""
+    x = samples + np.random.default_rng(0).normal(0, DITHER, samples.size).astype(np.float32)
+    ceps = (log_mel(x) @ _dct().T)[:, 1:]
+    db = energy_db(x)
+    db = np.maximum(db, np.percentile(db, 99) - ENERGY_FLOOR_DB)[:, None]
+    feats = normalize(np.hstack([ceps, delta(ceps), db]))
+    feats[:, -1] *= ENERGY_WEIGHT
+    return feats
 
 
 def energy_db(samples: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ ARPAbet. Times come in 10 ms frames.
 from __future__ import annotations
 
 import re
+import threading
 from dataclasses import dataclass
 from functools import cache
 
@@ -64,17 +65,31 @@ def _model() -> tuple[str, str]:
     return get_model_path("en-us/en-us"), get_model_path("en-us/cmudict-en-us.dict")
 
 
-def _decoder(**options):
-    from pocketsphinx import Decoder
+LOCK = threading.Lock()
+"""One decoder of each kind per process, built once (loading the model takes ~0.2 s), used
+by one alignment at a time."""
+
+
+@cache
+def _decoder(kind: str):
+    from pocketsphinx import Decoder, get_model_path
 
     hmm, dictionary = _model()
+    options: dict = {"bestpath": False}
+    if kind == "phones":  # Rhubarb Lip Sync's settings for the phone loop
+        options = {"allphone": get_model_path("en-us/en-us-phone.lm.bin"), "lw": 2.0, "pip": 0.1}
+        options |= {"beam": 1e-20, "pbeam": 1e-20}
     return Decoder(samprate=RATE, hmm=hmm, dict=dictionary, lm=None, loglevel="FATAL", **options)
 
 
 def force_align(samples: np.ndarray, words: list[str], pronounce) -> SphinxResult | None:
     """Align `words` (16 kHz `samples`); None when PocketSphinx finds no path through them (the
     text does not match the audio). `pronounce(word)` gives espeak phonemes for an unknown word."""
-    decoder = _decoder(bestpath=False)
+    with LOCK:
+        return _force_align(_decoder("align"), samples, words, pronounce)
+
+
+def _force_align(decoder, samples: np.ndarray, words: list[str], pronounce) -> SphinxResult | None:
     spoken = []
     for word in words:
         key = word.lower().replace("’", "'")
@@ -112,23 +127,21 @@ def force_align(samples: np.ndarray, words: list[str], pronounce) -> SphinxResul
 
 def recognize_phones(samples: np.ndarray) -> SphinxResult:
     """The phone loop's best phone sequence; noise labels (+NSN+, +SPN+ ...) become silence."""
-    from pocketsphinx import get_model_path
-
-    decoder = _decoder(
-        allphone=get_model_path("en-us/en-us-phone.lm.bin"), lw=2.0, pip=0.1, beam=1e-20, pbeam=1e-20
-    )
-    decoder.start_utt()
-    decoder.process_raw(pcm16(samples), full_utt=True)
-    decoder.end_utt()
+    with LOCK:
+        decoder = _decoder("phones")
+        decoder.start_utt()
+        decoder.process_raw(pcm16(samples), full_utt=True)
+        decoder.end_utt()
+        segments = list(decoder.seg())
+        frames = max(1, decoder.n_frames())
     phones = []
     total = 0.0
-    for seg in decoder.seg():
+    for seg in segments:
         label = "SIL" if seg.word.startswith("+") or seg.word.startswith("<") else seg.word
         phones.append(Segment(seg.start_frame * FRAME, (seg.end_frame + 1) * FRAME, label))
         total += seg.ascore
     if not phones:
         raise ConfigError("PocketSphinx recognized nothing in the recording")
-    frames = max(1, decoder.n_frames())
     return SphinxResult(((Segment(phones[0].start, phones[-1].end, ""), tuple(phones)),), total / frames)
 
 

@@ -1,0 +1,221 @@
+"""Alignment benchmark: how well `mimika align` times a recording, with and without its text.
+
+    .venv/bin/python tools/bench_align.py            # the whole table (a few minutes)
+    .venv/bin/python tools/bench_align.py --quick    # every 4th sentence
+
+Measured:
+- espeak-synthesized English (tools/lipsync_corpus.yaml's 43 sentences, each in another
+  voice variant than the aligner's reference and at a rate from 130 to 230 wpm), clean, band-
+  limited to telephone (300-3400 Hz, through 8 kHz) and with white noise at 20 dB SNR. The
+  truth is espeak's own phoneme times. With text (espeak+DTW): |error| of every phoneme
+  boundary, median and p90. With text (PocketSphinx): word boundaries. Without text
+  (PocketSphinx phones): viseme-sequence edit distance against the truth's visemes (runs
+  and silence collapsed, divided by the truth's length);
+- Ukrainian (the corpus' 10, voice variants as above) by espeak+DTW;
+- human speech, ../shared/speech-samples: word-boundary agreement with the reference
+  alignments (PocketSphinx's own, so the PocketSphinx row measures self-consistency and the
+  espeak+DTW row is the independent one);
+- confidence: the lowest score of a matching text and the highest of another sentence's
+  text on the same audio, which bound the refusal threshold (aligner.MIN_CONFIDENCE);
+- speed: audio seconds per second of alignment, on this machine as loaded at the time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from pipeline.events import Phoneme, Word  # noqa: E402
+from pipeline.text import parse_marked_text  # noqa: E402
+from plugins.align import aligner, espeak_dtw, features  # noqa: E402
+from plugins.align.decode import load_audio, resample  # noqa: E402
+from plugins.align.reference import speak  # noqa: E402
+from plugins.visemes.sets import phoneme_to_visemes  # noqa: E402
+
+CORPUS = ROOT / "tools" / "lipsync_corpus.yaml"
+SAMPLES = ROOT.parent / "shared" / "speech-samples"
+VARIANTS = ("+m1", "+f3", "+m3", "+f2", "+m7", "+f4")
+
+
+def telephone(x: np.ndarray, rate: int) -> np.ndarray:
+    narrow = resample(x, rate, 8000)
+    spectrum = np.fft.rfft(narrow)
+    freqs = np.fft.rfftfreq(narrow.size, 1 / 8000)
+    spectrum[(freqs < 300) | (freqs > 3400)] = 0
+    return resample(np.fft.irfft(spectrum, narrow.size).astype(np.float32), 8000, rate)
+
+
+def noisy(x: np.ndarray, snr_db: float = 20.0, seed: int = 0) -> np.ndarray:
+    loud = np.abs(x) > 0.01 * np.abs(x).max()
+    power = float(np.mean(x[loud] ** 2))
+    noise = np.random.default_rng(seed).normal(0, np.sqrt(power / 10 ** (snr_db / 10)), x.size)
+    return np.clip(x + noise, -1, 1).astype(np.float32)
+
+
+CONDITIONS = {"clean": lambda x, r: x, "telephone": telephone, "noise 20 dB": lambda x, r: noisy(x)}
+
+
+def boundaries(events, kind=Phoneme) -> np.ndarray:
+    return np.array([e.start for e in events if isinstance(e, kind)][1:])
+
+
+def word_edges(events) -> np.ndarray:
+    words = [e for e in events if isinstance(e, Word)]
+    return np.array([t for w in words for t in (w.start, w.end)])
+
+
+def viseme_seq(events) -> list[str]:
+    out: list[str] = []
+    for e in events:
+        if isinstance(e, Phoneme):
+            for v in phoneme_to_visemes(e.symbol, e.alphabet):
+                if v != "sil" and (not out or out[-1] != v):
+                    out.append(v)
+    return out
+
+
+def edit_distance(a: list[str], b: list[str]) -> float:
+    row = list(range(len(b) + 1))
+    for i, x in enumerate(a, 1):
+        prev, row[0] = row[0], i
+        for j, y in enumerate(b, 1):
+            prev, row[j] = row[j], min(row[j] + 1, row[j - 1] + 1, prev + (x != y))
+    return row[-1] / max(1, len(a))
+
+
+class Timer:
+    def __init__(self) -> None:
+        self.audio = 0.0
+        self.spent = 0.0
+
+    def run(self, seconds: float, fn, *args):
+        t0 = time.perf_counter()
+        out = fn(*args)
+        self.spent += time.perf_counter() - t0
+        self.audio += seconds
+        return out
+
+    def speed(self) -> float:
+        return self.audio / max(self.spent, 1e-9)
+
+
+def stats(errors: list[float]) -> str:
+    e = np.array(errors) * 1000
+    return f"{np.median(e):.1f} | {np.percentile(e, 90):.1f}" if e.size else "- | -"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--quick", action="store_true", help="every 4th sentence")
+    args = parser.parse_args()
+    entries = yaml.safe_load(CORPUS.read_text())["sentences"]
+    english = [e["text"] for e in entries if e.get("voice", "en-us") == "en-us"]
+    ukrainian = [e["text"] for e in entries if e.get("voice") == "uk"]
+    if args.quick:
+        english, ukrainian = english[::4], ukrainian[::4]
+    rows: list[tuple[str, str, str, str]] = []
+    scores_match: list[float] = []
+    scores_other: list[float] = []
+    timers = {"dtw": Timer(), "sphinx": Timer(), "phones": Timer()}
+    for name, condition in CONDITIONS.items():
+        dtw_err: list[float] = []
+        sphinx_err: list[float] = []
+        edits: list[float] = []
+        for k, sentence in enumerate(english):
+            text = parse_marked_text(sentence)
+            voice, rate = "en-us" + VARIANTS[k % len(VARIANTS)], 130 + (k * 23) % 101
+            truth = speak(text, voice, rate)
+            x = resample(condition(truth.samples, truth.rate), truth.rate, features.RATE)
+            seconds = x.size / features.RATE
+            got = timers["dtw"].run(seconds, espeak_dtw.align_espeak, x, features.RATE, text, "en-us")
+            dtw_err += list(np.abs(boundaries(got.events) - boundaries(truth.events)))
+            scores_match.append(got.confidence)
+            if name == "clean":
+                other = parse_marked_text(english[(k + 7) % len(english)])
+                scores_other.append(espeak_dtw.align_espeak(x, features.RATE, other, "en-us").confidence)
+            sph = timers["sphinx"].run(seconds, aligner.align_sphinx, x, text, "en-us")
+            truth_words, sph_words = word_edges(truth.events), word_edges(sph.events)
+            if truth_words.size == sph_words.size:
+                sphinx_err += list(np.abs(truth_words - sph_words))
+            rec = timers["phones"].run(seconds, aligner.recognize, x, "en-us")
+            edits.append(edit_distance(viseme_seq(truth.events), viseme_seq(rec.events)))
+        n = len(english)
+        rows.append(
+            (f"espeak English, {name}", "espeak+DTW phoneme boundaries", stats(dtw_err), f"{n} sentences")
+        )
+        rows.append(
+            (f"espeak English, {name}", "PocketSphinx word boundaries", stats(sphinx_err), f"{n} sentences")
+        )
+        rows.append(
+            (
+                f"espeak English, {name}",
+                "no text: viseme edit distance",
+                f"{np.mean(edits):.2f} (median {np.median(edits):.2f})",
+                f"{n} sentences",
+            )
+        )
+    uk_err: list[float] = []
+    for k, sentence in enumerate(ukrainian):
+        text = parse_marked_text(sentence)
+        truth = speak(text, "uk" + VARIANTS[k % len(VARIANTS)], 130 + (k * 23) % 101)
+        x = resample(truth.samples, truth.rate, features.RATE)
+        got = timers["dtw"].run(x.size / features.RATE, espeak_dtw.align_espeak, x, features.RATE, text, "uk")
+        uk_err += list(np.abs(boundaries(got.events) - boundaries(truth.events)))
+        scores_match.append(got.confidence)
+    rows.append(
+        (
+            "espeak Ukrainian, clean",
+            "espeak+DTW phoneme boundaries",
+            stats(uk_err),
+            f"{len(ukrainian)} sentences",
+        )
+    )
+    if SAMPLES.is_dir():
+        human = {"espeak+DTW": [], "PocketSphinx": []}
+        for txt in sorted(SAMPLES.glob("austen-*.txt")):
+            samples, rate = load_audio(txt.with_suffix(".wav"), features.RATE)
+            said = parse_marked_text(txt.read_text().strip())
+            ref = [w for w in json.loads(txt.with_suffix(".json").read_text())["w"] if w["t"][0] not in "<(["]
+            edges = np.array([t for w in ref for t in (w["b"], w["b"] + w["d"])])
+            got = espeak_dtw.align_espeak(samples, rate, said, "en-us")
+            scores_match.append(got.confidence)
+            human["espeak+DTW"] += list(np.abs(word_edges(got.events) - edges))
+            sph = aligner.align_sphinx(samples, said, "en-us")
+            human["PocketSphinx"] += list(np.abs(word_edges(sph.events) - edges))
+            other = parse_marked_text(english[len(edges) % len(english)])
+            scores_other.append(espeak_dtw.align_espeak(samples, rate, other, "en-us").confidence)
+        for method, errors in human.items():
+            rows.append(
+                (
+                    "human (LibriVox, 2 clips)",
+                    f"{method} word boundaries",
+                    stats(errors),
+                    f"{len(errors)} boundaries",
+                )
+            )
+    print("| speech | measure | median ms \\| p90 ms (or distance) | n |")
+    print("| --- | --- | --- | --- |")
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
+    print(
+        f"\nconfidence: matching text >= {min(scores_match):.3f}, another sentence's text <= {max(scores_other):.3f} (threshold {aligner.MIN_CONFIDENCE})"
+    )
+    print(
+        f"speed (x real time): espeak+DTW {timers['dtw'].speed():.1f}, PocketSphinx with text {timers['sphinx'].speed():.1f}, "
+        f"phones without text {timers['phones'].speed():.1f}"
+    )
+
+
+if __name__ == "__main__":
+    main()
