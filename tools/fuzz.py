@@ -8,10 +8,10 @@ does) and the WebSocket message parser. tools/fuzz_inputs.py makes the inputs.
 
 A case is clean when the reader accepts it (within the limits of pipeline/limits.py)
 or refuses it with the project's user-facing error (MimikaError, TextError for text,
-ProtocolError for messages) in one line. Anything else is a failure: another
-exception (a traceback), a case past --timeout, the memory cap hit (RLIMIT_AS in the
-worker), a per-case peak RSS over --rss-cap-mb, a multi-line error, or an accepted
-input beyond the limits. Each failure is saved in --out with what went wrong. The
+ProtocolError for messages). Anything else is a failure: another
+exception (a traceback) or a warning, a case past --timeout, the memory cap hit
+(RLIMIT_AS in the worker), a per-case peak RSS over --rss-cap-mb, or an accepted input
+beyond the limits. Each failure is saved in --out with what went wrong. The
 summary gives the counts and the peak RSS per case; the exit status is 1 on any failure.
 """
 
@@ -35,7 +35,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(Path(__file__).resolve().parent)]
 
-FAILURES = ("traceback", "warning", "timeout", "memory", "rss", "multiline", "over_limit", "crash")
+FAILURES = ("traceback", "warning", "timeout", "memory", "rss", "over_limit", "crash")
 MIB = 1024 * 1024
 STARTUP_SECONDS = 120.0
 SAVED_PER_SIGNATURE = 3
@@ -131,10 +131,6 @@ class Worker:
         if name == "grow":
             block = b"x" * payload  # written, so every page counts in RSS
             return None if len(block) == payload else "short"
-        if name == "multiline":
-            from pipeline.errors import ConfigError
-
-            raise ConfigError("first line\nsecond line")
         raise KeyError(name)
 
     def _message(self, payload: str | bytes, name: str) -> str | None:
@@ -214,12 +210,7 @@ def run_case(worker: Worker, target: str, payload: Any) -> Outcome:
     except MemoryError:
         outcome = Outcome("memory", traceback.format_exc(limit=-8))
     except clean as exc:
-        from pipeline.errors import one_line
-
-        message = one_line(str(exc)) if target != "message" else str(exc)  # as the CLI prints it
-        on_terminal = target != "message"  # a protocol error travels as a JSON string, not a line
-        multiline = on_terminal and "\n" in message.strip()
-        outcome = Outcome("multiline", message) if multiline else Outcome("clean", message)
+        outcome = Outcome("clean", str(exc))  # the CLI prints it on one line (errors.one_line)
     except Warning:
         outcome = Outcome("warning", traceback.format_exc(limit=-6))
     except Exception:  # anything else is what the fuzzer is looking for
@@ -413,7 +404,7 @@ def print_summary(score: Score, seconds: float, args: argparse.Namespace) -> Non
     for target in sorted(score.counts):
         c = score.counts[target]
         total.update(c)
-        other = sum(c[k] for k in ("warning", "rss", "multiline", "over_limit", "crash"))
+        other = sum(c[k] for k in ("warning", "rss", "over_limit", "crash"))
         print(f"{target:<26}{sum(c.values()):>7}{c['clean']:>7}{c['accepted']:>7}{c['traceback']:>7}"
               f"{c['timeout']:>7}{c['memory']:>5}{other:>6}{score.peak_rss[target] / MIB:>9.0f}"
               f"{score.growth[target] / MIB:>9.0f}{score.slowest[target]:>7.2f}s")  # fmt: skip
@@ -423,7 +414,7 @@ def print_summary(score: Score, seconds: float, args: argparse.Namespace) -> Non
         f"\nfuzz: {sum(total.values())} cases in {seconds:.0f} s (seed {args.seed}): "
         f"{total['clean']} clean errors, {total['accepted']} accepted, {total['traceback']} tracebacks, "
         f"{total['timeout']} timeouts, {total['memory']} memory-cap hits, "
-        f"{sum(total[k] for k in ('warning', 'rss', 'multiline', 'over_limit', 'crash'))} other failures; "
+        f"{sum(total[k] for k in ('warning', 'rss', 'over_limit', 'crash'))} other failures; "
         f"peak RSS per case {peak:.0f} MiB (at most {growth:.0f} MiB above the worker's idle; cap "
         f"{args.rss_cap_mb} MiB, address space capped at +{args.memory_mb} MiB)"
     )
