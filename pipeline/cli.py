@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import logging
 import sys
 from pathlib import Path
@@ -68,6 +69,12 @@ def read_text(text: str | None, text_file: Path | None) -> MarkedText:
         raise ConfigError(f"{where}: {exc}") from None
 
 
+def _yaml_string(value: object) -> str:
+    """`value` as a quoted YAML scalar: --set reads values as YAML, where a file named
+    `a: b.tsv` is a mapping and `#x.tsv` nothing (a JSON string is valid YAML)."""
+    return json.dumps(str(value))
+
+
 @cli.command()
 @click.argument("text", required=False)
 @click.option("--text-file", type=click.Path(path_type=Path), help="Read the marked text from a UTF-8 file.")
@@ -105,10 +112,10 @@ def render(
     if transcript is not None:
         if text is not None or text_file is not None:
             raise ConfigError("give TEXT/--text-file or --transcript, not both")
-        overrides += ["synthesizer.use=replay", f"synthesizer.transcript={transcript}"]
+        overrides += ["synthesizer.use=replay", f"synthesizer.transcript={_yaml_string(transcript)}"]
         overrides += ["synthesizer.allow_outside_audio=true"] if allow_outside_audio else []
-        overrides += [f"synthesizer.audio={audio}"] if audio else []
-        overrides += [f"synthesizer.format={transcript_format}"] if transcript_format else []
+        overrides += [f"synthesizer.audio={_yaml_string(audio)}"] if audio else []
+        overrides += [f"synthesizer.format={_yaml_string(transcript_format)}"] if transcript_format else []
         marked = MarkedText.plain("")
     else:
         if audio is not None:

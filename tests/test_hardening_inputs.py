@@ -449,3 +449,13 @@ def test_a_profile_larger_than_max_profile_bytes_is_refused_before_yaml_reads_it
     path.write_text("renderer:\n" + "".join(f"  k{i}: {i}\n" for i in range(30000)))  # ~390 KB
     with pytest.raises(ConfigError, match=r"big.yaml: more than 262,144 bytes.*MIMIKA_MAX_PROFILE_BYTES"):
         read_profile_file(path)
+
+
+@pytest.mark.parametrize("name", ["a: b.tsv", "#x.tsv", "null"])
+def test_a_transcript_path_is_a_path_whatever_yaml_would_make_of_it(tmp_path, mimika, name):
+    (tmp_path / name).write_text("0.00\tX\n0.09\tC\n0.50\tX\n")
+    result = mimika(
+        "render", "--transcript", name, "--format", "rhubarb-tsv", "--profile", "tone", cwd=tmp_path
+    )
+    assert result.returncode == 0, result.stderr
+    assert "0.50 s of speech" in result.stderr
