@@ -24,7 +24,7 @@ from .manifest import read_manifest
 from .plan import RESULTS_NAME, Task, plan_tasks
 from .progress import ItemProgress
 from .results import ResultsLog, read_previous, reusable, skipped_row
-from .work import PARTIAL_DIR
+from .work import PARTIAL_DIR, WARM
 
 log = logging.getLogger("mimika")
 SHOWN_FAILURES = 10
@@ -76,13 +76,14 @@ def batch(ctx, manifest, out_dir, engine, workers, retries, address, profile, ov
         raise ConfigError("--address goes with --engine ray")
     runner = _engine(engine, workers, retries, address)
     checked = read_manifest(manifest)
-    tasks = plan_tasks(checked, load_registry(), out_dir, profile, overrides)
+    registry = load_registry()
+    tasks = plan_tasks(checked, registry, out_dir, profile, overrides)
+    WARM.registry = registry  # local workers forked from here start with it loaded
     _prepare_out_dir(out_dir)
     with _locked(out_dir), terminate_cleanly():
         shutil.rmtree(out_dir / PARTIAL_DIR, ignore_errors=True)
         code = run_batch(tasks, out_dir, runner, quiet)
-        with contextlib.suppress(OSError):
-            (out_dir / PARTIAL_DIR).rmdir()
+        shutil.rmtree(out_dir / PARTIAL_DIR, ignore_errors=True)
     if code:
         sys.exit(code)  # click's non-standalone main would swallow ctx.exit's status
 
@@ -134,8 +135,9 @@ def run_batch(tasks: list[Task], out_dir: Path, engine: Any, quiet: bool) -> int
     finished: dict[str, dict[str, Any]] = {}
 
     def on_result(task: Task, result: dict[str, Any]) -> None:
-        finished[task.id] = result
-        results.write(task, result)
+        with signals_deferred():  # a Ctrl-C here must not leave the item with no line, or two
+            results.write(task, result)
+            finished[task.id] = result
         if progress is not None:
             progress.update(result["status"])
 

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import shutil
 import signal
+import threading
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -19,7 +21,7 @@ from multiprocessing.process import BaseProcess
 from typing import Any
 
 from .plan import Task
-from .work import run_item
+from .work import partial_dir, run_item
 
 log = logging.getLogger("mimika")
 
@@ -59,13 +61,14 @@ class LocalEngine:
     def __init__(self, workers: int, retries: int) -> None:
         self.workers = workers
         self.retries = retries
-        self.context = multiprocessing.get_context("spawn")
+        self.context: Any = None
         self.pool: list[Worker] = []
 
     def run(self, tasks: list[Task], on_result: OnResult, on_start: Callable[[Task, str], None]) -> None:
         """Every task's result to `on_result` (in the main process) as it ends. Raises whatever
         stops it (KeyboardInterrupt, Terminated) after stopping the workers."""
         pending = deque(tasks)
+        self.context = multiprocessing.get_context(start_method())
         try:
             for _ in range(min(self.workers, len(tasks))):
                 self.pool.append(self._spawn())
@@ -123,6 +126,7 @@ class LocalEngine:
             return
         worker.process.join()
         worker.task = None
+        shutil.rmtree(partial_dir(task), ignore_errors=True)
         reason = describe_exit(worker.process.exitcode)
         self._replace(worker)
         if task.attempt <= self.retries:
@@ -163,6 +167,16 @@ class LocalEngine:
                 worker.process.join()
             worker.conn.close()
         self.pool.clear()
+
+
+def start_method() -> str:
+    """'fork' where the main process has no other thread (it has imported and loaded the
+    plugins already, so a worker, or a dead one's replacement, starts at once); else
+    'forkserver', since forking a threaded process can copy a lock that another thread held."""
+    methods = multiprocessing.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        return "fork"
+    return "forkserver" if "forkserver" in methods else "spawn"
 
 
 def describe_exit(code: int | None) -> str:
