@@ -48,14 +48,16 @@ def _decode(container: av.container.InputContainer, path: Path, rate: int | None
     out_rate = int(rate or stream.rate or stream.codec_context.sample_rate or 0)
     if out_rate <= 0:
         raise ConfigError(f"{path}: the audio stream has no sample rate")
-    resampler = av.AudioResampler(format="flt", layout="mono", rate=out_rate)
+    # planar float in the file's own channel layout; the channels are averaged here, as
+    # pipeline.audio does (FFmpeg's stereo-to-mono downmix adds them at -3 dB: +3 dB for speech)
+    resampler = av.AudioResampler(format="fltp", rate=out_rate)
     cap = int(limit("max_media_seconds") * out_rate) + 1
     pieces: list[np.ndarray] = []
     count = 0
     for frame in container.decode(stream):
         frame.pts = None  # let the resampler number the output; some demuxers give gaps
         for piece in resampler.resample(frame):
-            pieces.append(piece.to_ndarray().reshape(-1))
+            pieces.append(piece.to_ndarray().mean(axis=0))
             count += pieces[-1].size
         if count > cap:
             raise ConfigError(
@@ -63,7 +65,7 @@ def _decode(container: av.container.InputContainer, path: Path, rate: int | None
                 f" (set {ENV_PREFIX}MAX_MEDIA_SECONDS to raise it)"
             )
     for piece in resampler.resample(None):
-        pieces.append(piece.to_ndarray().reshape(-1))
+        pieces.append(piece.to_ndarray().mean(axis=0))
     samples = np.concatenate(pieces).astype(np.float32) if pieces else np.zeros(0, np.float32)
     np.nan_to_num(samples, copy=False, nan=0.0, posinf=1.0, neginf=-1.0)
     np.clip(samples, -1.0, 1.0, out=samples)
