@@ -287,6 +287,11 @@ def constrain(
     return weights
 
 
+SIMPLIFY_SPAN = 256
+"""Most samples between two keys: each new sample re-checks the whole span, so an unbounded
+span made a long, slowly moving segment quadratic (a 3-line file of 120 s took 30 s to map)."""
+
+
 def simplify(times: Sequence[float], values: Sequence[float], tolerance: float = 1e-3) -> list[int]:
     """Indices of the samples to keep so that linear interpolation between them stays
     within `tolerance` of every sample (greedy: each kept key reaches as far as it can).
@@ -300,6 +305,10 @@ def simplify(times: Sequence[float], values: Sequence[float], tolerance: float =
     keep = [0]
     anchor = 0
     for i in range(2, n):
+        if i - anchor > SIMPLIFY_SPAN:  # a key at least this often keeps the search linear
+            anchor = i - 1
+            keep.append(anchor)
+            continue
         t0, v0, t1, v1 = times[anchor], values[anchor], times[i], values[i]
         slope = (v1 - v0) / (t1 - t0) if t1 > t0 else 0.0
         for j in range(anchor + 1, i):
