@@ -250,10 +250,10 @@ def _exports(value: Any) -> tuple[str, ...]:
         value = [value]
     if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
         raise LineError('export: expected an extension or a list of them, e.g. ["json", "TextGrid"]')
-    cleaned = tuple(v.strip().lstrip(".") for v in value)
-    for ext in cleaned:
+    cleaned = tuple(v.strip().removeprefix(".") for v in value)
+    for given, ext in zip(value, cleaned, strict=True):
         if not EXPORT_PATTERN.fullmatch(ext):
-            raise LineError(f"export: {ext!r} is not a file extension")
+            raise LineError(f"export: {given!r} is not a file extension")
     if len({e.lower() for e in cleaned}) != len(cleaned):
         raise LineError("export: the same extension twice")
     return cleaned
