@@ -3,6 +3,7 @@ recognition, and every refusal (one line, exit 2, nothing written)."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 from fractions import Fraction
@@ -255,3 +256,28 @@ def test_audio_over_the_media_limit_is_refused(mimika, tmp_path, sentence_mp3):
         "align", str(sentence_mp3), "-o", str(tmp_path / "out"), env={"MIMIKA_MAX_MEDIA_SECONDS": "1"}
     )
     refused(result, tmp_path, "media limit", "MIMIKA_MAX_MEDIA_SECONDS")
+
+
+def test_recording_synthesizer_streams_the_recording_with_aligned_events(tmp_path, spoken):
+    from plugins.align.recording import RecordingSynthesizer
+
+    _text, truth = spoken
+    write_wav(tmp_path / "said.wav", truth.samples, truth.rate)
+    synth = RecordingSynthesizer(RecordingSynthesizer.Config(path=str(tmp_path / "said.wav"), text=SENTENCE))
+    items = list(synth.synthesize(parse_marked_text("")))  # no text given: the profile's text
+    chunks = [i for i in items if hasattr(i, "samples")]
+    assert sum(c.samples.size for c in chunks) == truth.samples.size
+    assert chunks[0].start_sample == 0 and all(
+        a.end_sample == b.start_sample for a, b in itertools.pairwise(chunks)
+    )
+    words = [i for i in items if isinstance(i, Word)]
+    assert [w.text for w in words] == [w.text for w in truth.events if isinstance(w, Word)]
+
+
+def test_render_speaks_a_recording_in_one_step(mimika, tmp_path, spoken):
+    _, truth = spoken
+    write_wav(tmp_path / "said.wav", truth.samples, truth.rate)
+    sets = ["synthesizer.use=recording", f"synthesizer.path={tmp_path / 'said.wav'}", "renderer.use=null"]
+    result = mimika("render", "[joy] " + SENTENCE, *[a for s in sets for a in ("--set", s)])
+    assert result.returncode == 0, result.stderr
+    assert f"{truth.samples.size / truth.rate:.2f} s" in result.stdout + result.stderr

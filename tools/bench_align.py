@@ -17,7 +17,8 @@ Measured:
   espeak+DTW row is the independent one);
 - confidence: the lowest score of a matching text and the highest of another sentence's
   text on the same audio, which bound the refusal threshold (aligner.MIN_CONFIDENCE);
-- speed: audio seconds per second of alignment, on this machine as loaded at the time.
+- speed: audio seconds per second of alignment, by the wall clock (on a shared machine, as
+  loaded at the time) and by this process' CPU time (espeak's thread included).
 """
 
 from __future__ import annotations
@@ -96,16 +97,19 @@ class Timer:
     def __init__(self) -> None:
         self.audio = 0.0
         self.spent = 0.0
+        self.cpu = 0.0
 
     def run(self, seconds: float, fn, *args):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn(*args)
         self.spent += time.perf_counter() - t0
+        self.cpu += time.process_time() - c0
         self.audio += seconds
         return out
 
-    def speed(self) -> float:
-        return self.audio / max(self.spent, 1e-9)
+    def speed(self) -> str:
+        """Real time factor by the wall clock (as loaded) and by this process' CPU time."""
+        return f"{self.audio / max(self.spent, 1e-9):.1f} (CPU time {self.audio / max(self.cpu, 1e-9):.1f})"
 
 
 def stats(errors: list[float]) -> str:
@@ -212,8 +216,8 @@ def main() -> None:
         f"\nconfidence: matching text >= {min(scores_match):.3f}, another sentence's text <= {max(scores_other):.3f} (threshold {aligner.MIN_CONFIDENCE})"
     )
     print(
-        f"speed (x real time): espeak+DTW {timers['dtw'].speed():.1f}, PocketSphinx with text {timers['sphinx'].speed():.1f}, "
-        f"phones without text {timers['phones'].speed():.1f}"
+        f"speed (x real time, wall clock and CPU time): espeak+DTW {timers['dtw'].speed()}, "
+        f"PocketSphinx with text {timers['sphinx'].speed()}, phones without text {timers['phones'].speed()}"
     )
 
 

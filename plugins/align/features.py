@@ -20,7 +20,10 @@ WINDOW = 400
 FFT = 400
 """The window itself: pocketfft does 400 points faster than 512, and no zero padding is needed."""
 MELS = 26
-COEFFS = 13
+COEFFS = 10
+"""c1-c9 kept: the envelope's broad shape, what a synthetic and a human voice share; the higher
+cepstra follow the speaker and the pitch (13 gave 34 ms median word error on the human clips,
+10 gave 27 ms; espeak speech the same either way)."""
 LOW_HZ, HIGH_HZ = 100.0, 3800.0
 """Telephone band: the features then mean the same for a wide-band and a telephone recording."""
 
@@ -44,7 +47,7 @@ def log_mel(samples: np.ndarray) -> np.ndarray:
     return np.log(spectrum @ _filterbank().T + 1e-8)
 
 
-ENERGY_WEIGHT = 2.5
+ENERGY_WEIGHT = 4.0
 """Weight of the normalized log energy beside the cepstra: it tells speech from pauses, which
 the cepstra alone (loudness removed) confuse in a noisy human recording."""
 ENERGY_FLOOR_DB = 50.0
