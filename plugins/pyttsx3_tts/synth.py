@@ -68,11 +68,16 @@ class Pyttsx3Synthesizer(Synthesizer):
         """espeak-ng voice for text-to-phonemes; default: `voice` where espeak knows it, else en-us."""
         alphabet: str = Field("espeak", pattern="^(espeak|ipa)$")
         max_chars: int = Field(500_000, ge=1)
+        timing: str = Field("estimated", pattern="^(estimated|aligned)$")
+        """estimated: phonemes spread over the audio by typical durations (fast); aligned: espeak
+        speaks each piece too and DTW carries its exact times onto the engine's audio
+        (plugins/align)."""
 
     def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
         super().__init__(config, context)
         cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
         self.alphabet = cfg.alphabet
+        self.timing = cfg.timing  # type: ignore[misc]
         self.phonemizer = binding.engine()
         with LOCK:
             self.engine = _engine(cfg.driver)
@@ -219,6 +224,8 @@ class Pyttsx3Synthesizer(Synthesizer):
         self, text: MarkedText, start: int, piece: str, audio: np.ndarray, offset: int
     ) -> tuple[list[Event], list[tuple[int, Word]]]:
         """Estimated phonemes and words of one piece; words also with their plain-text start."""
+        if self.config.timing == "aligned":  # type: ignore[attr-defined]
+            return self._aligned(text, start, piece, audio, offset)
         found = list(_WORD.finditer(piece))
         phonemes = self._phonemes(piece, [m.group(0) for m in found])
         breaks = {
@@ -237,6 +244,34 @@ class Pyttsx3Synthesizer(Synthesizer):
             word = Word((offset + a) / rate, (offset + b) / rate, match.group(0), source_start, source_end)
             words.append((first, word))
             events.append(word)
+        return events, words
+
+    def _aligned(
+        self, text: MarkedText, start: int, piece: str, audio: np.ndarray, offset: int
+    ) -> tuple[list[Event], list[tuple[int, Word]]]:
+        """The piece's phonemes and words by espeak + DTW against the engine's own audio."""
+        from plugins.align.espeak_dtw import align_espeak
+
+        found = align_espeak(
+            audio.astype(np.float32) / 32768.0, self.sample_rate, MarkedText.plain(piece), self.phoneme_voice
+        )
+        shift = offset / self.sample_rate
+        events: list[Event] = []
+        words: list[tuple[int, Word]] = []
+        for event in found.events:
+            if isinstance(event, Phoneme):
+                events.append(Phoneme(event.start + shift, event.end + shift, event.symbol, self.alphabet))
+            elif isinstance(event, Word) and event.char_start >= 0:
+                first, last = start + event.char_start, start + event.char_end - 1
+                word = Word(
+                    event.start + shift,
+                    event.end + shift,
+                    event.text,
+                    text.source_position(first),
+                    text.source_position(last) + 1,
+                )
+                words.append((first, word))
+                events.append(word)
         return events, words
 
     def _phoneme(self, start: int, end: int, symbol: str) -> Phoneme:

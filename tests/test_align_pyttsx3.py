@@ -1,0 +1,44 @@
+"""pyttsx3 with `timing: aligned`: its own audio aligned with its own text by espeak + DTW."""
+
+from __future__ import annotations
+
+import ctypes.util
+import sys
+
+import numpy as np
+import pytest
+
+from pipeline.events import Emotion, Phoneme, Word
+from pipeline.text import parse_marked_text
+from plugins.espeak.synth import EspeakSynthesizer
+from plugins.pyttsx3_tts.accuracy import boundary_errors
+from plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
+
+if sys.platform.startswith("linux") and not ctypes.util.find_library("espeak-ng"):
+    pytest.skip("pyttsx3's espeak driver needs the system package libespeak-ng1", allow_module_level=True)
+
+
+def test_aligned_timing_matches_espeaks_exact_events():
+    text = "We will walk with Will when [joy] the weather is warm."
+    aligned = Pyttsx3Synthesizer(Pyttsx3Synthesizer.Config(voice="en-us", rate=175, timing="aligned"))
+    assert aligned.timing == "aligned"
+    events = [e for e in aligned.synthesize(parse_marked_text(text)) if not hasattr(e, "samples")]
+    exact = EspeakSynthesizer(EspeakSynthesizer.Config(voice="en-us", rate=175))
+    truth = [e for e in exact.synthesize(parse_marked_text(text)) if isinstance(e, Phoneme)]
+    errors = boundary_errors([e for e in events if isinstance(e, Phoneme)], truth) * 1000
+    assert errors.size > 20 and np.median(errors) <= 15
+    words = [e for e in events if isinstance(e, Word)]
+    assert [w.text for w in words] == [
+        "We",
+        "will",
+        "walk",
+        "with",
+        "Will",
+        "when",
+        "the",
+        "weather",
+        "is",
+        "warm",
+    ]
+    (emotion,) = [e for e in events if isinstance(e, Emotion)]
+    assert emotion.start == next(w.start for w in words if w.text == "the")
