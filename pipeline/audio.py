@@ -42,6 +42,8 @@ GUID_TAIL = b"\x00\x00\x00\x00\x10\x00\x80\x00\x00\xaa\x00\x38\x9b\x71"
 MIN_RATE, MAX_RATE = 1000, 384000
 """The rates a WAV may have: below 1 kHz is no speech, and the encoders refuse it (late)."""
 MAX_CHANNELS = 64
+MAX_CHUNKS = 1000
+"""Chunks a WAV may have before its samples (a file of empty chunks would be read 8 bytes at a time)."""
 BLOCK_FRAMES = 1 << 20
 """Frames decoded at a time, so downmixing a many-channel file needs one block, not all of it."""
 
@@ -88,7 +90,7 @@ def _parse_header(src: BinaryIO, path: Path, size: int) -> WavInfo:
     if len(head) < 12 or head[:4] != b"RIFF" or head[8:12] != b"WAVE":
         raise ConfigError(f"{path}: not a WAV file (expected a RIFF/WAVE header)")
     fmt: bytes | None = None
-    while True:
+    for _ in range(MAX_CHUNKS):
         chunk = src.read(8)
         if len(chunk) < 8:
             raise ConfigError(f"{path}: not a usable WAV file (no {'data' if fmt else 'fmt'} chunk)")
@@ -108,6 +110,7 @@ def _parse_header(src: BinaryIO, path: Path, size: int) -> WavInfo:
             return _format(fmt, path, available, offset)
         else:
             src.seek(length + (length & 1), 1)
+    raise ConfigError(f"{path}: not a usable WAV file (more than {MAX_CHUNKS} chunks before the samples)")
 
 
 def _format(fmt: bytes, path: Path, data_bytes: int, offset: int) -> WavInfo:

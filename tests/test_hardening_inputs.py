@@ -208,6 +208,14 @@ def test_wav_headers_out_of_range_are_refused_before_the_samples(tmp_path, heade
         read_wav(path)
 
 
+def test_a_wav_of_endless_empty_chunks_is_refused(tmp_path):
+    body = b"WAVE" + b"junk\x00\x00\x00\x00" * 5000
+    path = tmp_path / "a.wav"
+    path.write_bytes(b"RIFF" + struct.pack("<I", len(body)) + body)
+    with pytest.raises(ConfigError, match=r"a.wav: not a usable WAV file \(more than 1000 chunks"):
+        read_wav(path)
+
+
 def test_a_wav_longer_than_the_media_limit_is_refused_from_its_header(tmp_path, monkeypatch):
     path = tmp_path / "a.wav"
     write_wav(path, np.zeros(16000 * 3, np.float32), 16000)
