@@ -467,3 +467,21 @@ def test_a_transcript_path_is_a_path_whatever_yaml_would_make_of_it(tmp_path, mi
     )
     assert result.returncode == 0, result.stderr
     assert "0.50 s of speech" in result.stderr
+
+
+class _BrokenFormat:
+    """A plugin's reader with a bug: its own exception must still reach the user as one line."""
+
+    name = "broken"
+    extensions = (".broken",)
+    can_write = False
+
+    def read(self, path: Path):
+        return int(Path(path).read_text())  # ValueError on anything but a number
+
+
+def test_a_plugin_readers_own_exception_becomes_one_line(tmp_path):
+    path = tmp_path / "a.broken"
+    path.write_text("not a number")
+    with pytest.raises(ConfigError, match=r"a.broken: cannot read as broken \(ValueError: invalid literal"):
+        load_transcript(path, {"broken": _BrokenFormat()})
