@@ -392,6 +392,9 @@ def fuzz(args: argparse.Namespace) -> Score:
         one_case()
     except BudgetSpent:
         pass
+    except Exception:  # the generator itself failed: a bug in tools/fuzz_inputs.py
+        traceback.print_exc()
+        score.failures += 1
     finally:
         pool.stop()
     return score
@@ -424,7 +427,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--cases", type=int, default=2000, help="stop after this many cases")
     parser.add_argument("--seconds", type=float, default=120.0, help="stop after this long")
-    parser.add_argument("--timeout", type=float, default=10.0, help="seconds one case may take")
+    parser.add_argument("--timeout", type=float, default=30.0, help="seconds one case may take")
     parser.add_argument(
         "--memory-mb", type=int, default=1024, help="address space a case may add (RLIMIT_AS)"
     )

@@ -217,6 +217,7 @@ def read_json_lines(path: Path) -> list[Any]:
 
 # --- the formats ----------------------------------------------------------------------------------
 
+
 def mimika_seed() -> list[Any]:
     """A recorded transcript as `mimika record` writes it (header, then one event a line)."""
     from pipeline.channels import VISEMES
@@ -234,6 +235,8 @@ def mimika_seed() -> list[Any]:
     header = {"format": "mimika-transcript", "version": 1, "sample_rate": 22050, "text": "Hello [joy] world",
               "alphabet": "espeak", "timing": "exact", "audio": "take.wav", "duration": 1.12}  # fmt: skip
     return [header, *(event_to_json(e) for e in events)]
+
+
 SHORT_TEXTGRID = (
     b'File type = "ooTextFile"\nObject class = "TextGrid"\n\n0\n1.05\n<exists>\n1\n"IntervalTier"\n'
     b'"words"\n0\n1.05\n2\n0\n0.5\n"hello"\n0.5\n1.05\n"world"\n'
@@ -311,9 +314,8 @@ def wav_inputs(draw: st.DrawFn) -> bytes:
         fmt += struct.pack("<HHI", 22, bits, 4) + struct.pack("<H", sub) + tail
     frames = draw(st.one_of(st.integers(0, 64), st.sampled_from([1000, 100000])))
     size = min(true_block * frames, 4096)  # hypothesis draws at most a few kB; longer bodies repeat
-    body = draw(
-        st.one_of(st.binary(min_size=size, max_size=size), st.just(b"\xff\x7f" * (true_block * frames // 2)))
-    )
+    long = min(true_block * frames, 4 * 1024 * 1024) // 2  # a wide or many-channel header: at most 4 MB
+    body = draw(st.one_of(st.binary(min_size=size, max_size=size), st.just(b"\xff\x7f" * long)))
     if not consistent and draw(st.booleans()):
         body = body[: draw(st.integers(0, len(body)))]
     data_size = len(body) if consistent else draw(st.one_of(st.just(len(body)), u32))
