@@ -11,8 +11,8 @@ from pydantic import BaseModel, ConfigDict, Field
 class LiveConfig(BaseModel):
     """The profile's `live:` section."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
-    fps: float | None = Field(None, gt=0)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+    fps: float | None = Field(None, ge=1.0, le=1000.0)
     """Frames per second of the render loop; None takes the renderer's fps (else 60)."""
     compensation: float | None = None
     """Seconds added to the clock for the pose drawn; None measures render latency each frame."""

@@ -8,7 +8,7 @@ import pytest
 GOOD = "extends: tone\nlive: {fps: 30, ease: 0.2}\nresponder: {use: echo}\n"
 
 BAD_LIVE = [
-    ("live: {fps: -1}\n", "live.fps: input should be greater than 0"),
+    ("live: {fps: -1}\n", "live.fps: input should be greater than or equal to 1"),
     ("live: {fsp: 30}\n", "live.fsp: unknown key (did you mean 'fps'?)"),
     ("live: {fade: 0.5}\n", "live.fade: input should be less than or equal to 0.03"),
 ]

@@ -380,6 +380,7 @@ def bomb() -> str:
         ("renderer: {use: 'null'}\n", ("renderer.fps=1e999",), r"renderer.fps: input should be a finite number"),
         ("renderer: {use: 'null'}\n", ("renderer.fps=1e-300",), r"renderer.fps: input should be greater than or equal to 1"),
         ("renderer: {use: 'null', fps: .nan}\n", (), r"deep.yaml: renderer.fps: input should be a finite number"),
+        ("renderer: {use: window}\n", ("renderer.fps=1e-300",), r"renderer.fps: input should be greater than or equal to 1"),
         (bomb(), (), r"deep.yaml: more than 100,000 values \(YAML aliases"),
     ],
 )  # fmt: skip
@@ -485,3 +486,14 @@ def test_a_plugin_readers_own_exception_becomes_one_line(tmp_path):
     path.write_text("not a number")
     with pytest.raises(ConfigError, match=r"a.broken: cannot read as broken \(ValueError: invalid literal"):
         load_transcript(path, {"broken": _BrokenFormat()})
+
+
+@pytest.mark.parametrize(
+    "value, message", [("1e999", "a finite number"), ("1e-300", "greater than or equal to 1")]
+)
+def test_the_live_sections_fps_is_finite_and_sane(value, message):
+    from pipeline.live_config import LiveConfig
+    from pipeline.profile import validate_section
+
+    with pytest.raises(ConfigError, match=rf"live.fps: input should be {message}"):
+        validate_section(LiveConfig, {"fps": float(value)}, "x.yaml: live")

@@ -27,7 +27,7 @@ from .targets import MsaaTarget, effective_samples
 
 class WindowRenderer(Renderer):
     class Config(ViewConfig):
-        fps: float = Field(60.0, gt=0)
+        fps: float = Field(60.0, ge=1.0, le=1000.0)
         """The display rate the live driver aims at (vsync decides the real one)."""
         title: str = "Mimika"
         vsync: bool = True
