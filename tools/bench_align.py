@@ -117,6 +117,30 @@ def stats(errors: list[float]) -> str:
     return f"{np.median(e):.1f} | {np.percentile(e, 90):.1f}" if e.size else "- | -"
 
 
+def pyttsx3_row(english: list[str]) -> tuple[str, str, str, str]:
+    """pyttsx3 (espeak driver) with timing: aligned against espeak's exact events."""
+    try:
+        from plugins.espeak.synth import EspeakSynthesizer
+        from plugins.pyttsx3_tts.accuracy import boundary_errors
+        from plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
+
+        engine = Pyttsx3Synthesizer(Pyttsx3Synthesizer.Config(voice="en-us", rate=175, timing="aligned"))
+    except Exception as exc:  # no platform engine here
+        return ("pyttsx3 (espeak driver)", "timing: aligned phoneme boundaries", f"not run: {exc}", "")
+    exact = EspeakSynthesizer(EspeakSynthesizer.Config(voice="en-us", rate=175))
+    errors: list[float] = []
+    for sentence in english:
+        got = [e for e in engine.synthesize(sentence) if isinstance(e, Phoneme)]
+        truth = [e for e in exact.synthesize(sentence) if isinstance(e, Phoneme)]
+        errors += list(boundary_errors(got, truth))
+    return (
+        "pyttsx3 (espeak driver), rate 175",
+        "timing: aligned phoneme boundaries",
+        stats(errors),
+        f"{len(english)} sentences",
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -131,6 +155,8 @@ def main() -> None:
     rows: list[tuple[str, str, str, str]] = []
     scores_match: list[float] = []
     scores_other: list[float] = []
+    human_match: list[float] = []
+    human_other: list[float] = []
     timers = {"dtw": Timer(), "sphinx": Timer(), "phones": Timer()}
     for name, condition in CONDITIONS.items():
         dtw_err: list[float] = []
@@ -193,12 +219,14 @@ def main() -> None:
             ref = [w for w in json.loads(txt.with_suffix(".json").read_text())["w"] if w["t"][0] not in "<(["]
             edges = np.array([t for w in ref for t in (w["b"], w["b"] + w["d"])])
             got = espeak_dtw.align_espeak(samples, rate, said, "en-us")
-            scores_match.append(got.confidence)
+            human_match.append(got.confidence)
             human["espeak+DTW"] += list(np.abs(word_edges(got.events) - edges))
             sph = aligner.align_sphinx(samples, said, "en-us")
             human["PocketSphinx"] += list(np.abs(word_edges(sph.events) - edges))
-            other = parse_marked_text(english[len(edges) % len(english)])
-            scores_other.append(espeak_dtw.align_espeak(samples, rate, other, "en-us").confidence)
+            for other in english[:: max(1, len(english) // 8)]:
+                human_other.append(
+                    espeak_dtw.align_espeak(samples, rate, parse_marked_text(other), "en-us").confidence
+                )
         for method, errors in human.items():
             rows.append(
                 (
@@ -208,13 +236,21 @@ def main() -> None:
                     f"{len(errors)} boundaries",
                 )
             )
+    rows.append(pyttsx3_row(english))
     print("| speech | measure | median ms \\| p90 ms (or distance) | n |")
     print("| --- | --- | --- | --- |")
     for row in rows:
         print("| " + " | ".join(row) + " |")
     print(
-        f"\nconfidence: matching text >= {min(scores_match):.3f}, another sentence's text <= {max(scores_other):.3f} (threshold {aligner.MIN_CONFIDENCE})"
+        f"\nespeak+DTW confidence (threshold {aligner.MIN_CONFIDENCE}): espeak speech, matching text "
+        f"min {min(scores_match):.3f}, another sentence's text max {max(scores_other):.3f} "
+        f"({sum(c >= aligner.MIN_CONFIDENCE for c in scores_other)}/{len(scores_other)} accepted)"
     )
+    if human_match:
+        print(
+            f"human speech, matching text min {min(human_match):.3f}, another sentence's text max "
+            f"{max(human_other):.3f} ({sum(c >= aligner.MIN_CONFIDENCE for c in human_other)}/{len(human_other)} accepted)"
+        )
     print(
         f"speed (x real time, wall clock and CPU time): espeak+DTW {timers['dtw'].speed()}, "
         f"PocketSphinx with text {timers['sphinx'].speed()}, phones without text {timers['phones'].speed()}"

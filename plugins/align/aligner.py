@@ -21,9 +21,8 @@ from plugins.espeak import binding
 
 from . import espeak_dtw, features, sphinx
 from .decode import resample
-from .reference import DEFAULT_RATE, speak
 
-MIN_CONFIDENCE = 0.06
+MIN_CONFIDENCE = 0.08
 """Text that matches scores 0.10-0.70 on espeak and human speech, a different sentence
 -0.08-0.09 (tools/bench_align.py --confidence); below this the text does not match."""
 METHODS = ("auto", "espeak", "sphinx")
@@ -74,12 +73,7 @@ def align_sphinx(audio: np.ndarray, text: MarkedText, voice: str) -> Result:
     found = sphinx.force_align(audio, tokens, lambda w: espeak_phonemes(w, voice))
     if found is None:
         return Result((), "aligned", "pocketsphinx", None)
-    ref = speak(text, voice, DEFAULT_RATE)
-    ref_audio = resample(ref.samples, ref.rate, features.RATE)
-    score = espeak_dtw.match_score(
-        features.mfcc(ref_audio)[features.speech_frames(ref_audio)],
-        features.mfcc(audio)[features.speech_frames(audio)],
-    )
+    score = espeak_dtw.choose_reference(audio, *features.analyze(audio), text, voice).score
     return Result(
         sphinx_events(found, text, spans, len(audio) / features.RATE), "aligned", "pocketsphinx", score
     )

@@ -23,6 +23,12 @@ from .reference import DEFAULT_RATE, Reference, speak
 
 MIN_RATE, MAX_RATE = 80, 450
 FEMALE = "+f2"
+GOOD_MATCH = 0.35
+"""A first reference that scores this well is kept without trying the other sex (saves a
+synthesis; matching sexes score 0.4-0.75 on espeak speech, mismatched ones 0.15-0.35)."""
+RATE_SLACK = 0.03
+"""A reference within 3% of the recording's speech length is warped as it is (DTW absorbs
+that much); a longer or shorter one is spoken again at the matching rate."""
 PAD_SECONDS = 0.25
 """Silence added around the reference, so a recording's leading and trailing pauses have
 silence to match (espeak starts speaking at once)."""
@@ -35,30 +41,54 @@ class Alignment:
     method: str
 
 
-def align_espeak(samples: np.ndarray, rate: int, text: MarkedText, voice: str) -> Alignment:
-    """`samples` at `rate` Hz, said as `text` in espeak's `voice`: its events on the recording.
+@dataclass(frozen=True)
+class Choice:
+    score: float
+    """`match_score` of this reference against the recording."""
+    voice: str
+    ref: Reference
+    audio: np.ndarray
+    """The reference at features.RATE."""
+    speech: int
+    """How many of its frames are speech."""
 
-    The reference is spoken in the voice's male and female variants (unless the voice names
-    one), and the one whose spectra match the recording better is kept: MFCCs still carry
-    the vocal tract's length, and a match of sexes roughly halves the warp's distances."""
-    audio = resample(samples, rate, features.RATE)
-    y = features.mfcc(audio)
-    y_speech = y[features.speech_frames(audio)]
-    best: tuple[float, str, Reference, np.ndarray] | None = None
+
+def choose_reference(
+    audio: np.ndarray, y: np.ndarray, speech: np.ndarray, text: MarkedText, voice: str
+) -> Choice:
+    """`text` spoken in the voice's male and female variants (unless the voice names one), the
+    one whose spectra match the recording (`audio` at features.RATE, `y` its features) better:
+    MFCCs still carry the vocal tract's length, and a match of sexes roughly halves the warp's
+    distances."""
+    y_speech = y[speech]
+    best: Choice | None = None
     for name in [voice] if "+" in voice else [voice, voice + FEMALE]:
         ref = speak(text, name, DEFAULT_RATE)
         ref_audio = resample(ref.samples, ref.rate, features.RATE)
-        score = match_score(features.mfcc(ref_audio)[features.speech_frames(ref_audio)], y_speech)
-        if best is None or score > best[0]:
-            best = (score, name, ref, ref_audio)
+        x, x_speech = features.analyze(ref_audio)
+        score = match_score(x[x_speech], y_speech)
+        if best is None or score > best.score:
+            best = Choice(score, name, ref, ref_audio, int(x_speech.sum()))
+        if score >= GOOD_MATCH:
+            break
     assert best is not None
-    score, name, ref, ref_audio = best
-    ratio = features.speech_frames(ref_audio).sum() / max(1, len(y_speech))
+    return best
+
+
+def align_espeak(samples: np.ndarray, rate: int, text: MarkedText, voice: str) -> Alignment:
+    """`samples` at `rate` Hz, said as `text` in espeak's `voice`: its events on the recording.
+    The reference's voice is chosen by `choose_reference`, then spoken again at the rate that
+    makes its speech as long as the recording's."""
+    audio = resample(samples, rate, features.RATE)
+    y, speech = features.analyze(audio)
+    best = choose_reference(audio, y, speech, text, voice)
+    ref, ref_audio = best.ref, best.audio
+    ratio = best.speech / max(1, int(speech.sum()))
     wpm = int(np.clip(round(DEFAULT_RATE * ratio), MIN_RATE, MAX_RATE))
-    if abs(wpm - DEFAULT_RATE) >= 5:
-        ref = speak(text, name, wpm)
+    if abs(ratio - 1.0) > RATE_SLACK:
+        ref = speak(text, best.voice, wpm)
         ref_audio = resample(ref.samples, ref.rate, features.RATE)
-    return warp_reference(ref, ref_audio, audio, y, score)
+    return warp_reference(ref, ref_audio, audio, y, best.score)
 
 
 def warp_reference(

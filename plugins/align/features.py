@@ -41,9 +41,9 @@ def frames(samples: np.ndarray) -> np.ndarray:
     return view * _window()
 
 
-def log_mel(samples: np.ndarray) -> np.ndarray:
-    """(n, MELS) log mel energies."""
-    spectrum = np.abs(np.fft.rfft(frames(samples), FFT)) ** 2
+def log_mel_of(windows: np.ndarray) -> np.ndarray:
+    """(n, MELS) log mel energies of windowed frames."""
+    spectrum = np.abs(np.fft.rfft(windows, FFT)) ** 2
     return np.log(spectrum @ _filterbank().T + 1e-8)
 
 
@@ -51,32 +51,30 @@ ENERGY_WEIGHT = 4.0
 """Weight of the normalized log energy beside the cepstra: it tells speech from pauses, which
 the cepstra alone (loudness removed) confuse in a noisy human recording."""
 ENERGY_FLOOR_DB = 50.0
+SPEECH_BELOW_PEAK_DB = 35.0
 DITHER = 10 ** (-70 / 20)
+
+
+def analyze(samples: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The features (see `mfcc`) and a boolean per frame, speech: louder than the utterance's
+    peak (99th percentile) less SPEECH_BELOW_PEAK_DB. The frames are cut once for both."""
+    x = samples + np.random.default_rng(0).normal(0, DITHER, samples.size).astype(np.float32)
+    windows = frames(x)
+    ceps = (log_mel_of(windows) @ _dct().T)[:, 1:]
+    db = 10 * np.log10(np.mean(windows**2, axis=1) + 1e-12)
+    peak = np.percentile(db, 99)
+    speech = db > peak - SPEECH_BELOW_PEAK_DB
+    floored = np.maximum(db, peak - ENERGY_FLOOR_DB)[:, None]
+    feats = normalize(np.hstack([ceps, delta(ceps), floored]))
+    feats[:, -1] *= ENERGY_WEIGHT
+    return feats, speech
 
 
 def mfcc(samples: np.ndarray) -> np.ndarray:
     """(n, 2 * (COEFFS - 1) + 1): normalized cepstra without c0, their deltas, and log energy
     (floored ENERGY_FLOOR_DB below the peak). A fixed, seeded dither keeps digital silence
     from being -inf dB."""
-    x = samples + np.random.default_rng(0).normal(0, DITHER, samples.size).astype(np.float32)
-    ceps = (log_mel(x) @ _dct().T)[:, 1:]
-    db = energy_db(x)
-    db = np.maximum(db, np.percentile(db, 99) - ENERGY_FLOOR_DB)[:, None]
-    feats = normalize(np.hstack([ceps, delta(ceps), db]))
-    feats[:, -1] *= ENERGY_WEIGHT
-    return feats
-
-
-def energy_db(samples: np.ndarray) -> np.ndarray:
-    """Frame energy in dB, on the same frames as the features."""
-    power = np.mean(frames(samples) ** 2, axis=1)
-    return 10 * np.log10(power + 1e-12)
-
-
-def speech_frames(samples: np.ndarray, below_peak_db: float = 35.0) -> np.ndarray:
-    """A boolean per frame: louder than the utterance's peak less `below_peak_db`."""
-    db = energy_db(samples)
-    return db > (np.percentile(db, 99) - below_peak_db)
+    return analyze(samples)[0]
 
 
 def delta(feats: np.ndarray, width: int = 2) -> np.ndarray:
