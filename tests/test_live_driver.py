@@ -140,9 +140,15 @@ def test_words_are_raised_when_heard_even_when_frames_are_slow():
     with driver:
         assert driver.say("one two three four five six").wait(10)
     assert [w.text for w, _ in heard] == ["one", "two", "three", "four", "five", "six"]
-    lateness = [now - word.start for word, now in heard]
-    assert min(lateness) >= -1e-3, "a word was raised before it was heard"
-    assert max(lateness) < 0.02, f"words were raised with the frames, not the clock: {lateness}"
+    lateness = sorted(now - word.start for word, now in heard)
+    assert lateness[0] >= -1e-3, "a word was raised before it was heard"
+    # Raised with the 150 ms frames, words would be late by 75 ms on average and rarely under
+    # 30 ms; raised by the clock, they are late only by the cue thread's wake-up, which a busy
+    # machine can stretch now and then (one of six by 50 ms was seen), so the median decides.
+    assert lateness[len(lateness) // 2] < 0.03, (
+        f"words were raised with the frames, not the clock: {lateness}"
+    )
+    assert lateness[-1] < 0.15, f"a word waited for a frame: {lateness}"
 
 
 def test_first_sample_reaches_the_sink_quickly():
