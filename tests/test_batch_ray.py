@@ -1,27 +1,23 @@
 """mimika batch --engine ray on a real Ray cluster that the test starts on this machine
-(`ray start --head`, token-protected, stopped by its process group at the end): the same
+(`ray start --head` on loopback, token-protected, its processes stopped by pid at the end): the same
 manifest gives the same outputs as the local engine, and a Ray worker killed mid-item has
 its item retried."""
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-import secrets
-import shutil
 import signal
-import socket
 import subprocess
 import sys
-import tempfile
-import time
 from pathlib import Path
 
 import av
 import pytest
 from conftest import TESTS, run_mimika
-from test_batch import LONG, NULL, leftovers, results, start_batch, started_pid, wait_for
+from test_batch import LONG, NULL, leftovers, results, wait_for
+
+from plugins.batch.ray_local import local_cluster, task_pids
 
 pytestmark = pytest.mark.slow
 
@@ -32,68 +28,11 @@ except ImportError:
         raise
     pytest.skip("Ray is not installed (pip install 'mimika[ray]')", allow_module_level=True)
 
-RAY = Path(sys.executable).with_name("ray")
-
-
-def free_port() -> int:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        return sock.getsockname()[1]
-
 
 @pytest.fixture(scope="module")
 def cluster():
-    """A head node with 2 CPUs; its address and the environment that reaches it."""
-    temp = tempfile.mkdtemp(prefix="mray")  # short: Ray's socket paths must fit in 107 bytes
-    port = free_port()
-    env = {**os.environ, "RAY_AUTH_TOKEN": secrets.token_hex(16)}
-    command = [str(RAY), "start", "--head", "--block", "--node-ip-address=127.0.0.1", f"--port={port}"]
-    command += ["--num-cpus=2", "--include-dashboard=false", "--disable-usage-stats", f"--temp-dir={temp}"]
-    head = subprocess.Popen(
-        command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True
-    )
-    try:
-        seen = []
-        for line in head.stdout:
-            seen.append(line)
-            if "Ray runtime started" in line:
-                break
-        else:
-            pytest.fail("ray start failed:\n" + "".join(seen[-20:]))
-        yield {"address": f"127.0.0.1:{port}", "env": env, "group": head.pid}
-    finally:
-        stop_group(head)
-        shutil.rmtree(temp, ignore_errors=True)
-
-
-def stop_group(head: subprocess.Popen) -> None:
-    """SIGTERM to the cluster's process group, then SIGKILL to every process of its session
-    (the workers have groups of their own) that is left after 5 s."""
-    try:
-        os.killpg(head.pid, signal.SIGTERM)
-    except ProcessLookupError:
-        return
-    deadline = time.monotonic() + 5
-    while time.monotonic() < deadline and session_pids(head.pid):
-        head.poll()
-        time.sleep(0.1)
-    for pid in session_pids(head.pid):
-        with contextlib.suppress(ProcessLookupError):
-            os.kill(pid, signal.SIGKILL)
-    head.wait(timeout=30)
-
-
-def session_pids(session: int) -> list[int]:
-    """Live processes of the session (zombies excluded: they are already dead)."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                if os.getsid(int(entry.name)) == session and " Z " not in (entry / "stat").read_text():
-                    found.append(int(entry.name))
-            except (OSError, ProcessLookupError):
-                continue
-    return found
+    with local_cluster(cpus=2) as head:
+        yield head
 
 
 def manifest(folder: Path) -> Path:
@@ -125,8 +64,8 @@ def test_ray_cluster_gives_the_outputs_the_local_pool_gives(cluster, tmp_path):
     path = manifest(tmp_path)
     local = run_mimika("batch", str(path), "-o", "local", *NULL, "--workers", "2", cwd=tmp_path)
     remote = run_mimika(
-        "batch", str(path), "-o", "ray", *NULL, "--engine", "ray", "--address", cluster["address"],
-        cwd=tmp_path, env=cluster["env"],
+        "batch", str(path), "-o", "ray", *NULL, "--engine", "ray", "--address", cluster.address,
+        cwd=tmp_path, env=cluster.env,
     )  # fmt: skip
     assert local.returncode == remote.returncode == 1, remote.stderr
     assert remote.stderr.strip().splitlines()[-1].startswith("batch: 7 rendered, 1 failed, 0 skipped")
@@ -152,25 +91,10 @@ def test_ray_cluster_gives_the_outputs_the_local_pool_gives(cluster, tmp_path):
     assert leftovers(tmp_path / "ray") == []
 
     again = run_mimika(
-        "batch", str(path), "-o", "ray", *NULL, "--engine", "ray", "--address", cluster["address"],
-        cwd=tmp_path, env=cluster["env"],
+        "batch", str(path), "-o", "ray", *NULL, "--engine", "ray", "--address", cluster.address,
+        cwd=tmp_path, env=cluster.env,
     )  # fmt: skip
     assert again.stderr.strip().splitlines()[-1].startswith("batch: 0 rendered, 1 failed, 7 skipped")
-
-
-def ray_task_pids(group: int) -> list[int]:
-    """The cluster's worker processes running an item now (Ray titles them ray::run_item; each
-    has a process group of its own, in the session `ray start` began)."""
-    found = []
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                title = (entry / "cmdline").read_bytes()
-                if title.startswith(b"ray::run_item") and os.getsid(int(entry.name)) == group:
-                    found.append(int(entry.name))
-            except (OSError, ProcessLookupError):
-                continue
-    return found
 
 
 def test_a_killed_ray_worker_has_its_item_retried(cluster, tmp_path):
@@ -180,12 +104,12 @@ def test_a_killed_ray_worker_has_its_item_retried(cluster, tmp_path):
     out = tmp_path / "out"
     proc = subprocess.Popen(
         [sys.executable, "-m", "pipeline", "batch", str(path), "-o", "out", *NULL, "--engine", "ray",
-         "--address", cluster["address"], "--workers", "1"],
-        cwd=tmp_path, env=cluster["env"], stderr=subprocess.PIPE, text=True, start_new_session=True,
+         "--address", cluster.address, "--workers", "1"],
+        cwd=tmp_path, env=cluster.env, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )  # fmt: skip
     try:
         wait_for(lambda: (out / ".partial" / "long.1").is_dir(), "the long item to start")
-        (pid,) = wait_for(lambda: ray_task_pids(cluster["group"]), "its Ray worker")
+        (pid,) = wait_for(lambda: task_pids(cluster.session), "its Ray worker")
         os.kill(pid, signal.SIGKILL)
         rest = proc.stderr.read()
         code = proc.wait(timeout=120)
@@ -196,6 +120,3 @@ def test_a_killed_ray_worker_has_its_item_retried(cluster, tmp_path):
     assert found["long"]["status"] == "done" and found["long"]["attempts"] == 2
     assert found["after"]["status"] == "done"
     assert "the Ray worker died" in rest and leftovers(out) == []
-
-
-del start_batch, started_pid  # imported with the helpers above; the local engine's tests use them

@@ -119,6 +119,7 @@ def run_item(task: Task) -> dict[str, Any]:
         shutil.rmtree(scratch, ignore_errors=True)
     result.update(
         wall=round(time.perf_counter() - started, 4),
+        ended=round(time.time(), 3),
         worker=f"{socket.gethostname()}:{os.getpid()}",
         peak_rss_mb=round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
     )
