@@ -64,7 +64,7 @@ def test_the_model_file_is_small_and_carries_the_licence(model: HeadModel) -> No
     assert path.stat().st_size < 6e6
     licence = (path.parent / "ICT-LICENSE").read_text()
     assert "MIT" in licence and "Permission is hereby granted" in licence
-    assert {"face", "scalp", "mouth", "eye_left", "eye_right", "teeth", "gums", "lashes"} <= {
+    assert {"face", "scalp", "mouth", "eye_left", "eye_right", "teeth", "gums"} <= {
         p.name for p in model.parts
     }
     assert len([t for t in model.targets.values() if t.kind == "arkit"]) == 53

@@ -53,6 +53,8 @@ class SkinPart:
     name: str
     chart: Chart
     shape: tuple[int, int]
+    smooth: float = 1e-2
+    """Second-difference penalty (charts.fit_chart): 1e-2 keeps the cheeks free of ripples."""
     fit: ChartFit | None = None
     mask: np.ndarray | None = None
     error: np.ndarray | None = None
@@ -115,15 +117,15 @@ def skin_parts(ict: Ict, scale: float = 1.0) -> list[SkinPart]:
     mouth = ict.chart("mouth", "M_BackHead", lambda v: np.any((v >= lo) & (v <= hi)), (1.0, 0.66, 1.26, 1.0))
     s = lambda n: max(8, round(n * scale))  # noqa: E731
     return [
-        SkinPart("face", face, (s(72), s(72))),
+        SkinPart("face", face, (s(84), s(84))),
         SkinPart("scalp", back, (s(36), s(36))),
-        SkinPart("mouth", mouth, (s(20), s(20))),
+        SkinPart("mouth", mouth, (s(20), s(20)), smooth=1e-4),
     ]
 
 
 def fit_skin(parts: list[SkinPart], rounds: int = 5, mask_size: int = 1024) -> None:
     for part in parts:
-        part.fit = fit_chart(part.chart, part.shape, rounds=rounds)
+        part.fit = fit_chart(part.chart, part.shape, smooth=part.smooth, rounds=rounds)
         size = mask_size if part.name == "face" else mask_size // 2
         part.mask, part.folded, part.folds_left = trim_folds(
             part.chart, part.fit, chart_mask(part.chart, size), size // 2
@@ -201,6 +203,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scale", type=float, default=1.0, help="control points per side, times this")
     parser.add_argument("--no-targets", action="store_true", help="fit the skin only")
     parser.add_argument("--skin-cache", type=Path, help="reuse (or write) the fitted skin here (a pickle)")
+    parser.add_argument("--targets-cache", type=Path, help="reuse (or write) the fitted targets here")
     args = parser.parse_args(argv)
     start = time.perf_counter()
     ict = Ict(args.npz)
@@ -215,7 +218,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"(skin fitted in {time.perf_counter() - start:.0f} s)")
     if args.no_targets:
         return 0
-    targets = fit_targets(ict, parts)
+    if args.targets_cache and args.targets_cache.exists():
+        targets = pickle.loads(args.targets_cache.read_bytes())
+    else:
+        targets = fit_targets(ict, parts)
+        if args.targets_cache:
+            args.targets_cache.write_bytes(pickle.dumps(targets))
     print_target_table(ict.expression_names, targets, parts)
     model = build_model(ict, parts, targets)
     save_model(model, args.out)

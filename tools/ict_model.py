@@ -3,13 +3,16 @@
 Parts, in drawing order: the three fitted skin surfaces (face of kind "head", scalp
 and mouth of kind "skin", each with an RGBA texture whose alpha is the trimming
 mask), the eyeballs (exact rational spheres placed and sized from ICT's scleras),
-and ICT's own meshes of teeth, gums with tongue, and eyelashes (kind "mesh", moved
-by the blendshapes' own vertex deltas, so the lower teeth follow jawOpen exactly).
+and ICT's own meshes of teeth and of gums with tongue (kind "mesh", moved by the
+blendshapes' own vertex deltas, so the lower teeth follow jawOpen exactly). ICT's
+lash cards need an alpha texture; drawn opaque they read as black bands, so the
+lashes are a dark line painted along the lid margins instead.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from PIL import Image, ImageFilter
 
 from plugins.nurbs.authoring import paint_texture, smoothstep
 from plugins.nurbs.model import HeadModel, Part, Target
@@ -22,13 +25,14 @@ MOUTH_INSIDE = np.array([0.42, 0.16, 0.15])
 TOOTH = np.array([0.93, 0.91, 0.85])
 GUMS = np.array([0.72, 0.36, 0.36])
 LASH = np.array([0.08, 0.06, 0.05])
+NOSTRIL = np.array([0.16, 0.08, 0.07])
 SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]), np.array([0.03, 0.03, 0.03])
+IRIS_RADIUS = 0.006
 TESSELLATION = {"face": 1.6, "scalp": 0.6, "mouth": 0.35}
 """Vertices per side of each skin part, times the animator's `tessellation`."""
 MESHES = (
     ("teeth", "M_Teeth", TOOTH, 0.35, 40.0),
     ("gums", "M_GumsTongue", GUMS, 0.25, 24.0),
-    ("lashes", "M_EyeLashes", LASH, 0.05, 8.0),
 )
 
 
@@ -40,7 +44,7 @@ def face_colour(mask: np.ndarray):
     """Skin with lips round the mouth hole and brows above the eyes, in the face chart's (u, v)."""
 
     def colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        lips = np.clip(1.6 * _gauss(u, v, 0.5, 0.438, 0.085, 0.030), 0, 1) ** 1.5
+        lips = np.clip(2.2 * _gauss(u, v, 0.5, 0.436, 0.08, 0.028), 0, 1) ** 1.2
         brows = sum(_gauss(u, v, c, 0.775, 0.075, 0.014) for c in (0.31, 0.69))
         rgb = SKIN * (1 - lips[..., None]) + LIPS * lips[..., None]
         rgb = rgb * (1 - 0.8 * brows[..., None]) + BROW * 0.8 * brows[..., None]
@@ -69,8 +73,30 @@ def skin_part(part, kind: str, colour, texture_size: int) -> Part:
     )
     rgb = paint_texture(result, texture_size, colour)
     alpha = _resize_mask(part.mask, texture_size)
+    if part.name == "face":
+        rgb = _lash_lines(rgb, alpha)
     result.texture = np.dstack([rgb, alpha.astype(np.uint8) * 255])
     return result
+
+
+def _lash_lines(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Dark lid margins round the eye openings, darkest above them (the lashes' line): ICT's
+    lash cards need an alpha texture, drawn opaque they read as thick black bands."""
+    size = alpha.shape[0]
+    v, u = np.mgrid[0:size, 0:size]
+    u, v = (u + 0.5) / size, 1.0 - (v + 0.5) / size
+    hole = ~alpha & (np.abs(v - 0.72) < 0.05) & (np.abs(np.abs(u - 0.5) - 0.15) < 0.1)
+    near = np.asarray(
+        Image.fromarray((hole * 255).astype(np.uint8)).filter(ImageFilter.GaussianBlur(size / 300))
+    )
+    rows = np.nonzero(hole.any(axis=1))[0]
+    centre_v = 1.0 - (rows.mean() + 0.5) / size if rows.size else 0.72
+    strength = np.clip(near / 255.0 * 3.0, 0, 1) * np.where(v > centre_v, 0.85, 0.35)
+    # the nostrils: where the fit was trimmed inside them, shade the rim dark as a cavity
+    nostril = ~alpha & (np.abs(v - 0.55) < 0.04) & (np.abs(u - 0.5) < 0.09)
+    blur = Image.fromarray((nostril * 255).astype(np.uint8)).filter(ImageFilter.GaussianBlur(size / 200))
+    strength = np.maximum(strength, np.clip(np.asarray(blur) / 255.0 * 2.5, 0, 1) * 0.8)
+    return (rgb * (1 - strength[..., None]) + 255 * NOSTRIL * strength[..., None]).astype(np.uint8)
 
 
 def _resize_mask(mask: np.ndarray, size: int) -> np.ndarray:
@@ -79,30 +105,43 @@ def _resize_mask(mask: np.ndarray, size: int) -> np.ndarray:
     return mask[np.ix_(idx, idx)]
 
 
+def fit_sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares sphere: |p|^2 = 2 c.p + (r^2 - |c|^2) is linear in c and that constant."""
+    a = np.c_[2 * points, np.ones(len(points))]
+    x = np.linalg.lstsq(a, np.sum(points**2, axis=1), rcond=None)[0]
+    centre = x[:3]
+    return centre, float(np.sqrt(x[3] + centre @ centre))
+
+
 def eye_parts(ict) -> list[Part]:
+    """Eyeballs as exact rational spheres fitted to ICT's scleras (their centres and radii);
+    ICT's iris is a textured inner sphere, so the iris is painted at a human 6 mm radius."""
     parts = []
-    for side, material in (("left", "M_ScleraLeft"), ("right", "M_ScleraRight")):
-        pts = ict.neutral[ict.material_vertices(material)]
-        centre = pts.mean(0)
-        radius = float(np.median(np.linalg.norm(pts - centre, axis=1)))
+    for side in ("Left", "Right"):
+        centre, radius = fit_sphere(ict.neutral[ict.material_vertices(f"M_Sclera{side}")])
+        iris_angle = float(np.degrees(np.arcsin(IRIS_RADIUS / radius)))
         net, w = sphere_net(centre, radius)
         eye = Part(
-            f"eye_{side}", "eye", net, w, *SPHERE_KNOTS, 2, 2, color=tuple(SCLERA), specular=0.6,
-            shininess=80.0, params={"centre": centre.tolist(), "radius": radius},
+            f"eye_{side.lower()}", "eye", net, w, *SPHERE_KNOTS, 2, 2, color=tuple(SCLERA), specular=0.6,
+            shininess=80.0, params={"centre": centre.tolist(), "radius": radius, "iris_degrees": iris_angle},
         )  # fmt: skip
-        eye.texture = paint_texture(eye, 128, _eye_colour(centre))
+        eye.texture = paint_texture(eye, 128, _eye_colour(centre, iris_angle))
         parts.append(eye)
     return parts
 
 
-def _eye_colour(centre: np.ndarray):
+def _eye_colour(centre: np.ndarray, iris_angle: float):
+    pupil_angle = 0.36 * iris_angle
+
     def colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         d = points - centre
         angle = np.degrees(np.arccos(np.clip(d[..., 2] / np.linalg.norm(d, axis=-1), -1, 1)))
-        iris = smoothstep(36.0, 34.0, angle)
-        pupil = smoothstep(14.0, 12.5, angle)
-        ring = np.exp(-(((angle - 34.5) / 2.0) ** 2)) * 0.5
-        rgb = SCLERA * (1 - iris[..., None]) + (IRIS * (1 - 0.6 * ring[..., None])) * iris[..., None]
+        iris = smoothstep(iris_angle + 1.0, iris_angle - 1.0, angle)
+        pupil = smoothstep(pupil_angle + 0.8, pupil_angle - 0.8, angle)
+        ring = np.exp(-(((angle - iris_angle + 0.5) / 1.5) ** 2)) * 0.5
+        rays = 1.0 + 0.12 * np.sin(np.arctan2(d[..., 1], d[..., 0]) * 40.0)
+        tone = IRIS * (1 - 0.6 * ring[..., None]) * rays[..., None]
+        rgb = SCLERA * (1 - iris[..., None]) + tone * iris[..., None]
         return rgb * (1 - pupil[..., None]) + PUPIL * pupil[..., None]
 
     return colour

@@ -49,7 +49,8 @@ void main() {
     if (!gl_FrontFacing) n = -n;  // inner sides (mouth cavity) lit as seen
     vec3 v = normalize(-v_pos);
     vec4 texel = u_textured ? texture(u_texture, v_uv) : vec4(u_color, 1.0);
-    if (u_trimmed && texel.a < 0.5) discard;
+    // the mask at full resolution: a mip level averages a thin opening (the eyes) away
+    if (u_trimmed && textureLod(u_texture, v_uv, 0.0).a < 0.5) discard;
     vec3 base = texel.rgb;
     base = base * base;
     float key = max(dot(n, u_key_dir), 0.0);

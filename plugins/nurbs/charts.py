@@ -227,31 +227,40 @@ def fit_displacement(
     delta: np.ndarray,
     tolerance: float,
     moved_threshold: float = 1e-4,
-    smooth: float = 1e-5,
+    smooth: float = 1e-2,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """The sparsest control displacement (flat indices, (k, 3) deltas) reproducing the vertex
     displacements `delta` (K, 3) within `tolerance` RMS over the vertices it moves (more than
     `moved_threshold`): least squares, then drop the moves below a threshold and refit,
     the threshold found by bisection as the largest whose refit still holds."""
     n, m = fit.grid.shape
-    k = len(chart.points)
     moved = np.linalg.norm(delta, axis=1) > moved_threshold
     if not moved.any():
         return np.zeros(0, int), np.zeros((0, 3)), 0.0
-    index, value, _, _ = fit.grid.basis(fit.u[:k], fit.v[:k])
-    lam = smooth * k / (n * m)
+    # the polygon centres move by their corners' mean: they hold the surface between vertices
+    centre_delta = np.array([delta[p].mean(0) for p in chart.polygons])
+    index, value, _, _ = fit.grid.basis(fit.u, fit.v)
+    delta_all = np.vstack([delta, centre_delta])
+    moved_all = np.r_[moved, np.zeros(len(centre_delta), bool)]
+    lam = smooth * len(delta_all) / (n * m)
     free = np.zeros(n * m, bool)
-    free[np.unique(index[moved].ravel())] = True
-    full = _solve_free(fit.grid, index, value, delta, lam, np.zeros((n, m, 3)), free, 200)
+    free[np.unique(index[np.r_[moved, np.linalg.norm(centre_delta, axis=1) > moved_threshold]].ravel())] = (
+        True
+    )
+    full = _solve_free(fit.grid, index, value, delta_all, lam, np.zeros((n, m, 3)), free, 200)
     size = np.linalg.norm(full.reshape(-1, 3), axis=1)
     thresholds = np.geomspace(2e-5, 2e-2, 24)
-    best = (np.flatnonzero(free), full.reshape(-1, 3)[free].copy(), _rms(index, value, full, delta, moved))
+    best = (
+        np.flatnonzero(free),
+        full.reshape(-1, 3)[free].copy(),
+        _rms(index, value, full, delta_all, moved_all),
+    )
     lo, hi = -1, len(thresholds)  # thresholds[lo] passes (lo = -1: the full solution), [hi] fails
     while hi - lo > 1:
         mid = (lo + hi) // 2
         keep = free & (size > thresholds[mid])
-        dc = _solve_free(fit.grid, index, value, delta, lam, full * keep.reshape(n, m, 1), keep, 80)
-        err = _rms(index, value, dc, delta, moved)
+        dc = _solve_free(fit.grid, index, value, delta_all, lam, full * keep.reshape(n, m, 1), keep, 80)
+        err = _rms(index, value, dc, delta_all, moved_all)
         if err <= tolerance:
             lo = mid
             best = (np.flatnonzero(keep), dc.reshape(-1, 3)[keep].copy(), err)
