@@ -102,6 +102,7 @@ def test_fifty_items_with_three_bad_ones(first_run):
     assert "late.txt" in failed["bad-missing"] and "not found" in failed["bad-missing"]
     assert "broken.json" in failed["bad-transcript"]
     assert run.stderr.strip().splitlines()[-1].startswith("batch: 47 rendered, 3 failed, 0 skipped")
+    assert "] 50/50 47 done 3 failed " in run.stderr  # the progress bar's last line
     for ident in done:
         row = found[ident]
         assert row["seconds"] > 0.3 and row["wall"] > 0 and len(row["digest"]) == 64

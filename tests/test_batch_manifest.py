@@ -3,6 +3,7 @@ exit 2, nothing created. Also the item hash and the warm worker stages."""
 
 from __future__ import annotations
 
+import fcntl
 import json
 import subprocess
 import sys
@@ -194,3 +195,16 @@ def test_a_warm_worker_draws_the_same_frames_as_a_fresh_one(tmp_path):
     assert WARM.stages["synthesizer"][2] is synthesizer  # kept, not rebuilt
     assert results[0]["digest"] == results[3]["digest"] == again["digest"]
     assert len({r["digest"] for r in results[:3]}) == 3
+
+
+def test_a_second_batch_into_the_same_folder_is_refused(tmp_path, mimika):
+    path = jsonl(tmp_path, {"id": "a", "text": "x"})
+    (tmp_path / "out").mkdir()
+    with open(tmp_path / "out" / ".batch.lock", "a+") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as a running batch holds it
+        run = mimika("batch", str(path), "-o", str(tmp_path / "out"), cwd=tmp_path)
+    assert run.returncode == 2
+    assert (
+        run.stderr.strip() == f"mimika: error: -o {tmp_path / 'out'}: another mimika batch is writing there"
+    )
+    assert not (tmp_path / "out" / "results.jsonl").exists()
