@@ -14,11 +14,28 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from pipeline.audio import write_wav
 
 LIMIT_BYTES = 64 * 1024
 """Larger than the WAV of one 0.25 s tone word (8 kB), smaller than its transcript."""
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 64 kB tmpfs: a real full disk (ENOSPC). Mounting needs root (or CAP_SYS_ADMIN)."""
+    folder = tmp_path / "disk"
+    folder.mkdir()
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(folder)], capture_output=True
+    )
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode().strip()[:200]}")
+    try:
+        yield folder
+    finally:
+        subprocess.run(["umount", str(folder)], check=True)
 
 
 def record(tmp_path: Path, text: str, limit: int | None = None) -> subprocess.CompletedProcess:
@@ -59,6 +76,15 @@ def test_a_failed_transcript_write_leaves_the_old_pair(tmp_path):
     again = record(tmp_path, "a" * 3000)  # without the cap the same take is written whole
     assert again.returncode == 0, again.stderr
     assert snapshot(tmp_path).keys() == before.keys() and snapshot(tmp_path) != before
+
+
+def test_a_full_disk_at_the_transcript_leaves_the_old_pair(small_disk):
+    assert record(small_disk, "Hello [joy] there").returncode == 0
+    before = snapshot(small_disk)
+    failed = record(small_disk, "a" * 3000)  # its 8 kB WAV fits, its ~200 kB transcript does not
+    assert failed.returncode == 1 and "Traceback" not in failed.stderr, failed.stderr
+    assert "No space left on device" in failed.stderr.strip().splitlines()[-1]
+    assert snapshot(small_disk) == before
 
 
 def test_a_folder_in_the_way_changes_neither_file(tmp_path):
