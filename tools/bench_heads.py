@@ -1,0 +1,65 @@
+"""Per-frame animator cost of the classic head and the fitted ICT head, in the same run.
+
+    .venv/bin/python tools/bench_heads.py [--frames 300] [--tessellation 96]
+
+Poses and tessellates every part (`mesh_at`) along a track of visemes changing eight
+times a second, joy rising and one blink; prints the median and p90 per frame and the
+vertex and triangle counts, so the two heads are compared on one machine at one time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from pipeline.channels import ALL_CHANNELS, VISEMES
+from pipeline.plugins import load_registry
+from pipeline.stages import BuildContext
+from pipeline.track import FaceTrack
+from plugins.nurbs.animator import NurbsAnimator
+
+
+def speech_track(seconds: float = 10.0) -> FaceTrack:
+    track = FaceTrack(ALL_CHANNELS)
+    keys = np.arange(0.0, seconds, 0.125)
+    for k, viseme in enumerate(VISEMES[1:]):
+        track.add_keys(viseme, list(keys), list(((np.arange(len(keys)) + k) % 14 == 0).astype(float)))
+    track.add_keys("joy", [0.0, seconds], [0.0, 1.0])
+    track.add_keys("blink", [0.0, 5.0, 5.1, 5.2], [0.0, 0.0, 1.0, 0.0])
+    track.finished = True
+    return track
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=300)
+    parser.add_argument("--tessellation", type=int, default=96)
+    args = parser.parse_args(argv)
+    track = speech_track()
+    for model in ("classic", "ict"):
+        config = NurbsAnimator.Config(model=model, tessellation=args.tessellation)
+        animator = NurbsAnimator(config, BuildContext(registry=load_registry()))
+        animator.bind(track)
+        times = []
+        for i in range(args.frames):
+            start = time.perf_counter()
+            animator.mesh_at(i / 30.0)
+            times.append(time.perf_counter() - start)
+        vertices = sum(p.vertex_count for p in animator.topology())
+        triangles = sum(len(p.indices) for p in animator.topology())
+        print(
+            f"{model:8s} mesh_at median {1000 * statistics.median(times):.2f} ms, "
+            f"p90 {1000 * np.percentile(times, 90):.2f} ms; {vertices} vertices, {triangles} triangles"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
