@@ -71,7 +71,9 @@ class RayEngine:
                     task = pending.popleft()
                     flight[remote.remote(task)] = task
                     on_start(task, "a Ray task")
-                done, _ = ray.wait(list(flight), num_returns=1, timeout=1.0)
+                done, rest = ray.wait(list(flight), num_returns=1, timeout=1.0)
+                if done and rest:  # and whatever else is ready: one pass over the window per batch
+                    done += ray.wait(rest, num_returns=len(rest), timeout=0)[0]
                 for ref in done:
                     task = flight.pop(ref)
                     result = self._result(ref, task, pending)
