@@ -22,9 +22,12 @@ from plugins.espeak import binding
 from . import espeak_dtw, features, sphinx
 from .decode import resample
 
-MIN_CONFIDENCE = 0.08
-"""Text that matches scores 0.10-0.70 on espeak and human speech, a different sentence
--0.08-0.09 (tools/bench_align.py --confidence); below this the text does not match."""
+MIN_CONFIDENCE = 0.095
+"""Refuse below this. tools/bench_align.py: on the human clips a matching text scores
+0.116-0.128 and other sentences' texts at most 0.074, so the threshold is the middle of that
+gap; on espeak speech matching texts score >= 0.199 and some other sentences' texts reach
+0.109 (they share words and sounds), so a few of those pass: the threshold catches a text
+that plainly does not match, not one that differs by a phrase."""
 METHODS = ("auto", "espeak", "sphinx")
 
 

@@ -68,30 +68,42 @@ def _band(coarse: np.ndarray, n: int, m: int) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+def _band_costs(x: np.ndarray, y: np.ndarray, lo: np.ndarray, width: int, rows: slice) -> np.ndarray:
+    """Euclidean distances of rows' frames of `x` to the `width` frames of `y` from `lo` on
+    (columns past the end repeat the last frame; the caller ignores them)."""
+    idx = np.minimum(lo[rows, None] + np.arange(width), len(y) - 1)
+    xs = x[rows]
+    d2 = np.einsum("nkd,nkd->nk", y[idx], y[idx]) + np.einsum("nd,nd->n", xs, xs)[:, None]
+    d2 -= 2.0 * np.einsum("nkd,nd->nk", y[idx], xs)
+    return np.sqrt(np.maximum(d2, 0.0))
+
+
+BLOCK_ROWS = 2048
+
+
 def _banded(x: np.ndarray, y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     n = len(x)
     width = int((hi - lo).max())
     total = np.full((n, width), np.inf)
-    y2 = np.einsum("ij,ij->i", y, y)
-    prev = np.full(width + 1, np.inf)
+    above = np.empty(width + 1)
+    costs = _band_costs(x, y, lo, width, slice(0, min(n, BLOCK_ROWS)))
     for i in range(n):
+        if i % BLOCK_ROWS == 0 and i:
+            costs = _band_costs(x, y, lo, width, slice(i, min(n, i + BLOCK_ROWS)))
         a, b = int(lo[i]), int(hi[i])
-        seg = y[a:b]
-        cost = np.sqrt(np.maximum(y2[a:b] + float(x[i] @ x[i]) - 2.0 * (seg @ x[i]), 0.0))
+        cost = costs[i % BLOCK_ROWS, : b - a]
         if i == 0:
             best = np.full(b - a, np.inf)
             best[0] = cost[0]
         else:
             pa, pb = int(lo[i - 1]), int(hi[i - 1])
-            above = np.full(b - a + 1, np.inf)  # prev row at columns a-1 .. b-1
+            above[: b - a + 1] = np.inf  # the row above at columns a-1 .. b-1
             s, e = max(pa, a - 1), min(pb, b)
             if e > s:
-                above[s - (a - 1) : e - (a - 1)] = prev[s - pa : e - pa]
-            best = cost + np.minimum(above[1:], above[:-1])
+                above[s - (a - 1) : e - (a - 1)] = total[i - 1, s - pa : e - pa]
+            best = cost + np.minimum(above[1 : b - a + 1], above[: b - a])
         cumulative = np.cumsum(cost)
-        row = cumulative + np.minimum.accumulate(best - cumulative)
-        total[i, : b - a] = row
-        prev = total[i]
+        total[i, : b - a] = cumulative + np.minimum.accumulate(best - cumulative)
     return _backtrack(total, lo, hi)
 
 
