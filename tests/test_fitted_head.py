@@ -93,6 +93,9 @@ def test_a_bad_recipe_is_one_clear_error(model: HeadModel, tmp_path: Path) -> No
     bad.write_text("visemes:\n  aa: {jawOpn: 0.5}\n")
     with pytest.raises(ConfigError, match=r"r.yaml: visemes.aa.jawOpn: not an ARKit channel"):
         ArkitRig(model, bad)
+    bad.write_text("visemes:\n  aa: [jawOpen]\n")
+    with pytest.raises(ConfigError, match=r"visemes.aa: expected a mapping"):
+        ArkitRig(model, bad)
     bad.write_text("emotions:\n  glee: {mouthSmile: 1}\n")
     with pytest.raises(ConfigError, match=r"emotions.glee: unknown emotion"):
         ArkitRig(model, bad)
@@ -144,3 +147,31 @@ def test_refit_of_the_mouth_chart_meets_its_bar() -> None:
 
     index, _, err = fit_displacement(mouth[0].chart, mouth[0].fit, delta, 0.5e-3)
     assert err <= 0.5e-3 and 0 < len(index) < 400
+
+
+def test_identities_change_the_face_and_keep_the_targets_working() -> None:
+    registry = load_registry()
+
+    def face(identity: object, weights: dict[str, float]) -> np.ndarray:
+        config = NurbsAnimator.Config(model="ict", tessellation=24, identity=identity)
+        return posed(NurbsAnimator(config, BuildContext(registry=registry)), weights)["face"][:, :3]
+
+    base, seeded, again = face(None, {}), face({"seed": 3}, {}), face({"seed": 3}, {})
+    assert np.array_equal(seeded, again)
+    change = np.linalg.norm(seeded - base, axis=1)
+    assert change.max() > 0.003  # a different face
+    opened = face({"seed": 3}, {"aa": 1.0})
+    assert np.max(seeded[:, 1] - opened[:, 1]) > 0.006  # the same targets open its jaw
+    assert np.allclose(face([0.0, 0.0], {}), base, atol=1e-6)
+
+
+def test_bad_identities_are_clear_errors() -> None:
+    registry = load_registry()
+    with pytest.raises(ConfigError, match="model 'classic' has no identity shapes"):
+        NurbsAnimator(
+            NurbsAnimator.Config(model="classic", identity={"seed": 1}), BuildContext(registry=registry)
+        )
+    with pytest.raises(ConfigError, match="1000 coefficients"):
+        NurbsAnimator(
+            NurbsAnimator.Config(model="ict", identity=[0.1] * 1000), BuildContext(registry=registry)
+        )

@@ -30,6 +30,7 @@ from plugins.nurbs.charts import (  # noqa: E402
     ChartFit,
     chart_mask,
     fit_chart,
+    fit_dense_displacement,
     fit_displacement,
     make_chart,
     measure,
@@ -189,6 +190,21 @@ def fit_targets(ict: Ict, parts: list[SkinPart]) -> dict[str, list[tuple[np.ndar
     return out
 
 
+def fit_identities(ict: Ict, parts: list[SkinPart], count: int) -> list[np.ndarray]:
+    """Per skin part, (count, n*m, 3) float16 control displacements of ICT's first identities."""
+    out = []
+    for part in parts:
+        assert part.fit is not None
+        rows = [
+            fit_dense_displacement(
+                part.chart, part.fit, ict.identities[k][part.chart.vertex].astype(np.float64)
+            )
+            for k in range(count)
+        ]
+        out.append(np.stack(rows).astype(np.float16))
+    return out
+
+
 def print_target_table(names: list[str], targets: dict, parts: list[SkinPart]) -> None:
     print(f"{'target':18s} {'points':>6s} " + " ".join(f"{p.name + ' mm':>9s}" for p in parts))
     for name in names:
@@ -202,6 +218,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=ROOT / "plugins/nurbs/models/ict.npz")
     parser.add_argument("--scale", type=float, default=1.0, help="control points per side, times this")
     parser.add_argument("--no-targets", action="store_true", help="fit the skin only")
+    parser.add_argument("--identities", type=int, default=20, help="ICT identity shapes to keep (of 100)")
     parser.add_argument("--skin-cache", type=Path, help="reuse (or write) the fitted skin here (a pickle)")
     parser.add_argument("--targets-cache", type=Path, help="reuse (or write) the fitted targets here")
     args = parser.parse_args(argv)
@@ -225,7 +242,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.targets_cache:
             args.targets_cache.write_bytes(pickle.dumps(targets))
     print_target_table(ict.expression_names, targets, parts)
-    model = build_model(ict, parts, targets)
+    identities = fit_identities(ict, parts, args.identities)
+    model = build_model(ict, parts, targets, identities)
     save_model(model, args.out)
     print(f"wrote {args.out} ({args.out.stat().st_size / 1e6:.1f} MB) in {time.perf_counter() - start:.0f} s")
     return 0

@@ -22,6 +22,7 @@ from pipeline.plugins import load_registry  # noqa: E402
 from pipeline.scene import Mesh, PartTopology  # noqa: E402
 from pipeline.stages import BuildContext  # noqa: E402
 from plugins.gl.camera import CameraConfig, ViewConfig  # noqa: E402
+from plugins.gl.contact import Pose, contact_sheet  # noqa: E402
 from plugins.gl.offscreen import Offscreen  # noqa: E402
 from plugins.nurbs.animator import NurbsAnimator  # noqa: E402
 from tools.fit_head import DEFAULT_NPZ, Ict  # noqa: E402
@@ -65,12 +66,32 @@ def render(parts: tuple[PartTopology, ...], mesh: Mesh, camera: CameraConfig, ti
         offscreen.release()
 
 
+def identities_sheet(path: Path, seeds: range = range(1, 7), tile: int = 320) -> None:
+    """Six random identities (`animator.identity: {seed: N}`), neutral and joy, one column each."""
+    poses = [Pose("neutral", {"sil": 1.0}), Pose("joy, 3/4", {"sil": 1.0, "joy": 1.0}, 30.0)]
+    view = ViewConfig(camera=CameraConfig(distance=0.5, target=(0.0, -0.01, 0.0)))
+    columns = []
+    for seed in seeds:
+        config = NurbsAnimator.Config(model="ict", identity={"seed": seed})
+        animator = NurbsAnimator(config, BuildContext(registry=load_registry()))
+        labelled = [Pose(f"seed {seed}, {p.label}", p.weights, p.yaw) for p in poses]
+        columns.append(contact_sheet(animator, labelled, tile=tile, columns=1, view=view))
+    sheet = Image.new("RGB", (sum(c.width for c in columns), columns[0].height), (250, 250, 248))
+    for k, column in enumerate(columns):
+        sheet.paste(column, (k * column.width, 0))
+    sheet.save(path)
+    print(f"wrote {path}")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("npz", nargs="?", type=Path, default=DEFAULT_NPZ)
     parser.add_argument("-o", "--output", type=Path, default=ROOT / "docs" / "ict-compare.png")
     parser.add_argument("--tile", type=int, default=448)
+    parser.add_argument("--identities", type=Path, help="also write six random identities here")
     args = parser.parse_args(argv)
+    if args.identities:
+        identities_sheet(args.identities)
     ict = Ict(args.npz)
     topo, verts = ict_parts(ict)
     animator = NurbsAnimator(NurbsAnimator.Config(model="ict"), BuildContext(registry=load_registry()))

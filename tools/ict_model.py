@@ -178,7 +178,7 @@ def vertex_normals(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
     return normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
 
 
-def build_model(ict, skin, targets: dict) -> HeadModel:
+def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = None) -> HeadModel:
     kinds = {"face": "head", "scalp": "skin", "mouth": "skin"}
     colours = {
         "face": face_colour(None),
@@ -187,10 +187,18 @@ def build_model(ict, skin, targets: dict) -> HeadModel:
     }
     sizes = {"face": 1024, "scalp": 256, "mouth": 128}
     parts = [skin_part(s, kinds[s.name], colours[s.name], sizes[s.name]) for s in skin]
-    parts += eye_parts(ict)
+    count = 0 if identities is None else len(identities[0])
+    for part, ids in zip(parts, identities or [], strict=False):
+        part.arrays["identities"] = ids
+    eyes = eye_parts(ict)
+    for eye, side in zip(eyes, ("Left", "Right"), strict=True):
+        sclera = ict.material_vertices(f"M_Sclera{side}")
+        eye.arrays["identities"] = ict.identities[:count, sclera].mean(axis=1).astype(np.float32)
+    parts += eyes
     meshes = {}
     for name, material, color, spec, shine in MESHES:
         part, vertices = mesh_part(ict, name, material, color, spec, shine)
+        part.arrays["identities"] = ict.identities[:count, vertices].astype(np.float16)
         parts.append(part)
         meshes[name] = vertices
     offsets = np.cumsum([0] + [s.fit.net.shape[0] * s.fit.net.shape[1] for s in skin])
@@ -209,6 +217,7 @@ def build_model(ict, skin, targets: dict) -> HeadModel:
         "skin": [s.name for s in skin],
         "source": "ICT Face Model (USC ICT, MIT licence), fitted by tools/fit_head.py",
         "offset": ict.offset.tolist(),
+        "identities": count,
         "fit_mm": {s.name: float(np.sqrt(np.mean(s.error**2)) * 1000) for s in skin},
     }
     return HeadModel("ict", parts, model_targets, {}, info)

@@ -26,13 +26,17 @@ from pipeline.track import FaceTrack
 from .blend import midpoint_blend, weighted_pose
 from .model import HeadModel, Part, default_model_path, load_model
 from .primitives import lid_net
-from .rig import RECIPES, ArkitRig
+from .rig import RECIPES, ArkitRig, apply_identity, identity_coefficients
 from .shaping import rotation
 from .surface import grid_indices, grid_uv
 from .texture import photo_texture
 
 PIVOT = np.array([0.0, -0.11, -0.01])  # head sway turns about the top of the neck
 _ACTIVE = 1e-4
+
+
+class IdentitySeed(StageConfig):
+    seed: int
 
 
 class NurbsAnimator(Animator):
@@ -47,6 +51,9 @@ class NurbsAnimator(Animator):
         texture: str | None = None
         """A frontal photo to map onto the face instead of the built-in skin texture."""
         eye_tessellation: int = Field(24, ge=4, le=256)
+        identity: list[float] | IdentitySeed | None = None
+        """For models with identity shapes (model: ict): ICT identity coefficients, or
+        `{seed: N}` for a random plausible face."""
         recipes: str | None = None
         """For ARKit-rigged models (model: ict): a YAML table of visemes and emotions as ARKit
         weights, instead of the built-in plugins/nurbs/recipes.yaml."""
@@ -55,6 +62,10 @@ class NurbsAnimator(Animator):
         super().__init__(config, context)
         cfg = self.config
         self.model = resolve_model(cfg.model, self.context)
+        if cfg.identity is not None:
+            spec = cfg.identity.seed if isinstance(cfg.identity, IdentitySeed) else cfg.identity
+            count = int(self.model.info.get("identities", 0))
+            self.model = apply_identity(self.model, identity_coefficients(spec, count, cfg.model))
         head = self.model.head
         self.head = head
         self.base = head.control.astype(np.float64)

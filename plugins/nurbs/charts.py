@@ -269,6 +269,19 @@ def fit_displacement(
     return best
 
 
+def fit_dense_displacement(
+    chart: Chart, fit: ChartFit, delta: np.ndarray, smooth: float = 1e-2
+) -> np.ndarray:
+    """Least-squares displacement (n*m, 3) of every control point for vertex displacements
+    `delta` (an identity moves the whole head, so nothing is dropped)."""
+    n, m = fit.grid.shape
+    centre_delta = np.array([delta[p].mean(0) for p in chart.polygons])
+    delta_all = np.vstack([delta, centre_delta])
+    index, value, _, _ = fit.grid.basis(fit.u, fit.v)
+    lam = smooth * len(delta_all) / (n * m)
+    return solve(fit.grid, index, value, delta_all, lam, np.zeros((n, m, 3)), iterations=200).reshape(-1, 3)
+
+
 def _solve_free(
     grid: Grid,
     index: np.ndarray,

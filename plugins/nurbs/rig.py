@@ -11,6 +11,7 @@ morphing (eq. 11) over the ARKit targets.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -41,10 +42,16 @@ def load_recipes(path: Path, arkit: list[str]) -> tuple[dict[str, dict[str, floa
     out: dict[str, dict[str, float]] = {}
     for section, names in (("visemes", VISEMES), ("emotions", EXPRESSIONS)):
         table = data.get(section) or {}
+        if not isinstance(table, dict):
+            raise ConfigError(f"{path}: {section}: expected a mapping")
         for channel, recipe in table.items():
             if channel not in names:
                 raise ConfigError(
                     f"{path}: {section}.{channel}: unknown {section[:-1]} (known: {', '.join(names)})"
+                )
+            if not isinstance(recipe or {}, dict):
+                raise ConfigError(
+                    f"{path}: {section}.{channel}: expected a mapping of ARKit names to weights"
                 )
             out[channel] = {}
             for name, weight in (recipe or {}).items():
@@ -146,3 +153,40 @@ class ArkitRig:
         out[:, :3] = pos.reshape(-1, 3)
         out[:, 3:] = part.arrays["normals"]
         return out
+
+
+def identity_coefficients(spec: list[float] | int, available: int, name: str) -> np.ndarray:
+    """ICT identity coefficients: given, or `seed: N` drawn from a standard normal (as ICT's
+    sample_random.py does), one per identity shape the model keeps."""
+    if available == 0:
+        raise ConfigError(f"animator.identity: model '{name}' has no identity shapes")
+    if isinstance(spec, int):
+        return np.random.default_rng(spec).standard_normal(available)
+    coefficients = np.asarray(spec, dtype=np.float64)
+    if len(coefficients) > available:
+        raise ConfigError(
+            f"animator.identity: {len(coefficients)} coefficients, but model '{name}' has {available} identity shapes"
+        )
+    return coefficients
+
+
+def apply_identity(model: HeadModel, coefficients: np.ndarray) -> HeadModel:
+    """The model with every part moved to an identity: skin nets and meshes by their fitted
+    identity displacements, eyeballs by their centres' shift; the targets stay as they are
+    (ICT's expressions are deltas that apply to every identity)."""
+    parts = []
+    for part in model.parts:
+        shapes = part.arrays.get("identities")
+        if shapes is None or len(shapes) == 0:
+            parts.append(part)
+            continue
+        c = coefficients[: len(shapes)]
+        shift = np.tensordot(c, shapes[: len(c)].astype(np.float64), axes=1)
+        if part.kind == "eye":
+            centre = (np.asarray(part.params["centre"]) + shift).tolist()
+            parts.append(
+                replace(part, control=part.control + shift, params={**part.params, "centre": centre})
+            )
+        else:
+            parts.append(replace(part, control=part.control + shift.reshape(part.control.shape)))
+    return replace(model, parts=parts)
