@@ -117,6 +117,24 @@ def stats(errors: list[float]) -> str:
     return f"{np.median(e):.1f} | {np.percentile(e, 90):.1f}" if e.size else "- | -"
 
 
+PP_CLOSED = 0.95
+
+
+def closures(events, phones: list[dict], duration: float) -> tuple[int, int]:
+    """How many of the recording's p/b/m (the reference's phones) the mapped face closes for:
+    PP >= PP_CLOSED at some ms of the phone's span, shifted by the mapper's lead."""
+    from plugins.visemes.mapper import VisemeMapper
+
+    mapper = VisemeMapper(VisemeMapper.Config(blink=False, gaze=False, head_motion=False, breathing=False))
+    track = mapper.map(sorted(events, key=lambda e: e.start), duration)
+    lead = mapper.config.lead
+    hits = 0
+    for phone in phones:
+        times = np.arange(phone["b"], phone["b"] + phone["d"], 0.001) - lead
+        hits += any(track.value("PP", float(t)) >= PP_CLOSED for t in times)
+    return hits, len(phones)
+
+
 def pyttsx3_row(english: list[str]) -> tuple[str, str, str, str]:
     """pyttsx3 (espeak driver) with timing: aligned against espeak's exact events."""
     try:
@@ -213,6 +231,7 @@ def main() -> None:
     )
     if SAMPLES.is_dir():
         human = {"espeak+DTW": [], "PocketSphinx": []}
+        closed = {"espeak+DTW": [0, 0], "PocketSphinx": [0, 0]}
         for txt in sorted(SAMPLES.glob("austen-*.txt")):
             samples, rate = load_audio(txt.with_suffix(".wav"), features.RATE)
             said = parse_marked_text(txt.read_text().strip())
@@ -223,6 +242,12 @@ def main() -> None:
             human["espeak+DTW"] += list(np.abs(word_edges(got.events) - edges))
             sph = aligner.align_sphinx(samples, said, "en-us")
             human["PocketSphinx"] += list(np.abs(word_edges(sph.events) - edges))
+            words = json.loads(txt.with_name(txt.stem + ".phone.json").read_text())["w"]
+            bilabials = [p for w in words for p in w.get("w", []) if p["t"] in ("P", "B", "M")]
+            for method, found in (("espeak+DTW", got), ("PocketSphinx", sph)):
+                hits, total = closures(found.events, bilabials, samples.size / rate)
+                closed[method][0] += hits
+                closed[method][1] += total
             for other in english[:: max(1, len(english) // 8)]:
                 human_other.append(
                     espeak_dtw.align_espeak(samples, rate, parse_marked_text(other), "en-us").confidence
@@ -234,6 +259,15 @@ def main() -> None:
                     f"{method} word boundaries",
                     stats(errors),
                     f"{len(errors)} boundaries",
+                )
+            )
+            hits, total = closed[method]
+            rows.append(
+                (
+                    "human (LibriVox, 2 clips)",
+                    f"{method}: p/b/m closed (PP >= {PP_CLOSED})",
+                    f"{hits}/{total}",
+                    "",
                 )
             )
     rows.append(pyttsx3_row(english))
