@@ -28,6 +28,8 @@ LASH = np.array([0.08, 0.06, 0.05])
 NOSTRIL = np.array([0.16, 0.08, 0.07])
 SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]), np.array([0.03, 0.03, 0.03])
 IRIS_RADIUS = 0.006
+NECK_CUT = -0.19
+"""y below which the skin is cut away: ICT's neck ends in ragged chart edges at the shoulders."""
 TESSELLATION = {"face": 1.6, "scalp": 0.6, "mouth": 0.35}
 """Vertices per side of each skin part, times the animator's `tessellation`."""
 MESHES = (
@@ -72,7 +74,7 @@ def skin_part(part, kind: str, colour, texture_size: int) -> Part:
         params={"tessellation": TESSELLATION[part.name]},
     )
     rgb = paint_texture(result, texture_size, colour)
-    alpha = _resize_mask(part.mask, texture_size)
+    alpha = _resize_mask(part.mask, texture_size) & (_texel_heights(result, texture_size) > NECK_CUT)
     if part.name == "face":
         rgb = _lash_lines(rgb, alpha)
     result.texture = np.dstack([rgb, alpha.astype(np.uint8) * 255])
@@ -97,6 +99,12 @@ def _lash_lines(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     blur = Image.fromarray((nostril * 255).astype(np.uint8)).filter(ImageFilter.GaussianBlur(size / 200))
     strength = np.maximum(strength, np.clip(np.asarray(blur) / 255.0 * 2.5, 0, 1) * 0.8)
     return (rgb * (1 - strength[..., None]) + 255 * NOSTRIL * strength[..., None]).astype(np.uint8)
+
+
+def _texel_heights(part: Part, size: int) -> np.ndarray:
+    """y of the surface at each texel, in image layout (row 0 at v = 1)."""
+    points = part.surface().tessellate(size, size).points  # (u, v) indexed
+    return np.transpose(points[..., 1])[::-1]
 
 
 def _resize_mask(mask: np.ndarray, size: int) -> np.ndarray:
