@@ -82,9 +82,12 @@ BLOCK_ROWS = 2048
 
 
 def _banded(x: np.ndarray, y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The cheapest path through the band, each cell remembering the step that reached it
+    (0 diagonal, 1 from above, 2 from the left), so the way back is a walk, not a search."""
     n = len(x)
     width = int((hi - lo).max())
     total = np.full((n, width), np.inf)
+    step = np.zeros((n, width), np.int8)
     above = np.empty(width + 1)
     costs = _band_costs(x, y, lo, width, slice(0, min(n, BLOCK_ROWS)))
     for i in range(n):
@@ -95,31 +98,32 @@ def _banded(x: np.ndarray, y: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.
         if i == 0:
             best = np.full(b - a, np.inf)
             best[0] = cost[0]
+            came = np.zeros(b - a, np.int8)
         else:
             pa, pb = int(lo[i - 1]), int(hi[i - 1])
             above[: b - a + 1] = np.inf  # the row above at columns a-1 .. b-1
             s, e = max(pa, a - 1), min(pb, b)
             if e > s:
                 above[s - (a - 1) : e - (a - 1)] = total[i - 1, s - pa : e - pa]
-            best = cost + np.minimum(above[1 : b - a + 1], above[: b - a])
+            diag, up = above[: b - a], above[1 : b - a + 1]
+            came = (up < diag).astype(np.int8)
+            best = cost + np.minimum(diag, up)
         cumulative = np.cumsum(cost)
-        total[i, : b - a] = cumulative + np.minimum.accumulate(best - cumulative)
-    return _backtrack(total, lo, hi)
+        row = cumulative + np.minimum.accumulate(best - cumulative)
+        came[row < best] = 2
+        total[i, : b - a] = row
+        step[i, : b - a] = came
+    return _walk_back(step, lo, hi)
 
 
-def _backtrack(total: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    def at(i: int, j: int) -> float:
-        if i < 0 or j < lo[i] or j >= hi[i]:
-            return np.inf
-        return total[i, j - lo[i]]
-
-    i, j = len(total) - 1, int(hi[-1]) - 1
+def _walk_back(step: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    i, j = len(step) - 1, int(hi[-1]) - 1
     path = [(i, j)]
     while i > 0 or j > 0:
-        diag, up, left = at(i - 1, j - 1), at(i - 1, j), at(i, j - 1)
-        if diag <= up and diag <= left:
+        move = step[i, j - lo[i]] if i > 0 else 2
+        if move == 0:
             i, j = i - 1, j - 1
-        elif up <= left:
+        elif move == 1:
             i -= 1
         else:
             j -= 1
