@@ -74,7 +74,11 @@ def skin_part(part, kind: str, colour, texture_size: int) -> Part:
         params={"tessellation": TESSELLATION[part.name]},
     )
     rgb = paint_texture(result, texture_size, colour)
-    alpha = _resize_mask(part.mask, texture_size) & (_texel_heights(result, texture_size) > NECK_CUT)
+    tess = result.surface().tessellate(texture_size, texture_size)
+    heights = np.transpose(tess.points[..., 1])[::-1]
+    alpha = _resize_mask(part.mask, texture_size) & (heights > NECK_CUT)
+    if part.name == "face":  # the scalp's chart edges (cut around the ears) would read as cavities
+        rgb = (rgb * cavity_occlusion(tess.points, tess.normals)[..., None]).astype(np.uint8)
     if part.name == "face":
         rgb = _lash_lines(rgb, alpha)
     result.texture = np.dstack([rgb, alpha.astype(np.uint8) * 255])
@@ -101,10 +105,29 @@ def _lash_lines(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     return (rgb * (1 - strength[..., None]) + 255 * NOSTRIL * strength[..., None]).astype(np.uint8)
 
 
-def _texel_heights(part: Part, size: int) -> np.ndarray:
-    """y of the surface at each texel, in image layout (row 0 at v = 1)."""
-    points = part.surface().tessellate(size, size).points  # (u, v) indexed
-    return np.transpose(points[..., 1])[::-1]
+def _box_blur(a: np.ndarray, radius: int, axis: int) -> np.ndarray:
+    """Mean over 2 * radius + 1 neighbours along `axis` (edges clamped), by cumulative sums."""
+    pad = [(0, 0)] * a.ndim
+    pad[axis] = (radius + 1, radius)
+    c = np.cumsum(np.pad(a, pad, mode="edge"), axis=axis)
+    n = a.shape[axis]
+    upper = np.take(c, np.arange(2 * radius + 1, 2 * radius + 1 + n), axis=axis)
+    lower = np.take(c, np.arange(n), axis=axis)
+    return (upper - lower) / (2 * radius + 1)
+
+
+def cavity_occlusion(
+    points: np.ndarray, normals: np.ndarray, radius: int = 10, depth: float = 0.0015
+) -> np.ndarray:
+    """Ambient occlusion baked from the fitted geometry, (H, W) in image layout: a point lying
+    below the blurred surface around it (along its normal) is in a cavity (nostrils, lip
+    corners, eye sockets, behind the ears) and gets darker, down to 55%."""
+    smooth = points
+    for _ in range(3):  # three box blurs: about a Gaussian
+        smooth = _box_blur(_box_blur(smooth, radius, 0), radius, 1)
+    cavity = np.einsum("uvc,uvc->uv", smooth - points, normals)
+    ao = np.clip(1.0 - 0.45 * np.clip(cavity / depth, 0.0, 1.0), 0.55, 1.0)
+    return np.transpose(ao)[::-1]
 
 
 def _resize_mask(mask: np.ndarray, size: int) -> np.ndarray:
