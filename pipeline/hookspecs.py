@@ -105,6 +105,25 @@ def mimika_responders(register: Register) -> None:
 
 
 @hookspec
+def mimika_exporters(register: Register) -> None:
+    """Register writers of a run's lip sync to other tools' files (``render --export``).
+
+    :param register: ``register("lipsync", export_run)``; the callable takes
+        ``(transcript, track, path, fps, registry)`` and picks the format by the path.
+    """
+
+
+@hookspec
+def mimika_section_checks(register: Register) -> None:
+    """Register checks of profile sections a plugin owns beyond the stages (``mimika check``).
+
+    :param register: ``register("responder", check)``; ``check(profile, registry)`` raises
+        ConfigError naming the file and key when the section is wrong. It runs only when
+        the profile has that section.
+    """
+
+
+@hookspec
 def mimika_commands(cli: Any) -> None:
     """Add click commands to the ``mimika`` group.
 

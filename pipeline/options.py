@@ -1,11 +1,17 @@
 """Each stage's options, read from its Config: what `mimika plugins --options` prints.
 
-Generated from the pydantic models themselves (types, defaults, and the attribute
-docstrings that StageConfig keeps), so the listing cannot drift from what a profile accepts.
+Generated from the pydantic models themselves (types, defaults, and the docstring under
+each attribute), so the listing cannot drift from what a profile accepts. The docstrings
+are read from the source here rather than by pydantic's use_attribute_docstrings, which
+fails on a Config whose source cannot be tokenized (a plugin defined in a notebook or exec).
 """
 
 from __future__ import annotations
 
+import ast
+import inspect
+import itertools
+import textwrap
 import typing
 from collections.abc import Iterator
 from pathlib import PurePath
@@ -44,8 +50,30 @@ def describe_default(info: FieldInfo) -> str:
     return "(required)"
 
 
+def attribute_docs(config: type) -> dict[str, str]:
+    """The string literal under each annotated attribute, from the class and its bases."""
+    docs: dict[str, str] = {}
+    for cls in reversed(config.__mro__):
+        try:
+            tree = ast.parse(textwrap.dedent(inspect.getsource(cls)))
+        except Exception:  # no source (builtins, exec'd code) or source that does not parse
+            continue
+        body = tree.body[0].body if tree.body and isinstance(tree.body[0], ast.ClassDef) else []
+        for node, after in itertools.pairwise(body):
+            if (
+                isinstance(node, ast.AnnAssign)
+                and isinstance(node.target, ast.Name)
+                and isinstance(after, ast.Expr)
+                and isinstance(after.value, ast.Constant)
+                and isinstance(after.value.value, str)
+            ):
+                docs[node.target.id] = inspect.cleandoc(after.value.value)
+    return docs
+
+
 def option_lines(config: type[BaseModel], prefix: str = "") -> Iterator[str]:
     """One line per option, nested models expanded as `section.key`."""
+    docs = attribute_docs(config)
     for name, info in config.model_fields.items():
         annotation = info.annotation
         key = f"{prefix}{name}"
@@ -53,7 +81,7 @@ def option_lines(config: type[BaseModel], prefix: str = "") -> Iterator[str]:
             yield from option_lines(annotation, f"{key}.")
             continue
         yield f"{key}: {describe_type(annotation)} = {describe_default(info)}"
-        doc = " ".join((info.description or "").split())
+        doc = " ".join((info.description or docs.get(name, "")).split())
         if doc:
             yield f"    {doc}"
 

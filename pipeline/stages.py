@@ -25,7 +25,7 @@ class StageConfig(BaseModel):
     """Base of every stage's Config: strict, so a misspelt key is caught; no inf or NaN
     (`fps: 1e999` reads as inf, and overflowed deep inside the encoder)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False, use_attribute_docstrings=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 @dataclass

@@ -492,7 +492,7 @@ def test_a_plugin_readers_own_exception_becomes_one_line(tmp_path):
     "value, message", [("1e999", "a finite number"), ("1e-300", "greater than or equal to 1")]
 )
 def test_the_live_sections_fps_is_finite_and_sane(value, message):
-    from pipeline.live_config import LiveConfig
+    from pipeline.live import LiveConfig
     from pipeline.profile import validate_section
 
     with pytest.raises(ConfigError, match=rf"live.fps: input should be {message}"):

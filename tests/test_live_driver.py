@@ -354,10 +354,10 @@ def test_an_utterance_of_no_length_starts_before_it_finishes():
     import threading as _threading
 
     from pipeline.events import Emotion
-    from pipeline.live_callbacks import Callbacks
-    from pipeline.live_cues import CueDispatcher
+    from pipeline.live import Utterance
+    from pipeline.live.callbacks import Callbacks
+    from pipeline.live.cues import CueDispatcher
     from pipeline.text import parse_marked_text
-    from pipeline.utterance import Utterance
 
     lone, next_one = (Utterance(n, parse_marked_text("x"), None) for n in (1, 2))
     for utterance, (start, end) in zip((lone, next_one), ((100, 100), (100, 300)), strict=True):

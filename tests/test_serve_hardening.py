@@ -24,10 +24,10 @@ from conftest import ROOT, run_mimika
 from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
 from test_assistant_serve import Client
 
-from pipeline.ease_track import MAX_LINKS, EaseTrack
 from pipeline.errors import ConfigError
 from pipeline.events import Phoneme
 from pipeline.live import LiveConfig, LiveDriver
+from pipeline.live.ease import MAX_LINKS, EaseTrack
 from plugins.assistant.protocol import Limits, ProtocolError, parse_message
 from plugins.core.null_renderer import NullRenderer
 from plugins.core.sinks import NullSink

@@ -114,7 +114,7 @@ class Worker:
         return None
 
     def _profile(self, payload: tuple[bytes, list[str]], name: str) -> str | None:
-        from pipeline.cli import check_live_sections
+        from pipeline.cli.catalog import check_live_sections
         from pipeline.profile import load_profile
 
         document, overrides = payload

@@ -24,6 +24,14 @@ def mimika_responders(register: Register) -> None:
 
 
 @hookimpl
+def mimika_section_checks(register: Register) -> None:
+    from .commands import check_responder_section, check_serve_section
+
+    register("responder", check_responder_section)
+    register("serve", check_serve_section)
+
+
+@hookimpl
 def mimika_commands(cli: Any) -> None:
     try:
         from .commands import add_commands

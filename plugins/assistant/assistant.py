@@ -11,7 +11,7 @@ with Assistant.from_profile("assistant-headless") as face:
     face.set_emotion("surprise", 0.8)
     face.interrupt()                      # stop now, drop what is queued
 ```
-It is a thin layer over the live driver (pipeline/live.py): the driver speaks, draws
+It is a thin layer over the live driver (pipeline/live/driver.py): the driver speaks, draws
 and raises its callbacks when the audio clock reaches them; this turns them into one
 event stream (callbacks or an iterator) of plain records (plugins/assistant/events.py)
 with the media time and the clock at which each was raised, and adds lookups by

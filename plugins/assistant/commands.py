@@ -96,6 +96,18 @@ def make_responder(
     return build_responder(registry, name, options, BuildContext(registry=registry), where)
 
 
+def check_responder_section(profile: Any, registry: Any) -> None:
+    """`mimika check`: build the profile's responder as serve and chat would, then close it."""
+    responder = make_responder(registry, None, None, None, None, (), profile)
+    if responder is not None:
+        responder.close()
+
+
+def check_serve_section(profile: Any, registry: Any) -> None:
+    """`mimika check`: the `serve:` section, validated as serve validates it."""
+    validate_section(ServeConfig, profile.section("serve"), f"{profile.origin('serve')}: serve")
+
+
 def _implied(current: str | None, wanted: str, option: str) -> str:
     if current not in (None, "echo", wanted):
         raise ConfigError(f"{option} goes with --responder {wanted}, not --responder {current}")

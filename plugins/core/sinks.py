@@ -1,6 +1,6 @@
 """The `null` and `wav` audio sinks: the same clock interface as a sound card, without one.
 
-Both are paced sinks (pipeline/live_sink.py): from open() their clock
+Both are paced sinks (pipeline/sinks/placed.py): from open() their clock
 runs at the wall clock's pace over one session timeline, consuming placed audio in
 blocks as a sound card would, so a live driver on a machine with no audio device
 still runs at speaking pace, counts late audio as underruns, and fades on interrupt
@@ -16,7 +16,7 @@ import numpy as np
 from pipeline.audio import concat_chunks, write_wav
 from pipeline.errors import ConfigError
 from pipeline.events import AudioChunk
-from pipeline.live_sink import PacedSink
+from pipeline.sinks import PacedSink
 from pipeline.stages import StageConfig
 
 

@@ -3,19 +3,26 @@ Amazon Polly speech marks, Azure viseme events, Praat TextGrid, MBROLA .pho), an
 export a run as Rhubarb JSON/TSV/XML, those formats, or per-frame channel weights (CSV).
 See docs/interop.md."""
 
-from pipeline.hookspecs import hookimpl
+from typing import Any
 
-from .csv_export import write_channel_csv
-from .export import export_run
-from .formats import builtin_formats
+from pipeline.hookspecs import hookimpl
 
 __all__ = ["builtin_formats", "export_run", "write_channel_csv"]
 
 
 @hookimpl
 def mimika_transcript_formats(register):
+    from .formats import builtin_formats
+
     for name, fmt in builtin_formats().items():
         register(name, fmt)
+
+
+@hookimpl
+def mimika_exporters(register):
+    from .export import export_run
+
+    register("lipsync", export_run)
 
 
 @hookimpl
@@ -24,3 +31,21 @@ def mimika_commands(cli):
 
     if "export" not in getattr(cli, "commands", {}):
         cli.add_command(export_command)
+
+
+def __getattr__(name: str) -> Any:
+    """The public helpers, loaded on first use: loading the plugin (as `mimika --help` does)
+    must not import the readers and numpy."""
+    if name == "builtin_formats":
+        from .formats import builtin_formats
+
+        return builtin_formats
+    if name == "export_run":
+        from .export import export_run
+
+        return export_run
+    if name == "write_channel_csv":
+        from .csv_export import write_channel_csv
+
+        return write_channel_csv
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

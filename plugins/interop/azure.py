@@ -25,11 +25,11 @@ from .common import (
     load_json,
     number,
     read_text,
+    run_visemes,
     sort_events,
     time_value,
     write_text_atomic,
 )
-from .rhubarb import run_visemes
 
 TICKS_PER_SECOND = 10_000_000
 OFFSET_KEYS = ("audioOffset", "AudioOffset", "audio_offset")

@@ -25,10 +25,11 @@ from pathlib import Path
 
 from pipeline.emotions import canonical_emotion, known_emotion_names
 from pipeline.errors import ConfigError
-from pipeline.events import Emotion, Event, Mark, Word
+from pipeline.events import Emotion, Event, Mark, Phoneme, Viseme, Word
 from pipeline.files import atomic_output, read_limited
 from pipeline.limits import check_media_seconds, limit
-from pipeline.transcript import JsonBudget
+from pipeline.transcript import JsonBudget, Transcript
+from plugins.visemes import sets
 
 log = logging.getLogger("plugins.interop")
 
@@ -286,3 +287,22 @@ def load_json(text: str, path: Path, first_line: int = 1) -> object:
 
 def line_of(value: object, default: int = 1) -> int:
     return getattr(value, "line", default)
+
+
+def run_visemes(transcript: Transcript) -> list[Viseme]:
+    """The run's visemes: its Viseme events, or its phonemes mapped through sets.py."""
+    visemes = [e for e in transcript.events if isinstance(e, Viseme)]
+    if visemes:
+        return sorted(visemes, key=lambda e: e.start)
+    out: list[Viseme] = []
+    for event in sorted((e for e in transcript.events if isinstance(e, Phoneme)), key=lambda e: e.start):
+        alphabet = event.alphabet or transcript.alphabet
+        try:
+            names = sets.phoneme_to_visemes(event.symbol, alphabet)
+        except ValueError as exc:
+            raise ConfigError(f"phoneme {event.symbol!r}: {exc}") from None
+        step = (event.end - event.start) / len(names) if names else 0.0
+        for i, name in enumerate(names):
+            end = event.end if i == len(names) - 1 else event.start + (i + 1) * step
+            out.append(Viseme(event.start + i * step, end, name))
+    return out

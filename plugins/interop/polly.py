@@ -32,12 +32,12 @@ from .common import (
     mark_event,
     number,
     read_text,
+    run_visemes,
     sort_events,
     time_value,
     words_text,
     write_text_atomic,
 )
-from .rhubarb import run_visemes
 
 TYPES = ("sentence", "word", "viseme", "ssml")
 MAX_TEXT_BYTES = 4 * 1024 * 1024

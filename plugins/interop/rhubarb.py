@@ -17,7 +17,7 @@ from xml.sax.saxutils import escape
 
 from pipeline.audio import wav_info
 from pipeline.errors import ConfigError
-from pipeline.events import Event, Phoneme, Viseme, events_end
+from pipeline.events import Event, Viseme, events_end
 from pipeline.transcript import Transcript
 from plugins.visemes import sets
 
@@ -31,6 +31,7 @@ from .common import (
     lines,
     load_json,
     read_text,
+    run_visemes,
     sort_events,
     time_value,
     write_text_atomic,
@@ -308,25 +309,6 @@ class _CueParser:
             self.sound = text
         self._stack.pop()
         self._text.clear()
-
-
-def run_visemes(transcript: Transcript) -> list[Viseme]:
-    """The run's visemes: its Viseme events, or its phonemes mapped through sets.py."""
-    visemes = [e for e in transcript.events if isinstance(e, Viseme)]
-    if visemes:
-        return sorted(visemes, key=lambda e: e.start)
-    out: list[Viseme] = []
-    for event in sorted((e for e in transcript.events if isinstance(e, Phoneme)), key=lambda e: e.start):
-        alphabet = event.alphabet or transcript.alphabet
-        try:
-            names = sets.phoneme_to_visemes(event.symbol, alphabet)
-        except ValueError as exc:
-            raise ConfigError(f"phoneme {event.symbol!r}: {exc}") from None
-        step = (event.end - event.start) / len(names) if names else 0.0
-        for i, name in enumerate(names):
-            end = event.end if i == len(names) - 1 else event.start + (i + 1) * step
-            out.append(Viseme(event.start + i * step, end, name))
-    return out
 
 
 def rhubarb_cues(transcript: Transcript) -> tuple[list[tuple[float, float, str]], float]:

@@ -24,9 +24,8 @@ from pydantic import Field
 
 from pipeline.errors import StageError
 from pipeline.events import AudioChunk
-from pipeline.live_sink import PlacedSink
-from pipeline.playback import fade_ramp
-from pipeline.stages import StageConfig
+from pipeline.sinks import PlacedSink, fade_ramp
+from pipeline.stages import AudioSink, StageConfig
 
 from .libpulse import Connection, PulseError
 
@@ -124,10 +123,9 @@ class PulseSink(PlacedSink):
             )
         except PulseError as exc:
             if server is None and self.config.sink is None:
-                from plugins.sounddevice_sink.sink import SounddeviceSink
-
                 instead = "playing through the 'sounddevice' sink (device 'auto')"
-                return self._fall_back(SounddeviceSink(None, self.context), f"PulseAudio: {exc}", instead)
+                fallback = self._sibling_sink("sounddevice")
+                return self._fall_back(fallback, f"PulseAudio: {exc}", instead)
             where = f"server '{server}'" if server else "the default server"
             raise StageError(f"audio 'pulse': {where}: {exc}; {NULL_HINT}") from None
         connection = self._connection
@@ -184,6 +182,13 @@ class PulseSink(PlacedSink):
             return
 
     # --- the mainloop's thread (its lock held) ------------------------------------------
+    def _sibling_sink(self, name: str) -> AudioSink:
+        """Another plugin's sink, found through the registry (never by importing it)."""
+        from pipeline.plugins import load_registry
+
+        registry = self.context.registry or load_registry()
+        return registry.get("audio", name).factory(None, self.context)
+
     def _on_request(self, nbytes: int) -> None:
         """The server has room: hand it the next block from the buffer, silence where empty.
         An exception must not escape into libpulse (ctypes would print it and go on), so

@@ -20,7 +20,7 @@ import numpy as np
 from pydantic import Field
 
 from pipeline.errors import StageError
-from pipeline.live_sink import PacedSink, PlacedSink
+from pipeline.sinks import PacedSink, PlacedSink
 from pipeline.stages import StageConfig
 
 log = logging.getLogger(__name__)

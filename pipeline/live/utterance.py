@@ -1,28 +1,29 @@
 """The handle LiveDriver.say() returns: what became of one line of text.
 
 Apart from the driver so that code holding handles (the assistant, the cue thread) need
-not know the driver; the driver alone sets its fields, under its own lock.
+not know the driver: it gets a `cancel` callable instead. The driver sets the timing
+fields under its own lock; the handle owns its state changes (`mark_started`, `finish`).
 """
 
 from __future__ import annotations
 
 import threading
 import time
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import Literal
 
-from .text import MarkedText
+from ..text import MarkedText
 
-if TYPE_CHECKING:
-    from .live import LiveDriver
+UtteranceState = Literal["queued", "speaking", "done", "cancelled", "failed"]
 
 
 class Utterance:
     """The handle say() returns: what happened to one line of text."""
 
-    def __init__(self, uid: int, text: MarkedText, driver: LiveDriver) -> None:
+    def __init__(self, uid: int, text: MarkedText, cancel: Callable[[Utterance], None]) -> None:
         self.id = uid
         self.text = text
-        self.state = "queued"
+        self.state: UtteranceState = "queued"
         """queued -> speaking -> done, or cancelled / failed."""
         self.error: BaseException | None = None
         self.start_sample: int | None = None
@@ -31,7 +32,7 @@ class Utterance:
         self.said_at = time.monotonic()
         self.first_write_at: float | None = None
         """Monotonic time its first sample reached the sink."""
-        self._driver = driver
+        self._cancel = cancel
         self._done = threading.Event()
         self._started = False
 
@@ -54,7 +55,23 @@ class Utterance:
         return finished
 
     def cancel(self) -> None:
-        self._driver.cancel(self)
+        self._cancel(self)
+
+    @property
+    def started(self) -> bool:
+        """Its first sample has been heard (and `utterance_started` raised)."""
+        return self._started
+
+    def mark_started(self) -> None:
+        self._started = True
+        self.state = "speaking"
+
+    def finish(self, state: UtteranceState, error: BaseException | None = None) -> None:
+        """The end, once: later calls change nothing (the caller holds the driver's lock)."""
+        if self._done.is_set():
+            return
+        self.state, self.error = state, error
+        self._done.set()
 
     def __repr__(self) -> str:
         return f"<Utterance {self.id} {self.state} {self.text.text[:30]!r}>"

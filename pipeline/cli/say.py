@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import logging
-from pathlib import Path
 
 import click
 
-from .live import LiveDriver
-from .runner import build_pipeline
+from .inputs import read_text, set_option, text_file_option
 
 log = logging.getLogger("mimika")
 
@@ -18,12 +16,13 @@ TAIL = 0.3
 
 @click.command("say")
 @click.argument("text", required=False)
-@click.option("--text-file", type=click.Path(path_type=Path), help="Read the marked text from a UTF-8 file.")
+@text_file_option
 @click.option("--profile", "-p", default="say", show_default=True, help="Profile name or path.")
-@click.option("--set", "overrides", multiple=True, metavar="SECTION.KEY=VALUE", help="Override a key.")
+@set_option
 def say(text, text_file, profile, overrides):
     """Speak TEXT live: a window with sound (the `say` profile), or headless with `renderer.use: null`."""
-    from .cli import read_text  # the group's module imports this one
+    from ..live import LiveDriver
+    from ..runner import build_pipeline
 
     marked = read_text(text, text_file)
     pipeline = build_pipeline(profile, list(overrides))

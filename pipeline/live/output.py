@@ -1,6 +1,6 @@
 """The live driver's view of its sink: where an utterance starts, room to write, fades.
 
-A live sink (pipeline/live_sink.py) answers these itself: `next_free_sample()`,
+A live sink (pipeline/sinks/placed.py) answers these itself: `next_free_sample()`,
 `wait_for_room()`, `hold()`/`release()`, `fade_out()`, `error`. A plain AudioSink
 works too: utterances follow the audio written so far, the buffer is bounded by its
 clock, and an interrupt cannot fade. This keeps that difference out of the driver.
@@ -11,9 +11,9 @@ from __future__ import annotations
 import math
 import time
 
-from .errors import StageError
-from .events import AudioChunk
-from .stages import AudioSink
+from ..errors import StageError
+from ..events import AudioChunk
+from ..stages import AudioSink
 
 
 class LiveOutput:

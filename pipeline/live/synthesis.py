@@ -13,10 +13,10 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterator
 
-from .errors import ConfigError, MimikaError, StageError
-from .events import AudioChunk, Event
-from .stages import Synthesizer
-from .text import MarkedText
+from ..errors import ConfigError, MimikaError, StageError
+from ..events import AudioChunk, Event
+from ..stages import Synthesizer
+from ..text import MarkedText
 
 
 class UtteranceFailed(Exception):

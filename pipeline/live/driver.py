@@ -7,12 +7,8 @@ mapper sees them, so the mapper, the track and the animator only ever know media
 time. The render loop draws `animator.mesh_at(clock.now() + compensation)`, where
 compensation is the measured time from reading the clock to the buffer swap.
 
-Its parts: the Utterance handle (utterance.py), the `live:` config (live_config.py),
-the frame loop (live_frames.py), the callbacks' thread (live_callbacks.py), the cues
-raised when the audio clock reaches them (live_cues.py), the sink as
-the driver sees it, live or plain (live_output.py), the synthesizer's stream with its
-errors sorted (live_synthesis.py), and the ease-back track drawn after an interrupt
-(ease_track.py). This module keeps the threads, the queue and the timeline.
+Its parts are the package's other modules (see pipeline/live/__init__.py); this one keeps
+the threads, the queue and the timeline.
 """
 
 from __future__ import annotations
@@ -27,24 +23,24 @@ import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
-from .ease_track import EaseTrack
-from .emotions import canonical_emotion, known_emotion_names
-from .errors import ConfigError, MimikaError, StageError
-from .events import AudioChunk, Emotion, Event, Word
-from .limits import limit
-from .live_callbacks import CALLBACKS, Callbacks
-from .live_config import LiveConfig
-from .live_cues import CueDispatcher
-from .live_frames import FrameLoop
-from .live_output import LiveOutput
-from .live_synthesis import UtteranceFailed, shift, synthesis_stream
-from .profile import validate_section
-from .stages import Animator, AudioSink, Mapper, Renderer, Synthesizer
-from .text import MarkedText, parse_marked_text
-from .utterance import Utterance
+from ..emotions import canonical_emotion, known_emotion_names
+from ..errors import ConfigError, MimikaError, StageError
+from ..events import AudioChunk, Emotion, Event, Word
+from ..limits import limit
+from ..profile import validate_section
+from ..stages import Animator, AudioSink, Mapper, Renderer, Synthesizer
+from ..text import MarkedText, parse_marked_text
+from .callbacks import CALLBACKS, Callbacks
+from .config import LiveConfig
+from .cues import CueDispatcher
+from .ease import EaseTrack
+from .frames import FrameLoop
+from .output import LiveOutput
+from .synthesis import UtteranceFailed, shift, synthesis_stream
+from .utterance import Utterance, UtteranceState
 
 if TYPE_CHECKING:
-    from .runner import Pipeline
+    from ..runner import Pipeline
 
 __all__ = ["CALLBACKS", "LiveConfig", "LiveDriver", "Utterance"]
 
@@ -114,7 +110,7 @@ class LiveDriver:
     def say(self, text: str | MarkedText) -> Utterance:
         """Queue `text` (marked text) to be spoken after what is queued; returns its handle."""
         marked = text if isinstance(text, MarkedText) else parse_marked_text(text)
-        utterance = Utterance(next(self._ids), marked, self)
+        utterance = Utterance(next(self._ids), marked, self.cancel)
         utterance.sample_rate = self.sample_rate
         if self.error is not None or self._closed:
             self._end(utterance, "failed", self.error or StageError("the live driver is closed"))
@@ -166,7 +162,6 @@ class LiveDriver:
             if utterance in self._playing:
                 self.interrupt()
             else:
-                utterance.state = "cancelled"  # the worker skips it
                 self._end(utterance, "cancelled")
 
     def idle(self) -> bool:
@@ -403,14 +398,13 @@ class LiveDriver:
                 self._ease = None
 
     # --- bookkeeping ---------------------------------------------------------------------
-    def _end(self, utterance: Utterance, state: str, error: BaseException | None = None) -> None:
+    def _end(self, utterance: Utterance, state: UtteranceState, error: BaseException | None = None) -> None:
         with self._lock:
             if utterance.done():
                 return
-            utterance.state, utterance.error = state, error
             if utterance in self._playing:
                 self._playing.remove(utterance)
-            utterance._done.set()
+            utterance.finish(state, error)
             self._callbacks.emit("utterance_finished", utterance)
 
     def _drain_queue(self) -> None:

@@ -4,7 +4,7 @@ Its own piece because it is the part that owns the window: it opens and closes t
 renderer, paces frames at `fps`, and measures the compensation (time from reading the
 clock to the buffer swap, plus `display_latency`) by which the pose drawn is ahead of
 the clock, so that the pose is the one heard when the frame shows. The driver
-(pipeline/live.py) gives it the clock and a per-frame callback for its bookkeeping.
+(pipeline/live/driver.py) gives it the clock and a per-frame callback for its bookkeeping.
 """
 
 from __future__ import annotations
@@ -16,11 +16,11 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from .clock import Clock
-from .errors import StageError
-from .live_config import LiveConfig
-from .scene import Scene
-from .stages import Animator, Renderer
+from ..clock import Clock
+from ..errors import StageError
+from ..scene import Scene
+from ..stages import Animator, Renderer
+from .config import LiveConfig
 
 log = logging.getLogger(__name__)
 

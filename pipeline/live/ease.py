@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .track import FaceTrack
+from ..track import FaceTrack
 
 MAX_LINKS = 16
 """Eases kept blending at once; a burst of interrupts beyond this cuts the oldest short."""

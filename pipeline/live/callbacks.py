@@ -2,7 +2,7 @@
 
 A thread of their own so that a slow or failing callback never holds up synthesis or
 the frame loop; in order so that a listener sees `utterance_started` before its words.
-When each is raised is live_cues.py's business.
+When each is raised is cues.py's business.
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ import threading
 from collections.abc import Callable, Iterator
 from typing import Any
 
-from .live_callbacks import Callbacks
+from .callbacks import Callbacks
 from .utterance import Utterance
 
 MAX_SLEEP = 0.02
@@ -88,11 +88,10 @@ class CueDispatcher:
         with self._lock:
             for utterance in self._playing:
                 start, end = utterance.start, utterance.end
-                if not utterance._started and start is not None and now >= start:
-                    utterance._started = True
-                    utterance.state = "speaking"
+                if not utterance.started and start is not None and now >= start:
+                    utterance.mark_started()
                     due.append((start, utterance.id, 0, "utterance_started", utterance, None))
-                if end is not None and now >= end and utterance._started:
+                if end is not None and now >= end and utterance.started:
                     due.append((end, utterance.id, 2, "done", utterance, None))
             for time, kind, utterance, event in self.cues.due(now):
                 due.append((time, utterance.id, 1, kind, utterance, event))
@@ -111,7 +110,7 @@ class CueDispatcher:
         times = [t for t in (self.cues.next_time(),) if t is not None]
         for utterance in self._playing:
             start, end = utterance.start, utterance.end
-            if not utterance._started and start is not None:
+            if not utterance.started and start is not None:
                 times.append(start)
             elif end is not None:
                 times.append(end)

@@ -1,6 +1,6 @@
 """The base class of live sinks: chunks placed on one session timeline, a clock that is the audio.
 
-`PlacedSink` is what the live driver (pipeline/live.py) needs from a sink beyond the
+`PlacedSink` is what the live driver (pipeline/live/driver.py) needs from a sink beyond the
 AudioSink contract: where the next utterance may start, a fade-out for interrupts,
 a hold that turns missing data into counted underruns, and an optional block log.
 `PacedSink` consumes its buffer at the wall clock's pace: a sound card's stand-in
@@ -16,10 +16,10 @@ import math
 import time
 from pathlib import Path
 
-from .errors import StageError
-from .events import AudioChunk
+from ..errors import StageError
+from ..events import AudioChunk
+from ..stages import AudioSink
 from .playback import DacClock, PlaybackBuffer, WallPacer
-from .stages import AudioSink
 
 log = logging.getLogger(__name__)
 
