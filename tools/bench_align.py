@@ -232,6 +232,7 @@ def main() -> None:
     if SAMPLES.is_dir():
         human = {"espeak+DTW": [], "PocketSphinx": []}
         closed = {"espeak+DTW": [0, 0], "PocketSphinx": [0, 0]}
+        recognized: list[float] = []
         for txt in sorted(SAMPLES.glob("austen-*.txt")):
             samples, rate = load_audio(txt.with_suffix(".wav"), features.RATE)
             said = parse_marked_text(txt.read_text().strip())
@@ -244,6 +245,11 @@ def main() -> None:
             human["PocketSphinx"] += list(np.abs(word_edges(sph.events) - edges))
             words = json.loads(txt.with_name(txt.stem + ".phone.json").read_text())["w"]
             bilabials = [p for w in words for p in w.get("w", []) if p["t"] in ("P", "B", "M")]
+            said_phones = [
+                Phoneme(p["b"], p["b"] + p["d"], p["t"], "arpabet") for w in words for p in w.get("w", [])
+            ]
+            heard = aligner.recognize(resample(samples, rate, features.RATE), "en-us")
+            recognized.append(edit_distance(viseme_seq(said_phones), viseme_seq(heard.events)))
             for method, found in (("espeak+DTW", got), ("PocketSphinx", sph)):
                 hits, total = closures(found.events, bilabials, samples.size / rate)
                 closed[method][0] += hits
@@ -267,6 +273,15 @@ def main() -> None:
                     "human (LibriVox, 2 clips)",
                     f"{method}: p/b/m closed (PP >= {PP_CLOSED})",
                     f"{hits}/{total}",
+                    "",
+                )
+            )
+        if recognized:
+            rows.append(
+                (
+                    "human (LibriVox, 2 clips)",
+                    "no text: viseme edit distance",
+                    f"{np.mean(recognized):.2f}",
                     "",
                 )
             )
