@@ -56,7 +56,7 @@ def _add_plugin_commands() -> None:
 def main() -> None:
     _add_plugin_commands()
     try:
-        cli.main(standalone_mode=False)
+        cli.main(standalone_mode=False, prog_name="mimika")
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
     except click.ClickException as exc:

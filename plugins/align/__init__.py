@@ -19,6 +19,12 @@ def mimika_synthesizers(register: Register) -> None:
 
 @hookimpl
 def mimika_commands(cli: Any) -> None:
-    from .command import add_commands
+    from pipeline.cli.lazy import LazyCommand
 
-    add_commands(cli)
+    cli.add_command(
+        LazyCommand(
+            "align",
+            "plugins.align.command:align_command",
+            "Lip sync from a recording (any common format): BASE.jsonl with timed phonemes and words, and BASE.wav, the audio it belongs to.",
+        )
+    )

@@ -112,8 +112,3 @@ def align_command(
         raise ConfigError(f"-o: folder '{base.parent}' does not exist")
     jsonl, summary = align_file(audio, marked, language, method, base)
     click.echo(f"wrote {jsonl} ({summary})")
-
-
-def add_commands(cli: click.Group) -> None:
-    if "align" not in getattr(cli, "commands", {}):
-        cli.add_command(align_command)

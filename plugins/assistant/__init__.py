@@ -33,11 +33,22 @@ def mimika_section_checks(register: Register) -> None:
 
 @hookimpl
 def mimika_commands(cli: Any) -> None:
-    try:
-        from .commands import add_commands
-    except ImportError:  # the commands module is optional while the live driver is missing
-        return
-    add_commands(cli)
+    from pipeline.cli.lazy import LazyCommand
+
+    cli.add_command(
+        LazyCommand(
+            "chat",
+            "plugins.assistant.commands:chat",
+            "Type a line; the face speaks the reply, sentence by sentence.",
+        )
+    )
+    cli.add_command(
+        LazyCommand(
+            "serve",
+            "plugins.assistant.commands:serve",
+            "Drive the face over a WebSocket: JSON messages say, interrupt, emotion, and with a --responder also chat (docs/protocol.md).",
+        )
+    )
 
 
 def __getattr__(name: str) -> Any:

@@ -22,11 +22,6 @@ from .protocol import Limits
 from .responders import Responder, build_responder, parse_options
 
 
-def add_commands(cli: Any) -> None:
-    cli.add_command(chat)
-    cli.add_command(serve)
-
-
 def _assistant(profile: str, overrides: tuple[str, ...], registry: Any) -> Any:
     from .assistant import Assistant
 

@@ -8,7 +8,12 @@ from pipeline.hookspecs import hookimpl
 
 @hookimpl
 def mimika_commands(cli) -> None:
-    from .command import batch
+    from pipeline.cli.lazy import LazyCommand
 
-    if "batch" not in getattr(cli, "commands", {}):
-        cli.add_command(batch)
+    cli.add_command(
+        LazyCommand(
+            "batch",
+            "plugins.batch.command:batch",
+            "Render every item of MANIFEST (JSON Lines or CSV) into OUTDIR; see docs/batch.md.",
+        )
+    )

@@ -1,30 +1,34 @@
 """The framework's own stages: `null` renderer, `null` and `wav` sinks, `replay` synthesizer,
-and the project's transcript format."""
+and the project's transcript format. Each hook imports its stage, so loading the plugin
+(as `mimika --help` does) stays cheap."""
 
 from pipeline.hookspecs import hookimpl
-from pipeline.transcript import MimikaFormat
-
-from .null_renderer import NullRenderer
-from .replay import ReplaySynthesizer
-from .sinks import NullSink, WavSink
 
 
 @hookimpl
 def mimika_synthesizers(register):
+    from .replay import ReplaySynthesizer
+
     register("replay", ReplaySynthesizer)
 
 
 @hookimpl
 def mimika_renderers(register):
+    from .null_renderer import NullRenderer
+
     register("null", NullRenderer)
 
 
 @hookimpl
 def mimika_audio_sinks(register):
+    from .sinks import NullSink, WavSink
+
     register("null", NullSink)
     register("wav", WavSink)
 
 
 @hookimpl
 def mimika_transcript_formats(register):
+    from pipeline.transcript import MimikaFormat
+
     register("mimika", MimikaFormat())

@@ -16,6 +16,12 @@ def mimika_synthesizers(register: Register) -> None:
 
 @hookimpl
 def mimika_commands(cli: Any) -> None:
-    from .commands import add_voices_command
+    from pipeline.cli.lazy import LazyCommand
 
-    add_voices_command(cli)
+    cli.add_command(
+        LazyCommand(
+            "voices",
+            "plugins.espeak.commands:voices",
+            "List the espeak voices (the first column is what `voice:` takes).",
+        )
+    )

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import click
 
 from pipeline.errors import ConfigError
@@ -30,16 +28,15 @@ def voice_table(language: str | None = None, library: str | None = None) -> list
     return lines
 
 
-def add_voices_command(cli: Any) -> None:
-    @cli.command("voices")
-    @click.option("--language", "-l", default=None, help="Only languages starting with this (en, uk ...).")
-    @click.option("--library", default=None, help="Another libespeak-ng to ask (default: espeakng-loader's).")
-    def voices(language: str | None, library: str | None) -> None:
-        """List the espeak voices (the first column is what `voice:` takes)."""
-        try:
-            lines = voice_table(language, library)
-        except ConfigError as exc:
-            raise click.ClickException(str(exc)) from None
-        click.echo(f"{'voice':<14} {'identifier':<22} {'gender':<7} name")
-        for line in lines:
-            click.echo(line)
+@click.command("voices")
+@click.option("--language", "-l", default=None, help="Only languages starting with this (en, uk ...).")
+@click.option("--library", default=None, help="Another libespeak-ng to ask (default: espeakng-loader's).")
+def voices(language: str | None, library: str | None) -> None:
+    """List the espeak voices (the first column is what `voice:` takes)."""
+    try:
+        lines = voice_table(language, library)
+    except ConfigError as exc:
+        raise click.ClickException(str(exc)) from None
+    click.echo(f"{'voice':<14} {'identifier':<22} {'gender':<7} name")
+    for line in lines:
+        click.echo(line)

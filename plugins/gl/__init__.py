@@ -20,6 +20,12 @@ def mimika_renderers(register: Register) -> None:
 
 @hookimpl
 def mimika_commands(cli) -> None:
-    from .commands import add_commands
+    from pipeline.cli.lazy import LazyCommand
 
-    add_commands(cli)
+    cli.add_command(
+        LazyCommand(
+            "snapshot",
+            "plugins.gl.commands:snapshot",
+            "Contact sheet PNG: neutral front and 3/4, every viseme, every emotion at 100%, labelled.",
+        )
+    )

@@ -46,7 +46,3 @@ def snapshot(output, profile, overrides, tile, columns, distance, height, pitch,
     finally:
         animator.close()
     click.echo(f"wrote {path}")
-
-
-def add_commands(cli: click.Group) -> None:
-    cli.add_command(snapshot)

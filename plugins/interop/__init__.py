@@ -27,10 +27,15 @@ def mimika_exporters(register):
 
 @hookimpl
 def mimika_commands(cli):
-    from .cli import export_command
+    from pipeline.cli.lazy import LazyCommand
 
-    if "export" not in getattr(cli, "commands", {}):
-        cli.add_command(export_command)
+    cli.add_command(
+        LazyCommand(
+            "export",
+            "plugins.interop.cli:export_command",
+            "Read a transcription and write it as OUTPUT's format says.",
+        )
+    )
 
 
 def __getattr__(name: str) -> Any:

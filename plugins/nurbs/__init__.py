@@ -11,8 +11,6 @@ from __future__ import annotations
 
 from pipeline.hookspecs import Register, hookimpl
 
-from .model import default_model_path, ict_model_path
-
 
 @hookimpl
 def mimika_animators(register: Register) -> None:
@@ -23,6 +21,8 @@ def mimika_animators(register: Register) -> None:
 
 @hookimpl
 def mimika_face_models(register: Register) -> None:
+    from .model import default_model_path, ict_model_path
+
     register("head", default_model_path())
     register("classic", default_model_path())
     register("ict", ict_model_path())

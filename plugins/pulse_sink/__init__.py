@@ -3,9 +3,9 @@ machines without libpulse too; the library is opened only when a stream opens.""
 
 from pipeline.hookspecs import hookimpl
 
-from .sink import PulseSink
-
 
 @hookimpl
 def mimika_audio_sinks(register):
+    from .sink import PulseSink
+
     register("pulse", PulseSink)

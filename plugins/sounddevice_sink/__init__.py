@@ -3,9 +3,9 @@ stream opens, so this plugin loads on machines without PortAudio."""
 
 from pipeline.hookspecs import hookimpl
 
-from .sink import SounddeviceSink
-
 
 @hookimpl
 def mimika_audio_sinks(register):
+    from .sink import SounddeviceSink
+
     register("sounddevice", SounddeviceSink)
