@@ -38,6 +38,17 @@ def test_texture_colours_the_part():
     assert upper[2] > upper[0] + 40 and lower[0] > lower[2] + 40
 
 
+def test_an_rgba_texture_trims_the_part_where_its_alpha_is_zero():
+    texture = np.full((8, 16, 4), 200, np.uint8)
+    texture[:4, :, 3] = 0  # the image's top rows (v near 1, the sphere's lower half) cut away
+    part = dataclasses.replace(uv_sphere_topology(ROWS, ROWS), texture=texture)
+    plain = dataclasses.replace(part, texture=texture[..., :3].copy())
+    image, whole = render((part,), background=(0, 0, 0)), render((plain,), background=(0, 0, 0))
+    assert whole[44, 32].max() > 40 and whole[20, 32].max() > 40
+    assert image[20, 32].max() > 40  # the kept half is drawn
+    assert image[44, 32].max() <= 3  # the trimmed half shows the background (culled inside)
+
+
 def test_background_image_fills_the_frame(tmp_path):
     picture = np.zeros((20, 40, 3), np.uint8)
     picture[:, :20] = (0, 200, 0)

@@ -30,6 +30,7 @@ class _Part:
 
     def __init__(self, ctx: moderngl.Context, program: moderngl.Program, part: PartTopology) -> None:
         self.topology = part
+        self.program = program
         n = part.vertex_count
         self.vertices = ctx.buffer(reserve=n * VERTEX_FLOATS * 4, dynamic=True)
         self.uv = ctx.buffer(np.ascontiguousarray(part.uv, dtype=np.float32).tobytes())
@@ -42,11 +43,9 @@ class _Part:
         )
         self._written: np.ndarray | None = None
         self.texture: moderngl.Texture | None = None
-        self.trimmed = False
         if part.texture is not None:
             # a fourth channel is a trimming mask: the fragment shader discards where it is 0
-            channels = 4 if np.shape(part.texture)[-1] == 4 else 3
-            self.trimmed = channels == 4
+            channels = texture_channels(part)
             image = np.ascontiguousarray(np.asarray(part.texture, dtype=np.uint8)[::-1, :, :channels])
             self.texture = ctx.texture((image.shape[1], image.shape[0]), channels, image.tobytes())
             self.texture.build_mipmaps()
@@ -72,6 +71,13 @@ class _Part:
         for obj in (self.vao, self.vertices, self.uv, self.indices, self.texture):
             if obj is not None:
                 obj.release()
+
+
+def texture_channels(part: PartTopology) -> int:
+    """4 for an RGBA texture (its alpha a trimming mask), else 3 (or 0 without a texture)."""
+    if part.texture is None:
+        return 0
+    return 4 if np.shape(part.texture)[-1] == 4 else 3
 
 
 def load_background(path: Path, size: tuple[int, int]) -> np.ndarray:
@@ -111,7 +117,19 @@ class GLScene:
         self.program = ctx.program(
             vertex_shader=shaders.SURFACE_VERTEX, fragment_shader=shaders.SURFACE_FRAGMENT
         )
-        self.parts = [_Part(ctx, self.program, part) for part in parts]
+        # parts with a trimming mask get their own program: a shader that can discard costs
+        # llvmpipe its early depth test, so the others keep the one without
+        trimmed = any(texture_channels(p) == 4 for p in parts)
+        self.trim_program = (
+            ctx.program(vertex_shader=shaders.SURFACE_VERTEX, fragment_shader=shaders.TRIMMED_FRAGMENT)
+            if trimmed
+            else None
+        )
+        self.programs = [p for p in (self.program, self.trim_program) if p is not None]
+        self.parts = [
+            _Part(ctx, self.trim_program if texture_channels(part) == 4 else self.program, part)
+            for part in parts
+        ]
         self.size = size
         self.camera = config.camera
         self.set_lights(config.lights)
@@ -129,8 +147,9 @@ class GLScene:
         if size is not None:
             self.size = size
         w, h = self.size
-        self.program["u_view"].write(gl_bytes(view_matrix(camera)))
-        self.program["u_proj"].write(gl_bytes(projection_matrix(camera, w / h, self.flip_y)))
+        for program in self.programs:
+            program["u_view"].write(gl_bytes(view_matrix(camera)))
+            program["u_proj"].write(gl_bytes(projection_matrix(camera, w / h, self.flip_y)))
 
     def set_lights(self, lights: LightsConfig) -> None:
         for name in ("key", "fill", "rim"):
@@ -139,9 +158,11 @@ class GLScene:
             norm = float(np.linalg.norm(direction))
             if norm < 1e-9:
                 raise ConfigError(f"renderer.lights.{name}.direction: must not be zero")
-            self.program[f"u_{name}_dir"].value = tuple(direction / norm)
-            self.program[f"u_{name}_color"].value = tuple(c * light.intensity for c in light.color)
-        self.program["u_ambient"].value = lights.ambient
+            for program in self.programs:
+                program[f"u_{name}_dir"].value = tuple(direction / norm)
+                program[f"u_{name}_color"].value = tuple(c * light.intensity for c in light.color)
+        for program in self.programs:
+            program["u_ambient"].value = lights.ambient
 
     def _set_background_image(self, image: np.ndarray) -> None:
         program = self.ctx.program(
@@ -173,21 +194,21 @@ class GLScene:
             ctx.enable(moderngl.CULL_FACE)
         else:
             ctx.disable(moderngl.CULL_FACE)
-        self.program["u_model"].write(gl_bytes(np.asarray(mesh.model)))
+        for program in self.programs:
+            program["u_model"].write(gl_bytes(np.asarray(mesh.model)))
         for part, vertices in zip(self.parts, mesh.vertices, strict=True):
             part.write(vertices)
             topo = part.topology
-            self.program["u_specular"].value = topo.specular
-            self.program["u_shininess"].value = topo.shininess
+            program = part.program
+            program["u_specular"].value = topo.specular
+            program["u_shininess"].value = topo.shininess
             if part.texture is not None:
                 part.texture.use(0)
-                self.program["u_texture"].value = 0
-                self.program["u_textured"].value = True
-                self.program["u_trimmed"].value = part.trimmed
+                program["u_texture"].value = 0
+                program["u_textured"].value = True
             else:
-                self.program["u_trimmed"].value = False
-                self.program["u_textured"].value = False
-                self.program["u_color"].value = tuple(topo.color)
+                program["u_textured"].value = False
+                program["u_color"].value = tuple(topo.color)
             part.vao.render(moderngl.TRIANGLES)
 
     def release(self) -> None:
@@ -198,4 +219,5 @@ class GLScene:
             for obj in self._background:
                 obj.release()
             self._background = None
-        self.program.release()
+        for program in self.programs:
+            program.release()

@@ -26,7 +26,6 @@ SURFACE_FRAGMENT = """
 #version 330
 uniform vec3 u_color;
 uniform bool u_textured;
-uniform bool u_trimmed;  // the texture's alpha is a trimming mask (openings of a fitted surface)
 uniform sampler2D u_texture;
 uniform float u_specular;
 uniform float u_shininess;
@@ -49,8 +48,11 @@ void main() {
     if (!gl_FrontFacing) n = -n;  // inner sides (mouth cavity) lit as seen
     vec3 v = normalize(-v_pos);
     vec4 texel = u_textured ? texture(u_texture, v_uv) : vec4(u_color, 1.0);
-    // the mask at full resolution: a mip level averages a thin opening (the eyes) away
-    if (u_trimmed && textureLod(u_texture, v_uv, 0.0).a < 0.5) discard;
+#ifdef TRIMMED
+    // the texture's alpha is a trimming mask (the openings of a fitted surface), read at
+    // full resolution: a mip level averages a thin opening (the eyes) away
+    if (textureLod(u_texture, v_uv, 0.0).a < 0.5) discard;
+#endif
     vec3 base = texel.rgb;
     base = base * base;
     float key = max(dot(n, u_key_dir), 0.0);
@@ -64,6 +66,9 @@ void main() {
     f_color = vec4(sqrt(clamp(light, 0.0, 1.0)), 1.0);
 }
 """
+
+TRIMMED_FRAGMENT = SURFACE_FRAGMENT.replace("#version 330\n", "#version 330\n#define TRIMMED\n", 1)
+"""The same shading for parts whose RGBA texture trims them (kept apart: see GLScene)."""
 
 BACKGROUND_VERTEX = """
 #version 330
