@@ -175,3 +175,20 @@ def test_bad_identities_are_clear_errors() -> None:
         NurbsAnimator(
             NurbsAnimator.Config(model="ict", identity=[0.1] * 1000), BuildContext(registry=registry)
         )
+
+
+def test_triangles_wholly_trimmed_away_are_not_drawn(animator: NurbsAnimator) -> None:
+    from plugins.nurbs.surface import grid_indices
+
+    face = next(p for p in animator.topology() if p.name == "face")
+    n = int(np.sqrt(face.vertex_count))
+    full = grid_indices(n, n)
+    assert 0 < len(full) - len(face.indices) < len(full) // 2
+    kept = {tuple(t) for t in face.indices.tolist()}
+    dropped = np.array([t for t in full.tolist() if tuple(t) not in kept])
+    alpha = face.texture[..., 3]
+    h, w = alpha.shape
+    uv = face.uv[dropped.ravel()]
+    cols = np.clip((uv[:, 0] * w).astype(int), 0, w - 1)
+    rows = np.clip(((1 - uv[:, 1]) * h).astype(int), 0, h - 1)
+    assert np.all(alpha[rows, cols] == 0)  # every corner of a dropped triangle is cut away

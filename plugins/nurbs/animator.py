@@ -173,7 +173,7 @@ class NurbsAnimator(Animator):
             parts.append(
                 PartTopology(
                     name=part.name,
-                    indices=grid_indices(nu, nv),
+                    indices=_untrimmed_triangles(grid_indices(nu, nv), uv, texture),
                     uv=uv,
                     texture=texture,
                     color=tuple(float(c) for c in part.color),
@@ -340,6 +340,27 @@ class NurbsAnimator(Animator):
             value = opened + (p["closed"] - opened) * blink
             (upper if i == 0 else lower)[p["eye"]] = float(value)
         return upper, lower
+
+
+def _untrimmed_triangles(indices: np.ndarray, uv: np.ndarray, texture: np.ndarray | None) -> np.ndarray:
+    """Drop the triangles that lie wholly where an RGBA texture trims the surface (alpha 0),
+    so the rasterizer never sees them (the fragment shader discards the rest of the cut).
+    The kept region is grown by one tessellation cell first, so no kept sliver is lost."""
+    if texture is None or texture.ndim != 3 or texture.shape[2] != 4:
+        return indices
+    kept = texture[..., 3] > 0
+    h, w = kept.shape
+    cells = int(np.sqrt(len(uv)))
+    grow = int(np.ceil(max(h, w) / max(cells - 1, 1))) + 1
+    grown = kept.copy()
+    for axis in (0, 1):
+        for shift in range(1, grow + 1):
+            grown |= np.roll(kept, shift, axis) | np.roll(kept, -shift, axis)
+        kept = grown.copy()
+    col = np.clip((uv[:, 0] * w).astype(int), 0, w - 1)
+    row = np.clip(((1.0 - uv[:, 1]) * h).astype(int), 0, h - 1)
+    inside = grown[row, col]
+    return indices[inside[indices].any(axis=1)]
 
 
 def _skin_size(part: Part, tessellation: int) -> int:
