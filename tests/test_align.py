@@ -281,3 +281,18 @@ def test_render_speaks_a_recording_in_one_step(mimika, tmp_path, spoken):
     result = mimika("render", "[joy] " + SENTENCE, *[a for s in sets for a in ("--set", s)])
     assert result.returncode == 0, result.stderr
     assert f"{truth.samples.size / truth.rate:.2f} s" in result.stdout + result.stderr
+
+
+def test_a_recording_pocketsphinx_cannot_align_falls_back_to_espeak_dtw():
+    """PocketSphinx finds no path through two minutes in one piece; espeak+DTW times it."""
+    import yaml
+
+    corpus = Path(__file__).resolve().parent.parent / "tools" / "lipsync_corpus.yaml"
+    sentences = [e["text"] for e in yaml.safe_load(corpus.read_text())["sentences"] if "voice" not in e]
+    text = parse_marked_text(" ".join(sentences))
+    truth = speak(text, "en-us+m3", 180)
+    x = resample(truth.samples, truth.rate, features.RATE)
+    assert x.size / features.RATE > 100
+    got = aligner.align(x, features.RATE, text, "en-us")
+    assert got.method == "espeak+dtw" and "PocketSphinx found no alignment" in got.note
+    assert np.median(phoneme_errors(truth.events, got.events)) <= 15

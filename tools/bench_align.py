@@ -179,6 +179,7 @@ def main() -> None:
     for name, condition in CONDITIONS.items():
         dtw_err: list[float] = []
         sphinx_err: list[float] = []
+        sphinx_aligned = 0
         edits: list[float] = []
         for k, sentence in enumerate(english):
             text = parse_marked_text(sentence)
@@ -194,7 +195,8 @@ def main() -> None:
                 scores_other.append(espeak_dtw.align_espeak(x, features.RATE, other, "en-us").confidence)
             sph = timers["sphinx"].run(seconds, aligner.align_sphinx, x, text, "en-us")
             truth_words, sph_words = word_edges(truth.events), word_edges(sph.events)
-            if truth_words.size == sph_words.size:
+            if sph.confidence is not None and truth_words.size == sph_words.size:
+                sphinx_aligned += 1
                 sphinx_err += list(np.abs(truth_words - sph_words))
             rec = timers["phones"].run(seconds, aligner.recognize, x, "en-us")
             edits.append(edit_distance(viseme_seq(truth.events), viseme_seq(rec.events)))
@@ -203,7 +205,12 @@ def main() -> None:
             (f"espeak English, {name}", "espeak+DTW phoneme boundaries", stats(dtw_err), f"{n} sentences")
         )
         rows.append(
-            (f"espeak English, {name}", "PocketSphinx word boundaries", stats(sphinx_err), f"{n} sentences")
+            (
+                f"espeak English, {name}",
+                "PocketSphinx word boundaries",
+                stats(sphinx_err),
+                f"{sphinx_aligned} of {n} sentences aligned",
+            )
         )
         rows.append(
             (

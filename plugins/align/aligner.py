@@ -56,16 +56,18 @@ def align(
     if method == "sphinx" and not is_english(language):
         raise ConfigError(f"--method sphinx: PocketSphinx has an English model only, not '{language}'")
     voice = "en-us" if language.lower() == "en" else language
-    if use_sphinx:
-        result = align_sphinx(audio, text, voice)
-    else:
+    result = align_sphinx(audio, text, voice) if use_sphinx else None
+    if result is None or (result.confidence is None and method == "auto"):
+        # PocketSphinx finds no path through a long recording in one piece (a 2-minute one
+        # fails), nor through a wrong text: espeak+DTW's confidence then decides
         found = espeak_dtw.align_espeak(audio, features.RATE, text, voice)
-        result = Result(found.events, "aligned", found.method, found.confidence)
+        note = "PocketSphinx found no alignment; espeak+DTW used" if result is not None else ""
+        result = Result(found.events, "aligned", found.method, found.confidence, note)
     if result.confidence is None or result.confidence < MIN_CONFIDENCE:
         shown = "none" if result.confidence is None else f"{result.confidence:.2f}"
         raise ConfigError(
             f"--text does not match the recording (alignment confidence {shown}, "
-            f"below {MIN_CONFIDENCE:.2f}); check that the text is what is said"
+            f"below {MIN_CONFIDENCE:.3f}); check that the text is what is said"
         )
     return result
 

@@ -49,8 +49,15 @@ class SphinxResult:
     """Mean acoustic log-likelihood per frame (PocketSphinx's logmath units)."""
 
 
+DITHER = 1e-4
+"""Seeded noise at -80 dBFS (3 LSB) added before decoding: PocketSphinx's feature
+extraction loses its way on runs of exact digital silence (espeak's pauses), and then finds
+no alignment at all (20 of 43 espeak sentences at 180 wpm without it, none with it)."""
+
+
 def pcm16(samples: np.ndarray) -> bytes:
-    return (np.clip(samples, -1.0, 1.0) * 32767).astype("<i2").tobytes()
+    noise = np.random.default_rng(0).normal(0.0, DITHER, samples.size)
+    return (np.clip(samples + noise, -1.0, 1.0) * 32767).astype("<i2").tobytes()
 
 
 def words_of(text: str) -> list[tuple[int, int]]:
