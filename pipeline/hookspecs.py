@@ -10,13 +10,17 @@ the same name for one kind is an error that names both.
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import pluggy
 
 if TYPE_CHECKING:
+    from .plugins import Registry
+    from .profile import Profile
     from .stages import Animator, AudioSink, Mapper, Renderer, Synthesizer
-    from .transcript import TranscriptFormat
+    from .track import FaceTrack
+    from .transcript import Transcript, TranscriptFormat
 
 hookspec = pluggy.HookspecMarker("mimika")
 hookimpl = pluggy.HookimplMarker("mimika")
@@ -29,6 +33,13 @@ RegisterAnimator = Callable[[str, "type[Animator]"], None]
 RegisterRenderer = Callable[[str, "type[Renderer]"], None]
 RegisterAudioSink = Callable[[str, "type[AudioSink]"], None]
 RegisterTranscriptFormat = Callable[[str, "TranscriptFormat"], None]
+
+Exporter = Callable[["Transcript", "FaceTrack | None", Path, float, "Registry | None"], None]
+"""export(transcript, track, path, fps, registry): what `render --export` calls."""
+SectionCheck = Callable[["Profile", "Registry"], None]
+"""check(profile, registry): what `mimika check` calls for a section the profile has."""
+RegisterExporter = Callable[[str, Exporter], None]
+RegisterSectionCheck = Callable[[str, SectionCheck], None]
 
 
 @hookspec
@@ -105,7 +116,7 @@ def mimika_responders(register: Register) -> None:
 
 
 @hookspec
-def mimika_exporters(register: Register) -> None:
+def mimika_exporters(register: RegisterExporter) -> None:
     """Register writers of a run's lip sync to other tools' files (``render --export``).
 
     :param register: ``register("lipsync", export_run)``; the callable takes
@@ -114,7 +125,7 @@ def mimika_exporters(register: Register) -> None:
 
 
 @hookspec
-def mimika_section_checks(register: Register) -> None:
+def mimika_section_checks(register: RegisterSectionCheck) -> None:
     """Register checks of profile sections a plugin owns beyond the stages (``mimika check``).
 
     :param register: ``register("responder", check)``; ``check(profile, registry)`` raises

@@ -13,6 +13,7 @@ import dataclasses
 import math
 import os
 from dataclasses import dataclass
+from typing import Any
 
 from .errors import ConfigError
 
@@ -49,7 +50,8 @@ FIELDS = {item.name: item for item in dataclasses.fields(Limits)}
 def limits() -> Limits:
     """The defaults with any `MIMIKA_MAX_*` environment variable applied (read on every call,
     so a test or a wrapper script can change one without a restart)."""
-    return Limits(**{name: limit(name) for name in FIELDS})
+    values: dict[str, Any] = {name: limit(name) for name in FIELDS}  # each parsed as its field's type
+    return Limits(**values)
 
 
 def limit(name: str) -> int | float:
@@ -57,7 +59,9 @@ def limit(name: str) -> int | float:
     item = FIELDS[name]
     raw = os.environ.get(ENV_PREFIX + name.upper())
     if raw is None or not raw.strip():
-        return item.default  # type: ignore[return-value]
+        default = item.default
+        assert isinstance(default, (int, float)), f"{name} has a numeric default"
+        return default
     return _parse(name, raw, item.type)
 
 

@@ -98,7 +98,10 @@ def synthesize_all(synthesizer: Synthesizer, text: MarkedText) -> tuple[list[Aud
     chunks: list[AudioChunk] = []
     events: list[Event] = []
     for item in synthesizer.synthesize(text):
-        (chunks if isinstance(item, AudioChunk) else events).append(item)
+        if isinstance(item, AudioChunk):
+            chunks.append(item)
+        else:
+            events.append(item)
     events.sort(key=lambda e: e.start)
     return chunks, events
 

@@ -1,5 +1,10 @@
 """The five stage kinds. A plugin subclasses one, and its nested Config says what
-the profile section may contain (unknown keys are errors, with a "did you mean")."""
+the profile section may contain (unknown keys are errors, with a "did you mean").
+
+Each kind is generic over its Config, so a plugin's `self.config` keeps the plugin's own
+type: `class EspeakSynthesizer(Synthesizer["EspeakSynthesizer.Config"])` with the nested
+`class Config(StageConfig)`. The type argument is for type checkers only; at run time the
+class attribute `Config` is what the profile loader validates a section with."""
 
 from __future__ import annotations
 
@@ -7,7 +12,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar, Literal
+from typing import TYPE_CHECKING, Any, ClassVar, Generic, Literal, TypeVar, cast
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -28,6 +33,14 @@ class StageConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
+Timing = Literal["exact", "estimated", "aligned", "recorded"]
+"""How a synthesizer's event times were found."""
+
+
+ConfigT = TypeVar("ConfigT", bound=StageConfig)
+"""A stage's own Config class, as the type of its `config`."""
+
+
 @dataclass
 class BuildContext:
     """What a stage may need beyond its own section: other plugins, where the profile lives."""
@@ -42,38 +55,43 @@ class BuildContext:
         return path if path.is_absolute() else self.base_dir / path
 
 
-class Stage(ABC):
+class Stage(ABC, Generic[ConfigT]):
     kind: ClassVar[str]
     Config: ClassVar[type[StageConfig]] = StageConfig
+    """The model of this stage's profile section; a subclass's own Config is its ConfigT."""
+    config: ConfigT
 
-    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
-        self.config = config if config is not None else self.Config()
+    def __init__(self, config: ConfigT | None = None, context: BuildContext | None = None) -> None:
+        # a ClassVar cannot name a type variable, so mypy cannot see that Config is ConfigT
+        self.config = config if config is not None else cast(ConfigT, self.Config())
         self.context = context or BuildContext()
 
-    def close(self) -> None:  # noqa: B027 (most stages hold nothing to release)
+    def close(self) -> None:  # most stages hold nothing to release
         """Release devices, threads and files; safe to call twice."""
 
 
-class Synthesizer(Stage):
+class Synthesizer(Stage[ConfigT]):
     """Text in, audio chunks and timed events out, on one media timeline."""
 
     kind = "synthesizer"
     sample_rate: int = 22050
     alphabet: str = "espeak"
     emits: ClassVar[frozenset[str]] = frozenset({"phoneme", "word", "mark"})
-    timing: ClassVar[Literal["exact", "estimated", "recorded"]] = "exact"
+    timing: Timing = "exact"
+    """How the event times were found; a class default that an instance may change
+    (pyttsx3's `timing: aligned`)."""
 
     @abstractmethod
     def synthesize(self, text: MarkedText) -> Iterator[AudioChunk | Event]:
         """Stream the utterance; events may come before or after the chunks they fall in."""
 
 
-class Mapper(Stage):
+class Mapper(Stage[ConfigT]):
     """Timed events in, a FaceTrack out; incremental, so live events can keep arriving."""
 
     kind = "mapper"
 
-    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+    def __init__(self, config: ConfigT | None = None, context: BuildContext | None = None) -> None:
         super().__init__(config, context)
         self.track = self.new_track()
 
@@ -99,7 +117,7 @@ class Mapper(Stage):
         return self.track
 
 
-class Animator(Stage):
+class Animator(Stage[ConfigT]):
     """Pose at a time: samples the FaceTrack and produces vertex data."""
 
     kind = "animator"
@@ -116,7 +134,7 @@ class Animator(Stage):
     def mesh_at(self, time: float) -> Mesh: ...
 
 
-class Renderer(Stage):
+class Renderer(Stage[ConfigT]):
     kind = "renderer"
     writes_file: ClassVar[bool] = False
     """True when the Config has a `path` that `-o` sets."""
@@ -136,7 +154,7 @@ class Renderer(Stage):
         self.close()
 
 
-class AudioSink(Stage):
+class AudioSink(Stage[ConfigT]):
     """Plays or writes audio, and owns the clock that says which sample is heard now."""
 
     kind = "audio"
@@ -149,7 +167,7 @@ class AudioSink(Stage):
     def write(self, chunk: AudioChunk) -> None: ...
 
 
-STAGE_KINDS: dict[str, type[Stage]] = {
+STAGE_KINDS: dict[str, type[Stage[Any]]] = {
     "synthesizer": Synthesizer,
     "mapper": Mapper,
     "animator": Animator,

@@ -82,9 +82,9 @@ INT_FIELDS: tuple[str, ...] = ("char_start", "char_end")
 def event_from_json(record: dict, where: str) -> Event:
     """One event line, checked field by field against docs/transcript-format.md."""
     kind = record.get("type")
-    cls = EVENT_TYPES.get(kind) if isinstance(kind, str) else None
-    if cls is None:
+    if not isinstance(kind, str) or kind not in EVENT_TYPES:
         raise ConfigError(f"{where}: unknown event type {_short(kind)} (known: {', '.join(EVENT_TYPES)})")
+    cls = EVENT_TYPES[kind]
     fields = {f.name: f for f in dataclasses.fields(cls)}
     values = {k: v for k, v in record.items() if k != "type"}
     unknown = set(values) - set(fields)
@@ -171,7 +171,7 @@ def read_transcript(path: Path) -> Transcript:
         raise ConfigError(f"{path}:1: empty file, expected a {FORMAT_NAME} header line")
     header = _read_header(first[1], path, first[0])
     cap = int(limit("max_events"))
-    events = []
+    events: list[Event] = []
     for number, line in numbered:
         if len(events) >= cap:
             check_events(cap + 1, f"{path}:{number}")

@@ -15,16 +15,17 @@ import logging
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 from ..errors import StageError
 from ..events import AudioChunk
-from ..stages import AudioSink
+from ..stages import AudioSink, BuildContext, ConfigT
 from .playback import DacClock, PlaybackBuffer, WallPacer
 
 log = logging.getLogger(__name__)
 
 
-class PlacedSink(AudioSink):
+class PlacedSink(AudioSink[ConfigT]):
     """Common part of the live sinks; subclasses start and stop whatever consumes the buffer."""
 
     latency: float = 0.0
@@ -32,7 +33,7 @@ class PlacedSink(AudioSink):
     guard_samples: int = 0
     """Margin before a new utterance so the device never reads past its head mid-write."""
 
-    def __init__(self, config=None, context=None) -> None:
+    def __init__(self, config: ConfigT | None = None, context: BuildContext | None = None) -> None:
         super().__init__(config, context)
         self.sample_rate = 0
         self.buffer: PlaybackBuffer | None = None
@@ -43,7 +44,7 @@ class PlacedSink(AudioSink):
         """Blocks the host API flagged as output underflow."""
         self.samples_written = 0
         self.device_name = ""
-        self._fallback: PlacedSink | None = None
+        self._fallback: PlacedSink[Any] | None = None
         """The sink that plays instead, when this one's device could not be reached."""
 
     # --- what a subclass provides -------------------------------------------------
@@ -53,7 +54,7 @@ class PlacedSink(AudioSink):
     def _stop(self) -> None:
         """Stop consuming; safe to call twice."""
 
-    def _fall_back(self, sink: PlacedSink, why: str, instead: str) -> None:
+    def _fall_back(self, sink: PlacedSink[Any], why: str, instead: str) -> None:
         """Play through `sink` instead, saying why in one line: its buffer and clock become
         this one's, so the driver sees one sink whichever device plays."""
         log.warning("audio: %s; %s instead", why, instead)
@@ -167,12 +168,12 @@ class PlacedSink(AudioSink):
         self.clock.log = []
 
 
-class PacedSink(PlacedSink):
+class PacedSink(PlacedSink[ConfigT]):
     """Plays nothing, consumes its buffer at the wall clock's pace from open()."""
 
     block_samples = 256
 
-    def __init__(self, config=None, context=None) -> None:
+    def __init__(self, config: ConfigT | None = None, context: BuildContext | None = None) -> None:
         super().__init__(config, context)
         self._pacer: WallPacer | None = None
 

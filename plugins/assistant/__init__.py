@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pipeline.hookspecs import Register, hookimpl
+from pipeline.hookspecs import Register, RegisterSectionCheck, hookimpl
 
 
 @hookimpl
@@ -24,7 +24,7 @@ def mimika_responders(register: Register) -> None:
 
 
 @hookimpl
-def mimika_section_checks(register: Register) -> None:
+def mimika_section_checks(register: RegisterSectionCheck) -> None:
     from .commands import check_responder_section, check_serve_section
 
     register("responder", check_responder_section)

@@ -32,7 +32,7 @@ from .responders import Responder
 _EOF = object()
 
 
-class CommandResponder(Responder):
+class CommandResponder(Responder["CommandResponder.Config"]):
     class Config(StageConfig):
         command: str | list[str]
         """The program and its arguments: a shell-like string ("python3 bot.py") or a list."""
@@ -48,9 +48,11 @@ class CommandResponder(Responder):
                 raise ValueError("must name a program")
             return value
 
-    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+    def __init__(
+        self, config: CommandResponder.Config | None = None, context: BuildContext | None = None
+    ) -> None:
         super().__init__(config, context)
-        cfg: CommandResponder.Config = self.config  # type: ignore[assignment]
+        cfg = self.config
         self.argv = shlex.split(cfg.command) if isinstance(cfg.command, str) else list(cfg.command)
         self.cwd = self.context.resolve(cfg.cwd) if cfg.cwd else None
         if self.cwd is not None and not self.cwd.is_dir():
@@ -67,7 +69,7 @@ class CommandResponder(Responder):
         self._process: subprocess.Popen | None = None
 
     def respond(self, line: str) -> Iterator[str]:
-        cfg: CommandResponder.Config = self.config  # type: ignore[assignment]
+        cfg = self.config
         deadline = time.monotonic() + cfg.timeout
         try:
             process = subprocess.Popen(

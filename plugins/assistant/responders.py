@@ -12,35 +12,38 @@ from __future__ import annotations
 import re
 from abc import ABC, abstractmethod
 from collections.abc import Iterable, Iterator
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Generic, cast
 
 import yaml
 
 from pipeline.errors import ConfigError, PluginError
 from pipeline.plugins import Registry
 from pipeline.profile import validate_section
-from pipeline.stages import BuildContext, StageConfig
+from pipeline.stages import BuildContext, ConfigT, StageConfig
 
 
-class Responder(ABC):
-    """One turn at a time: `respond(line)` streams the reply; `close()` ends any child process."""
+class Responder(ABC, Generic[ConfigT]):
+    """One turn at a time: `respond(line)` streams the reply; `close()` ends any child process.
+    Generic over its Config as the stages are (pipeline/stages.py)."""
 
     kind: ClassVar[str] = "responder"
     Config: ClassVar[type[StageConfig]] = StageConfig
+    config: ConfigT
 
-    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
-        self.config = config if config is not None else self.Config()
+    def __init__(self, config: ConfigT | None = None, context: BuildContext | None = None) -> None:
+        # a ClassVar cannot name a type variable, so mypy cannot see that Config is ConfigT
+        self.config = config if config is not None else cast(ConfigT, self.Config())
         self.context = context or BuildContext()
 
     @abstractmethod
     def respond(self, line: str) -> Iterator[str]:
         """Pieces of the reply (marked text) as they come; raise StageError when the turn fails."""
 
-    def close(self) -> None:  # noqa: B027 (most responders hold nothing)
+    def close(self) -> None:  # most responders hold nothing
         """Release what the responder holds; safe to call twice."""
 
 
-class EchoResponder(Responder):
+class EchoResponder(Responder[StageConfig]):
     """Says the user's line back: `program | mimika chat` speaks each line the program prints."""
 
     def respond(self, line: str) -> Iterator[str]:
@@ -116,7 +119,7 @@ def _is_abbreviation(text: str, dot: int) -> bool:
     if text[dot] != ".":
         return False
     word = re.search(r"([A-Za-z.]+)$", text[:dot])
-    return bool(word) and word.group(1).lower() in _ABBREVIATIONS
+    return word is not None and word.group(1).lower() in _ABBREVIATIONS
 
 
 def sentences_of(pieces: Iterable[str]) -> Iterator[str]:

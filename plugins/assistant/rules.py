@@ -44,14 +44,16 @@ class Rule:
         return reply
 
 
-class RulesResponder(Responder):
+class RulesResponder(Responder["RulesResponder.Config"]):
     class Config(StageConfig):
         path: str | None = None
         """The rules file; default: the demo rules shipped with the plugin."""
 
-    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+    def __init__(
+        self, config: RulesResponder.Config | None = None, context: BuildContext | None = None
+    ) -> None:
         super().__init__(config, context)
-        cfg: RulesResponder.Config = self.config  # type: ignore[assignment]
+        cfg = self.config
         self.path = self.context.resolve(cfg.path) if cfg.path else DEMO_RULES
         self.rules, self.fallback = load_rules(self.path)
 
@@ -125,8 +127,11 @@ def _rule(path: Path, where: str, item: object) -> Rule:
 
 def _replies(path: Path, where: str, value: object) -> list[str]:
     replies = [value] if isinstance(value, str) else value
-    texts = isinstance(replies, list) and all(isinstance(r, str) and r.strip() for r in replies)
-    if not replies or not texts:
+    if (
+        not isinstance(replies, list)
+        or not all(isinstance(r, str) and r.strip() for r in replies)
+        or not replies
+    ):
         raise ConfigError(f"{path}: {where}: must be a reply or a list of replies (non-empty text)")
     for reply in replies:
         try:

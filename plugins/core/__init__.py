@@ -2,25 +2,33 @@
 and the project's transcript format. Each hook imports its stage, so loading the plugin
 (as `mimika --help` does) stays cheap."""
 
-from pipeline.hookspecs import hookimpl
+from __future__ import annotations
+
+from pipeline.hookspecs import (
+    RegisterAudioSink,
+    RegisterRenderer,
+    RegisterSynthesizer,
+    RegisterTranscriptFormat,
+    hookimpl,
+)
 
 
 @hookimpl
-def mimika_synthesizers(register):
+def mimika_synthesizers(register: RegisterSynthesizer) -> None:
     from .replay import ReplaySynthesizer
 
     register("replay", ReplaySynthesizer)
 
 
 @hookimpl
-def mimika_renderers(register):
+def mimika_renderers(register: RegisterRenderer) -> None:
     from .null_renderer import NullRenderer
 
     register("null", NullRenderer)
 
 
 @hookimpl
-def mimika_audio_sinks(register):
+def mimika_audio_sinks(register: RegisterAudioSink) -> None:
     from .sinks import NullSink, WavSink
 
     register("null", NullSink)
@@ -28,7 +36,7 @@ def mimika_audio_sinks(register):
 
 
 @hookimpl
-def mimika_transcript_formats(register):
+def mimika_transcript_formats(register: RegisterTranscriptFormat) -> None:
     from pipeline.transcript import MimikaFormat
 
     register("mimika", MimikaFormat())

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.scene import Mesh, Scene
-from pipeline.stages import Renderer
+from pipeline.stages import BuildContext, Renderer
 
 
 @dataclass
@@ -27,8 +27,10 @@ class FrameStats:
         return self.hash.hexdigest()
 
 
-class NullRenderer(Renderer):
-    def __init__(self, config=None, context=None) -> None:
+class NullRenderer(Renderer[Renderer.Config]):
+    def __init__(
+        self, config: NullRenderer.Config | None = None, context: BuildContext | None = None
+    ) -> None:
         super().__init__(config, context)
         self.stats = FrameStats()
         self.scene: Scene | None = None

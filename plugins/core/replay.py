@@ -14,7 +14,7 @@ from pydantic import PositiveFloat
 from pipeline.audio import read_wav
 from pipeline.errors import ConfigError
 from pipeline.events import AudioChunk, Event, events_end
-from pipeline.stages import StageConfig, Synthesizer
+from pipeline.stages import BuildContext, StageConfig, Synthesizer
 from pipeline.text import MarkedText
 from pipeline.transcript import Transcript, confine_audio, load_transcript, pick_format
 
@@ -23,7 +23,7 @@ AUDIO_SLACK_SECONDS = 0.05
 the rounding of hand-made and exported files, never a missing piece of audio."""
 
 
-class ReplaySynthesizer(Synthesizer):
+class ReplaySynthesizer(Synthesizer["ReplaySynthesizer.Config"]):
     timing = "recorded"
 
     class Config(StageConfig):
@@ -37,13 +37,16 @@ class ReplaySynthesizer(Synthesizer):
         """Follow a WAV the transcription names outside its own folder (off: a received file
         must not pick any WAV on the machine)."""
 
-    def __init__(self, config=None, context=None) -> None:
+    def __init__(
+        self, config: ReplaySynthesizer.Config | None = None, context: BuildContext | None = None
+    ) -> None:
         super().__init__(config, context)
         self.path = self.context.resolve(self.config.transcript)
         self.transcript = self._load()
         self.alphabet = self.transcript.alphabet
         self.sample_rate = self.transcript.sample_rate
         self.audio = None
+        audio_path: Path | None
         if self.config.audio:
             audio_path = self.context.resolve(self.config.audio)
         else:

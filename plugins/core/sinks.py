@@ -17,10 +17,10 @@ from pipeline.audio import concat_chunks, write_wav
 from pipeline.errors import ConfigError
 from pipeline.events import AudioChunk
 from pipeline.sinks import PacedSink
-from pipeline.stages import StageConfig
+from pipeline.stages import BuildContext, StageConfig
 
 
-class NullSink(PacedSink):
+class NullSink(PacedSink["NullSink.Config"]):
     """Discards the audio; counts it."""
 
     class Config(StageConfig):
@@ -32,14 +32,14 @@ class NullSink(PacedSink):
         return "null"
 
 
-class WavSink(NullSink):
+class WavSink(PacedSink["WavSink.Config"]):
     """Writes every chunk it is given, at its place on the timeline, to a 16-bit WAV when closed."""
 
     class Config(StageConfig):
         path: str = "out.wav"
         log: str | None = None
 
-    def __init__(self, config=None, context=None) -> None:
+    def __init__(self, config: WavSink.Config | None = None, context: BuildContext | None = None) -> None:
         super().__init__(config, context)
         self.path: Path = self.context.resolve(self.config.path)
         self._chunks: list[AudioChunk] = []

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from typing import Any
 
-from pipeline.hookspecs import Register, hookimpl
+from pipeline.hookspecs import RegisterSynthesizer, hookimpl
 
 
 @hookimpl
-def mimika_synthesizers(register: Register) -> None:
+def mimika_synthesizers(register: RegisterSynthesizer) -> None:
     from .synth import EspeakSynthesizer
 
     register("espeak", EspeakSynthesizer)

@@ -68,7 +68,7 @@ def coerce_text(text: MarkedText | str, max_chars: int) -> MarkedText:
     return text
 
 
-class EspeakSynthesizer(Synthesizer):
+class EspeakSynthesizer(Synthesizer["EspeakSynthesizer.Config"]):
     """espeak-ng through our own ctypes binding; one synthesis at a time per process (see module doc)."""
 
     emits = frozenset({"phoneme", "word", "sentence", "mark", "emotion"})
@@ -97,9 +97,11 @@ class EspeakSynthesizer(Synthesizer):
         queue_chunks: int = Field(16, ge=1, le=1024)
         """How many 60 ms buffers synthesis may run ahead of the consumer."""
 
-    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+    def __init__(
+        self, config: EspeakSynthesizer.Config | None = None, context: BuildContext | None = None
+    ) -> None:
         super().__init__(config, context)
-        cfg: EspeakSynthesizer.Config = self.config  # type: ignore[assignment]
+        cfg = self.config
         library = cfg.library
         if library and "/" in library:  # a path, read relative to the profile; a bare name goes to dlopen
             library = str(self.context.resolve(library))
@@ -113,12 +115,12 @@ class EspeakSynthesizer(Synthesizer):
 
     def synthesize(self, text: MarkedText | str) -> Iterator[AudioChunk | Event]:
         """Check the text now (errors raise here), then stream chunks and events lazily."""
-        cfg: EspeakSynthesizer.Config = self.config  # type: ignore[assignment]
+        cfg = self.config
         marked = coerce_text(text, cfg.max_chars)
         return self._stream(marked)
 
     def _stream(self, text: MarkedText) -> Iterator[AudioChunk | Event]:
-        cfg: EspeakSynthesizer.Config = self.config  # type: ignore[assignment]
+        cfg = self.config
         check_not_consuming("espeak synthesize()")
         items: queue.Queue = queue.Queue(maxsize=cfg.queue_chunks)
         stop = threading.Event()

@@ -3,15 +3,17 @@ Amazon Polly speech marks, Azure viseme events, Praat TextGrid, MBROLA .pho), an
 export a run as Rhubarb JSON/TSV/XML, those formats, or per-frame channel weights (CSV).
 See docs/interop.md."""
 
+from __future__ import annotations
+
 from typing import Any
 
-from pipeline.hookspecs import hookimpl
+from pipeline.hookspecs import RegisterExporter, RegisterTranscriptFormat, hookimpl
 
 __all__ = ["builtin_formats", "export_run", "write_channel_csv"]
 
 
 @hookimpl
-def mimika_transcript_formats(register):
+def mimika_transcript_formats(register: RegisterTranscriptFormat) -> None:
     from .formats import builtin_formats
 
     for name, fmt in builtin_formats().items():
@@ -19,14 +21,14 @@ def mimika_transcript_formats(register):
 
 
 @hookimpl
-def mimika_exporters(register):
+def mimika_exporters(register: RegisterExporter) -> None:
     from .export import export_run
 
     register("lipsync", export_run)
 
 
 @hookimpl
-def mimika_commands(cli):
+def mimika_commands(cli: Any) -> None:
     from pipeline.cli.lazy import LazyCommand
 
     cli.add_command(

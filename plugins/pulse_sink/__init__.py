@@ -1,11 +1,13 @@
 """The `pulse` audio sink: a native PulseAudio stream (libpulse through ctypes), loaded on
 machines without libpulse too; the library is opened only when a stream opens."""
 
-from pipeline.hookspecs import hookimpl
+from __future__ import annotations
+
+from pipeline.hookspecs import RegisterAudioSink, hookimpl
 
 
 @hookimpl
-def mimika_audio_sinks(register):
+def mimika_audio_sinks(register: RegisterAudioSink) -> None:
     from .sink import PulseSink
 
     register("pulse", PulseSink)

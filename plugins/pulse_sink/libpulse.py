@@ -17,6 +17,10 @@ import ctypes
 import ctypes.util
 import threading
 from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import numpy as np
 
 FLOAT32LE = 5
 SEEK_ABSOLUTE = 1
@@ -208,11 +212,11 @@ class Connection:
             self.lib.pa_threaded_mainloop_unlock(loop)
 
     # --- with the lock held -------------------------------------------------------------
-    def write(self, samples: ctypes.Array | object, at_sample: int) -> None:
+    def write(self, samples: np.ndarray, at_sample: int) -> None:
         """Put float32 `samples` (a contiguous numpy array) at stream sample `at_sample`,
         replacing what is queued there; libpulse copies them."""
-        nbytes = 4 * len(samples)  # type: ignore[arg-type]
-        data = samples.ctypes.data  # type: ignore[attr-defined]
+        nbytes = 4 * len(samples)
+        data = samples.ctypes.data
         if self.lib.pa_stream_write(self._stream, data, nbytes, None, 4 * at_sample, SEEK_ABSOLUTE) < 0:
             raise PulseError(self._last_error("the sound server refused audio"))
 

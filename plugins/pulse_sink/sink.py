@@ -18,14 +18,15 @@ import math
 import threading
 import time
 from collections import deque
+from typing import Any
 
 import numpy as np
 from pydantic import Field
 
 from pipeline.errors import StageError
 from pipeline.events import AudioChunk
-from pipeline.sinks import PlacedSink, fade_ramp
-from pipeline.stages import AudioSink, StageConfig
+from pipeline.sinks import PlacedSink, PlaybackBuffer, fade_ramp
+from pipeline.stages import BuildContext, StageConfig
 
 from .libpulse import Connection, PulseError
 
@@ -55,7 +56,7 @@ class SentAudio:
         return self._ring[np.arange(start, stop) & (len(self._ring) - 1)]
 
 
-class PulseSink(PlacedSink):
+class PulseSink(PlacedSink["PulseSink.Config"]):
     """Plays through PulseAudio (or PipeWire's pulse server); `server: auto` falls back to the
     `sounddevice` sink when no server answers."""
 
@@ -80,7 +81,7 @@ class PulseSink(PlacedSink):
         log: str | None = None
         """Write the block log (sample index, DAC time) as JSON lines here on close."""
 
-    def __init__(self, config=None, context=None) -> None:
+    def __init__(self, config: PulseSink.Config | None = None, context: BuildContext | None = None) -> None:
         super().__init__(config, context)
         self._connection: Connection | None = None
         self._sent = SentAudio(1)
@@ -101,6 +102,8 @@ class PulseSink(PlacedSink):
 
     # --- PlacedSink -------------------------------------------------------------------------
     def _start(self) -> None:
+        buffer = self.buffer
+        assert buffer is not None, "open() makes the buffer before it starts the stream"
         server = None if self.config.server == "auto" else self.config.server
         rate = self.sample_rate
         self._sent = SentAudio(int(2 * self.config.buffer * rate) + rate)
@@ -143,7 +146,7 @@ class PulseSink(PlacedSink):
         self.clock._pump = self._read_clock
         self._read_clock()
         with connection.locked():
-            self.latency = (self.buffer.cursor - (connection.heard_sample() or 0.0)) / rate
+            self.latency = (buffer.cursor - (connection.heard_sample() or 0.0)) / rate
         log.debug("audio: pulse sink %s, %d Hz, %.0f ms queued", self.device_name, rate, 1e3 * self.latency)
 
     def _stop(self) -> None:
@@ -182,12 +185,16 @@ class PulseSink(PlacedSink):
             return
 
     # --- the mainloop's thread (its lock held) ------------------------------------------
-    def _sibling_sink(self, name: str) -> AudioSink:
-        """Another plugin's sink, found through the registry (never by importing it)."""
+    def _sibling_sink(self, name: str) -> PlacedSink[Any]:
+        """Another plugin's sink, found through the registry (never by importing it); it must
+        be a placed sink, whose buffer and clock this one can take over."""
         from pipeline.plugins import load_registry
 
         registry = self.context.registry or load_registry()
-        return registry.get("audio", name).factory(None, self.context)
+        sink = registry.get("audio", name).factory(None, self.context)
+        if not isinstance(sink, PlacedSink):
+            raise StageError(f"audio 'pulse': the '{name}' sink it falls back to is not a placed sink")
+        return sink
 
     def _on_request(self, nbytes: int) -> None:
         """The server has room: hand it the next block from the buffer, silence where empty.
@@ -230,31 +237,37 @@ class PulseSink(PlacedSink):
             self.buffer.wake()
 
     # --- rewriting what the server holds ------------------------------------------------
-    def _playing(self) -> Connection | None:
-        """The connection while this sink plays itself (open, not fallen back), else None."""
-        return self._connection if self._fallback is None and self.buffer is not None else None
+    def _playing(self) -> tuple[Connection, PlaybackBuffer] | None:
+        """The connection and buffer while this sink plays itself (open, not fallen back), else None."""
+        connection, buffer = self._connection, self.buffer
+        if self._fallback is None and connection is not None and buffer is not None:
+            return connection, buffer
+        return None
 
-    def _earliest_rewrite(self, connection: Connection) -> int:
+    def _earliest_rewrite(self, connection: Connection, buffer: PlaybackBuffer) -> int:
         """The first sample that may still be replaced: `margin` after the one being heard."""
         heard = connection.heard_sample()
-        return (math.ceil(heard) if heard is not None else self.buffer.cursor) + self._margin
+        return (math.ceil(heard) if heard is not None else buffer.cursor) + self._margin
 
     def next_free_sample(self) -> int:
-        connection = self._playing()
-        if connection is None:
+        playing = self._playing()
+        if playing is None:
             return super().next_free_sample()
+        connection, buffer = playing
         try:
             with connection.locked():  # _placed_end is never behind the buffer's end
-                return max(self._placed_end, self._earliest_rewrite(connection) + self.guard_samples)
+                earliest = self._earliest_rewrite(connection, buffer)
+                return max(self._placed_end, earliest + self.guard_samples)
         except PulseError:  # closed meanwhile
             return super().next_free_sample()
 
     def write(self, chunk: AudioChunk) -> None:
         """What falls before the buffer's read position replaces the queued silence at the
         server (if not heard yet); the rest waits in the buffer as with any placed sink."""
-        connection, buffer = self._playing(), self.buffer
-        if connection is None:
+        playing = self._playing()
+        if playing is None:
             return super().write(chunk)
+        connection, buffer = playing
         if self.error is not None:
             raise self.error
         try:
@@ -263,7 +276,7 @@ class PulseSink(PlacedSink):
                 self.samples_written = max(self.samples_written, chunk.end_sample)
                 cursor = buffer.cursor
                 if chunk.start_sample < cursor:
-                    first = max(chunk.start_sample, self._earliest_rewrite(connection))
+                    first = max(chunk.start_sample, self._earliest_rewrite(connection, buffer))
                     buffer.late_samples += max(0, min(first, chunk.end_sample) - chunk.start_sample)
                     if first < min(cursor, chunk.end_sample):
                         region = self._sent.copy(first, cursor)
@@ -278,13 +291,14 @@ class PulseSink(PlacedSink):
             raise StageError(f"audio 'pulse': {exc}; {NULL_HINT}") from None
 
     def fade_out(self, seconds: float) -> int:
-        connection, buffer = self._playing(), self.buffer
-        if connection is None:
+        playing = self._playing()
+        if playing is None:
             return super().fade_out(seconds)
+        connection, buffer = playing
         fade = math.ceil(seconds * self.sample_rate)
         try:
             with connection.locked():
-                first, cursor = self._earliest_rewrite(connection), buffer.cursor
+                first, cursor = self._earliest_rewrite(connection, buffer), buffer.cursor
                 if first >= cursor:  # nothing handed on is still unheard: fade in the buffer
                     self._placed_end = buffer.fade_out(fade)
                     return self._placed_end

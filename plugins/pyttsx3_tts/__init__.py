@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from pipeline.hookspecs import Register, hookimpl
+from pipeline.hookspecs import RegisterSynthesizer, hookimpl
 
 
 @hookimpl
-def mimika_synthesizers(register: Register) -> None:
+def mimika_synthesizers(register: RegisterSynthesizer) -> None:
     from .synth import Pyttsx3Synthesizer
 
     register("pyttsx3", Pyttsx3Synthesizer)

@@ -31,8 +31,8 @@ from pydantic import Field
 
 from pipeline.errors import ConfigError, StageError
 from pipeline.events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Word
-from pipeline.stages import BuildContext, StageConfig, Synthesizer
-from pipeline.text import Break, EmotionMarker, MarkedText, NamedMark
+from pipeline.stages import BuildContext, StageConfig, Synthesizer, Timing
+from pipeline.text import Break, EmotionMarker, MarkedText, Marker, NamedMark
 from plugins.espeak import binding
 from plugins.espeak.synth import check_not_consuming, coerce_text
 
@@ -50,11 +50,11 @@ _SENTENCE_END = re.compile(r"[.!?…]+[\"')\]]*\s+|\n\s*")
 _CLAUSE_PUNCT = re.compile(r"[,;:.!?…—–()]")
 
 
-class Pyttsx3Synthesizer(Synthesizer):
+class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
     """pyttsx3's engine for audio; phoneme and word times are estimated (see the module doc)."""
 
     emits = frozenset({"phoneme", "word", "sentence", "mark", "emotion"})
-    timing = "estimated"
+    timing: Timing = "estimated"
 
     class Config(StageConfig):
         driver: str | None = None
@@ -73,11 +73,13 @@ class Pyttsx3Synthesizer(Synthesizer):
         speaks each piece too and DTW carries its exact times onto the engine's audio
         (plugins/align)."""
 
-    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+    def __init__(
+        self, config: Pyttsx3Synthesizer.Config | None = None, context: BuildContext | None = None
+    ) -> None:
         super().__init__(config, context)
-        cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
+        cfg = self.config
         self.alphabet = cfg.alphabet
-        self.timing = cfg.timing  # type: ignore[misc]
+        self.timing = "aligned" if cfg.timing == "aligned" else "estimated"  # the pattern allows no other
         self.phonemizer = binding.engine()
         with LOCK:
             self.engine = _engine(cfg.driver)
@@ -112,7 +114,7 @@ class Pyttsx3Synthesizer(Synthesizer):
 
     def _voice_languages(self) -> list[str]:
         """The languages pyttsx3 lists for the configured voice, as espeak names them (en_US -> en-us)."""
-        cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
+        cfg = self.config
         found: list[str] = []
         with contextlib.suppress(Exception), LOCK:
             wanted = (cfg.voice or self.engine.getProperty("voice") or "").lower()
@@ -126,7 +128,7 @@ class Pyttsx3Synthesizer(Synthesizer):
         return found
 
     def _configure(self, check: bool = False) -> None:
-        cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
+        cfg = self.config
         engine = self.engine
         if cfg.voice:
             if check:  # pyttsx3 queues setProperty, so its own errors would come too late
@@ -172,7 +174,7 @@ class Pyttsx3Synthesizer(Synthesizer):
 
     # synthesis ------------------------------------------------------------------------------
     def synthesize(self, text: MarkedText | str) -> Iterator[AudioChunk | Event]:
-        cfg: Pyttsx3Synthesizer.Config = self.config  # type: ignore[assignment]
+        cfg = self.config
         marked = coerce_text(text, cfg.max_chars)
         return self._stream(marked)
 
@@ -202,7 +204,8 @@ class Pyttsx3Synthesizer(Synthesizer):
             marks = [m for m in here if not isinstance(m, Break)]
             if not final:  # a mark after this piece's last word belongs to the next piece's first
                 last_word = words[-1][0] if words else -1
-                pending = [m for m in marks if m.position > last_word] + pending
+                carried: list[Marker] = [m for m in marks if m.position > last_word]
+                pending = carried + pending
                 marks = [m for m in marks if m.position <= last_word]
             events += self._marker_events(marks, words, speech_offset + len(speech))
             silence_after = np.zeros(round(tail * rate), dtype=np.int16)
@@ -224,7 +227,7 @@ class Pyttsx3Synthesizer(Synthesizer):
         self, text: MarkedText, start: int, piece: str, audio: np.ndarray, offset: int
     ) -> tuple[list[Event], list[tuple[int, Word]]]:
         """Estimated phonemes and words of one piece; words also with their plain-text start."""
-        if self.config.timing == "aligned":  # type: ignore[attr-defined]
+        if self.config.timing == "aligned":
             return self._aligned(text, start, piece, audio, offset)
         found = list(_WORD.finditer(piece))
         phonemes = self._phonemes(piece, [m.group(0) for m in found])

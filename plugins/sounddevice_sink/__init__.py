@@ -1,11 +1,13 @@
 """The `sounddevice` audio sink (PortAudio). sounddevice itself is imported only when a
 stream opens, so this plugin loads on machines without PortAudio."""
 
-from pipeline.hookspecs import hookimpl
+from __future__ import annotations
+
+from pipeline.hookspecs import RegisterAudioSink, hookimpl
 
 
 @hookimpl
-def mimika_audio_sinks(register):
+def mimika_audio_sinks(register: RegisterAudioSink) -> None:
     from .sink import SounddeviceSink
 
     register("sounddevice", SounddeviceSink)

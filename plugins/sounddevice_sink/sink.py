@@ -21,14 +21,14 @@ from pydantic import Field
 
 from pipeline.errors import StageError
 from pipeline.sinks import PacedSink, PlacedSink
-from pipeline.stages import StageConfig
+from pipeline.stages import BuildContext, StageConfig
 
 log = logging.getLogger(__name__)
 
 NULL_HINT = "set audio.use: null in the profile (or --set audio.use=null) to run without sound"
 
 
-class SounddeviceSink(PlacedSink):
+class SounddeviceSink(PlacedSink["SounddeviceSink.Config"]):
     """Plays through PortAudio; `device: auto` falls back to silent wall-clock playback."""
 
     class Config(StageConfig):
@@ -48,7 +48,9 @@ class SounddeviceSink(PlacedSink):
         log: str | None = None
         """Write the block log (sample index, DAC time) as JSON lines here on close."""
 
-    def __init__(self, config=None, context=None) -> None:
+    def __init__(
+        self, config: SounddeviceSink.Config | None = None, context: BuildContext | None = None
+    ) -> None:
         super().__init__(config, context)
         self._stream: Any = None
         self._scratch = np.zeros(0, np.float32)

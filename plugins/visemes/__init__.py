@@ -5,11 +5,11 @@
 
 from __future__ import annotations
 
-from pipeline.hookspecs import Register, hookimpl
+from pipeline.hookspecs import RegisterMapper, hookimpl
 
 
 @hookimpl
-def mimika_mappers(register: Register) -> None:
+def mimika_mappers(register: RegisterMapper) -> None:
     from .mapper import VisemeMapper
 
     register("visemes", VisemeMapper)

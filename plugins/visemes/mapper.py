@@ -60,7 +60,7 @@ class DominanceChange(StageConfig):
     deformability: float | None = Field(None, ge=0.0, le=1.0)
 
 
-class VisemeMapper(Mapper):
+class VisemeMapper(Mapper["VisemeMapper.Config"]):
     """Canonical visemes with linear or dominance coarticulation, emotion ramps, idle life."""
 
     class Config(StageConfig):
@@ -113,9 +113,9 @@ class VisemeMapper(Mapper):
                 raise ValueError(f"{', '.join(unknown)}: not a viseme (known: {' '.join(VISEMES)})")
             return value
 
-    config: Config
-
-    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+    def __init__(
+        self, config: VisemeMapper.Config | None = None, context: BuildContext | None = None
+    ) -> None:
         super().__init__(config, context)
         c = self.config
         table = with_overrides({k: v.model_dump() for k, v in c.dominance.items()})
