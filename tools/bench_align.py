@@ -74,6 +74,26 @@ def word_edges(events) -> np.ndarray:
     return np.array([t for w in words for t in (w.start, w.end)])
 
 
+def word_errors(truth, got) -> list[float]:
+    """|start| and |end| differences of the words both list, matched by their text (espeak's
+    word events skip some words, e.g. a "the" after a vowel, and split numbers)."""
+    import difflib
+
+    a = [e for e in truth if isinstance(e, Word)]
+    b = [e for e in got if isinstance(e, Word)]
+
+    def key(w: Word) -> str:
+        return w.text.strip().strip(".,").lower()
+
+    matcher = difflib.SequenceMatcher(a=[key(w) for w in a], b=[key(w) for w in b], autojunk=False)
+    out: list[float] = []
+    for block in matcher.get_matching_blocks():
+        for k in range(block.size):
+            x, y = a[block.a + k], b[block.b + k]
+            out += [abs(x.start - y.start), abs(x.end - y.end)]
+    return out
+
+
 def viseme_seq(events) -> list[str]:
     out: list[str] = []
     for e in events:
@@ -194,10 +214,9 @@ def main() -> None:
                 other = parse_marked_text(english[(k + 7) % len(english)])
                 scores_other.append(espeak_dtw.align_espeak(x, features.RATE, other, "en-us").confidence)
             sph = timers["sphinx"].run(seconds, aligner.align_sphinx, x, text, "en-us")
-            truth_words, sph_words = word_edges(truth.events), word_edges(sph.events)
-            if sph.confidence is not None and truth_words.size == sph_words.size:
+            if sph.confidence is not None:
                 sphinx_aligned += 1
-                sphinx_err += list(np.abs(truth_words - sph_words))
+                sphinx_err += word_errors(truth.events, sph.events)
             rec = timers["phones"].run(seconds, aligner.recognize, x, "en-us")
             edits.append(edit_distance(viseme_seq(truth.events), viseme_seq(rec.events)))
         n = len(english)
