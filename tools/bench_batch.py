@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -62,20 +63,27 @@ def run_batch(
     command += ["--engine", engine, "--workers", str(workers), *renderer]
     command += ["--address", address] if address else []
     load_before = os.getloadavg()[0]
+    cpu_before = children_cpu()
     started = time.perf_counter()
     proc = subprocess.run(command, env=env, capture_output=True, text=True, timeout=3600)
     wall = time.perf_counter() - started
+    cpu = children_cpu() - cpu_before
     if proc.returncode != 0:
         raise SystemExit(
             f"bench_batch: {engine} x{workers} failed ({proc.returncode}):\n{proc.stderr[-2000:]}"
         )
     rows = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
     # other processes share the cores: the load average says how much of them this run had
-    return {
-        **summarize(rows, wall),
-        "load_before": round(load_before, 2),
-        "load_after": round(os.getloadavg()[0], 2),
-    }
+    found = summarize(rows, wall)
+    # The command's CPU time and its local workers' (a Ray worker is no child of the command:
+    # on Ray this is the driver's own cost per item, the figure that bounds one driver).
+    found["cpu_ms_per_item"] = round(1000 * cpu / max(len(rows), 1), 1)
+    return {**found, "load_before": round(load_before, 2), "load_after": round(os.getloadavg()[0], 2)}
+
+
+def children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def summarize(rows: list[dict[str, Any]], wall: float) -> dict[str, Any]:
@@ -110,6 +118,7 @@ def main() -> None:
     parser.add_argument("--video-items", type=int, default=12, help="Items per 640x640 video run.")
     parser.add_argument("--big", type=int, default=1000, help="Items of the big null run (0: skip it).")
     parser.add_argument("--no-ray", action="store_true", help="Leave the Ray engine out.")
+    parser.add_argument("--no-local", action="store_true", help="Leave the local pool out (not the big run).")
     parser.add_argument("--json", type=Path, help="Also write the figures here.")
     args = parser.parse_args()
 
@@ -120,7 +129,7 @@ def main() -> None:
             "null": write_manifest(folder / "null.jsonl", args.items),
             "video 640x640": write_manifest(folder / "video.jsonl", args.video_items),
         }
-        engines: list[tuple[str, Any]] = [("local", None)]
+        engines: list[tuple[str, Any]] = [] if args.no_local else [("local", None)]
         cluster_context = None
         if not args.no_ray:
             from plugins.batch.ray_local import local_cluster
@@ -190,19 +199,18 @@ def ratio(a: float, b: float) -> float | None:
     return round(a / b, 2) if a and b else None
 
 
+COLUMNS = (
+    "renderer", "engine", "workers", "done", "wall_s", "clips_per_min", "steady_clips_per_min",
+    "speech_per_wall", "item_wall_median_s", "cpu_ms_per_item", "peak_rss_mb_median", "load_before",
+)  # fmt: skip
+
+
 def print_table(figures: dict[str, Any]) -> None:
     print(f"\n{figures['cpus']} CPUs")
-    print(
-        "| renderer | engine | workers | items | wall s | clips/min | steady clips/min | speech s / wall s | item s (median) | peak RSS per worker MB |"
-    )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-    for r in figures["runs"]:
-        print(
-            f"| {r['renderer']} | {r['engine']} | {r['workers']} | {r['done']}/{r['items']} | {r['wall_s']} | "
-            f"{r['clips_per_min']} | {r['steady_clips_per_min']} | {r['speech_per_wall']} | "
-            f"{r['item_wall_median_s']} | {r['peak_rss_mb_median']} (max {r['peak_rss_mb_max']}) | "
-            f"{r['load_before']}/{r['load_after']} |"
-        )
+    print("| " + " | ".join(COLUMNS) + " |")
+    print("| " + " | ".join("---" for _ in COLUMNS) + " |")
+    for run in figures["runs"]:
+        print("| " + " | ".join(str(run.get(c, "")) for c in COLUMNS) + " |")
     for name, value in figures["derived"].items():
         print(f"{name}: {value}")
 
