@@ -99,9 +99,6 @@ def plan_tasks(
             clash = owners.setdefault(name.casefold(), item.line)
             if clash != item.line:
                 raise ConfigError(f"{where}: output {name} is also line {clash}'s output")
-        paths = {
-            k: _absolute(getattr(item, k), manifest.folder) for k in ("text_file", "transcript", "audio")
-        }
         task = Task(
             id=item.id,
             line=item.line,
@@ -115,7 +112,9 @@ def plan_tasks(
             out_dir=str(out_dir.resolve()),
             work_dir=str(Path.cwd().resolve()),
             input_hash="",
-            **paths,
+            text_file=_absolute(item.text_file, manifest.folder),
+            transcript=_absolute(item.transcript, manifest.folder),
+            audio=_absolute(item.audio, manifest.folder),
         )
         tasks.append(replace(task, input_hash=input_hash(task, loaded)))
     return tasks
@@ -142,7 +141,7 @@ def _load(
     except ConfigError as exc:
         raise ConfigError(f"{where}: {exc}") from None
     renderer = loaded.stages["renderer"]
-    if renderer.factory.writes_file:
+    if getattr(renderer.factory, "writes_file", False):  # a Renderer's flag
         return loaded, Path(str(getattr(renderer.config, "path", ""))).suffix
     if renderer.use == "null":
         return loaded, None
@@ -154,7 +153,7 @@ def _load(
 
 def _export_formats(registry: Registry) -> dict[str, Any]:
     try:
-        from plugins.interop.export import transcript_formats
+        from plugins.interop import transcript_formats
     except ImportError:
         return {}
     return transcript_formats(registry)
@@ -167,7 +166,7 @@ def _outputs(item: Item, suffix: str | None, formats: dict[str, Any], where: str
         if ext.lower() != "csv":
             if not formats:
                 raise ConfigError(f"{where}: export: needs the interop plugin, which is not installed")
-            from plugins.interop.export import writer_for
+            from plugins.interop import writer_for
 
             try:
                 writer_for(Path(f"x.{ext}"), formats)
