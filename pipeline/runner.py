@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 from .audio import concat_chunks
 from .errors import ConfigError
@@ -67,7 +68,16 @@ def build_pipeline(
         for stage in built.values():
             stage.close()
         raise
-    return Pipeline(profile, registry, audio=built.pop("audio"), **built)  # type: ignore[arg-type]
+    # each section's factory was registered through its own kind's hook (RegisterSynthesizer ...)
+    return Pipeline(
+        profile,
+        registry,
+        synthesizer=cast(Synthesizer, built["synthesizer"]),
+        mapper=cast(Mapper, built["mapper"]),
+        animator=cast(Animator, built["animator"]),
+        renderer=cast(Renderer, built["renderer"]),
+        audio=cast(AudioSink, built["audio"]),
+    )
 
 
 @dataclass

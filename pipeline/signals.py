@@ -18,11 +18,12 @@ import functools
 import signal
 from collections.abc import Callable, Iterator
 from types import FrameType
-from typing import Any, TypeVar
+from typing import ParamSpec, TypeVar
 
 from .errors import StageError
 
-F = TypeVar("F", bound=Callable[..., Any])
+P = ParamSpec("P")
+R = TypeVar("R")
 HANDLED: tuple[signal.Signals, ...] = (signal.SIGTERM, signal.SIGHUP, signal.SIGINT)
 
 
@@ -85,7 +86,7 @@ def terminate_cleanly() -> Iterator[None]:
         yield
     finally:
         for signo, old in previous.items():
-            signal.signal(signo, old)  # type: ignore[arg-type]
+            signal.signal(signo, old)
 
 
 @contextlib.contextmanager
@@ -102,12 +103,12 @@ def signals_deferred() -> Iterator[None]:
         _deliver(signo)
 
 
-def cleans_up_on_signals(function: F) -> F:
+def cleans_up_on_signals(function: Callable[P, R]) -> Callable[P, R]:
     """`function` run inside terminate_cleanly(): for the commands that write files."""
 
     @functools.wraps(function)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
+    def wrapper(*args: P.args, **kwargs: P.kwargs) -> R:
         with terminate_cleanly():
             return function(*args, **kwargs)
 
-    return wrapper  # type: ignore[return-value]
+    return wrapper

@@ -28,12 +28,14 @@ from .limits import check_events, check_file_size, check_media_seconds, limit
 
 FORMAT_NAME = "mimika-transcript"
 FORMAT_VERSION = 1
+DEFAULT_SAMPLE_RATE = 22050
+"""A transcript's sample rate when its file states none."""
 
 
 @dataclass(frozen=True)
 class Transcript:
     events: tuple[Event, ...]
-    sample_rate: int = 22050
+    sample_rate: int = DEFAULT_SAMPLE_RATE
     text: str = ""
     alphabet: str = "espeak"
     timing: str = "recorded"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
 
 import click
 
@@ -10,6 +11,9 @@ from ..errors import ConfigError
 from ..signals import cleans_up_on_signals
 from ..text import MarkedText
 from .inputs import profile_option, read_text, set_option, text_file_option, yaml_string
+
+if TYPE_CHECKING:  # the stages load with the command, not with `mimika --help`
+    from ..stages import Renderer, Synthesizer
 
 
 @click.command()
@@ -66,7 +70,8 @@ def render(
     registry = load_registry()
     if output is not None:
         renderer = load_profile(profile, registry, overrides, sections=["renderer"]).stages["renderer"]
-        if not renderer.factory.writes_file:
+        # the renderer section's factory was registered through mimika_renderers
+        if not cast("type[Renderer[Any]]", renderer.factory).writes_file:
             raise ConfigError(
                 f"renderer '{renderer.use}' writes no file; drop -o or pick a renderer with a path"
             )
@@ -119,7 +124,8 @@ def record(text, text_file, base, profile, overrides):
         base = base.with_suffix("")
     if not base.parent.is_dir():
         raise ConfigError(f"-o {base}: folder {base.parent} does not exist")
-    synthesizer = spec.factory(spec.config, BuildContext(registry=registry))
+    # the synthesizer section's factory was registered through mimika_synthesizers
+    synthesizer = cast("Synthesizer[Any]", spec.factory(spec.config, BuildContext(registry=registry)))
     try:
         chunks, events = synthesize_all(synthesizer, marked)
     finally:

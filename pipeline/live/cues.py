@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from .callbacks import Callbacks
-from .utterance import Utterance
+from .utterance import Utterance, UtteranceState
 
 MAX_SLEEP = 0.02
 """Seconds between clock checks when nothing is due (the clock may jump, e.g. after a stall)."""
@@ -53,7 +53,7 @@ class CueDispatcher:
         lock: threading.RLock,
         playing: list[Utterance],
         callbacks: Callbacks,
-        end: Callable[[Utterance, str], None],
+        end: Callable[[Utterance, UtteranceState], None],
     ) -> None:
         self._lock, self._playing, self._callbacks, self._end = lock, playing, callbacks, end
         self.cues = Cues()

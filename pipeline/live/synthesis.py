@@ -11,7 +11,7 @@ utterance: a plain StageError, which stops the driver (as anything else it raise
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterator
+from collections.abc import Generator
 
 from ..errors import ConfigError, MimikaError, StageError
 from ..events import AudioChunk, Event
@@ -36,7 +36,7 @@ def shift(event: Event, seconds: float) -> Event:
 
 def synthesis_stream(
     synthesizer: Synthesizer, text: MarkedText, sample_rate: int
-) -> Iterator[AudioChunk | Event]:
+) -> Generator[AudioChunk | Event, None, None]:
     """The synthesizer's items for `text`; the synthesizer's stream is closed when this one is."""
     stream = None
     try:

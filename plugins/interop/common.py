@@ -19,19 +19,23 @@ import json.scanner
 import logging
 import math
 import re
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import TypeVar
 
 from pipeline.emotions import canonical_emotion, known_emotion_names
 from pipeline.errors import ConfigError
-from pipeline.events import Emotion, Event, Mark, Phoneme, Viseme, Word
+from pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word
 from pipeline.files import atomic_output, read_limited
 from pipeline.limits import check_media_seconds, limit
 from pipeline.transcript import JsonBudget, Transcript
 from plugins.visemes import sets
 
 log = logging.getLogger("plugins.interop")
+
+SpanT = TypeVar("SpanT", Phoneme, Word, Sentence, Viseme)
+"""The events with a settable `end` (a Mark's and an Emotion's end is derived)."""
 
 
 def read_text(path: Path, latin1_fallback: bool = False) -> str:
@@ -139,7 +143,7 @@ def check_order(start: float, previous: float | None, where: str) -> None:
         )
 
 
-def clip_overlaps(spans: list[Event], lines: Sequence[str], path: Path, what: str) -> list[Event]:
+def clip_overlaps(spans: Sequence[SpanT], lines: Sequence[str], path: Path, what: str) -> list[SpanT]:
     """Shorten each span that runs past the next one's start; warn once per file.
 
     `spans` are in start order (checked by the caller); `lines[i]` locates spans[i].
@@ -214,7 +218,7 @@ def _percent(intensity: float) -> str:
     return f"{value:g}"
 
 
-def sort_events(events: list[Event]) -> tuple[Event, ...]:
+def sort_events(events: Iterable[Event]) -> tuple[Event, ...]:
     """Start order, stable, as the replay synthesizer and the mapper expect."""
     return tuple(sorted(events, key=lambda e: e.start))
 
@@ -258,18 +262,22 @@ def load_json(text: str, path: Path, first_line: int = 1) -> object:
     def parse_object(s_and_end, strict, scan_once, object_hook, object_pairs_hook, memo=None):
         start = s_and_end[1] - 1
         budget.count_object()
-        value, end = json.decoder.JSONObject(s_and_end, strict, scan_once, None, object_pairs_hook, memo)
+        # JSONObject and JSONArray are json.decoder's own parsers, undocumented and not in typeshed
+        value, end = json.decoder.JSONObject(  # type: ignore[attr-defined]
+            s_and_end, strict, scan_once, None, object_pairs_hook, memo
+        )
         obj = LineDict(value)
         obj.line = line_of(start)
         return obj, end
 
     def parse_array(s_and_end, scan_once):
         budget.count_object()
-        return json.decoder.JSONArray(s_and_end, scan_once)
+        return json.decoder.JSONArray(s_and_end, scan_once)  # type: ignore[attr-defined]
 
     decoder = json.JSONDecoder(
         parse_int=budget.number, parse_float=budget.number, parse_constant=budget.number
     )
+    # the pure-Python scanner reads these hooks; JSONDecoder's stubs do not declare them
     decoder.parse_object = parse_object  # type: ignore[attr-defined]
     decoder.parse_array = parse_array  # type: ignore[attr-defined]
     decoder.scan_once = json.scanner.py_make_scanner(decoder)  # type: ignore[attr-defined]

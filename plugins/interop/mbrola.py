@@ -67,7 +67,7 @@ class MbrolaPho:
             if symbol != SILENCE:
                 events.append(Phoneme(start_ms / 1000.0, clock_ms / 1000.0, symbol, self.alphabet))
         return Transcript(
-            events=sort_events(events),  # type: ignore[arg-type]
+            events=sort_events(events),
             alphabet=self.alphabet,
             timing="recorded",
             duration=clock_ms / 1000.0,

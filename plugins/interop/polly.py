@@ -213,7 +213,7 @@ def _with_text(transcript: Transcript) -> Transcript:
         return transcript
     text, placed = words_text(sorted(words, key=lambda w: w.start))
     others = [e for e in transcript.events if not isinstance(e, Word)]
-    return dataclasses.replace(transcript, text=text, events=tuple(others + placed))
+    return dataclasses.replace(transcript, text=text, events=(*others, *placed))
 
 
 def polly_marks(transcript: Transcript) -> list[dict]:

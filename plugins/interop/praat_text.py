@@ -59,10 +59,12 @@ def tokenize(text: str, path: Path) -> list[Token]:
             )
         match = match_at(text, pos)
         if match is None:
-            stop = _SKIP_ONLY.match(text, pos).end()
+            skipped = _SKIP_ONLY.match(text, pos)  # matches anywhere, if only the empty string
+            stop = skipped.end() if skipped is not None else pos
             line += text.count("\n", pos, stop)
             raise ConfigError(f"{path}:{line}: unexpected character {text[stop]!r}")
         kind = match.lastgroup
+        assert kind is not None, "every token alternative is a named group"
         start = match.start(kind)
         line += text.count("\n", pos, start)
         if kind == "end":

@@ -12,13 +12,14 @@ from __future__ import annotations
 
 import json
 import xml.parsers.expat
+from collections.abc import Sequence
 from pathlib import Path, PureWindowsPath
 from xml.sax.saxutils import escape
 
 from pipeline.audio import wav_info
 from pipeline.errors import ConfigError
 from pipeline.events import Event, Viseme, events_end
-from pipeline.transcript import Transcript
+from pipeline.transcript import DEFAULT_SAMPLE_RATE, Transcript
 from plugins.visemes import sets
 
 from .alphabets import converted
@@ -38,9 +39,9 @@ from .common import (
 )
 
 
-def _cues_to_events(cues: list[tuple[float, float, str, str]], path: Path) -> list[Event]:
+def _cues_to_events(cues: list[tuple[float, float, str, str]], path: Path) -> list[Viseme]:
     """(start, end, shape, where) in file order -> checked Viseme events."""
-    events: list[Event] = []
+    events: list[Viseme] = []
     lines: list[str] = []
     previous: float | None = None
     for start, end, shape, where in cues:
@@ -86,11 +87,11 @@ def _wav_rate(path: Path | None) -> int:
             return wav_info(path).rate
         except ConfigError:
             pass  # the replay reads it again and reports what is wrong with it
-    return Transcript.__dataclass_fields__["sample_rate"].default
+    return DEFAULT_SAMPLE_RATE
 
 
 def _transcript(
-    events: list[Event], duration: float | None, audio: Path | None, audio_key: str = "soundFile"
+    events: Sequence[Event], duration: float | None, audio: Path | None, audio_key: str = "soundFile"
 ) -> Transcript:
     end = events_end(events)
     return Transcript(
@@ -293,15 +294,15 @@ class _CueParser:
             for key in ("start", "end"):
                 if key not in attrs:
                     raise ConfigError(f"{where}: <mouthCue> has no '{key}' attribute")
-            self._cue = (time_value(attrs["start"], where, "start"), time_value(attrs["end"], where, "end"),
-                         where)  # type: ignore[assignment]  # fmt: skip
+            start, end = time_value(attrs["start"], where, "start"), time_value(attrs["end"], where, "end")
+            self._cue = (start, end, where)
 
     def _end(self, name: str) -> None:
         text = "".join(self._text).strip()
         parent = self._stack[-2] if len(self._stack) > 1 else None
         if name == "mouthCue" and self._cue is not None:
             start, end, where = self._cue
-            self.cues.append((start, end, text, where))  # type: ignore[arg-type]
+            self.cues.append((start, end, text, where))
             self._cue = None
         elif name == "duration" and parent == "metadata" and text:
             self.duration = time_value(text, self.where(), "metadata duration")

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +32,7 @@ from plugins.visemes import sets
 
 from .alphabets import check_alphabet
 from .common import (
+    SpanT,
     check_order,
     check_span,
     clip_overlaps,
@@ -206,8 +208,14 @@ def guess_alphabet(symbols: list[str]) -> str:
     return "x-sampa"
 
 
-def _spans(tier: Tier, path: Path, what: str, make, silence: frozenset[str] = SILENCE) -> list[Event]:
-    events: list[Event] = []
+def _spans(
+    tier: Tier,
+    path: Path,
+    what: str,
+    make: Callable[[Interval, str, str], SpanT],
+    silence: frozenset[str] = SILENCE,
+) -> list[SpanT]:
+    events: list[SpanT] = []
     lines: list[str] = []
     previous: float | None = None
     for item in tier.items:
@@ -263,7 +271,7 @@ class TextGrid:
         text = ""
         if "words" in chosen:
             words = _spans(chosen["words"], path, "word", lambda it, s, w: Word(it.start, it.end, s))
-            text, words = words_text(words)  # type: ignore[arg-type]
+            text, words = words_text(words)
             events += words
         for tier in tiers:
             if not tier.is_interval:
