@@ -11,10 +11,32 @@ from .clock import Clock, ManualClock, WallClock
 from .emotions import canonical_emotion, known_emotion_names
 from .errors import ConfigError, MimikaError, PluginError, StageError
 from .events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word, events_end
-from .hookspecs import Register, hookimpl
+from .hookspecs import (
+    Register,
+    RegisterAnimator,
+    RegisterAudioSink,
+    RegisterExporter,
+    RegisterMapper,
+    RegisterRenderer,
+    RegisterSectionCheck,
+    RegisterSynthesizer,
+    RegisterTranscriptFormat,
+    hookimpl,
+)
 from .plugins import Registry, load_registry
 from .scene import VERTEX_FLOATS, AudioTrack, Mesh, PartTopology, Scene
-from .stages import Animator, AudioSink, BuildContext, Mapper, Renderer, Stage, StageConfig, Synthesizer
+from .stages import (
+    Animator,
+    AudioSink,
+    BuildContext,
+    ConfigT,
+    Mapper,
+    Renderer,
+    Stage,
+    StageConfig,
+    Synthesizer,
+    Timing,
+)
 from .text import MarkedText, TextError, parse_marked_text
 from .track import FaceTrack
 from .transcript import Transcript, TranscriptFormat
@@ -30,6 +52,7 @@ __all__ = [
     "BuildContext",
     "Clock",
     "ConfigError",
+    "ConfigT",
     "Emotion",
     "Event",
     "FaceTrack",
@@ -43,6 +66,14 @@ __all__ = [
     "Phoneme",
     "PluginError",
     "Register",
+    "RegisterAnimator",
+    "RegisterAudioSink",
+    "RegisterExporter",
+    "RegisterMapper",
+    "RegisterRenderer",
+    "RegisterSectionCheck",
+    "RegisterSynthesizer",
+    "RegisterTranscriptFormat",
     "Registry",
     "Renderer",
     "Scene",
@@ -52,6 +83,7 @@ __all__ = [
     "StageError",
     "Synthesizer",
     "TextError",
+    "Timing",
     "Transcript",
     "TranscriptFormat",
     "Viseme",
