@@ -14,6 +14,7 @@ from conftest import TESTS
 
 from pipeline.errors import ConfigError
 from pipeline.plugins import load_registry
+from pipeline.profile import load_profile
 from plugins.batch.manifest import read_manifest
 from plugins.batch.plan import plan_tasks
 from plugins.batch.work import WARM, run_item
@@ -44,8 +45,7 @@ def error_of(path: Path) -> str:
             {"id": "a", "text": "hi", "text_file": "x.txt"},
             "give one of text, text_file, transcript, not text and text_file",
         ),
-        ({"id": "a", "audio": "x.wav"}, "a recording alone needs alignment"),
-        ({"id": "a", "text": "hi", "audio": "x.wav"}, "audio: goes with transcript"),
+        ({"id": "a", "audio": ""}, "audio: must be a non-empty string"),
         ({"id": "a", "text": ""}, "text: must be a non-empty string"),
         ({"id": "a", "text": "hi", "set": ["renderer"]}, "set: 'renderer': expected section.key=value"),
         ({"id": "a", "text": "hi", "set": 3}, "set: expected a list"),
@@ -208,3 +208,35 @@ def test_a_second_batch_into_the_same_folder_is_refused(tmp_path, mimika):
         run.stderr.strip() == f"mimika: error: -o {tmp_path / 'out'}: another mimika batch is writing there"
     )
     assert not (tmp_path / "out" / "results.jsonl").exists()
+
+
+def test_a_recording_is_aligned_with_its_text_or_recognized(tmp_path):
+    """`audio` without a transcript goes through the align plugin's `recording` synthesizer."""
+    registry = load_registry()
+    if "recording" not in registry.items["synthesizer"]:
+        pytest.skip("the align plugin (synthesizer 'recording') is not installed")
+    from pipeline.audio import write_wav
+    from pipeline.runner import synthesize_all
+    from pipeline.stages import BuildContext
+    from pipeline.text import parse_marked_text
+
+    spec = load_profile("default", registry).stages["synthesizer"]
+    voice = spec.factory(spec.config, BuildContext(registry=registry))
+    chunks, _ = synthesize_all(voice, parse_marked_text("Good morning, how are you?"))
+    voice.close()
+    write_wav(tmp_path / "said.wav", chunks, chunks[0].sample_rate)
+    seconds = sum(len(c.samples) for c in chunks) / chunks[0].sample_rate
+    path = jsonl(
+        tmp_path,
+        {"id": "aligned", "audio": "said.wav", "text": "Good morning, [joy] how are you?"},
+        {"id": "recognized", "audio": "said.wav"},
+        {"id": "missing", "audio": "gone.wav"},
+    )
+    tasks = plan_tasks(
+        read_manifest(path), registry, tmp_path, "default", ["renderer.use=null", "renderer.fps=10"]
+    )
+    aligned, recognized, missing = (run_item(task) for task in tasks)
+    assert aligned["status"] == recognized["status"] == "done", (aligned, recognized)
+    assert aligned["seconds"] == recognized["seconds"] == pytest.approx(seconds, abs=0.01)
+    assert aligned["digest"] != recognized["digest"]  # the text (and its [joy]) changed the face
+    assert missing["status"] == "failed" and "gone.wav" in missing["error"]

@@ -25,7 +25,8 @@ from pipeline.limits import limit
 from pipeline.plugins import did_you_mean
 
 SOURCES: tuple[str, ...] = ("text", "text_file", "transcript", "audio")
-"""What an item is made from: marked text inline or in a file, a transcription (with its WAV)."""
+"""What an item is made from: marked text inline or in a file, a transcription (with its WAV),
+or a recording (with the text it says, or none: then its phones are recognized)."""
 OPTIONAL: tuple[str, ...] = ("profile", "set", "export")
 KEYS: tuple[str, ...] = ("id", *SOURCES, *OPTIONAL)
 ID_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,127}")
@@ -51,11 +52,13 @@ class Item:
 
     @property
     def kind(self) -> str:
-        """'text', 'text_file' or 'transcript': which source the item renders from."""
-        for key in ("text", "text_file", "transcript"):
-            if getattr(self, key) is not None:
-                return key
-        raise AssertionError("checked items have a source")
+        """Which source the item renders from: 'transcript' (replayed, with its audio),
+        'audio' (a recording, aligned with its text if it has one), 'text' or 'text_file'."""
+        if self.transcript is not None:
+            return "transcript"
+        if self.audio is not None:
+            return "audio"
+        return "text" if self.text is not None else "text_file"
 
 
 @dataclass
@@ -200,14 +203,8 @@ def check_row(row: dict[str, Any], line: int) -> Item:
     given = [key for key in ("text", "text_file", "transcript") if key in row]
     if len(given) > 1:
         raise LineError(f"give one of text, text_file, transcript, not {' and '.join(given)}")
-    if not given:
-        if "audio" in row:
-            raise LineError(
-                "audio: a recording alone needs alignment, which is not installed; give its transcript"
-            )
-        raise LineError("nothing to render: give text, text_file or transcript")
-    if "audio" in row and given[0] != "transcript":
-        raise LineError("audio: goes with transcript")
+    if not given and "audio" not in row:
+        raise LineError("nothing to render: give text, text_file, transcript or audio")
     return Item(
         id=ident,
         line=line,

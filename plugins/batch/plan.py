@@ -28,7 +28,8 @@ RESULTS_NAME = "results.jsonl"
 NULL_SUFFIX = ".null.json"
 """What an item rendered by the `null` renderer leaves: its frame count, duration and digest."""
 PLACEHOLDER_TRANSCRIPT = "transcript.jsonl"
-"""Stands for an item's transcript while its profile is validated (the file is read at run time)."""
+PLACEHOLDER_AUDIO = "recording.wav"
+"""Stand for an item's files while its profile is validated (the files are read at run time)."""
 HASH_VERSION = 1
 
 
@@ -60,16 +61,19 @@ class Task:
         return replace(self, attempt=self.attempt + 1)
 
     def stage_overrides(self) -> list[str]:
-        """The --set list the worker builds with (the transcript's overrides first, so that
-        the item's own `synthesizer.*` keys apply to the replay synthesizer)."""
-        return [*replay_overrides(self.transcript, self.audio), *self.overrides]
+        """The --set list the worker builds with (the source's overrides first, so that the
+        item's own `synthesizer.*` keys apply to the replay or recording synthesizer)."""
+        return [*source_overrides(self.kind, self.transcript, self.audio), *self.overrides]
 
 
-def replay_overrides(transcript: str | None, audio: str | None) -> list[str]:
-    if transcript is None:
-        return []
-    found = ["synthesizer.use=replay", f"synthesizer.transcript={json.dumps(transcript)}"]
-    return found + ([f"synthesizer.audio={json.dumps(audio)}"] if audio else [])
+def source_overrides(kind: str, transcript: str | None, audio: str | None) -> list[str]:
+    """A transcript is replayed (with its WAV); a recording goes through alignment."""
+    if kind == "transcript":
+        found = ["synthesizer.use=replay", f"synthesizer.transcript={json.dumps(transcript)}"]
+        return found + ([f"synthesizer.audio={json.dumps(audio)}"] if audio else [])
+    if kind == "audio":
+        return ["synthesizer.use=recording", f"synthesizer.path={json.dumps(audio)}"]
+    return []
 
 
 def plan_tasks(
@@ -90,7 +94,7 @@ def plan_tasks(
         where = f"{manifest.path}:{item.line}"
         profile_name = _profile_ref(item.profile or profile, manifest.folder if item.profile else Path.cwd())
         item_overrides = (*base_overrides, *item.overrides)
-        key = (profile_name, item.kind == "transcript", item_overrides)
+        key = (profile_name, item.kind in ("transcript", "audio") and item.kind, item_overrides)
         if key not in profiles:
             profiles[key] = _load(profile_name, registry, item, item_overrides, where)
         loaded, suffix = profiles[key]
@@ -135,9 +139,14 @@ def _load(
     profile: str, registry: Registry, item: Item, overrides: tuple[str, ...], where: str
 ) -> tuple[Profile, str | None]:
     """The item's profile, validated, and the extension its renderer writes."""
-    placeholder = PLACEHOLDER_TRANSCRIPT if item.kind == "transcript" else None
+    if item.kind == "audio" and "recording" not in registry.items.get("synthesizer", {}):
+        raise ConfigError(
+            f"{where}: audio: aligning a recording needs the align plugin (synthesizer 'recording'), "
+            "which is not installed; give its transcript"
+        )
+    placeholders = source_overrides(item.kind, PLACEHOLDER_TRANSCRIPT, PLACEHOLDER_AUDIO)
     try:
-        loaded = load_profile(profile, registry, [*replay_overrides(placeholder, None), *overrides])
+        loaded = load_profile(profile, registry, [*placeholders, *overrides])
     except ConfigError as exc:
         raise ConfigError(f"{where}: {exc}") from None
     renderer = loaded.stages["renderer"]

@@ -137,11 +137,10 @@ def _render(task: Task, scratch: Path) -> dict[str, Any]:
         result = run_offline(pipeline, marked)
         fps = float(getattr(pipeline.renderer.config, "fps", 30.0))
         if task.exports:
-            from plugins.interop import export_run
-
+            export = pipeline.registry.get("exporter", "lipsync").factory
             transcript = result.transcript(marked.source, pipeline.synthesizer.alphabet)
             for name in task.outputs[1:]:
-                export_run(transcript, pipeline.mapper.track, scratch / name, fps, pipeline.registry)
+                export(transcript, pipeline.mapper.track, scratch / name, fps, pipeline.registry)
     finally:
         pipeline.mapper.close()
         pipeline.renderer.close()
@@ -156,12 +155,12 @@ def _render(task: Task, scratch: Path) -> dict[str, Any]:
 
 
 def read_item_text(task: Task) -> MarkedText:
-    """The item's marked text (empty for a transcript, which carries its own events)."""
-    if task.kind == "transcript":
-        return MarkedText.plain("")
+    """The item's marked text: what a recording is aligned with; empty for a transcript."""
+    if task.kind == "transcript" or (task.kind == "audio" and task.text is None and task.text_file is None):
+        return MarkedText.plain("")  # a transcript has its events; a bare recording is recognized
     where = "text"
     source = task.text
-    if task.kind == "text_file":
+    if task.text_file is not None:
         assert task.text_file is not None
         where = task.text_file
         raw = read_limited(Path(where), int(limit("max_text_bytes")), where, "MIMIKA_MAX_TEXT_BYTES")
