@@ -9,9 +9,10 @@ what loads.
 from __future__ import annotations
 
 import difflib
+import importlib
 import logging
 import os
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field, replace
 from importlib import metadata
 from typing import Any
@@ -180,6 +181,19 @@ def _record_hook_failure(registry: Registry, plugin: str, hook_name: str, exc: E
 def load_registry(extra_plugins: Iterable[tuple[str, object]] = ()) -> Registry:
     pm, infos = make_plugin_manager(extra_plugins)
     return build_registry(pm, infos)
+
+
+def lazy_attributes(package: str, public: dict[str, str]) -> Callable[[str], Any]:
+    """A module `__getattr__` for a plugin package's public face: each name is imported from
+    its submodule (`{"export_run": ".export"}`) on first use, so loading the plugin stays cheap
+    and other plugins import the package, never its modules."""
+
+    def attribute(name: str) -> Any:
+        if name not in public:
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        return getattr(importlib.import_module(public[name], package), name)
+
+    return attribute
 
 
 def _strict() -> bool:

@@ -8,6 +8,12 @@ from __future__ import annotations
 from typing import Any
 
 from pipeline.hookspecs import Register, hookimpl
+from pipeline.plugins import lazy_attributes
+
+__all__ = ["align_espeak"]
+
+# The public face: other plugins (pyttsx3's `timing: aligned`) align their own audio with it.
+__getattr__ = lazy_attributes(__name__, {"align_espeak": ".espeak_dtw"})
 
 
 @hookimpl

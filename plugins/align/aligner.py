@@ -140,7 +140,7 @@ def recognize(audio: np.ndarray, language: str) -> Result:
 
 def espeak_phonemes(word: str, voice: str) -> list[str]:
     """espeak's phoneme mnemonics for one word (a number is read out, as espeak says it)."""
-    from plugins.espeak.synth import check_not_consuming
+    from plugins.espeak import check_not_consuming
 
     check_not_consuming("espeak phonemes")
     engine = binding.engine()

@@ -8,7 +8,7 @@ import numpy as np
 
 from pipeline.events import AudioChunk, Event
 from pipeline.text import MarkedText
-from plugins.espeak.synth import EspeakSynthesizer
+from plugins.espeak import EspeakSynthesizer
 
 DEFAULT_RATE = 175
 

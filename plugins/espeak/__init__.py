@@ -5,6 +5,15 @@ from __future__ import annotations
 from typing import Any
 
 from pipeline.hookspecs import RegisterSynthesizer, hookimpl
+from pipeline.plugins import lazy_attributes
+
+__all__ = ["EspeakSynthesizer", "binding", "check_not_consuming", "coerce_text"]
+
+# The public face other plugins use (a reference voice, espeak's phonemes, its text rules).
+__getattr__ = lazy_attributes(
+    __name__,
+    {"EspeakSynthesizer": ".synth", "check_not_consuming": ".synth", "coerce_text": ".synth"},
+)
 
 
 @hookimpl

@@ -8,8 +8,9 @@ from __future__ import annotations
 from typing import Any
 
 from pipeline.hookspecs import RegisterExporter, RegisterTranscriptFormat, hookimpl
+from pipeline.plugins import lazy_attributes
 
-__all__ = ["builtin_formats", "export_run", "write_channel_csv"]
+__all__ = ["builtin_formats", "export_run", "transcript_formats", "write_channel_csv", "writer_for"]
 
 
 @hookimpl
@@ -40,19 +41,13 @@ def mimika_commands(cli: Any) -> None:
     )
 
 
-def __getattr__(name: str) -> Any:
-    """The public helpers, loaded on first use: loading the plugin (as `mimika --help` does)
-    must not import the readers and numpy."""
-    if name == "builtin_formats":
-        from .formats import builtin_formats
-
-        return builtin_formats
-    if name == "export_run":
-        from .export import export_run
-
-        return export_run
-    if name == "write_channel_csv":
-        from .csv_export import write_channel_csv
-
-        return write_channel_csv
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__ = lazy_attributes(
+    __name__,
+    {
+        "builtin_formats": ".formats",
+        "export_run": ".export",
+        "transcript_formats": ".export",
+        "writer_for": ".export",
+        "write_channel_csv": ".csv_export",
+    },
+)

@@ -34,7 +34,7 @@ from pipeline.events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence,
 from pipeline.stages import BuildContext, StageConfig, Synthesizer, Timing
 from pipeline.text import Break, EmotionMarker, MarkedText, Marker, NamedMark
 from plugins.espeak import binding
-from plugins.espeak.synth import check_not_consuming, coerce_text
+from plugins.espeak import check_not_consuming, coerce_text
 
 from .align import DEFAULT_MODEL, DurationModel, align, is_pause
 
@@ -253,7 +253,7 @@ class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
         self, text: MarkedText, start: int, piece: str, audio: np.ndarray, offset: int
     ) -> tuple[list[Event], list[tuple[int, Word]]]:
         """The piece's phonemes and words by espeak + DTW against the engine's own audio."""
-        from plugins.align.espeak_dtw import align_espeak
+        from plugins.align import align_espeak
 
         found = align_espeak(
             audio.astype(np.float32) / 32768.0, self.sample_rate, MarkedText.plain(piece), self.phoneme_voice
