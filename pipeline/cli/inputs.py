@@ -23,11 +23,12 @@ text_file_option = click.option(
 )
 
 
-def read_text(text: str | None, text_file: Path | None) -> MarkedText:
-    """The marked text from the argument or the file, bounded by max_text_bytes, parsed."""
+def read_optional_text(text: str | None, text_file: Path | None, name: str = "the text") -> MarkedText | None:
+    """The marked text from the argument or the file (read up to max_text_bytes), parsed;
+    None when neither is given. Errors name the file, or `name` for the argument."""
     if text is not None and text_file is not None:
-        raise ConfigError("give the text or --text-file, not both")
-    where = "text"
+        raise ConfigError(f"give {name} or --text-file, not both")
+    where = name.removeprefix("the ")
     if text_file is not None:
         where = str(text_file)
         raw = read_limited(text_file, int(limit("max_text_bytes")), where, "MIMIKA_MAX_TEXT_BYTES")
@@ -36,11 +37,19 @@ def read_text(text: str | None, text_file: Path | None) -> MarkedText:
         except UnicodeDecodeError as exc:
             raise ConfigError(f"{text_file}: not UTF-8 text (byte {exc.start})") from None
     if text is None:
-        raise ConfigError("nothing to say: give TEXT, --text-file or --transcript")
+        return None
     try:
         return parse_marked_text(text)
     except TextError as exc:
         raise ConfigError(f"{where}: {exc}") from None
+
+
+def read_text(text: str | None, text_file: Path | None) -> MarkedText:
+    """As read_optional_text, for the commands that need something to say."""
+    marked = read_optional_text(text, text_file)
+    if marked is None:
+        raise ConfigError("nothing to say: give TEXT, --text-file or --transcript")
+    return marked
 
 
 def yaml_string(value: object) -> str:

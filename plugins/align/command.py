@@ -9,12 +9,12 @@ from pathlib import Path
 import click
 import numpy as np
 
+from pipeline.cli.inputs import read_optional_text
 from pipeline.errors import ConfigError
 from pipeline.events import AudioChunk
 from pipeline.files import atomic_output
-from pipeline.limits import limit
 from pipeline.recording import write_recording
-from pipeline.text import MarkedText, TextError, parse_marked_text
+from pipeline.text import MarkedText
 from pipeline.transcript import Transcript, check_transcript, write_transcript
 
 from .aligner import METHODS, align
@@ -23,29 +23,9 @@ from .decode import check_speech, load_audio
 
 def read_text(text: str | None, text_file: Path | None) -> MarkedText | None:
     """The marked text, or None for none; empty or marker-only text is an error."""
-    if text is not None and text_file is not None:
-        raise ConfigError("give --text or --text-file, not both")
-    where = "--text"
-    if text_file is not None:
-        from pipeline.files import read_limited
-
-        where = str(text_file)
-        raw = read_limited(text_file, int(limit("max_text_bytes")), where, "MIMIKA_MAX_TEXT_BYTES")
-        try:
-            text = raw.decode("utf-8")
-        except UnicodeDecodeError as exc:
-            raise ConfigError(f"{text_file}: not UTF-8 text (byte {exc.start})") from None
-    if text is None:
-        return None
-    if len(text.encode("utf-8")) > limit("max_text_bytes"):
-        raise ConfigError(
-            f"{where}: longer than MIMIKA_MAX_TEXT_BYTES ({int(limit('max_text_bytes')):,} bytes)"
-        )
-    try:
-        marked = parse_marked_text(text)
-    except TextError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
-    if not marked.text.strip():
+    marked = read_optional_text(text, text_file, "--text")
+    if marked is not None and not marked.text.strip():
+        where = str(text_file) if text_file is not None else "--text"
         raise ConfigError(f"{where}: the text is empty; give the words said, or no text to recognize them")
     return marked
 
