@@ -17,14 +17,13 @@ import argparse
 import asyncio
 import collections
 import json
-import re
 import signal
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import websockets
+from bench_assistant import start_server  # tools/ is this script's folder
 
 ROOT = Path(__file__).resolve().parents[1]
 TEXTS = [
@@ -34,26 +33,6 @@ TEXTS = [
     "[surprise] Oh! I did not expect that.",
 ]
 GOAL_MB = 20.0
-
-
-def start_server(profile: str, overrides: list[str]) -> tuple[subprocess.Popen, str]:
-    """`mimika serve` on a free port; returns the process and its URL once it listens."""
-    command = [sys.executable, "-m", "pipeline", "serve", "-p", profile, "--port", "0"]
-    for item in overrides:
-        command += ["--set", item]
-    process = subprocess.Popen(
-        command, cwd=ROOT, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True
-    )
-    assert process.stderr is not None
-    lines = []
-    while True:
-        line = process.stderr.readline()
-        if not line:
-            raise SystemExit("server did not start:\n" + "".join(lines))
-        lines.append(line)
-        found = re.search(r"listening on (ws://\S+)", line)
-        if found:
-            return process, found.group(1)
 
 
 def rss_mb(pid: int) -> float:
