@@ -7,58 +7,22 @@ import asyncio
 import contextlib
 import json
 import os
-import re
-import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
 import websockets
-from conftest import ROOT, run_mimika
+from conftest import run_mimika
+from serve_process import ServeProcess
 
-PROFILE_OVERRIDES: list[str] = []
 LATE_LIMIT = 0.030
 """A word event must reach the client within 30 ms of the audio clock reaching the word."""
 
 
-class Server:
-    def __init__(self, *args: str) -> None:
-        command = [sys.executable, "-m", "pipeline", "serve", "-p", "assistant-headless", "--port", "0"]
-        for item in PROFILE_OVERRIDES:
-            command += ["--set", item]
-        self.process = subprocess.Popen(
-            [*command, *args], cwd=ROOT, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True
-        )
-        self.log: list[str] = []
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            line = self.process.stderr.readline()
-            if not line:
-                break
-            self.log.append(line)
-            found = re.search(r"listening on (ws://127\.0\.0\.1:\d+/)", line)
-            if found:
-                self.url = found.group(1)
-                return
-        self.process.kill()
-        raise AssertionError("server did not start: " + "".join(self.log) + self.process.stderr.read())
-
-    def stop(self) -> tuple[int, str]:
-        if self.process.poll() is None:
-            self.process.send_signal(signal.SIGTERM)
-        try:
-            _, err = self.process.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            _, err = self.process.communicate()
-        return self.process.returncode, "".join(self.log) + err
-
-
 @pytest.fixture(scope="module")
 def server():
-    running = Server("--responder", "rules")
+    running = ServeProcess("-p", "assistant-headless", "--responder", "rules")
     yield running
     code, log = running.stop()
     assert code == 0, log
@@ -254,7 +218,9 @@ def test_chat_message_answered_by_the_responder_sentence_by_sentence(server):
 
 def test_token_and_queue_limit():
     failing = f"{sys.executable} -c 'import sys; sys.stderr.write(\"model missing\\n\"); sys.exit(3)'"
-    running = Server("--token", "s3cret-token", "--max-queue", "2", "--command", failing)
+    running = ServeProcess(
+        "-p", "assistant-headless", "--token", "s3cret-token", "--max-queue", "2", "--command", failing
+    )
     try:
 
         async def scenario() -> list[dict]:
@@ -298,10 +264,7 @@ def test_non_loopback_binding_needs_a_token():
 
 def test_port_in_use_is_one_line(server):
     port = server.url.rsplit(":", 1)[1].strip("/")
-    args = ["serve", "-p", "assistant-headless", "--port", port]
-    for item in PROFILE_OVERRIDES:
-        args += ["--set", item]
-    result = run_mimika(*args, cwd=Path(os.getcwd()))
+    result = run_mimika("serve", "-p", "assistant-headless", "--port", port, cwd=Path(os.getcwd()))
     assert result.returncode == 2, result.stderr
     assert "cannot listen" in result.stderr and "Traceback" not in result.stderr
 

@@ -9,19 +9,15 @@ from __future__ import annotations
 
 import asyncio
 import json
-import os
 import random
-import re
-import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 import websockets
-from conftest import ROOT, run_mimika
+from conftest import run_mimika
 from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
+from serve_process import ServeProcess
 from test_assistant_serve import Client
 
 from pipeline.errors import ConfigError
@@ -190,44 +186,11 @@ def test_random_fields_never_escape_as_anything_but_a_protocol_error() -> None:
 # --- a real server -----------------------------------------------------------------------------
 
 
-class Served:
-    """`mimika serve` with a profile of its own and environment, on a free port."""
-
-    def __init__(self, *args: str, env: dict[str, str] | None = None) -> None:
-        command = [sys.executable, "-m", "pipeline", "serve", "--port", "0", *args]
-        self.process = subprocess.Popen(
-            command,
-            cwd=ROOT,
-            env={**os.environ, **(env or {})},
-            stderr=subprocess.PIPE,
-            stdout=subprocess.DEVNULL,
-            text=True,
-        )
-        self.log: list[str] = []
-        assert self.process.stderr is not None
-        for line in self.process.stderr:
-            self.log.append(line)
-            found = re.search(r"listening on (ws://127\.0\.0\.1:\d+/)", line)
-            if found:
-                self.url = found.group(1)
-                return
-        raise AssertionError("server did not start: " + "".join(self.log))
-
-    def stop(self) -> tuple[int, str]:
-        self.process.send_signal(signal.SIGTERM)
-        try:
-            _, err = self.process.communicate(timeout=20)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            _, err = self.process.communicate()
-        return self.process.returncode, "".join(self.log) + err
-
-
 @pytest.fixture(scope="module")
 def served(tmp_path_factory):
     profile = tmp_path_factory.mktemp("serve") / "web.yaml"
     profile.write_text(f"extends: assistant-headless\nserve: {{allow_origin: [{ALLOWED}]}}\n")
-    running = Served(
+    running = ServeProcess(
         "-p", str(profile), "--allow-origin", "https://Example.COM:443", "--responder", "rules",
         env={"MIMIKA_MAX_UTTERANCE_SECONDS": str(CAP)},
     )  # fmt: skip
