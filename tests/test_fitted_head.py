@@ -191,4 +191,52 @@ def test_triangles_wholly_trimmed_away_are_not_drawn(animator: NurbsAnimator) ->
     uv = face.uv[dropped.ravel()]
     cols = np.clip((uv[:, 0] * w).astype(int), 0, w - 1)
     rows = np.clip(((1 - uv[:, 1]) * h).astype(int), 0, h - 1)
-    assert np.all(alpha[rows, cols] == 0)  # every corner of a dropped triangle is cut away
+    assert np.all(alpha[rows, cols] < 128)  # every corner of a dropped triangle is cut away
+
+
+def test_the_face_and_the_back_of_the_head_meet_with_one_normal(animator: NurbsAnimator) -> None:
+    """The face's vertices along its seam with the scalp are drawn onto the scalp surface and
+    turned to its normal (a half or more of the way on the edge's side of the band), so the
+    two shade as one surface there; unwelded, each stands off the other as it was fitted."""
+    from plugins.nurbs.fitting import Grid, evaluate, project
+
+    (weld,) = [w for slot, w in animator._welds if animator.model.parts[slot].name == "face"]
+    moved = np.linalg.norm(weld.offset[:, :3], axis=1)
+    edge = moved > np.percentile(moved, 50)
+    assert edge.sum() > 50  # the seam runs from the crown down the neck
+    scalp = animator.model.part("scalp")
+    grid = Grid(scalp.knots_u, scalp.knots_v)
+
+    def off_scalp(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distance to the scalp surface and the cosine between the normals there."""
+        p = vertices[weld.vertex[edge]].astype(np.float64)
+        gu, gv = np.meshgrid(np.linspace(0, 1, 80), np.linspace(0, 1, 80), indexing="ij")
+        samples = evaluate(grid, scalp.control, gu.ravel(), gv.ravel())[0]
+        start = np.argmin(np.linalg.norm(p[:, None, :3] - samples[None], axis=2), axis=1)
+        u, v, dist = project(grid, scalp.control, p[:, :3], gu.ravel()[start], gv.ravel()[start], steps=10)
+        _, su, sv = evaluate(grid, scalp.control, u, v)
+        n = np.cross(su, sv)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        return dist, np.abs(np.einsum("kc,kc->k", n, p[:, 3:]))
+
+    gap_raw, cos_raw = off_scalp(animator._tess["face"].evaluate())
+    gap, cos = off_scalp(posed(animator, {})["face"])
+    assert np.median(gap) <= 0.55 * np.median(gap_raw)
+    assert np.percentile(cos, 10) > np.percentile(cos_raw, 10) and np.percentile(cos, 10) > 0.94
+
+
+def test_blink_shuts_the_eyes() -> None:
+    """Close up on the eyes: at blink 1 no pixel of eyeball (its blue iris or white sclera,
+    both bluer than skin) shows between the lids."""
+    from plugins.gl.camera import CameraConfig, ViewConfig
+    from plugins.gl.contact import Pose, contact_sheet
+
+    config = NurbsAnimator.Config(model="ict", tessellation=96)
+    animator = NurbsAnimator(config, BuildContext(registry=load_registry()))
+    view = ViewConfig(camera=CameraConfig(distance=0.16, target=(0.0, 0.012, 0.05)), samples=0)
+    poses = [Pose("open", {"sil": 1.0}), Pose("shut", {"sil": 1.0, "blink": 1.0})]
+    sheet = np.asarray(contact_sheet(animator, poses, tile=256, columns=2, view=view)).astype(int)
+    eyeball = sheet[:256, :, 2] > sheet[:256, :, 0] + 8
+    open_, shut = eyeball[:, :256], eyeball[:, 256:]
+    assert open_.sum() > 500
+    assert shut.sum() < 3

@@ -15,6 +15,7 @@ import numpy as np
 from PIL import Image, ImageFilter
 
 from plugins.nurbs.authoring import paint_texture, smoothstep
+from plugins.nurbs.fitting import evaluate
 from plugins.nurbs.model import HeadModel, Part, Target
 from plugins.nurbs.primitives import SPHERE_KNOTS, sphere_net
 
@@ -26,10 +27,15 @@ TOOTH = np.array([0.93, 0.91, 0.85])
 GUMS = np.array([0.72, 0.36, 0.36])
 LASH = np.array([0.08, 0.06, 0.05])
 NOSTRIL = np.array([0.16, 0.08, 0.07])
+NOSTRIL_DEEP = NOSTRIL * 0.4
+NOSTRIL_BOX = (0.38, 0.50, 0.62, 0.61)
+"""(u0, v0, u1, v1) of the face chart holding both nostrils."""
 SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]), np.array([0.03, 0.03, 0.03])
 IRIS_RADIUS = 0.006
 NECK_CUT = -0.19
 """y below which the skin is cut away: ICT's neck ends in ragged chart edges at the shoulders."""
+NECK_RAMP = 0.003
+"""Metres over which the trimming alpha falls from 1/2 to 0 below the cut (smooth_alpha)."""
 TESSELLATION = {"face": 1.6, "scalp": 0.6, "mouth": 0.35}
 """Vertices per side of each skin part, times the animator's `tessellation`."""
 MESHES = (
@@ -76,13 +82,26 @@ def skin_part(part, kind: str, colour, texture_size: int) -> Part:
     rgb = paint_texture(result, texture_size, colour)
     tess = result.surface().tessellate(texture_size, texture_size)
     heights = np.transpose(tess.points[..., 1])[::-1]
-    alpha = _resize_mask(part.mask, texture_size) & (heights > NECK_CUT)
+    kept = _resize_mask(part.mask, texture_size)
+    alpha = kept & (heights > NECK_CUT - NECK_RAMP)
     if part.name == "face":  # the scalp's chart edges (cut around the ears) would read as cavities
         rgb = (rgb * cavity_occlusion(tess.points, tess.normals)[..., None]).astype(np.uint8)
     if part.name == "face":
         rgb = _lash_lines(rgb, alpha)
-    result.texture = np.dstack([rgb, alpha.astype(np.uint8) * 255])
+        rgb = _dark_nostrils(rgb, off_scan(part.chart, fit, texture_size, NOSTRIL_BOX))
+    result.texture = np.dstack([rgb, smooth_alpha(kept, heights)])
     return result
+
+
+def smooth_alpha(kept: np.ndarray, heights: np.ndarray) -> np.ndarray:
+    """The trimming alpha as a smooth field whose 1/2 level is the cut: the shader reads it
+    bilinearly and discards below 1/2, so edges are smooth curves, not texel stairs. Openings
+    are the mask blurred by about a texel; the neck is cut where the skin's height (texel
+    centres, neutral) crosses NECK_CUT, a ramp of NECK_RAMP each way."""
+    blurred = Image.fromarray(kept.astype(np.uint8) * 255).filter(ImageFilter.GaussianBlur(0.8))
+    opening = np.asarray(blurred) / 255.0
+    neck = np.clip(0.5 + 0.5 * (heights - NECK_CUT) / NECK_RAMP, 0.0, 1.0)
+    return np.round(255 * np.minimum(opening, neck)).astype(np.uint8)
 
 
 def _lash_lines(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
@@ -103,6 +122,60 @@ def _lash_lines(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     blur = Image.fromarray((nostril * 255).astype(np.uint8)).filter(ImageFilter.GaussianBlur(size / 200))
     strength = np.maximum(strength, np.clip(np.asarray(blur) / 255.0 * 2.5, 0, 1) * 0.8)
     return (rgb * (1 - strength[..., None]) + 255 * NOSTRIL * strength[..., None]).astype(np.uint8)
+
+
+def off_scan(chart, fit, size: int, box: tuple[float, float, float, float]) -> np.ndarray:
+    """(size, size) image (row 0 at v = 1): how far (metres) the fitted surface lies from the
+    scan at the same (u, v), inside `box` (u0, v0, u1, v1); 0 outside it and off the chart.
+
+    The scan's point is its polygon's, interpolated (barycentric): where the surface could not
+    follow a tight curl (inside the nostrils) it leaves the scan by up to 10 mm, as flaps."""
+    u0, v0, u1, v1 = box
+    c0, c1 = int(u0 * size), int(np.ceil(u1 * size))
+    r0, r1 = int((1.0 - v1) * size), int(np.ceil((1.0 - v0) * size))
+    scan = np.full((r1 - r0, c1 - c0, 3), np.nan)
+    for poly in chart.polygons:
+        for k in range(1, len(poly) - 1):
+            tri = [poly[0], poly[k], poly[k + 1]]
+            _raster_triangle(scan, chart.uv[tri] * size, chart.points[tri], (r0, c0), size)
+    rows, cols = np.mgrid[r0:r1, c0:c1]
+    u, v = (cols.ravel() + 0.5) / size, 1.0 - (rows.ravel() + 0.5) / size
+    surface = evaluate(fit.grid, fit.net, u, v)[0].reshape(scan.shape)
+    out = np.zeros((size, size))
+    out[r0:r1, c0:c1] = np.nan_to_num(np.linalg.norm(surface - scan, axis=2), nan=0.0)
+    return out
+
+
+def _raster_triangle(
+    image: np.ndarray, uv: np.ndarray, points: np.ndarray, origin: tuple[int, int], size: int
+) -> None:
+    """Write the triangle's points, interpolated, into the texels whose centres it covers."""
+    x = uv[:, 0] - 0.5 - origin[1]
+    y = (size - uv[:, 1]) - 0.5 - origin[0]
+    h, w = image.shape[:2]
+    xa, xb = max(int(np.floor(x.min())), 0), min(int(np.ceil(x.max())), w - 1)
+    ya, yb = max(int(np.floor(y.min())), 0), min(int(np.ceil(y.max())), h - 1)
+    if xa > xb or ya > yb:
+        return
+    frame = np.array([[x[1] - x[0], x[2] - x[0]], [y[1] - y[0], y[2] - y[0]]])
+    if abs(np.linalg.det(frame)) < 1e-12:
+        return
+    xs, ys = np.meshgrid(np.arange(xa, xb + 1), np.arange(ya, yb + 1))
+    xs, ys = xs.ravel(), ys.ravel()
+    l1, l2 = np.linalg.solve(frame, np.stack([xs - x[0], ys - y[0]]))
+    bary = np.stack([1.0 - l1 - l2, l1, l2])
+    inside = (bary >= -1e-6).all(axis=0)
+    image[ys[inside], xs[inside]] = bary[:, inside].T @ points
+
+
+def _dark_nostrils(rgb: np.ndarray, off: np.ndarray) -> np.ndarray:
+    """Paint dark where the surface leaves the scan inside the nostrils (full from 1 mm): the
+    flaps that the fit leaves there then read as the openings' shadow, not as pale skin."""
+    weight = np.clip((off - 0.5e-3) / 0.5e-3, 0.0, 1.0)
+    size = rgb.shape[0]
+    blurred = Image.fromarray((weight * 255).astype(np.uint8)).filter(ImageFilter.GaussianBlur(size / 340))
+    weight = np.asarray(blurred)[..., None] / 255.0
+    return (rgb * (1.0 - weight) + 255 * NOSTRIL_DEEP * weight).astype(np.uint8)
 
 
 def _box_blur(a: np.ndarray, radius: int, axis: int) -> np.ndarray:
@@ -250,5 +323,6 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
         "offset": ict.offset.tolist(),
         "identities": count,
         "fit_mm": {s.name: float(np.sqrt(np.mean(s.error**2)) * 1000) for s in skin},
+        "welds": [["face", "scalp"]],
     }
     return HeadModel("ict", parts, model_targets, {}, info)

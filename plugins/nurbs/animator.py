@@ -24,12 +24,14 @@ from pipeline.stages import Animator, BuildContext, StageConfig
 from pipeline.track import FaceTrack
 
 from .blend import midpoint_blend, weighted_pose
+from .fitting import Grid
 from .model import HeadModel, Part, default_model_path, load_model
 from .primitives import lid_net
 from .rig import RECIPES, ArkitRig, apply_identity, identity_coefficients
 from .shaping import rotation
 from .surface import grid_indices, grid_uv
 from .texture import photo_texture
+from .weld import Weld, make_weld
 
 PIVOT = np.array([0.0, -0.11, -0.01])  # head sway turns about the top of the neck
 _ACTIVE = 1e-4
@@ -105,6 +107,7 @@ class NurbsAnimator(Animator):
         self._channel_index: dict[str, int] = {}
         self._values: np.ndarray | None = None
         self._topology = self._make_topology()
+        self._welds = self._make_welds()
 
     # -- set-up ------------------------------------------------------------------------
 
@@ -147,6 +150,30 @@ class NurbsAnimator(Animator):
         radial /= np.maximum(np.linalg.norm(radial, axis=-1, keepdims=True), 1e-9)
         self.breath_delta = (w * (0.0015 * radial + np.array([0.0, 0.001, 0.0]))).reshape(-1)
         self._pose = np.empty(flat)
+
+    def _make_welds(self) -> list[tuple[int, Weld]]:
+        """(part slot, weld) for each seam the model names in info "welds" (pairs of skin part
+        names, welded both ways)."""
+        if self.rig is None:
+            return []
+        slot = {p.name: k for k, p in enumerate(self.model.parts)}
+        welds = []
+        for pair in self.model.info.get("welds", []):
+            for a, b in (pair, pair[::-1]):
+                pa, pb = self.model.part(a), self.model.part(b)
+                if pa.texture is None or pb.texture is None or pa.texture.shape[-1] != 4:
+                    continue
+                nu, nv = self._sizes[a]
+                neutral = self._tess[a].evaluate()
+                grid = neutral[:, :3].reshape(nu, nv, 3)
+                edge = float(np.median(np.linalg.norm(np.diff(grid, axis=0), axis=2)))
+                texel = edge * (nu - 1) / pa.texture.shape[1]
+                weld = make_weld(
+                    neutral, grid_uv(nu, nv), pa.texture[..., 3], texel,
+                    Grid(pb.knots_u, pb.knots_v), pb.control, pb.texture[..., 3],
+                )  # fmt: skip
+                welds.append((slot[a], weld))
+        return welds
 
     def _make_topology(self) -> tuple[PartTopology, ...]:
         parts = []
@@ -287,6 +314,8 @@ class NurbsAnimator(Animator):
                 vertices.append(self._moved(part, gaze, lambda p=part: self._eye_net(p, *gaze)))
             else:
                 vertices.append(self._static[part.name])
+        for slot, weld in self._welds:
+            weld.apply(vertices[slot])
         return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
 
     def _moved(self, part: Part, pose: object, net: Callable[[], np.ndarray]) -> np.ndarray:
@@ -348,7 +377,7 @@ def _untrimmed_triangles(indices: np.ndarray, uv: np.ndarray, texture: np.ndarra
     The kept region is grown by one tessellation cell first, so no kept sliver is lost."""
     if texture is None or texture.ndim != 3 or texture.shape[2] != 4:
         return indices
-    kept = texture[..., 3] > 0
+    kept = texture[..., 3] >= 128  # the shader discards below 1/2
     h, w = kept.shape
     cells = int(np.sqrt(len(uv)))
     grow = int(np.ceil(max(h, w) / max(cells - 1, 1))) + 1

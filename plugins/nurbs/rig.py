@@ -26,6 +26,10 @@ RECIPES = Path(__file__).resolve().parent / "recipes.yaml"
 SKIN_KINDS = ("head", "skin")
 GAZE_FULL = 0.44  # radians of gaze at which eyeLook* reaches 1 (about 25 degrees)
 _YIELD = ("mouth", "jaw")  # channels an emotion gives up to a lip closure
+BLINK_REACH = 1.3
+"""eyeBlink's displacement is scaled by this: the fitted lid margins (trimmed where the fit
+folded) stop about a millimetre short of meeting at ICT's own blink; past it the upper lid
+tucks behind the lower one and the eye is shut."""
 
 
 def load_recipes(path: Path, arkit: list[str]) -> tuple[dict[str, dict[str, float]], tuple[str, ...]]:
@@ -87,6 +91,8 @@ class ArkitRig:
         for k, name in enumerate(self.names):
             t = model.targets[name]
             self.deltas[k].reshape(-1, 3)[t.index] = t.delta
+            if name.startswith("eyeBlink"):
+                self.deltas[k] *= BLINK_REACH
             for part, (index, delta) in t.meshes.items():
                 self.mesh_deltas[part][k].reshape(-1, 3)[index] = delta
         recipe, closures = load_recipes(recipes, self.names)
