@@ -35,6 +35,8 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from sequences import collapse, edit_distance  # noqa: E402  (tools/ is this script's folder)
+
 from pipeline.events import Phoneme, Word  # noqa: E402
 from pipeline.text import parse_marked_text  # noqa: E402
 from plugins.align import aligner, espeak_dtw, features  # noqa: E402
@@ -95,22 +97,13 @@ def word_errors(truth, got) -> list[float]:
 
 
 def viseme_seq(events) -> list[str]:
-    out: list[str] = []
-    for e in events:
-        if isinstance(e, Phoneme):
-            for v in phoneme_to_visemes(e.symbol, e.alphabet):
-                if v != "sil" and (not out or out[-1] != v):
-                    out.append(v)
-    return out
+    return collapse(
+        [v for e in events if isinstance(e, Phoneme) for v in phoneme_to_visemes(e.symbol, e.alphabet)]
+    )
 
 
-def edit_distance(a: list[str], b: list[str]) -> float:
-    row = list(range(len(b) + 1))
-    for i, x in enumerate(a, 1):
-        prev, row[0] = row[0], i
-        for j, y in enumerate(b, 1):
-            prev, row[j] = row[j], min(row[j] + 1, row[j - 1] + 1, prev + (x != y))
-    return row[-1] / max(1, len(a))
+def normalized_edit_distance(a: list[str], b: list[str]) -> float:
+    return edit_distance(a, b) / max(1, len(a))
 
 
 class Timer:
@@ -218,7 +211,7 @@ def main() -> None:
                 sphinx_aligned += 1
                 sphinx_err += word_errors(truth.events, sph.events)
             rec = timers["phones"].run(seconds, aligner.recognize, x, "en-us")
-            edits.append(edit_distance(viseme_seq(truth.events), viseme_seq(rec.events)))
+            edits.append(normalized_edit_distance(viseme_seq(truth.events), viseme_seq(rec.events)))
         n = len(english)
         rows.append(
             (f"espeak English, {name}", "espeak+DTW phoneme boundaries", stats(dtw_err), f"{n} sentences")
@@ -275,7 +268,7 @@ def main() -> None:
                 Phoneme(p["b"], p["b"] + p["d"], p["t"], "arpabet") for w in words for p in w.get("w", [])
             ]
             heard = aligner.recognize(resample(samples, rate, features.RATE), "en-us")
-            recognized.append(edit_distance(viseme_seq(said_phones), viseme_seq(heard.events)))
+            recognized.append(normalized_edit_distance(viseme_seq(said_phones), viseme_seq(heard.events)))
             for method, found in (("espeak+DTW", got), ("PocketSphinx", sph)):
                 hits, total = closures(found.events, bilabials, samples.size / rate)
                 closed[method][0] += hits

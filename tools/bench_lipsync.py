@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 import pydantic
 import yaml
+from sequences import collapse, edit_distance  # tools/ is this script's folder
 
 from pipeline.audio import concat_chunks
 from pipeline.channels import ALL_CHANNELS, VISEMES
@@ -193,23 +194,6 @@ def closures(refs: list[Ref]) -> list[Ref]:
         else:
             out.append(r)
     return out
-
-
-def collapse(seq: list[str]) -> list[str]:
-    out: list[str] = []
-    for v in seq:
-        if v != "sil" and (not out or out[-1] != v):
-            out.append(v)
-    return out
-
-
-def edit_distance(a: list[str], b: list[str]) -> int:
-    row = list(range(len(b) + 1))
-    for i, x in enumerate(a, 1):
-        prev, row[0] = row[0], i
-        for j, y in enumerate(b, 1):
-            prev, row[j] = row[j], min(row[j] + 1, row[j - 1] + 1, prev + (x != y))
-    return row[-1]
 
 
 def argmax_sequence(clip: Clip) -> list[str]:
