@@ -49,6 +49,37 @@ def test_an_rgba_texture_trims_the_part_where_its_alpha_is_zero():
     assert image[44, 32].max() <= 3  # the trimmed half shows the background (culled inside)
 
 
+def test_only_triangles_near_a_cut_go_to_the_discarding_shader():
+    from plugins.gl.scene import near_trim
+
+    alpha = np.full((16, 16), 255, np.uint8)
+    alpha[:, :4] = 0  # u < 1/4 cut away
+    alpha[:, 4] = 100  # below 1/2: trimmed too
+    uv = np.array([[0.05, 0.1], [0.2, 0.1], [0.1, 0.3], [0.6, 0.1], [0.9, 0.1], [0.7, 0.4], [0.34, 0.5]])
+    triangles = np.array([[0, 1, 2], [3, 4, 5], [3, 5, 6]])
+    assert near_trim(alpha, uv, triangles).tolist() == [True, False, True]
+
+
+def test_a_trimmed_part_draws_the_same_split_in_two():
+    """The kept triangles (plain shader) and those at the cut (discarding one) together draw
+    the picture that every triangle through the discarding shader does."""
+    texture = np.full((8, 16, 4), 200, np.uint8)
+    texture[:4, :, 3] = 0
+    part = dataclasses.replace(uv_sphere_topology(ROWS, ROWS), texture=texture)
+    offscreen = Offscreen((part,), ViewConfig(size=SIZE, camera=CameraConfig(distance=0.5)))
+    try:
+        (drawn,) = offscreen.scene.parts
+        assert drawn.vao is not None and drawn.edge_vao is not None
+        split = offscreen.image(sphere_mesh(ROWS, ROWS)).astype(int)
+        with offscreen.ctx:
+            everything = drawn._vao(offscreen.ctx, drawn.trim_program, part.indices)
+        drawn.vao, drawn.edge_vao = None, everything
+        whole = offscreen.image(sphere_mesh(ROWS, ROWS)).astype(int)
+    finally:
+        offscreen.release()
+    assert np.abs(split - whole).max() <= 2
+
+
 def test_background_image_fills_the_frame(tmp_path):
     picture = np.zeros((20, 40, 3), np.uint8)
     picture[:, :20] = (0, 200, 0)

@@ -5,6 +5,8 @@
 Poses and tessellates every part (`mesh_at`) along a track of visemes changing eight
 times a second, joy rising and one blink; prints the median and p90 per frame and the
 vertex and triangle counts, so the two heads are compared on one machine at one time.
+With --draw it also draws each frame offscreen at 640 x 640 (the default profile's size)
+and reads it back, and prints that median too (the renderer's cost on this machine).
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ from pipeline.channels import ALL_CHANNELS, VISEMES
 from pipeline.plugins import load_registry
 from pipeline.stages import BuildContext
 from pipeline.track import FaceTrack
+from plugins.gl.camera import ViewConfig
+from plugins.gl.offscreen import Offscreen
 from plugins.nurbs.animator import NurbsAnimator
 
 
@@ -41,22 +45,37 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=300)
     parser.add_argument("--tessellation", type=int, default=96)
+    parser.add_argument("--draw", action="store_true", help="also draw and read back each frame")
+    parser.add_argument("--models", nargs="+", default=["classic", "ict"])
     args = parser.parse_args(argv)
     track = speech_track()
-    for model in ("classic", "ict"):
+    animators, screens = [], []
+    for model in args.models:
         config = NurbsAnimator.Config(model=model, tessellation=args.tessellation)
         animator = NurbsAnimator(config, BuildContext(registry=load_registry()))
         animator.bind(track)
-        times = []
-        for i in range(args.frames):
+        animators.append(animator)
+        screens.append(Offscreen(animator.topology(), ViewConfig(size=(640, 640))) if args.draw else None)
+    times: list[list[float]] = [[] for _ in animators]
+    draws: list[list[float]] = [[] for _ in animators]
+    for i in range(args.frames):  # the heads take turns each frame: one machine load for all
+        for k, (animator, offscreen) in enumerate(zip(animators, screens, strict=True)):
             start = time.perf_counter()
-            animator.mesh_at(i / 30.0)
-            times.append(time.perf_counter() - start)
+            mesh = animator.mesh_at(i / 30.0)
+            times[k].append(time.perf_counter() - start)
+            if offscreen is not None:
+                start = time.perf_counter()
+                offscreen.image(mesh)
+                draws[k].append(time.perf_counter() - start)
+    for model, animator, offscreen, t, d in zip(args.models, animators, screens, times, draws, strict=True):
+        if offscreen is not None:
+            offscreen.release()
         vertices = sum(p.vertex_count for p in animator.topology())
         triangles = sum(len(p.indices) for p in animator.topology())
+        drawn = f", draw + read back median {1000 * statistics.median(d):.2f} ms" if d else ""
         print(
-            f"{model:8s} mesh_at median {1000 * statistics.median(times):.2f} ms, "
-            f"p90 {1000 * np.percentile(times, 90):.2f} ms; {vertices} vertices, {triangles} triangles"
+            f"{model:8s} mesh_at median {1000 * statistics.median(t):.2f} ms, "
+            f"p90 {1000 * np.percentile(t, 90):.2f} ms{drawn}; {vertices} vertices, {triangles} triangles"
         )
     return 0
 

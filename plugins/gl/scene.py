@@ -26,21 +26,32 @@ _BACKGROUND_QUAD = np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype=np.float32)
 
 
 class _Part:
-    """GPU side of one PartTopology: static uv and index buffers, one dynamic vertex buffer."""
+    """GPU side of one PartTopology: static uv and index buffers, one dynamic vertex buffer.
 
-    def __init__(self, ctx: moderngl.Context, program: moderngl.Program, part: PartTopology) -> None:
+    A part with a trimming mask (RGBA texture) is split in two draws: the triangles whose
+    texels are all kept go with the plain program (early depth test), only those near a
+    cut with the discarding one (`trim_program`)."""
+
+    def __init__(
+        self,
+        ctx: moderngl.Context,
+        program: moderngl.Program,
+        part: PartTopology,
+        trim_program: moderngl.Program | None = None,
+    ) -> None:
         self.topology = part
         self.program = program
+        self.trim_program = trim_program
         n = part.vertex_count
         self.vertices = ctx.buffer(reserve=n * VERTEX_FLOATS * 4, dynamic=True)
         self.uv = ctx.buffer(np.ascontiguousarray(part.uv, dtype=np.float32).tobytes())
-        self.indices = ctx.buffer(np.ascontiguousarray(part.indices, dtype=np.uint32).tobytes())
-        self.vao = ctx.vertex_array(
-            program,
-            [(self.vertices, "3f 3f", "in_position", "in_normal"), (self.uv, "2f", "in_uv")],
-            index_buffer=self.indices,
-            index_element_size=4,
-        )
+        indices = np.ascontiguousarray(part.indices, dtype=np.uint32).reshape(-1, 3)
+        edge = np.zeros(len(indices), bool)
+        if texture_channels(part) == 4 and trim_program is not None:
+            edge = near_trim(np.asarray(part.texture)[..., 3], np.asarray(part.uv), indices)
+        self.buffers: list[moderngl.Buffer] = []
+        self.vao = self._vao(ctx, program, indices[~edge])
+        self.edge_vao = self._vao(ctx, trim_program, indices[edge]) if trim_program is not None else None
         self._written: np.ndarray | None = None
         self.texture: moderngl.Texture | None = None
         if part.texture is not None:
@@ -52,6 +63,20 @@ class _Part:
             # nearest mip level, bilinear within it: trilinear costs llvmpipe ~7% of a frame
             self.texture.filter = (moderngl.LINEAR_MIPMAP_NEAREST, moderngl.LINEAR)
             self.texture.repeat_y = False
+
+    def _vao(
+        self, ctx: moderngl.Context, program: moderngl.Program, indices: np.ndarray
+    ) -> moderngl.VertexArray | None:
+        if not len(indices):
+            return None
+        buffer = ctx.buffer(np.ascontiguousarray(indices, dtype=np.uint32).tobytes())
+        self.buffers.append(buffer)
+        return ctx.vertex_array(
+            program,
+            [(self.vertices, "3f 3f", "in_position", "in_normal"), (self.uv, "2f", "in_uv")],
+            index_buffer=buffer,
+            index_element_size=4,
+        )
 
     def write(self, vertices: np.ndarray) -> None:
         """Upload this frame's vertices. A read-only array that is the very one uploaded last
@@ -68,9 +93,25 @@ class _Part:
         self._written = vertices
 
     def release(self) -> None:
-        for obj in (self.vao, self.vertices, self.uv, self.indices, self.texture):
+        for obj in (self.vao, self.edge_vao, self.vertices, self.uv, *self.buffers, self.texture):
             if obj is not None:
                 obj.release()
+
+
+def near_trim(alpha: np.ndarray, uv: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """(T,) bool: triangles whose texel box (grown by one texel, for bilinear reads) holds a
+    trimmed texel (alpha < 1/2); the others can be drawn without the discarding shader.
+    A summed-area table counts the trimmed texels of every box at once."""
+    h, w = alpha.shape
+    table = np.zeros((h + 1, w + 1), np.int64)
+    table[1:, 1:] = np.cumsum(np.cumsum(alpha < 128, axis=0), axis=1)
+    tri = uv[indices]  # (T, 3, 2)
+    c0 = np.clip(np.floor(tri[..., 0].min(1) * w).astype(int) - 1, 0, w)
+    c1 = np.clip(np.ceil(tri[..., 0].max(1) * w).astype(int) + 1, 0, w)
+    r0 = np.clip(np.floor((1.0 - tri[..., 1].max(1)) * h).astype(int) - 1, 0, h)
+    r1 = np.clip(np.ceil((1.0 - tri[..., 1].min(1)) * h).astype(int) + 1, 0, h)
+    count = table[r1, c1] - table[r0, c1] - table[r1, c0] + table[r0, c0]
+    return count > 0
 
 
 def texture_channels(part: PartTopology) -> int:
@@ -127,7 +168,7 @@ class GLScene:
         )
         self.programs = [p for p in (self.program, self.trim_program) if p is not None]
         self.parts = [
-            _Part(ctx, self.trim_program if texture_channels(part) == 4 else self.program, part)
+            _Part(ctx, self.program, part, self.trim_program if texture_channels(part) == 4 else None)
             for part in parts
         ]
         self.size = size
@@ -198,18 +239,27 @@ class GLScene:
             program["u_model"].write(gl_bytes(np.asarray(mesh.model)))
         for part, vertices in zip(self.parts, mesh.vertices, strict=True):
             part.write(vertices)
-            topo = part.topology
-            program = part.program
-            program["u_specular"].value = topo.specular
-            program["u_shininess"].value = topo.shininess
-            if part.texture is not None:
-                part.texture.use(0)
-                program["u_texture"].value = 0
-                program["u_textured"].value = True
-            else:
-                program["u_textured"].value = False
-                program["u_color"].value = tuple(topo.color)
-            part.vao.render(moderngl.TRIANGLES)
+        # everything opaque first, then the triangles at cuts (their shader discards, so
+        # llvmpipe tests their depth late): most of them then lie behind what is drawn
+        for part in self.parts:
+            if part.vao is not None:
+                self._draw(part, part.program, part.vao)
+        for part in self.parts:
+            if part.edge_vao is not None and part.trim_program is not None:
+                self._draw(part, part.trim_program, part.edge_vao)
+
+    def _draw(self, part: _Part, program: moderngl.Program, vao: moderngl.VertexArray) -> None:
+        topo = part.topology
+        program["u_specular"].value = topo.specular
+        program["u_shininess"].value = topo.shininess
+        if part.texture is not None:
+            part.texture.use(0)
+            program["u_texture"].value = 0
+            program["u_textured"].value = True
+        else:
+            program["u_textured"].value = False
+            program["u_color"].value = tuple(topo.color)
+        vao.render(moderngl.TRIANGLES)
 
     def release(self) -> None:
         for part in self.parts:
