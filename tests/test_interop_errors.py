@@ -134,6 +134,8 @@ SAMPLES = {
     "azure-visemes": "hello.azure.json",
     "textgrid": "hello_mfa.TextGrid",
     "mbrola": "bonjour.pho",
+    "livelink-csv": "../arkit/take.csv",
+    "mediapipe-blendshapes": "../arkit/face.blendshapes.jsonl",
 }
 
 
@@ -201,6 +203,10 @@ SOUPS = {  # fragments of each format, joined at random (labels and spaces weigh
     "azure-visemes": ["[", '{"audioOffset":', "100000", ',"visemeId":', "21", "0", "}", ",", "]", "\n",
                       " ", "-"],
     "mbrola": ["_", "a", "@U", " ", "10.5", "50", "100", ";", "#", "\n", "\t", "-", "e"],
+    "livelink-csv": ["Timecode,", "BlendShapeCount,", "JawOpen", "EyeBlinkLeft", ",", "00:00:01:", "59",
+                     ".5", "0.25", "1", "nan", "-", "\n", ":", " "],
+    "mediapipe-blendshapes": ["[", '{"timestamp_ms":', "33", ',"blendshapes":', '[{"categoryName":',
+                              '"jawOpen"', '"_neutral"', ',"score":', "0.4", "}", "]", ",", "\n", " ", "["],
 }  # fmt: skip
 
 

@@ -1,5 +1,6 @@
 """Interop: read the lip-sync and alignment files other programs write (Rhubarb Lip Sync,
-Amazon Polly speech marks, Azure viseme events, Praat TextGrid, MBROLA .pho), and
+Amazon Polly speech marks, Azure viseme events, Praat TextGrid, MBROLA .pho), drive the
+face from ARKit curves (Live Link Face CSV, MediaPipe blendshapes: the arkit-curves mapper), and
 export a run as Rhubarb JSON/TSV/XML, those formats, or per-frame channel weights (CSV).
 See docs/interop.md."""
 
@@ -7,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pipeline.hookspecs import RegisterExporter, RegisterTranscriptFormat, hookimpl
+from pipeline.hookspecs import RegisterExporter, RegisterMapper, RegisterTranscriptFormat, hookimpl
 from pipeline.plugins import lazy_attributes
 
 __all__ = ["builtin_formats", "export_run", "transcript_formats", "write_channel_csv", "writer_for"]
@@ -19,6 +20,13 @@ def mimika_transcript_formats(register: RegisterTranscriptFormat) -> None:
 
     for name, fmt in builtin_formats().items():
         register(name, fmt)
+
+
+@hookimpl
+def mimika_mappers(register: RegisterMapper) -> None:
+    from .curves_mapper import ArkitCurvesMapper
+
+    register("arkit-curves", ArkitCurvesMapper)
 
 
 @hookimpl

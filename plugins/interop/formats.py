@@ -6,6 +6,7 @@ from __future__ import annotations
 from pipeline.transcript import TranscriptFormat
 
 from .azure import AzureVisemes
+from .curves import LiveLinkCsv, MediaPipeBlendshapes
 from .mbrola import MbrolaPho
 from .polly import PollySpeechMarks
 from .rhubarb import RhubarbJson, RhubarbTsv, RhubarbXml
@@ -21,5 +22,7 @@ def builtin_formats() -> dict[str, TranscriptFormat]:
         RhubarbXml(),
         TextGrid(),
         MbrolaPho(),
+        LiveLinkCsv(),
+        MediaPipeBlendshapes(),
     ]
     return {fmt.name: fmt for fmt in formats}
