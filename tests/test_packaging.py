@@ -65,3 +65,17 @@ def test_the_wheel_builds_without_warnings(tmp_path):
         check=True,
     ).stdout
     assert "plugins/nurbs/models/head.npz" in metadata
+
+
+def test_every_package_of_the_tree_is_listed_for_the_wheel():
+    """The wheel holds only the packages pyproject.toml names: a new folder left off the list
+    works in a checkout and is missing when installed (pipeline/cli once was)."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {
+        ".".join(init.parent.relative_to(ROOT).parts)
+        for top in ("pipeline", "plugins")
+        for init in (ROOT / top).rglob("__init__.py")
+    }
+    assert found <= listed, sorted(found - listed)
