@@ -36,7 +36,9 @@ NECK_CUT = -0.19
 """y below which the skin is cut away: ICT's neck ends in ragged chart edges at the shoulders."""
 NECK_RAMP = 0.003
 """Metres over which the trimming alpha falls from 1/2 to 0 below the cut (smooth_alpha)."""
-TESSELLATION = {"face": 1.6, "scalp": 0.6, "mouth": 0.35}
+NECK_AO_V = (0.2, 0.3)
+"""The face chart's baked occlusion fades out from v = 0.3 (below the chin) to 0.2 (the neck)."""
+TESSELLATION = {"face": 1.4, "scalp": 0.45, "mouth": 0.3}
 """Vertices per side of each skin part, times the animator's `tessellation`."""
 MESHES = (
     ("teeth", "M_Teeth", TOOTH, 0.35, 40.0),
@@ -85,7 +87,11 @@ def skin_part(part, kind: str, colour, texture_size: int) -> Part:
     kept = _resize_mask(part.mask, texture_size)
     alpha = kept & (heights > NECK_CUT - NECK_RAMP)
     if part.name == "face":  # the scalp's chart edges (cut around the ears) would read as cavities
-        rgb = (rgb * cavity_occlusion(tess.points, tess.normals)[..., None]).astype(np.uint8)
+        ao = cavity_occlusion(tess.points, tess.normals)
+        # none on the neck: the chart's ragged edges there read as cavities (dark stripes)
+        v = 1.0 - (np.arange(texture_size) + 0.5) / texture_size
+        ao = 1.0 - (1.0 - ao) * smoothstep(NECK_AO_V[0], NECK_AO_V[1], v)[:, None]
+        rgb = (rgb * ao[..., None]).astype(np.uint8)
     if part.name == "face":
         rgb = _lash_lines(rgb, alpha)
         rgb = _dark_nostrils(rgb, off_scan(part.chart, fit, texture_size, NOSTRIL_BOX))
