@@ -27,7 +27,7 @@ TOOTH = np.array([0.93, 0.91, 0.85])
 GUMS = np.array([0.72, 0.36, 0.36])
 LASH = np.array([0.08, 0.06, 0.05])
 NOSTRIL = np.array([0.16, 0.08, 0.07])
-NOSTRIL_DEEP = NOSTRIL * 0.4
+NOSTRIL_DEEP = NOSTRIL * 0.7
 NOSTRIL_BOX = (0.38, 0.50, 0.62, 0.61)
 """(u0, v0, u1, v1) of the face chart holding both nostrils."""
 SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]), np.array([0.03, 0.03, 0.03])
@@ -175,9 +175,9 @@ def _raster_triangle(
 
 
 def _dark_nostrils(rgb: np.ndarray, off: np.ndarray) -> np.ndarray:
-    """Paint dark where the surface leaves the scan inside the nostrils (full from 1 mm): the
+    """Paint dark where the surface leaves the scan inside the nostrils (from 0.8 mm, full at 2): the
     flaps that the fit leaves there then read as the openings' shadow, not as pale skin."""
-    weight = np.clip((off - 0.5e-3) / 0.5e-3, 0.0, 1.0)
+    weight = np.clip((off - 0.8e-3) / 1.2e-3, 0.0, 1.0)
     size = rgb.shape[0]
     blurred = Image.fromarray((weight * 255).astype(np.uint8)).filter(ImageFilter.GaussianBlur(size / 340))
     weight = np.asarray(blurred)[..., None] / 255.0
