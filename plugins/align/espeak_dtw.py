@@ -109,8 +109,12 @@ def warp_reference(
     events = [_moved(e, move) for e in ref.events]
     phonemes = [i for i, e in enumerate(events) if isinstance(e, Phoneme)]
     if phonemes:  # the phonemes tile the recording, as they tiled the reference
-        events[phonemes[0]] = dataclasses.replace(events[phonemes[0]], start=0.0)
-        events[phonemes[-1]] = dataclasses.replace(events[phonemes[-1]], end=end)
+        first = events[phonemes[0]]
+        assert isinstance(first, Phoneme)
+        events[phonemes[0]] = dataclasses.replace(first, start=0.0)
+        last = events[phonemes[-1]]
+        assert isinstance(last, Phoneme)
+        events[phonemes[-1]] = dataclasses.replace(last, end=end)
     return Alignment(tuple(events), score, "espeak+dtw")
 
 

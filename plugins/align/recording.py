@@ -18,16 +18,16 @@ from pydantic import Field, PositiveFloat
 
 from pipeline.errors import ConfigError
 from pipeline.events import AudioChunk, Event
-from pipeline.stages import StageConfig, Synthesizer
+from pipeline.stages import BuildContext, StageConfig, Synthesizer, Timing
 from pipeline.text import MarkedText, TextError, parse_marked_text
 
 from .aligner import METHODS, align
 from .decode import check_speech, load_audio
 
 
-class RecordingSynthesizer(Synthesizer):
+class RecordingSynthesizer(Synthesizer["RecordingSynthesizer.Config"]):
     emits = frozenset({"phoneme", "word", "mark", "emotion"})
-    timing = "aligned"  # type: ignore[assignment]
+    timing: Timing = "aligned"
 
     class Config(StageConfig):
         path: str
@@ -39,16 +39,18 @@ class RecordingSynthesizer(Synthesizer):
         method: str = Field("auto", pattern="^(" + "|".join(METHODS) + ")$")
         chunk_ms: PositiveFloat = 20.0
 
-    def __init__(self, config=None, context=None) -> None:
+    def __init__(
+        self, config: RecordingSynthesizer.Config | None = None, context: BuildContext | None = None
+    ) -> None:
         super().__init__(config, context)
-        cfg: RecordingSynthesizer.Config = self.config  # type: ignore[assignment]
+        cfg = self.config
         path = self.context.resolve(cfg.path)
         self.samples, self.sample_rate = load_audio(path)
         check_speech(self.samples, self.sample_rate, path)
         self.default_text = _parse(cfg.text, "synthesizer.text") if cfg.text else None
 
     def synthesize(self, text: MarkedText) -> Iterator[AudioChunk | Event]:
-        cfg: RecordingSynthesizer.Config = self.config  # type: ignore[assignment]
+        cfg = self.config
         if isinstance(text, str):
             text = _parse(text, "text")
         said = text if text.text.strip() else self.default_text
@@ -56,7 +58,7 @@ class RecordingSynthesizer(Synthesizer):
         return self._stream(list(result.events))
 
     def _stream(self, events: list[Event]) -> Iterator[AudioChunk | Event]:
-        step = max(1, round(self.sample_rate * self.config.chunk_ms / 1000.0))  # type: ignore[attr-defined]
+        step = max(1, round(self.sample_rate * self.config.chunk_ms / 1000.0))
         audio = self.samples.astype(np.float32, copy=False)
         index = 0
         for start in range(0, len(audio), step):

@@ -123,11 +123,12 @@ def _force_align(decoder, samples: np.ndarray, words: list[str], pronounce) -> S
         return None
     if alignment is None:
         return None
-    out, total = [], 0.0
+    out: list[tuple[Segment, tuple[Segment, ...]]] = []
+    total = 0.0
     for word in alignment:
-        phones = tuple(Segment(p.start * FRAME, (p.start + p.duration) * FRAME, p.name) for p in word)
+        segments = tuple(Segment(p.start * FRAME, (p.start + p.duration) * FRAME, p.name) for p in word)
         total += word.score
-        out.append((Segment(word.start * FRAME, (word.start + word.duration) * FRAME, word.name), phones))
+        out.append((Segment(word.start * FRAME, (word.start + word.duration) * FRAME, word.name), segments))
     frames = max(1, decoder.n_frames())
     return SphinxResult(tuple(out), total / frames)
 
