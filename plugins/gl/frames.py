@@ -24,7 +24,7 @@ def frame_name(index: int) -> str:
     return f"frame_{index:06d}.png"
 
 
-class FramesRenderer(Renderer):
+class FramesRenderer(Renderer["FramesRenderer.Config"]):
     """Writes into a hidden folder beside `path` and renames it to `path` on close, so a
     failed run leaves no half set of frames under the final name."""
 

@@ -52,7 +52,7 @@ def render_png(
     return image
 
 
-class SnapshotRenderer(Renderer):
+class SnapshotRenderer(Renderer["SnapshotRenderer.Config"]):
     """Keeps the frame nearest `at` seconds (default: the middle of the run) and writes it as PNG."""
 
     writes_file = True

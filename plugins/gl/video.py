@@ -26,7 +26,7 @@ def frame_rate(fps: float) -> Fraction:
     return Fraction(fps).limit_denominator(1001)
 
 
-class VideoRenderer(Renderer):
+class VideoRenderer(Renderer["VideoRenderer.Config"]):
     writes_file = True
 
     class Config(ViewConfig):

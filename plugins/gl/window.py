@@ -25,7 +25,7 @@ from .scene import GLScene
 from .targets import MsaaTarget, effective_samples
 
 
-class WindowRenderer(Renderer):
+class WindowRenderer(Renderer["WindowRenderer.Config"]):
     class Config(ViewConfig):
         fps: float = Field(60.0, ge=1.0, le=1000.0)
         """The display rate the live driver aims at (vsync decides the real one)."""
