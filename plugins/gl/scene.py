@@ -25,6 +25,15 @@ from .camera import CameraConfig, LightsConfig, ViewConfig, gl_bytes, projection
 _BACKGROUND_QUAD = np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype=np.float32)
 
 
+def _uniform(program: moderngl.Program, name: str) -> moderngl.Uniform:
+    """`program[name]` as the uniform the shaders declare (moderngl types a member as any
+    of uniform, block, attribute or varying)."""
+    member = program[name]
+    if not isinstance(member, moderngl.Uniform):
+        raise StageError(f"the shader's '{name}' is not a uniform")
+    return member
+
+
 class _Part:
     """GPU side of one PartTopology: static uv and index buffers, one dynamic vertex buffer.
 
@@ -189,8 +198,8 @@ class GLScene:
             self.size = size
         w, h = self.size
         for program in self.programs:
-            program["u_view"].write(gl_bytes(view_matrix(camera)))
-            program["u_proj"].write(gl_bytes(projection_matrix(camera, w / h, self.flip_y)))
+            _uniform(program, "u_view").write(gl_bytes(view_matrix(camera)))
+            _uniform(program, "u_proj").write(gl_bytes(projection_matrix(camera, w / h, self.flip_y)))
 
     def set_lights(self, lights: LightsConfig) -> None:
         for name in ("key", "fill", "rim"):
@@ -200,16 +209,16 @@ class GLScene:
             if norm < 1e-9:
                 raise ConfigError(f"renderer.lights.{name}.direction: must not be zero")
             for program in self.programs:
-                program[f"u_{name}_dir"].value = tuple(direction / norm)
-                program[f"u_{name}_color"].value = tuple(c * light.intensity for c in light.color)
+                _uniform(program, f"u_{name}_dir").value = tuple(direction / norm)
+                _uniform(program, f"u_{name}_color").value = tuple(c * light.intensity for c in light.color)
         for program in self.programs:
-            program["u_ambient"].value = lights.ambient
+            _uniform(program, "u_ambient").value = lights.ambient
 
     def _set_background_image(self, image: np.ndarray) -> None:
         program = self.ctx.program(
             vertex_shader=shaders.BACKGROUND_VERTEX, fragment_shader=shaders.BACKGROUND_FRAGMENT
         )
-        program["u_flip"].value = -1.0 if self.flip_y else 1.0
+        _uniform(program, "u_flip").value = -1.0 if self.flip_y else 1.0
         quad = self.ctx.buffer(_BACKGROUND_QUAD.tobytes())
         vao = self.ctx.vertex_array(program, [(quad, "2f", "in_pos")])
         texture = self.ctx.texture(
@@ -236,7 +245,7 @@ class GLScene:
         else:
             ctx.disable(moderngl.CULL_FACE)
         for program in self.programs:
-            program["u_model"].write(gl_bytes(np.asarray(mesh.model)))
+            _uniform(program, "u_model").write(gl_bytes(np.asarray(mesh.model)))
         for part, vertices in zip(self.parts, mesh.vertices, strict=True):
             part.write(vertices)
         # everything opaque first, then the triangles at cuts (their shader discards, so
@@ -250,15 +259,15 @@ class GLScene:
 
     def _draw(self, part: _Part, program: moderngl.Program, vao: moderngl.VertexArray) -> None:
         topo = part.topology
-        program["u_specular"].value = topo.specular
-        program["u_shininess"].value = topo.shininess
+        _uniform(program, "u_specular").value = topo.specular
+        _uniform(program, "u_shininess").value = topo.shininess
         if part.texture is not None:
             part.texture.use(0)
-            program["u_texture"].value = 0
-            program["u_textured"].value = True
+            _uniform(program, "u_texture").value = 0
+            _uniform(program, "u_textured").value = True
         else:
-            program["u_textured"].value = False
-            program["u_color"].value = tuple(topo.color)
+            _uniform(program, "u_textured").value = False
+            _uniform(program, "u_color").value = tuple(topo.color)
         vao.render(moderngl.TRIANGLES)
 
     def release(self) -> None:
