@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
 
 import click
 
 from pipeline.plugins import load_registry
 from pipeline.profile import load_profile
 from pipeline.stages import BuildContext
+
+if TYPE_CHECKING:
+    from pipeline.stages import Animator
 
 from .camera import CameraConfig, ViewConfig
 
@@ -37,7 +41,8 @@ def snapshot(output, profile, overrides, tile, columns, distance, height, pitch,
 
     registry = load_registry()
     spec = load_profile(profile, registry, list(overrides), sections=["animator"]).stages["animator"]
-    animator = spec.factory(spec.config, BuildContext(registry=registry))
+    # the animator section's factory was registered through mimika_animators
+    animator = cast("Animator[Any]", spec.factory(spec.config, BuildContext(registry=registry)))
     view = ViewConfig(camera=CameraConfig(distance=distance, pitch=pitch, target=(0.0, height, 0.0)))
     try:
         path = write_contact_sheet(

@@ -24,7 +24,8 @@ def create_headless_context(libegl: str | None = None) -> moderngl.Context:
     libegl = libegl or os.environ.get(EGL_LIBRARY_ENV) or None
     kwargs = {"libegl": libegl} if libegl else {}
     try:
-        ctx = moderngl.create_standalone_context(require=GL_VERSION, backend="egl", **kwargs)
+        # moderngl's stub declares the backend settings as one dict; glcontext takes them as keywords
+        ctx = moderngl.create_standalone_context(require=GL_VERSION, backend="egl", **kwargs)  # type: ignore[arg-type]
     except Exception as exc:  # glcontext raises plain Exceptions of several kinds
         detail = " ".join(str(exc).split()) or type(exc).__name__
         source = f"'{libegl}'" if libegl else "the system libEGL"

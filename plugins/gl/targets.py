@@ -44,6 +44,7 @@ class MsaaTarget:
         )
 
     def resolve(self, destination: moderngl.Framebuffer) -> None:
+        assert self.fbo is not None, "resolve() after release()"
         self.ctx.copy_framebuffer(destination, self.fbo)
 
     def release(self) -> None:
