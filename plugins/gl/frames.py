@@ -43,39 +43,46 @@ class FramesRenderer(Renderer["FramesRenderer.Config"]):
         check_writable_dir(self.path.parent, "renderer.path", self.path)
         if self.path.exists() and (not self.path.is_dir() or any(self.path.iterdir())):
             raise ConfigError(f"renderer.path: '{self.path}' exists and is not an empty folder")
-        self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".part", dir=self.path.parent))
+        self.tmp: Path | None = Path(
+            tempfile.mkdtemp(prefix=f".{self.path.name}.", suffix=".part", dir=self.path.parent)
+        )
         os.chmod(self.tmp, 0o777 & ~umask())  # mkdtemp makes it private
-        self.offscreen = Offscreen(scene.parts, self.config)
+        self.offscreen: Offscreen | None = Offscreen(scene.parts, self.config)
         w, h = self.config.size
         self.image = np.empty((h, w, 3), dtype=np.uint8)
         self.count = 0
 
     def draw(self, mesh: Mesh, time: float) -> None:
-        self.offscreen.render(mesh)
-        self.offscreen.read_into(self.image)
-        save_png(self.image, self.tmp / frame_name(self.count), self.config.compress_level)
+        offscreen, tmp = self.offscreen, self.tmp
+        assert offscreen is not None and tmp is not None, "draw() after close()"
+        offscreen.render(mesh)
+        offscreen.read_into(self.image)
+        save_png(self.image, tmp / frame_name(self.count), self.config.compress_level)
         self.count += 1
 
     def abort(self) -> None:
         self._release()
-        if getattr(self, "tmp", None) is not None:
-            shutil.rmtree(self.tmp, ignore_errors=True)
+        tmp = getattr(self, "tmp", None)
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
             self.tmp = None
 
     def close(self) -> None:
-        if getattr(self, "tmp", None) is None:
+        tmp = getattr(self, "tmp", None)
+        if tmp is None:
             return
         self._release()
         try:
             if self.path.is_dir():
                 self.path.rmdir()  # checked empty at open
-            self.tmp.rename(self.path)
+            tmp.rename(self.path)
         except OSError as exc:
-            shutil.rmtree(self.tmp, ignore_errors=True)
+            shutil.rmtree(tmp, ignore_errors=True)
             raise StageError(f"cannot move the frames to '{self.path}': {exc.strerror or exc}") from None
         self.tmp = None
 
     def _release(self) -> None:
-        if getattr(self, "offscreen", None) is not None:
-            self.offscreen.release()
+        offscreen = getattr(self, "offscreen", None)
+        if offscreen is not None:
+            offscreen.release()
             self.offscreen = None

@@ -65,7 +65,6 @@ class SnapshotRenderer(Renderer["SnapshotRenderer.Config"]):
         """Seconds into the run; None: half the scene's duration (the first frame if open-ended)."""
 
     def open(self, scene: Scene) -> None:
-        self.config: SnapshotRenderer.Config
         self.path = check_output_file(self.context.resolve(self.config.path), PNG)
         at = self.config.at if self.config.at is not None else (scene.duration or 0.0) / 2.0
         if scene.duration is not None:  # the last frame starts one frame before the end
@@ -74,7 +73,7 @@ class SnapshotRenderer(Renderer["SnapshotRenderer.Config"]):
         self.window = 0.5 / self.config.fps + 1e-9
         """Frames further than this from `at` are not drawn at all (a known duration has one nearer)."""
         self.open_ended = scene.duration is None
-        self.offscreen = Offscreen(scene.parts, self.config)
+        self.offscreen: Offscreen | None = Offscreen(scene.parts, self.config)
         self.best: tuple[float, np.ndarray] | None = None
 
     def draw(self, mesh: Mesh, time: float) -> None:
@@ -82,6 +81,7 @@ class SnapshotRenderer(Renderer["SnapshotRenderer.Config"]):
             return
         if self.best is not None and abs(time - self.at) >= abs(self.best[0] - self.at):
             return
+        assert self.offscreen is not None, "draw() after close()"
         self.best = (time, self.offscreen.image(mesh))
 
     def close(self) -> None:
