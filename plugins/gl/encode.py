@@ -70,9 +70,14 @@ class Encoder:
         try:
             with signals_deferred():  # SIGTERM inside mkstemp would lose the new file's name
                 self.tmp = temporary_sibling(path)
-            self.container = av.open(str(self.tmp), mode="w", format=_muxer(path))
+            self.container: av.container.OutputContainer | None = av.open(
+                str(self.tmp), mode="w", format=_muxer(path)
+            )
             self.video = self._add_video()
-            self.audio, self._samples = self._add_audio(audio) if audio is not None else (None, None)
+            self.audio: av.AudioStream | None = None
+            self._samples: np.ndarray | None = None
+            if audio is not None:
+                self.audio, self._samples = self._add_audio(audio)
             self._thread.start()
         except BaseException as exc:  # SIGTERM or Ctrl-C too (start() waits): the .part file goes
             self.abort()
@@ -82,13 +87,16 @@ class Encoder:
 
     def _add_video(self) -> av.VideoStream:
         s = self.settings
+        assert self.container is not None
         stream = self.container.add_stream(self.format.video_codec, rate=s.fps)
+        assert isinstance(stream, av.VideoStream)  # a video codec's name gives a video stream
         stream.width, stream.height = s.size
         stream.pix_fmt = "yuv420p"
         stream.time_base = 1 / s.fps
         stream.codec_context.time_base = 1 / s.fps
         stream.thread_type = "AUTO"
         stream.codec_context.thread_count = s.threads
+        options: dict[str, object]  # the type of PyAV's Stream.options
         if self.format.video_codec == "libx264":
             options = {"preset": s.preset, "crf": str(s.crf)}
             if s.tune:
@@ -101,7 +109,9 @@ class Encoder:
 
     def _add_audio(self, audio: AudioTrack) -> tuple[av.AudioStream, np.ndarray]:
         rate = self.format.audio_rate or int(audio.sample_rate)
+        assert self.container is not None
         stream = self.container.add_stream(self.format.audio_codec, rate=rate)
+        assert isinstance(stream, av.AudioStream)  # an audio codec's name gives an audio stream
         stream.layout = "mono"
         stream.bit_rate = self.settings.audio_bitrate
         samples = np.asarray(audio.samples, dtype=np.float32).reshape(-1)
@@ -122,6 +132,7 @@ class Encoder:
         self._queue.put(_DONE)
         self._thread.join()
         self._raise_if_failed()
+        assert self.tmp is not None  # set before the thread could start
         os.replace(self.tmp, self.path)
 
     def abort(self) -> None:
@@ -153,19 +164,21 @@ class Encoder:
     # encoder thread
 
     def _run(self) -> None:
+        container = self.container
+        assert container is not None  # the thread starts once the container is open
         try:
             while True:
                 frame = self._queue.get()
                 if frame is _DONE or self._error is not None:
                     break
                 frame.pts = self.frames
-                self.container.mux(self.video.encode(frame))
+                container.mux(self.video.encode(frame))
                 self.frames += 1
                 self._write_audio_until(self.frames)
             if self._error is None:
-                self.container.mux(self.video.encode(None))
+                container.mux(self.video.encode(None))
                 self._write_audio_until(self.frames, flush=True)
-                self.container.close()
+                container.close()
                 self.container = None
         except BaseException as exc:  # handed to the rendering thread
             self._error = exc
@@ -175,6 +188,7 @@ class Encoder:
     def _write_audio_until(self, frames: int, flush: bool = False) -> None:
         if self.audio is None:
             return
+        assert self.container is not None and self._samples is not None  # set with self.audio
         end = round(frames * self._audio_rate / self.settings.fps)
         if end > self._audio_pos:
             chunk = self._samples[self._audio_pos : end]

@@ -4,6 +4,7 @@ and reads of the result into preallocated memory. Used by snapshot, frames and v
 from __future__ import annotations
 
 import ctypes
+from typing import TYPE_CHECKING
 
 import moderngl
 import numpy as np
@@ -15,6 +16,9 @@ from .camera import CameraConfig, ViewConfig
 from .context import create_headless_context, max_size
 from .scene import GLScene
 from .targets import MsaaTarget, effective_samples
+
+if TYPE_CHECKING:
+    from typing_extensions import Buffer  # collections.abc.Buffer from Python 3.12
 
 
 def _load_gl_flush():
@@ -42,15 +46,16 @@ class Offscreen:
     ):
         """`slots` > 1 keeps that many finished frames, so that one can be read while the
         next is still being rasterized (llvmpipe rasterizes in its own threads)."""
-        self.ctx = ctx or create_headless_context()
+        ctx_ = ctx or create_headless_context()
+        self.ctx: moderngl.Context | None = ctx_  # None once released
         self._own_ctx = ctx is None
-        w, h = self.size = tuple(config.size)
-        limit = max_size(self.ctx)
+        w, h = config.size
+        self.size: tuple[int, int] = (w, h)
+        limit = max_size(ctx_)
         if w > limit or h > limit:
             self.release()
             raise ConfigError(f"renderer.size: {w}x{h} is larger than this OpenGL allows ({limit} a side)")
-        self.samples = effective_samples(self.ctx, config.samples)
-        ctx_ = self.ctx
+        self.samples = effective_samples(ctx_, config.samples)
         self.targets = [
             ctx_.framebuffer(
                 color_attachments=[ctx_.renderbuffer(self.size, 4)],
@@ -65,21 +70,30 @@ class Offscreen:
         """Draw `mesh`; the result waits in target `slot` until read. Returns once the
         triangles are queued: rasterizing goes on beside the caller until a read needs it."""
         target = self.targets[slot]
-        with self.ctx:  # several contexts may live in one thread: bind this one
-            (self.msaa.fbo if self.msaa is not None else target).use()
+        with self._context():  # several contexts may live in one thread: bind this one
+            if self.msaa is not None:
+                assert self.msaa.fbo is not None  # released only with this Offscreen
+                self.msaa.fbo.use()
+            else:
+                target.use()
             self.scene.draw(mesh)
             if self.msaa is not None:
                 self.msaa.resolve(target)
             gl_flush()
 
+    def _context(self) -> moderngl.Context:
+        assert self.ctx is not None, "used after release()"
+        return self.ctx
+
     def set_camera(self, camera: CameraConfig) -> None:
-        with self.ctx:
+        with self._context():
             self.scene.set_camera(camera)
 
-    def read_into(self, out: np.ndarray | memoryview, components: int = 3, slot: int = 0) -> None:
-        """Copy the render in `slot` into `out` (h*w*components bytes, rows top first)."""
+    def read_into(self, out: np.ndarray | memoryview | Buffer, components: int = 3, slot: int = 0) -> None:
+        """Copy the render in `slot` into `out` (h*w*components bytes, rows top first): an
+        array, a memoryview, a PyAV plane, anything writable with the buffer protocol."""
         try:
-            with self.ctx:
+            with self._context():
                 self.targets[slot].read_into(out, components=components, alignment=1)
         except Exception as exc:  # moderngl reports a short buffer as a plain Error
             raise StageError(f"reading the rendered frame failed: {exc}") from None

@@ -57,7 +57,7 @@ class VideoRenderer(Renderer["VideoRenderer.Config"]):
             raise ConfigError(f"renderer.size: {w}x{h} must be even on both sides for yuv420p video")
         self.expected_frames = int(scene.duration * config.fps + 1e-6) if scene.duration else 0
         self.drawn = 0
-        self.offscreen = Offscreen(scene.parts, config, slots=2)
+        self.offscreen: Offscreen | None = Offscreen(scene.parts, config, slots=2)
         self.pending: int | None = None
         """The slot of the frame drawn last and not yet read: read during the next draw."""
         settings = EncoderSettings(
@@ -80,6 +80,7 @@ class VideoRenderer(Renderer["VideoRenderer.Config"]):
         """Queue this frame's triangles, then read the previous frame, which the rasterizer
         threads finished meanwhile: drawing, posing and reading overlap."""
         slot = self.drawn % 2
+        assert self.offscreen is not None, "draw() after close()"
         self.offscreen.render(mesh, slot)
         self._send_pending()
         self.pending = slot
@@ -88,6 +89,7 @@ class VideoRenderer(Renderer["VideoRenderer.Config"]):
     def _send_pending(self) -> None:
         if self.pending is None:
             return
+        assert self.offscreen is not None  # a pending frame is read before the release
         w, h = self.config.size
         frame = av.VideoFrame(w, h, "rgb24")
         plane = frame.planes[0]
@@ -98,12 +100,14 @@ class VideoRenderer(Renderer["VideoRenderer.Config"]):
             self.offscreen.read_into(image, slot=self.pending)
             frame = av.VideoFrame.from_ndarray(image, format="rgb24")
         self.pending = None
+        assert self.encoder is not None, "a frame drawn after close()"
         self.encoder.put(frame)
 
     def abort(self) -> None:
         """Drop the output: nothing is left under the final name."""
-        if getattr(self, "encoder", None) is not None:
-            self.encoder.abort()
+        encoder = getattr(self, "encoder", None)
+        if encoder is not None:
+            encoder.abort()
             self.encoder = None
         self._release()
 
@@ -132,6 +136,7 @@ class VideoRenderer(Renderer["VideoRenderer.Config"]):
             self._release()
 
     def _release(self) -> None:
-        if getattr(self, "offscreen", None) is not None:
-            self.offscreen.release()
+        offscreen = getattr(self, "offscreen", None)
+        if offscreen is not None:
+            offscreen.release()
             self.offscreen = None

@@ -48,12 +48,13 @@ class WindowRenderer(Renderer["WindowRenderer.Config"]):
         size = tuple(self.window.buffer_size)
         self.samples = effective_samples(self.ctx, config.samples)
         self.msaa = MsaaTarget(self.ctx, size, self.samples) if self.samples else None
-        self.scene = GLScene(self.ctx, scene.parts, config, size, flip_y=False)
+        self.scene: GLScene | None = GLScene(self.ctx, scene.parts, config, size, flip_y=False)
         self.should_close = False
         self.frames = 0
 
     def _resized(self, width: int, height: int) -> None:
         if width > 0 and height > 0:
+            assert self.scene is not None, "resized after close()"
             self.scene.set_camera(self.scene.camera, (width, height))
             if self.msaa is not None:
                 self.msaa.resize((width, height))
@@ -69,7 +70,9 @@ class WindowRenderer(Renderer["WindowRenderer.Config"]):
     def draw(self, mesh: Mesh, time_: float) -> None:
         window = self.window
         window._window.switch_to()  # an offscreen context may have been bound since
+        assert self.scene is not None, "draw() after close()"
         if self.msaa is not None:
+            assert self.msaa.fbo is not None  # released only in close()
             self.msaa.fbo.use()
             self.scene.draw(mesh)
             self.msaa.resolve(self.ctx.screen)
@@ -93,11 +96,13 @@ class WindowRenderer(Renderer["WindowRenderer.Config"]):
         if window is None:
             return
         self.window = None
-        if getattr(self, "scene", None) is not None:
-            self.scene.release()
+        scene = getattr(self, "scene", None)
+        if scene is not None:
+            scene.release()
             self.scene = None
-        if getattr(self, "msaa", None) is not None:
-            self.msaa.release()
+        msaa = getattr(self, "msaa", None)
+        if msaa is not None:
+            msaa.release()
             self.msaa = None
         try:
             if not window.is_closing:
@@ -123,17 +128,18 @@ def _create_window(config: WindowRenderer.Config):
         if "Display" in type(exc).__name__ or "connect" in str(exc).lower():
             raise StageError(f"renderer window: cannot open a window ({_no_display(exc)})") from None
         raise StageError(f"renderer.backend: cannot load window backend '{config.backend}': {exc}") from None
-    kwargs = dict(
-        title=config.title,
-        gl_version=(3, 3),
-        size=tuple(config.size),
-        resizable=config.resizable,
-        fullscreen=config.fullscreen,
-        vsync=config.vsync,
-    )
+    w, h = config.size
     release_current_egl()
     try:
-        window = window_cls(samples=0, **kwargs)  # multisampling happens in an FBO
+        window = window_cls(  # multisampling happens in an FBO
+            samples=0,
+            title=config.title,
+            gl_version=(3, 3),
+            size=(w, h),
+            resizable=config.resizable,
+            fullscreen=config.fullscreen,
+            vsync=config.vsync,
+        )
     except Exception as exc:  # no display, no GLX, no OpenGL 3.3
         detail = " ".join(str(exc).split()) or type(exc).__name__
         raise StageError(

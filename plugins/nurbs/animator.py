@@ -10,9 +10,10 @@ tessellator straight into the renderer's float32 layout.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
-from typing import Literal
+from typing import Literal, cast
 
 import numpy as np
 from pydantic import Field
@@ -41,7 +42,7 @@ class IdentitySeed(StageConfig):
     seed: int
 
 
-class NurbsAnimator(Animator):
+class NurbsAnimator(Animator["NurbsAnimator.Config"]):
     """Poses the paper's NURBS head from a FaceTrack."""
 
     class Config(StageConfig):
@@ -60,7 +61,9 @@ class NurbsAnimator(Animator):
         """For ARKit-rigged models (model: ict): a YAML table of visemes and emotions as ARKit
         weights, instead of the built-in plugins/nurbs/recipes.yaml."""
 
-    def __init__(self, config: StageConfig | None = None, context: BuildContext | None = None) -> None:
+    def __init__(
+        self, config: NurbsAnimator.Config | None = None, context: BuildContext | None = None
+    ) -> None:
         super().__init__(config, context)
         cfg = self.config
         self.model = resolve_model(cfg.model, self.context)
@@ -185,7 +188,7 @@ class NurbsAnimator(Animator):
                         name=part.name,
                         indices=part.arrays["triangles"].astype(np.uint32),
                         uv=np.zeros((nu, 2), np.float32),
-                        color=tuple(float(c) for c in part.color),
+                        color=_rgb(part.color),
                         specular=part.specular,
                         shininess=part.shininess,
                     )
@@ -203,7 +206,7 @@ class NurbsAnimator(Animator):
                     indices=_untrimmed_triangles(grid_indices(nu, nv), uv, texture),
                     uv=uv,
                     texture=texture,
-                    color=tuple(float(c) for c in part.color),
+                    color=_rgb(part.color),
                     specular=part.specular,
                     shininess=part.shininess,
                 )
@@ -282,13 +285,13 @@ class NurbsAnimator(Animator):
                 tess = self._tess[part.name]
                 out = tess.evaluate(self.pose(weights), out=np.empty((tess.vertex_count, 6), np.float32))
             elif part.kind == "eye":
-                out = self._moved(part, gaze, lambda p=part: self._eye_net(p, *gaze))
+                out = self._moved(part, gaze, partial(self._eye_net, part, *gaze))
             elif part.kind == "lid":
                 side = upper if part.params["side"] == "upper" else lower
                 margin = side[part.params["eye"]]
-                out = self._moved(part, margin, lambda p=part, m=margin: lid_net(p.params, m))
+                out = self._moved(part, margin, partial(lid_net, part.params, margin))
             elif part.kind == "jaw":
-                out = self._moved(part, degrees, lambda p=part: self._jaw_net(p, degrees))
+                out = self._moved(part, degrees, partial(self._jaw_net, part, degrees))
             else:
                 out = self._static[part.name]
             vertices.append(out)
@@ -311,7 +314,7 @@ class NurbsAnimator(Animator):
             elif part.kind == "mesh":
                 vertices.append(rig.mesh_vertices(part, arkit))
             elif part.kind == "eye":
-                vertices.append(self._moved(part, gaze, lambda p=part: self._eye_net(p, *gaze)))
+                vertices.append(self._moved(part, gaze, partial(self._eye_net, part, *gaze)))
             else:
                 vertices.append(self._static[part.name])
         for slot, weld in self._welds:
@@ -359,7 +362,8 @@ class NurbsAnimator(Animator):
         offset = ew @ self.emotion_lids if len(ew) else np.zeros(2)
         blink = float(np.clip(weights.get("blink", 0.0), 0.0, 1.0))
         look = np.degrees(weights.get("gaze_y", 0.0))
-        upper, lower = {}, {}
+        upper: dict[str, float] = {}
+        lower: dict[str, float] = {}
         for part in self.model.parts:
             if part.kind != "lid":
                 continue
@@ -395,6 +399,11 @@ def _untrimmed_triangles(indices: np.ndarray, uv: np.ndarray, texture: np.ndarra
 def _skin_size(part: Part, tessellation: int) -> int:
     """Vertices per side of a skin surface: the animator's tessellation times the part's share."""
     return max(4, round(tessellation * float(part.params.get("tessellation", 1.0))))
+
+
+def _rgb(color: Sequence[float]) -> tuple[float, float, float]:
+    """A part's colour as floats (a model file's is a list of three, read as a tuple)."""
+    return cast("tuple[float, float, float]", tuple(float(c) for c in color))  # tuple() has no length
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:

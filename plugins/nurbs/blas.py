@@ -15,11 +15,15 @@ import glob
 import os
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from _ctypes import CFuncPtr  # ctypes._CFuncPtr, which typeshed does not export
 
-def _find_setter() -> ctypes._CFuncPtr | None:
+
+def _find_setter() -> CFuncPtr | None:
     candidates = []
     if os.path.exists("/proc/self/maps"):
         with open("/proc/self/maps") as maps:

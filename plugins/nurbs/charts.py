@@ -138,8 +138,8 @@ def _move_knots(
     bins = 200
     density = []
     for par in (u, v):
-        h = np.bincount(np.minimum((par * bins).astype(int), bins - 1), weights=weight, minlength=bins)
-        h = np.convolve(h, np.ones(9) / 9, mode="same")
+        counts = np.bincount(np.minimum((par * bins).astype(int), bins - 1), weights=weight, minlength=bins)
+        h = np.convolve(counts, np.ones(9) / 9, mode="same")
         density.append(1.0 + adapt * np.sqrt(h / max(h.mean(), 1e-30)))
     n, m = grid.shape
     new = Grid(knots_from_density(density[0], n), knots_from_density(density[1], m))
@@ -152,8 +152,8 @@ def _move_knots(
 def measure(chart: Chart, fit: ChartFit, mask: np.ndarray, dense: int = 240) -> np.ndarray:
     """Distance (K,) from each vertex sample to the nearest point of the trimmed surface."""
     k = len(chart.points)
-    gu, gv = np.meshgrid(np.linspace(0, 1, dense), np.linspace(0, 1, dense), indexing="ij")
-    gu, gv = gu.ravel(), gv.ravel()
+    grid_u, grid_v = np.meshgrid(np.linspace(0, 1, dense), np.linspace(0, 1, dense), indexing="ij")
+    gu, gv = grid_u.ravel(), grid_v.ravel()
     keep = _inside(mask, gu, gv)
     gu, gv = gu[keep], gv[keep]
     samples = evaluate(fit.grid, fit.net, gu, gv)[0]

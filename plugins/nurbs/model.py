@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
@@ -153,7 +154,8 @@ def save_model(model: HeadModel, path: Path) -> None:
     }
     arrays["meta"] = np.array(json.dumps(meta, indent=1))
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, **arrays)
+    # every key holds a "/" or is "meta", so none can be taken for savez's allow_pickle
+    np.savez_compressed(path, **cast("dict[str, Any]", arrays))
 
 
 def load_model(path: Path) -> HeadModel:

@@ -79,8 +79,8 @@ def make_weld(
     near = np.flatnonzero(weight > 0.0)
     pts = vertices[near, :3].astype(np.float64)
     # start each projection from the nearest of a coarse sampling of the other surface
-    gu, gv = np.meshgrid(np.linspace(0, 1, 120), np.linspace(0, 1, 120), indexing="ij")
-    gu, gv = gu.ravel(), gv.ravel()
+    grid_u, grid_v = np.meshgrid(np.linspace(0, 1, 120), np.linspace(0, 1, 120), indexing="ij")
+    gu, gv = grid_u.ravel(), grid_v.ravel()
     samples = evaluate(other, other_net, gu, gv)[0]
     best = np.empty(len(pts), int)
     for start in range(0, len(pts), 1024):
