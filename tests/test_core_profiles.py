@@ -53,7 +53,11 @@ def test_changing_use_drops_the_parents_settings(tmp_path, registry):
         ("renderer: {use: 'null', fsp: 3}", [], "x.yaml: renderer.fsp: unknown key (did you mean 'fps'?)"),
         ("renderer: {use: nul}", [], "x.yaml: renderer.use: unknown renderer 'nul' (did you mean 'null'?)"),
         ("rendrer: {use: 'null'}", [], "x.yaml: rendrer: unknown section (did you mean 'renderer'?)"),
-        ("renderer: {use: 'null', fps: -1}", [], "x.yaml: renderer.fps: input should be greater than or equal to 1"),
+        (
+            "renderer: {use: 'null', fps: -1}",
+            [],
+            "x.yaml: renderer.fps: input should be greater than or equal to 1",
+        ),
         (
             "renderer: {use: 'null'}",
             ["renderer.fps=fast"],

@@ -30,7 +30,9 @@ def installed(tmp_path_factory) -> Path:
     base = tmp_path_factory.mktemp("wheel")
     source = base / "source"  # setuptools builds in the source folder: keep its build/ out of the checkout
     shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(".*", "build", "*.egg-info", "__pycache__"))
-    build = _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(base), str(source)], base)
+    build = _run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(base), str(source)], base
+    )
     assert build.returncode == 0, build.stderr
     wheel = next(base.glob("mimika-*.whl"))
     env_dir = base / "venv"

@@ -33,8 +33,7 @@ from pipeline.errors import ConfigError, StageError
 from pipeline.events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Word
 from pipeline.stages import BuildContext, StageConfig, Synthesizer, Timing
 from pipeline.text import Break, EmotionMarker, MarkedText, Marker, NamedMark
-from plugins.espeak import binding
-from plugins.espeak import check_not_consuming, coerce_text
+from plugins.espeak import binding, check_not_consuming, coerce_text
 
 from .align import DEFAULT_MODEL, DurationModel, align, is_pause
 
