@@ -122,6 +122,8 @@ def test_livelink_rounding_is_clipped_and_header_checked(tmp_path):
         (['{"blendshapes": [{"categoryName": "jawOpen", "score": 0}]}'], ":1: frame has no timestamp_ms"),
         (['{"timestamp_ms": 0, "blendshapes": [{"categoryName": "jawOpen", "score": 0}]'], ":1: invalid JSON"),
         (['{"timestamp_ms": 1e12, "blendshapes": [{"categoryName": "jawOpen", "score": 0}]}'], ":1: timestamp_ms"),
+        (['{"timestamp_ms": 0, "blendshapes": ' + "[" * 3000], ":1: JSON nested too deeply"),
+        (["[" * 3000], ":1: JSON nested too deeply"),
     ],
 )  # fmt: skip
 def test_mediapipe_bad_frames(tmp_path, lines, message):

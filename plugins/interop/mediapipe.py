@@ -11,13 +11,12 @@ frame. JSON Lines errors name the line; a JSON list's name the frame.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from pipeline.errors import ConfigError
 
 from .arkit import Curves, build_curves, ict_names, is_dropped, warn_unknown, weight
-from .common import EventBudget, check_order, lines, read_text, time_value
+from .common import EventBudget, check_order, lines, load_json, read_text, time_value
 
 TIME_KEYS = ("timestamp_ms", "timestampMs")
 LIST_KEYS = ("blendshapes", "faceBlendshapes", "face_blendshapes")
@@ -29,24 +28,16 @@ def read_mediapipe(path: Path) -> Curves:
     path = Path(path)
     text = read_text(path)
     if text.lstrip().startswith("["):
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ConfigError(
-                f"{path}:{exc.lineno}: invalid JSON ({exc.msg} at column {exc.colno})"
-            ) from None
+        data = load_json(text, path)
+        if not isinstance(data, list):
+            raise ConfigError(f"{path}:1: expected a list of frames")
         frames = [(f"{path}: frame {i}", frame) for i, frame in enumerate(data, start=1)]
     else:
         frames = []
         for number, line in enumerate(lines(text), start=1):
             if not line.strip():
                 continue
-            try:
-                frames.append((f"{path}:{number}", json.loads(line)))
-            except json.JSONDecodeError as exc:
-                raise ConfigError(
-                    f"{path}:{number}: invalid JSON ({exc.msg} at column {exc.colno})"
-                ) from None
+            frames.append((f"{path}:{number}", load_json(line, path, number)))
     budget = EventBudget(path)
     times: list[float] = []
     rows: list[dict[str, float]] = []
@@ -86,20 +77,6 @@ def read_mediapipe(path: Path) -> Curves:
         rows.append(row)
     warn_unknown(path, unknown)
     return build_curves(path, times, rows)
-
-
-def _json(text: str, path: Path, line: int) -> object:
-    """Parse JSON; every mistake (too deep, a number too long) is `file:line: invalid JSON`."""
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ConfigError(
-            f"{path}:{line + exc.lineno - 1}: invalid JSON ({exc.msg} at column {exc.colno})"
-        ) from None
-    except RecursionError:
-        raise ConfigError(f"{path}:{line}: JSON nested too deeply") from None
-    except ValueError as exc:
-        raise ConfigError(f"{path}:{line}: invalid JSON ({exc})") from None
 
 
 def _categories(frame: dict, where: str) -> list:
