@@ -46,17 +46,22 @@ def _chain(track) -> list[EaseTrack]:
     return links
 
 
-def test_an_interrupt_storm_keeps_only_the_eases_still_running() -> None:
-    """Each interrupt eased from the last ease, which held every earlier mapper's track:
-    200 interrupts in 0.6 s made a chain of 200. Now a link goes once it has eased."""
-    driver = LiveDriver(
+def tone_driver(ease: float) -> LiveDriver:
+    """A live driver on a tone and a null sink: interrupts without sound or pixels."""
+    return LiveDriver(
         ToneSynthesizer(),
         OpenMapper(),
         TriangleAnimator(),
         NullRenderer(),
         NullSink(),
-        LiveConfig(fps=100, ease=0.05),
+        LiveConfig(fps=100, ease=ease),
     )
+
+
+def test_an_interrupt_storm_keeps_only_the_eases_still_running() -> None:
+    """Each interrupt eased from the last ease, which held every earlier mapper's track:
+    200 interrupts in 0.6 s made a chain of 200. Now a link goes once it has eased."""
+    driver = tone_driver(ease=0.05)
     with driver:
         started = driver.sink.clock.now()
         for n in range(200):
@@ -75,14 +80,7 @@ def test_an_interrupt_storm_keeps_only_the_eases_still_running() -> None:
 def test_a_burst_of_interrupts_faster_than_the_ease_keeps_at_most_max_links() -> None:
     """A thousand interrupts inside one ease: each frame sampled them all, recursively
     (past Python's recursion limit); now the oldest are cut short and the pose stays sane."""
-    driver = LiveDriver(
-        ToneSynthesizer(),
-        OpenMapper(),
-        TriangleAnimator(),
-        NullRenderer(),
-        NullSink(),
-        LiveConfig(fps=100, ease=60.0),
-    )
+    driver = tone_driver(ease=60.0)
     with driver:
         for _ in range(1000):
             driver.interrupt()
