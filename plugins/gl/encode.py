@@ -165,7 +165,8 @@ class Encoder:
 
     def _run(self) -> None:
         container = self.container
-        assert container is not None  # the thread starts once the container is open
+        if container is None:  # discarded before this thread ran: a signal during start-up
+            return
         try:
             while True:
                 frame = self._queue.get()
