@@ -13,13 +13,14 @@ rounding and is clipped); times must not go backwards.
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pipeline.errors import ConfigError
+
+from .common import number
 
 if TYPE_CHECKING:  # numpy loads when a file is read, not with the format registry
     import numpy as np
@@ -88,16 +89,7 @@ class Curves:
 
 def weight(value: object, where: str, name: str) -> float:
     """A curve value: a finite number in 0..1 (clipped within WEIGHT_SLACK)."""
-    if isinstance(value, str):
-        try:
-            value = float(value.strip())
-        except ValueError:
-            raise ConfigError(f"{where}: {name} must be a number, got {value!r}") from None
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ConfigError(f"{where}: {name} must be a number, got {value!r}"[:200])
-    value = float(value)
-    if not math.isfinite(value):
-        raise ConfigError(f"{where}: {name} must be a finite number, got {value}")
+    value = number(value, where, name)
     if not -WEIGHT_SLACK <= value <= 1.0 + WEIGHT_SLACK:
         raise ConfigError(f"{where}: {name} is {value:g}, outside 0..1")
     return min(1.0, max(0.0, value))
