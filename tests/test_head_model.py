@@ -11,7 +11,7 @@ import pytest
 from pipeline.channels import VISEMES
 from pipeline.emotions import EMOTIONS
 from pipeline.plugins import load_registry
-from plugins.nurbs.model import HeadModel, default_model_path, load_model
+from plugins.nurbs.model import HeadModel, classic_model_path, load_model
 
 ROOT = Path(__file__).resolve().parents[1]
 CENTRE = np.array([0.0, -0.04, -0.02])  # the head is star-shaped from here (tools/build_head.py)
@@ -19,7 +19,7 @@ CENTRE = np.array([0.0, -0.04, -0.02])  # the head is star-shaped from here (too
 
 @pytest.fixture(scope="module")
 def model() -> HeadModel:
-    return load_model(default_model_path())
+    return load_model(classic_model_path())
 
 
 def posed_gap(model: HeadModel, names: list[str], nu: int = 97, nv: int = 193) -> float:

@@ -26,7 +26,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from plugins.nurbs.animator import NurbsAnimator
-from plugins.nurbs.model import default_model_path, load_model
+from plugins.nurbs.model import classic_model_path, load_model
 from plugins.nurbs.surface import NurbsSurface
 
 
@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
     cpu = platform.processor() or platform.machine()
     print(f"machine: {cpu}, {os.cpu_count()} cores; numpy {np.__version__}")
     print("environment: " + ", ".join(f"{k}={v}" for k, v in env.items()))
-    head = load_model(default_model_path()).head
+    head = load_model(classic_model_path()).head
     n, m = head.control.shape[:2]
     rng = np.random.default_rng(0)
     weights = rng.uniform(0.5, 2.0, (n, m))

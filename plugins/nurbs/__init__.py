@@ -1,8 +1,9 @@
 """The paper's NURBS head: surface engine, head model, and the `nurbs` animator.
 
-Registers the animator "nurbs" and the face models "head" and "classic" (the hand-built
-748-point head, plugins/nurbs/models/head.npz) and "ict" (fitted to the ICT Face Model by
-tools/fit_head.py, plugins/nurbs/models/ict.npz, with ICT's licence beside it).
+Registers the animator "nurbs" and the face models "head" (the default) and "ict", both the
+head fitted to the ICT Face Model by tools/fit_head.py (plugins/nurbs/models/ict.npz, with
+ICT's licence beside it), and "classic" (the hand-built 748-point head of the paper's
+figure, plugins/nurbs/models/head.npz).
 A third-party plugin adds a head the same way: register("myhead", "/path/to/head.npz")
 or register("myhead", callable_returning_a_HeadModel_or_path).
 """
@@ -21,8 +22,8 @@ def mimika_animators(register: Register) -> None:
 
 @hookimpl
 def mimika_face_models(register: Register) -> None:
-    from .model import default_model_path, ict_model_path
+    from .model import classic_model_path, default_model_path, ict_model_path
 
     register("head", default_model_path())
-    register("classic", default_model_path())
+    register("classic", classic_model_path())
     register("ict", ict_model_path())

@@ -220,8 +220,14 @@ def load_model(path: Path) -> HeadModel:
     return model
 
 
-def default_model_path() -> Path:
+def classic_model_path() -> Path:
+    """The hand-built 748-point head, the paper's figure (`model: classic`)."""
     return Path(__file__).resolve().parent / "models" / "head.npz"
+
+
+def default_model_path() -> Path:
+    """The head `model: head` names: the fitted one."""
+    return ict_model_path()
 
 
 def ict_model_path() -> Path:
