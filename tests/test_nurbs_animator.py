@@ -1,4 +1,6 @@
-"""The `nurbs` animator: contract with the renderer, channels that move the right things."""
+"""The `nurbs` animator on the classic 748-point head (`model: classic`): contract with the
+renderer, channels that move the right things. The fitted default head has its own tests
+(test_fitted_head.py, test_head_behaviour.py)."""
 
 from __future__ import annotations
 
@@ -20,7 +22,9 @@ from plugins.nurbs.blend import midpoint_blend_reference
 
 @pytest.fixture(scope="module")
 def animator() -> NurbsAnimator:
-    return NurbsAnimator(NurbsAnimator.Config(tessellation=48), BuildContext(registry=load_registry()))
+    return NurbsAnimator(
+        NurbsAnimator.Config(model="classic", tessellation=48), BuildContext(registry=load_registry())
+    )
 
 
 def track_with(values: dict[str, float], at: float = 1.0) -> FaceTrack:
@@ -62,14 +66,14 @@ def test_mesh_matches_topology(animator: NurbsAnimator) -> None:
 
 
 def test_without_a_track_the_pose_is_neutral() -> None:
-    a = NurbsAnimator(NurbsAnimator.Config(tessellation=32))
+    a = NurbsAnimator(NurbsAnimator.Config(model="classic", tessellation=32))
     want = a.model.head.surface().tessellator(32, 32).evaluate()
     np.testing.assert_array_equal(a.mesh_at(3.0).vertices[0], want)
     np.testing.assert_array_equal(a.mesh_at(3.0).model, np.eye(4, dtype=np.float32))
 
 
 def test_visemes_from_the_track_open_and_close_the_mouth() -> None:
-    a = NurbsAnimator(NurbsAnimator.Config(tessellation=64))
+    a = NurbsAnimator(NurbsAnimator.Config(model="classic", tessellation=64))
     a.bind(track_with({"aa": 1.0}))
     closed_at_start = lip_opening(a, a.mesh_at(0.0))
     assert lip_opening(a, a.mesh_at(1.0)) > closed_at_start + 0.012
@@ -96,7 +100,7 @@ def test_closure_keeps_the_lips_of_pp_under_a_smile(animator: NurbsAnimator) -> 
 
 
 def test_midpoint_blending_follows_definition_3() -> None:
-    a = NurbsAnimator(NurbsAnimator.Config(tessellation=16, blend="midpoint"))
+    a = NurbsAnimator(NurbsAnimator.Config(model="classic", tessellation=16, blend="midpoint"))
     weights = {"aa": 0.7, "ou": 0.2, "joy": 0.6}
     got = a.pose(weights).reshape(-1, 3)
     base = a.base.reshape(-1, 3)
@@ -182,10 +186,10 @@ def test_a_third_party_head_registers_through_the_hook(tmp_path: Path) -> None:
     import types
 
     from pipeline.hookspecs import hookimpl
-    from plugins.nurbs.model import default_model_path
+    from plugins.nurbs.model import classic_model_path
 
     copy = tmp_path / "other.npz"
-    shutil.copy(default_model_path(), copy)
+    shutil.copy(classic_model_path(), copy)
     plugin = types.ModuleType("myheads")
 
     @hookimpl

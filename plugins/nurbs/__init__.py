@@ -22,8 +22,7 @@ def mimika_animators(register: Register) -> None:
 
 @hookimpl
 def mimika_face_models(register: Register) -> None:
-    from .model import classic_model_path, default_model_path, ict_model_path
+    from .model import builtin_model_paths
 
-    register("head", default_model_path())
-    register("classic", classic_model_path())
-    register("ict", ict_model_path())
+    for name, path in builtin_model_paths().items():
+        register(name, path)

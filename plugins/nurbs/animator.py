@@ -26,7 +26,7 @@ from pipeline.track import FaceTrack
 
 from .blend import midpoint_blend, weighted_pose
 from .fitting import Grid
-from .model import HeadModel, Part, default_model_path, load_model
+from .model import HeadModel, Part, builtin_model_paths, load_model
 from .primitives import lid_net
 from .rig import RECIPES, ArkitRig, apply_identity, identity_coefficients
 from .shaping import rotation
@@ -431,10 +431,14 @@ def resolve_model(name: str, context: BuildContext) -> HeadModel:
         factory = registry.get("face_model", name).factory
         found = factory() if callable(factory) else factory
         return found if isinstance(found, HeadModel) else load_model(Path(found))
-    if name == "head":
-        return load_model(default_model_path())
+    if name in builtin_model_paths():
+        return load_model(builtin_model_paths()[name])
     path = context.resolve(name)
     if path.suffix == ".npz" or path.exists():
         return load_model(path)
-    installed = sorted(registry.items.get("face_model", {})) if registry is not None else ["head"]
+    installed = (
+        sorted(registry.items.get("face_model", {}))
+        if registry is not None
+        else sorted(builtin_model_paths())
+    )
     raise ConfigError(f"animator.model: unknown face model '{name}' (installed: {', '.join(installed)})")

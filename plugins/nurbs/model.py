@@ -233,3 +233,9 @@ def default_model_path() -> Path:
 def ict_model_path() -> Path:
     """The head fitted to the ICT Face Model (tools/fit_head.py)."""
     return Path(__file__).resolve().parent / "models" / "ict.npz"
+
+
+def builtin_model_paths() -> dict[str, Path]:
+    """The models this package ships, by the names the registry gives them; also what an
+    animator built without a registry (a library caller) can name."""
+    return {"head": default_model_path(), "classic": classic_model_path(), "ict": ict_model_path()}
