@@ -29,3 +29,25 @@ def mimika_commands(cli) -> None:
             "Contact sheet PNG: neutral front and 3/4, every viseme, every emotion at 100%, labelled.",
         )
     )
+
+
+def shader_sources() -> dict[str, str]:
+    """The head's GLSL (desktop GLSL 3.30) by name, for renderers elsewhere that draw the same
+    shading, such as the web page (plugins/web converts it to GLSL ES 3.00 at serve time)."""
+    from . import shaders
+
+    return {
+        "surface_vertex": shaders.SURFACE_VERTEX,
+        "surface_fragment": shaders.SURFACE_FRAGMENT,
+        "trimmed_fragment": shaders.TRIMMED_FRAGMENT,
+    }
+
+
+def __getattr__(name: str) -> object:
+    """`ViewConfig` (camera, lights, background: what every drawing renderer's Config shares),
+    for renderers in other plugins, without loading moderngl at plugin load."""
+    if name == "ViewConfig":
+        from .camera import ViewConfig
+
+        return ViewConfig
+    raise AttributeError(name)
