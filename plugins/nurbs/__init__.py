@@ -26,3 +26,13 @@ def mimika_face_models(register: Register) -> None:
 
     for name, path in builtin_model_paths().items():
         register(name, path)
+
+
+def __getattr__(name: str) -> object:
+    """`lid_net` (an eyelid's control net at a margin angle), for renderers in other plugins
+    that pose the eyelids themselves (the web page samples it into a table)."""
+    if name == "lid_net":
+        from .primitives import lid_net
+
+        return lid_net
+    raise AttributeError(name)
