@@ -29,10 +29,14 @@ def mimika_face_models(register: Register) -> None:
 
 
 def __getattr__(name: str) -> object:
-    """`lid_net` (an eyelid's control net at a margin angle), for renderers in other plugins
-    that pose the eyelids themselves (the web page samples it into a table)."""
+    """`lid_net` (an eyelid's control net at a margin angle) and `PIVOT` (the point the head
+    sways about), for renderers in other plugins that pose the head themselves (the web page)."""
     if name == "lid_net":
         from .primitives import lid_net
 
         return lid_net
+    if name == "PIVOT":
+        from .animator import PIVOT
+
+        return PIVOT
     raise AttributeError(name)
