@@ -1,6 +1,6 @@
 """assistant plugin: the real-time talking assistant.
 
-Responders (`echo`, `command`, `rules`) answer a user's line; `mimika chat` speaks
+Responders (`echo`, `command`, `rules`, `openai`) answer a user's line; `mimika chat` speaks
 the answers sentence by sentence; `mimika serve` drives the face over a WebSocket
 JSON protocol (docs/protocol.md); `Assistant` is the Python API under both.
 """
@@ -15,12 +15,14 @@ from pipeline.hookspecs import Register, RegisterSectionCheck, hookimpl
 @hookimpl
 def mimika_responders(register: Register) -> None:
     from .command import CommandResponder
+    from .openai_responder import OpenAIResponder
     from .responders import EchoResponder
     from .rules import RulesResponder
 
     register("echo", EchoResponder)
     register("command", CommandResponder)
     register("rules", RulesResponder)
+    register("openai", OpenAIResponder)
 
 
 @hookimpl
