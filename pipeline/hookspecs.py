@@ -116,6 +116,16 @@ def mimika_responders(register: Register) -> None:
 
 
 @hookspec
+def mimika_listeners(register: Register) -> None:
+    """Register speech recognizers the assistant listens with (``listener.use``, ``chat --listen``).
+
+    :param register: ``register("pocketsphinx", SphinxListener)``: a listener class built with
+        its profile section (validated against its ``Config``) and a ``BuildContext``; it
+        captures from a source, finds utterances and streams partial and final transcripts.
+    """
+
+
+@hookspec
 def mimika_exporters(register: RegisterExporter) -> None:
     """Register writers of a run's lip sync to other tools' files (``render --export``).
 

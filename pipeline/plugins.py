@@ -35,6 +35,7 @@ KIND_HOOKS: dict[str, str] = {
     "transcript_format": "mimika_transcript_formats",
     "face_model": "mimika_face_models",
     "responder": "mimika_responders",
+    "listener": "mimika_listeners",
     "exporter": "mimika_exporters",
     "section_check": "mimika_section_checks",
 }

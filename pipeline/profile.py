@@ -31,8 +31,9 @@ DEFAULT_USE: dict[str, str] = {
     "renderer": "null",
     "audio": "null",
 }
-MAPPING_SECTIONS: tuple[str, ...] = ("live", "responder", "serve")
-"""Sections that are mappings but not stages: the live driver's, the assistant's responder's,
+MAPPING_SECTIONS: tuple[str, ...] = ("live", "responder", "serve", "listener")
+"""Sections that are mappings but not stages: the live driver's, the assistant's responder's
+and listener's,
 `mimika serve`'s (allowed origins)."""
 OTHER_KEYS: tuple[str, ...] = ("extends", "description", *MAPPING_SECTIONS)
 
