@@ -200,29 +200,59 @@ def test_the_face_and_the_back_of_the_head_meet_with_one_normal(animator: NurbsA
     two shade as one surface there; unwelded, each stands off the other as it was fitted."""
     from plugins.nurbs.fitting import Grid, evaluate, project
 
-    (weld,) = [w for slot, w in animator._welds if animator.model.parts[slot].name == "face"]
-    moved = np.linalg.norm(weld.offset[:, :3], axis=1)
-    edge = moved > np.percentile(moved, 50)
+    (weld,) = [w for slot, _, w in animator._welds if animator.model.parts[slot].name == "face"]
+    edge = weld.weight[:, 0] >= 0.5
     assert edge.sum() > 50  # the seam runs from the crown down the neck
     scalp = animator.model.part("scalp")
     grid = Grid(scalp.knots_u, scalp.knots_v)
 
-    def off_scalp(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Distance to the scalp surface and the cosine between the normals there."""
+    def off_scalp(vertices: np.ndarray, net: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Distance to the scalp surface (posed as `net`) and the cosine between the normals there."""
         p = vertices[weld.vertex[edge]].astype(np.float64)
         gu, gv = np.meshgrid(np.linspace(0, 1, 80), np.linspace(0, 1, 80), indexing="ij")
-        samples = evaluate(grid, scalp.control, gu.ravel(), gv.ravel())[0]
+        samples = evaluate(grid, net, gu.ravel(), gv.ravel())[0]
         start = np.argmin(np.linalg.norm(p[:, None, :3] - samples[None], axis=2), axis=1)
-        u, v, dist = project(grid, scalp.control, p[:, :3], gu.ravel()[start], gv.ravel()[start], steps=10)
-        _, su, sv = evaluate(grid, scalp.control, u, v)
+        u, v, dist = project(grid, net, p[:, :3], gu.ravel()[start], gv.ravel()[start], steps=10)
+        _, su, sv = evaluate(grid, net, u, v)
         n = np.cross(su, sv)
         n /= np.linalg.norm(n, axis=1, keepdims=True)
         return dist, np.abs(np.einsum("kc,kc->k", n, p[:, 3:]))
 
-    gap_raw, cos_raw = off_scalp(animator._tess["face"].evaluate())
-    gap, cos = off_scalp(posed(animator, {})["face"])
+    gap_raw, cos_raw = off_scalp(animator._tess["face"].evaluate(), scalp.control)
+    gap, cos = off_scalp(posed(animator, {})["face"], scalp.control)
     assert np.median(gap) <= 0.55 * np.median(gap_raw)
     assert np.percentile(cos, 10) > np.percentile(cos_raw, 10) and np.percentile(cos, 10) > 0.94
+    # posed: mouthStretch moves the neck's two surfaces differently (welded by the neutral
+    # offsets, 5% of the seam stood over 1.1 mm off the scalp); the weld follows the posed scalp
+    rig = animator.rig
+    assert rig is not None
+    weights = {"mouthStretch_L": 1.0, "mouthStretch_R": 1.0}
+    scalp_net = rig.net(rig.skin_pose(rig.arkit_weights(weights)), 1).copy()
+    gap_posed, cos_posed = off_scalp(posed(animator, weights)["face"], scalp_net)
+    assert np.percentile(gap_posed, 95) <= 1.5 * np.percentile(gap, 95)
+    assert np.percentile(cos_posed, 10) > 0.94
+
+
+def test_eyes_turn_with_gaze_and_with_arkit_eye_look_curves(animator: NurbsAnimator) -> None:
+    """The eyeballs (spheres: their texture's iris shows where they look) turn with gaze_x and
+    with eyeLookOut_L / eyeLookIn_R from a track, the same way, each eye by its own channels."""
+    centre = {p.name: np.asarray(p.params["centre"]) for p in animator.model.parts if p.kind == "eye"}
+
+    def iris(vertices: dict[str, np.ndarray], eye: str) -> np.ndarray:
+        """Where the eye's front pole (its vertex farthest along +z at rest) now points."""
+        front = int(np.argmax(rest[eye][:, 2]))
+        d = vertices[eye][front, :3] - centre[eye]
+        return d / np.linalg.norm(d)
+
+    rest = posed(animator, {})
+    gaze = posed(animator, {"gaze_x": 0.2})
+    curves = posed(animator, {"eyeLookOut_L": 0.2 / 0.44, "eyeLookIn_R": 0.2 / 0.44})
+    for eye in centre:
+        assert iris(gaze, eye)[0] > iris(rest, eye)[0] + 0.15  # toward +x
+        assert np.allclose(iris(curves, eye), iris(gaze, eye), atol=1e-3)
+    left_only = posed(animator, {"eyeLookUp_L": 1.0})
+    assert iris(left_only, "eye_left")[1] > iris(rest, "eye_left")[1] + 0.3
+    assert np.allclose(iris(left_only, "eye_right"), iris(rest, "eye_right"))
 
 
 def test_blink_shuts_the_eyes() -> None:

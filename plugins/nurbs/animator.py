@@ -154,12 +154,13 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         self.breath_delta = (w * (0.0015 * radial + np.array([0.0, 0.001, 0.0]))).reshape(-1)
         self._pose = np.empty(flat)
 
-    def _make_welds(self) -> list[tuple[int, Weld]]:
-        """(part slot, weld) for each seam the model names in info "welds" (pairs of skin part
-        names, welded both ways)."""
+    def _make_welds(self) -> list[tuple[int, int, Weld]]:
+        """(part slot, the other part's skin index, weld) for each seam the model names in info
+        "welds" (pairs of skin part names, welded both ways)."""
         if self.rig is None:
             return []
         slot = {p.name: k for k, p in enumerate(self.model.parts)}
+        skin = {p.name: k for k, p in enumerate(self.rig.skin)}
         welds = []
         for pair in self.model.info.get("welds", []):
             for a, b in (pair, pair[::-1]):
@@ -175,7 +176,7 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
                     neutral, grid_uv(nu, nv), pa.texture[..., 3], texel,
                     Grid(pb.knots_u, pb.knots_v), pb.control, pb.texture[..., 3],
                 )  # fmt: skip
-                welds.append((slot[a], weld))
+                welds.append((slot[a], skin[b], weld))
         return welds
 
     def _make_topology(self) -> tuple[PartTopology, ...]:
@@ -298,12 +299,12 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
 
     def _rigged_mesh(self, weights: dict[str, float], time: float) -> Mesh:
-        """ARKit-rigged model: skin nets and meshes from the ARKit weights, eyes turned by gaze."""
+        """ARKit-rigged model: skin nets and meshes from the ARKit weights, each eye turned by
+        its eyeLook weights (which gaze_x and gaze_y drive too), seams welded on the posed nets."""
         rig = self.rig
         assert rig is not None
         arkit = rig.arkit_weights(weights)
         pose = rig.skin_pose(arkit)
-        gaze = (weights.get("gaze_x", 0.0), weights.get("gaze_y", 0.0))
         vertices, skin = [], 0
         for part in self.model.parts:
             if part.kind in ("head", "skin"):
@@ -314,11 +315,12 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
             elif part.kind == "mesh":
                 vertices.append(rig.mesh_vertices(part, arkit))
             elif part.kind == "eye":
-                vertices.append(self._moved(part, gaze, partial(self._eye_net, part, *gaze)))
+                turn = rig.eye_turn(arkit, "L" if part.params["centre"][0] > 0 else "R")
+                vertices.append(self._moved(part, turn, partial(self._eye_net, part, *turn)))
             else:
                 vertices.append(self._static[part.name])
-        for slot, weld in self._welds:
-            weld.apply(vertices[slot])
+        for slot, other, weld in self._welds:
+            weld.apply(vertices[slot], rig.net(pose, other))
         return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
 
     def _moved(self, part: Part, pose: object, net: Callable[[], np.ndarray]) -> np.ndarray:

@@ -136,6 +136,20 @@ class ArkitRig:
             if value > 0 and name in self.index:
                 w[self.index[name]] += value
 
+    def eye_turn(self, arkit: np.ndarray, side: str) -> tuple[float, float]:
+        """(toward +x, up) radians for the eye on `side` ("L" at +x, "R"), from its eyeLook
+        weights: ICT's eyeLook targets move only the lids (its eyeballs turn in its own rig),
+        so the eyeball turns by GAZE_FULL at weight 1, whether the weight came from gaze_x /
+        gaze_y or from ARKit curves in the track."""
+
+        def w(name: str) -> float:
+            k = self.index.get(f"eyeLook{name}_{side}")
+            return 0.0 if k is None else float(arkit[k])
+
+        # +x is the head's left: the left eye looks out toward it, the right eye in
+        across = w("Out") - w("In") if side == "L" else w("In") - w("Out")
+        return GAZE_FULL * across, GAZE_FULL * (w("Up") - w("Down"))
+
     def skin_pose(self, arkit: np.ndarray) -> np.ndarray:
         """All skin nets, flat (P * 3,): base + sum w_k d_k (eq. 11)."""
         np.copyto(self._pose, self.base)

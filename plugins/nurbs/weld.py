@@ -7,10 +7,12 @@ dark line, and as a slit where the overlap is thin. A `Weld` blends the tessella
 vertices of one surface near its seam edge toward the nearest points of the other
 (position and normal): weight 1/2 on the edge, fading to 0 a band inside it and
 rising to 1 outside it. Welding both ways makes the two meet halfway along the edge,
-with one normal, so the seam shades as one surface. The blend is found once, on the
-neutral nets (after an identity), and each frame adds it as a fixed offset: the seam
-runs down the side of the head and neck, where expressions move both surfaces alike,
-and evaluating the other surface per frame cost 1-2 ms.
+with one normal, so the seam shades as one surface. Which vertices weld, how much,
+and where on the other surface (its parameters, hence its basis values) are found
+once, on the neutral nets (after an identity); each frame the other surface's point
+and normal there are recomputed from its posed net (a gather of 16 control points per
+vertex), so when a target moves the two sides of the seam differently (jawOpen moves
+the neck) they still meet and no crack opens.
 """
 
 from __future__ import annotations
@@ -30,20 +32,33 @@ REACH_M = 0.004
 
 @dataclass
 class Weld:
-    """Blend of one surface's tessellated vertices toward another surface, as fixed offsets."""
+    """Blend of one surface's tessellated vertices toward another surface's points at fixed
+    parameters, recomputed from the other's posed net each frame."""
 
     vertex: np.ndarray
     """(K,) rows of the welded surface's vertex array."""
-    offset: np.ndarray
-    """(K, 6) float32: what each row moves by (position, then normal before renormalising)."""
+    weight: np.ndarray
+    """(K, 1) float32: how far each row moves toward the other surface (1/2 on the edge)."""
+    index: np.ndarray
+    """(K, 16) flat control indices of the other surface at each row's nearest point."""
+    basis: np.ndarray
+    """(3, K, 16) float32: basis values, d/du and d/dv there (fixed: the knots do not move)."""
+    sign: float = 1.0
+    """+1 or -1: the other surface's S_u x S_v turned to this one's outward normal."""
 
-    def apply(self, vertices: np.ndarray) -> None:
-        """Move `vertices` (N, 6) float32 in place by the weld's offsets."""
+    def apply(self, vertices: np.ndarray, other_net: np.ndarray) -> None:
+        """Move `vertices` (N, 6) float32 in place toward the other surface posed as `other_net`
+        (n, m, 3): a target moves both sides of the seam, so the weld follows it and no crack opens."""
         if not len(self.vertex):
             return
-        rows = vertices[self.vertex] + self.offset
-        normal = rows[:, 3:]
-        rows[:, 3:] = normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
+        control = other_net.reshape(-1, 3).astype(np.float32)[self.index]  # (K, 16, 3)
+        point, su, sv = np.einsum("bkj,kjc->bkc", self.basis, control)
+        normal = self.sign * np.cross(su, sv)
+        normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
+        rows = vertices[self.vertex]
+        rows[:, :3] += self.weight * (point - rows[:, :3])
+        blended = rows[:, 3:] + self.weight * (normal - rows[:, 3:])
+        rows[:, 3:] = blended / np.maximum(np.linalg.norm(blended, axis=1, keepdims=True), 1e-12)
         vertices[self.vertex] = rows
 
 
@@ -91,11 +106,10 @@ def make_weld(
     shown = other_alpha[np.clip(((1 - v) * h).astype(int), 0, h - 1), np.clip((u * w).astype(int), 0, w - 1)]
     ok = (dist < REACH_M) & (shown >= 128)
     near, u, v = near[ok], u[ok], v[ok]
-    point, su, sv = evaluate(other, other_net, u, v)
+    index, value, du, dv = other.basis(u, v)
+    _, su, sv = evaluate(other, other_net, u, v)
     normal = np.cross(su, sv)
-    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-30)
-    own = vertices[near].astype(np.float64)
-    if np.sum(np.einsum("kc,kc->k", normal, own[:, 3:])) < 0:
-        normal = -normal
-    offset = weight[near, None] * (np.hstack([point, normal]) - own)
-    return Weld(near, offset.astype(np.float32))
+    own = vertices[near, 3:].astype(np.float64)
+    sign = -1.0 if np.sum(np.einsum("kc,kc->k", normal, own)) < 0 else 1.0
+    basis = np.stack([value, du, dv]).astype(np.float32)
+    return Weld(near, weight[near, None].astype(np.float32), index, basis, sign)
