@@ -192,19 +192,25 @@ def serve_origins(profile: Any, given: tuple[str, ...]) -> tuple[str, ...]:
     type=click.IntRange(1),
     help="Utterances waiting at once, all clients together.",
 )
+@click.option(
+    "--web", is_flag=True, help="Also serve a page with the face at http://HOST:PORT/ (docs/web.md)."
+)
 @responder_options(fallback=None)
 def serve(
-    profile, overrides, host, port, token, allow_origins, max_message_bytes, max_queue, **responder_choice
+    profile, overrides, host, port, token, allow_origins, max_message_bytes, max_queue, web, **responder_choice
 ):  # fmt: skip
     """Drive the face over a WebSocket: JSON messages say, interrupt, emotion, and with a
-    --responder also chat (docs/protocol.md)."""
+    --responder also chat (docs/protocol.md); --web also serves the face in a web page."""
     from .server import AssistantServer, ServerOptions, check_binding
 
     check_binding(host, token)  # before building anything: a refused binding costs nothing
     limits = Limits(max_message_bytes=max_message_bytes, max_queue=max_queue)
     registry = load_registry()
     choice = responder_choice
+    if web:  # the page draws and plays: frames and audio go to it, paced by the wall clock
+        overrides = ("renderer.use=web", "audio.use=web", *overrides)
     chosen = load_profile(profile, registry, overrides, sections=())
+    web = web or chosen.section("renderer").get("use") == "web"
     origins = serve_origins(chosen, allow_origins)
     answerer = make_responder(
         registry, choice["responder"], choice["rules_path"], choice["command"], choice["timeout"],
@@ -221,12 +227,21 @@ def serve(
         if answerer is not None:
             answerer.close()
         raise
-    server = AssistantServer(assistant, ServerOptions(host, port, token, limits, origins), answerer)
+    try:
+        page = _web_side(assistant, host) if web else None
+    except BaseException:
+        assistant.close()
+        if answerer is not None:
+            answerer.close()
+        raise
+    server = AssistantServer(assistant, ServerOptions(host, port, token, limits, origins, page), answerer)
     bound = threading.Event()
     failure: list[BaseException] = []
 
     def announce(url: str) -> None:
         click.echo(f"mimika serve: listening on {url} (profile {profile})", err=True)
+        if page is not None:
+            click.echo(f"mimika serve: the page is at http{url[2:]}", err=True)
         bound.set()
 
     def serve_in_thread() -> None:
@@ -256,3 +271,12 @@ def serve(
         raise failure[0]
     click.echo("mimika serve: stopped", err=True)
     sys.stderr.flush()
+
+
+def _web_side(assistant: Any, host: str) -> Any:
+    """The page and its viewers (plugins.web), for `--web` or a profile's `renderer: {use: web}`."""
+    from plugins.web import WebSide
+
+    from .server import is_loopback
+
+    return WebSide(assistant, loopback_only=is_loopback(host))

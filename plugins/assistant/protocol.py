@@ -82,7 +82,14 @@ class Chat:
     ref: Any = None
 
 
-ClientMessage = Say | Interrupt | Cancel | SetEmotion | Ping | Chat
+@dataclass(frozen=True)
+class Watch:
+    """A web page (`serve --web`) asks for the face's frames and audio as binary frames."""
+
+    ref: Any = None
+
+
+ClientMessage = Say | Interrupt | Cancel | SetEmotion | Ping | Chat | Watch
 _FIELDS: dict[str, set[str]] = {
     "say": {"text"},
     "interrupt": set(),
@@ -90,6 +97,7 @@ _FIELDS: dict[str, set[str]] = {
     "emotion": {"name", "intensity"},
     "ping": set(),
     "chat": {"text"},
+    "watch": set(),
 }
 
 
@@ -130,6 +138,8 @@ def parse_message(raw: str | bytes, limits: Limits) -> ClientMessage:
         return Interrupt(ref)
     if kind == "ping":
         return Ping(ref)
+    if kind == "watch":
+        return Watch(ref)
     if kind == "chat":
         text = data.get("text")
         if not isinstance(text, str) or not text.strip():

@@ -41,6 +41,7 @@ from .protocol import (
     ProtocolError,
     Say,
     SetEmotion,
+    Watch,
     encode,
     error_event,
     parse_message,
@@ -126,6 +127,9 @@ class ServerOptions:
     allow_origins: tuple[str, ...] = ()
     """Web pages (by Origin) that may connect; clients that send no Origin (not browsers)
     always may. Any page can open ws://127.0.0.1, so the rest are refused (403)."""
+    web: Any = None
+    """`serve --web`: plugins.web's WebSide, which answers plain HTTP requests (the page,
+    the model), lets in the page's own origin, and sends `watch`ers frames and audio."""
 
 
 class AssistantServer:
@@ -181,7 +185,11 @@ class AssistantServer:
     # --- clients ---------------------------------------------------------------------
 
     def _check_request(self, connection: ServerConnection, request: Request) -> Response | None:
-        """The handshake: a web page's Origin must be allowed, then the token must match."""
+        """The handshake: a web page's Origin must be allowed, then the token must match.
+        With --web, a plain HTTP request is a page request (the token rules apply too)."""
+        web = self.options.web
+        if web is not None and web.is_page_request(request):
+            return web.http(request, self._authorize(connection, request))
         refused = self._check_origin(connection, request)
         return refused if refused is not None else self._authorize(connection, request)
 
@@ -191,6 +199,8 @@ class AssistantServer:
         except MultipleValuesError:
             return connection.respond(HTTPStatus.FORBIDDEN, "more than one Origin header\n")
         if origin is None or normal_origin(origin) in self._origins:
+            return None
+        if self.options.web is not None and self.options.web.page_origin(origin, request):
             return None
         shown = origin[:100]
         log.info("refused a connection from origin %s", shown)
@@ -219,6 +229,8 @@ class AssistantServer:
                         "clock": self.assistant.now(),
                         "max_message_bytes": self.options.limits.max_message_bytes,
                         "max_queue": self.options.limits.max_queue,
+                        "responder": self.responder is not None,
+                        "web": self.options.web is not None,
                     }
                 )
             )
@@ -230,6 +242,8 @@ class AssistantServer:
             pass
         finally:
             self.clients.discard(connection)
+            if self.options.web is not None:
+                self.options.web.forget(connection)
 
     def _answer(self, raw: str | bytes, connection: ServerConnection) -> dict[str, Any] | None:
         """What to send back to the sender alone; never raises."""
@@ -239,6 +253,11 @@ class AssistantServer:
             ref = message.ref
             if isinstance(message, Chat):
                 self._start_chat(connection, message)
+                return None
+            if isinstance(message, Watch):
+                if self.options.web is None:
+                    raise ProtocolError("no_web", "watch: this server has no page (start it with --web)", ref)
+                self.options.web.watch(connection)
                 return None
             return self._dispatch(message)
         except ProtocolError as exc:
@@ -285,6 +304,8 @@ class AssistantServer:
         self.loop = asyncio.get_running_loop()
         self._stop = asyncio.Event()
         self._unsubscribe = self.assistant.add_listener(self._on_event)
+        if self.options.web is not None:
+            self.options.web.start(self.loop)
         for sig in (signal.SIGINT, signal.SIGTERM):
             with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
                 self.loop.add_signal_handler(sig, self._stop.set)

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from pipeline.hookspecs import Register, hookimpl
+
+if TYPE_CHECKING:
+    from .camera import ViewConfig as ViewConfig
 
 
 @hookimpl

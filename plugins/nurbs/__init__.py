@@ -10,7 +10,13 @@ or register("myhead", callable_returning_a_HeadModel_or_path).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from pipeline.hookspecs import Register, hookimpl
+
+if TYPE_CHECKING:
+    from .animator import PIVOT as PIVOT
+    from .primitives import lid_net as lid_net
 
 
 @hookimpl

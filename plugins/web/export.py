@@ -1,0 +1,192 @@
+"""The head model for the web page, once, in one compact binary: nets, basis, targets, textures.
+
+The page tessellates on its GPU what the `nurbs` animator tessellates on the CPU, so it
+gets what the animator's tessellators hold: each NURBS part's homogeneous control net and
+its basis and first-derivative values at the uniform parameters (sparse: the few nonzero
+columns of each row, found once here so the page and the GL renderer use the same
+numbers), which triangles of the grid are kept (a bit per triangle), the vertices whose
+normal comes from a neighbour (poles), and the weld offsets of the fitted head's seams.
+Posing stays linear on the page: the skin nets are one flat vector, base plus a sparse
+delta per target times a coefficient of the frame (frames.py says how the animator's
+channel weights become those coefficients); eyes and the jaw turn rigidly; eyelids take
+their net from a table of nets sampled over the margin angle; mesh parts (teeth, gums)
+add sparse vertex deltas.
+
+Layout: b"MIMK", uint32 version, uint32 header bytes, the header (UTF-8 JSON), then the
+arrays, each 8-byte aligned, at the offsets the header gives ({"offset", "dtype",
+"shape"}, or {"offset", "bytes", "png": true} for a texture).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import struct
+from typing import Any
+
+import numpy as np
+from PIL import Image
+
+from pipeline.errors import ConfigError
+
+MAGIC = b"MIMK"
+VERSION = 1
+LID_STEP_DEGREES = 2.0
+"""Spacing of the eyelid net table: a lid's net is smooth in its margin angle, so linear
+interpolation between 2-degree samples is within a few micrometres of the rebuilt net."""
+
+
+class _Blob:
+    """Arrays appended to one buffer, each 8-byte aligned, described for the header."""
+
+    def __init__(self) -> None:
+        self.data = bytearray()
+
+    def _align(self) -> int:
+        self.data.extend(b"\0" * (-len(self.data) % 8))
+        return len(self.data)
+
+    def array(self, values: np.ndarray, dtype: str) -> dict[str, Any]:
+        array = np.ascontiguousarray(values, dtype=dtype)
+        offset = self._align()
+        self.data.extend(array.astype(array.dtype.newbyteorder("<"), copy=False).tobytes())
+        return {"offset": offset, "dtype": dtype, "shape": list(array.shape)}
+
+    def png(self, image: np.ndarray) -> dict[str, Any]:
+        out = io.BytesIO()
+        Image.fromarray(np.ascontiguousarray(image, dtype=np.uint8)).save(out, format="PNG", compress_level=6)
+        offset = self._align()
+        self.data.extend(out.getvalue())
+        return {"offset": offset, "bytes": len(out.getvalue()), "png": True}
+
+
+def sparse_basis(b: np.ndarray, db: np.ndarray) -> np.ndarray:
+    """(rows, K, 3) float32 of (column, value, derivative) for each row's nonzero columns,
+    K the most any row has; unused entries are column 0 with values 0."""
+    nonzero = (b != 0) | (db != 0)
+    k = max(1, int(nonzero.sum(axis=1).max()))
+    out = np.zeros((b.shape[0], k, 3), np.float32)
+    for row in range(b.shape[0]):
+        cols = np.flatnonzero(nonzero[row])
+        out[row, : len(cols), 0] = cols
+        out[row, : len(cols), 1] = b[row, cols]
+        out[row, : len(cols), 2] = db[row, cols]
+    return out
+
+
+def kept_triangles(indices: np.ndarray, nu: int, nv: int) -> np.ndarray | None:
+    """A bit per triangle of the full nu x nv grid (two per cell, in grid order) for the
+    triangles `indices` keeps; None when `indices` is not a subset of that grid."""
+    i, j = np.meshgrid(np.arange(nu - 1), np.arange(nv - 1), indexing="ij")
+    a = (i * nv + j).ravel()
+    full = np.stack([np.stack([a, a + nv, a + nv + 1], 1), np.stack([a, a + nv + 1, a + 1], 1)], 1)
+    full = full.reshape(-1, 3).astype(np.int64)
+    n = nu * nv
+
+    def keys(t: np.ndarray) -> np.ndarray:
+        return (t[:, 0] * n + t[:, 1]) * n + t[:, 2]
+
+    given = np.asarray(indices, np.int64).reshape(-1, 3)
+    mask = np.isin(keys(full), keys(given))
+    return np.packbits(mask, bitorder="little") if int(mask.sum()) == len(given) else None
+
+
+def export_model(animator: Any, view: dict[str, Any]) -> bytes:
+    """The animator's model as the page's binary; `view` (camera, lights, background) goes
+    into the header as it is. Needs the `nurbs` animator's weighted blending."""
+    from .frames import FrameLayout
+
+    if getattr(animator.config, "blend", "weighted") != "weighted":
+        raise ConfigError(
+            "renderer.use web: needs animator.blend: weighted (midpoint blending is not linear)"
+        )
+    layout = FrameLayout(animator)
+    blob = _Blob()
+    topology = {t.name: t for t in animator.topology()}
+    # (slot, ..., weld): a weld of fixed offsets goes to the page; one that follows the other
+    # surface each frame is not drawn there yet (the seam shows as a thin line)
+    welds = {item[0]: item[-1] for item in getattr(animator, "_welds", []) if hasattr(item[-1], "offset")}
+    parts = []
+    skin_offset = 0
+    for slot, part in enumerate(animator.model.parts):
+        topo = topology[part.name]
+        entry: dict[str, Any] = {
+            "name": part.name,
+            "kind": part.kind,
+            "color": [float(c) for c in topo.color],
+            "specular": float(topo.specular),
+            "shininess": float(topo.shininess),
+            "transform": layout.transform_of(part),
+        }
+        if topo.texture is not None:
+            entry["texture"] = blob.png(np.asarray(topo.texture))
+            entry["channels"] = int(np.shape(topo.texture)[-1])
+        if part.kind == "mesh":
+            entry["positions"] = blob.array(part.control.reshape(-1, 3), "<f4")
+            entry["normals"] = blob.array(part.arrays["normals"], "<f4")
+            entry["indices"] = blob.array(topo.indices.reshape(-1), "<u4")
+            parts.append(entry)
+            continue
+        tess = animator._tess[part.name]
+        nu, nv = tess.nu, tess.nv
+        entry["grid"] = [nu, nv]
+        entry["net_shape"] = [tess.n, tess.m]
+        net = np.concatenate(
+            [tess.base_points * tess.base_weights[..., None], tess.base_weights[..., None]], -1
+        )
+        entry["net"] = blob.array(net, "<f4")
+        entry["basis_u"] = blob.array(sparse_basis(tess.buu[:nu], tess.buu[nu:]), "<f4")
+        entry["basis_v"] = blob.array(sparse_basis(tess.bvv[:nv], tess.bvv[nv:]), "<f4")
+        entry["closed_u"] = bool(tess.closed_u)
+        if tess._fix_dst is not None:
+            entry["normal_from"] = blob.array(np.stack([tess._fix_dst, tess._fix_src], 1), "<u4")
+        bits = kept_triangles(topo.indices, nu, nv)
+        if bits is not None:
+            entry["kept"] = blob.array(bits, "<u1")
+        else:
+            entry["indices"] = blob.array(topo.indices.reshape(-1), "<u4")
+        if not np.array_equal(topo.uv, _grid_uv(nu, nv)):
+            entry["uv"] = blob.array(topo.uv, "<f4")
+        if slot in welds:
+            entry["weld"] = {
+                "vertex": blob.array(welds[slot].vertex, "<u4"),
+                "offset": blob.array(welds[slot].offset, "<f4"),
+            }
+        if part.kind in ("head", "skin"):
+            entry["skin_offset"] = skin_offset  # its points' place in the posed skin vector
+            skin_offset += tess.n * tess.m
+        if part.kind == "lid":
+            entry["lid_table"] = _lid_table(part, blob)
+        parts.append(entry)
+    header = {
+        "format": "mimika-web-model",
+        "version": VERSION,
+        "name": animator.model.name,
+        "parts": parts,
+        "skin_base": blob.array(layout.skin_base, "<f4"),
+        "targets": layout.export_targets(blob),
+        "frame": layout.slots,
+        "threshold": layout.threshold,
+        "pivot": [float(x) for x in layout.pivot],
+        "view": view,
+    }
+    text = json.dumps(header, separators=(",", ":")).encode()
+    text += b" " * (-(len(text) + 12) % 8)
+    return MAGIC + struct.pack("<II", VERSION, len(text)) + text + bytes(blob.data)
+
+
+def _grid_uv(nu: int, nv: int) -> np.ndarray:
+    u, v = np.meshgrid(np.linspace(0, 1, nu), np.linspace(0, 1, nv), indexing="ij")
+    return np.stack([u.ravel(), v.ravel()], 1).astype(np.float32)
+
+
+def _lid_table(part: Any, blob: _Blob) -> dict[str, Any]:
+    """The lid's homogeneous net at every LID_STEP_DEGREES of margin from fully down to fully
+    up; the page interpolates between the two samples round the frame's margin."""
+    from plugins.nurbs import lid_net
+
+    low, high = -60.0, 60.0  # the margins reach about -35 to +45 (open, closed, emotions, gaze)
+    angles = np.arange(low, high + LID_STEP_DEGREES / 2, LID_STEP_DEGREES)
+    w = part.weights[..., None]
+    nets = np.stack([np.concatenate([lid_net(part.params, a) * w, w], -1) for a in angles])
+    return {"first": low, "step": LID_STEP_DEGREES, "nets": blob.array(nets, "<f4")}

@@ -1,0 +1,151 @@
+"""What `mimika serve --web` adds to the server: the page, its origin, and the viewers.
+
+The server (plugins/assistant/server.py) asks this for three things: an answer to plain
+HTTP requests (the page, the model: site.py), whether a WebSocket's Origin is the page's
+own, and to add a connection that sent `watch` to the viewers. Viewers get every face
+frame (renderer.py) and audio chunk (sink.py) as binary WebSocket frames, the same bytes
+for all, encoded once; one that lets MAX_VIEWER_UNREAD pile up unsent is dropped, so a
+slow viewer never makes the server buffer without bound.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import ipaddress
+import json
+import logging
+import time
+from http import HTTPStatus
+from typing import Any
+
+import websockets
+from websockets.datastructures import Headers
+from websockets.http11 import Request, Response
+
+from pipeline.errors import ConfigError
+
+from .export import export_model
+from .renderer import WebRenderer, view_header
+from .shaders import page_shaders
+from .sink import WebSink
+from .site import SECURITY_HEADERS, Site
+
+log = logging.getLogger(__name__)
+
+MAX_VIEWER_UNREAD = 1024 * 1024
+"""Bytes waiting to go to one viewer before it is dropped (about 20 s of frames and audio)."""
+
+
+def _loopback_host(host: str) -> bool:
+    name = host.rsplit(":", 1)[0] if not host.startswith("[") else host[1:].split("]", 1)[0]
+    if name.lower() == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(name).is_loopback
+    except ValueError:
+        return False
+
+
+class WebSide:
+    """The page and its viewers for one AssistantServer."""
+
+    def __init__(self, assistant: Any, loopback_only: bool) -> None:
+        pipeline = assistant.pipeline
+        renderer = pipeline.renderer if pipeline is not None else None
+        if not isinstance(renderer, WebRenderer):
+            raise ConfigError("serve --web: the profile's renderer must be `web` (--set renderer.use=web)")
+        self.assistant = assistant
+        self.renderer = renderer
+        self.loopback_only = loopback_only
+        """Bound to loopback (no token needed): only a loopback Host header is the page's own,
+        so a DNS-rebound name cannot pass for it."""
+        animator = assistant.driver.animator
+        self.site = Site(
+            export_model(animator, view_header(renderer.config)), page_shaders(), renderer.config.title
+        )
+        self.viewers: set[Any] = set()
+        self.loop: asyncio.AbstractEventLoop | None = None
+        self.dropped = 0
+        self.bytes_out = 0
+        renderer.attach(animator, self.publish, assistant.now)
+        sink = assistant.driver.sink
+        self.sink = sink if isinstance(sink, WebSink) else None
+        if self.sink is not None:
+            self.sink.attach(self.publish, self.fade)
+
+    # --- the server's questions ------------------------------------------------------
+
+    def start(self, loop: asyncio.AbstractEventLoop) -> None:
+        self.loop = loop
+
+    def is_page_request(self, request: Request) -> bool:
+        """A plain HTTP GET, not a WebSocket upgrade."""
+        return "websocket" not in request.headers.get("Upgrade", "").lower()
+
+    def page_origin(self, origin: str | None, request: Request) -> bool:
+        """The Origin is the page's own: the scheme and the Host this request was sent to."""
+        host = request.headers.get("Host", "")
+        if not origin or not host or (self.loopback_only and not _loopback_host(host)):
+            return False
+        return origin.lower() in (f"http://{host}".lower(), f"https://{host}".lower())
+
+    def http(self, request: Request, refused: Response | None) -> Response:
+        """The answer to a page request; `refused` is the token check's refusal, if any."""
+        if refused is not None:
+            return refused
+        host = request.headers.get("Host", "")
+        if self.loopback_only and not _loopback_host(host):
+            return _response(HTTPStatus.FORBIDDEN, b"this server answers only to a loopback host name\n")
+        status, body, kind = self.site.lookup(request.path)
+        return _response(status, body, kind)
+
+    def watch(self, connection: Any) -> None:
+        self.viewers.add(connection)
+
+    def forget(self, connection: Any) -> None:
+        self.viewers.discard(connection)
+
+    # --- from the renderer's and the sink's threads --------------------------------------
+
+    def publish(self, data: bytes) -> None:
+        loop = self.loop
+        if loop is not None and not loop.is_closed() and self.viewers:
+            with contextlib.suppress(RuntimeError):  # the loop is closing
+                loop.call_soon_threadsafe(self._send, data)
+
+    def fade(self, start: float, end: float) -> None:
+        """An interrupt: every viewer fades what it plays now (JSON, in order with the audio)."""
+        loop = self.loop
+        if loop is not None and not loop.is_closed():
+            message = {"type": "fade", "time": start, "end": end}
+            with contextlib.suppress(RuntimeError):
+                loop.call_soon_threadsafe(self._send_fade, message)
+
+    def _send_fade(self, message: dict[str, Any]) -> None:
+        message.update(clock=self.assistant.now(), mono=time.monotonic())
+        websockets.broadcast(self._keeping_up(), json.dumps(message))
+
+    def _send(self, data: bytes) -> None:
+        viewers = self._keeping_up()
+        self.bytes_out += len(data) * len(viewers)
+        websockets.broadcast(viewers, data)
+
+    def _keeping_up(self) -> list[Any]:
+        kept = []
+        for connection in list(self.viewers):
+            transport = getattr(connection, "transport", None)
+            unread = transport.get_write_buffer_size() if transport is not None else 0
+            if transport is not None and unread > MAX_VIEWER_UNREAD:
+                self.viewers.discard(connection)
+                self.dropped += 1
+                log.warning("dropped a viewer that stopped reading (%d bytes unsent)", unread)
+                transport.abort()
+            else:
+                kept.append(connection)
+        return kept
+
+
+def _response(status: HTTPStatus, body: bytes, kind: str = "text/plain; charset=utf-8") -> Response:
+    headers = Headers({"Content-Type": kind, "Content-Length": str(len(body)), **SECURITY_HEADERS})
+    return Response(status.value, status.phrase, headers, body)

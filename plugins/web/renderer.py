@@ -1,0 +1,90 @@
+"""The `web` renderer: draws nothing here; each frame it sends the page the pose's numbers.
+
+The live driver calls draw() at `live.fps` with the media time the frame is for; the
+page gets that time and the frame's few dozen numbers (frames.py) and draws the head
+itself. What is sent and to whom is the server's business (glue.py attaches a
+publisher); without one (a profile run outside `mimika serve`) frames go nowhere.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from pipeline.scene import Mesh, Scene
+from pipeline.stages import Renderer
+from plugins.gl import ViewConfig
+
+from .frames import FrameLayout, frame_message
+
+
+def light_uniforms(config: ViewConfig) -> dict[str, Any]:
+    """The values plugins/gl's GLScene.set_lights gives the shaders' light uniforms."""
+    uniforms: dict[str, Any] = {}
+    lights = config.lights
+    for name in ("key", "fill", "rim"):
+        light = getattr(lights, name)
+        d = [float(c) for c in light.direction]
+        norm = sum(c * c for c in d) ** 0.5 or 1.0
+        uniforms[f"u_{name}_dir"] = [c / norm for c in d]
+        uniforms[f"u_{name}_color"] = [float(c) * light.intensity for c in light.color]
+    uniforms["u_ambient"] = float(lights.ambient)
+    return uniforms
+
+
+def view_header(config: ViewConfig) -> dict[str, Any]:
+    """What the page needs of the view: camera, lights as uniforms, background, culling."""
+    camera = config.camera
+    return {
+        "camera": {
+            "distance": camera.distance, "yaw": camera.yaw, "pitch": camera.pitch, "fov": camera.fov,
+            "target": list(camera.target), "near": camera.near, "far": camera.far,
+        },
+        "lights": light_uniforms(config),
+        "background": list(config.background),
+        "cull_back_faces": config.cull_back_faces,
+        "size": list(config.size),
+        "title": getattr(config, "title", "Mimika"),
+    }  # fmt: skip
+
+
+Publish = Callable[[bytes], None]
+
+
+class WebRenderer(Renderer["WebRenderer.Config"]):
+    """Sends each frame's pose numbers to the page (through the publisher `serve` attaches)."""
+
+    class Config(ViewConfig):
+        """The page's camera, lights and background, as the GL renderers take them; `size` is
+        only the offline comparison's (the page fits its window)."""
+
+        title: str = "Mimika"
+        """The page's title."""
+
+    animator: Any = None
+    layout: FrameLayout | None = None
+    publish: Publish | None = None
+    clock: Callable[[], float] | None = None
+    frames_sent = 0
+
+    def attach(self, animator: Any, publish: Publish, clock: Callable[[], float]) -> None:
+        """Send frames of `animator`'s pose through `publish`, stamped with `clock()`."""
+        self.animator, self.publish, self.clock = animator, publish, clock
+        self.layout = FrameLayout(animator)
+
+    def open(self, scene: Scene) -> None:
+        self.frames_sent = 0
+
+    def draw(self, mesh: Mesh, time: float) -> None:
+        """Called in the render loop's thread, just after the animator posed `time` there,
+        so the animator is not shared with another thread."""
+        if self.publish is None or self.layout is None or self.clock is None:
+            return
+        values = self.layout.values(self.animator.weights_at(time))
+        self.publish(frame_message(time, self.clock(), np.asarray(values)))
+        self.frames_sent += 1
+
+    def close(self) -> None:
+        self.publish = None

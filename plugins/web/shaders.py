@@ -1,0 +1,103 @@
+"""The GL renderer's GLSL, turned into GLSL ES 3.00 for WebGL2 when the page is served.
+
+The shading is plugins/gl's own source (plugins.gl.shader_sources), so a change to the
+lighting there shows on the page too. Conversion: the version line becomes `#version 300
+es` with high precision; for NURBS parts the vertex shader's `in_position` and `in_normal`
+attributes become globals that a NURBS evaluation fills before the GL shader's own main
+runs: the control net, basis values and weld offsets are textures and attributes
+(export.py), so the page tessellates on the GPU with the GL renderer's parameters.
+"""
+
+from __future__ import annotations
+
+import re
+
+from pipeline.errors import StageError
+
+ES_HEADER = "#version 300 es\nprecision highp float;\nprecision highp int;\nprecision highp sampler2D;\n"
+
+NURBS_EVALUATION = """
+uniform sampler2D u_net;      // (m wide, n high) homogeneous control points: w * P, w
+uniform sampler2D u_basis_u;  // (K_u wide, nu high): column, N(u), N'(u)
+uniform sampler2D u_basis_v;
+uniform int u_ku;
+uniform int u_kv;
+uniform mat4 u_part;          // a rigid turn of the part (eyes, jaw); identity otherwise
+in vec4 a_grid;               // i, j of this vertex; i, j of the vertex its normal comes from
+in vec3 a_weld_position;      // the seam weld's offsets (zero off the seams)
+in vec3 a_weld_normal;
+vec3 in_position;
+vec3 in_normal;
+
+void mimika_surface(int i, int j, out vec3 point, out vec3 normal) {
+    vec4 s = vec4(0.0), su = vec4(0.0), sv = vec4(0.0);
+    for (int l = 0; l < u_kv; ++l) {
+        vec3 bv = texelFetch(u_basis_v, ivec2(l, j), 0).xyz;
+        vec4 t = vec4(0.0), tu = vec4(0.0);
+        for (int k = 0; k < u_ku; ++k) {
+            vec3 bu = texelFetch(u_basis_u, ivec2(k, i), 0).xyz;
+            vec4 p = texelFetch(u_net, ivec2(int(bv.x), int(bu.x)), 0);
+            t += bu.y * p;
+            tu += bu.z * p;
+        }
+        s += bv.y * t;
+        su += bv.y * tu;
+        sv += bv.z * t;
+    }
+    point = s.xyz / s.w;
+    // the normal's direction is (S_u,h - P w_u) x (S_v,h - P w_v): the 1/w factor drops out
+    normal = normalize(cross(su.xyz - point * su.w, sv.xyz - point * sv.w));
+}
+
+void mimika_pose() {
+    vec3 normal;
+    mimika_surface(int(a_grid.x), int(a_grid.y), in_position, normal);
+    if (a_grid.z != a_grid.x || a_grid.w != a_grid.y) {  // a pole: a neighbour's normal
+        vec3 unused;
+        mimika_surface(int(a_grid.z), int(a_grid.w), unused, normal);
+    }
+    in_position = (u_part * vec4(in_position + a_weld_position, 1.0)).xyz;
+    in_normal = normalize(mat3(u_part) * (normal + a_weld_normal));
+}
+"""
+
+
+def to_es(source: str) -> str:
+    """GLSL 3.30 -> GLSL ES 3.00: the version line and default precisions."""
+    lines = source.lstrip().split("\n", 1)
+    if not lines[0].startswith("#version"):
+        raise StageError("plugins.gl's shader has no #version line to convert")
+    return ES_HEADER + (lines[1] if len(lines) > 1 else "")
+
+
+def nurbs_vertex(source: str) -> str:
+    """The GL vertex shader, fed by a NURBS evaluation instead of vertex attributes."""
+    es = to_es(source)
+    for name in ("in_position", "in_normal"):
+        es, found = re.subn(rf"^\s*in\s+vec3\s+{name}\s*;\s*$", "", es, count=1, flags=re.M)
+        if not found:
+            raise StageError(f"plugins.gl's vertex shader no longer declares 'in vec3 {name};'")
+    es, found = re.subn(r"\bvoid\s+main\s*\(\s*\)", "void mimika_gl_main()", es, count=1)
+    if not found:
+        raise StageError("plugins.gl's vertex shader has no main()")
+    header_end = es.index("\n", es.index("precision highp sampler2D;")) + 1
+    body = es[header_end:]
+    return (
+        es[:header_end]
+        + NURBS_EVALUATION
+        + body
+        + "\nvoid main() {\n    mimika_pose();\n    mimika_gl_main();\n}\n"
+    )
+
+
+def page_shaders() -> dict[str, str]:
+    """What the page compiles: the NURBS and mesh vertex shaders and the two fragment shaders."""
+    from plugins.gl import shader_sources
+
+    gl = shader_sources()
+    return {
+        "nurbs_vertex": nurbs_vertex(gl["surface_vertex"]),
+        "mesh_vertex": to_es(gl["surface_vertex"]),
+        "fragment": to_es(gl["surface_fragment"]),
+        "trimmed_fragment": to_es(gl["trimmed_fragment"]),
+    }

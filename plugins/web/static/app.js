@@ -1,0 +1,295 @@
+// The page: model once, weights and audio over the WebSocket, the face drawn for the
+// media time being heard on the browser's audio clock (docs/web.md).
+"use strict";
+import {Face, parseModel} from "./face.js";
+
+const params = new URLSearchParams(location.search);
+const token = params.get("token");
+const fixedSize = params.get("size") ? Number(params.get("size")) : null;  // tests: a fixed canvas
+const withToken = (path) => token ? `${path}?token=${encodeURIComponent(token)}` : path;
+const $ = (id) => document.getElementById(id);
+const PLAYOUT_DELAY = 0.08;  // seconds the page plays behind the server's clock (jitter room)
+const FADE_SECONDS = 0.02;
+
+const stats = window.mimika = {
+  frames: [],          // per drawn frame: {drawn, heard, at} (media seconds, performance ms)
+  drawn: 0, late: 0, bytes: {frames: 0, audio: 0, text: 0}, messages: 0,
+  state: "loading", words: [], fades: [], errors: [], audioRunning: false,
+};
+
+class Timeline {
+  // Media time on the page: the server's clock estimate minus the playout delay; with audio,
+  // the AudioContext's clock (currentTime corrected by the output latency) rules.
+  constructor() { this.serverMinusPerf = null; this.audio = null; this.rate = 0; this.offset = null; }
+
+  observe(serverClock) {  // a message stamped with the server's clock at send: transit only delays it
+    const estimate = serverClock - performance.now() / 1000;
+    if (this.serverMinusPerf === null || estimate > this.serverMinusPerf) this.serverMinusPerf = estimate;
+  }
+
+  serverNow() { return this.serverMinusPerf === null ? null : performance.now() / 1000 + this.serverMinusPerf; }
+
+  contextHeard() {  // context seconds of the sample leaving the speaker now
+    const ctx = this.audio.context;
+    if (ctx.getOutputTimestamp) {
+      const ts = ctx.getOutputTimestamp();
+      if (ts.contextTime > 0) return ts.contextTime + (performance.now() - ts.performanceTime) / 1000;
+    }
+    return ctx.currentTime - (ctx.outputLatency || ctx.baseLatency || 0);
+  }
+
+  heard() {  // media seconds being heard now
+    if (this.audio && this.offset !== null) return this.contextHeard() + this.offset / this.rate;
+    const now = this.serverNow();
+    return now === null ? null : now - PLAYOUT_DELAY;
+  }
+
+  anchor() {  // where the worklet's frames stand on the media timeline
+    if (!this.audio || this.serverMinusPerf === null) return;
+    const offset = Math.round((this.serverNow() - PLAYOUT_DELAY - this.contextHeard()) * this.rate);
+    if (this.offset === null || (Math.abs(offset - this.offset) > 0.005 * this.rate && !this.audio.audible)) {
+      this.offset = offset;
+      this.audio.node.port.postMessage({type: "offset", offset});
+    }
+  }
+}
+
+class Audio {
+  constructor(rate) { this.rate = rate; this.context = null; this.pending = []; this.audible = false; this.reports = []; }
+
+  async start() {
+    const context = new AudioContext({sampleRate: this.rate, latencyHint: "interactive"});
+    await context.audioWorklet.addModule("worklet.js");
+    this.node = new AudioWorkletNode(context, "mimika-player", {outputChannelCount: [1]});
+    this.node.connect(context.destination);
+    this.node.port.onmessage = (e) => {
+      this.audible = e.data.audible;
+      this.last = e.data;
+    };
+    this.context = context;
+    if (context.state !== "running") await context.resume();
+    for (const m of this.pending) this.node.port.postMessage(m);
+    this.pending = [];
+  }
+
+  send(message, transfer) {
+    if (this.node) this.node.port.postMessage(message, transfer || []); else this.pending.push(message);
+  }
+
+  // media sample the worklet reports as going out at context frame `frame` (its latest report)
+  sampleAt(frame) { return this.last ? this.last.sample + (frame - this.last.frame) : null; }
+}
+
+class Frames {
+  // face frames keyed by media time; a frame replaces any stored at or after its time
+  constructor() { this.times = []; this.values = []; }
+  add(time, values) {
+    let n = this.times.length;
+    while (n > 0 && this.times[n - 1] >= time) n--;
+    this.times.length = n; this.values.length = n;
+    this.times.push(time); this.values.push(values);
+    if (this.times.length > 600) { this.times.splice(0, 300); this.values.splice(0, 300); }
+  }
+  dropAfter(time) {
+    let n = this.times.length;
+    while (n > 1 && this.times[n - 1] > time) n--;
+    this.times.length = n; this.values.length = n;
+  }
+  at(time, out) {  // linear between the frames round `time`; returns the media time shown
+    const t = this.times, n = t.length;
+    if (!n) return null;
+    if (time <= t[0]) { out.set(this.values[0]); return t[0]; }
+    if (time >= t[n - 1]) { out.set(this.values[n - 1]); return t[n - 1]; }
+    let lo = 0, hi = n - 1;
+    while (hi - lo > 1) { const mid = (lo + hi) >> 1; if (t[mid] <= time) lo = mid; else hi = mid; }
+    const f = (time - t[lo]) / (t[hi] - t[lo]), a = this.values[lo], b = this.values[hi];
+    for (let i = 0; i < out.length; i++) out[i] = a[i] + (b[i] - a[i]) * f;
+    return time;
+  }
+}
+
+const timeline = new Timeline();
+const frames = new Frames();
+let face = null, audio = null, socket = null, retry = 0, captions = [];
+let still = null;  // a pose held instead of the live frames (mimikaPose: comparisons, tests)
+
+function setState(state, text) {
+  stats.state = state;
+  const el = $("state");
+  el.dataset.state = state;
+  el.textContent = text || state;
+}
+
+async function load() {
+  const [modelResponse, shaderResponse] = await Promise.all([fetch(withToken("model.bin")), fetch(withToken("shaders.json"))]);
+  if (!modelResponse.ok || !shaderResponse.ok) throw new Error(`model: HTTP ${modelResponse.status}`);
+  const model = parseModel(await modelResponse.arrayBuffer());
+  const canvas = $("face");
+  const gl = canvas.getContext("webgl2", {antialias: false, alpha: false, preserveDrawingBuffer: true});
+  if (!gl) throw new Error("this browser has no WebGL2");
+  face = new Face(gl, model, await shaderResponse.json());
+  await face.ready;
+  stats.missingUniforms = face.missingUniforms();
+  stats.slots = model.frame;
+  stats.modelBytes = model.byteLength;
+  face.pose(new Float32Array(model.frame.length));
+  requestAnimationFrame(draw);
+}
+
+function resize() {
+  const canvas = $("face");
+  const ratio = fixedSize ? 1 : window.devicePixelRatio || 1;
+  const box = canvas.parentElement.getBoundingClientRect();
+  const w = fixedSize || Math.max(16, Math.floor(box.width)), h = fixedSize || Math.max(16, Math.floor(box.height));
+  canvas.style.width = `${w}px`; canvas.style.height = `${h}px`;
+  const pw = Math.round(w * ratio), ph = Math.round(h * ratio);
+  if (canvas.width !== pw || canvas.height !== ph) { canvas.width = pw; canvas.height = ph; }
+}
+
+function draw() {
+  requestAnimationFrame(draw);
+  resize();
+  const heard = timeline.heard();
+  let shown = null;
+  if (still) {
+    face.pose(still);
+  } else if (heard !== null && frames.times.length) {
+    shown = frames.at(heard, face.values);
+    face.pose(face.values);
+  }
+  const canvas = $("face");
+  face.draw(canvas.width, canvas.height);
+  stats.drawn++;
+  if (heard !== null && shown !== null) {
+    // what is heard at this moment, from what the worklet says it played (not from the
+    // mapping the frame used), so a skipped or stalled block shows as an offset
+    let actual = heard;
+    if (audio && audio.context && timeline.offset !== null) {
+      const sample = audio.sampleAt(timeline.contextHeard() * timeline.rate);
+      if (sample !== null) actual = sample / timeline.rate;
+    }
+    if (shown < heard - 0.0005) stats.late++;
+    if (stats.frames.length < 20000) stats.frames.push({drawn: shown, heard: actual, at: performance.now()});
+  }
+  showCaption(heard);
+}
+
+function showCaption(heard) {
+  if (heard === null) return;
+  for (const c of captions) c.el.classList.toggle("now", heard >= c.time && heard < c.end);
+}
+
+function connect() {
+  const scheme = location.protocol === "https:" ? "wss" : "ws";
+  socket = new WebSocket(`${scheme}://${location.host}/${token ? "?token=" + encodeURIComponent(token) : ""}`);
+  socket.binaryType = "arraybuffer";
+  setState("connecting", "connecting…");
+  socket.onopen = () => { retry = 0; };
+  socket.onmessage = (event) => receive(event.data);
+  socket.onclose = () => {
+    setState("disconnected", "disconnected: reconnecting…");
+    setTimeout(connect, Math.min(5000, 250 * 2 ** retry++));
+  };
+}
+
+function receive(data) {
+  stats.messages++;
+  if (typeof data !== "string") return receiveBinary(data);
+  stats.bytes.text += data.length;
+  const m = JSON.parse(data);
+  if (typeof m.clock === "number") timeline.observe(m.clock);
+  if (m.type === "ready") {
+    socket.send(JSON.stringify({type: "watch"}));
+    setState("connected", audio && audio.context ? "connected" : "connected: click to hear the face");
+    $("chat-box").hidden = !m.responder;
+  } else if (m.type === "started") {
+    captions = [];
+    $("caption").textContent = "";
+  } else if (m.type === "word") {
+    addWord(m);
+  } else if (m.type === "fade") {
+    fade(m);
+  } else if (m.type === "emotion") {
+    $("emotion").value = m.name;
+  } else if (m.type === "error") {
+    stats.errors.push(m);
+    $("log").textContent = `error: ${m.message}`;
+  } else if (m.type === "replied" || m.type === "queued") {
+    if (m.text) $("log").textContent = m.text;
+  }
+}
+
+function addWord(m) {
+  // words come when their sound is heard at the server; the page hears it PLAYOUT_DELAY later
+  const el = document.createElement("span");
+  el.textContent = m.text + " ";
+  $("caption").appendChild(el);
+  captions.push({el, time: m.time, end: m.end});
+  stats.words.push({text: m.text, time: m.time, end: m.end, heard: timeline.heard()});
+}
+
+function fade(m) {
+  // an interrupt: the server faded what it plays; the page fades what it plays now
+  const heard = timeline.heard();
+  stats.fades.push({received: performance.now(), heard, from: m.time, end: m.end});
+  if (audio) audio.send({type: "fade", length: Math.ceil(FADE_SECONDS * audio.rate)});
+  if (heard !== null) frames.dropAfter(heard);
+}
+
+function receiveBinary(buffer) {
+  const view = new DataView(buffer), kind = view.getUint8(0);
+  if (kind === 1) {
+    stats.bytes.frames += buffer.byteLength;
+    const count = view.getUint32(4, true), time = view.getFloat64(8, true), clock = view.getFloat64(16, true);
+    timeline.observe(clock);
+    frames.add(time, new Float32Array(buffer.slice(24, 24 + count * 4)));
+    timeline.anchor();
+  } else if (kind === 2) {
+    stats.bytes.audio += buffer.byteLength;
+    const rate = view.getUint32(4, true), start = view.getFloat64(8, true);
+    const pcm = new Int16Array(buffer.slice(16));
+    const samples = new Float32Array(pcm.length);
+    for (let i = 0; i < pcm.length; i++) samples[i] = pcm[i] / 32767;
+    if (!audio) {
+      audio = new Audio(rate);
+      timeline.rate = rate;
+      if (stats.autoplay) startAudio();
+    }
+    audio.send({type: "audio", start, samples}, [samples.buffer]);
+  }
+}
+
+async function startAudio() {
+  if (!audio || audio.context) return;
+  try {
+    await audio.start();
+    timeline.audio = audio;
+    stats.audioRunning = audio.context.state === "running";
+    timeline.anchor();
+    $("start").hidden = true;
+    if (stats.state === "connected") setState("connected", "connected");
+  } catch (error) {
+    stats.errors.push({message: String(error)});
+  }
+}
+
+function send(message) {
+  if (socket && socket.readyState === WebSocket.OPEN) socket.send(JSON.stringify(message));
+}
+
+function setUp() {
+  stats.autoplay = params.has("autoplay");
+  $("start").onclick = () => { stats.autoplay = true; startAudio(); };
+  $("say-form").onsubmit = (e) => { e.preventDefault(); startAudio(); send({type: "say", text: $("say-text").value}); };
+  $("chat-form").onsubmit = (e) => { e.preventDefault(); startAudio(); send({type: "chat", text: $("chat-text").value}); $("chat-text").value = ""; };
+  $("interrupt").onclick = () => send({type: "interrupt"});
+  $("emotion").onchange = () => send({type: "emotion", name: $("emotion").value, intensity: Number($("intensity").value) / 100});
+  window.mimikaSend = send;
+  window.mimikaPose = (values) => { still = values ? Float32Array.from(values) : null; stats.drawnStill = stats.drawn; };
+  load().then(connect).catch((error) => {
+    stats.errors.push({message: String(error)});
+    setState("failed", `cannot draw the face: ${error.message}`);
+  });
+}
+
+setUp();

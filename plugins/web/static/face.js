@@ -1,0 +1,387 @@
+// Mimika's head in WebGL2: the model is read once (/model.bin, plugins/web/export.py), each
+// frame poses the control nets from a few dozen numbers and the GPU tessellates them with
+// the GL renderer's own shaders (served at /shaders.json, converted to GLSL ES 3.00).
+"use strict";
+
+const DTYPES = {"<f4": Float32Array, "<u4": Uint32Array, "<u1": Uint8Array, "<i2": Int16Array};
+
+export function parseModel(buffer) {
+  const bytes = new Uint8Array(buffer);
+  const magic = String.fromCharCode(...bytes.subarray(0, 4));
+  if (magic !== "MIMK") throw new Error("not a Mimika model");
+  const view = new DataView(buffer);
+  const length = view.getUint32(8, true);
+  const header = JSON.parse(new TextDecoder().decode(bytes.subarray(12, 12 + length)));
+  const base = 12 + length;
+  header.array = (spec) => {
+    if (!spec) return null;
+    if (spec.png) return new Blob([bytes.subarray(base + spec.offset, base + spec.offset + spec.bytes)], {type: "image/png"});
+    const type = DTYPES[spec.dtype];
+    const count = spec.shape.reduce((a, b) => a * b, 1);
+    return new type(buffer, base + spec.offset, count);
+  };
+  return header;
+}
+
+// --- matrices (column-major Float32Array, as GLSL reads them) -----------------------------
+function rotation(axis, angle) {  // 3x3 row-major, Rodrigues, as plugins/nurbs/shaping.py
+  const n = Math.hypot(...axis), [x, y, z] = axis.map((a) => a / n);
+  const s = Math.sin(angle), c = 1 - Math.cos(angle);
+  const k = [[0, -z, y], [z, 0, -x], [-y, x, 0]];
+  const r = [];
+  for (let i = 0; i < 3; i++) {
+    r.push([]);
+    for (let j = 0; j < 3; j++) {
+      let kk = 0;
+      for (let m = 0; m < 3; m++) kk += k[i][m] * k[m][j];
+      r[i].push((i === j ? 1 : 0) + s * k[i][j] + c * kk);
+    }
+  }
+  return r;
+}
+function mul3(a, b) {
+  return a.map((row) => [0, 1, 2].map((j) => row[0] * b[0][j] + row[1] * b[1][j] + row[2] * b[2][j]));
+}
+function about(r, centre) {  // rotate by r about centre: column-major mat4
+  const t = [0, 1, 2].map((i) => centre[i] - (r[i][0] * centre[0] + r[i][1] * centre[1] + r[i][2] * centre[2]));
+  return new Float32Array([r[0][0], r[1][0], r[2][0], 0, r[0][1], r[1][1], r[2][1], 0,
+    r[0][2], r[1][2], r[2][2], 0, t[0], t[1], t[2], 1]);
+}
+function lookAt(eye, target) {
+  const sub = (a, b) => a.map((v, i) => v - b[i]);
+  const norm = (a) => { const l = Math.hypot(...a); return a.map((v) => v / l); };
+  const cross = (a, b) => [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]];
+  const dot = (a, b) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+  const f = norm(sub(target, eye));
+  let s = cross(f, [0, 1, 0]);
+  if (Math.hypot(...s) < 1e-9) s = cross(f, [0, 0, -1]);
+  s = norm(s);
+  const u = cross(s, f);
+  return new Float32Array([s[0], u[0], -f[0], 0, s[1], u[1], -f[1], 0, s[2], u[2], -f[2], 0,
+    -dot(s, eye), -dot(u, eye), dot(f, eye), 1]);
+}
+export function viewMatrix(camera) {
+  const yaw = camera.yaw * Math.PI / 180, pitch = camera.pitch * Math.PI / 180;
+  const t = camera.target;
+  const eye = [t[0] + camera.distance * Math.sin(yaw) * Math.cos(pitch),
+    t[1] + camera.distance * Math.sin(pitch), t[2] + camera.distance * Math.cos(yaw) * Math.cos(pitch)];
+  return lookAt(eye, t);
+}
+export function projection(camera, aspect) {
+  const f = 1 / Math.tan(camera.fov * Math.PI / 360), n = camera.near, fa = camera.far;
+  return new Float32Array([f / aspect, 0, 0, 0, 0, f, 0, 0, 0, 0, (fa + n) / (n - fa), -1,
+    0, 0, 2 * fa * n / (n - fa), 0]);
+}
+
+// --- the head --------------------------------------------------------------------------
+export class Face {
+  constructor(gl, model, shaders) {
+    this.gl = gl;
+    this.model = model;
+    this.view = model.view;
+    if (!gl.getExtension("EXT_color_buffer_float")) { /* not needed: float textures are only read */ }
+    this.nurbsProgram = this.program(shaders.nurbs_vertex, shaders.fragment);
+    this.nurbsTrimmed = this.program(shaders.nurbs_vertex, shaders.trimmed_fragment);
+    this.meshProgram = this.program(shaders.mesh_vertex, shaders.fragment);
+    this.programs = [this.nurbsProgram, this.nurbsTrimmed, this.meshProgram];
+    this.slots = model.frame;
+    this.skinBase = model.array(model.skin_base);
+    this.skin = new Float32Array(this.skinBase.length);
+    this.targets = model.targets.map((t) => ({
+      name: t.name, index: model.array(t.index), delta: model.array(t.delta),
+      meshes: Object.fromEntries(Object.entries(t.meshes || {}).map(([k, v]) => [k, {index: model.array(v.index), delta: model.array(v.delta)}])),
+    }));
+    this.parts = [];
+    this.ready = Promise.all(model.parts.map((p) => this.part(p)));
+    this.values = new Float32Array(this.slots.length);
+  }
+
+  program(vs, fs) {
+    const gl = this.gl;
+    const compile = (type, source) => {
+      const shader = gl.createShader(type);
+      gl.shaderSource(shader, source);
+      gl.compileShader(shader);
+      if (!gl.getShaderParameter(shader, gl.COMPILE_STATUS)) throw new Error("shader: " + gl.getShaderInfoLog(shader));
+      return shader;
+    };
+    const program = gl.createProgram();
+    gl.attachShader(program, compile(gl.VERTEX_SHADER, vs));
+    gl.attachShader(program, compile(gl.FRAGMENT_SHADER, fs));
+    gl.linkProgram(program);
+    if (!gl.getProgramParameter(program, gl.LINK_STATUS)) throw new Error("link: " + gl.getProgramInfoLog(program));
+    program.uniforms = {};
+    for (let i = 0; i < gl.getProgramParameter(program, gl.ACTIVE_UNIFORMS); i++) {
+      const name = gl.getActiveUniform(program, i).name;
+      program.uniforms[name] = gl.getUniformLocation(program, name);
+    }
+    return program;
+  }
+
+  floatTexture(data, width, height) {
+    const gl = this.gl, texture = gl.createTexture();
+    gl.bindTexture(gl.TEXTURE_2D, texture);
+    gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
+    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA32F, width, height, 0, gl.RGBA, gl.FLOAT, data);
+    for (const p of [gl.TEXTURE_MIN_FILTER, gl.TEXTURE_MAG_FILTER]) gl.texParameteri(gl.TEXTURE_2D, p, gl.NEAREST);
+    return texture;
+  }
+
+  basisTexture(array, shape) {  // (rows, K, 3) -> K wide, rows high, RGBA
+    const [rows, k] = shape, data = new Float32Array(rows * k * 4);
+    for (let i = 0; i < rows * k; i++) for (let c = 0; c < 3; c++) data[i * 4 + c] = array[i * 3 + c];
+    return this.floatTexture(data, k, rows);
+  }
+
+  async part(p) {
+    const gl = this.gl, model = this.model;
+    const part = {spec: p, name: p.name, kind: p.kind, transform: p.transform};
+    part.vao = gl.createVertexArray();
+    gl.bindVertexArray(part.vao);
+    const attribute = (program, name, data, size) => {
+      const location = gl.getAttribLocation(program, name);
+      if (location < 0) return null;
+      const buffer = gl.createBuffer();
+      gl.bindBuffer(gl.ARRAY_BUFFER, buffer);
+      gl.bufferData(gl.ARRAY_BUFFER, data, gl.STATIC_DRAW);
+      gl.enableVertexAttribArray(location);
+      gl.vertexAttribPointer(location, size, gl.FLOAT, false, 0, 0);
+      return buffer;
+    };
+    if (p.texture) {
+      const image = await createImageBitmap(model.array(p.texture), {premultiplyAlpha: "none", colorSpaceConversion: "none", imageOrientation: "flipY"});
+      part.texture = gl.createTexture();
+      gl.bindTexture(gl.TEXTURE_2D, part.texture);
+      gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
+      const format = p.channels === 4 ? gl.RGBA : gl.RGB;
+      gl.texImage2D(gl.TEXTURE_2D, 0, p.channels === 4 ? gl.RGBA8 : gl.RGB8, format, gl.UNSIGNED_BYTE, image);
+      gl.generateMipmap(gl.TEXTURE_2D);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.LINEAR_MIPMAP_NEAREST);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.LINEAR);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_WRAP_T, gl.CLAMP_TO_EDGE);
+      gl.bindVertexArray(part.vao);
+    }
+    part.trimmed = p.channels === 4;
+    if (p.kind === "mesh") {
+      part.program = this.meshProgram;
+      part.base = model.array(p.positions);
+      part.positions = new Float32Array(part.base);
+      part.positionBuffer = attribute(part.program, "in_position", part.positions, 3);
+      attribute(part.program, "in_normal", model.array(p.normals), 3);
+      const uv = gl.getAttribLocation(part.program, "in_uv");
+      if (uv >= 0) gl.vertexAttrib2f(uv, 0, 0);
+      this.indices(part, model.array(p.indices));
+      this.parts.push(part);
+      return;
+    }
+    part.program = part.trimmed ? this.nurbsTrimmed : this.nurbsProgram;
+    const [nu, nv] = p.grid, [n, m] = p.net_shape;
+    part.grid = p.grid;
+    part.netShape = p.net_shape;
+    part.baseNet = model.array(p.net);
+    part.weights = new Float32Array(n * m);
+    for (let i = 0; i < n * m; i++) part.weights[i] = part.baseNet[i * 4 + 3];
+    part.netData = new Float32Array(part.baseNet);
+    part.net = this.floatTexture(part.netData, m, n);
+    part.basisU = this.basisTexture(model.array(p.basis_u), p.basis_u.shape);
+    part.basisV = this.basisTexture(model.array(p.basis_v), p.basis_v.shape);
+    part.ku = p.basis_u.shape[1];
+    part.kv = p.basis_v.shape[1];
+    const count = nu * nv, grid = new Float32Array(count * 4);
+    for (let i = 0; i < nu; i++) {
+      for (let j = 0; j < nv; j++) {
+        const row = p.closed_u && i === nu - 1 ? 0 : i, v = (i * nv + j) * 4;
+        grid[v] = grid[v + 2] = row;
+        grid[v + 1] = grid[v + 3] = j;
+      }
+    }
+    if (p.normal_from) {
+      const pairs = model.array(p.normal_from);
+      for (let k = 0; k < pairs.length; k += 2) {
+        const dst = pairs[k], src = pairs[k + 1];
+        grid[dst * 4 + 2] = grid[src * 4];
+        grid[dst * 4 + 3] = grid[src * 4 + 1];
+      }
+    }
+    gl.bindVertexArray(part.vao);
+    attribute(part.program, "a_grid", grid, 4);
+    let uv = p.uv ? model.array(p.uv) : null;
+    if (!uv) {
+      uv = new Float32Array(count * 2);
+      for (let i = 0; i < nu; i++) for (let j = 0; j < nv; j++) {
+        uv[(i * nv + j) * 2] = i / (nu - 1);
+        uv[(i * nv + j) * 2 + 1] = j / (nv - 1);
+      }
+    }
+    attribute(part.program, "in_uv", uv, 2);
+    const weldPosition = new Float32Array(count * 3), weldNormal = new Float32Array(count * 3);
+    if (p.weld) {
+      const rows = model.array(p.weld.vertex), offset = model.array(p.weld.offset);
+      rows.forEach((row, k) => {
+        for (let c = 0; c < 3; c++) {
+          weldPosition[row * 3 + c] = offset[k * 6 + c];
+          weldNormal[row * 3 + c] = offset[k * 6 + 3 + c];
+        }
+      });
+    }
+    attribute(part.program, "a_weld_position", weldPosition, 3);
+    attribute(part.program, "a_weld_normal", weldNormal, 3);
+    let indices;
+    if (p.kept) {
+      const bits = model.array(p.kept), list = [];
+      for (let i = 0; i < nu - 1; i++) for (let j = 0; j < nv - 1; j++) {
+        const a = i * nv + j, cell = (i * (nv - 1) + j) * 2;
+        if (bits[cell >> 3] >> (cell & 7) & 1) list.push(a, a + nv, a + nv + 1);
+        if (bits[(cell + 1) >> 3] >> ((cell + 1) & 7) & 1) list.push(a, a + nv + 1, a + 1);
+      }
+      indices = new Uint32Array(list);
+    } else indices = model.array(p.indices);
+    this.indices(part, indices);
+    if (p.transform && p.transform.type === "lid") {
+      const table = p.transform, lid = p.lid_table;
+      part.lid = {first: lid.first, step: lid.step, nets: model.array(lid.nets), count: lid.nets.shape[0], slot: table.slot};
+    }
+    this.parts.push(part);
+  }
+
+  indices(part, indices) {
+    const gl = this.gl;
+    part.indexBuffer = gl.createBuffer();
+    gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, part.indexBuffer);
+    gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, indices, gl.STATIC_DRAW);
+    part.count = indices.length;
+    gl.bindVertexArray(null);
+  }
+
+  // --- posing: the frame's numbers -> nets, meshes, turns (frames.py says what each is) ---
+  pose(values) {
+    const gl = this.gl, slot = (name) => values[this.slots.indexOf(name)];
+    const threshold = this.model.threshold;
+    const skin = this.skin;
+    skin.set(this.skinBase);
+    const nt = this.targets.length;
+    for (let k = 0; k < nt; k++) {
+      const w = values[k];
+      if (!(Math.abs(w) > threshold) || (threshold > 0 && w <= threshold)) continue;
+      const t = this.targets[k], index = t.index, delta = t.delta;
+      for (let q = 0; q < index.length; q++) {
+        const p = index[q] * 3, d = q * 3;
+        skin[p] += w * delta[d]; skin[p + 1] += w * delta[d + 1]; skin[p + 2] += w * delta[d + 2];
+      }
+    }
+    const gx = slot("gaze_x"), gy = slot("gaze_y"), jaw = slot("jaw");
+    for (const part of this.parts) {
+      const spec = part.spec;
+      part.matrix = null;
+      if (part.kind === "mesh") {
+        part.positions.set(part.base);
+        for (let k = 0; k < nt; k++) {
+          const w = values[k], moved = this.targets[k].meshes[part.name];
+          if (!moved || !(w > threshold)) continue;
+          for (let q = 0; q < moved.index.length; q++) {
+            const p = moved.index[q] * 3, d = q * 3;
+            for (let c = 0; c < 3; c++) part.positions[p + c] += w * moved.delta[d + c];
+          }
+        }
+        gl.bindBuffer(gl.ARRAY_BUFFER, part.positionBuffer);
+        gl.bufferSubData(gl.ARRAY_BUFFER, 0, part.positions);
+        continue;
+      }
+      if (spec.skin_offset !== undefined) {
+        const [n, m] = part.netShape, off = spec.skin_offset * 3, data = part.netData, w = part.weights;
+        for (let i = 0; i < n * m; i++) {
+          data[i * 4] = skin[off + i * 3] * w[i];
+          data[i * 4 + 1] = skin[off + i * 3 + 1] * w[i];
+          data[i * 4 + 2] = skin[off + i * 3 + 2] * w[i];
+        }
+        this.upload(part);
+      } else if (part.lid) {
+        const lid = part.lid, angle = values[lid.slot];
+        let x = (angle - lid.first) / lid.step;
+        x = Math.min(Math.max(x, 0), lid.count - 1);
+        const a = Math.min(Math.floor(x), lid.count - 2), f = x - a, size = part.netData.length;
+        for (let i = 0; i < size; i++) part.netData[i] = lid.nets[a * size + i] * (1 - f) + lid.nets[(a + 1) * size + i] * f;
+        this.upload(part);
+      }
+      const t = part.transform;
+      if (t && t.type === "eye" && (gx !== 0 || gy !== 0)) {
+        part.matrix = about(mul3(rotation([0, 1, 0], gx), rotation([1, 0, 0], -gy)), t.centre);
+      } else if (t && t.type === "jaw" && jaw !== 0) {
+        part.matrix = about(rotation([1, 0, 0], jaw * Math.PI / 180), t.hinge);
+      }
+    }
+    const r = mul3(mul3(rotation([0, 1, 0], slot("head_yaw")), rotation([1, 0, 0], -slot("head_pitch"))),
+      rotation([0, 0, 1], slot("head_roll")));
+    this.headMatrix = about(r, this.model.pivot);
+  }
+
+  upload(part) {
+    const gl = this.gl, [n, m] = part.netShape;
+    gl.bindTexture(gl.TEXTURE_2D, part.net);
+    gl.texSubImage2D(gl.TEXTURE_2D, 0, 0, 0, m, n, gl.RGBA, gl.FLOAT, part.netData);
+  }
+
+  draw(width, height) {
+    const gl = this.gl, view = this.view, lights = view.lights;
+    gl.viewport(0, 0, width, height);
+    const [r, g, b] = view.background;
+    gl.clearColor(r, g, b, 1);
+    gl.clearDepth(1);
+    gl.clear(gl.COLOR_BUFFER_BIT | gl.DEPTH_BUFFER_BIT);
+    gl.enable(gl.DEPTH_TEST);
+    gl.frontFace(gl.CCW);
+    if (view.cull_back_faces) gl.enable(gl.CULL_FACE); else gl.disable(gl.CULL_FACE);
+    const viewM = viewMatrix(view.camera), proj = projection(view.camera, width / height);
+    const identity = new Float32Array([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+    for (const program of this.programs) {
+      gl.useProgram(program);
+      const u = program.uniforms;
+      gl.uniformMatrix4fv(u.u_view, false, viewM);
+      gl.uniformMatrix4fv(u.u_proj, false, proj);
+      gl.uniformMatrix4fv(u.u_model, false, this.headMatrix || identity);
+      for (const [name, value] of Object.entries(lights)) {
+        if (u[name] === undefined) continue;
+        if (Array.isArray(value)) gl.uniform3fv(u[name], value); else gl.uniform1f(u[name], value);
+      }
+    }
+    // opaque parts first, then the trimmed ones (their shader discards), as the GL scene does
+    const order = [...this.parts.filter((p) => !p.trimmed), ...this.parts.filter((p) => p.trimmed)];
+    for (const part of order) {
+      const program = part.program, u = program.uniforms;
+      gl.useProgram(program);
+      gl.bindVertexArray(part.vao);
+      gl.uniform1f(u.u_specular, part.spec.specular);
+      gl.uniform1f(u.u_shininess, part.spec.shininess);
+      gl.uniform3fv(u.u_color, part.spec.color);
+      if (part.texture) {
+        gl.activeTexture(gl.TEXTURE0);
+        gl.bindTexture(gl.TEXTURE_2D, part.texture);
+        gl.uniform1i(u.u_texture, 0);
+        gl.uniform1i(u.u_textured, 1);
+      } else {
+        gl.uniform1i(u.u_textured, 0);
+        gl.uniform1i(u.u_texture, 0);
+      }
+      if (part.net) {
+        const units = [[part.net, "u_net", 1], [part.basisU, "u_basis_u", 2], [part.basisV, "u_basis_v", 3]];
+        for (const [texture, name, unit] of units) {
+          gl.activeTexture(gl.TEXTURE0 + unit);
+          gl.bindTexture(gl.TEXTURE_2D, texture);
+          gl.uniform1i(u[name], unit);
+        }
+        gl.uniform1i(u.u_ku, part.ku);
+        gl.uniform1i(u.u_kv, part.kv);
+        gl.uniformMatrix4fv(u.u_part, false, part.matrix || identity);
+      }
+      gl.drawElements(gl.TRIANGLES, part.count, gl.UNSIGNED_INT, 0);
+    }
+    gl.bindVertexArray(null);
+  }
+
+  // uniforms the GL shaders declare that this page does not set (a change in plugins/gl)
+  missingUniforms() {
+    const known = new Set(["u_view", "u_proj", "u_model", "u_specular", "u_shininess", "u_color", "u_texture",
+      "u_textured", "u_net", "u_basis_u", "u_basis_v", "u_ku", "u_kv", "u_part", ...Object.keys(this.view.lights)]);
+    return [...new Set(this.programs.flatMap((p) => Object.keys(p.uniforms)))].filter((n) => !known.has(n));
+  }
+}

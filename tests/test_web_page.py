@@ -1,0 +1,59 @@
+"""The page draws the face: headless Chromium's WebGL2 picture of a pose against the GL
+renderer's offline picture of the same pose and camera (docs/web.md states the tolerance).
+
+Real parts: `mimika serve --web` in a subprocess, Debian's Chromium (SwiftShader WebGL2),
+the GL renderer offscreen over EGL. The page is fetched over HTTP from the server's port,
+the model once; the pose is held on the page (mimikaPose) so both sides draw one moment.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from serve_process import ServeProcess
+from web_browser import Browser, compare, need_chromium, offline_image, save_side_by_side, wait_drawn
+
+SIZE = 640
+MEAN_TOLERANCE = 1.0
+"""Mean absolute difference per channel (0-255): measured 0.03 (classic) to 0.14 (fitted)."""
+FAR_TOLERANCE = 0.01
+"""Share of pixels off by more than 24 in some channel: measured 0.006% to 0.15% (edges
+rasterized a pixel apart, and the fitted head's face/scalp weld, which the page lacks)."""
+
+POSES = {
+    "neutral": {},
+    "viseme": {"aa": 1.0, "joy": 0.6, "gaze_x": 0.2, "blink": 0.4, "head_yaw": 0.15},
+}
+
+
+@pytest.fixture(scope="module", params=["profile", "classic"])
+def served(request):
+    need_chromium()
+    model = [] if request.param == "profile" else ["--set", "animator.model=classic"]
+    server = ServeProcess("-p", "assistant-headless", "--web", *model)
+    browser = Browser()
+    try:
+        yield request.param, model[1:], server, browser
+    finally:
+        browser.close()
+        server.stop()
+
+
+@pytest.mark.parametrize("pose", list(POSES))
+def test_the_page_draws_the_face_as_the_gl_renderer_does(served, pose, tmp_path: Path) -> None:
+    name, model, server, browser = served
+    overrides = ["renderer.use=web", "audio.use=web", *model]
+    offline, values = offline_image("assistant-headless", overrides, POSES[pose], SIZE)
+    browser.open(server.url.replace("ws://", "http://") + f"?size={SIZE}")
+    wait_drawn(browser)
+    assert browser.stats("missingUniforms") == [], "plugins/gl's shaders have uniforms the page does not set"
+    browser.js("mimikaPose(arguments[0])", values)
+    wait_drawn(browser)
+    page = browser.canvas()
+    assert page.shape == offline.shape
+    found = compare(page, offline)
+    save_side_by_side(page, offline, str(tmp_path / f"{name}-{pose}.png"))
+    assert found["mean"] <= MEAN_TOLERANCE and found["far"] <= FAR_TOLERANCE, (found, tmp_path)
+    background = offline[5, 5].astype(int)
+    assert (abs(page.astype(int) - background).max(axis=2) > 40).mean() > 0.1, "no face on the page"

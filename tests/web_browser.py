@@ -1,0 +1,160 @@
+"""A real headless Chromium (Debian's chromium + chromium-driver, through selenium) for the
+web page tests, and the offline GL picture of the same pose to compare its face with.
+
+Skips where Chromium, its driver or selenium is missing, except under CI=true, where the
+tests must run (tools/system_deps.sh installs them).
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+DRIVER = shutil.which("chromedriver")
+
+FLAGS = (
+    "--headless=new",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--use-angle=swiftshader",  # WebGL2 in software (checked: SwiftShader gives WebGL 2.0 here)
+    "--enable-unsafe-swiftshader",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--autoplay-policy=no-user-gesture-required",  # stands in for the click (the page says so)
+    "--disable-background-timer-throttling",
+    "--disable-renderer-backgrounding",
+)
+
+
+def need_chromium() -> None:
+    """Skip without Chromium, its driver or selenium (fail under CI)."""
+    missing = [name for name, found in (("chromium", CHROMIUM), ("chromedriver", DRIVER)) if not found]
+    try:
+        import selenium  # noqa: F401
+    except ImportError:
+        missing.append("selenium (pip install mimika[test])")
+    if missing:
+        why = f"the web page tests need {', '.join(missing)} (run tools/system_deps.sh)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(why)
+        pytest.skip(why)
+
+
+class Browser:
+    """One headless Chromium with a fresh profile; `page(url)` opens a tab on it."""
+
+    def __init__(self, width: int = 800, height: int = 900) -> None:
+        need_chromium()
+        from selenium import webdriver
+        from selenium.webdriver.chrome.service import Service
+
+        self.profile = tempfile.mkdtemp(prefix="mimika-chromium-")
+        options = webdriver.ChromeOptions()
+        options.binary_location = CHROMIUM or ""
+        for flag in (*FLAGS, f"--user-data-dir={self.profile}", f"--window-size={width},{height}"):
+            options.add_argument(flag)
+        options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+        self.driver = webdriver.Chrome(service=Service(DRIVER or ""), options=options)
+        self.driver.set_script_timeout(30)
+
+    def open(self, url: str) -> None:
+        self.driver.get(url)
+
+    def js(self, script: str, *args: Any) -> Any:
+        return self.driver.execute_script(script, *args)
+
+    def wait(self, condition: Callable[[], Any], timeout: float = 60.0, what: str = "the page") -> Any:
+        """Poll until `condition()` is truthy; fails with the page's state and console."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            value = condition()
+            if value:
+                return value
+            time.sleep(0.05)
+        state = self.js(
+            "return window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn}"
+        )
+        raise AssertionError(f"timed out waiting for {what}: {state}; console: {self.console()[-10:]}")
+
+    def stats(self, key: str) -> Any:
+        return self.js(f"return window.mimika && window.mimika.{key}")
+
+    def console(self) -> list[str]:
+        return [entry["message"] for entry in self.driver.get_log("browser")]
+
+    def canvas(self) -> np.ndarray:
+        """The face canvas as RGB uint8 (its drawing buffer, page chrome excluded)."""
+        from PIL import Image
+
+        data = self.js("return document.getElementById('face').toDataURL('image/png')")
+        with Image.open(io.BytesIO(base64.b64decode(data.split(",", 1)[1]))) as image:
+            return np.asarray(image.convert("RGB"))
+
+    def close(self) -> None:
+        try:
+            self.driver.quit()
+        finally:
+            shutil.rmtree(self.profile, ignore_errors=True)
+
+
+def wait_drawn(browser: Browser, frames: int = 3) -> None:
+    """The face is drawn: the model loaded and `frames` more frames drawn after now."""
+    browser.wait(lambda: browser.stats("drawn"), what="the first drawn frame")
+    start = browser.stats("drawn")
+    browser.wait(lambda: browser.stats("drawn") >= start + frames, what="frames to be drawn")
+
+
+def offline_image(
+    profile: str, overrides: list[str], weights: dict[str, float], size: int
+) -> tuple[np.ndarray, list[float]]:
+    """The GL renderer's picture (offscreen, EGL) of the profile's head posed by `weights`,
+    and the page's frame numbers for the same weights."""
+    from pipeline.plugins import load_registry
+    from pipeline.runner import build_pipeline
+    from plugins.gl.camera import ViewConfig
+    from plugins.gl.offscreen import Offscreen
+    from plugins.web.frames import FrameLayout
+
+    pipeline = build_pipeline(profile, overrides, load_registry())
+    try:
+        animator = pipeline.animator
+        animator.weights_at = lambda time: dict(weights)  # a fixed pose instead of a track
+        mesh = animator.mesh_at(0.0)
+        renderer = pipeline.renderer.config
+        config = ViewConfig(size=(size, size), samples=0, camera=renderer.camera, lights=renderer.lights,
+                            background=renderer.background)  # fmt: skip
+        offscreen = Offscreen(animator.topology(), config)
+        try:
+            image = offscreen.image(mesh)
+        finally:
+            offscreen.release()
+        values = [float(v) for v in FrameLayout(animator).values(weights)]
+    finally:
+        pipeline.close()
+    return image, values
+
+
+def compare(page: np.ndarray, offline: np.ndarray) -> dict[str, float]:
+    """Mean absolute difference (0-255), and the share of pixels off by more than 24 in a channel."""
+    diff = np.abs(page.astype(np.int16) - offline.astype(np.int16))
+    return {"mean": float(diff.mean()), "far": float((diff.max(axis=2) > 24).mean())}
+
+
+def save_side_by_side(page: np.ndarray, offline: np.ndarray, path: str) -> None:
+    from PIL import Image
+
+    diff = np.clip(np.abs(page.astype(np.int16) - offline.astype(np.int16)) * 4, 0, 255).astype(np.uint8)
+    Image.fromarray(np.concatenate([page, offline, diff], axis=1)).save(path)
