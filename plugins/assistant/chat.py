@@ -15,13 +15,14 @@ import sys
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import IO
+from typing import IO, Any
 
 from pipeline.errors import MimikaError
 from pipeline.live import Utterance
 
 from .assistant import Assistant
 from .events import AssistantFailed, UtteranceStarted
+from .listening import VoiceInput
 from .responders import Responder, sentences_of
 
 PROMPT = "you> "
@@ -43,6 +44,7 @@ class Chat:
         out: Callable[[str], None] | None = None,
         interactive: bool | None = None,
         barge_in: bool = True,
+        listener: Any = None,
     ) -> None:
         self.assistant = assistant
         self.responder = responder
@@ -56,6 +58,9 @@ class Chat:
         self._lock = threading.Lock()
         self.finished = threading.Event()
         self.failed: str | None = None
+        self.listener = listener
+        """Voice in (`chat --listen`): what it hears are turns; input's end no longer ends the chat."""
+        self.voice: VoiceInput | None = None
 
     def run(self) -> None:
         """Until end of input has been spoken, Ctrl-C, or the window closes."""
@@ -64,11 +69,18 @@ class Chat:
         worker = threading.Thread(target=self._work, name="mimika-chat-turns", daemon=True)
         worker.start()
         reader.start()
+        if self.listener is not None:
+            self.voice = VoiceInput(
+                self.assistant, self.listener, self._heard, self._barge_in, self._on_heard
+            )
+            self.voice.start()
         try:
             self.assistant.run(until=self.finished.is_set)
         finally:
             self.finished.set()
             self._turns.put(None)
+            if self.voice is not None:
+                self.voice.close()
             self.responder.close()
             worker.join(timeout=3.0)
             if self.interactive:
@@ -91,7 +103,8 @@ class Chat:
                 self._prompt()
             if self.finished.is_set():
                 return
-        self._turns.put(None)  # end of input: speak what is queued, then stop
+        if self.listener is None:
+            self._turns.put(None)  # end of input: speak what is queued, then stop
 
     def _barge_in(self) -> None:
         with self._lock:
@@ -143,6 +156,22 @@ class Chat:
             close = getattr(pieces, "close", None)
             if close is not None:
                 close()
+
+    # --- voice in (from the listener's thread) ----------------------------------------------
+
+    def _heard(self, text: str) -> None:
+        self._turns.put(_Turn(text))
+
+    def _on_heard(self, event: Any) -> None:
+        if event.kind == "partial" and self.interactive:
+            sys.stdout.write("\r\x1b[K" + PROMPT + event.text + " ...")
+            sys.stdout.flush()
+        elif event.kind == "final" and event.text.strip():
+            self._out(("\r\x1b[K" if self.interactive else "") + PROMPT + event.text.strip())
+        elif event.kind == "ended":
+            if event.error:
+                self._error(event.error)
+            self._turns.put(None)  # the input is over: speak what is queued, then stop
 
     # --- output ------------------------------------------------------------------------
 

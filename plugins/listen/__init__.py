@@ -1,0 +1,40 @@
+"""listen: voice in. The `pocketsphinx` listener (a `listener:` section, `mimika chat
+--listen`, serve's `listen` message) finds the user's utterances in a microphone (PulseAudio
+natively, PortAudio through sounddevice) or a WAV file, streams partial and final
+transcripts, and raises a barge-in when the user speaks over Mimika, gated against what the
+sink played so that Mimika's own voice does not (docs/listening.md)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pipeline.hookspecs import Register, RegisterSectionCheck, hookimpl
+
+
+@hookimpl
+def mimika_listeners(register: Register) -> None:
+    from .sphinx import SphinxListener
+
+    register("pocketsphinx", SphinxListener)
+
+
+@hookimpl
+def mimika_section_checks(register: RegisterSectionCheck) -> None:
+    register("listener", check_listener_section)
+
+
+def check_listener_section(profile: Any, registry: Any) -> None:
+    """`mimika check`: the `listener:` section validated against its listener's Config."""
+    from pipeline.errors import ConfigError, PluginError
+    from pipeline.profile import validate_section
+
+    where = f"{profile.origin('listener')}: listener"
+    section = dict(profile.section("listener"))
+    name = section.pop("use", "pocketsphinx")
+    if not isinstance(name, str):
+        raise ConfigError(f"{where}.use: must be a listener name (pocketsphinx ...)")
+    try:
+        factory = registry.get("listener", name).factory
+    except PluginError as exc:
+        raise ConfigError(f"{where}.use: {exc}") from None
+    validate_section(factory.Config, section, where)

@@ -1,0 +1,154 @@
+"""Barge-in that Mimika's own voice cannot trigger: the microphone against what was played.
+
+The sink knows what it plays and when: `OutputReference` taps the live sink's writes (and
+its fades, so an interrupted sentence stops counting) and keeps the loudness of every
+10 ms of the session timeline. Its clock turns a microphone frame's capture time into
+the media time being heard then. `EchoGate` compares each frame with the loudest output
+that could be reaching the microphone at that moment (the output `delay` seconds
+before, up to just after, times the echo's gain): while Mimika speaks, a frame is the
+user's only when it is `margin` times louder than that, and the VAD calls it speech;
+`onset` seconds of such frames in a row are a barge-in. The echo's gain is learnt from
+the microphone while Mimika speaks (the loudest ratio of the last two seconds), so a
+quiet loudspeaker lets a quiet user interrupt; it never exceeds `max_gain`.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from collections import deque
+from typing import Any
+
+import numpy as np
+
+BLOCK_SECONDS = 0.01
+SILENT = 1e-3
+"""RMS below this (-60 dBFS) is no output at all."""
+
+
+class OutputReference:
+    """The loudness of what the sink was given, per 10 ms of media time."""
+
+    def __init__(self, sink: Any, seconds: float = 120.0) -> None:
+        self.sink = sink
+        self._lock = threading.Lock()
+        self._rate = 0
+        self._block = 1
+        self._ring = np.zeros(int(seconds / BLOCK_SECONDS), np.float32)
+        self._written = 0
+        """End (session sample) of what was written and not faded."""
+        self._write, self._fade = sink.write, getattr(sink, "fade_out", None)
+        sink.write = self._tap_write  # an instance attribute: the driver's calls come here first
+        if self._fade is not None:
+            sink.fade_out = self._tap_fade
+
+    def detach(self) -> None:
+        for name in ("write", "fade_out"):
+            self.sink.__dict__.pop(name, None)
+
+    def _tap_write(self, chunk: Any) -> None:
+        self._write(chunk)
+        self._store(chunk.start_sample, np.asarray(chunk.samples, np.float32), int(chunk.sample_rate))
+
+    def _tap_fade(self, seconds: float) -> int:
+        assert self._fade is not None
+        end = int(self._fade(seconds))
+        with self._lock:
+            if self._rate and end < self._written:  # what was queued after the fade is gone
+                first, last = math.ceil(end / self._block), self._written // self._block + 1
+                self._clear(first, last)
+                self._written = end
+        return end
+
+    def _store(self, start: int, samples: np.ndarray, rate: int) -> None:
+        with self._lock:
+            if rate != self._rate:
+                self._rate, self._block = rate, max(1, round(rate * BLOCK_SECONDS))
+                self._ring[:] = 0
+            first = start // self._block
+            stop = start + len(samples)
+            padded = np.zeros((math.ceil(stop / self._block) - first) * self._block, np.float32)
+            padded[start - first * self._block : stop - first * self._block] = samples
+            energy = np.sqrt(np.mean(padded.reshape(-1, self._block) ** 2, axis=1))
+            index = np.arange(first, first + len(energy)) % len(self._ring)
+            if start % self._block:  # the first block is shared with the chunk before
+                energy[0] = max(float(energy[0]), float(self._ring[index[0]]))
+            self._ring[index] = energy
+            self._written = max(self._written, stop)
+
+    def _clear(self, first: int, last: int) -> None:
+        if last > first:
+            index = np.arange(first, min(last, first + len(self._ring))) % len(self._ring)
+            self._ring[index] = 0.0
+
+    def media_at(self, captured: float) -> float:
+        """Media time being heard at monotonic time `captured` (near now)."""
+        clock = self.sink.clock
+        return float(clock.now()) - (time.monotonic() - captured)
+
+    def loudest(self, start: float, stop: float) -> float:
+        """The highest 10 ms RMS of the output between media times `start` and `stop`."""
+        with self._lock:
+            if not self._rate:
+                return 0.0
+            last_written = self._written / self._rate
+            if start > last_written:
+                return 0.0
+            first = max(0, int(start / BLOCK_SECONDS))
+            last = int(min(stop, last_written) / BLOCK_SECONDS) + 1
+            if last <= first:
+                return 0.0
+            last = min(last, first + len(self._ring))
+            return float(self._ring[np.arange(first, last) % len(self._ring)].max())
+
+
+class EchoGate:
+    """Decides, frame by frame, whether the microphone hears the user over Mimika's voice."""
+
+    def __init__(
+        self,
+        reference: OutputReference | None,
+        margin: float = 2.0,
+        delay: float = 0.3,
+        onset: float = 0.04,
+        max_gain: float = 1.0,
+        learn: float = 2.0,
+    ) -> None:
+        self.reference = reference
+        self.margin, self.delay, self.max_gain = margin, delay, max_gain
+        self.onset_frames = max(1, round(onset / BLOCK_SECONDS))
+        self._ratios: deque[float] = deque(maxlen=max(1, round(learn / BLOCK_SECONDS)))
+        self._run = 0
+        self._run_start = 0.0
+        self.gain = max_gain
+        self.false_alarms = 0
+
+    def speaking(self, captured: float) -> float:
+        """How loud Mimika's voice may be at the microphone now (0 when it is silent)."""
+        if self.reference is None:
+            return 0.0
+        heard = self.reference.media_at(captured)
+        return self.reference.loudest(heard - self.delay, heard + 2 * BLOCK_SECONDS)
+
+    def frame(self, rms: float, is_speech: bool, captured: float) -> tuple[bool, bool, float]:
+        """(output active, barge-in now, onset capture time) for one 10 ms frame."""
+        loudest = self.speaking(captured)
+        if loudest < SILENT:
+            self._run = 0
+            return False, False, 0.0
+        echo = self.gain * loudest
+        if is_speech and rms > self.margin * echo + SILENT:
+            if self._run == 0:
+                self._run_start = captured
+            self._run += 1
+            if self._run >= self.onset_frames:
+                self._run = 0
+                return True, True, self._run_start
+            return True, False, 0.0
+        self._run = 0
+        if loudest > 10 * SILENT:  # learn how loud the echo is, from frames that are echo
+            self._ratios.append(rms / loudest)
+            if len(self._ratios) == self._ratios.maxlen:
+                self.gain = min(self.max_gain, max(0.02, max(self._ratios)))
+        return True, False, 0.0

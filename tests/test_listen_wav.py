@@ -1,0 +1,133 @@
+"""The pocketsphinx listener on WAV files (no sound server needed): utterances found by the
+endpointer, partial hypotheses while speech goes on, a final transcript, the section's
+mistakes as one line; and `mimika chat --listen` answering a WAV's question."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+from conftest import ROOT
+
+from pipeline.audio import concat_chunks, read_wav, write_wav
+from pipeline.errors import ConfigError
+from pipeline.plugins import load_registry
+from pipeline.runner import build_pipeline, synthesize_all
+from pipeline.text import parse_marked_text
+from plugins.assistant.listening import build_listener
+
+SAMPLES = ROOT.parent / "shared" / "speech-samples"
+PHRASES = ["hello", "how are you", "tell me a joke", "what is your name", "goodbye", "thank you"]
+
+
+def need_samples() -> Path:
+    if not SAMPLES.is_dir():
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"{SAMPLES} is needed under CI")
+        pytest.skip(f"{SAMPLES} is not here")
+    return SAMPLES
+
+
+def espeak_wav(path: Path, text: str, voice: str = "en-us+f2", rate: int = 150) -> Path:
+    pipeline = build_pipeline(
+        "assistant-headless", [f"synthesizer.voice={voice}", f"synthesizer.rate={rate}"]
+    )
+    try:
+        chunks, _ = synthesize_all(pipeline.synthesizer, parse_marked_text(text))
+    finally:
+        pipeline.close()
+    write_wav(path, concat_chunks(chunks), chunks[0].sample_rate)
+    return path
+
+
+def hear(options: dict, timeout: float = 60.0) -> list:
+    listener = build_listener(load_registry(), None, options)
+    events: list = []
+    done = threading.Event()
+
+    def on_event(event) -> None:
+        events.append(event)
+        if event.kind == "ended":
+            done.set()
+
+    listener.start(on_event)
+    try:
+        assert done.wait(timeout), "the listener never reached the end of the file"
+    finally:
+        listener.close()
+    return events
+
+
+def word_errors(reference: str, hypothesis: str) -> tuple[int, int]:
+    ref, hyp = reference.split(), hypothesis.split()
+    row = list(range(len(hyp) + 1))
+    for i, word in enumerate(ref, 1):
+        new = [i]
+        for j, other in enumerate(hyp, 1):
+            new.append(min(row[j] + 1, new[j - 1] + 1, row[j - 1] + (word != other)))
+        row = new
+    return row[-1], len(ref)
+
+
+def test_hello_is_recognized_with_the_phrase_grammar(tmp_path):
+    wav = espeak_wav(tmp_path / "hello.wav", "Hello.")
+    events = hear({"source": "wav", "path": str(wav), "realtime": False, "phrases": PHRASES})
+    kinds = [e.kind for e in events]
+    assert kinds[0] == "speech" and kinds[-1] == "ended" and events[-1].error is None
+    finals = [e for e in events if e.kind == "final"]
+    assert [f.text for f in finals] == ["hello"]
+    assert finals[0].start < finals[0].end
+
+
+def test_human_speech_streams_partials_then_a_final():
+    """Paced as spoken, a 7-second sentence gives partial hypotheses before it ends."""
+    samples = need_samples()
+    wav = samples / "austen-0870.wav"
+    events = hear({"source": "wav", "path": str(wav)})
+    partials = [e for e in events if e.kind == "partial"]
+    finals = [e for e in events if e.kind == "final"]
+    assert len(partials) >= 3, "no streaming: the words came only at the end"
+    assert partials[-1].mono < finals[0].mono
+    said = " ".join(f.text for f in finals)
+    errors, words = word_errors((samples / "austen-0870.txt").read_text().split("\n")[0].strip(), said)
+    assert errors / words <= 0.5, f"word error rate {errors / words:.2f}: {said!r}"
+    seconds = len(read_wav(wav)[0]) / 16000
+    assert finals[0].end - finals[0].start == pytest.approx(seconds, abs=1.0)
+
+
+def test_a_bad_section_is_one_line():
+    registry = load_registry()
+    with pytest.raises(ConfigError, match=r"listener\.sourse: unknown key \(did you mean 'source'\?\)"):
+        build_listener(registry, None, {"sourse": "wav"})
+    with pytest.raises(ConfigError, match=r"listener\.phrases\[1\]: 'zzxqj' is not in the pronunciation"):
+        build_listener(registry, None, {"phrases": ["hello", "zzxqj there"]})
+    with pytest.raises(ConfigError, match="unknown listener 'sphinx'"):
+        build_listener(registry, None, {"use": "sphinx"})
+    listener = build_listener(registry, None, {"source": "wav"})
+    with pytest.raises(ConfigError, match=r"listener\.path: source wav needs a WAV file"):
+        listener.start(lambda event: None)
+
+
+def test_chat_listen_answers_a_wav_question(tmp_path):
+    """`mimika chat --listen` end to end: the question heard, the rules' answer spoken."""
+    wav = espeak_wav(tmp_path / "question.wav", "Hello.")
+    command = [
+        sys.executable, "-m", "pipeline", "chat", "-p", "assistant-headless", "-r", "rules", "--listen",
+        "--listen-set", "source=wav", "--listen-set", f"path={wav}",
+        "--listen-set", "phrases=[hello, how are you, goodbye]",
+    ]  # fmt: skip
+    done = subprocess.run(command, input="", capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert lines[0] == "you> hello"
+    assert lines[1].startswith("mimika> Hello!")
+
+
+def test_chat_listen_set_needs_listen():
+    command = [sys.executable, "-m", "pipeline", "chat", "--listen-set", "source=wav"]
+    done = subprocess.run(command, input="", capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert done.returncode == 2 and done.stderr.strip() == "mimika: error: --listen-set needs --listen"
