@@ -118,25 +118,43 @@ def _implied(current: str | None, wanted: str, option: str) -> str:
 @click.option(
     "--queue/--barge-in", "queue_lines", default=False, help="At a terminal: queue new lines, or interrupt."
 )
-def chat(profile, overrides, responder, rules_path, command, timeout, responder_settings, queue_lines):
+@click.option(
+    "--listen", is_flag=True, help="Voice in: the microphone (the profile's listener:) is heard as turns."
+)
+@click.option(
+    "--listen-set",
+    "listen_settings",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Listener option, e.g. source=wav, path=question.wav (docs/listening.md).",
+)
+def chat(
+    profile, overrides, responder, rules_path, command, timeout, responder_settings, queue_lines,
+    listen, listen_settings,
+):  # fmt: skip
     """Type a line; the face speaks the reply, sentence by sentence.
 
     Piped input (`program | mimika chat`) is spoken line by line as it arrives,
-    and the command ends when the last line has been heard.
+    and the command ends when the last line has been heard. With --listen, what the
+    microphone hears is answered too, and speaking over the reply interrupts it.
     """
     from .chat import Chat
+    from .listening import build_listener
 
     registry = load_registry()
     chosen = load_profile(profile, registry, overrides, sections=())
+    if listen_settings and not listen:
+        raise ConfigError("--listen-set needs --listen")
     answerer = make_responder(registry, responder, rules_path, command, timeout, responder_settings, chosen)
     if answerer is None:
         answerer = build_responder(registry, "echo")
     try:
+        ear = build_listener(registry, chosen, parse_options(listen_settings)) if listen else None
         assistant = _assistant(profile, overrides, registry)
     except BaseException:
         answerer.close()
         raise
-    session = Chat(assistant, answerer, barge_in=not queue_lines)
+    session = Chat(assistant, answerer, barge_in=not queue_lines, listener=ear)
     session.run()
     if session.failed:  # the driver stopped (run() normally raises it already)
         raise StageError(session.failed)
