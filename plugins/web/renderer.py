@@ -12,6 +12,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+from pydantic import Field
 
 from pipeline.scene import Mesh, Scene
 from pipeline.stages import Renderer
@@ -62,6 +63,10 @@ class WebRenderer(Renderer["WebRenderer.Config"]):
 
         title: str = "Mimika"
         """The page's title."""
+        lead: float = Field(0.25, ge=0.0, le=1.0)
+        """Seconds ahead of the render loop's time each frame is posed for: the page keeps
+        frames until it hears their time, so a page whose main thread is busy drawing
+        (software WebGL) still has the frame for the moment it draws."""
 
     animator: Any = None
     layout: FrameLayout | None = None
@@ -82,8 +87,9 @@ class WebRenderer(Renderer["WebRenderer.Config"]):
         so the animator is not shared with another thread."""
         if self.publish is None or self.layout is None or self.clock is None:
             return
-        values = self.layout.values(self.animator.weights_at(time))
-        self.publish(frame_message(time, self.clock(), np.asarray(values)))
+        ahead = time + self.config.lead
+        values = self.layout.values(self.animator.weights_at(ahead))
+        self.publish(frame_message(ahead, self.clock(), np.asarray(values)))
         self.frames_sent += 1
 
     def close(self) -> None:

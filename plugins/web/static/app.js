@@ -8,7 +8,7 @@ const token = params.get("token");
 const fixedSize = params.get("size") ? Number(params.get("size")) : null;  // tests: a fixed canvas
 const withToken = (path) => token ? `${path}?token=${encodeURIComponent(token)}` : path;
 const $ = (id) => document.getElementById(id);
-const PLAYOUT_DELAY = 0.08;  // seconds the page plays behind the server's clock (jitter room)
+const PLAYOUT_DELAY = 0.25;  // seconds the page plays behind the server's clock: room for a busy main thread
 const FADE_SECONDS = 0.02;
 
 const stats = window.mimika = {
@@ -38,8 +38,11 @@ class Timeline {
     return ctx.currentTime - (ctx.outputLatency || ctx.baseLatency || 0);
   }
 
-  heard() {  // media seconds being heard now
-    if (this.audio && this.offset !== null) return this.contextHeard() + this.offset / this.rate;
+  heard() {  // media seconds being heard now: what the worklet says it plays, once it has said
+    if (this.audio && this.offset !== null) {
+      const sample = this.audio.sampleAt(this.contextHeard() * this.rate);
+      return sample !== null ? sample / this.rate : this.contextHeard() + this.offset / this.rate;
+    }
     const now = this.serverNow();
     return now === null ? null : now - PLAYOUT_DELAY;
   }
@@ -63,6 +66,7 @@ class Audio {
     this.node = new AudioWorkletNode(context, "mimika-player", {outputChannelCount: [1]});
     this.node.connect(context.destination);
     this.node.port.onmessage = (e) => {
+      if (e.data.kind === "faded") return this.onFaded && this.onFaded(e.data);
       this.audible = e.data.audible;
       this.last = e.data;
     };
@@ -110,7 +114,7 @@ class Frames {
 
 const timeline = new Timeline();
 const frames = new Frames();
-let face = null, audio = null, socket = null, retry = 0, captions = [];
+let face = null, audio = null, socket = null, retry = 0, captions = [], utterances = [];
 let still = null;  // a pose held instead of the live frames (mimikaPose: comparisons, tests)
 
 function setState(state, text) {
@@ -146,6 +150,8 @@ function resize() {
   if (canvas.width !== pw || canvas.height !== ph) { canvas.width = pw; canvas.height = ph; }
 }
 
+let compensation = 0;  // seconds from reading the clock to the frame being drawn (measured)
+
 function draw() {
   requestAnimationFrame(draw);
   resize();
@@ -154,29 +160,38 @@ function draw() {
   if (still) {
     face.pose(still);
   } else if (heard !== null && frames.times.length) {
-    shown = frames.at(heard, face.values);
+    shown = frames.at(heard + compensation, face.values);
     face.pose(face.values);
   }
   const canvas = $("face");
   face.draw(canvas.width, canvas.height);
+  face.gl.flush();
   stats.drawn++;
-  if (heard !== null && shown !== null) {
-    // what is heard at this moment, from what the worklet says it played (not from the
-    // mapping the frame used), so a skipped or stalled block shows as an offset
-    let actual = heard;
-    if (audio && audio.context && timeline.offset !== null) {
-      const sample = audio.sampleAt(timeline.contextHeard() * timeline.rate);
-      if (sample !== null) actual = sample / timeline.rate;
-    }
-    if (shown < heard - 0.0005) stats.late++;
-    if (stats.frames.length < 20000) stats.frames.push({drawn: shown, heard: actual, at: performance.now()});
+  // what is heard once the frame is drawn, from what the worklet says it played: the frame
+  // was posed for `shown`, so their difference is how far the face is from the sound
+  const after = timeline.heard();
+  if (heard !== null && after !== null) {
+    compensation += (Math.min(Math.max(after - heard, 0), 0.1) - compensation) * (stats.drawn < 10 ? 0.3 : 0.05);
   }
+  if (shown !== null && after !== null && audio && audio.last) {
+    if (shown < after - 0.0005 && shown === frames.times[frames.times.length - 1]) stats.late++;
+    if (stats.frames.length < 20000) stats.frames.push({drawn: shown, heard: after, at: performance.now(), audible: audio.audible, before: heard, last: frames.times[frames.times.length - 1], server: timeline.serverNow(), comp: compensation});
+  }
+  stats.compensation = compensation;
   showCaption(heard);
 }
 
 function showCaption(heard) {
   if (heard === null) return;
-  for (const c of captions) c.el.classList.toggle("now", heard >= c.time && heard < c.end);
+  while (utterances.length && heard >= utterances[0].time) {
+    const id = utterances.shift().id;
+    captions = captions.filter((c) => c.id === id || (c.el.remove(), false));
+  }
+  for (const c of captions) {
+    const now = heard >= c.time && heard < c.end;
+    c.el.classList.toggle("now", now);
+    if (now && c.record.shownAt === undefined) c.record.shownAt = heard;  // first highlighted
+  }
 }
 
 function connect() {
@@ -203,8 +218,7 @@ function receive(data) {
     setState("connected", audio && audio.context ? "connected" : "connected: click to hear the face");
     $("chat-box").hidden = !m.responder;
   } else if (m.type === "started") {
-    captions = [];
-    $("caption").textContent = "";
+    utterances.push({id: m.id, time: m.time});  // its caption replaces the last when it is heard
   } else if (m.type === "word") {
     addWord(m);
   } else if (m.type === "fade") {
@@ -224,15 +238,29 @@ function addWord(m) {
   const el = document.createElement("span");
   el.textContent = m.text + " ";
   $("caption").appendChild(el);
-  captions.push({el, time: m.time, end: m.end});
-  stats.words.push({text: m.text, time: m.time, end: m.end, heard: timeline.heard()});
+  const record = {text: m.text, time: m.time, end: m.end, heard: timeline.heard(), clock: m.clock};
+  captions.push({el, time: m.time, end: m.end, record, id: m.id});
+  stats.words.push(record);
 }
 
 function fade(m) {
   // an interrupt: the server faded what it plays; the page fades what it plays now
   const heard = timeline.heard();
-  stats.fades.push({received: performance.now(), heard, from: m.time, end: m.end});
-  if (audio) audio.send({type: "fade", length: Math.ceil(FADE_SECONDS * audio.rate)});
+  const record = {received: performance.now(), heard, from: m.time, end: m.end};
+  stats.fades.push(record);
+  if (audio && audio.context) {
+    record.contextHeard = timeline.contextHeard();
+    record.contextNow = audio.context.currentTime;
+    record.outputLatency = record.contextNow - record.contextHeard;
+    audio.onFaded = (done) => {
+      // seconds from the fade message reaching the page to the end of the fade: in the page's
+      // output (what the page controls), and heard (plus the device's output latency)
+      record.silentAfter = done.end / audio.rate - record.contextNow;
+      record.startsAfter = done.from / audio.rate - record.contextNow;
+      record.heardSilentAfter = done.end / audio.rate - record.contextHeard;
+    };
+    audio.send({type: "fade", length: Math.ceil(FADE_SECONDS * audio.rate)});
+  }
   if (heard !== null) frames.dropAfter(heard);
 }
 
@@ -285,6 +313,7 @@ function setUp() {
   $("interrupt").onclick = () => send({type: "interrupt"});
   $("emotion").onchange = () => send({type: "emotion", name: $("emotion").value, intensity: Number($("intensity").value) / 100});
   window.mimikaSend = send;
+  window.mimikaAudioContext = () => audio && audio.context;
   window.mimikaPose = (values) => { still = values ? Float32Array.from(values) : null; stats.drawnStill = stats.drawn; };
   load().then(connect).catch((error) => {
     stats.errors.push({message: String(error)});

@@ -31,6 +31,9 @@ class MimikaPlayer extends AudioWorkletProcessor {
       this.fade = {from, length: message.length};
       this.silentFrom = from + message.length;
       this.chunks = this.chunks.filter((c) => c.start < this.silentFrom);
+      // where the fade starts and ends as context frames (the page measures what is heard)
+      this.port.postMessage({kind: "faded", frame: currentFrame, from: from - (this.offset ?? 0),
+        end: this.silentFrom - (this.offset ?? 0)});
     }
   }
 
@@ -59,7 +62,7 @@ class MimikaPlayer extends AudioWorkletProcessor {
     for (let c = 1; c < outputs[0].length; c++) outputs[0][c].set(out);
     if (++this.quanta % 4 === 0 || audible !== this.audible) {
       // frame -> media sample actually played, and whether it held sound
-      this.port.postMessage({frame: currentFrame, sample: first, audible, queued: this.chunks.length});
+      this.port.postMessage({kind: "played", frame: currentFrame, sample: first, audible, queued: this.chunks.length});
     }
     this.audible = audible;
     return true;

@@ -1,0 +1,92 @@
+"""Speech on the page: audio and face on the browser's audio clock, captions, interrupt.
+
+A real `mimika serve --web` (espeak, the web sink paced by the wall clock) and a real
+headless Chromium: the page plays the audio through its AudioWorklet and records, for
+every frame it draws, the media time it posed and the media time the worklet says was
+being heard once the frame was drawn (app.js). Autoplay is allowed by a flag, which
+stands in for the click a person gives (the page says so).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from serve_process import ServeProcess
+from web_browser import Browser, need_chromium, wait_drawn
+
+SENTENCE = "Hello! [joy] Peter picked a peck of pickled peppers, and then he walked home."
+WORDS = [
+    "Hello",
+    "Peter",
+    "picked",
+    "a",
+    "peck",
+    "of",
+    "pickled",
+    "peppers",
+    "and",
+    "then",
+    "he",
+    "walked",
+    "home",
+]
+
+
+@pytest.fixture(scope="module")
+def page():
+    need_chromium()
+    server = ServeProcess("-p", "assistant-headless", "--web")
+    browser = Browser()
+    try:
+        browser.open(server.url.replace("ws://", "http://") + "?size=320&autoplay")
+        wait_drawn(browser)
+        browser.wait(lambda: browser.stats("state") == "connected", what="the connection")
+        yield browser
+    finally:
+        browser.close()
+        server.stop()
+
+
+def say(browser: Browser, text: str) -> None:
+    browser.js("mimikaSend({type: 'say', text: arguments[0]})", text)
+
+
+def test_speech_plays_in_sync_and_captions_arrive_with_their_words(page: Browser) -> None:
+    page.js("mimika.frames = []; mimika.words = []")
+    say(page, SENTENCE)
+    page.wait(lambda: page.stats("audioRunning"), 30, "the AudioContext to run")
+    page.wait(lambda: len(page.stats("words")) >= len(WORDS), 40, "every word's caption")
+    heard_end = page.stats("words")[-1]["end"]
+    page.wait(lambda: (page.js("return window.mimika.frames.at(-1)") or {}).get("heard", 0) > heard_end, 40,
+              "the last word to be heard")  # fmt: skip
+    frames = [f for f in page.stats("frames") if f["audible"]]
+    assert len(frames) >= 10, f"only {len(frames)} frames drawn while speech was heard"
+    offsets = np.array([f["drawn"] - f["heard"] for f in frames])
+    p95 = float(np.percentile(np.abs(offsets), 95))
+    assert p95 <= 0.020, f"drawn minus heard: p95 {p95 * 1000:.1f} ms over {len(frames)} frames"
+    words = page.stats("words")
+    assert [w["text"] for w in words] == WORDS
+    # each caption reaches the page before its word has been heard there, in time order, and
+    # is highlighted while it is heard (a word shorter than a frame can fall between two)
+    late = [w for w in words if w["heard"] is None or w["heard"] >= w["end"]]
+    assert not late, late
+    assert all(a["time"] < b["time"] for a, b in zip(words, words[1:], strict=False))
+    shown = [w for w in words if w.get("shownAt") is not None and w["time"] <= w["shownAt"] < w["end"]]
+    assert len(shown) >= 0.8 * len(words), words
+    assert page.js("return document.querySelectorAll('#caption span').length") == len(WORDS)
+
+
+def test_an_interrupt_fades_within_30_ms_of_reaching_the_page(page: Browser) -> None:
+    say(page, "This is a long sentence that the listener will interrupt before it can be finished at all.")
+    page.wait(lambda: page.js("return window.mimika.frames.length && window.mimika.frames.at(-1).audible"), 30,
+              "speech to be heard")  # fmt: skip
+    page.js("window.mimika.fades = []; mimikaSend({type: 'interrupt'})")
+    fade = page.wait(lambda: (page.stats("fades") or [{}])[0].get("silentAfter") is not None and page.stats("fades")[0],
+                     10, "the fade")  # fmt: skip
+    # the page's output is silent within 30 ms; the device plays it its output latency later
+    # (headless Chromium's fake output reports 32 ms; docs/web.md)
+    assert fade["silentAfter"] <= 0.030, fade
+    assert 0.0 <= fade["startsAfter"] <= fade["silentAfter"]
+    assert fade["heardSilentAfter"] == pytest.approx(fade["silentAfter"] + fade["outputLatency"], abs=1e-3)
+    page.wait(lambda: page.js("const f = window.mimika.frames.at(-1); return f && !f.audible"), 5,
+              "silence after the fade")  # fmt: skip
