@@ -9,6 +9,8 @@ stands in for the click a person gives (the page says so).
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from serve_process import ServeProcess
@@ -70,7 +72,7 @@ def test_speech_plays_in_sync_and_captions_arrive_with_their_words(page: Browser
     # is highlighted while it is heard (a word shorter than a frame can fall between two)
     late = [w for w in words if w["heard"] is None or w["heard"] >= w["end"]]
     assert not late, late
-    assert all(a["time"] < b["time"] for a, b in zip(words, words[1:], strict=False))
+    assert all(a["time"] < b["time"] for a, b in itertools.pairwise(words))
     shown = [w for w in words if w.get("shownAt") is not None and w["time"] <= w["shownAt"] < w["end"]]
     assert len(shown) >= 0.8 * len(words), words
     assert page.js("return document.querySelectorAll('#caption span').length") == len(WORDS)
