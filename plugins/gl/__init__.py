@@ -45,6 +45,9 @@ def shader_sources() -> dict[str, str]:
         "surface_vertex": shaders.SURFACE_VERTEX,
         "surface_fragment": shaders.SURFACE_FRAGMENT,
         "trimmed_fragment": shaders.TRIMMED_FRAGMENT,
+        "eye_fragment": shaders.EYE_FRAGMENT,
+        "fxaa_fragment": shaders.FXAA_FRAGMENT,
+        "screen_vertex": shaders.SCREEN_VERTEX,
     }
 
 

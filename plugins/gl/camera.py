@@ -74,6 +74,9 @@ class ViewConfig(Renderer.Config):
     software rasterizer such as llvmpipe, where 4x costs about twice the frame."""
     cull_back_faces: bool = True
     """Skip triangles facing away (the head is closed, CCW outside): half the raster work."""
+    occlusion: bool = True
+    """Bake ambient occlusion per vertex from the first frame drawn (about 0.3 s once), so
+    nostrils, lip corners and eye sockets darken where light cannot reach."""
 
     @field_validator("size")
     @classmethod

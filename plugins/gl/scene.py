@@ -19,10 +19,31 @@ from PIL import Image
 from pipeline.errors import ConfigError, StageError
 from pipeline.scene import VERTEX_FLOATS, Mesh, PartTopology
 
-from . import shaders
+from . import occlusion, shaders
 from .camera import CameraConfig, LightsConfig, ViewConfig, gl_bytes, projection_matrix, view_matrix
 
 _BACKGROUND_QUAD = np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype=np.float32)
+
+
+def light_uniforms(lights: LightsConfig) -> dict[str, float | tuple[float, ...]]:
+    """The shaders' light uniforms for `lights` (directions normalised, colours times
+    intensity): what GLScene sets, for other renderers of the same GLSL (the web page)."""
+    values: dict[str, float | tuple[float, ...]] = {}
+    for name in ("key", "fill", "rim"):
+        light = getattr(lights, name)
+        direction = np.asarray(light.direction, dtype=np.float64)
+        norm = float(np.linalg.norm(direction))
+        if norm < 1e-9:
+            raise ConfigError(f"renderer.lights.{name}.direction: must not be zero")
+        values[f"u_{name}_dir"] = tuple(float(c) for c in direction / norm)
+        values[f"u_{name}_color"] = tuple(float(c * light.intensity) for c in light.color)
+    values["u_ambient"] = float(lights.ambient)
+    return values
+
+
+def is_eye(part: PartTopology) -> bool:
+    """Eyeballs (parts named eye*, untrimmed) get the per-fragment cornea shader."""
+    return part.name.startswith("eye") and texture_channels(part) != 4
 
 
 def _uniform(program: moderngl.Program, name: str) -> moderngl.Uniform:
@@ -54,11 +75,14 @@ class _Part:
         n = part.vertex_count
         self.vertices = ctx.buffer(reserve=n * VERTEX_FLOATS * 4, dynamic=True)
         self.uv = ctx.buffer(np.ascontiguousarray(part.uv, dtype=np.float32).tobytes())
+        self.occlusion = ctx.buffer(reserve=max(n, 1) * 4)  # baked at the first draw; 0 until then
+        self.occlusion.clear()
         indices = np.ascontiguousarray(part.indices, dtype=np.uint32).reshape(-1, 3)
         edge = np.zeros(len(indices), bool)
         if texture_channels(part) == 4 and trim_program is not None:
             edge = near_trim(np.asarray(part.texture)[..., 3], np.asarray(part.uv), indices)
         self.buffers: list[moderngl.Buffer] = []
+        self.whole_indices, self.edge_indices = indices[~edge], indices[edge]
         self.vao = self._vao(ctx, program, indices[~edge])
         self.edge_vao = self._vao(ctx, trim_program, indices[edge]) if trim_program is not None else None
         self._written: np.ndarray | None = None
@@ -82,7 +106,11 @@ class _Part:
         self.buffers.append(buffer)
         return ctx.vertex_array(
             program,
-            [(self.vertices, "3f 3f", "in_position", "in_normal"), (self.uv, "2f", "in_uv")],
+            [
+                (self.vertices, "3f 3f", "in_position", "in_normal"),
+                (self.uv, "2f", "in_uv"),
+                (self.occlusion, "1f", "in_occlusion"),
+            ],
             index_buffer=buffer,
             index_element_size=4,
         )
@@ -102,7 +130,15 @@ class _Part:
         self._written = vertices
 
     def release(self) -> None:
-        for obj in (self.vao, self.edge_vao, self.vertices, self.uv, *self.buffers, self.texture):
+        for obj in (
+            self.vao,
+            self.edge_vao,
+            self.vertices,
+            self.uv,
+            self.occlusion,
+            *self.buffers,
+            self.texture,
+        ):
             if obj is not None:
                 obj.release()
 
@@ -175,11 +211,23 @@ class GLScene:
             if trimmed
             else None
         )
-        self.programs = [p for p in (self.program, self.trim_program) if p is not None]
+        self.eye_program = (
+            ctx.program(vertex_shader=shaders.SURFACE_VERTEX, fragment_shader=shaders.EYE_FRAGMENT)
+            if any(is_eye(p) for p in parts)
+            else None
+        )
+        self.programs = [p for p in (self.program, self.trim_program, self.eye_program) if p is not None]
         self.parts = [
-            _Part(ctx, self.program, part, self.trim_program if texture_channels(part) == 4 else None)
+            _Part(
+                ctx,
+                self.eye_program if is_eye(part) and self.eye_program is not None else self.program,
+                part,
+                self.trim_program if texture_channels(part) == 4 else None,
+            )
             for part in parts
         ]
+        self.occlusion_baked = not config.occlusion
+        """False until the first frame drawn has baked the per-vertex occlusion."""
         self.size = size
         self.camera = config.camera
         self.set_lights(config.lights)
@@ -202,17 +250,28 @@ class GLScene:
             _uniform(program, "u_proj").write(gl_bytes(projection_matrix(camera, w / h, self.flip_y)))
 
     def set_lights(self, lights: LightsConfig) -> None:
-        for name in ("key", "fill", "rim"):
-            light = getattr(lights, name)
-            direction = np.asarray(light.direction, dtype=np.float64)
-            norm = float(np.linalg.norm(direction))
-            if norm < 1e-9:
-                raise ConfigError(f"renderer.lights.{name}.direction: must not be zero")
+        for name, value in light_uniforms(lights).items():
             for program in self.programs:
-                _uniform(program, f"u_{name}_dir").value = tuple(direction / norm)
-                _uniform(program, f"u_{name}_color").value = tuple(c * light.intensity for c in light.color)
-        for program in self.programs:
-            _uniform(program, "u_ambient").value = lights.ambient
+                if name in program:  # the eye shader reads the key and fill only per fragment
+                    _uniform(program, name).value = value
+
+    def _bake_occlusion(self, mesh: Mesh) -> None:
+        """Per-vertex ambient occlusion of this mesh (the first drawn), or of an equal mesh
+        baked earlier in this process, into each part's occlusion buffer."""
+        self.occlusion_baked = True
+        indices = [np.asarray(p.topology.indices) for p in self.parts]
+        key = occlusion.mesh_key(indices, mesh.vertices)
+        baked = occlusion.cached(key)
+        if baked is None:
+            draws = [
+                (p.vertices, p.uv, p.whole_indices, p.edge_indices, p.texture if p.trim_program else None)
+                for p in self.parts
+            ]
+            baked = occlusion.bake(self.ctx, draws, mesh.vertices)
+            occlusion.remember(key, baked)
+        for part, values in zip(self.parts, baked, strict=True):
+            if len(values):
+                part.occlusion.write(np.ascontiguousarray(values, dtype=np.float32))
 
     def _set_background_image(self, image: np.ndarray) -> None:
         program = self.ctx.program(
@@ -232,6 +291,12 @@ class GLScene:
         if len(mesh.vertices) != len(self.parts):
             raise StageError(f"mesh has {len(mesh.vertices)} parts, the scene has {len(self.parts)}")
         ctx = self.ctx
+        if not self.occlusion_baked:
+            for part, vertices in zip(self.parts, mesh.vertices, strict=True):
+                part.write(vertices)
+            framebuffer = ctx.fbo  # the bake draws into its own; draw on into the caller's
+            self._bake_occlusion(mesh)
+            framebuffer.use()
         ctx.front_face = "cw" if self.flip_y else "ccw"
         r, g, b = self.config.background
         ctx.clear(r, g, b, 1.0, depth=1.0)

@@ -1,4 +1,15 @@
-"""GLSL for the head (Blinn-Phong, key + fill + rim) and for a background image."""
+"""GLSL for the head, the eyes, the anti-aliasing pass and a background image.
+
+Skin is lit per vertex and only textured per fragment: on llvmpipe every fragment is paid
+for on the CPU, and the head's triangles are a few pixels each, so lighting in the vertex
+shader costs a fraction of lighting per pixel and looks the same at the vertex spacing the
+tessellation gives. The lighting: key, fill and rim lights, diffuse wrapped past the
+terminator (red furthest: a cheap stand-in for light scattered under the skin), a Blinn
+highlight raised at grazing angles by Schlick's Fresnel term, and a baked ambient occlusion
+per vertex (`in_occlusion`, 0 open .. 1 enclosed; a renderer that does not bake it leaves
+the attribute unset, which reads as 0). The eyes are shaded per fragment: the cornea's
+highlight is a few pixels across and needs the normal at every pixel.
+"""
 
 from __future__ import annotations
 
@@ -7,16 +18,47 @@ SURFACE_VERTEX = """
 uniform mat4 u_model;
 uniform mat4 u_view;
 uniform mat4 u_proj;
+uniform float u_specular;
+uniform float u_shininess;
+uniform vec3 u_key_dir;  // unit vectors in camera space, normalized once on the CPU
+uniform vec3 u_key_color;
+uniform vec3 u_fill_dir;
+uniform vec3 u_fill_color;
+uniform vec3 u_rim_dir;
+uniform vec3 u_rim_color;
+uniform float u_ambient;
 in vec3 in_position;
 in vec3 in_normal;
 in vec2 in_uv;
+in float in_occlusion;
 out vec3 v_pos;
 out vec3 v_normal;
 out vec2 v_uv;
+out vec3 v_diffuse;  // linear light that multiplies the albedo
+out vec3 v_specular;  // linear light added over it
 void main() {
     vec4 view_pos = u_view * (u_model * vec4(in_position, 1.0));
+    vec3 n = normalize(mat3(u_view) * (mat3(u_model) * in_normal));
+    vec3 v = normalize(-view_pos.xyz);
+    float open = 1.0 - clamp(in_occlusion, 0.0, 0.75);  // a mouth baked shut still shows its teeth open
+    const vec3 wrap = vec3(0.3, 0.14, 0.1);  // diffuse wraps past the terminator, red furthest
+    vec3 key = clamp((vec3(dot(n, u_key_dir)) + wrap) / (1.0 + wrap), 0.0, 1.0);
+    float fill = max(dot(n, u_fill_dir), 0.0);
+    float sky = 0.75 + 0.25 * n.y;  // ambient a little brighter from above
+    vec3 diffuse = u_ambient * sky * open + (fill * u_fill_color) * open
+        + (key * u_key_color) * (0.45 + 0.55 * open);
+    float ndv = max(dot(n, v), 0.0);
+    vec3 h = normalize(u_key_dir + v);
+    float fresnel = pow(1.0 - max(dot(v, h), 0.0), 5.0);
+    float lit = dot(n, u_key_dir) > 0.0 ? 1.0 : 0.0;
+    float highlight = lit * u_specular * (1.0 + 4.0 * fresnel) * pow(max(dot(n, h), 0.0), u_shininess);
+    float edge = 1.0 - ndv;
+    float behind = 0.5 + 0.5 * max(dot(n, u_rim_dir), 0.0);
+    vec3 rim = u_rim_color * (edge * edge * edge * behind) * open;
+    v_diffuse = diffuse + 0.5 * rim;
+    v_specular = highlight * open * u_key_color + 0.5 * rim;
     v_pos = view_pos.xyz;
-    v_normal = mat3(u_view) * (mat3(u_model) * in_normal);
+    v_normal = n;
     v_uv = in_uv;
     gl_Position = u_proj * view_pos;
 }
@@ -27,48 +69,118 @@ SURFACE_FRAGMENT = """
 uniform vec3 u_color;
 uniform bool u_textured;
 uniform sampler2D u_texture;
-uniform float u_specular;
-uniform float u_shininess;
-uniform vec3 u_key_dir;  // unit vectors, normalized once on the CPU
-uniform vec3 u_key_color;
-uniform vec3 u_fill_dir;
-uniform vec3 u_fill_color;
-uniform vec3 u_rim_dir;
-uniform vec3 u_rim_color;
-uniform float u_ambient;
-in vec3 v_pos;
-in vec3 v_normal;
 in vec2 v_uv;
+in vec3 v_diffuse;
+in vec3 v_specular;
 out vec4 f_color;
 
-// Per-fragment work is what a software rasterizer (llvmpipe) pays for: one pow (the key's
-// highlight), gamma 2 (square and sqrt) instead of 2.2, a diffuse-only fill.
+// Per-fragment work is what a software rasterizer (llvmpipe) pays for: one texture read
+// and the vertex shader's light (gamma 2, square and sqrt, instead of 2.2).
 void main() {
-    vec3 n = normalize(v_normal);
-    if (!gl_FrontFacing) n = -n;  // inner sides (mouth cavity) lit as seen
-    vec3 v = normalize(-v_pos);
-    vec4 texel = u_textured ? texture(u_texture, v_uv) : vec4(u_color, 1.0);
+    vec3 base = u_textured ? texture(u_texture, v_uv).rgb : u_color;
 #ifdef TRIMMED
     // the texture's alpha is a trimming mask (the openings of a fitted surface), read at
     // full resolution: a mip level averages a thin opening (the eyes) away
     if (textureLod(u_texture, v_uv, 0.0).a < 0.5) discard;
 #endif
-    vec3 base = texel.rgb;
-    base = base * base;
-    float key = max(dot(n, u_key_dir), 0.0);
-    float facing = max(dot(n, normalize(u_key_dir + v)), 0.0);
-    float highlight = key > 0.0 ? pow(facing, u_shininess) * u_specular : 0.0;
-    vec3 light = base * (u_ambient + key * u_key_color + max(dot(n, u_fill_dir), 0.0) * u_fill_color);
-    light += highlight * u_key_color;
-    float edge = 1.0 - max(dot(n, v), 0.0);
-    float behind = 0.5 + 0.5 * max(dot(n, u_rim_dir), 0.0);
-    light += u_rim_color * (edge * edge * edge * behind) * (0.5 * base + 0.5);
-    f_color = vec4(sqrt(clamp(light, 0.0, 1.0)), 1.0);
+    f_color = vec4(sqrt(clamp(base * base * v_diffuse + v_specular, 0.0, 1.0)), 1.0);
 }
 """
 
 TRIMMED_FRAGMENT = SURFACE_FRAGMENT.replace("#version 330\n", "#version 330\n#define TRIMMED\n", 1)
 """The same shading for parts whose RGBA texture trims them (kept apart: see GLScene)."""
+
+EYE_FRAGMENT = """
+#version 330
+uniform vec3 u_color;
+uniform bool u_textured;
+uniform sampler2D u_texture;
+uniform vec3 u_key_dir;
+uniform vec3 u_key_color;
+uniform vec3 u_fill_dir;
+uniform vec3 u_fill_color;
+in vec3 v_pos;
+in vec3 v_normal;
+in vec2 v_uv;
+in vec3 v_diffuse;
+in vec3 v_specular;
+out vec4 f_color;
+
+// The eyeball: the vertex light for the sclera and iris, and a wet cornea's sharp
+// reflections of the key and fill lights, per fragment (the eyes are small on screen).
+void main() {
+    vec3 base = u_textured ? texture(u_texture, v_uv).rgb : u_color;
+    vec3 n = normalize(v_normal);
+    vec3 v = normalize(-v_pos);
+    // the cornea bulges with about half the eyeball's radius, so its normal turns twice as
+    // fast: the eyeball's normal meets a light's reflection at half the angle (l + 3v)
+    float key = pow(max(dot(n, normalize(u_key_dir + 3.0 * v)), 0.0), 1500.0);
+    float fill = pow(max(dot(n, normalize(u_fill_dir + 3.0 * v)), 0.0), 1500.0);
+    vec3 glint = 1.5 * key * u_key_color + 0.6 * fill * u_fill_color;
+    f_color = vec4(sqrt(clamp(base * base * v_diffuse + v_specular + glint, 0.0, 1.0)), 1.0);
+}
+"""
+
+DEPTH_FRAGMENT = """
+#version 330
+uniform bool u_trimmed;
+uniform sampler2D u_texture;
+in vec2 v_uv;
+out vec4 f_color;
+
+// Depth only (baking occlusion): trimmed openings are holes, as they are when drawn.
+void main() {
+    if (u_trimmed && textureLod(u_texture, v_uv, 0.0).a < 0.5) discard;
+    f_color = vec4(1.0);
+}
+"""
+
+SCREEN_VERTEX = """
+#version 330
+in vec2 in_pos;
+out vec2 v_uv;
+void main() {
+    v_uv = in_pos * 0.5 + 0.5;
+    gl_Position = vec4(in_pos, 0.0, 1.0);
+}
+"""
+
+FXAA_FRAGMENT = """
+#version 330
+uniform sampler2D u_image;
+uniform vec2 u_texel;  // 1 / size
+in vec2 v_uv;
+out vec4 f_color;
+
+// FXAA, the cheap form (Lottes' FXAA 3.11 "console" variant): luma of the four diagonal
+// neighbours finds the edge's direction; two or four reads along it blend the stair steps.
+// A pixel with little contrast around it keeps its colour.
+float luma(vec3 c) { return dot(c, vec3(0.299, 0.587, 0.114)); }
+void main() {
+    vec3 centre = texture(u_image, v_uv).rgb;
+    float nw = luma(texture(u_image, v_uv + vec2(-0.5, -0.5) * u_texel).rgb);
+    float ne = luma(texture(u_image, v_uv + vec2(0.5, -0.5) * u_texel).rgb);
+    float sw = luma(texture(u_image, v_uv + vec2(-0.5, 0.5) * u_texel).rgb);
+    float se = luma(texture(u_image, v_uv + vec2(0.5, 0.5) * u_texel).rgb);
+    float m = luma(centre);
+    float lo = min(m, min(min(nw, ne), min(sw, se)));
+    float hi = max(m, max(max(nw, ne), max(sw, se)));
+    if (hi - lo < max(0.05, hi * 0.125)) {
+        f_color = vec4(centre, 1.0);
+        return;
+    }
+    vec2 dir = vec2(-((nw + ne) - (sw + se)), (nw + sw) - (ne + se));
+    float reduce = max((nw + ne + sw + se) * 0.03125, 1.0 / 128.0);
+    float scale = 1.0 / (min(abs(dir.x), abs(dir.y)) + reduce);
+    dir = clamp(dir * scale, vec2(-8.0), vec2(8.0)) * u_texel;
+    vec3 a = 0.5 * (texture(u_image, v_uv - dir * (1.0 / 6.0)).rgb
+        + texture(u_image, v_uv + dir * (1.0 / 6.0)).rgb);
+    vec3 b = 0.5 * a + 0.25 * (texture(u_image, v_uv - dir * 0.5).rgb
+        + texture(u_image, v_uv + dir * 0.5).rgb);
+    float lb = luma(b);
+    f_color = vec4((lb < lo || lb > hi) ? a : b, 1.0);
+}
+"""
 
 BACKGROUND_VERTEX = """
 #version 330

@@ -1,0 +1,167 @@
+"""Ambient occlusion baked per vertex from the geometry, once per model, on the GPU.
+
+The whole mesh (every part, trimmed openings left open) is drawn into a depth map from
+each of `count` directions spread evenly over the sphere (orthographic, fitted round the
+mesh); a vertex is lit from a direction when nothing in that map lies in front of it. Its
+occlusion is 1 - the cosine-weighted share of the directions above its tangent plane from
+which it is lit: 0 on open skin, up to about 0.9 deep in the nostrils and the mouth. A posed
+face reuses the occlusion of the pose it was baked from (the first frame a scene draws,
+normally the neutral face: cavities move little with expression), and scenes of the same
+mesh in one process share it (`cache`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Sequence
+
+import moderngl
+import numpy as np
+
+from . import shaders
+from .camera import gl_bytes, look_at
+
+DIRECTIONS = 40
+MAP_SIDE = 256
+BIAS_TEXELS = 1.5
+"""How far behind the map's surface a vertex may lie and still count as lit, in texels,
+divided by the cosine to the direction (a slanted surface's own depth varies within a texel)."""
+
+_CACHE: dict[str, list[np.ndarray]] = {}
+
+DEPTH_VERTEX = """
+#version 330
+uniform mat4 u_clip;
+in vec3 in_position;
+in vec2 in_uv;
+out vec2 v_uv;
+void main() {
+    v_uv = in_uv;
+    gl_Position = u_clip * vec4(in_position, 1.0);
+}
+"""
+
+
+def sphere_directions(count: int) -> np.ndarray:
+    """(count, 3) unit vectors spread evenly over the sphere (a Fibonacci lattice)."""
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
+    phi = k * math.pi * (3.0 - math.sqrt(5.0))
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+def mesh_key(indices: Sequence[np.ndarray], vertices: Sequence[np.ndarray]) -> str:
+    """A digest of the mesh's triangles and positions: the same mesh bakes once per process."""
+    digest = hashlib.blake2b(digest_size=16)
+    for tri, vert in zip(indices, vertices, strict=True):
+        digest.update(np.ascontiguousarray(tri).tobytes())
+        digest.update(np.ascontiguousarray(vert[:, :3]).tobytes())
+    return digest.hexdigest()
+
+
+def orthographic(radius: float) -> np.ndarray:
+    """A cube of side 2 * radius in front of the eye, which stands `radius` from the centre."""
+    proj = np.diag([1.0 / radius, 1.0 / radius, -1.0 / radius, 1.0])
+    proj[2, 3] = -2.0  # view z from -radius (near, -1) to -3 * radius (far, +1)
+    return proj
+
+
+def bake(
+    ctx: moderngl.Context,
+    draws: Sequence[tuple[moderngl.Buffer, moderngl.Buffer, np.ndarray, np.ndarray, moderngl.Texture | None]],
+    vertices: Sequence[np.ndarray],
+    count: int = DIRECTIONS,
+    side: int = MAP_SIDE,
+) -> list[np.ndarray]:
+    """Occlusion (N,) float32 for each part. `draws`: per part, its vertex buffer (holding
+    `vertices`), uv buffer, the triangles drawn whole and those near a trimming cut, and
+    its trimming texture (RGBA) or None. The maps are tiles of one depth atlas, read once,
+    so the rasterizer threads draw one direction while the next is being set up."""
+    points = [np.asarray(v[:, :3], np.float64) for v in vertices]
+    normals = [np.asarray(v[:, 3:6], np.float64) for v in vertices]
+    every = np.concatenate(points)
+    centre = 0.5 * (every.min(axis=0) + every.max(axis=0))
+    radius = float(np.linalg.norm(every - centre, axis=1).max()) * 1.02 + 1e-6
+    program = ctx.program(vertex_shader=DEPTH_VERTEX, fragment_shader=shaders.DEPTH_FRAGMENT)
+    columns = math.ceil(math.sqrt(count))
+    rows = math.ceil(count / columns)
+    depth = ctx.depth_renderbuffer((columns * side, rows * side))
+    fbo = ctx.framebuffer(depth_attachment=depth)
+    arrays: list[tuple[moderngl.VertexArray, bool, moderngl.Texture | None]] = []
+    owned: list[moderngl.Buffer] = []
+    for vbo, uv, whole, near_cut, texture in draws:
+        for tri, trimmed in ((whole, False), (near_cut, texture is not None)):
+            if not len(tri):
+                continue
+            ibo = ctx.buffer(np.ascontiguousarray(tri, dtype=np.uint32).tobytes())
+            owned.append(ibo)
+            vao = ctx.vertex_array(
+                program,
+                [(vbo, "3f 12x", "in_position"), (uv, "2f", "in_uv")],
+                index_buffer=ibo,
+                index_element_size=4,
+            )
+            arrays.append((vao, trimmed, texture))
+    proj = orthographic(radius)
+    views = []
+    try:
+        fbo.use()
+        fbo.clear(depth=1.0)
+        ctx.enable(moderngl.DEPTH_TEST)
+        ctx.enable(moderngl.CULL_FACE)  # the nearest surface along a ray faces it (closed, CCW outside)
+        ctx.front_face = "ccw"
+        for k, direction in enumerate(sphere_directions(count)):
+            up = np.array([0.0, 1.0, 0.0]) if abs(direction[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
+            view = look_at(centre + 2.0 * radius * direction, centre, up)
+            views.append(view)
+            program["u_clip"].write(gl_bytes(proj @ view))  # type: ignore[union-attr]
+            fbo.viewport = ((k % columns) * side, (k // columns) * side, side, side)
+            for vao, trimmed, texture in arrays:
+                if trimmed and texture is not None:
+                    texture.use(0)
+                program["u_trimmed"].value = trimmed  # type: ignore[union-attr]
+                vao.render(moderngl.TRIANGLES)
+        atlas = np.frombuffer(
+            fbo.read(viewport=(0, 0, columns * side, rows * side), components=1, attachment=-1, dtype="f4"),
+            np.float32,
+        ).reshape(rows * side, columns * side)
+    finally:
+        for vao, _, _ in arrays:
+            vao.release()
+        for buffer in owned:
+            buffer.release()
+        fbo.release()
+        depth.release()
+        program.release()
+    lit = [np.zeros(len(p)) for p in points]
+    weight = [np.zeros(len(p)) for p in points]
+    texel = 2.0 * radius / side
+    for k, (direction, view) in enumerate(zip(sphere_directions(count), views, strict=True)):
+        stored = atlas[(k // columns) * side : (k // columns + 1) * side, (k % columns) * side :][:, :side]
+        clip = proj @ view
+        for i, (p, n) in enumerate(zip(points, normals, strict=True)):
+            cosine = n @ direction
+            facing = cosine > 0.0
+            if not facing.any():
+                continue
+            q = p[facing] @ clip[:3, :3].T + clip[:3, 3]
+            col = np.clip(((q[:, 0] + 1.0) * 0.5 * side).astype(int), 0, side - 1)
+            row = np.clip(((q[:, 1] + 1.0) * 0.5 * side).astype(int), 0, side - 1)
+            own = (q[:, 2] + 1.0) * 0.5  # window depth, as the map stores it
+            bias = BIAS_TEXELS * texel / np.maximum(cosine[facing], 0.25) / (2.0 * radius)
+            seen = own <= stored[row, col] + bias
+            lit[i][facing] += cosine[facing] * seen
+            weight[i][facing] += cosine[facing]
+    return [
+        (1.0 - lit_k / np.maximum(w, 1e-9)).astype(np.float32) for lit_k, w in zip(lit, weight, strict=True)
+    ]
+
+
+def cached(key: str) -> list[np.ndarray] | None:
+    return _CACHE.get(key)
+
+
+def remember(key: str, occlusion: list[np.ndarray]) -> None:
+    _CACHE[key] = occlusion

@@ -1,0 +1,234 @@
+"""The face's speed figures (issue 14), the classic head and the fitted one in the same run.
+
+    .venv/bin/python tools/bench_face.py                        # 40 s of speech, 3 runs
+    .venv/bin/python tools/bench_face.py --seconds 20 --runs 3 --window
+
+- floor: x264 alone, `ffmpeg -f lavfi -i testsrc2=s=640x640:r=30 -frames:v N -c:v libx264
+  -preset ultrafast` for the N frames the main job writes;
+- main job: marked text -> MP4 with profiles/default.yaml (640x640, 30 fps), as `mimika
+  render` runs it, once per head; floor and heads take turns run after run (one machine
+  load for all), and the medians are compared: main job / floor;
+- per-frame split: each stage alone, the heads taking turns frame by frame: pose (track
+  weights -> control nets), tessellate (the rest of mesh_at: surfaces, welds, meshes),
+  draw (until the rasterizer is done), read back, encode (x264 and its RGB -> YUV);
+- tessellate is the whole posed face's tessellation (the issue's bar: <= 1 ms, or within
+  2x of the classic head's);
+- --window: the window renderer under Xvfb, paced at 60 Hz as the live loop is: fps and
+  p99 of pose + draw + swap per frame.
+Each figure is a median; these machines differ 2-3x, so only the ratios travel.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from fractions import Fraction
+from pathlib import Path
+
+import av
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path[:0] = [str(ROOT), str(ROOT / "tools")]
+
+from bench_main_job import speech_text  # noqa: E402
+from bench_render import speech_like_track, start_xvfb  # noqa: E402
+
+from pipeline.plugins import load_registry  # noqa: E402
+from pipeline.runner import build_pipeline, run_offline  # noqa: E402
+from pipeline.scene import Scene  # noqa: E402
+from pipeline.stages import BuildContext  # noqa: E402
+from pipeline.text import parse_marked_text  # noqa: E402
+from plugins.gl.camera import ViewConfig  # noqa: E402
+from plugins.gl.offscreen import Offscreen  # noqa: E402
+from plugins.nurbs.animator import NurbsAnimator  # noqa: E402
+
+SIZE = (640, 640)
+FPS = 30
+
+
+def floor_seconds(frames: int, folder: Path) -> float:
+    """Wall seconds for x264 alone to encode `frames` frames of ffmpeg's test source."""
+    command = [
+        "ffmpeg", "-loglevel", "error", "-y", "-f", "lavfi", "-i", f"testsrc2=s={SIZE[0]}x{SIZE[1]}:r={FPS}",
+        "-frames:v", str(frames), "-c:v", "libx264", "-preset", "ultrafast", str(folder / "floor.mp4"),
+    ]  # fmt: skip
+    started = time.perf_counter()
+    subprocess.run(command, check=True)
+    return time.perf_counter() - started
+
+
+def main_job(model: str, text: str, folder: Path, tessellation: int | None) -> tuple[float, int]:
+    """Wall seconds and frames for the default profile's render of `text` with `model`."""
+    overrides = [f"animator.model={model}", f"renderer.path={folder / (model + '.mp4')}"]
+    if tessellation:
+        overrides.append(f"animator.tessellation={tessellation}")
+    pipeline = build_pipeline("default", overrides)
+    started = time.perf_counter()
+    try:
+        result = run_offline(pipeline, parse_marked_text(text))
+    finally:
+        pipeline.close()
+    return time.perf_counter() - started, result.frames
+
+
+def animator(model: str, tessellation: int, seconds: float) -> NurbsAnimator:
+    a = NurbsAnimator(
+        NurbsAnimator.Config(model=model, tessellation=tessellation), BuildContext(registry=load_registry())
+    )
+    a.bind(speech_like_track(seconds))
+    return a
+
+
+def pose_only(a: NurbsAnimator, t: float) -> None:
+    """Track weights -> posed control nets: the part of mesh_at before any tessellation."""
+    weights = a.weights_at(t)
+    if a.rig is not None:
+        a.rig.skin_pose(a.rig.arkit_weights(weights))
+    else:
+        a.pose(weights)
+
+
+def split(models: list[str], tessellation: int, frames: int) -> dict[str, dict[str, float]]:
+    """Median ms of each stage alone per head; the heads take turns frame by frame."""
+    stages = ("pose", "tessellate", "draw", "read back", "encode")
+    rows: list[tuple[NurbsAnimator, Offscreen, av.CodecContext, dict[str, list[float]]]] = []
+    for model in models:
+        a = animator(model, tessellation, frames / FPS + 1)
+        offscreen = Offscreen(a.topology(), ViewConfig(size=SIZE))
+        codec = av.CodecContext.create("libx264", "w")
+        codec.width, codec.height = SIZE
+        codec.pix_fmt = "yuv420p"
+        codec.time_base = Fraction(1, FPS)
+        codec.options = {"preset": "ultrafast", "tune": "animation", "crf": "20"}
+        offscreen.image(a.mesh_at(0.0))  # bakes the occlusion once, before the timing
+        rows.append((a, offscreen, codec, {s: [] for s in stages}))
+    for i in range(frames):
+        t = i / FPS
+        for a, offscreen, codec, times in rows:
+            t0 = time.perf_counter()
+            pose_only(a, t)
+            t1 = time.perf_counter()
+            mesh = a.mesh_at(t)  # poses again: tessellate is mesh_at less the pose
+            t2 = time.perf_counter()
+            offscreen.render(mesh)
+            assert offscreen.ctx is not None
+            with offscreen.ctx:  # one pixel read waits for the rasterizer threads (glFinish does not)
+                offscreen.targets[0].read(viewport=(0, 0, 1, 1))
+            t3 = time.perf_counter()
+            frame = av.VideoFrame(SIZE[0], SIZE[1], "rgb24")
+            offscreen.read_into(frame.planes[0])
+            t4 = time.perf_counter()
+            frame.pts = i
+            codec.encode(frame)
+            t5 = time.perf_counter()
+            pose = t1 - t0
+            for stage, dt in zip(stages, (pose, t2 - t1 - pose, t3 - t2, t4 - t3, t5 - t4), strict=True):
+                times[stage].append(1000 * dt)
+    result: dict[str, dict[str, float]] = {}
+    for model, (a, offscreen, codec, times) in zip(models, rows, strict=True):
+        codec.encode(None)
+        offscreen.release()
+        result[model] = {s: statistics.median(v[5:]) for s, v in times.items()}
+        result[model]["vertices"] = sum(p.vertex_count for p in a.topology())
+        result[model]["triangles"] = sum(len(p.indices) for p in a.topology())
+    return result
+
+
+def window(models: list[str], tessellation: int, seconds: float) -> dict[str, dict[str, float]]:
+    """fps and p99 of pose + draw + swap per frame, paced at 60 Hz under Xvfb, per head."""
+    from plugins.gl.window import WindowRenderer
+
+    server, _ = start_xvfb()
+    result = {}
+    try:
+        for model in models:
+            a = animator(model, tessellation, seconds + 1)
+            renderer = WindowRenderer(WindowRenderer.Config(size=SIZE, vsync=False))
+            renderer.open(Scene(parts=a.topology()))
+            renderer.draw(a.mesh_at(0.0), 0.0)  # the occlusion bake, before the timing
+            period, work = 1 / 60, []
+            start = deadline = time.perf_counter()
+            for i in range(round(seconds * 60)):
+                t0 = time.perf_counter()
+                renderer.draw(a.mesh_at(i * period), i * period)
+                work.append(1000 * (time.perf_counter() - t0))
+                deadline += period
+                pause = deadline - time.perf_counter()
+                if pause > 0:
+                    time.sleep(pause)
+            elapsed = time.perf_counter() - start
+            renderer.close()
+            result[model] = {
+                "fps": len(work) / elapsed,
+                "median": float(np.median(work)),
+                "p99": float(np.percentile(work, 99)),
+                "over": sum(w > 1000 / 60 for w in work) / len(work),
+            }
+    finally:
+        if server is not None:
+            server.terminate()
+            server.wait()
+    return result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--seconds", type=float, default=40.0, help="about this much speech in the main job")
+    parser.add_argument("--runs", type=int, default=3)
+    parser.add_argument("--models", nargs="+", default=["classic", "ict"])
+    parser.add_argument("--tessellation", type=int, default=80, help="the default profile's")
+    parser.add_argument("--split-frames", type=int, default=150)
+    parser.add_argument("--window", action="store_true", help="also time the window under Xvfb")
+    parser.add_argument("--window-seconds", type=float, default=10.0)
+    parser.add_argument("--no-main-job", action="store_true", help="only the split (and window)")
+    args = parser.parse_args()
+    print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}; {SIZE[0]}x{SIZE[1]} at {FPS} fps")
+    if not args.no_main_job:
+        text = speech_text(args.seconds)
+        floors: list[float] = []
+        jobs: dict[str, list[float]] = {m: [] for m in args.models}
+        frames = 0
+        with tempfile.TemporaryDirectory() as name:
+            folder = Path(name)
+            for run in range(args.runs):
+                line = []
+                for model in args.models:
+                    wall, frames = main_job(model, text, folder, args.tessellation)
+                    jobs[model].append(wall)
+                    line.append(f"{model} {wall:.2f} s")
+                floors.append(floor_seconds(frames, folder))
+                print(f"run {run + 1}: floor {floors[-1]:.2f} s, " + ", ".join(line) + f" ({frames} frames)")
+        floor = statistics.median(floors)
+        print(f"floor (x264 alone, {frames} frames): median {floor:.2f} s")
+        for model, walls in jobs.items():
+            wall = statistics.median(walls)
+            print(
+                f"main job, {model}: median {wall:.2f} s = {wall / floor:.2f}x the floor, "
+                f"{1000 * wall / frames:.1f} ms a frame"
+            )
+    print(f"per-frame split, each stage alone, median ms ({args.split_frames} frames, heads taking turns):")
+    for model, row in split(args.models, args.tessellation, args.split_frames).items():
+        stages = ", ".join(f"{k} {v:.2f}" for k, v in row.items() if k not in ("vertices", "triangles"))
+        total = sum(v for k, v in row.items() if k not in ("vertices", "triangles"))
+        print(
+            f"  {model:8s} {stages}; sum {total:.2f} ({row['vertices']:.0f} vertices, {row['triangles']:.0f} triangles)"
+        )
+    if args.window:
+        for model, row in window(args.models, args.tessellation, args.window_seconds).items():
+            print(
+                f"window {SIZE[0]}x{SIZE[1]}, {model}: {row['fps']:.1f} fps, pose + draw + swap median "
+                f"{row['median']:.2f} ms, p99 {row['p99']:.2f} ms, {100 * row['over']:.1f}% of frames over 16.7 ms"
+            )
+    print(f"load average now {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
