@@ -5,6 +5,6 @@ synthesizer: {use: espeak, voice: en-us, rate: 170, repeatable: false}
 mapper: {use: visemes, coarticulation: dominance}
 # As the `say` profile: 64 x 64 vertices keep a pose to a few ms, so frames stay on time.
 animator: {use: nurbs, model: head, tessellation: 64}
-renderer: {use: window, size: [640, 640], title: Mimika}
+renderer: {use: window, size: [640, 640], title: Mimika, camera: {distance: 0.58, target: [0, 0.005, 0]}}
 audio: {use: pulse}  # falls back to sounddevice (PortAudio) where no PulseAudio server answers
 live: {fps: 60}
