@@ -8,7 +8,7 @@ that could be reaching the microphone at that moment (the output `delay` seconds
 before, up to just after, times the echo's gain): while Mimika speaks, a frame is the
 user's only when it is `margin` times louder than that, and the VAD calls it speech;
 `onset` seconds of such frames in a row are a barge-in. The echo's gain is learnt from
-the microphone while Mimika speaks (the loudest ratio of the last two seconds), so a
+the microphone while Mimika speaks (a high quantile of its ratio to the output over the last two seconds), so a
 quiet loudspeaker lets a quiet user interrupt; it never exceeds `max_gain`.
 """
 
@@ -25,6 +25,22 @@ import numpy as np
 BLOCK_SECONDS = 0.01
 SILENT = 1e-3
 """RMS below this (-60 dBFS) is no output at all."""
+LOOK_AHEAD = 0.05
+"""Seconds after the media time heard at a frame's capture that still count as reaching it
+(the clock and the capture times each err by a few milliseconds)."""
+LEARN_QUANTILE = 0.98
+"""The echo's gain is this quantile of microphone/output ratios, not their maximum: one
+misplaced frame must not make the user shout for the next seconds."""
+MIN_GAIN = 0.02
+LEARN_FIRST = 50
+"""Frames of echo (0.5 s) before its path is first learnt; until then the gate assumes the worst."""
+LEARN_EVERY = 25
+NEAR = 0.02
+"""Half the window around the learnt delay whose loudest output the echo is expected from."""
+TAIL = 0.1
+"""The reverberant tail: this fraction (-20 dB) of the loudest output of the last `delay` s."""
+ECHO_CORRELATION = 0.5
+"""Correlation of microphone and output loudness below which no echo path is learnt."""
 
 
 class OutputReference:
@@ -87,6 +103,16 @@ class OutputReference:
         clock = self.sink.clock
         return float(clock.now()) - (time.monotonic() - captured)
 
+    def levels(self, media_times: np.ndarray) -> np.ndarray:
+        """The 10 ms RMS of the output at each of `media_times` (0 where nothing was written)."""
+        with self._lock:
+            if not self._rate:
+                return np.zeros(len(media_times))
+            index = np.floor(np.asarray(media_times) / BLOCK_SECONDS).astype(np.int64)
+            values = self._ring[index % len(self._ring)].astype(np.float64)
+            values[(index < 0) | (index * BLOCK_SECONDS * self._rate >= self._written)] = 0.0
+            return values
+
     def loudest(self, start: float, stop: float) -> float:
         """The highest 10 ms RMS of the output between media times `start` and `stop`."""
         with self._lock:
@@ -104,7 +130,13 @@ class OutputReference:
 
 
 class EchoGate:
-    """Decides, frame by frame, whether the microphone hears the user over Mimika's voice."""
+    """Decides, frame by frame, whether the microphone hears the user over Mimika's voice.
+
+    Until it has heard half a second of its echo it assumes the worst: any output of the
+    last `delay` seconds may be reaching the microphone at `max_gain`. Then it learns the
+    echo's path: its delay (where the microphone's loudness follows the output's best) and
+    its gain (a high quantile of their ratio there), and expects the echo of the output
+    that far back, plus a reverberant tail of the loudest output before it."""
 
     def __init__(
         self,
@@ -113,31 +145,47 @@ class EchoGate:
         delay: float = 0.3,
         onset: float = 0.04,
         max_gain: float = 1.0,
-        learn: float = 2.0,
+        learn: float = 3.0,
     ) -> None:
         self.reference = reference
         self.margin, self.delay, self.max_gain = margin, delay, max_gain
         self.onset_frames = max(1, round(onset / BLOCK_SECONDS))
-        self._ratios: deque[float] = deque(maxlen=max(1, round(learn / BLOCK_SECONDS)))
+        self._history: deque[tuple[float, float]] = deque(maxlen=max(LEARN_FIRST, round(learn / BLOCK_SECONDS)))
+        """(media time heard, microphone RMS) of frames while Mimika spoke and the user did not."""
         self._run = 0
         self._run_start = 0.0
+        self._seen = 0
         self.gain = max_gain
-        self.false_alarms = 0
+        self.echo_delay: float | None = None
+        """The learnt delay of the echo path, seconds (None: not yet learnt)."""
+        self.trace: list[tuple[float, float, float, float, bool]] | None = None
+        """When a list: (capture time, frame RMS, expected echo, output loudness, VAD) per frame."""
 
     def speaking(self, captured: float) -> float:
-        """How loud Mimika's voice may be at the microphone now (0 when it is silent)."""
+        """How loud Mimika's voice may be at the microphone now, at the most (0: silent)."""
         if self.reference is None:
             return 0.0
         heard = self.reference.media_at(captured)
-        return self.reference.loudest(heard - self.delay, heard + 2 * BLOCK_SECONDS)
+        return self.reference.loudest(heard - self.delay, heard + LOOK_AHEAD)
+
+    def expected(self, heard: float, loudest: float) -> float:
+        """The echo's loudness expected in a frame heard at media time `heard`."""
+        if self.echo_delay is None or self.reference is None:
+            return self.max_gain * loudest
+        at = heard - self.echo_delay
+        direct = self.reference.loudest(at - NEAR, at + NEAR)
+        return self.gain * (direct + TAIL * loudest)
 
     def frame(self, rms: float, is_speech: bool, captured: float) -> tuple[bool, bool, float]:
         """(output active, barge-in now, onset capture time) for one 10 ms frame."""
         loudest = self.speaking(captured)
-        if loudest < SILENT:
+        if loudest < SILENT or self.reference is None:
             self._run = 0
             return False, False, 0.0
-        echo = self.gain * loudest
+        heard = self.reference.media_at(captured)
+        echo = self.expected(heard, loudest)
+        if self.trace is not None:
+            self.trace.append((captured, rms, echo, loudest, is_speech))
         if is_speech and rms > self.margin * echo + SILENT:
             if self._run == 0:
                 self._run_start = captured
@@ -147,8 +195,32 @@ class EchoGate:
                 return True, True, self._run_start
             return True, False, 0.0
         self._run = 0
-        if loudest > 10 * SILENT:  # learn how loud the echo is, from frames that are echo
-            self._ratios.append(rms / loudest)
-            if len(self._ratios) == self._ratios.maxlen:
-                self.gain = min(self.max_gain, max(0.02, max(self._ratios)))
+        self._history.append((heard, rms))
+        self._seen += 1
+        if len(self._history) >= LEARN_FIRST and self._seen % LEARN_EVERY == 0:
+            self._learn()
         return True, False, 0.0
+
+    def _learn(self) -> None:
+        """The delay at which the microphone's loudness follows the output's best, and the
+        echo's gain there."""
+        assert self.reference is not None
+        heard, mic = (np.array(column) for column in zip(*self._history, strict=True))
+        best, best_score = None, ECHO_CORRELATION
+        for delay in np.arange(0.0, self.delay + 1e-9, BLOCK_SECONDS):
+            out = self.reference.levels(heard - delay)
+            if out.std() < SILENT or mic.std() < SILENT:
+                continue
+            score = float(np.corrcoef(out, mic)[0, 1])
+            if score > best_score:
+                best, best_score = float(delay), score
+        if best is None:
+            return  # no clear echo path (the microphone hears no Mimika, or much else)
+        self.echo_delay = best
+        near = np.array([self.reference.loudest(t - best - NEAR, t - best + NEAR) for t in heard])
+        tail = np.array([self.reference.loudest(t - self.delay, t + LOOK_AHEAD) for t in heard])
+        basis = near + TAIL * tail
+        usable = basis > 10 * SILENT
+        if usable.sum() >= LEARN_FIRST // 2:
+            level = float(np.quantile(mic[usable] / basis[usable], LEARN_QUANTILE))
+            self.gain = min(self.max_gain, max(MIN_GAIN, level))

@@ -1,0 +1,160 @@
+"""Voice in through a virtual microphone: a private PulseAudio server whose `mic` source plays
+WAV files (tests/virtual_mic.py), Mimika speaking through the `pulse` sink into another
+null sink that is looped back into the microphone at -10 dB, as a loudspeaker in the room.
+
+"hello" is heard and answered; speaking over Mimika interrupts it, and the barge-in is the
+user's speech onset; Mimika's own voice, heard back for 20 s, barges in never (the 2-minute
+run is tools/bench_listen.py)."""
+
+from __future__ import annotations
+
+import io
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pulse_server import SINK, PulseServer, require_pulse
+from test_listen_wav import PHRASES, SAMPLES, espeak_wav
+from virtual_mic import MIC_SOURCE, VirtualMic, capture_time_of, require_paplay, speech_span, wait_for
+
+from pipeline.audio import read_wav, write_wav
+from pipeline.plugins import load_registry
+from plugins.assistant import Assistant
+from plugins.assistant.chat import Chat
+from plugins.assistant.events import UtteranceFinished, UtteranceStarted
+from plugins.assistant.listening import build_listener
+from plugins.assistant.responders import build_responder
+from plugins.listen.sources import _resample
+
+WAIT = 60.0
+USER_LEVEL = 0.25
+"""Peak 10 ms RMS of the user's voice at the microphone: about Mimika's own at its loudest."""
+LONG = (
+    "Once upon a time there was a small wooden puppet who wanted to be a real boy, and every "
+    "day he walked to the old village school and listened to the teacher tell long stories."
+)
+
+
+@pytest.fixture(scope="module")
+def mic():
+    require_pulse()
+    require_paplay()
+    server = PulseServer().start()
+    virtual = VirtualMic(server)
+    virtual.echo(gain_db=-10.0)
+    try:
+        yield virtual
+    finally:
+        virtual.close()
+        server.stop()
+
+
+class Session:
+    """`mimika chat --listen` in-process: a chat over the pulse sink, heard by the mic."""
+
+    def __init__(self, responder: str, typed: str = "", **listen: object) -> None:
+        registry = load_registry()
+        options = {"source": "pulse", "device": MIC_SOURCE, "keep_audio": 60.0, **listen}
+        self.listener = build_listener(registry, None, options)
+        self.assistant = Assistant.from_profile(
+            "assistant-headless", ["audio.use=pulse", f"audio.sink={SINK}"]
+        )
+        self.lines: list[str] = []
+        self.events: list = []
+        self.assistant.add_listener(self.events.append)
+        self.chat = Chat(
+            self.assistant, build_responder(registry, responder), io.StringIO(typed), self.lines.append,
+            interactive=False, listener=self.listener,
+        )  # fmt: skip
+        self.thread = threading.Thread(target=self.chat.run, daemon=True)
+
+    def __enter__(self) -> Session:
+        self.thread.start()
+        wait_for(lambda: self.listener._thread is not None, WAIT, "the listener to start")
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.chat.finished.set()
+        self.thread.join(WAIT)
+        assert not self.thread.is_alive(), "the chat did not stop"
+
+    def started(self) -> list[UtteranceStarted]:
+        return [e for e in self.events if isinstance(e, UtteranceStarted)]
+
+
+def test_hello_is_heard_and_answered(mic, tmp_path):
+    hello = espeak_wav(tmp_path / "hello.wav", "Hello.")
+    with Session("rules", phrases=PHRASES) as session:
+        player = mic.say(hello)
+        wait_for(lambda: any(line.startswith("mimika> Hello!") for line in session.lines), WAIT, "the answer")
+        player.wait(WAIT)
+    assert session.lines[0] == "you> hello"
+    assert session.chat.voice is not None and session.chat.voice.barge_ins == 0
+
+
+def user_voice(tmp_path) -> tuple[np.ndarray, Path]:
+    """The human clip where ../shared is here, else an espeak sentence: at 16 kHz, as loud as
+    Mimika's own voice at its loudest (a user near the microphone, 10 dB over the echo)."""
+    path = SAMPLES / "austen-0880.wav"
+    if not path.is_file():
+        path = espeak_wav(tmp_path / "user.wav", "Stop, please. I have a question.", voice="en-us+m3")
+    samples, rate = read_wav(path)
+    voice = _resample(samples, rate) if rate != 16000 else samples
+    block = voice[: len(voice) // 160 * 160].reshape(-1, 160)
+    voice = voice * (USER_LEVEL / float(np.sqrt(np.mean(block**2, axis=1)).max()))
+    write_wav(tmp_path / "user-level.wav", voice, 16000)
+    return voice.astype(np.float32), tmp_path / "user-level.wav"
+
+
+def test_speaking_over_mimika_interrupts_it(mic, tmp_path):
+    voice, path = user_voice(tmp_path)
+    onset_in_file, end_in_file = speech_span(voice, 16000)
+    with Session("echo", typed=LONG + "\n") as session:
+        wait_for(lambda: session.started(), WAIT, "Mimika to start speaking")
+        wait_for(
+            lambda: session.assistant.now() > session.started()[0].time + 2.0, WAIT, "two seconds of speech"
+        )
+        played = time.monotonic()
+        player = mic.say(path)
+        wait_for(lambda: session.listener.barge_ins, WAIT, "a barge-in")
+        wait_for(lambda: any(isinstance(e, UtteranceFinished) for e in session.events), WAIT, "the interrupt")
+        player.wait(WAIT)
+        wait_for(lambda: any(line.startswith("you> ") for line in session.lines), WAIT, "the user's words")
+        onset = capture_time_of(session.listener, voice, onset_in_file, played)
+        end = capture_time_of(session.listener, voice, end_in_file, played)
+    barge = session.listener.barge_ins[0]
+    finished = next(e for e in session.events if isinstance(e, UtteranceFinished))
+    assert finished.state == "cancelled", "the reply was not interrupted"
+    assert len(session.listener.barge_ins) == 1
+    # the barge-in is the user's onset, found before the user stopped speaking
+    assert barge.onset == pytest.approx(onset, abs=0.15)
+    assert onset <= barge.mono < end
+    print(f"barge-in {1000 * (barge.mono - onset):.0f} ms after the user's onset")
+
+
+def test_mimikas_own_voice_does_not_barge_in(mic):
+    """20 s of Mimika's voice heard back by the microphone: no barge-in, nothing transcribed."""
+    text = " ".join([LONG] * 3)
+    with Session("echo", typed=text + "\n") as session:
+        wait_for(lambda: session.started(), WAIT, "Mimika to start speaking")
+        first = session.started()[0].time
+        wait_for(lambda: session.assistant.now() > first + 20.0, 3 * WAIT, "20 s of speech")
+        samples, _, _ = session.listener.captured_audio()
+    heard = samples.astype(np.float32) / 32768.0
+    loud = float(np.sqrt(np.mean(heard[-16000 * 15 :] ** 2)))
+    seconds = [
+        round(float(np.sqrt(np.mean(heard[i : i + 16000] ** 2))), 3) for i in range(0, len(heard), 16000)
+    ]
+    states = [
+        (type(e).__name__, getattr(e, "state", None), round(getattr(e, "time", 0), 2))
+        for e in session.events
+        if isinstance(e, (UtteranceStarted, UtteranceFinished))
+    ]
+    assert loud > 0.005, (
+        f"the microphone did not hear Mimika (RMS {loud:.4f}, per second {seconds}, {states})"
+    )
+    assert session.listener.barge_ins == []
+    assert not [line for line in session.lines if line.startswith("you> ")]
+    assert session.listener.gate is not None and session.listener.gate.gain < 0.9  # it learnt the echo
