@@ -15,12 +15,14 @@ import contextlib
 import ipaddress
 import json
 import logging
+import os
+import struct
 import time
 from http import HTTPStatus
 from typing import Any
 
 import websockets
-from websockets.datastructures import Headers
+from websockets.datastructures import Headers, MultipleValuesError
 from websockets.http11 import Request, Response
 
 from pipeline.errors import ConfigError
@@ -31,10 +33,25 @@ from .shaders import page_shaders
 from .sink import WebSink
 from .site import SECURITY_HEADERS, Site
 
+try:  # the kernel's send queue is read where the platform can tell it (Linux, not Windows)
+    import fcntl
+    import termios
+except ImportError:  # pragma: no cover
+    fcntl = termios = None  # type: ignore[assignment]
+
 log = logging.getLogger(__name__)
 
 MAX_VIEWER_UNREAD = 1024 * 1024
-"""Bytes waiting to go to one viewer before it is dropped (about 20 s of frames and audio)."""
+"""Bytes waiting to go to one viewer before it is dropped (about 20 s of frames and audio);
+the MIMIKA_MAX_VIEWER_UNREAD environment variable sets another."""
+
+
+def max_viewer_unread() -> int:
+    value = os.environ.get("MIMIKA_MAX_VIEWER_UNREAD", "")
+    try:
+        return max(4096, int(value)) if value else MAX_VIEWER_UNREAD
+    except ValueError:
+        raise ConfigError(f"MIMIKA_MAX_VIEWER_UNREAD: {value[:40]!r} is not a number of bytes") from None
 
 
 def _loopback_host(host: str) -> bool:
@@ -67,6 +84,7 @@ class WebSide:
         self.viewers: set[Any] = set()
         self.loop: asyncio.AbstractEventLoop | None = None
         self.dropped = 0
+        self.max_unread = max_viewer_unread()
         self.bytes_out = 0
         renderer.attach(animator, self.publish, assistant.now)
         sink = assistant.driver.sink
@@ -81,11 +99,11 @@ class WebSide:
 
     def is_page_request(self, request: Request) -> bool:
         """A plain HTTP GET, not a WebSocket upgrade."""
-        return "websocket" not in request.headers.get("Upgrade", "").lower()
+        return "websocket" not in (_header(request, "Upgrade") or "").lower()
 
     def page_origin(self, origin: str | None, request: Request) -> bool:
         """The Origin is the page's own: the scheme and the Host this request was sent to."""
-        host = request.headers.get("Host", "")
+        host = _header(request, "Host") or ""
         if not origin or not host or (self.loopback_only and not _loopback_host(host)):
             return False
         return origin.lower() in (f"http://{host}".lower(), f"https://{host}".lower())
@@ -94,8 +112,8 @@ class WebSide:
         """The answer to a page request; `refused` is the token check's refusal, if any."""
         if refused is not None:
             return refused
-        host = request.headers.get("Host", "")
-        if self.loopback_only and not _loopback_host(host):
+        host = _header(request, "Host")
+        if host is None or (self.loopback_only and not _loopback_host(host)):
             return _response(HTTPStatus.FORBIDDEN, b"this server answers only to a loopback host name\n")
         status, body, kind = self.site.lookup(request.path)
         return _response(status, body, kind)
@@ -135,8 +153,8 @@ class WebSide:
         kept = []
         for connection in list(self.viewers):
             transport = getattr(connection, "transport", None)
-            unread = transport.get_write_buffer_size() if transport is not None else 0
-            if transport is not None and unread > MAX_VIEWER_UNREAD:
+            unread = _unsent(transport) if transport is not None else 0
+            if transport is not None and unread > self.max_unread:
                 self.viewers.discard(connection)
                 self.dropped += 1
                 log.warning("dropped a viewer that stopped reading (%d bytes unsent)", unread)
@@ -144,6 +162,25 @@ class WebSide:
             else:
                 kept.append(connection)
         return kept
+
+
+def _unsent(transport: Any) -> int:
+    """Bytes written to a viewer and not yet taken by it: asyncio's buffer plus the kernel's
+    send queue (Linux: TIOCOUTQ), which on loopback can hold megabytes on its own."""
+    unsent = int(transport.get_write_buffer_size())
+    sock = transport.get_extra_info("socket")
+    if sock is not None and fcntl is not None and hasattr(termios, "TIOCOUTQ"):
+        with contextlib.suppress(OSError, ValueError):
+            unsent += struct.unpack("i", fcntl.ioctl(sock.fileno(), termios.TIOCOUTQ, b"\0\0\0\0"))[0]
+    return unsent
+
+
+def _header(request: Request, name: str) -> str | None:
+    """One header's value; None when absent or sent more than once (ambiguous: refused)."""
+    try:
+        return request.headers.get(name)
+    except MultipleValuesError:
+        return None
 
 
 def _response(status: HTTPStatus, body: bytes, kind: str = "text/plain; charset=utf-8") -> Response:

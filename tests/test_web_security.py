@@ -1,0 +1,152 @@
+"""The page's server side is closed: only the package's own files, only its own origin,
+only loopback host names when bound to loopback, and the token rules of `serve` on both
+the HTTP and the WebSocket side. A real `mimika serve --web` over real sockets, and a real
+Chromium for the cross-site page (another origin's script must not drive the face)."""
+
+from __future__ import annotations
+
+import asyncio
+import http.client
+import http.server
+import socket
+import threading
+from urllib.parse import urlsplit
+
+import pytest
+import websockets
+from serve_process import ServeProcess
+from web_browser import Browser, need_chromium
+
+TOKEN = "s3cret-token-123"
+
+
+@pytest.fixture(scope="module")
+def server():
+    process = ServeProcess("-p", "assistant-headless", "--web")
+    try:
+        yield process
+    finally:
+        process.stop()
+
+
+def get(url: str, path: str, headers: dict[str, str] | None = None) -> tuple[int, bytes, dict[str, str]]:
+    """One raw request: `path` goes on the request line exactly as given (no client cleanup)."""
+    parts = urlsplit(url)
+    connection = http.client.HTTPConnection(parts.hostname, parts.port, timeout=20)
+    try:
+        connection.putrequest(
+            "GET", path, skip_host=bool(headers and "Host" in headers), skip_accept_encoding=True
+        )
+        for key, value in (headers or {}).items():
+            connection.putheader(key, value)
+        connection.endheaders()
+        response = connection.getresponse()
+        return response.status, response.read(), dict(response.getheaders())
+    finally:
+        connection.close()
+
+
+def test_the_page_and_the_model_are_served_on_the_websocket_port(server) -> None:
+    status, body, headers = get(server.url, "/")
+    assert status == 200 and b"<canvas" in body and headers["Content-Type"].startswith("text/html")
+    assert "default-src 'self'" in headers["Content-Security-Policy"]
+    status, body, headers = get(server.url, "/model.bin")
+    assert status == 200 and body[:4] == b"MIMK" and headers["Content-Type"] == "application/octet-stream"
+    for name in ("app.js", "face.js", "worklet.js", "page.css", "shaders.json"):
+        assert get(server.url, "/" + name)[0] == 200, name
+
+
+@pytest.mark.parametrize(
+    "path",
+    [
+        "/../pyproject.toml",
+        "/%2e%2e/pyproject.toml",
+        "/..%2fpyproject.toml",
+        "/static/app.js",
+        "/plugins/web/glue.py",
+        "//etc/passwd",
+        "/index.html/../../README.md",
+        "/app.js%00.html",
+        "/./app.js",
+        "/%61pp.js",
+        "/C:/Windows/win.ini",
+    ],
+)
+def test_no_path_from_the_url_reaches_the_file_system(server, path: str) -> None:
+    status, body, _ = get(server.url, path)
+    assert status in (400, 404), (path, status)
+    assert b"[project]" not in body and b"root:" not in body
+
+
+def test_a_name_that_is_not_loopback_is_refused_on_a_loopback_server(server) -> None:
+    """DNS rebinding: evil.example resolving to 127.0.0.1 does not make its pages ours."""
+    port = urlsplit(server.url).port
+    assert get(server.url, "/", {"Host": f"evil.example:{port}"})[0] == 403
+    origin = f"http://evil.example:{port}"
+    assert asyncio.run(handshake(server.url, origin, host=f"evil.example:{port}")) == 403
+
+
+async def handshake(url: str, origin: str | None, host: str | None = None) -> int:
+    """The HTTP status of a WebSocket handshake with this Origin (101 when let in); with
+    `host`, the URL names that host but the socket goes to the server (a rebound name)."""
+    headers = {"Origin": origin} if origin else {}
+    parts = urlsplit(url)
+    target, sock = url, None
+    if host:
+        target = f"ws://{host}{parts.path}"
+        sock = socket.create_connection((parts.hostname, parts.port), timeout=20)
+    try:
+        async with websockets.connect(target, additional_headers=headers, open_timeout=20, sock=sock) as ws:
+            await asyncio.wait_for(ws.recv(), 20)  # `ready`
+            return 101
+    except websockets.InvalidStatus as exc:
+        return exc.response.status_code
+
+
+def test_the_websocket_lets_in_the_pages_own_origin_and_refuses_others(server) -> None:
+    port = urlsplit(server.url).port
+    assert asyncio.run(handshake(server.url, f"http://127.0.0.1:{port}")) == 101
+    assert asyncio.run(handshake(server.url, None)) == 101  # a program, not a page
+    for origin in (
+        "http://evil.example",
+        f"http://127.0.0.1:{port + 1}",
+        "null",
+        f"https://127.0.0.1:{port}x",
+    ):
+        assert asyncio.run(handshake(server.url, origin)) == 403, origin
+
+
+def test_another_sites_page_in_a_browser_cannot_drive_the_face(server) -> None:
+    need_chromium()
+    other = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.SimpleHTTPRequestHandler)
+    threading.Thread(target=other.serve_forever, daemon=True).start()
+    browser = Browser()
+    try:
+        browser.open(f"http://127.0.0.1:{other.server_address[1]}/nothing-here")
+        browser.js(
+            "window.result = 'pending'; const ws = new WebSocket(arguments[0]);"
+            "ws.onopen = () => { window.result = 'open'; ws.send(JSON.stringify({type: 'say', text: 'Hacked'})); };"
+            "ws.onclose = (e) => { if (window.result === 'pending') window.result = 'refused ' + e.code; };",
+            server.url,
+        )
+        result = browser.wait(lambda: browser.js("return window.result !== 'pending' && window.result"), 30)
+        assert result.startswith("refused"), result
+    finally:
+        browser.close()
+        other.shutdown()
+
+
+def test_the_token_guards_the_page_and_the_websocket() -> None:
+    process = ServeProcess("-p", "assistant-headless", "--web", "--token", TOKEN)
+    try:
+        url = process.url
+        assert get(url, "/")[0] == 401
+        assert get(url, "/model.bin")[0] == 401
+        assert get(url, f"/model.bin?token={TOKEN}")[0] == 200
+        assert get(url, "/", {"Authorization": f"Bearer {TOKEN}"})[0] == 200
+        port = urlsplit(url).port
+        assert asyncio.run(handshake(url, f"http://127.0.0.1:{port}")) == 401
+        assert asyncio.run(handshake(f"{url}?token={TOKEN}", f"http://127.0.0.1:{port}")) == 101
+        assert asyncio.run(handshake(f"{url}?token=wrong-token-00", f"http://127.0.0.1:{port}")) == 401
+    finally:
+        process.stop()
