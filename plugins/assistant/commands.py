@@ -213,9 +213,14 @@ def serve_origins(profile: Any, given: tuple[str, ...]) -> tuple[str, ...]:
 @click.option(
     "--web", is_flag=True, help="Also serve a page with the face at http://HOST:PORT/ (docs/web.md)."
 )
+@click.option(
+    "--listen", is_flag=True, help="Listen from the start (clients turn it on and off with `listen`)."
+)
+@click.option("--listen-set", "listen_settings", multiple=True, metavar="KEY=VALUE", help="Listener option.")
 @responder_options(fallback=None)
 def serve(
-    profile, overrides, host, port, token, allow_origins, max_message_bytes, max_queue, web, **responder_choice
+    profile, overrides, host, port, token, allow_origins, max_message_bytes, max_queue, web, listen,
+    listen_settings, **responder_choice
 ):  # fmt: skip
     """Drive the face over a WebSocket: JSON messages say, interrupt, emotion, and with a
     --responder also chat (docs/protocol.md); --web also serves the face in a web page."""
@@ -230,6 +235,7 @@ def serve(
     chosen = load_profile(profile, registry, overrides, sections=())
     web = web or chosen.section("renderer").get("use") == "web"
     origins = serve_origins(chosen, allow_origins)
+    ears = _listener_factory(registry, chosen, listen or bool(listen_settings), listen_settings)
     answerer = make_responder(
         registry, choice["responder"], choice["rules_path"], choice["command"], choice["timeout"],
         choice["responder_settings"], chosen,
@@ -252,7 +258,8 @@ def serve(
         if answerer is not None:
             answerer.close()
         raise
-    server = AssistantServer(assistant, ServerOptions(host, port, token, limits, origins, page), answerer)
+    options = ServerOptions(host, port, token, limits, origins, page)
+    server = AssistantServer(assistant, options, answerer, ears)
     bound = threading.Event()
     failure: list[BaseException] = []
 
@@ -260,6 +267,8 @@ def serve(
         click.echo(f"mimika serve: listening on {url} (profile {profile})", err=True)
         if page is not None:
             click.echo(f"mimika serve: the page is at http{url[2:]}", err=True)
+        if listen and server.voice is not None:
+            server.voice.listen(True)
         bound.set()
 
     def serve_in_thread() -> None:
@@ -298,3 +307,15 @@ def _web_side(assistant: Any, host: str) -> Any:
     from .server import is_loopback
 
     return WebSide(assistant, loopback_only=is_loopback(host))
+
+
+def _listener_factory(registry: Any, profile: Any, wanted: bool, settings: tuple[str, ...]) -> Any:
+    """Builds serve's listener for each `listen` on, when --listen or the profile's `listener:`
+    asks for one; its options are checked now (the first one built is kept for the first use)."""
+    from .listening import build_listener
+
+    if not wanted and not profile.section("listener"):
+        return None
+    options = parse_options(settings)
+    first = [build_listener(registry, profile, options)]
+    return lambda: first.pop() if first else build_listener(registry, profile, options)

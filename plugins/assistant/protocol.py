@@ -89,7 +89,15 @@ class Watch:
     ref: Any = None
 
 
-ClientMessage = Say | Interrupt | Cancel | SetEmotion | Ping | Chat | Watch
+@dataclass(frozen=True)
+class Listen:
+    """Turn the server's microphone on (`on`, the default) or off: heard words are chat turns."""
+
+    on: bool = True
+    ref: Any = None
+
+
+ClientMessage = Say | Interrupt | Cancel | SetEmotion | Ping | Chat | Watch | Listen
 _FIELDS: dict[str, set[str]] = {
     "say": {"text"},
     "interrupt": set(),
@@ -98,6 +106,7 @@ _FIELDS: dict[str, set[str]] = {
     "ping": set(),
     "chat": {"text"},
     "watch": set(),
+    "listen": {"on"},
 }
 
 
@@ -140,6 +149,11 @@ def parse_message(raw: str | bytes, limits: Limits) -> ClientMessage:
         return Ping(ref)
     if kind == "watch":
         return Watch(ref)
+    if kind == "listen":
+        on = data.get("on", True)
+        if not isinstance(on, bool):
+            raise ProtocolError("bad_field", "listen: on: must be true or false", ref)
+        return Listen(on, ref)
     if kind == "chat":
         text = data.get("text")
         if not isinstance(text, str) or not text.strip():

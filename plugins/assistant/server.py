@@ -37,6 +37,7 @@ from .protocol import (
     Chat,
     Interrupt,
     Limits,
+    Listen,
     Ping,
     ProtocolError,
     Say,
@@ -47,6 +48,7 @@ from .protocol import (
     parse_message,
 )
 from .responders import Responder, SentenceSplitter
+from .voice_server import ServerVoice
 
 log = logging.getLogger(__name__)
 
@@ -135,7 +137,13 @@ class ServerOptions:
 class AssistantServer:
     """Serves one Assistant (the Python API) to any number of WebSocket clients."""
 
-    def __init__(self, assistant: Any, options: ServerOptions, responder: Responder | None = None) -> None:
+    def __init__(
+        self,
+        assistant: Any,
+        options: ServerOptions,
+        responder: Responder | None = None,
+        listener: Callable[[], Any] | None = None,
+    ) -> None:
         check_binding(options.host, options.token)
         self._origins = frozenset(check_origins(options.allow_origins))
         self.assistant = assistant
@@ -152,6 +160,8 @@ class AssistantServer:
         self.port: int | None = None
         self._stop: asyncio.Event | None = None
         self._unsubscribe: Callable[[], None] | None = None
+        self.voice = ServerVoice(self, listener) if listener is not None else None
+        """Answers `listen` messages (voice_server.py); None: they get a `no_listener` error."""
 
     # --- events from the driver's threads ------------------------------------------
 
@@ -254,6 +264,12 @@ class AssistantServer:
             if isinstance(message, Chat):
                 self._start_chat(connection, message)
                 return None
+            if isinstance(message, Listen):
+                if self.voice is None:
+                    hint = "start the server with --listen, or give its profile a listener: section"
+                    raise ProtocolError("no_listener", f"listen: this server has no microphone; {hint}", ref)
+                self.voice.listen(message.on, ref)
+                return None
             if isinstance(message, Watch):
                 if self.options.web is None:
                     raise ProtocolError("no_web", "watch: this server has no page (start it with --web)", ref)
@@ -333,6 +349,8 @@ class AssistantServer:
         finally:
             if self._unsubscribe is not None:
                 self._unsubscribe()
+            if self.voice is not None:
+                self.voice.close()
             for task in list(self._tasks):
                 task.cancel()
             self._executor.shutdown(wait=False, cancel_futures=True)
