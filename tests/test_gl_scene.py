@@ -13,6 +13,7 @@ from pipeline.errors import ConfigError
 from plugins.gl.camera import CameraConfig, LightConfig, LightsConfig, ViewConfig
 from plugins.gl.offscreen import Offscreen
 from plugins.gl.shapes import sphere_mesh, uv_sphere_topology
+from plugins.gl.targets import is_software
 
 ROWS = 32
 SIZE = (64, 64)
@@ -123,9 +124,31 @@ def test_camera_yaw_and_distance():
 
 
 def test_multisampling_blends_the_silhouette():
-    sharp = render(background=(0, 0, 0), samples=0)
+    sharp = render(background=(0, 0, 0), samples=0, antialias="none")
     smooth = render(background=(0, 0, 0), samples=4)
     row_sharp, row_smooth = sharp[32].sum(axis=1), smooth[32].sum(axis=1)
     edge = int(np.argmax(row_sharp > 0))  # first lit pixel from the left
     assert row_smooth[edge] < 0.9 * row_sharp[edge] or row_smooth[edge - 1] > 0  # partly covered
     assert np.abs(sharp - smooth).max() > 20 and np.abs(sharp - smooth).mean() < 3  # only at edges
+
+
+def test_fxaa_blends_the_silhouette_and_nothing_else():
+    sharp = render(background=(0, 0, 0), samples=0, antialias="none")
+    smooth = render(background=(0, 0, 0), samples=0, antialias="fxaa")
+    lit = sharp.sum(axis=2) > 0
+    edge = lit ^ np.roll(lit, 1, axis=1) | lit ^ np.roll(lit, 1, axis=0)
+    near_edge = edge | np.roll(edge, -1, axis=1) | np.roll(edge, -1, axis=0)
+    changed = np.abs(sharp - smooth).max(axis=2) > 8
+    assert changed[near_edge].mean() > 0.2  # the stair steps of the silhouette are blended
+    assert not changed[~near_edge].any()  # smooth shading inside and the background are kept
+
+
+def test_video_frames_skip_fxaa_on_a_software_rasterizer_unless_asked():
+    parts = (uv_sphere_topology(ROWS, ROWS),)
+    for moving, antialias, expected in ((True, None, False), (False, None, True), (True, "fxaa", True)):
+        offscreen = Offscreen(parts, ViewConfig(size=SIZE, antialias=antialias), moving=moving)
+        try:
+            software = is_software(offscreen.ctx)
+            assert (offscreen.fxaa is not None) == (expected or not software)
+        finally:
+            offscreen.release()

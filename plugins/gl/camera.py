@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 from pydantic import Field, field_validator
@@ -74,6 +75,12 @@ class ViewConfig(Renderer.Config):
     software rasterizer such as llvmpipe, where 4x costs about twice the frame."""
     cull_back_faces: bool = True
     """Skip triangles facing away (the head is closed, CCW outside): half the raster work."""
+    antialias: Literal["fxaa", "none"] | None = None
+    """Offline renderers (video, frames, snapshot) without multisampling: `fxaa` smooths
+    edges with one screen pass over the head's box; None: FXAA for pictures (snapshot,
+    frames) and for video on a GPU, none for video on a software rasterizer, where the pass
+    costs more than drawing the head (llvmpipe, 640x640: 7-18 ms a frame, tools/bench_face.py
+    --fxaa). The window draws without it."""
     occlusion: bool = True
     """Bake ambient occlusion per vertex from the first frame drawn (about 0.3 s once), so
     nostrils, lip corners and eye sockets darken where light cannot reach."""

@@ -14,8 +14,9 @@ from pipeline.scene import Mesh, PartTopology
 
 from .camera import CameraConfig, ViewConfig
 from .context import create_headless_context, max_size
+from .fxaa import FxaaTarget, screen_box
 from .scene import GLScene
-from .targets import MsaaTarget, effective_samples
+from .targets import MsaaTarget, effective_samples, is_software
 
 if TYPE_CHECKING:
     from typing_extensions import Buffer  # collections.abc.Buffer from Python 3.12
@@ -43,9 +44,11 @@ class Offscreen:
         config: ViewConfig,
         ctx: moderngl.Context | None = None,
         slots: int = 1,
+        moving: bool = False,
     ):
         """`slots` > 1 keeps that many finished frames, so that one can be read while the
-        next is still being rasterized (llvmpipe rasterizes in its own threads)."""
+        next is still being rasterized (llvmpipe rasterizes in its own threads). `moving`:
+        frames of a video (antialias None leaves FXAA off for them on a software rasterizer)."""
         ctx_ = ctx or create_headless_context()
         self.ctx: moderngl.Context | None = ctx_  # None once released
         self._own_ctx = ctx is None
@@ -64,6 +67,8 @@ class Offscreen:
             for _ in range(slots)
         ]
         self.msaa = MsaaTarget(ctx_, self.size, self.samples) if self.samples else None
+        antialias = config.antialias or ("none" if moving and is_software(ctx_) else "fxaa")
+        self.fxaa = FxaaTarget(ctx_, self.size) if antialias == "fxaa" and not self.samples else None
         self.scene = GLScene(ctx_, parts, config, self.size, flip_y=True)
 
     def render(self, mesh: Mesh, slot: int = 0) -> None:
@@ -74,11 +79,22 @@ class Offscreen:
             if self.msaa is not None:
                 assert self.msaa.fbo is not None  # released only with this Offscreen
                 self.msaa.fbo.use()
+            elif self.fxaa is not None:
+                assert self.fxaa.fbo is not None  # released only with this Offscreen
+                self.fxaa.fbo.use()
             else:
                 target.use()
             self.scene.draw(mesh)
             if self.msaa is not None:
                 self.msaa.resolve(target)
+            elif self.fxaa is not None:
+                scene = self.scene
+                box = (
+                    None
+                    if scene.has_background_image
+                    else screen_box(mesh, scene.clip, self.size, scene.drawn)
+                )
+                self.fxaa.apply(target, box, scene.config.background)
             gl_flush()
 
     def _context(self) -> moderngl.Context:
@@ -109,7 +125,7 @@ class Offscreen:
     def release(self) -> None:
         if self.ctx is not None:
             with self.ctx:
-                for name in ("scene", "msaa"):
+                for name in ("scene", "msaa", "fxaa"):
                     obj = getattr(self, name, None)
                     if obj is not None:
                         obj.release()

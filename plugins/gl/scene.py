@@ -226,6 +226,8 @@ class GLScene:
             )
             for part in parts
         ]
+        self.drawn = [np.unique(np.asarray(p.indices, dtype=np.int64)) for p in parts]
+        """Per part, the vertex rows its triangles use (a trimmed surface's others are cut away)."""
         self.occlusion_baked = not config.occlusion
         """False until the first frame drawn has baked the per-vertex occlusion."""
         self.size = size
@@ -239,15 +241,23 @@ class GLScene:
             self._set_background_image(load_background(config.background_image, size))
         self.set_camera(config.camera)
 
+    @property
+    def has_background_image(self) -> bool:
+        """A picture behind the head (it has edges of its own for FXAA to smooth)."""
+        return self._background is not None
+
     def set_camera(self, camera: CameraConfig, size: tuple[int, int] | None = None) -> None:
         """New view or new frame size (a resized window)."""
         self.camera = camera
         if size is not None:
             self.size = size
         w, h = self.size
+        view, proj = view_matrix(camera), projection_matrix(camera, w / h, self.flip_y)
+        self.clip = proj @ view
+        """Projection @ view: where a model-space point lands (before Mesh.model)."""
         for program in self.programs:
-            _uniform(program, "u_view").write(gl_bytes(view_matrix(camera)))
-            _uniform(program, "u_proj").write(gl_bytes(projection_matrix(camera, w / h, self.flip_y)))
+            _uniform(program, "u_view").write(gl_bytes(view))
+            _uniform(program, "u_proj").write(gl_bytes(proj))
 
     def set_lights(self, lights: LightsConfig) -> None:
         for name, value in light_uniforms(lights).items():

@@ -57,7 +57,7 @@ class VideoRenderer(Renderer["VideoRenderer.Config"]):
             raise ConfigError(f"renderer.size: {w}x{h} must be even on both sides for yuv420p video")
         self.expected_frames = int(scene.duration * config.fps + 1e-6) if scene.duration else 0
         self.drawn = 0
-        self.offscreen: Offscreen | None = Offscreen(scene.parts, config, slots=2)
+        self.offscreen: Offscreen | None = Offscreen(scene.parts, config, slots=2, moving=True)
         self.pending: int | None = None
         """The slot of the frame drawn last and not yet read: read during the next draw."""
         settings = EncoderSettings(
