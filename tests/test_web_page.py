@@ -15,11 +15,11 @@ from serve_process import ServeProcess
 from web_browser import Browser, compare, need_chromium, offline_image, save_side_by_side, wait_drawn
 
 SIZE = 640
-MEAN_TOLERANCE = 1.0
-"""Mean absolute difference per channel (0-255): measured 0.03 (classic) to 0.14 (fitted)."""
-FAR_TOLERANCE = 0.01
-"""Share of pixels off by more than 24 in some channel: measured 0.006% to 0.15% (edges
-rasterized a pixel apart, and the fitted head's face/scalp weld, which the page lacks)."""
+MEAN_TOLERANCE = 0.5
+"""Mean absolute difference per channel (0-255): measured 0.04 for both heads, posed."""
+FAR_TOLERANCE = 0.002
+"""Share of pixels off by more than 24 in some channel: measured 0.005% to 0.006% (edges
+that SwiftShader and llvmpipe rasterize a pixel apart)."""
 
 POSES = {
     "neutral": {},

@@ -131,13 +131,16 @@ def offline_image(
     pipeline = build_pipeline(profile, overrides, load_registry())
     try:
         animator = pipeline.animator
+        neutral = animator.mesh_at(0.0)  # no track: the neutral face, the first frame of a run
         animator.weights_at = lambda time: dict(weights)  # a fixed pose instead of a track
         mesh = animator.mesh_at(0.0)
         renderer = pipeline.renderer.config
+        view = {"antialias": "none"} if "antialias" in ViewConfig.model_fields else {}  # as the window
         config = ViewConfig(size=(size, size), samples=0, camera=renderer.camera, lights=renderer.lights,
-                            background=renderer.background)  # fmt: skip
+                            background=renderer.background, **view)  # fmt: skip
         offscreen = Offscreen(animator.topology(), config)
         try:
+            offscreen.render(neutral)  # occlusion is baked from the first frame drawn
             image = offscreen.image(mesh)
         finally:
             offscreen.release()

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from pipeline.hookspecs import Register, hookimpl
 
 if TYPE_CHECKING:
+    import numpy as np
+
+    from pipeline.scene import Mesh, PartTopology
+
     from .camera import ViewConfig as ViewConfig
 
 
@@ -49,6 +53,35 @@ def shader_sources() -> dict[str, str]:
         "fxaa_fragment": shaders.FXAA_FRAGMENT,
         "screen_vertex": shaders.SCREEN_VERTEX,
     }
+
+
+def light_uniforms(lights: Any) -> dict[str, float | tuple[float, ...]]:
+    """The light uniforms GLScene sets for a LightsConfig, for other renderers of the GLSL."""
+    from .scene import light_uniforms as uniforms
+
+    return uniforms(lights)
+
+
+def baked_occlusion(parts: tuple[PartTopology, ...], mesh: Mesh, config: ViewConfig) -> list[np.ndarray]:
+    """Per-vertex ambient occlusion (N,) float32 per part, as the GL renderers bake it from the
+    first frame they draw (`mesh`), for renderers elsewhere that shade with the same GLSL.
+    Needs an OpenGL context (EGL): llvmpipe will do, about a second once."""
+    import numpy as np
+
+    from . import occlusion
+    from .offscreen import Offscreen
+
+    key = occlusion.mesh_key([np.asarray(p.indices) for p in parts], mesh.vertices)
+    if occlusion.cached(key) is None:  # drawing the mesh once bakes it (and caches it)
+        offscreen = Offscreen(parts, config.model_copy(update={"occlusion": True}))
+        try:
+            offscreen.render(mesh)
+        finally:
+            offscreen.release()
+    baked = occlusion.cached(key)
+    if baked is None:
+        raise RuntimeError("the scene did not bake occlusion")
+    return [np.asarray(values, np.float32) for values in baked]
 
 
 def __getattr__(name: str) -> object:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import io
 import json
+import logging
 import struct
 from typing import Any
 
@@ -28,6 +29,8 @@ import numpy as np
 from PIL import Image
 
 from pipeline.errors import ConfigError
+
+log = logging.getLogger(__name__)
 
 MAGIC = b"MIMK"
 VERSION = 1
@@ -91,10 +94,11 @@ def kept_triangles(indices: np.ndarray, nu: int, nv: int) -> np.ndarray | None:
     return np.packbits(mask, bitorder="little") if int(mask.sum()) == len(given) else None
 
 
-def export_model(animator: Any, view: dict[str, Any]) -> bytes:
-    """The animator's model as the page's binary; `view` (camera, lights, background) goes
-    into the header as it is. Needs the `nurbs` animator's weighted blending."""
+def export_model(animator: Any, config: Any) -> bytes:
+    """The animator's model as the page's binary, with the view (camera, lights, background)
+    of the `web` renderer's `config`. Needs the `nurbs` animator's weighted blending."""
     from .frames import FrameLayout
+    from .renderer import view_header
 
     if getattr(animator.config, "blend", "weighted") != "weighted":
         raise ConfigError(
@@ -102,14 +106,14 @@ def export_model(animator: Any, view: dict[str, Any]) -> bytes:
         )
     layout = FrameLayout(animator)
     blob = _Blob()
-    topology = {t.name: t for t in animator.topology()}
-    # (slot, ..., weld): a weld of fixed offsets goes to the page; one that follows the other
-    # surface each frame is not drawn there yet (the seam shows as a thin line)
-    welds = {item[0]: item[-1] for item in getattr(animator, "_welds", []) if hasattr(item[-1], "offset")}
+    topology = animator.topology()
+    occlusion = _occlusion(animator, topology, config)
+    welds = {item[0]: item for item in getattr(animator, "_welds", []) if hasattr(item[-1], "basis")}
+    skin_slots = [k for k, p in enumerate(animator.model.parts) if p.kind in ("head", "skin")]
     parts = []
     skin_offset = 0
-    for slot, part in enumerate(animator.model.parts):
-        topo = topology[part.name]
+    for slot, (part, topo) in enumerate(zip(animator.model.parts, topology, strict=True)):
+        channels = int(np.shape(topo.texture)[-1]) if topo.texture is not None else 0
         entry: dict[str, Any] = {
             "name": part.name,
             "kind": part.kind,
@@ -117,10 +121,15 @@ def export_model(animator: Any, view: dict[str, Any]) -> bytes:
             "specular": float(topo.specular),
             "shininess": float(topo.shininess),
             "transform": layout.transform_of(part),
+            # as plugins/gl's GLScene picks its program: eyeballs (eye*, untrimmed) get the
+            # cornea shader, parts whose texture has a trimming alpha the discarding one
+            "shader": "trimmed" if channels == 4 else "eye" if part.name.startswith("eye") else "surface",
         }
         if topo.texture is not None:
             entry["texture"] = blob.png(np.asarray(topo.texture))
-            entry["channels"] = int(np.shape(topo.texture)[-1])
+            entry["channels"] = channels
+        if occlusion is not None and len(occlusion[slot]):
+            entry["occlusion"] = blob.array(np.round(np.clip(occlusion[slot], 0, 1) * 255), "<u1")
         if part.kind == "mesh":
             entry["positions"] = blob.array(part.control.reshape(-1, 3), "<f4")
             entry["normals"] = blob.array(part.arrays["normals"], "<f4")
@@ -148,9 +157,14 @@ def export_model(animator: Any, view: dict[str, Any]) -> bytes:
         if not np.array_equal(topo.uv, _grid_uv(nu, nv)):
             entry["uv"] = blob.array(topo.uv, "<f4")
         if slot in welds:
+            _, other, weld = welds[slot]
             entry["weld"] = {
-                "vertex": blob.array(welds[slot].vertex, "<u4"),
-                "offset": blob.array(welds[slot].offset, "<f4"),
+                "other": skin_slots[other],  # the part whose posed net the seam follows
+                "vertex": blob.array(weld.vertex, "<u4"),
+                "weight": blob.array(weld.weight.reshape(-1), "<f4"),
+                "index": blob.array(weld.index, "<u4"),
+                "basis": blob.array(weld.basis, "<f4"),
+                "sign": float(weld.sign),
             }
         if part.kind in ("head", "skin"):
             entry["skin_offset"] = skin_offset  # its points' place in the posed skin vector
@@ -168,11 +182,25 @@ def export_model(animator: Any, view: dict[str, Any]) -> bytes:
         "frame": layout.slots,
         "threshold": layout.threshold,
         "pivot": [float(x) for x in layout.pivot],
-        "view": view,
+        "view": view_header(config),
     }
     text = json.dumps(header, separators=(",", ":")).encode()
     text += b" " * (-(len(text) + 12) % 8)
     return MAGIC + struct.pack("<II", VERSION, len(text)) + text + bytes(blob.data)
+
+
+def _occlusion(animator: Any, topology: Any, config: Any) -> list[np.ndarray] | None:
+    """The GL renderers' per-vertex occlusion, baked from the neutral pose as they bake it
+    from their first frame; None (the page shades without) where no OpenGL context opens."""
+    if not getattr(config, "occlusion", False):
+        return None
+    from plugins.gl import baked_occlusion
+
+    try:
+        return baked_occlusion(topology, animator.mesh_at(0.0), config)
+    except Exception as exc:  # no EGL here: the page still draws, a little flatter
+        log.warning("web: no ambient occlusion for the page (%s: %s)", type(exc).__name__, exc)
+        return None
 
 
 def _grid_uv(nu: int, nv: int) -> np.ndarray:

@@ -57,8 +57,11 @@ class FrameLayout:
             self.targets.append(("breath", a.breath_delta, {}))
             self.threshold = 0.0
         self.lids = [p.name for p in self.model.parts if p.kind == "lid"]
+        self.eyes = [p for p in self.model.parts if p.kind == "eye"]
         self.slots = [f"target:{name}" for name, _, _ in self.targets]
-        self.slots += ["gaze_x", "gaze_y", "jaw", *(f"lid:{name}" for name in self.lids), *HEAD_SLOTS]
+        self.slots += ["jaw", *(f"lid:{name}" for name in self.lids)]
+        self.slots += [f"eye:{p.name}:{axis}" for p in self.eyes for axis in ("x", "y")]
+        self.slots += list(HEAD_SLOTS)
         from plugins.nurbs import PIVOT
 
         self.pivot = np.asarray(PIVOT, np.float64)
@@ -67,7 +70,8 @@ class FrameLayout:
     def transform_of(self, part: Any) -> dict[str, Any] | None:
         """How the page moves a part rigidly (eyes by gaze, the jaw by its angle); None: not."""
         if part.kind == "eye":
-            return {"type": "eye", "centre": [float(c) for c in part.params["centre"]]}
+            centre = [float(c) for c in part.params["centre"]]
+            return {"type": "eye", "centre": centre, "slot": self.slots.index(f"eye:{part.name}:x")}
         if part.kind == "jaw":
             hinge = part.params.get("hinge", self.model.info.get("jaw_hinge", (0.0, 0.0, 0.0)))
             return {"type": "jaw", "hinge": [float(c) for c in hinge]}
@@ -99,9 +103,16 @@ class FrameLayout:
         out = self._values
         n = len(self.targets)
         a = self.animator
+        gaze = (weights.get("gaze_x", 0.0), weights.get("gaze_y", 0.0))
+        turns = [gaze] * len(self.eyes)
         if self.rig is not None:
-            out[:n] = self.rig.arkit_weights(weights)
-            out[n + 2] = 0.0
+            arkit = self.rig.arkit_weights(weights)
+            out[:n] = arkit
+            out[n] = 0.0
+            if hasattr(self.rig, "eye_turn"):  # each eyeball by its own eyeLook weights
+                turns = [
+                    self.rig.eye_turn(arkit, "L" if p.params["centre"][0] > 0 else "R") for p in self.eyes
+                ]
         else:
             closure = min(1.0, sum(weights.get(c, 0.0) for c in a.closure_names))
             k = 0
@@ -113,16 +124,18 @@ class FrameLayout:
                 out[k], out[k + 1] = w, w * (1.0 - closure) if closure > 0.0 else w
                 k += 2
             out[k] = weights.get("breath", 0.0)
-            out[n + 2] = a.jaw_degrees(weights)
+            out[n] = a.jaw_degrees(weights)
             upper, lower = a._lid_angles(weights)
             for j, name in enumerate(self.lids):
                 part = self.model.part(name)
                 side = upper if part.params["side"] == "upper" else lower
-                out[n + 3 + j] = side[part.params["eye"]]
-        out[n] = weights.get("gaze_x", 0.0)
-        out[n + 1] = weights.get("gaze_y", 0.0)
+                out[n + 1 + j] = side[part.params["eye"]]
+        k = n + 1 + len(self.lids)
+        for x, y in turns:
+            out[k], out[k + 1] = x, y
+            k += 2
         for j, name in enumerate(HEAD_SLOTS):
-            out[len(self.slots) - 3 + j] = weights.get(name, 0.0)
+            out[k + j] = weights.get(name, 0.0)
         return out
 
 

@@ -28,7 +28,7 @@ from websockets.http11 import Request, Response
 from pipeline.errors import ConfigError
 
 from .export import export_model
-from .renderer import WebRenderer, view_header
+from .renderer import WebRenderer
 from .shaders import page_shaders
 from .sink import WebSink
 from .site import SECURITY_HEADERS, Site
@@ -78,9 +78,7 @@ class WebSide:
         """Bound to loopback (no token needed): only a loopback Host header is the page's own,
         so a DNS-rebound name cannot pass for it."""
         animator = assistant.driver.animator
-        self.site = Site(
-            export_model(animator, view_header(renderer.config)), page_shaders(), renderer.config.title
-        )
+        self.site = Site(export_model(animator, renderer.config), page_shaders(), renderer.config.title)
         self.viewers: set[Any] = set()
         self.loop: asyncio.AbstractEventLoop | None = None
         self.dropped = 0

@@ -16,23 +16,9 @@ from pydantic import Field
 
 from pipeline.scene import Mesh, Scene
 from pipeline.stages import Renderer
-from plugins.gl import ViewConfig
+from plugins.gl import ViewConfig, light_uniforms
 
 from .frames import FrameLayout, frame_message
-
-
-def light_uniforms(config: ViewConfig) -> dict[str, Any]:
-    """The values plugins/gl's GLScene.set_lights gives the shaders' light uniforms."""
-    uniforms: dict[str, Any] = {}
-    lights = config.lights
-    for name in ("key", "fill", "rim"):
-        light = getattr(lights, name)
-        d = [float(c) for c in light.direction]
-        norm = sum(c * c for c in d) ** 0.5 or 1.0
-        uniforms[f"u_{name}_dir"] = [c / norm for c in d]
-        uniforms[f"u_{name}_color"] = [float(c) * light.intensity for c in light.color]
-    uniforms["u_ambient"] = float(lights.ambient)
-    return uniforms
 
 
 def view_header(config: ViewConfig) -> dict[str, Any]:
@@ -43,12 +29,16 @@ def view_header(config: ViewConfig) -> dict[str, Any]:
             "distance": camera.distance, "yaw": camera.yaw, "pitch": camera.pitch, "fov": camera.fov,
             "target": list(camera.target), "near": camera.near, "far": camera.far,
         },
-        "lights": light_uniforms(config),
+        "lights": {name: _plain(value) for name, value in light_uniforms(config.lights).items()},
         "background": list(config.background),
         "cull_back_faces": config.cull_back_faces,
         "size": list(config.size),
         "title": getattr(config, "title", "Mimika"),
     }  # fmt: skip
+
+
+def _plain(value: Any) -> Any:
+    return [float(v) for v in value] if isinstance(value, (tuple, list)) else float(value)
 
 
 Publish = Callable[[bytes], None]

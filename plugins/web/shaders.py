@@ -24,8 +24,11 @@ uniform int u_ku;
 uniform int u_kv;
 uniform mat4 u_part;          // a rigid turn of the part (eyes, jaw); identity otherwise
 in vec4 a_grid;               // i, j of this vertex; i, j of the vertex its normal comes from
-in vec3 a_weld_position;      // the seam weld's offsets (zero off the seams)
-in vec3 a_weld_normal;
+in vec2 a_weld;               // a seam vertex: its row of u_weld and its weight (x < 0: none)
+uniform sampler2D u_weld;     // per row 16 texels: flat control index of the other surface, N, N_u, N_v
+uniform sampler2D u_weld_net; // the other surface's posed net
+uniform int u_weld_m;
+uniform float u_weld_sign;
 vec3 in_position;
 vec3 in_normal;
 
@@ -56,8 +59,24 @@ void mimika_pose() {
         vec3 unused;
         mimika_surface(int(a_grid.z), int(a_grid.w), unused, normal);
     }
-    in_position = (u_part * vec4(in_position + a_weld_position, 1.0)).xyz;
-    in_normal = normalize(mat3(u_part) * (normal + a_weld_normal));
+    if (a_weld.x >= 0.0) {  // blend toward the other surface's posed point and normal
+        int row = int(a_weld.x);
+        vec3 p = vec3(0.0), su = vec3(0.0), sv = vec3(0.0);
+        for (int k = 0; k < 16; ++k) {
+            vec4 b = texelFetch(u_weld, ivec2(k, row), 0);
+            int index = int(b.x);
+            vec4 c = texelFetch(u_weld_net, ivec2(index % u_weld_m, index / u_weld_m), 0);
+            vec3 q = c.xyz / c.w;
+            p += b.y * q;
+            su += b.z * q;
+            sv += b.w * q;
+        }
+        vec3 seam = normalize(u_weld_sign * cross(su, sv));
+        in_position += a_weld.y * (p - in_position);
+        normal = normalize(normal + a_weld.y * (seam - normal));
+    }
+    in_position = (u_part * vec4(in_position, 1.0)).xyz;
+    in_normal = normalize(mat3(u_part) * normal);
 }
 """
 
@@ -100,4 +119,5 @@ def page_shaders() -> dict[str, str]:
         "mesh_vertex": to_es(gl["surface_vertex"]),
         "fragment": to_es(gl["surface_fragment"]),
         "trimmed_fragment": to_es(gl["trimmed_fragment"]),
+        "eye_fragment": to_es(gl["eye_fragment"]),
     }

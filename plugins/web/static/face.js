@@ -80,10 +80,14 @@ export class Face {
     this.model = model;
     this.view = model.view;
     if (!gl.getExtension("EXT_color_buffer_float")) { /* not needed: float textures are only read */ }
-    this.nurbsProgram = this.program(shaders.nurbs_vertex, shaders.fragment);
-    this.nurbsTrimmed = this.program(shaders.nurbs_vertex, shaders.trimmed_fragment);
+    // as plugins/gl's scene: the plain shading, the trimming one, the eyeballs' cornea one
+    this.nurbsPrograms = {
+      surface: this.program(shaders.nurbs_vertex, shaders.fragment),
+      trimmed: this.program(shaders.nurbs_vertex, shaders.trimmed_fragment),
+      eye: this.program(shaders.nurbs_vertex, shaders.eye_fragment),
+    };
     this.meshProgram = this.program(shaders.mesh_vertex, shaders.fragment);
-    this.programs = [this.nurbsProgram, this.nurbsTrimmed, this.meshProgram];
+    this.programs = [...Object.values(this.nurbsPrograms), this.meshProgram];
     this.slots = model.frame;
     this.skinBase = model.array(model.skin_base);
     this.skin = new Float32Array(this.skinBase.length);
@@ -170,11 +174,12 @@ export class Face {
       attribute(part.program, "in_normal", model.array(p.normals), 3);
       const uv = gl.getAttribLocation(part.program, "in_uv");
       if (uv >= 0) gl.vertexAttrib2f(uv, 0, 0);
+      this.occlusion(part, p, part.base.length / 3, attribute);
       this.indices(part, model.array(p.indices));
       this.parts.push(part);
       return;
     }
-    part.program = part.trimmed ? this.nurbsTrimmed : this.nurbsProgram;
+    part.program = this.nurbsPrograms[p.shader] || this.nurbsPrograms.surface;
     const [nu, nv] = p.grid, [n, m] = p.net_shape;
     part.grid = p.grid;
     part.netShape = p.net_shape;
@@ -214,18 +219,21 @@ export class Face {
       }
     }
     attribute(part.program, "in_uv", uv, 2);
-    const weldPosition = new Float32Array(count * 3), weldNormal = new Float32Array(count * 3);
+    const weld = new Float32Array(count * 2).fill(-1);  // (row in the weld table, weight)
     if (p.weld) {
-      const rows = model.array(p.weld.vertex), offset = model.array(p.weld.offset);
-      rows.forEach((row, k) => {
-        for (let c = 0; c < 3; c++) {
-          weldPosition[row * 3 + c] = offset[k * 6 + c];
-          weldNormal[row * 3 + c] = offset[k * 6 + 3 + c];
-        }
-      });
+      const w = p.weld, rows = model.array(w.vertex), weight = model.array(w.weight);
+      const index = model.array(w.index), basis = model.array(w.basis), k = rows.length;
+      rows.forEach((row, r) => { weld[row * 2] = r; weld[row * 2 + 1] = weight[r]; });
+      const table = new Float32Array(k * 16 * 4);  // per row 16 texels: (flat index, N, N_u, N_v)
+      for (let r = 0; r < k; r++) for (let c = 0; c < 16; c++) {
+        const t = (r * 16 + c) * 4;
+        table[t] = index[r * 16 + c];
+        for (let d = 0; d < 3; d++) table[t + 1 + d] = basis[(d * k + r) * 16 + c];
+      }
+      part.weld = {table: this.floatTexture(table, 16, k), other: w.other, sign: w.sign};
     }
-    attribute(part.program, "a_weld_position", weldPosition, 3);
-    attribute(part.program, "a_weld_normal", weldNormal, 3);
+    attribute(part.program, "a_weld", weld, 2);
+    this.occlusion(part, p, count, attribute);
     let indices;
     if (p.kept) {
       const bits = model.array(p.kept), list = [];
@@ -242,6 +250,12 @@ export class Face {
       part.lid = {first: lid.first, step: lid.step, nets: model.array(lid.nets), count: lid.nets.shape[0], slot: table.slot};
     }
     this.parts.push(part);
+  }
+
+  occlusion(part, p, count, attribute) {  // the GL renderers' baked occlusion, 0..1 per vertex
+    const values = new Float32Array(count);
+    if (p.occlusion) this.model.array(p.occlusion).forEach((v, i) => { values[i] = v / 255; });
+    attribute(part.program, "in_occlusion", values, 1);
   }
 
   indices(part, indices) {
@@ -269,7 +283,7 @@ export class Face {
         skin[p] += w * delta[d]; skin[p + 1] += w * delta[d + 1]; skin[p + 2] += w * delta[d + 2];
       }
     }
-    const gx = slot("gaze_x"), gy = slot("gaze_y"), jaw = slot("jaw");
+    const jaw = slot("jaw");
     for (const part of this.parts) {
       const spec = part.spec;
       part.matrix = null;
@@ -304,6 +318,7 @@ export class Face {
         this.upload(part);
       }
       const t = part.transform;
+      const gx = t && t.type === "eye" ? values[t.slot] : 0, gy = t && t.type === "eye" ? values[t.slot + 1] : 0;
       if (t && t.type === "eye" && (gx !== 0 || gy !== 0)) {
         part.matrix = about(mul3(rotation([0, 1, 0], gx), rotation([1, 0, 0], -gy)), t.centre);
       } else if (t && t.type === "jaw" && jaw !== 0) {
@@ -372,6 +387,21 @@ export class Face {
         gl.uniform1i(u.u_ku, part.ku);
         gl.uniform1i(u.u_kv, part.kv);
         gl.uniformMatrix4fv(u.u_part, false, part.matrix || identity);
+        if (part.weld) {
+          const other = this.parts.find((q) => q.spec === this.model.parts[part.weld.other]);
+          for (const [texture, name, unit] of [[part.weld.table, "u_weld", 4], [other.net, "u_weld_net", 5]]) {
+            gl.activeTexture(gl.TEXTURE0 + unit);
+            gl.bindTexture(gl.TEXTURE_2D, texture);
+            gl.uniform1i(u[name], unit);
+          }
+          gl.uniform1i(u.u_weld_m, other.netShape[1]);
+          gl.uniform1f(u.u_weld_sign, part.weld.sign);
+        } else {
+          // a part without a seam weld reads no weld texture (a_weld.x is -1), but its samplers
+          // must still name a unit of their own type
+          gl.uniform1i(u.u_weld, 1);
+          gl.uniform1i(u.u_weld_net, 1);
+        }
       }
       gl.drawElements(gl.TRIANGLES, part.count, gl.UNSIGNED_INT, 0);
     }
@@ -381,7 +411,8 @@ export class Face {
   // uniforms the GL shaders declare that this page does not set (a change in plugins/gl)
   missingUniforms() {
     const known = new Set(["u_view", "u_proj", "u_model", "u_specular", "u_shininess", "u_color", "u_texture",
-      "u_textured", "u_net", "u_basis_u", "u_basis_v", "u_ku", "u_kv", "u_part", ...Object.keys(this.view.lights)]);
+      "u_textured", "u_net", "u_basis_u", "u_basis_v", "u_ku", "u_kv", "u_part", "u_weld", "u_weld_net",
+      "u_weld_m", "u_weld_sign", ...Object.keys(this.view.lights)]);
     return [...new Set(this.programs.flatMap((p) => Object.keys(p.uniforms)))].filter((n) => !known.has(n));
   }
 }
