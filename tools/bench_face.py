@@ -100,7 +100,7 @@ def split(models: list[str], tessellation: int, frames: int) -> dict[str, dict[s
     rows: list[tuple[NurbsAnimator, Offscreen, av.CodecContext, dict[str, list[float]]]] = []
     for model in models:
         a = animator(model, tessellation, frames / FPS + 1)
-        offscreen = Offscreen(a.topology(), ViewConfig(size=SIZE))
+        offscreen = Offscreen(a.topology(), ViewConfig(size=SIZE), moving=True)  # as the video renderer draws
         codec = av.CodecContext.create("libx264", "w")
         codec.width, codec.height = SIZE
         codec.pix_fmt = "yuv420p"
@@ -177,6 +177,16 @@ def window(models: list[str], tessellation: int, seconds: float) -> dict[str, di
     return result
 
 
+def print_split(models: list[str], tessellation: int, frames: int) -> None:
+    print(f"per-frame split, each stage alone, median ms ({frames} frames, heads taking turns):")
+    for model, row in split(models, tessellation, frames).items():
+        stages = ", ".join(f"{k} {v:.2f}" for k, v in row.items() if k not in ("vertices", "triangles"))
+        total = sum(v for k, v in row.items() if k not in ("vertices", "triangles"))
+        print(
+            f"  {model:8s} {stages}; sum {total:.2f} ({row['vertices']:.0f} vertices, {row['triangles']:.0f} triangles)"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -189,6 +199,7 @@ def main() -> None:
     parser.add_argument("--window", action="store_true", help="also time the window under Xvfb")
     parser.add_argument("--window-seconds", type=float, default=10.0)
     parser.add_argument("--no-main-job", action="store_true", help="only the split (and window)")
+    parser.add_argument("--no-split", action="store_true", help="no per-frame split")
     args = parser.parse_args()
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}; {SIZE[0]}x{SIZE[1]} at {FPS} fps")
     if not args.no_main_job:
@@ -214,13 +225,8 @@ def main() -> None:
                 f"main job, {model}: median {wall:.2f} s = {wall / floor:.2f}x the floor, "
                 f"{1000 * wall / frames:.1f} ms a frame"
             )
-    print(f"per-frame split, each stage alone, median ms ({args.split_frames} frames, heads taking turns):")
-    for model, row in split(args.models, args.tessellation, args.split_frames).items():
-        stages = ", ".join(f"{k} {v:.2f}" for k, v in row.items() if k not in ("vertices", "triangles"))
-        total = sum(v for k, v in row.items() if k not in ("vertices", "triangles"))
-        print(
-            f"  {model:8s} {stages}; sum {total:.2f} ({row['vertices']:.0f} vertices, {row['triangles']:.0f} triangles)"
-        )
+    if not args.no_split:
+        print_split(args.models, args.tessellation, args.split_frames)
     if args.window:
         for model, row in window(args.models, args.tessellation, args.window_seconds).items():
             print(

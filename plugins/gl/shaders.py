@@ -46,7 +46,7 @@ void main() {
     float fill = max(dot(n, u_fill_dir), 0.0);
     float sky = 0.75 + 0.25 * n.y;  // ambient a little brighter from above
     vec3 diffuse = u_ambient * sky * open + (fill * u_fill_color) * open
-        + (key * u_key_color) * (0.45 + 0.55 * open);
+        + (key * u_key_color) * (0.3 + 0.7 * open);
     float ndv = max(dot(n, v), 0.0);
     vec3 h = normalize(u_key_dir + v);
     float fresnel = pow(1.0 - max(dot(v, h), 0.0), 5.0);
