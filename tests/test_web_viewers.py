@@ -132,11 +132,16 @@ def test_a_viewer_that_stops_reading_is_dropped_and_the_others_go_on() -> None:
 def test_binary_frames_are_laid_out_as_docs_web_md_says(kind: str) -> None:
     import numpy as np
 
-    from plugins.web.frames import audio_message, frame_message
+    from plugins.web.frames import audio_message, decode_frame, frame_message
 
     if kind == "frame":
-        data = frame_message(1.25, 1.0, np.array([0.5, -1.0], np.float32))
-        assert struct.unpack_from("<B3xIdd", data) == (1, 2, 1.25, 1.0) and len(data) == 24 + 8
+        values = np.zeros(11, np.float32)
+        values[[0, 3, 10]] = [0.5, -1.0, 17.25]
+        data = frame_message(1.25, 1.0, values)
+        assert struct.unpack_from("<B3xIdd", data) == (1, 11, 1.25, 1.0) and len(data) == 24 + 2 + 3 * 2
+        assert data[24:26] == bytes([0b00001001, 0b00000100])
+        time, clock, back = decode_frame(data)
+        assert (time, clock) == (1.25, 1.0) and np.array_equal(back, values)
     else:
         data = audio_message(22050, 22050, np.array([0.5, -1.0, 2.0], np.float32))
         assert struct.unpack_from("<B3xId", data) == (2, 22050, 22050.0)

@@ -231,7 +231,7 @@ def serve(
     registry = load_registry()
     choice = responder_choice
     if web:  # the page draws and plays: frames and audio go to it, paced by the wall clock
-        overrides = ("renderer.use=web", "audio.use=web", *overrides)
+        overrides = ("renderer.use=web", "audio.use=web", "live.fps=60", *overrides)
     chosen = load_profile(profile, registry, overrides, sections=())
     web = web or chosen.section("renderer").get("use") == "web"
     origins = serve_origins(chosen, allow_origins)

@@ -140,10 +140,26 @@ class FrameLayout:
 
 
 def frame_message(media_time: float, clock: float, values: np.ndarray) -> bytes:
-    """Binary: kind 1, 3 pad bytes, uint32 count, float64 media time, float64 server clock,
-    then the float32 values."""
-    head = struct.pack("<B3xIdd", FRAME_KIND, len(values), media_time, clock)
-    return head + np.ascontiguousarray(values, dtype="<f4").tobytes()
+    """Binary: kind 1, 3 pad bytes, uint32 count n, float64 media time, float64 server clock,
+    then a bit per value (ceil(n / 8) bytes, little-endian bit order: set where the value is
+    not zero) and the set values as float16 (a weight to 1/2048, an angle to 0.03 degrees):
+    most of a fitted head's 53 ARKit weights are zero at any moment."""
+    array = np.asarray(values, np.float32)
+    nonzero = array != 0.0
+    head = struct.pack("<B3xIdd", FRAME_KIND, len(array), media_time, clock)
+    return head + np.packbits(nonzero, bitorder="little").tobytes() + array[nonzero].astype("<f2").tobytes()
+
+
+def decode_frame(data: bytes) -> tuple[float, float, np.ndarray]:
+    """(media time, server clock, float32 values) of a frame_message, as the page reads it."""
+    kind, count, media_time, clock = struct.unpack_from("<B3xIdd", data)
+    if kind != FRAME_KIND:
+        raise ValueError(f"not a face frame (kind {kind})")
+    mask_bytes = (count + 7) // 8
+    mask = np.unpackbits(np.frombuffer(data, np.uint8, mask_bytes, 24), count=count, bitorder="little")
+    values = np.zeros(count, np.float32)
+    values[mask.astype(bool)] = np.frombuffer(data, "<f2", offset=24 + mask_bytes)
+    return media_time, clock, values
 
 
 def audio_message(start_sample: int, sample_rate: int, samples: np.ndarray) -> bytes:

@@ -264,13 +264,26 @@ function fade(m) {
   if (heard !== null) frames.dropAfter(heard);
 }
 
+function half(h) {  // IEEE 754 binary16 -> number
+  const sign = h & 0x8000 ? -1 : 1, exponent = (h >> 10) & 0x1f, fraction = h & 0x3ff;
+  if (exponent === 0) return sign * fraction * 2 ** -24;
+  if (exponent === 31) return fraction ? NaN : sign * Infinity;
+  return sign * (1 + fraction / 1024) * 2 ** (exponent - 15);
+}
+
 function receiveBinary(buffer) {
   const view = new DataView(buffer), kind = view.getUint8(0);
   if (kind === 1) {
     stats.bytes.frames += buffer.byteLength;
     const count = view.getUint32(4, true), time = view.getFloat64(8, true), clock = view.getFloat64(16, true);
     timeline.observe(clock);
-    frames.add(time, new Float32Array(buffer.slice(24, 24 + count * 4)));
+    // a bit per value (set: not zero), then the set values as float16 (frames.py)
+    const values = new Float32Array(count), bits = new Uint8Array(buffer, 24, (count + 7) >> 3);
+    let at = 24 + bits.length;
+    for (let i = 0; i < count; i++) {
+      if (bits[i >> 3] >> (i & 7) & 1) { values[i] = half(view.getUint16(at, true)); at += 2; }
+    }
+    frames.add(time, values);
     timeline.anchor();
   } else if (kind === 2) {
     stats.bytes.audio += buffer.byteLength;

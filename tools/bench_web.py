@@ -1,0 +1,286 @@
+"""The face in a web page, measured: bytes on the wire, the page's frame rate, viewers per server.
+
+    python tools/bench_web.py                      # all three, about 4 minutes here
+    python tools/bench_web.py --only wire --seconds 60
+    python tools/bench_web.py --only fps --size 640
+    python tools/bench_web.py --only viewers --viewers 1,25,50,100
+
+wire: a real `mimika serve --web` speaks `--seconds` of text while a program watches it
+as a page does; every message is counted with its WebSocket header. The baseline, in the
+same run: the same text rendered by the video renderer (H.264 + AAC, 640x640, 30 fps, the
+default profile), its streams' bytes per second read from the file. Printed: bytes per
+second of the face (weights), of the audio (16-bit PCM) and in all, and the ratios.
+
+fps: headless Chromium (SwiftShader WebGL2, this machine's CPU) draws the page at
+`--size` pixels while the face speaks; the median of the frames drawn per second over
+several windows, per head.
+
+viewers: N programs watch one face that speaks without a pause (a bounded load test on
+loopback, `--window` seconds per N): the frames each got per second (the server sends 60),
+the viewers dropped, and the server's CPU (its /proc utime + stime over the window).
+The viewers run in one process on the same two cores, which takes CPU from the server.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import re
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import websockets
+
+ROOT = Path(__file__).resolve().parents[1]
+TEXT = (
+    "Hello! [joy] It is good to see you again. Let me tell you about the weather today. "
+    "In the morning it was grey and cold, and the wind came in from the sea. "
+    "[surprise] Then, quite suddenly, the sun broke through the clouds. "
+    "[neutral] People came out of their houses and walked along the river. "
+    "Children played in the park, and the dogs chased each other across the grass. "
+    "By the afternoon the streets were warm, and the cafes were full of friends talking. "
+    "[sadness 40%] In the evening the rain came back, and everybody hurried home. "
+    "[joy 60%] But tomorrow, they say, will be a lovely day. "
+)
+
+
+def ws_header(payload: int) -> int:
+    """Bytes of an unmasked server frame's header for a payload this long (RFC 6455)."""
+    return 2 if payload <= 125 else 4 if payload <= 65535 else 10
+
+
+class Server:
+    """`mimika serve --web` in a subprocess, its stderr drained."""
+
+    def __init__(self, *args: str) -> None:
+        command = [sys.executable, "-m", "pipeline", "serve", "--port", "0", "--web", *args]
+        self.process = subprocess.Popen(
+            command, cwd=ROOT, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True
+        )
+        assert self.process.stderr is not None
+        self.log: list[str] = []
+        for line in self.process.stderr:
+            self.log.append(line)
+            found = re.search(r"listening on (ws://\S+)", line)
+            if found:
+                self.url = found.group(1)
+                break
+        else:
+            raise SystemExit("server did not start:\n" + "".join(self.log))
+        threading.Thread(target=lambda: self.log.extend(self.process.stderr or []), daemon=True).start()
+
+    def cpu_seconds(self) -> float:
+        fields = Path(f"/proc/{self.process.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / 100.0  # utime, stime in clock ticks
+
+    def stop(self) -> None:
+        self.process.terminate()
+        self.process.wait(timeout=30)
+
+
+async def say_until(url: str, seconds: float) -> float:
+    """Queue the text until `seconds` of speech are spoken; returns the media seconds spoken."""
+    async with websockets.connect(url, max_size=2**22) as ws:
+        await ws.recv()
+        spoken = 0.0
+        started: dict[int, float] = {}
+        queued = 0
+        while spoken < seconds:
+            if queued < 2:
+                await ws.send(json.dumps({"type": "say", "text": TEXT}))
+                queued += 1
+            event = json.loads(await ws.recv())
+            if event["type"] == "started":
+                started[event["id"]] = event["time"]
+            elif event["type"] == "finished" and event["id"] in started:
+                spoken += event["time"] - started[event["id"]]
+                queued -= 1
+        await ws.send(json.dumps({"type": "interrupt"}))
+        return spoken
+
+
+async def watcher(url: str, counts: dict[str, int], stop: asyncio.Event) -> None:
+    origin = "http://" + url.split("//", 1)[1].rstrip("/")
+    async with websockets.connect(url, additional_headers={"Origin": origin}, max_size=2**22) as ws:
+        await ws.recv()
+        await ws.send(json.dumps({"type": "watch"}))
+        while not stop.is_set():
+            try:
+                message = await asyncio.wait_for(ws.recv(), 0.5)
+            except TimeoutError:
+                continue
+            size = len(message) if isinstance(message, bytes) else len(message.encode())
+            kind = "text" if isinstance(message, str) else "frames" if message[0] == 1 else "audio"
+            counts[kind] = counts.get(kind, 0) + size + ws_header(size)
+            counts[kind + "_messages"] = counts.get(kind + "_messages", 0) + 1
+
+
+def wire(seconds: float) -> None:
+    server = Server("-p", "assistant-headless")
+    try:
+        counts: dict[str, int] = {}
+
+        async def run() -> float:
+            stop = asyncio.Event()
+            task = asyncio.ensure_future(watcher(server.url, counts, stop))
+            await asyncio.sleep(0.5)
+            counts.clear()
+            begin = time.monotonic()
+            spoken = await say_until(server.url, seconds)
+            counts["wall"] = int((time.monotonic() - begin) * 1000)
+            stop.set()
+            await task
+            return spoken
+
+        spoken = asyncio.run(run())
+    finally:
+        server.stop()
+    wall = counts["wall"] / 1000
+    face, audio, text = (
+        counts.get("frames", 0) / wall,
+        counts.get("audio", 0) / wall,
+        counts.get("text", 0) / wall,
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        text_file = Path(folder) / "speech.txt"
+        text_file.write_text(TEXT * max(1, round(seconds / 30)))
+        out = Path(folder) / "speech.mp4"
+        subprocess.run(
+            [sys.executable, "-m", "pipeline", "render", "--text-file", str(text_file), "-o", str(out),
+             "--set", "renderer.size=[640,640]"],
+            cwd=ROOT, check=True, capture_output=True,
+        )  # fmt: skip
+        video, sound, duration = stream_rates(out)
+    print(
+        f"wire: {spoken:.1f} s of speech over {wall:.1f} s; {counts.get('frames_messages', 0) / wall:.1f} face frames/s"
+    )
+    print(f"  page: face {face / 1000:.1f} kB/s, audio (PCM 16-bit, 22.05 kHz) {audio / 1000:.1f} kB/s, "
+          f"events {text / 1000:.2f} kB/s, all {(face + audio + text) / 1000:.1f} kB/s")  # fmt: skip
+    print(f"  H.264 640x640 30 fps ({duration:.1f} s): video {video / 1000:.1f} kB/s, AAC {sound / 1000:.1f} kB/s, "
+          f"all {(video + sound) / 1000:.1f} kB/s")  # fmt: skip
+    print(
+        f"  ratios: face / H.264 video {face / video:.3f}; page all / MP4 all {(face + audio + text) / (video + sound):.2f}"
+    )
+
+
+def stream_rates(path: Path) -> tuple[float, float, float]:
+    """Bytes per second of the file's video and audio streams (packet sizes over duration)."""
+    import av
+
+    sizes = {"video": 0, "audio": 0}
+    with av.open(str(path)) as container:
+        duration = float(container.duration or 0) / 1e6
+        for packet in container.demux():
+            if packet.size:
+                sizes[packet.stream.type] = sizes.get(packet.stream.type, 0) + packet.size
+    return sizes["video"] / duration, sizes["audio"] / duration, duration
+
+
+def fps(size: int, windows: int) -> None:
+    sys.path.insert(0, str(ROOT / "tests"))
+    from web_browser import Browser, wait_drawn
+
+    for model in ("profile", "classic"):
+        extra = ["--set", "animator.model=classic"] if model == "classic" else []
+        server = Server("-p", "assistant-headless", *extra)
+        browser = Browser()
+        try:
+            browser.open(server.url.replace("ws://", "http://") + f"?size={size}&autoplay")
+            wait_drawn(browser)
+            browser.js("mimikaSend({type: 'say', text: arguments[0]})", TEXT)
+            browser.wait(lambda page=browser: page.stats("audioRunning"), 30, "audio")
+            rates = []
+            for _ in range(windows):
+                first, begin = browser.stats("drawn"), time.monotonic()
+                time.sleep(2.0)
+                rates.append((browser.stats("drawn") - first) / (time.monotonic() - begin))
+            renderer = browser.js(
+                "const g = document.createElement('canvas').getContext('webgl2');"
+                "const d = g.getExtension('WEBGL_debug_renderer_info');"
+                "return d ? g.getParameter(d.UNMASKED_RENDERER_WEBGL) : g.getParameter(g.RENDERER)"
+            )
+            name = browser.js("return window.mimika.slots.length")
+        finally:
+            browser.close()
+            server.stop()
+        print(f"fps: {model} head ({name} numbers a frame), {size}x{size}, {renderer}: "
+              f"median {statistics.median(rates):.1f} frames/s (windows of 2 s: {', '.join(f'{r:.1f}' for r in rates)})")  # fmt: skip
+
+
+def viewers(counts: list[int], window: float) -> None:
+    server = Server("-p", "assistant-headless")
+    try:
+
+        async def speak(stop: asyncio.Event) -> None:
+            async with websockets.connect(server.url) as ws:
+                await ws.recv()
+                while not stop.is_set():
+                    await ws.send(json.dumps({"type": "say", "text": TEXT}))
+                    while True:
+                        event = json.loads(await ws.recv())
+                        if event["type"] in ("queued", "error"):
+                            break
+                    await asyncio.sleep(5.0)
+
+        async def step(n: int) -> None:
+            stop = asyncio.Event()
+            tallies = [dict[str, int]() for _ in range(n)]
+            tasks = [asyncio.ensure_future(watcher(server.url, t, stop)) for t in tallies]
+            await asyncio.sleep(2.0)  # all connected and watching
+            for t in tallies:
+                t.clear()
+            cpu, begin = server.cpu_seconds(), time.monotonic()
+            await asyncio.sleep(window)
+            used, wall = server.cpu_seconds() - cpu, time.monotonic() - begin
+            rates = sorted(t.get("frames_messages", 0) / wall for t in tallies)
+            stop.set()
+            results = await asyncio.gather(*tasks, return_exceptions=True)
+            dropped = sum(isinstance(r, Exception) for r in results)
+            kbs = (
+                statistics.median(sum(t.get(k, 0) for k in ("frames", "audio", "text")) for t in tallies)
+                / wall
+                / 1000
+            )
+            print(f"viewers: {n:4d}: frames/s per viewer min {rates[0]:.1f} median {statistics.median(rates):.1f}; "
+                  f"dropped {dropped}; server CPU {100 * used / wall:.0f}% of a core; {kbs:.0f} kB/s each")  # fmt: skip
+
+        async def run() -> None:
+            stop = asyncio.Event()
+            talker = asyncio.ensure_future(speak(stop))
+            await asyncio.sleep(1.0)
+            for n in counts:
+                await step(n)
+            stop.set()
+            talker.cancel()
+
+        asyncio.run(run())
+    finally:
+        server.stop()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", choices=["wire", "fps", "viewers"], action="append")
+    parser.add_argument("--seconds", type=float, default=60.0, help="speech for the wire figure")
+    parser.add_argument("--size", type=int, default=640, help="canvas side for the fps figure")
+    parser.add_argument("--windows", type=int, default=5, help="2-second windows for the fps median")
+    parser.add_argument("--viewers", default="1,25,50,100", help="viewer counts for the load test")
+    parser.add_argument("--window", type=float, default=10.0, help="seconds per viewer count")
+    args = parser.parse_args()
+    chosen = args.only or ["wire", "fps", "viewers"]
+    if "wire" in chosen:
+        wire(args.seconds)
+    if "fps" in chosen:
+        fps(args.size, args.windows)
+    if "viewers" in chosen:
+        viewers([int(n) for n in args.viewers.split(",")], args.window)
+
+
+if __name__ == "__main__":
+    main()
