@@ -223,7 +223,10 @@ def serve(
     listen_settings, **responder_choice
 ):  # fmt: skip
     """Drive the face over a WebSocket: JSON messages say, interrupt, emotion, and with a
-    --responder also chat (docs/protocol.md); --web also serves the face in a web page."""
+    --responder also chat (docs/protocol.md).
+
+    With --web the same port also serves a page that draws the face (docs/web.md).
+    """
     from .server import AssistantServer, ServerOptions, check_binding
 
     check_binding(host, token)  # before building anything: a refused binding costs nothing
