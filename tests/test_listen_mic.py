@@ -8,24 +8,17 @@ run is tools/bench_listen.py)."""
 
 from __future__ import annotations
 
-import io
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from pulse_server import SINK, PulseServer, require_pulse
+from pulse_server import PulseServer, require_pulse
 from test_listen_wav import PHRASES, SAMPLES, espeak_wav
-from virtual_mic import MIC_SOURCE, VirtualMic, capture_time_of, require_paplay, speech_span, wait_for
+from virtual_mic import Session, VirtualMic, capture_time_of, require_paplay, speech_span, wait_for
 
 from pipeline.audio import read_wav, write_wav
-from pipeline.plugins import load_registry
-from plugins.assistant import Assistant
-from plugins.assistant.chat import Chat
 from plugins.assistant.events import UtteranceFinished, UtteranceStarted
-from plugins.assistant.listening import build_listener
-from plugins.assistant.responders import build_responder
 from plugins.listen.sources import _resample
 
 WAIT = 60.0
@@ -49,39 +42,6 @@ def mic():
     finally:
         virtual.close()
         server.stop()
-
-
-class Session:
-    """`mimika chat --listen` in-process: a chat over the pulse sink, heard by the mic."""
-
-    def __init__(self, responder: str, typed: str = "", **listen: object) -> None:
-        registry = load_registry()
-        options = {"source": "pulse", "device": MIC_SOURCE, "keep_audio": 60.0, **listen}
-        self.listener = build_listener(registry, None, options)
-        self.assistant = Assistant.from_profile(
-            "assistant-headless", ["audio.use=pulse", f"audio.sink={SINK}"]
-        )
-        self.lines: list[str] = []
-        self.events: list = []
-        self.assistant.add_listener(self.events.append)
-        self.chat = Chat(
-            self.assistant, build_responder(registry, responder), io.StringIO(typed), self.lines.append,
-            interactive=False, listener=self.listener,
-        )  # fmt: skip
-        self.thread = threading.Thread(target=self.chat.run, daemon=True)
-
-    def __enter__(self) -> Session:
-        self.thread.start()
-        wait_for(lambda: self.listener._thread is not None, WAIT, "the listener to start")
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.chat.finished.set()
-        self.thread.join(WAIT)
-        assert not self.thread.is_alive(), "the chat did not stop"
-
-    def started(self) -> list[UtteranceStarted]:
-        return [e for e in self.events if isinstance(e, UtteranceStarted)]
 
 
 def test_hello_is_heard_and_answered(mic, tmp_path):

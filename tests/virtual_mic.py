@@ -5,11 +5,14 @@ sink it plays to, attenuated as a loudspeaker heard across a room would be."""
 
 from __future__ import annotations
 
+import io
 import os
 import shutil
 import subprocess
+import threading
 import time
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 import pytest
@@ -17,6 +20,7 @@ from pulse_server import SINK, PulseServer
 
 MIC = "mic"
 MIC_SOURCE = f"{MIC}.monitor"
+WAIT = 60.0
 
 
 def require_paplay() -> None:
@@ -80,17 +84,19 @@ def speech_span(samples: np.ndarray, rate: int, fraction: float = 0.2) -> tuple[
 
 def capture_time_of(listener, reference: np.ndarray, offset: float, after: float = 0.0) -> float:
     """When `offset` seconds into `reference` (16 kHz float) reached the microphone: the
-    reference found by cross-correlation in what the listener kept (keep_audio) since
-    monotonic time `after` (when it was played)."""
+    reference's second around `offset` found by cross-correlation in what the listener kept
+    (keep_audio) since monotonic time `after` (when it was played)."""
     from pulse_server import align
 
     samples, starts, times = listener.captured_audio()
     first = int(starts[max(0, int(np.searchsorted(times, after)) - 1)])
     heard = samples[first:].astype(np.float32) / 32768.0
-    lag, ncc = align(heard, reference)
-    lag += first
-    assert ncc > 0.3, f"the played speech is not in what the microphone captured (ncc {ncc:.2f})"
-    index = lag + int(offset * 16000)
+    at = int(offset * 16000)
+    begin, end = max(0, at - 8000), min(len(reference), at + 8000)
+    lag, ncc = align(heard, reference[begin:end])
+    if ncc < 0.3:
+        raise AssertionError(f"the played speech is not in what the microphone captured (ncc {ncc:.2f})")
+    index = first + lag - begin + at
     block = int(np.searchsorted(starts, index, side="right")) - 1
     return float(times[block] + (index - starts[block]) / 16000)
 
@@ -101,3 +107,52 @@ def wait_for(condition, timeout: float, what: str) -> None:
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
         time.sleep(0.02)
+
+
+class Session:
+    """`mimika chat --listen` in-process: a chat over the pulse sink, heard by the mic."""
+
+    def __init__(self, responder: str, typed: str | IO[str] = "", **listen: object) -> None:
+        from pipeline.plugins import load_registry
+        from plugins.assistant import Assistant
+        from plugins.assistant.chat import Chat
+        from plugins.assistant.listening import build_listener
+        from plugins.assistant.responders import build_responder
+
+        registry = load_registry()
+        options = {"source": "pulse", "device": MIC_SOURCE, "keep_audio": 60.0, **listen}
+        self.listener = build_listener(registry, None, options)
+        self.assistant = Assistant.from_profile(
+            "assistant-headless", ["audio.use=pulse", f"audio.sink={SINK}"]
+        )
+        self.lines: list[str] = []
+        self.events: list = []
+        self.assistant.add_listener(self.events.append)
+        self.chat = Chat(
+            self.assistant, build_responder(registry, responder), io.StringIO(typed) if isinstance(typed, str) else typed,
+            self.lines.append,
+            interactive=False, listener=self.listener,
+        )  # fmt: skip
+        self.finals: list = []
+        """The listener's final transcripts, as the chat heard them."""
+        heard = self.chat._on_heard
+        self.chat._on_heard = lambda event: (
+            self.finals.append(event) if event.kind == "final" else None,
+            heard(event),
+        )  # type: ignore[method-assign]
+        self.thread = threading.Thread(target=self.chat.run, daemon=True)
+
+    def __enter__(self) -> Session:
+        self.thread.start()
+        wait_for(lambda: self.listener._thread is not None, WAIT, "the listener to start")
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.chat.finished.set()
+        self.thread.join(WAIT)
+        assert not self.thread.is_alive(), "the chat did not stop"
+
+    def started(self) -> list:
+        from plugins.assistant.events import UtteranceStarted
+
+        return [e for e in self.events if isinstance(e, UtteranceStarted)]

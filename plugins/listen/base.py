@@ -24,9 +24,10 @@ from pydantic import Field
 from pipeline.errors import MimikaError
 from pipeline.stages import BuildContext, ConfigT, StageConfig
 
+from .blocks import FRAME, RATE, Block, Source
 from .echo import EchoGate, OutputReference
 from .events import BargeIn, Ended, ListenEvent
-from .sources import FRAME, RATE, Block, Source, open_source
+from .sources import open_source
 
 log = logging.getLogger(__name__)
 

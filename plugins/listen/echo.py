@@ -35,7 +35,7 @@ MIN_GAIN = 0.02
 LEARN_FIRST = 50
 """Frames of echo (0.5 s) before its path is first learnt; until then the gate assumes the worst."""
 LEARN_EVERY = 25
-NEAR = 0.02
+NEAR = 0.03
 """Half the window around the learnt delay whose loudest output the echo is expected from."""
 TAIL = 0.1
 """The reverberant tail: this fraction (-20 dB) of the loudest output of the last `delay` s."""
@@ -150,7 +150,9 @@ class EchoGate:
         self.reference = reference
         self.margin, self.delay, self.max_gain = margin, delay, max_gain
         self.onset_frames = max(1, round(onset / BLOCK_SECONDS))
-        self._history: deque[tuple[float, float]] = deque(maxlen=max(LEARN_FIRST, round(learn / BLOCK_SECONDS)))
+        self._history: deque[tuple[float, float]] = deque(
+            maxlen=max(LEARN_FIRST, round(learn / BLOCK_SECONDS))
+        )
         """(media time heard, microphone RMS) of frames while Mimika spoke and the user did not."""
         self._run = 0
         self._run_start = 0.0
@@ -207,7 +209,7 @@ class EchoGate:
         assert self.reference is not None
         heard, mic = (np.array(column) for column in zip(*self._history, strict=True))
         best, best_score = None, ECHO_CORRELATION
-        for delay in np.arange(0.0, self.delay + 1e-9, BLOCK_SECONDS):
+        for delay in np.arange(-LOOK_AHEAD, self.delay + 1e-9, BLOCK_SECONDS):  # capture times err too
             out = self.reference.levels(heard - delay)
             if out.std() < SILENT or mic.std() < SILENT:
                 continue

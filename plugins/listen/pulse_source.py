@@ -17,7 +17,7 @@ import numpy as np
 
 from pipeline.errors import StageError
 
-from .sources import FRAME, RATE, Block, Source
+from .blocks import FRAME, RATE, Block, Source
 
 _S16LE = 3
 _RECORD = 2

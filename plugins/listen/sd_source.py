@@ -12,7 +12,7 @@ import numpy as np
 
 from pipeline.errors import StageError
 
-from .sources import FRAME, RATE, Block, Source
+from .blocks import FRAME, RATE, Block, Source
 
 
 class SounddeviceSource(Source):

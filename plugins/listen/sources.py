@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import logging
 import time
-from abc import ABC, abstractmethod
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,33 +18,9 @@ import numpy as np
 from pipeline.audio import read_wav
 from pipeline.errors import ConfigError, StageError
 
+from .blocks import FRAME, RATE, Block, Source
+
 log = logging.getLogger(__name__)
-
-RATE = 16000
-FRAME = 160
-"""Samples in one 10 ms frame, the listener's unit."""
-
-
-@dataclass(frozen=True)
-class Block:
-    samples: np.ndarray
-    """int16, mono, at RATE."""
-    captured: float
-    """Monotonic time its first sample reached the microphone."""
-
-
-class Source(ABC):
-    """Blocks of captured audio, read by the listener's thread."""
-
-    name = "source"
-
-    @abstractmethod
-    def read(self) -> Block | None:
-        """The next block (waits for it); None at the end of the input."""
-
-    @abstractmethod
-    def close(self) -> None:
-        """Stop capturing; safe to call twice, from another thread than read()'s."""
 
 
 class WavSource(Source):

@@ -22,8 +22,8 @@ from pipeline.errors import ConfigError
 from pipeline.stages import BuildContext
 
 from .base import Listener, ListenerConfig
+from .blocks import FRAME, RATE
 from .events import Final, Partial, SpeechStarted
-from .sources import FRAME, RATE
 
 FAST = {"fwdflat": False, "bestpath": False, "maxhmmpf": 3000, "maxwpf": 5, "pl_window": 5, "topn": 2}
 """PocketSphinx's settings for speed (its docs' "faster decoding"): 5-7x less CPU, and on
@@ -130,7 +130,7 @@ class SphinxListener(Listener["SphinxListener.Config"]):
 
     def finish(self) -> None:
         if self._in_speech:
-            self._take(self.endpointer.end_stream(b""), ended=True)
+            self._take(self.endpointer.end_stream(bytes(2 * FRAME)), ended=True)  # (b"" overruns it)
 
     def _take(self, speech: bytes | None, ended: bool = False) -> None:
         if speech is None and not ended:

@@ -1,0 +1,254 @@
+"""Voice-in figures: word error rate, the latency budget, barge-in latency, false barge-ins.
+
+    python tools/bench_listen.py                     # all of it (about 6 minutes here)
+    python tools/bench_listen.py --seconds 20 --trials 3   # a quick look
+
+- WER (the `pocketsphinx` listener on WAV files, general en-us language model): the two
+  human clips of ../shared/speech-samples, and 20 espeak sentences (voice en-us+f2, 150
+  wpm); then the demo rules' phrases through the phrase grammar.
+- Latency, on a private PulseAudio server with a virtual microphone (tests/virtual_mic.py:
+  a null sink whose monitor is the microphone, Mimika's voice looped back into it at -10 dB):
+  a question is played into the microphone, the `rules` responder answers, the `pulse` sink
+  plays. Measured from the end of the user's speech (found by cross-correlating the played
+  file with what the microphone captured) to the final transcript, to the first reply
+  sentence handed to say(), and to its first sample heard (the sink's clock).
+- Barge-in: the user (the human clip, as loud as Mimika's loudest) speaks two seconds into
+  a long reply; from the user's speech onset to interrupt() being called (the 20 ms fade
+  then ends about 28 ms later, tools/bench_live.py).
+- False barge-ins: Mimika speaks for --seconds with its voice looped back, nobody else.
+Each figure is the median (and p95) of the trials in this run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path[:0] = [str(ROOT / "tests")]
+
+from pipeline.audio import concat_chunks, read_wav, write_wav  # noqa: E402
+from pipeline.runner import build_pipeline, synthesize_all  # noqa: E402
+from pipeline.text import parse_marked_text  # noqa: E402
+
+SAMPLES = ROOT.parent / "shared" / "speech-samples"
+SENTENCES = [
+    "The weather is lovely today.", "Please open the window.", "I would like a cup of tea.",
+    "What time is it now?", "The train leaves at noon.", "My brother lives in the city.",
+    "Can you help me with this?", "We walked along the river.", "The children are playing outside.",
+    "She bought a new red car.", "Turn off the lights please.", "The book is on the table.",
+    "How much does it cost?", "I am going to the market.", "He reads the newspaper every morning.",
+    "The dog is sleeping by the door.", "Where did you put my keys?", "It is very cold in winter.",
+    "Let us meet again tomorrow.", "Thank you for your kind help.",
+]  # fmt: skip
+QUESTIONS = ["Hello.", "How are you?", "Tell me a joke.", "What is your name?", "Thank you."]
+PHRASES = ["hello", "how are you", "tell me a joke", "what is your name", "thank you", "goodbye"]
+LONG = (
+    "Once upon a time there was a small wooden puppet who wanted to be a real boy, and every "
+    "day he walked to the old village school and listened to the teacher tell long stories."
+)
+USER_LEVEL = 0.25
+
+
+def espeak(path: Path, text: str, voice: str = "en-us+f2", rate: int = 150) -> Path:
+    pipeline = build_pipeline(
+        "assistant-headless", [f"synthesizer.voice={voice}", f"synthesizer.rate={rate}"]
+    )
+    try:
+        chunks, _ = synthesize_all(pipeline.synthesizer, parse_marked_text(text))
+    finally:
+        pipeline.close()
+    write_wav(path, concat_chunks(chunks), chunks[0].sample_rate)
+    return path
+
+
+def words(text: str) -> list[str]:
+    return [w for w in "".join(c if c.isalnum() or c in " '" else " " for c in text.lower()).split() if w]
+
+
+def edit_distance(ref: list[str], hyp: list[str]) -> int:
+    row = list(range(len(hyp) + 1))
+    for i, word in enumerate(ref, 1):
+        new = [i]
+        for j, other in enumerate(hyp, 1):
+            new.append(min(row[j] + 1, new[j - 1] + 1, row[j - 1] + (word != other)))
+        row = new
+    return row[-1]
+
+
+def transcribe(path: Path, **options: object) -> str:
+    from pipeline.plugins import load_registry
+    from plugins.assistant.listening import build_listener
+
+    listener = build_listener(
+        load_registry(), None, {"source": "wav", "path": str(path), "realtime": False, **options}
+    )
+    said: list[str] = []
+    listener.start(lambda e: said.append(e.text) if e.kind == "final" else None)
+    listener.join(120)
+    listener.close()
+    return " ".join(said)
+
+
+def wer_section(tmp: Path) -> None:
+    print("word error rate (general en-us language model unless said)")
+    if SAMPLES.is_dir():
+        errors = total = 0
+        for clip in ("austen-0870", "austen-0880"):
+            ref = words((SAMPLES / f"{clip}.txt").read_text())
+            hyp = words(transcribe(SAMPLES / f"{clip}.wav"))
+            errors, total = errors + edit_distance(ref, hyp), total + len(ref)
+            print(f"  {clip}: {edit_distance(ref, hyp) / len(ref):.3f}  ({' '.join(hyp)!r})")
+        print(f"  human clips together: {errors / total:.3f} ({errors}/{total} words)")
+    else:
+        print(f"  (human clips skipped: {SAMPLES} is not here)")
+    errors = total = 0
+    for i, sentence in enumerate(SENTENCES):
+        hyp = words(transcribe(espeak(tmp / f"s{i}.wav", sentence)))
+        errors, total = errors + edit_distance(words(sentence), hyp), total + len(words(sentence))
+    print(f"  20 espeak sentences (en-us+f2, 150 wpm): {errors / total:.3f} ({errors}/{total} words)")
+    errors = total = 0
+    for i, question in enumerate(QUESTIONS):
+        hyp = words(transcribe(espeak(tmp / f"q{i}.wav", question), phrases=PHRASES))
+        errors, total = errors + edit_distance(words(question), hyp), total + len(words(question))
+    print(f"  {len(QUESTIONS)} espeak questions, phrase grammar of {len(PHRASES)}: {errors / total:.3f}")
+
+
+def stats(values: list[float]) -> str:
+    ms = sorted(1000 * v for v in values)
+    p95 = ms[min(len(ms) - 1, round(0.95 * (len(ms) - 1)))]
+    return f"median {statistics.median(ms):.0f} ms, p95 {p95:.0f} ms (n={len(ms)})"
+
+
+def level(path: Path, tmp: Path) -> tuple[np.ndarray, Path]:
+    """The file at 16 kHz, as loud as Mimika's loudest (a user near the microphone)."""
+    from plugins.listen.sources import _resample
+
+    samples, rate = read_wav(path)
+    voice = _resample(samples, rate) if rate != 16000 else samples
+    blocks = voice[: len(voice) // 160 * 160].reshape(-1, 160)
+    voice = (voice * (USER_LEVEL / float(np.sqrt(np.mean(blocks**2, axis=1)).max()))).astype(np.float32)
+    out = tmp / f"level-{path.stem}.wav"
+    write_wav(out, voice, 16000)
+    return voice, out
+
+
+def latency_section(mic, tmp: Path, trials: int) -> None:
+    from virtual_mic import Session, capture_time_of, speech_span, wait_for
+
+    files = [level(espeak(tmp / f"ask{i}.wav", q), tmp) for i, q in enumerate(QUESTIONS)]
+    to_final, to_say, to_heard = [], [], []
+    with Session("rules", phrases=PHRASES) as session:
+        for trial in range(trials):
+            voice, path = files[trial % len(files)]
+            _, end_in_file = speech_span(voice, 16000)
+            before = len(session.started())
+            played = time.monotonic()
+            mic.say(path).wait(60)
+            wait_for(lambda before=before: len(session.started()) > before, 60, "the reply")
+            started = session.started()[before]
+            final = next(e for e in session.finals if e.mono >= played)
+            try:
+                end = capture_time_of(session.listener, voice, end_in_file, played)
+            except AssertionError as exc:
+                print(f"  (a trial left out: {exc})")
+                wait_for(session.assistant.idle, 60, "the reply's end")
+                continue
+            said = started.first_sample_mono - started.latency
+            heard = started.mono - (started.clock - started.time)
+            to_final.append(final.mono - end)
+            to_say.append(said - end)
+            to_heard.append(heard - end)
+            wait_for(session.assistant.idle, 60, "the reply's end")
+    print("latency from the end of the user's speech (rules responder, phrase grammar, pulse sink)")
+    print(f"  -> final transcript: {stats(to_final)}")
+    print(f"  -> first reply sentence to say(): {stats(to_say)}")
+    print(f"  -> its first sample heard: {stats(to_heard)}   (goal <= 700 ms)")
+
+
+def barge_section(mic, tmp: Path, trials: int) -> None:
+    from virtual_mic import Session, capture_time_of, speech_span, wait_for
+
+    clip = SAMPLES / "austen-0880.wav"
+    if not clip.is_file():
+        clip = espeak(tmp / "user.wav", "Stop, please. I have a question.", voice="en-us+m3")
+    voice, path = level(clip, tmp)
+    onset_in_file, _ = speech_span(voice, 16000)
+    read, write = os.pipe()
+    latencies = []
+    with os.fdopen(write, "w") as typing, Session("echo", os.fdopen(read)) as session:
+        for _ in range(trials):
+            before, barges = len(session.started()), len(session.listener.barge_ins)
+            typing.write(LONG + "\n")
+            typing.flush()
+            wait_for(lambda before=before: len(session.started()) > before, 60, "Mimika to speak")
+            first = session.started()[before].time
+            wait_for(lambda first=first: session.assistant.now() > first + 2.0, 60, "two seconds of it")
+            played = time.monotonic()
+            mic.say(path).wait(60)
+            wait_for(lambda barges=barges: len(session.listener.barge_ins) > barges, 60, "the barge-in")
+            barge = session.listener.barge_ins[barges]
+            try:
+                latencies.append(barge.mono - capture_time_of(session.listener, voice, onset_in_file, played))
+            except AssertionError as exc:  # the onset cannot be placed: say so, and go on
+                print(f"  (a trial left out: {exc})")
+            time.sleep(1.0)  # the user's words are spoken back (echo): let that finish
+            wait_for(session.assistant.idle, 60, "the echo of the user's words")
+    print(f"barge-in: user's speech onset -> interrupt(): {stats(latencies)} (+ ~28 ms to the fade's end)")
+
+
+def false_section(mic, seconds: float) -> None:
+    from virtual_mic import Session, wait_for
+
+    text = " ".join([LONG] * max(1, round(seconds / 9) + 1))
+    with Session("echo", text + "\n") as session:
+        wait_for(lambda: session.started(), 60, "Mimika to speak")
+        first = session.started()[0].time
+        wait_for(lambda: session.assistant.now() > first + seconds, seconds * 3, "the session")
+        barges, heard = len(session.listener.barge_ins), len(session.finals)
+        gate = session.listener.gate
+    minutes = seconds / 60
+    print(
+        f"false barge-ins, Mimika's voice looped back at -10 dB for {seconds:g} s: {barges} "
+        f"({barges / minutes:.2f}/min); transcripts of its own voice: {heard}; learnt echo "
+        f"delay {gate.echo_delay} s, gain {gate.gain:.3f}"
+    )
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=120.0, help="The false-barge-in session.")
+    parser.add_argument("--trials", type=int, default=8, help="Latency and barge-in trials.")
+    parser.add_argument("--skip-wer", action="store_true")
+    args = parser.parse_args()
+    from pulse_server import PulseServer, require_pulse
+    from virtual_mic import VirtualMic, require_paplay
+
+    with tempfile.TemporaryDirectory() as folder:
+        tmp = Path(folder)
+        if not args.skip_wer:
+            wer_section(tmp)
+        require_pulse()
+        require_paplay()
+        server = PulseServer().start()
+        mic = VirtualMic(server)
+        mic.echo(gain_db=-10.0)
+        try:
+            latency_section(mic, tmp, args.trials)
+            barge_section(mic, tmp, args.trials)
+            false_section(mic, args.seconds)
+        finally:
+            mic.close()
+            server.stop()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
