@@ -140,16 +140,52 @@ def split(models: list[str], tessellation: int, frames: int) -> dict[str, dict[s
     return result
 
 
-def window(models: list[str], tessellation: int, seconds: float) -> dict[str, dict[str, float]]:
-    """fps and p99 of pose + draw + swap per frame, paced at 60 Hz under Xvfb, per head."""
+def skin_tessellation(models: list[str], tessellation: int, frames: int = 300) -> dict[str, float]:
+    """Median ms to tessellate every skin surface of a head (the classic head's one, the
+    fitted head's face, scalp and mouth) from a posed net, heads taking turns: the issue's
+    "tessellation of the whole posed face"."""
+    jobs = []
+    for model in models:
+        a = animator(model, tessellation, 1.0)
+        sizes = {p.name: p.vertex_count for p in a.topology()}
+        skins = [p for p in a.model.parts if p.kind in ("head", "skin")]
+        rng = np.random.default_rng(0)
+        work = []
+        for part in skins:
+            side = round(np.sqrt(sizes[part.name]))
+            tess = part.surface().tessellator(side, side)
+            net = part.control + rng.normal(0.0, 1e-4, part.control.shape)  # a posed net
+            work.append((tess, net, np.empty((tess.vertex_count, 6), np.float32)))
+        jobs.append((model, work, []))
+    for _ in range(frames):
+        for _, work, times in jobs:
+            started = time.perf_counter()
+            for tess, net, out in work:
+                tess.evaluate(net, out=out)
+            times.append(1000 * (time.perf_counter() - started))
+    return {model: statistics.median(times) for model, _, times in jobs}
+
+
+def window(models: list[str], seconds: float, profile: str = "assistant") -> dict[str, dict[str, float]]:
+    """fps and p99 of pose + draw + swap per frame, paced at 60 Hz under Xvfb, per head, with
+    the live profile's animator and window settings (its tessellation, size and camera)."""
+    from pipeline.profile import load_profile
     from plugins.gl.window import WindowRenderer
 
     server, _ = start_xvfb()
     result = {}
     try:
         for model in models:
-            a = animator(model, tessellation, seconds + 1)
-            renderer = WindowRenderer(WindowRenderer.Config(size=SIZE, vsync=False))
+            stages = load_profile(
+                profile,
+                load_registry(),
+                [f"animator.model={model}", "renderer.vsync=false"],
+                ["animator", "renderer"],
+            ).stages
+            a = animator(model, stages["animator"].config.tessellation, seconds + 1)
+            config = stages["renderer"].config
+            assert isinstance(config, WindowRenderer.Config)
+            renderer = WindowRenderer(config)
             renderer.open(Scene(parts=a.topology()))
             renderer.draw(a.mesh_at(0.0), 0.0)  # the occlusion bake, before the timing
             period, work = 1 / 60, []
@@ -227,10 +263,19 @@ def main() -> None:
             )
     if not args.no_split:
         print_split(args.models, args.tessellation, args.split_frames)
+        skins = skin_tessellation(args.models, args.tessellation)
+        base = skins.get("classic")
+        print(
+            "whole posed face tessellated (every skin surface), median: "
+            + ", ".join(
+                f"{m} {ms:.3f} ms" + (f" ({ms / base:.2f}x classic)" if base and m != "classic" else "")
+                for m, ms in skins.items()
+            )
+        )
     if args.window:
-        for model, row in window(args.models, args.tessellation, args.window_seconds).items():
+        for model, row in window(args.models, args.window_seconds).items():
             print(
-                f"window {SIZE[0]}x{SIZE[1]}, {model}: {row['fps']:.1f} fps, pose + draw + swap median "
+                f"window (profile assistant), {model}: {row['fps']:.1f} fps, pose + draw + swap median "
                 f"{row['median']:.2f} ms, p99 {row['p99']:.2f} ms, {100 * row['over']:.1f}% of frames over 16.7 ms"
             )
     print(f"load average now {os.getloadavg()[0]:.2f}")
