@@ -146,3 +146,27 @@ def test_binary_frames_are_laid_out_as_docs_web_md_says(kind: str) -> None:
         data = audio_message(22050, 22050, np.array([0.5, -1.0, 2.0], np.float32))
         assert struct.unpack_from("<B3xId", data) == (2, 22050, 22050.0)
         assert list(np.frombuffer(data[16:], "<i2")) == [16383, -32767, 32767]
+
+
+def test_the_page_shows_its_connection_and_reconnects_to_a_restarted_server() -> None:
+    need_chromium()
+    server = ServeProcess("-p", "assistant-headless", "--web")
+    port = str(urlsplit(server.url).port)
+    browser = Browser()
+    again = None
+    try:
+        browser.open(server.url.replace("ws://", "http://") + "?size=160")
+        browser.wait(lambda: browser.stats("state") == "connected", what="the connection")
+        assert "connected" in browser.js("return document.getElementById('state').textContent")
+        server.stop()
+        browser.wait(lambda: browser.stats("state") == "disconnected", 30, "the page to see the server gone")
+        assert "reconnecting" in browser.js("return document.getElementById('state').textContent")
+        again = ServeProcess("-p", "assistant-headless", "--web", "--port", port)
+        browser.wait(lambda: browser.stats("state") == "connected", 60, "the page to reconnect")
+        before = browser.stats("messages")
+        browser.wait(lambda: browser.stats("messages") > before + 30, 30, "frames from the new server")
+    finally:
+        browser.close()
+        server.stop()
+        if again is not None:
+            again.stop()

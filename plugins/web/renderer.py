@@ -53,10 +53,11 @@ class WebRenderer(Renderer["WebRenderer.Config"]):
 
         title: str = "Mimika"
         """The page's title."""
-        lead: float = Field(0.25, ge=0.0, le=1.0)
+        lead: float = Field(0.2, ge=0.0, le=1.0)
         """Seconds ahead of the render loop's time each frame is posed for: the page keeps
         frames until it hears their time, so a page whose main thread is busy drawing
-        (software WebGL) still has the frame for the moment it draws."""
+        (software WebGL) still has the frame for the moment it draws. Keep it under
+        `live.horizon` (0.25 s), how far ahead the mapper writes blinks and glances."""
 
     animator: Any = None
     layout: FrameLayout | None = None

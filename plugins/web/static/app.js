@@ -214,6 +214,13 @@ function receive(data) {
   const m = JSON.parse(data);
   if (typeof m.clock === "number") timeline.observe(m.clock);
   if (m.type === "ready") {
+    // a new connection (perhaps to a restarted server, whose clock starts again): measure
+    // its clock afresh, and keep no frames of the last one
+    timeline.serverMinusPerf = null;
+    timeline.observe(m.clock);
+    frames.times.length = 0; frames.values.length = 0;
+    if (audio) audio.send({type: "clear"});
+    if (timeline.audio) { timeline.offset = null; timeline.anchor(); }
     socket.send(JSON.stringify({type: "watch"}));
     setState("connected", audio && audio.context ? "connected" : "connected: click to hear the face");
     $("chat-box").hidden = !m.responder;

@@ -22,6 +22,10 @@ class MimikaPlayer extends AudioWorkletProcessor {
       let i = this.chunks.length;
       while (i > 0 && this.chunks[i - 1].start > chunk.start) i--;
       this.chunks.splice(i, 0, chunk);
+    } else if (message.type === "clear") {  // a new connection: nothing queued is still wanted
+      this.chunks = [];
+      this.fade = null;
+      this.silentFrom = Infinity;
     } else if (message.type === "offset") {
       this.offset = message.offset;
     } else if (message.type === "fade") {
