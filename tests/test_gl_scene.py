@@ -152,3 +152,21 @@ def test_video_frames_skip_fxaa_on_a_software_rasterizer_unless_asked():
             assert (offscreen.fxaa is not None) == (expected or not software)
         finally:
             offscreen.release()
+
+
+def test_an_eye_gets_a_cornea_highlight():
+    ball = dataclasses.replace(uv_sphere_topology(ROWS, ROWS), name="ball", color=(0.35, 0.35, 0.6))
+    eye = dataclasses.replace(ball, name="eye_left")
+    view = {"camera": CameraConfig(distance=0.5), "background": (0, 0, 0), "antialias": "none"}
+    images = []
+    for part in (ball, eye):
+        offscreen = Offscreen((part,), ViewConfig(size=(160, 160), **view))
+        try:
+            images.append(offscreen.image(sphere_mesh(ROWS, ROWS)).astype(int))
+        finally:
+            offscreen.release()
+    plain, wet = images
+    glint = wet.min(axis=2) > plain.min(axis=2) + 60  # a near-white spot where the ball has none
+    assert 1 <= glint.sum() < 0.01 * glint.size
+    rows, cols = np.nonzero(glint)
+    assert cols.mean() > 80 and rows.mean() < 80  # toward the key light, up and to the right

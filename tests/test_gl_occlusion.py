@@ -1,0 +1,90 @@
+"""Baked ambient occlusion: open surfaces stay lit, a crevice darkens, bakes are kept."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.scene import Mesh
+from plugins.gl import occlusion
+from plugins.gl.camera import CameraConfig, ViewConfig
+from plugins.gl.offscreen import Offscreen
+from plugins.gl.shapes import sphere_vertices, uv_sphere_topology
+
+ROWS = 32
+
+
+@pytest.fixture(autouse=True)
+def _private_cache(tmp_path, monkeypatch):
+    monkeypatch.setenv(occlusion.CACHE_ENV, str(tmp_path / "cache"))
+    occlusion._CACHE.clear()
+
+
+def two_spheres() -> tuple[tuple, Mesh]:
+    """A head-sized sphere with a small one pressed against its front (+z)."""
+    big, small = sphere_vertices(ROWS, ROWS, radius=0.12), sphere_vertices(ROWS, ROWS, radius=0.05)
+    small[:, 2] += 0.17
+    parts = (uv_sphere_topology(ROWS, ROWS, name="head"), uv_sphere_topology(ROWS, ROWS, name="ball"))
+    return parts, Mesh(vertices=(big, small))
+
+
+def bake(parts, mesh) -> list[np.ndarray]:
+    offscreen = Offscreen(parts, ViewConfig(size=(32, 32), camera=CameraConfig(distance=0.6)))
+    try:
+        offscreen.image(mesh)
+        key = occlusion.mesh_key([p.indices for p in parts], mesh.vertices)
+        found = occlusion.cached(key)
+        assert found is not None
+        return found
+    finally:
+        offscreen.release()
+
+
+def test_a_convex_surface_is_open_and_a_crevice_darkens():
+    parts, mesh = two_spheres()
+    head, ball = bake(parts, mesh)
+    assert head.shape == (ROWS * ROWS,) and head.dtype == np.float32
+    normals = mesh.vertices[0][:, 3:]
+    front = normals[:, 2] > 0.95  # the big sphere's cap that faces the small one
+    back = normals[:, 2] < -0.5
+    assert head[back].max() < 0.05  # nothing but sky behind
+    assert head[front].mean() > 0.3  # the ball covers much of the sky there
+    assert ball[mesh.vertices[1][:, 5] < -0.95].mean() > 0.3  # and the head the ball's
+    lone = bake((parts[0],), Mesh(vertices=(mesh.vertices[0],)))[0]
+    assert lone.max() < 0.05  # a sphere alone occludes nothing of itself
+
+
+def test_a_bake_is_kept_on_disk_and_read_back(tmp_path):
+    parts, mesh = two_spheres()
+    first = bake(parts, mesh)
+    assert list((tmp_path / "cache" / "occlusion").glob("*.npz"))
+    occlusion._CACHE.clear()
+    key = occlusion.mesh_key([p.indices for p in parts], mesh.vertices)
+    again = occlusion.cached(key)
+    assert again is not None and all(np.array_equal(a, b) for a, b in zip(first, again, strict=True))
+
+
+def test_a_torn_cache_file_is_baked_again(tmp_path):
+    parts, mesh = two_spheres()
+    key = occlusion.mesh_key([p.indices for p in parts], mesh.vertices)
+    folder = tmp_path / "cache" / "occlusion"
+    folder.mkdir(parents=True)
+    (folder / f"{key}.npz").write_bytes(b"not a zip")
+    assert occlusion.cached(key) is None
+    head, _ = bake(parts, mesh)
+    assert head.max() > 0.3
+
+
+def test_occlusion_darkens_the_drawn_crevice():
+    parts, mesh = two_spheres()
+    view = {"size": (64, 64), "camera": CameraConfig(distance=0.6, yaw=90), "background": (0, 0, 0)}
+    images = []
+    for baked in (True, False):
+        offscreen = Offscreen(parts, ViewConfig(occlusion=baked, antialias="none", **view))
+        try:
+            images.append(offscreen.image(mesh).astype(int))
+        finally:
+            offscreen.release()
+    shaded, plain = images
+    assert (shaded.sum(axis=2) <= plain.sum(axis=2) + 3).all()  # occlusion only darkens
+    assert (plain.sum(axis=2) - shaded.sum(axis=2)).max() > 30  # and darkens the crevice
