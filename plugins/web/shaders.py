@@ -1,16 +1,17 @@
 """The GL renderer's GLSL, turned into GLSL ES 3.00 for WebGL2 when the page is served.
 
 The shading is plugins/gl's own source (plugins.gl.shader_sources), so a change to the
-lighting there shows on the page too. Conversion: the version line becomes `#version 300
-es` with high precision; for NURBS parts the vertex shader's `in_position` and `in_normal`
-attributes become globals that a NURBS evaluation fills before the GL shader's own main
-runs: the control net, basis values and weld offsets are textures and attributes
-(export.py), so the page tessellates on the GPU with the GL renderer's parameters.
+lighting there shows on the page too; converting it is the version line (`#version 300 es`)
+and high default precisions. The page tessellates NURBS parts on the GPU in a pass of its
+own before drawing: one vertex per grid point evaluates the surface from the posed control
+net, the basis values and the seam welds (textures and attributes, export.py) and transform
+feedback writes position and normal into the buffer that plugins/gl's vertex shader then
+reads as its `in_position` and `in_normal`, as it reads the CPU's in the GL renderers.
+Evaluating in the drawing vertex shader instead ran the evaluation once per index, six
+times per vertex, which made software WebGL (SwiftShader) several times slower.
 """
 
 from __future__ import annotations
-
-import re
 
 from pipeline.errors import StageError
 
@@ -89,34 +90,40 @@ def to_es(source: str) -> str:
     return ES_HEADER + (lines[1] if len(lines) > 1 else "")
 
 
-def nurbs_vertex(source: str) -> str:
-    """The GL vertex shader, fed by a NURBS evaluation instead of vertex attributes."""
-    es = to_es(source)
-    for name in ("in_position", "in_normal"):
-        es, found = re.subn(rf"^\s*in\s+vec3\s+{name}\s*;\s*$", "", es, count=1, flags=re.M)
-        if not found:
-            raise StageError(f"plugins.gl's vertex shader no longer declares 'in vec3 {name};'")
-    es, found = re.subn(r"\bvoid\s+main\s*\(\s*\)", "void mimika_gl_main()", es, count=1)
-    if not found:
-        raise StageError("plugins.gl's vertex shader has no main()")
-    header_end = es.index("\n", es.index("precision highp sampler2D;")) + 1
-    body = es[header_end:]
-    return (
-        es[:header_end]
-        + NURBS_EVALUATION
-        + body
-        + "\nvoid main() {\n    mimika_pose();\n    mimika_gl_main();\n}\n"
+def tessellate_vertex() -> str:
+    """The tessellation pass: one NURBS evaluation per vertex, written out by transform
+    feedback as the position and normal the GL vertex shader then takes as attributes."""
+    body = (
+        NURBS_EVALUATION
+        + """
+out vec3 tf_position;
+out vec3 tf_normal;
+void main() {
+    mimika_pose();
+    tf_position = in_position;
+    tf_normal = in_normal;
+    gl_Position = vec4(0.0, 0.0, 0.0, 1.0);
+    gl_PointSize = 1.0;
+}
+"""
     )
+    return ES_HEADER + body
+
+
+TESSELLATE_FRAGMENT = ES_HEADER + "out vec4 f_color;\nvoid main() { f_color = vec4(0.0); }\n"
+"""Never run: the tessellation pass discards its rasterization."""
 
 
 def page_shaders() -> dict[str, str]:
-    """What the page compiles: the NURBS and mesh vertex shaders and the two fragment shaders."""
+    """What the page compiles: the tessellation pass, plugins/gl's vertex shader and its three
+    fragment shaders (plain, trimmed, the eyeballs')."""
     from plugins.gl import shader_sources
 
     gl = shader_sources()
     return {
-        "nurbs_vertex": nurbs_vertex(gl["surface_vertex"]),
-        "mesh_vertex": to_es(gl["surface_vertex"]),
+        "tessellate_vertex": tessellate_vertex(),
+        "tessellate_fragment": TESSELLATE_FRAGMENT,
+        "surface_vertex": to_es(gl["surface_vertex"]),
         "fragment": to_es(gl["surface_fragment"]),
         "trimmed_fragment": to_es(gl["trimmed_fragment"]),
         "eye_fragment": to_es(gl["eye_fragment"]),

@@ -134,6 +134,7 @@ async function load() {
   face = new Face(gl, model, await shaderResponse.json());
   await face.ready;
   stats.missingUniforms = face.missingUniforms();
+  window.mimikaFace = face;  // for measuring from the console
   stats.slots = model.frame;
   stats.modelBytes = model.byteLength;
   face.pose(new Float32Array(model.frame.length));
@@ -154,6 +155,7 @@ let compensation = 0;  // seconds from reading the clock to the frame being draw
 
 function draw() {
   requestAnimationFrame(draw);
+  const began = performance.now();
   resize();
   const heard = timeline.heard();
   let shown = null;
@@ -163,9 +165,13 @@ function draw() {
     shown = frames.at(heard + compensation, face.values);
     face.pose(face.values);
   }
+  const posed = performance.now();
   const canvas = $("face");
   face.draw(canvas.width, canvas.height);
   face.gl.flush();
+  const ease = stats.drawn < 10 ? 0.3 : 0.05;  // milliseconds of this thread per frame
+  stats.poseMs = (stats.poseMs || 0) + (posed - began - (stats.poseMs || 0)) * ease;
+  stats.drawMs = (stats.drawMs || 0) + (performance.now() - posed - (stats.drawMs || 0)) * ease;
   stats.drawn++;
   // what is heard once the frame is drawn, from what the worklet says it played: the frame
   // was posed for `shown`, so their difference is how far the face is from the sound

@@ -80,14 +80,16 @@ export class Face {
     this.model = model;
     this.view = model.view;
     if (!gl.getExtension("EXT_color_buffer_float")) { /* not needed: float textures are only read */ }
-    // as plugins/gl's scene: the plain shading, the trimming one, the eyeballs' cornea one
-    this.nurbsPrograms = {
-      surface: this.program(shaders.nurbs_vertex, shaders.fragment),
-      trimmed: this.program(shaders.nurbs_vertex, shaders.trimmed_fragment),
-      eye: this.program(shaders.nurbs_vertex, shaders.eye_fragment),
+    // NURBS parts are tessellated once a frame by transform feedback (one evaluation per
+    // vertex), then every part is drawn as plugins/gl's scene draws it: its vertex shader,
+    // and its plain, trimming or cornea (eyeballs) fragment shader
+    this.tessellate = this.program(shaders.tessellate_vertex, shaders.tessellate_fragment, ["tf_position", "tf_normal"]);
+    this.drawPrograms = {
+      surface: this.program(shaders.surface_vertex, shaders.fragment),
+      trimmed: this.program(shaders.surface_vertex, shaders.trimmed_fragment),
+      eye: this.program(shaders.surface_vertex, shaders.eye_fragment),
     };
-    this.meshProgram = this.program(shaders.mesh_vertex, shaders.fragment);
-    this.programs = [...Object.values(this.nurbsPrograms), this.meshProgram];
+    this.programs = Object.values(this.drawPrograms);
     this.slots = model.frame;
     this.skinBase = model.array(model.skin_base);
     this.skin = new Float32Array(this.skinBase.length);
@@ -100,7 +102,7 @@ export class Face {
     this.values = new Float32Array(this.slots.length);
   }
 
-  program(vs, fs) {
+  program(vs, fs, varyings) {
     const gl = this.gl;
     const compile = (type, source) => {
       const shader = gl.createShader(type);
@@ -112,6 +114,7 @@ export class Face {
     const program = gl.createProgram();
     gl.attachShader(program, compile(gl.VERTEX_SHADER, vs));
     gl.attachShader(program, compile(gl.FRAGMENT_SHADER, fs));
+    if (varyings) gl.transformFeedbackVaryings(program, varyings, gl.INTERLEAVED_ATTRIBS);
     gl.linkProgram(program);
     if (!gl.getProgramParameter(program, gl.LINK_STATUS)) throw new Error("link: " + gl.getProgramInfoLog(program));
     program.uniforms = {};
@@ -166,8 +169,8 @@ export class Face {
       gl.bindVertexArray(part.vao);
     }
     part.trimmed = p.channels === 4;
+    part.program = this.drawPrograms[p.shader] || this.drawPrograms.surface;
     if (p.kind === "mesh") {
-      part.program = this.meshProgram;
       part.base = model.array(p.positions);
       part.positions = new Float32Array(part.base);
       part.positionBuffer = attribute(part.program, "in_position", part.positions, 3);
@@ -179,7 +182,6 @@ export class Face {
       this.parts.push(part);
       return;
     }
-    part.program = this.nurbsPrograms[p.shader] || this.nurbsPrograms.surface;
     const [nu, nv] = p.grid, [n, m] = p.net_shape;
     part.grid = p.grid;
     part.netShape = p.net_shape;
@@ -208,8 +210,24 @@ export class Face {
         grid[dst * 4 + 3] = grid[src * 4 + 1];
       }
     }
+    // the tessellation pass reads the grid and weld attributes and writes position and normal
+    // into part.vertices, which the draw pass reads as plugins/gl's in_position and in_normal
+    part.tessellation = gl.createVertexArray();
+    gl.bindVertexArray(part.tessellation);
+    attribute(this.tessellate, "a_grid", grid, 4);
+    part.count = count;
+    part.vertices = gl.createBuffer();
+    gl.bindBuffer(gl.ARRAY_BUFFER, part.vertices);
+    gl.bufferData(gl.ARRAY_BUFFER, count * 24, gl.DYNAMIC_COPY);
+    part.feedback = gl.createTransformFeedback();
     gl.bindVertexArray(part.vao);
-    attribute(part.program, "a_grid", grid, 4);
+    gl.bindBuffer(gl.ARRAY_BUFFER, part.vertices);
+    for (const [name, offset] of [["in_position", 0], ["in_normal", 12]]) {
+      const location = gl.getAttribLocation(part.program, name);
+      if (location < 0) continue;
+      gl.enableVertexAttribArray(location);
+      gl.vertexAttribPointer(location, 3, gl.FLOAT, false, 24, offset);
+    }
     let uv = p.uv ? model.array(p.uv) : null;
     if (!uv) {
       uv = new Float32Array(count * 2);
@@ -232,7 +250,9 @@ export class Face {
       }
       part.weld = {table: this.floatTexture(table, 16, k), other: w.other, sign: w.sign};
     }
-    attribute(part.program, "a_weld", weld, 2);
+    gl.bindVertexArray(part.tessellation);
+    attribute(this.tessellate, "a_weld", weld, 2);
+    gl.bindVertexArray(part.vao);
     this.occlusion(part, p, count, attribute);
     let indices;
     if (p.kept) {
@@ -260,10 +280,11 @@ export class Face {
 
   indices(part, indices) {
     const gl = this.gl;
+    gl.bindVertexArray(part.vao);
     part.indexBuffer = gl.createBuffer();
     gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, part.indexBuffer);
     gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, indices, gl.STATIC_DRAW);
-    part.count = indices.length;
+    part.indexCount = indices.length;
     gl.bindVertexArray(null);
   }
 
@@ -328,6 +349,45 @@ export class Face {
     const r = mul3(mul3(rotation([0, 1, 0], slot("head_yaw")), rotation([1, 0, 0], -slot("head_pitch"))),
       rotation([0, 0, 1], slot("head_roll")));
     this.headMatrix = about(r, this.model.pivot);
+    this.tessellateAll();
+  }
+
+  tessellateAll() {  // every NURBS part's vertices for its posed net, on the GPU
+    const gl = this.gl, program = this.tessellate, u = program.uniforms;
+    const identity = new Float32Array([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+    gl.useProgram(program);
+    gl.enable(gl.RASTERIZER_DISCARD);
+    for (const part of this.parts) {
+      if (!part.net) continue;
+      const units = [[part.net, "u_net", 1], [part.basisU, "u_basis_u", 2], [part.basisV, "u_basis_v", 3]];
+      if (part.weld) {
+        const other = this.parts.find((q) => q.spec === this.model.parts[part.weld.other]);
+        units.push([part.weld.table, "u_weld", 4], [other.net, "u_weld_net", 5]);
+        gl.uniform1i(u.u_weld_m, other.netShape[1]);
+        gl.uniform1f(u.u_weld_sign, part.weld.sign);
+      } else {  // no seam here (a_weld.x is -1): the samplers still name units of their type
+        gl.uniform1i(u.u_weld, 1);
+        gl.uniform1i(u.u_weld_net, 1);
+      }
+      for (const [texture, name, unit] of units) {
+        gl.activeTexture(gl.TEXTURE0 + unit);
+        gl.bindTexture(gl.TEXTURE_2D, texture);
+        gl.uniform1i(u[name], unit);
+      }
+      gl.uniform1i(u.u_ku, part.ku);
+      gl.uniform1i(u.u_kv, part.kv);
+      gl.uniformMatrix4fv(u.u_part, false, part.matrix || identity);
+      gl.bindVertexArray(part.tessellation);
+      gl.bindTransformFeedback(gl.TRANSFORM_FEEDBACK, part.feedback);
+      gl.bindBufferBase(gl.TRANSFORM_FEEDBACK_BUFFER, 0, part.vertices);
+      gl.beginTransformFeedback(gl.POINTS);
+      gl.drawArrays(gl.POINTS, 0, part.count);
+      gl.endTransformFeedback();
+      gl.bindBufferBase(gl.TRANSFORM_FEEDBACK_BUFFER, 0, null);
+      gl.bindTransformFeedback(gl.TRANSFORM_FEEDBACK, null);
+    }
+    gl.disable(gl.RASTERIZER_DISCARD);
+    gl.bindVertexArray(null);
   }
 
   upload(part) {
@@ -377,33 +437,7 @@ export class Face {
         gl.uniform1i(u.u_textured, 0);
         gl.uniform1i(u.u_texture, 0);
       }
-      if (part.net) {
-        const units = [[part.net, "u_net", 1], [part.basisU, "u_basis_u", 2], [part.basisV, "u_basis_v", 3]];
-        for (const [texture, name, unit] of units) {
-          gl.activeTexture(gl.TEXTURE0 + unit);
-          gl.bindTexture(gl.TEXTURE_2D, texture);
-          gl.uniform1i(u[name], unit);
-        }
-        gl.uniform1i(u.u_ku, part.ku);
-        gl.uniform1i(u.u_kv, part.kv);
-        gl.uniformMatrix4fv(u.u_part, false, part.matrix || identity);
-        if (part.weld) {
-          const other = this.parts.find((q) => q.spec === this.model.parts[part.weld.other]);
-          for (const [texture, name, unit] of [[part.weld.table, "u_weld", 4], [other.net, "u_weld_net", 5]]) {
-            gl.activeTexture(gl.TEXTURE0 + unit);
-            gl.bindTexture(gl.TEXTURE_2D, texture);
-            gl.uniform1i(u[name], unit);
-          }
-          gl.uniform1i(u.u_weld_m, other.netShape[1]);
-          gl.uniform1f(u.u_weld_sign, part.weld.sign);
-        } else {
-          // a part without a seam weld reads no weld texture (a_weld.x is -1), but its samplers
-          // must still name a unit of their own type
-          gl.uniform1i(u.u_weld, 1);
-          gl.uniform1i(u.u_weld_net, 1);
-        }
-      }
-      gl.drawElements(gl.TRIANGLES, part.count, gl.UNSIGNED_INT, 0);
+      gl.drawElements(gl.TRIANGLES, part.indexCount, gl.UNSIGNED_INT, 0);
     }
     gl.bindVertexArray(null);
   }
@@ -413,6 +447,7 @@ export class Face {
     const known = new Set(["u_view", "u_proj", "u_model", "u_specular", "u_shininess", "u_color", "u_texture",
       "u_textured", "u_net", "u_basis_u", "u_basis_v", "u_ku", "u_kv", "u_part", "u_weld", "u_weld_net",
       "u_weld_m", "u_weld_sign", ...Object.keys(this.view.lights)]);
-    return [...new Set(this.programs.flatMap((p) => Object.keys(p.uniforms)))].filter((n) => !known.has(n));
+    const all = [...this.programs, this.tessellate].flatMap((p) => Object.keys(p.uniforms));
+    return [...new Set(all)].filter((n) => !known.has(n));
   }
 }
