@@ -146,7 +146,34 @@ def test_refit_of_the_mouth_chart_meets_its_bar() -> None:
     from plugins.nurbs.charts import fit_displacement
 
     index, _, err = fit_displacement(mouth[0].chart, mouth[0].fit, delta, 0.5e-3)
-    assert err <= 0.5e-3 and 0 < len(index) < 400
+    assert err <= 0.5e-3 and 0 < len(index) < 600
+    # mouthClose, the hardest target inside the mouth (0.83 mm on the old 20 x 20 socket net)
+    close = ict.expression_names.index("mouthClose")
+    delta = ict.expressions[close][mouth[0].chart.vertex].astype(np.float64)
+    index, _, err = fit_displacement(mouth[0].chart, mouth[0].fit, delta, 0.5e-3)
+    assert err <= 0.5e-3 and 0 < len(index) < 600
+
+
+def test_the_nostrils_insides_are_found_and_left_to_the_smoothness() -> None:
+    """Each nostril's tube (rings round its apex in the face chart) is found on both sides alike,
+    lies above its opening, and the face fit does not follow it (weight below 1), while the
+    rings round the opening keep their chart parameters."""
+    needs_ict()
+    sys.path.insert(0, str(ROOT))
+    from tools import fit_head
+
+    ict = fit_head.Ict(NPZ)
+    inside, rim = ict.nostrils()
+    left, right = inside[ict.neutral[inside, 0] < 0], inside[ict.neutral[inside, 0] > 0]
+    assert 100 < len(left) == len(right) < 400
+    assert len(np.intersect1d(inside, rim)) == 0 and len(rim) > 50
+    assert ict.neutral[inside, 1].mean() > ict.neutral[rim, 1].mean() + 0.003  # the tube rises into the nose
+    face = fit_head.skin_parts(ict)[0]
+    chart = face.chart
+    assert chart.weight is not None and chart.pinned is not None
+    assert np.all(chart.weight[np.isin(chart.vertex, inside)] < 1.0)
+    assert np.all(chart.weight[~np.isin(chart.vertex, inside)] == 1.0)
+    assert np.all(chart.pinned[np.isin(chart.vertex, rim)])
 
 
 def test_identities_change_the_face_and_keep_the_targets_working() -> None:
@@ -256,17 +283,42 @@ def test_eyes_turn_with_gaze_and_with_arkit_eye_look_curves(animator: NurbsAnima
 
 
 def test_blink_shuts_the_eyes() -> None:
-    """Close up on the eyes: at blink 1 no pixel of eyeball (its blue iris or white sclera,
-    both bluer than skin) shows between the lids."""
+    """Close up on the eyes: at blink 1 no pixel of eyeball (its blue iris, b > r, or its white
+    sclera, b > 0.92 r, both bluer than skin and the grey lash line) shows between the lids, also while the eyes look
+    up, down or aside or the face is surprised (eyeLook* and eyeWide move the lids; they
+    yield to the blink: eyeLookUp held a sliver open, eyeLookDown pushed the upper lid down
+    past the lower one)."""
     from plugins.gl.camera import CameraConfig, ViewConfig
     from plugins.gl.contact import Pose, contact_sheet
 
     config = NurbsAnimator.Config(model="ict", tessellation=96)
     animator = NurbsAnimator(config, BuildContext(registry=load_registry()))
     view = ViewConfig(camera=CameraConfig(distance=0.16, target=(0.0, 0.012, 0.05)), samples=0)
-    poses = [Pose("open", {"sil": 1.0}), Pose("shut", {"sil": 1.0, "blink": 1.0})]
-    sheet = np.asarray(contact_sheet(animator, poses, tile=256, columns=2, view=view)).astype(int)
-    eyeball = sheet[:256, :, 2] > sheet[:256, :, 0] + 8
-    open_, shut = eyeball[:, :256], eyeball[:, 256:]
-    assert open_.sum() > 500
-    assert shut.sum() < 3
+    shut = {"sil": 1.0, "blink": 1.0}
+    poses = [Pose("open", {"sil": 1.0}), Pose("shut", shut), Pose("up", {**shut, "gaze_y": 0.3})]
+    poses += [Pose("down", {**shut, "gaze_y": -0.3}), Pose("aside", {**shut, "gaze_x": 0.35})]
+    poses += [Pose("surprised", {**shut, "surprise": 1.0})]
+    sheet = np.asarray(contact_sheet(animator, poses, tile=256, columns=len(poses), view=view))
+    r, b = sheet[:256, :, 0].astype(int), sheet[:256, :, 2].astype(int)
+    eyeball = (b > r + 8) | ((b > 0.92 * r) & (r > 150))
+    tiles = [eyeball[:, 256 * k : 256 * (k + 1)] for k in range(len(poses))]
+    assert tiles[0].sum() > 1500
+    assert max(int(t.sum()) for t in tiles[1:]) < 3
+
+
+def test_the_lips_shut_for_pp_and_part_for_aa() -> None:
+    """Close up on the mouth: at PP no pixel of the mouth's inside (dark red, r > 1.8 g) or of
+    a tooth (bluish white, b > 0.85 r) shows between the lips; at aa thousands do."""
+    from plugins.gl.camera import CameraConfig, ViewConfig
+    from plugins.gl.contact import Pose, contact_sheet
+
+    config = NurbsAnimator.Config(model="ict", tessellation=96)
+    animator = NurbsAnimator(config, BuildContext(registry=load_registry()))
+    view = ViewConfig(camera=CameraConfig(distance=0.14, target=(0.0, -0.045, 0.06)), samples=0)
+    poses = [Pose("aa", {"aa": 1.0}), Pose("PP", {"PP": 1.0}), Pose("PP, joy", {"PP": 1.0, "joy": 1.0})]
+    sheet = np.asarray(contact_sheet(animator, poses, tile=256, columns=3, view=view)).astype(int)[:256]
+    r, g, b = sheet[..., 0], sheet[..., 1], sheet[..., 2]
+    inside = ((r > 1.8 * g) & (r > 40)) | ((b > 0.85 * r) & (r > 120))
+    opened, shut, smiling = inside[:, :256], inside[:, 256:512], inside[:, 512:]
+    assert opened.sum() > 3000
+    assert shut.sum() < 5 and smiling.sum() < 5

@@ -45,6 +45,17 @@ EYE_TARGET = np.array([0.0, 0.012, 0.067])  # where the classic head's eyes are:
 NARROW_FACE = 6705  # ICT's narrow face area is vertices 0..6705
 MOUTH_SOCKET = (11248, 13293)
 TARGET_TOLERANCE = 0.5e-3  # metres RMS over the vertices a target moves
+NOSTRIL_UV = (0.40, 0.50, 0.60, 0.60)
+"""(u0, v0, u1, v1) of the face chart where both nostrils' tubes converge to a point."""
+NOSTRIL_OPENING_M = 0.5e-3
+"""A ring round a nostril's apex is inside the nostril while its mean height is this far
+above the lowest ring's (the opening): the tube rises about 9 mm into the nose."""
+NOSTRIL_INSIDE_WEIGHT = 0.05
+"""How much the fit follows the insides of the nostrils (1 elsewhere): a little, so the surface
+dips into the opening without the flaps that following them fully made."""
+NOSTRIL_RIM_RINGS = 4
+"""Rings round each nostril's opening whose samples keep their chart parameters (no re-projection):
+re-projected, they slid off a lobe of surface that then hung below the rim, unmeasured."""
 
 
 @dataclass
@@ -55,7 +66,8 @@ class SkinPart:
     chart: Chart
     shape: tuple[int, int]
     smooth: float = 1e-2
-    """Second-difference penalty (charts.fit_chart): 1e-2 keeps the cheeks free of ripples."""
+    """Second-difference penalty (charts.fit_chart): 1e-2 keeps the cheeks free of ripples; the
+    face takes 8e-3 (at 6e-3 the upper lid's crease folded and its trim opened a hole)."""
     fit: ChartFit | None = None
     mask: np.ndarray | None = None
     error: np.ndarray | None = None
@@ -97,6 +109,42 @@ class Ict:
     def material_vertices(self, name: str) -> np.ndarray:
         return np.unique(np.concatenate([self.polygons_v[i] for i in self.material_polygons(name)]))
 
+    def nostrils(self) -> tuple[np.ndarray, np.ndarray]:
+        """ICT vertices inside the nostrils, and those round their openings (NOSTRIL_RIM_RINGS
+        rings beyond). In the face chart each nostril is a tube whose rings shrink to an apex in
+        a patch about one knot span wide (uv_face.png), which a bicubic over the chart cannot
+        follow (it hung below the rim as flaps, up to 10 mm off). The rings round each apex
+        (the vertex with the shortest uv edges in NOSTRIL_UV, one per side) are inside while
+        they are higher than the opening (the first ring below which they stop going down)."""
+        polys = [self.polygons_v[i] for i in self.material_polygons("M_Face")]
+        polys_uv = [self.polygons_uv[i] for i in self.material_polygons("M_Face")]
+        neighbours: dict[int, set[int]] = {}
+        uv: dict[int, np.ndarray] = {}
+        for pv, pt in zip(polys, polys_uv, strict=True):
+            for k in range(len(pv)):
+                a, b = int(pv[k]), int(pv[(k + 1) % len(pv)])
+                neighbours.setdefault(a, set()).add(b)
+                neighbours.setdefault(b, set()).add(a)
+                uv[a] = self.uv[pt[k]]
+        u0, v0, u1, v1 = NOSTRIL_UV
+        box = [w for w, t in uv.items() if u0 < t[0] < u1 and v0 < t[1] < v1]
+        spacing = {w: np.mean([np.linalg.norm(uv[w] - uv[x]) for x in neighbours[w]]) for w in box}
+        inside: list[int] = []
+        rim: list[int] = []
+        for left in (True, False):
+            apex = min((w for w in box if (uv[w][0] < 0.5) == left), key=spacing.__getitem__)
+            rings, seen = [[apex]], {apex}
+            while len(rings) < 40:
+                ring = sorted({x for w in rings[-1] for x in neighbours[w]} - seen)
+                seen.update(ring)
+                rings.append(ring)
+            heights = np.array([self.neutral[r, 1].mean() for r in rings])
+            opening = int(np.argmax(np.diff(heights) >= 0.0))  # where the rings stop going down
+            deep = heights[:opening] > heights[opening] + NOSTRIL_OPENING_M
+            inside += [w for r, d in zip(rings, deep, strict=False) if d for w in r]
+            rim += [w for r in rings[int(deep.sum()) : opening + NOSTRIL_RIM_RINGS] for w in r]
+        return np.array(sorted(inside), np.int64), np.array(sorted(rim), np.int64)
+
     def chart(self, name: str, material: str, keep, box: tuple[float, float, float, float]) -> Chart:
         """The polygons of `material` whose vertices pass `keep`, over the uv `box`."""
         polys = [i for i in self.material_polygons(material) if keep(self.polygons_v[i])]
@@ -111,16 +159,20 @@ class Ict:
 
 
 def skin_parts(ict: Ict, scale: float = 1.0) -> list[SkinPart]:
-    """The three skin charts and their control-net sizes."""
+    """The three skin charts and their control-net sizes (the mouth's 28 x 28: at 20 x 20 its
+    socket could not follow mouthClose, 0.83 mm; at 28, 0.47 mm)."""
     lo, hi = MOUTH_SOCKET
     face = ict.chart("face", "M_Face", lambda v: True, (0.0, 0.0, 1.0, 1.0))
+    inside, rim = ict.nostrils()
+    face.weight = np.where(np.isin(face.vertex, inside), NOSTRIL_INSIDE_WEIGHT, 1.0)
+    face.pinned = np.isin(face.vertex, np.r_[inside, rim])
     back = ict.chart("scalp", "M_BackHead", lambda v: v.max() < lo, (1.0, 0.0, 2.0, 1.0))
     mouth = ict.chart("mouth", "M_BackHead", lambda v: np.any((v >= lo) & (v <= hi)), (1.0, 0.66, 1.26, 1.0))
     s = lambda n: max(8, round(n * scale))  # noqa: E731
     return [
-        SkinPart("face", face, (s(84), s(84))),
+        SkinPart("face", face, (s(84), s(84)), smooth=8e-3),
         SkinPart("scalp", back, (s(36), s(36))),
-        SkinPart("mouth", mouth, (s(20), s(20)), smooth=1e-4),
+        SkinPart("mouth", mouth, (s(28), s(28)), smooth=1e-4),
     ]
 
 
@@ -144,12 +196,15 @@ def fit_table(parts: list[SkinPart]) -> list[tuple[str, int, float, float, float
     for part in parts:
         assert part.error is not None and part.fit is not None
         err, vertex = part.error, part.chart.vertex
-        groups = [("all", np.ones(len(err), bool))]
+        fitted = np.ones(len(err), bool) if part.chart.weight is None else part.chart.weight == 1.0
+        groups = [("all", fitted)]
         if part.name == "face":
             groups = [
-                ("narrow face (0-6705)", vertex <= NARROW_FACE),
-                ("rest of face chart", vertex > NARROW_FACE),
+                ("narrow face (0-6705)", fitted & (vertex <= NARROW_FACE)),
+                ("rest of face chart", fitted & (vertex > NARROW_FACE)),
             ]
+        if not fitted.all():
+            groups.append(("nostril insides (not fitted)", ~fitted))
         fold = part.folds_left
         for label, sel in groups:
             e = err[sel]

@@ -57,8 +57,12 @@ def ict_parts(ict: Ict) -> tuple[tuple[PartTopology, ...], tuple[np.ndarray, ...
     return tuple(topologies), tuple(vertices)
 
 
-def render(parts: tuple[PartTopology, ...], mesh: Mesh, camera: CameraConfig, tile: int) -> Image.Image:
-    view = ViewConfig(camera=camera, size=(tile, tile), samples=4, cull_back_faces=False)
+def render(
+    parts: tuple[PartTopology, ...], mesh: Mesh, camera: CameraConfig, tile: int, cull: bool = True
+) -> Image.Image:
+    """One view; `cull=False` for ICT's mesh, whose polygons do not all wind one way (the
+    fitted head is drawn as the renderers draw it, back faces culled)."""
+    view = ViewConfig(camera=camera, size=(tile, tile), samples=4, cull_back_faces=cull)
     offscreen = Offscreen(parts, view)
     try:
         return Image.fromarray(offscreen.image(mesh))
@@ -104,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
         camera = CameraConfig(distance=0.5, yaw=yaw, target=(0.0, -0.01, 0.0))
         for row, (what, image) in enumerate(
             (
-                ("ICT mesh", render(topo, Mesh(verts), camera, tile)),
+                ("ICT mesh", render(topo, Mesh(verts), camera, tile, cull=False)),
                 ("fitted NURBS", render(animator.topology(), fitted, camera, tile)),
             )
         ):

@@ -38,8 +38,10 @@ NECK_RAMP = 0.003
 """Metres over which the trimming alpha falls from 1/2 to 0 below the cut (smooth_alpha)."""
 NECK_AO_V = (0.2, 0.3)
 """The face chart's baked occlusion fades out from v = 0.3 (below the chin) to 0.2 (the neck)."""
-TESSELLATION = {"face": 1.4, "scalp": 0.45, "mouth": 0.3}
-"""Vertices per side of each skin part, times the animator's `tessellation`."""
+TESSELLATION = {"face": 1.4, "scalp": 0.8, "mouth": 0.3}
+"""Vertices per side of each skin part, times the animator's `tessellation`. The scalp is flat
+but holds thin strips between the face chart's edges (below the earlobes, over the throat):
+at 0.45 its triangles were a centimetre wide there and the strips showed as slits."""
 MESHES = (
     ("teeth", "M_Teeth", TOOTH, 0.35, 40.0),
     ("gums", "M_GumsTongue", GUMS, 0.25, 24.0),

@@ -234,7 +234,8 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
     def pose(self, weights: dict[str, float]) -> np.ndarray:
         """The head's control net (n, m, 3) for channel weights."""
         if self.rig is not None:
-            return self.rig.net(self.rig.skin_pose(self.rig.arkit_weights(weights)), 0).copy()
+            arkit = self.rig.lids(self.rig.arkit_weights(weights))
+            return self.rig.net(self.rig.skin_pose(arkit), 0).copy()
         vw = np.array([weights.get(n, 0.0) for n in self.viseme_names])
         ew = np.array([weights.get(n, 0.0) for n in self.emotion_names])
         if self.config.blend == "midpoint":
@@ -304,7 +305,7 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         rig = self.rig
         assert rig is not None
         arkit = rig.arkit_weights(weights)
-        pose = rig.skin_pose(arkit)
+        pose = rig.skin_pose(rig.lids(arkit))
         vertices, skin = [], 0
         for part in self.model.parts:
             if part.kind in ("head", "skin"):

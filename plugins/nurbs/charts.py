@@ -16,6 +16,7 @@ the trimmed surface: a dense sampling finds the candidate, Gauss-Newton refines 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 from PIL import Image, ImageDraw, ImageFilter
@@ -41,6 +42,32 @@ class Chart:
     """Per polygon, its corners' rows into points/uv (for the mask)."""
     facing: np.ndarray
     """(P, 3) per polygon: the direction S_u x S_v must point for no fold."""
+    weight: np.ndarray | None = None
+    """(K,) per vertex sample, how much the fit follows it (None: all 1). 0 leaves the surface
+    free there, to the smoothness penalty: the insides of the nostrils, a tube curled into a
+    patch of the chart a knot span wide, which no bicubic over the chart can follow."""
+
+    pinned: np.ndarray | None = None
+    """(K,) bool: vertex samples (and the centres of their polygons) whose parameters stay the
+    chart's: parameter correction lets a sample slide to the nearest surface point, which
+    leaves a lobe of surface that no sample holds free to hang off the scan (round the nostrils)."""
+
+    def sample_pinned(self) -> np.ndarray:
+        """(K + P,) bool: the pinned vertex samples, then the polygon centres with a pinned corner."""
+        if self.pinned is None:
+            return np.zeros(len(self.points) + len(self.polygons), bool)
+        return np.r_[self.pinned, [bool(self.pinned[p].any()) for p in self.polygons]]
+
+    def sample_weights(self) -> np.ndarray:
+        """(K + P,) weights of the vertex samples, then of the polygon centres (their corners' mean)."""
+        w = np.ones(len(self.points)) if self.weight is None else self.weight
+        return np.r_[w, [w[p].mean() for p in self.polygons]]
+
+    def polygon_free(self) -> np.ndarray:
+        """(P,) bool: polygons with a corner the fit does not follow (no fold test there)."""
+        if self.weight is None:
+            return np.zeros(len(self.polygons), bool)
+        return np.array([bool(np.any(self.weight[p] < 1.0)) for p in self.polygons])
 
 
 def make_chart(
@@ -113,21 +140,26 @@ def fit_chart(
     v = np.r_[chart.uv[:, 1], chart.centre_uv[:, 1]]
     lam = smooth * len(targets) / (n * m)
     net = np.zeros((n, m, 3)) + targets.mean(0)
+    sample = chart.sample_weights()
     index, value, _, _ = grid.basis(u, v)
-    net = solve(grid, index, value, targets, lam, net, iterations=600)
+    net = solve(grid, index, value, targets, lam, net, iterations=600, weights=sample)
     k = len(chart.points)
+    pinned = chart.sample_pinned()
+    u_chart, v_chart = u.copy(), v.copy()
     for r in range(rounds):
         u, v, dist = project(grid, net, targets, u, v)
+        u[pinned], v[pinned] = u_chart[pinned], v_chart[pinned]
         if r < rounds - 2 and adapt > 0:
             # knots go where the residual is, and where the surface folds (it needs them most)
             n_c = normals_at(grid, net, u[k:], v[k:])
-            folded = np.einsum("kc,kc->k", n_c, chart.facing) <= 0.0
-            weight = dist**2
+            folded = (np.einsum("kc,kc->k", n_c, chart.facing) <= 0.0) & ~chart.polygon_free()
+            weight = sample * dist**2
             weight[k:] += folded * fold_weight
             grid, net = _move_knots(grid, net, u, v, weight, adapt)
         index, value, _, _ = grid.basis(u, v)
-        net = solve(grid, index, value, targets, lam, net, iterations=300)
+        net = solve(grid, index, value, targets, lam, net, iterations=300, weights=sample)
     u, v, _ = project(grid, net, targets, u, v)
+    u[pinned], v[pinned] = u_chart[pinned], v_chart[pinned]
     return ChartFit(grid, net, u, v)
 
 
@@ -185,6 +217,8 @@ def trim_folds(chart: Chart, fit: ChartFit, mask: np.ndarray, test: int = 512) -
         xy = [(float(u * test), float((1.0 - v) * test)) for u, v in chart.uv[poly]]
         draw.polygon(xy, fill=k + 1)
     index = np.asarray(ids, dtype=np.int64)
+    free = np.r_[False, chart.polygon_free()]
+    index = np.where(free[index], 0, index)  # the surface is not asked to follow those polygons
     rows, cols = np.nonzero(index)
     u = (cols + 0.5) / test
     v = 1.0 - (rows + 0.5) / test
@@ -218,7 +252,7 @@ def folds(chart: Chart, fit: ChartFit) -> int:
     """Polygons whose fitted surface normal opposes the mesh's (a fold of the parametrisation)."""
     k = len(chart.points)
     normals = normals_at(fit.grid, fit.net, fit.u[k:], fit.v[k:])
-    return int(np.sum(np.einsum("kc,kc->k", normals, chart.facing) < 0))
+    return int(np.sum((np.einsum("kc,kc->k", normals, chart.facing) < 0) & ~chart.polygon_free()))
 
 
 def fit_displacement(
@@ -234,7 +268,8 @@ def fit_displacement(
     `moved_threshold`): least squares, then drop the moves below a threshold and refit,
     the threshold found by bisection as the largest whose refit still holds."""
     n, m = fit.grid.shape
-    moved = np.linalg.norm(delta, axis=1) > moved_threshold
+    sample = chart.sample_weights()
+    moved = (np.linalg.norm(delta, axis=1) > moved_threshold) & (sample[: len(delta)] > 0)
     if not moved.any():
         return np.zeros(0, int), np.zeros((0, 3)), 0.0
     # the polygon centres move by their corners' mean: they hold the surface between vertices
@@ -244,10 +279,10 @@ def fit_displacement(
     moved_all = np.r_[moved, np.zeros(len(centre_delta), bool)]
     lam = smooth * len(delta_all) / (n * m)
     free = np.zeros(n * m, bool)
-    free[np.unique(index[np.r_[moved, np.linalg.norm(centre_delta, axis=1) > moved_threshold]].ravel())] = (
-        True
-    )
-    full = _solve_free(fit.grid, index, value, delta_all, lam, np.zeros((n, m, 3)), free, 200)
+    centre_moved = (np.linalg.norm(centre_delta, axis=1) > moved_threshold) & (sample[len(delta) :] > 0)
+    free[np.unique(index[np.r_[moved, centre_moved]].ravel())] = True
+    solve_free = partial(_solve_free, fit.grid, index, value, delta_all, lam, weights=sample)
+    full = solve_free(np.zeros((n, m, 3)), free, 200)
     size = np.linalg.norm(full.reshape(-1, 3), axis=1)
     thresholds = np.geomspace(2e-5, 2e-2, 24)
     best = (
@@ -259,7 +294,7 @@ def fit_displacement(
     while hi - lo > 1:
         mid = (lo + hi) // 2
         keep = free & (size > thresholds[mid])
-        dc = _solve_free(fit.grid, index, value, delta_all, lam, full * keep.reshape(n, m, 1), keep, 80)
+        dc = solve_free(full * keep.reshape(n, m, 1), keep, 80)
         err = _rms(index, value, dc, delta_all, moved_all)
         if err <= tolerance:
             lo = mid
@@ -279,7 +314,11 @@ def fit_dense_displacement(
     delta_all = np.vstack([delta, centre_delta])
     index, value, _, _ = fit.grid.basis(fit.u, fit.v)
     lam = smooth * len(delta_all) / (n * m)
-    return solve(fit.grid, index, value, delta_all, lam, np.zeros((n, m, 3)), iterations=200).reshape(-1, 3)
+    start = np.zeros((n, m, 3))
+    weights = chart.sample_weights()
+    return solve(fit.grid, index, value, delta_all, lam, start, iterations=200, weights=weights).reshape(
+        -1, 3
+    )
 
 
 def _solve_free(
@@ -291,11 +330,15 @@ def _solve_free(
     start: np.ndarray,
     free: np.ndarray,
     iterations: int,
+    weights: np.ndarray,
 ) -> np.ndarray:
     """Least squares over the free control points only, on the rows they touch (the others
     cannot change), which makes a local target's refit cheap."""
     rows = np.any(free[index], axis=1)
-    return solve(grid, index[rows], value[rows], delta[rows], lam, start, iterations=iterations, free=free)
+    return solve(
+        grid, index[rows], value[rows], delta[rows], lam, start, iterations=iterations, free=free,
+        weights=weights[rows],
+    )  # fmt: skip
 
 
 def _rms(index: np.ndarray, value: np.ndarray, dc: np.ndarray, delta: np.ndarray, moved: np.ndarray) -> float:

@@ -19,13 +19,13 @@ visemes:
   aa: {jawOpen: 0.55, mouthLowerDown: 0.25, mouthUpperUp: 0.1}        # a: jaw wide open
   E: {jawOpen: 0.3, mouthStretch: 0.35, mouthSmile: 0.15, mouthLowerDown: 0.2}  # e: open and spread
   ih: {jawOpen: 0.2, mouthSmile: 0.3, mouthStretch: 0.2}              # i: spread, jaw nearly shut
-  oh: {jawOpen: 0.4, mouthFunnel: 0.55, mouthPucker: 0.15}            # o: round and open
-  ou: {jawOpen: 0.14, mouthPucker: 0.85, mouthFunnel: 0.3}            # u w: small round lips pushed out
+  oh: {jawOpen: 0.38, mouthFunnel: 0.75, mouthPucker: 0.25}           # o: round and open
+  ou: {jawOpen: 0.12, mouthPucker: 1.0, mouthFunnel: 0.45}            # u w: small round lips pushed out
 emotions:
   joy: {mouthSmile: 0.8, cheekSquint: 0.6, eyeSquint: 0.3}            # AU6 + AU12
-  sadness: {browInnerUp: 0.8, mouthFrown: 0.6, mouthShrugLower: 0.25, browDown: 0.15}  # AU1 + AU4 + AU15 + AU17
+  sadness: {browInnerUp: 0.95, mouthFrown: 0.75, mouthShrugLower: 0.3, browDown: 0.12}  # AU1 + AU4 + AU15 + AU17
   anger: {browDown: 0.9, eyeSquint: 0.4, noseSneer: 0.3, mouthPress: 0.45, eyeWide: 0.15}  # AU4 + AU5 + AU7 + AU23
-  fear: {browInnerUp: 0.7, browOuterUp: 0.35, eyeWide: 0.7, mouthStretch: 0.5, jawOpen: 0.1}  # AU1 + AU2 + AU4 + AU5 + AU20 + AU26
+  fear: {browInnerUp: 0.8, browOuterUp: 0.35, eyeWide: 0.8, mouthStretch: 0.6, jawOpen: 0.12}  # AU1 + AU2 + AU4 + AU5 + AU20 + AU26
   disgust: {noseSneer: 0.8, mouthUpperUp: 0.5, browDown: 0.35, mouthFrown: 0.2}  # AU9 + AU10 + AU15
   surprise: {browInnerUp: 0.8, browOuterUp: 0.9, eyeWide: 0.8, jawOpen: 0.35}  # AU1 + AU2 + AU5 + AU26
 closures: [PP, FF]  # these hold the lips and jaw: emotions' mouth and jaw channels yield to them

@@ -105,6 +105,12 @@ class ArkitRig:
         self.emotion_rows = np.array([c in EXPRESSIONS for c in self.channels])
         self.yields = np.array([n.startswith(_YIELD) for n in self.names])
         self._pose = np.empty_like(self.base)
+        self._lid_channels = {
+            side: [
+                k for n, k in self.index.items() if n.startswith(("eyeLook", "eyeWide")) and n.endswith(side)
+            ]
+            for side in ("L", "R")
+        }
 
     def arkit_weights(self, weights: dict[str, float]) -> np.ndarray:
         """The 53 ARKit weights (0..1) for the track's channel values."""
@@ -135,6 +141,20 @@ class ArkitRig:
         for name, value in pairs:
             if value > 0 and name in self.index:
                 w[self.index[name]] += value
+
+    def lids(self, arkit: np.ndarray) -> np.ndarray:
+        """The weights for posing the skin: on each side, the channels that open or move the lids
+        (eyeLook*, eyeWide) yield to that side's eyeBlink, so a closed lid stays closed while the
+        eye looks up (eyeLookUp held the upper lid a sliver open) or down (eyeLookDown pushed it
+        past the lower lid) or the face is surprised (eyeWide); the eyeball still turns."""
+        out = arkit.copy()
+        for side in ("L", "R"):
+            k = self.index.get(f"eyeBlink_{side}")
+            if k is None or arkit[k] <= 0.0:
+                continue
+            for name in self._lid_channels[side]:
+                out[name] *= 1.0 - arkit[k]
+        return out
 
     def eye_turn(self, arkit: np.ndarray, side: str) -> tuple[float, float]:
         """(toward +x, up) radians for the eye on `side` ("L" at +x, "R"), from its eyeLook
