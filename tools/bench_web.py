@@ -18,16 +18,20 @@ several windows, per head.
 viewers: N programs watch one face that speaks without a pause (a bounded load test on
 loopback, `--window` seconds per N): the frames each got per second (the server sends 60),
 the viewers dropped, and the server's CPU (its /proc utime + stime over the window).
-The viewers run in one process on the same two cores, which takes CPU from the server.
+The viewers run in one process on the same two cores (each walks the byte stream's frame
+headers, no more), which takes CPU from the server.
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import base64
 import json
+import os
 import re
 import statistics
+import struct
 import subprocess
 import sys
 import tempfile
@@ -213,6 +217,63 @@ def fps(size: int, windows: int) -> None:
               f"median {statistics.median(rates):.1f} frames/s (windows of 2 s: {', '.join(f'{r:.1f}' for r in rates)})")  # fmt: skip
 
 
+class RawViewer:
+    """A viewer as cheap as a client can be: the handshake and `watch` by hand, then the
+    byte stream walked frame header by frame header, counting face frames (so that one
+    Python process can stand in for many pages without being the bottleneck)."""
+
+    def __init__(self) -> None:
+        self.frames = 0
+        self.bytes = 0
+        self.closed = False
+
+    async def run(self, url: str, stop: asyncio.Event) -> None:
+        host, port = url.split("//", 1)[1].rstrip("/").split(":")
+        reader, writer = await asyncio.open_connection(host, int(port))
+        key = base64.b64encode(os.urandom(16)).decode()
+        writer.write(
+            f"GET / HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+            f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n".encode()
+        )
+        await reader.readuntil(b"\r\n\r\n")
+        payload = json.dumps({"type": "watch"}).encode()
+        mask = os.urandom(4)
+        writer.write(
+            bytes([0x81, 0x80 | len(payload)]) + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
+        )
+        buffer = b""
+        try:
+            while not stop.is_set():
+                try:
+                    chunk = await asyncio.wait_for(reader.read(1 << 16), 0.5)
+                except TimeoutError:
+                    continue
+                if not chunk:
+                    self.closed = True
+                    return
+                self.bytes += len(chunk)
+                buffer += chunk
+                at = 0
+                while len(buffer) - at >= 2:
+                    size, head = buffer[at + 1] & 0x7F, 2
+                    if size == 126:
+                        if len(buffer) - at < 4:
+                            break
+                        size, head = struct.unpack_from(">H", buffer, at + 2)[0], 4
+                    elif size == 127:
+                        if len(buffer) - at < 10:
+                            break
+                        size, head = struct.unpack_from(">Q", buffer, at + 2)[0], 10
+                    if len(buffer) - at < head + size:
+                        break
+                    if buffer[at] & 0x0F == 2 and size and buffer[at + head] == 1:
+                        self.frames += 1
+                    at += head + size
+                buffer = buffer[at:]
+        finally:
+            writer.close()
+
+
 def viewers(counts: list[int], window: float) -> None:
     server = Server("-p", "assistant-headless")
     try:
@@ -230,23 +291,19 @@ def viewers(counts: list[int], window: float) -> None:
 
         async def step(n: int) -> None:
             stop = asyncio.Event()
-            tallies = [dict[str, int]() for _ in range(n)]
-            tasks = [asyncio.ensure_future(watcher(server.url, t, stop)) for t in tallies]
+            watchers = [RawViewer() for _ in range(n)]
+            tasks = [asyncio.ensure_future(w.run(server.url, stop)) for w in watchers]
             await asyncio.sleep(2.0)  # all connected and watching
-            for t in tallies:
-                t.clear()
+            for w in watchers:
+                w.frames = w.bytes = 0
             cpu, begin = server.cpu_seconds(), time.monotonic()
             await asyncio.sleep(window)
             used, wall = server.cpu_seconds() - cpu, time.monotonic() - begin
-            rates = sorted(t.get("frames_messages", 0) / wall for t in tallies)
+            rates = sorted(w.frames / wall for w in watchers)
+            kbs = statistics.median(w.bytes for w in watchers) / wall / 1000
             stop.set()
-            results = await asyncio.gather(*tasks, return_exceptions=True)
-            dropped = sum(isinstance(r, Exception) for r in results)
-            kbs = (
-                statistics.median(sum(t.get(k, 0) for k in ("frames", "audio", "text")) for t in tallies)
-                / wall
-                / 1000
-            )
+            await asyncio.gather(*tasks, return_exceptions=True)
+            dropped = sum(w.closed for w in watchers)
             print(f"viewers: {n:4d}: frames/s per viewer min {rates[0]:.1f} median {statistics.median(rates):.1f}; "
                   f"dropped {dropped}; server CPU {100 * used / wall:.0f}% of a core; {kbs:.0f} kB/s each")  # fmt: skip
 
@@ -270,7 +327,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=60.0, help="speech for the wire figure")
     parser.add_argument("--size", type=int, default=640, help="canvas side for the fps figure")
     parser.add_argument("--windows", type=int, default=5, help="2-second windows for the fps median")
-    parser.add_argument("--viewers", default="1,25,50,100", help="viewer counts for the load test")
+    parser.add_argument("--viewers", default="1,50,100,200", help="viewer counts for the load test")
     parser.add_argument("--window", type=float, default=10.0, help="seconds per viewer count")
     args = parser.parse_args()
     chosen = args.only or ["wire", "fps", "viewers"]
