@@ -145,6 +145,7 @@ def latency_section(mic, tmp: Path, trials: int) -> None:
 
     files = [level(espeak(tmp / f"ask{i}.wav", q), tmp) for i, q in enumerate(QUESTIONS)]
     to_final, to_say, to_heard = [], [], []
+    missed = 0
     with Session("rules", phrases=PHRASES) as session:
         for trial in range(trials):
             voice, path = files[trial % len(files)]
@@ -152,7 +153,13 @@ def latency_section(mic, tmp: Path, trials: int) -> None:
             before = len(session.started())
             played = time.monotonic()
             mic.say(path).wait(60)
-            wait_for(lambda before=before: len(session.started()) > before, 60, "the reply")
+            try:
+                wait_for(lambda before=before: len(session.started()) > before, 20, "the reply")
+            except AssertionError:
+                heard = [e.text for e in session.finals if e.mono >= played]
+                print(f"  (trial {trial}: no reply; heard {heard!r})")
+                missed += 1
+                continue
             started = session.started()[before]
             final = next(e for e in session.finals if e.mono >= played)
             try:
@@ -171,6 +178,7 @@ def latency_section(mic, tmp: Path, trials: int) -> None:
     print(f"  -> final transcript: {stats(to_final)}")
     print(f"  -> first reply sentence to say(): {stats(to_say)}")
     print(f"  -> its first sample heard: {stats(to_heard)}   (goal <= 700 ms)")
+    print(f"  questions not answered: {missed} of {trials}")
 
 
 def barge_section(mic, tmp: Path, trials: int) -> None:

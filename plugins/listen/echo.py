@@ -32,6 +32,9 @@ LEARN_QUANTILE = 0.98
 """The echo's gain is this quantile of microphone/output ratios, not their maximum: one
 misplaced frame must not make the user shout for the next seconds."""
 MIN_GAIN = 0.02
+EARLY = 0.3
+"""The echo may seem to come up to this much before its output: capture times come from the
+audio stack's latency report, and the sink's clock from its own; each may be off a little."""
 LEARN_FIRST = 50
 """Frames of echo (0.5 s) before its path is first learnt; until then the gate assumes the worst."""
 LEARN_EVERY = 25
@@ -168,7 +171,8 @@ class EchoGate:
         if self.reference is None:
             return 0.0
         heard = self.reference.media_at(captured)
-        return self.reference.loudest(heard - self.delay, heard + LOOK_AHEAD)
+        ahead = LOOK_AHEAD if self.echo_delay is None else max(LOOK_AHEAD, NEAR - self.echo_delay)
+        return self.reference.loudest(heard - self.delay, heard + ahead)
 
     def expected(self, heard: float, loudest: float) -> float:
         """The echo's loudness expected in a frame heard at media time `heard`."""
@@ -209,7 +213,7 @@ class EchoGate:
         assert self.reference is not None
         heard, mic = (np.array(column) for column in zip(*self._history, strict=True))
         best, best_score = None, ECHO_CORRELATION
-        for delay in np.arange(-LOOK_AHEAD, self.delay + 1e-9, BLOCK_SECONDS):  # capture times err too
+        for delay in np.arange(-EARLY, self.delay + 1e-9, BLOCK_SECONDS):
             out = self.reference.levels(heard - delay)
             if out.std() < SILENT or mic.std() < SILENT:
                 continue
