@@ -119,3 +119,21 @@ def test_mimikas_own_voice_does_not_barge_in(mic):
     assert session.listener.barge_ins == []
     assert not [line for line in session.lines if line.startswith("you> ")]
     assert session.listener.gate is not None and session.listener.gate.gain < 0.9  # it learnt the echo
+
+
+def test_the_portaudio_source_hears_too(mic, tmp_path):
+    """source: sounddevice (PortAudio, here through ALSA's pulse plugin to the same server)."""
+    from pipeline.plugins import load_registry
+    from plugins.assistant.listening import build_listener
+
+    mic._pactl("set-default-source", "mic.monitor")
+    hello = espeak_wav(tmp_path / "hello.wav", "Hello.")
+    listener = build_listener(load_registry(), None, {"source": "sounddevice", "phrases": PHRASES})
+    finals: list = []
+    listener.start(lambda event: finals.append(event.text) if event.kind == "final" else None)
+    try:
+        player = mic.say(hello)
+        wait_for(lambda: "hello" in finals, WAIT, "hello through PortAudio")
+        player.wait(WAIT)
+    finally:
+        listener.close()

@@ -27,7 +27,7 @@ class SounddeviceSource(Source):
         try:
             self._stream = sd.InputStream(
                 samplerate=RATE, channels=1, dtype="int16", blocksize=FRAME,
-                device=_device(device), callback=self._callback,
+                device=_input_device(sd, device), callback=self._callback,
             )  # fmt: skip
             self._stream.start()
         except Exception as exc:  # PortAudio's errors come as several types
@@ -59,5 +59,37 @@ class SounddeviceSource(Source):
             self._blocks.put(None)
 
 
-def _device(name: str | None) -> int | str | None:
-    return int(name) if name is not None and name.isdigit() else name
+def _inputs(sd: Any) -> dict[int, str]:
+    try:
+        return {i: str(d["name"]) for i, d in enumerate(sd.query_devices()) if d["max_input_channels"] > 0}
+    except Exception:  # PortAudio not initialised, or no host API
+        return {}
+
+
+def _any_device(sd: Any) -> bool:
+    try:
+        return len(sd.query_devices()) > 0
+    except Exception:
+        return False
+
+
+def _input_device(sd: Any, name: str | None) -> int | str | None:
+    """The device to record from: `name` (an index or a name), else the default input, else
+    the first input there is. PortAudio lists devices once, at import: when it saw no input
+    then (a sound server started later) it is re-initialised once, as the sink does, but only
+    when it saw no device at all: then no stream of this process can be open on it."""
+    if name is not None:
+        return int(name) if name.isdigit() else name
+    inputs = _inputs(sd)
+    if not inputs and not _any_device(sd):
+        with contextlib.suppress(Exception):
+            sd._terminate()
+            sd._initialize()
+        inputs = _inputs(sd)
+    default = sd.default.device[0] if isinstance(sd.default.device, (list, tuple)) else -1
+    with contextlib.suppress(TypeError, ValueError):
+        if int(default) in inputs:
+            return int(default)
+    preferred = [i for i, n in inputs.items() if n in ("pulse", "default")]
+    choices = preferred or list(inputs)
+    return choices[0] if choices else None
