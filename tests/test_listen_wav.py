@@ -131,3 +131,20 @@ def test_chat_listen_set_needs_listen():
     command = [sys.executable, "-m", "pipeline", "chat", "--listen-set", "source=wav"]
     done = subprocess.run(command, input="", capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert done.returncode == 2 and done.stderr.strip() == "mimika: error: --listen-set needs --listen"
+
+
+def test_mimika_check_reads_the_listener_section(tmp_path):
+    good = tmp_path / "good.yaml"
+    good.write_text(
+        "extends: assistant-headless\nlistener: {use: pocketsphinx, source: pulse, silence: 0.25}\n"
+    )
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("extends: assistant-headless\nlistener: {use: pocketsphinx, silense: 0.25}\n")
+    command = [sys.executable, "-m", "pipeline", "check"]
+    done = subprocess.run([*command, str(good)], capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    done = subprocess.run([*command, str(bad)], capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    assert done.returncode == 2
+    assert done.stderr.strip() == (
+        "mimika: error: bad.yaml: listener.silense: unknown key (did you mean 'silence'?)"
+    )
