@@ -2,10 +2,10 @@
 # Installs the system packages Mimika's tests and live playback use, where they are missing.
 # Rendering itself needs only Mesa's EGL (present on most desktops); the rest is for the tests:
 # ffmpeg (decoding check), PulseAudio (audio tests), Xvfb (window tests), libespeak-ng1 (pyttsx3),
-# Chromium and its WebDriver (the web page tests, plugins/web).
+# Chromium and its WebDriver, and Firefox (the web page tests, plugins/web).
 set -euo pipefail
 packages=(libegl1 libgl1-mesa-dri libportaudio2 libespeak-ng1 ffmpeg pulseaudio pulseaudio-utils
-          libasound2-plugins xvfb chromium chromium-driver)
+          libasound2-plugins xvfb chromium chromium-driver firefox-esr)
 missing=()
 for pkg in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")

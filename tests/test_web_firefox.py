@@ -1,0 +1,85 @@
+"""The page in Firefox too: it draws the face as the GL renderer does, plays speech in sync on
+its audio clock, shows the captions and fades on an interrupt.
+
+Real parts: `mimika serve --web`, Debian's firefox-esr over WebDriver BiDi, in a private
+Xvfb (headless Firefox finds no GL driver here; under X it draws WebGL2 through Mesa's
+llvmpipe) with a private PulseAudio null sink as its sound card (Firefox's AudioContext
+runs only on an audio device). Skips without them, except under CI=true.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+
+import numpy as np
+import pytest
+from pulse_server import PulseServer, require_pulse
+from serve_process import ServeProcess
+from web_browser import compare, offline_image
+from web_firefox import Firefox, need_firefox
+from xvfb_server import xvfb
+
+SIZE = 320
+
+
+@pytest.fixture(scope="module")
+def firefox():
+    need_firefox()
+    require_pulse()
+    with xvfb() as display:
+        pulse = PulseServer().start()
+        server = ServeProcess("-p", "assistant-headless", "--web")
+        browser = None
+        try:
+            browser = Firefox(display=display)
+            browser.open(server.url.replace("ws://", "http://") + f"?size={SIZE}&autoplay")
+            browser.wait(lambda: browser.js("window.mimika && mimika.drawn > 3 && mimika.state === 'connected'"),
+                         90, "the face and the connection")  # fmt: skip
+            yield browser
+        finally:
+            if browser is not None:
+                browser.close()
+            server.stop()
+            pulse.stop()
+
+
+def test_firefox_draws_the_face_as_the_gl_renderer_does(firefox: Firefox) -> None:
+    from PIL import Image
+
+    offline, values = offline_image("assistant-headless", ["renderer.use=web", "audio.use=web"], {}, SIZE)
+    assert firefox.js("mimika.missingUniforms") == []
+    firefox.js(f"mimikaPose({values})")
+    start = firefox.js("mimika.drawn")
+    firefox.wait(lambda: firefox.js("mimika.drawn") >= start + 3, 30, "frames drawn")
+    data = firefox.js("document.getElementById('face').toDataURL('image/png')")
+    with Image.open(io.BytesIO(base64.b64decode(data.split(",", 1)[1]))) as image:
+        page = np.asarray(image.convert("RGB"))
+    firefox.js("mimikaPose(null)")
+    found = compare(page, offline)
+    assert found["mean"] <= 0.5 and found["far"] <= 0.002, found
+
+
+def test_firefox_plays_speech_in_sync_with_captions_and_fades_on_interrupt(firefox: Firefox) -> None:
+    firefox.js("(mimika.frames = [], mimika.words = [], mimikaSend({type: 'say', text: "
+               "'Hello! [joy] Peter picked a peck of pickled peppers, and then he walked home.'}))")  # fmt: skip
+    firefox.wait(lambda: firefox.js("mimika.audioRunning"), 30, "the AudioContext to run")
+    firefox.wait(lambda: firefox.js("mimika.words.length") >= 13, 40, "every caption")
+    end = firefox.js("mimika.words.at(-1).end")
+    firefox.wait(lambda: firefox.js(f"mimika.frames.length > 0 && mimika.frames.at(-1).heard > {end}"), 40,
+                 "the last word to be heard")  # fmt: skip
+    frames = firefox.js("mimika.frames.filter((f) => f.audible)")
+    assert len(frames) >= 10
+    p95 = float(np.percentile(np.abs([f["drawn"] - f["heard"] for f in frames]), 95))
+    assert p95 <= 0.020, f"drawn minus heard: p95 {p95 * 1000:.1f} ms"
+    words = firefox.js("mimika.words")
+    assert all(w["heard"] is not None and w["heard"] < w["end"] for w in words), words
+
+    firefox.js(
+        "mimikaSend({type: 'say', text: 'A long sentence for the listener to interrupt before its end.'})"
+    )
+    firefox.wait(lambda: firefox.js("mimika.frames.length > 0 && mimika.frames.at(-1).audible"), 30, "speech")
+    firefox.js("(mimika.fades = [], mimikaSend({type: 'interrupt'}))")
+    fade = firefox.wait(lambda: firefox.js("mimika.fades.length && mimika.fades[0].silentAfter !== undefined && mimika.fades[0]"),
+                        10, "the fade")  # fmt: skip
+    assert 0.0 <= fade["startsAfter"] <= fade["silentAfter"] <= 0.030, fade

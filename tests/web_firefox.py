@@ -1,0 +1,148 @@
+"""A real headless Firefox for the web page tests, driven over WebDriver BiDi (Firefox's own
+remote protocol, so no geckodriver is needed): navigate and evaluate scripts.
+
+Skips where Firefox is missing, except under CI=true (tools/system_deps.sh installs
+Debian's firefox-esr).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+import websockets
+
+FIREFOX = shutil.which("firefox-esr") or shutil.which("firefox")
+
+PREFS = {
+    "media.autoplay.default": 0,  # allowed: stands in for the click a person gives
+    "media.autoplay.blocking_policy": 0,
+    "app.update.enabled": False,
+    "browser.shell.checkDefaultBrowser": False,
+    "datareporting.policy.dataSubmissionEnabled": False,
+    "toolkit.telemetry.enabled": False,
+    "network.connectivity-service.enabled": False,
+    "network.captive-portal-service.enabled": False,
+    "browser.safebrowsing.malware.enabled": False,
+    "browser.safebrowsing.phishing.enabled": False,
+    "extensions.update.enabled": False,
+    "webgl.force-enabled": True,
+    "webgl.out-of-process": False,
+    "gfx.x11-egl.force-enabled": True,
+}
+
+
+def need_firefox() -> None:
+    if FIREFOX is None:
+        why = "the Firefox page tests need firefox (run tools/system_deps.sh)"
+        if os.environ.get("CI") == "true":
+            pytest.fail(why)
+        pytest.skip(why)
+
+
+class Firefox:
+    """One headless Firefox with a fresh profile; `open(url)`, `js(expression)`."""
+
+    def __init__(self, width: int = 800, height: int = 900, display: str | None = None) -> None:
+        need_firefox()
+        self.profile = tempfile.mkdtemp(prefix="mimika-firefox-")
+        with open(os.path.join(self.profile, "user.js"), "w", encoding="utf-8") as prefs:
+            for key, value in PREFS.items():
+                prefs.write(f"user_pref({json.dumps(key)}, {json.dumps(value)});\n")
+        # headless Firefox finds no GL driver here (WebGL off); under an X server (Xvfb) it
+        # draws WebGL2 through Mesa's llvmpipe
+        mode = ["--headless"] if display is None else []
+        env = {**os.environ, **({"DISPLAY": display} if display else {})}
+        self.process = subprocess.Popen(
+            [FIREFOX or "firefox", *mode, "--no-remote", "--profile", self.profile,
+             "--remote-debugging-port", "0", f"--width={width}", f"--height={height}"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env,
+        )  # fmt: skip
+        assert self.process.stderr is not None
+        url = None
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            line = self.process.stderr.readline()
+            found = re.search(r"WebDriver BiDi listening on (ws://\S+)", line)
+            if found:
+                url = found.group(1)
+                break
+            if not line and self.process.poll() is not None:
+                break
+        if url is None:
+            self.close()
+            raise AssertionError("Firefox did not open its remote protocol")
+        threading.Thread(target=lambda: [None for _ in self.process.stderr or []], daemon=True).start()
+        self.loop = asyncio.new_event_loop()
+        self.ws = self.loop.run_until_complete(
+            websockets.connect(url.rstrip("/") + "/session", max_size=2**24)
+        )
+        self.next_id = 0
+        self.call("session.new", {"capabilities": {}})
+        self.context = self.call("browsingContext.getTree", {})["contexts"][0]["context"]
+
+    def call(self, method: str, params: dict[str, Any]) -> Any:
+        self.next_id += 1
+        ident = self.next_id
+
+        async def roundtrip() -> Any:
+            await self.ws.send(json.dumps({"id": ident, "method": method, "params": params}))
+            while True:
+                message = json.loads(await asyncio.wait_for(self.ws.recv(), 60))
+                if message.get("id") == ident:
+                    if message.get("type") == "error":
+                        raise AssertionError(f"{method}: {message.get('error')}: {message.get('message')}")
+                    return message["result"]
+
+        return self.loop.run_until_complete(roundtrip())
+
+    def open(self, url: str) -> None:
+        self.call("browsingContext.navigate", {"context": self.context, "url": url, "wait": "complete"})
+
+    def js(self, expression: str) -> Any:
+        """The value of a script expression, as JSON (the page makes it with JSON.stringify)."""
+        result = self.call(
+            "script.evaluate",
+            {
+                "expression": f"JSON.stringify({expression})",
+                "target": {"context": self.context},
+                "awaitPromise": False,
+            },
+        )
+        if result.get("type") == "exception":
+            raise AssertionError(f"script failed: {result['exceptionDetails'].get('text')}")
+        value = result["result"].get("value")
+        return None if value is None else json.loads(value)
+
+    def wait(self, condition: Callable[[], Any], timeout: float = 60.0, what: str = "the page") -> Any:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            value = condition()
+            if value:
+                return value
+            time.sleep(0.05)
+        state = self.js("window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn}")
+        raise AssertionError(f"timed out waiting for {what}: {state}")
+
+    def close(self) -> None:
+        try:
+            if getattr(self, "ws", None) is not None:
+                self.loop.run_until_complete(self.ws.close())
+                self.loop.close()
+        finally:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+            shutil.rmtree(self.profile, ignore_errors=True)
