@@ -92,3 +92,27 @@ def test_an_interrupt_fades_within_30_ms_of_reaching_the_page(page: Browser) -> 
     assert fade["heardSilentAfter"] == pytest.approx(fade["silentAfter"] + fade["outputLatency"], abs=1e-3)
     page.wait(lambda: page.js("const f = window.mimika.frames.at(-1); return f && !f.audible"), 5,
               "silence after the fade")  # fmt: skip
+
+
+def test_without_a_click_the_page_asks_for_one_and_the_click_starts_the_sound() -> None:
+    """The page never starts its AudioContext by itself (browsers refuse without a gesture);
+    it says so on a button, and a click on it starts the sound."""
+    need_chromium()
+    server = ServeProcess("-p", "assistant-headless", "--web")
+    browser = Browser()
+    try:
+        browser.open(server.url.replace("ws://", "http://") + "?size=160")
+        wait_drawn(browser)
+        browser.wait(lambda: browser.stats("state") == "connected", what="the connection")
+        button = browser.driver.find_element("id", "start")
+        assert button.is_displayed() and "click" in button.text.lower()
+        assert "click" in browser.js("return document.getElementById('state').textContent")
+        say(browser, "Hello there, can you hear me?")
+        browser.wait(lambda: browser.stats("bytes")["audio"] > 0, 30, "audio to arrive")
+        assert not browser.stats("audioRunning")
+        button.click()
+        browser.wait(lambda: browser.stats("audioRunning"), 30, "the click to start the sound")
+        browser.wait(lambda: not button.is_displayed(), 10, "the button to go")
+    finally:
+        browser.close()
+        server.stop()
