@@ -32,8 +32,10 @@ NOSTRIL_BOX = (0.38, 0.50, 0.62, 0.61)
 """(u0, v0, u1, v1) of the face chart holding both nostrils."""
 SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]), np.array([0.03, 0.03, 0.03])
 IRIS_RADIUS = 0.006
-NECK_CUT = -0.19
-"""y below which the skin is cut away: ICT's neck ends in ragged chart edges at the shoulders."""
+NECK_CUT = -0.165
+"""y below which the skin is cut away: ICT's neck ends in ragged chart edges at the shoulders,
+and between -0.19 and -0.16 the face and back-of-head charts zigzag into each other over the
+collarbones (both fitted apart, their shading differed there: light spikes at -0.19)."""
 NECK_RAMP = 0.003
 """Metres over which the trimming alpha falls from 1/2 to 0 below the cut (smooth_alpha)."""
 NECK_AO_V = (0.2, 0.3)
