@@ -190,26 +190,41 @@ def barge_section(mic, tmp: Path, trials: int) -> None:
     voice, path = level(clip, tmp)
     onset_in_file, _ = speech_span(voice, 16000)
     read, write = os.pipe()
-    latencies = []
+    latencies, missed = [], 0
     with os.fdopen(write, "w") as typing, Session("echo", os.fdopen(read)) as session:
+
+        def story() -> list:
+            return [e for e in session.started() if e.text.startswith("Once upon")]
+
         for _ in range(trials):
-            before, barges = len(session.started()), len(session.listener.barge_ins)
+            barges, finals = len(session.listener.barge_ins), len(session.finals)
             typing.write(LONG + "\n")
             typing.flush()
-            wait_for(lambda before=before: len(session.started()) > before, 60, "Mimika to speak")
-            first = session.started()[before].time
+            told = len(story())
+            wait_for(lambda told=told: len(story()) > told, 60, "Mimika to tell the story")
+            first = story()[-1].time
             wait_for(lambda first=first: session.assistant.now() > first + 2.0, 60, "two seconds of it")
             played = time.monotonic()
             mic.say(path).wait(60)
-            wait_for(lambda barges=barges: len(session.listener.barge_ins) > barges, 60, "the barge-in")
-            barge = session.listener.barge_ins[barges]
             try:
-                latencies.append(barge.mono - capture_time_of(session.listener, voice, onset_in_file, played))
-            except AssertionError as exc:  # the onset cannot be placed: say so, and go on
-                print(f"  (a trial left out: {exc})")
-            time.sleep(1.0)  # the user's words are spoken back (echo): let that finish
+                wait_for(lambda barges=barges: len(session.listener.barge_ins) > barges, 5, "the barge-in")
+            except AssertionError:
+                missed += 1
+                print("  (a trial with no barge-in)")
+            else:
+                barge = session.listener.barge_ins[barges]
+                try:
+                    latencies.append(
+                        barge.mono - capture_time_of(session.listener, voice, onset_in_file, played)
+                    )
+                except AssertionError as exc:  # the onset cannot be placed: say so, and go on
+                    print(f"  (a trial left out: {exc})")
+            # the user's words are heard and spoken back (echo): let that end before the next
+            wait_for(lambda finals=finals: len(session.finals) > finals, 60, "the user's words")
+            time.sleep(0.5)
             wait_for(session.assistant.idle, 60, "the echo of the user's words")
     print(f"barge-in: user's speech onset -> interrupt(): {stats(latencies)} (+ ~28 ms to the fade's end)")
+    print(f"  barge-ins missed: {missed} of {trials}")
 
 
 def false_section(mic, seconds: float) -> None:
@@ -235,13 +250,14 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=120.0, help="The false-barge-in session.")
     parser.add_argument("--trials", type=int, default=8, help="Latency and barge-in trials.")
     parser.add_argument("--skip-wer", action="store_true")
+    parser.add_argument("--only-false", action="store_true", help="Only the false-barge-in session.")
     args = parser.parse_args()
     from pulse_server import PulseServer, require_pulse
     from virtual_mic import VirtualMic, require_paplay
 
     with tempfile.TemporaryDirectory() as folder:
         tmp = Path(folder)
-        if not args.skip_wer:
+        if not args.skip_wer and not args.only_false:
             wer_section(tmp)
         require_pulse()
         require_paplay()
@@ -249,8 +265,9 @@ def main() -> int:
         mic = VirtualMic(server)
         mic.echo(gain_db=-10.0)
         try:
-            latency_section(mic, tmp, args.trials)
-            barge_section(mic, tmp, args.trials)
+            if not args.only_false:
+                latency_section(mic, tmp, args.trials)
+                barge_section(mic, tmp, args.trials)
             false_section(mic, args.seconds)
         finally:
             mic.close()

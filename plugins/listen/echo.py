@@ -32,6 +32,9 @@ LEARN_QUANTILE = 0.98
 """The echo's gain is this quantile of microphone/output ratios, not their maximum: one
 misplaced frame must not make the user shout for the next seconds."""
 MIN_GAIN = 0.02
+RESYNC = 0.5
+"""Seconds after a dropout (frames of exact zeros: an underrun in the path, a machine stall)
+during which the gate assumes the worst again, and relearns the echo's path."""
 EARLY = 0.3
 """The echo may seem to come up to this much before its output: capture times come from the
 audio stack's latency report, and the sink's clock from its own; each may be off a little."""
@@ -161,6 +164,7 @@ class EchoGate:
         self._run_start = 0.0
         self._seen = 0
         self.gain = max_gain
+        self._unsure_until = -math.inf
         self.echo_delay: float | None = None
         """The learnt delay of the echo path, seconds (None: not yet learnt)."""
         self.trace: list[tuple[float, float, float, float, bool]] | None = None
@@ -190,6 +194,11 @@ class EchoGate:
             return False, False, 0.0
         heard = self.reference.media_at(captured)
         echo = self.expected(heard, loudest)
+        if rms == 0.0 and echo > 10 * SILENT:  # exact silence where the echo should be: a dropout
+            self._unsure_until = captured + RESYNC  # in the path, after which its delay may move
+            self._history.clear()
+        if captured < self._unsure_until:
+            echo = self.max_gain * loudest
         if self.trace is not None:
             self.trace.append((captured, rms, echo, loudest, is_speech))
         if is_speech and rms > self.margin * echo + SILENT:
