@@ -322,3 +322,18 @@ def test_the_lips_shut_for_pp_and_part_for_aa() -> None:
     opened, shut, smiling = inside[:, :256], inside[:, 256:512], inside[:, 512:]
     assert opened.sum() > 3000
     assert shut.sum() < 5 and smiling.sum() < 5
+
+
+def test_weld_frames_summed_over_targets_match_the_posed_surface(animator: NurbsAnimator) -> None:
+    """The weld's frames (the other surface's point and tangents at its rows) are kept per target
+    and summed each frame; for any weights they equal the frame evaluated on the posed net."""
+    rig = animator.rig
+    assert rig is not None
+    weights = np.random.default_rng(0).uniform(0.0, 1.0, len(rig.names))
+    pose = rig.skin_pose(weights).copy()
+    for (_, other, weld), (base, rows, frames) in zip(animator._welds, animator._weld_frames, strict=True):
+        assert 0 < len(rows) < len(rig.names)  # only the targets that reach the seam
+        direct = weld.frame(rig.net(pose, other))
+        summed = (base + weights[rows] @ frames).reshape(direct.shape)
+        assert np.allclose(summed, direct, atol=1e-9)
+        assert not np.allclose(summed, base.reshape(direct.shape), atol=1e-5)  # the pose moved it

@@ -110,6 +110,7 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         self._channel_index: dict[str, int] = {}
         self._values: np.ndarray | None = None
         self._topology = self._make_topology()
+        self._weld_frames: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._welds = self._make_welds()
 
     # -- set-up ------------------------------------------------------------------------
@@ -156,7 +157,10 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
 
     def _make_welds(self) -> list[tuple[int, int, Weld]]:
         """(part slot, the other part's skin index, weld) for each seam the model names in info
-        "welds" (pairs of skin part names, welded both ways)."""
+        "welds" (pairs of skin part names, welded both ways). Each weld's frames (the other
+        surface's point and tangents at its rows) are kept for the neutral net and per target
+        that moves the other surface there: a pose's frame is their weighted sum (eq. 11 again),
+        where gathering the posed net each frame cost 1-2 ms."""
         if self.rig is None:
             return []
         slot = {p.name: k for k, p in enumerate(self.model.parts)}
@@ -177,7 +181,21 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
                     Grid(pb.knots_u, pb.knots_v), pb.control, pb.texture[..., 3],
                 )  # fmt: skip
                 welds.append((slot[a], skin[b], weld))
+                self._weld_frames.append(self._frames(weld, skin[b]))
         return welds
+
+    def _frames(self, weld: Weld, other: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(neutral frame (K*9,), target rows (T,), their frames (T, K*9)) of a weld toward skin
+        part `other`, for the targets whose displacement reaches the weld's control points."""
+        rig = self.rig
+        assert rig is not None
+        lo, hi = 3 * rig.offsets[other], 3 * rig.offsets[other + 1]
+        shape = rig.skin[other].control.shape
+        base = weld.frame(rig.skin[other].control).reshape(-1)
+        used = np.unique(weld.index)
+        rows = [k for k in range(len(rig.names)) if np.any(rig.deltas[k, lo:hi].reshape(-1, 3)[used])]
+        frames = [weld.frame(rig.deltas[k, lo:hi].reshape(shape)).reshape(-1) for k in rows]
+        return base, np.array(rows, np.int64), np.array(frames).reshape(len(rows), base.size)
 
     def _make_topology(self) -> tuple[PartTopology, ...]:
         parts = []
@@ -305,7 +323,8 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         rig = self.rig
         assert rig is not None
         arkit = rig.arkit_weights(weights)
-        pose = rig.skin_pose(rig.lids(arkit))
+        lids = rig.lids(arkit)
+        pose = rig.skin_pose(lids)
         vertices, skin = [], 0
         for part in self.model.parts:
             if part.kind in ("head", "skin"):
@@ -320,8 +339,9 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
                 vertices.append(self._moved(part, turn, partial(self._eye_net, part, *turn)))
             else:
                 vertices.append(self._static[part.name])
-        for slot, other, weld in self._welds:
-            weld.apply(vertices[slot], rig.net(pose, other))
+        for (slot, _, weld), (base, rows, frames) in zip(self._welds, self._weld_frames, strict=True):
+            frame = base + lids[rows] @ frames if len(rows) else base
+            weld.apply_frame(vertices[slot], frame.reshape(-1, 3, 3))
         return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
 
     def _moved(self, part: Part, pose: object, net: Callable[[], np.ndarray]) -> np.ndarray:

@@ -42,18 +42,34 @@ class Weld:
     index: np.ndarray
     """(K, 16) flat control indices of the other surface at each row's nearest point."""
     basis: np.ndarray
-    """(3, K, 16) float32: basis values, d/du and d/dv there (fixed: the knots do not move)."""
+    """(3, K, 16) float32: basis values, d/du and d/dv there (fixed: the knots do not move;
+    plugins/web exports this layout)."""
     sign: float = 1.0
     """+1 or -1: the other surface's S_u x S_v turned to this one's outward normal."""
+
+    def __post_init__(self) -> None:
+        self._rows = np.ascontiguousarray(self.basis.transpose(1, 0, 2), dtype=np.float64)
+        """(K, 3, 16): the basis per vertex, for batched matmuls (einsum was 4x slower)."""
+
+    def frame(self, other_net: np.ndarray) -> np.ndarray:
+        """(K, 3, 3): the other surface's point, S_u and S_v at each row's parameters, for its net
+        (n, m, 3) or a displacement of it: linear in the net, so a pose's frame is the neutral
+        frame plus the weighted frames of the targets' displacements (see apply_frame)."""
+        return np.matmul(self._rows, other_net.reshape(-1, 3)[self.index])
 
     def apply(self, vertices: np.ndarray, other_net: np.ndarray) -> None:
         """Move `vertices` (N, 6) float32 in place toward the other surface posed as `other_net`
         (n, m, 3): a target moves both sides of the seam, so the weld follows it and no crack opens."""
+        self.apply_frame(vertices, self.frame(other_net))
+
+    def apply_frame(self, vertices: np.ndarray, frame: np.ndarray) -> None:
+        """As apply, from the other surface's frame (K, 3, 3) at the rows (see frame)."""
         if not len(self.vertex):
             return
-        control = other_net.reshape(-1, 3).astype(np.float32)[self.index]  # (K, 16, 3)
-        point, su, sv = np.einsum("bkj,kjc->bkc", self.basis, control)
-        normal = self.sign * np.cross(su, sv)
+        point, su, sv = frame[:, 0], frame[:, 1], frame[:, 2]
+        # S_u x S_v by rolled components (np.cross on these strided rows cost 0.5 ms)
+        normal = su[:, [1, 2, 0]] * sv[:, [2, 0, 1]] - su[:, [2, 0, 1]] * sv[:, [1, 2, 0]]
+        normal *= self.sign
         normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-12)
         rows = vertices[self.vertex]
         rows[:, :3] += self.weight * (point - rows[:, :3])
