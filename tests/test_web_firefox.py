@@ -23,13 +23,14 @@ from xvfb_server import xvfb
 SIZE = 320
 
 
-@pytest.fixture(scope="module")
-def firefox():
+@pytest.fixture(scope="module", params=["pcm", "opus"])
+def firefox(request):
+    """Firefox on the page, its audio sent as 16-bit PCM or as Opus (decoded in a worker)."""
     need_firefox()
     require_pulse()
     with xvfb() as display:
         pulse = PulseServer().start()
-        server = ServeProcess("-p", "assistant-headless", "--web")
+        server = ServeProcess("-p", "assistant-headless", "--web", "--set", f"audio.codec={request.param}")
         browser = None
         try:
             browser = Firefox(display=display)

@@ -52,7 +52,7 @@ def test_the_page_and_the_model_are_served_on_the_websocket_port(server) -> None
     assert "default-src 'self'" in headers["Content-Security-Policy"]
     status, body, headers = get(server.url, "/model.bin")
     assert status == 200 and body[:4] == b"MIMK" and headers["Content-Type"] == "application/octet-stream"
-    for name in ("app.js", "face.js", "worklet.js", "page.css", "shaders.json"):
+    for name in ("app.js", "face.js", "worklet.js", "decoder.js", "page.css", "shaders.json"):
         assert get(server.url, "/" + name)[0] == 200, name
 
 

@@ -34,10 +34,11 @@ WORDS = [
 ]
 
 
-@pytest.fixture(scope="module")
-def page():
+@pytest.fixture(scope="module", params=["pcm", "opus"])
+def page(request):
+    """The page, its audio sent as 16-bit PCM or as Opus (decoded in a worker)."""
     need_chromium()
-    server = ServeProcess("-p", "assistant-headless", "--web")
+    server = ServeProcess("-p", "assistant-headless", "--web", "--set", f"audio.codec={request.param}")
     browser = Browser()
     try:
         browser.open(server.url.replace("ws://", "http://") + "?size=320&autoplay")

@@ -170,3 +170,42 @@ def test_the_page_shows_its_connection_and_reconnects_to_a_restarted_server() ->
         server.stop()
         if again is not None:
             again.stop()
+
+
+def test_opus_packets_carry_the_media_time_their_decoded_audio_belongs_at() -> None:
+    """Encoded by libopus (PyAV) as the web sink does, decoded by libopus again: placed at
+    the times the packets carry, the audio lands where it was on the timeline (within a
+    millisecond), and a run that does not follow on starts a fresh stream."""
+    import av
+    import numpy as np
+
+    from plugins.web.opus import RATE, OpusStream
+
+    sent: list[bytes] = []
+    stream = OpusStream(sent.append)
+    rate, start = 22050, 22050
+    t = np.arange(rate) / rate
+    tone = (0.4 * np.sin(2 * np.pi * (200 + 600 * t) * t) * np.hanning(rate)).astype(np.float32)
+    for k in range(0, rate, 2205):  # chunks as the synthesizer writes them
+        stream.write(start + k, tone[k : k + 2205], rate)
+    stream.flush()
+    firsts = [m[1] for m in sent]
+    assert firsts[0] == 1 and not any(firsts[1:])
+    decoder = av.CodecContext.create("libopus", "r")
+    decoder.sample_rate, decoder.layout = RATE, "mono"
+    timeline = np.zeros(3 * RATE, np.float32)
+    for message in sent:
+        (when,) = struct.unpack_from("<d", message, 8)
+        for frame in decoder.decode(av.Packet(message[16:])):
+            samples = frame.to_ndarray().reshape(-1).astype(np.float32)
+            at = round(when * RATE)
+            timeline[at : at + len(samples)] += samples
+    reference = np.zeros_like(timeline)
+    upsampled = np.interp(np.arange(round(len(tone) * RATE / rate)) / RATE, t, tone)
+    reference[RATE : RATE + len(upsampled)] = upsampled
+    lags = range(-96, 97)
+    scores = [float(np.dot(np.roll(timeline, -lag), reference)) for lag in lags]
+    best = list(lags)[int(np.argmax(scores))]
+    assert abs(best) <= RATE // 1000, f"decoded audio {best / RATE * 1000:.2f} ms off its time"
+    stream.write(3 * rate, tone[:2205], rate)  # a new run: a fresh stream
+    assert [m[1] for m in sent[len(firsts) :]][:1] == [1]

@@ -6,7 +6,7 @@
     python tools/bench_web.py --only viewers --viewers 1,25,50,100
 
 wire: a real `mimika serve --web` speaks `--seconds` of text while a program watches it
-as a page does; every message is counted with its WebSocket header. The baseline, in the
+as a page does, its audio as PCM and then as Opus; every message is counted with its WebSocket header. The baseline, in the
 same run: the same text rendered by the video renderer (H.264 + AAC, 640x640, 30 fps, the
 default profile), its streams' bytes per second read from the file. Printed: bytes per
 second of the face (weights), of the audio (16-bit PCM) and in all, and the ratios.
@@ -125,8 +125,8 @@ async def watcher(url: str, counts: dict[str, int], stop: asyncio.Event) -> None
             counts[kind + "_messages"] = counts.get(kind + "_messages", 0) + 1
 
 
-def wire(seconds: float) -> None:
-    server = Server("-p", "assistant-headless")
+def wire(seconds: float, codec: str) -> None:
+    server = Server("-p", "assistant-headless", "--set", f"audio.codec={codec}")
     try:
         counts: dict[str, int] = {}
 
@@ -164,7 +164,8 @@ def wire(seconds: float) -> None:
     print(
         f"wire: {spoken:.1f} s of speech over {wall:.1f} s; {counts.get('frames_messages', 0) / wall:.1f} face frames/s"
     )
-    print(f"  page: face {face / 1000:.1f} kB/s, audio (PCM 16-bit, 22.05 kHz) {audio / 1000:.1f} kB/s, "
+    kind = "PCM 16-bit, 22.05 kHz" if codec == "pcm" else "Opus 24 kbit/s"
+    print(f"  page: face {face / 1000:.1f} kB/s, audio ({kind}) {audio / 1000:.1f} kB/s, "
           f"events {text / 1000:.2f} kB/s, all {(face + audio + text) / 1000:.1f} kB/s")  # fmt: skip
     print(f"  H.264 640x640 30 fps ({duration:.1f} s): video {video / 1000:.1f} kB/s, AAC {sound / 1000:.1f} kB/s, "
           f"all {(video + sound) / 1000:.1f} kB/s")  # fmt: skip
@@ -325,6 +326,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", choices=["wire", "fps", "viewers"], action="append")
     parser.add_argument("--seconds", type=float, default=60.0, help="speech for the wire figure")
+    parser.add_argument(
+        "--codec", choices=["pcm", "opus"], action="append", help="the page's audio (both by default)"
+    )
     parser.add_argument("--size", type=int, default=640, help="canvas side for the fps figure")
     parser.add_argument("--windows", type=int, default=5, help="2-second windows for the fps median")
     parser.add_argument("--viewers", default="1,50,100,200", help="viewer counts for the load test")
@@ -332,7 +336,8 @@ def main() -> None:
     args = parser.parse_args()
     chosen = args.only or ["wire", "fps", "viewers"]
     if "wire" in chosen:
-        wire(args.seconds)
+        for codec in args.codec or ["pcm", "opus"]:
+            wire(args.seconds, codec)
     if "fps" in chosen:
         fps(args.size, args.windows)
     if "viewers" in chosen:

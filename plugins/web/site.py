@@ -17,6 +17,7 @@ PAGE_FILES = {
     "app.js": "text/javascript; charset=utf-8",
     "face.js": "text/javascript; charset=utf-8",
     "worklet.js": "text/javascript; charset=utf-8",
+    "decoder.js": "text/javascript; charset=utf-8",
     "page.css": "text/css; charset=utf-8",
 }
 """The shipped page: plain WebGL2 JavaScript and an AudioWorklet, no build step."""

@@ -58,7 +58,10 @@ class Timeline {
 }
 
 class Audio {
-  constructor(rate) { this.rate = rate; this.context = null; this.pending = []; this.audible = false; this.reports = []; }
+  constructor(rate, opus = false) {
+    this.rate = rate; this.context = null; this.pending = []; this.audible = false; this.opus = opus;
+    this.packets = [];  // Opus packets that came before the sound started
+  }
 
   async start() {
     const context = new AudioContext({sampleRate: this.rate, latencyHint: "interactive"});
@@ -74,6 +77,22 @@ class Audio {
     if (context.state !== "running") await context.resume();
     for (const m of this.pending) this.node.port.postMessage(m);
     this.pending = [];
+    if (this.opus) {  // a worker decodes; its samples go to the worklet without this thread
+      if (typeof AudioDecoder === "undefined") throw new Error("this browser has no WebCodecs AudioDecoder for Opus");
+      this.decoder = new Worker("decoder.js");
+      this.decoder.onmessage = (e) => stats.errors.push({message: `opus: ${e.data.error}`});
+      const channel = new MessageChannel();
+      this.node.port.postMessage({type: "port", port: channel.port1}, [channel.port1]);
+      this.decoder.postMessage({type: "port", port: channel.port2, rate: this.rate}, [channel.port2]);
+      for (const p of this.packets) this.decoder.postMessage(p, [p.data.buffer]);
+      this.packets = [];
+    }
+  }
+
+  packet(first, time, data) {
+    const message = {type: "packet", first, time, data};
+    if (this.decoder) this.decoder.postMessage(message, [data.buffer]);
+    else if (this.packets.push(message) > 500) this.packets.splice(0, 250);
   }
 
   send(message, transfer) {
@@ -298,6 +317,15 @@ function receiveBinary(buffer) {
     }
     frames.add(time, values);
     timeline.anchor();
+  } else if (kind === 3) {  // an Opus packet (plugins/web/opus.py)
+    stats.bytes.audio += buffer.byteLength;
+    const first = view.getUint8(1) === 1, rate = view.getUint32(4, true), time = view.getFloat64(8, true);
+    if (!audio) {
+      audio = new Audio(rate, true);
+      timeline.rate = rate;
+      if (stats.autoplay) startAudio();
+    }
+    audio.packet(first, time, new Uint8Array(buffer.slice(16)));
   } else if (kind === 2) {
     stats.bytes.audio += buffer.byteLength;
     const rate = view.getUint32(4, true), start = view.getFloat64(8, true);

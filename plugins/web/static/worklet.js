@@ -16,7 +16,9 @@ class MimikaPlayer extends AudioWorkletProcessor {
   }
 
   receive(message) {
-    if (message.type === "audio") {
+    if (message.type === "port") {  // decoded Opus comes straight from the decoding worker
+      message.port.onmessage = (event) => this.receive(event.data);
+    } else if (message.type === "audio") {
       const chunk = {start: message.start, samples: message.samples};
       if (chunk.start >= this.silentFrom) this.silentFrom = Infinity;  // new speech after a fade
       let i = this.chunks.length;
