@@ -11,6 +11,7 @@ Events go to `on_event` on this thread: keep it quick.
 from __future__ import annotations
 
 import logging
+import queue
 import threading
 import time
 from abc import ABC, abstractmethod
@@ -85,15 +86,18 @@ class Listener(ABC, Generic[ConfigT]):
         self._captured: deque[Block] = deque()
         self._kept = 0
         self.barge_ins: list[BargeIn] = []
+        self._frames: queue.Queue[tuple[np.ndarray, float] | None] = queue.Queue()
+        """Gated frames on their way from the capture thread to the recognizer's."""
 
     # --- what a recognizer provides -------------------------------------------------------
     @abstractmethod
     def is_speech(self, frame: np.ndarray) -> bool:
-        """The VAD's verdict on one 10 ms int16 frame."""
+        """The VAD's verdict on one 10 ms int16 frame (on the capture thread)."""
 
     @abstractmethod
     def recognize(self, frame: np.ndarray, captured: float) -> None:
-        """Take one frame (silence where it was gated); emit SpeechStarted, Partial, Final."""
+        """Take one frame (silence where it was gated); emit SpeechStarted, Partial, Final
+        (on the recognizer's thread)."""
 
     def in_utterance(self) -> bool:
         """The recognizer is inside an utterance now."""
@@ -155,19 +159,37 @@ class Listener(ABC, Generic[ConfigT]):
 
     # --- the thread -----------------------------------------------------------------------
     def _run(self) -> None:
-        error: str | None = None
+        """Capture and gate here; recognize on a thread of its own, so that a decoder slowed
+        by a loaded machine never delays a barge-in (the queue between them is unbounded:
+        the recognizer catches up when the machine does)."""
+        error: list[str] = []
+        recognizer = threading.Thread(
+            target=self._recognize_all, args=(error,), name="mimika-recognize", daemon=True
+        )
+        recognizer.start()
         try:
             self._listen()
         except MimikaError as exc:
-            error = str(exc)
+            error.append(str(exc))
         except Exception as exc:  # a device or recognizer failure ends listening, in one line
             log.debug("listener failed", exc_info=True)
-            error = f"listener failed: {type(exc).__name__}: {exc}"
+            error.append(f"listener failed: {type(exc).__name__}: {exc}")
+        self._frames.put(None)
+        recognizer.join()
+        self.emit(Ended(time.monotonic(), error[0] if error else None))
+
+    def _recognize_all(self, error: list[str]) -> None:
         try:
+            while (item := self._frames.get()) is not None:
+                if not error:
+                    self.recognize(*item)
             self.finish()
-        except Exception as exc:
-            error = error or f"listener failed: {type(exc).__name__}: {exc}"
-        self.emit(Ended(time.monotonic(), error))
+        except Exception as exc:  # the recognizer failed: listening ends, in one line
+            log.debug("recognizer failed", exc_info=True)
+            error.append(f"listener failed: {type(exc).__name__}: {exc}")
+            self._stop.set()
+            while self._frames.get() is not None:  # drain until the reader stops
+                pass
 
     def _listen(self) -> None:
         cfg = cast(ListenerConfig, self.config)
@@ -194,12 +216,12 @@ class Listener(ABC, Generic[ConfigT]):
                 pending.append((frame, captured, active and not self._user and not self.in_utterance()))
                 while pending and (not active or len(pending) > lookback):
                     real, when, gated = pending.popleft()
-                    self.recognize(silence if gated else real, when)
+                    self._frames.put((silence if gated else real, when))
             carry = data[whole:]
             carry_time = first + whole / RATE
         while pending:
             real, when, gated = pending.popleft()
-            self.recognize(silence if gated else real, when)
+            self._frames.put((silence if gated else real, when))
 
     def _gate(self, frame: np.ndarray, captured: float, pending: deque) -> bool:
         """Whether Mimika's voice may be in this frame; raises a barge-in when the user's is too."""

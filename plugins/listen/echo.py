@@ -41,7 +41,7 @@ audio stack's latency report, and the sink's clock from its own; each may be off
 LEARN_FIRST = 50
 """Frames of echo (0.5 s) before its path is first learnt; until then the gate assumes the worst."""
 LEARN_EVERY = 25
-NEAR = 0.03
+NEAR = 0.05
 """Half the window around the learnt delay whose loudest output the echo is expected from."""
 TAIL = 0.1
 """The reverberant tail: this fraction (-20 dB) of the loudest output of the last `delay` s."""
@@ -229,8 +229,9 @@ class EchoGate:
             score = float(np.corrcoef(out, mic)[0, 1])
             if score > best_score:
                 best, best_score = float(delay), score
-        if best is None:
-            return  # no clear echo path (the microphone hears no Mimika, or much else)
+        if best is None or not -EARLY + BLOCK_SECONDS / 2 < best < self.delay - BLOCK_SECONDS / 2:
+            return  # no clear echo path (the microphone hears no Mimika, or much else), or one
+            # at the edge of the search, where the true one may lie beyond: keep the last
         self.echo_delay = best
         near = np.array([self.reference.loudest(t - best - NEAR, t - best + NEAR) for t in heard])
         tail = np.array([self.reference.loudest(t - self.delay, t + LOOK_AHEAD) for t in heard])

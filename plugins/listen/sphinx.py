@@ -67,6 +67,8 @@ class SphinxListener(Listener["SphinxListener.Config"]):
         )
         self.vad = Vad(cfg.vad, RATE, FRAME / RATE)
         self._rng = np.random.default_rng(0)
+        self._vad_rng = np.random.default_rng(1)
+        """The VAD runs on the capture thread, the decoder on its own: a generator each."""
         self._in_speech = False
         self._stream_samples = 0
         self._stream_origin: float | None = None
@@ -116,7 +118,7 @@ class SphinxListener(Listener["SphinxListener.Config"]):
 
     # --- the recognizer ---------------------------------------------------------------------
     def is_speech(self, frame: np.ndarray) -> bool:
-        return bool(self.vad.is_speech(self._dithered(frame)))
+        return bool(self.vad.is_speech(self._dithered(frame, self._vad_rng)))
 
     def in_utterance(self) -> bool:
         return self._in_speech
@@ -164,8 +166,8 @@ class SphinxListener(Listener["SphinxListener.Config"]):
         seconds = self._stream_samples / RATE if stream_seconds is None else float(stream_seconds)
         return origin + seconds
 
-    def _dithered(self, frame: np.ndarray) -> bytes:
-        noise = self._rng.integers(-DITHER, DITHER + 1, len(frame))
+    def _dithered(self, frame: np.ndarray, rng: np.random.Generator | None = None) -> bytes:
+        noise = (rng or self._rng).integers(-DITHER, DITHER + 1, len(frame))
         return np.clip(frame.astype(np.int32) + noise, -32768, 32767).astype("<i2").tobytes()
 
     def close(self) -> None:
