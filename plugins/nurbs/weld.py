@@ -20,7 +20,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from PIL import Image, ImageFilter
 
 from .fitting import Grid, evaluate, project
 
@@ -80,18 +79,26 @@ class Weld:
 
 def edge_weight(alpha: np.ndarray, band: int, uv: np.ndarray) -> np.ndarray:
     """(N,) weight at each uv (rows of (u, v)) from a trimming mask (row 0 at v = 1): 1/2 on
-    the mask's edge, 0 at `band` texels inside it or deeper, 1 at `band` texels outside."""
-    kept = Image.fromarray((alpha >= 128).astype(np.uint8) * 255)
-    depth = np.zeros(alpha.shape, np.float32)
-    inside, outside = kept, kept
-    for _ in range(band):  # depth counts erosions inside, dilations outside
-        inside = inside.filter(ImageFilter.MinFilter(3))
-        outside = outside.filter(ImageFilter.MaxFilter(3))
-        depth += (np.asarray(inside) > 127).astype(np.float32) - (np.asarray(outside) < 128)
-    h, w = alpha.shape
+    the mask's edge, 0 at `band` texels inside it or deeper, 1 at `band` texels outside.
+
+    Depth counts, for k = 1..band, the square windows of side 2k + 1 round the texel that
+    lie wholly inside the mask (k erosions by 3 x 3), less those wholly outside it (k
+    dilations). Each window is summed from an integral image at the uv points only: the
+    whole-mask filters this replaces cost a second per animator on a 1024-texel mask."""
+    kept = (alpha >= 128).astype(np.int64)
+    h, w = kept.shape
+    table = np.zeros((h + 1, w + 1), np.int64)
+    table[1:, 1:] = kept.cumsum(0).cumsum(1)
     col = np.clip((uv[:, 0] * w).astype(int), 0, w - 1)
     row = np.clip(((1.0 - uv[:, 1]) * h).astype(int), 0, h - 1)
-    return np.clip(0.5 - 0.5 * depth[row, col] / band, 0.0, 1.0)
+    depth = np.zeros(len(uv), np.float64)
+    for k in range(1, band + 1):  # windows clipped at the border, as edge-replicating filters see them
+        r0, r1 = np.maximum(row - k, 0), np.minimum(row + k + 1, h)
+        c0, c1 = np.maximum(col - k, 0), np.minimum(col + k + 1, w)
+        inside = table[r1, c1] - table[r0, c1] - table[r1, c0] + table[r0, c0]
+        area = (r1 - r0) * (c1 - c0)
+        depth += (inside == area).astype(np.float64) - (inside == 0)
+    return np.clip(0.5 - 0.5 * depth / band, 0.0, 1.0)
 
 
 def make_weld(
