@@ -107,7 +107,7 @@ class FrameLayout:
         turns = [gaze] * len(self.eyes)
         if self.rig is not None:
             arkit = self.rig.arkit_weights(weights)
-            out[:n] = arkit
+            out[:n] = self.rig.lids(arkit)  # the skin as the animator poses it: a blink wins over eyeLook
             out[n] = 0.0
             if hasattr(self.rig, "eye_turn"):  # each eyeball by its own eyeLook weights
                 turns = [
