@@ -17,8 +17,9 @@ PHONES = [
 
 def mouth_and_brow(frame: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     h, w = frame.shape[:2]
-    mouth = frame[int(0.58 * h) : int(0.76 * h), int(0.38 * w) : int(0.62 * w)]
-    brow = frame[int(0.20 * h) : int(0.38 * h), int(0.38 * w) : int(0.62 * w)]
+    """The default profile frames a portrait: brows about 0.42 of the way down, lips at 0.73."""
+    mouth = frame[int(0.66 * h) : int(0.82 * h), int(0.36 * w) : int(0.64 * w)]
+    brow = frame[int(0.36 * h) : int(0.46 * h), int(0.38 * w) : int(0.62 * w)]
     return mouth.astype(np.float32), brow.astype(np.float32)
 
 
@@ -45,6 +46,6 @@ def test_render_textgrid_with_audio_to_mp4(tmp_path, mimika):
     _, brow_b = mouth_and_brow(frames[8])
     lips_m, _ = mouth_and_brow(frames[20])  # t = 0.667 s, inside M: lips closed again
     mouth_change = np.abs(open_aa - closed).mean()
-    assert mouth_change > 8.0, mouth_change  # about 24 here
+    assert mouth_change > 8.0, mouth_change  # about 20 here
     assert mouth_change > 5 * np.abs(brow_b - brow_a).mean()  # the mouth moved, not the whole head
-    assert np.abs(lips_m - closed).mean() < mouth_change / 2
+    assert np.abs(lips_m - closed).mean() < mouth_change / 2  # M shuts what AA opened
