@@ -3,9 +3,12 @@ put on sys.path, so its stages load through the same path as any installed plugi
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -17,6 +20,10 @@ ROOT = TESTS.parent
 sys.path.insert(0, str(TESTDIST))
 os.environ["PYTHONPATH"] = os.pathsep.join(filter(None, [str(TESTDIST), os.environ.get("PYTHONPATH")]))
 os.environ["MIMIKA_PROFILE_PATH"] = str(TESTS / "profiles")
+# Baked occlusion (plugins/gl/occlusion.py) is shared by the run's processes, not left in ~/.cache.
+CACHE = tempfile.mkdtemp(prefix="mimika-test-cache-")
+os.environ["MIMIKA_CACHE_DIR"] = CACHE
+atexit.register(shutil.rmtree, CACHE, True)
 
 
 def run_mimika(
