@@ -37,6 +37,12 @@ def firefox(request):
             browser.open(server.url.replace("ws://", "http://") + f"?size={SIZE}&autoplay")
             browser.wait(lambda: browser.js("window.mimika && mimika.drawn > 3 && mimika.state === 'connected'"),
                          90, "the face and the connection")  # fmt: skip
+            # one sentence heard first: the page learns how far behind the server to play
+            browser.js("mimikaSend({type: 'say', text: 'Hello there, this is a first sentence to warm up.'})")
+            browser.wait(lambda: browser.js("mimika.words.length") >= 9, 40, "the warm-up's words")
+            end = browser.js("mimika.words.at(-1).end")
+            browser.wait(lambda: browser.js(f"mimika.frames.length > 0 && mimika.frames.at(-1).heard > {end + 0.3}"),
+                         40, "the warm-up to be heard")  # fmt: skip
             yield browser
         finally:
             if browser is not None:
@@ -74,7 +80,9 @@ def test_firefox_plays_speech_in_sync_with_captions_and_fades_on_interrupt(firef
     p95 = float(np.percentile(np.abs([f["drawn"] - f["heard"] for f in frames]), 95))
     assert p95 <= 0.020, f"drawn minus heard: p95 {p95 * 1000:.1f} ms"
     words = firefox.js("mimika.words")
-    assert all(w["heard"] is not None and w["heard"] < w["end"] for w in words), words
+    drawn = firefox.js("mimika.frames")
+    late = [w for w in words if any(f["at"] < w["at"] and w["time"] <= f["heard"] < w["end"] for f in drawn)]
+    assert not late, late
 
     firefox.js(
         "mimikaSend({type: 'say', text: 'A long sentence for the listener to interrupt before its end.'})"

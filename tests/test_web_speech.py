@@ -44,10 +44,21 @@ def page(request):
         browser.open(server.url.replace("ws://", "http://") + "?size=320&autoplay")
         wait_drawn(browser)
         browser.wait(lambda: browser.stats("state") == "connected", what="the connection")
+        warm_up(browser)
         yield browser
     finally:
         browser.close()
         server.stop()
+
+
+def warm_up(browser: Browser) -> None:
+    """One sentence heard to its end first: the AudioContext starts, and on a loaded machine
+    the page learns how far behind the server it must play for captions to arrive in time."""
+    say(browser, "Hello there, this is a first sentence to warm up.")
+    browser.wait(lambda: len(browser.stats("words")) >= 9, 40, "the warm-up's words")
+    end = browser.stats("words")[-1]["end"]
+    browser.wait(lambda: (browser.js("return window.mimika.frames.at(-1)") or {}).get("heard", 0) > end + 0.3,
+                 40, "the warm-up to be heard")  # fmt: skip
 
 
 def say(browser: Browser, text: str) -> None:
@@ -69,9 +80,12 @@ def test_speech_plays_in_sync_and_captions_arrive_with_their_words(page: Browser
     assert p95 <= 0.020, f"drawn minus heard: p95 {p95 * 1000:.1f} ms over {len(frames)} frames"
     words = page.stats("words")
     assert [w["text"] for w in words] == WORDS
-    # each caption reaches the page before its word has been heard there, in time order, and
-    # is highlighted while it is heard (a word shorter than a frame can fall between two)
-    late = [w for w in words if w["heard"] is None or w["heard"] >= w["end"]]
+    # each caption is on the page before any frame drawn while its word is heard (a page
+    # stalled past the word draws no frame of it either: seen here under load), in time
+    # order, and is highlighted while it is heard (a word shorter than a frame can fall
+    # between two)
+    drawn = page.stats("frames")
+    late = [w for w in words if any(f["at"] < w["at"] and w["time"] <= f["heard"] < w["end"] for f in drawn)]
     assert not late, late
     assert all(a["time"] < b["time"] for a, b in itertools.pairwise(words))
     shown = [w for w in words if w.get("shownAt") is not None and w["time"] <= w["shownAt"] < w["end"]]

@@ -8,7 +8,9 @@ const token = params.get("token");
 const fixedSize = params.get("size") ? Number(params.get("size")) : null;  // tests: a fixed canvas
 const withToken = (path) => token ? `${path}?token=${encodeURIComponent(token)}` : path;
 const $ = (id) => document.getElementById(id);
-const PLAYOUT_DELAY = 0.25;  // seconds the page plays behind the server's clock: room for a busy main thread
+const PLAYOUT_DELAY = 0.25;  // seconds the page starts out behind the server's clock: room for a busy main thread
+const MAX_DELAY = 1.0;
+const EVENT_MARGIN = 0.08;  // a caption should reach the page this long before its word is heard
 const FADE_SECONDS = 0.02;
 
 const stats = window.mimika = {
@@ -20,7 +22,7 @@ const stats = window.mimika = {
 class Timeline {
   // Media time on the page: the server's clock estimate minus the playout delay; with audio,
   // the AudioContext's clock (currentTime corrected by the output latency) rules.
-  constructor() { this.serverMinusPerf = null; this.audio = null; this.rate = 0; this.offset = null; }
+  constructor() { this.serverMinusPerf = null; this.audio = null; this.rate = 0; this.offset = null; this.delay = PLAYOUT_DELAY; }
 
   observe(serverClock) {  // a message stamped with the server's clock at send: transit only delays it
     const estimate = serverClock - performance.now() / 1000;
@@ -44,12 +46,22 @@ class Timeline {
       return sample !== null ? sample / this.rate : this.contextHeard() + this.offset / this.rate;
     }
     const now = this.serverNow();
-    return now === null ? null : now - PLAYOUT_DELAY;
+    return now === null ? null : now - this.delay;
+  }
+
+  late(time) {
+    // an event for media `time` reached the page with less than EVENT_MARGIN to spare (a
+    // main thread that ran late: messages wait behind drawing under load): play further
+    // behind the server from the next silence on, as a jitter buffer grows
+    const heard = this.heard();
+    if (heard === null || time - heard >= EVENT_MARGIN) return;
+    this.delay = Math.min(MAX_DELAY, this.delay + (EVENT_MARGIN - (time - heard)) + 0.05);
+    stats.delay = this.delay;
   }
 
   anchor() {  // where the worklet's frames stand on the media timeline
     if (!this.audio || this.serverMinusPerf === null) return;
-    const offset = Math.round((this.serverNow() - PLAYOUT_DELAY - this.contextHeard()) * this.rate);
+    const offset = Math.round((this.serverNow() - this.delay - this.contextHeard()) * this.rate);
     if (this.offset === null || (Math.abs(offset - this.offset) > 0.005 * this.rate && !this.audio.audible)) {
       this.offset = offset;
       this.audio.node.port.postMessage({type: "offset", offset});
@@ -250,8 +262,10 @@ function receive(data) {
     setState("connected", audio && audio.context ? "connected" : "connected: click to hear the face");
     $("chat-box").hidden = !m.responder;
   } else if (m.type === "started") {
+    timeline.late(m.time);
     utterances.push({id: m.id, time: m.time});  // its caption replaces the last when it is heard
   } else if (m.type === "word") {
+    timeline.late(m.time);
     addWord(m);
   } else if (m.type === "fade") {
     fade(m);
@@ -266,11 +280,11 @@ function receive(data) {
 }
 
 function addWord(m) {
-  // words come when their sound is heard at the server; the page hears it PLAYOUT_DELAY later
+  // words come when their sound is heard at the server; the page hears it timeline.delay later
   const el = document.createElement("span");
   el.textContent = m.text + " ";
   $("caption").appendChild(el);
-  const record = {text: m.text, time: m.time, end: m.end, heard: timeline.heard(), clock: m.clock};
+  const record = {text: m.text, time: m.time, end: m.end, heard: timeline.heard(), clock: m.clock, at: performance.now()};
   captions.push({el, time: m.time, end: m.end, record, id: m.id});
   stats.words.push(record);
 }
