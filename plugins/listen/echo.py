@@ -41,7 +41,7 @@ audio stack's latency report, and the sink's clock from its own; each may be off
 LEARN_FIRST = 50
 """Frames of echo (0.5 s) before its path is first learnt; until then the gate assumes the worst."""
 LEARN_EVERY = 25
-NEAR = 0.05
+NEAR = 0.03
 """Half the window around the learnt delay whose loudest output the echo is expected from."""
 TAIL = 0.1
 """The reverberant tail: this fraction (-20 dB) of the loudest output of the last `delay` s."""
