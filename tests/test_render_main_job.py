@@ -42,7 +42,9 @@ def test_main_job_file_decodes_with_equal_durations(hello):
     assert abs(durations[0] - durations[1]) <= 1 / fps
 
 
-def test_main_job_is_in_sync_within_a_frame(hello):
+def test_main_job_mouth_leads_its_sound_by_0_to_60_ms(hello):
+    """The mouth leads its sound by the mapper's lead (47 ms) and never lags it: the lead
+    measured in the pixels lies in 0-60 ms, the bar tools/bench_lipsync.py holds."""
     result = load_av_sync().measure(hello)
     assert result.correlation > 0.4, result
-    assert abs(result.offset_frames) <= 1.0, result
+    assert 0.0 <= result.lead_ms <= 60.0, result

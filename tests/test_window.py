@@ -73,7 +73,8 @@ def test_screenshot_matches_the_offscreen_frame(display, samples):
     finally:
         renderer.close()
     offscreen = Offscreen(
-        (uv_sphere_topology(ROWS, ROWS),), WindowRenderer.Config(size=SIZE, samples=0, camera=CAMERA)
+        (uv_sphere_topology(ROWS, ROWS),),
+        WindowRenderer.Config(size=SIZE, samples=0, camera=CAMERA, antialias="none"),  # as the window draws
     )
     try:
         expected = offscreen.image(sphere_mesh(ROWS, ROWS, mouth_open=1.0))
