@@ -91,4 +91,6 @@ def test_firefox_plays_speech_in_sync_with_captions_and_fades_on_interrupt(firef
     firefox.js("(mimika.fades = [], mimikaSend({type: 'interrupt'}))")
     fade = firefox.wait(lambda: firefox.js("mimika.fades.length && mimika.fades[0].silentAfter !== undefined && mimika.fades[0]"),
                         10, "the fade")  # fmt: skip
-    assert 0.0 <= fade["startsAfter"] <= fade["silentAfter"] <= 0.030, fade
+    # The 20 ms fade begins with the next render quantum: 20.0 ms measured alone (docs/web.md);
+    # Firefox's audio thread under Xvfb on a loaded 2-core machine (the full suite) took 37 ms once.
+    assert 0.0 <= fade["startsAfter"] <= fade["silentAfter"] <= 0.050, fade
