@@ -2,7 +2,10 @@
 
 `PlacedSink` is what the live driver (pipeline/live/driver.py) needs from a sink beyond the
 AudioSink contract: where the next utterance may start, a fade-out for interrupts,
-a hold that turns missing data into counted underruns, and an optional block log.
+a hold that turns missing data into counted underruns, an optional block log, and
+observers told what was played and where a fade cut it (a listener's echo gate).
+Subclasses place chunks and fade in `_place` and `_fade`; `write` and `fade_out` call
+them and then tell the observers, so no subclass can forget to.
 `PacedSink` consumes its buffer at the wall clock's pace: a sound card's stand-in
 for machines without one (the core `null`/`wav` sinks are paced sinks). It lives in
 the framework so that core sinks and device plugins build on it alike; no device here.
@@ -14,8 +17,9 @@ import json
 import logging
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from ..errors import StageError
 from ..events import AudioChunk
@@ -23,6 +27,16 @@ from ..stages import AudioSink, BuildContext, ConfigT
 from .playback import DacClock, PlaybackBuffer, WallPacer
 
 log = logging.getLogger(__name__)
+
+
+class PlayedObserver(Protocol):
+    """Told what a live sink is given to play, on the session timeline, and where a fade ends
+    it: barge-in must tell Mimika's own voice in the microphone from the user's."""
+
+    def played(self, chunk: AudioChunk) -> None: ...
+
+    def faded(self, end_sample: int) -> None:
+        """What was queued from `end_sample` on will not be heard."""
 
 
 class PlacedSink(AudioSink[ConfigT]):
@@ -46,6 +60,12 @@ class PlacedSink(AudioSink[ConfigT]):
         self.device_name = ""
         self._fallback: PlacedSink[Any] | None = None
         """The sink that plays instead, when this one's device could not be reached."""
+        self._observers: list[PlayedObserver] = []
+
+    def observe(self, observer: PlayedObserver) -> Callable[[], None]:
+        """Tell `observer` of every write and fade from now on; returns what stops it."""
+        self._observers.append(observer)
+        return lambda: self._observers.remove(observer) if observer in self._observers else None
 
     # --- what a subclass provides -------------------------------------------------
     def _start(self) -> None:
@@ -81,7 +101,13 @@ class PlacedSink(AudioSink[ConfigT]):
 
     def write(self, chunk: AudioChunk) -> None:
         """Queue `chunk` at its start_sample on the session timeline (late parts are dropped
-        and counted)."""
+        and counted), and tell the observers."""
+        self._place(chunk)
+        for observer in self._observers:
+            observer.played(chunk)
+
+    def _place(self, chunk: AudioChunk) -> None:
+        """What write() does for this sink; a subclass extends this, not write()."""
         if self._fallback is not None:
             self._fallback.write(chunk)
             self.samples_written = self._fallback.samples_written
@@ -133,6 +159,13 @@ class PlacedSink(AudioSink[ConfigT]):
     def fade_out(self, seconds: float) -> int:
         """Fade what is playing to silence over `seconds` and drop what is queued after;
         returns the sample where the sound ends (heard `latency` later)."""
+        end = self._fade(seconds)
+        for observer in self._observers:
+            observer.faded(end)
+        return end
+
+    def _fade(self, seconds: float) -> int:
+        """What fade_out() does for this sink; a subclass extends this, not fade_out()."""
         if self._fallback is not None:
             return self._fallback.fade_out(seconds)
         if self.buffer is None:
@@ -188,20 +221,20 @@ class PacedSink(PlacedSink[ConfigT]):
         self._pacer = None
         self.clock._pump = None
 
-    def write(self, chunk: AudioChunk) -> None:
+    def _place(self, chunk: AudioChunk) -> None:
         if self._pacer is not None:
             self._pacer.pump()
-        super().write(chunk)
+        super()._place(chunk)
 
     def next_free_sample(self) -> int:
         if self._pacer is not None:
             self._pacer.pump()
         return super().next_free_sample()
 
-    def fade_out(self, seconds: float) -> int:
+    def _fade(self, seconds: float) -> int:
         if self._pacer is not None:  # bring the cursor to now, or the fade lands in the past
             self._pacer.pump()
-        return super().fade_out(seconds)
+        return super()._fade(seconds)
 
     def wait_for_room(self, max_ahead_seconds: float, timeout: float) -> bool:
         deadline = time.monotonic() + timeout

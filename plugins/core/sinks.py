@@ -55,13 +55,13 @@ class WavSink(PacedSink["WavSink.Config"]):
         super().open(sample_rate)
         self._chunks = []
 
-    def write(self, chunk: AudioChunk) -> None:
-        super().write(chunk)
+    def _place(self, chunk: AudioChunk) -> None:
+        super()._place(chunk)
         self._chunks.append(chunk)
 
-    def fade_out(self, seconds: float) -> int:
+    def _fade(self, seconds: float) -> int:
         """Fade as played; the file keeps what was heard (the interrupted rest is cut)."""
-        end = super().fade_out(seconds)
+        end = super()._fade(seconds)
         fade = max(1, end - (self.buffer.cursor if self.buffer is not None else end))
         kept: list[AudioChunk] = []
         for chunk in self._chunks:

@@ -1,6 +1,6 @@
 """Barge-in that Mimika's own voice cannot trigger: the microphone against what was played.
 
-The sink knows what it plays and when: `OutputReference` taps the live sink's writes (and
+The sink knows what it plays and when: `OutputReference` observes the live sink's writes (and
 its fades, so an interrupted sentence stops counting) and keeps the loudness of every
 10 ms of the session timeline. Its clock turns a microphone frame's capture time into
 the media time being heard then. `EchoGate` compares each frame with the loudest output
@@ -18,6 +18,7 @@ import math
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -60,28 +61,18 @@ class OutputReference:
         self._ring = np.zeros(int(seconds / BLOCK_SECONDS), np.float32)
         self._written = 0
         """End (session sample) of what was written and not faded."""
-        self._write, self._fade = sink.write, getattr(sink, "fade_out", None)
-        sink.write = self._tap_write  # an instance attribute: the driver's calls come here first
-        if self._fade is not None:
-            sink.fade_out = self._tap_fade
+        observe = getattr(sink, "observe", None)  # live sinks (pipeline.sinks.PlacedSink) have it
+        self.detach: Callable[[], None] = observe(self) if observe is not None else lambda: None
 
-    def detach(self) -> None:
-        for name in ("write", "fade_out"):
-            self.sink.__dict__.pop(name, None)
-
-    def _tap_write(self, chunk: Any) -> None:
-        self._write(chunk)
+    def played(self, chunk: Any) -> None:
         self._store(chunk.start_sample, np.asarray(chunk.samples, np.float32), int(chunk.sample_rate))
 
-    def _tap_fade(self, seconds: float) -> int:
-        assert self._fade is not None
-        end = int(self._fade(seconds))
+    def faded(self, end_sample: int) -> None:
         with self._lock:
-            if self._rate and end < self._written:  # what was queued after the fade is gone
-                first, last = math.ceil(end / self._block), self._written // self._block + 1
+            if self._rate and end_sample < self._written:  # what was queued after the fade is gone
+                first, last = math.ceil(end_sample / self._block), self._written // self._block + 1
                 self._clear(first, last)
-                self._written = end
-        return end
+                self._written = end_sample
 
     def _store(self, start: int, samples: np.ndarray, rate: int) -> None:
         with self._lock:

@@ -261,12 +261,12 @@ class PulseSink(PlacedSink["PulseSink.Config"]):
         except PulseError:  # closed meanwhile
             return super().next_free_sample()
 
-    def write(self, chunk: AudioChunk) -> None:
+    def _place(self, chunk: AudioChunk) -> None:
         """What falls before the buffer's read position replaces the queued silence at the
         server (if not heard yet); the rest waits in the buffer as with any placed sink."""
         playing = self._playing()
         if playing is None:
-            return super().write(chunk)
+            return super()._place(chunk)
         connection, buffer = playing
         if self.error is not None:
             raise self.error
@@ -286,14 +286,14 @@ class PulseSink(PlacedSink["PulseSink.Config"]):
                     rest = max(0, cursor - chunk.start_sample)
                     chunk = AudioChunk(chunk.samples[rest:], chunk.start_sample + rest, chunk.sample_rate)
                 if len(chunk.samples):
-                    super().write(chunk)
+                    super()._place(chunk)
         except PulseError as exc:  # closed or refused meanwhile
             raise StageError(f"audio 'pulse': {exc}; {NULL_HINT}") from None
 
-    def fade_out(self, seconds: float) -> int:
+    def _fade(self, seconds: float) -> int:
         playing = self._playing()
         if playing is None:
-            return super().fade_out(seconds)
+            return super()._fade(seconds)
         connection, buffer = playing
         fade = math.ceil(seconds * self.sample_rate)
         try:
@@ -312,7 +312,7 @@ class PulseSink(PlacedSink["PulseSink.Config"]):
                 self._placed_end = min(self._placed_end, first + fade)
                 return self._placed_end
         except PulseError:  # closed meanwhile
-            return super().fade_out(seconds)
+            return super()._fade(seconds)
 
     def _rewrite(self, connection: Connection, first: int, region: np.ndarray) -> None:
         """Replace the server's queue from `first` up to the buffer's read position."""

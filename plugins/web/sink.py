@@ -48,8 +48,8 @@ class WebSink(PacedSink["WebSink.Config"]):
         if self.config.codec == "opus":
             self.opus = OpusStream(publish, self.config.bitrate)
 
-    def write(self, chunk: AudioChunk) -> None:
-        super().write(chunk)
+    def _place(self, chunk: AudioChunk) -> None:
+        super()._place(chunk)
         if self.opus is not None:
             self.opus.write(chunk.start_sample, chunk.samples, chunk.sample_rate)
         elif self.publish is not None:
@@ -63,9 +63,9 @@ class WebSink(PacedSink["WebSink.Config"]):
         if self.opus is not None:
             self.opus.flush()
 
-    def fade_out(self, seconds: float) -> int:
+    def _fade(self, seconds: float) -> int:
         start = self.buffer.cursor if self.buffer is not None else 0
-        end = super().fade_out(seconds)
+        end = super()._fade(seconds)
         if self.opus is not None:
             self.opus.drop()
         if self.on_fade is not None and self.sample_rate:
