@@ -159,8 +159,12 @@ def test_the_page_shows_its_connection_and_reconnects_to_a_restarted_server() ->
         browser.wait(lambda: browser.stats("state") == "connected", what="the connection")
         assert "connected" in browser.js("return document.getElementById('state').textContent")
         server.stop()
-        browser.wait(lambda: browser.stats("state") == "disconnected", 30, "the page to see the server gone")
-        assert "reconnecting" in browser.js("return document.getElementById('state').textContent")
+        # the page retries after 0.25 s, 0.5 s, 1 s ... (saying "connecting" meanwhile), so look
+        # for what it says while it waits, not at one moment after it noticed
+        state_text = "return document.getElementById('state').textContent"
+        browser.wait(
+            lambda: "reconnecting" in browser.js(state_text), 30, "the page to say it is reconnecting"
+        )
         again = ServeProcess("-p", "assistant-headless", "--web", "--port", port)
         browser.wait(lambda: browser.stats("state") == "connected", 60, "the page to reconnect")
         before = browser.stats("messages")
