@@ -14,8 +14,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pulse_server import PulseServer, require_pulse
-from test_listen_wav import PHRASES, SAMPLES, espeak_wav
-from virtual_mic import Session, VirtualMic, capture_time_of, require_paplay, speech_span, wait_for
+from test_listen_wav import PHRASES, SAMPLES
+from virtual_mic import (
+    Session,
+    VirtualMic,
+    capture_time_of,
+    espeak_wav,
+    require_paplay,
+    speech_span,
+    wait_for,
+)
 
 from pipeline.audio import read_wav, write_wav
 from plugins.assistant.events import UtteranceFinished, UtteranceStarted

@@ -8,7 +8,8 @@ import json
 
 import pytest
 from serve_process import ServeProcess
-from test_listen_wav import PHRASES, espeak_wav
+from test_listen_wav import PHRASES
+from virtual_mic import espeak_wav
 from websockets.sync.client import connect
 
 WAIT = 60.0

@@ -12,12 +12,11 @@ from pathlib import Path
 
 import pytest
 from conftest import ROOT
+from virtual_mic import espeak_wav
 
-from pipeline.audio import concat_chunks, read_wav, write_wav
+from pipeline.audio import read_wav
 from pipeline.errors import ConfigError
 from pipeline.plugins import load_registry
-from pipeline.runner import build_pipeline, synthesize_all
-from pipeline.text import parse_marked_text
 from plugins.assistant.listening import build_listener
 
 SAMPLES = ROOT.parent / "shared" / "speech-samples"
@@ -30,18 +29,6 @@ def need_samples() -> Path:
             pytest.fail(f"{SAMPLES} is needed under CI")
         pytest.skip(f"{SAMPLES} is not here")
     return SAMPLES
-
-
-def espeak_wav(path: Path, text: str, voice: str = "en-us+f2", rate: int = 150) -> Path:
-    pipeline = build_pipeline(
-        "assistant-headless", [f"synthesizer.voice={voice}", f"synthesizer.rate={rate}"]
-    )
-    try:
-        chunks, _ = synthesize_all(pipeline.synthesizer, parse_marked_text(text))
-    finally:
-        pipeline.close()
-    write_wav(path, concat_chunks(chunks), chunks[0].sample_rate)
-    return path
 
 
 def hear(options: dict, timeout: float = 60.0) -> list:

@@ -18,6 +18,10 @@ import numpy as np
 import pytest
 from pulse_server import SINK, PulseServer
 
+from pipeline.audio import concat_chunks, write_wav
+from pipeline.runner import build_pipeline, synthesize_all
+from pipeline.text import parse_marked_text
+
 MIC = "mic"
 MIC_SOURCE = f"{MIC}.monitor"
 WAIT = 60.0
@@ -156,3 +160,16 @@ class Session:
         from plugins.assistant.events import UtteranceStarted
 
         return [e for e in self.events if isinstance(e, UtteranceStarted)]
+
+
+def espeak_wav(path: Path, text: str, voice: str = "en-us+f2", rate: int = 150) -> Path:
+    """A sentence spoken by espeak-ng into a WAV file: what the virtual microphone plays."""
+    pipeline = build_pipeline(
+        "assistant-headless", [f"synthesizer.voice={voice}", f"synthesizer.rate={rate}"]
+    )
+    try:
+        chunks, _ = synthesize_all(pipeline.synthesizer, parse_marked_text(text))
+    finally:
+        pipeline.close()
+    write_wav(path, concat_chunks(chunks), chunks[0].sample_rate)
+    return path

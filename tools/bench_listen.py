@@ -34,9 +34,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "tests")]
 
-from pipeline.audio import concat_chunks, read_wav, write_wav  # noqa: E402
-from pipeline.runner import build_pipeline, synthesize_all  # noqa: E402
-from pipeline.text import parse_marked_text  # noqa: E402
+from virtual_mic import espeak_wav  # noqa: E402
+
+from pipeline.audio import read_wav, write_wav  # noqa: E402
 
 SAMPLES = ROOT.parent / "shared" / "speech-samples"
 SENTENCES = [
@@ -55,18 +55,6 @@ LONG = (
     "day he walked to the old village school and listened to the teacher tell long stories."
 )
 USER_LEVEL = 0.25
-
-
-def espeak(path: Path, text: str, voice: str = "en-us+f2", rate: int = 150) -> Path:
-    pipeline = build_pipeline(
-        "assistant-headless", [f"synthesizer.voice={voice}", f"synthesizer.rate={rate}"]
-    )
-    try:
-        chunks, _ = synthesize_all(pipeline.synthesizer, parse_marked_text(text))
-    finally:
-        pipeline.close()
-    write_wav(path, concat_chunks(chunks), chunks[0].sample_rate)
-    return path
 
 
 def words(text: str) -> list[str]:
@@ -111,12 +99,12 @@ def wer_section(tmp: Path) -> None:
         print(f"  (human clips skipped: {SAMPLES} is not here)")
     errors = total = 0
     for i, sentence in enumerate(SENTENCES):
-        hyp = words(transcribe(espeak(tmp / f"s{i}.wav", sentence)))
+        hyp = words(transcribe(espeak_wav(tmp / f"s{i}.wav", sentence)))
         errors, total = errors + edit_distance(words(sentence), hyp), total + len(words(sentence))
     print(f"  20 espeak sentences (en-us+f2, 150 wpm): {errors / total:.3f} ({errors}/{total} words)")
     errors = total = 0
     for i, question in enumerate(QUESTIONS):
-        hyp = words(transcribe(espeak(tmp / f"q{i}.wav", question), phrases=PHRASES))
+        hyp = words(transcribe(espeak_wav(tmp / f"q{i}.wav", question), phrases=PHRASES))
         errors, total = errors + edit_distance(words(question), hyp), total + len(words(question))
     print(f"  {len(QUESTIONS)} espeak questions, phrase grammar of {len(PHRASES)}: {errors / total:.3f}")
 
@@ -143,7 +131,7 @@ def level(path: Path, tmp: Path) -> tuple[np.ndarray, Path]:
 def latency_section(mic, tmp: Path, trials: int) -> None:
     from virtual_mic import Session, capture_time_of, speech_span, wait_for
 
-    files = [level(espeak(tmp / f"ask{i}.wav", q), tmp) for i, q in enumerate(QUESTIONS)]
+    files = [level(espeak_wav(tmp / f"ask{i}.wav", q), tmp) for i, q in enumerate(QUESTIONS)]
     to_final, to_say, to_heard = [], [], []
     missed = 0
     with Session("rules", phrases=PHRASES) as session:
@@ -186,7 +174,7 @@ def barge_section(mic, tmp: Path, trials: int) -> None:
 
     clip = SAMPLES / "austen-0880.wav"
     if not clip.is_file():
-        clip = espeak(tmp / "user.wav", "Stop, please. I have a question.", voice="en-us+m3")
+        clip = espeak_wav(tmp / "user.wav", "Stop, please. I have a question.", voice="en-us+m3")
     voice, path = level(clip, tmp)
     onset_in_file, _ = speech_span(voice, 16000)
     read, write = os.pipe()
