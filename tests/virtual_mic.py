@@ -10,13 +10,13 @@ import os
 import shutil
 import subprocess
 import threading
-import time
 from pathlib import Path
 from typing import IO
 
 import numpy as np
 import pytest
 from pulse_server import SINK, PulseServer
+from waiting import wait_until
 
 from pipeline.audio import concat_chunks, write_wav
 from pipeline.runner import build_pipeline, synthesize_all
@@ -106,11 +106,7 @@ def capture_time_of(listener, reference: np.ndarray, offset: float, after: float
 
 
 def wait_for(condition, timeout: float, what: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not condition():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
-        time.sleep(0.02)
+    wait_until(condition, timeout, what, period=0.02)
 
 
 class Session:

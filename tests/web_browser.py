@@ -12,12 +12,12 @@ import io
 import os
 import shutil
 import tempfile
-import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import pytest
+from waiting import wait_until
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 DRIVER = shutil.which("chromedriver")
@@ -78,16 +78,10 @@ class Browser:
 
     def wait(self, condition: Callable[[], Any], timeout: float = 60.0, what: str = "the page") -> Any:
         """Poll until `condition()` is truthy; fails with the page's state and console."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            value = condition()
-            if value:
-                return value
-            time.sleep(0.05)
-        state = self.js(
-            "return window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn}"
+        script = "return window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn}"
+        return wait_until(
+            condition, timeout, what, lambda: f"{self.js(script)}; console: {self.console()[-10:]}"
         )
-        raise AssertionError(f"timed out waiting for {what}: {state}; console: {self.console()[-10:]}")
 
     def stats(self, key: str) -> Any:
         return self.js(f"return window.mimika && window.mimika.{key}")

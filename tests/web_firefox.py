@@ -21,6 +21,7 @@ from typing import Any
 
 import pytest
 import websockets
+from waiting import wait_until
 
 FIREFOX = shutil.which("firefox-esr") or shutil.which("firefox")
 
@@ -125,14 +126,8 @@ class Firefox:
         return None if value is None else json.loads(value)
 
     def wait(self, condition: Callable[[], Any], timeout: float = 60.0, what: str = "the page") -> Any:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            value = condition()
-            if value:
-                return value
-            time.sleep(0.05)
-        state = self.js("window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn}")
-        raise AssertionError(f"timed out waiting for {what}: {state}")
+        script = "window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn}"
+        return wait_until(condition, timeout, what, lambda: str(self.js(script)))
 
     def close(self) -> None:
         try:
