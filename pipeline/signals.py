@@ -9,15 +9,22 @@ exits 128 + the signal number, as a shell expects of a process killed by it.
 An exception can still land between the moment a file is created and the moment
 its name is kept for the clean-up (inside `mkstemp`); `signals_deferred()` holds a
 signal back over such a step and raises it right after.
+
+Nor may it land in Python code that a C library calls while it builds its objects and
+whose failure it does not check: moderngl's program() crashed the process (SIGSEGV) where a
+SIGTERM came at that moment. A plugin names such a library with `hold_signals_in()`; a signal
+that arrives inside its Python code is sent again 10 ms later, when the call is over.
 """
 
 from __future__ import annotations
 
 import contextlib
 import functools
+import os
 import signal
+import threading
 from collections.abc import Callable, Iterator
-from types import FrameType
+from types import FrameType, ModuleType
 from typing import ParamSpec, TypeVar
 
 from .errors import StageError
@@ -51,6 +58,27 @@ class _State:
     pending: int | None = None
     terminated = False
     """Terminated was raised once; a second SIGTERM must not break into the clean-up."""
+    held_in: tuple[str, ...] = ()
+    """Folders of the libraries whose Python code a signal must not raise in."""
+
+
+RESEND_AFTER = 0.01
+"""Seconds after which a signal that came inside a held library's code is sent again."""
+
+
+def hold_signals_in(*modules: ModuleType) -> None:
+    """A signal that arrives while the Python code of `modules` (a package's folder, or a
+    module's file) runs is raised only once that code has returned: for a C extension that
+    calls its Python half and crashes on an exception it did not expect (moderngl)."""
+    for module in modules:
+        path = os.path.abspath(module.__file__ or "")
+        held = os.path.dirname(path) + os.sep if hasattr(module, "__path__") else path
+        if held not in _State.held_in:
+            _State.held_in += (held,)
+
+
+def _in_held_library(frame: FrameType | None) -> bool:
+    return frame is not None and frame.f_code.co_filename.startswith(_State.held_in)
 
 
 def _deliver(signo: int) -> None:
@@ -64,6 +92,9 @@ def _deliver(signo: int) -> None:
 def _handler(signo: int, frame: FrameType | None) -> None:
     if _State.deferring:
         _State.pending = _State.pending or signo
+        return
+    if _in_held_library(frame):
+        threading.Timer(RESEND_AFTER, os.kill, (os.getpid(), signo)).start()
         return
     _deliver(signo)
 

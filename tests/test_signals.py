@@ -82,3 +82,33 @@ def test_an_ignored_hangup_stays_ignored(tmp_path):
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "survived True"
+
+
+def test_a_signal_inside_a_held_library_is_raised_once_its_code_returned(tmp_path):
+    """As moderngl's C half calls its Python half: the Terminated comes after the call."""
+    (tmp_path / "held_lib.py").write_text(
+        "import os, signal, time\n"
+        "def busy():\n"
+        "    os.kill(os.getpid(), signal.SIGTERM)\n"
+        "    end = time.monotonic() + 0.2\n"
+        "    while time.monotonic() < end:\n"
+        "        pass\n"
+        "    return 'returned'\n"
+    )
+    script = (
+        "import sys, held_lib\n"
+        "from pipeline.signals import Terminated, hold_signals_in, terminate_cleanly\n"
+        "hold_signals_in(held_lib)\n"
+        "result = None\n"
+        "try:\n"
+        "    with terminate_cleanly():\n"
+        "        result = held_lib.busy()\n"
+        "        import time; time.sleep(5)\n"
+        "except Terminated:\n"
+        "    print('terminated after', result)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=60,
+        env={**os.environ, "PYTHONPATH": os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])},
+    )  # fmt: skip
+    assert done.stdout.strip() == "terminated after returned", done.stderr

@@ -9,9 +9,15 @@ from __future__ import annotations
 import ctypes
 import os
 
+import _moderngl
 import moderngl
 
 from pipeline.errors import StageError
+from pipeline.signals import hold_signals_in
+
+# moderngl's C half builds its objects by calling _moderngl.py and does not check the result:
+# an exception a signal raised in there crashed the process
+hold_signals_in(moderngl, _moderngl)
 
 EGL_LIBRARY_ENV = "MIMIKA_LIBEGL"
 """Path of the libEGL to load instead of the system's (a driver of your choice)."""
