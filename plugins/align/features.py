@@ -80,10 +80,9 @@ def mfcc(samples: np.ndarray) -> np.ndarray:
 def delta(feats: np.ndarray, width: int = 2) -> np.ndarray:
     padded = np.pad(feats, ((width, width), (0, 0)), mode="edge")
     n = len(feats)
-    out = sum(
-        k * (padded[width + k : width + k + n] - padded[width - k : width - k + n])
-        for k in range(1, width + 1)
-    )
+    out = np.zeros_like(feats)
+    for k in range(1, width + 1):
+        out += k * (padded[width + k : width + k + n] - padded[width - k : width - k + n])
     return out / (2 * sum(k * k for k in range(1, width + 1)))
 
 
