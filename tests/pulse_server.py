@@ -38,9 +38,7 @@ def require_pulse() -> None:
     if why is None and not any(Path(p).exists() for p in plugin_conf):
         why = "ALSA's pulse plugin (libasound2-plugins) is not installed"
     if why is not None:
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"audio tests need PulseAudio under CI: {why} (run tools/system_deps.sh)")
-        pytest.skip(f"audio tests need PulseAudio: {why}")
+        missing(f"audio tests need PulseAudio: {why} (run tools/system_deps.sh)")
 
 
 class PulseServer:

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import itertools
 import json
-import os
 from fractions import Fraction
 from pathlib import Path
 
 import av
 import numpy as np
 import pytest
+from ci import missing
 
 from pipeline.audio import write_wav
 from pipeline.events import Emotion, Phoneme, Word
@@ -151,11 +151,10 @@ def test_unknown_words_are_pronounced_by_espeak():
     assert [w.text for w in got.events if isinstance(w, Word)] == ["Zorblax", "paid", "42", "dollars"]
 
 
-@pytest.mark.skipif(
-    not SAMPLES.is_dir() and not os.environ.get("CI"), reason="../shared/speech-samples absent"
-)
 @pytest.mark.parametrize("method", ["sphinx", "espeak"])
 def test_human_clip_word_boundaries(method):
+    if not SAMPLES.is_dir():
+        missing(f"{SAMPLES} is not here")
     txt = SAMPLES / "austen-0880.txt"
     samples, rate = load_audio(txt.with_suffix(".wav"))
     ref = [w for w in json.loads(txt.with_suffix(".json").read_text())["w"] if w["t"][0] not in "<(["]

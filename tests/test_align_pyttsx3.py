@@ -6,7 +6,7 @@ import ctypes.util
 import sys
 
 import numpy as np
-import pytest
+from ci import missing
 
 from pipeline.events import Emotion, Phoneme, Word
 from pipeline.text import parse_marked_text
@@ -15,7 +15,7 @@ from plugins.pyttsx3_tts.accuracy import boundary_errors
 from plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
 
 if sys.platform.startswith("linux") and not ctypes.util.find_library("espeak-ng"):
-    pytest.skip("pyttsx3's espeak driver needs the system package libespeak-ng1", allow_module_level=True)
+    missing("pyttsx3's espeak driver needs the system package libespeak-ng1", module=True)
 
 
 def test_aligned_timing_matches_espeaks_exact_events():

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from ci import missing
 from conftest import TESTS
 
 from pipeline.errors import ConfigError
@@ -214,7 +215,7 @@ def test_a_recording_is_aligned_with_its_text_or_recognized(tmp_path):
     """`audio` without a transcript goes through the align plugin's `recording` synthesizer."""
     registry = load_registry()
     if "recording" not in registry.items["synthesizer"]:
-        pytest.skip("the align plugin (synthesizer 'recording') is not installed")
+        missing("the align plugin (synthesizer 'recording') is not installed")
     from pipeline.audio import write_wav
     from pipeline.runner import synthesize_all
     from pipeline.stages import BuildContext
@@ -235,8 +236,8 @@ def test_a_recording_is_aligned_with_its_text_or_recognized(tmp_path):
     tasks = plan_tasks(
         read_manifest(path), registry, tmp_path, "default", ["renderer.use=null", "renderer.fps=10"]
     )
-    aligned, recognized, missing = (run_item(task) for task in tasks)
+    aligned, recognized, absent = (run_item(task) for task in tasks)
     assert aligned["status"] == recognized["status"] == "done", (aligned, recognized)
     assert aligned["seconds"] == recognized["seconds"] == pytest.approx(seconds, abs=0.01)
     assert aligned["digest"] != recognized["digest"]  # the text (and its [joy]) changed the face
-    assert missing["status"] == "failed" and "gone.wav" in missing["error"]
+    assert absent["status"] == "failed" and "gone.wav" in absent["error"]

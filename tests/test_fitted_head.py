@@ -6,12 +6,13 @@ except under CI, where the data is present and they must run.
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
+import budgets
 import numpy as np
 import pytest
+from ci import missing
 
 from pipeline.channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
 from pipeline.errors import ConfigError
@@ -22,15 +23,15 @@ from plugins.nurbs.animator import NurbsAnimator
 from plugins.nurbs.model import HeadModel, ict_model_path, load_model
 from plugins.nurbs.rig import RECIPES, ArkitRig, load_recipes
 
+pytestmark = budgets.RENDER
+
 ROOT = Path(__file__).resolve().parents[1]
 NPZ = ROOT.parent / "shared" / "ict-facekit" / "ict_face_model.npz"
 
 
 def needs_ict() -> None:
     if not NPZ.exists():
-        if os.environ.get("CI"):
-            pytest.fail(f"CI is set but {NPZ} is missing")
-        pytest.skip("the ICT Face Model npz is not here")
+        missing(f"the ICT Face Model npz is not here ({NPZ})")
 
 
 @pytest.fixture(scope="module")

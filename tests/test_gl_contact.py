@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
+from ci import missing
 from click.testing import CliRunner
 from PIL import Image
 
@@ -92,7 +92,7 @@ def test_snapshot_command(tmp_path):
     try:
         load_registry().get("animator", "nurbs")
     except PluginError:
-        pytest.skip("the nurbs animator is not installed yet")
+        missing("the nurbs animator is not installed")
     group = click.Group()
     mimika_commands(cli=group)
     out = tmp_path / "cs.png"

@@ -4,13 +4,14 @@ mistakes as one line; and `mimika chat --listen` answering a WAV's question."""
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import threading
 from pathlib import Path
 
+import budgets
 import pytest
+from ci import missing
 from conftest import ROOT
 from virtual_mic import espeak_wav
 
@@ -19,15 +20,15 @@ from pipeline.errors import ConfigError
 from pipeline.plugins import load_registry
 from plugins.assistant.listening import build_listener
 
+pytestmark = budgets.MICROPHONE
+
 SAMPLES = ROOT.parent / "shared" / "speech-samples"
 PHRASES = ["hello", "how are you", "tell me a joke", "what is your name", "goodbye", "thank you"]
 
 
 def need_samples() -> Path:
     if not SAMPLES.is_dir():
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{SAMPLES} is needed under CI")
-        pytest.skip(f"{SAMPLES} is not here")
+        missing(f"{SAMPLES} is not here")
     return SAMPLES
 
 

@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+from ci import missing
 
 from pipeline.errors import ConfigError
 from pipeline.events import AudioChunk, Emotion, Mark, Phoneme, Word
@@ -19,7 +20,7 @@ from plugins.pyttsx3_tts.align import is_pause, is_vowel
 from plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
 
 if sys.platform.startswith("linux") and not ctypes.util.find_library("espeak-ng"):
-    pytest.skip("pyttsx3's espeak driver needs the system package libespeak-ng1", allow_module_level=True)
+    missing("pyttsx3's espeak driver needs the system package libespeak-ng1", module=True)
 
 Config = Pyttsx3Synthesizer.Config
 

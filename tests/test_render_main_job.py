@@ -6,12 +6,16 @@ from __future__ import annotations
 import subprocess
 
 import av
+import budgets
 import pytest
+from ci import missing
 from conftest import run_mimika
 from test_render_av_sync import load_av_sync
 
 from pipeline.errors import PluginError
 from pipeline.plugins import load_registry
+
+pytestmark = budgets.RENDER
 
 
 @pytest.fixture(scope="module")
@@ -20,7 +24,7 @@ def hello(tmp_path_factory):
         try:
             load_registry().get(kind, name)
         except PluginError:
-            pytest.skip(f"the {kind} '{name}' is not installed")
+            missing(f"the {kind} '{name}' is not installed")
     folder = tmp_path_factory.mktemp("main")
     result = run_mimika("-q", "render", "Hello! [joy] Nice to meet you.", "-o", "hello.mp4", cwd=folder)
     assert result.returncode == 0, result.stderr

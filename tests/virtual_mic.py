@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import IO
 
 import numpy as np
-import pytest
+from ci import missing
 from pulse_server import SINK, PulseServer
 from waiting import wait_until
 
@@ -29,9 +29,7 @@ WAIT = 60.0
 
 def require_paplay() -> None:
     if shutil.which("paplay") is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("the virtual microphone needs paplay under CI (pulseaudio-utils)")
-        pytest.skip("the virtual microphone needs paplay (pulseaudio-utils)")
+        missing("the virtual microphone needs paplay (pulseaudio-utils)")
 
 
 class VirtualMic:

@@ -9,14 +9,13 @@ from __future__ import annotations
 
 import base64
 import io
-import os
 import shutil
 import tempfile
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-import pytest
+from ci import missing as absent
 from waiting import wait_until
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -47,10 +46,7 @@ def need_chromium() -> None:
     except ImportError:
         missing.append("selenium (pip install mimika[test])")
     if missing:
-        why = f"the web page tests need {', '.join(missing)} (run tools/system_deps.sh)"
-        if os.environ.get("CI") == "true":
-            pytest.fail(why)
-        pytest.skip(why)
+        absent(f"the web page tests need {', '.join(missing)} (run tools/system_deps.sh)")
 
 
 class Browser:

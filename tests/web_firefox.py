@@ -19,8 +19,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-import pytest
 import websockets
+from ci import missing
 from waiting import wait_until
 
 FIREFOX = shutil.which("firefox-esr") or shutil.which("firefox")
@@ -45,10 +45,7 @@ PREFS = {
 
 def need_firefox() -> None:
     if FIREFOX is None:
-        why = "the Firefox page tests need firefox (run tools/system_deps.sh)"
-        if os.environ.get("CI") == "true":
-            pytest.fail(why)
-        pytest.skip(why)
+        missing("the Firefox page tests need firefox (run tools/system_deps.sh)")
 
 
 class Firefox:
