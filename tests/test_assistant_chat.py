@@ -15,10 +15,13 @@ import threading
 import time
 from pathlib import Path
 
+import budgets
 import numpy as np
 from conftest import ROOT
 
 from pipeline.audio import read_wav
+
+pytestmark = budgets.MICROPHONE
 
 ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]|\r")
 

@@ -10,16 +10,19 @@ import subprocess
 import sys
 import time
 
+import budgets
 import numpy as np
 import pytest
 from conftest import ROOT
 from pulse_server import PulseServer, require_pulse
 from xvfb_server import xvfb
 
+pytestmark = budgets.RENDER
+
 
 @pytest.fixture
 def display():
-    with xvfb("800x700x24", first=120) as name:
+    with xvfb("800x700x24") as name:
         yield name
 
 

@@ -11,8 +11,11 @@ import sys
 import time
 from pathlib import Path
 
+import budgets
 import pytest
 from conftest import TESTS, run_mimika
+
+pytestmark = budgets.RENDER
 
 NULL = ("--set", "renderer.use=null", "--set", "renderer.fps=10")
 WORDS = [

@@ -13,20 +13,21 @@ import sys
 from pathlib import Path
 
 import av
+import budgets
 import pytest
+from ci import missing
 from conftest import TESTS, run_mimika
 from test_batch import LONG, NULL, leftovers, results, wait_for
 
 from plugins.batch.ray_local import local_cluster, task_pids
 
-pytestmark = pytest.mark.slow
+pytestmark = budgets.RENDER
+
 
 try:
     import ray  # noqa: F401
 except ImportError:
-    if os.environ.get("CI") == "true":
-        raise
-    pytest.skip("Ray is not installed (pip install 'mimika[ray]')", allow_module_level=True)
+    missing("Ray is not installed (pip install 'mimika[ray]')", module=True)
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,7 @@ import sys
 import warnings
 from pathlib import Path
 
+import budgets
 import numpy as np
 import pytest
 
@@ -19,6 +20,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
 
 import fuzz  # noqa: E402
+
+pytestmark = budgets.BUILD
 
 SECONDS = float(os.environ.get("MIMIKA_FUZZ_SECONDS", "35"))
 SEED = os.environ.get("MIMIKA_FUZZ_SEED", "12")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import budgets
 import numpy as np
 import pytest
 
@@ -12,6 +13,8 @@ from pipeline.channels import VISEMES
 from pipeline.emotions import EMOTIONS
 from pipeline.plugins import load_registry
 from plugins.nurbs.model import HeadModel, classic_model_path, load_model
+
+pytestmark = budgets.RENDER
 
 ROOT = Path(__file__).resolve().parents[1]
 CENTRE = np.array([0.0, -0.04, -0.02])  # the head is star-shaped from here (tools/build_head.py)

@@ -6,11 +6,14 @@ from __future__ import annotations
 
 import json
 
+import budgets
 import pytest
 from serve_process import ServeProcess
 from test_listen_wav import PHRASES
 from virtual_mic import espeak_wav
 from websockets.sync.client import connect
+
+pytestmark = budgets.MICROPHONE
 
 WAIT = 60.0
 

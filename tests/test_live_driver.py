@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import _thread
 import itertools
+import signal
 import threading
 import time
 from collections.abc import Iterator
@@ -251,12 +252,19 @@ def test_renderer_that_cannot_open_stops_everything():
 
 
 def test_ctrl_c_in_run_joins_threads_and_closes_streams():
+    """interrupt_main() does nothing where SIGINT is ignored (a suite started with `&` from a
+    script), so the test installs Python's own handler, as an interactive process has."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     driver = make()
     driver.say("talking while the user presses control c")
     timer = threading.Timer(0.3, _thread.interrupt_main)
     timer.start()
     started = time.monotonic()
-    driver.run()
+    try:
+        driver.run()
+    finally:
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert time.monotonic() - started < 3
     assert driver.sink.buffer is None and no_driver_threads()
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 
+import budgets
 import numpy as np
 import pytest
 
@@ -11,6 +12,8 @@ from pipeline.channels import ALL_CHANNELS, EXPRESSIONS, IDLE
 from pipeline.events import AudioChunk, Emotion, Phoneme, Word
 from pipeline.plugins import load_registry
 from plugins.visemes.mapper import VisemeMapper
+
+pytestmark = budgets.RENDER
 
 QUIET = {"blink": False, "gaze": False, "head_motion": False, "breathing": False}
 SYMBOLS = [
@@ -238,7 +241,6 @@ def test_same_events_and_seed_give_the_same_track() -> None:
     assert np.array_equal(runs[0][:, mouth], runs[2][:, mouth])  # the seed moves idle life only
 
 
-@pytest.mark.slow
 def test_an_hour_of_talk_keeps_the_track_bounded() -> None:
     m = mapper()
     counts, next_tick, latest = [], 0.0, 0.0

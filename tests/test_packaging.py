@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
-import os
 import re
 import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+import budgets
+from ci import missing
+
+pytestmark = budgets.BUILD
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ("README.md", "pyproject.toml", "Makefile", "docs", "pipeline", "plugins", "profiles", "tools")
@@ -53,9 +55,7 @@ def test_the_wheel_builds_without_warnings(tmp_path):
     )
     output = build.stdout + build.stderr
     if build.returncode != 0:
-        if os.environ.get("CI") == "true":
-            pytest.fail(output[-3000:])
-        pytest.skip(f"pip cannot build here (no package index?): {output.strip().splitlines()[-1:]}")
+        missing(f"pip cannot build here (no package index?): {output[-3000:]}")
     warnings = [line.strip() for line in output.splitlines() if "warn" in line.lower()]
     assert warnings == []
     metadata = subprocess.run(

@@ -8,22 +8,21 @@ Without mypy installed the test is skipped, except under CI, where a missing myp
 from __future__ import annotations
 
 import importlib.util
-import os
 import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+import budgets
+from ci import missing
+
+pytestmark = budgets.BUILD
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-@pytest.mark.slow
 def test_mypy_is_clean() -> None:
     if importlib.util.find_spec("mypy") is None:
-        if os.environ.get("CI"):
-            pytest.fail("mypy is not installed (pip install -e '.[dev]')")
-        pytest.skip("mypy is not installed (pip install -e '.[dev]')")
+        missing("mypy is not installed (pip install -e '.[dev]')")
     result = subprocess.run(
         [sys.executable, "-m", "mypy"],  # files, plugins and options from pyproject.toml
         cwd=ROOT,

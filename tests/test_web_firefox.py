@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import io
 
+import budgets
 import numpy as np
 import pytest
 from pulse_server import PulseServer, require_pulse
@@ -19,6 +20,8 @@ from serve_process import ServeProcess
 from web_browser import compare, offline_image
 from web_firefox import Firefox, need_firefox
 from xvfb_server import xvfb
+
+pytestmark = budgets.BROWSER
 
 SIZE = 320
 

@@ -10,9 +10,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import budgets
 import pytest
 from serve_process import ServeProcess
 from web_browser import Browser, compare, need_chromium, offline_image, save_side_by_side, wait_drawn
+
+pytestmark = budgets.BROWSER
 
 SIZE = 640
 MEAN_TOLERANCE = 0.5

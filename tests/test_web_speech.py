@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import itertools
 
+import budgets
 import numpy as np
 import pytest
 from serve_process import ServeProcess
 from web_browser import Browser, need_chromium, wait_drawn
+
+pytestmark = budgets.BROWSER
 
 SENTENCE = "Hello! [joy] Peter picked a peck of pickled peppers, and then he walked home."
 WORDS = [

@@ -14,10 +14,13 @@ import struct
 import time
 from urllib.parse import urlsplit
 
+import budgets
 import pytest
 import websockets
 from serve_process import ServeProcess
 from web_browser import Browser, need_chromium, wait_drawn
+
+pytestmark = budgets.BROWSER
 
 SENTENCE = "Two viewers see one face, and both of them hear the same words."
 

@@ -12,10 +12,12 @@ import sys
 import venv
 from pathlib import Path
 
+import budgets
 import pytest
+from ci import missing
 from conftest import ROOT
 
-pytestmark = pytest.mark.slow
+pytestmark = budgets.BUILD
 
 
 def _run(args: list[str], cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
@@ -40,9 +42,7 @@ def installed(tmp_path_factory) -> Path:
     python = env_dir / "bin" / "python"
     install = _run([str(python), "-m", "pip", "install", "-q", str(wheel)], base)
     if install.returncode != 0:
-        if os.environ.get("CI"):
-            pytest.fail(f"pip could not install the wheel: {install.stderr[-2000:]}")
-        pytest.skip(f"pip could not install the wheel here: {install.stderr.strip().splitlines()[-1:]}")
+        missing(f"pip could not install the wheel here: {install.stderr[-2000:]}")
     return env_dir
 
 

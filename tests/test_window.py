@@ -26,7 +26,7 @@ CAMERA = CameraConfig(distance=0.6, yaw=20.0, pitch=5.0)
 
 @pytest.fixture(scope="module")
 def display():
-    with xvfb("1024x768x24", first=90) as name:
+    with xvfb("1024x768x24") as name:
         old = os.environ.get("DISPLAY")
         os.environ["DISPLAY"] = name
         try:

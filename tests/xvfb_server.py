@@ -4,36 +4,36 @@ from __future__ import annotations
 
 import contextlib
 import os
+import select
 import shutil
 import subprocess
-import time
 from collections.abc import Iterator
 
 import pytest
+from ci import missing
 
 
 @contextlib.contextmanager
-def xvfb(screen: str = "1024x768x24", first: int = 90) -> Iterator[str]:
-    """Start Xvfb on a free display number; yields its name (":N")."""
+def xvfb(screen: str = "1024x768x24") -> Iterator[str]:
+    """Start Xvfb on a display number it picks itself (-displayfd), so parallel test workers
+    never race for one; yields its name (":N")."""
     if shutil.which("Xvfb") is None:
-        if os.environ.get("CI") == "true":
-            pytest.fail("Xvfb is required in CI")
-        pytest.skip("Xvfb is not installed")
-    number = first + os.getpid() % 100
-    while os.path.exists(f"/tmp/.X11-unix/X{number}"):
-        number += 1
+        missing("Xvfb is not installed")
+    read_end, write_end = os.pipe()
     server = subprocess.Popen(
-        ["Xvfb", f":{number}", "-screen", "0", screen, "-nolisten", "tcp"],
+        ["Xvfb", "-displayfd", str(write_end), "-screen", "0", screen, "-nolisten", "tcp"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        pass_fds=(write_end,),
     )
+    os.close(write_end)
     try:
-        deadline = time.monotonic() + 10
-        while not os.path.exists(f"/tmp/.X11-unix/X{number}"):
-            if server.poll() is not None or time.monotonic() > deadline:
-                pytest.fail(f"Xvfb :{number} did not start")
-            time.sleep(0.05)
+        ready, _, _ = select.select([read_end], [], [], 20)
+        number = os.read(read_end, 64).decode().strip() if ready else ""
+        if not number.isdigit():
+            pytest.fail(f"Xvfb did not start within 20 s (exit code {server.poll()})")
         yield f":{number}"
     finally:
+        os.close(read_end)
         server.terminate()
         server.wait(timeout=10)
