@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import budgets
 import numpy as np
 import pytest
 from pulse_server import PulseServer, require_pulse
@@ -28,6 +29,8 @@ from virtual_mic import (
 from pipeline.audio import read_wav, write_wav
 from plugins.assistant.events import UtteranceFinished, UtteranceStarted
 from plugins.listen.sources import _resample
+
+pytestmark = budgets.MICROPHONE
 
 WAIT = 60.0
 USER_LEVEL = 0.25
@@ -95,7 +98,11 @@ def test_speaking_over_mimika_interrupts_it(mic, tmp_path):
     barge = session.listener.barge_ins[0]
     finished = next(e for e in session.events if isinstance(e, UtteranceFinished))
     assert finished.state == "cancelled", "the reply was not interrupted"
-    assert len(session.listener.barge_ins) == 1
+    after_onset = [round(b.onset - onset, 2) for b in session.listener.barge_ins]
+    assert len(after_onset) == 1, (
+        f"barge-ins at {after_onset} s from the user's onset (speech ends at {end - onset:.2f} s); "
+        f"chat {session.lines}; events {[(type(e).__name__, round(e.time, 2)) for e in session.events if hasattr(e, 'time')]}"
+    )
     # the barge-in is the user's onset (the onset found here is where the voice passes a fifth
     # of its peak; the gate may hear it rise a little earlier), found before the user stopped
     assert barge.onset == pytest.approx(onset, abs=0.15)

@@ -48,6 +48,11 @@ TAIL = 0.1
 """The reverberant tail: this fraction (-20 dB) of the loudest output of the last `delay` s."""
 ECHO_CORRELATION = 0.5
 """Correlation of microphone and output loudness below which no echo path is learnt."""
+ONSET_GUARD = EARLY
+"""Seconds after Mimika starts speaking again (after `delay` s of silence) during which the gate
+assumes the worst and looks `EARLY` s ahead: the sink's clock may place a new utterance's first
+samples a little late, and its echo then came before the output the gate expected it from (a
+false barge-in at the start of a reply)."""
 
 
 class OutputReference:
@@ -156,6 +161,8 @@ class EchoGate:
         self._seen = 0
         self.gain = max_gain
         self._unsure_until = -math.inf
+        self._quiet = True
+        """No output could reach the microphone at the last frame."""
         self.echo_delay: float | None = None
         """The learnt delay of the echo path, seconds (None: not yet learnt)."""
         self.trace: list[tuple[float, float, float, float, bool]] | None = None
@@ -167,6 +174,8 @@ class EchoGate:
             return 0.0
         heard = self.reference.media_at(captured)
         ahead = LOOK_AHEAD if self.echo_delay is None else max(LOOK_AHEAD, NEAR - self.echo_delay)
+        if captured < self._unsure_until:
+            ahead = max(ahead, EARLY)
         return self.reference.loudest(heard - self.delay, heard + ahead)
 
     def expected(self, heard: float, loudest: float) -> float:
@@ -181,8 +190,12 @@ class EchoGate:
         """(output active, barge-in now, onset capture time) for one 10 ms frame."""
         loudest = self.speaking(captured)
         if loudest < SILENT or self.reference is None:
-            self._run = 0
+            self._run, self._quiet = 0, True
             return False, False, 0.0
+        if self._quiet:  # Mimika speaks again: where the clock puts it is unsure for a moment
+            self._quiet = False
+            self._unsure_until = max(self._unsure_until, captured + ONSET_GUARD)
+            loudest = self.speaking(captured)
         heard = self.reference.media_at(captured)
         echo = self.expected(heard, loudest)
         if rms == 0.0 and echo > 10 * SILENT:  # exact silence where the echo should be: a dropout
