@@ -48,7 +48,7 @@ system-deps:
 	@bash tools/system_deps.sh
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check . && $(VENV)/bin/mypy
+	$(VENV)/bin/ruff check . && $(VENV)/bin/ruff format --check . && $(VENV)/bin/python tools/typecheck.py
 
 clean:
 	rm -rf $(VENV) .venv-latest build *.egg-info hello.mp4

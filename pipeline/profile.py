@@ -41,7 +41,7 @@ OTHER_KEYS: tuple[str, ...] = ("extends", "description", *MAPPING_SECTIONS)
 def shipped_profiles_dir() -> Path:
     """The ready profiles: package data of an installed wheel, or the checkout's profiles/ folder."""
     try:
-        return Path(str(resources.files("mimika_profiles")))
+        return Path(str(resources.files("mimika.profiles")))
     except ModuleNotFoundError:  # running from a source tree that was never installed
         return Path(__file__).resolve().parent.parent / "profiles"
 

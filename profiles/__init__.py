@@ -1,1 +1,1 @@
-"""The ready profiles, shipped as package data (imported as `mimika_profiles`) so a wheel finds them."""
+"""The ready profiles, shipped as package data (imported as `mimika.profiles`) so a wheel finds them."""

@@ -42,7 +42,7 @@ def run_mimika(
 ) -> subprocess.CompletedProcess:
     """The real command line, in a subprocess, as a user runs it."""
     return subprocess.run(
-        [sys.executable, "-m", "pipeline", *args],
+        [sys.executable, "-m", "mimika.pipeline", *args],
         cwd=cwd,
         env={**os.environ, **(env or {})},
         capture_output=True,

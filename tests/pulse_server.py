@@ -195,7 +195,7 @@ def lose_server_mid_utterance(sink) -> tuple[BaseException | None, object]:
     driver, closed."""
     from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
 
-    from pipeline.live import LiveConfig, LiveDriver
+    from mimika.pipeline.live import LiveConfig, LiveDriver
 
     require_pulse()
     server = PulseServer().start()
@@ -242,7 +242,7 @@ def assert_block_log_whole(path: Path, played: int, rate: int = RATE) -> None:
 
 def play(sink, signal: np.ndarray, chunk: int = 441, rate: int = RATE) -> int:
     """Write `signal` as one utterance where the sink says the next may start; its start."""
-    from pipeline.events import AudioChunk
+    from mimika.pipeline.events import AudioChunk
 
     start = sink.next_free_sample()
     sink.hold(start)

@@ -16,7 +16,7 @@ class ServeProcess:
     """Started with `args` (and `env` added to the environment); `url` once it listens."""
 
     def __init__(self, *args: str, env: dict[str, str] | None = None, timeout: float = 60) -> None:
-        command = [sys.executable, "-m", "pipeline", "serve", "--port", "0", *args]
+        command = [sys.executable, "-m", "mimika.pipeline", "serve", "--port", "0", *args]
         self.process = subprocess.Popen(
             command,
             cwd=ROOT,

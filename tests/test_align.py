@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 from ci import missing
 
-from pipeline.audio import write_wav
-from pipeline.events import Emotion, Phoneme, Word
-from pipeline.text import parse_marked_text
-from pipeline.transcript import read_transcript
-from plugins.align import aligner, espeak_dtw, features
-from plugins.align.decode import load_audio, resample
-from plugins.align.reference import speak
+from mimika.pipeline.audio import write_wav
+from mimika.pipeline.events import Emotion, Phoneme, Word
+from mimika.pipeline.text import parse_marked_text
+from mimika.pipeline.transcript import read_transcript
+from mimika.plugins.align import aligner, espeak_dtw, features
+from mimika.plugins.align.decode import load_audio, resample
+from mimika.plugins.align.reference import speak
 
 SAMPLES = Path(__file__).resolve().parent.parent.parent / "shared" / "speech-samples"
 SENTENCE = "My mother made marmalade every Monday morning."
@@ -258,7 +258,7 @@ def test_audio_over_the_media_limit_is_refused(mimika, tmp_path, sentence_mp3):
 
 
 def test_recording_synthesizer_streams_the_recording_with_aligned_events(tmp_path, spoken):
-    from plugins.align.recording import RecordingSynthesizer
+    from mimika.plugins.align.recording import RecordingSynthesizer
 
     _text, truth = spoken
     write_wav(tmp_path / "said.wav", truth.samples, truth.rate)

@@ -8,11 +8,11 @@ import sys
 import numpy as np
 from ci import missing
 
-from pipeline.events import Emotion, Phoneme, Word
-from pipeline.text import parse_marked_text
-from plugins.espeak.synth import EspeakSynthesizer
-from plugins.pyttsx3_tts.accuracy import boundary_errors
-from plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
+from mimika.pipeline.events import Emotion, Phoneme, Word
+from mimika.pipeline.text import parse_marked_text
+from mimika.plugins.espeak.synth import EspeakSynthesizer
+from mimika.plugins.pyttsx3_tts.accuracy import boundary_errors
+from mimika.plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
 
 if sys.platform.startswith("linux") and not ctypes.util.find_library("espeak-ng"):
     missing("pyttsx3's espeak driver needs the system package libespeak-ng1", module=True)

@@ -8,10 +8,10 @@ import threading
 import numpy as np
 import pytest
 
-from pipeline.audio import read_wav
-from pipeline.errors import ConfigError
-from plugins.assistant import Assistant
-from plugins.assistant.events import EmotionChanged, UtteranceFinished, UtteranceStarted, WordSpoken
+from mimika.pipeline.audio import read_wav
+from mimika.pipeline.errors import ConfigError
+from mimika.plugins.assistant import Assistant
+from mimika.plugins.assistant.events import EmotionChanged, UtteranceFinished, UtteranceStarted, WordSpoken
 
 
 def test_say_queue_cancel_interrupt_emotion_and_events(tmp_path):

@@ -19,7 +19,7 @@ import budgets
 import numpy as np
 from conftest import ROOT
 
-from pipeline.audio import read_wav
+from mimika.pipeline.audio import read_wav
 
 pytestmark = budgets.MICROPHONE
 
@@ -87,7 +87,7 @@ class Terminal:
 
 
 def _chat(*args: str) -> list[str]:
-    return [sys.executable, "-m", "pipeline", "chat", "-p", "assistant-headless", *args]
+    return [sys.executable, "-m", "mimika.pipeline", "chat", "-p", "assistant-headless", *args]
 
 
 def test_chat_at_a_terminal_with_rules_and_barge_in(tmp_path):
@@ -207,7 +207,14 @@ def test_chat_option_mistakes_are_one_line(tmp_path):
 def test_no_display_is_one_line_and_no_traceback():
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     result = subprocess.run(
-        [sys.executable, "-m", "pipeline", "chat", "--set", "audio.use=null"],  # profile assistant: a window
+        [
+            sys.executable,
+            "-m",
+            "mimika.pipeline",
+            "chat",
+            "--set",
+            "audio.use=null",
+        ],  # profile assistant: a window
         input="hi\n",
         capture_output=True,
         text=True,

@@ -8,10 +8,10 @@ import time
 
 import pytest
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.plugins import load_registry
-from pipeline.text import parse_marked_text
-from plugins.assistant.protocol import (
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.text import parse_marked_text
+from mimika.plugins.assistant.protocol import (
     Cancel,
     Interrupt,
     Limits,
@@ -21,8 +21,8 @@ from plugins.assistant.protocol import (
     SetEmotion,
     parse_message,
 )
-from plugins.assistant.responders import SentenceSplitter, build_responder, parse_options, sentences_of
-from plugins.assistant.rules import DEMO_RULES, load_rules
+from mimika.plugins.assistant.responders import SentenceSplitter, build_responder, parse_options, sentences_of
+from mimika.plugins.assistant.rules import DEMO_RULES, load_rules
 
 
 @pytest.fixture(scope="module")

@@ -270,7 +270,7 @@ def test_port_in_use_is_one_line(server):
 
 
 def test_chat_without_a_responder_is_an_error():
-    from plugins.assistant.server import AssistantServer, ServerOptions
+    from mimika.plugins.assistant.server import AssistantServer, ServerOptions
 
     server = AssistantServer(assistant=None, options=ServerOptions())  # a chat never reaches the face
     reply = server._answer('{"type": "chat", "text": "hi", "ref": 1}', connection=None)

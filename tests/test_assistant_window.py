@@ -33,7 +33,7 @@ def test_chat_speaks_in_a_window_with_sound(display, tmp_path):
         recorder = pulse.record()
         recorder.wait_started()
         chat = subprocess.Popen(
-            [sys.executable, "-m", "pipeline", "chat", "-p", "assistant", "-r", "rules"],
+            [sys.executable, "-m", "mimika.pipeline", "chat", "-p", "assistant", "-r", "rules"],
             stdin=subprocess.PIPE,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,

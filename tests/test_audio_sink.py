@@ -23,9 +23,9 @@ from pulse_server import (
     watch_clock,
 )
 
-from pipeline.errors import StageError
-from pipeline.events import AudioChunk
-from plugins.sounddevice_sink.sink import SounddeviceSink
+from mimika.pipeline.errors import StageError
+from mimika.pipeline.events import AudioChunk
+from mimika.plugins.sounddevice_sink.sink import SounddeviceSink
 
 RATE = 22050
 pulse = pulse_server.pulse

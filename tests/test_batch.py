@@ -156,7 +156,7 @@ LONG = (
 
 def start_batch(folder: Path, *args: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-m", "pipeline", "-v", "batch", *args],
+        [sys.executable, "-m", "mimika.pipeline", "-v", "batch", *args],
         cwd=folder,
         stderr=subprocess.PIPE,
         text=True,

@@ -13,12 +13,12 @@ import pytest
 from ci import missing
 from conftest import TESTS
 
-from pipeline.errors import ConfigError
-from pipeline.plugins import load_registry
-from pipeline.profile import load_profile
-from plugins.batch.manifest import read_manifest
-from plugins.batch.plan import plan_tasks
-from plugins.batch.work import WARM, run_item
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.profile import load_profile
+from mimika.plugins.batch.manifest import read_manifest
+from mimika.plugins.batch.plan import plan_tasks
+from mimika.plugins.batch.work import WARM, run_item
 
 
 def jsonl(tmp_path: Path, *rows: object, name: str = "m.jsonl") -> Path:
@@ -136,7 +136,7 @@ def test_two_items_may_not_write_the_same_file(tmp_path):
 
 def test_the_engine_without_ray_is_one_line_naming_the_extra(tmp_path):
     path = jsonl(tmp_path, {"id": "a", "text": "x"})
-    code = "import sys; sys.modules['ray'] = None; from pipeline.cli import main; main()"
+    code = "import sys; sys.modules['ray'] = None; from mimika.pipeline.cli import main; main()"
 
     proc = subprocess.run(
         [sys.executable, "-c", code, "batch", str(path), "-o", "out", "--engine", "ray"],
@@ -216,10 +216,10 @@ def test_a_recording_is_aligned_with_its_text_or_recognized(tmp_path):
     registry = load_registry()
     if "recording" not in registry.items["synthesizer"]:
         missing("the align plugin (synthesizer 'recording') is not installed")
-    from pipeline.audio import write_wav
-    from pipeline.runner import synthesize_all
-    from pipeline.stages import BuildContext
-    from pipeline.text import parse_marked_text
+    from mimika.pipeline.audio import write_wav
+    from mimika.pipeline.runner import synthesize_all
+    from mimika.pipeline.stages import BuildContext
+    from mimika.pipeline.text import parse_marked_text
 
     spec = load_profile("default", registry).stages["synthesizer"]
     voice = spec.factory(spec.config, BuildContext(registry=registry))

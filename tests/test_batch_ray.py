@@ -19,7 +19,7 @@ from ci import missing
 from conftest import TESTS, run_mimika
 from test_batch import LONG, NULL, leftovers, results, wait_for
 
-from plugins.batch.ray_local import local_cluster, task_pids
+from mimika.plugins.batch.ray_local import local_cluster, task_pids
 
 pytestmark = budgets.RENDER
 
@@ -104,7 +104,7 @@ def test_a_killed_ray_worker_has_its_item_retried(cluster, tmp_path):
     path.write_text("".join(json.dumps(r) + "\n" for r in rows))
     out = tmp_path / "out"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "pipeline", "batch", str(path), "-o", "out", *NULL, "--engine", "ray",
+        [sys.executable, "-m", "mimika.pipeline", "batch", str(path), "-o", "out", *NULL, "--engine", "ray",
          "--address", cluster.address, "--workers", "1"],
         cwd=tmp_path, env=cluster.env, stderr=subprocess.PIPE, text=True, start_new_session=True,
     )  # fmt: skip

@@ -8,8 +8,8 @@ import sys
 
 import click
 
-from pipeline.cli.group import _add_plugin_commands, cli
-from pipeline.cli.lazy import LazyCommand
+from mimika.pipeline.cli.group import _add_plugin_commands, cli
+from mimika.pipeline.cli.lazy import LazyCommand
 
 HEAVY = ("numpy", "pydantic", "moderngl", "av", "sounddevice", "websockets", "yaml")
 

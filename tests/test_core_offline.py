@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.audio import read_wav
-from pipeline.runner import build_pipeline, run_offline
-from pipeline.text import parse_marked_text
+from mimika.pipeline.audio import read_wav
+from mimika.pipeline.runner import build_pipeline, run_offline
+from mimika.pipeline.text import parse_marked_text
 
 
 def run(profile: str, text: str, tmp_path, *overrides: str):

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.errors import PluginError
-from pipeline.plugins import build_registry, load_registry, make_plugin_manager
+from mimika.pipeline.errors import PluginError
+from mimika.pipeline.plugins import build_registry, load_registry, make_plugin_manager
 
 
 def make_distribution(root: Path, dist: str, plugin: str, source: str) -> None:

@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.errors import ConfigError
-from pipeline.plugins import load_registry
-from pipeline.profile import list_profiles, load_profile
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.profile import list_profiles, load_profile
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -6,9 +6,9 @@ import time
 
 import numpy as np
 
-from pipeline.audio import read_wav
-from pipeline.events import AudioChunk
-from plugins.core.sinks import WavSink
+from mimika.pipeline.audio import read_wav
+from mimika.pipeline.events import AudioChunk
+from mimika.plugins.core.sinks import WavSink
 
 
 def test_fade_out_starts_where_the_wall_clock_is(tmp_path):

@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from pipeline.text import Break, EmotionMarker, NamedMark, TextError, parse_marked_text
+from mimika.pipeline.text import Break, EmotionMarker, NamedMark, TextError, parse_marked_text
 
 
 def test_markers_with_positions_and_intensity():

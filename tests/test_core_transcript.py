@@ -9,9 +9,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pipeline.errors import ConfigError
-from pipeline.events import Emotion, Mark, Phoneme, Sentence, Viseme, Word
-from pipeline.transcript import Transcript, read_transcript, write_transcript
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.events import Emotion, Mark, Phoneme, Sentence, Viseme, Word
+from mimika.pipeline.transcript import Transcript, read_transcript, write_transcript
 
 times = st.floats(0, 3000, allow_nan=False, allow_infinity=False)  # under the default max_media_seconds
 names = st.text(min_size=1, max_size=12)

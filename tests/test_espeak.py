@@ -11,12 +11,12 @@ import pytest
 from click.testing import CliRunner
 from pydantic import ValidationError
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.events import AudioChunk, Emotion, Mark, Phoneme, Sentence, Word
-from pipeline.plugins import load_registry
-from pipeline.text import parse_marked_text
-from plugins.espeak.synth import EspeakSynthesizer
-from plugins.espeak.timeline import is_pause
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.events import AudioChunk, Emotion, Mark, Phoneme, Sentence, Word
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.text import parse_marked_text
+from mimika.plugins.espeak.synth import EspeakSynthesizer
+from mimika.plugins.espeak.timeline import is_pause
 
 Config = EspeakSynthesizer.Config
 VOWELS = set("aeiouAEIOU@3V0")
@@ -210,7 +210,7 @@ def test_missing_library_names_the_package(tmp_path) -> None:
 
 
 def test_voices_command_lists_voices() -> None:
-    from plugins.espeak import mimika_commands
+    from mimika.plugins.espeak import mimika_commands
 
     @click.group()
     def cli() -> None:
@@ -226,7 +226,7 @@ def test_voices_command_lists_voices() -> None:
 
 
 def test_long_text_goes_in_sections_on_one_continuous_timeline(synth, monkeypatch) -> None:
-    import plugins.espeak.synth as module
+    import mimika.plugins.espeak.synth as module
 
     monkeypatch.setattr(module, "SECTION_CHARS", 120)
     sentences = [f"Sentence number {i} [joy {10 * i}%] is <emphasis>here</emphasis> now." for i in range(8)]
@@ -252,7 +252,7 @@ def test_long_text_goes_in_sections_on_one_continuous_timeline(synth, monkeypatc
 
 
 def test_sections_keep_spans_whole_and_every_marker_once() -> None:
-    from plugins.espeak.synth import sections
+    from mimika.plugins.espeak.synth import sections
 
     source = (
         "no sentence ends here just words [joy] " * 6
@@ -283,9 +283,9 @@ def test_repeatable_reloads_the_library_and_can_be_turned_off() -> None:
 
 def test_a_marker_that_opens_a_sentence_lands_on_its_first_word():
     """espeak drops an SSML mark at a sentence start; the synthesizer places it by the word instead."""
-    from pipeline.events import Emotion, Word
-    from pipeline.text import parse_marked_text
-    from plugins.espeak.synth import EspeakSynthesizer
+    from mimika.pipeline.events import Emotion, Word
+    from mimika.pipeline.text import parse_marked_text
+    from mimika.plugins.espeak.synth import EspeakSynthesizer
 
     text = parse_marked_text("Hello there. [surprise 60%] What a lovely day!")
     events = [e for e in EspeakSynthesizer().synthesize(text) if isinstance(e, (Emotion, Word))]

@@ -14,14 +14,14 @@ import numpy as np
 import pytest
 from ci import missing
 
-from pipeline.channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
-from pipeline.errors import ConfigError
-from pipeline.plugins import load_registry
-from pipeline.stages import BuildContext
-from pipeline.track import FaceTrack
-from plugins.nurbs.animator import NurbsAnimator
-from plugins.nurbs.model import HeadModel, ict_model_path, load_model
-from plugins.nurbs.rig import RECIPES, ArkitRig, load_recipes
+from mimika.pipeline.channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.stages import BuildContext
+from mimika.pipeline.track import FaceTrack
+from mimika.plugins.nurbs.animator import NurbsAnimator
+from mimika.plugins.nurbs.model import HeadModel, ict_model_path, load_model
+from mimika.plugins.nurbs.rig import RECIPES, ArkitRig, load_recipes
 
 pytestmark = budgets.RENDER
 
@@ -144,7 +144,7 @@ def test_refit_of_the_mouth_chart_meets_its_bar() -> None:
     assert row[2] < 0.5 and row[3] < 1.5 and row[5] == 0  # RMS, p99 (mm), folds left
     jaw = ict.expression_names.index("jawOpen")
     delta = ict.expressions[jaw][mouth[0].chart.vertex].astype(np.float64)
-    from plugins.nurbs.charts import fit_displacement
+    from mimika.plugins.nurbs.charts import fit_displacement
 
     index, _, err = fit_displacement(mouth[0].chart, mouth[0].fit, delta, 0.5e-3)
     assert err <= 0.5e-3 and 0 < len(index) < 600
@@ -206,7 +206,7 @@ def test_bad_identities_are_clear_errors() -> None:
 
 
 def test_triangles_wholly_trimmed_away_are_not_drawn(animator: NurbsAnimator) -> None:
-    from plugins.nurbs.surface import grid_indices
+    from mimika.plugins.nurbs.surface import grid_indices
 
     face = next(p for p in animator.topology() if p.name == "face")
     n = int(np.sqrt(face.vertex_count))
@@ -226,7 +226,7 @@ def test_the_face_and_the_back_of_the_head_meet_with_one_normal(animator: NurbsA
     """The face's vertices along its seam with the scalp are drawn onto the scalp surface and
     turned to its normal (a half or more of the way on the edge's side of the band), so the
     two shade as one surface there; unwelded, each stands off the other as it was fitted."""
-    from plugins.nurbs.fitting import Grid, evaluate, project
+    from mimika.plugins.nurbs.fitting import Grid, evaluate, project
 
     (weld,) = [w for slot, _, w in animator._welds if animator.model.parts[slot].name == "face"]
     edge = weld.weight[:, 0] >= 0.5
@@ -289,8 +289,8 @@ def test_blink_shuts_the_eyes() -> None:
     up, down or aside or the face is surprised (eyeLook* and eyeWide move the lids; they
     yield to the blink: eyeLookUp held a sliver open, eyeLookDown pushed the upper lid down
     past the lower one)."""
-    from plugins.gl.camera import CameraConfig, ViewConfig
-    from plugins.gl.contact import Pose, contact_sheet
+    from mimika.plugins.gl.camera import CameraConfig, ViewConfig
+    from mimika.plugins.gl.contact import Pose, contact_sheet
 
     config = NurbsAnimator.Config(model="ict", tessellation=96)
     animator = NurbsAnimator(config, BuildContext(registry=load_registry()))
@@ -310,8 +310,8 @@ def test_blink_shuts_the_eyes() -> None:
 def test_the_lips_shut_for_pp_and_part_for_aa() -> None:
     """Close up on the mouth: at PP no pixel of the mouth's inside (dark red, r > 1.8 g) or of
     a tooth (bluish white, b > 0.85 r) shows between the lips; at aa thousands do."""
-    from plugins.gl.camera import CameraConfig, ViewConfig
-    from plugins.gl.contact import Pose, contact_sheet
+    from mimika.plugins.gl.camera import CameraConfig, ViewConfig
+    from mimika.plugins.gl.contact import Pose, contact_sheet
 
     config = NurbsAnimator.Config(model="ict", tessellation=96)
     animator = NurbsAnimator(config, BuildContext(registry=load_registry()))

@@ -14,7 +14,7 @@ import budgets
 import numpy as np
 import pytest
 
-from pipeline.audio import read_wav
+from mimika.pipeline.audio import read_wav
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))

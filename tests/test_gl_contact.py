@@ -7,13 +7,13 @@ from ci import missing
 from click.testing import CliRunner
 from PIL import Image
 
-from pipeline.errors import PluginError
-from pipeline.plugins import load_registry
-from pipeline.scene import Mesh, PartTopology
-from pipeline.stages import Animator
-from pipeline.track import FaceTrack
-from plugins.gl.contact import contact_sheet, pose_track, standard_poses, write_contact_sheet
-from plugins.gl.shapes import head_with_mouth_mesh, head_with_mouth_topology
+from mimika.pipeline.errors import PluginError
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.scene import Mesh, PartTopology
+from mimika.pipeline.stages import Animator
+from mimika.pipeline.track import FaceTrack
+from mimika.plugins.gl.contact import contact_sheet, pose_track, standard_poses, write_contact_sheet
+from mimika.plugins.gl.shapes import head_with_mouth_mesh, head_with_mouth_topology
 
 TILE = 96
 
@@ -87,7 +87,7 @@ def test_write_contact_sheet(tmp_path):
 def test_snapshot_command(tmp_path):
     import click
 
-    from plugins.gl import mimika_commands
+    from mimika.plugins.gl import mimika_commands
 
     try:
         load_registry().get("animator", "nurbs")

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.scene import Mesh
-from plugins.gl import occlusion
-from plugins.gl.camera import CameraConfig, ViewConfig
-from plugins.gl.offscreen import Offscreen
-from plugins.gl.shapes import sphere_vertices, uv_sphere_topology
+from mimika.pipeline.scene import Mesh
+from mimika.plugins.gl import occlusion
+from mimika.plugins.gl.camera import CameraConfig, ViewConfig
+from mimika.plugins.gl.offscreen import Offscreen
+from mimika.plugins.gl.shapes import sphere_vertices, uv_sphere_topology
 
 ROWS = 32
 

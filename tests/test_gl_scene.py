@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from pipeline.errors import ConfigError
-from plugins.gl.camera import CameraConfig, LightConfig, LightsConfig, ViewConfig
-from plugins.gl.offscreen import Offscreen
-from plugins.gl.shapes import sphere_mesh, uv_sphere_topology
-from plugins.gl.targets import is_software
+from mimika.pipeline.errors import ConfigError
+from mimika.plugins.gl.camera import CameraConfig, LightConfig, LightsConfig, ViewConfig
+from mimika.plugins.gl.offscreen import Offscreen
+from mimika.plugins.gl.shapes import sphere_mesh, uv_sphere_topology
+from mimika.plugins.gl.targets import is_software
 
 ROWS = 32
 SIZE = (64, 64)
@@ -51,7 +51,7 @@ def test_an_rgba_texture_trims_the_part_where_its_alpha_is_zero():
 
 
 def test_only_triangles_near_a_cut_go_to_the_discarding_shader():
-    from plugins.gl.scene import near_trim
+    from mimika.plugins.gl.scene import near_trim
 
     alpha = np.full((16, 16), 255, np.uint8)
     alpha[:, :4] = 0  # u < 1/4 cut away

@@ -7,13 +7,18 @@ import pytest
 from PIL import Image
 from pydantic import ValidationError
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.plugins import load_registry
-from pipeline.scene import Scene
-from plugins.gl.camera import CameraConfig
-from plugins.gl.context import create_headless_context
-from plugins.gl.shapes import head_with_mouth_mesh, head_with_mouth_topology, sphere_mesh, uv_sphere_topology
-from plugins.gl.snapshot import SnapshotRenderer, render_png
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.scene import Scene
+from mimika.plugins.gl.camera import CameraConfig
+from mimika.plugins.gl.context import create_headless_context
+from mimika.plugins.gl.shapes import (
+    head_with_mouth_mesh,
+    head_with_mouth_topology,
+    sphere_mesh,
+    uv_sphere_topology,
+)
+from mimika.plugins.gl.snapshot import SnapshotRenderer, render_png
 
 BACKGROUND = (0.1, 0.2, 0.3)
 
@@ -102,8 +107,8 @@ def test_missing_egl_is_one_line_stage_error():
 
 def test_two_offscreen_contexts_in_one_thread_do_not_mix():
     """Each binds its own context to draw: the older one still draws its own scene."""
-    from plugins.gl.camera import ViewConfig
-    from plugins.gl.offscreen import Offscreen
+    from mimika.plugins.gl.camera import ViewConfig
+    from mimika.plugins.gl.offscreen import Offscreen
 
     a = Offscreen((uv_sphere_topology(16, 16),), ViewConfig(size=(32, 32), background=(1, 0, 0)))
     b = Offscreen((uv_sphere_topology(24, 24),), ViewConfig(size=(48, 48), background=(0, 0, 1)))

@@ -11,15 +11,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.audio import read_wav, wav_info, write_wav
-from pipeline.errors import ConfigError
-from pipeline.plugins import load_registry
-from pipeline.stages import BuildContext
-from pipeline.text import TextError, parse_marked_text
-from pipeline.transcript import load_transcript, read_transcript
-from plugins.assistant.server import check_binding
-from plugins.core.replay import ReplaySynthesizer
-from plugins.interop import builtin_formats
+from mimika.pipeline.audio import read_wav, wav_info, write_wav
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.stages import BuildContext
+from mimika.pipeline.text import TextError, parse_marked_text
+from mimika.pipeline.transcript import load_transcript, read_transcript
+from mimika.plugins.assistant.server import check_binding
+from mimika.plugins.core.replay import ReplaySynthesizer
+from mimika.plugins.interop import builtin_formats
 
 FORMATS = builtin_formats()
 HEADER = {"format": "mimika-transcript", "version": 1, "sample_rate": 16000}
@@ -385,7 +385,7 @@ def bomb() -> str:
     ],
 )  # fmt: skip
 def test_profiles_too_deep_or_not_finite_are_one_line(tmp_path, profile, overrides, message):
-    from pipeline.profile import load_profile
+    from mimika.pipeline.profile import load_profile
 
     path = tmp_path / "deep.yaml"
     path.write_text(profile)
@@ -452,7 +452,7 @@ def test_a_json_lines_line_is_one_flat_object(tmp_path):
 
 
 def test_a_profile_larger_than_max_profile_bytes_is_refused_before_yaml_reads_it(tmp_path):
-    from pipeline.profile import read_profile_file
+    from mimika.pipeline.profile import read_profile_file
 
     path = tmp_path / "big.yaml"
     path.write_text("renderer:\n" + "".join(f"  k{i}: {i}\n" for i in range(30000)))  # ~390 KB
@@ -492,8 +492,8 @@ def test_a_plugin_readers_own_exception_becomes_one_line(tmp_path):
     "value, message", [("1e999", "a finite number"), ("1e-300", "greater than or equal to 1")]
 )
 def test_the_live_sections_fps_is_finite_and_sane(value, message):
-    from pipeline.live import LiveConfig
-    from pipeline.profile import validate_section
+    from mimika.pipeline.live import LiveConfig
+    from mimika.pipeline.profile import validate_section
 
     with pytest.raises(ConfigError, match=rf"live.fps: input should be {message}"):
         validate_section(LiveConfig, {"fps": float(value)}, "x.yaml: live")

@@ -9,10 +9,10 @@ import budgets
 import numpy as np
 import pytest
 
-from pipeline.channels import VISEMES
-from pipeline.emotions import EMOTIONS
-from pipeline.plugins import load_registry
-from plugins.nurbs.model import HeadModel, classic_model_path, load_model
+from mimika.pipeline.channels import VISEMES
+from mimika.pipeline.emotions import EMOTIONS
+from mimika.pipeline.plugins import load_registry
+from mimika.plugins.nurbs.model import HeadModel, classic_model_path, load_model
 
 pytestmark = budgets.RENDER
 
@@ -75,7 +75,7 @@ def test_the_closed_seam_has_no_crack(model: HeadModel) -> None:
     vertices = model.head.surface().tessellator(nu, nv).evaluate().reshape(nu, nv, 6)
     assert np.array_equal(vertices[0], vertices[-1])
     # weld the seam column and count edges: every edge off the two rings is shared by two triangles
-    from plugins.nurbs.surface import grid_indices
+    from mimika.plugins.nurbs.surface import grid_indices
 
     ids = np.arange(nu * nv).reshape(nu, nv)
     ids[-1] = ids[0]
@@ -153,7 +153,7 @@ def test_build_is_reproducible(model: HeadModel, tmp_path: Path) -> None:
 
 
 def test_a_broken_model_file_is_a_config_error(tmp_path: Path) -> None:
-    from pipeline.errors import ConfigError
+    from mimika.pipeline.errors import ConfigError
 
     with pytest.raises(ConfigError, match="does not exist"):
         load_model(tmp_path / "missing.npz")

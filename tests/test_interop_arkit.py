@@ -11,14 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.audio import write_wav
-from pipeline.errors import ConfigError
-from pipeline.runner import build_pipeline, run_offline
-from pipeline.text import MarkedText
-from plugins.interop.arkit import ICT_CHANNELS, ict_names
-from plugins.interop.curves import load_curves
-from plugins.interop.livelink import read_livelink
-from plugins.interop.mediapipe import read_mediapipe
+from mimika.pipeline.audio import write_wav
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.runner import build_pipeline, run_offline
+from mimika.pipeline.text import MarkedText
+from mimika.plugins.interop.arkit import ICT_CHANNELS, ict_names
+from mimika.plugins.interop.curves import load_curves
+from mimika.plugins.interop.livelink import read_livelink
+from mimika.plugins.interop.mediapipe import read_mediapipe
 
 DATA = Path(__file__).parent / "data" / "arkit"
 HEADER = "Timecode,BlendShapeCount,EyeBlinkLeft,JawOpen,BrowInnerUp,TongueOut,HeadYaw"
@@ -70,7 +70,7 @@ def test_mediapipe_json_lines_and_python_list(caplog):
 def test_unknown_channel_is_ignored_with_one_warning(tmp_path, caplog):
     path = tmp_path / "take.csv"
     path.write_text("Timecode,JawOpen,Grimace,Smirk\n00:00:00:00.000,0.5,1,1\n00:00:01:00.000,1,1,1\n")
-    with caplog.at_level(logging.WARNING, logger="plugins.interop"):
+    with caplog.at_level(logging.WARNING, logger="mimika.plugins.interop"):
         curves = read_livelink(path)
     assert list(curves.weights) == ["jawOpen"]
     warnings = [r.getMessage() for r in caplog.records]

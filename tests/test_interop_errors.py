@@ -11,8 +11,8 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from pipeline.errors import ConfigError
-from plugins.interop import builtin_formats
+from mimika.pipeline.errors import ConfigError
+from mimika.plugins.interop import builtin_formats
 
 DATA = Path(__file__).parent / "data" / "interop"
 FORMATS = builtin_formats()

@@ -10,13 +10,13 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.channels import EXPRESSIONS, VISEMES
-from pipeline.errors import ConfigError
-from pipeline.events import Phoneme, Viseme
-from pipeline.plugins import load_registry
-from pipeline.track import FaceTrack
-from pipeline.transcript import Transcript, read_transcript
-from plugins.interop import builtin_formats, export_run, write_channel_csv
+from mimika.pipeline.channels import EXPRESSIONS, VISEMES
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.events import Phoneme, Viseme
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.track import FaceTrack
+from mimika.pipeline.transcript import Transcript, read_transcript
+from mimika.plugins.interop import builtin_formats, export_run, write_channel_csv
 
 DATA = Path(__file__).parent / "data" / "interop"
 FORMATS = builtin_formats()
@@ -91,7 +91,7 @@ def test_export_to_other_formats_by_extension(tmp_path, name):
     path = tmp_path / name
     export_run(mfa(), None, path, 30.0, load_registry())
     back = {n: f for n, f in FORMATS.items()}
-    from pipeline.transcript import pick_format
+    from mimika.pipeline.transcript import pick_format
 
     read = pick_format(path, back).read(path)
     assert read.events
@@ -165,7 +165,7 @@ def test_exports_are_atomic_and_readable_by_others(tmp_path):
 
 
 def test_polly_export_gives_words_byte_offsets(tmp_path):
-    from pipeline.events import Word
+    from mimika.pipeline.events import Word
 
     path = tmp_path / "m.marks"
     unplaced = Transcript(events=(Word(0.0, 0.2, "naïve"), Word(0.3, 0.5, "día")))  # no text, no offsets
@@ -183,7 +183,7 @@ def test_polly_export_gives_words_byte_offsets(tmp_path):
 def test_mimika_export_with_audio_makes_a_replayable_transcript(tmp_path, mimika):
     import numpy as np
 
-    from pipeline.audio import write_wav
+    from mimika.pipeline.audio import write_wav
 
     write_wav(tmp_path / "speech.wav", np.zeros(8000, np.float32), 16000)
     result = mimika("export", "--transcript", str(DATA / "hello_mfa.TextGrid"), "--audio", "speech.wav",

@@ -12,14 +12,14 @@ import numpy as np
 import pytest
 from praatio import textgrid as praat
 
-from pipeline.audio import write_wav
-from pipeline.errors import ConfigError
-from pipeline.events import Emotion, Mark, Phoneme, Sentence, Viseme, Word
-from pipeline.plugins import load_registry
-from pipeline.transcript import pick_format
-from plugins.interop import builtin_formats
-from plugins.interop.textgrid import TextGrid
-from plugins.visemes import sets
+from mimika.pipeline.audio import write_wav
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.events import Emotion, Mark, Phoneme, Sentence, Viseme, Word
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.transcript import pick_format
+from mimika.plugins.interop import builtin_formats
+from mimika.plugins.interop.textgrid import TextGrid
+from mimika.plugins.visemes import sets
 
 DATA = Path(__file__).parent / "data" / "interop"
 
@@ -279,10 +279,10 @@ def test_overlaps_are_shortened_with_one_warning(tmp_path, caplog):
         '{"mouthCues": [\n{"start": 0.0, "end": 0.2, "value": "A"},\n'
         '{"start": 0.1, "end": 0.3, "value": "B"},\n{"start": 0.25, "end": 0.4, "value": "C"}]}'
     )
-    with caplog.at_level(logging.WARNING, logger="plugins.interop"):
+    with caplog.at_level(logging.WARNING, logger="mimika.plugins.interop"):
         visemes = of(read(path), Viseme)
     assert [(v.start, v.end) for v in visemes] == [(0.0, 0.1), (0.1, 0.25), (0.25, 0.4)]
-    messages = [r.getMessage() for r in caplog.records if r.name == "plugins.interop"]
+    messages = [r.getMessage() for r in caplog.records if r.name == "mimika.plugins.interop"]
     assert len(messages) == 1
     assert f"{path}:2:" in messages[0] and "2 in this file" in messages[0]
 
@@ -307,7 +307,7 @@ def test_emotion_mark_convention(tmp_path):
 
 
 def test_textgrid_phone_tier_may_name_its_alphabet(tmp_path):
-    from pipeline.transcript import Transcript
+    from mimika.pipeline.transcript import Transcript
 
     spoken = Transcript(
         events=(Phoneme(0.0, 0.1, "h", "espeak"), Phoneme(0.1, 0.3, "@U", "espeak")), alphabet="espeak"

@@ -7,7 +7,7 @@ import av
 import numpy as np
 from praatio import textgrid as praat
 
-from pipeline.audio import write_wav
+from mimika.pipeline.audio import write_wav
 
 PHONES = [
     (0.12, 0.19, "HH"), (0.19, 0.33, "AA1"), (0.33, 0.40, "L"), (0.40, 0.60, "OW1"),

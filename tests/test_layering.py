@@ -13,15 +13,16 @@ from conftest import ROOT
 PACKAGES = ("pipeline", "plugins")
 
 PUBLIC_PLUGIN_MODULES = {
-    "plugins.espeak.binding": "libespeak-ng through ctypes, for plugins that need espeak's phonemes",
-    "plugins.visemes.sets": "the phoneme-to-viseme tables that readers of other tools' files share",
+    "mimika.plugins.espeak.binding": "libespeak-ng through ctypes, for plugins that need espeak's phonemes",
+    "mimika.plugins.visemes.sets": "the phoneme-to-viseme tables that readers of other tools' files share",
 }
 """Modules of one plugin that others may import, and why. Otherwise a plugin reaches another
 through the registry or through that plugin's package (its `__init__`, the public face)."""
 
 
 def module_name(path: Path) -> str:
-    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    """The installed name: pipeline/x.py of the checkout is mimika.pipeline.x."""
+    parts = ["mimika", *path.relative_to(ROOT).with_suffix("").parts]
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
@@ -73,16 +74,16 @@ def import_graph() -> dict[str, set[str]]:
 
 def plugin_of(module: str) -> str | None:
     parts = module.split(".")
-    return ".".join(parts[:2]) if parts[0] == "plugins" and len(parts) > 1 else None
+    return ".".join(parts[:3]) if parts[:2] == ["mimika", "plugins"] and len(parts) > 2 else None
 
 
 def test_the_framework_never_imports_a_plugin() -> None:
     leaks = sorted(
         f"{module} imports {target}"
         for module, targets in import_graph().items()
-        if module.startswith("pipeline")
+        if module.startswith("mimika.pipeline")
         for target in targets
-        if target.startswith("plugins")
+        if target.startswith("mimika.plugins")
     )
     assert not leaks, leaks
 

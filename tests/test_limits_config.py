@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from pipeline.errors import ConfigError
-from pipeline.files import read_limited
-from pipeline.limits import Limits, check_media_seconds, limits
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.files import read_limited
+from mimika.pipeline.limits import Limits, check_media_seconds, limits
 
 
 def test_defaults_apply_without_the_environment(monkeypatch):

@@ -6,7 +6,7 @@ from __future__ import annotations
 import itertools
 import time
 
-from plugins.visemes.coarticulation import SIMPLIFY_SPAN, simplify
+from mimika.plugins.visemes.coarticulation import SIMPLIFY_SPAN, simplify
 
 
 def test_simplify_keys_a_long_ramp_at_least_every_span():
@@ -22,9 +22,9 @@ def test_simplify_keys_a_long_ramp_at_least_every_span():
 def test_a_three_line_file_of_five_minutes_maps_in_seconds_not_minutes(tmp_path):
     """CPU time of this process, so other work on the machine does not count; the quadratic
     search took 30 s for 120 s of media (about 2.5 minutes for 300 s), now a few seconds."""
-    from pipeline.transcript import load_transcript
-    from plugins.interop import builtin_formats
-    from plugins.interop.export import map_transcript
+    from mimika.pipeline.transcript import load_transcript
+    from mimika.plugins.interop import builtin_formats
+    from mimika.plugins.interop.export import map_transcript
 
     path = tmp_path / "long.tsv"
     path.write_text("0.00\tX\n0.09\tC\n300.0\tX\n")

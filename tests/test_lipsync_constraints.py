@@ -13,12 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.audio import concat_chunks
-from pipeline.events import AudioChunk, Event, Phoneme, Viseme
-from pipeline.plugins import load_registry
-from pipeline.scene import AudioTrack, Scene
-from plugins.visemes import sets
-from plugins.visemes.mapper import VisemeMapper
+from mimika.pipeline.audio import concat_chunks
+from mimika.pipeline.events import AudioChunk, Event, Phoneme, Viseme
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.scene import AudioTrack, Scene
+from mimika.plugins.visemes import sets
+from mimika.plugins.visemes.mapper import VisemeMapper
 
 ROOT = Path(__file__).resolve().parent.parent
 QUIET = {"blink": False, "gaze": False, "head_motion": False, "breathing": False}

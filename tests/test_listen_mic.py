@@ -26,9 +26,9 @@ from virtual_mic import (
     wait_for,
 )
 
-from pipeline.audio import read_wav, write_wav
-from plugins.assistant.events import UtteranceFinished, UtteranceStarted
-from plugins.listen.sources import _resample
+from mimika.pipeline.audio import read_wav, write_wav
+from mimika.plugins.assistant.events import UtteranceFinished, UtteranceStarted
+from mimika.plugins.listen.sources import _resample
 
 pytestmark = budgets.MICROPHONE
 
@@ -138,8 +138,8 @@ def test_mimikas_own_voice_does_not_barge_in(mic):
 
 def test_the_portaudio_source_hears_too(mic, tmp_path):
     """source: sounddevice (PortAudio, here through ALSA's pulse plugin to the same server)."""
-    from pipeline.plugins import load_registry
-    from plugins.assistant.listening import build_listener
+    from mimika.pipeline.plugins import load_registry
+    from mimika.plugins.assistant.listening import build_listener
 
     mic._pactl("set-default-source", "mic.monitor")
     hello = espeak_wav(tmp_path / "hello.wav", "Hello.")

@@ -66,7 +66,7 @@ def test_listen_message_hears_and_answers(tmp_path):
     [({"type": "listen", "on": "yes"}, "bad_field"), ({"type": "listen", "x": 1}, "bad_field")],
 )
 def test_listen_message_is_checked(message, code):
-    from plugins.assistant.protocol import Limits, ProtocolError, parse_message
+    from mimika.plugins.assistant.protocol import Limits, ProtocolError, parse_message
 
     with pytest.raises(ProtocolError) as raised:
         parse_message(json.dumps(message), Limits())

@@ -15,10 +15,10 @@ from ci import missing
 from conftest import ROOT
 from virtual_mic import espeak_wav
 
-from pipeline.audio import read_wav
-from pipeline.errors import ConfigError
-from pipeline.plugins import load_registry
-from plugins.assistant.listening import build_listener
+from mimika.pipeline.audio import read_wav
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.plugins import load_registry
+from mimika.plugins.assistant.listening import build_listener
 
 pytestmark = budgets.MICROPHONE
 
@@ -104,7 +104,7 @@ def test_chat_listen_answers_a_wav_question(tmp_path):
     """`mimika chat --listen` end to end: the question heard, the rules' answer spoken."""
     wav = espeak_wav(tmp_path / "question.wav", "Hello.")
     command = [
-        sys.executable, "-m", "pipeline", "chat", "-p", "assistant-headless", "-r", "rules", "--listen",
+        sys.executable, "-m", "mimika.pipeline", "chat", "-p", "assistant-headless", "-r", "rules", "--listen",
         "--listen-set", "source=wav", "--listen-set", f"path={wav}",
         "--listen-set", "phrases=[hello, how are you, goodbye]",
     ]  # fmt: skip
@@ -116,7 +116,7 @@ def test_chat_listen_answers_a_wav_question(tmp_path):
 
 
 def test_chat_listen_set_needs_listen():
-    command = [sys.executable, "-m", "pipeline", "chat", "--listen-set", "source=wav"]
+    command = [sys.executable, "-m", "mimika.pipeline", "chat", "--listen-set", "source=wav"]
     done = subprocess.run(command, input="", capture_output=True, text=True, timeout=60, cwd=ROOT)
     assert done.returncode == 2 and done.stderr.strip() == "mimika: error: --listen-set needs --listen"
 
@@ -128,7 +128,7 @@ def test_mimika_check_reads_the_listener_section(tmp_path):
     )
     bad = tmp_path / "bad.yaml"
     bad.write_text("extends: assistant-headless\nlistener: {use: pocketsphinx, silense: 0.25}\n")
-    command = [sys.executable, "-m", "pipeline", "check"]
+    command = [sys.executable, "-m", "mimika.pipeline", "check"]
     done = subprocess.run([*command, str(good)], capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     done = subprocess.run([*command, str(bad)], capture_output=True, text=True, timeout=60, cwd=tmp_path)

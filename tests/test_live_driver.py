@@ -14,15 +14,15 @@ import numpy as np
 import pytest
 from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.events import AudioChunk, Event, Word
-from pipeline.live import LiveConfig, LiveDriver
-from pipeline.plugins import load_registry
-from pipeline.scene import Scene
-from pipeline.stages import BuildContext
-from pipeline.text import MarkedText
-from plugins.core.null_renderer import NullRenderer
-from plugins.core.sinks import NullSink
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.events import AudioChunk, Event, Word
+from mimika.pipeline.live import LiveConfig, LiveDriver
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.scene import Scene
+from mimika.pipeline.stages import BuildContext
+from mimika.pipeline.text import MarkedText
+from mimika.plugins.core.null_renderer import NullRenderer
+from mimika.plugins.core.sinks import NullSink
 
 
 class StreamingTone(ToneSynthesizer):
@@ -64,7 +64,7 @@ class IdleMapper(OpenMapper):
         self.advanced: list[float] = []
 
     def new_track(self):
-        from pipeline.track import FaceTrack
+        from mimika.pipeline.track import FaceTrack
 
         track = FaceTrack(["open", "joy", "blink"])
         for channel in track.channels:
@@ -317,7 +317,7 @@ def test_frame_log_offsets_on_the_null_sink(tmp_path):
 
 
 def test_set_emotion_reaches_the_face_and_the_callbacks():
-    from pipeline.errors import ConfigError
+    from mimika.pipeline.errors import ConfigError
 
     driver = make()
     seen = []
@@ -343,7 +343,7 @@ def test_mimika_say_headless_and_ctrl_c(tmp_path):
         "synthesizer: {use: tone}\nmapper: {use: open}\nanimator: {use: triangle}\n"
         "renderer: {use: 'null', fps: 30}\naudio: {use: 'null'}\n"
     )
-    command = [sys.executable, "-m", "pipeline", "-v", "say", "--profile", str(profile)]
+    command = [sys.executable, "-m", "mimika.pipeline", "-v", "say", "--profile", str(profile)]
     done = subprocess.run([*command, "one two"], capture_output=True, text=True, timeout=60, env=os.environ)
     assert done.returncode == 0, done.stderr
     assert "spoke 0.50 s" in done.stderr and "0 underruns" in done.stderr
@@ -361,11 +361,11 @@ def test_an_utterance_of_no_length_starts_before_it_finishes():
     and a finish comes before the next utterance's start at the same instant."""
     import threading as _threading
 
-    from pipeline.events import Emotion
-    from pipeline.live import Utterance
-    from pipeline.live.callbacks import Callbacks
-    from pipeline.live.cues import CueDispatcher
-    from pipeline.text import parse_marked_text
+    from mimika.pipeline.events import Emotion
+    from mimika.pipeline.live import Utterance
+    from mimika.pipeline.live.callbacks import Callbacks
+    from mimika.pipeline.live.cues import CueDispatcher
+    from mimika.pipeline.text import parse_marked_text
 
     lone, next_one = (Utterance(n, parse_marked_text("x"), None) for n in (1, 2))
     for utterance, (start, end) in zip((lone, next_one), ((100, 100), (100, 300)), strict=True):

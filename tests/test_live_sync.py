@@ -16,15 +16,15 @@ import pytest
 from mimika_testplugin import OpenMapper, TriangleAnimator
 from pulse_server import align
 
-from pipeline.audio import concat_chunks
-from pipeline.events import AudioChunk
-from pipeline.live import LiveConfig, LiveDriver
-from pipeline.plugins import load_registry
-from pipeline.stages import BuildContext
-from pipeline.text import parse_marked_text
-from plugins.core.null_renderer import NullRenderer
-from plugins.pulse_sink.sink import PulseSink
-from plugins.sounddevice_sink.sink import SounddeviceSink
+from mimika.pipeline.audio import concat_chunks
+from mimika.pipeline.events import AudioChunk
+from mimika.pipeline.live import LiveConfig, LiveDriver
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.stages import BuildContext
+from mimika.pipeline.text import parse_marked_text
+from mimika.plugins.core.null_renderer import NullRenderer
+from mimika.plugins.pulse_sink.sink import PulseSink
+from mimika.plugins.sounddevice_sink.sink import SounddeviceSink
 
 pulse = pulse_server.pulse
 ROOT = Path(__file__).resolve().parents[1]

@@ -8,10 +8,10 @@ import budgets
 import numpy as np
 import pytest
 
-from pipeline.channels import ALL_CHANNELS, EXPRESSIONS, IDLE
-from pipeline.events import AudioChunk, Emotion, Phoneme, Word
-from pipeline.plugins import load_registry
-from plugins.visemes.mapper import VisemeMapper
+from mimika.pipeline.channels import ALL_CHANNELS, EXPRESSIONS, IDLE
+from mimika.pipeline.events import AudioChunk, Emotion, Phoneme, Word
+from mimika.pipeline.plugins import load_registry
+from mimika.plugins.visemes.mapper import VisemeMapper
 
 pytestmark = budgets.RENDER
 

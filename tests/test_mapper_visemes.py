@@ -6,11 +6,11 @@ import numpy as np
 import pydantic
 import pytest
 
-from pipeline.channels import VISEMES
-from pipeline.events import AudioChunk, Event, Phoneme, Viseme
-from pipeline.plugins import load_registry
-from plugins.visemes import sets
-from plugins.visemes.mapper import VisemeMapper
+from mimika.pipeline.channels import VISEMES
+from mimika.pipeline.events import AudioChunk, Event, Phoneme, Viseme
+from mimika.pipeline.plugins import load_registry
+from mimika.plugins.visemes import sets
+from mimika.plugins.visemes.mapper import VisemeMapper
 
 ENGLISH = (
     "Good morning everybody. Before we begin, I would like to thank all of you for coming here today; "

@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from pipeline.channels import ALL_CHANNELS
-from pipeline.errors import ConfigError
-from pipeline.plugins import load_registry
-from pipeline.scene import VERTEX_FLOATS
-from pipeline.stages import BuildContext
-from pipeline.track import FaceTrack
-from plugins.nurbs.animator import NurbsAnimator
-from plugins.nurbs.blend import midpoint_blend_reference
+from mimika.pipeline.channels import ALL_CHANNELS
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.scene import VERTEX_FLOATS
+from mimika.pipeline.stages import BuildContext
+from mimika.pipeline.track import FaceTrack
+from mimika.plugins.nurbs.animator import NurbsAnimator
+from mimika.plugins.nurbs.blend import midpoint_blend_reference
 
 
 @pytest.fixture(scope="module")
@@ -185,8 +185,8 @@ def test_a_third_party_head_registers_through_the_hook(tmp_path: Path) -> None:
     import shutil
     import types
 
-    from pipeline.hookspecs import hookimpl
-    from plugins.nurbs.model import classic_model_path
+    from mimika.pipeline.hookspecs import hookimpl
+    from mimika.plugins.nurbs.model import classic_model_path
 
     copy = tmp_path / "other.npz"
     shutil.copy(classic_model_path(), copy)

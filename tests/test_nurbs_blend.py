@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plugins.nurbs.blend import midpoint_blend, midpoint_blend_reference, morph_steps, weighted_pose
+from mimika.plugins.nurbs.blend import midpoint_blend, midpoint_blend_reference, morph_steps, weighted_pose
 
 
 def test_morph_steps_walk_linearly_and_weighted_morph_stops_part_way() -> None:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from plugins.nurbs.basis import cox_de_boor, find_spans, horner, polynomial_tables
-from plugins.nurbs.primitives import sphere
-from plugins.nurbs.surface import NurbsSurface, grid_indices
+from mimika.plugins.nurbs.basis import cox_de_boor, find_spans, horner, polynomial_tables
+from mimika.plugins.nurbs.primitives import sphere
+from mimika.plugins.nurbs.surface import NurbsSurface, grid_indices
 
 
 def random_surface(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from plugins.nurbs.weld import edge_weight
+from mimika.plugins.nurbs.weld import edge_weight
 
 
 def eroded_depth(kept: np.ndarray, band: int) -> np.ndarray:

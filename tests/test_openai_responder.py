@@ -12,10 +12,10 @@ from collections.abc import Callable
 
 import pytest
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.plugins import load_registry
-from plugins.assistant.llm_markup import MarkupCleaner
-from plugins.assistant.responders import build_responder, sentences_of
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.plugins import load_registry
+from mimika.plugins.assistant.llm_markup import MarkupCleaner
+from mimika.plugins.assistant.responders import build_responder, sentences_of
 
 KEY = "sk-test-9f8e7d6c5b4a39281706f5e4d3c2b1a0"
 WAIT = 30.0
@@ -179,7 +179,7 @@ def test_unknown_markup_is_stripped(server, responder):
     server.script = script
     said = "".join(responder.respond("hello"))
     assert said == "Hi!  [surprise 80%]Oh, wow.  Done"
-    from pipeline.text import parse_marked_text
+    from mimika.pipeline.text import parse_marked_text
 
     parse_marked_text(said)  # the synthesizer will take it
 
@@ -290,8 +290,8 @@ def test_chat_survives_a_failed_turn(server, monkeypatch, capsys):
     """`mimika chat -r openai`: a 401 is one line on stderr, and the next turn is spoken."""
     import io
 
-    from plugins.assistant import Assistant
-    from plugins.assistant.chat import Chat
+    from mimika.plugins.assistant import Assistant
+    from mimika.plugins.assistant.chat import Chat
 
     monkeypatch.setenv("MIMIKA_TEST_LLM_KEY", KEY)
     replies = iter(

@@ -5,9 +5,11 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import budgets
+import pytest
 from ci import missing
 
 pytestmark = budgets.BUILD
@@ -45,26 +47,34 @@ def test_no_shipped_file_names_an_absolute_machine_path():
     assert found == []
 
 
-def test_the_wheel_builds_without_warnings(tmp_path):
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> tuple[list[str], str]:
+    """The built wheel's file names, and what pip said while it built it."""
+    folder = tmp_path_factory.mktemp("wheel")
     build = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-w", str(tmp_path), str(ROOT)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        cwd=tmp_path,
-    )
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-w", str(folder), str(ROOT)],
+        capture_output=True, text=True, timeout=600, cwd=folder,
+    )  # fmt: skip
     output = build.stdout + build.stderr
     if build.returncode != 0:
         missing(f"pip cannot build here (no package index?): {output[-3000:]}")
+    with zipfile.ZipFile(next(folder.glob("mimika-*.whl"))) as built:
+        return built.namelist(), output
+
+
+def test_the_wheel_builds_without_warnings(wheel):
+    names, output = wheel
     warnings = [line.strip() for line in output.splitlines() if "warn" in line.lower()]
     assert warnings == []
-    metadata = subprocess.run(
-        [sys.executable, "-m", "zipfile", "-l", str(next(tmp_path.glob("mimika-*.whl")))],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
-    assert "plugins/nurbs/models/head.npz" in metadata
+    assert "mimika/plugins/nurbs/models/head.npz" in names
+    assert "mimika/profiles/default.yaml" in names
+
+
+def test_the_wheel_installs_one_import_name_mimika(wheel):
+    """Nothing but mimika/ and its .dist-info: a generic top-level name (pipeline, plugins)
+    would overwrite another distribution's files, or be overwritten by them."""
+    tops = {name.split("/")[0] for name in wheel[0]}
+    assert {top for top in tops if not top.endswith(".dist-info")} == {"mimika"}
 
 
 def test_every_package_of_the_tree_is_listed_for_the_wheel():
@@ -74,8 +84,8 @@ def test_every_package_of_the_tree_is_listed_for_the_wheel():
 
     listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
     found = {
-        ".".join(init.parent.relative_to(ROOT).parts)
-        for top in ("pipeline", "plugins")
+        ".".join(["mimika", *init.parent.relative_to(ROOT).parts])
+        for top in ("pipeline", "plugins", "profiles")
         for init in (ROOT / top).rglob("__init__.py")
     }
     assert found <= listed, sorted(found - listed)

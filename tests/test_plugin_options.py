@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from pipeline.options import option_lines
-from pipeline.stages import StageConfig
+from mimika.pipeline.options import option_lines
+from mimika.pipeline.stages import StageConfig
 
 
 def test_options_come_from_the_config_with_types_defaults_and_docs(mimika) -> None:

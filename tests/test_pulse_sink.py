@@ -24,8 +24,8 @@ from pulse_server import (
     watch_clock,
 )
 
-from pipeline.errors import StageError
-from plugins.pulse_sink.sink import PulseSink
+from mimika.pipeline.errors import StageError
+from mimika.plugins.pulse_sink.sink import PulseSink
 
 RATE = 22050
 pulse = pulse_server.pulse

@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 from ci import missing
 
-from pipeline.errors import ConfigError
-from pipeline.events import AudioChunk, Emotion, Mark, Phoneme, Word
-from pipeline.plugins import load_registry
-from pipeline.text import parse_marked_text
-from plugins.espeak.synth import EspeakSynthesizer
-from plugins.pyttsx3_tts.accuracy import boundary_errors
-from plugins.pyttsx3_tts.align import is_pause, is_vowel
-from plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.events import AudioChunk, Emotion, Mark, Phoneme, Word
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.text import parse_marked_text
+from mimika.plugins.espeak.synth import EspeakSynthesizer
+from mimika.plugins.pyttsx3_tts.accuracy import boundary_errors
+from mimika.plugins.pyttsx3_tts.align import is_pause, is_vowel
+from mimika.plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
 
 if sys.platform.startswith("linux") and not ctypes.util.find_library("espeak-ng"):
     missing("pyttsx3's espeak driver needs the system package libespeak-ng1", module=True)

@@ -6,7 +6,7 @@ import itertools
 
 import numpy as np
 
-from plugins.pyttsx3_tts.align import align, is_vowel, typical_duration
+from mimika.plugins.pyttsx3_tts.align import align, is_vowel, typical_duration
 
 RATE = 22050
 

@@ -7,9 +7,9 @@ import types
 
 from conftest import ROOT
 
-from pipeline.plugins import load_registry
-from pipeline.runner import build_pipeline, run_offline
-from pipeline.text import parse_marked_text
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.runner import build_pipeline, run_offline
+from mimika.pipeline.text import parse_marked_text
 
 
 def readme_plugin() -> types.ModuleType:

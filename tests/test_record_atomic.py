@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.audio import write_wav
+from mimika.pipeline.audio import write_wav
 
 LIMIT_BYTES = 64 * 1024
 """Larger than the WAV of one 0.25 s tone word (8 kB), smaller than its transcript."""
@@ -44,7 +44,7 @@ def record(tmp_path: Path, text: str, limit: int | None = None) -> subprocess.Co
             resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
 
     return subprocess.run(
-        [sys.executable, "-m", "pipeline", "record", text, "-o", "take", "--profile", "tone"],
+        [sys.executable, "-m", "mimika.pipeline", "record", text, "-o", "take", "--profile", "tone"],
         cwd=tmp_path,
         env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"},
         capture_output=True,

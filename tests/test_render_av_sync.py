@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.scene import AudioTrack, Scene
-from plugins.gl.camera import CameraConfig
-from plugins.gl.shapes import head_with_mouth_mesh, head_with_mouth_topology
-from plugins.gl.video import VideoRenderer
+from mimika.pipeline.scene import AudioTrack, Scene
+from mimika.plugins.gl.camera import CameraConfig
+from mimika.plugins.gl.shapes import head_with_mouth_mesh, head_with_mouth_topology
+from mimika.plugins.gl.video import VideoRenderer
 
 ROOT = Path(__file__).resolve().parent.parent
 FPS = 25.0

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from pipeline.errors import ConfigError
-from pipeline.plugins import load_registry
-from pipeline.scene import Mesh, Scene
-from plugins.gl.camera import CameraConfig
-from plugins.gl.frames import FramesRenderer
-from plugins.gl.shapes import sphere_vertices, uv_sphere_topology
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.scene import Mesh, Scene
+from mimika.plugins.gl.camera import CameraConfig
+from mimika.plugins.gl.frames import FramesRenderer
+from mimika.plugins.gl.shapes import sphere_vertices, uv_sphere_topology
 
 ROWS = 24
 

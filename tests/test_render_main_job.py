@@ -12,8 +12,8 @@ from ci import missing
 from conftest import run_mimika
 from test_render_av_sync import load_av_sync
 
-from pipeline.errors import PluginError
-from pipeline.plugins import load_registry
+from mimika.pipeline.errors import PluginError
+from mimika.pipeline.plugins import load_registry
 
 pytestmark = budgets.RENDER
 

@@ -11,13 +11,13 @@ import av
 import numpy as np
 import pytest
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.plugins import load_registry
-from pipeline.profile import load_profile
-from pipeline.scene import AudioTrack, Mesh, Scene
-from plugins.gl.camera import CameraConfig
-from plugins.gl.shapes import sphere_vertices, uv_sphere_topology
-from plugins.gl.video import VideoRenderer, frame_rate
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.profile import load_profile
+from mimika.pipeline.scene import AudioTrack, Mesh, Scene
+from mimika.plugins.gl.camera import CameraConfig
+from mimika.plugins.gl.shapes import sphere_vertices, uv_sphere_topology
+from mimika.plugins.gl.video import VideoRenderer, frame_rate
 
 ROWS = 32
 H264, AAC, VP9, OPUS = (av.Codec(name, "r").id for name in ("h264", "aac", "vp9", "opus"))

@@ -20,14 +20,14 @@ from mimika_testplugin import OpenMapper, ToneSynthesizer, TriangleAnimator
 from serve_process import ServeProcess
 from test_assistant_serve import Client
 
-from pipeline.errors import ConfigError
-from pipeline.events import Phoneme
-from pipeline.live import LiveConfig, LiveDriver
-from pipeline.live.ease import MAX_LINKS, EaseTrack
-from plugins.assistant.protocol import Limits, ProtocolError, parse_message
-from plugins.core.null_renderer import NullRenderer
-from plugins.core.sinks import NullSink
-from plugins.visemes.mapper import VisemeMapper
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.events import Phoneme
+from mimika.pipeline.live import LiveConfig, LiveDriver
+from mimika.pipeline.live.ease import MAX_LINKS, EaseTrack
+from mimika.plugins.assistant.protocol import Limits, ProtocolError, parse_message
+from mimika.plugins.core.null_renderer import NullRenderer
+from mimika.plugins.core.sinks import NullSink
+from mimika.plugins.visemes.mapper import VisemeMapper
 
 ALLOWED = "http://localhost:3000"
 """The origin the profile of the module's server allows; the command line adds another."""

@@ -27,7 +27,7 @@ def start_render(folder: Path) -> subprocess.Popen:
 
     text = " ".join(["word"] * WORDS)
     return subprocess.Popen(
-        [sys.executable, "-m", "pipeline", "render", text, "--profile", "tone", "-o", "out.mp4",
+        [sys.executable, "-m", "mimika.pipeline", "render", text, "--profile", "tone", "-o", "out.mp4",
          "--set", "renderer.use=video", "--set", "renderer.size=[64,64]"],
         cwd=folder,
         env=os.environ.copy(),

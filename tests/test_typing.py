@@ -24,7 +24,7 @@ def test_mypy_is_clean() -> None:
     if importlib.util.find_spec("mypy") is None:
         missing("mypy is not installed (pip install -e '.[dev]')")
     result = subprocess.run(
-        [sys.executable, "-m", "mypy"],  # files, plugins and options from pyproject.toml
+        [sys.executable, str(ROOT / "tools" / "typecheck.py")],  # options from pyproject.toml
         cwd=ROOT,
         capture_output=True,
         text=True,

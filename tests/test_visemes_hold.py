@@ -9,8 +9,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pipeline.channels import VISEMES
-from plugins.visemes.coarticulation import (
+from mimika.pipeline.channels import VISEMES
+from mimika.plugins.visemes.coarticulation import (
     INDEX,
     PROTECTED,
     Segment,

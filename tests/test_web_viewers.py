@@ -135,7 +135,7 @@ def test_a_viewer_that_stops_reading_is_dropped_and_the_others_go_on() -> None:
 def test_binary_frames_are_laid_out_as_docs_web_md_says(kind: str) -> None:
     import numpy as np
 
-    from plugins.web.frames import audio_message, decode_frame, frame_message
+    from mimika.plugins.web.frames import audio_message, decode_frame, frame_message
 
     if kind == "frame":
         values = np.zeros(11, np.float32)
@@ -186,7 +186,7 @@ def test_opus_packets_carry_the_media_time_their_decoded_audio_belongs_at() -> N
     import av
     import numpy as np
 
-    from plugins.web.opus import RATE, OpusStream
+    from mimika.plugins.web.opus import RATE, OpusStream
 
     sent: list[bytes] = []
     stream = OpusStream(sent.append)

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 from xvfb_server import xvfb
 
-from pipeline.scene import Scene
-from plugins.gl.camera import CameraConfig
-from plugins.gl.offscreen import Offscreen
-from plugins.gl.shapes import sphere_mesh, uv_sphere_topology
-from plugins.gl.window import WindowRenderer
+from mimika.pipeline.scene import Scene
+from mimika.plugins.gl.camera import CameraConfig
+from mimika.plugins.gl.offscreen import Offscreen
+from mimika.plugins.gl.shapes import sphere_mesh, uv_sphere_topology
+from mimika.plugins.gl.window import WindowRenderer
 
 ROWS = 48
 SIZE = (320, 240)

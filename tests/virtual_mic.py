@@ -18,9 +18,9 @@ from ci import missing
 from pulse_server import SINK, PulseServer
 from waiting import wait_until
 
-from pipeline.audio import concat_chunks, write_wav
-from pipeline.runner import build_pipeline, synthesize_all
-from pipeline.text import parse_marked_text
+from mimika.pipeline.audio import concat_chunks, write_wav
+from mimika.pipeline.runner import build_pipeline, synthesize_all
+from mimika.pipeline.text import parse_marked_text
 
 MIC = "mic"
 MIC_SOURCE = f"{MIC}.monitor"
@@ -111,11 +111,11 @@ class Session:
     """`mimika chat --listen` in-process: a chat over the pulse sink, heard by the mic."""
 
     def __init__(self, responder: str, typed: str | IO[str] = "", **listen: object) -> None:
-        from pipeline.plugins import load_registry
-        from plugins.assistant import Assistant
-        from plugins.assistant.chat import Chat
-        from plugins.assistant.listening import build_listener
-        from plugins.assistant.responders import build_responder
+        from mimika.pipeline.plugins import load_registry
+        from mimika.plugins.assistant import Assistant
+        from mimika.plugins.assistant.chat import Chat
+        from mimika.plugins.assistant.listening import build_listener
+        from mimika.plugins.assistant.responders import build_responder
 
         registry = load_registry()
         options = {"source": "pulse", "device": MIC_SOURCE, "keep_audio": 60.0, **listen}
@@ -151,7 +151,7 @@ class Session:
         assert not self.thread.is_alive(), "the chat did not stop"
 
     def started(self) -> list:
-        from plugins.assistant.events import UtteranceStarted
+        from mimika.plugins.assistant.events import UtteranceStarted
 
         return [e for e in self.events if isinstance(e, UtteranceStarted)]
 

@@ -112,11 +112,11 @@ def offline_image(
 ) -> tuple[np.ndarray, list[float]]:
     """The GL renderer's picture (offscreen, EGL) of the profile's head posed by `weights`,
     and the page's frame numbers for the same weights."""
-    from pipeline.plugins import load_registry
-    from pipeline.runner import build_pipeline
-    from plugins.gl.camera import ViewConfig
-    from plugins.gl.offscreen import Offscreen
-    from plugins.web.frames import FrameLayout
+    from mimika.pipeline.plugins import load_registry
+    from mimika.pipeline.runner import build_pipeline
+    from mimika.plugins.gl.camera import ViewConfig
+    from mimika.plugins.gl.offscreen import Offscreen
+    from mimika.plugins.web.frames import FrameLayout
 
     pipeline = build_pipeline(profile, overrides, load_registry())
     try:

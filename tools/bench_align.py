@@ -37,12 +37,12 @@ sys.path.insert(0, str(ROOT))
 
 from sequences import collapse, edit_distance  # noqa: E402  (tools/ is this script's folder)
 
-from pipeline.events import Phoneme, Word  # noqa: E402
-from pipeline.text import parse_marked_text  # noqa: E402
-from plugins.align import aligner, espeak_dtw, features  # noqa: E402
-from plugins.align.decode import load_audio, resample  # noqa: E402
-from plugins.align.reference import speak  # noqa: E402
-from plugins.visemes.sets import phoneme_to_visemes  # noqa: E402
+from mimika.pipeline.events import Phoneme, Word  # noqa: E402
+from mimika.pipeline.text import parse_marked_text  # noqa: E402
+from mimika.plugins.align import aligner, espeak_dtw, features  # noqa: E402
+from mimika.plugins.align.decode import load_audio, resample  # noqa: E402
+from mimika.plugins.align.reference import speak  # noqa: E402
+from mimika.plugins.visemes.sets import phoneme_to_visemes  # noqa: E402
 
 CORPUS = ROOT / "tools" / "lipsync_corpus.yaml"
 SAMPLES = ROOT.parent / "shared" / "speech-samples"
@@ -136,7 +136,7 @@ PP_CLOSED = 0.95
 def closures(events, phones: list[dict], duration: float) -> tuple[int, int]:
     """How many of the recording's p/b/m (the reference's phones) the mapped face closes for:
     PP >= PP_CLOSED at some ms of the phone's span, shifted by the mapper's lead."""
-    from plugins.visemes.mapper import VisemeMapper
+    from mimika.plugins.visemes.mapper import VisemeMapper
 
     mapper = VisemeMapper(VisemeMapper.Config(blink=False, gaze=False, head_motion=False, breathing=False))
     track = mapper.map(sorted(events, key=lambda e: e.start), duration)
@@ -151,9 +151,9 @@ def closures(events, phones: list[dict], duration: float) -> tuple[int, int]:
 def pyttsx3_row(english: list[str]) -> tuple[str, str, str, str]:
     """pyttsx3 (espeak driver) with timing: aligned against espeak's exact events."""
     try:
-        from plugins.espeak.synth import EspeakSynthesizer
-        from plugins.pyttsx3_tts.accuracy import boundary_errors
-        from plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
+        from mimika.plugins.espeak.synth import EspeakSynthesizer
+        from mimika.plugins.pyttsx3_tts.accuracy import boundary_errors
+        from mimika.plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
 
         engine = Pyttsx3Synthesizer(Pyttsx3Synthesizer.Config(voice="en-us", rate=175, timing="aligned"))
     except Exception as exc:  # no platform engine here

@@ -42,7 +42,7 @@ TEXTS = [
 
 
 def start_server(profile: str, overrides: list[str]) -> tuple[subprocess.Popen, str]:
-    command = [sys.executable, "-m", "pipeline", "serve", "-p", profile, "--port", "0"]
+    command = [sys.executable, "-m", "mimika.pipeline", "serve", "-p", profile, "--port", "0"]
     for item in overrides:
         command += ["--set", item]
     process = subprocess.Popen(

@@ -7,7 +7,7 @@ quotes its figures.
     .venv/bin/python tools/bench_batch.py --no-ray --big 0 --video-items 4
     .venv/bin/python tools/bench_batch.py --json batch-bench.json
 
-Each run is the real command line (`python -m pipeline batch`), timed from outside, so the
+Each run is the real command line (`python -m mimika.pipeline batch`), timed from outside, so the
 figures include start-up: the pool's workers, Ray's connection. "steady" is the rate between
 the first and the last item to finish, which leaves start-up out.
 """
@@ -59,7 +59,7 @@ def run_batch(
     env: dict[str, str],
     address: str | None,
 ) -> dict[str, Any]:
-    command = [sys.executable, "-m", "pipeline", "-q", "batch", str(manifest), "-o", str(out)]
+    command = [sys.executable, "-m", "mimika.pipeline", "-q", "batch", str(manifest), "-o", str(out)]
     command += ["--engine", engine, "--workers", str(workers), *renderer]
     command += ["--address", address] if address else []
     load_before = os.getloadavg()[0]
@@ -132,7 +132,7 @@ def main() -> None:
         engines: list[tuple[str, Any]] = [] if args.no_local else [("local", None)]
         cluster_context = None
         if not args.no_ray:
-            from plugins.batch.ray_local import local_cluster
+            from mimika.plugins.batch.ray_local import local_cluster
 
             cluster_context = local_cluster(cpus=2)
             engines.append(("ray", cluster_context.__enter__()))

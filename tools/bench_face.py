@@ -39,14 +39,14 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tools")]
 from bench_main_job import speech_text  # noqa: E402
 from bench_render import speech_like_track, start_xvfb  # noqa: E402
 
-from pipeline.plugins import load_registry  # noqa: E402
-from pipeline.runner import build_pipeline, run_offline  # noqa: E402
-from pipeline.scene import Scene  # noqa: E402
-from pipeline.stages import BuildContext  # noqa: E402
-from pipeline.text import parse_marked_text  # noqa: E402
-from plugins.gl.camera import ViewConfig  # noqa: E402
-from plugins.gl.offscreen import Offscreen  # noqa: E402
-from plugins.nurbs.animator import NurbsAnimator  # noqa: E402
+from mimika.pipeline.plugins import load_registry  # noqa: E402
+from mimika.pipeline.runner import build_pipeline, run_offline  # noqa: E402
+from mimika.pipeline.scene import Scene  # noqa: E402
+from mimika.pipeline.stages import BuildContext  # noqa: E402
+from mimika.pipeline.text import parse_marked_text  # noqa: E402
+from mimika.plugins.gl.camera import ViewConfig  # noqa: E402
+from mimika.plugins.gl.offscreen import Offscreen  # noqa: E402
+from mimika.plugins.nurbs.animator import NurbsAnimator  # noqa: E402
 
 SIZE = (640, 640)
 FPS = 30
@@ -169,8 +169,8 @@ def skin_tessellation(models: list[str], tessellation: int, frames: int = 300) -
 def window(models: list[str], seconds: float, profile: str = "assistant") -> dict[str, dict[str, float]]:
     """fps and p99 of pose + draw + swap per frame, paced at 60 Hz under Xvfb, per head, with
     the live profile's animator and window settings (its tessellation, size and camera)."""
-    from pipeline.profile import load_profile
-    from plugins.gl.window import WindowRenderer
+    from mimika.pipeline.profile import load_profile
+    from mimika.plugins.gl.window import WindowRenderer
 
     server, _ = start_xvfb()
     result = {}

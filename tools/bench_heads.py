@@ -21,13 +21,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from pipeline.channels import ALL_CHANNELS, VISEMES
-from pipeline.plugins import load_registry
-from pipeline.stages import BuildContext
-from pipeline.track import FaceTrack
-from plugins.gl.camera import ViewConfig
-from plugins.gl.offscreen import Offscreen
-from plugins.nurbs.animator import NurbsAnimator
+from mimika.pipeline.channels import ALL_CHANNELS, VISEMES
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.stages import BuildContext
+from mimika.pipeline.track import FaceTrack
+from mimika.plugins.gl.camera import ViewConfig
+from mimika.plugins.gl.offscreen import Offscreen
+from mimika.plugins.nurbs.animator import NurbsAnimator
 
 
 def speech_track(seconds: float = 10.0) -> FaceTrack:

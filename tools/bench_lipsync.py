@@ -41,16 +41,16 @@ import pydantic
 import yaml
 from sequences import collapse, edit_distance  # tools/ is this script's folder
 
-from pipeline.audio import concat_chunks
-from pipeline.channels import ALL_CHANNELS, VISEMES
-from pipeline.events import AudioChunk, Phoneme
-from pipeline.plugins import load_registry
-from pipeline.scene import AudioTrack, Scene
-from pipeline.track import FaceTrack
-from plugins.visemes.coarticulation import is_consonant
-from plugins.visemes.mapper import VisemeMapper, transparent_kind
-from plugins.visemes.sets import phoneme_to_visemes
-from plugins.visemes.stream import split_glide
+from mimika.pipeline.audio import concat_chunks
+from mimika.pipeline.channels import ALL_CHANNELS, VISEMES
+from mimika.pipeline.events import AudioChunk, Phoneme
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.scene import AudioTrack, Scene
+from mimika.pipeline.track import FaceTrack
+from mimika.plugins.visemes.coarticulation import is_consonant
+from mimika.plugins.visemes.mapper import VisemeMapper, transparent_kind
+from mimika.plugins.visemes.sets import phoneme_to_visemes
+from mimika.plugins.visemes.stream import split_glide
 
 ROOT = Path(__file__).resolve().parent.parent
 CORPUS = ROOT / "tools" / "lipsync_corpus.yaml"

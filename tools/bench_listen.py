@@ -36,7 +36,7 @@ sys.path[:0] = [str(ROOT / "tests")]
 
 from virtual_mic import espeak_wav  # noqa: E402
 
-from pipeline.audio import read_wav, write_wav  # noqa: E402
+from mimika.pipeline.audio import read_wav, write_wav  # noqa: E402
 
 SAMPLES = ROOT.parent / "shared" / "speech-samples"
 SENTENCES = [
@@ -72,8 +72,8 @@ def edit_distance(ref: list[str], hyp: list[str]) -> int:
 
 
 def transcribe(path: Path, **options: object) -> str:
-    from pipeline.plugins import load_registry
-    from plugins.assistant.listening import build_listener
+    from mimika.pipeline.plugins import load_registry
+    from mimika.plugins.assistant.listening import build_listener
 
     listener = build_listener(
         load_registry(), None, {"source": "wav", "path": str(path), "realtime": False, **options}
@@ -117,7 +117,7 @@ def stats(values: list[float]) -> str:
 
 def level(path: Path, tmp: Path) -> tuple[np.ndarray, Path]:
     """The file at 16 kHz, as loud as Mimika's loudest (a user near the microphone)."""
-    from plugins.listen.sources import _resample
+    from mimika.plugins.listen.sources import _resample
 
     samples, rate = read_wav(path)
     voice = _resample(samples, rate) if rate != 16000 else samples

@@ -28,9 +28,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "tests"), str(ROOT / "tests" / "testdist"), str(ROOT / "tools")]
 
-from pipeline.errors import MimikaError  # noqa: E402
-from pipeline.live import LiveConfig, LiveDriver  # noqa: E402
-from pipeline.runner import build_pipeline  # noqa: E402
+from mimika.pipeline.errors import MimikaError  # noqa: E402
+from mimika.pipeline.live import LiveConfig, LiveDriver  # noqa: E402
+from mimika.pipeline.runner import build_pipeline  # noqa: E402
 
 PARAGRAPH = (
     "Hello! [joy 60%] Nice to see you again. I have been thinking about the sea, and how the light "
@@ -173,7 +173,7 @@ def sync_run(args, workdir: Path, server=None) -> dict:
     import numpy as np
     import sync_report
 
-    from pipeline.audio import concat_chunks
+    from mimika.pipeline.audio import concat_chunks
 
     blocks, frames = workdir / "blocks.jsonl", workdir / "frames.jsonl"
     driver, pipeline, _ = build(args.profile, args.renderer, blocks, frames, args.fps, args.set)

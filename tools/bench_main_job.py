@@ -16,8 +16,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from pipeline.runner import build_pipeline, run_offline
-from pipeline.text import parse_marked_text
+from mimika.pipeline.runner import build_pipeline, run_offline
+from mimika.pipeline.text import parse_marked_text
 
 PARAGRAPH = (
     "Hello! [joy 60%] It is good to see you again. I have been reading about the old mills by the river, "

@@ -15,10 +15,10 @@ import time
 
 import numpy as np
 
-from pipeline.channels import VISEMES
-from pipeline.events import AudioChunk, Phoneme
-from pipeline.plugins import load_registry
-from plugins.visemes import sets
+from mimika.pipeline.channels import VISEMES
+from mimika.pipeline.events import AudioChunk, Phoneme
+from mimika.pipeline.plugins import load_registry
+from mimika.plugins.visemes import sets
 
 TEXT = (
     "Good morning everybody. Before we begin, I would like to thank all of you for coming here today; "

@@ -25,9 +25,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from plugins.nurbs.animator import NurbsAnimator
-from plugins.nurbs.model import classic_model_path, load_model
-from plugins.nurbs.surface import NurbsSurface
+from mimika.plugins.nurbs.animator import NurbsAnimator
+from mimika.plugins.nurbs.model import classic_model_path, load_model
+from mimika.plugins.nurbs.surface import NurbsSurface
 
 
 def median_ms(fn: Callable[[], object], repeats: int, warmup: int = 10) -> float:

@@ -24,15 +24,15 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from pipeline.channels import ALL_CHANNELS, VISEMES
-from pipeline.errors import MimikaError
-from pipeline.plugins import load_registry
-from pipeline.scene import AudioTrack, Mesh, PartTopology, Scene
-from pipeline.track import FaceTrack
-from plugins.gl.camera import ViewConfig
-from plugins.gl.offscreen import Offscreen
-from plugins.gl.shapes import sphere_vertices, uv_sphere_topology
-from plugins.gl.video import VideoRenderer
+from mimika.pipeline.channels import ALL_CHANNELS, VISEMES
+from mimika.pipeline.errors import MimikaError
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.scene import AudioTrack, Mesh, PartTopology, Scene
+from mimika.pipeline.track import FaceTrack
+from mimika.plugins.gl.camera import ViewConfig
+from mimika.plugins.gl.offscreen import Offscreen
+from mimika.plugins.gl.shapes import sphere_vertices, uv_sphere_topology
+from mimika.plugins.gl.video import VideoRenderer
 
 
 def speech_like_track(seconds: float) -> FaceTrack:
@@ -163,7 +163,7 @@ def start_xvfb() -> tuple[subprocess.Popen | None, str]:
 
 def bench_window(name, parts, mesh_at, size, samples, seconds, runs) -> None:
     """Paced at 60 Hz as the live loop is: pose + draw + swap per frame, then sleep to the deadline."""
-    from plugins.gl.window import WindowRenderer
+    from mimika.plugins.gl.window import WindowRenderer
 
     server, display = start_xvfb()
     try:

@@ -25,8 +25,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from pipeline.events import AudioChunk, Phoneme  # noqa: E402
-from plugins.espeak.synth import EspeakSynthesizer  # noqa: E402
+from mimika.pipeline.events import AudioChunk, Phoneme  # noqa: E402
+from mimika.plugins.espeak.synth import EspeakSynthesizer  # noqa: E402
 
 SENTENCE_12 = "The quick brown fox jumps over the lazy dog near the old barn."
 PARAGRAPH = (
@@ -113,9 +113,9 @@ def stream_long_text(chars: int) -> dict:
 
 
 def accuracy(note: str) -> None:
-    from plugins.pyttsx3_tts.accuracy import boundary_errors
-    from plugins.pyttsx3_tts.align import DEFAULT_MODEL, DurationModel
-    from plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
+    from mimika.plugins.pyttsx3_tts.accuracy import boundary_errors
+    from mimika.plugins.pyttsx3_tts.align import DEFAULT_MODEL, DurationModel
+    from mimika.plugins.pyttsx3_tts.synth import Pyttsx3Synthesizer
 
     exact = EspeakSynthesizer(EspeakSynthesizer.Config(voice="en-us", rate=175))
     estimated = Pyttsx3Synthesizer(Pyttsx3Synthesizer.Config(voice="en-us", rate=175))

@@ -63,7 +63,7 @@ class Server:
     """`mimika serve --web` in a subprocess, its stderr drained."""
 
     def __init__(self, *args: str) -> None:
-        command = [sys.executable, "-m", "pipeline", "serve", "--port", "0", "--web", *args]
+        command = [sys.executable, "-m", "mimika.pipeline", "serve", "--port", "0", "--web", *args]
         self.process = subprocess.Popen(
             command, cwd=ROOT, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True
         )
@@ -156,7 +156,7 @@ def wire(seconds: float, codec: str) -> None:
         text_file.write_text(TEXT * max(1, round(seconds / 30)))
         out = Path(folder) / "speech.mp4"
         subprocess.run(
-            [sys.executable, "-m", "pipeline", "render", "--text-file", str(text_file), "-o", str(out),
+            [sys.executable, "-m", "mimika.pipeline", "render", "--text-file", str(text_file), "-o", str(out),
              "--set", "renderer.size=[640,640]"],
             cwd=ROOT, check=True, capture_output=True,
         )  # fmt: skip

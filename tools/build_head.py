@@ -31,12 +31,18 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from plugins.nurbs.authoring import Movements, control_parameters, paint_texture, smoothstep, sparse_target  # noqa: E402
-from plugins.nurbs.basis import clamped_uniform_knots  # noqa: E402
-from plugins.nurbs.curves import CurveLayout, curve_angles, head_net  # noqa: E402
-from plugins.nurbs.model import HeadModel, Part, save_model  # noqa: E402
-from plugins.nurbs.primitives import SPHERE_KNOTS, lid_net, sphere_net  # noqa: E402
-from plugins.nurbs.shaping import Feature, capsule, combine, ellipsoid, neck  # noqa: E402
+from mimika.plugins.nurbs.authoring import (  # noqa: E402
+    Movements,
+    control_parameters,
+    paint_texture,
+    smoothstep,
+    sparse_target,
+)
+from mimika.plugins.nurbs.basis import clamped_uniform_knots  # noqa: E402
+from mimika.plugins.nurbs.curves import CurveLayout, curve_angles, head_net  # noqa: E402
+from mimika.plugins.nurbs.model import HeadModel, Part, save_model  # noqa: E402
+from mimika.plugins.nurbs.primitives import SPHERE_KNOTS, lid_net, sphere_net  # noqa: E402
+from mimika.plugins.nurbs.shaping import Feature, capsule, combine, ellipsoid, neck  # noqa: E402
 
 # -- the description (metres; +y up, +z toward the viewer, x to the head's left) ----------
 

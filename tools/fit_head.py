@@ -25,7 +25,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from plugins.nurbs.charts import (  # noqa: E402
+from mimika.plugins.nurbs.charts import (  # noqa: E402
     Chart,
     ChartFit,
     chart_mask,
@@ -36,7 +36,7 @@ from plugins.nurbs.charts import (  # noqa: E402
     measure,
     trim_folds,
 )
-from plugins.nurbs.model import save_model  # noqa: E402
+from mimika.plugins.nurbs.model import save_model  # noqa: E402
 from tools.ict_model import build_model  # noqa: E402
 
 DEFAULT_NPZ = ROOT.parent / "shared" / "ict-facekit" / "ict_face_model.npz"

@@ -63,8 +63,8 @@ class Worker:
         import logging
 
         logging.disable(logging.CRITICAL)  # plugin load warnings are not the fuzzer's business
-        from pipeline.plugins import load_registry
-        from pipeline.transcript import MimikaFormat
+        from mimika.pipeline.plugins import load_registry
+        from mimika.pipeline.transcript import MimikaFormat
 
         self.folder = folder
         self.registry = load_registry()
@@ -82,8 +82,8 @@ class Worker:
         return path
 
     def _transcript(self, payload: bytes, name: str) -> str | None:
-        from pipeline.limits import limits
-        from pipeline.transcript import confine_audio, load_transcript
+        from mimika.pipeline.limits import limits
+        from mimika.pipeline.transcript import confine_audio, load_transcript
 
         fmt = self.formats[name]
         path = self._file(payload, fmt.extensions[0])
@@ -97,8 +97,8 @@ class Worker:
     def _wav(self, payload: bytes, name: str) -> str | None:
         import numpy as np
 
-        from pipeline.audio import read_wav
-        from pipeline.limits import limits
+        from mimika.pipeline.audio import read_wav
+        from mimika.pipeline.limits import limits
 
         samples, rate = read_wav(self._file(payload, ".wav"))
         if not (np.all(np.isfinite(samples)) and np.all(np.abs(samples) <= 1.0)):
@@ -108,14 +108,14 @@ class Worker:
         return None
 
     def _text(self, payload: str, name: str) -> str | None:
-        from pipeline.text import parse_marked_text
+        from mimika.pipeline.text import parse_marked_text
 
         parse_marked_text(payload)
         return None
 
     def _profile(self, payload: tuple[bytes, list[str]], name: str) -> str | None:
-        from pipeline.cli.catalog import check_live_sections
-        from pipeline.profile import load_profile
+        from mimika.pipeline.cli.catalog import check_live_sections
+        from mimika.pipeline.profile import load_profile
 
         document, overrides = payload
         path = self._file(document, ".yaml")
@@ -134,7 +134,7 @@ class Worker:
         raise KeyError(name)
 
     def _message(self, payload: str | bytes, name: str) -> str | None:
-        from plugins.assistant.protocol import Limits, parse_message
+        from mimika.plugins.assistant.protocol import Limits, parse_message
 
         parse_message(payload, Limits())
         return None
@@ -142,14 +142,14 @@ class Worker:
 
 def clean_errors(target: str) -> tuple[type[BaseException], ...]:
     """The user-facing errors of a target: what a refusal may raise."""
-    from pipeline.errors import MimikaError
+    from mimika.pipeline.errors import MimikaError
 
     if target == "text":
-        from pipeline.text import TextError
+        from mimika.pipeline.text import TextError
 
         return (MimikaError, TextError)
     if target == "message":
-        from plugins.assistant.protocol import ProtocolError
+        from mimika.plugins.assistant.protocol import ProtocolError
 
         return (ProtocolError,)
     return (MimikaError,)
@@ -321,7 +321,7 @@ def targets() -> dict[str, Any]:
     """Each target's strategy (tools/fuzz_inputs.py)."""
     import fuzz_inputs as inputs
 
-    from plugins.interop.formats import builtin_formats
+    from mimika.plugins.interop.formats import builtin_formats
 
     found: dict[str, Any] = {
         f"transcript:{name}": inputs.transcript_inputs(name) for name in builtin_formats()

@@ -220,9 +220,9 @@ def read_json_lines(path: Path) -> list[Any]:
 
 def mimika_seed() -> list[Any]:
     """A recorded transcript as `mimika record` writes it (header, then one event a line)."""
-    from pipeline.channels import VISEMES
-    from pipeline.events import Emotion, Mark, Phoneme, Sentence, Viseme, Word
-    from pipeline.transcript import event_to_json
+    from mimika.pipeline.channels import VISEMES
+    from mimika.pipeline.events import Emotion, Mark, Phoneme, Sentence, Viseme, Word
+    from mimika.pipeline.transcript import event_to_json
 
     events = [
         Sentence(0.0, 1.1),

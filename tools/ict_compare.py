@@ -18,13 +18,13 @@ from PIL import Image, ImageDraw
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pipeline.plugins import load_registry  # noqa: E402
-from pipeline.scene import Mesh, PartTopology  # noqa: E402
-from pipeline.stages import BuildContext  # noqa: E402
-from plugins.gl.camera import CameraConfig, ViewConfig  # noqa: E402
-from plugins.gl.contact import Pose, contact_sheet  # noqa: E402
-from plugins.gl.offscreen import Offscreen  # noqa: E402
-from plugins.nurbs.animator import NurbsAnimator  # noqa: E402
+from mimika.pipeline.plugins import load_registry  # noqa: E402
+from mimika.pipeline.scene import Mesh, PartTopology  # noqa: E402
+from mimika.pipeline.stages import BuildContext  # noqa: E402
+from mimika.plugins.gl.camera import CameraConfig, ViewConfig  # noqa: E402
+from mimika.plugins.gl.contact import Pose, contact_sheet  # noqa: E402
+from mimika.plugins.gl.offscreen import Offscreen  # noqa: E402
+from mimika.plugins.nurbs.animator import NurbsAnimator  # noqa: E402
 from tools.fit_head import DEFAULT_NPZ, Ict  # noqa: E402
 from tools.ict_model import SCLERA, SKIN, TOOTH, vertex_normals  # noqa: E402
 

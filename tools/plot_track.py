@@ -18,10 +18,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from pipeline.channels import EXPRESSIONS, VISEMES
-from pipeline.events import AudioChunk, Emotion, Phoneme
-from pipeline.plugins import load_registry
-from pipeline.track import FaceTrack
+from mimika.pipeline.channels import EXPRESSIONS, VISEMES
+from mimika.pipeline.events import AudioChunk, Emotion, Phoneme
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.track import FaceTrack
 
 
 def synthesize(text: str, voice: str) -> tuple[np.ndarray, int, list]:

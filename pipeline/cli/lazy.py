@@ -1,7 +1,7 @@
 """Commands whose module loads only when they run, so `mimika --help` imports no numpy,
 OpenGL or audio. A plugin's `mimika_commands` hook adds one per command:
 
-    cli.add_command(LazyCommand("align", "plugins.align.command:align_command",
+    cli.add_command(LazyCommand("align", "mimika.plugins.align.command:align_command",
                                 "Lip sync from a recording (any common format)."))
 
 `short_help` is what the group's listing shows without importing anything; a test checks it

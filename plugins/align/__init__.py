@@ -7,8 +7,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from pipeline.hookspecs import Register, hookimpl
-from pipeline.plugins import lazy_attributes
+from mimika.pipeline.hookspecs import Register, hookimpl
+from mimika.pipeline.plugins import lazy_attributes
 
 __all__ = ["align_espeak"]
 
@@ -25,12 +25,12 @@ def mimika_synthesizers(register: Register) -> None:
 
 @hookimpl
 def mimika_commands(cli: Any) -> None:
-    from pipeline.cli.lazy import LazyCommand
+    from mimika.pipeline.cli.lazy import LazyCommand
 
     cli.add_command(
         LazyCommand(
             "align",
-            "plugins.align.command:align_command",
+            "mimika.plugins.align.command:align_command",
             "Lip sync from a recording (any common format): BASE.jsonl with timed phonemes and words, and BASE.wav, the audio it belongs to.",
         )
     )

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.errors import ConfigError
-from pipeline.events import Emotion, Event, Mark, Phoneme, Word
-from pipeline.text import EmotionMarker, MarkedText, NamedMark
-from plugins.espeak import binding
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.events import Emotion, Event, Mark, Phoneme, Word
+from mimika.pipeline.text import EmotionMarker, MarkedText, NamedMark
+from mimika.plugins.espeak import binding
 
 from . import espeak_dtw, features, sphinx
 from .decode import resample
@@ -140,7 +140,7 @@ def recognize(audio: np.ndarray, language: str) -> Result:
 
 def espeak_phonemes(word: str, voice: str) -> list[str]:
     """espeak's phoneme mnemonics for one word (a number is read out, as espeak says it)."""
-    from plugins.espeak import check_not_consuming
+    from mimika.plugins.espeak import check_not_consuming
 
     check_not_consuming("espeak phonemes")
     engine = binding.engine()

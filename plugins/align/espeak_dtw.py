@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.events import Event, Phoneme
-from pipeline.text import MarkedText
+from mimika.pipeline.events import Event, Phoneme
+from mimika.pipeline.text import MarkedText
 
 from . import dtw, features
 from .decode import resample

@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.events import AudioChunk, Event
-from pipeline.text import MarkedText
-from plugins.espeak import EspeakSynthesizer
+from mimika.pipeline.events import AudioChunk, Event
+from mimika.pipeline.text import MarkedText
+from mimika.plugins.espeak import EspeakSynthesizer
 
 DEFAULT_RATE = 175
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pipeline.hookspecs import Register, RegisterSectionCheck, hookimpl
+from mimika.pipeline.hookspecs import Register, RegisterSectionCheck, hookimpl
 
 
 @hookimpl
@@ -35,26 +35,26 @@ def mimika_section_checks(register: RegisterSectionCheck) -> None:
 
 @hookimpl
 def mimika_commands(cli: Any) -> None:
-    from pipeline.cli.lazy import LazyCommand
+    from mimika.pipeline.cli.lazy import LazyCommand
 
     cli.add_command(
         LazyCommand(
             "chat",
-            "plugins.assistant.commands:chat",
+            "mimika.plugins.assistant.commands:chat",
             "Type a line; the face speaks the reply, sentence by sentence.",
         )
     )
     cli.add_command(
         LazyCommand(
             "serve",
-            "plugins.assistant.commands:serve",
+            "mimika.plugins.assistant.commands:serve",
             "Drive the face over a WebSocket: JSON messages say, interrupt, emotion, and with a --responder also chat (docs/protocol.md).",
         )
     )
 
 
 def __getattr__(name: str) -> Any:
-    """`from plugins.assistant import Assistant` without loading the live driver at plugin load."""
+    """`from mimika.plugins.assistant import Assistant` without loading the live driver at plugin load."""
     if name == "Assistant":
         from .assistant import Assistant
 

@@ -1,7 +1,7 @@
 """The Assistant API: a talking face you can say things to, from Python.
 
 ```python
-from plugins.assistant import Assistant
+from mimika.plugins.assistant import Assistant
 
 with Assistant.from_profile("assistant-headless") as face:
     face.on("word", lambda e: print(e.text, round(e.time, 2)))
@@ -26,13 +26,13 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.events import Emotion, Word
-from pipeline.limits import limit
-from pipeline.live import LiveDriver, Utterance
-from pipeline.plugins import Registry, load_registry
-from pipeline.runner import Pipeline, build_pipeline
-from pipeline.text import MarkedText, TextError, parse_marked_text
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.events import Emotion, Word
+from mimika.pipeline.limits import limit
+from mimika.pipeline.live import LiveDriver, Utterance
+from mimika.pipeline.plugins import Registry, load_registry
+from mimika.pipeline.runner import Pipeline, build_pipeline
+from mimika.pipeline.text import MarkedText, TextError, parse_marked_text
 
 from .events import (
     EVENT_NAMES,
@@ -108,7 +108,7 @@ class Assistant:
     def warm_up(self) -> None:
         """Synthesize and map one short sentence off the record, so the first reply does not
         pay for loading voices and tables (that made its first words 40-60 ms late here)."""
-        from pipeline.runner import synthesize_all
+        from mimika.pipeline.runner import synthesize_all
 
         live = self.driver.mapper
         mapper = type(live)(live.config, live.context)

@@ -17,8 +17,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO, Any
 
-from pipeline.errors import MimikaError
-from pipeline.live import Utterance
+from mimika.pipeline.errors import MimikaError
+from mimika.pipeline.live import Utterance
 
 from .assistant import Assistant
 from .events import AssistantFailed, UtteranceStarted

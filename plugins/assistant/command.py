@@ -24,8 +24,8 @@ from pathlib import Path
 
 from pydantic import Field, field_validator
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.stages import BuildContext, StageConfig
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.stages import BuildContext, StageConfig
 
 from .responders import Responder
 

@@ -12,11 +12,11 @@ from typing import Any
 import click
 from pydantic import BaseModel, ConfigDict, Field
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.limits import limit
-from pipeline.plugins import load_registry
-from pipeline.profile import load_profile, validate_section
-from pipeline.stages import BuildContext
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.limits import limit
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.profile import load_profile, validate_section
+from mimika.pipeline.stages import BuildContext
 
 from .protocol import Limits
 from .responders import Responder, build_responder, parse_options
@@ -305,7 +305,7 @@ def serve(
 
 def _web_side(assistant: Any, host: str) -> Any:
     """The page and its viewers (plugins.web), for `--web` or a profile's `renderer: {use: web}`."""
-    from plugins.web import WebSide
+    from mimika.plugins.web import WebSide
 
     from .server import is_loopback
 

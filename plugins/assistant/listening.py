@@ -15,10 +15,10 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
-from pipeline.errors import ConfigError, PluginError
-from pipeline.plugins import Registry
-from pipeline.profile import Profile, validate_section
-from pipeline.stages import BuildContext
+from mimika.pipeline.errors import ConfigError, PluginError
+from mimika.pipeline.plugins import Registry
+from mimika.pipeline.profile import Profile, validate_section
+from mimika.pipeline.stages import BuildContext
 
 log = logging.getLogger(__name__)
 

@@ -27,8 +27,8 @@ from urllib.parse import urlsplit
 
 from pydantic import Field, field_validator
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.stages import BuildContext, StageConfig
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.stages import BuildContext, StageConfig
 
 from .llm_markup import MarkupCleaner
 from .responders import Responder

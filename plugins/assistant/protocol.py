@@ -13,9 +13,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from pipeline.emotions import canonical_emotion, known_emotion_names
-from pipeline.limits import limit
-from pipeline.text import Break, MarkedText, TextError, check_text, parse_marked_text
+from mimika.pipeline.emotions import canonical_emotion, known_emotion_names
+from mimika.pipeline.limits import limit
+from mimika.pipeline.text import Break, MarkedText, TextError, check_text, parse_marked_text
 
 PROTOCOL_VERSION = 1
 

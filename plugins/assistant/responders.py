@@ -16,10 +16,10 @@ from typing import Any, ClassVar, Generic, cast
 
 import yaml
 
-from pipeline.errors import ConfigError, PluginError
-from pipeline.plugins import Registry
-from pipeline.profile import validate_section
-from pipeline.stages import BuildContext, ConfigT, StageConfig
+from mimika.pipeline.errors import ConfigError, PluginError
+from mimika.pipeline.plugins import Registry
+from mimika.pipeline.profile import validate_section
+from mimika.pipeline.stages import BuildContext, ConfigT, StageConfig
 
 
 class Responder(ABC, Generic[ConfigT]):

@@ -23,9 +23,9 @@ from pathlib import Path
 
 import yaml
 
-from pipeline.errors import ConfigError
-from pipeline.stages import BuildContext, StageConfig
-from pipeline.text import TextError, parse_marked_text
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.stages import BuildContext, StageConfig
+from mimika.pipeline.text import TextError, parse_marked_text
 
 from .responders import Responder
 

@@ -3,17 +3,17 @@ See docs/batch.md."""
 
 from __future__ import annotations
 
-from pipeline.hookspecs import hookimpl
+from mimika.pipeline.hookspecs import hookimpl
 
 
 @hookimpl
 def mimika_commands(cli) -> None:
-    from pipeline.cli.lazy import LazyCommand
+    from mimika.pipeline.cli.lazy import LazyCommand
 
     cli.add_command(
         LazyCommand(
             "batch",
-            "plugins.batch.command:batch",
+            "mimika.plugins.batch.command:batch",
             "Render every item of MANIFEST (JSON Lines or CSV) into OUTDIR; see docs/batch.md.",
         )
     )

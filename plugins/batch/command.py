@@ -16,9 +16,9 @@ from typing import Any
 
 import click
 
-from pipeline.errors import ConfigError, one_line
-from pipeline.plugins import load_registry
-from pipeline.signals import Terminated, signals_deferred, terminate_cleanly
+from mimika.pipeline.errors import ConfigError, one_line
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.signals import Terminated, signals_deferred, terminate_cleanly
 
 from .manifest import read_manifest
 from .plan import RESULTS_NAME, Task, plan_tasks

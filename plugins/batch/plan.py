@@ -16,11 +16,11 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from pipeline import __version__
-from pipeline.errors import ConfigError
-from pipeline.limits import limit
-from pipeline.plugins import Registry
-from pipeline.profile import Profile, load_profile
+from mimika.pipeline import __version__
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.limits import limit
+from mimika.pipeline.plugins import Registry
+from mimika.pipeline.profile import Profile, load_profile
 
 from .manifest import Item, Manifest
 
@@ -162,7 +162,7 @@ def _load(
 
 def _export_formats(registry: Registry) -> dict[str, Any]:
     try:
-        from plugins.interop import transcript_formats
+        from mimika.plugins.interop import transcript_formats
     except ImportError:
         return {}
     return transcript_formats(registry)
@@ -175,7 +175,7 @@ def _outputs(item: Item, suffix: str | None, formats: dict[str, Any], where: str
         if ext.lower() != "csv":
             if not formats:
                 raise ConfigError(f"{where}: export: needs the interop plugin, which is not installed")
-            from plugins.interop import writer_for
+            from mimika.plugins.interop import writer_for
 
             try:
                 writer_for(Path(f"x.{ext}"), formats)

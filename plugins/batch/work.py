@@ -26,14 +26,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from pipeline.errors import ConfigError, MimikaError, one_line
-from pipeline.files import read_limited
-from pipeline.limits import limit
-from pipeline.plugins import Registry, load_registry
-from pipeline.profile import STAGE_SECTIONS, load_profile
-from pipeline.runner import Pipeline, run_offline
-from pipeline.stages import BuildContext, Stage
-from pipeline.text import MarkedText, TextError, parse_marked_text
+from mimika.pipeline.errors import ConfigError, MimikaError, one_line
+from mimika.pipeline.files import read_limited
+from mimika.pipeline.limits import limit
+from mimika.pipeline.plugins import Registry, load_registry
+from mimika.pipeline.profile import STAGE_SECTIONS, load_profile
+from mimika.pipeline.runner import Pipeline, run_offline
+from mimika.pipeline.stages import BuildContext, Stage
+from mimika.pipeline.text import MarkedText, TextError, parse_marked_text
 
 from .plan import Task
 

@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.scene import Mesh, Scene
-from pipeline.stages import BuildContext, Renderer
+from mimika.pipeline.scene import Mesh, Scene
+from mimika.pipeline.stages import BuildContext, Renderer
 
 
 @dataclass

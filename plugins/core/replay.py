@@ -11,12 +11,12 @@ from pathlib import Path
 
 from pydantic import PositiveFloat
 
-from pipeline.audio import read_wav
-from pipeline.errors import ConfigError
-from pipeline.events import AudioChunk, Event, events_end
-from pipeline.stages import BuildContext, StageConfig, Synthesizer
-from pipeline.text import MarkedText
-from pipeline.transcript import Transcript, confine_audio, load_transcript, pick_format
+from mimika.pipeline.audio import read_wav
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.events import AudioChunk, Event, events_end
+from mimika.pipeline.stages import BuildContext, StageConfig, Synthesizer
+from mimika.pipeline.text import MarkedText
+from mimika.pipeline.transcript import Transcript, confine_audio, load_transcript, pick_format
 
 AUDIO_SLACK_SECONDS = 0.05
 """How far a transcript may run past its WAV (or a recorded header's duration differ from it):
@@ -86,7 +86,7 @@ class ReplaySynthesizer(Synthesizer["ReplaySynthesizer.Config"]):
                 name: reg.factory for name, reg in self.context.registry.items["transcript_format"].items()
             }
         if not formats:
-            from pipeline.transcript import MimikaFormat
+            from mimika.pipeline.transcript import MimikaFormat
 
             formats = {"mimika": MimikaFormat()}
         self._format_name = pick_format(path, formats, self.config.format).name

@@ -13,11 +13,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.audio import concat_chunks, write_wav
-from pipeline.errors import ConfigError
-from pipeline.events import AudioChunk
-from pipeline.sinks import PacedSink
-from pipeline.stages import BuildContext, StageConfig
+from mimika.pipeline.audio import concat_chunks, write_wav
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.events import AudioChunk
+from mimika.pipeline.sinks import PacedSink
+from mimika.pipeline.stages import BuildContext, StageConfig
 
 
 class NullSink(PacedSink["NullSink.Config"]):

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from pipeline.hookspecs import RegisterSynthesizer, hookimpl
-from pipeline.plugins import lazy_attributes
+from mimika.pipeline.hookspecs import RegisterSynthesizer, hookimpl
+from mimika.pipeline.plugins import lazy_attributes
 
 __all__ = ["EspeakSynthesizer", "binding", "check_not_consuming", "coerce_text"]
 
@@ -25,12 +25,12 @@ def mimika_synthesizers(register: RegisterSynthesizer) -> None:
 
 @hookimpl
 def mimika_commands(cli: Any) -> None:
-    from pipeline.cli.lazy import LazyCommand
+    from mimika.pipeline.cli.lazy import LazyCommand
 
     cli.add_command(
         LazyCommand(
             "voices",
-            "plugins.espeak.commands:voices",
+            "mimika.plugins.espeak.commands:voices",
             "List the espeak voices (the first column is what `voice:` takes).",
         )
     )

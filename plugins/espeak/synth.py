@@ -21,10 +21,10 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.events import AudioChunk, Event
-from pipeline.stages import BuildContext, StageConfig, Synthesizer
-from pipeline.text import MarkedText, SsmlText, TextError, parse_marked_text
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.events import AudioChunk, Event
+from mimika.pipeline.stages import BuildContext, StageConfig, Synthesizer
+from mimika.pipeline.text import MarkedText, SsmlText, TextError, parse_marked_text
 
 from . import binding
 from .timeline import Timeline, word_anchored_markers

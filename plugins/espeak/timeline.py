@@ -17,8 +17,8 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from pipeline.events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Word
-from pipeline.text import EmotionMarker, MarkedText, SsmlText
+from mimika.pipeline.events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Word
+from mimika.pipeline.text import EmotionMarker, MarkedText, SsmlText
 
 from . import binding
 

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Any
 
-from pipeline.hookspecs import Register, hookimpl
+from mimika.pipeline.hookspecs import Register, hookimpl
 
 if TYPE_CHECKING:
     import numpy as np
 
-    from pipeline.scene import Mesh, PartTopology
+    from mimika.pipeline.scene import Mesh, PartTopology
 
     from .camera import ViewConfig as ViewConfig
 
@@ -29,12 +29,12 @@ def mimika_renderers(register: Register) -> None:
 
 @hookimpl
 def mimika_commands(cli) -> None:
-    from pipeline.cli.lazy import LazyCommand
+    from mimika.pipeline.cli.lazy import LazyCommand
 
     cli.add_command(
         LazyCommand(
             "snapshot",
-            "plugins.gl.commands:snapshot",
+            "mimika.plugins.gl.commands:snapshot",
             "Contact sheet PNG: neutral front and 3/4, every viseme, every emotion at 100%, labelled.",
         )
     )

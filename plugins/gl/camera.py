@@ -13,7 +13,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator
 
-from pipeline.stages import Renderer, StageConfig
+from mimika.pipeline.stages import Renderer, StageConfig
 
 MIN_SIDE = 16
 MAX_SIDE = 8192

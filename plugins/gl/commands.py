@@ -7,12 +7,12 @@ from typing import TYPE_CHECKING, Any, cast
 
 import click
 
-from pipeline.plugins import load_registry
-from pipeline.profile import load_profile
-from pipeline.stages import BuildContext
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.profile import load_profile
+from mimika.pipeline.stages import BuildContext
 
 if TYPE_CHECKING:
-    from pipeline.stages import Animator
+    from mimika.pipeline.stages import Animator
 
 from .camera import CameraConfig, ViewConfig
 

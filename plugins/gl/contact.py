@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from pipeline.channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
-from pipeline.stages import Animator
-from pipeline.track import FaceTrack
+from mimika.pipeline.channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
+from mimika.pipeline.stages import Animator
+from mimika.pipeline.track import FaceTrack
 
 from .camera import CameraConfig, ViewConfig
 from .files import check_output_file

@@ -14,9 +14,9 @@ from pathlib import Path
 import av
 import numpy as np
 
-from pipeline.errors import MimikaError, StageError
-from pipeline.scene import AudioTrack
-from pipeline.signals import signals_deferred
+from mimika.pipeline.errors import MimikaError, StageError
+from mimika.pipeline.scene import AudioTrack
+from mimika.pipeline.signals import signals_deferred
 
 from .files import temporary_sibling
 

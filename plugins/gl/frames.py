@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 from pydantic import Field
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.scene import Mesh, Scene
-from pipeline.stages import Renderer
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.scene import Mesh, Scene
+from mimika.pipeline.stages import Renderer
 
 from .camera import ViewConfig
 from .files import check_writable_dir, umask

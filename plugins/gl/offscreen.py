@@ -9,8 +9,8 @@ from typing import TYPE_CHECKING
 import moderngl
 import numpy as np
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.scene import Mesh, PartTopology
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.scene import Mesh, PartTopology
 
 from .camera import CameraConfig, ViewConfig
 from .context import create_headless_context, max_size

@@ -16,8 +16,8 @@ import moderngl
 import numpy as np
 from PIL import Image
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.scene import VERTEX_FLOATS, Mesh, PartTopology
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.scene import VERTEX_FLOATS, Mesh, PartTopology
 
 from . import occlusion, shaders
 from .camera import CameraConfig, LightsConfig, ViewConfig, gl_bytes, projection_matrix, view_matrix

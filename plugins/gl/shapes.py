@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.scene import Mesh, PartTopology
+from mimika.pipeline.scene import Mesh, PartTopology
 
 
 def uv_sphere_topology(

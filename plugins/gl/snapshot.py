@@ -9,9 +9,9 @@ import numpy as np
 from PIL import Image
 from pydantic import Field
 
-from pipeline.errors import StageError
-from pipeline.scene import Mesh, PartTopology, Scene
-from pipeline.stages import Renderer
+from mimika.pipeline.errors import StageError
+from mimika.pipeline.scene import Mesh, PartTopology, Scene
+from mimika.pipeline.stages import Renderer
 
 from .camera import CameraConfig, ViewConfig
 from .files import check_output_file, temporary_sibling

@@ -11,9 +11,9 @@ import av
 import numpy as np
 from pydantic import Field
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.scene import Mesh, Scene
-from pipeline.stages import Renderer
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.scene import Mesh, Scene
+from mimika.pipeline.stages import Renderer
 
 from .camera import ViewConfig
 from .encode import FORMATS, Encoder, EncoderSettings

@@ -15,9 +15,9 @@ import moderngl
 import numpy as np
 from pydantic import Field
 
-from pipeline.errors import StageError
-from pipeline.scene import Mesh, Scene
-from pipeline.stages import Renderer
+from mimika.pipeline.errors import StageError
+from mimika.pipeline.scene import Mesh, Scene
+from mimika.pipeline.stages import Renderer
 
 from .camera import ViewConfig
 from .context import release_current_egl

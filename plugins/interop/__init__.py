@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from pipeline.hookspecs import RegisterExporter, RegisterMapper, RegisterTranscriptFormat, hookimpl
-from pipeline.plugins import lazy_attributes
+from mimika.pipeline.hookspecs import RegisterExporter, RegisterMapper, RegisterTranscriptFormat, hookimpl
+from mimika.pipeline.plugins import lazy_attributes
 
 __all__ = ["builtin_formats", "export_run", "transcript_formats", "write_channel_csv", "writer_for"]
 
@@ -38,12 +38,12 @@ def mimika_exporters(register: RegisterExporter) -> None:
 
 @hookimpl
 def mimika_commands(cli: Any) -> None:
-    from pipeline.cli.lazy import LazyCommand
+    from mimika.pipeline.cli.lazy import LazyCommand
 
     cli.add_command(
         LazyCommand(
             "export",
-            "plugins.interop.cli:export_command",
+            "mimika.plugins.interop.cli:export_command",
             "Read a transcription and write it as OUTPUT's format says.",
         )
     )

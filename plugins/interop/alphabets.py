@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from functools import cache
 
-from pipeline.errors import ConfigError
-from plugins.visemes import sets
+from mimika.pipeline.errors import ConfigError
+from mimika.plugins.visemes import sets
 
 
 def check_alphabet(name: str, where: str) -> str:

@@ -18,14 +18,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pipeline.errors import ConfigError
+from mimika.pipeline.errors import ConfigError
 
 from .common import number
 
 if TYPE_CHECKING:  # numpy loads when a file is read, not with the format registry
     import numpy as np
 
-log = logging.getLogger("plugins.interop")
+log = logging.getLogger("mimika.plugins.interop")
 
 ICT_CHANNELS: tuple[str, ...] = (
     "browDown_L", "browDown_R", "browInnerUp_L", "browInnerUp_R", "browOuterUp_L", "browOuterUp_R",

@@ -11,10 +11,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pipeline.errors import ConfigError
-from pipeline.events import Event, Viseme, events_end
-from pipeline.transcript import Transcript, load_json_line
-from plugins.visemes import sets
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.events import Event, Viseme, events_end
+from mimika.pipeline.transcript import Transcript, load_json_line
+from mimika.plugins.visemes import sets
 
 from .alphabets import converted
 from .common import (

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from pipeline.errors import ConfigError
-from pipeline.transcript import Transcript
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.transcript import Transcript
 
 MAX_FPS = 1000.0
 """As for a renderer's fps: a CSV row per frame, so 1e9 would write for ever."""
@@ -16,7 +16,7 @@ MAX_FPS = 1000.0
 
 def with_audio(transcript: Transcript, audio: Path) -> Transcript:
     """The transcription with its WAV (checked), whose rate and length it then states."""
-    from pipeline.audio import read_wav
+    from mimika.pipeline.audio import read_wav
 
     samples, rate = read_wav(audio)
     duration = max(len(samples) / rate, transcript.end_time())
@@ -37,8 +37,8 @@ def with_audio(transcript: Transcript, audio: Path) -> Transcript:
 def export_command(source: Path, output: Path, source_format: str | None, target_format: str | None,
                    audio: Path | None, fps: float) -> None:  # fmt: skip
     """Read a transcription and write it as OUTPUT's format says."""
-    from pipeline.plugins import load_registry
-    from pipeline.transcript import load_transcript
+    from mimika.pipeline.plugins import load_registry
+    from mimika.pipeline.transcript import load_transcript
 
     from .export import export_run, transcript_formats
 

@@ -24,15 +24,15 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TypeVar
 
-from pipeline.emotions import canonical_emotion, known_emotion_names
-from pipeline.errors import ConfigError
-from pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word
-from pipeline.files import atomic_output, read_limited
-from pipeline.limits import check_media_seconds, limit
-from pipeline.transcript import JsonBudget, Transcript
-from plugins.visemes import sets
+from mimika.pipeline.emotions import canonical_emotion, known_emotion_names
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word
+from mimika.pipeline.files import atomic_output, read_limited
+from mimika.pipeline.limits import check_media_seconds, limit
+from mimika.pipeline.transcript import JsonBudget, Transcript
+from mimika.plugins.visemes import sets
 
-log = logging.getLogger("plugins.interop")
+log = logging.getLogger("mimika.plugins.interop")
 
 SpanT = TypeVar("SpanT", Phoneme, Word, Sentence, Viseme)
 """The events with a settable `end` (a Mark's and an Emotion's end is derived)."""

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.channels import EXPRESSIONS, VISEMES
-from pipeline.errors import ConfigError
-from pipeline.files import atomic_output
-from pipeline.track import FaceTrack
+from mimika.pipeline.channels import EXPRESSIONS, VISEMES
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.files import atomic_output
+from mimika.pipeline.track import FaceTrack
 
 REQUIRED: tuple[str, ...] = (*VISEMES, *EXPRESSIONS, "blink")
 

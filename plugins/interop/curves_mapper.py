@@ -11,9 +11,9 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from pipeline.events import Event
-from pipeline.stages import BuildContext, Mapper, StageConfig
-from pipeline.track import FaceTrack
+from mimika.pipeline.events import Event
+from mimika.pipeline.stages import BuildContext, Mapper, StageConfig
+from mimika.pipeline.track import FaceTrack
 
 from .arkit import ICT_CHANNELS, Curves
 from .curves import CurvesFormat, load_curves

@@ -12,15 +12,15 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pipeline.errors import ConfigError
-from pipeline.track import FaceTrack
-from pipeline.transcript import MimikaFormat, Transcript, TranscriptFormat
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.track import FaceTrack
+from mimika.pipeline.transcript import MimikaFormat, Transcript, TranscriptFormat
 
 from .csv_export import write_channel_csv
 from .formats import builtin_formats
 
 if TYPE_CHECKING:
-    from pipeline.plugins import Registry
+    from mimika.pipeline.plugins import Registry
 
 
 def transcript_formats(registry: Registry | None) -> dict[str, TranscriptFormat]:
@@ -56,10 +56,10 @@ def writer_for(path: Path, formats: dict[str, TranscriptFormat], name: str | Non
 def map_transcript(transcript: Transcript, registry: Registry | None) -> FaceTrack:
     """The FaceTrack the "visemes" mapper makes of the transcription's events."""
     if registry is None:
-        from pipeline.plugins import load_registry
+        from mimika.pipeline.plugins import load_registry
 
         registry = load_registry()
-    from pipeline.stages import BuildContext
+    from mimika.pipeline.stages import BuildContext
 
     factory = registry.get("mapper", "visemes").factory
     mapper = factory(None, BuildContext(registry=registry))

@@ -14,8 +14,8 @@ import math
 import re
 from pathlib import Path
 
-from pipeline.errors import ConfigError
-from pipeline.limits import check_media_seconds
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.limits import check_media_seconds
 
 from .arkit import Curves, build_curves, ict_names, is_dropped, warn_unknown, weight
 from .common import EventBudget, check_order, lines, read_text

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pipeline.errors import ConfigError
-from pipeline.events import Phoneme
-from pipeline.limits import check_media_seconds
-from pipeline.transcript import Transcript
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.events import Phoneme
+from mimika.pipeline.limits import check_media_seconds
+from mimika.pipeline.transcript import Transcript
 
 from .common import EventBudget, lines, number, read_text, sort_events, write_text_atomic
 

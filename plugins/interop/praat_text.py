@@ -12,8 +12,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.errors import ConfigError
-from pipeline.limits import limit
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.limits import limit
 
 TOKENS_PER_EVENT = 4
 """An interval is three tokens (xmin, xmax, text); a tier's header a few more."""

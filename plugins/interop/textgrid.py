@@ -23,12 +23,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from pipeline.channels import VISEMES
-from pipeline.errors import ConfigError
-from pipeline.events import Emotion, Event, Mark, Phoneme, Viseme, Word, events_end
-from pipeline.limits import check_media_seconds
-from pipeline.transcript import Transcript
-from plugins.visemes import sets
+from mimika.pipeline.channels import VISEMES
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.events import Emotion, Event, Mark, Phoneme, Viseme, Word, events_end
+from mimika.pipeline.limits import check_media_seconds
+from mimika.pipeline.transcript import Transcript
+from mimika.plugins.visemes import sets
 
 from .alphabets import check_alphabet
 from .common import (

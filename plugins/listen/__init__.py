@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pipeline.hookspecs import Register, RegisterSectionCheck, hookimpl
+from mimika.pipeline.hookspecs import Register, RegisterSectionCheck, hookimpl
 
 
 @hookimpl
@@ -25,8 +25,8 @@ def mimika_section_checks(register: RegisterSectionCheck) -> None:
 
 def check_listener_section(profile: Any, registry: Any) -> None:
     """`mimika check`: the `listener:` section validated against its listener's Config."""
-    from pipeline.errors import ConfigError, PluginError
-    from pipeline.profile import validate_section
+    from mimika.pipeline.errors import ConfigError, PluginError
+    from mimika.pipeline.profile import validate_section
 
     where = f"{profile.origin('listener')}: listener"
     section = dict(profile.section("listener"))

@@ -22,8 +22,8 @@ from typing import Any, ClassVar, Generic, Literal, cast
 import numpy as np
 from pydantic import Field
 
-from pipeline.errors import MimikaError
-from pipeline.stages import BuildContext, ConfigT, StageConfig
+from mimika.pipeline.errors import MimikaError
+from mimika.pipeline.stages import BuildContext, ConfigT, StageConfig
 
 from .blocks import FRAME, RATE, Block, Source
 from .echo import EchoGate, OutputReference

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from pipeline.errors import StageError
+from mimika.pipeline.errors import StageError
 
 from .blocks import FRAME, RATE, Block, Source
 

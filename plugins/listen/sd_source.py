@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.errors import StageError
+from mimika.pipeline.errors import StageError
 
 from .blocks import FRAME, RATE, Block, Source
 

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.audio import read_wav
-from pipeline.errors import ConfigError, StageError
+from mimika.pipeline.audio import read_wav
+from mimika.pipeline.errors import ConfigError, StageError
 
 from .blocks import FRAME, RATE, Block, Source
 

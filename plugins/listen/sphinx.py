@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
-from pipeline.errors import ConfigError
-from pipeline.stages import BuildContext
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.stages import BuildContext
 
 from .base import Listener, ListenerConfig
 from .blocks import FRAME, RATE

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from pipeline.hookspecs import Register, hookimpl
+from mimika.pipeline.hookspecs import Register, hookimpl
 
 if TYPE_CHECKING:
     from .animator import PIVOT as PIVOT

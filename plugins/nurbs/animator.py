@@ -18,11 +18,11 @@ from typing import Literal, cast
 import numpy as np
 from pydantic import Field
 
-from pipeline.channels import EXPRESSIONS, VISEMES
-from pipeline.errors import ConfigError
-from pipeline.scene import Mesh, PartTopology
-from pipeline.stages import Animator, BuildContext, StageConfig
-from pipeline.track import FaceTrack
+from mimika.pipeline.channels import EXPRESSIONS, VISEMES
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.scene import Mesh, PartTopology
+from mimika.pipeline.stages import Animator, BuildContext, StageConfig
+from mimika.pipeline.track import FaceTrack
 
 from .blend import midpoint_blend, weighted_pose
 from .fitting import Grid

@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pipeline.channels import EXPRESSIONS, VISEMES
-from pipeline.errors import ConfigError
+from mimika.pipeline.channels import EXPRESSIONS, VISEMES
+from mimika.pipeline.errors import ConfigError
 
 from .model import HeadModel, Part
 

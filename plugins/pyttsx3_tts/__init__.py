@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pipeline.hookspecs import RegisterSynthesizer, hookimpl
+from mimika.pipeline.hookspecs import RegisterSynthesizer, hookimpl
 
 
 @hookimpl

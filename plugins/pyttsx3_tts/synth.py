@@ -29,11 +29,11 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
-from pipeline.errors import ConfigError, StageError
-from pipeline.events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Word
-from pipeline.stages import BuildContext, StageConfig, Synthesizer, Timing
-from pipeline.text import Break, EmotionMarker, MarkedText, Marker, NamedMark
-from plugins.espeak import binding, check_not_consuming, coerce_text
+from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Word
+from mimika.pipeline.stages import BuildContext, StageConfig, Synthesizer, Timing
+from mimika.pipeline.text import Break, EmotionMarker, MarkedText, Marker, NamedMark
+from mimika.plugins.espeak import binding, check_not_consuming, coerce_text
 
 from .align import DEFAULT_MODEL, DurationModel, align, is_pause
 
@@ -252,7 +252,7 @@ class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
         self, text: MarkedText, start: int, piece: str, audio: np.ndarray, offset: int
     ) -> tuple[list[Event], list[tuple[int, Word]]]:
         """The piece's phonemes and words by espeak + DTW against the engine's own audio."""
-        from plugins.align import align_espeak
+        from mimika.plugins.align import align_espeak
 
         found = align_espeak(
             audio.astype(np.float32) / 32768.0, self.sample_rate, MarkedText.plain(piece), self.phoneme_voice

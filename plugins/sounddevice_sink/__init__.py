@@ -3,7 +3,7 @@ stream opens, so this plugin loads on machines without PortAudio."""
 
 from __future__ import annotations
 
-from pipeline.hookspecs import RegisterAudioSink, hookimpl
+from mimika.pipeline.hookspecs import RegisterAudioSink, hookimpl
 
 
 @hookimpl

@@ -19,9 +19,9 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field
 
-from pipeline.errors import StageError
-from pipeline.sinks import PacedSink, PlacedSink
-from pipeline.stages import BuildContext, StageConfig
+from mimika.pipeline.errors import StageError
+from mimika.pipeline.sinks import PacedSink, PlacedSink
+from mimika.pipeline.stages import BuildContext, StageConfig
 
 log = logging.getLogger(__name__)
 

@@ -5,7 +5,7 @@
 
 from __future__ import annotations
 
-from pipeline.hookspecs import RegisterMapper, hookimpl
+from mimika.pipeline.hookspecs import RegisterMapper, hookimpl
 
 
 @hookimpl

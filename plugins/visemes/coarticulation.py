@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from pipeline.channels import VISEMES
+from mimika.pipeline.channels import VISEMES
 
 INDEX = {name: i for i, name in enumerate(VISEMES)}
 PROTECTED = frozenset({"PP", "FF"})

@@ -12,9 +12,9 @@ from __future__ import annotations
 import logging
 import math
 
-from pipeline.channels import EXPRESSIONS
-from pipeline.emotions import canonical_emotion, known_emotion_names
-from pipeline.track import FaceTrack
+from mimika.pipeline.channels import EXPRESSIONS
+from mimika.pipeline.emotions import canonical_emotion, known_emotion_names
+from mimika.pipeline.track import FaceTrack
 
 log = logging.getLogger(__name__)
 

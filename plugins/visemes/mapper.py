@@ -15,10 +15,10 @@ from typing import Literal
 
 from pydantic import Field, NonNegativeFloat, PositiveFloat, field_validator
 
-from pipeline.channels import ALL_CHANNELS, VISEMES
-from pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word
-from pipeline.stages import BuildContext, Mapper, StageConfig
-from pipeline.track import FaceTrack
+from mimika.pipeline.channels import ALL_CHANNELS, VISEMES
+from mimika.pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word
+from mimika.pipeline.stages import BuildContext, Mapper, StageConfig
+from mimika.pipeline.track import FaceTrack
 
 from .coarticulation import transparent_symbols, with_overrides
 from .emotion import EmotionWriter

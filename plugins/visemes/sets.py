@@ -16,7 +16,7 @@ from typing import Any
 
 import yaml
 
-from pipeline.channels import VISEMES
+from mimika.pipeline.channels import VISEMES
 
 log = logging.getLogger(__name__)
 

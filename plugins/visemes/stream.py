@@ -14,8 +14,8 @@ from typing import Literal
 
 import numpy as np
 
-from pipeline.channels import VISEMES
-from pipeline.track import FaceTrack
+from mimika.pipeline.channels import VISEMES
+from mimika.pipeline.track import FaceTrack
 
 from .coarticulation import (
     RAMP,

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pipeline.hookspecs import Register, hookimpl
+from mimika.pipeline.hookspecs import Register, hookimpl
 
 
 @hookimpl

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
-from pipeline.errors import ConfigError
+from mimika.pipeline.errors import ConfigError
 
 log = logging.getLogger(__name__)
 
@@ -194,7 +194,7 @@ def _occlusion(animator: Any, topology: Any, config: Any) -> list[np.ndarray] | 
     from their first frame; None (the page shades without) where no OpenGL context opens."""
     if not getattr(config, "occlusion", False):
         return None
-    from plugins.gl import baked_occlusion
+    from mimika.plugins.gl import baked_occlusion
 
     try:
         return baked_occlusion(topology, animator.mesh_at(0.0), config)
@@ -211,7 +211,7 @@ def _grid_uv(nu: int, nv: int) -> np.ndarray:
 def _lid_table(part: Any, blob: _Blob) -> dict[str, Any]:
     """The lid's homogeneous net at every LID_STEP_DEGREES of margin from fully down to fully
     up; the page interpolates between the two samples round the frame's margin."""
-    from plugins.nurbs import lid_net
+    from mimika.plugins.nurbs import lid_net
 
     low, high = -60.0, 60.0  # the margins reach about -35 to +45 (open, closed, emotions, gaze)
     angles = np.arange(low, high + LID_STEP_DEGREES / 2, LID_STEP_DEGREES)

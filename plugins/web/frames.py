@@ -62,7 +62,7 @@ class FrameLayout:
         self.slots += ["jaw", *(f"lid:{name}" for name in self.lids)]
         self.slots += [f"eye:{p.name}:{axis}" for p in self.eyes for axis in ("x", "y")]
         self.slots += list(HEAD_SLOTS)
-        from plugins.nurbs import PIVOT
+        from mimika.plugins.nurbs import PIVOT
 
         self.pivot = np.asarray(PIVOT, np.float64)
         self._values = np.zeros(len(self.slots), np.float32)

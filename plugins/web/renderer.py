@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
-from pipeline.scene import Mesh, Scene
-from pipeline.stages import Renderer
-from plugins.gl import ViewConfig, light_uniforms
+from mimika.pipeline.scene import Mesh, Scene
+from mimika.pipeline.stages import Renderer
+from mimika.plugins.gl import ViewConfig, light_uniforms
 
 from .frames import FrameLayout, frame_message
 

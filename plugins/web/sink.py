@@ -13,9 +13,9 @@ from typing import Literal
 
 from pydantic import Field
 
-from pipeline.events import AudioChunk
-from pipeline.sinks import PacedSink
-from pipeline.stages import StageConfig
+from mimika.pipeline.events import AudioChunk
+from mimika.pipeline.sinks import PacedSink
+from mimika.pipeline.stages import StageConfig
 
 from .frames import audio_message
 from .opus import OpusStream

@@ -35,7 +35,7 @@ SECURITY_HEADERS = {
 
 def read_page_files(title: str = "Mimika") -> dict[str, tuple[bytes, str]]:
     """Path (as requested, without the leading slash) -> (body, content type)."""
-    static = resources.files("plugins.web") / "static"
+    static = resources.files("mimika.plugins.web") / "static"
     files = {name: (static.joinpath(name).read_bytes(), kind) for name, kind in PAGE_FILES.items()}
     page, kind = files["index.html"]
     escaped = title.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")

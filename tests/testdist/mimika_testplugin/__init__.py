@@ -8,12 +8,12 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from pipeline.events import AudioChunk, Emotion, Event, Phoneme, Word
-from pipeline.hookspecs import hookimpl
-from pipeline.scene import Mesh, PartTopology
-from pipeline.stages import Animator, Mapper, StageConfig, Synthesizer
-from pipeline.text import EmotionMarker, MarkedText
-from pipeline.track import FaceTrack
+from mimika.pipeline.events import AudioChunk, Emotion, Event, Phoneme, Word
+from mimika.pipeline.hookspecs import hookimpl
+from mimika.pipeline.scene import Mesh, PartTopology
+from mimika.pipeline.stages import Animator, Mapper, StageConfig, Synthesizer
+from mimika.pipeline.text import EmotionMarker, MarkedText
+from mimika.pipeline.track import FaceTrack
 
 
 class ToneSynthesizer(Synthesizer):
