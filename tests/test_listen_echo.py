@@ -7,7 +7,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from plugins.listen.echo import BLOCK_SECONDS, EchoGate, OutputReference
+from mimika.plugins.listen.echo import BLOCK_SECONDS, EchoGate, OutputReference
 
 RATE = 16000
 ECHO_GAIN, ECHO_DELAY = 0.3, 0.02
