@@ -12,7 +12,7 @@ import difflib
 import importlib
 import logging
 import os
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
 from importlib import metadata
 from typing import Any
@@ -138,29 +138,40 @@ def build_registry(pm: pluggy.PluginManager, infos: list[PluginInfo] | None = No
     plugins` shows the error. MIMIKA_STRICT_PLUGINS=1 makes it fatal."""
     registry = Registry(plugins=list(infos or []))
     for kind, hook_name in KIND_HOOKS.items():
-        for impl in getattr(pm.hook, hook_name).get_hookimpls():
+        for plugin, call in each_plugins_hook(pm, hook_name):
             offered: list[tuple[str, Any]] = []
 
             def register(name: str, factory: Any, _offered: list[tuple[str, Any]] = offered) -> None:
                 _offered.append((name, factory))
 
             try:
-                impl.function(register=register)
+                call(register=register)
             except Exception as exc:  # a plugin's hook may fail in any way; report, don't crash
-                _record_hook_failure(registry, impl.plugin_name, hook_name, exc)
+                _record_hook_failure(registry, plugin, hook_name, exc)
                 continue
             for name, factory in offered:
-                registry.add(kind, name, factory, impl.plugin_name)
+                registry.add(kind, name, factory, plugin)
     return registry
+
+
+def each_plugins_hook(pm: pluggy.PluginManager, hook_name: str) -> Iterator[tuple[str, Callable[..., Any]]]:
+    """(plugin name, a caller of its implementation alone) for each plugin that implements
+    `hook_name`: through pluggy, so the hookspec's arguments are checked and every wrapper of
+    the hook still wraps, while what a plugin registers, or how it fails, is known to be its own."""
+    impls = getattr(pm.hook, hook_name).get_hookimpls()
+    plain = [impl for impl in impls if not (impl.hookwrapper or impl.wrapper)]
+    for impl in plain:
+        others = [other.plugin for other in plain if other.plugin is not impl.plugin]
+        yield impl.plugin_name, pm.subset_hook_caller(hook_name, remove_plugins=others)
 
 
 def call_each_guarded(pm: pluggy.PluginManager, hook_name: str, **kwargs: Any) -> None:
     """Call a hook plugin by plugin with the same report-and-skip policy as imports."""
-    for impl in getattr(pm.hook, hook_name).get_hookimpls():
+    for plugin, call in each_plugins_hook(pm, hook_name):
         try:
-            impl.function(**kwargs)
+            call(**kwargs)
         except Exception as exc:  # a plugin's hook may fail in any way; report, don't crash
-            message = f"plugin '{impl.plugin_name}' failed in {hook_name}: {type(exc).__name__}: {exc}"
+            message = f"plugin '{plugin}' failed in {hook_name}: {type(exc).__name__}: {exc}"
             if _strict():
                 raise PluginError(message) from exc
             log.warning("%s; skipped", message)
@@ -180,8 +191,24 @@ def _record_hook_failure(registry: Registry, plugin: str, hook_name: str, exc: E
 
 
 def load_registry(extra_plugins: Iterable[tuple[str, object]] = ()) -> Registry:
+    """A fresh manager's registry: runs (and tests) that load their own stay independent."""
     pm, infos = make_plugin_manager(extra_plugins)
     return build_registry(pm, infos)
+
+
+class _Command:
+    registry: Registry | None = None
+
+
+def use_for_command(registry: Registry) -> None:
+    """The `mimika` command loaded its plugins once (and warned once): its subcommands use these."""
+    _Command.registry = registry
+
+
+def command_registry() -> Registry:
+    """The running command's registry, or a fresh one where no command loaded it (a library
+    caller, a click test runner)."""
+    return _Command.registry if _Command.registry is not None else load_registry()
 
 
 def lazy_attributes(package: str, public: dict[str, str]) -> Callable[[str], Any]:

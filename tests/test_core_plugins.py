@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
 import pytest
+from conftest import run_mimika
 
 from mimika.pipeline.errors import PluginError
 from mimika.pipeline.plugins import build_registry, load_registry, make_plugin_manager
@@ -86,3 +88,34 @@ def test_each_manager_is_fresh():
     second, _ = make_plugin_manager()
     assert first is not second
     assert build_registry(first).names("audio") == build_registry(second).names("audio")
+
+
+@pytest.mark.parametrize("command", [["plugins"], ["render", "Hi.", "--profile", "tone", "-o", "hi.wav"]])
+def test_a_command_loads_plugins_once_and_warns_once_with_the_prefix(site, command):
+    make_distribution(site, "brokenpkg", "broken", "raise RuntimeError('boom')\n")
+    pythonpath = os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")])
+    done = run_mimika(*command, cwd=site, env={"PYTHONPATH": pythonpath})
+    warnings = [line for line in done.stderr.splitlines() if "failed to import" in line]
+    assert warnings == [
+        "mimika: plugin 'broken' (brokenpkg 1.0) failed to import: RuntimeError: boom; skipped"
+    ]
+    quiet = run_mimika("-q", *command, cwd=site, env={"PYTHONPATH": pythonpath})
+    assert "failed to import" not in quiet.stderr
+
+
+def test_hooks_are_called_through_pluggy_so_a_wrapper_wraps_them(site):
+    """A third-party hookwrapper around mimika_renderers sees each plugin's call."""
+    make_distribution(
+        site, "wrapperpkg", "wrapper",
+        "from mimika.pipeline.api import hookimpl\n"
+        "SEEN = []\n"
+        "@hookimpl(wrapper=True)\n"
+        "def mimika_renderers(register):\n"
+        "    SEEN.append('before')\n"
+        "    return (yield)\n",
+    )  # fmt: skip
+    registry = load_registry()
+    import wrapperpkg_mod
+
+    assert registry.get("renderer", "null").plugin == "core"
+    assert len(wrapperpkg_mod.SEEN) == len({r.plugin for r in registry.items["renderer"].values()})

@@ -26,9 +26,9 @@ if TYPE_CHECKING:
 )
 def plugins(options_of):
     """Each plugin, where it came from, and what it registers."""
-    from ..plugins import load_registry
+    from ..plugins import command_registry
 
-    registry = load_registry()
+    registry = command_registry()
     if options_of is not None:
         from ..options import describe_stages
 
@@ -63,10 +63,10 @@ def profiles():
 @set_option
 def check(profile, overrides):
     """Validate PROFILE (name or path) against the installed plugins."""
-    from ..plugins import load_registry
+    from ..plugins import command_registry
     from ..profile import load_profile
 
-    registry = load_registry()
+    registry = command_registry()
     loaded = load_profile(profile, registry, overrides)
     check_live_sections(loaded, registry)
     chosen = ", ".join(f"{section} {spec.use}" for section, spec in loaded.stages.items())

@@ -20,13 +20,7 @@ from .say import say
 log = logging.getLogger("mimika")
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.option("-v", "--verbose", count=True, help="More logging (-vv for debug).")
-@click.option("-q", "--quiet", is_flag=True, help="Only errors.")
-@click.version_option(package_name="mimika")
-@click.pass_context
-def cli(ctx: click.Context, verbose: int, quiet: bool) -> None:
-    """Text with emotion markers in, a talking NURBS head in sync with the speech out."""
+def configure_logging(verbose: int = 0, quiet: bool = False) -> None:
     level = (
         logging.ERROR
         if quiet
@@ -35,6 +29,44 @@ def cli(ctx: click.Context, verbose: int, quiet: bool) -> None:
         else logging.WARNING
     )
     logging.basicConfig(level=level, format="mimika: %(message)s", force=True)
+
+
+class PluginGroup(click.Group):
+    """The group whose plugins load once per command, after -v/-q are parsed (so a broken
+    plugin's warning prints once, with the prefix, or not at all under -q), and before the
+    subcommand is looked up (plugins add commands)."""
+
+    loaded = False
+
+    def _load_plugins(self, ctx: click.Context) -> None:
+        if self.loaded:
+            return
+        self.loaded = True
+        from ..plugins import build_registry, call_each_guarded, make_plugin_manager, use_for_command
+
+        configure_logging(ctx.params.get("verbose") or 0, bool(ctx.params.get("quiet")))
+        pm, infos = make_plugin_manager()
+        use_for_command(build_registry(pm, infos))
+        call_each_guarded(pm, "mimika_commands", cli=self)
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        self._load_plugins(ctx)
+        return super().list_commands(ctx)
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in self.commands:
+            self._load_plugins(ctx)
+        return super().get_command(ctx, cmd_name)
+
+
+@click.group(cls=PluginGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.option("-v", "--verbose", count=True, help="More logging (-vv for debug).")
+@click.option("-q", "--quiet", is_flag=True, help="Only errors.")
+@click.version_option(package_name="mimika")
+@click.pass_context
+def cli(ctx: click.Context, verbose: int, quiet: bool) -> None:
+    """Text with emotion markers in, a talking NURBS head in sync with the speech out."""
+    configure_logging(verbose, quiet)
     ctx.obj = {"quiet": quiet}
 
 
@@ -42,19 +74,7 @@ for _command in (render, record, plugins, profiles, check, say):
     cli.add_command(_command)
 
 
-def _add_plugin_commands() -> None:
-    from ..plugins import call_each_guarded, make_plugin_manager
-
-    try:
-        pm, _ = make_plugin_manager()
-        call_each_guarded(pm, "mimika_commands", cli=cli)
-    except MimikaError as exc:
-        click.echo(f"mimika: error: {one_line(str(exc))}", err=True)
-        sys.exit(exc.exit_code)
-
-
 def main() -> None:
-    _add_plugin_commands()
     try:
         cli.main(standalone_mode=False, prog_name="mimika")
     except click.exceptions.Exit as exc:

@@ -49,7 +49,7 @@ def render(
     overrides,
 ):
     """Render TEXT (or a transcription) to a video, frames, or nothing, as the profile says."""
-    from ..plugins import load_registry
+    from ..plugins import command_registry
     from ..profile import load_profile
     from ..progress import ProgressBar
     from ..runner import build_pipeline, run_offline
@@ -67,7 +67,7 @@ def render(
         if audio is not None:
             raise ConfigError("--audio goes with --transcript")
         marked = read_text(text, text_file)
-    registry = load_registry()
+    registry = command_registry()
     if output is not None:
         renderer = load_profile(profile, registry, overrides, sections=["renderer"]).stages["renderer"]
         # the renderer section's factory was registered through mimika_renderers
@@ -109,7 +109,7 @@ def render(
 @cleans_up_on_signals
 def record(text, text_file, base, profile, overrides):
     """Synthesize TEXT and keep it as a transcription (BASE.jsonl beside BASE.wav)."""
-    from ..plugins import load_registry
+    from ..plugins import command_registry
     from ..profile import load_profile
     from ..recording import write_recording
     from ..runner import synthesize_all
@@ -117,7 +117,7 @@ def record(text, text_file, base, profile, overrides):
     from ..transcript import Transcript
 
     marked = read_text(text, text_file)
-    registry = load_registry()
+    registry = command_registry()
     spec = load_profile(profile, registry, overrides, sections=["synthesizer"]).stages["synthesizer"]
     base = Path(base)
     if base.suffix in (".jsonl", ".wav"):

@@ -14,7 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from mimika.pipeline.errors import ConfigError, StageError
 from mimika.pipeline.limits import limit
-from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.plugins import command_registry
 from mimika.pipeline.profile import load_profile, validate_section
 from mimika.pipeline.stages import BuildContext
 
@@ -141,7 +141,7 @@ def chat(
     from .chat import Chat
     from .listening import build_listener
 
-    registry = load_registry()
+    registry = command_registry()
     chosen = load_profile(profile, registry, overrides, sections=())
     if listen_settings and not listen:
         raise ConfigError("--listen-set needs --listen")
@@ -231,7 +231,7 @@ def serve(
 
     check_binding(host, token)  # before building anything: a refused binding costs nothing
     limits = Limits(max_message_bytes=max_message_bytes, max_queue=max_queue)
-    registry = load_registry()
+    registry = command_registry()
     choice = responder_choice
     if web:  # the page draws and plays: frames and audio go to it, paced by the wall clock
         overrides = ("renderer.use=web", "audio.use=web", "live.fps=60", *overrides)

@@ -17,7 +17,7 @@ from typing import Any
 import click
 
 from mimika.pipeline.errors import ConfigError, one_line
-from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.plugins import command_registry
 from mimika.pipeline.signals import Terminated, signals_deferred, terminate_cleanly
 
 from .manifest import read_manifest
@@ -76,7 +76,7 @@ def batch(ctx, manifest, out_dir, engine, workers, retries, address, profile, ov
         raise ConfigError("--address goes with --engine ray")
     runner = _engine(engine, workers, retries, address)
     checked = read_manifest(manifest)
-    registry = load_registry()
+    registry = command_registry()
     tasks = plan_tasks(checked, registry, out_dir, profile, overrides)
     WARM.registry = registry  # local workers forked from here start with it loaded
     _prepare_out_dir(out_dir)

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 import click
 
-from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.plugins import command_registry
 from mimika.pipeline.profile import load_profile
 from mimika.pipeline.stages import BuildContext
 
@@ -39,7 +39,7 @@ def snapshot(output, profile, overrides, tile, columns, distance, height, pitch,
     """Contact sheet PNG: neutral front and 3/4, every viseme, every emotion at 100%, labelled."""
     from .contact import standard_poses, write_contact_sheet
 
-    registry = load_registry()
+    registry = command_registry()
     spec = load_profile(profile, registry, list(overrides), sections=["animator"]).stages["animator"]
     # the animator section's factory was registered through mimika_animators
     animator = cast("Animator[Any]", spec.factory(spec.config, BuildContext(registry=registry)))
