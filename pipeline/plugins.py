@@ -9,9 +9,11 @@ what loads.
 from __future__ import annotations
 
 import difflib
+import functools
 import importlib
 import logging
 import os
+import re
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
 from importlib import metadata
@@ -56,6 +58,9 @@ class PluginInfo:
     """The distribution (and version) that declared the entry point, or "direct"."""
     module: str
     error: str | None = None
+    needs: str | None = None
+    """The install line for the extras its entry point names and the machine lacks, e.g.
+    "pip install 'mimika[listen]'"; its stages then refuse to build, with that line."""
 
 
 @dataclass
@@ -78,9 +83,13 @@ class Registry:
 
     def get(self, kind: str, name: str) -> Registration:
         try:
-            return self.items[kind][name]
+            registration = self.items[kind][name]
         except KeyError:
             raise PluginError(unknown_name_message(kind, name, self.names(kind))) from None
+        needs = next((p.needs for p in self.plugins if p.name == registration.plugin and p.needs), None)
+        if needs is not None:
+            raise PluginError(f"{kind} '{name}' (plugin '{registration.plugin}') is not installed: {needs}")
+        return registration
 
 
 def unknown_name_message(kind: str, name: str, installed: Iterable[str]) -> str:
@@ -119,10 +128,14 @@ def make_plugin_manager(
             if strict:
                 raise PluginError(message) from exc
             log.warning("%s; skipped", message)
-            infos.append(PluginInfo(entry_point.name, source, entry_point.value, error=str(exc)))
+            infos.append(PluginInfo(entry_point.name, source, entry_point.module, error=str(exc)))
             continue
         pm.register(module, name=entry_point.name)
-        infos.append(PluginInfo(entry_point.name, source, entry_point.value))
+        infos.append(
+            PluginInfo(
+                entry_point.name, source, entry_point.module, needs=_missing_extra(entry_point, module)
+            )
+        )
     for name, module in extra_plugins:
         pm.register(module, name=name)
         infos.append(PluginInfo(name, "direct", getattr(module, "__name__", repr(module))))
@@ -236,3 +249,31 @@ def _wanted_plugins() -> set[str] | None:
 def _source_of(entry_point: metadata.EntryPoint) -> str:
     dist = getattr(entry_point, "dist", None)
     return f"{dist.name} {dist.version}" if dist is not None else "unknown distribution"
+
+
+def _missing_extra(entry_point: metadata.EntryPoint, module: object) -> str | None:
+    """The pip line for the extra of its distribution a plugin says it needs (its module's
+    `MIMIKA_EXTRA = "listen"`) where that extra's requirements are not installed, else None.
+    Plugins import their libraries lazily, so a core install still loads them and
+    `mimika plugins` can say what each lacks."""
+    extra = getattr(module, "MIMIKA_EXTRA", None)
+    dist = getattr(entry_point, "dist", None)
+    if not isinstance(extra, str) or dist is None:
+        return None
+    installed = _installed()
+    for requirement in dist.requires or []:
+        name, _, marker = requirement.partition(";")
+        wanted = re.match(r"[A-Za-z0-9._-]+", name.strip())
+        extras = {_normalized(e) for e in re.findall(r"extra\s*==\s*['\"]([^'\"]+)['\"]", marker)}
+        if _normalized(extra) in extras and wanted and _normalized(wanted.group()) not in installed:
+            return f"pip install '{dist.metadata['Name']}[{extra}]'"
+    return None
+
+
+@functools.lru_cache(maxsize=1)
+def _installed() -> frozenset[str]:
+    return frozenset(_normalized(d.metadata["Name"] or "") for d in metadata.distributions())
+
+
+def _normalized(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower()

@@ -148,7 +148,7 @@ def test_the_engine_without_ray_is_one_line_naming_the_extra(tmp_path):
     assert proc.returncode == 2
     assert (
         proc.stderr.strip()
-        == "mimika: error: --engine ray needs Ray, which is not installed: pip install 'mimika[ray]'"
+        == "mimika: error: --engine ray needs Ray, which is not installed: pip install 'mimika[batch]'"
     )
 
 

@@ -27,7 +27,7 @@ pytestmark = budgets.RENDER
 try:
     import ray  # noqa: F401
 except ImportError:
-    missing("Ray is not installed (pip install 'mimika[ray]')", module=True)
+    missing("Ray is not installed (pip install 'mimika[batch]')", module=True)
 
 
 @pytest.fixture(scope="module")

@@ -1,6 +1,7 @@
-"""The built wheel on its own: installed into a fresh venv outside the checkout, it finds its
-profiles and renders; with one plugin's dependency (moderngl) removed, every other plugin
-still loads and the null renderer still renders. Needs pip to reach the package index (or its
+"""The built wheel on its own: installed with its core dependencies only into a fresh venv
+outside the checkout, it finds its profiles and renders the main job, and names the extra each
+other plugin lacks; with one plugin's dependency (moderngl) removed, every other plugin still
+loads and the null renderer still renders. Needs pip to reach the package index (or its
 cache); skips where it cannot, except under CI."""
 
 from __future__ import annotations
@@ -28,7 +29,8 @@ def _run(args: list[str], cwd: Path, timeout: float = 600) -> subprocess.Complet
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory) -> Path:
-    """A venv holding the wheel built from this tree, and its dependencies."""
+    """A venv holding the wheel built from this tree and its core dependencies (no extras), at
+    the lock's versions."""
     base = tmp_path_factory.mktemp("wheel")
     source = base / "source"  # setuptools builds in the source folder: keep its build/ out of the checkout
     shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns(".*", "build", "*.egg-info", "__pycache__"))
@@ -40,7 +42,9 @@ def installed(tmp_path_factory) -> Path:
     env_dir = base / "venv"
     venv.create(env_dir, with_pip=True)
     python = env_dir / "bin" / "python"
-    install = _run([str(python), "-m", "pip", "install", "-q", str(wheel)], base)
+    install = _run(
+        [str(python), "-m", "pip", "install", "-q", "-c", str(ROOT / "constraints.txt"), str(wheel)], base
+    )
     if install.returncode != 0:
         missing(f"pip could not install the wheel here: {install.stderr[-2000:]}")
     return env_dir
@@ -54,6 +58,26 @@ def test_the_wheel_ships_its_profiles_and_renders(installed: Path, tmp_path: Pat
     render = _run([mimika, "render", "Hi.", "-o", "hi.mp4", "--set", "renderer.size=[96,96]"], tmp_path)
     assert render.returncode == 0, render.stderr
     assert (tmp_path / "hi.mp4").stat().st_size > 1000
+
+
+EXTRAS = {"sounddevice": "live", "listen": "listen", "align": "align", "web": "web", "pyttsx3": "pyttsx3"}
+
+
+def test_the_core_install_names_each_missing_extra(installed: Path, tmp_path: Path) -> None:
+    mimika = str(installed / "bin" / "mimika")
+    listing = _run([mimika, "plugins"], tmp_path)
+    assert listing.returncode == 0, listing.stderr
+    rows = {line.split()[0]: line for line in listing.stdout.splitlines() if line.strip()}
+    for plugin, extra in EXTRAS.items():
+        assert f"NOT INSTALLED (pip install 'mimika[{extra}]')" in rows[plugin], rows[plugin]
+    for plugin in ("core", "espeak", "visemes", "nurbs", "gl", "interop"):
+        assert "NOT INSTALLED" not in rows[plugin] and "FAILED" not in rows[plugin], rows[plugin]
+    named = _run([mimika, "render", "Hi.", "-o", "hi.mp4", "--set", "audio.use=sounddevice"], tmp_path)
+    assert named.returncode == 2 and named.stderr.count("\n") == 1, named.stderr
+    assert (
+        "audio 'sounddevice' (plugin 'sounddevice') is not installed: pip install 'mimika[live]'"
+        in named.stderr
+    )
 
 
 def test_a_missing_dependency_skips_only_its_plugin(installed: Path, tmp_path: Path) -> None:

@@ -45,6 +45,8 @@ def plugins(options_of):
         status = (
             f"FAILED: {info.error}" if info.error else ", ".join(sorted(provided.get(info.name, []))) or "-"
         )
+        if info.needs:
+            status = f"NOT INSTALLED ({info.needs}): {status}"
         click.echo(f"{info.name:<12} {info.source:<16} {info.module:<28} {status}")
 
 

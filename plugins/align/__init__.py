@@ -16,6 +16,10 @@ __all__ = ["align_espeak"]
 __getattr__ = lazy_attributes(__name__, {"align_espeak": ".espeak_dtw"})
 
 
+MIMIKA_EXTRA = "align"
+"""What its stages need beyond the core install; `mimika plugins` names it where missing."""
+
+
 @hookimpl
 def mimika_synthesizers(register: Register) -> None:
     from .recording import RecordingSynthesizer

@@ -22,7 +22,7 @@ from .plan import Task
 from .work import partial_dir, run_item
 
 log = logging.getLogger("mimika")
-EXTRA = "pip install 'mimika[ray]'"
+EXTRA = "pip install 'mimika[batch]'"
 
 
 def import_ray() -> Any:

@@ -121,7 +121,9 @@ def _create_window(config: WindowRenderer.Config):
             warnings.simplefilter("ignore", PendingDeprecationWarning)
             import moderngl_window
     except ImportError as exc:
-        raise StageError(f"renderer window: moderngl-window is not installed ({exc})") from None
+        raise StageError(
+            f"renderer window: moderngl-window is not installed ({exc}): pip install 'mimika[live]'"
+        ) from None
     try:
         window_cls = moderngl_window.get_local_window_cls(config.backend)
     except Exception as exc:  # pyglet connects to the display on import

@@ -10,6 +10,9 @@ from typing import Any
 
 from mimika.pipeline.hookspecs import Register, RegisterSectionCheck, hookimpl
 
+MIMIKA_EXTRA = "listen"
+"""What its stages need beyond the core install; `mimika plugins` names it where missing."""
+
 
 @hookimpl
 def mimika_listeners(register: Register) -> None:

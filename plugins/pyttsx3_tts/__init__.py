@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from mimika.pipeline.hookspecs import RegisterSynthesizer, hookimpl
 
+MIMIKA_EXTRA = "pyttsx3"
+"""What its stages need beyond the core install; `mimika plugins` names it where missing."""
+
 
 @hookimpl
 def mimika_synthesizers(register: RegisterSynthesizer) -> None:

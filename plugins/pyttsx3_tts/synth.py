@@ -352,7 +352,9 @@ def _engine(driver: str | None) -> Any:
         try:
             import pyttsx3
         except ImportError:
-            raise ConfigError("the pyttsx3 synthesizer needs pyttsx3: pip install pyttsx3") from None
+            raise ConfigError(
+                "the pyttsx3 synthesizer needs pyttsx3: pip install 'mimika[pyttsx3]'"
+            ) from None
         try:
             _ENGINES[driver] = pyttsx3.init(driver) if driver else pyttsx3.init()
         except Exception as exc:  # pyttsx3 drivers fail in many ways; all mean "no engine here"

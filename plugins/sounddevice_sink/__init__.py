@@ -5,6 +5,9 @@ from __future__ import annotations
 
 from mimika.pipeline.hookspecs import RegisterAudioSink, hookimpl
 
+MIMIKA_EXTRA = "live"
+"""What its stages need beyond the core install; `mimika plugins` names it where missing."""
+
 
 @hookimpl
 def mimika_audio_sinks(register: RegisterAudioSink) -> None:

@@ -12,6 +12,9 @@ from typing import Any
 
 from mimika.pipeline.hookspecs import Register, hookimpl
 
+MIMIKA_EXTRA = "web"
+"""What its stages need beyond the core install; `mimika plugins` names it where missing."""
+
 
 @hookimpl
 def mimika_renderers(register: Register) -> None:
