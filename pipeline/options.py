@@ -13,7 +13,7 @@ import inspect
 import itertools
 import textwrap
 import typing
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import PurePath
 
 from pydantic import BaseModel
@@ -40,11 +40,35 @@ def describe_type(annotation: object) -> str:
     return getattr(annotation, "__name__", str(annotation).replace("typing.", ""))
 
 
-def describe_default(info: FieldInfo) -> str:
+_MISSING = object()
+"""No default to show: the field is required, or its default_factory cannot be called here."""
+
+
+def field_default(info: FieldInfo) -> object:
+    """The value `Config()` gives a field: its default, or what its default_factory makes;
+    _MISSING where the field is required, or where the factory cannot be called here (one
+    that takes the other fields' data, or one that fails)."""
     if info.default is not PydanticUndefined:
-        if isinstance(info.default, PurePath):
-            return repr(str(info.default))
-        return repr(info.default)
+        return info.default
+    if info.default_factory is None:
+        return _MISSING
+    factory = typing.cast(Callable[[], object], info.default_factory)
+    try:  # one that takes the validated data fails here, with a TypeError
+        return factory()
+    except Exception:  # a factory may need what only a run has; the listing says "(computed)"
+        return _MISSING
+
+
+def describe_value(value: object) -> str:
+    if isinstance(value, PurePath):
+        return repr(str(value))
+    return repr(value)
+
+
+def describe_default(value: object, info: FieldInfo) -> str:
+    """`value` as the listing spells it, from field_default or the parent's default."""
+    if value is not _MISSING:
+        return describe_value(value)
     if info.default_factory is not None:
         return "(computed)"
     return "(required)"
@@ -71,16 +95,28 @@ def attribute_docs(config: type) -> dict[str, str]:
     return docs
 
 
-def option_lines(config: type[BaseModel], prefix: str = "") -> Iterator[str]:
-    """One line per option, nested models expanded as `section.key`."""
+def option_lines(
+    config: type[BaseModel], prefix: str = "", defaults: BaseModel | None = None
+) -> Iterator[str]:
+    """One line per option, nested models expanded as `section.key`.
+
+    `defaults` is the value the parent gives this section (`lights: LightsConfig =
+    LightsConfig(...)`): its fields, not the section class's own defaults, are what
+    `Config()` has, and what the listing shows."""
     docs = attribute_docs(config)
     for name, info in config.model_fields.items():
         annotation = info.annotation
         key = f"{prefix}{name}"
-        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-            yield from option_lines(annotation, f"{key}.")
+        value = field_default(info) if defaults is None else getattr(defaults, name, _MISSING)
+        section = value if isinstance(value, BaseModel) else None
+        if (
+            isinstance(annotation, type)
+            and issubclass(annotation, BaseModel)
+            and (section is not None or value is _MISSING)  # any other default is shown as is
+        ):
+            yield from option_lines(annotation, f"{key}.", section)
             continue
-        yield f"{key}: {describe_type(annotation)} = {describe_default(info)}"
+        yield f"{key}: {describe_type(annotation)} = {describe_default(value, info)}"
         doc = " ".join((info.description or docs.get(name, "")).split())
         if doc:
             yield f"    {doc}"

@@ -33,8 +33,9 @@ class StageConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
-Timing = Literal["exact", "estimated", "aligned", "recorded"]
-"""How a synthesizer's event times were found."""
+Timing = Literal["exact", "estimated", "aligned", "recorded", "recognized"]
+"""How a synthesizer's event times were found.
+"recognized": phones recognized from the audio alone, with no text to align to (plugins/align)."""
 
 
 ConfigT = TypeVar("ConfigT", bound=StageConfig)
