@@ -1,15 +1,27 @@
-"""The one public surface for plugin authors: import from here, not from pipeline's modules.
+"""The one public surface for plugin authors: a plugin imports the framework from here, and
+its own package, nothing else (tests/test_layering.py holds both to it).
 
-Everything a stage plugin needs is named below; the modules behind these names may move
-between releases, these names will not. The built-in plugins use this module too.
+The names below are the contract; the modules behind them may move between releases. The
+stage contracts, events, text, hooks and the registry load with this module; the heavier
+parts (the runner, the live driver, sinks, profiles, transcripts, files and limits) load on
+first use, so a plugin that imports this module stays cheap to load.
+
+Two plugins cooperate through the registry, never by importing each other: one registers a
+stage or a capability under a kind and a name (``register("espeak", ...)``), another asks
+``context.registry.get(kind, name)`` for it.
 """
 
 from __future__ import annotations
 
-from .channels import EXPRESSIONS, VISEMES
+import importlib
+from typing import TYPE_CHECKING
+
+from . import __version__
+from .capabilities import Aligned, Aligner, Phonemizer
+from .channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
 from .clock import Clock, ManualClock, WallClock
 from .emotions import canonical_emotion, known_emotion_names
-from .errors import ConfigError, MimikaError, PluginError, StageError
+from .errors import ConfigError, MimikaError, PluginError, StageError, one_line
 from .events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word, events_end
 from .hookspecs import (
     Register,
@@ -23,7 +35,7 @@ from .hookspecs import (
     RegisterTranscriptFormat,
     hookimpl,
 )
-from .plugins import Registry, load_registry
+from .plugins import Registry, command_registry, did_you_mean, lazy_attributes, load_registry
 from .scene import VERTEX_FLOATS, AudioTrack, Mesh, PartTopology, Scene
 from .stages import (
     Animator,
@@ -37,34 +49,145 @@ from .stages import (
     Synthesizer,
     Timing,
 )
-from .text import MarkedText, TextError, parse_marked_text
+from .text import (
+    Break,
+    EmotionMarker,
+    MarkedText,
+    Marker,
+    NamedMark,
+    SsmlText,
+    TextError,
+    check_text,
+    parse_marked_text,
+    speakable_text,
+)
 from .track import FaceTrack
-from .transcript import Transcript, TranscriptFormat
+
+if TYPE_CHECKING:  # loaded on first use, below
+    from .audio import concat_chunks, read_wav, wav_info, write_wav
+    from .cli.inputs import read_optional_text
+    from .cli.lazy import LazyCommand
+    from .files import atomic_output, check_output_file, check_regular_file, read_limited
+    from .limits import ENV_PREFIX, check_media_seconds, limit
+    from .live import LiveDriver, Utterance
+    from .profile import STAGE_SECTIONS, Profile, load_profile, validate_section
+    from .recording import write_recording
+    from .runner import Pipeline, build_pipeline, run_offline, synthesize_all
+    from .signals import Terminated, hold_signals_in, signals_deferred, terminate_cleanly
+    from .sinks import PacedSink, PlacedSink, PlaybackBuffer, fade_ramp
+    from .transcript import (
+        DEFAULT_SAMPLE_RATE,
+        JsonBudget,
+        MimikaFormat,
+        Transcript,
+        TranscriptFormat,
+        check_transcript,
+        confine_audio,
+        load_json_line,
+        load_transcript,
+        pick_format,
+        write_transcript,
+    )
+
+_LAZY = {
+    "concat_chunks": ".audio",
+    "read_wav": ".audio",
+    "wav_info": ".audio",
+    "write_wav": ".audio",
+    "read_optional_text": ".cli.inputs",
+    "LazyCommand": ".cli.lazy",
+    "atomic_output": ".files",
+    "check_output_file": ".files",
+    "check_regular_file": ".files",
+    "read_limited": ".files",
+    "ENV_PREFIX": ".limits",
+    "check_media_seconds": ".limits",
+    "limit": ".limits",
+    "LiveDriver": ".live",
+    "Utterance": ".live",
+    "Profile": ".profile",
+    "STAGE_SECTIONS": ".profile",
+    "load_profile": ".profile",
+    "validate_section": ".profile",
+    "write_recording": ".recording",
+    "Pipeline": ".runner",
+    "build_pipeline": ".runner",
+    "run_offline": ".runner",
+    "synthesize_all": ".runner",
+    "Terminated": ".signals",
+    "hold_signals_in": ".signals",
+    "signals_deferred": ".signals",
+    "terminate_cleanly": ".signals",
+    "PacedSink": ".sinks",
+    "PlacedSink": ".sinks",
+    "PlaybackBuffer": ".sinks",
+    "fade_ramp": ".sinks",
+    "DEFAULT_SAMPLE_RATE": ".transcript",
+    "JsonBudget": ".transcript",
+    "MimikaFormat": ".transcript",
+    "Transcript": ".transcript",
+    "TranscriptFormat": ".transcript",
+    "check_transcript": ".transcript",
+    "confine_audio": ".transcript",
+    "load_json_line": ".transcript",
+    "load_transcript": ".transcript",
+    "pick_format": ".transcript",
+    "write_transcript": ".transcript",
+}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name], __package__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
+    "ALL_CHANNELS",
+    "DEFAULT_SAMPLE_RATE",
+    "ENV_PREFIX",
     "EXPRESSIONS",
+    "STAGE_SECTIONS",
     "VERTEX_FLOATS",
     "VISEMES",
+    "Aligned",
+    "Aligner",
     "Animator",
     "AudioChunk",
     "AudioSink",
     "AudioTrack",
+    "Break",
     "BuildContext",
     "Clock",
     "ConfigError",
     "ConfigT",
     "Emotion",
+    "EmotionMarker",
     "Event",
     "FaceTrack",
+    "JsonBudget",
+    "LazyCommand",
+    "LiveDriver",
     "ManualClock",
     "Mapper",
     "Mark",
     "MarkedText",
+    "Marker",
     "Mesh",
     "MimikaError",
+    "MimikaFormat",
+    "NamedMark",
+    "PacedSink",
     "PartTopology",
     "Phoneme",
+    "Phonemizer",
+    "Pipeline",
+    "PlacedSink",
+    "PlaybackBuffer",
     "PluginError",
+    "Profile",
     "Register",
     "RegisterAnimator",
     "RegisterAudioSink",
@@ -78,21 +201,58 @@ __all__ = [
     "Renderer",
     "Scene",
     "Sentence",
+    "SsmlText",
     "Stage",
     "StageConfig",
     "StageError",
     "Synthesizer",
+    "Terminated",
     "TextError",
     "Timing",
     "Transcript",
     "TranscriptFormat",
+    "Utterance",
     "Viseme",
     "WallClock",
     "Word",
+    "__version__",
+    "atomic_output",
+    "build_pipeline",
     "canonical_emotion",
+    "check_media_seconds",
+    "check_output_file",
+    "check_regular_file",
+    "check_text",
+    "check_transcript",
+    "command_registry",
+    "concat_chunks",
+    "confine_audio",
+    "did_you_mean",
     "events_end",
+    "fade_ramp",
+    "hold_signals_in",
     "hookimpl",
     "known_emotion_names",
+    "lazy_attributes",
+    "limit",
+    "load_json_line",
+    "load_profile",
     "load_registry",
+    "load_transcript",
+    "one_line",
     "parse_marked_text",
+    "pick_format",
+    "read_limited",
+    "read_optional_text",
+    "read_wav",
+    "run_offline",
+    "signals_deferred",
+    "speakable_text",
+    "synthesize_all",
+    "terminate_cleanly",
+    "validate_section",
+    "wav_info",
+    "write_recording",
+    "write_transcript",
+    "write_wav",
 ]

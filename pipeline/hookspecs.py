@@ -135,6 +135,24 @@ def mimika_exporters(register: RegisterExporter) -> None:
 
 
 @hookspec
+def mimika_phonemizers(register: Register) -> None:
+    """Register text-to-phoneme converters other plugins ask for by name
+    (``context.capability("phonemizer", "espeak")``).
+
+    :param register: ``register("espeak", EspeakPhonemizer)``: called with no arguments, it
+        returns a :class:`mimika.pipeline.api.Phonemizer`.
+    """
+
+
+@hookspec
+def mimika_aligners(register: Register) -> None:
+    """Register forced aligners of recordings with their text (``context.capability("aligner", ...)``).
+
+    :param register: ``register("espeak-dtw", align_espeak)``: a :class:`mimika.pipeline.api.Aligner`.
+    """
+
+
+@hookspec
 def mimika_section_checks(register: RegisterSectionCheck) -> None:
     """Register checks of profile sections a plugin owns beyond the stages (``mimika check``).
 

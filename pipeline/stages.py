@@ -55,6 +55,15 @@ class BuildContext:
         path = Path(path).expanduser()
         return path if path.is_absolute() else self.base_dir / path
 
+    def capability(self, kind: str, name: str) -> Any:
+        """What another plugin registered as `kind` `name` (a phonemizer, an aligner, a stage
+        class), from this run's registry, or the installed plugins' where it has none."""
+        if self.registry is None:
+            from .plugins import load_registry
+
+            self.registry = load_registry()
+        return self.registry.get(kind, name).factory
+
 
 class Stage(ABC, Generic[ConfigT]):
     kind: ClassVar[str]

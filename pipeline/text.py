@@ -13,6 +13,7 @@ import re
 from dataclasses import dataclass, field
 
 from .emotions import canonical_emotion, known_emotion_names
+from .errors import ConfigError
 from .limits import limit
 
 
@@ -294,3 +295,25 @@ def _break_seconds(attrs: dict[str, str], column: int) -> float:
     if strength not in _BREAK_STRENGTH:
         raise TextError(f"break strength '{strength}' is not one of {', '.join(_BREAK_STRENGTH)}", column)
     return _BREAK_STRENGTH[strength]
+
+
+def speakable_text(text: MarkedText | str, max_chars: int) -> MarkedText:
+    """Marked text a synthesizer can speak, or a one-line ConfigError for empty, marker-only or
+    oversized text: every synthesizer checks its input so."""
+    if isinstance(text, str):
+        if len(text) > max_chars:
+            raise ConfigError(f"text is {len(text):,} characters; synthesizer.max_chars is {max_chars:,}")
+        try:
+            text = parse_marked_text(text)
+        except TextError as exc:
+            raise ConfigError(f"marked text, {exc}") from None
+    if len(text.text) > max_chars:
+        raise ConfigError(
+            f"text is {len(text.text):,} characters; synthesizer.max_chars is {max_chars:,} "
+            "(raise it in the profile, or split the text)"
+        )
+    if not text.text.strip():
+        if text.markers:
+            raise ConfigError("nothing to say: the text holds only markers, no words")
+        raise ConfigError("nothing to say: the text is empty")
+    return text

@@ -8,13 +8,6 @@ from __future__ import annotations
 from typing import Any
 
 from mimika.pipeline.hookspecs import Register, hookimpl
-from mimika.pipeline.plugins import lazy_attributes
-
-__all__ = ["align_espeak"]
-
-# The public face: other plugins (pyttsx3's `timing: aligned`) align their own audio with it.
-__getattr__ = lazy_attributes(__name__, {"align_espeak": ".espeak_dtw"})
-
 
 MIMIKA_EXTRA = "align"
 """What its stages need beyond the core install; `mimika plugins` names it where missing."""
@@ -25,6 +18,14 @@ def mimika_synthesizers(register: Register) -> None:
     from .recording import RecordingSynthesizer
 
     register("recording", RecordingSynthesizer)
+
+
+@hookimpl
+def mimika_aligners(register: Register) -> None:
+    """espeak + DTW, for any espeak voice: pyttsx3's `timing: aligned` aligns its own audio so."""
+    from .espeak_dtw import align_espeak
+
+    register("espeak-dtw", align_espeak)
 
 
 @hookimpl

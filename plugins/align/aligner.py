@@ -10,14 +10,15 @@ Every path with text is scored by `espeak_dtw.match_score`, and refused below
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
+from mimika.pipeline.api import BuildContext, Phonemizer
 from mimika.pipeline.errors import ConfigError
 from mimika.pipeline.events import Emotion, Event, Mark, Phoneme, Word
 from mimika.pipeline.text import EmotionMarker, MarkedText, NamedMark
-from mimika.plugins.espeak import binding
 
 from . import espeak_dtw, features, sphinx
 from .decode import resample
@@ -140,11 +141,11 @@ def recognize(audio: np.ndarray, language: str) -> Result:
 
 def espeak_phonemes(word: str, voice: str) -> list[str]:
     """espeak's phoneme mnemonics for one word (a number is read out, as espeak says it)."""
-    from mimika.plugins.espeak import check_not_consuming
-
-    check_not_consuming("espeak phonemes")
-    engine = binding.engine()
-    with binding.LOCK:
-        engine.set_voice(voice)
-        clauses = engine.text_to_phonemes(word)
+    clauses = _phonemizer().phonemes(word, voice)
     return [p for clause in clauses for w in clause.split() for p in w.split("|") if p]
+
+
+@functools.lru_cache(maxsize=1)
+def _phonemizer() -> Phonemizer:
+    """The espeak plugin's phonemizer, asked of the registry once per process."""
+    return BuildContext().capability("phonemizer", "espeak")()

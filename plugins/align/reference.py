@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mimika.pipeline.api import BuildContext
 from mimika.pipeline.events import AudioChunk, Event
 from mimika.pipeline.text import MarkedText
-from mimika.plugins.espeak import EspeakSynthesizer
 
 DEFAULT_RATE = 175
 
@@ -23,7 +23,8 @@ class Reference:
 
 def speak(text: MarkedText, voice: str, rate: int = DEFAULT_RATE, alphabet: str = "espeak") -> Reference:
     """Synthesize `text` whole; ConfigError for an unknown voice or empty text."""
-    synth = EspeakSynthesizer(EspeakSynthesizer.Config(voice=voice, rate=rate, alphabet=alphabet))
+    espeak = BuildContext().capability("synthesizer", "espeak")  # the espeak plugin's, by the registry
+    synth = espeak(espeak.Config(voice=voice, rate=rate, alphabet=alphabet))
     chunks: list[np.ndarray] = []
     events: list[Event] = []
     for item in synth.synthesize(text):

@@ -4,16 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mimika.pipeline.hookspecs import RegisterSynthesizer, hookimpl
-from mimika.pipeline.plugins import lazy_attributes
-
-__all__ = ["EspeakSynthesizer", "binding", "check_not_consuming", "coerce_text"]
-
-# The public face other plugins use (a reference voice, espeak's phonemes, its text rules).
-__getattr__ = lazy_attributes(
-    __name__,
-    {"EspeakSynthesizer": ".synth", "check_not_consuming": ".synth", "coerce_text": ".synth"},
-)
+from mimika.pipeline.hookspecs import Register, RegisterSynthesizer, hookimpl
 
 
 @hookimpl
@@ -21,6 +12,13 @@ def mimika_synthesizers(register: RegisterSynthesizer) -> None:
     from .synth import EspeakSynthesizer
 
     register("espeak", EspeakSynthesizer)
+
+
+@hookimpl
+def mimika_phonemizers(register: Register) -> None:
+    from .phonemizer import EspeakPhonemizer
+
+    register("espeak", EspeakPhonemizer)
 
 
 @hookimpl

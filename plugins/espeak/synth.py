@@ -24,7 +24,7 @@ from pydantic import Field
 from mimika.pipeline.errors import ConfigError, StageError
 from mimika.pipeline.events import AudioChunk, Event
 from mimika.pipeline.stages import BuildContext, StageConfig, Synthesizer
-from mimika.pipeline.text import MarkedText, SsmlText, TextError, parse_marked_text
+from mimika.pipeline.text import MarkedText, SsmlText, speakable_text
 
 from . import binding
 from .timeline import Timeline, word_anchored_markers
@@ -45,27 +45,6 @@ def check_not_consuming(what: str) -> None:
                 f"{what}: this thread is still iterating another espeak synthesis; libespeak-ng runs one "
                 "at a time per process, so finish or close that iterator first"
             )
-
-
-def coerce_text(text: MarkedText | str, max_chars: int) -> MarkedText:
-    """Marked text to speak, or a one-line ConfigError for empty, marker-only or oversized text."""
-    if isinstance(text, str):
-        if len(text) > max_chars:
-            raise ConfigError(f"text is {len(text):,} characters; synthesizer.max_chars is {max_chars:,}")
-        try:
-            text = parse_marked_text(text)
-        except TextError as exc:
-            raise ConfigError(f"marked text, {exc}") from None
-    if len(text.text) > max_chars:
-        raise ConfigError(
-            f"text is {len(text.text):,} characters; synthesizer.max_chars is {max_chars:,} "
-            "(raise it in the profile, or split the text)"
-        )
-    if not text.text.strip():
-        if text.markers:
-            raise ConfigError("nothing to say: the text holds only markers, no words")
-        raise ConfigError("nothing to say: the text is empty")
-    return text
 
 
 class EspeakSynthesizer(Synthesizer["EspeakSynthesizer.Config"]):
@@ -116,7 +95,7 @@ class EspeakSynthesizer(Synthesizer["EspeakSynthesizer.Config"]):
     def synthesize(self, text: MarkedText | str) -> Iterator[AudioChunk | Event]:
         """Check the text now (errors raise here), then stream chunks and events lazily."""
         cfg = self.config
-        marked = coerce_text(text, cfg.max_chars)
+        marked = speakable_text(text, cfg.max_chars)
         return self._stream(marked)
 
     def _stream(self, text: MarkedText) -> Iterator[AudioChunk | Event]:

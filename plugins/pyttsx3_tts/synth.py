@@ -1,7 +1,7 @@
 """The pyttsx3 synthesizer: the platform's own engine (SAPI5, NSSS, espeak), with estimated timing.
 
 pyttsx3 hands back audio (save_to_file) and word callbacks that carry no audio
-time, so the timing is derived: espeak-ng's text-to-phonemes (our binding) says
+time, so the timing is derived: espeak-ng's text-to-phonemes (the registry's phonemizer) says
 which phonemes, `align` says where, from the audio's speech/silence structure and
 typical durations. Hence `timing = "estimated"`. The text is spoken a sentence at
 a time, which streams, keeps memory flat, and lets each sentence's estimate start
@@ -32,8 +32,7 @@ from pydantic import Field
 from mimika.pipeline.errors import ConfigError, StageError
 from mimika.pipeline.events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Word
 from mimika.pipeline.stages import BuildContext, StageConfig, Synthesizer, Timing
-from mimika.pipeline.text import Break, EmotionMarker, MarkedText, Marker, NamedMark
-from mimika.plugins.espeak import binding, check_not_consuming, coerce_text
+from mimika.pipeline.text import Break, EmotionMarker, MarkedText, Marker, NamedMark, speakable_text
 
 from .align import DEFAULT_MODEL, DurationModel, align, is_pause
 
@@ -79,7 +78,8 @@ class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
         cfg = self.config
         self.alphabet = cfg.alphabet
         self.timing = "aligned" if cfg.timing == "aligned" else "estimated"  # the pattern allows no other
-        self.phonemizer = binding.engine()
+        self.phonemizer = self.context.capability("phonemizer", "espeak")()
+        self.aligner = self.context.capability("aligner", "espeak-dtw") if cfg.timing == "aligned" else None
         with LOCK:
             self.engine = _engine(cfg.driver)
             self._configure(check=True)
@@ -95,20 +95,12 @@ class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
 
     # engine ---------------------------------------------------------------------------------
     def _choose_phoneme_voice(self, cfg: Pyttsx3Synthesizer.Config) -> str:
-        check_not_consuming("pyttsx3 phonemes")
-        candidates = (
-            [cfg.phoneme_voice] if cfg.phoneme_voice else [cfg.voice, *self._voice_languages(), "en-us"]
-        )
-        with binding.LOCK:
-            for name in candidates:
-                if not name:
-                    continue
-                try:
-                    self.phonemizer.set_voice(name)
-                    return name
-                except ConfigError:
-                    if cfg.phoneme_voice:
-                        raise
+        if cfg.phoneme_voice:
+            self.phonemizer.phonemes("a", cfg.phoneme_voice)  # a ConfigError naming it, where unknown
+            return cfg.phoneme_voice
+        for name in (cfg.voice, *self._voice_languages()):
+            if name and self.phonemizer.has_voice(name):
+                return name
         return "en-us"
 
     def _voice_languages(self) -> list[str]:
@@ -174,7 +166,7 @@ class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
     # synthesis ------------------------------------------------------------------------------
     def synthesize(self, text: MarkedText | str) -> Iterator[AudioChunk | Event]:
         cfg = self.config
-        marked = coerce_text(text, cfg.max_chars)
+        marked = speakable_text(text, cfg.max_chars)
         return self._stream(marked)
 
     def _stream(self, text: MarkedText) -> Iterator[AudioChunk | Event]:
@@ -252,9 +244,8 @@ class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
         self, text: MarkedText, start: int, piece: str, audio: np.ndarray, offset: int
     ) -> tuple[list[Event], list[tuple[int, Word]]]:
         """The piece's phonemes and words by espeak + DTW against the engine's own audio."""
-        from mimika.plugins.align import align_espeak
-
-        found = align_espeak(
+        assert self.aligner is not None  # built where timing is "aligned"
+        found = self.aligner(
             audio.astype(np.float32) / 32768.0, self.sample_rate, MarkedText.plain(piece), self.phoneme_voice
         )
         shift = offset / self.sample_rate
@@ -281,21 +272,22 @@ class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
 
     def _phonemes(self, piece: str, words: list[str]) -> list[list[str]]:
         """Each word's phonemes; the piece is phonemized whole so that context shapes them."""
-        ipa = self.alphabet == "ipa"
-        check_not_consuming("pyttsx3 phonemes")
-        with binding.LOCK:
-            self.phonemizer.set_voice(self.phoneme_voice)
-            groups = [g for clause in self.phonemizer.text_to_phonemes(piece, ipa) for g in clause.split()]
-            if len(groups) != len(words):
-                # numbers and abbreviations make several phoneme words: count them word by word
-                counts = [len(" ".join(self.phonemizer.text_to_phonemes(w, ipa)).split()) for w in words]
-                if sum(counts) != len(groups):
-                    return [_split(" ".join(self.phonemizer.text_to_phonemes(w, ipa))) for w in words]
-                merged, i = [], 0
-                for count in counts:
-                    merged.append(" ".join(groups[i : i + count]))
-                    i += count
-                groups = merged
+        ipa, voice = self.alphabet == "ipa", self.phoneme_voice
+
+        def phonemes(text: str) -> list[str]:
+            return self.phonemizer.phonemes(text, voice, ipa)
+
+        groups = [g for clause in phonemes(piece) for g in clause.split()]
+        if len(groups) != len(words):
+            # numbers and abbreviations make several phoneme words: count them word by word
+            counts = [len(" ".join(phonemes(w)).split()) for w in words]
+            if sum(counts) != len(groups):
+                return [_split(" ".join(phonemes(w))) for w in words]
+            merged, i = [], 0
+            for count in counts:
+                merged.append(" ".join(groups[i : i + count]))
+                i += count
+            groups = merged
         return [_split(group) for group in groups]
 
     def _marker_events(self, markers: list[Any], words: list[tuple[int, Word]], end: int) -> list[Event]:
