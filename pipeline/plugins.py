@@ -40,6 +40,8 @@ KIND_HOOKS: dict[str, str] = {
     "listener": "mimika_listeners",
     "exporter": "mimika_exporters",
     "section_check": "mimika_section_checks",
+    "phonemizer": "mimika_phonemizers",
+    "aligner": "mimika_aligners",
 }
 
 
