@@ -17,7 +17,7 @@ import importlib
 from typing import TYPE_CHECKING
 
 from . import __version__
-from .capabilities import Aligned, Aligner, Phonemizer
+from .capabilities import Aligned, Aligner, GpuFace, Page, Phonemizer, Shading
 from .channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
 from .clock import Clock, ManualClock, WallClock
 from .emotions import canonical_emotion, known_emotion_names
@@ -62,6 +62,7 @@ from .text import (
     speakable_text,
 )
 from .track import FaceTrack
+from .view import CameraConfig, LightConfig, LightsConfig, ViewConfig
 
 if TYPE_CHECKING:  # loaded on first use, below
     from .audio import concat_chunks, read_wav, wav_info, write_wav
@@ -160,6 +161,7 @@ __all__ = [
     "AudioTrack",
     "Break",
     "BuildContext",
+    "CameraConfig",
     "Clock",
     "ConfigError",
     "ConfigT",
@@ -167,8 +169,11 @@ __all__ = [
     "EmotionMarker",
     "Event",
     "FaceTrack",
+    "GpuFace",
     "JsonBudget",
     "LazyCommand",
+    "LightConfig",
+    "LightsConfig",
     "LiveDriver",
     "ManualClock",
     "Mapper",
@@ -180,6 +185,7 @@ __all__ = [
     "MimikaFormat",
     "NamedMark",
     "PacedSink",
+    "Page",
     "PartTopology",
     "Phoneme",
     "Phonemizer",
@@ -201,6 +207,7 @@ __all__ = [
     "Renderer",
     "Scene",
     "Sentence",
+    "Shading",
     "SsmlText",
     "Stage",
     "StageConfig",
@@ -212,6 +219,7 @@ __all__ = [
     "Transcript",
     "TranscriptFormat",
     "Utterance",
+    "ViewConfig",
     "Viseme",
     "WallClock",
     "Word",

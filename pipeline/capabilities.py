@@ -1,19 +1,23 @@
 """What one plugin offers others beyond the stages, asked for through the registry.
 
-A plugin registers a capability under its kind (`mimika_phonemizers`, `mimika_aligners`)
-and another asks `context.capability("phonemizer", "espeak")` for it, so neither imports the
-other and a third-party plugin can offer the same. These protocols are the contract.
+A plugin registers a capability under its kind (`mimika_phonemizers`, `mimika_aligners`,
+`mimika_shadings`, `mimika_pages`) and another asks `context.capability("phonemizer",
+"espeak")` for it, so neither imports the other and a third-party plugin can offer the same.
+A stage can be one too: an animator that is a `GpuFace` serves the web renderer. These
+protocols are the contract.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 if TYPE_CHECKING:
     import numpy as np
 
     from .events import Event
+    from .scene import Mesh, PartTopology
     from .text import MarkedText
+    from .view import LightsConfig, ViewConfig
 
 
 class Phonemizer(Protocol):
@@ -40,3 +44,47 @@ class Aligner(Protocol):
     """Phoneme and word times of a recording of known text."""
 
     def __call__(self, samples: np.ndarray, rate: int, text: MarkedText, voice: str) -> Aligned: ...
+
+
+class Shading(Protocol):
+    """A renderer's shading, for renderers elsewhere that draw the head the same way."""
+
+    def sources(self) -> dict[str, str]:
+        """Its shader sources by name (GLSL 3.30 for the GL renderers')."""
+        ...
+
+    def light_uniforms(self, lights: LightsConfig) -> dict[str, float | tuple[float, ...]]:
+        """The uniforms its shaders take for these lights."""
+        ...
+
+    def bake_occlusion(
+        self, parts: tuple[PartTopology, ...], mesh: Mesh, view: ViewConfig
+    ) -> list[np.ndarray]:
+        """Per-vertex ambient occlusion, (N,) float32 per part, from the pose `mesh`."""
+        ...
+
+
+@runtime_checkable
+class GpuFace(Protocol):
+    """An animator that hands its face to a renderer that poses and tessellates it on the GPU
+    (the web page): the model once, then a few numbers per frame that pose it linearly."""
+
+    def gpu_model(self, view: dict[str, Any], occlusion: list[np.ndarray] | None) -> bytes:
+        """The model as the page reads it (format "mimika-web-model"), with `view` (camera,
+        lights as uniforms, background) in its header and per-vertex `occlusion` where given."""
+        ...
+
+    def gpu_frame(self, weights: dict[str, float]) -> np.ndarray:
+        """The frame's numbers (float32) for the track's channel weights at one time."""
+        ...
+
+
+class Page(Protocol):
+    """A page the assistant's server serves beside its protocol, and its viewers."""
+
+    def start(self, loop: Any) -> None: ...
+    def is_page_request(self, request: Any) -> bool: ...
+    def page_origin(self, origin: str | None, request: Any) -> bool: ...
+    def http(self, request: Any, refused: Any) -> Any: ...
+    def watch(self, connection: Any) -> None: ...
+    def forget(self, connection: Any) -> None: ...

@@ -153,6 +153,25 @@ def mimika_aligners(register: Register) -> None:
 
 
 @hookspec
+def mimika_shadings(register: Register) -> None:
+    """Register shading that renderers elsewhere share (``context.capability("shading", "glsl")``).
+
+    :param register: ``register("glsl", GlslShading)``: called with no arguments, it returns a
+        :class:`mimika.pipeline.api.Shading`.
+    """
+
+
+@hookspec
+def mimika_pages(register: Register) -> None:
+    """Register pages the assistant's server serves to browsers beside its protocol
+    (``mimika serve --web``).
+
+    :param register: ``register("web", WebSide)``; ``WebSide(assistant, loopback_only=...)``
+        is a :class:`mimika.pipeline.api.Page`.
+    """
+
+
+@hookspec
 def mimika_section_checks(register: RegisterSectionCheck) -> None:
     """Register checks of profile sections a plugin owns beyond the stages (``mimika check``).
 

@@ -42,6 +42,8 @@ KIND_HOOKS: dict[str, str] = {
     "section_check": "mimika_section_checks",
     "phonemizer": "mimika_phonemizers",
     "aligner": "mimika_aligners",
+    "shading": "mimika_shadings",
+    "page": "mimika_pages",
 }
 
 

@@ -116,7 +116,6 @@ def offline_image(
     from mimika.pipeline.runner import build_pipeline
     from mimika.plugins.gl.camera import ViewConfig
     from mimika.plugins.gl.offscreen import Offscreen
-    from mimika.plugins.web.frames import FrameLayout
 
     pipeline = build_pipeline(profile, overrides, load_registry())
     try:
@@ -134,7 +133,7 @@ def offline_image(
             image = offscreen.image(mesh)
         finally:
             offscreen.release()
-        values = [float(v) for v in FrameLayout(animator).values(weights)]
+        values = [float(v) for v in animator.gpu_frame(weights)]
     finally:
         pipeline.close()
     return image, values

@@ -304,12 +304,13 @@ def serve(
 
 
 def _web_side(assistant: Any, host: str) -> Any:
-    """The page and its viewers (plugins.web), for `--web` or a profile's `renderer: {use: web}`."""
-    from mimika.plugins.web import WebSide
-
+    """The page and its viewers (the registry's "page" named "web": plugins/web), for `--web`
+    or a profile's `renderer: {use: web}`."""
     from .server import is_loopback
 
-    return WebSide(assistant, loopback_only=is_loopback(host))
+    registry = assistant.pipeline.registry if assistant.pipeline is not None else None
+    page = BuildContext(registry=registry).capability("page", "web")
+    return page(assistant, loopback_only=is_loopback(host))
 
 
 def _listener_factory(registry: Any, profile: Any, wanted: bool, settings: tuple[str, ...]) -> Any:

@@ -10,13 +10,7 @@ or register("myhead", callable_returning_a_HeadModel_or_path).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 from mimika.pipeline.hookspecs import Register, hookimpl
-
-if TYPE_CHECKING:
-    from .animator import PIVOT as PIVOT
-    from .primitives import lid_net as lid_net
 
 
 @hookimpl
@@ -32,17 +26,3 @@ def mimika_face_models(register: Register) -> None:
 
     for name, path in builtin_model_paths().items():
         register(name, path)
-
-
-def __getattr__(name: str) -> object:
-    """`lid_net` (an eyelid's control net at a margin angle) and `PIVOT` (the point the head
-    sways about), for renderers in other plugins that pose the head themselves (the web page)."""
-    if name == "lid_net":
-        from .primitives import lid_net
-
-        return lid_net
-    if name == "PIVOT":
-        from .animator import PIVOT
-
-        return PIVOT
-    raise AttributeError(name)

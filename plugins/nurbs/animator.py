@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from functools import partial
 from pathlib import Path
-from typing import Literal, cast
+from typing import Any, Literal, cast
 
 import numpy as np
 from pydantic import Field
@@ -109,6 +109,8 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         self._track: FaceTrack | None = None
         self._channel_index: dict[str, int] = {}
         self._values: np.ndarray | None = None
+        self._gpu_layout: Any = None
+        """plugins/nurbs/gpu.py's FrameLayout, once the web renderer asks for frames."""
         self._topology = self._make_topology()
         self._weld_frames: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._welds = self._make_welds()
@@ -241,6 +243,21 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
 
     def topology(self) -> tuple[PartTopology, ...]:
         return self._topology
+
+    # --- GpuFace (pipeline/capabilities.py): the face for the web page ---------------------
+    def gpu_model(self, view: dict[str, Any], occlusion: list[np.ndarray] | None) -> bytes:
+        """The model as the page reads it, once (plugins/nurbs/gpu.py)."""
+        from .gpu import gpu_model
+
+        return gpu_model(self, view, occlusion)
+
+    def gpu_frame(self, weights: dict[str, float]) -> np.ndarray:
+        """A frame's numbers for the page; the layout is built on first use."""
+        if self._gpu_layout is None:
+            from .gpu import FrameLayout
+
+            self._gpu_layout = FrameLayout(self)
+        return self._gpu_layout.values(weights)
 
     def weights_at(self, time: float) -> dict[str, float]:
         """The channel values the pose at `time` uses (zeros without a track)."""

@@ -8,8 +8,6 @@ what the server builds to serve the page and its viewers.
 
 from __future__ import annotations
 
-from typing import Any
-
 from mimika.pipeline.hookspecs import Register, hookimpl
 
 MIMIKA_EXTRA = "web"
@@ -30,14 +28,9 @@ def mimika_audio_sinks(register: Register) -> None:
     register("web", WebSink)
 
 
-def __getattr__(name: str) -> Any:
-    """`WebSide` (the server's page and viewers) and `export_model`, loaded when used."""
-    if name == "WebSide":
-        from .glue import WebSide
+@hookimpl
+def mimika_pages(register: Register) -> None:
+    """The page and its viewers, for `mimika serve --web` (plugins/assistant's server)."""
+    from .glue import WebSide
 
-        return WebSide
-    if name == "export_model":
-        from .export import export_model
-
-        return export_model
-    raise AttributeError(name)
+    register("web", WebSide)

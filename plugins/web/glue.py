@@ -78,7 +78,10 @@ class WebSide:
         """Bound to loopback (no token needed): only a loopback Host header is the page's own,
         so a DNS-rebound name cannot pass for it."""
         animator = assistant.driver.animator
-        self.site = Site(export_model(animator, renderer.config), page_shaders(), renderer.config.title)
+        shading = renderer.shading
+        self.site = Site(
+            export_model(animator, renderer.config, shading), page_shaders(shading), renderer.config.title
+        )
         self.viewers: set[Any] = set()
         self.loop: asyncio.AbstractEventLoop | None = None
         self.dropped = 0

@@ -14,14 +14,12 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
-from mimika.pipeline.scene import Mesh, Scene
-from mimika.pipeline.stages import Renderer
-from mimika.plugins.gl import ViewConfig, light_uniforms
+from mimika.pipeline.api import GpuFace, Mesh, Renderer, Scene, Shading, ViewConfig
 
-from .frames import FrameLayout, frame_message
+from .frames import frame_message
 
 
-def view_header(config: ViewConfig) -> dict[str, Any]:
+def view_header(config: ViewConfig, shading: Shading) -> dict[str, Any]:
     """What the page needs of the view: camera, lights as uniforms, background, culling."""
     camera = config.camera
     return {
@@ -29,7 +27,7 @@ def view_header(config: ViewConfig) -> dict[str, Any]:
             "distance": camera.distance, "yaw": camera.yaw, "pitch": camera.pitch, "fov": camera.fov,
             "target": list(camera.target), "near": camera.near, "far": camera.far,
         },
-        "lights": {name: _plain(value) for name, value in light_uniforms(config.lights).items()},
+        "lights": {name: _plain(value) for name, value in shading.light_uniforms(config.lights).items()},
         "background": list(config.background),
         "cull_back_faces": config.cull_back_faces,
         "size": list(config.size),
@@ -59,8 +57,7 @@ class WebRenderer(Renderer["WebRenderer.Config"]):
         (software WebGL) still has the frame for the moment it draws. Keep it under
         `live.horizon` (0.25 s), how far ahead the mapper writes blinks and glances."""
 
-    animator: Any = None
-    layout: FrameLayout | None = None
+    animator: GpuFace | None = None
     publish: Publish | None = None
     clock: Callable[[], float] | None = None
     frames_sent = 0
@@ -68,7 +65,11 @@ class WebRenderer(Renderer["WebRenderer.Config"]):
     def attach(self, animator: Any, publish: Publish, clock: Callable[[], float]) -> None:
         """Send frames of `animator`'s pose through `publish`, stamped with `clock()`."""
         self.animator, self.publish, self.clock = animator, publish, clock
-        self.layout = FrameLayout(animator)
+
+    @property
+    def shading(self) -> Shading:
+        """The GL renderers' shading (GLSL, light uniforms, occlusion), from the registry."""
+        return self.context.capability("shading", "glsl")()
 
     def open(self, scene: Scene) -> None:
         self.frames_sent = 0
@@ -76,10 +77,10 @@ class WebRenderer(Renderer["WebRenderer.Config"]):
     def draw(self, mesh: Mesh, time: float) -> None:
         """Called in the render loop's thread, just after the animator posed `time` there,
         so the animator is not shared with another thread."""
-        if self.publish is None or self.layout is None or self.clock is None:
+        if self.publish is None or self.animator is None or self.clock is None:
             return
         ahead = time + self.config.lead
-        values = self.layout.values(self.animator.weights_at(ahead))
+        values = self.animator.gpu_frame(self.animator.weights_at(ahead))
         self.publish(frame_message(ahead, self.clock(), np.asarray(values)))
         self.frames_sent += 1
 

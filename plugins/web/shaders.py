@@ -13,7 +13,7 @@ times per vertex, which made software WebGL (SwiftShader) several times slower.
 
 from __future__ import annotations
 
-from mimika.pipeline.errors import StageError
+from mimika.pipeline.api import Shading, StageError
 
 ES_HEADER = "#version 300 es\nprecision highp float;\nprecision highp int;\nprecision highp sampler2D;\n"
 
@@ -86,7 +86,7 @@ def to_es(source: str) -> str:
     """GLSL 3.30 -> GLSL ES 3.00: the version line and default precisions."""
     lines = source.lstrip().split("\n", 1)
     if not lines[0].startswith("#version"):
-        raise StageError("mimika.plugins.gl's shader has no #version line to convert")
+        raise StageError("the shading's shader has no #version line to convert")
     return ES_HEADER + (lines[1] if len(lines) > 1 else "")
 
 
@@ -114,12 +114,10 @@ TESSELLATE_FRAGMENT = ES_HEADER + "out vec4 f_color;\nvoid main() { f_color = ve
 """Never run: the tessellation pass discards its rasterization."""
 
 
-def page_shaders() -> dict[str, str]:
-    """What the page compiles: the tessellation pass, plugins/gl's vertex shader and its three
-    fragment shaders (plain, trimmed, the eyeballs')."""
-    from mimika.plugins.gl import shader_sources
-
-    gl = shader_sources()
+def page_shaders(shading: Shading) -> dict[str, str]:
+    """What the page compiles: the tessellation pass, the shading's (plugins/gl's) vertex
+    shader and its three fragment shaders (plain, trimmed, the eyeballs')."""
+    gl = shading.sources()
     return {
         "tessellate_vertex": tessellate_vertex(),
         "tessellate_fragment": TESSELLATE_FRAGMENT,

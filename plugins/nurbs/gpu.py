@@ -1,0 +1,322 @@
+"""The animator's face for a renderer that poses and tessellates it on the GPU (the web page):
+the model once, in one compact binary (nets, basis, targets, textures), then a few numbers a
+frame (FrameLayout). This is NurbsAnimator's GpuFace capability (pipeline/capabilities.py).
+
+The page tessellates on its GPU what the `nurbs` animator tessellates on the CPU, so it
+gets what the animator's tessellators hold: each NURBS part's homogeneous control net and
+its basis and first-derivative values at the uniform parameters (sparse: the few nonzero
+columns of each row, found once here so the page and the GL renderer use the same
+numbers), which triangles of the grid are kept (a bit per triangle), the vertices whose
+normal comes from a neighbour (poles), and the weld offsets of the fitted head's seams.
+Posing stays linear on the page: the skin nets are one flat vector, base plus a sparse
+delta per target times a coefficient of the frame (FrameLayout says how the animator's
+channel weights become those coefficients); eyes and the jaw turn rigidly; eyelids take
+their net from a table of nets sampled over the margin angle; mesh parts (teeth, gums)
+add sparse vertex deltas.
+
+Layout: b"MIMK", uint32 version, uint32 header bytes, the header (UTF-8 JSON), then the
+arrays, each 8-byte aligned, at the offsets the header gives ({"offset", "dtype",
+"shape"}, or {"offset", "bytes", "png": true} for a texture).
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import logging
+import struct
+from typing import Any
+
+import numpy as np
+from PIL import Image
+
+from mimika.pipeline.api import ConfigError
+
+from .animator import PIVOT
+from .primitives import lid_net
+
+log = logging.getLogger(__name__)
+
+MAGIC = b"MIMK"
+VERSION = 1
+LID_STEP_DEGREES = 2.0
+"""Spacing of the eyelid net table: a lid's net is smooth in its margin angle, so linear
+interpolation between 2-degree samples is within a few micrometres of the rebuilt net."""
+
+
+class _Blob:
+    """Arrays appended to one buffer, each 8-byte aligned, described for the header."""
+
+    def __init__(self) -> None:
+        self.data = bytearray()
+
+    def _align(self) -> int:
+        self.data.extend(b"\0" * (-len(self.data) % 8))
+        return len(self.data)
+
+    def array(self, values: np.ndarray, dtype: str) -> dict[str, Any]:
+        array = np.ascontiguousarray(values, dtype=dtype)
+        offset = self._align()
+        self.data.extend(array.astype(array.dtype.newbyteorder("<"), copy=False).tobytes())
+        return {"offset": offset, "dtype": dtype, "shape": list(array.shape)}
+
+    def png(self, image: np.ndarray) -> dict[str, Any]:
+        out = io.BytesIO()
+        Image.fromarray(np.ascontiguousarray(image, dtype=np.uint8)).save(out, format="PNG", compress_level=6)
+        offset = self._align()
+        self.data.extend(out.getvalue())
+        return {"offset": offset, "bytes": len(out.getvalue()), "png": True}
+
+
+def sparse_basis(b: np.ndarray, db: np.ndarray) -> np.ndarray:
+    """(rows, K, 3) float32 of (column, value, derivative) for each row's nonzero columns,
+    K the most any row has; unused entries are column 0 with values 0."""
+    nonzero = (b != 0) | (db != 0)
+    k = max(1, int(nonzero.sum(axis=1).max()))
+    out = np.zeros((b.shape[0], k, 3), np.float32)
+    for row in range(b.shape[0]):
+        cols = np.flatnonzero(nonzero[row])
+        out[row, : len(cols), 0] = cols
+        out[row, : len(cols), 1] = b[row, cols]
+        out[row, : len(cols), 2] = db[row, cols]
+    return out
+
+
+def kept_triangles(indices: np.ndarray, nu: int, nv: int) -> np.ndarray | None:
+    """A bit per triangle of the full nu x nv grid (two per cell, in grid order) for the
+    triangles `indices` keeps; None when `indices` is not a subset of that grid."""
+    i, j = np.meshgrid(np.arange(nu - 1), np.arange(nv - 1), indexing="ij")
+    a = (i * nv + j).ravel()
+    full = np.stack([np.stack([a, a + nv, a + nv + 1], 1), np.stack([a, a + nv + 1, a + 1], 1)], 1)
+    full = full.reshape(-1, 3).astype(np.int64)
+    n = nu * nv
+
+    def keys(t: np.ndarray) -> np.ndarray:
+        return (t[:, 0] * n + t[:, 1]) * n + t[:, 2]
+
+    given = np.asarray(indices, np.int64).reshape(-1, 3)
+    mask = np.isin(keys(full), keys(given))
+    return np.packbits(mask, bitorder="little") if int(mask.sum()) == len(given) else None
+
+
+def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] | None) -> bytes:
+    """The animator's model as the page's binary, `view` (camera, lights, background) in its
+    header. Needs weighted blending: midpoint blending does not pose linearly."""
+    if getattr(animator.config, "blend", "weighted") != "weighted":
+        raise ConfigError(
+            "renderer.use web: needs animator.blend: weighted (midpoint blending is not linear)"
+        )
+    layout = FrameLayout(animator)
+    blob = _Blob()
+    topology = animator.topology()
+    welds = {item[0]: item for item in getattr(animator, "_welds", []) if hasattr(item[-1], "basis")}
+    skin_slots = [k for k, p in enumerate(animator.model.parts) if p.kind in ("head", "skin")]
+    parts = []
+    skin_offset = 0
+    for slot, (part, topo) in enumerate(zip(animator.model.parts, topology, strict=True)):
+        channels = int(np.shape(topo.texture)[-1]) if topo.texture is not None else 0
+        entry: dict[str, Any] = {
+            "name": part.name,
+            "kind": part.kind,
+            "color": [float(c) for c in topo.color],
+            "specular": float(topo.specular),
+            "shininess": float(topo.shininess),
+            "transform": layout.transform_of(part),
+            # as plugins/gl's GLScene picks its program: eyeballs (eye*, untrimmed) get the
+            # cornea shader, parts whose texture has a trimming alpha the discarding one
+            "shader": "trimmed" if channels == 4 else "eye" if part.name.startswith("eye") else "surface",
+        }
+        if topo.texture is not None:
+            entry["texture"] = blob.png(np.asarray(topo.texture))
+            entry["channels"] = channels
+        if occlusion is not None and len(occlusion[slot]):
+            entry["occlusion"] = blob.array(np.round(np.clip(occlusion[slot], 0, 1) * 255), "<u1")
+        if part.kind == "mesh":
+            entry["positions"] = blob.array(part.control.reshape(-1, 3), "<f4")
+            entry["normals"] = blob.array(part.arrays["normals"], "<f4")
+            entry["indices"] = blob.array(topo.indices.reshape(-1), "<u4")
+            parts.append(entry)
+            continue
+        tess = animator._tess[part.name]
+        nu, nv = tess.nu, tess.nv
+        entry["grid"] = [nu, nv]
+        entry["net_shape"] = [tess.n, tess.m]
+        net = np.concatenate(
+            [tess.base_points * tess.base_weights[..., None], tess.base_weights[..., None]], -1
+        )
+        entry["net"] = blob.array(net, "<f4")
+        entry["basis_u"] = blob.array(sparse_basis(tess.buu[:nu], tess.buu[nu:]), "<f4")
+        entry["basis_v"] = blob.array(sparse_basis(tess.bvv[:nv], tess.bvv[nv:]), "<f4")
+        entry["closed_u"] = bool(tess.closed_u)
+        if tess._fix_dst is not None:
+            entry["normal_from"] = blob.array(np.stack([tess._fix_dst, tess._fix_src], 1), "<u4")
+        bits = kept_triangles(topo.indices, nu, nv)
+        if bits is not None:
+            entry["kept"] = blob.array(bits, "<u1")
+        else:
+            entry["indices"] = blob.array(topo.indices.reshape(-1), "<u4")
+        if not np.array_equal(topo.uv, _grid_uv(nu, nv)):
+            entry["uv"] = blob.array(topo.uv, "<f4")
+        if slot in welds:
+            _, other, weld = welds[slot]
+            entry["weld"] = {
+                "other": skin_slots[other],  # the part whose posed net the seam follows
+                "vertex": blob.array(weld.vertex, "<u4"),
+                "weight": blob.array(weld.weight.reshape(-1), "<f4"),
+                "index": blob.array(weld.index, "<u4"),
+                "basis": blob.array(weld.basis, "<f4"),
+                "sign": float(weld.sign),
+            }
+        if part.kind in ("head", "skin"):
+            entry["skin_offset"] = skin_offset  # its points' place in the posed skin vector
+            skin_offset += tess.n * tess.m
+        if part.kind == "lid":
+            entry["lid_table"] = _lid_table(part, blob)
+        parts.append(entry)
+    header = {
+        "format": "mimika-web-model",
+        "version": VERSION,
+        "name": animator.model.name,
+        "parts": parts,
+        "skin_base": blob.array(layout.skin_base, "<f4"),
+        "targets": layout.export_targets(blob),
+        "frame": layout.slots,
+        "threshold": layout.threshold,
+        "pivot": [float(x) for x in layout.pivot],
+        "view": view,
+    }
+    text = json.dumps(header, separators=(",", ":")).encode()
+    text += b" " * (-(len(text) + 12) % 8)
+    return MAGIC + struct.pack("<II", VERSION, len(text)) + text + bytes(blob.data)
+
+
+def _grid_uv(nu: int, nv: int) -> np.ndarray:
+    u, v = np.meshgrid(np.linspace(0, 1, nu), np.linspace(0, 1, nv), indexing="ij")
+    return np.stack([u.ravel(), v.ravel()], 1).astype(np.float32)
+
+
+def _lid_table(part: Any, blob: _Blob) -> dict[str, Any]:
+    """The lid's homogeneous net at every LID_STEP_DEGREES of margin from fully down to fully
+    up; the page interpolates between the two samples round the frame's margin."""
+    low, high = -60.0, 60.0  # the margins reach about -35 to +45 (open, closed, emotions, gaze)
+    angles = np.arange(low, high + LID_STEP_DEGREES / 2, LID_STEP_DEGREES)
+    w = part.weights[..., None]
+    nets = np.stack([np.concatenate([lid_net(part.params, a) * w, w], -1) for a in angles])
+    return {"first": low, "step": LID_STEP_DEGREES, "nets": blob.array(nets, "<f4")}
+
+
+HEAD_SLOTS = ("head_yaw", "head_pitch", "head_roll")
+
+
+def _sparse(flat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    rows = np.asarray(flat, np.float64).reshape(-1, 3)
+    index = np.flatnonzero(np.any(rows != 0.0, axis=1))
+    return index.astype(np.uint32), rows[index].astype(np.float32)
+
+
+class FrameLayout:
+    """Which number of a frame drives what, and how to compute a frame from channel weights."""
+
+    def __init__(self, animator: Any) -> None:
+        self.animator = animator
+        self.rig = getattr(animator, "rig", None)
+        self.model = animator.model
+        self.targets: list[tuple[str, np.ndarray, dict[str, np.ndarray]]] = []
+        """(name, flat skin delta, {mesh part: flat vertex delta})"""
+        if self.rig is not None:
+            rig = self.rig
+            self.skin_base = rig.base.reshape(-1, 3)
+            for k, name in enumerate(rig.names):
+                meshes = {part: deltas[k] for part, deltas in rig.mesh_deltas.items()}
+                self.targets.append((name, rig.deltas[k], meshes))
+            self.threshold = 1e-4  # the rig applies only weights above this
+        else:
+            a = animator
+            self.skin_base = a.base.reshape(-1, 3)
+            mask = np.repeat(a.closure_mask, 3)
+            for name, delta in zip(a.viseme_names, a.viseme_deltas, strict=True):
+                self.targets.append((name, delta, {}))
+            for name, delta in zip(a.emotion_names, a.emotion_deltas, strict=True):
+                self.targets.append((name, delta * (1.0 - mask), {}))
+                self.targets.append((f"{name}@closure", delta * mask, {}))
+            self.targets.append(("breath", a.breath_delta, {}))
+            self.threshold = 0.0
+        self.lids = [p.name for p in self.model.parts if p.kind == "lid"]
+        self.eyes = [p for p in self.model.parts if p.kind == "eye"]
+        self.slots = [f"target:{name}" for name, _, _ in self.targets]
+        self.slots += ["jaw", *(f"lid:{name}" for name in self.lids)]
+        self.slots += [f"eye:{p.name}:{axis}" for p in self.eyes for axis in ("x", "y")]
+        self.slots += list(HEAD_SLOTS)
+        self.pivot = np.asarray(PIVOT, np.float64)
+        self._values = np.zeros(len(self.slots), np.float32)
+
+    def transform_of(self, part: Any) -> dict[str, Any] | None:
+        """How the page moves a part rigidly (eyes by gaze, the jaw by its angle); None: not."""
+        if part.kind == "eye":
+            centre = [float(c) for c in part.params["centre"]]
+            return {"type": "eye", "centre": centre, "slot": self.slots.index(f"eye:{part.name}:x")}
+        if part.kind == "jaw":
+            hinge = part.params.get("hinge", self.model.info.get("jaw_hinge", (0.0, 0.0, 0.0)))
+            return {"type": "jaw", "hinge": [float(c) for c in hinge]}
+        if part.kind == "lid":
+            return {"type": "lid", "slot": self.slots.index(f"lid:{part.name}")}
+        return None
+
+    def export_targets(self, blob: Any) -> list[dict[str, Any]]:
+        out = []
+        for name, delta, meshes in self.targets:
+            index, values = _sparse(delta)
+            entry: dict[str, Any] = {
+                "name": name,
+                "index": blob.array(index, "<u4"),
+                "delta": blob.array(values, "<f4"),
+            }
+            moved = {}
+            for part, mesh_delta in meshes.items():
+                mi, mv = _sparse(mesh_delta)
+                if len(mi):
+                    moved[part] = {"index": blob.array(mi, "<u4"), "delta": blob.array(mv, "<f4")}
+            if moved:
+                entry["meshes"] = moved
+            out.append(entry)
+        return out
+
+    def values(self, weights: dict[str, float]) -> np.ndarray:
+        """The frame's numbers (float32) for the track's channel weights."""
+        out = self._values
+        n = len(self.targets)
+        a = self.animator
+        gaze = (weights.get("gaze_x", 0.0), weights.get("gaze_y", 0.0))
+        turns = [gaze] * len(self.eyes)
+        if self.rig is not None:
+            arkit = self.rig.arkit_weights(weights)
+            out[:n] = self.rig.lids(arkit)  # the skin as the animator poses it: a blink wins over eyeLook
+            out[n] = 0.0
+            if hasattr(self.rig, "eye_turn"):  # each eyeball by its own eyeLook weights
+                turns = [
+                    self.rig.eye_turn(arkit, "L" if p.params["centre"][0] > 0 else "R") for p in self.eyes
+                ]
+        else:
+            closure = min(1.0, sum(weights.get(c, 0.0) for c in a.closure_names))
+            k = 0
+            for name in a.viseme_names:
+                out[k] = weights.get(name, 0.0)
+                k += 1
+            for name in a.emotion_names:
+                w = weights.get(name, 0.0)
+                out[k], out[k + 1] = w, w * (1.0 - closure) if closure > 0.0 else w
+                k += 2
+            out[k] = weights.get("breath", 0.0)
+            out[n] = a.jaw_degrees(weights)
+            upper, lower = a._lid_angles(weights)
+            for j, name in enumerate(self.lids):
+                part = self.model.part(name)
+                side = upper if part.params["side"] == "upper" else lower
+                out[n + 1 + j] = side[part.params["eye"]]
+        k = n + 1 + len(self.lids)
+        for x, y in turns:
+            out[k], out[k + 1] = x, y
+            k += 2
+        for j, name in enumerate(HEAD_SLOTS):
+            out[k + j] = weights.get(name, 0.0)
+        return out
