@@ -1,7 +1,8 @@
 """The one public surface for plugin authors: a plugin imports the framework from here, and
 its own package, nothing else (tests/test_layering.py holds both to it).
 
-The names below are the contract; the modules behind them may move between releases. The
+The names below are the contract (and `visemes`, the module of viseme sets and phoneme
+tables every mapper, reader and exporter shares); the modules behind them may move between releases. The
 stage contracts, events, text, hooks and the registry load with this module; the heavier
 parts (the runner, the live driver, sinks, profiles, transcripts, files and limits) load on
 first use, so a plugin that imports this module stays cheap to load.
@@ -16,7 +17,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING
 
-from . import __version__
+from . import __version__, visemes
 from .capabilities import Aligned, Aligner, GpuFace, Page, Phonemizer, Shading
 from .channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
 from .clock import Clock, ManualClock, WallClock
@@ -259,6 +260,7 @@ __all__ = [
     "synthesize_all",
     "terminate_cleanly",
     "validate_section",
+    "visemes",
     "wav_info",
     "write_recording",
     "write_transcript",

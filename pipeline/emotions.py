@@ -24,4 +24,5 @@ def canonical_emotion(name: str) -> str | None:
 
 
 def known_emotion_names() -> list[str]:
+    """Every name a marker may use for an emotion: the canonical ones and their aliases."""
     return sorted(set(EMOTIONS) | set(ALIASES))

@@ -105,6 +105,7 @@ Progress = Callable[[int, int, float], None]
 
 
 def synthesize_all(synthesizer: Synthesizer, text: MarkedText) -> tuple[list[AudioChunk], list[Event]]:
+    """All of a text's audio chunks and events at once, for what needs the whole utterance (align, record)."""
     chunks: list[AudioChunk] = []
     events: list[Event] = []
     for item in synthesizer.synthesize(text):

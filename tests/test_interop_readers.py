@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from praatio import textgrid as praat
 
+from mimika.pipeline import visemes as sets
 from mimika.pipeline.audio import write_wav
 from mimika.pipeline.errors import ConfigError
 from mimika.pipeline.events import Emotion, Mark, Phoneme, Sentence, Viseme, Word
@@ -19,7 +20,6 @@ from mimika.pipeline.plugins import load_registry
 from mimika.pipeline.transcript import pick_format
 from mimika.plugins.interop import builtin_formats
 from mimika.plugins.interop.textgrid import TextGrid
-from mimika.plugins.visemes import sets
 
 DATA = Path(__file__).parent / "data" / "interop"
 

@@ -10,12 +10,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mimika.pipeline import visemes as sets
 from mimika.pipeline.emotions import EMOTIONS, canonical_emotion
 from mimika.pipeline.events import Emotion, Mark, Phoneme, Viseme, Word
 from mimika.pipeline.transcript import Transcript
 from mimika.plugins.interop import builtin_formats
 from mimika.plugins.interop.common import words_text
-from mimika.plugins.visemes import sets
 
 DATA = Path(__file__).parent / "data" / "interop"
 FORMATS = builtin_formats()

@@ -13,11 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from mimika.pipeline import visemes as sets
 from mimika.pipeline.audio import concat_chunks
 from mimika.pipeline.events import AudioChunk, Event, Phoneme, Viseme
 from mimika.pipeline.plugins import load_registry
 from mimika.pipeline.scene import AudioTrack, Scene
-from mimika.plugins.visemes import sets
 from mimika.plugins.visemes.mapper import VisemeMapper
 
 ROOT = Path(__file__).resolve().parent.parent

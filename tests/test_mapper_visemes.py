@@ -6,10 +6,10 @@ import numpy as np
 import pydantic
 import pytest
 
+from mimika.pipeline import visemes as sets
 from mimika.pipeline.channels import VISEMES
 from mimika.pipeline.events import AudioChunk, Event, Phoneme, Viseme
 from mimika.pipeline.plugins import load_registry
-from mimika.plugins.visemes import sets
 from mimika.plugins.visemes.mapper import VisemeMapper
 
 ENGLISH = (

@@ -9,10 +9,10 @@ from pathlib import Path
 import espeakng_loader
 import pytest
 
+from mimika.pipeline import visemes as sets
 from mimika.pipeline.channels import VISEMES
 from mimika.pipeline.events import Phoneme
 from mimika.pipeline.plugins import load_registry
-from mimika.plugins.visemes import sets
 
 ENGLISH = [
     "The quick brown fox jumps over the lazy dog.",
@@ -125,7 +125,7 @@ def test_every_table_maps_bilabials_and_silence(alphabet: str) -> None:
 
 def test_unknown_symbol_warns_once_and_takes_its_letter_class(caplog: pytest.LogCaptureFixture) -> None:
     sets.phoneme_to_visemes.cache_clear()
-    with caplog.at_level(logging.WARNING, logger="mimika.plugins.visemes.sets"):
+    with caplog.at_level(logging.WARNING, logger="mimika.pipeline.visemes"):
         first = sets.phoneme_to_viseme("ʬ", "ipa")  # bilabial percussive: not in the table
         second = sets.phoneme_to_viseme("ʬ", "ipa")
         sets.phoneme_to_visemes.cache_clear()

@@ -39,10 +39,10 @@ from sequences import collapse, edit_distance  # noqa: E402  (tools/ is this scr
 
 from mimika.pipeline.events import Phoneme, Word  # noqa: E402
 from mimika.pipeline.text import parse_marked_text  # noqa: E402
+from mimika.pipeline.visemes import phoneme_to_visemes  # noqa: E402
 from mimika.plugins.align import aligner, espeak_dtw, features  # noqa: E402
 from mimika.plugins.align.decode import load_audio, resample  # noqa: E402
 from mimika.plugins.align.reference import speak  # noqa: E402
-from mimika.plugins.visemes.sets import phoneme_to_visemes  # noqa: E402
 
 CORPUS = ROOT / "tools" / "lipsync_corpus.yaml"
 SAMPLES = ROOT.parent / "shared" / "speech-samples"

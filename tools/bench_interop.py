@@ -21,13 +21,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from mimika.pipeline import visemes as sets  # noqa: E402
 from mimika.pipeline.channels import ALL_CHANNELS  # noqa: E402
 from mimika.pipeline.events import Emotion, Phoneme, Sentence, Viseme, Word  # noqa: E402
 from mimika.pipeline.track import FaceTrack  # noqa: E402
 from mimika.pipeline.transcript import Transcript  # noqa: E402
 from mimika.plugins.interop import builtin_formats, write_channel_csv  # noqa: E402
 from mimika.plugins.interop.common import words_text  # noqa: E402
-from mimika.plugins.visemes import sets  # noqa: E402
 
 ARPABET = ["AA1", "AE0", "B", "CH", "D", "DH", "EH2", "ER0", "F", "HH", "IY1", "K", "L", "M", "N", "OW1", "S"]
 

@@ -47,9 +47,9 @@ from mimika.pipeline.events import AudioChunk, Phoneme
 from mimika.pipeline.plugins import load_registry
 from mimika.pipeline.scene import AudioTrack, Scene
 from mimika.pipeline.track import FaceTrack
+from mimika.pipeline.visemes import phoneme_to_visemes
 from mimika.plugins.visemes.coarticulation import is_consonant
 from mimika.plugins.visemes.mapper import VisemeMapper, transparent_kind
-from mimika.plugins.visemes.sets import phoneme_to_visemes
 from mimika.plugins.visemes.stream import split_glide
 
 ROOT = Path(__file__).resolve().parent.parent

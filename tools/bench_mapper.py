@@ -15,10 +15,10 @@ import time
 
 import numpy as np
 
+from mimika.pipeline import visemes as sets
 from mimika.pipeline.channels import VISEMES
 from mimika.pipeline.events import AudioChunk, Phoneme
 from mimika.pipeline.plugins import load_registry
-from mimika.plugins.visemes import sets
 
 TEXT = (
     "Good morning everybody. Before we begin, I would like to thank all of you for coming here today; "

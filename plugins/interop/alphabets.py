@@ -1,12 +1,12 @@
-"""Phoneme alphabets and viseme sets, through plugins/visemes/sets.py (the one place
+"""Phoneme alphabets and viseme sets, through pipeline/visemes (the one place
 their tables live), with sets' ValueErrors turned into the user's ConfigErrors."""
 
 from __future__ import annotations
 
 from functools import cache
 
+from mimika.pipeline.api import visemes as sets
 from mimika.pipeline.errors import ConfigError
-from mimika.plugins.visemes import sets
 
 
 def check_alphabet(name: str, where: str) -> str:

@@ -27,14 +27,13 @@ from mimika.pipeline.track import FaceTrack
 from .blend import midpoint_blend, weighted_pose
 from .fitting import Grid
 from .model import HeadModel, Part, builtin_model_paths, load_model
-from .primitives import lid_net
+from .primitives import PIVOT, lid_net
 from .rig import RECIPES, ArkitRig, apply_identity, identity_coefficients
 from .shaping import rotation
 from .surface import grid_indices, grid_uv
 from .texture import photo_texture
 from .weld import Weld, make_weld
 
-PIVOT = np.array([0.0, -0.11, -0.01])  # head sway turns about the top of the neck
 _ACTIVE = 1e-4
 
 

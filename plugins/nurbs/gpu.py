@@ -32,8 +32,7 @@ from PIL import Image
 
 from mimika.pipeline.api import ConfigError
 
-from .animator import PIVOT
-from .primitives import lid_net
+from .primitives import PIVOT, lid_net
 
 log = logging.getLogger(__name__)
 

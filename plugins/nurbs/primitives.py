@@ -8,6 +8,9 @@ import numpy as np
 
 from .surface import NurbsSurface
 
+PIVOT = np.array([0.0, -0.11, -0.01])
+"""The point the head sways and turns about: the top of the neck."""
+
 _CIRCLE_KNOTS = np.array([0, 0, 0, 0.25, 0.25, 0.5, 0.5, 0.75, 0.75, 1, 1, 1], float)
 _HALF_KNOTS = np.array([0, 0, 0, 0.5, 0.5, 1, 1, 1], float)
 _R2 = np.sqrt(0.5)

@@ -15,6 +15,7 @@ from typing import Literal
 
 from pydantic import Field, NonNegativeFloat, PositiveFloat, field_validator
 
+from mimika.pipeline.api import visemes as sets
 from mimika.pipeline.channels import ALL_CHANNELS, VISEMES
 from mimika.pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word
 from mimika.pipeline.stages import BuildContext, Mapper, StageConfig
@@ -23,7 +24,6 @@ from mimika.pipeline.track import FaceTrack
 from .coarticulation import transparent_symbols, with_overrides
 from .emotion import EmotionWriter
 from .idle import IdleLife, IdleSettings
-from .sets import normalize_alphabet, phoneme_to_visemes, viseme_from_name
 from .stream import VisemeStream
 
 log = logging.getLogger(__name__)
@@ -39,7 +39,7 @@ def transparent_kind(symbol: str, alphabet: str) -> str:
     """ "h" or "schwa" for the phonemes that may take their neighbours' shape (dominance.yaml's
     `transparent`), else "". Stress and length marks do not count."""
     try:
-        alphabet = normalize_alphabet(alphabet)
+        alphabet = sets.normalize_alphabet(alphabet)
     except ValueError:
         alphabet = "ipa"
     bare = symbol.strip().lstrip("'\",=%ˈˌ").rstrip("ːˑ:")
@@ -150,7 +150,7 @@ class VisemeMapper(Mapper["VisemeMapper.Config"]):
         if isinstance(event, Phoneme):
             self._phoneme(event.symbol, event.alphabet, event.start, event.end)
         elif isinstance(event, Viseme):
-            self._add((viseme_from_name(event.name),), event.start, event.end)
+            self._add((sets.viseme_from_name(event.name),), event.start, event.end)
         elif isinstance(event, Emotion):
             self.emotions.set(event.start, event.name, event.intensity)
         elif isinstance(event, (Word, Sentence, Mark)):
@@ -162,13 +162,13 @@ class VisemeMapper(Mapper["VisemeMapper.Config"]):
 
     def _phoneme(self, symbol: str, alphabet: str, start: float, end: float) -> None:
         try:
-            normalize_alphabet(alphabet)
+            sets.normalize_alphabet(alphabet)
         except ValueError:
             if alphabet not in self._bad_alphabets:
                 self._bad_alphabets.add(alphabet)
                 log.warning("phoneme alphabet '%s' unknown; its symbols are read as IPA", alphabet)
             alphabet = "ipa"
-        self._add(phoneme_to_visemes(symbol, alphabet), start, end, transparent_kind(symbol, alphabet))
+        self._add(sets.phoneme_to_visemes(symbol, alphabet), start, end, transparent_kind(symbol, alphabet))
 
     def _add(self, visemes: tuple[str, ...], start: float, end: float, kind: str = "") -> None:
         self.visemes.add(visemes, start, end, kind)

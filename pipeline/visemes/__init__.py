@@ -1,8 +1,8 @@
 """Viseme sets and phoneme tables: the canonical 15 visemes and conversions to others.
 
-The tables are data (YAML next to this module), so a new alphabet or a corrected
-entry is an edit, not code. The interop readers and exporters (Rhubarb, Azure,
-Polly) import these functions. An unknown phoneme never crashes: it logs one
+The framework's shared vocabulary: the viseme mapper, the readers and exporters of other
+tools' files (Rhubarb, Azure, Polly) and any third-party plugin speak it. The tables are
+data (YAML next to this module), so a new alphabet or a corrected entry is an edit, not code. An unknown phoneme never crashes: it logs one
 warning per symbol and takes the class of the letter it is built on.
 """
 
@@ -16,7 +16,7 @@ from typing import Any
 
 import yaml
 
-from mimika.pipeline.channels import VISEMES
+from ..channels import VISEMES
 
 log = logging.getLogger(__name__)
 
