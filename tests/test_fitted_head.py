@@ -144,7 +144,7 @@ def test_refit_of_the_mouth_chart_meets_its_bar() -> None:
     assert row[2] < 0.5 and row[3] < 1.5 and row[5] == 0  # RMS, p99 (mm), folds left
     jaw = ict.expression_names.index("jawOpen")
     delta = ict.expressions[jaw][mouth[0].chart.vertex].astype(np.float64)
-    from mimika.plugins.nurbs.charts import fit_displacement
+    from tools.authoring.charts import fit_displacement
 
     index, _, err = fit_displacement(mouth[0].chart, mouth[0].fit, delta, 0.5e-3)
     assert err <= 0.5e-3 and 0 < len(index) < 600

@@ -12,10 +12,10 @@ v from the mouth's inside to the neck. The steps:
    over the solid (rays from a centre inside the head, walked along a straight
    line in a stereographic chart of directions) to the ring at the base of the neck.
 4. The 34 x 22 = 748 control points are fitted to those curves by least squares
-   (plugins/nurbs/curves.py does steps 3 and 4).
+   (tools/authoring/curves.py does steps 3 and 4).
 5. Eyes (exact rational spheres), eyelids, a dark mouth cavity, textures, regions
    and targets (VISEMES / EMOTIONS: recipes of named movements, see
-   plugins/nurbs/authoring.py) are added and saved.
+   tools/authoring/authoring.py) are added and saved.
 
 Run: .venv/bin/python tools/build_head.py [--out PATH]
 """
@@ -31,18 +31,18 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mimika.plugins.nurbs.authoring import (  # noqa: E402
+from mimika.plugins.nurbs.basis import clamped_uniform_knots  # noqa: E402
+from mimika.plugins.nurbs.model import HeadModel, Part, save_model  # noqa: E402
+from mimika.plugins.nurbs.primitives import SPHERE_KNOTS, lid_net, sphere_net  # noqa: E402
+from tools.authoring.authoring import (  # noqa: E402
     Movements,
     control_parameters,
     paint_texture,
     smoothstep,
     sparse_target,
 )
-from mimika.plugins.nurbs.basis import clamped_uniform_knots  # noqa: E402
-from mimika.plugins.nurbs.curves import CurveLayout, curve_angles, head_net  # noqa: E402
-from mimika.plugins.nurbs.model import HeadModel, Part, save_model  # noqa: E402
-from mimika.plugins.nurbs.primitives import SPHERE_KNOTS, lid_net, sphere_net  # noqa: E402
-from mimika.plugins.nurbs.shaping import Feature, capsule, combine, ellipsoid, neck  # noqa: E402
+from tools.authoring.curves import CurveLayout, curve_angles, head_net  # noqa: E402
+from tools.authoring.shaping import Feature, capsule, combine, ellipsoid, neck  # noqa: E402
 
 # -- the description (metres; +y up, +z toward the viewer, x to the head's left) ----------
 
@@ -115,7 +115,7 @@ SMOOTH_V = 1e-3  # the same along each curve
 LOG_SHARE = 0.45  # the rest: this much log spacing (dense near the mouth), the remainder even
 
 
-# -- construction (plugins/nurbs/curves.py) ------------------------------------------------
+# -- construction (tools/authoring/curves.py) ------------------------------------------------
 
 
 def layout() -> CurveLayout:

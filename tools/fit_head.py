@@ -4,7 +4,7 @@
 
 PATH_TO_NPZ defaults to ../shared/ict-facekit/ict_face_model.npz (ICT-FaceKit, MIT
 licence; see plugins/nurbs/models/ICT-LICENSE). The skin is fitted over the mesh's
-own UV charts (plugins/nurbs/charts.py): one bicubic surface for the face chart
+own UV charts (tools/authoring/charts.py): one bicubic surface for the face chart
 (M_Face), one for the back of the head and neck (M_BackHead), one for the mouth's
 inside (the mouth socket island), each trimmed by a mask in texture space. Each of
 the 53 blendshapes becomes a sparse displacement of the skin's control points.
@@ -25,7 +25,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from mimika.plugins.nurbs.charts import (  # noqa: E402
+from mimika.plugins.nurbs.model import save_model  # noqa: E402
+from tools.authoring.charts import (  # noqa: E402
     Chart,
     ChartFit,
     chart_mask,
@@ -36,7 +37,6 @@ from mimika.plugins.nurbs.charts import (  # noqa: E402
     measure,
     trim_folds,
 )
-from mimika.plugins.nurbs.model import save_model  # noqa: E402
 from tools.ict_model import build_model  # noqa: E402
 
 DEFAULT_NPZ = ROOT.parent / "shared" / "ict-facekit" / "ict_face_model.npz"

@@ -14,10 +14,10 @@ from __future__ import annotations
 import numpy as np
 from PIL import Image, ImageFilter
 
-from mimika.plugins.nurbs.authoring import paint_texture, smoothstep
 from mimika.plugins.nurbs.fitting import evaluate
 from mimika.plugins.nurbs.model import HeadModel, Part, Target
 from mimika.plugins.nurbs.primitives import SPHERE_KNOTS, sphere_net
+from tools.authoring.authoring import paint_texture, smoothstep
 
 SKIN = np.array([0.86, 0.66, 0.56])
 LIPS = np.array([0.74, 0.42, 0.40])

@@ -27,9 +27,8 @@ from mimika.pipeline.track import FaceTrack
 from .blend import midpoint_blend, weighted_pose
 from .fitting import Grid
 from .model import HeadModel, Part, builtin_model_paths, load_model
-from .primitives import PIVOT, lid_net
+from .primitives import PIVOT, lid_net, rotation
 from .rig import RECIPES, ArkitRig, apply_identity, identity_coefficients
-from .shaping import rotation
 from .surface import grid_indices, grid_uv
 from .texture import photo_texture
 from .weld import Weld, make_weld

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
@@ -109,3 +110,11 @@ def lid_net(params: dict, margin_degrees: float) -> np.ndarray:
         tuple(np.radians(elevation)),
         tuple(params["shape"]),
     )
+
+
+def rotation(axis: Sequence[float], angle: float) -> np.ndarray:
+    """3x3 rotation matrix about a unit axis (Rodrigues)."""
+    k = np.asarray(axis, float)
+    k = k / np.linalg.norm(k)
+    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(angle) * kx + (1 - np.cos(angle)) * (kx @ kx)

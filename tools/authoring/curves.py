@@ -1,6 +1,6 @@
 """The paper's vertical curves: from inside the mouth, over the lips and the face, to the neck.
 
-Given a smooth solid (plugins/nurbs/shaping.py) and a few facts about the mouth, a
+Given a smooth solid (tools/authoring/shaping.py) and a few facts about the mouth, a
 head net is made in two steps:
 
 1. For many angles round the mouth, a curve runs from the innermost lip ring out

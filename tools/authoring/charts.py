@@ -21,8 +21,8 @@ from functools import partial
 import numpy as np
 from PIL import Image, ImageDraw, ImageFilter
 
-from .basis import clamped_uniform_knots
-from .fitting import Grid, evaluate, knots_from_density, normals_at, project, solve
+from mimika.plugins.nurbs.basis import clamped_uniform_knots
+from mimika.plugins.nurbs.fitting import Grid, evaluate, knots_from_density, normals_at, project, solve
 
 
 @dataclass

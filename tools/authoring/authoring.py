@@ -11,10 +11,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .basis import basis_matrices, clamped_uniform_knots, periodic_knots
-from .model import Part, Target
-from .shaping import rotation
-from .surface import NurbsSurface
+from mimika.plugins.nurbs.basis import basis_matrices, clamped_uniform_knots, periodic_knots
+from mimika.plugins.nurbs.model import Part, Target
+from mimika.plugins.nurbs.primitives import rotation
+from mimika.plugins.nurbs.surface import NurbsSurface
 
 
 def smoothstep(edge0: float, edge1: float, x: np.ndarray) -> np.ndarray:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .basis import basis_matrices, clamped_uniform_knots, periodic_knots
+from mimika.plugins.nurbs.basis import basis_matrices, clamped_uniform_knots, periodic_knots
 
 Field = Callable[[np.ndarray], np.ndarray]
 
@@ -163,11 +163,3 @@ def _solve(
             x[k] = v
         return x
     return np.linalg.solve(a, rhs)
-
-
-def rotation(axis: Sequence[float], angle: float) -> np.ndarray:
-    """3x3 rotation matrix about a unit axis (Rodrigues)."""
-    k = np.asarray(axis, float)
-    k = k / np.linalg.norm(k)
-    kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return np.eye(3) + np.sin(angle) * kx + (1 - np.cos(angle)) * (kx @ kx)
