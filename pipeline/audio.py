@@ -15,7 +15,7 @@ import numpy as np
 
 from .errors import ConfigError
 from .events import AudioChunk
-from .files import atomic_output
+from .files import atomic_output, file_kind
 from .limits import check_media_seconds
 
 
@@ -72,13 +72,14 @@ def wav_info(path: Path) -> WavInfo:
     """Parse and check a WAV's header (PCM 8/16/24/32-bit, float 32/64-bit, plain or
     WAVE_FORMAT_EXTENSIBLE, any channel count up to 64) without reading its samples."""
     path = Path(path)
+    kind = file_kind(path)
+    if kind not in (None, "missing", "a regular file"):  # open() waits for ever on a FIFO
+        raise ConfigError(f"{path}: is {kind}, not a WAV file")
     try:
         with open(path, "rb") as src:
             return _parse_header(src, path, os.fstat(src.fileno()).st_size)
     except FileNotFoundError:
         raise ConfigError(f"{path}: audio file not found") from None
-    except IsADirectoryError:
-        raise ConfigError(f"{path}: is a folder, not a WAV file") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror or exc})") from None
 

@@ -18,7 +18,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from .errors import ConfigError, PluginError
-from .files import read_limited
+from .files import file_kind, read_limited
 from .limits import limit
 from .plugins import Registry, did_you_mean
 from .stages import STAGE_KINDS, Stage, StageConfig
@@ -93,8 +93,11 @@ def list_profiles() -> dict[str, Path]:
 def find_profile(name_or_path: str) -> Path:
     candidate = Path(name_or_path).expanduser()
     if candidate.suffix in (".yaml", ".yml") or os.sep in name_or_path:
-        if not candidate.is_file():
+        kind = file_kind(candidate)
+        if kind == "missing":
             raise ConfigError(f"{name_or_path}: profile file not found")
+        if kind not in (None, "a regular file"):
+            raise ConfigError(f"{name_or_path}: is {kind}, not a profile file")
         return candidate
     known = list_profiles()
     if name_or_path not in known:
@@ -277,6 +280,8 @@ def _stage_spec(section: str, raw: dict[str, Any], registry: Registry, origin: s
 
 
 def validate_section(model: type[BaseModel], settings: dict[str, Any], where: str) -> Any:
+    """`settings` as `model`, or a one-line ConfigError naming `where` and the key: how every
+    profile section is checked, a third-party plugin's too."""
     try:
         return model.model_validate(settings)
     except ValidationError as exc:

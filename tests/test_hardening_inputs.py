@@ -4,7 +4,12 @@ names the file and what is wrong, before anything is sized by it."""
 from __future__ import annotations
 
 import json
+import os
+import resource
+import stat
 import struct
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -497,3 +502,107 @@ def test_the_live_sections_fps_is_finite_and_sane(value, message):
 
     with pytest.raises(ConfigError, match=rf"live.fps: input should be {message}"):
         validate_section(LiveConfig, {"fps": float(value)}, "x.yaml: live")
+
+
+# --- outputs that cannot be written, inputs that are not files --------------------------------
+
+
+def run_bounded(*args: str, cwd: Path, file_bytes: int | None = None) -> subprocess.CompletedProcess:
+    """As run_mimika, with a short timeout (a command that waits for ever fails, not hangs) and,
+    given `file_bytes`, the file-size limit a full disk would set (writes past it fail: EFBIG)."""
+
+    def limit_files() -> None:
+        if file_bytes is not None:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (file_bytes, file_bytes))
+
+    return subprocess.run(
+        [sys.executable, "-m", "mimika.pipeline", *args],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=25,  # below pytest-timeout's 30 s, so a hang reads as one
+        preexec_fn=limit_files,
+    )
+
+
+def one_error(result: subprocess.CompletedProcess, message: str) -> None:
+    assert result.returncode == 2, result.stderr
+    assert result.stderr == f"mimika: error: {message}\n", result.stderr
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["export", "--transcript", "ok.tsv", "-o", "/proc/self/x.jsonl"],
+         "-o /proc/self/x.jsonl: folder /proc/self is not writable"),
+        (["export", "--transcript", "ok.tsv", "-o", "fifo.csv"], "-o fifo.csv: is a FIFO, not a regular file"),
+        (["render", "--transcript", "ok.tsv", "--profile", "tone", "--export", "/proc/self/x.jsonl"],
+         "--export /proc/self/x.jsonl: folder /proc/self is not writable"),
+        (["render", "--transcript", "ok.tsv", "--profile", "tone", "--export", "nowhere/x.csv"],
+         "--export nowhere/x.csv: folder nowhere does not exist"),
+    ],
+)  # fmt: skip
+def test_an_export_that_cannot_be_written_is_refused_before_the_work(tmp_path, mimika, args, message):
+    (tmp_path / "ok.tsv").write_text("0.00\tX\n0.09\tC\n1.0\tX\n")
+    os.mkfifo(tmp_path / "fifo.csv")  # renamed over, it would be lost; opened, it would wait
+    one_error(mimika(*args, cwd=tmp_path), message)  # one line: no progress bar, no render
+    assert stat.S_ISFIFO(os.stat(tmp_path / "fifo.csv").st_mode)
+
+
+def test_a_failed_export_write_is_one_line_and_leaves_nothing(tmp_path):
+    (tmp_path / "ok.tsv").write_text("0.00\tX\n0.09\tC\n1.0\tX\n")
+    result = run_bounded("export", "--transcript", "ok.tsv", "-o", "x.csv", cwd=tmp_path, file_bytes=2048)
+    one_error(result, "x.csv: cannot write (File too large)")  # the CSV is ~5 KB
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ok.tsv"]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["render", "--text-file", "fifo", "--profile", "tone"], "--text-file: fifo is a FIFO, not a regular file"),
+        (["render", "--transcript", "fifo", "--profile", "tone"], "--transcript: fifo is a FIFO, not a regular file"),
+        (["render", "--transcript", "ok.tsv", "--audio", "fifo", "--profile", "tone"],
+         "--audio: fifo is a FIFO, not a regular file"),
+        (["export", "--transcript", "ok.tsv", "--audio", "fifo", "-o", "x.csv"],
+         "--audio: fifo is a FIFO, not a regular file"),
+        (["render", "hi", "--profile", "tone", "--set", "synthesizer.use=replay", "--set", "synthesizer.transcript=ok.tsv",
+          "--set", "synthesizer.audio=fifo"], "fifo: is a FIFO, not a WAV file"),
+    ],
+)  # fmt: skip
+def test_a_fifo_with_no_writer_is_refused_not_waited_on(tmp_path, args, message):
+    (tmp_path / "ok.tsv").write_text("0.00\tX\n0.09\tC\n1.0\tX\n")
+    os.mkfifo(tmp_path / "fifo")
+    result = run_bounded(*args, cwd=tmp_path)
+    assert result.returncode == 2 and result.stderr.endswith(f"{message}\n"), result.stderr
+    assert result.stderr.count("\n") == 1
+
+
+def test_the_readers_refuse_a_fifo_before_opening_it(tmp_path):
+    """What a profile's path or a batch item reaches: the readers themselves, not only the CLI."""
+    os.mkfifo(tmp_path / "t.jsonl")
+    os.mkfifo(tmp_path / "a.wav")
+    with pytest.raises(ConfigError, match=r"t.jsonl: cannot read: a FIFO, not a regular file"):
+        read_transcript(tmp_path / "t.jsonl")
+    with pytest.raises(ConfigError, match=r"a.wav: is a FIFO, not a WAV file"):
+        wav_info(tmp_path / "a.wav")
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["render", "--transcript", "/dev/zero", "--profile", "tone"],
+         "--transcript: /dev/zero is a character device, not a regular file"),
+        (["render", "--transcript", "random.tsv", "--profile", "tone"],
+         "--transcript: random.tsv is a character device, not a regular file"),
+        (["export", "--transcript", "/dev/zero", "-o", "x.csv"],
+         "--transcript: /dev/zero is a character device, not a regular file"),
+        (["export", "--transcript", "folder", "-o", "x.csv"], "--transcript: folder is a directory, not a regular file"),
+        (["check", "folder/"], "folder/: is a directory, not a profile file"),
+        (["check", "./fifo.yaml"], "./fifo.yaml: is a FIFO, not a profile file"),
+    ],
+)  # fmt: skip
+def test_an_input_that_is_not_a_file_says_what_it_is(tmp_path, args, message):
+    (tmp_path / "random.tsv").symlink_to("/dev/urandom")
+    (tmp_path / "folder").mkdir()
+    os.mkfifo(tmp_path / "fifo.yaml")
+    one_error(run_bounded(*args, cwd=tmp_path), message)

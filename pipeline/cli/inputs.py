@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..errors import ConfigError
-from ..files import read_limited
+from ..files import check_regular_file, read_limited
 from ..limits import limit
 from ..text import MarkedText, TextError, parse_marked_text
 
@@ -31,6 +31,7 @@ def read_optional_text(text: str | None, text_file: Path | None, name: str = "th
     where = name.removeprefix("the ")
     if text_file is not None:
         where = str(text_file)
+        check_regular_file(text_file, "--text-file", devices=True)  # a FIFO's open() would wait
         raw = read_limited(text_file, int(limit("max_text_bytes")), where, "MIMIKA_MAX_TEXT_BYTES")
         try:
             text = raw.decode("utf-8")

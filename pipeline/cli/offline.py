@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any, cast
 import click
 
 from ..errors import ConfigError
+from ..files import check_output_file, check_regular_file
 from ..signals import cleans_up_on_signals
 from ..text import MarkedText
 from .inputs import profile_option, read_text, set_option, text_file_option, yaml_string
@@ -55,9 +56,14 @@ def render(
     from ..runner import build_pipeline, run_offline
 
     overrides = list(overrides)
+    if export_path is not None:  # checked now, as the renderer checks -o, not after the render
+        check_output_file(export_path, f"--export {export_path}")
     if transcript is not None:
         if text is not None or text_file is not None:
             raise ConfigError("give TEXT/--text-file or --transcript, not both")
+        check_regular_file(transcript, "--transcript")
+        if audio is not None:
+            check_regular_file(audio, "--audio")
         overrides += ["synthesizer.use=replay", f"synthesizer.transcript={yaml_string(transcript)}"]
         overrides += ["synthesizer.allow_outside_audio=true"] if allow_outside_audio else []
         overrides += [f"synthesizer.audio={yaml_string(audio)}"] if audio else []

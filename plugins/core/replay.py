@@ -14,6 +14,7 @@ from pydantic import PositiveFloat
 from mimika.pipeline.audio import read_wav
 from mimika.pipeline.errors import ConfigError
 from mimika.pipeline.events import AudioChunk, Event, events_end
+from mimika.pipeline.files import check_regular_file
 from mimika.pipeline.stages import BuildContext, StageConfig, Synthesizer
 from mimika.pipeline.text import MarkedText
 from mimika.pipeline.transcript import Transcript, confine_audio, load_transcript, pick_format
@@ -78,8 +79,7 @@ class ReplaySynthesizer(Synthesizer["ReplaySynthesizer.Config"]):
 
     def _load(self) -> Transcript:
         path = self.path
-        if not Path(path).is_file():
-            raise ConfigError(f"synthesizer.transcript: {path} does not exist")
+        check_regular_file(path, "synthesizer.transcript")
         formats = {}
         if self.context.registry is not None:
             formats = {

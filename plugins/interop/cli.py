@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.files import check_output_file, check_regular_file
 from mimika.pipeline.transcript import Transcript
 
 MAX_FPS = 1000.0
@@ -42,8 +43,10 @@ def export_command(source: Path, output: Path, source_format: str | None, target
 
     from .export import export_run, transcript_formats
 
-    if not source.is_file():
-        raise ConfigError(f"--transcript {source}: file not found")
+    check_regular_file(source, "--transcript")
+    if audio is not None:
+        check_regular_file(audio, "--audio")
+    check_output_file(output, f"-o {output}")
     if not 1.0 <= fps <= MAX_FPS:  # also false for NaN
         raise ConfigError(f"--fps must be between 1 and {MAX_FPS:g}, got {fps:g}")
     registry = load_registry()

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.files import check_output_file
 from mimika.pipeline.track import FaceTrack
 from mimika.pipeline.transcript import MimikaFormat, Transcript, TranscriptFormat
 
@@ -77,13 +78,16 @@ def export_run(
     registry: Registry | None,
     format_name: str | None = None,
 ) -> None:
-    """Write `transcript` (and, for .csv, `track`, or the visemes mapper's track) to `path`."""
+    """Write `transcript` (and, for .csv, `track`, or the visemes mapper's track) to `path`;
+    a failed write (a full disk, a folder that refuses files) is a one-line error, not a traceback."""
     path = Path(path)
-    if not path.parent.is_dir():
-        raise ConfigError(f"{path}: folder {path.parent} does not exist")
-    if format_name in (None, "csv") and (format_name == "csv" or path.suffix.lower() == ".csv"):
-        if track is None:
-            track = map_transcript(transcript, registry)
-        write_channel_csv(track, path, fps, transcript.end_time())
-        return
-    writer_for(path, transcript_formats(registry), format_name).write(transcript, path)
+    check_output_file(path, str(path))
+    try:
+        if format_name in (None, "csv") and (format_name == "csv" or path.suffix.lower() == ".csv"):
+            if track is None:
+                track = map_transcript(transcript, registry)
+            write_channel_csv(track, path, fps, transcript.end_time())
+            return
+        writer_for(path, transcript_formats(registry), format_name).write(transcript, path)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot write ({exc.strerror or exc})") from None
