@@ -15,7 +15,7 @@ import pytest
 from mimika.pipeline.errors import ConfigError, StageError
 from mimika.pipeline.plugins import load_registry
 from mimika.plugins.assistant.llm_markup import MarkupCleaner
-from mimika.plugins.assistant.responders import build_responder, sentences_of
+from mimika.plugins.assistant.responders import MAX_SENTENCE_CHARS, build_responder, sentences_of
 
 KEY = "sk-test-9f8e7d6c5b4a39281706f5e4d3c2b1a0"
 WAIT = 30.0
@@ -311,3 +311,56 @@ def test_chat_survives_a_failed_turn(server, monkeypatch, capsys):
     assert "mimika: error: responder openai" in err and "401" in err
     assert KEY not in err and KEY not in "".join(lines)
     assert lines == ["mimika> Fine, thanks."]
+
+
+def test_a_reply_with_no_sentence_end_comes_out_in_capped_sentences(server, responder):
+    """A run-on reply is spoken in pieces of at most MAX_SENTENCE_CHARS, cut after a clause,
+    while the server still streams: before, nothing came out until the stream ended."""
+    release = threading.Event()
+    clause = "we count the sheep, "
+
+    def script(conn: socket.socket) -> None:
+        start_stream(conn)
+        for _ in range(100):
+            chunk(conn, event(clause))
+        assert release.wait(WAIT), "the test never asked for the rest"
+        end_stream(conn)
+
+    server.script = script
+    sentences = sentences_of(responder.respond("count"))
+    first = next(sentences)  # while the server holds back [DONE]
+    release.set()
+    said = [first, *sentences]
+    assert all(len(s) <= MAX_SENTENCE_CHARS for s in said) and len(said) >= 5
+    assert all(s.endswith(",") for s in said[:-1])
+    assert " ".join(said) == (clause * 100).strip()
+    words = list(sentences_of(["word " * 500]))  # no clause end: cut at a space
+    assert all(len(s) <= MAX_SENTENCE_CHARS for s in words) and " ".join(words) == ("word " * 500).strip()
+
+
+@pytest.mark.parametrize("filler", [event("la "), b": keep-alive\n\n"], ids=["tokens", "comments"])
+def test_a_stream_that_never_ends_is_ended_by_turn_timeout(server, monkeypatch, filler):
+    """`timeout` bounds each wait; a server that keeps sending is ended by turn_timeout."""
+    import time
+
+    gone = threading.Event()
+
+    def script(conn: socket.socket) -> None:
+        start_stream(conn)
+        while not gone.is_set():  # for ever, until the responder hangs up
+            chunk(conn, filler)
+            gone.wait(0.05)
+
+    server.script = script
+    monkeypatch.setenv("MIMIKA_TEST_LLM_KEY", KEY)
+    options = {"base_url": server.url, "model": "tiny", "api_key_env": "MIMIKA_TEST_LLM_KEY",
+               "timeout": 2, "turn_timeout": 1}  # fmt: skip
+    made = build_responder(load_registry(), "openai", options)
+    started = time.monotonic()
+    try:
+        with pytest.raises(StageError, match=r"ran past turn_timeout \(1 s\)"):
+            list(made.respond("hi"))
+    finally:
+        gone.set()
+        made.close()
+    assert time.monotonic() - started < 10

@@ -21,6 +21,7 @@ import json
 import os
 import re
 import ssl
+import time
 from collections.abc import Iterator
 from typing import Any
 from urllib.parse import urlsplit
@@ -59,6 +60,10 @@ class OpenAIResponder(Responder["OpenAIResponder.Config"]):
         temperature: float = Field(0.7, ge=0.0, le=2.0)
         timeout: float = Field(30.0, gt=0)
         """Seconds to wait for the connection and for each next piece of the stream."""
+        turn_timeout: float = Field(120.0, gt=0)
+        """Seconds one whole turn may stream. `timeout` bounds each wait only, so a server
+        that keeps sending (a model stuck in a loop, keep-alive comments) would otherwise hold
+        the turn, and the turns queued behind it, for ever."""
         max_tokens: int | None = Field(None, gt=0)
         history: int = Field(8, ge=0)
         """Earlier exchanges (user line and reply) sent along, for context."""
@@ -138,13 +143,14 @@ class OpenAIResponder(Responder["OpenAIResponder.Config"]):
         if key:
             headers["Authorization"] = f"Bearer {key}"
         received = 0
+        deadline = time.monotonic() + cfg.turn_timeout
         try:
             connection = self._connect()
             connection.request("POST", urlsplit(url).path or "/", json.dumps(body).encode(), headers)
             response = connection.getresponse()
             if response.status != 200:
                 raise StageError(f"{where}: {_status_message(response, key, cfg.api_key_env)}")
-            for data in _events(response):
+            for data in _events(response, deadline):
                 if data == "[DONE]":
                     return
                 token = _content(data, key)
@@ -154,6 +160,11 @@ class OpenAIResponder(Responder["OpenAIResponder.Config"]):
             raise StageError(f"{where}: the stream broke off after {received} characters (no [DONE])")
         except TimeoutError:
             raise StageError(f"{where}: no answer within {cfg.timeout:g} s (timeout)") from None
+        except _PastDeadline:
+            raise StageError(
+                f"{where}: the reply ran past turn_timeout ({cfg.turn_timeout:g} s) after"
+                f" {received} characters; the turn is ended"
+            ) from None
         except ConnectionRefusedError:
             raise StageError(f"{where}: connection refused (is the server running?)") from None
         except (http.client.IncompleteRead, ConnectionError, http.client.HTTPException, ssl.SSLError) as exc:
@@ -175,11 +186,17 @@ class OpenAIResponder(Responder["OpenAIResponder.Config"]):
             connection.close()
 
 
-def _events(response: http.client.HTTPResponse) -> Iterator[str]:
+class _PastDeadline(Exception):
+    """The stream went on past the turn's deadline (turn_timeout)."""
+
+
+def _events(response: http.client.HTTPResponse, deadline: float) -> Iterator[str]:
     """The `data:` payloads of a server-sent event stream (multi-line data joined by \\n;
-    comments, `event:` and `id:` lines ignored)."""
+    comments, `event:` and `id:` lines ignored), until `deadline` (time.monotonic())."""
     data: list[str] = []
     while True:
+        if time.monotonic() > deadline:  # checked per line: comments count as much as tokens
+            raise _PastDeadline
         raw = response.readline(MAX_EVENT_BYTES + 1)
         if not raw:
             return

@@ -52,6 +52,11 @@ class EchoResponder(Responder[StageConfig]):
 
 _SENTENCE_END = re.compile(r"[.!?…]+[\"')\]]*")
 _ABBREVIATIONS = frozenset({"mr", "mrs", "ms", "dr", "prof", "st", "vs", "etc", "e.g", "i.e"})
+MAX_SENTENCE_CHARS = 400
+"""Longest sentence handed on. A reply that streams on with no sentence end (a run-on list, a
+model stuck in a loop) is cut at a clause or a word boundary here, so the face starts speaking
+and the splitter's buffer stays small; without it nothing is said until the stream ends."""
+_CLAUSE_ENDS = ",;:—–"
 
 
 class SentenceSplitter:
@@ -59,7 +64,8 @@ class SentenceSplitter:
 
     A sentence ends at . ! ? or … followed by white space, or at a line break. Text
     inside a `[marker]` or an `<ssml tag>` never ends a sentence, and a backslash
-    escape is kept with the character it escapes.
+    escape is kept with the character it escapes. One longer than MAX_SENTENCE_CHARS is
+    cut at its last clause end (, ; : dash) in its second half, else at its last space.
     """
 
     def __init__(self) -> None:
@@ -85,8 +91,11 @@ class SentenceSplitter:
     def _first_cut(text: str) -> int | None:
         """Index just after the first complete sentence in `text`, or None."""
         depth_square = depth_angle = 0
+        clause = space = 0  # the last cuts a long sentence may take (0: none yet)
         i = 0
         while i < len(text):
+            if i >= MAX_SENTENCE_CHARS:
+                return clause if clause >= MAX_SENTENCE_CHARS // 2 else space or clause or i
             char = text[i]
             if char == "\\":
                 i += 2
@@ -102,6 +111,9 @@ class SentenceSplitter:
             elif depth_square == 0 and depth_angle == 0:
                 if char == "\n":
                     return i + 1
+                if char.isspace() and i > 0:
+                    space = i
+                    clause = i if text[i - 1] in _CLAUSE_ENDS else clause
                 match = _SENTENCE_END.match(text, i) if char in ".!?…" else None
                 if match:
                     end = match.end()
