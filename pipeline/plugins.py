@@ -104,7 +104,7 @@ def unknown_name_message(kind: str, name: str, installed: Iterable[str]) -> str:
 
 
 def did_you_mean(word: str, choices: Iterable[str]) -> str:
-    """" (did you mean 'x'?)" for the choice closest to a mistyped `word`, or "": for one-line errors."""
+    """The "did you mean" hint of a one-line error: the choice closest to a mistyped `word`, or ""."""
     close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
