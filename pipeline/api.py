@@ -1,15 +1,15 @@
 """The one public surface for plugin authors: a plugin imports the framework from here, and
 its own package, nothing else (tests/test_layering.py holds both to it).
 
-The names below are the contract (and `visemes`, the module of viseme sets and phoneme
-tables every mapper, reader and exporter shares); the modules behind them may move between releases. The
-stage contracts, events, text, hooks and the registry load with this module; the heavier
-parts (the runner, the live driver, sinks, profiles, transcripts, files and limits) load on
-first use, so a plugin that imports this module stays cheap to load.
+The names in `__all__` are the contract; the modules behind them may move between releases.
+Among them is `visemes`, the module of viseme sets and phoneme tables that every mapper,
+reader and exporter shares. The hooks, the registry and the errors load with this module;
+every other name loads on its first use, so a plugin package that imports its hooks from here
+stays cheap to load (`mimika --help` imports no numpy, pydantic or yaml).
 
 Two plugins cooperate through the registry, never by importing each other: one registers a
-stage or a capability under a kind and a name (``register("espeak", ...)``), another asks
-``context.registry.get(kind, name)`` for it.
+stage or a capability (pipeline/capabilities.py) under a kind and a name, another asks
+``context.capability(kind, name)`` for it.
 """
 
 from __future__ import annotations
@@ -17,13 +17,8 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING
 
-from . import __version__, visemes
-from .capabilities import Aligned, Aligner, GpuFace, Page, Phonemizer, Shading
-from .channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
-from .clock import Clock, ManualClock, WallClock
-from .emotions import canonical_emotion, known_emotion_names
+from . import __version__
 from .errors import ConfigError, MimikaError, PluginError, StageError, one_line
-from .events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word, events_end
 from .hookspecs import (
     Register,
     RegisterAnimator,
@@ -37,46 +32,51 @@ from .hookspecs import (
     hookimpl,
 )
 from .plugins import Registry, command_registry, did_you_mean, lazy_attributes, load_registry
-from .scene import VERTEX_FLOATS, AudioTrack, Mesh, PartTopology, Scene
-from .stages import (
-    Animator,
-    AudioSink,
-    BuildContext,
-    ConfigT,
-    Mapper,
-    Renderer,
-    Stage,
-    StageConfig,
-    Synthesizer,
-    Timing,
-)
-from .text import (
-    Break,
-    EmotionMarker,
-    MarkedText,
-    Marker,
-    NamedMark,
-    SsmlText,
-    TextError,
-    check_text,
-    parse_marked_text,
-    speakable_text,
-)
-from .track import FaceTrack
-from .view import CameraConfig, LightConfig, LightsConfig, ViewConfig
 
-if TYPE_CHECKING:  # loaded on first use, below
+if TYPE_CHECKING:  # each loaded on first use, below
+    from . import visemes
     from .audio import concat_chunks, read_wav, wav_info, write_wav
+    from .capabilities import Aligned, Aligner, GpuFace, Page, Phonemizer, Shading
+    from .channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
     from .cli.inputs import read_optional_text
     from .cli.lazy import LazyCommand
+    from .clock import Clock, ManualClock, WallClock
+    from .emotions import canonical_emotion, known_emotion_names
+    from .events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word, events_end
     from .files import atomic_output, check_output_file, check_regular_file, read_limited
     from .limits import ENV_PREFIX, check_media_seconds, limit
     from .live import LiveDriver, Utterance
     from .profile import STAGE_SECTIONS, Profile, load_profile, validate_section
     from .recording import write_recording
     from .runner import Pipeline, build_pipeline, run_offline, synthesize_all
+    from .scene import VERTEX_FLOATS, AudioTrack, Mesh, PartTopology, Scene
     from .signals import Terminated, hold_signals_in, signals_deferred, terminate_cleanly
     from .sinks import PacedSink, PlacedSink, PlaybackBuffer, fade_ramp
+    from .stages import (
+        Animator,
+        AudioSink,
+        BuildContext,
+        ConfigT,
+        Mapper,
+        Renderer,
+        Stage,
+        StageConfig,
+        Synthesizer,
+        Timing,
+    )
+    from .text import (
+        Break,
+        EmotionMarker,
+        MarkedText,
+        Marker,
+        NamedMark,
+        SsmlText,
+        TextError,
+        check_text,
+        parse_marked_text,
+        speakable_text,
+    )
+    from .track import FaceTrack
     from .transcript import (
         DEFAULT_SAMPLE_RATE,
         JsonBudget,
@@ -88,16 +88,42 @@ if TYPE_CHECKING:  # loaded on first use, below
         load_json_line,
         load_transcript,
         pick_format,
+        pick_writer,
         write_transcript,
     )
+    from .view import CameraConfig, LightConfig, LightsConfig, ViewConfig
 
-_LAZY = {
+_LAZY: dict[str, str] = {
+    "visemes": "",
     "concat_chunks": ".audio",
     "read_wav": ".audio",
     "wav_info": ".audio",
     "write_wav": ".audio",
+    "Aligned": ".capabilities",
+    "Aligner": ".capabilities",
+    "GpuFace": ".capabilities",
+    "Page": ".capabilities",
+    "Phonemizer": ".capabilities",
+    "Shading": ".capabilities",
+    "ALL_CHANNELS": ".channels",
+    "EXPRESSIONS": ".channels",
+    "VISEMES": ".channels",
     "read_optional_text": ".cli.inputs",
     "LazyCommand": ".cli.lazy",
+    "Clock": ".clock",
+    "ManualClock": ".clock",
+    "WallClock": ".clock",
+    "canonical_emotion": ".emotions",
+    "known_emotion_names": ".emotions",
+    "AudioChunk": ".events",
+    "Emotion": ".events",
+    "Event": ".events",
+    "Mark": ".events",
+    "Phoneme": ".events",
+    "Sentence": ".events",
+    "Viseme": ".events",
+    "Word": ".events",
+    "events_end": ".events",
     "atomic_output": ".files",
     "check_output_file": ".files",
     "check_regular_file": ".files",
@@ -116,6 +142,11 @@ _LAZY = {
     "build_pipeline": ".runner",
     "run_offline": ".runner",
     "synthesize_all": ".runner",
+    "AudioTrack": ".scene",
+    "Mesh": ".scene",
+    "PartTopology": ".scene",
+    "Scene": ".scene",
+    "VERTEX_FLOATS": ".scene",
     "Terminated": ".signals",
     "hold_signals_in": ".signals",
     "signals_deferred": ".signals",
@@ -124,6 +155,27 @@ _LAZY = {
     "PlacedSink": ".sinks",
     "PlaybackBuffer": ".sinks",
     "fade_ramp": ".sinks",
+    "Animator": ".stages",
+    "AudioSink": ".stages",
+    "BuildContext": ".stages",
+    "ConfigT": ".stages",
+    "Mapper": ".stages",
+    "Renderer": ".stages",
+    "Stage": ".stages",
+    "StageConfig": ".stages",
+    "Synthesizer": ".stages",
+    "Timing": ".stages",
+    "Break": ".text",
+    "EmotionMarker": ".text",
+    "MarkedText": ".text",
+    "Marker": ".text",
+    "NamedMark": ".text",
+    "SsmlText": ".text",
+    "TextError": ".text",
+    "check_text": ".text",
+    "parse_marked_text": ".text",
+    "speakable_text": ".text",
+    "FaceTrack": ".track",
     "DEFAULT_SAMPLE_RATE": ".transcript",
     "JsonBudget": ".transcript",
     "MimikaFormat": ".transcript",
@@ -134,16 +186,25 @@ _LAZY = {
     "load_json_line": ".transcript",
     "load_transcript": ".transcript",
     "pick_format": ".transcript",
+    "pick_writer": ".transcript",
     "write_transcript": ".transcript",
+    "CameraConfig": ".view",
+    "LightConfig": ".view",
+    "LightsConfig": ".view",
+    "ViewConfig": ".view",
 }
+"""Each lazily loaded name and its module ("" for a module of the framework itself)."""
 
 
 def __getattr__(name: str) -> object:
-    if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name], __package__), name)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    module = _LAZY[name]
+    value = importlib.import_module(module or f".{name}", __package__)
+    if module:
+        value = getattr(value, name)
+    globals()[name] = value
+    return value
 
 
 __all__ = [
@@ -251,6 +312,7 @@ __all__ = [
     "one_line",
     "parse_marked_text",
     "pick_format",
+    "pick_writer",
     "read_limited",
     "read_optional_text",
     "read_wav",

@@ -78,6 +78,10 @@ class GpuFace(Protocol):
         """The frame's numbers (float32) for the track's channel weights at one time."""
         ...
 
+    def weights_at(self, time: float) -> dict[str, float]:
+        """The track's channel weights at `time`, as the animator poses them."""
+        ...
+
 
 class Page(Protocol):
     """A page the assistant's server serves beside its protocol, and its viewers."""

@@ -215,18 +215,24 @@ def load_registry(extra_plugins: Iterable[tuple[str, object]] = ()) -> Registry:
 
 
 class _Command:
+    manager: tuple[pluggy.PluginManager, list[PluginInfo]] | None = None
     registry: Registry | None = None
 
 
-def use_for_command(registry: Registry) -> None:
-    """The `mimika` command loaded its plugins once (and warned once): its subcommands use these."""
-    _Command.registry = registry
+def use_for_command(pm: pluggy.PluginManager, infos: list[PluginInfo]) -> None:
+    """The `mimika` command loaded its plugins once (and warned once): its subcommands build
+    their registry from this manager, on first use (`mimika --help` builds none)."""
+    _Command.manager, _Command.registry = (pm, infos), None
 
 
 def command_registry() -> Registry:
-    """The running command's registry, or a fresh one where no command loaded it (a library
-    caller, a click test runner)."""
-    return _Command.registry if _Command.registry is not None else load_registry()
+    """The running command's registry, or a fresh one where no command loaded plugins (a
+    library caller, a click test runner)."""
+    if _Command.registry is None:
+        if _Command.manager is None:
+            return load_registry()
+        _Command.registry = build_registry(*_Command.manager)
+    return _Command.registry
 
 
 def lazy_attributes(package: str, public: dict[str, str]) -> Callable[[str], Any]:

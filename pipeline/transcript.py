@@ -396,3 +396,27 @@ def pick_format(
         return max(matches, key=lambda match: match[0])[1]  # x.azure.json is Azure's, not plain .json
     known = ", ".join(sorted({ext for f in formats.values() for ext in f.extensions}))
     raise ConfigError(f"{path}: no transcript format reads this extension (known: {known}; or pass --format)")
+
+
+def pick_writer(
+    path: Path, formats: dict[str, TranscriptFormat], name: str | None = None
+) -> TranscriptFormat:
+    """The writable format named `name`, else the writable one with the longest extension `path`
+    ends with (x.azure.json is Azure's, not plain .json): what an exporter writes a file with."""
+    writable = {n: f for n, f in formats.items() if getattr(f, "can_write", False)}
+    if name is not None:
+        if name not in writable:
+            raise ConfigError(
+                f"cannot write transcript format '{name}' (writable: {', '.join(sorted(writable))})"
+            )
+        return writable[name]
+    filename = Path(path).name.lower()
+    best: tuple[int, TranscriptFormat] | None = None
+    for fmt in writable.values():
+        for ext in fmt.extensions:
+            if filename.endswith(ext.lower()) and (best is None or len(ext) > best[0]):
+                best = (len(ext), fmt)
+    if best is None:
+        known = sorted({e for f in writable.values() for e in f.extensions} | {".csv"})
+        raise ConfigError(f"{path}: cannot tell what to export by this extension (known: {', '.join(known)})")
+    return best[1]

@@ -120,8 +120,8 @@ def test_no_device_auto_falls_back_to_null_with_one_line(tmp_path):
     require_pulse()
     code = (
         "import logging, time; logging.basicConfig(level=logging.WARNING, format='%(message)s')\n"
-        "from plugins.sounddevice_sink.sink import SounddeviceSink\n"
-        "from pipeline.events import AudioChunk\n"
+        "from mimika.plugins.sounddevice_sink.sink import SounddeviceSink\n"
+        "from mimika.pipeline.events import AudioChunk\n"
         "import numpy as np\n"
         "s = SounddeviceSink(); s.open(22050); s.write(AudioChunk(np.zeros(2205, np.float32), 0, 22050))\n"
         "time.sleep(0.2); print('clock', s.clock.now() > 0.1, s.device_name); s.close()\n"

@@ -8,7 +8,7 @@ import sys
 
 import click
 
-from mimika.pipeline.cli.group import _add_plugin_commands, cli
+from mimika.pipeline.cli.group import cli
 from mimika.pipeline.cli.lazy import LazyCommand
 
 HEAVY = ("numpy", "pydantic", "moderngl", "av", "sounddevice", "websockets", "yaml")
@@ -18,7 +18,7 @@ def test_help_imports_no_heavy_module() -> None:
     code = (
         "import sys\n"
         "sys.argv = ['mimika', '--help']\n"
-        "from pipeline.cli import main\n"
+        "from mimika.pipeline.cli import main\n"
         "try:\n    main()\nexcept SystemExit:\n    pass\n"
         f"print(sorted(m for m in {HEAVY!r} if m in sys.modules))\n"
     )
@@ -31,7 +31,7 @@ def test_help_imports_no_heavy_module() -> None:
 
 
 def test_each_lazy_command_lists_its_own_short_help() -> None:
-    _add_plugin_commands()
+    cli.list_commands(click.Context(cli))  # loads the plugins, which add their commands
     lazy = [c for c in cli.commands.values() if isinstance(c, LazyCommand)]
     assert {"chat", "serve", "snapshot", "export", "voices"} <= {c.name for c in lazy}
     for command in lazy:

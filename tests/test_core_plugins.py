@@ -64,8 +64,8 @@ def test_mimika_plugins_limits_what_loads(monkeypatch):
 
 def test_two_plugins_with_one_name_is_an_error_naming_both(site):
     source = (
-        "from pipeline.hookspecs import hookimpl\n"
-        "from plugins.core.null_renderer import NullRenderer\n"
+        "from mimika.pipeline.hookspecs import hookimpl\n"
+        "from mimika.plugins.core.null_renderer import NullRenderer\n"
         "@hookimpl\ndef mimika_renderers(register):\n    register('null', NullRenderer)\n"
     )
     make_distribution(site, "clashpkg", "clash", source)

@@ -1,7 +1,9 @@
-"""The layout's rules, checked on the source: the framework never imports a plugin, a plugin
-reaches another plugin only through its public face, and no modules import each other in a
-circle (counting imports inside functions too: a lazy import hides a cycle, it does not
-remove it). Imports under `if TYPE_CHECKING:` are for annotations only and do not count."""
+"""The layout's rules, checked on the source: the framework never imports a plugin; a plugin
+imports the framework only through its public API (mimika.pipeline.api) and never another
+plugin (two plugins cooperate through the registry); no modules import each other in a circle
+(counting imports inside functions too: a lazy import hides a cycle, it does not remove it).
+Imports under `if TYPE_CHECKING:` are for annotations only and do not count, except for the
+API rule, which holds for them too."""
 
 from __future__ import annotations
 
@@ -12,12 +14,7 @@ from conftest import ROOT
 
 PACKAGES = ("pipeline", "plugins")
 
-PUBLIC_PLUGIN_MODULES = {
-    "mimika.plugins.espeak.binding": "libespeak-ng through ctypes, for plugins that need espeak's phonemes",
-    "mimika.plugins.visemes.sets": "the phoneme-to-viseme tables that readers of other tools' files share",
-}
-"""Modules of one plugin that others may import, and why. Otherwise a plugin reaches another
-through the registry or through that plugin's package (its `__init__`, the public face)."""
+API = "mimika.pipeline.api"
 
 
 def module_name(path: Path) -> str:
@@ -88,16 +85,48 @@ def test_the_framework_never_imports_a_plugin() -> None:
     assert not leaks, leaks
 
 
-def test_plugins_reach_each_other_only_through_public_modules() -> None:
+def test_a_plugin_never_imports_another_plugin() -> None:
     leaks = []
     for module, targets in import_graph().items():
         mine = plugin_of(module)
-        for target in targets:
-            theirs = plugin_of(target)
-            public = target == theirs or target in PUBLIC_PLUGIN_MODULES  # the package is its face
-            if mine and theirs and theirs != mine and not public:
-                leaks.append(f"{module} imports {target}")
+        leaks += [f"{module} imports {t}" for t in targets if mine and plugin_of(t) not in (None, mine)]
     assert not leaks, sorted(leaks)
+
+
+def test_a_plugin_reaches_the_framework_only_through_the_api() -> None:
+    """Annotation-only imports count too: a plugin's types are the API's types."""
+    files = [p for p in (ROOT / "plugins").rglob("*.py")]
+    known = {module_name(p) for package in PACKAGES for p in (ROOT / package).rglob("*.py")}
+    leaks = []
+    for path in files:
+        module = module_name(path)
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            names = (
+                [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level
+                else [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            )  # fmt: skip
+            for name in names:
+                framework = name == "mimika.pipeline" or name.startswith("mimika.pipeline.")
+                if framework and name != API and (name in known or name == "mimika.pipeline"):
+                    leaks.append(f"{module}:{node.lineno} imports {name}")
+    assert not leaks, sorted(leaks)
+
+
+def test_the_api_names_what_it_exports_each_with_a_docstring() -> None:
+    import inspect
+
+    from mimika.pipeline import api
+
+    missing = [name for name in api.__all__ if not hasattr(api, name)]
+    assert missing == []
+    undocumented = [
+        name
+        for name in api.__all__
+        if (inspect.isclass(getattr(api, name)) or inspect.isfunction(getattr(api, name)))
+        and not inspect.getdoc(getattr(api, name))
+    ]
+    assert undocumented == []
 
 
 def test_no_import_cycles() -> None:

@@ -130,7 +130,7 @@ def test_no_server_auto_falls_back_to_sounddevice_and_says_so(tmp_path):
     require_pulse()
     code = (
         "import logging, time; logging.basicConfig(level=logging.WARNING, format='%(message)s')\n"
-        "from plugins.pulse_sink.sink import PulseSink\n"
+        "from mimika.plugins.pulse_sink.sink import PulseSink\n"
         f"s = PulseSink(PulseSink.Config(log={str(tmp_path / 'blocks.jsonl')!r})); s.open(22050)\n"
         "time.sleep(0.2); print('clock', s.clock.now() > 0.1, s.device_name); s.close()\n"
     )

@@ -74,7 +74,7 @@ def test_an_ignored_hangup_stays_ignored(tmp_path):
     result = subprocess.run(
         [sys.executable, "-c",
          "import os, signal, sys; signal.signal(signal.SIGHUP, signal.SIG_IGN);"
-         "from pipeline.signals import terminate_cleanly\n"
+         "from mimika.pipeline.signals import terminate_cleanly\n"
          "with terminate_cleanly():\n"
          "    os.kill(os.getpid(), signal.SIGHUP)\n"
          "print('survived', signal.getsignal(signal.SIGHUP) is signal.SIG_IGN)"],
@@ -97,7 +97,7 @@ def test_a_signal_inside_a_held_library_is_raised_once_its_code_returned(tmp_pat
     )
     script = (
         "import sys, held_lib\n"
-        "from pipeline.signals import Terminated, hold_signals_in, terminate_cleanly\n"
+        "from mimika.pipeline.signals import Terminated, hold_signals_in, terminate_cleanly\n"
         "hold_signals_in(held_lib)\n"
         "result = None\n"
         "try:\n"

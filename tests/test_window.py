@@ -169,10 +169,10 @@ def test_resize_keeps_the_head_centred(display):
 def test_no_display_is_one_line_error(tmp_path):
     """In a fresh process (pyglet keeps its first display for the process's life)."""
     script = (
-        "from pipeline.errors import StageError\n"
-        "from pipeline.scene import Scene\n"
-        "from plugins.gl.shapes import uv_sphere_topology\n"
-        "from plugins.gl.window import WindowRenderer\n"
+        "from mimika.pipeline.errors import StageError\n"
+        "from mimika.pipeline.scene import Scene\n"
+        "from mimika.plugins.gl.shapes import uv_sphere_topology\n"
+        "from mimika.plugins.gl.window import WindowRenderer\n"
         "r = WindowRenderer(WindowRenderer.Config())\n"
         "try:\n"
         "    r.open(Scene(parts=(uv_sphere_topology(8, 8),)))\n"

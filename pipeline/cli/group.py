@@ -42,11 +42,11 @@ class PluginGroup(click.Group):
         if self.loaded:
             return
         self.loaded = True
-        from ..plugins import build_registry, call_each_guarded, make_plugin_manager, use_for_command
+        from ..plugins import call_each_guarded, make_plugin_manager, use_for_command
 
         configure_logging(ctx.params.get("verbose") or 0, bool(ctx.params.get("quiet")))
         pm, infos = make_plugin_manager()
-        use_for_command(build_registry(pm, infos))
+        use_for_command(pm, infos)
         call_each_guarded(pm, "mimika_commands", cli=self)
 
     def list_commands(self, ctx: click.Context) -> list[str]:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mimika.pipeline.hookspecs import Register, hookimpl
+from mimika.pipeline.api import Register, hookimpl
 
 MIMIKA_EXTRA = "align"
 """What its stages need beyond the core install; `mimika plugins` names it where missing."""
@@ -30,7 +30,7 @@ def mimika_aligners(register: Register) -> None:
 
 @hookimpl
 def mimika_commands(cli: Any) -> None:
-    from mimika.pipeline.cli.lazy import LazyCommand
+    from mimika.pipeline.api import LazyCommand
 
     cli.add_command(
         LazyCommand(

@@ -15,10 +15,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mimika.pipeline.api import BuildContext, Phonemizer
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.events import Emotion, Event, Mark, Phoneme, Word
-from mimika.pipeline.text import EmotionMarker, MarkedText, NamedMark
+from mimika.pipeline.api import (
+    BuildContext,
+    ConfigError,
+    Emotion,
+    EmotionMarker,
+    Event,
+    Mark,
+    MarkedText,
+    NamedMark,
+    Phoneme,
+    Phonemizer,
+    Word,
+)
 
 from . import espeak_dtw, features, sphinx
 from .decode import resample

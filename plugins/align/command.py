@@ -9,13 +9,17 @@ from pathlib import Path
 import click
 import numpy as np
 
-from mimika.pipeline.cli.inputs import read_optional_text
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.events import AudioChunk
-from mimika.pipeline.files import atomic_output
-from mimika.pipeline.recording import write_recording
-from mimika.pipeline.text import MarkedText
-from mimika.pipeline.transcript import Transcript, check_transcript, write_transcript
+from mimika.pipeline.api import (
+    AudioChunk,
+    ConfigError,
+    MarkedText,
+    Transcript,
+    atomic_output,
+    check_transcript,
+    read_optional_text,
+    write_recording,
+    write_transcript,
+)
 
 from .aligner import METHODS, align
 from .decode import check_speech, load_audio

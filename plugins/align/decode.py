@@ -13,8 +13,7 @@ from pathlib import Path
 import av
 import numpy as np
 
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.limits import ENV_PREFIX, check_media_seconds, limit
+from mimika.pipeline.api import ENV_PREFIX, ConfigError, check_media_seconds, limit
 
 SILENCE_PEAK = 10 ** (-50 / 20)
 """A recording whose loudest sample is below -50 dBFS holds no speech to align."""

@@ -13,8 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mimika.pipeline.events import Event, Phoneme
-from mimika.pipeline.text import MarkedText
+from mimika.pipeline.api import Event, MarkedText, Phoneme
 
 from . import dtw, features
 from .decode import resample

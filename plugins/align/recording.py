@@ -16,10 +16,18 @@ from collections.abc import Iterator
 import numpy as np
 from pydantic import Field, PositiveFloat
 
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.events import AudioChunk, Event
-from mimika.pipeline.stages import BuildContext, StageConfig, Synthesizer, Timing
-from mimika.pipeline.text import MarkedText, TextError, parse_marked_text
+from mimika.pipeline.api import (
+    AudioChunk,
+    BuildContext,
+    ConfigError,
+    Event,
+    MarkedText,
+    StageConfig,
+    Synthesizer,
+    TextError,
+    Timing,
+    parse_marked_text,
+)
 
 from .aligner import METHODS, align
 from .decode import check_speech, load_audio

@@ -6,9 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mimika.pipeline.api import BuildContext
-from mimika.pipeline.events import AudioChunk, Event
-from mimika.pipeline.text import MarkedText
+from mimika.pipeline.api import AudioChunk, BuildContext, Event, MarkedText
 
 DEFAULT_RATE = 175
 

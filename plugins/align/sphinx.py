@@ -15,7 +15,7 @@ from functools import cache
 
 import numpy as np
 
-from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.api import ConfigError
 
 RATE = 16000
 FRAME = 0.01

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mimika.pipeline.hookspecs import Register, RegisterSectionCheck, hookimpl
+from mimika.pipeline.api import Register, RegisterSectionCheck, hookimpl
 
 
 @hookimpl
@@ -35,7 +35,7 @@ def mimika_section_checks(register: RegisterSectionCheck) -> None:
 
 @hookimpl
 def mimika_commands(cli: Any) -> None:
-    from mimika.pipeline.cli.lazy import LazyCommand
+    from mimika.pipeline.api import LazyCommand
 
     cli.add_command(
         LazyCommand(

@@ -26,13 +26,22 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
-from mimika.pipeline.errors import ConfigError, StageError
-from mimika.pipeline.events import Emotion, Word
-from mimika.pipeline.limits import limit
-from mimika.pipeline.live import LiveDriver, Utterance
-from mimika.pipeline.plugins import Registry, load_registry
-from mimika.pipeline.runner import Pipeline, build_pipeline
-from mimika.pipeline.text import MarkedText, TextError, parse_marked_text
+from mimika.pipeline.api import (
+    ConfigError,
+    Emotion,
+    LiveDriver,
+    MarkedText,
+    Pipeline,
+    Registry,
+    StageError,
+    TextError,
+    Utterance,
+    Word,
+    build_pipeline,
+    limit,
+    load_registry,
+    parse_marked_text,
+)
 
 from .events import (
     EVENT_NAMES,
@@ -108,7 +117,7 @@ class Assistant:
     def warm_up(self) -> None:
         """Synthesize and map one short sentence off the record, so the first reply does not
         pay for loading voices and tables (that made its first words 40-60 ms late here)."""
-        from mimika.pipeline.runner import synthesize_all
+        from mimika.pipeline.api import synthesize_all
 
         live = self.driver.mapper
         mapper = type(live)(live.config, live.context)

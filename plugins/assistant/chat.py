@@ -17,8 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import IO, Any
 
-from mimika.pipeline.errors import MimikaError
-from mimika.pipeline.live import Utterance
+from mimika.pipeline.api import MimikaError, Utterance
 
 from .assistant import Assistant
 from .events import AssistantFailed, UtteranceStarted

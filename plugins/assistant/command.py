@@ -24,8 +24,7 @@ from pathlib import Path
 
 from pydantic import Field, field_validator
 
-from mimika.pipeline.errors import ConfigError, StageError
-from mimika.pipeline.stages import BuildContext, StageConfig
+from mimika.pipeline.api import BuildContext, ConfigError, StageConfig, StageError
 
 from .responders import Responder
 

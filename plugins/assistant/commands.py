@@ -12,11 +12,15 @@ from typing import Any
 import click
 from pydantic import BaseModel, ConfigDict, Field
 
-from mimika.pipeline.errors import ConfigError, StageError
-from mimika.pipeline.limits import limit
-from mimika.pipeline.plugins import command_registry
-from mimika.pipeline.profile import load_profile, validate_section
-from mimika.pipeline.stages import BuildContext
+from mimika.pipeline.api import (
+    BuildContext,
+    ConfigError,
+    StageError,
+    command_registry,
+    limit,
+    load_profile,
+    validate_section,
+)
 
 from .protocol import Limits
 from .responders import Responder, build_responder, parse_options

@@ -15,10 +15,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
-from mimika.pipeline.errors import ConfigError, PluginError
-from mimika.pipeline.plugins import Registry
-from mimika.pipeline.profile import Profile, validate_section
-from mimika.pipeline.stages import BuildContext
+from mimika.pipeline.api import BuildContext, ConfigError, PluginError, Profile, Registry, validate_section
 
 log = logging.getLogger(__name__)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import re
 
-from mimika.pipeline.emotions import canonical_emotion
+from mimika.pipeline.api import canonical_emotion
 
 _MARKER = re.compile(r"\s*([A-Za-z_]+)\s*(?:\s(\d+(?:\.\d+)?)\s*(%)?)?\s*")
 _HIDDEN_TAGS = ("think", "thinking", "reasoning")

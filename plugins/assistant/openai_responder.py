@@ -28,8 +28,7 @@ from urllib.parse import urlsplit
 
 from pydantic import Field, field_validator
 
-from mimika.pipeline.errors import ConfigError, StageError
-from mimika.pipeline.stages import BuildContext, StageConfig
+from mimika.pipeline.api import BuildContext, ConfigError, StageConfig, StageError
 
 from .llm_markup import MarkupCleaner
 from .responders import Responder

@@ -13,9 +13,16 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from mimika.pipeline.emotions import canonical_emotion, known_emotion_names
-from mimika.pipeline.limits import limit
-from mimika.pipeline.text import Break, MarkedText, TextError, check_text, parse_marked_text
+from mimika.pipeline.api import (
+    Break,
+    MarkedText,
+    TextError,
+    canonical_emotion,
+    check_text,
+    known_emotion_names,
+    limit,
+    parse_marked_text,
+)
 
 PROTOCOL_VERSION = 1
 

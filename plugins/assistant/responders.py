@@ -16,10 +16,15 @@ from typing import Any, ClassVar, Generic, cast
 
 import yaml
 
-from mimika.pipeline.errors import ConfigError, PluginError
-from mimika.pipeline.plugins import Registry
-from mimika.pipeline.profile import validate_section
-from mimika.pipeline.stages import BuildContext, ConfigT, StageConfig
+from mimika.pipeline.api import (
+    BuildContext,
+    ConfigError,
+    ConfigT,
+    PluginError,
+    Registry,
+    StageConfig,
+    validate_section,
+)
 
 
 class Responder(ABC, Generic[ConfigT]):

@@ -23,9 +23,7 @@ from pathlib import Path
 
 import yaml
 
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.stages import BuildContext, StageConfig
-from mimika.pipeline.text import TextError, parse_marked_text
+from mimika.pipeline.api import BuildContext, ConfigError, StageConfig, TextError, parse_marked_text
 
 from .responders import Responder
 

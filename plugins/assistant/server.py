@@ -28,7 +28,7 @@ from websockets.asyncio.server import ServerConnection, serve
 from websockets.datastructures import MultipleValuesError
 from websockets.http11 import Request, Response
 
-from mimika.pipeline.errors import ConfigError, MimikaError
+from mimika.pipeline.api import ConfigError, MimikaError
 
 from .events import AssistantEvent, event_to_message
 from .protocol import (

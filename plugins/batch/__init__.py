@@ -3,12 +3,12 @@ See docs/batch.md."""
 
 from __future__ import annotations
 
-from mimika.pipeline.hookspecs import hookimpl
+from mimika.pipeline.api import hookimpl
 
 
 @hookimpl
 def mimika_commands(cli) -> None:
-    from mimika.pipeline.cli.lazy import LazyCommand
+    from mimika.pipeline.api import LazyCommand
 
     cli.add_command(
         LazyCommand(

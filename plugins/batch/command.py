@@ -16,9 +16,14 @@ from typing import Any
 
 import click
 
-from mimika.pipeline.errors import ConfigError, one_line
-from mimika.pipeline.plugins import command_registry
-from mimika.pipeline.signals import Terminated, signals_deferred, terminate_cleanly
+from mimika.pipeline.api import (
+    ConfigError,
+    Terminated,
+    command_registry,
+    one_line,
+    signals_deferred,
+    terminate_cleanly,
+)
 
 from .manifest import read_manifest
 from .plan import RESULTS_NAME, Task, plan_tasks

@@ -35,7 +35,7 @@ def worker_main(conn: Connection) -> None:
     which ends the item cleanly: the encoder's partial file is removed)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-    from mimika.pipeline.signals import Terminated, terminate_cleanly
+    from mimika.pipeline.api import Terminated, terminate_cleanly
 
     with terminate_cleanly():
         while True:

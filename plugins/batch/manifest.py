@@ -19,10 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.files import read_limited
-from mimika.pipeline.limits import limit
-from mimika.pipeline.plugins import did_you_mean
+from mimika.pipeline.api import ConfigError, did_you_mean, limit, read_limited
 
 SOURCES: tuple[str, ...] = ("text", "text_file", "transcript", "audio")
 """What an item is made from: marked text inline or in a file, a transcription (with its WAV),

@@ -16,11 +16,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from mimika.pipeline import __version__
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.limits import limit
-from mimika.pipeline.plugins import Registry
-from mimika.pipeline.profile import Profile, load_profile
+from mimika.pipeline.api import ConfigError, Profile, Registry, __version__, limit, load_profile, pick_writer
 
 from .manifest import Item, Manifest
 
@@ -161,11 +157,8 @@ def _load(
 
 
 def _export_formats(registry: Registry) -> dict[str, Any]:
-    try:
-        from mimika.plugins.interop import transcript_formats
-    except ImportError:
-        return {}
-    return transcript_formats(registry)
+    """The registered transcript formats (the interop plugin's, the core's, a third party's)."""
+    return {name: reg.factory for name, reg in registry.items["transcript_format"].items()}
 
 
 def _outputs(item: Item, suffix: str | None, formats: dict[str, Any], where: str) -> tuple[str, ...]:
@@ -175,10 +168,8 @@ def _outputs(item: Item, suffix: str | None, formats: dict[str, Any], where: str
         if ext.lower() != "csv":
             if not formats:
                 raise ConfigError(f"{where}: export: needs the interop plugin, which is not installed")
-            from mimika.plugins.interop import writer_for
-
             try:
-                writer_for(Path(f"x.{ext}"), formats)
+                pick_writer(Path(f"x.{ext}"), formats)
             except ConfigError:
                 known = sorted(
                     {

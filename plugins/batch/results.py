@@ -8,7 +8,7 @@ import os
 from pathlib import Path
 from typing import Any, TextIO
 
-from mimika.pipeline.files import atomic_output
+from mimika.pipeline.api import atomic_output
 
 from .plan import Task
 

@@ -26,14 +26,24 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mimika.pipeline.errors import ConfigError, MimikaError, one_line
-from mimika.pipeline.files import read_limited
-from mimika.pipeline.limits import limit
-from mimika.pipeline.plugins import Registry, load_registry
-from mimika.pipeline.profile import STAGE_SECTIONS, load_profile
-from mimika.pipeline.runner import Pipeline, run_offline
-from mimika.pipeline.stages import BuildContext, Stage
-from mimika.pipeline.text import MarkedText, TextError, parse_marked_text
+from mimika.pipeline.api import (
+    STAGE_SECTIONS,
+    BuildContext,
+    ConfigError,
+    MarkedText,
+    MimikaError,
+    Pipeline,
+    Registry,
+    Stage,
+    TextError,
+    limit,
+    load_profile,
+    load_registry,
+    one_line,
+    parse_marked_text,
+    read_limited,
+    run_offline,
+)
 
 from .plan import Task
 

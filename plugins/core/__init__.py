@@ -4,7 +4,7 @@ and the project's transcript format. Each hook imports its stage, so loading the
 
 from __future__ import annotations
 
-from mimika.pipeline.hookspecs import (
+from mimika.pipeline.api import (
     RegisterAudioSink,
     RegisterRenderer,
     RegisterSynthesizer,
@@ -37,6 +37,6 @@ def mimika_audio_sinks(register: RegisterAudioSink) -> None:
 
 @hookimpl
 def mimika_transcript_formats(register: RegisterTranscriptFormat) -> None:
-    from mimika.pipeline.transcript import MimikaFormat
+    from mimika.pipeline.api import MimikaFormat
 
     register("mimika", MimikaFormat())

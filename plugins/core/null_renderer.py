@@ -8,8 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from mimika.pipeline.scene import Mesh, Scene
-from mimika.pipeline.stages import BuildContext, Renderer
+from mimika.pipeline.api import BuildContext, Mesh, Renderer, Scene
 
 
 @dataclass

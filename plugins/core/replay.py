@@ -11,13 +11,22 @@ from pathlib import Path
 
 from pydantic import PositiveFloat
 
-from mimika.pipeline.audio import read_wav
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.events import AudioChunk, Event, events_end
-from mimika.pipeline.files import check_regular_file
-from mimika.pipeline.stages import BuildContext, StageConfig, Synthesizer
-from mimika.pipeline.text import MarkedText
-from mimika.pipeline.transcript import Transcript, confine_audio, load_transcript, pick_format
+from mimika.pipeline.api import (
+    AudioChunk,
+    BuildContext,
+    ConfigError,
+    Event,
+    MarkedText,
+    StageConfig,
+    Synthesizer,
+    Transcript,
+    check_regular_file,
+    confine_audio,
+    events_end,
+    load_transcript,
+    pick_format,
+    read_wav,
+)
 
 AUDIO_SLACK_SECONDS = 0.05
 """How far a transcript may run past its WAV (or a recorded header's duration differ from it):
@@ -86,7 +95,7 @@ class ReplaySynthesizer(Synthesizer["ReplaySynthesizer.Config"]):
                 name: reg.factory for name, reg in self.context.registry.items["transcript_format"].items()
             }
         if not formats:
-            from mimika.pipeline.transcript import MimikaFormat
+            from mimika.pipeline.api import MimikaFormat
 
             formats = {"mimika": MimikaFormat()}
         self._format_name = pick_format(path, formats, self.config.format).name

@@ -13,11 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from mimika.pipeline.audio import concat_chunks, write_wav
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.events import AudioChunk
-from mimika.pipeline.sinks import PacedSink
-from mimika.pipeline.stages import BuildContext, StageConfig
+from mimika.pipeline.api import (
+    AudioChunk,
+    BuildContext,
+    ConfigError,
+    PacedSink,
+    StageConfig,
+    concat_chunks,
+    write_wav,
+)
 
 
 class NullSink(PacedSink["NullSink.Config"]):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mimika.pipeline.hookspecs import Register, RegisterSynthesizer, hookimpl
+from mimika.pipeline.api import Register, RegisterSynthesizer, hookimpl
 
 
 @hookimpl
@@ -23,7 +23,7 @@ def mimika_phonemizers(register: Register) -> None:
 
 @hookimpl
 def mimika_commands(cli: Any) -> None:
-    from mimika.pipeline.cli.lazy import LazyCommand
+    from mimika.pipeline.api import LazyCommand
 
     cli.add_command(
         LazyCommand(

@@ -17,7 +17,7 @@ import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.api import ConfigError, StageError
 
 LOCK = threading.RLock()
 """Held for every call into any libespeak-ng loaded here (the engine is process-wide)."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.api import ConfigError
 
 from . import binding
 

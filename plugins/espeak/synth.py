@@ -21,10 +21,18 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from mimika.pipeline.errors import ConfigError, StageError
-from mimika.pipeline.events import AudioChunk, Event
-from mimika.pipeline.stages import BuildContext, StageConfig, Synthesizer
-from mimika.pipeline.text import MarkedText, SsmlText, speakable_text
+from mimika.pipeline.api import (
+    AudioChunk,
+    BuildContext,
+    ConfigError,
+    Event,
+    MarkedText,
+    SsmlText,
+    StageConfig,
+    StageError,
+    Synthesizer,
+    speakable_text,
+)
 
 from . import binding
 from .timeline import Timeline, word_anchored_markers

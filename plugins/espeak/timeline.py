@@ -17,8 +17,18 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from mimika.pipeline.events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Word
-from mimika.pipeline.text import EmotionMarker, MarkedText, SsmlText
+from mimika.pipeline.api import (
+    AudioChunk,
+    Emotion,
+    EmotionMarker,
+    Event,
+    Mark,
+    MarkedText,
+    Phoneme,
+    Sentence,
+    SsmlText,
+    Word,
+)
 
 from . import binding
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from mimika.pipeline.hookspecs import Register, hookimpl
+from mimika.pipeline.api import Register, hookimpl
 
 
 @hookimpl
@@ -29,7 +29,7 @@ def mimika_shadings(register: Register) -> None:
 
 @hookimpl
 def mimika_commands(cli) -> None:
-    from mimika.pipeline.cli.lazy import LazyCommand
+    from mimika.pipeline.api import LazyCommand
 
     cli.add_command(
         LazyCommand(

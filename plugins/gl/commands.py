@@ -7,12 +7,10 @@ from typing import TYPE_CHECKING, Any, cast
 
 import click
 
-from mimika.pipeline.plugins import command_registry
-from mimika.pipeline.profile import load_profile
-from mimika.pipeline.stages import BuildContext
+from mimika.pipeline.api import BuildContext, command_registry, load_profile
 
 if TYPE_CHECKING:
-    from mimika.pipeline.stages import Animator
+    from mimika.pipeline.api import Animator
 
 from .camera import CameraConfig, ViewConfig
 

@@ -10,9 +10,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from mimika.pipeline.channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
-from mimika.pipeline.stages import Animator
-from mimika.pipeline.track import FaceTrack
+from mimika.pipeline.api import ALL_CHANNELS, EXPRESSIONS, VISEMES, Animator, FaceTrack
 
 from .camera import CameraConfig, ViewConfig
 from .files import check_output_file

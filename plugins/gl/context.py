@@ -12,8 +12,7 @@ import os
 import _moderngl
 import moderngl
 
-from mimika.pipeline.errors import StageError
-from mimika.pipeline.signals import hold_signals_in
+from mimika.pipeline.api import StageError, hold_signals_in
 
 # moderngl's C half builds its objects by calling _moderngl.py and does not check the result:
 # an exception a signal raised in there crashed the process

@@ -14,9 +14,7 @@ from pathlib import Path
 import av
 import numpy as np
 
-from mimika.pipeline.errors import MimikaError, StageError
-from mimika.pipeline.scene import AudioTrack
-from mimika.pipeline.signals import signals_deferred
+from mimika.pipeline.api import AudioTrack, MimikaError, StageError, signals_deferred
 
 from .files import temporary_sibling
 

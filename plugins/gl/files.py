@@ -6,7 +6,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.api import ConfigError
 
 
 def check_output_file(path: Path, suffixes: tuple[str, ...], key: str = "renderer.path") -> Path:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import moderngl
 import numpy as np
 
-from mimika.pipeline.scene import Mesh
+from mimika.pipeline.api import Mesh
 
 from . import shaders
 

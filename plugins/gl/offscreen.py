@@ -9,8 +9,7 @@ from typing import TYPE_CHECKING
 import moderngl
 import numpy as np
 
-from mimika.pipeline.errors import ConfigError, StageError
-from mimika.pipeline.scene import Mesh, PartTopology
+from mimika.pipeline.api import ConfigError, Mesh, PartTopology, StageError
 
 from .camera import CameraConfig, ViewConfig
 from .context import create_headless_context, max_size

@@ -16,8 +16,7 @@ import moderngl
 import numpy as np
 from PIL import Image
 
-from mimika.pipeline.errors import ConfigError, StageError
-from mimika.pipeline.scene import VERTEX_FLOATS, Mesh, PartTopology
+from mimika.pipeline.api import VERTEX_FLOATS, ConfigError, Mesh, PartTopology, StageError
 
 from . import occlusion, shaders
 from .camera import CameraConfig, LightsConfig, ViewConfig, gl_bytes, projection_matrix, view_matrix

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mimika.pipeline.api import Mesh, PartTopology, ViewConfig
+from mimika.pipeline.api import LightsConfig, Mesh, PartTopology, ViewConfig
 
 from . import occlusion, shaders
 from .scene import light_uniforms
@@ -24,7 +24,7 @@ class GlslShading:
             "screen_vertex": shaders.SCREEN_VERTEX,
         }
 
-    def light_uniforms(self, lights: object) -> dict[str, float | tuple[float, ...]]:
+    def light_uniforms(self, lights: LightsConfig) -> dict[str, float | tuple[float, ...]]:
         """The light uniforms GLScene sets for a LightsConfig."""
         return light_uniforms(lights)
 

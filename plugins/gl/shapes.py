@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mimika.pipeline.scene import Mesh, PartTopology
+from mimika.pipeline.api import Mesh, PartTopology
 
 
 def uv_sphere_topology(

@@ -9,9 +9,7 @@ import numpy as np
 from PIL import Image
 from pydantic import Field
 
-from mimika.pipeline.errors import StageError
-from mimika.pipeline.scene import Mesh, PartTopology, Scene
-from mimika.pipeline.stages import Renderer
+from mimika.pipeline.api import Mesh, PartTopology, Renderer, Scene, StageError
 
 from .camera import CameraConfig, ViewConfig
 from .files import check_output_file, temporary_sibling

@@ -11,9 +11,7 @@ import av
 import numpy as np
 from pydantic import Field
 
-from mimika.pipeline.errors import ConfigError, StageError
-from mimika.pipeline.scene import Mesh, Scene
-from mimika.pipeline.stages import Renderer
+from mimika.pipeline.api import ConfigError, Mesh, Renderer, Scene, StageError
 
 from .camera import ViewConfig
 from .encode import FORMATS, Encoder, EncoderSettings

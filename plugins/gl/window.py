@@ -15,9 +15,7 @@ import moderngl
 import numpy as np
 from pydantic import Field
 
-from mimika.pipeline.errors import StageError
-from mimika.pipeline.scene import Mesh, Scene
-from mimika.pipeline.stages import Renderer
+from mimika.pipeline.api import Mesh, Renderer, Scene, StageError
 
 from .camera import ViewConfig
 from .context import release_current_egl

@@ -8,10 +8,15 @@ from __future__ import annotations
 
 from typing import Any
 
-from mimika.pipeline.hookspecs import RegisterExporter, RegisterMapper, RegisterTranscriptFormat, hookimpl
-from mimika.pipeline.plugins import lazy_attributes
+from mimika.pipeline.api import (
+    RegisterExporter,
+    RegisterMapper,
+    RegisterTranscriptFormat,
+    hookimpl,
+    lazy_attributes,
+)
 
-__all__ = ["builtin_formats", "export_run", "transcript_formats", "write_channel_csv", "writer_for"]
+__all__ = ["builtin_formats", "export_run", "transcript_formats", "write_channel_csv"]
 
 
 @hookimpl
@@ -38,7 +43,7 @@ def mimika_exporters(register: RegisterExporter) -> None:
 
 @hookimpl
 def mimika_commands(cli: Any) -> None:
-    from mimika.pipeline.cli.lazy import LazyCommand
+    from mimika.pipeline.api import LazyCommand
 
     cli.add_command(
         LazyCommand(
@@ -55,7 +60,6 @@ __getattr__ = lazy_attributes(
         "builtin_formats": ".formats",
         "export_run": ".export",
         "transcript_formats": ".export",
-        "writer_for": ".export",
         "write_channel_csv": ".csv_export",
     },
 )

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from functools import cache
 
+from mimika.pipeline.api import ConfigError
 from mimika.pipeline.api import visemes as sets
-from mimika.pipeline.errors import ConfigError
 
 
 def check_alphabet(name: str, where: str) -> str:

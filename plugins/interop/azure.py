@@ -11,10 +11,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from mimika.pipeline.api import ConfigError, Event, Transcript, Viseme, events_end, load_json_line
 from mimika.pipeline.api import visemes as sets
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.events import Event, Viseme, events_end
-from mimika.pipeline.transcript import Transcript, load_json_line
 
 from .alphabets import converted
 from .common import (

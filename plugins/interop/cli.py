@@ -7,9 +7,7 @@ from pathlib import Path
 
 import click
 
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.files import check_output_file, check_regular_file
-from mimika.pipeline.transcript import Transcript
+from mimika.pipeline.api import ConfigError, Transcript, check_output_file, check_regular_file
 
 MAX_FPS = 1000.0
 """As for a renderer's fps: a CSV row per frame, so 1e9 would write for ever."""
@@ -17,7 +15,7 @@ MAX_FPS = 1000.0
 
 def with_audio(transcript: Transcript, audio: Path) -> Transcript:
     """The transcription with its WAV (checked), whose rate and length it then states."""
-    from mimika.pipeline.audio import read_wav
+    from mimika.pipeline.api import read_wav
 
     samples, rate = read_wav(audio)
     duration = max(len(samples) / rate, transcript.end_time())
@@ -38,8 +36,7 @@ def with_audio(transcript: Transcript, audio: Path) -> Transcript:
 def export_command(source: Path, output: Path, source_format: str | None, target_format: str | None,
                    audio: Path | None, fps: float) -> None:  # fmt: skip
     """Read a transcription and write it as OUTPUT's format says."""
-    from mimika.pipeline.plugins import load_registry
-    from mimika.pipeline.transcript import load_transcript
+    from mimika.pipeline.api import load_registry, load_transcript
 
     from .export import export_run, transcript_formats
 

@@ -24,13 +24,25 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TypeVar
 
+from mimika.pipeline.api import (
+    ConfigError,
+    Emotion,
+    Event,
+    JsonBudget,
+    Mark,
+    Phoneme,
+    Sentence,
+    Transcript,
+    Viseme,
+    Word,
+    atomic_output,
+    canonical_emotion,
+    check_media_seconds,
+    known_emotion_names,
+    limit,
+    read_limited,
+)
 from mimika.pipeline.api import visemes as sets
-from mimika.pipeline.emotions import canonical_emotion, known_emotion_names
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word
-from mimika.pipeline.files import atomic_output, read_limited
-from mimika.pipeline.limits import check_media_seconds, limit
-from mimika.pipeline.transcript import JsonBudget, Transcript
 
 log = logging.getLogger("mimika.plugins.interop")
 

@@ -14,10 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mimika.pipeline.channels import EXPRESSIONS, VISEMES
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.files import atomic_output
-from mimika.pipeline.track import FaceTrack
+from mimika.pipeline.api import EXPRESSIONS, VISEMES, ConfigError, FaceTrack, atomic_output
 
 REQUIRED: tuple[str, ...] = (*VISEMES, *EXPRESSIONS, "blink")
 

@@ -11,8 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.transcript import Transcript
+from mimika.pipeline.api import ConfigError, Transcript
 
 from .arkit import Curves
 from .livelink import read_livelink

@@ -11,9 +11,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from mimika.pipeline.events import Event
-from mimika.pipeline.stages import BuildContext, Mapper, StageConfig
-from mimika.pipeline.track import FaceTrack
+from mimika.pipeline.api import BuildContext, Event, FaceTrack, Mapper, StageConfig
 
 from .arkit import ICT_CHANNELS, Curves
 from .curves import CurvesFormat, load_curves

@@ -12,16 +12,21 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.files import check_output_file
-from mimika.pipeline.track import FaceTrack
-from mimika.pipeline.transcript import MimikaFormat, Transcript, TranscriptFormat
+from mimika.pipeline.api import (
+    ConfigError,
+    FaceTrack,
+    MimikaFormat,
+    Transcript,
+    TranscriptFormat,
+    check_output_file,
+    pick_writer,
+)
 
 from .csv_export import write_channel_csv
 from .formats import builtin_formats
 
 if TYPE_CHECKING:
-    from mimika.pipeline.plugins import Registry
+    from mimika.pipeline.api import Registry
 
 
 def transcript_formats(registry: Registry | None) -> dict[str, TranscriptFormat]:
@@ -33,34 +38,13 @@ def transcript_formats(registry: Registry | None) -> dict[str, TranscriptFormat]
     return {"mimika": MimikaFormat(), **builtin_formats()}
 
 
-def writer_for(path: Path, formats: dict[str, TranscriptFormat], name: str | None = None) -> TranscriptFormat:
-    """The format named `name`, else the writable one with the longest extension `path` ends with."""
-    writable = {n: f for n, f in formats.items() if getattr(f, "can_write", False)}
-    if name is not None:
-        if name not in writable:
-            raise ConfigError(
-                f"cannot write transcript format '{name}' (writable: {', '.join(sorted(writable))})"
-            )
-        return writable[name]
-    filename = Path(path).name.lower()
-    best: tuple[int, TranscriptFormat] | None = None
-    for fmt in writable.values():
-        for ext in fmt.extensions:
-            if filename.endswith(ext.lower()) and (best is None or len(ext) > best[0]):
-                best = (len(ext), fmt)
-    if best is None:
-        known = sorted({e for f in writable.values() for e in f.extensions} | {".csv"})
-        raise ConfigError(f"{path}: cannot tell what to export by this extension (known: {', '.join(known)})")
-    return best[1]
-
-
 def map_transcript(transcript: Transcript, registry: Registry | None) -> FaceTrack:
     """The FaceTrack the "visemes" mapper makes of the transcription's events."""
     if registry is None:
-        from mimika.pipeline.plugins import load_registry
+        from mimika.pipeline.api import load_registry
 
         registry = load_registry()
-    from mimika.pipeline.stages import BuildContext
+    from mimika.pipeline.api import BuildContext
 
     factory = registry.get("mapper", "visemes").factory
     mapper = factory(None, BuildContext(registry=registry))
@@ -88,6 +72,6 @@ def export_run(
                 track = map_transcript(transcript, registry)
             write_channel_csv(track, path, fps, transcript.end_time())
             return
-        writer_for(path, transcript_formats(registry), format_name).write(transcript, path)
+        pick_writer(path, transcript_formats(registry), format_name).write(transcript, path)
     except OSError as exc:
         raise ConfigError(f"{path}: cannot write ({exc.strerror or exc})") from None

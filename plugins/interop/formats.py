@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-from mimika.pipeline.transcript import TranscriptFormat
+from mimika.pipeline.api import TranscriptFormat
 
 from .azure import AzureVisemes
 from .curves import LiveLinkCsv, MediaPipeBlendshapes

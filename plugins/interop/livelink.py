@@ -14,8 +14,7 @@ import math
 import re
 from pathlib import Path
 
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.limits import check_media_seconds
+from mimika.pipeline.api import ConfigError, check_media_seconds
 
 from .arkit import Curves, build_curves, ict_names, is_dropped, warn_unknown, weight
 from .common import EventBudget, check_order, lines, read_text

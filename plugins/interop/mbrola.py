@@ -11,10 +11,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.events import Phoneme
-from mimika.pipeline.limits import check_media_seconds
-from mimika.pipeline.transcript import Transcript
+from mimika.pipeline.api import ConfigError, Phoneme, Transcript, check_media_seconds
 
 from .common import EventBudget, lines, number, read_text, sort_events, write_text_atomic
 

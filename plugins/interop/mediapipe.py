@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.api import ConfigError
 
 from .arkit import Curves, build_curves, ict_names, is_dropped, warn_unknown, weight
 from .common import EventBudget, check_order, lines, load_json, read_text, time_value

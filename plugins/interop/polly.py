@@ -18,10 +18,18 @@ import dataclasses
 import json
 from pathlib import Path
 
+from mimika.pipeline.api import (
+    ConfigError,
+    Emotion,
+    Event,
+    Mark,
+    Sentence,
+    Transcript,
+    Viseme,
+    Word,
+    load_json_line,
+)
 from mimika.pipeline.api import visemes as sets
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.events import Emotion, Event, Mark, Sentence, Viseme, Word
-from mimika.pipeline.transcript import Transcript, load_json_line
 
 from .alphabets import converted, to_polly
 from .common import (

@@ -12,8 +12,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.limits import limit
+from mimika.pipeline.api import ConfigError, limit
 
 TOKENS_PER_EVENT = 4
 """An interval is three tokens (xmin, xmax, text); a tier's header a few more."""

@@ -16,11 +16,16 @@ from collections.abc import Sequence
 from pathlib import Path, PureWindowsPath
 from xml.sax.saxutils import escape
 
+from mimika.pipeline.api import (
+    DEFAULT_SAMPLE_RATE,
+    ConfigError,
+    Event,
+    Transcript,
+    Viseme,
+    events_end,
+    wav_info,
+)
 from mimika.pipeline.api import visemes as sets
-from mimika.pipeline.audio import wav_info
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.events import Event, Viseme, events_end
-from mimika.pipeline.transcript import DEFAULT_SAMPLE_RATE, Transcript
 
 from .alphabets import converted
 from .common import (

@@ -23,12 +23,20 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from mimika.pipeline.api import (
+    VISEMES,
+    ConfigError,
+    Emotion,
+    Event,
+    Mark,
+    Phoneme,
+    Transcript,
+    Viseme,
+    Word,
+    check_media_seconds,
+    events_end,
+)
 from mimika.pipeline.api import visemes as sets
-from mimika.pipeline.channels import VISEMES
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.events import Emotion, Event, Mark, Phoneme, Viseme, Word, events_end
-from mimika.pipeline.limits import check_media_seconds
-from mimika.pipeline.transcript import Transcript
 
 from .alphabets import check_alphabet
 from .common import (

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mimika.pipeline.hookspecs import Register, RegisterSectionCheck, hookimpl
+from mimika.pipeline.api import Register, RegisterSectionCheck, hookimpl
 
 MIMIKA_EXTRA = "listen"
 """What its stages need beyond the core install; `mimika plugins` names it where missing."""
@@ -28,8 +28,7 @@ def mimika_section_checks(register: RegisterSectionCheck) -> None:
 
 def check_listener_section(profile: Any, registry: Any) -> None:
     """`mimika check`: the `listener:` section validated against its listener's Config."""
-    from mimika.pipeline.errors import ConfigError, PluginError
-    from mimika.pipeline.profile import validate_section
+    from mimika.pipeline.api import ConfigError, PluginError, validate_section
 
     where = f"{profile.origin('listener')}: listener"
     section = dict(profile.section("listener"))

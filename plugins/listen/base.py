@@ -22,8 +22,7 @@ from typing import Any, ClassVar, Generic, Literal, cast
 import numpy as np
 from pydantic import Field
 
-from mimika.pipeline.errors import MimikaError
-from mimika.pipeline.stages import BuildContext, ConfigT, StageConfig
+from mimika.pipeline.api import BuildContext, ConfigT, MimikaError, StageConfig
 
 from .blocks import FRAME, RATE, Block, Source
 from .echo import EchoGate, OutputReference

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from mimika.pipeline.errors import StageError
+from mimika.pipeline.api import StageError
 
 from .blocks import FRAME, RATE, Block, Source
 

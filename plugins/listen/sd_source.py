@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from mimika.pipeline.errors import StageError
+from mimika.pipeline.api import StageError
 
 from .blocks import FRAME, RATE, Block, Source
 

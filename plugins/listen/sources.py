@@ -15,8 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mimika.pipeline.audio import read_wav
-from mimika.pipeline.errors import ConfigError, StageError
+from mimika.pipeline.api import ConfigError, StageError, read_wav
 
 from .blocks import FRAME, RATE, Block, Source
 

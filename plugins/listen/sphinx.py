@@ -18,8 +18,7 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.stages import BuildContext
+from mimika.pipeline.api import BuildContext, ConfigError
 
 from .base import Listener, ListenerConfig
 from .blocks import FRAME, RATE

@@ -10,7 +10,7 @@ or register("myhead", callable_returning_a_HeadModel_or_path).
 
 from __future__ import annotations
 
-from mimika.pipeline.hookspecs import Register, hookimpl
+from mimika.pipeline.api import Register, hookimpl
 
 
 @hookimpl

@@ -18,11 +18,17 @@ from typing import Any, Literal, cast
 import numpy as np
 from pydantic import Field
 
-from mimika.pipeline.channels import EXPRESSIONS, VISEMES
-from mimika.pipeline.errors import ConfigError
-from mimika.pipeline.scene import Mesh, PartTopology
-from mimika.pipeline.stages import Animator, BuildContext, StageConfig
-from mimika.pipeline.track import FaceTrack
+from mimika.pipeline.api import (
+    EXPRESSIONS,
+    VISEMES,
+    Animator,
+    BuildContext,
+    ConfigError,
+    FaceTrack,
+    Mesh,
+    PartTopology,
+    StageConfig,
+)
 
 from .blend import midpoint_blend, weighted_pose
 from .fitting import Grid

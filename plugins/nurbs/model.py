@@ -13,7 +13,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.api import ConfigError
 
 from .surface import NurbsSurface
 

@@ -17,8 +17,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from mimika.pipeline.channels import EXPRESSIONS, VISEMES
-from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.api import EXPRESSIONS, VISEMES, ConfigError
 
 from .model import HeadModel, Part
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.api import ConfigError
 
 MAX_SIDE = 2048
 

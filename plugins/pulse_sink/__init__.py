@@ -3,7 +3,7 @@ machines without libpulse too; the library is opened only when a stream opens.""
 
 from __future__ import annotations
 
-from mimika.pipeline.hookspecs import RegisterAudioSink, hookimpl
+from mimika.pipeline.api import RegisterAudioSink, hookimpl
 
 
 @hookimpl

@@ -23,10 +23,15 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
-from mimika.pipeline.errors import StageError
-from mimika.pipeline.events import AudioChunk
-from mimika.pipeline.sinks import PlacedSink, PlaybackBuffer, fade_ramp
-from mimika.pipeline.stages import BuildContext, StageConfig
+from mimika.pipeline.api import (
+    AudioChunk,
+    BuildContext,
+    PlacedSink,
+    PlaybackBuffer,
+    StageConfig,
+    StageError,
+    fade_ramp,
+)
 
 from .libpulse import Connection, PulseError
 
@@ -188,7 +193,7 @@ class PulseSink(PlacedSink["PulseSink.Config"]):
     def _sibling_sink(self, name: str) -> PlacedSink[Any]:
         """Another plugin's sink, found through the registry (never by importing it); it must
         be a placed sink, whose buffer and clock this one can take over."""
-        from mimika.pipeline.plugins import load_registry
+        from mimika.pipeline.api import load_registry
 
         registry = self.context.registry or load_registry()
         sink = registry.get("audio", name).factory(None, self.context)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from mimika.pipeline.hookspecs import RegisterSynthesizer, hookimpl
+from mimika.pipeline.api import RegisterSynthesizer, hookimpl
 
 MIMIKA_EXTRA = "pyttsx3"
 """What its stages need beyond the core install; `mimika plugins` names it where missing."""

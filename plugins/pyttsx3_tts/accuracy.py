@@ -12,7 +12,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from mimika.pipeline.events import Phoneme
+from mimika.pipeline.api import Phoneme
 
 from .align import is_pause
 

@@ -29,10 +29,27 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
-from mimika.pipeline.errors import ConfigError, StageError
-from mimika.pipeline.events import AudioChunk, Emotion, Event, Mark, Phoneme, Sentence, Word
-from mimika.pipeline.stages import BuildContext, StageConfig, Synthesizer, Timing
-from mimika.pipeline.text import Break, EmotionMarker, MarkedText, Marker, NamedMark, speakable_text
+from mimika.pipeline.api import (
+    AudioChunk,
+    Break,
+    BuildContext,
+    ConfigError,
+    Emotion,
+    EmotionMarker,
+    Event,
+    Mark,
+    MarkedText,
+    Marker,
+    NamedMark,
+    Phoneme,
+    Sentence,
+    StageConfig,
+    StageError,
+    Synthesizer,
+    Timing,
+    Word,
+    speakable_text,
+)
 
 from .align import DEFAULT_MODEL, DurationModel, align, is_pause
 

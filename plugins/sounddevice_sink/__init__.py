@@ -3,7 +3,7 @@ stream opens, so this plugin loads on machines without PortAudio."""
 
 from __future__ import annotations
 
-from mimika.pipeline.hookspecs import RegisterAudioSink, hookimpl
+from mimika.pipeline.api import RegisterAudioSink, hookimpl
 
 MIMIKA_EXTRA = "live"
 """What its stages need beyond the core install; `mimika plugins` names it where missing."""

@@ -19,9 +19,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import Field
 
-from mimika.pipeline.errors import StageError
-from mimika.pipeline.sinks import PacedSink, PlacedSink
-from mimika.pipeline.stages import BuildContext, StageConfig
+from mimika.pipeline.api import BuildContext, PacedSink, PlacedSink, StageConfig, StageError
 
 log = logging.getLogger(__name__)
 

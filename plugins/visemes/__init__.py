@@ -5,7 +5,7 @@
 
 from __future__ import annotations
 
-from mimika.pipeline.hookspecs import RegisterMapper, hookimpl
+from mimika.pipeline.api import RegisterMapper, hookimpl
 
 
 @hookimpl

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from mimika.pipeline.channels import VISEMES
+from mimika.pipeline.api import VISEMES
 
 INDEX = {name: i for i, name in enumerate(VISEMES)}
 PROTECTED = frozenset({"PP", "FF"})

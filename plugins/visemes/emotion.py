@@ -12,9 +12,7 @@ from __future__ import annotations
 import logging
 import math
 
-from mimika.pipeline.channels import EXPRESSIONS
-from mimika.pipeline.emotions import canonical_emotion, known_emotion_names
-from mimika.pipeline.track import FaceTrack
+from mimika.pipeline.api import EXPRESSIONS, FaceTrack, canonical_emotion, known_emotion_names
 
 log = logging.getLogger(__name__)
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mimika.pipeline.track import FaceTrack
+from mimika.pipeline.api import FaceTrack
 
 GRID = 0.1
 """Step of the smooth channels (head, breath): slow enough that linear keys look smooth."""

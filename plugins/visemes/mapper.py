@@ -15,11 +15,22 @@ from typing import Literal
 
 from pydantic import Field, NonNegativeFloat, PositiveFloat, field_validator
 
+from mimika.pipeline.api import (
+    ALL_CHANNELS,
+    VISEMES,
+    BuildContext,
+    Emotion,
+    Event,
+    FaceTrack,
+    Mapper,
+    Mark,
+    Phoneme,
+    Sentence,
+    StageConfig,
+    Viseme,
+    Word,
+)
 from mimika.pipeline.api import visemes as sets
-from mimika.pipeline.channels import ALL_CHANNELS, VISEMES
-from mimika.pipeline.events import Emotion, Event, Mark, Phoneme, Sentence, Viseme, Word
-from mimika.pipeline.stages import BuildContext, Mapper, StageConfig
-from mimika.pipeline.track import FaceTrack
 
 from .coarticulation import transparent_symbols, with_overrides
 from .emotion import EmotionWriter

@@ -14,8 +14,7 @@ from typing import Literal
 
 import numpy as np
 
-from mimika.pipeline.channels import VISEMES
-from mimika.pipeline.track import FaceTrack
+from mimika.pipeline.api import VISEMES, FaceTrack
 
 from .coarticulation import (
     RAMP,

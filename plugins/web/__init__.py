@@ -8,7 +8,7 @@ what the server builds to serve the page and its viewers.
 
 from __future__ import annotations
 
-from mimika.pipeline.hookspecs import Register, hookimpl
+from mimika.pipeline.api import Register, hookimpl
 
 MIMIKA_EXTRA = "web"
 """What its stages need beyond the core install; `mimika plugins` names it where missing."""

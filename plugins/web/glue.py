@@ -25,7 +25,7 @@ import websockets
 from websockets.datastructures import Headers, MultipleValuesError
 from websockets.http11 import Request, Response
 
-from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.api import ConfigError
 
 from .export import export_model
 from .renderer import WebRenderer

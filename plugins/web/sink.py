@@ -13,9 +13,7 @@ from typing import Literal
 
 from pydantic import Field
 
-from mimika.pipeline.events import AudioChunk
-from mimika.pipeline.sinks import PacedSink
-from mimika.pipeline.stages import StageConfig
+from mimika.pipeline.api import AudioChunk, PacedSink, StageConfig
 
 from .frames import audio_message
 from .opus import OpusStream
