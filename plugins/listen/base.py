@@ -212,7 +212,7 @@ class Listener(ABC, Generic[ConfigT]):
                 frame = data[offset : offset + FRAME]
                 captured = first + offset / RATE
                 active = self._gate(frame, captured, pending)
-                pending.append((frame, captured, active and not self._user and not self.in_utterance()))
+                pending.append((frame, captured, active and not self._user and not self._users_frame()))
                 while pending and (not active or len(pending) > lookback):
                     real, when, gated = pending.popleft()
                     self._frames.put((silence if gated else real, when))
@@ -221,6 +221,13 @@ class Listener(ABC, Generic[ConfigT]):
         while pending:
             real, when, gated = pending.popleft()
             self._frames.put((silence if gated else real, when))
+
+    def _users_frame(self) -> bool:
+        """Inside an utterance, a frame louder than the echo it could hold is heard as it is
+        (the user went on speaking as Mimika started); one the echo explains is silenced, so
+        that Mimika's own voice, once a scrap of it slipped through, cannot hold the
+        recognizer in an utterance for as long as it speaks."""
+        return self.in_utterance() and (self.gate is None or self.gate.over_echo)
 
     def _gate(self, frame: np.ndarray, captured: float, pending: deque) -> bool:
         """Whether Mimika's voice may be in this frame; raises a barge-in when the user's is too."""

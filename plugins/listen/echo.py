@@ -163,6 +163,8 @@ class EchoGate:
         self._unsure_until = -math.inf
         self._quiet = True
         """No output could reach the microphone at the last frame."""
+        self.over_echo = False
+        """The last frame was louder than the echo it could hold: the user's voice may be in it."""
         self.echo_delay: float | None = None
         """The learnt delay of the echo path, seconds (None: not yet learnt)."""
         self.trace: list[tuple[float, float, float, float, bool]] | None = None
@@ -190,7 +192,7 @@ class EchoGate:
         """(output active, barge-in now, onset capture time) for one 10 ms frame."""
         loudest = self.speaking(captured)
         if loudest < SILENT or self.reference is None:
-            self._run, self._quiet = 0, True
+            self._run, self._quiet, self.over_echo = 0, True, True
             return False, False, 0.0
         if self._quiet:  # Mimika speaks again: where the clock puts it is unsure for a moment
             self._quiet = False
@@ -205,7 +207,8 @@ class EchoGate:
             echo = self.max_gain * loudest
         if self.trace is not None:
             self.trace.append((captured, rms, echo, loudest, is_speech))
-        if is_speech and rms > self.margin * echo + SILENT:
+        self.over_echo = rms > self.margin * echo + SILENT
+        if is_speech and self.over_echo:
             if self._run == 0:
                 self._run_start = captured
             self._run += 1

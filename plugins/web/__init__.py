@@ -31,6 +31,11 @@ def mimika_audio_sinks(register: Register) -> None:
 @hookimpl
 def mimika_pages(register: Register) -> None:
     """The page and its viewers, for `mimika serve --web` (plugins/assistant's server)."""
+    register("web", open_page)
+
+
+def open_page(assistant: object, loopback_only: bool) -> object:
+    """The WebSide of `assistant`'s server; websockets loads only here, when it is served."""
     from .glue import WebSide
 
-    register("web", WebSide)
+    return WebSide(assistant, loopback_only=loopback_only)
