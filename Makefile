@@ -8,8 +8,9 @@ PYTHON ?= python3
 LOCK := constraints.txt
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml $(LOCK) | cksum | cut -d' ' -f1)
 TEXT ?= Hello! [joy] Nice to meet you. [surprise 70%] Would you like to hear a story?
-# pytest-xdist on every core, tests that share one resource grouped (--dist loadgroup)
-PYTEST_ARGS ?= -n auto --dist loadgroup
+# pytest-xdist on every core; a test file runs on one worker, so its module fixtures (a server,
+# a browser, a rendered video) are built once (--dist loadfile)
+PYTEST_ARGS ?= -n auto --dist loadfile
 
 .PHONY: demo test test-quick test-latest lock system-deps lint clean
 

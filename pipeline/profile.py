@@ -24,18 +24,18 @@ from .plugins import Registry, did_you_mean
 from .stages import STAGE_KINDS, Stage, StageConfig
 
 STAGE_SECTIONS: tuple[str, ...] = tuple(STAGE_KINDS)
-DEFAULT_USE: dict[str, str] = {
-    "synthesizer": "espeak",
-    "mapper": "visemes",
-    "animator": "nurbs",
-    "renderer": "null",
-    "audio": "null",
-}
-MAPPING_SECTIONS: tuple[str, ...] = ("live", "responder", "serve", "listener")
-"""Sections that are mappings but not stages: the live driver's, the assistant's responder's
-and listener's,
-`mimika serve`'s (allowed origins)."""
-OTHER_KEYS: tuple[str, ...] = ("extends", "description", *MAPPING_SECTIONS)
+FRAMEWORK_SECTIONS: tuple[str, ...] = ("live",)
+"""Mapping sections of the framework itself: the live driver's. A plugin adds its own
+(the assistant's `responder:` and `serve:`, the listener's) by registering a check for it
+(`mimika_section_checks`), and such a section validates as these do."""
+OTHER_KEYS: tuple[str, ...] = ("extends", "description")
+
+
+def mapping_sections(registry: Registry | None) -> tuple[str, ...]:
+    """The mapping sections a profile may hold beside the stages: the framework's and every
+    section a loaded plugin registered."""
+    owned = tuple(sorted(registry.items["section_check"])) if registry is not None else ()
+    return (*FRAMEWORK_SECTIONS, *owned)
 
 
 def shipped_profiles_dir() -> Path:
@@ -182,15 +182,17 @@ class _Origins:
         return self.by_section.get(section, fallback)
 
 
-def _load_merged(path: Path, origins: _Origins, seen: tuple[Path, ...] = ()) -> dict[str, Any]:
+def _load_merged(
+    path: Path, origins: _Origins, sections: tuple[str, ...], seen: tuple[Path, ...] = ()
+) -> dict[str, Any]:
     resolved = path.resolve()
     if resolved in seen:
         chain = " -> ".join(p.name for p in (*seen, resolved))
         raise ConfigError(f"{shown(path)}: extends: profiles extend each other in a loop ({chain})")
     data = read_profile_file(path)
     for key in data:
-        if key not in STAGE_SECTIONS and key not in OTHER_KEYS:
-            hint = did_you_mean(str(key), STAGE_SECTIONS + OTHER_KEYS)
+        if key not in STAGE_SECTIONS and key not in sections and key not in OTHER_KEYS:
+            hint = did_you_mean(str(key), STAGE_SECTIONS + sections + OTHER_KEYS)
             raise ConfigError(f"{shown(path)}: {key}: unknown section{hint}")
     merged: dict[str, Any] = {}
     parent = data.get("extends")
@@ -198,11 +200,11 @@ def _load_merged(path: Path, origins: _Origins, seen: tuple[Path, ...] = ()) -> 
         if not isinstance(parent, str):
             raise ConfigError(f"{shown(path)}: extends: must be a profile name or path")
         parent_path = find_profile(parent) if not parent.endswith((".yaml", ".yml")) else path.parent / parent
-        merged = _load_merged(parent_path, origins, (*seen, resolved))
+        merged = _load_merged(parent_path, origins, sections, (*seen, resolved))
     for key, value in data.items():
         if key == "extends":
             continue
-        if key in STAGE_SECTIONS or key in MAPPING_SECTIONS:
+        if key in STAGE_SECTIONS or key in sections:
             if value is None:
                 value = {}
             if not isinstance(value, dict):
@@ -217,7 +219,9 @@ def _load_merged(path: Path, origins: _Origins, seen: tuple[Path, ...] = ()) -> 
     return merged
 
 
-def apply_overrides(data: dict[str, Any], overrides: Iterable[str], origins: _Origins) -> None:
+def apply_overrides(
+    data: dict[str, Any], overrides: Iterable[str], origins: _Origins, sections: tuple[str, ...]
+) -> None:
     """`section.key=value` (value read as YAML, so 60 is an int and [1, 2] a list)."""
     for item in overrides:
         key_path, sep, raw = item.partition("=")
@@ -225,8 +229,8 @@ def apply_overrides(data: dict[str, Any], overrides: Iterable[str], origins: _Or
         if not sep or len(parts) < 2 or not all(parts):
             raise ConfigError(f"--set {item}: expected section.key=value, e.g. renderer.fps=60")
         section = parts[0]
-        if section not in STAGE_SECTIONS and section not in MAPPING_SECTIONS:
-            known = STAGE_SECTIONS + MAPPING_SECTIONS
+        if section not in STAGE_SECTIONS and section not in sections:
+            known = STAGE_SECTIONS + sections
             raise ConfigError(f"--set {item}: unknown section '{section}'{did_you_mean(section, known)}")
         if len(parts) > int(limit("max_nesting")):
             raise ConfigError(f"--set {item[:60]}: nested more than {limit('max_nesting')} levels deep")
@@ -256,8 +260,9 @@ def load_profile(
     """Read, merge and validate a profile; `sections` limits which stages are checked."""
     path = find_profile(name_or_path)
     origins = _Origins()
-    data = _load_merged(path, origins)
-    apply_overrides(data, overrides, origins)
+    known = mapping_sections(registry)
+    data = _load_merged(path, origins, known)
+    apply_overrides(data, overrides, origins, known)
     wanted = tuple(sections) if sections is not None else STAGE_SECTIONS
     stages = {s: _stage_spec(s, data.get(s) or {}, registry, origins.of(s, shown(path))) for s in wanted}
     return Profile(name=path.stem, path=path, stages=stages, data=data, origins=dict(origins.by_section))
@@ -265,7 +270,13 @@ def load_profile(
 
 def _stage_spec(section: str, raw: dict[str, Any], registry: Registry, origin: str) -> StageSpec:
     settings = dict(raw)
-    use = settings.pop("use", DEFAULT_USE[section])
+    if "use" not in settings:
+        installed = ", ".join(registry.names(section)) or "none"
+        raise ConfigError(
+            f"{origin}: {section}.use: missing: name the {section} plugin (installed: {installed}), "
+            "or start the profile with `extends: default`"
+        )
+    use = settings.pop("use")
     if use is None:
         use = "null"  # YAML reads a bare `use: null` as nothing; the null plugin is what is meant
     if not isinstance(use, str):

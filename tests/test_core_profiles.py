@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from mimika.pipeline.api import StageConfig, hookimpl, validate_section
+from mimika.pipeline.cli.catalog import check_live_sections
 from mimika.pipeline.errors import ConfigError
 from mimika.pipeline.plugins import load_registry
 from mimika.pipeline.profile import list_profiles, load_profile
@@ -97,3 +99,47 @@ def test_check_passes_a_good_profile(mimika):
     result = mimika("check", "tone")
     assert result.returncode == 0, result.stderr
     assert "ok (synthesizer tone, mapper open, animator triangle, renderer null, audio wav)" in result.stdout
+
+
+class GreeterPlugin:
+    """A third-party plugin, defined here, that owns a profile section of its own."""
+
+    class Config(StageConfig):
+        greeting: str = "hello"
+        repeat: int = 1
+
+    @staticmethod
+    @hookimpl
+    def mimika_section_checks(register):
+        def check(profile, registry):
+            validate_section(
+                GreeterPlugin.Config, profile.section("greeter"), f"{profile.origin('greeter')}: greeter"
+            )
+
+        register("greeter", check)
+
+
+def test_a_plugin_owns_its_section_and_it_validates_as_the_builtin_ones(tmp_path):
+    path = write(tmp_path, "greet.yaml", "extends: default\ngreeter: {greeting: hi, repeat: 2}\n")
+    with pytest.raises(ConfigError, match=r"greet.yaml: greeter: unknown section"):
+        load_profile(str(path), load_registry())  # without the plugin, no such section
+    registry = load_registry(extra_plugins=[("greeter", GreeterPlugin)])
+    profile = load_profile(str(path), registry)
+    assert profile.section("greeter") == {"greeting": "hi", "repeat": 2}
+    check_live_sections(profile, registry)
+    wrong = write(tmp_path, "wrong.yaml", "extends: default\ngreeter: {greting: hi}\n")
+    with pytest.raises(
+        ConfigError, match=r"wrong.yaml: greeter.greting: unknown key \(did you mean 'greeting'\?\)"
+    ):
+        check_live_sections(load_profile(str(wrong), registry), registry)
+    overridden = load_profile(str(path), registry, ["greeter.repeat=3"])
+    assert overridden.section("greeter")["repeat"] == 3
+
+
+def test_a_stage_section_without_use_names_the_plugins_to_choose_from(tmp_path, registry):
+    path = write(tmp_path, "bare.yaml", "synthesizer: {voice: en-us}\n")
+    with pytest.raises(
+        ConfigError,
+        match=r"bare.yaml: synthesizer.use: missing: name the synthesizer plugin \(installed: .*espeak",
+    ):
+        load_profile(str(path), registry)

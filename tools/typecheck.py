@@ -25,15 +25,8 @@ def main() -> int:
         view.mkdir()
         for name in PACKAGES:
             (view / name).symlink_to(ROOT / name, target_is_directory=True)
-        command = [
-            sys.executable,
-            "-m",
-            "mypy",
-            "--config-file",
-            str(ROOT / "pyproject.toml"),
-            "-p",
-            "mimika",
-        ]
+        config = ["--config-file", str(ROOT / "pyproject.toml"), "--cache-dir", str(ROOT / ".mypy_cache")]
+        command = [sys.executable, "-m", "mypy", *config, "-p", "mimika"]
         done = subprocess.run(command, cwd=scratch, capture_output=True, text=True)
     for stream, text in ((sys.stdout, done.stdout), (sys.stderr, done.stderr)):
         stream.write(text.replace("mimika/pipeline/", "pipeline/").replace("mimika/plugins/", "plugins/"))
