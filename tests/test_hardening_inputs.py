@@ -393,7 +393,7 @@ def test_profiles_too_deep_or_not_finite_are_one_line(tmp_path, profile, overrid
     from mimika.pipeline.profile import load_profile
 
     path = tmp_path / "deep.yaml"
-    path.write_text(profile)
+    path.write_text("extends: default\n" + profile)  # the other stages from the default profile
     with pytest.raises(ConfigError, match=message):
         load_profile(str(path), load_registry(), overrides)
 

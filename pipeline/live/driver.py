@@ -7,26 +7,25 @@ mapper sees them, so the mapper, the track and the animator only ever know media
 time. The render loop draws `animator.mesh_at(clock.now() + compensation)`, where
 compensation is the measured time from reading the clock to the buffer swap.
 
-Its parts are the package's other modules (see pipeline/live/__init__.py); this one keeps
-the threads, the queue and the timeline.
+Its parts are the package's other modules (see pipeline/live/__init__.py): the speech
+worker (speaker.py) streams each utterance onto the timeline, the frame loop (frames.py)
+draws, the cue dispatcher (cues.py) calls back; this one is the API and keeps the threads,
+the queue and the state they share.
 """
 
 from __future__ import annotations
 
-import contextlib
 import itertools
 import logging
 import math
 import queue
 import threading
-import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from ..emotions import canonical_emotion, known_emotion_names
-from ..errors import ConfigError, MimikaError, StageError
-from ..events import AudioChunk, Emotion, Event, Word
-from ..limits import limit
+from ..errors import ConfigError, StageError
+from ..events import Emotion
 from ..profile import validate_section
 from ..stages import Animator, AudioSink, Mapper, Renderer, Synthesizer
 from ..text import MarkedText, parse_marked_text
@@ -36,7 +35,7 @@ from .cues import CueDispatcher
 from .ease import EaseTrack
 from .frames import FrameLoop
 from .output import LiveOutput
-from .synthesis import UtteranceFailed, shift, synthesis_stream
+from .speaker import SpeechWorker
 from .utterance import Utterance, UtteranceState
 
 if TYPE_CHECKING:
@@ -178,7 +177,7 @@ class LiveDriver:
         self._opened = True
         if self.animator is not None:
             self.animator.bind(self.mapper.track)
-        self._spawn(self._work, "mimika-synth")
+        self._spawn(SpeechWorker(self).run, "mimika-synth")
         self._callbacks.start()
         # the clock looked up each time: the sink makes a new one when it opens
         self._spawn(lambda: self._cues.run(lambda: self.sink.clock.now(), self._stop), "mimika-cues")
@@ -260,120 +259,6 @@ class LiveDriver:
     def record_frames(self, value: bool) -> None:
         self._frames.record_frames = value
 
-    # --- synthesis worker ----------------------------------------------------------------
-    def _work(self) -> None:
-        while not self._stop.is_set():
-            try:
-                utterance = self._queue.get(timeout=0.05)
-            except queue.Empty:
-                continue
-            if utterance.state != "queued":
-                continue
-            try:
-                self._speak(utterance)
-            except StageError as exc:
-                self._fail(exc)
-            except Exception as exc:
-                name = type(self.synthesizer).__name__
-                why = f"{type(exc).__name__}: {exc}"
-                self._fail(StageError(f"synthesizer {name} failed mid-utterance: {why}"))
-
-    def _speak(self, utterance: Utterance) -> None:
-        """Stream one utterance onto the timeline: placed at its first audio, written while
-        there is room, its events fed shifted; a refusal by the synthesizer fails it alone."""
-        gen = self._gen
-        offset: int | None = None
-        pending: list[Event] = []
-        end = 0
-        failure: MimikaError | None = None
-        cap = limit("max_utterance_seconds")
-        with self._lock:
-            self._playing.append(utterance)
-        stream = synthesis_stream(self.synthesizer, utterance.text, self.sample_rate)
-        with contextlib.closing(stream):
-            try:
-                for item in stream:
-                    if gen != self._gen or self._stop.is_set():
-                        return
-                    if _past(item, cap):  # cut off: the audio up to the cap plays, nothing after
-                        if not isinstance(item, AudioChunk):
-                            continue
-                        failure = ConfigError(
-                            f"utterance {utterance.id} is longer than {cap:g} s (max_utterance_seconds; "
-                            "set MIMIKA_MAX_UTTERANCE_SECONDS to raise it): cut off there"
-                        )
-                        item = _cut(item, cap)
-                        if not len(item.samples):
-                            break
-                    if isinstance(item, AudioChunk):
-                        if offset is None:
-                            offset = self._place(utterance, pending, gen)
-                        if not self._wait_for_room(gen):
-                            return
-                        with self._lock:
-                            if gen != self._gen:
-                                return
-                            self._out.write(
-                                AudioChunk(item.samples, item.start_sample + offset, item.sample_rate)
-                            )
-                        if utterance.first_write_at is None:
-                            utterance.first_write_at = time.monotonic()
-                        end = max(end, item.end_sample)
-                    elif offset is None:
-                        pending.append(item)
-                    else:
-                        self._feed(item, offset, utterance, gen)
-                        end = max(end, math.ceil(item.end * self.sample_rate))
-                    if failure is not None:
-                        break
-            except UtteranceFailed as failed:
-                failure = failed.error
-        with self._lock:
-            if gen != self._gen:
-                return
-            if offset is None and failure is None:
-                offset = self._place(utterance, pending, gen)
-                for event in pending:
-                    end = max(end, math.ceil(event.end * self.sample_rate))
-            if offset is not None:  # what was written plays out, the face settles after it
-                utterance.end_sample = offset + end
-                self._cues.wake()
-                with self._mapper_lock:
-                    self.mapper.finish(utterance.end_sample / self.sample_rate)
-                self._out.release()
-            if failure is not None:
-                log.debug("utterance %d failed: %s", utterance.id, failure)
-                self._callbacks.emit("error", utterance, failure)
-                self._end(utterance, "failed", failure)
-
-    def _place(self, utterance: Utterance, pending: list[Event], gen: int) -> int:
-        """Put the utterance on the timeline (where its audio starts, returned) and feed the
-        events that came before its first audio."""
-        with self._lock:
-            offset = self._out.next_free()
-            utterance.start_sample = offset
-            self._out.hold(offset)
-        self._cues.wake()
-        for event in pending:
-            self._feed(event, offset, utterance, gen)
-        return offset
-
-    def _wait_for_room(self, gen: int) -> bool:
-        while not self._stop.is_set() and gen == self._gen:
-            if self._out.wait_for_room(self.config.buffer_ahead, 0.05):
-                return True
-        return False
-
-    def _feed(self, event: Event, offset: int, utterance: Utterance, gen: int) -> None:
-        shifted = shift(event, offset / self.sample_rate)
-        with self._mapper_lock:
-            if gen != self._gen:
-                return
-            self.mapper.feed(shifted)
-        kind = "word" if isinstance(shifted, Word) else "emotion" if isinstance(shifted, Emotion) else None
-        if kind is not None:
-            self._cues.add(shifted.start, kind, utterance, shifted)
-
     # --- render loop -------------------------------------------------------------------
     def _render_loop(self, ready: threading.Event | None, until: Callable[[], bool] | None = None) -> None:
         self._frames.renderer, self._frames.animator = self.renderer, self.animator
@@ -439,16 +324,3 @@ class LiveDriver:
         self._threads.append(thread)
         thread.start()
         return thread
-
-
-def _past(item: AudioChunk | Event, seconds: float) -> bool:
-    """Whether a synthesizer's item (utterance time) ends after an utterance's cap."""
-    if isinstance(item, AudioChunk):
-        return item.end_sample > seconds * item.sample_rate
-    return item.end > seconds
-
-
-def _cut(chunk: AudioChunk, seconds: float) -> AudioChunk:
-    """The part of `chunk` before `seconds` (utterance time)."""
-    keep = max(0, round(seconds * chunk.sample_rate) - chunk.start_sample)
-    return AudioChunk(chunk.samples[:keep], chunk.start_sample, chunk.sample_rate)
