@@ -22,7 +22,7 @@ from mimika.pipeline.plugins import load_registry
 from mimika.pipeline.stages import BuildContext
 from mimika.pipeline.text import TextError, parse_marked_text
 from mimika.pipeline.transcript import load_transcript, read_transcript
-from mimika.plugins.assistant.server import check_binding
+from mimika.plugins.assistant.handshake import check_binding
 from mimika.plugins.core.replay import ReplaySynthesizer
 from mimika.plugins.interop import builtin_formats
 

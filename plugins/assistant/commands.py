@@ -174,7 +174,7 @@ class ServeConfig(BaseModel):
 
 def serve_origins(profile: Any, given: tuple[str, ...]) -> tuple[str, ...]:
     """The allowed origins of the profile's `serve:` section and of --allow-origin, checked."""
-    from .server import check_origins
+    from .handshake import check_origins
 
     where = f"{profile.origin('serve')}: serve"
     config = validate_section(ServeConfig, profile.section("serve"), where)
@@ -231,7 +231,8 @@ def serve(
 
     With --web the same port also serves a page that draws the face (docs/web.md).
     """
-    from .server import AssistantServer, ServerOptions, check_binding
+    from .handshake import check_binding
+    from .server import AssistantServer, ServerOptions
 
     check_binding(host, token)  # before building anything: a refused binding costs nothing
     limits = Limits(max_message_bytes=max_message_bytes, max_queue=max_queue)
@@ -310,7 +311,7 @@ def serve(
 def _web_side(assistant: Any, host: str) -> Any:
     """The page and its viewers (the registry's "page" named "web": plugins/web), for `--web`
     or a profile's `renderer: {use: web}`."""
-    from .server import is_loopback
+    from .handshake import is_loopback
 
     registry = assistant.pipeline.registry if assistant.pipeline is not None else None
     page = BuildContext(registry=registry).capability("page", "web")

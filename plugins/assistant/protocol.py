@@ -253,3 +253,10 @@ def error_event(code: str, message: str, ref: Any = None) -> dict[str, Any]:
     if ref is not None:
         event["ref"] = ref
     return event
+
+
+def with_ref(event: dict[str, Any], ref: Any) -> dict[str, Any]:
+    """`event` answering the message whose `ref` it carries back (none: as it is)."""
+    if ref is not None:
+        event["ref"] = ref
+    return event

@@ -68,14 +68,14 @@ class ServerVoice:
         self._soon(self._drop_turn)
 
     def _drop_turn(self) -> None:
-        self.server._turn += 1
+        self.server.turns.interrupt()
 
     def _turn(self, text: str) -> None:
         self._soon(lambda: self._start_turn(text))
 
     def _start_turn(self, text: str) -> None:
         message = Chat(text[: self.server.options.limits.max_text_chars])
-        self.server._start_chat(self.everyone, message)
+        self.server.turns.start(self.everyone, message)
 
     def _event(self, event: Any) -> None:
         message = listen_message(event)

@@ -10,10 +10,10 @@ tessellator straight into the renderer's float32 layout.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from functools import partial
 from pathlib import Path
-from typing import Any, Literal, cast
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field
@@ -31,13 +31,12 @@ from mimika.pipeline.api import (
 )
 
 from .blend import midpoint_blend, weighted_pose
-from .fitting import Grid
 from .model import HeadModel, Part, builtin_model_paths, load_model
 from .primitives import PIVOT, lid_net, rotation
 from .rig import RECIPES, ArkitRig, apply_identity, identity_coefficients
-from .surface import grid_indices, grid_uv
+from .seams import weld_seams
 from .texture import photo_texture
-from .weld import Weld, make_weld
+from .topology import part_topologies
 
 _ACTIVE = 1e-4
 
@@ -115,9 +114,11 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         self._values: np.ndarray | None = None
         self._gpu_layout: Any = None
         """plugins/nurbs/gpu.py's FrameLayout, once the web renderer asks for frames."""
-        self._topology = self._make_topology()
-        self._weld_frames: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
-        self._welds = self._make_welds()
+        photo = None
+        if cfg.texture:
+            photo = photo_texture(self.context.resolve(cfg.texture), self._head_tess.evaluate()[:, :3])
+        self._topology = part_topologies(self.model, self._sizes, photo)
+        self._welds, self._weld_frames = weld_seams(self.model, self.rig, self._sizes, self._tess)
 
     # -- set-up ------------------------------------------------------------------------
 
@@ -160,83 +161,6 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         radial /= np.maximum(np.linalg.norm(radial, axis=-1, keepdims=True), 1e-9)
         self.breath_delta = (w * (0.0015 * radial + np.array([0.0, 0.001, 0.0]))).reshape(-1)
         self._pose = np.empty(flat)
-
-    def _make_welds(self) -> list[tuple[int, int, Weld]]:
-        """(part slot, the other part's skin index, weld) for each seam the model names in info
-        "welds" (pairs of skin part names, welded both ways). Each weld's frames (the other
-        surface's point and tangents at its rows) are kept for the neutral net and per target
-        that moves the other surface there: a pose's frame is their weighted sum (eq. 11 again),
-        where gathering the posed net each frame cost 1-2 ms."""
-        if self.rig is None:
-            return []
-        slot = {p.name: k for k, p in enumerate(self.model.parts)}
-        skin = {p.name: k for k, p in enumerate(self.rig.skin)}
-        welds = []
-        for pair in self.model.info.get("welds", []):
-            for a, b in (pair, pair[::-1]):
-                pa, pb = self.model.part(a), self.model.part(b)
-                if pa.texture is None or pb.texture is None or pa.texture.shape[-1] != 4:
-                    continue
-                nu, nv = self._sizes[a]
-                neutral = self._tess[a].evaluate()
-                grid = neutral[:, :3].reshape(nu, nv, 3)
-                edge = float(np.median(np.linalg.norm(np.diff(grid, axis=0), axis=2)))
-                texel = edge * (nu - 1) / pa.texture.shape[1]
-                weld = make_weld(
-                    neutral, grid_uv(nu, nv), pa.texture[..., 3], texel,
-                    Grid(pb.knots_u, pb.knots_v), pb.control, pb.texture[..., 3],
-                )  # fmt: skip
-                welds.append((slot[a], skin[b], weld))
-                self._weld_frames.append(self._frames(weld, skin[b]))
-        return welds
-
-    def _frames(self, weld: Weld, other: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(neutral frame (K*9,), target rows (T,), their frames (T, K*9)) of a weld toward skin
-        part `other`, for the targets whose displacement reaches the weld's control points."""
-        rig = self.rig
-        assert rig is not None
-        lo, hi = 3 * rig.offsets[other], 3 * rig.offsets[other + 1]
-        shape = rig.skin[other].control.shape
-        base = weld.frame(rig.skin[other].control).reshape(-1)
-        used = np.unique(weld.index)
-        rows = [k for k in range(len(rig.names)) if np.any(rig.deltas[k, lo:hi].reshape(-1, 3)[used])]
-        frames = [weld.frame(rig.deltas[k, lo:hi].reshape(shape)).reshape(-1) for k in rows]
-        return base, np.array(rows, np.int64), np.array(frames).reshape(len(rows), base.size)
-
-    def _make_topology(self) -> tuple[PartTopology, ...]:
-        parts = []
-        for part in self.model.parts:
-            nu, nv = self._sizes[part.name]
-            if part.kind == "mesh":
-                parts.append(
-                    PartTopology(
-                        name=part.name,
-                        indices=part.arrays["triangles"].astype(np.uint32),
-                        uv=np.zeros((nu, 2), np.float32),
-                        color=_rgb(part.color),
-                        specular=part.specular,
-                        shininess=part.shininess,
-                    )
-                )
-                continue
-            uv = grid_uv(nu, nv)
-            texture = part.texture
-            if part.kind == "head" and self.config.texture:
-                neutral = self._head_tess.evaluate()[:, :3]
-                path = self.context.resolve(self.config.texture)
-                texture, uv = photo_texture(path, neutral)
-            parts.append(
-                PartTopology(
-                    name=part.name,
-                    indices=_untrimmed_triangles(grid_indices(nu, nv), uv, texture),
-                    uv=uv,
-                    texture=texture,
-                    color=_rgb(part.color),
-                    specular=part.specular,
-                    shininess=part.shininess,
-                )
-            )
-        return tuple(parts)
 
     # -- the stage -----------------------------------------------------------------------
 
@@ -419,35 +343,9 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         return upper, lower
 
 
-def _untrimmed_triangles(indices: np.ndarray, uv: np.ndarray, texture: np.ndarray | None) -> np.ndarray:
-    """Drop the triangles that lie wholly where an RGBA texture trims the surface (alpha 0),
-    so the rasterizer never sees them (the fragment shader discards the rest of the cut).
-    The kept region is grown by one tessellation cell first, so no kept sliver is lost."""
-    if texture is None or texture.ndim != 3 or texture.shape[2] != 4:
-        return indices
-    kept = texture[..., 3] >= 128  # the shader discards below 1/2
-    h, w = kept.shape
-    cells = int(np.sqrt(len(uv)))
-    grow = int(np.ceil(max(h, w) / max(cells - 1, 1))) + 1
-    grown = kept.copy()
-    for axis in (0, 1):
-        for shift in range(1, grow + 1):
-            grown |= np.roll(kept, shift, axis) | np.roll(kept, -shift, axis)
-        kept = grown.copy()
-    col = np.clip((uv[:, 0] * w).astype(int), 0, w - 1)
-    row = np.clip(((1.0 - uv[:, 1]) * h).astype(int), 0, h - 1)
-    inside = grown[row, col]
-    return indices[inside[indices].any(axis=1)]
-
-
 def _skin_size(part: Part, tessellation: int) -> int:
     """Vertices per side of a skin surface: the animator's tessellation times the part's share."""
     return max(4, round(tessellation * float(part.params.get("tessellation", 1.0))))
-
-
-def _rgb(color: Sequence[float]) -> tuple[float, float, float]:
-    """A part's colour as floats (a model file's is a list of three, read as a tuple)."""
-    return cast("tuple[float, float, float]", tuple(float(c) for c in color))  # tuple() has no length
 
 
 def _frozen(array: np.ndarray) -> np.ndarray:

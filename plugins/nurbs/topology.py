@@ -1,0 +1,77 @@
+"""Each part's topology for the renderer, built once per animator."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import cast
+
+import numpy as np
+
+from mimika.pipeline.api import PartTopology
+
+from .model import HeadModel
+from .surface import grid_indices, grid_uv
+
+
+def part_topologies(
+    model: HeadModel, sizes: dict[str, tuple[int, int]], photo: tuple[np.ndarray, np.ndarray] | None
+) -> tuple[PartTopology, ...]:
+    """What the renderer draws of each part: triangles (those a trimming texture cuts away
+    dropped), uv, texture and material; `photo` is the head's (texture, uv) from a photo."""
+    parts = []
+    for part in model.parts:
+        nu, nv = sizes[part.name]
+        if part.kind == "mesh":
+            parts.append(
+                PartTopology(
+                    name=part.name,
+                    indices=part.arrays["triangles"].astype(np.uint32),
+                    uv=np.zeros((nu, 2), np.float32),
+                    color=_rgb(part.color),
+                    specular=part.specular,
+                    shininess=part.shininess,
+                )
+            )
+            continue
+        uv = grid_uv(nu, nv)
+        texture = part.texture
+        if part.kind == "head" and photo is not None:
+            texture, uv = photo
+        parts.append(
+            PartTopology(
+                name=part.name,
+                indices=_untrimmed_triangles(grid_indices(nu, nv), uv, texture),
+                uv=uv,
+                texture=texture,
+                color=_rgb(part.color),
+                specular=part.specular,
+                shininess=part.shininess,
+            )
+        )
+    return tuple(parts)
+
+
+def _untrimmed_triangles(indices: np.ndarray, uv: np.ndarray, texture: np.ndarray | None) -> np.ndarray:
+    """Drop the triangles that lie wholly where an RGBA texture trims the surface (alpha 0),
+    so the rasterizer never sees them (the fragment shader discards the rest of the cut).
+    The kept region is grown by one tessellation cell first, so no kept sliver is lost."""
+    if texture is None or texture.ndim != 3 or texture.shape[2] != 4:
+        return indices
+    kept = texture[..., 3] >= 128  # the shader discards below 1/2
+    h, w = kept.shape
+    cells = int(np.sqrt(len(uv)))
+    grow = int(np.ceil(max(h, w) / max(cells - 1, 1))) + 1
+    grown = kept.copy()
+    for axis in (0, 1):
+        for shift in range(1, grow + 1):
+            grown |= np.roll(kept, shift, axis) | np.roll(kept, -shift, axis)
+        kept = grown.copy()
+    col = np.clip((uv[:, 0] * w).astype(int), 0, w - 1)
+    row = np.clip(((1.0 - uv[:, 1]) * h).astype(int), 0, h - 1)
+    inside = grown[row, col]
+    return indices[inside[indices].any(axis=1)]
+
+
+def _rgb(color: Sequence[float]) -> tuple[float, float, float]:
+    """A part's colour as floats (a model file's is a list of three, read as a tuple)."""
+    return cast("tuple[float, float, float]", tuple(float(c) for c in color))  # tuple() has no length
