@@ -13,6 +13,10 @@ import pytest
 BROWSER = [pytest.mark.timeout(180), pytest.mark.slow]
 """Chromium or Firefox driving the page: start, model download, WebGL on a software rasterizer."""
 
+FIREFOX = [pytest.mark.timeout(400), pytest.mark.slow]
+"""Firefox, whose first sound can hold its page for minutes on a saturated machine
+(tests/web_firefox.py REPLY_SECONDS)."""
+
 MICROPHONE = [pytest.mark.timeout(180), pytest.mark.slow]
 """Speech played into a virtual microphone and recognized, or spoken at a terminal."""
 

@@ -22,11 +22,19 @@ def test_aligned_timing_matches_espeaks_exact_events():
     text = "We will walk with Will when [joy] the weather is warm."
     aligned = Pyttsx3Synthesizer(Pyttsx3Synthesizer.Config(voice="en-us", rate=175, timing="aligned"))
     assert aligned.timing == "aligned"
-    events = [e for e in aligned.synthesize(parse_marked_text(text)) if not hasattr(e, "samples")]
+    items = list(aligned.synthesize(parse_marked_text(text)))
+    events = [e for e in items if not hasattr(e, "samples")]
     exact = EspeakSynthesizer(EspeakSynthesizer.Config(voice="en-us", rate=175))
     truth = [e for e in exact.synthesize(parse_marked_text(text)) if isinstance(e, Phoneme)]
-    errors = boundary_errors([e for e in events if isinstance(e, Phoneme)], truth) * 1000
-    assert errors.size > 20 and np.median(errors) <= 15
+    phonemes = [e for e in events if isinstance(e, Phoneme)]
+    errors = boundary_errors(phonemes, truth) * 1000
+    # what a failure needs to be explained: the two recordings' lengths and where each starts
+    samples = sum(len(c.samples) for c in items if hasattr(c, "samples"))
+    seen = f"{samples} samples, {len(phonemes)} vs {len(truth)} phonemes, errors {np.round(errors[:12])}"
+    seen += (
+        f", starts {[round(p.start, 3) for p in phonemes[:6]]} vs {[round(p.start, 3) for p in truth[:6]]}"
+    )
+    assert errors.size > 20 and np.median(errors) <= 15, seen
     words = [e for e in events if isinstance(e, Word)]
     assert [w.text for w in words] == [
         "We",

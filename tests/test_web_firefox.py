@@ -21,7 +21,7 @@ from web_browser import compare, offline_image
 from web_firefox import Firefox, need_firefox
 from xvfb_server import xvfb
 
-pytestmark = budgets.BROWSER
+pytestmark = budgets.FIREFOX
 
 SIZE = 320
 

@@ -43,6 +43,15 @@ PREFS = {
 }
 
 
+REPLY_SECONDS = 200
+"""How long one remote call may wait for Firefox's answer. Why so long: with both cores
+saturated (two test workers, or CPU hogs beside them), about one Firefox start in ten answered
+nothing for 150-165 s right after the page's first sound, and then went on. The page's thread
+waits there on the audio server thread of Firefox's main process (AudioIPC), which waits on
+the lock of its PulseAudio client's main loop: Firefox's stall, not the page's (Chromium shows none). The
+module's budget (budgets.FIREFOX) covers one."""
+
+
 def need_firefox() -> None:
     if FIREFOX is None:
         missing("the Firefox page tests need firefox (run tools/system_deps.sh)")
@@ -96,7 +105,7 @@ class Firefox:
         async def roundtrip() -> Any:
             await self.ws.send(json.dumps({"id": ident, "method": method, "params": params}))
             while True:
-                message = json.loads(await asyncio.wait_for(self.ws.recv(), 60))
+                message = json.loads(await asyncio.wait_for(self.ws.recv(), REPLY_SECONDS))
                 if message.get("id") == ident:
                     if message.get("type") == "error":
                         raise AssertionError(f"{method}: {message.get('error')}: {message.get('message')}")
