@@ -46,6 +46,17 @@ if TYPE_CHECKING:  # each loaded on first use, below
     from .files import atomic_output, check_output_file, check_regular_file, read_limited
     from .limits import ENV_PREFIX, check_media_seconds, limit
     from .live import LiveDriver, Utterance
+    from .pieces import (
+        WORD_PATTERN,
+        SpeakPiece,
+        SpokenPiece,
+        aligned_piece,
+        break_seconds,
+        marker_events,
+        match_word_groups,
+        speech_pieces,
+        stream_pieces,
+    )
     from .profile import STAGE_SECTIONS, Profile, load_profile, validate_section
     from .recording import write_recording
     from .runner import Pipeline, build_pipeline, run_offline, synthesize_all
@@ -165,6 +176,15 @@ _LAZY: dict[str, str] = {
     "StageConfig": ".stages",
     "Synthesizer": ".stages",
     "Timing": ".stages",
+    "WORD_PATTERN": ".pieces",
+    "SpeakPiece": ".pieces",
+    "SpokenPiece": ".pieces",
+    "aligned_piece": ".pieces",
+    "stream_pieces": ".pieces",
+    "break_seconds": ".pieces",
+    "marker_events": ".pieces",
+    "match_word_groups": ".pieces",
+    "speech_pieces": ".pieces",
     "Break": ".text",
     "EmotionMarker": ".text",
     "MarkedText": ".text",
@@ -215,6 +235,7 @@ __all__ = [
     "STAGE_SECTIONS",
     "VERTEX_FLOATS",
     "VISEMES",
+    "WORD_PATTERN",
     "Aligned",
     "Aligner",
     "Animator",
@@ -270,6 +291,8 @@ __all__ = [
     "Scene",
     "Sentence",
     "Shading",
+    "SpeakPiece",
+    "SpokenPiece",
     "SsmlText",
     "Stage",
     "StageConfig",
@@ -286,7 +309,9 @@ __all__ = [
     "WallClock",
     "Word",
     "__version__",
+    "aligned_piece",
     "atomic_output",
+    "break_seconds",
     "build_pipeline",
     "canonical_emotion",
     "check_media_seconds",
@@ -309,6 +334,8 @@ __all__ = [
     "load_profile",
     "load_registry",
     "load_transcript",
+    "marker_events",
+    "match_word_groups",
     "one_line",
     "parse_marked_text",
     "pick_format",
@@ -319,6 +346,8 @@ __all__ = [
     "run_offline",
     "signals_deferred",
     "speakable_text",
+    "speech_pieces",
+    "stream_pieces",
     "synthesize_all",
     "terminate_cleanly",
     "validate_section",

@@ -16,7 +16,6 @@ import atexit
 import contextlib
 import difflib
 import io
-import itertools
 import logging
 import os
 import re
@@ -30,25 +29,23 @@ import numpy as np
 from pydantic import Field
 
 from mimika.pipeline.api import (
+    WORD_PATTERN,
     AudioChunk,
-    Break,
     BuildContext,
     ConfigError,
-    Emotion,
-    EmotionMarker,
     Event,
-    Mark,
     MarkedText,
-    Marker,
-    NamedMark,
     Phoneme,
-    Sentence,
+    SpokenPiece,
     StageConfig,
     StageError,
     Synthesizer,
     Timing,
     Word,
+    aligned_piece,
+    match_word_groups,
     speakable_text,
+    stream_pieces,
 )
 
 from .align import DEFAULT_MODEL, DurationModel, align, is_pause
@@ -58,10 +55,6 @@ log = logging.getLogger(__name__)
 LOCK = threading.Lock()
 """pyttsx3 keeps one engine per driver per process; it is not safe to use from two threads."""
 
-CHUNK_SAMPLES = 2048
-MAX_PIECE_CHARS = 1000
-_WORD = re.compile(r"\w+(?:['’-]\w+)*")
-_SENTENCE_END = re.compile(r"[.!?…]+[\"')\]]*\s+|\n\s*")
 _CLAUSE_PUNCT = re.compile(r"[,;:.!?…—–()]")
 
 
@@ -187,49 +180,15 @@ class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
         return self._stream(marked)
 
     def _stream(self, text: MarkedText) -> Iterator[AudioChunk | Event]:
-        offset = 0
-        rate = self.sample_rate
-        pending = sorted(text.markers, key=lambda m: m.position)  # stable: source order at one position
-        pieces = _pieces(text)
-        for number, (start, end) in enumerate(pieces):
-            final = number == len(pieces) - 1
-            here = [m for m in pending if m.position < end or final]
-            pending = pending[len(here) :]
-            # a break stands where a piece starts (pieces are cut there), or at the very end
-            lead = sum(m.seconds for m in here if isinstance(m, Break) and m.position <= start)
-            tail = sum(m.seconds for m in here if isinstance(m, Break) and m.position > start)
-            events: list[Event] = []
-            words: list[tuple[int, Word]] = []
-            speech = np.zeros(0, dtype=np.int16)
+        def speak(start: int, end: int, offset: int) -> SpokenPiece:
             piece = text.text[start:end]
-            silence_before = np.zeros(round(lead * rate), dtype=np.int16)
-            speech_offset = offset + len(silence_before)
-            if _WORD.search(piece):
-                speech, got = self._speak_piece(piece)
-                if got != rate:
-                    raise StageError(f"pyttsx3 changed sample rate from {rate} to {got} Hz")
-                events, words = self._estimate(text, start, piece, speech, speech_offset)
-            marks = [m for m in here if not isinstance(m, Break)]
-            if not final:  # a mark after this piece's last word belongs to the next piece's first
-                last_word = words[-1][0] if words else -1
-                carried: list[Marker] = [m for m in marks if m.position > last_word]
-                pending = carried + pending
-                marks = [m for m in marks if m.position <= last_word]
-            events += self._marker_events(marks, words, speech_offset + len(speech))
-            silence_after = np.zeros(round(tail * rate), dtype=np.int16)
-            if len(silence_before):
-                events.append(self._phoneme(offset, speech_offset, "_"))
-            if len(silence_after):
-                after = speech_offset + len(speech)
-                events.append(self._phoneme(after, after + len(silence_after), "_"))
-            audio = np.concatenate([silence_before, speech, silence_after])
-            for i in range(0, len(audio), CHUNK_SAMPLES):
-                samples = audio[i : i + CHUNK_SAMPLES].astype(np.float32) * np.float32(1.0 / 32768.0)
-                yield AudioChunk(samples, offset + i, rate)
-            if len(speech):
-                events.append(Sentence(speech_offset / rate, (speech_offset + len(speech)) / rate))
-            yield from sorted(events, key=lambda e: (isinstance(e, Sentence), e.start))
-            offset += len(audio)
+            speech, got = self._speak_piece(piece)
+            if got != self.sample_rate:
+                raise StageError(f"pyttsx3 changed sample rate from {self.sample_rate} to {got} Hz")
+            events, words = self._estimate(text, start, piece, speech, offset)
+            return speech.astype(np.float32) * np.float32(1.0 / 32768.0), events, words
+
+        return stream_pieces(text, speak, self.sample_rate, self.alphabet)
 
     def _estimate(
         self, text: MarkedText, start: int, piece: str, audio: np.ndarray, offset: int
@@ -237,7 +196,7 @@ class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
         """Estimated phonemes and words of one piece; words also with their plain-text start."""
         if self.config.timing == "aligned":
             return self._aligned(text, start, piece, audio, offset)
-        found = list(_WORD.finditer(piece))
+        found = list(WORD_PATTERN.finditer(piece))
         phonemes = self._phonemes(piece, [m.group(0) for m in found])
         breaks = {
             i for i, m in enumerate(found[:-1]) if _CLAUSE_PUNCT.search(piece[m.end() : found[i + 1].start()])
@@ -262,27 +221,11 @@ class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
     ) -> tuple[list[Event], list[tuple[int, Word]]]:
         """The piece's phonemes and words by espeak + DTW against the engine's own audio."""
         assert self.aligner is not None  # built where timing is "aligned"
-        found = self.aligner(
-            audio.astype(np.float32) / 32768.0, self.sample_rate, MarkedText.plain(piece), self.phoneme_voice
+        samples = audio.astype(np.float32) / 32768.0
+        span = (start, start + len(piece))
+        return aligned_piece(
+            self.aligner, self.phoneme_voice, self.alphabet, text, span, samples, self.sample_rate, offset
         )
-        shift = offset / self.sample_rate
-        events: list[Event] = []
-        words: list[tuple[int, Word]] = []
-        for event in found.events:
-            if isinstance(event, Phoneme):
-                events.append(Phoneme(event.start + shift, event.end + shift, event.symbol, self.alphabet))
-            elif isinstance(event, Word) and event.char_start >= 0:
-                first, last = start + event.char_start, start + event.char_end - 1
-                word = Word(
-                    event.start + shift,
-                    event.end + shift,
-                    event.text,
-                    text.source_position(first),
-                    text.source_position(last) + 1,
-                )
-                words.append((first, word))
-                events.append(word)
-        return events, words
 
     def _phoneme(self, start: int, end: int, symbol: str) -> Phoneme:
         return Phoneme(start / self.sample_rate, end / self.sample_rate, symbol or "_", self.alphabet)
@@ -295,33 +238,10 @@ class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
             return self.phonemizer.phonemes(text, voice, ipa)
 
         groups = [g for clause in phonemes(piece) for g in clause.split()]
-        if len(groups) != len(words):
-            # numbers and abbreviations make several phoneme words: count them word by word
-            counts = [len(" ".join(phonemes(w)).split()) for w in words]
-            if sum(counts) != len(groups):
-                return [_split(" ".join(phonemes(w))) for w in words]
-            merged, i = [], 0
-            for count in counts:
-                merged.append(" ".join(groups[i : i + count]))
-                i += count
-            groups = merged
-        return [_split(group) for group in groups]
-
-    def _marker_events(self, markers: list[Any], words: list[tuple[int, Word]], end: int) -> list[Event]:
-        """Emotion and Mark events at the start of the first word at or after each marker."""
-        out: list[Event] = []
-        for marker in markers:
-            if isinstance(marker, Break):
-                continue
-            following = [w for plain, w in words if plain >= marker.position]
-            when = (
-                following[0].start if following else (words[-1][1].end if words else end / self.sample_rate)
-            )
-            if isinstance(marker, EmotionMarker):
-                out.append(Emotion(when, marker.name, marker.intensity))
-            elif isinstance(marker, NamedMark):
-                out.append(Mark(when, marker.name))
-        return out
+        matched = match_word_groups(groups, words, lambda word: " ".join(phonemes(word)).split())
+        if matched is None:
+            return [_split(" ".join(phonemes(w))) for w in words]
+        return [_split(" ".join(groups[i] for i in indices)) for indices in matched]
 
     def close(self) -> None:
         """The pyttsx3 engine is shared by the process and stays for the next stage."""
@@ -329,22 +249,6 @@ class Pyttsx3Synthesizer(Synthesizer["Pyttsx3Synthesizer.Config"]):
 
 def _split(group: str) -> list[str]:
     return [p for p in re.split(r"[|\s]+", group) if p and not is_pause(p)]
-
-
-def _pieces(text: MarkedText) -> list[tuple[int, int]]:
-    """(start, end) plain-text ranges, one sentence each, also cut wherever a break stands."""
-    cuts = {0, len(text.text)}
-    cuts.update(m.end() for m in _SENTENCE_END.finditer(text.text))
-    cuts.update(m.position for m in text.markers if isinstance(m, Break))
-    edges = sorted(cuts)
-    limited: list[int] = [0]
-    for edge in edges[1:]:  # a run-on "sentence" is cut at spaces, so that no piece is huge
-        while edge - limited[-1] > MAX_PIECE_CHARS:
-            space = text.text.rfind(" ", limited[-1] + 1, limited[-1] + MAX_PIECE_CHARS)
-            limited.append(space + 1 if space > limited[-1] else limited[-1] + MAX_PIECE_CHARS)
-        limited.append(edge)
-    edges = limited
-    return [(a, b) for a, b in itertools.pairwise(edges) if b > a] or [(0, len(text.text))]
 
 
 _ENGINES: dict[str | None, Any] = {}
