@@ -13,6 +13,7 @@ timing "aligned": the registry's aligner finds its phonemes in its audio.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import re
 import threading
@@ -82,7 +83,9 @@ class PiperSynthesizer(Synthesizer["PiperSynthesizer.Config"]):
         max_chars: int = Field(500_000, ge=1)
         """Longer texts are refused with an error rather than synthesized for hours."""
 
-    def __init__(self, config: PiperSynthesizer.Config | None = None, context: BuildContext | None = None) -> None:
+    def __init__(
+        self, config: PiperSynthesizer.Config | None = None, context: BuildContext | None = None
+    ) -> None:
         super().__init__(config, context)
         cfg = self.config
         files = find_voice(cfg.voice, self.context.resolve)
@@ -163,7 +166,9 @@ class PiperSynthesizer(Synthesizer["PiperSynthesizer.Config"]):
         spans = group_spans(units)
         found = list(WORD_PATTERN.finditer(piece))
         order = sorted(spans)
-        matched = match_word_groups([spans[g][2] for g in order], [m.group(0) for m in found], self._word_groups)
+        matched = match_word_groups(
+            [spans[g][2] for g in order], [m.group(0) for m in found], self._word_groups
+        )
         rate = self.sample_rate
         times: list[tuple[int, int]]
         if matched is not None and all(matched):
@@ -173,7 +178,7 @@ class PiperSynthesizer(Synthesizer["PiperSynthesizer.Config"]):
             first, last = speech[0].start, speech[-1].end
             weights = np.cumsum([0] + [len(m.group(0)) for m in found], dtype=np.float64)
             edges = first + (last - first) * weights / max(1.0, weights[-1])
-            times = [(round(a), round(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+            times = [(round(a), round(b)) for a, b in itertools.pairwise(edges)]
         words: list[tuple[int, Word]] = []
         for match, (a, b) in zip(found, times, strict=True):
             plain_first, plain_last = start + match.start(), start + match.end() - 1
@@ -218,4 +223,3 @@ def rate_factor(value: str) -> float:
     amount = float(number) / (100.0 if percent else 1.0)
     factor = 1.0 + amount if sign == "+" else 1.0 - amount if sign == "-" else amount
     return min(4.0, max(0.25, factor))
-
