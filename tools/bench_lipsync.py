@@ -3,8 +3,10 @@
     .venv/bin/python tools/bench_lipsync.py            # tools/lipsync_corpus.yaml, all 53
     .venv/bin/python tools/bench_lipsync.py --quick    # the entries marked quick
     .venv/bin/python tools/bench_lipsync.py --set lead=0.04 --per-clip
+    .venv/bin/python tools/bench_lipsync.py --synthesizer piper   # the English entries in Piper's voice
 
-Each sentence is spoken by espeak-ng, mapped by the `visemes` mapper (idle life off: no
+Each sentence is spoken by espeak-ng (or, with --synthesizer piper, by Piper's voice: the
+English entries, rate 170 wpm read as Piper's natural speed), mapped by the `visemes` mapper (idle life off: no
 blinks, gaze or head sway in the pixels) and rendered to a 160x160, 30 fps MP4 with the
 camera on the mouth (renders are cached by content in --cache and reused). Measured:
 - edit: normalized edit distance from the reference (espeak's phonemes mapped with
@@ -128,10 +130,13 @@ class Clip:
     """Viseme weights sampled every millisecond on `grid`."""
 
 
-def speak(entry: Entry, mapper_config: dict) -> Clip:
+def speak(entry: Entry, mapper_config: dict, synthesizer: str = "espeak") -> Clip:
     registry = load_registry()
-    synth_cls = registry.get("synthesizer", "espeak").factory
-    synth = synth_cls(synth_cls.Config(voice=entry.voice, rate=entry.rate))
+    synth_cls = registry.get("synthesizer", synthesizer).factory
+    if synthesizer == "piper":
+        synth = synth_cls(synth_cls.Config(rate=entry.rate / 170))
+    else:
+        synth = synth_cls(synth_cls.Config(voice=entry.voice, rate=entry.rate))
     items = list(synth.synthesize(entry.text))
     synth.close()
     chunks = [i for i in items if isinstance(i, AudioChunk)]
@@ -505,16 +510,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="only the entries marked quick")
     parser.add_argument("--set", action="append", default=[], help="a mapper key, e.g. lead=0.04")
     parser.add_argument("--per-clip", action="store_true", help="a line per clip too")
+    parser.add_argument("--synthesizer", choices=("espeak", "piper"), default="espeak")
     parser.add_argument("--cache", type=Path, default=Path(tempfile.gettempdir()) / "mimika-bench-lipsync")
     args = parser.parse_args(argv)
     entries = [e for e in load_corpus(args.corpus) if e.quick or not args.quick]
+    if args.synthesizer == "piper":  # the voice here is English
+        entries = [e for e in entries if e.voice.startswith("en")]
     config = parse_set(args.set)
     args.cache.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     cal = calibrate(args.cache)
     results = []
     for entry in entries:
-        results.append(measure(speak(entry, config), cal, args.cache))
+        results.append(measure(speak(entry, config, args.synthesizer), cal, args.cache))
         if args.per_clip:
             print(per_clip(results[-1]), flush=True)
     print(table(results, time.perf_counter() - started))

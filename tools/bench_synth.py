@@ -3,6 +3,7 @@
     .venv/bin/python tools/bench_synth.py              # everything (about half a minute)
     .venv/bin/python tools/bench_synth.py --runs 9     # more runs per median
     .venv/bin/python tools/bench_synth.py --accuracy-only
+    .venv/bin/python tools/bench_synth.py --piper-only   # Piper and espeak side by side
 
 Figures are medians of several runs. The long-text memory figure runs in a
 subprocess of its own so that its peak RSS is not the rest of the benchmark's.
@@ -148,13 +149,63 @@ def accuracy(note: str) -> None:
     print(f"  pyttsx3 first chunk, 12-word sentence: {first_chunk_ms(estimated, SENTENCE_12, 5):.1f} ms")
 
 
+def piper_side_by_side(runs: int) -> None:
+    """Piper's voice against espeak in this run: load, first chunk, speed, timing against DTW."""
+    import difflib
+
+    from mimika.pipeline.api import BuildContext, MarkedText, concat_chunks, visemes
+    from mimika.plugins.piper.synth import PiperSynthesizer
+
+    start = time.perf_counter()
+    piper = PiperSynthesizer()
+    load = time.perf_counter() - start
+    espeak = EspeakSynthesizer(EspeakSynthesizer.Config(voice="en-us", rate=175))
+    print(f"\npiper ({piper.config.voice}) beside espeak, {os.cpu_count()} CPUs, medians of {runs} runs")
+    print(f"  piper voice load (duration model cached): {load * 1000:.0f} ms")
+    for name, synth in (("piper", piper), ("espeak", espeak)):
+        ms = first_chunk_ms(synth, SENTENCE_12, runs)
+        rtf, seconds = real_time_factor(synth, PARAGRAPH, runs)
+        print(
+            f"  {name:<7} first audio chunk {ms:6.1f} ms   speed {rtf:5.1f}x real time ({seconds:.1f} s of audio)"
+        )
+    aligner = BuildContext().capability("aligner", "espeak-dtw")
+    offsets, exact = [], 0
+    for text in ACCURACY_TEXTS:
+        items = list(piper.synthesize(text))
+        audio = concat_chunks([i for i in items if isinstance(i, AudioChunk)])
+        own = [i for i in items if isinstance(i, Phoneme)]
+        exact += round(own[-1].end * piper.sample_rate) == len(audio)
+        own = [p for p in own if p.symbol != "_"]
+        found = aligner(audio, piper.sample_rate, MarkedText.plain(text), "en-us")
+        theirs = [e for e in found.events if isinstance(e, Phoneme) and not e.symbol.startswith("_")]
+
+        def shape(p: Phoneme) -> str:
+            shown = visemes.phoneme_to_visemes(p.symbol, p.alphabet)
+            return shown[0] if shown else "sil"
+
+        blocks = difflib.SequenceMatcher(
+            None, [shape(p) for p in own], [shape(p) for p in theirs], autojunk=False
+        )
+        for i, j, n in blocks.get_matching_blocks():
+            offsets += [abs(own[i + k].start - theirs[j + k].start) * 1000 for k in range(n)]
+    print(f"  phoneme durations sum to the audio, to the sample: {exact} of {len(ACCURACY_TEXTS)} texts")
+    print(
+        f"  espeak+DTW on piper's audio vs piper's own phoneme starts: median {np.median(offsets):.1f} ms, "
+        f"p90 {np.percentile(offsets, 90):.1f} ms ({len(offsets)} phonemes paired by viseme; goal median <= 20)"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=7)
     parser.add_argument("--chars", type=int, default=100_000)
     parser.add_argument("--stream-only", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--accuracy-only", action="store_true", help="only the pyttsx3 timing accuracy")
+    parser.add_argument("--piper-only", action="store_true", help="only Piper beside espeak")
     args = parser.parse_args()
+    if args.piper_only:
+        piper_side_by_side(args.runs)
+        return
     if args.accuracy_only:
         accuracy("(rate 175)")
         return
@@ -186,6 +237,7 @@ def main() -> None:
         f"over {len(trace)} samples; peak RSS {long['peak_rss_mb']:.1f} MB"
     )
     accuracy(f"(rate 175; pyttsx3 drives the system libespeak-ng {_system_version()})")
+    piper_side_by_side(args.runs)
 
 
 def _system_version() -> str:

@@ -137,10 +137,10 @@ class PiperSynthesizer(Synthesizer["PiperSynthesizer.Config"]):
         if self.aligner is not None or any(s.phoneme_alignments is None for s in sentences):
             if self.aligner is None:
                 self.aligner = self.context.capability("aligner", "espeak-dtw")
-            events, words = aligned_piece(
+            found, words = aligned_piece(
                 self.aligner, self.language, "ipa", text, (start, end), audio, self.sample_rate, offset
             )
-            return audio, events, words
+            return audio, found, words
         units: list[Unit] = []
         at, groups = offset, 0
         for sentence in sentences:
@@ -148,12 +148,12 @@ class PiperSynthesizer(Synthesizer["PiperSynthesizer.Config"]):
                 [(a.phoneme, len(a.phoneme_ids)) for a in sentence.phoneme_alignments],
                 sentence.phoneme_id_samples,
             )
-            found = phoneme_units(alignment, at, self.digraphs)
-            groups = renumber_groups(found, groups)
-            units += found
+            spoken = phoneme_units(alignment, at, self.digraphs)
+            groups = renumber_groups(spoken, groups)
+            units += spoken
             at += len(sentence.audio_float_array)
-            if found:
-                found[-1].end = at  # the model's lengths sum to the audio's; this keeps tiling if not
+            if spoken:
+                spoken[-1].end = at  # the model's lengths sum to the audio's; this keeps tiling if not
         rate = self.sample_rate
         events: list[Event] = [Phoneme(u.start / rate, u.end / rate, u.symbol, self.alphabet) for u in units]
         words = self._words(text, start, piece, units)
