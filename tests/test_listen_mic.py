@@ -57,7 +57,7 @@ def mic():
 
 def test_hello_is_heard_and_answered(mic, tmp_path):
     hello = espeak_wav(tmp_path / "hello.wav", "Hello.")
-    with Session("rules", phrases=PHRASES) as session:
+    with Session("rules", use="pocketsphinx", phrases=PHRASES) as session:
         player = mic.say(hello)
         wait_for(lambda: any(line.startswith("mimika> Hello!") for line in session.lines), WAIT, "the answer")
         player.wait(WAIT)
@@ -143,7 +143,7 @@ def test_the_portaudio_source_hears_too(mic, tmp_path):
 
     mic._pactl("set-default-source", "mic.monitor")
     hello = espeak_wav(tmp_path / "hello.wav", "Hello.")
-    listener = build_listener(load_registry(), None, {"source": "sounddevice", "phrases": PHRASES})
+    listener = build_listener(load_registry(), None, {"use": "pocketsphinx", "source": "sounddevice", "phrases": PHRASES})
     finals: list = []
     listener.start(lambda event: finals.append(event.text) if event.kind == "final" else None)
     try:

@@ -31,7 +31,8 @@ def test_listen_message_hears_and_answers(tmp_path):
     phrases = "[" + ", ".join(PHRASES) + "]"
     server = ServeProcess(
         "-p", "assistant-headless", "-r", "rules",
-        "--listen-set", "source=wav", "--listen-set", f"path={wav}", "--listen-set", f"phrases={phrases}",
+        "--listen-set", "use=pocketsphinx", "--listen-set", "source=wav", "--listen-set", f"path={wav}",
+        "--listen-set", f"phrases={phrases}",
     )  # fmt: skip
     try:
         with connect(server.url) as ws, connect(server.url) as other:

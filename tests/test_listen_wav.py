@@ -4,6 +4,7 @@ mistakes as one line; and `mimika chat --listen` answering a WAV's question."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import threading
@@ -63,7 +64,9 @@ def word_errors(reference: str, hypothesis: str) -> tuple[int, int]:
 
 def test_hello_is_recognized_with_the_phrase_grammar(tmp_path):
     wav = espeak_wav(tmp_path / "hello.wav", "Hello.")
-    events = hear({"source": "wav", "path": str(wav), "realtime": False, "phrases": PHRASES})
+    events = hear(
+        {"use": "pocketsphinx", "source": "wav", "path": str(wav), "realtime": False, "phrases": PHRASES}
+    )
     kinds = [e.kind for e in events]
     assert kinds[0] == "speech" and kinds[-1] == "ended" and events[-1].error is None
     finals = [e for e in events if e.kind == "final"]
@@ -71,20 +74,28 @@ def test_hello_is_recognized_with_the_phrase_grammar(tmp_path):
     assert finals[0].start < finals[0].end
 
 
-def test_human_speech_streams_partials_then_a_final():
+@pytest.mark.parametrize(("listener", "most_errors"), [("whisper", 0.1), ("pocketsphinx", 0.5)])
+def test_human_speech_streams_partials_then_a_final(listener: str, most_errors: float):
     """Paced as spoken, a 7-second sentence gives partial hypotheses before it ends."""
     samples = need_samples()
     wav = samples / "austen-0870.wav"
-    events = hear({"source": "wav", "path": str(wav)})
+    events = hear({"use": listener, "source": "wav", "path": str(wav)})
     partials = [e for e in events if e.kind == "partial"]
     finals = [e for e in events if e.kind == "final"]
     assert len(partials) >= 3, "no streaming: the words came only at the end"
     assert partials[-1].mono < finals[0].mono
     said = " ".join(f.text for f in finals)
-    errors, words = word_errors((samples / "austen-0870.txt").read_text().split("\n")[0].strip(), said)
-    assert errors / words <= 0.5, f"word error rate {errors / words:.2f}: {said!r}"
+    reference = (samples / "austen-0870.txt").read_text().split("\n")[0].strip()
+    errors, words = word_errors(normalized(reference), normalized(said))
+    assert errors / words <= most_errors, f"word error rate {errors / words:.2f}: {said!r}"
     seconds = len(read_wav(wav)[0]) / 16000
     assert finals[0].end - finals[0].start == pytest.approx(seconds, abs=1.0)
+
+
+def normalized(text: str) -> str:
+    """Lower case, punctuation gone, "Mr." spoken as "mister": as the reference texts are written."""
+    text = re.sub(r"\bmr\.?(?=\s)", "mister", text.lower())
+    return " ".join(re.sub(r"[^\w' ]+", " ", text).split())
 
 
 def test_a_bad_section_is_one_line():
@@ -92,7 +103,7 @@ def test_a_bad_section_is_one_line():
     with pytest.raises(ConfigError, match=r"listener\.sourse: unknown key \(did you mean 'source'\?\)"):
         build_listener(registry, None, {"sourse": "wav"})
     with pytest.raises(ConfigError, match=r"listener\.phrases\[1\]: 'zzxqj' is not in the pronunciation"):
-        build_listener(registry, None, {"phrases": ["hello", "zzxqj there"]})
+        build_listener(registry, None, {"use": "pocketsphinx", "phrases": ["hello", "zzxqj there"]})
     with pytest.raises(ConfigError, match="unknown listener 'sphinx'"):
         build_listener(registry, None, {"use": "sphinx"})
     listener = build_listener(registry, None, {"source": "wav"})
@@ -100,18 +111,24 @@ def test_a_bad_section_is_one_line():
         listener.start(lambda event: None)
 
 
-def test_chat_listen_answers_a_wav_question(tmp_path):
+@pytest.mark.parametrize(
+    "settings",
+    [["use=whisper"], ["use=pocketsphinx", "phrases=[hello, how are you, goodbye]"]],
+    ids=["whisper", "pocketsphinx"],
+)
+def test_chat_listen_answers_a_wav_question(tmp_path, settings: list[str]):
     """`mimika chat --listen` end to end: the question heard, the rules' answer spoken."""
     wav = espeak_wav(tmp_path / "question.wav", "Hello.")
     command = [
         sys.executable, "-m", "mimika.pipeline", "chat", "-p", "assistant-headless", "-r", "rules", "--listen",
         "--listen-set", "source=wav", "--listen-set", f"path={wav}",
-        "--listen-set", "phrases=[hello, how are you, goodbye]",
     ]  # fmt: skip
+    for setting in settings:
+        command += ["--listen-set", setting]
     done = subprocess.run(command, input="", capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert done.returncode == 0, done.stderr
     lines = done.stdout.splitlines()
-    assert lines[0] == "you> hello"
+    assert normalized(lines[0]) == "you hello"
     assert lines[1].startswith("mimika> Hello!")
 
 

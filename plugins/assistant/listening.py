@@ -10,6 +10,7 @@ terminal, the WebSocket clients). Events come on the listener's thread.
 
 from __future__ import annotations
 
+import importlib.util
 import logging
 import threading
 from collections.abc import Callable
@@ -20,17 +21,23 @@ from mimika.pipeline.api import BuildContext, ConfigError, PluginError, Profile,
 log = logging.getLogger(__name__)
 
 DEFAULT_LISTENER = "pocketsphinx"
+"""The listener of a section that names none, where the whisper extra is not installed."""
+
+
+def default_listener() -> str:
+    """whisper where faster-whisper is installed (it mishears far fewer words), else pocketsphinx."""
+    return "whisper" if importlib.util.find_spec("faster_whisper") is not None else DEFAULT_LISTENER
 
 
 def build_listener(
     registry: Registry, profile: Profile | None, settings: dict[str, Any] | None = None
 ) -> Any:
-    """The listener the profile's `listener:` section names (pocketsphinx by default), with
+    """The listener the profile's `listener:` section names (`default_listener()` if none), with
     `settings` (from the command line) over the section's; its options validated."""
     section = dict(profile.section("listener")) if profile is not None else {}
     section.update(settings or {})
     where = f"{profile.origin('listener')}: listener" if profile is not None else "listener"
-    name = section.pop("use", DEFAULT_LISTENER)
+    name = section.pop("use", default_listener())
     if not isinstance(name, str):
         raise ConfigError(f"{where}.use: must be a listener name ({DEFAULT_LISTENER} ...)")
     try:

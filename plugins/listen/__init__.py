@@ -1,4 +1,4 @@
-"""listen: voice in. The `pocketsphinx` listener (a `listener:` section, `mimika chat
+"""listen: voice in. The `whisper` listener (Whisper, the whisper extra) and the `pocketsphinx` listener (a `listener:` section, `mimika chat
 --listen`, serve's `listen` message) finds the user's utterances in a microphone (PulseAudio
 natively, PortAudio through sounddevice) or a WAV file, streams partial and final
 transcripts, and raises a barge-in when the user speaks over Mimika, gated against what the
@@ -6,6 +6,7 @@ sink played so that Mimika's own voice does not (docs/listening.md)."""
 
 from __future__ import annotations
 
+import importlib.util
 from typing import Any
 
 from mimika.pipeline.api import Register, RegisterSectionCheck, hookimpl
@@ -17,8 +18,10 @@ MIMIKA_EXTRA = "listen"
 @hookimpl
 def mimika_listeners(register: Register) -> None:
     from .sphinx import SphinxListener
+    from .whisper import WhisperListener
 
     register("pocketsphinx", SphinxListener)
+    register("whisper", WhisperListener)
 
 
 @hookimpl
@@ -32,7 +35,7 @@ def check_listener_section(profile: Any, registry: Any) -> None:
 
     where = f"{profile.origin('listener')}: listener"
     section = dict(profile.section("listener"))
-    name = section.pop("use", "pocketsphinx")
+    name = section.pop("use", "whisper" if importlib.util.find_spec("faster_whisper") else "pocketsphinx")
     if not isinstance(name, str):
         raise ConfigError(f"{where}.use: must be a listener name (pocketsphinx ...)")
     try:
