@@ -36,7 +36,7 @@ from .plugins import Registry, command_registry, did_you_mean, lazy_attributes, 
 if TYPE_CHECKING:  # each loaded on first use, below
     from . import visemes
     from .audio import concat_chunks, read_wav, wav_info, write_wav
-    from .capabilities import Aligned, Aligner, GpuFace, Page, Phonemizer, Shading
+    from .capabilities import Aligned, Aligner, GpuFace, Page, Phonemizer, Recognizer, Shading
     from .channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
     from .cli.inputs import read_optional_text
     from .cli.lazy import LazyCommand
@@ -115,6 +115,7 @@ _LAZY: dict[str, str] = {
     "GpuFace": ".capabilities",
     "Page": ".capabilities",
     "Phonemizer": ".capabilities",
+    "Recognizer": ".capabilities",
     "Shading": ".capabilities",
     "ALL_CHANNELS": ".channels",
     "EXPRESSIONS": ".channels",
@@ -277,6 +278,7 @@ __all__ = [
     "PlaybackBuffer",
     "PluginError",
     "Profile",
+    "Recognizer",
     "Register",
     "RegisterAnimator",
     "RegisterAudioSink",

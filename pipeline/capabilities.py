@@ -1,7 +1,7 @@
 """What one plugin offers others beyond the stages, asked for through the registry.
 
 A plugin registers a capability under its kind (`mimika_phonemizers`, `mimika_aligners`,
-`mimika_shadings`, `mimika_pages`) and another asks `context.capability("phonemizer",
+`mimika_recognizers`, `mimika_shadings`, `mimika_pages`) and another asks `context.capability("phonemizer",
 "espeak")` for it, so neither imports the other and a third-party plugin can offer the same.
 A stage can be one too: an animator that is a `GpuFace` serves the web renderer. These
 protocols are the contract.
@@ -44,6 +44,12 @@ class Aligner(Protocol):
     """Phoneme and word times of a recording of known text."""
 
     def __call__(self, samples: np.ndarray, rate: int, text: MarkedText, voice: str) -> Aligned: ...
+
+
+class Recognizer(Protocol):
+    """The words of a recording (16 kHz mono float32): one utterance or a few."""
+
+    def __call__(self, samples: np.ndarray, rate: int = 16000) -> str: ...
 
 
 class Shading(Protocol):

@@ -153,6 +153,16 @@ def mimika_aligners(register: Register) -> None:
 
 
 @hookspec
+def mimika_recognizers(register: Register) -> None:
+    """Register speech recognizers of whole recordings (``context.capability("recognizer", ...)``):
+    `mimika align` without text recognizes the words first.
+
+    :param register: ``register("whisper", WhisperRecognizer)``: called with no arguments, it
+        returns a :class:`mimika.pipeline.api.Recognizer`.
+    """
+
+
+@hookspec
 def mimika_shadings(register: Register) -> None:
     """Register shading that renderers elsewhere share (``context.capability("shading", "glsl")``).
 

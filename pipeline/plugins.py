@@ -42,6 +42,7 @@ KIND_HOOKS: dict[str, str] = {
     "section_check": "mimika_section_checks",
     "phonemizer": "mimika_phonemizers",
     "aligner": "mimika_aligners",
+    "recognizer": "mimika_recognizers",
     "shading": "mimika_shadings",
     "page": "mimika_pages",
 }

@@ -3,6 +3,8 @@ recognition, and every refusal (one line, exit 2, nothing written)."""
 
 from __future__ import annotations
 
+import difflib
+import importlib.util
 import itertools
 import json
 from fractions import Fraction
@@ -132,10 +134,29 @@ def test_pocketsphinx_aligns_words_and_places_emotions(spoken):
     assert marked.source[words[3].char_start : words[3].char_end] == "marmalade"
 
 
+def test_without_text_the_words_are_recognized_then_aligned(spoken):
+    _, truth = spoken
+    if importlib.util.find_spec("faster_whisper") is None:
+        missing("no recognizer is installed: pip install -e '.[whisper]'")
+    x = resample(truth.samples, truth.rate, features.RATE)
+    got = aligner.align(x, features.RATE, None, "en-us")
+    assert got.timing == "recognized" and got.method.startswith("whisper + ")
+    heard = got.words.lower().strip(".").split()
+    said = SENTENCE.lower().strip(".").split()
+    matched = sum(block.size for block in difflib.SequenceMatcher(None, said, heard).get_matching_blocks())
+    assert matched >= len(said) - 1, got.words  # tiny.en hears "marmalade" as "more of a late"
+    words = [e for e in got.events if isinstance(e, Word)]
+    assert [w.text.lower() for w in words] == [w.strip(".,").lower() for w in got.words.split()]
+    truth_words = [e for e in truth.events if isinstance(e, Word)]
+    starts = {w.text.lower(): w.start for w in truth_words}
+    errors = [abs(w.start - starts[w.text.lower()]) * 1000 for w in words if w.text.lower() in starts]
+    assert len(errors) >= len(said) - 1 and np.median(errors) <= 40
+
+
 def test_phone_recognition_without_text(spoken):
     _, truth = spoken
     x = resample(truth.samples, truth.rate, features.RATE)
-    got = aligner.align(x, features.RATE, None, "en-us")
+    got = aligner.recognize_phones(x, "en-us")
     phones = [e for e in got.events if isinstance(e, Phoneme)]
     assert got.timing == "recognized" and phones[0].alphabet == "arpabet"
     labels = {p.symbol for p in phones}

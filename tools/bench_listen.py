@@ -2,10 +2,13 @@
 
     python tools/bench_listen.py                     # all of it (about 6 minutes here)
     python tools/bench_listen.py --seconds 20 --trials 3   # a quick look
+    python tools/bench_listen.py --listeners whisper --seconds 120   # one listener
 
-- WER (the `pocketsphinx` listener on WAV files, general en-us language model): the two
-  human clips of ../shared/speech-samples, and 20 espeak sentences (voice en-us+f2, 150
-  wpm); then the demo rules' phrases through the phrase grammar.
+Every figure for each of --listeners (whisper and pocketsphinx, side by side in one run):
+- WER (WAV files; pocketsphinx with its general en-us language model): the two human clips
+  of ../shared/speech-samples, 20 espeak sentences (voice en-us+f2, 150 wpm) and the same
+  20 in Piper's voice (where the piper extra is installed); for pocketsphinx also the demo
+  rules' phrases through the phrase grammar (whisper needs none).
 - Latency, on a private PulseAudio server with a virtual microphone (tests/virtual_mic.py:
   a null sink whose monitor is the microphone, Mimika's voice looped back into it at -10 dB):
   a question is played into the microphone, the `rules` responder answers, the `pulse` sink
@@ -58,7 +61,26 @@ USER_LEVEL = 0.25
 
 
 def words(text: str) -> list[str]:
-    return [w for w in "".join(c if c.isalnum() or c in " '" else " " for c in text.lower()).split() if w]
+    """Lower case, no punctuation, "Mr." as "mister" (the human clips' references spell it out)."""
+    plain = "".join(c if c.isalnum() or c in " '" else " " for c in text.lower()).split()
+    return ["mister" if w == "mr" else w for w in plain if w]
+
+
+def piper_wav(path: Path, text: str) -> Path | None:
+    """`text` in Piper's voice, or None where the piper extra is not installed."""
+    try:
+        from mimika.pipeline.api import AudioChunk, concat_chunks
+        from mimika.plugins.piper.synth import PiperSynthesizer
+    except ImportError:
+        return None
+    global _PIPER
+    _PIPER = _PIPER or PiperSynthesizer()
+    chunks = [i for i in _PIPER.synthesize(text) if isinstance(i, AudioChunk)]
+    write_wav(path, concat_chunks(chunks), _PIPER.sample_rate)
+    return path
+
+
+_PIPER = None
 
 
 def edit_distance(ref: list[str], hyp: list[str]) -> int:
@@ -85,28 +107,48 @@ def transcribe(path: Path, **options: object) -> str:
     return " ".join(said)
 
 
-def wer_section(tmp: Path) -> None:
-    print("word error rate (general en-us language model unless said)")
+def wer_section(tmp: Path, listener: str) -> None:
+    print(
+        f"word error rate, the {listener} listener (pocketsphinx: general en-us language model unless said)"
+    )
+
+    def rate(pairs: list[tuple[str, Path]], **options: object) -> tuple[int, int]:
+        errors = total = 0
+        for text, wav in pairs:
+            ref, hyp = words(text), words(transcribe(wav, use=listener, **options))
+            errors, total = errors + edit_distance(ref, hyp), total + len(ref)
+        return errors, total
+
     if SAMPLES.is_dir():
         errors = total = 0
         for clip in ("austen-0870", "austen-0880"):
             ref = words((SAMPLES / f"{clip}.txt").read_text())
-            hyp = words(transcribe(SAMPLES / f"{clip}.wav"))
+            hyp = words(transcribe(SAMPLES / f"{clip}.wav", use=listener))
             errors, total = errors + edit_distance(ref, hyp), total + len(ref)
             print(f"  {clip}: {edit_distance(ref, hyp) / len(ref):.3f}  ({' '.join(hyp)!r})")
-        print(f"  human clips together: {errors / total:.3f} ({errors}/{total} words)")
+        print(f"  human clips together: {errors / total:.3f} ({errors}/{total} words)   (goal <= 0.10)")
     else:
         print(f"  (human clips skipped: {SAMPLES} is not here)")
-    errors = total = 0
-    for i, sentence in enumerate(SENTENCES):
-        hyp = words(transcribe(espeak_wav(tmp / f"s{i}.wav", sentence)))
-        errors, total = errors + edit_distance(words(sentence), hyp), total + len(words(sentence))
-    print(f"  20 espeak sentences (en-us+f2, 150 wpm): {errors / total:.3f} ({errors}/{total} words)")
-    errors = total = 0
-    for i, question in enumerate(QUESTIONS):
-        hyp = words(transcribe(espeak_wav(tmp / f"q{i}.wav", question), phrases=PHRASES))
-        errors, total = errors + edit_distance(words(question), hyp), total + len(words(question))
-    print(f"  {len(QUESTIONS)} espeak questions, phrase grammar of {len(PHRASES)}: {errors / total:.3f}")
+    espeak = [(s, espeak_wav(tmp / f"s{i}.wav", s)) for i, s in enumerate(SENTENCES)]
+    errors, total = rate(espeak)
+    print(
+        f"  20 espeak sentences (en-us+f2, 150 wpm): {errors / total:.3f} ({errors}/{total} words)   (goal <= 0.10)"
+    )
+    voiced = [(s, piper_wav(tmp / f"p{i}.wav", s)) for i, s in enumerate(SENTENCES)]
+    if all(wav is not None for _, wav in voiced):
+        errors, total = rate([(s, wav) for s, wav in voiced if wav is not None])
+        print(
+            f"  20 Piper sentences (en_US-joe-medium): {errors / total:.3f} ({errors}/{total} words)   (goal <= 0.10)"
+        )
+    if listener == "pocketsphinx":
+        questions = [(q, espeak_wav(tmp / f"q{i}.wav", q)) for i, q in enumerate(QUESTIONS)]
+        errors, total = rate(questions, phrases=PHRASES)
+        print(f"  {len(QUESTIONS)} espeak questions, phrase grammar of {len(PHRASES)}: {errors / total:.3f}")
+
+
+def listening(listener: str) -> dict[str, object]:
+    """A Session's listener settings: pocketsphinx with the phrase grammar, whisper as it is."""
+    return {"use": listener, "phrases": PHRASES} if listener == "pocketsphinx" else {"use": listener}
 
 
 def stats(values: list[float]) -> str:
@@ -128,13 +170,13 @@ def level(path: Path, tmp: Path) -> tuple[np.ndarray, Path]:
     return voice, out
 
 
-def latency_section(mic, tmp: Path, trials: int) -> None:
+def latency_section(mic, tmp: Path, trials: int, listener: str) -> None:
     from virtual_mic import Session, capture_time_of, speech_span, wait_for
 
     files = [level(espeak_wav(tmp / f"ask{i}.wav", q), tmp) for i, q in enumerate(QUESTIONS)]
     to_final, to_say, to_heard = [], [], []
     missed = 0
-    with Session("rules", phrases=PHRASES) as session:
+    with Session("rules", **listening(listener)) as session:
         for trial in range(trials):
             voice, path = files[trial % len(files)]
             _, end_in_file = speech_span(voice, 16000)
@@ -162,14 +204,14 @@ def latency_section(mic, tmp: Path, trials: int) -> None:
             to_say.append(said - end)
             to_heard.append(heard - end)
             wait_for(session.assistant.idle, 60, "the reply's end")
-    print("latency from the end of the user's speech (rules responder, phrase grammar, pulse sink)")
-    print(f"  -> final transcript: {stats(to_final)}")
+    print(f"latency from the end of the user's speech ({listener} listener, rules responder, pulse sink)")
+    print(f"  -> final transcript: {stats(to_final)}   (goal <= 600 ms)")
     print(f"  -> first reply sentence to say(): {stats(to_say)}")
     print(f"  -> its first sample heard: {stats(to_heard)}   (goal <= 700 ms)")
     print(f"  questions not answered: {missed} of {trials}")
 
 
-def barge_section(mic, tmp: Path, trials: int) -> None:
+def barge_section(mic, tmp: Path, trials: int, listener: str) -> None:
     from virtual_mic import Session, capture_time_of, speech_span, wait_for
 
     clip = SAMPLES / "austen-0880.wav"
@@ -179,7 +221,7 @@ def barge_section(mic, tmp: Path, trials: int) -> None:
     onset_in_file, _ = speech_span(voice, 16000)
     read, write = os.pipe()
     latencies, missed = [], 0
-    with os.fdopen(write, "w") as typing, Session("echo", os.fdopen(read)) as session:
+    with os.fdopen(write, "w") as typing, Session("echo", os.fdopen(read), use=listener) as session:
 
         def story() -> list:
             return [e for e in session.started() if e.text.startswith("Once upon")]
@@ -215,11 +257,11 @@ def barge_section(mic, tmp: Path, trials: int) -> None:
     print(f"  barge-ins missed: {missed} of {trials}")
 
 
-def false_section(mic, seconds: float) -> None:
+def false_section(mic, seconds: float, listener: str) -> None:
     from virtual_mic import Session, wait_for
 
     text = " ".join([LONG] * max(1, round(seconds / 9) + 1))
-    with Session("echo", text + "\n") as session:
+    with Session("echo", text + "\n", use=listener) as session:
         wait_for(lambda: session.started(), 60, "Mimika to speak")
         first = session.started()[0].time
         wait_for(lambda: session.assistant.now() > first + seconds, seconds * 3, "the session")
@@ -238,6 +280,9 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=120.0, help="The false-barge-in session.")
     parser.add_argument("--trials", type=int, default=8, help="Latency and barge-in trials.")
     parser.add_argument("--skip-wer", action="store_true")
+    parser.add_argument(
+        "--listeners", default="whisper,pocketsphinx", help="Which listeners, side by side (comma-separated)."
+    )
     parser.add_argument("--only-false", action="store_true", help="Only the false-barge-in session.")
     args = parser.parse_args()
     from pulse_server import PulseServer, require_pulse
@@ -245,18 +290,21 @@ def main() -> int:
 
     with tempfile.TemporaryDirectory() as folder:
         tmp = Path(folder)
+        listeners = [name.strip() for name in args.listeners.split(",") if name.strip()]
         if not args.skip_wer and not args.only_false:
-            wer_section(tmp)
+            for listener in listeners:
+                wer_section(tmp, listener)
         require_pulse()
         require_paplay()
         server = PulseServer().start()
         mic = VirtualMic(server)
         mic.echo(gain_db=-10.0)
         try:
-            if not args.only_false:
-                latency_section(mic, tmp, args.trials)
-                barge_section(mic, tmp, args.trials)
-            false_section(mic, args.seconds)
+            for listener in listeners:
+                if not args.only_false:
+                    latency_section(mic, tmp, args.trials, listener)
+                    barge_section(mic, tmp, args.trials, listener)
+                false_section(mic, args.seconds, listener)
         finally:
             mic.close()
             server.stop()

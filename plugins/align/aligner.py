@@ -2,8 +2,11 @@
 
 - text, English: PocketSphinx forced alignment (phones in ARPAbet);
 - text, any espeak voice (and English with method "espeak"): espeak + DTW;
-- no text: PocketSphinx's phone decoder, English phones; for another language it is an
-  approximation, and the result says so.
+- no text, English: the registry's recognizer (Whisper, where the whisper extra is
+  installed) hears the words, which are then aligned as a given text would be, so the
+  phonemes are the words' own; without one, or for another language, PocketSphinx's
+  phone decoder (English phones: for another language an approximation, and the result
+  says so).
 Every path with text is scored by `espeak_dtw.match_score`, and refused below
 `MIN_CONFIDENCE` (see tools/bench_align.py for where that threshold comes from).
 """
@@ -26,6 +29,8 @@ from mimika.pipeline.api import (
     NamedMark,
     Phoneme,
     Phonemizer,
+    PluginError,
+    Recognizer,
     Word,
 )
 
@@ -49,6 +54,8 @@ class Result:
     method: str
     confidence: float | None
     note: str = ""
+    words: str = ""
+    """The words recognized, where there was no text."""
 
 
 def is_english(language: str) -> bool:
@@ -56,9 +63,15 @@ def is_english(language: str) -> bool:
 
 
 def align(
-    samples: np.ndarray, rate: int, text: MarkedText | None, language: str = "en-us", method: str = "auto"
+    samples: np.ndarray,
+    rate: int,
+    text: MarkedText | None,
+    language: str = "en-us",
+    method: str = "auto",
+    min_confidence: float = MIN_CONFIDENCE,
 ) -> Result:
-    """Events on `samples`' timeline. ConfigError when the text plainly does not match."""
+    """Events on `samples`' timeline. ConfigError when the text plainly does not match (scores
+    below `min_confidence`)."""
     audio = resample(samples, rate, features.RATE)
     if text is None:
         return recognize(audio, language)
@@ -73,7 +86,7 @@ def align(
         found = espeak_dtw.align_espeak(audio, features.RATE, text, voice)
         note = "PocketSphinx found no alignment; espeak+DTW used" if result is not None else ""
         result = Result(found.events, "aligned", found.method, found.confidence, note)
-    if result.confidence is None or result.confidence < MIN_CONFIDENCE:
+    if result.confidence is None or result.confidence < min_confidence:
         shown = "none" if result.confidence is None else f"{result.confidence:.2f}"
         raise ConfigError(
             f"--text does not match the recording (alignment confidence {shown}, "
@@ -138,6 +151,36 @@ def markers_on_words(text: MarkedText, placed: list[tuple[tuple[int, int], Word]
 
 
 def recognize(audio: np.ndarray, language: str) -> Result:
+    """No text: the words recognized and aligned where a recognizer hears this language, else phones."""
+    words = recognized_words(audio) if is_english(language) else ""
+    if words:
+        try:
+            # the recognizer's words are its best guess, not a user's claim: any score is kept
+            found = align(audio, features.RATE, MarkedText.plain(words), language, min_confidence=0.0)
+        except ConfigError:  # no alignment at all: phones then
+            pass
+        else:
+            return Result(
+                found.events, "recognized", f"whisper + {found.method}", found.confidence, words=words
+            )
+    return recognize_phones(audio, language)
+
+
+def recognized_words(audio: np.ndarray) -> str:
+    """What the registry's `whisper` recognizer hears in 16 kHz `audio` ("" where none is installed)."""
+    try:
+        recognizer = _recognizer()
+    except (ConfigError, PluginError):
+        return ""
+    return recognizer(audio.astype(np.float32), features.RATE).strip()
+
+
+@functools.lru_cache(maxsize=1)
+def _recognizer() -> Recognizer:
+    return BuildContext().capability("recognizer", "whisper")()
+
+
+def recognize_phones(audio: np.ndarray, language: str) -> Result:
     found = sphinx.recognize_phones(audio)
     events = [Phoneme(p.start, p.end, p.label, "arpabet") for _, phones in found.words for p in phones]
     note = (

@@ -44,7 +44,7 @@ def align_file(
     transcript = Transcript(
         events=result.events,
         sample_rate=rate,
-        text=text.text if text is not None else "",
+        text=text.text if text is not None else result.words,
         alphabet="arpabet" if "sphinx" in result.method else "espeak",
         timing=result.timing,
         duration=len(samples) / rate,

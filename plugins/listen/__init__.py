@@ -25,6 +25,14 @@ def mimika_listeners(register: Register) -> None:
 
 
 @hookimpl
+def mimika_recognizers(register: Register) -> None:
+    """Whisper for whole recordings: `mimika align` without text recognizes the words with it."""
+    from .whisper_model import WhisperRecognizer
+
+    register("whisper", WhisperRecognizer)
+
+
+@hookimpl
 def mimika_section_checks(register: RegisterSectionCheck) -> None:
     register("listener", check_listener_section)
 

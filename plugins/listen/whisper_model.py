@@ -86,9 +86,9 @@ class WhisperRecognizer:
         self, model: str = "tiny.en", language: str = "en", beam_size: int = 1, compute_type: str = "int8",
         threads: int = 0, resolve: Any = Path,
     ) -> None:  # fmt: skip
+        self.model = load_model(model_folder(model, resolve), compute_type, threads)
         from faster_whisper.tokenizer import Tokenizer
 
-        self.model = load_model(model_folder(model, resolve), compute_type, threads)
         multilingual = bool(self.model.model.is_multilingual)
         self.tokenizer = Tokenizer(
             self.model.hf_tokenizer,
