@@ -60,7 +60,14 @@ def test_the_wheel_ships_its_profiles_and_renders(installed: Path, tmp_path: Pat
     assert (tmp_path / "hi.mp4").stat().st_size > 1000
 
 
-EXTRAS = {"sounddevice": "live", "listen": "listen", "align": "align", "web": "web", "pyttsx3": "pyttsx3"}
+EXTRAS = {
+    "sounddevice": "live",
+    "listen": "listen",
+    "align": "align",
+    "web": "web",
+    "pyttsx3": "pyttsx3",
+    "piper": "piper",
+}
 
 
 def test_the_core_install_names_each_missing_extra(installed: Path, tmp_path: Path) -> None:

@@ -2,7 +2,8 @@
 
 Whisper decodes a whole utterance at a time, so a partial is the growing utterance
 decoded again (every `partials` seconds while the user speaks, skipped while frames
-wait for the decoder), and the final transcript is the whole one decoded at its end.
+wait for the decoder; in a window fitted to the speech, which is quicker), and the final
+transcript is the whole one decoded at its end (in the 10-second window, which mishears less).
 The voice activity for barge-in and the echo gate is the endpointer's VAD, as in the
 pocketsphinx listener: it finds utterances as well here, and costs nothing beside
 Whisper (docs/listening.md has the figures).
@@ -64,13 +65,13 @@ class WhisperListener(EndpointedListener["WhisperListener.Config"]):
         return spoken >= MIN_PARTIAL_SECONDS and self._frames.qsize() <= BACKLOG_FRAMES
 
     def hypothesis(self) -> str:
-        return self._decode()
+        return self._decode(quick=True)
 
     def transcript(self) -> str:
-        text = self._decode()
+        text = self._decode(quick=False)
         self._speech = []
         return text
 
-    def _decode(self) -> str:
+    def _decode(self, quick: bool) -> str:
         samples = np.frombuffer(b"".join(self._speech), dtype="<i2").astype(np.float32) / 32768.0
-        return plain_words(self.recognizer(samples, RATE))
+        return plain_words(self.recognizer(samples, RATE, quick))

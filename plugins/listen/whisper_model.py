@@ -99,18 +99,21 @@ class WhisperRecognizer:
         self.beam_size = beam_size
         self.prompt = [*self.tokenizer.sot_sequence, self.tokenizer.no_timestamps]
 
-    def __call__(self, samples: np.ndarray, rate: int = RATE) -> str:
+    def __call__(self, samples: np.ndarray, rate: int = RATE, quick: bool = False) -> str:
+        """The words; `quick` encodes no more than the speech needs (a partial: about half the
+        time, more often wrong)."""
         if rate != RATE:
             raise ValueError(f"Whisper takes 16 kHz audio, not {rate} Hz")
         window = int(MAX_SECONDS * RATE)
-        texts = [self._window(samples[i : i + window]) for i in range(0, max(1, len(samples)), window)]
+        texts = [self._window(samples[i : i + window], quick) for i in range(0, max(1, len(samples)), window)]
         return " ".join(t for t in texts if t)
 
-    def _window(self, samples: np.ndarray) -> str:
+    def _window(self, samples: np.ndarray, quick: bool) -> str:
         if len(samples) < RATE // 10:
             return ""
         features = self.model.feature_extractor(np.asarray(samples, dtype=np.float32))
-        text = self._decode(features, min(3000, max(MIN_FRAMES, features.shape[1] + TAIL_FRAMES)))
+        shortest = 0 if quick else MIN_FRAMES
+        text = self._decode(features, min(3000, max(shortest, features.shape[1] + TAIL_FRAMES)))
         if compression_ratio(text) > MAX_COMPRESSION:
             text = self._decode(features, 3000)
         return text
