@@ -2,8 +2,8 @@
 
 Whisper decodes a whole utterance at a time, so a partial is the growing utterance
 decoded again (every `partials` seconds while the user speaks, skipped while frames
-wait for the decoder; in a window fitted to the speech, which is quicker), and the final
-transcript is the whole one decoded at its end (in the 10-second window, which mishears less).
+wait for the decoder; one caught in a loop is not decoded again), and the final transcript
+is the whole one decoded at its end.
 The voice activity for barge-in and the echo gate is the endpointer's VAD, as in the
 pocketsphinx listener: it finds utterances as well here, and costs nothing beside
 Whisper (docs/listening.md has the figures).

@@ -29,6 +29,9 @@ MAX_SECONDS = 30.0
 """Whisper's window; a longer utterance is decoded window by window."""
 TAIL_FRAMES = 25
 """Mel frames (10 ms each) of silence at least after the speech: the decoder ends its text there."""
+TOKENS_PER_SECOND = 10
+"""At most this many tokens a second of speech (fast speech is 4-6): a decode caught in a loop
+stops there instead of at Whisper's 224, which costs half a second here."""
 MIN_FRAMES = 1000
 """The shortest window encoded: 10 seconds (see the module doc)."""
 MAX_COMPRESSION = 2.4
@@ -100,8 +103,8 @@ class WhisperRecognizer:
         self.prompt = [*self.tokenizer.sot_sequence, self.tokenizer.no_timestamps]
 
     def __call__(self, samples: np.ndarray, rate: int = RATE, quick: bool = False) -> str:
-        """The words; `quick` encodes no more than the speech needs (a partial: about half the
-        time, more often wrong)."""
+        """The words; `quick` (a partial) takes the first decode as it is, even one caught in a
+        loop, rather than decoding again in the full window."""
         if rate != RATE:
             raise ValueError(f"Whisper takes 16 kHz audio, not {rate} Hz")
         window = int(MAX_SECONDS * RATE)
@@ -112,20 +115,20 @@ class WhisperRecognizer:
         if len(samples) < RATE // 10:
             return ""
         features = self.model.feature_extractor(np.asarray(samples, dtype=np.float32))
-        shortest = 0 if quick else MIN_FRAMES
-        text = self._decode(features, min(3000, max(shortest, features.shape[1] + TAIL_FRAMES)))
-        if compression_ratio(text) > MAX_COMPRESSION:
-            text = self._decode(features, 3000)
+        tokens = min(224, 16 + round(TOKENS_PER_SECOND * len(samples) / RATE))
+        text = self._decode(features, min(3000, max(MIN_FRAMES, features.shape[1] + TAIL_FRAMES)), tokens)
+        if compression_ratio(text) > MAX_COMPRESSION and not quick:
+            text = self._decode(features, 3000, tokens)
         return text
 
-    def _decode(self, features: np.ndarray, frames: int) -> str:
+    def _decode(self, features: np.ndarray, frames: int, tokens: int) -> str:
         features = np.pad(features, ((0, 0), (0, max(0, frames - features.shape[1]))))[:, :frames]
         encoded = self.model.encode(features)
         result = self.model.model.generate(
             encoded,
             [self.prompt],
             beam_size=self.beam_size,
-            max_length=224,
+            max_length=tokens,
             suppress_blank=True,
             suppress_tokens=[-1],
         )
