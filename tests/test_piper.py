@@ -130,7 +130,7 @@ def test_rate_speeds_the_voice(synth: PiperSynthesizer) -> None:
     fast = PiperSynthesizer(PiperSynthesizer.Config(rate=2.0))
     normal, _ = speak(synth, "Bring the ball back before dinner.")
     quick, _ = speak(fast, "Bring the ball back before dinner.")
-    assert 0.35 < len(quick) / len(normal) < 0.65
+    assert 0.35 < len(quick) / len(normal) < 0.75  # the pauses at its ends do not scale
 
 
 def test_an_independent_alignment_finds_piper_s_phonemes_where_piper_says(synth: PiperSynthesizer) -> None:

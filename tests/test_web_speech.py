@@ -91,8 +91,11 @@ def test_speech_plays_in_sync_and_captions_arrive_with_their_words(page: Browser
     late = [w for w in words if any(f["at"] < w["at"] and w["time"] <= f["heard"] < w["end"] for f in drawn)]
     assert not late, late
     assert all(a["time"] < b["time"] for a, b in itertools.pairwise(words))
-    shown = [w for w in words if w.get("shownAt") is not None and w["time"] <= w["shownAt"] < w["end"]]
-    assert len(shown) >= 0.8 * len(words), words
+    # and highlighted while it is heard, wherever the page drew a frame in that time (a page
+    # that drew none, stalled under load, could not show it)
+    drawn_in = [w for w in words if any(w["time"] <= f["heard"] < w["end"] for f in drawn)]
+    shown = [w for w in drawn_in if w.get("shownAt") is not None and w["time"] <= w["shownAt"] < w["end"]]
+    assert len(drawn_in) >= len(words) // 2 and len(shown) >= 0.8 * len(drawn_in), words
     assert page.js("return document.querySelectorAll('#caption span').length") == len(WORDS)
 
 

@@ -13,7 +13,7 @@ timing "aligned": the registry's aligner finds its phonemes in its audio.
 
 from __future__ import annotations
 
-import itertools
+import difflib
 import logging
 import re
 import threading
@@ -57,6 +57,7 @@ RATE_WORDS = {"x-slow": 0.5, "slow": 0.75, "medium": 1.0, "fast": 1.35, "x-fast"
 """<prosody rate=...> keywords as speed factors (SSML leaves the numbers to the engine)."""
 _RATE_NUMBER = re.compile(r"\s*([+-]?)(\d+(?:\.\d+)?)\s*(%?)\s*")
 _NOT_IN_A_WORD = re.compile(r"[^\w\u02b0-\u02ff\u0300-\u036f]+")
+_NO_STRESS = str.maketrans("", "", "ˈˌ")
 
 
 class PiperSynthesizer(Synthesizer["PiperSynthesizer.Config"]):
@@ -161,24 +162,22 @@ class PiperSynthesizer(Synthesizer["PiperSynthesizer.Config"]):
         return audio, events, words
 
     def _words(self, text: MarkedText, start: int, piece: str, units: list[Unit]) -> list[tuple[int, Word]]:
-        """Every word of the piece with its time: the phoneme groups it spoke (see match_word_groups);
-        where they cannot be told apart, the speech is shared out by the words' lengths."""
+        """Every word of the piece with its time: the phoneme groups it spoke (see
+        match_word_groups); where espeak ran words together ("in the" is one group) or split
+        one, each word's own phonemes are found in the piece's (`spoken_spans`)."""
         spans = group_spans(units)
         found = list(WORD_PATTERN.finditer(piece))
         order = sorted(spans)
-        matched = match_word_groups(
-            [spans[g][2] for g in order], [m.group(0) for m in found], self._word_groups
-        )
-        rate = self.sample_rate
+        said = [m.group(0) for m in found]
+        matched = match_word_groups([spans[g][2] for g in order], said, self._word_groups)
         times: list[tuple[int, int]]
         if matched is not None and all(matched):
             times = [(spans[order[idx[0]]][0], spans[order[idx[-1]]][1]) for idx in matched]
         else:
             speech = [u for u in units if u.group >= 0] or units
-            first, last = speech[0].start, speech[-1].end
-            weights = np.cumsum([0] + [len(m.group(0)) for m in found], dtype=np.float64)
-            edges = first + (last - first) * weights / max(1.0, weights[-1])
-            times = [(round(a), round(b)) for a, b in itertools.pairwise(edges)]
+            alone = ["".join(self._word_groups(w)).translate(_NO_STRESS) for w in said]
+            times = spoken_spans(speech, alone)
+        rate = self.sample_rate
         words: list[tuple[int, Word]] = []
         for match, (a, b) in zip(found, times, strict=True):
             plain_first, plain_last = start + match.start(), start + match.end() - 1
@@ -196,6 +195,32 @@ class PiperSynthesizer(Synthesizer["PiperSynthesizer.Config"]):
     def close(self) -> None:
         """The voice's session is freed with the stage."""
         self.voice = None
+
+
+def spoken_spans(speech: list[Unit], alone: list[str]) -> list[tuple[int, int]]:
+    """(first, end sample) of each word in `speech` (its phoneme units), found by matching the
+    words' phonemes said alone (`alone`, joined) with the units' symbols; a word whose
+    phonemes are not there at all gets no time of its own, at the end of the one before."""
+    spoken = "".join(u.symbol for u in speech)
+    owner = [k for k, u in enumerate(speech) for _ in u.symbol]
+    wanted = "".join(alone)
+    where = np.full(len(wanted) + 1, -1)
+    for tag, i1, i2, j1, j2 in difflib.SequenceMatcher(None, wanted, spoken, autojunk=False).get_opcodes():
+        if tag in ("equal", "replace") and j2 > j1:
+            where[i1:i2] = np.minimum(j1 + np.arange(i2 - i1) * (j2 - j1) // max(1, i2 - i1), j2 - 1)
+    times: list[tuple[int, int]] = []
+    at, cursor = speech[0].start, 0
+    for phonemes in alone:
+        hits = [int(j) for j in where[cursor : cursor + len(phonemes)] if j >= 0]
+        cursor += len(phonemes)
+        if hits:
+            first, last = speech[owner[hits[0]]], speech[owner[hits[-1]]]
+            begin = max(at, first.start)
+            times.append((begin, max(begin, last.end)))
+            at = times[-1][1]
+        else:
+            times.append((at, at))
+    return times
 
 
 def prosody_rate(text: MarkedText, position: int) -> float:
