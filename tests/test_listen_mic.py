@@ -143,7 +143,9 @@ def test_the_portaudio_source_hears_too(mic, tmp_path):
 
     mic._pactl("set-default-source", "mic.monitor")
     hello = espeak_wav(tmp_path / "hello.wav", "Hello.")
-    listener = build_listener(load_registry(), None, {"use": "pocketsphinx", "source": "sounddevice", "phrases": PHRASES})
+    listener = build_listener(
+        load_registry(), None, {"use": "pocketsphinx", "source": "sounddevice", "phrases": PHRASES}
+    )
     finals: list = []
     listener.start(lambda event: finals.append(event.text) if event.kind == "final" else None)
     try:
