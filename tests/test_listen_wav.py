@@ -14,6 +14,7 @@ import budgets
 import pytest
 from ci import missing
 from conftest import ROOT
+from speech import word_errors
 from virtual_mic import espeak_wav
 
 from mimika.pipeline.audio import read_wav
@@ -51,17 +52,6 @@ def hear(options: dict, timeout: float = 60.0) -> list:
     return events
 
 
-def word_errors(reference: str, hypothesis: str) -> tuple[int, int]:
-    ref, hyp = reference.split(), hypothesis.split()
-    row = list(range(len(hyp) + 1))
-    for i, word in enumerate(ref, 1):
-        new = [i]
-        for j, other in enumerate(hyp, 1):
-            new.append(min(row[j] + 1, new[j - 1] + 1, row[j - 1] + (word != other)))
-        row = new
-    return row[-1], len(ref)
-
-
 def test_hello_is_recognized_with_the_phrase_grammar(tmp_path):
     wav = espeak_wav(tmp_path / "hello.wav", "Hello.")
     events = hear(
@@ -86,7 +76,8 @@ def test_human_speech_streams_partials_then_a_final(listener: str, most_errors: 
     assert partials[-1].mono < finals[0].mono
     said = " ".join(f.text for f in finals)
     reference = (samples / "austen-0870.txt").read_text().split("\n")[0].strip()
-    errors, words = word_errors(normalized(reference), normalized(said))
+    heard, expected = normalized(said).split(), normalized(reference).split()
+    errors, words = word_errors(expected, heard), len(expected)
     assert errors / words <= most_errors, f"word error rate {errors / words:.2f}: {said!r}"
     seconds = len(read_wav(wav)[0]) / 16000
     assert finals[0].end - finals[0].start == pytest.approx(seconds, abs=1.0)

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from ci import missing
 from conftest import ROOT
+from speech import SENTENCES, word_errors
 from virtual_mic import espeak_wav
 
 from mimika.pipeline.api import ConfigError, load_registry
@@ -22,31 +23,12 @@ except ImportError:
 from mimika.plugins.assistant.listening import build_listener, default_listener
 
 SAMPLES = ROOT.parent / "shared" / "speech-samples"
-SENTENCES = [
-    "The weather is lovely today.", "Please open the window.", "I would like a cup of tea.",
-    "What time is it now?", "The train leaves at noon.", "My brother lives in the city.",
-    "Can you help me with this?", "We walked along the river.", "The children are playing outside.",
-    "She bought a new red car.", "Turn off the lights please.", "The book is on the table.",
-    "How much does it cost?", "I am going to the market.", "He reads the newspaper every morning.",
-    "The dog is sleeping by the door.", "Where did you put my keys?", "It is very cold in winter.",
-    "Let us meet again tomorrow.", "Thank you for your kind help.",
-]  # fmt: skip
 
 
 def words(text: str) -> list[str]:
     """Lower case, no punctuation, "Mr." as "mister" (the references spell it out)."""
     text = re.sub(r"\bmr\.?(?=\s)", "mister", text.lower())
     return re.sub(r"[^\w' ]+", " ", text.replace("-", " ")).split()
-
-
-def errors(reference: list[str], hypothesis: list[str]) -> int:
-    row = list(range(len(hypothesis) + 1))
-    for i, word in enumerate(reference, 1):
-        new = [i]
-        for j, other in enumerate(hypothesis, 1):
-            new.append(min(row[j] + 1, new[j - 1] + 1, row[j - 1] + (word != other)))
-        row = new
-    return row[-1]
 
 
 def transcribe(path: Path) -> str:
@@ -73,7 +55,7 @@ def test_human_read_speech_is_heard_within_the_word_error_bar() -> None:
         reference = words((SAMPLES / f"{clip}.txt").read_text())
         hypothesis = words(transcribe(SAMPLES / f"{clip}.wav"))
         heard.append(" ".join(hypothesis))
-        wrong, total = wrong + errors(reference, hypothesis), total + len(reference)
+        wrong, total = wrong + word_errors(reference, hypothesis), total + len(reference)
     assert wrong / total <= 0.10, heard
 
 
@@ -83,7 +65,7 @@ def test_espeak_sentences_are_heard_within_the_word_error_bar(tmp_path: Path) ->
     for i, sentence in enumerate(SENTENCES):
         hypothesis = words(transcribe(espeak_wav(tmp_path / f"s{i}.wav", sentence)))
         heard.append(" ".join(hypothesis))
-        wrong, total = wrong + errors(words(sentence), hypothesis), total + len(words(sentence))
+        wrong, total = wrong + word_errors(words(sentence), hypothesis), total + len(words(sentence))
     assert wrong / total <= 0.10, heard
 
 

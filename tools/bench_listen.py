@@ -37,20 +37,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "tests")]
 
+from speech import SENTENCES, word_errors  # noqa: E402
 from virtual_mic import espeak_wav  # noqa: E402
 
 from mimika.pipeline.audio import read_wav, write_wav  # noqa: E402
 
 SAMPLES = ROOT.parent / "shared" / "speech-samples"
-SENTENCES = [
-    "The weather is lovely today.", "Please open the window.", "I would like a cup of tea.",
-    "What time is it now?", "The train leaves at noon.", "My brother lives in the city.",
-    "Can you help me with this?", "We walked along the river.", "The children are playing outside.",
-    "She bought a new red car.", "Turn off the lights please.", "The book is on the table.",
-    "How much does it cost?", "I am going to the market.", "He reads the newspaper every morning.",
-    "The dog is sleeping by the door.", "Where did you put my keys?", "It is very cold in winter.",
-    "Let us meet again tomorrow.", "Thank you for your kind help.",
-]  # fmt: skip
 QUESTIONS = ["Hello.", "How are you?", "Tell me a joke.", "What is your name?", "Thank you."]
 PHRASES = ["hello", "how are you", "tell me a joke", "what is your name", "thank you", "goodbye"]
 LONG = (
@@ -83,16 +75,6 @@ def piper_wav(path: Path, text: str) -> Path | None:
 _PIPER = None
 
 
-def edit_distance(ref: list[str], hyp: list[str]) -> int:
-    row = list(range(len(hyp) + 1))
-    for i, word in enumerate(ref, 1):
-        new = [i]
-        for j, other in enumerate(hyp, 1):
-            new.append(min(row[j] + 1, new[j - 1] + 1, row[j - 1] + (word != other)))
-        row = new
-    return row[-1]
-
-
 def transcribe(path: Path, **options: object) -> str:
     from mimika.pipeline.plugins import load_registry
     from mimika.plugins.assistant.listening import build_listener
@@ -116,7 +98,7 @@ def wer_section(tmp: Path, listener: str) -> None:
         errors = total = 0
         for text, wav in pairs:
             ref, hyp = words(text), words(transcribe(wav, use=listener, **options))
-            errors, total = errors + edit_distance(ref, hyp), total + len(ref)
+            errors, total = errors + word_errors(ref, hyp), total + len(ref)
         return errors, total
 
     if SAMPLES.is_dir():
@@ -124,8 +106,8 @@ def wer_section(tmp: Path, listener: str) -> None:
         for clip in ("austen-0870", "austen-0880"):
             ref = words((SAMPLES / f"{clip}.txt").read_text())
             hyp = words(transcribe(SAMPLES / f"{clip}.wav", use=listener))
-            errors, total = errors + edit_distance(ref, hyp), total + len(ref)
-            print(f"  {clip}: {edit_distance(ref, hyp) / len(ref):.3f}  ({' '.join(hyp)!r})")
+            errors, total = errors + word_errors(ref, hyp), total + len(ref)
+            print(f"  {clip}: {word_errors(ref, hyp) / len(ref):.3f}  ({' '.join(hyp)!r})")
         print(f"  human clips together: {errors / total:.3f} ({errors}/{total} words)   (goal <= 0.10)")
     else:
         print(f"  (human clips skipped: {SAMPLES} is not here)")
