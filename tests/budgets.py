@@ -1,5 +1,5 @@
 """Named time budgets: pyproject.toml gives every test 30 s (pytest-timeout); the tests that
-wait on a browser, a microphone, a render or a build get longer ones here, about four times
+wait on a browser, a microphone, a neural model, a render or a build get longer ones here, about four times
 what they take on a quiet 2-core machine, so that two CPU hogs beside the suite do not fail
 them and a hang still ends with the stack of every thread.
 
@@ -19,6 +19,9 @@ FIREFOX = [pytest.mark.timeout(400), pytest.mark.slow]
 
 MICROPHONE = [pytest.mark.timeout(180), pytest.mark.slow]
 """Speech played into a virtual microphone and recognized, or spoken at a terminal."""
+
+NEURAL = [pytest.mark.timeout(150), pytest.mark.slow]
+"""A score of sentences through a neural model on the CPU: Piper speaking, Whisper hearing."""
 
 RENDER = [pytest.mark.timeout(150), pytest.mark.slow]
 """Whole videos, fitted heads and batches of them."""

@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import budgets
 import pytest
 from ci import missing
 from conftest import ROOT
@@ -21,6 +22,8 @@ except ImportError:
     missing("the whisper extra is not installed: pip install -e '.[whisper]'", module=True)
 
 from mimika.plugins.assistant.listening import build_listener, default_listener
+
+pytestmark = budgets.NEURAL
 
 SAMPLES = ROOT.parent / "shared" / "speech-samples"
 

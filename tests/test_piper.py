@@ -6,6 +6,7 @@ import difflib
 import itertools
 import statistics
 
+import budgets
 import numpy as np
 import pytest
 from ci import missing
@@ -33,6 +34,8 @@ except ImportError:
     missing("the piper extra is not installed: pip install -e '.[piper]'", module=True)
 
 from mimika.plugins.piper.synth import PiperSynthesizer, rate_factor
+
+pytestmark = budgets.NEURAL
 
 SENTENCES = [
     "Peter bought a big blue map.",
