@@ -176,3 +176,16 @@ def test_an_unknown_voice_names_the_installed_ones() -> None:
         PiperSynthesizer(PiperSynthesizer.Config(voice="en_GB-nobody"))
     with pytest.raises(ConfigError, match="no voice model at"):
         PiperSynthesizer(PiperSynthesizer.Config(voice="voices/missing.onnx"))
+
+
+def test_the_aligned_path_of_a_voice_without_durations(synth: PiperSynthesizer) -> None:
+    """The path a voice without a duration node takes (its timing "aligned"): espeak + DTW
+    on Piper's audio gives espeak's phonemes, tiling the audio, and every word."""
+    aligned = PiperSynthesizer()
+    aligned.aligner = aligned.context.capability("aligner", "espeak-dtw")
+    audio, events = speak(aligned, "Hello there, my friend.")
+    phonemes = [e for e in events if isinstance(e, Phoneme)]
+    assert {p.alphabet for p in phonemes} == {"espeak"}
+    # the aligner works at 16 kHz in 1 ms steps: its last phoneme ends within a millisecond of the audio
+    assert phonemes[0].start == 0.0 and abs(phonemes[-1].end - len(audio) / aligned.sample_rate) < 1e-3
+    assert [w.text for w in events if isinstance(w, Word)] == ["Hello", "there", "my", "friend"]

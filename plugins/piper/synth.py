@@ -51,7 +51,8 @@ from .voice import find_voice, load_voice
 log = logging.getLogger(__name__)
 
 PHONEMIZE_LOCK = threading.Lock()
-"""Piper's espeak-ng bridge keeps its voice in global C state: one phonemization at a time."""
+"""Piper's espeak-ng bridge keeps its voice in global C state, and a synthesis phonemizes as it
+goes: one synthesis at a time per process."""
 
 RATE_WORDS = {"x-slow": 0.5, "slow": 0.75, "medium": 1.0, "fast": 1.35, "x-fast": 1.75}
 """<prosody rate=...> keywords as speed factors (SSML leaves the numbers to the engine)."""
@@ -139,9 +140,9 @@ class PiperSynthesizer(Synthesizer["PiperSynthesizer.Config"]):
             if self.aligner is None:
                 self.aligner = self.context.capability("aligner", "espeak-dtw")
             found, words = aligned_piece(
-                self.aligner, self.language, "ipa", text, (start, end), audio, self.sample_rate, offset
+                self.aligner, self.language, "espeak", text, (start, end), audio, self.sample_rate, offset
             )
-            return audio, found, words
+            return audio, found, words  # the aligner's phonemes are espeak's mnemonics
         units: list[Unit] = []
         at, groups = offset, 0
         for sentence in sentences:
