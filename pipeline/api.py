@@ -31,7 +31,7 @@ from .hookspecs import (
     RegisterTranscriptFormat,
     hookimpl,
 )
-from .plugins import Registry, command_registry, did_you_mean, lazy_attributes, load_registry
+from .plugins import Deferred, Registry, command_registry, did_you_mean, lazy_attributes, load_registry
 
 if TYPE_CHECKING:  # each loaded on first use, below
     from . import visemes
@@ -249,6 +249,7 @@ __all__ = [
     "Clock",
     "ConfigError",
     "ConfigT",
+    "Deferred",
     "Emotion",
     "EmotionMarker",
     "Event",

@@ -3,8 +3,10 @@
 Every hook below is called once per plugin when a pipeline's plugin manager is built
 (`pipeline.plugins.build_registry`), before any profile is read. A hook that raises is
 reported and its registrations are skipped (fatal under MIMIKA_STRICT_PLUGINS=1), so keep
-imports of heavy or optional dependencies inside the hook body. Two plugins registering
-the same name for one kind is an error that names both.
+imports of heavy or optional dependencies out of the plugin's top level: register a factory
+by name, ``register("printer", Deferred("my_plugin.printer:Printer"))``, and it is imported
+when a run first builds it (a failed import is then that plugin's one-line error). Two
+plugins registering the same name for one kind is an error that names both.
 """
 
 from __future__ import annotations

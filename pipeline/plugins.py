@@ -49,11 +49,45 @@ KIND_HOOKS: dict[str, str] = {
 
 
 @dataclass(frozen=True)
+class Deferred:
+    """A factory named by "package.module:Attribute", imported when a run first uses it: a
+    plugin registers every stage it offers without importing them, so a command pays for
+    the stages it builds, not for every installed one (`mimika align` imported the renderers,
+    the page and the synthesizers, a third of its start)."""
+
+    target: str
+    call: bool = False
+    """The factory is what calling the target returns (a format registered as an instance)."""
+
+    def load(self) -> Any:
+        module, _, attribute = self.target.partition(":")
+        value: Any = importlib.import_module(module)
+        for part in attribute.split("."):
+            value = getattr(value, part)
+        return value() if self.call else value
+
+
+@dataclass(frozen=True)
 class Registration:
     kind: str
     name: str
-    factory: Any
+    source: Any
+    """The factory, or a `Deferred` one (see `factory`)."""
     plugin: str
+
+    @functools.cached_property
+    def factory(self) -> Any:
+        """The registered factory, a deferred one imported now (a failed import is this
+        plugin's error, in one line, where a hook's own failure would have been reported)."""
+        if not isinstance(self.source, Deferred):
+            return self.source
+        try:
+            return self.source.load()
+        except Exception as exc:  # a plugin's import may fail in any way; say whose it is
+            raise PluginError(
+                f"{self.kind} '{self.name}' (plugin '{self.plugin}') failed to import "
+                f"{self.source.target}: {type(exc).__name__}: {exc}"
+            ) from exc
 
 
 @dataclass(frozen=True)
@@ -236,6 +270,20 @@ def command_registry() -> Registry:
     return _Command.registry
 
 
+def installed_registry() -> Registry:
+    """The running command's registry, or the installed plugins' loaded once per process: what
+    a capability lookup without a run's registry reads (loading one costs a tenth of a second,
+    which an aligner asking for espeak twice a recording should not pay each time)."""
+    if _Command.manager is not None:
+        return command_registry()
+    return _installed_plugins_registry()
+
+
+@functools.lru_cache(maxsize=1)
+def _installed_plugins_registry() -> Registry:
+    return load_registry()
+
+
 def lazy_attributes(package: str, public: dict[str, str]) -> Callable[[str], Any]:
     """A module `__getattr__` for a plugin package's public face: each name is imported from
     its submodule (`{"export_run": ".export"}`) on first use, so loading the plugin stays cheap
@@ -272,19 +320,24 @@ def _missing_extra(entry_point: metadata.EntryPoint, module: object) -> str | No
     dist = getattr(entry_point, "dist", None)
     if not isinstance(extra, str) or dist is None:
         return None
-    installed = _installed()
     for requirement in dist.requires or []:
         name, _, marker = requirement.partition(";")
         wanted = re.match(r"[A-Za-z0-9._-]+", name.strip())
         extras = {_normalized(e) for e in re.findall(r"extra\s*==\s*['\"]([^'\"]+)['\"]", marker)}
-        if _normalized(extra) in extras and wanted and _normalized(wanted.group()) not in installed:
+        if _normalized(extra) in extras and wanted and not _is_installed(wanted.group()):
             return f"pip install '{dist.metadata['Name']}[{extra}]'"
     return None
 
 
-@functools.lru_cache(maxsize=1)
-def _installed() -> frozenset[str]:
-    return frozenset(_normalized(d.metadata["Name"] or "") for d in metadata.distributions())
+@functools.cache
+def _is_installed(name: str) -> bool:
+    """By the distribution's folder name: reading every installed distribution's metadata
+    instead cost 0.4 s of each command's start."""
+    try:
+        metadata.distribution(name)
+    except metadata.PackageNotFoundError:
+        return False
+    return True
 
 
 def _normalized(name: str) -> str:

@@ -59,9 +59,9 @@ class BuildContext:
         """What another plugin registered as `kind` `name` (a phonemizer, an aligner, a stage
         class), from this run's registry, or the installed plugins' where it has none."""
         if self.registry is None:
-            from .plugins import load_registry
+            from .plugins import installed_registry
 
-            self.registry = load_registry()
+            self.registry = installed_registry()
         return self.registry.get(kind, name).factory
 
 

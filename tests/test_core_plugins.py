@@ -119,3 +119,27 @@ def test_hooks_are_called_through_pluggy_so_a_wrapper_wraps_them(site):
 
     assert registry.get("renderer", "null").plugin == "core"
     assert len(wrapperpkg_mod.SEEN) == len({r.plugin for r in registry.items["renderer"].values()})
+
+
+DEFERRING = """
+from mimika.pipeline.api import Deferred, hookimpl
+
+@hookimpl
+def mimika_renderers(register):
+    register("later", Deferred("lazy_stage_mod:Stage"))
+    register("missing", Deferred("lazy_missing_mod:Stage"))
+"""
+
+
+def test_a_deferred_factory_is_imported_on_first_use_and_a_bad_one_names_its_plugin(site):
+    make_distribution(site, "deferring", "deferring", DEFERRING)
+    (site / "lazy_stage_mod.py").write_text("class Stage:\n    pass\n")
+    registry = load_registry()
+    assert "lazy_stage_mod" not in sys.modules  # registered, not imported
+    assert registry.get("renderer", "later").factory.__name__ == "Stage"
+    assert "lazy_stage_mod" in sys.modules
+    with pytest.raises(PluginError) as failed:
+        _ = registry.get("renderer", "missing").factory
+    message = str(failed.value)
+    assert "renderer 'missing' (plugin 'deferring')" in message and "lazy_missing_mod" in message
+    assert "\n" not in message

@@ -321,3 +321,13 @@ def test_textgrid_phone_tier_may_name_its_alphabet(tmp_path):
     grid.addTier(praat.IntervalTier("phones (speaker 1)", [(0.0, 0.1, "ʃ"), (0.1, 0.2, "i")], 0, 0.3))
     grid.save(str(tmp_path / "s.TextGrid"), format="short_textgrid", includeBlankSpaces=True)
     assert read(tmp_path / "s.TextGrid").alphabet == "ipa"
+
+
+def test_the_plugin_registers_the_formats_builtin_formats_lists_in_its_order():
+    from mimika.plugins.interop import FORMATS, builtin_formats
+
+    made = builtin_formats()
+    assert list(FORMATS) == list(made)
+    registry = load_registry()
+    for name, fmt in made.items():
+        assert type(registry.get("transcript_format", name).factory) is type(fmt)

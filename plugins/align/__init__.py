@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from mimika.pipeline.api import Register, hookimpl
+from mimika.pipeline.api import Deferred, Register, hookimpl
 
 MIMIKA_EXTRA = "align"
 """What its stages need beyond the core install; `mimika plugins` names it where missing."""
@@ -15,17 +15,13 @@ MIMIKA_EXTRA = "align"
 
 @hookimpl
 def mimika_synthesizers(register: Register) -> None:
-    from .recording import RecordingSynthesizer
-
-    register("recording", RecordingSynthesizer)
+    register("recording", Deferred(f"{__name__}.recording:RecordingSynthesizer"))
 
 
 @hookimpl
 def mimika_aligners(register: Register) -> None:
     """espeak + DTW, for any espeak voice: pyttsx3's `timing: aligned` aligns its own audio so."""
-    from .espeak_dtw import align_espeak
-
-    register("espeak-dtw", align_espeak)
+    register("espeak-dtw", Deferred(f"{__name__}.espeak_dtw:align_espeak"))
 
 
 @hookimpl

@@ -9,28 +9,21 @@ from __future__ import annotations
 
 from typing import Any
 
-from mimika.pipeline.api import Register, RegisterSectionCheck, hookimpl
+from mimika.pipeline.api import Deferred, Register, RegisterSectionCheck, hookimpl
 
 
 @hookimpl
 def mimika_responders(register: Register) -> None:
-    from .command import CommandResponder
-    from .openai_responder import OpenAIResponder
-    from .responders import EchoResponder
-    from .rules import RulesResponder
-
-    register("echo", EchoResponder)
-    register("command", CommandResponder)
-    register("rules", RulesResponder)
-    register("openai", OpenAIResponder)
+    register("echo", Deferred(f"{__name__}.responders:EchoResponder"))
+    register("command", Deferred(f"{__name__}.command:CommandResponder"))
+    register("rules", Deferred(f"{__name__}.rules:RulesResponder"))
+    register("openai", Deferred(f"{__name__}.openai_responder:OpenAIResponder"))
 
 
 @hookimpl
 def mimika_section_checks(register: RegisterSectionCheck) -> None:
-    from .commands import check_responder_section, check_serve_section
-
-    register("responder", check_responder_section)
-    register("serve", check_serve_section)
+    register("responder", Deferred(f"{__name__}.commands:check_responder_section"))
+    register("serve", Deferred(f"{__name__}.commands:check_serve_section"))
 
 
 @hookimpl

@@ -1,10 +1,11 @@
 """The framework's own stages: `null` renderer, `null` and `wav` sinks, `replay` synthesizer,
-and the project's transcript format. Each hook imports its stage, so loading the plugin
-(as `mimika --help` does) stays cheap."""
+and the project's transcript format. Each hook registers its stage by name (`Deferred`), so
+loading the plugin (as every command does) imports none of them."""
 
 from __future__ import annotations
 
 from mimika.pipeline.api import (
+    Deferred,
     RegisterAudioSink,
     RegisterRenderer,
     RegisterSynthesizer,
@@ -15,24 +16,18 @@ from mimika.pipeline.api import (
 
 @hookimpl
 def mimika_synthesizers(register: RegisterSynthesizer) -> None:
-    from .replay import ReplaySynthesizer
-
-    register("replay", ReplaySynthesizer)
+    register("replay", Deferred(f"{__name__}.replay:ReplaySynthesizer"))
 
 
 @hookimpl
 def mimika_renderers(register: RegisterRenderer) -> None:
-    from .null_renderer import NullRenderer
-
-    register("null", NullRenderer)
+    register("null", Deferred(f"{__name__}.null_renderer:NullRenderer"))
 
 
 @hookimpl
 def mimika_audio_sinks(register: RegisterAudioSink) -> None:
-    from .sinks import NullSink, WavSink
-
-    register("null", NullSink)
-    register("wav", WavSink)
+    register("null", Deferred(f"{__name__}.sinks:NullSink"))
+    register("wav", Deferred(f"{__name__}.sinks:WavSink"))
 
 
 @hookimpl

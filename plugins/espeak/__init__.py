@@ -4,21 +4,17 @@ from __future__ import annotations
 
 from typing import Any
 
-from mimika.pipeline.api import Register, RegisterSynthesizer, hookimpl
+from mimika.pipeline.api import Deferred, Register, RegisterSynthesizer, hookimpl
 
 
 @hookimpl
 def mimika_synthesizers(register: RegisterSynthesizer) -> None:
-    from .synth import EspeakSynthesizer
-
-    register("espeak", EspeakSynthesizer)
+    register("espeak", Deferred(f"{__name__}.synth:EspeakSynthesizer"))
 
 
 @hookimpl
 def mimika_phonemizers(register: Register) -> None:
-    from .phonemizer import EspeakPhonemizer
-
-    register("espeak", EspeakPhonemizer)
+    register("espeak", Deferred(f"{__name__}.phonemizer:EspeakPhonemizer"))
 
 
 @hookimpl

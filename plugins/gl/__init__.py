@@ -2,29 +2,22 @@
 
 from __future__ import annotations
 
-from mimika.pipeline.api import Register, hookimpl
+from mimika.pipeline.api import Deferred, Register, hookimpl
 
 
 @hookimpl
 def mimika_renderers(register: Register) -> None:
-    from .frames import FramesRenderer
-    from .snapshot import SnapshotRenderer
-    from .video import VideoRenderer
-    from .window import WindowRenderer
-
-    register("snapshot", SnapshotRenderer)
-    register("video", VideoRenderer)
-    register("frames", FramesRenderer)
-    register("window", WindowRenderer)
+    register("snapshot", Deferred(f"{__name__}.snapshot:SnapshotRenderer"))
+    register("video", Deferred(f"{__name__}.video:VideoRenderer"))
+    register("frames", Deferred(f"{__name__}.frames:FramesRenderer"))
+    register("window", Deferred(f"{__name__}.window:WindowRenderer"))
 
 
 @hookimpl
 def mimika_shadings(register: Register) -> None:
     """Its GLSL, light uniforms and occlusion bake, for renderers elsewhere that shade the head
     the same way (the web page)."""
-    from .shading import GlslShading
-
-    register("glsl", GlslShading)
+    register("glsl", Deferred(f"{__name__}.shading:GlslShading"))
 
 
 @hookimpl

@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 from mimika.pipeline.api import (
+    Deferred,
     RegisterExporter,
     RegisterMapper,
     RegisterTranscriptFormat,
@@ -19,26 +20,35 @@ from mimika.pipeline.api import (
 __all__ = ["builtin_formats", "export_run", "transcript_formats", "write_channel_csv"]
 
 
+FORMATS = {
+    "azure-visemes": "azure:AzureVisemes",
+    "polly": "polly:PollySpeechMarks",
+    "rhubarb-json": "rhubarb:RhubarbJson",
+    "rhubarb-tsv": "rhubarb:RhubarbTsv",
+    "rhubarb-xml": "rhubarb:RhubarbXml",
+    "textgrid": "textgrid:TextGrid",
+    "mbrola": "mbrola:MbrolaPho",
+    "livelink-csv": "curves:LiveLinkCsv",
+    "mediapipe-blendshapes": "curves:MediaPipeBlendshapes",
+}
+"""Each format's class by name, in the order `pick_format` tries them (compound extensions
+such as .azure.json before plain .json), as `formats.builtin_formats` lists them."""
+
+
 @hookimpl
 def mimika_transcript_formats(register: RegisterTranscriptFormat) -> None:
-    from .formats import builtin_formats
-
-    for name, fmt in builtin_formats().items():
-        register(name, fmt)
+    for name, target in FORMATS.items():
+        register(name, Deferred(f"{__name__}.{target}", call=True))
 
 
 @hookimpl
 def mimika_mappers(register: RegisterMapper) -> None:
-    from .curves_mapper import ArkitCurvesMapper
-
-    register("arkit-curves", ArkitCurvesMapper)
+    register("arkit-curves", Deferred(f"{__name__}.curves_mapper:ArkitCurvesMapper"))
 
 
 @hookimpl
 def mimika_exporters(register: RegisterExporter) -> None:
-    from .export import export_run
-
-    register("lipsync", export_run)
+    register("lipsync", Deferred(f"{__name__}.export:export_run"))
 
 
 @hookimpl

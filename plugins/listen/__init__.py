@@ -9,7 +9,7 @@ from __future__ import annotations
 import importlib.util
 from typing import Any
 
-from mimika.pipeline.api import Register, RegisterSectionCheck, hookimpl
+from mimika.pipeline.api import Deferred, Register, RegisterSectionCheck, hookimpl
 
 MIMIKA_EXTRA = "listen"
 """What its stages need beyond the core install; `mimika plugins` names it where missing."""
@@ -17,19 +17,14 @@ MIMIKA_EXTRA = "listen"
 
 @hookimpl
 def mimika_listeners(register: Register) -> None:
-    from .sphinx import SphinxListener
-    from .whisper import WhisperListener
-
-    register("pocketsphinx", SphinxListener)
-    register("whisper", WhisperListener)
+    register("pocketsphinx", Deferred(f"{__name__}.sphinx:SphinxListener"))
+    register("whisper", Deferred(f"{__name__}.whisper:WhisperListener"))
 
 
 @hookimpl
 def mimika_recognizers(register: Register) -> None:
     """Whisper for whole recordings: `mimika align` without text recognizes the words with it."""
-    from .whisper_model import WhisperRecognizer
-
-    register("whisper", WhisperRecognizer)
+    register("whisper", Deferred(f"{__name__}.whisper_model:WhisperRecognizer"))
 
 
 @hookimpl

@@ -10,14 +10,12 @@ or register("myhead", callable_returning_a_HeadModel_or_path).
 
 from __future__ import annotations
 
-from mimika.pipeline.api import Register, hookimpl
+from mimika.pipeline.api import Deferred, Register, hookimpl
 
 
 @hookimpl
 def mimika_animators(register: Register) -> None:
-    from .animator import NurbsAnimator
-
-    register("nurbs", NurbsAnimator)
+    register("nurbs", Deferred(f"{__name__}.animator:NurbsAnimator"))
 
 
 @hookimpl

@@ -3,11 +3,9 @@ machines without libpulse too; the library is opened only when a stream opens.""
 
 from __future__ import annotations
 
-from mimika.pipeline.api import RegisterAudioSink, hookimpl
+from mimika.pipeline.api import Deferred, RegisterAudioSink, hookimpl
 
 
 @hookimpl
 def mimika_audio_sinks(register: RegisterAudioSink) -> None:
-    from .sink import PulseSink
-
-    register("pulse", PulseSink)
+    register("pulse", Deferred(f"{__name__}.sink:PulseSink"))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from mimika.pipeline.api import RegisterSynthesizer, hookimpl
+from mimika.pipeline.api import Deferred, RegisterSynthesizer, hookimpl
 
 MIMIKA_EXTRA = "pyttsx3"
 """What its stages need beyond the core install; `mimika plugins` names it where missing."""
@@ -10,6 +10,4 @@ MIMIKA_EXTRA = "pyttsx3"
 
 @hookimpl
 def mimika_synthesizers(register: RegisterSynthesizer) -> None:
-    from .synth import Pyttsx3Synthesizer
-
-    register("pyttsx3", Pyttsx3Synthesizer)
+    register("pyttsx3", Deferred(f"{__name__}.synth:Pyttsx3Synthesizer"))

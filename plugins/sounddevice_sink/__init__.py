@@ -3,7 +3,7 @@ stream opens, so this plugin loads on machines without PortAudio."""
 
 from __future__ import annotations
 
-from mimika.pipeline.api import RegisterAudioSink, hookimpl
+from mimika.pipeline.api import Deferred, RegisterAudioSink, hookimpl
 
 MIMIKA_EXTRA = "live"
 """What its stages need beyond the core install; `mimika plugins` names it where missing."""
@@ -11,6 +11,4 @@ MIMIKA_EXTRA = "live"
 
 @hookimpl
 def mimika_audio_sinks(register: RegisterAudioSink) -> None:
-    from .sink import SounddeviceSink
-
-    register("sounddevice", SounddeviceSink)
+    register("sounddevice", Deferred(f"{__name__}.sink:SounddeviceSink"))

@@ -5,11 +5,9 @@
 
 from __future__ import annotations
 
-from mimika.pipeline.api import RegisterMapper, hookimpl
+from mimika.pipeline.api import Deferred, RegisterMapper, hookimpl
 
 
 @hookimpl
 def mimika_mappers(register: RegisterMapper) -> None:
-    from .mapper import VisemeMapper
-
-    register("visemes", VisemeMapper)
+    register("visemes", Deferred(f"{__name__}.mapper:VisemeMapper"))

@@ -8,7 +8,7 @@ what the server builds to serve the page and its viewers.
 
 from __future__ import annotations
 
-from mimika.pipeline.api import Register, hookimpl
+from mimika.pipeline.api import Deferred, Register, hookimpl
 
 MIMIKA_EXTRA = "web"
 """What its stages need beyond the core install; `mimika plugins` names it where missing."""
@@ -16,16 +16,12 @@ MIMIKA_EXTRA = "web"
 
 @hookimpl
 def mimika_renderers(register: Register) -> None:
-    from .renderer import WebRenderer
-
-    register("web", WebRenderer)
+    register("web", Deferred(f"{__name__}.renderer:WebRenderer"))
 
 
 @hookimpl
 def mimika_audio_sinks(register: Register) -> None:
-    from .sink import WebSink
-
-    register("web", WebSink)
+    register("web", Deferred(f"{__name__}.sink:WebSink"))
 
 
 @hookimpl
