@@ -50,6 +50,10 @@ class Word:
     char_start: int = -1
     """Position of the word in the original marked text (-1 when unknown)."""
     char_end: int = -1
+    confidence: float | None = None
+    """How sure an aligner is that it found this word's sound, 0 to 1; None where the times
+    are exact (a synthesizer's own) or the aligner gives none. A word the aligner could not
+    find is still placed, with a low confidence, never dropped."""
 
 
 @dataclass(frozen=True)

@@ -308,7 +308,18 @@ def _wanted_plugins() -> set[str] | None:
 
 def _source_of(entry_point: metadata.EntryPoint) -> str:
     dist = getattr(entry_point, "dist", None)
-    return f"{dist.name} {dist.version}" if dist is not None else "unknown distribution"
+    if dist is None:
+        return "unknown distribution"
+    name, version, _ = _about(dist)
+    return f"{name} {version}"
+
+
+@functools.cache
+def _about(dist: metadata.Distribution) -> tuple[str, str, tuple[str, ...]]:
+    """Name, version and requirements, from one parse of the distribution's metadata (each of
+    `dist.name`, `.version` and `.requires` parses it anew: 36 parses were 57 ms of a start)."""
+    meta = dist.metadata
+    return meta["Name"] or "", meta["Version"] or "", tuple(meta.get_all("Requires-Dist") or ())
 
 
 def _missing_extra(entry_point: metadata.EntryPoint, module: object) -> str | None:
@@ -320,12 +331,13 @@ def _missing_extra(entry_point: metadata.EntryPoint, module: object) -> str | No
     dist = getattr(entry_point, "dist", None)
     if not isinstance(extra, str) or dist is None:
         return None
-    for requirement in dist.requires or []:
-        name, _, marker = requirement.partition(";")
-        wanted = re.match(r"[A-Za-z0-9._-]+", name.strip())
+    name, _, requirements = _about(dist)
+    for requirement in requirements:
+        wanted_name, _, marker = requirement.partition(";")
+        wanted = re.match(r"[A-Za-z0-9._-]+", wanted_name.strip())
         extras = {_normalized(e) for e in re.findall(r"extra\s*==\s*['\"]([^'\"]+)['\"]", marker)}
         if _normalized(extra) in extras and wanted and not _is_installed(wanted.group()):
-            return f"pip install '{dist.metadata['Name']}[{extra}]'"
+            return f"pip install '{name}[{extra}]'"
     return None
 
 

@@ -22,7 +22,7 @@ from typing import Protocol, runtime_checkable
 from .channels import VISEMES
 from .emotions import canonical_emotion
 from .errors import ConfigError, MimikaError
-from .events import EVENT_NAMES, EVENT_TYPES, Emotion, Event, Viseme, events_end
+from .events import EVENT_NAMES, EVENT_TYPES, Emotion, Event, Viseme, Word, events_end
 from .files import atomic_output, read_limited
 from .limits import check_events, check_file_size, check_media_seconds, limit
 
@@ -66,8 +66,9 @@ class TranscriptFormat(Protocol):
 
 
 def event_to_json(event: Event) -> dict:
+    """The event's line; an optional field that is None (a word's confidence) is left out."""
     record = {"type": EVENT_NAMES[type(event)]}
-    record.update(dataclasses.asdict(event))
+    record.update({k: v for k, v in dataclasses.asdict(event).items() if v is not None})
     return record
 
 
@@ -97,10 +98,14 @@ def event_from_json(record: dict, where: str) -> Event:
         event = cls(**values)
     except TypeError as exc:
         raise ConfigError(f"{where}: {kind} event: {exc}") from None
-    for name in ("start", "end", "intensity"):
+    for name in ("start", "end", "intensity", "confidence"):
         value = getattr(event, name, 0.0) if name in fields else 0.0
+        if value is None and name == "confidence":  # optional
+            continue
         if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
             raise ConfigError(f"{where}: {kind} event: '{name}' must be a finite number")
+    if isinstance(event, Word) and event.confidence is not None and not 0.0 <= event.confidence <= 1.0:
+        raise ConfigError(f"{where}: word event: 'confidence' must be between 0 and 1")
     if event.start < 0 or event.end < event.start:
         raise ConfigError(f"{where}: {kind} event: times must satisfy 0 <= start <= end")
     check_media_seconds(event.end, where, f"{kind} event's end")

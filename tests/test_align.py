@@ -19,7 +19,7 @@ from mimika.pipeline.audio import write_wav
 from mimika.pipeline.events import Emotion, Phoneme, Word
 from mimika.pipeline.text import parse_marked_text
 from mimika.pipeline.transcript import read_transcript
-from mimika.plugins.align import aligner, espeak_dtw, features
+from mimika.plugins.align import aligner, espeak_dtw, features, sphinx
 from mimika.plugins.align.decode import load_audio, resample
 from mimika.plugins.align.reference import speak
 
@@ -184,6 +184,54 @@ def test_human_clip_word_boundaries(method):
     errors = [abs(w.start - r["b"]) for w, r in zip(words, ref, strict=True)]
     errors += [abs(w.end - r["b"] - r["d"]) for w, r in zip(words, ref, strict=True)]
     assert np.median(errors) * 1000 <= (30 if method == "sphinx" else 50)
+
+
+def test_a_word_that_opens_with_a_stop_starts_at_its_closure():
+    """espeak's event for a stop is its release; the word begins with the silent closure."""
+    ref = speak(parse_marked_text("Say to Kate today. Bob came."), "en-us", 175)
+    before = {w.text: w.start for w in ref.events if isinstance(w, Word)}
+    after = {w.text: w.start for w in espeak_dtw.words_start_at_closures(ref) if isinstance(w, Word)}
+    assert after["Say"] == before["Say"]  # a fricative has no closure
+    assert after["Bob"] == before["Bob"]  # the silence before it is a pause, not a closure
+    for word in ("to", "Kate", "today"):
+        assert 0.01 <= before[word] - after[word] <= espeak_dtw.MAX_CLOSURE_SECONDS, word
+        at = int(after[word] * ref.rate)
+        gap = ref.samples[at : int(before[word] * ref.rate) - ref.rate // 200]
+        assert np.abs(gap).max() < 0.01 * np.abs(ref.samples).max()  # the closure is silent
+
+
+def test_espeak_dtw_places_every_word_with_a_confidence(spoken):
+    text, truth = spoken
+    x = resample(truth.samples, truth.rate, features.RATE)
+    words = [
+        e for e in espeak_dtw.align_espeak(x, features.RATE, text, "en-us").events if isinstance(e, Word)
+    ]
+    assert [w.text for w in words] == [w.text for w in truth.events if isinstance(w, Word)]
+    assert all(w.confidence is not None and w.confidence >= 0.9 for w in words)
+    squeezed = espeak_dtw.word_confidence(Word(0.0, 0.4, "said"), Word(1.0, 1.02, "said"))
+    assert squeezed < 0.25 and espeak_dtw.word_confidence(Word(0, 0.4, "a"), Word(1, 1.1, "a")) == 1.0
+
+
+def test_a_word_pocketsphinx_could_not_be_given_is_still_placed():
+    """A word with no pronunciation is not in PocketSphinx's text; the events keep it, in
+    its place, with confidence 0, and the words after it keep their own texts."""
+    seg = sphinx.Segment
+    found = sphinx.SphinxResult(
+        words=(
+            (seg(0.0, 0.3, "one"), (seg(0.0, 0.3, "W"),)),
+            (seg(0.3, 0.6, "three"), (seg(0.3, 0.6, "TH"),)),
+        ),
+        score=0.0,
+        spoken=(0, 2),
+    )
+    text = parse_marked_text("one ___ three")
+    spans = [(0, 3), (4, 7), (8, 13)]
+    words = [e for e in aligner.sphinx_events(found, text, spans, 0.6) if isinstance(e, Word)]
+    assert [(w.text, w.start, w.end, w.confidence) for w in words] == [
+        ("one", 0.0, 0.3, None),
+        ("___", 0.3, 0.3, 0.0),
+        ("three", 0.3, 0.6, None),
+    ]
 
 
 # -- the command ---------------------------------------------------------------------------

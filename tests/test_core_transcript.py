@@ -30,7 +30,8 @@ def events(draw):
     if kind == "phoneme":
         return Phoneme(start, end, draw(names), draw(st.sampled_from(["espeak", "ipa"])))
     if kind == "word":
-        return Word(start, end, draw(names), draw(st.integers(-1, 99)), draw(st.integers(-1, 99)))
+        confidence = draw(st.none() | st.floats(0, 1))
+        return Word(start, end, draw(names), draw(st.integers(-1, 99)), draw(st.integers(-1, 99)), confidence)
     if kind == "sentence":
         return Sentence(start, end)
     if kind == "mark":
@@ -68,6 +69,10 @@ HEADER = json.dumps({"format": "mimika-transcript", "version": 1, "sample_rate":
         ([HEADER, '{"type": "word", "start": 0, "end": 1, "text": "a", "colour": 1}'],
          "t.jsonl:2: word event has no field 'colour'"),
         ([HEADER, '{"type": "word", "start": "0", "end": 1, "text": "a"}'], "'start' must be a finite number"),
+        ([HEADER, '{"type": "word", "start": 0, "end": 1, "text": "a", "confidence": 2}'],
+         "t.jsonl:2: word event: 'confidence' must be between 0 and 1"),
+        ([HEADER, '{"type": "word", "start": 0, "end": 1, "text": "a", "confidence": "high"}'],
+         "'confidence' must be a finite number"),
     ],
 )  # fmt: skip
 def test_malformed_lines_name_file_and_line(tmp_path, lines, message):
@@ -84,3 +89,11 @@ def test_arbitrary_bytes_never_crash_the_reader(tmp_path, data):
     path.write_bytes(HEADER.encode() + b"\n" + data)
     with contextlib.suppress(ConfigError):
         read_transcript(path)
+
+
+def test_a_word_without_confidence_writes_no_confidence_field(tmp_path):
+    path = tmp_path / "t.jsonl"
+    events = (Word(0.0, 0.5, "exact"), Word(0.5, 0.9, "found", 6, 11, 0.25))
+    write_transcript(Transcript(events=events, sample_rate=16000), path, audio_name="t.wav")
+    lines = [json.loads(line) for line in path.read_text().splitlines()[1:]]
+    assert "confidence" not in lines[0] and lines[1]["confidence"] == 0.25

@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -67,8 +68,17 @@ def noisy(x: np.ndarray, snr_db: float = 20.0, seed: int = 0) -> np.ndarray:
 CONDITIONS = {"clean": lambda x, r: x, "telephone": telephone, "noise 20 dB": lambda x, r: noisy(x)}
 
 
-def boundaries(events, kind=Phoneme) -> np.ndarray:
-    return np.array([e.start for e in events if isinstance(e, kind)][1:])
+def boundary_errors(truth, got) -> list[float]:
+    """|start differences| of the phonemes both list, matched by symbol: espeak at another rate
+    may pause, or not, between words, so the two lists can differ by a pause."""
+    import difflib
+
+    a = [e for e in truth if isinstance(e, Phoneme)][1:]
+    b = [e for e in got if isinstance(e, Phoneme)][1:]
+    matcher = difflib.SequenceMatcher(a=[e.symbol for e in a], b=[e.symbol for e in b], autojunk=False)
+    return [
+        abs(a[m.a + k].start - b[m.b + k].start) for m in matcher.get_matching_blocks() for k in range(m.size)
+    ]
 
 
 def word_edges(events) -> np.ndarray:
@@ -125,6 +135,13 @@ class Timer:
         return f"{self.audio / max(self.spent, 1e-9):.1f} (CPU time {self.audio / max(self.cpu, 1e-9):.1f})"
 
 
+def print_table(rows: list[tuple[str, str, str, str]]) -> None:
+    print("| speech | measure | median ms \\| p90 ms (or distance) | n |")
+    print("| --- | --- | --- | --- |")
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
+
+
 def stats(errors: list[float]) -> str:
     e = np.array(errors) * 1000
     return f"{np.median(e):.1f} | {np.percentile(e, 90):.1f}" if e.size else "- | -"
@@ -172,12 +189,149 @@ def pyttsx3_row(english: list[str]) -> tuple[str, str, str, str]:
     )
 
 
+METHODS = {"auto": "PocketSphinx (auto)", "espeak": "espeak+DTW"}
+
+
+def human_clips() -> list[tuple[Path, Path, list[dict]]]:
+    """(audio, text, reference words) of each human clip and of the two joined (10.4 s)."""
+    import wave
+
+    clips = []
+    for txt in sorted(SAMPLES.glob("austen-*.txt")):
+        ref = [w for w in json.loads(txt.with_suffix(".json").read_text())["w"] if w["t"][0] not in "<(["]
+        clips.append((txt.with_suffix(".wav"), txt, ref))
+    folder = Path(tempfile.mkdtemp(prefix="bench-align-"))
+    gap = np.zeros(int(0.3 * features.RATE), np.float32)
+    parts, texts, joined_ref, offset = [], [], [], 0.0
+    for wav, txt, ref in clips:
+        samples, _ = load_audio(wav, features.RATE)
+        parts += [gap, samples] if parts else [samples]
+        texts.append(txt.read_text().strip() + ".")
+        offset += gap.size / features.RATE if joined_ref else 0.0
+        joined_ref += [{**w, "b": w["b"] + offset} for w in ref]
+        offset += samples.size / features.RATE
+    with wave.open(str(folder / "joined.wav"), "wb") as out:
+        out.setnchannels(1), out.setsampwidth(2), out.setframerate(features.RATE)
+        out.writeframes((np.concatenate(parts) * 32767).astype("<i2").tobytes())
+    (folder / "joined.txt").write_text(" ".join(texts))
+    return [*clips, (folder / "joined.wav", folder / "joined.txt", joined_ref)]
+
+
+def cli_rows(runs: int) -> list[tuple[str, str, str, str]]:
+    """`mimika align AUDIO --text-file TXT -o BASE` as a user runs it: wall time (median of
+    `runs`, the process' start included) as x real time; every word placed; word starts
+    against the reference (PocketSphinx's own alignment, which runs 8-19 ms early on speech
+    whose truth is exact, so the espeak+DTW row is the independent one)."""
+    import subprocess
+
+    mimika = str(Path(sys.executable).with_name("mimika"))
+    rows = []
+    out = Path(tempfile.mkdtemp(prefix="bench-align-out-")) / "aligned"
+    for wav, txt, ref in human_clips():
+        seconds = load_audio(wav, features.RATE)[0].size / features.RATE
+        for method, label in METHODS.items():
+            walls = []
+            for _ in range(runs):
+                t0 = time.perf_counter()
+                subprocess.run(
+                    [mimika, "align", str(wav), "--text-file", str(txt), "--method", method, "-o", str(out)],
+                    check=True,
+                    capture_output=True,
+                )
+                walls.append(time.perf_counter() - t0)
+            lines = out.with_suffix(".jsonl").read_text().splitlines()[1:]
+            words = [e for e in map(json.loads, lines) if e["type"] == "word"]
+            starts = [abs(w["start"] - r["b"]) for w, r in zip(words, ref, strict=False)]
+            unsure = sum(w.get("confidence", 1.0) < 0.5 for w in words)
+            where = f"human, {wav.stem} ({seconds:.1f} s)"
+            wall = float(np.median(walls))
+            samples, rate = load_audio(wav)
+            text = parse_marked_text(txt.read_text().strip())
+            method_name = "sphinx" if method == "auto" else method
+            aligner.align(samples, rate, text, "en-us", method_name)  # decoders loaded
+            inside = []
+            for _ in range(runs):
+                t0 = time.perf_counter()
+                aligner.align(samples, rate, text, "en-us", method_name)
+                inside.append(time.perf_counter() - t0)
+            rows.append(
+                (
+                    where,
+                    f"{label}: x real time, CLI wall (median of {runs}) | in-process",
+                    f"{seconds / wall:.1f}x ({wall:.2f} s) | {seconds / np.median(inside):.1f}x",
+                    "",
+                )
+            )
+            rows.append(
+                (
+                    where,
+                    f"{label}: word starts",
+                    stats(starts),
+                    f"{len(words)} of {len(ref)} words placed, {unsure} below confidence 0.5",
+                )
+            )
+    return rows
+
+
+def piper_rows() -> list[tuple[str, str, str, str]]:
+    """Word starts on Piper speech (tests/speech.py's 20 sentences): a neural voice, not
+    espeak's, whose word times are exact (its own durations): the independent truth."""
+    import difflib
+
+    sys.path.insert(0, str(ROOT / "tests"))
+    from speech import SENTENCES
+
+    try:
+        from mimika.plugins.piper.synth import PiperSynthesizer
+
+        synth = PiperSynthesizer(PiperSynthesizer.Config())
+    except Exception as exc:  # the piper extra is not installed
+        return [("Piper, 20 sentences", "word starts", f"not run: {exc}", "")]
+    errors: dict[str, list[float]] = {m: [] for m in METHODS}
+    for sentence in SENTENCES:
+        text = parse_marked_text(sentence)
+        items = list(synth.synthesize(text))
+        audio = resample(
+            np.concatenate([i.samples for i in items if hasattr(i, "samples")]),
+            synth.sample_rate,
+            features.RATE,
+        )
+        truth = [e for e in items if isinstance(e, Word)]
+        for method in METHODS:
+            method_name = "sphinx" if method == "auto" else method
+            got = aligner.align(audio, features.RATE, text, "en-us", method_name, min_confidence=0.0)
+            words = [e for e in got.events if isinstance(e, Word)]
+            matcher = difflib.SequenceMatcher(
+                a=[w.text.strip(".,?!").lower() for w in truth],
+                b=[w.text.strip(".,?!").lower() for w in words],
+                autojunk=False,
+            )
+            for m in matcher.get_matching_blocks():
+                errors[method] += [abs(words[m.b + k].start - truth[m.a + k].start) for k in range(m.size)]
+    return [
+        (
+            "Piper (en_US-joe-medium), 20 sentences",
+            f"{label} word starts",
+            stats(errors[m]),
+            f"{len(errors[m])} words",
+        )
+        for m, label in METHODS.items()
+    ]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--quick", action="store_true", help="every 4th sentence")
+    parser.add_argument(
+        "--with-text", action="store_true", help="only alignment with text: the CLI's speed and word starts"
+    )
+    parser.add_argument("--runs", type=int, default=5, help="CLI runs per clip and method (median)")
     args = parser.parse_args()
+    if args.with_text:
+        print_table((cli_rows(args.runs) if SAMPLES.is_dir() else []) + piper_rows())
+        return
     entries = yaml.safe_load(CORPUS.read_text())["sentences"]
     english = [e["text"] for e in entries if e.get("voice", "en-us") == "en-us"]
     ukrainian = [e["text"] for e in entries if e.get("voice") == "uk"]
@@ -201,7 +355,7 @@ def main() -> None:
             x = resample(condition(truth.samples, truth.rate), truth.rate, features.RATE)
             seconds = x.size / features.RATE
             got = timers["dtw"].run(seconds, espeak_dtw.align_espeak, x, features.RATE, text, "en-us")
-            dtw_err += list(np.abs(boundaries(got.events) - boundaries(truth.events)))
+            dtw_err += boundary_errors(truth.events, got.events)
             scores_match.append(got.confidence)
             if name == "clean":
                 other = parse_marked_text(english[(k + 7) % len(english)])
@@ -238,7 +392,7 @@ def main() -> None:
         truth = speak(text, "uk" + VARIANTS[k % len(VARIANTS)], 130 + (k * 23) % 101)
         x = resample(truth.samples, truth.rate, features.RATE)
         got = timers["dtw"].run(x.size / features.RATE, espeak_dtw.align_espeak, x, features.RATE, text, "uk")
-        uk_err += list(np.abs(boundaries(got.events) - boundaries(truth.events)))
+        uk_err += boundary_errors(truth.events, got.events)
         scores_match.append(got.confidence)
     rows.append(
         (
@@ -305,10 +459,10 @@ def main() -> None:
                 )
             )
     rows.append(pyttsx3_row(english))
-    print("| speech | measure | median ms \\| p90 ms (or distance) | n |")
-    print("| --- | --- | --- | --- |")
-    for row in rows:
-        print("| " + " | ".join(row) + " |")
+    if SAMPLES.is_dir():
+        rows += cli_rows(args.runs)
+    rows += piper_rows()
+    print_table(rows)
     print(
         f"\nespeak+DTW confidence (threshold {aligner.MIN_CONFIDENCE}): espeak speech, matching text "
         f"min {min(scores_match):.3f}, another sentence's text max {max(scores_other):.3f} "

@@ -101,7 +101,8 @@ def align_sphinx(audio: np.ndarray, text: MarkedText, voice: str) -> Result:
     found = sphinx.force_align(audio, tokens, lambda w: espeak_phonemes(w, voice))
     if found is None:
         return Result((), "aligned", "pocketsphinx", None)
-    score = espeak_dtw.choose_reference(audio, *features.analyze(audio), text, voice).score
+    # the score only decides refusal here: the second sex is spoken only when the first fails
+    score = espeak_dtw.choose_reference(audio, *features.analyze(audio), text, voice, MIN_CONFIDENCE).score
     return Result(
         sphinx_events(found, text, spans, len(audio) / features.RATE), "aligned", "pocketsphinx", score
     )
@@ -110,31 +111,47 @@ def align_sphinx(audio: np.ndarray, text: MarkedText, voice: str) -> Result:
 def sphinx_events(
     found: sphinx.SphinxResult, text: MarkedText, spans: list[tuple[int, int]], end: float
 ) -> tuple[Event, ...]:
-    """Phonemes tiling the audio, words with their places in the source, markers on words."""
+    """Phonemes tiling the audio, words with their places in the source, markers on words.
+    A given word PocketSphinx was not given (it has no pronunciation) is still a word: it
+    takes no time, where the next one starts, with confidence 0."""
     events: list[Event] = []
     cursor = 0.0
-    words: list[Word] = []
-    index = 0
+    timed: dict[int, tuple[float, float]] = {}
+    aligned = iter(found.spoken or range(len(spans)))
     for word, phones in found.words:
         for phone in phones:
-            if phone.start > cursor:
-                events.append(Phoneme(cursor, phone.start, "SIL", "arpabet"))
-            events.append(Phoneme(phone.start, max(phone.end, phone.start), phone.label, "arpabet"))
-            cursor = max(cursor, phone.end)
+            start, stop = min(phone.start, end), min(phone.end, end)  # the last edge may pass the end
+            if start > cursor:
+                events.append(Phoneme(cursor, start, "SIL", "arpabet"))
+            events.append(Phoneme(start, max(stop, start), phone.label, "arpabet"))
+            cursor = max(cursor, stop)
         name = word.label.split("(")[0]
-        if name.startswith("<") or name.startswith("[") or name == "(NULL)" or index >= len(spans):
+        if name.startswith("<") or name.startswith("[") or name == "(NULL)":
             continue
-        a, b = spans[index]
-        index += 1
-        words.append(
-            Word(
-                word.start, word.end, text.text[a:b], text.source_position(a), text.source_position(b - 1) + 1
-            )
-        )
+        index = next(aligned, None)
+        if index is not None:
+            timed[index] = (min(word.start, end), min(word.end, end))
     if end > cursor:
         events.append(Phoneme(cursor, end, "SIL", "arpabet"))
+    words: list[Word] = []
+    later = end
+    for index in reversed(range(len(spans))):  # backwards: an unplaced word waits for the next
+        a, b = spans[index]
+        start, stop = timed.get(index, (later, later))
+        words.append(
+            Word(
+                start,
+                stop,
+                text.text[a:b],
+                text.source_position(a),
+                text.source_position(b - 1) + 1,
+                confidence=None if index in timed else 0.0,
+            )
+        )
+        later = start
+    words.reverse()
     events += words
-    events += markers_on_words(text, [(s, w) for s, w in zip(spans, words, strict=False)], end)
+    events += markers_on_words(text, list(zip(spans, words, strict=True)), end)
     return tuple(sorted(events, key=lambda e: e.start))
 
 

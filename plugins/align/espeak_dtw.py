@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mimika.pipeline.api import Event, MarkedText, Phoneme
+from mimika.pipeline.api import Event, MarkedText, Phoneme, Word
 
 from . import dtw, features
 from .decode import resample
@@ -53,12 +53,18 @@ class Choice:
 
 
 def choose_reference(
-    audio: np.ndarray, y: np.ndarray, speech: np.ndarray, text: MarkedText, voice: str
+    audio: np.ndarray,
+    y: np.ndarray,
+    speech: np.ndarray,
+    text: MarkedText,
+    voice: str,
+    enough: float = GOOD_MATCH,
 ) -> Choice:
     """`text` spoken in the voice's male and female variants (unless the voice names one), the
     one whose spectra match the recording (`audio` at features.RATE, `y` its features) better:
     MFCCs still carry the vocal tract's length, and a match of sexes roughly halves the warp's
-    distances."""
+    distances. A first variant that scores `enough` is kept without trying the other (a
+    caller that only needs the score to pass a threshold asks for that threshold)."""
     y_speech = y[speech]
     best: Choice | None = None
     for name in [voice] if "+" in voice else [voice, voice + FEMALE]:
@@ -68,7 +74,7 @@ def choose_reference(
         score = match_score(x[x_speech], y_speech)
         if best is None or score > best.score:
             best = Choice(score, name, ref, ref_audio, int(x_speech.sum()))
-        if score >= GOOD_MATCH:
+        if score >= enough:
             break
     assert best is not None
     return best
@@ -87,14 +93,19 @@ def align_espeak(samples: np.ndarray, rate: int, text: MarkedText, voice: str) -
     if abs(ratio - 1.0) > RATE_SLACK:
         ref = speak(text, best.voice, wpm)
         ref_audio = resample(ref.samples, ref.rate, features.RATE)
-    return warp_reference(ref, ref_audio, audio, y, best.score)
+    return warp_reference(ref, ref_audio, audio, y, best.score, speech)
 
 
 def warp_reference(
-    ref: Reference, ref_audio: np.ndarray, audio: np.ndarray, y: np.ndarray, score: float
+    ref: Reference,
+    ref_audio: np.ndarray,
+    audio: np.ndarray,
+    y: np.ndarray,
+    score: float,
+    speech: np.ndarray | None = None,
 ) -> Alignment:
-    """Move `ref`'s events (both audios at features.RATE; `y` the recording's features) along
-    the DTW warp onto `audio`."""
+    """Move `ref`'s events (both audios at features.RATE; `y` the recording's features,
+    `speech` its speech frames) along the DTW warp onto `audio`."""
     pad = int(PAD_SECONDS * features.RATE)
     x = features.mfcc(np.pad(ref_audio, pad))
     w = warp(x, y)
@@ -105,7 +116,14 @@ def warp_reference(
     def move(t: float) -> float:
         return float(min(end, np.interp(t + PAD_SECONDS, grid, edges)))
 
-    events = [_moved(e, move) for e in ref.events]
+    spoken = words_start_at_closures(ref)
+    events = [_moved(e, move) for e in spoken]
+    if speech is not None:
+        events = words_start_at_onsets(events, after_pauses(ref.events), speech)
+    events = [
+        dataclasses.replace(e, confidence=word_confidence(said, e)) if isinstance(e, Word) else e
+        for said, e in zip(spoken, events, strict=True)
+    ]
     phonemes = [i for i, e in enumerate(events) if isinstance(e, Phoneme)]
     if phonemes:  # the phonemes tile the recording, as they tiled the reference
         first = events[phonemes[0]]
@@ -115,6 +133,103 @@ def warp_reference(
         assert isinstance(last, Phoneme)
         events[phonemes[-1]] = dataclasses.replace(last, end=end)
     return Alignment(tuple(events), score, "espeak+dtw")
+
+
+STOPS = frozenset({"p", "b", "t", "d", "k", "g", "tS", "dZ", "ts", "dz"})
+CLOSURE_BELOW_PEAK_DB = 40.0
+MAX_CLOSURE_SECONDS = 0.15
+
+
+def words_start_at_closures(ref: Reference) -> list[Event]:
+    """`ref`'s events, each word that opens with a stop starting where its closure does.
+
+    espeak's event for a stop marks its release, and the silent closure before it ends the
+    previous phoneme; a listener (and PocketSphinx, and a human annotator) hears the word
+    begin with that silence. Warped as they are, such words started 40-80 ms late on the
+    human clips (tools/bench_align.py)."""
+    words = [e for e in ref.events if isinstance(e, Word)]
+    openers = {round(e.start, 6): e.symbol for e in ref.events if isinstance(e, Phoneme)}
+    if not words:
+        return list(ref.events)
+    hop = max(1, ref.rate // 200)
+    power = np.convolve(ref.samples.astype(np.float64) ** 2, np.ones(hop) / hop, "same")
+    db = 10 * np.log10(power + 1e-12)
+    quiet = db < np.percentile(db, 99) - CLOSURE_BELOW_PEAK_DB
+    moved: dict[int, float] = {}
+    for word in words:
+        symbol = openers.get(round(word.start, 6), "")
+        if symbol.strip("'\",:") not in STOPS:
+            continue
+        at = int(word.start * ref.rate) - hop  # the closure ends just before the release
+        earliest = max(0, int((word.start - MAX_CLOSURE_SECONDS) * ref.rate))
+        if at <= earliest or not quiet[at]:
+            continue
+        start = at
+        while start > earliest and quiet[start - 1]:
+            start -= 1
+        if start == earliest:  # silence that long is a pause (or the start), not a closure
+            continue
+        moved[id(word)] = start / ref.rate
+    out: list[Event] = []
+    for event in ref.events:
+        if isinstance(event, Word) and id(event) in moved:
+            event = dataclasses.replace(event, start=moved[id(event)])
+        out.append(event)
+    for i, event in enumerate(out):  # a word ends where the next one now starts, at the latest
+        if isinstance(event, Word):
+            later = [e.start for e in out[i + 1 :] if isinstance(e, Word) and e.start >= event.start]
+            if later and event.end > min(later):
+                out[i] = dataclasses.replace(event, end=min(later))
+    return out
+
+
+PAUSE_SECONDS = 0.04
+ONSET_SEARCH_SECONDS = 0.08
+
+
+def after_pauses(events: tuple[Event, ...]) -> set[int]:
+    """Indexes of the words that open the speech or follow PAUSE_SECONDS of pause."""
+    sounds = [e for e in events if isinstance(e, Phoneme) and e.symbol.strip("_:")]
+    out: set[int] = set()
+    for i, event in enumerate(events):
+        if not isinstance(event, Word):
+            continue
+        before = [p.end for p in sounds if p.start < event.start - 1e-6]
+        if not before or event.start - max(before) >= PAUSE_SECONDS:
+            out.add(i)
+    return out
+
+
+def words_start_at_onsets(events: list[Event], openers: set[int], speech: np.ndarray) -> list[Event]:
+    """Each word of `openers` (indexes into `events`) moved to the recording's speech onset
+    nearest where the warp put it, within ONSET_SEARCH_SECONDS: after a pause the sound's
+    start is plain in the energy, which the warp, matching spectra, places only roughly (a
+    slow rise, a breath). No onset that near, and the word stays."""
+    hop = features.frame_seconds()
+    rises = np.flatnonzero(speech[1:] & ~speech[:-1]) + 1  # first frames of speech
+    out = list(events)
+    for i in openers:
+        word = out[i]
+        if not isinstance(word, Word) or rises.size == 0:
+            continue
+        nearest = rises[np.argmin(np.abs(rises * hop - word.start))] * hop
+        if abs(nearest - word.start) <= ONSET_SEARCH_SECONDS and nearest < word.end:
+            out[i] = dataclasses.replace(word, start=float(nearest))
+    return out
+
+
+FOUND_STRETCH = 0.25
+"""A word the warp gives at least this share of its reference's length is found (spoken
+fast, a function word reaches 0.33 on the human clips); a shorter one is less certain, and
+one squeezed to nothing has confidence 0."""
+
+
+def word_confidence(said: Event, placed: Word) -> float:
+    """From how far the warp squeezed the word: the reference speaks at the recording's rate,
+    so a word whose sound is there keeps roughly its length; one the warp cannot find in the
+    recording is squeezed between its neighbours."""
+    expected = max(1e-3, said.end - said.start) if isinstance(said, Word) else 1e-3
+    return round(float(np.clip((placed.end - placed.start) / expected / FOUND_STRETCH, 0.0, 1.0)), 3)
 
 
 def _moved(event: Event, move) -> Event:

@@ -19,6 +19,13 @@ from mimika.pipeline.api import ConfigError
 
 RATE = 16000
 FRAME = 0.01
+WINDOW = 0.025625
+"""PocketSphinx's analysis window (its -wlen default)."""
+EDGE = WINDOW / 2 - FRAME / 2
+"""Frame k's window starts at k * FRAME and is centred WINDOW / 2 later, so the instant between
+frames k - 1 and k, which PocketSphinx reports as k * FRAME, is this much later (7.8 ms).
+Without it, word starts ran early: 8-10 ms on Piper speech and 13-19 ms on espeak speech,
+where the truth is exact."""
 
 # espeak's en-us phoneme mnemonics -> ARPAbet, for words CMUdict lacks
 ESPEAK_ARPABET = {
@@ -47,6 +54,9 @@ class SphinxResult:
     """Each word with its phones (ARPAbet; silences are words '<sil>' with phone 'SIL')."""
     score: float
     """Mean acoustic log-likelihood per frame (PocketSphinx's logmath units)."""
+    spoken: tuple[int, ...] = ()
+    """For forced alignment, the indexes of the given words that were aligned (a word with no
+    pronunciation at all is not; the caller still places it)."""
 
 
 DITHER = 1e-4
@@ -82,7 +92,9 @@ def _decoder(kind: str):
     from pocketsphinx import Decoder, get_model_path
 
     hmm, dictionary = _model()
-    options: dict = {"bestpath": False}
+    # ds 2 scores the Gaussians on every other frame and reuses them between: alignment 40%
+    # faster, word starts on Piper speech the same (p90 40.6 against 40.5 ms)
+    options: dict = {"bestpath": False, "ds": 2}
     if kind == "phones":  # Rhubarb Lip Sync's settings for the phone loop
         options = {"allphone": get_model_path("en-us/en-us-phone.lm.bin"), "lw": 2.0, "pip": 0.1}
         options |= {"beam": 1e-20, "pbeam": 1e-20}
@@ -97,8 +109,9 @@ def force_align(samples: np.ndarray, words: list[str], pronounce) -> SphinxResul
 
 
 def _force_align(decoder, samples: np.ndarray, words: list[str], pronounce) -> SphinxResult | None:
-    spoken = []
-    for word in words:
+    spoken: list[str] = []
+    indexes: list[int] = []
+    for index, word in enumerate(words):
         key = word.lower().replace("’", "'")
         if decoder.lookup_word(key) is None:
             phones = to_arpabet(pronounce(word))
@@ -106,6 +119,7 @@ def _force_align(decoder, samples: np.ndarray, words: list[str], pronounce) -> S
                 continue
             decoder.add_word(key, " ".join(phones), True)
         spoken.append(key)
+        indexes.append(index)
     if not spoken:
         return None
     pcm = pcm16(samples)
@@ -126,11 +140,11 @@ def _force_align(decoder, samples: np.ndarray, words: list[str], pronounce) -> S
     out: list[tuple[Segment, tuple[Segment, ...]]] = []
     total = 0.0
     for word in alignment:
-        segments = tuple(Segment(p.start * FRAME, (p.start + p.duration) * FRAME, p.name) for p in word)
+        segments = tuple(Segment(_at(p.start), _at(p.start + p.duration), p.name) for p in word)
         total += word.score
-        out.append((Segment(word.start * FRAME, (word.start + word.duration) * FRAME, word.name), segments))
+        out.append((Segment(_at(word.start), _at(word.start + word.duration), word.name), segments))
     frames = max(1, decoder.n_frames())
-    return SphinxResult(tuple(out), total / frames)
+    return SphinxResult(tuple(out), total / frames, tuple(indexes))
 
 
 def recognize_phones(samples: np.ndarray) -> SphinxResult:
@@ -146,11 +160,16 @@ def recognize_phones(samples: np.ndarray) -> SphinxResult:
     total = 0.0
     for seg in segments:
         label = "SIL" if seg.word.startswith("+") or seg.word.startswith("<") else seg.word
-        phones.append(Segment(seg.start_frame * FRAME, (seg.end_frame + 1) * FRAME, label))
+        phones.append(Segment(_at(seg.start_frame), _at(seg.end_frame + 1), label))
         total += seg.ascore
     if not phones:
         raise ConfigError("PocketSphinx recognized nothing in the recording")
     return SphinxResult(((Segment(phones[0].start, phones[-1].end, ""), tuple(phones)),), total / frames)
+
+
+def _at(frame: int) -> float:
+    """The time of the edge before `frame` (see EDGE); the first edge stays at 0."""
+    return frame * FRAME + EDGE if frame > 0 else 0.0
 
 
 def to_arpabet(espeak_phonemes: list[str]) -> list[str]:
