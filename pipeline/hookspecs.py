@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import pluggy
 
 if TYPE_CHECKING:
-    from .plugins import Registry
+    from .plugins import Deferred, Registry
     from .profile import Profile
     from .stages import Animator, AudioSink, Mapper, Renderer, Synthesizer
     from .track import FaceTrack
@@ -28,20 +28,21 @@ hookspec = pluggy.HookspecMarker("mimika")
 hookimpl = pluggy.HookimplMarker("mimika")
 
 Register = Callable[[str, Any], None]
-"""register(name, factory): the callback every registering hook receives."""
-RegisterSynthesizer = Callable[[str, "type[Synthesizer]"], None]
-RegisterMapper = Callable[[str, "type[Mapper]"], None]
-RegisterAnimator = Callable[[str, "type[Animator]"], None]
-RegisterRenderer = Callable[[str, "type[Renderer]"], None]
-RegisterAudioSink = Callable[[str, "type[AudioSink]"], None]
-RegisterTranscriptFormat = Callable[[str, "TranscriptFormat"], None]
+"""register(name, factory): the callback every registering hook receives; the factory may be
+a `Deferred` one, named rather than imported."""
+RegisterSynthesizer = Callable[[str, "type[Synthesizer] | Deferred"], None]
+RegisterMapper = Callable[[str, "type[Mapper] | Deferred"], None]
+RegisterAnimator = Callable[[str, "type[Animator] | Deferred"], None]
+RegisterRenderer = Callable[[str, "type[Renderer] | Deferred"], None]
+RegisterAudioSink = Callable[[str, "type[AudioSink] | Deferred"], None]
+RegisterTranscriptFormat = Callable[[str, "TranscriptFormat | Deferred"], None]
 
 Exporter = Callable[["Transcript", "FaceTrack | None", Path, float, "Registry | None"], None]
 """export(transcript, track, path, fps, registry): what `render --export` calls."""
 SectionCheck = Callable[["Profile", "Registry"], None]
 """check(profile, registry): what `mimika check` calls for a section the profile has."""
-RegisterExporter = Callable[[str, Exporter], None]
-RegisterSectionCheck = Callable[[str, SectionCheck], None]
+RegisterExporter = Callable[[str, "Exporter | Deferred"], None]
+RegisterSectionCheck = Callable[[str, "SectionCheck | Deferred"], None]
 
 
 @hookspec

@@ -13,6 +13,7 @@ from pydantic import ValidationError
 
 from mimika.pipeline.errors import ConfigError, StageError
 from mimika.pipeline.events import AudioChunk, Emotion, Mark, Phoneme, Sentence, Word
+from mimika.pipeline.pieces import WORD_PATTERN
 from mimika.pipeline.plugins import load_registry
 from mimika.pipeline.text import parse_marked_text
 from mimika.plugins.espeak.synth import EspeakSynthesizer
@@ -295,3 +296,47 @@ def test_a_marker_that_opens_a_sentence_lands_on_its_first_word():
     assert (emotion.name, emotion.intensity) == ("surprise", 0.6)
     assert emotion.start == what.start > words[1].end
     assert text.source[what.char_start : what.char_end] == "What"
+
+
+JOINED = {
+    "en-us": "I do not know. It did not work. She does not care. We could not stay. "
+    "They would not have come. We have not seen it. It is here. I cannot go. Don't stop.",
+    "en-gb-x-rp": "I do not know. It did not work. He would not have seen it.",
+    "de": "Ich weiß es nicht. Das ist nicht gut.",
+    "uk": "Я не знаю. Мій брат переніс п'ять великих коробок.",
+}
+
+
+@pytest.mark.parametrize("voice", sorted(JOINED))
+def test_every_word_of_the_text_is_a_word_event_with_time(voice) -> None:
+    """espeak speaks "did not" as one word and reports no event for "not"; the words it
+    joins share the span, so captions never drop a "not"."""
+    text = parse_marked_text(JOINED[voice])
+    events = EspeakSynthesizer(EspeakSynthesizer.Config(voice=voice)).synthesize(text)
+    words = [e for e in events if isinstance(e, Word)]
+    assert [w.text for w in words] == [m.group() for m in WORD_PATTERN.finditer(text.text)]
+    assert all(w.end - w.start >= 0.03 for w in words), [(w.text, w.end - w.start) for w in words]
+    assert all(a.end <= b.start + 1e-9 for a, b in itertools.pairwise(words))
+    assert all(text.source[w.char_start : w.char_end] == w.text for w in words)
+
+
+def test_a_number_read_as_several_words_is_one_word() -> None:
+    text = parse_marked_text("In 1999 we met 42 cats.")
+    words = [e for e in EspeakSynthesizer().synthesize(text) if isinstance(e, Word)]
+    assert [w.text for w in words] == ["In", "1999", "we", "met", "42", "cats"]
+
+
+def test_every_voice_name_the_voices_command_prints_is_accepted_with_a_variant() -> None:
+    """`mimika voices` prints languages ("en-gb"), which are not all espeak voice names."""
+    from mimika.plugins.espeak.binding import engine
+    from mimika.plugins.espeak.commands import voice_table
+
+    names = [line.split()[0] for line in voice_table()]
+    assert "en-gb" in names
+    espeak = engine()
+    for name in names:
+        for variant in ("", "+f3"):
+            espeak.set_voice(name + variant)  # raises ConfigError if refused
+    words = [e for e in EspeakSynthesizer(EspeakSynthesizer.Config(voice="en-gb+f3")).synthesize(
+        parse_marked_text("Good morning.")) if isinstance(e, Word)]  # fmt: skip
+    assert [w.text for w in words] == ["Good", "morning"]

@@ -183,6 +183,21 @@ def test_interrupt_fades_audio_cancels_the_queue_and_eases_the_face():
     assert after.start_sample >= speaking.start_sample
 
 
+def test_an_interrupt_while_the_speech_thread_takes_an_utterance_still_cancels_it():
+    """The race the assistant's server hit: the speech thread had taken the utterance off the
+    queue (so the interrupt's drain missed it) but not yet begun it; it must end cancelled,
+    never stay queued with nobody to finish it."""
+    from mimika.pipeline.live.speaker import SpeechWorker
+
+    driver = make()  # not started: this test is the speech thread
+    utterance = driver.say("taken, then overtaken")
+    assert driver._queue.get_nowait() is utterance  # what the speech thread does first
+    driver.interrupt()
+    SpeechWorker(driver)._speak(utterance)
+    assert utterance.state == "cancelled" and utterance.done() and not driver._playing
+    driver.close()
+
+
 def test_synthesizer_failing_mid_stream_stops_cleanly_with_one_line():
     synth = StreamingTone()
     synth.fail_after = 3

@@ -114,7 +114,9 @@ class LiveDriver:
         if self.error is not None or self._closed:
             self._end(utterance, "failed", self.error or StageError("the live driver is closed"))
             return utterance
-        self._queue.put(utterance)
+        with self._lock:
+            utterance.generation = self._gen
+            self._queue.put(utterance)
         return utterance
 
     def interrupt(self) -> None:

@@ -53,15 +53,26 @@ class SpeechWorker:
 
     def _speak(self, utterance: Utterance) -> None:
         """Stream one utterance onto the timeline: placed at its first audio, written while
-        there is room, its events fed shifted; a refusal by the synthesizer fails it alone."""
-        gen = self.driver._gen
+        there is room, its events fed shifted; a refusal by the synthesizer fails it alone.
+        One an interrupt overtook ends cancelled, whenever the interrupt came."""
+        with self.driver._lock:
+            gen = self.driver._gen
+            if utterance.generation != gen:  # interrupted while it was being taken off the queue
+                self.driver._end(utterance, "cancelled")
+                return
+            self.driver._playing.append(utterance)
+        try:
+            self._stream(utterance, gen)
+        finally:
+            if gen != self.driver._gen:
+                self.driver._end(utterance, "cancelled")
+
+    def _stream(self, utterance: Utterance, gen: int) -> None:
         offset: int | None = None
         pending: list[Event] = []
         end = 0
         failure: MimikaError | None = None
         cap = limit("max_utterance_seconds")
-        with self.driver._lock:
-            self.driver._playing.append(utterance)
         stream = synthesis_stream(self.driver.synthesizer, utterance.text, self.driver.sample_rate)
         with contextlib.closing(stream):
             try:

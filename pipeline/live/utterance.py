@@ -32,6 +32,9 @@ class Utterance:
         self.said_at = time.monotonic()
         self.first_write_at: float | None = None
         """Monotonic time its first sample reached the sink."""
+        self.generation = 0
+        """The driver's interrupt count when it was queued: an interrupt since cancels it, even
+        one that came while the speech thread was taking it off the queue."""
         self._cancel = cancel
         self._done = threading.Event()
         self._started = False

@@ -92,9 +92,12 @@ def _decoder(kind: str):
     from pocketsphinx import Decoder, get_model_path
 
     hmm, dictionary = _model()
-    # ds 2 scores the Gaussians on every other frame and reuses them between: alignment 40%
-    # faster, word starts on Piper speech the same (p90 40.6 against 40.5 ms)
-    options: dict = {"bestpath": False, "ds": 2}
+    options: dict = {"bestpath": False}
+    if kind == "align":
+        # ds 2 scores the Gaussians on every other frame and reuses them between: alignment 40%
+        # faster, word starts on Piper speech the same (p90 40.6 against 40.5 ms); it finds no
+        # path more often (5 of 43 espeak sentences, none at ds 1), so those go again at ds 1
+        options["ds"] = 2
     if kind == "phones":  # Rhubarb Lip Sync's settings for the phone loop
         options = {"allphone": get_model_path("en-us/en-us-phone.lm.bin"), "lw": 2.0, "pip": 0.1}
         options |= {"beam": 1e-20, "pbeam": 1e-20}
@@ -105,7 +108,12 @@ def force_align(samples: np.ndarray, words: list[str], pronounce) -> SphinxResul
     """Align `words` (16 kHz `samples`); None when PocketSphinx finds no path through them (the
     text does not match the audio). `pronounce(word)` gives espeak phonemes for an unknown word."""
     with LOCK:
-        return _force_align(_decoder("align"), samples, words, pronounce)
+        found = _force_align(_decoder("align"), samples, words, pronounce)
+        return (
+            found
+            if found is not None
+            else _force_align(_decoder("align-every-frame"), samples, words, pronounce)
+        )
 
 
 def _force_align(decoder, samples: np.ndarray, words: list[str], pronounce) -> SphinxResult | None:

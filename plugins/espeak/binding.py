@@ -200,14 +200,26 @@ class Espeak:
             names.add(v.identifier)
         return sorted(n for n in names if n)
 
+    def voice_for_language(self, language: str) -> str | None:
+        """The identifier of the voice `mimika voices` lists first for `language` (the one
+        whose own language it is, else the first that speaks it), None if none does."""
+        wanted = language.lower()
+        speaking = [v for v in self.voices() if wanted in (lang.lower() for lang in v.languages)]
+        own = [v for v in speaking if v.languages and v.languages[0].lower() == wanted]
+        chosen = (own or speaking)[:1]
+        return chosen[0].identifier if chosen else None
+
     def set_voice(self, name: str) -> None:
         """Select `name` (a language like en-us, an identifier, optionally +variant)."""
         if name == self._voice:
             return
         status = self.lib.espeak_SetVoiceByName(name.encode("utf-8"))
+        base, plus, variant = name.partition("+")
+        spoken_by = self.voice_for_language(base)
+        if status != 0 and spoken_by is not None:  # "en-gb" is a language; its voice is "gmw/en"
+            status = self.lib.espeak_SetVoiceByName(f"{spoken_by}{plus}{variant}".encode())
         if status != 0:
             self._voice = None
-            base = name.split("+", 1)[0]
             known = [n.lower() for n in self.voice_names()]
             close = difflib.get_close_matches(base.lower(), known, n=5, cutoff=0.5)
             hint = f"; close matches: {', '.join(close)}" if close else ""

@@ -18,6 +18,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from mimika.pipeline.api import (
+    WORD_PATTERN,
     AudioChunk,
     Emotion,
     EmotionMarker,
@@ -63,6 +64,10 @@ class Timeline:
         self.samples_out = 0
         self._phoneme: tuple[int, str] = (0, PAUSE)
         self._word: tuple[int, int, int] | None = None  # start sample, first and last plain index
+        self._spoken: tuple[int, int, int, int] | None = None
+        """The last word closed (start, end sample, first, last plain index), held until the
+        next word's position is known: espeak speaks "did not" as one word and reports no
+        event for "not", so the words between two events share the first one's span."""
         self._sentence: int | None = None
         self._waiting: list[str | tuple[int, int]] = []
         """Marks (names) and words (plain spans) reported, waiting for their first phoneme."""
@@ -76,6 +81,7 @@ class Timeline:
     def begin(self, text: MarkedText, ssml: SsmlText, by_word: frozenset[int] = frozenset()) -> None:
         """The next PCM and events belong to a new message, which speaks `text` as `ssml`;
         the emotion markers in `by_word` were left out of it, to be placed by word events."""
+        self._share_spoken(len(self.text.text))  # the held word's text is the last message's
         self.text, self.ssml = text, ssml
         self._base = self.samples_out
         self._by_word = [(text.markers[i].position, i) for i in sorted(by_word)]
@@ -95,6 +101,7 @@ class Timeline:
         self._close_phoneme(end)
         self._anchor(end, pause=False)
         self._close_word(end)
+        self._share_spoken(len(self.text.text))
         self._start_word_markers(end, None)
         self._close_sentence(end)
         self._phoneme = (end, PAUSE)
@@ -131,11 +138,25 @@ class Timeline:
                 self._push(sample, self._mark(sample / self.rate, item))
             elif pause:
                 kept.append(item)
+            elif self._continues(item):
+                pass  # espeak reads "1999" as three words, each reported at the number
             else:
                 self._close_word(sample)
+                self._share_spoken(item[0])
                 self._word = (sample, *item)
                 self._start_word_markers(sample, item[0])
         self._waiting = kept
+
+    def _continues(self, item: tuple[int, int]) -> bool:
+        """Whether a reported word starts inside the text word already open (or just closed,
+        at a pause): then it is more of that word's sound, not a word of its own."""
+        if self._word is not None:
+            return item[0] <= self._word[2]
+        if self._spoken is not None and item[0] <= self._spoken[3]:
+            start, _, first, last = self._spoken
+            self._spoken, self._word = None, (start, first, last)
+            return True
+        return False
 
     def _start_word_markers(self, sample: int, first: int | None) -> None:
         """Emotion markers left out of the SSML start with the first word at or after them."""
@@ -167,11 +188,34 @@ class Timeline:
             return
         start, first, last = self._word
         self._word = None
-        end = max(sample, start)
-        source_start = self.text.source_position(first)
-        source_end = self.text.source_position(last) + 1
-        spoken = self.text.text[first : last + 1]
-        self._push(start, Word(start / self.rate, end / self.rate, spoken, source_start, source_end))
+        self._share_spoken(first)
+        self._spoken = (start, max(sample, start), first, last)
+
+    def _share_spoken(self, next_first: int) -> None:
+        """Push the held word, with the text's words up to `next_first` (the next reported
+        word's position) that espeak spoke with it: each gets a share of the span by its
+        length in letters ("did" and "not" of "did not" both show)."""
+        if self._spoken is None:
+            return
+        start, end, first, last = self._spoken
+        self._spoken = None
+        # the text's words from the reported one's start to the next reported one (the first
+        # may run past the reported span: espeak reports "п'ять" as "п")
+        until = max(next_first, last + 1)
+        tokens = [m.span() for m in WORD_PATTERN.finditer(self.text.text, first, until) if m.start() <= last]
+        tokens += [m.span() for m in WORD_PATTERN.finditer(self.text.text, first, until) if m.start() > last]
+        if not tokens:  # "%" is a word espeak speaks; a lone space (after "them.") is not
+            reported = self.text.text[first : last + 1]
+            if not reported.strip():
+                return
+            tokens = [(first + len(reported) - len(reported.lstrip()), first + len(reported.rstrip()))]
+        weights = np.array([b - a for a, b in tokens], float)
+        edges = start + np.concatenate([[0.0], np.cumsum(weights)]) / weights.sum() * (end - start)
+        for (a, b), t0, t1 in zip(tokens, edges[:-1], edges[1:], strict=True):
+            source = (self.text.source_position(a), self.text.source_position(b - 1) + 1)
+            self._push(
+                int(t0), Word(float(t0) / self.rate, float(t1) / self.rate, self.text.text[a:b], *source)
+            )
 
     def _close_sentence(self, sample: int) -> None:
         if self._sentence is not None and sample > self._sentence:
@@ -186,6 +230,8 @@ class Timeline:
         horizon = self._phoneme[0]
         if self._word is not None:
             horizon = min(horizon, self._word[0])
+        if self._spoken is not None:
+            horizon = min(horizon, self._spoken[0])
         ready = self._ready
         while ready and (final or ready[0][0] <= horizon):
             yield heapq.heappop(ready)[2]
