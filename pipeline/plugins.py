@@ -117,6 +117,25 @@ class Registry:
             )
         self.items[kind][name] = Registration(kind, name, factory, plugin)
 
+    def load_all(self) -> None:
+        """Import every deferred factory now, as `mimika plugins` does to show what would
+        fail: a plugin whose stage cannot import is marked with that one-line error."""
+        for items in self.items.values():
+            for registration in items.values():
+                try:
+                    _ = registration.factory
+                except PluginError as exc:
+                    self.mark_failed(registration.plugin, str(exc))
+
+    def mark_failed(self, plugin: str, message: str) -> None:
+        for i, info in enumerate(self.plugins):
+            if info.name == plugin:
+                if info.error is None or message not in info.error:
+                    error = f"{info.error}; {message}" if info.error else message
+                    self.plugins[i] = replace(info, error=error)
+                return
+        self.plugins.append(PluginInfo(plugin, "direct", plugin, error=message))
+
     def names(self, kind: str) -> list[str]:
         return sorted(self.items[kind])
 
@@ -235,12 +254,7 @@ def _record_hook_failure(registry: Registry, plugin: str, hook_name: str, exc: E
     if _strict():
         raise PluginError(message) from exc
     log.warning("%s; skipped", message)
-    for i, info in enumerate(registry.plugins):
-        if info.name == plugin:
-            error = f"{info.error}; {message}" if info.error else message
-            registry.plugins[i] = replace(info, error=error)
-            return
-    registry.plugins.append(PluginInfo(plugin, "direct", plugin, error=message))
+    registry.mark_failed(plugin, message)
 
 
 def load_registry(extra_plugins: Iterable[tuple[str, object]] = ()) -> Registry:

@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 
 import budgets
+import numpy as np
 import pytest
 from ci import missing
 from conftest import ROOT
@@ -34,15 +35,19 @@ def words(text: str) -> list[str]:
     return re.sub(r"[^\w' ]+", " ", text.replace("-", " ")).split()
 
 
-def transcribe(path: Path) -> str:
-    listener = build_listener(
-        load_registry(), None, {"use": "whisper", "source": "wav", "path": str(path), "realtime": False}
-    )
+def transcribe(path: Path, **options: object) -> str:
+    return " ".join(finals(path, **options)[0])
+
+
+def finals(path: Path, **options: object) -> tuple[list[str], int]:
+    """The final transcripts of a WAV, and how many were decoded ahead of the end of speech."""
+    section = {"use": "whisper", "source": "wav", "path": str(path), "realtime": False, **options}
+    listener = build_listener(load_registry(), None, section)
     said: list[str] = []
     listener.start(lambda event: said.append(event.text) if event.kind == "final" else None)
     assert listener.join(60), "the listener never reached the end of the file"
     listener.close()
-    return " ".join(said)
+    return said, listener.finals_ahead
 
 
 def test_whisper_is_the_default_where_it_is_installed() -> None:
@@ -75,3 +80,21 @@ def test_espeak_sentences_are_heard_within_the_word_error_bar(tmp_path: Path) ->
 def test_a_model_folder_that_is_not_one_is_a_one_line_error(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match=r"listener\.model: .* is not a CTranslate2 Whisper folder"):
         build_listener(load_registry(), None, {"use": "whisper", "model": str(tmp_path)})
+
+
+def test_a_pause_starts_the_final_decode_before_the_end_of_speech(tmp_path: Path) -> None:
+    """Two sentences a second apart: each final comes from the decode started at the pause,
+    with the words of the decode at the end (speculate 0)."""
+    from mimika.pipeline.audio import read_wav, write_wav
+
+    parts = []
+    for i, sentence in enumerate(SENTENCES[:2]):
+        samples, rate = read_wav(espeak_wav(tmp_path / f"s{i}.wav", sentence))
+        parts += [samples, np.zeros(rate, np.float32)]
+    path = tmp_path / "two.wav"
+    write_wav(path, np.concatenate(parts), rate)
+    ahead, used = finals(path)
+    at_end, unused = finals(path, speculate=0)
+    assert used == 2 and unused == 0
+    assert [words(t) for t in ahead] == [words(t) for t in at_end]
+    assert sum(word_errors(words(s), words(t)) for s, t in zip(SENTENCES, ahead, strict=False)) <= 1

@@ -33,6 +33,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "tests")]
@@ -97,7 +98,7 @@ def wer_section(tmp: Path, listener: str) -> None:
     def rate(pairs: list[tuple[str, Path]], **options: object) -> tuple[int, int]:
         errors = total = 0
         for text, wav in pairs:
-            ref, hyp = words(text), words(transcribe(wav, use=listener, **options))
+            ref, hyp = words(text), words(transcribe(wav, **settings(listener), **options))
             errors, total = errors + word_errors(ref, hyp), total + len(ref)
         return errors, total
 
@@ -105,7 +106,7 @@ def wer_section(tmp: Path, listener: str) -> None:
         errors = total = 0
         for clip in ("austen-0870", "austen-0880"):
             ref = words((SAMPLES / f"{clip}.txt").read_text())
-            hyp = words(transcribe(SAMPLES / f"{clip}.wav", use=listener))
+            hyp = words(transcribe(SAMPLES / f"{clip}.wav", **settings(listener)))
             errors, total = errors + word_errors(ref, hyp), total + len(ref)
             print(f"  {clip}: {word_errors(ref, hyp) / len(ref):.3f}  ({' '.join(hyp)!r})")
         print(f"  human clips together: {errors / total:.3f} ({errors}/{total} words)   (goal <= 0.10)")
@@ -122,15 +123,26 @@ def wer_section(tmp: Path, listener: str) -> None:
         print(
             f"  20 Piper sentences (en_US-joe-medium): {errors / total:.3f} ({errors}/{total} words)   (goal <= 0.10)"
         )
-    if listener == "pocketsphinx":
+    if settings(listener)["use"] == "pocketsphinx":
         questions = [(q, espeak_wav(tmp / f"q{i}.wav", q)) for i, q in enumerate(QUESTIONS)]
         errors, total = rate(questions, phrases=PHRASES)
         print(f"  {len(QUESTIONS)} espeak questions, phrase grammar of {len(PHRASES)}: {errors / total:.3f}")
 
 
+def settings(listener: str) -> dict[str, object]:
+    """The listener section of a spec: "whisper", or with settings, "whisper+speculate=0"."""
+    name, *pairs = listener.split("+")
+    out: dict[str, object] = {"use": name}
+    for pair in pairs:
+        key, _, value = pair.partition("=")
+        out[key] = yaml.safe_load(value)
+    return out
+
+
 def listening(listener: str) -> dict[str, object]:
     """A Session's listener settings: pocketsphinx with the phrase grammar, whisper as it is."""
-    return {"use": listener, "phrases": PHRASES} if listener == "pocketsphinx" else {"use": listener}
+    section = settings(listener)
+    return {**section, "phrases": PHRASES} if section["use"] == "pocketsphinx" else section
 
 
 def stats(values: list[float]) -> str:
@@ -203,7 +215,7 @@ def barge_section(mic, tmp: Path, trials: int, listener: str) -> None:
     onset_in_file, _ = speech_span(voice, 16000)
     read, write = os.pipe()
     latencies, missed = [], 0
-    with os.fdopen(write, "w") as typing, Session("echo", os.fdopen(read), use=listener) as session:
+    with os.fdopen(write, "w") as typing, Session("echo", os.fdopen(read), **settings(listener)) as session:
 
         def story() -> list:
             return [e for e in session.started() if e.text.startswith("Once upon")]
@@ -243,7 +255,7 @@ def false_section(mic, seconds: float, listener: str) -> None:
     from virtual_mic import Session, wait_for
 
     text = " ".join([LONG] * max(1, round(seconds / 9) + 1))
-    with Session("echo", text + "\n", use=listener) as session:
+    with Session("echo", text + "\n", **settings(listener)) as session:
         wait_for(lambda: session.started(), 60, "Mimika to speak")
         first = session.started()[0].time
         wait_for(lambda: session.assistant.now() > first + seconds, seconds * 3, "the session")
@@ -263,7 +275,9 @@ def main() -> int:
     parser.add_argument("--trials", type=int, default=8, help="Latency and barge-in trials.")
     parser.add_argument("--skip-wer", action="store_true")
     parser.add_argument(
-        "--listeners", default="whisper,pocketsphinx", help="Which listeners, side by side (comma-separated)."
+        "--listeners",
+        default="whisper,pocketsphinx",
+        help="Which listeners, side by side (comma-separated; settings after +: whisper+speculate=0).",
     )
     parser.add_argument("--only-false", action="store_true", help="Only the false-barge-in session.")
     args = parser.parse_args()

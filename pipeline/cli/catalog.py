@@ -37,6 +37,7 @@ def plugins(options_of):
             raise ConfigError(f"--options: no stage named '{options_of}'")
         click.echo("\n".join(lines))
         return
+    registry.load_all()  # what a run would fail to import shows here, not only then
     provided: dict[str, list[str]] = {}
     for kind, items in registry.items.items():
         for name, registration in items.items():
