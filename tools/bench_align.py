@@ -406,6 +406,8 @@ def main() -> None:
         human = {"espeak+DTW": [], "PocketSphinx": []}
         closed = {"espeak+DTW": [0, 0], "PocketSphinx": [0, 0]}
         recognized: list[float] = []
+        unheard_starts: list[float] = []
+        said_words = 0
         for txt in sorted(SAMPLES.glob("austen-*.txt")):
             samples, rate = load_audio(txt.with_suffix(".wav"), features.RATE)
             said = parse_marked_text(txt.read_text().strip())
@@ -423,6 +425,9 @@ def main() -> None:
             ]
             heard = aligner.recognize(resample(samples, rate, features.RATE), "en-us")
             recognized.append(normalized_edit_distance(viseme_seq(said_phones), viseme_seq(heard.events)))
+            reference = [Word(w["b"], w["b"] + w["d"], w["t"].split("(")[0]) for w in ref]
+            unheard_starts += word_errors(reference, heard.events)[::2]  # starts (pairs: start, end)
+            said_words += len(reference)
             for method, found in (("espeak+DTW", got), ("PocketSphinx", sph)):
                 hits, total = closures(found.events, bilabials, samples.size / rate)
                 closed[method][0] += hits
@@ -456,6 +461,14 @@ def main() -> None:
                     "no text: viseme edit distance",
                     f"{np.mean(recognized):.2f}",
                     "",
+                )
+            )
+            rows.append(
+                (
+                    "human (LibriVox, 2 clips)",
+                    "no text: word starts (words heard and said)",
+                    stats(unheard_starts),
+                    f"{len(unheard_starts)} of {said_words} words",
                 )
             )
     rows.append(pyttsx3_row(english))
