@@ -15,6 +15,7 @@ Whisper (docs/listening.md has the figures).
 from __future__ import annotations
 
 import collections
+import threading
 from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Literal
 
@@ -77,6 +78,9 @@ class WhisperListener(EndpointedListener["WhisperListener.Config"]):
         self._executor = ThreadPoolExecutor(1, thread_name_prefix="mimika-whisper-ahead")
         self.finals_ahead = 0
         """How many final transcripts were decoded ahead of the end of speech."""
+        self._one_decode = threading.Lock()
+        """One decode at a time: two at once share the cores, and CTranslate2's sums then
+        come out in another order, so a transcript would depend on the machine's timing."""
 
     def recognize(self, frame: np.ndarray, captured: float) -> None:
         self._recent.append((self._stream_samples, frame))
@@ -114,7 +118,8 @@ class WhisperListener(EndpointedListener["WhisperListener.Config"]):
 
     def partial_due(self) -> bool:
         spoken = sum(len(b) for b in self._speech) / 2 / RATE
-        return spoken >= MIN_PARTIAL_SECONDS and self._frames.qsize() <= BACKLOG_FRAMES
+        ahead = self._ahead is not None and not self._ahead.done()
+        return spoken >= MIN_PARTIAL_SECONDS and self._frames.qsize() <= BACKLOG_FRAMES and not ahead
 
     def hypothesis(self) -> str:
         return self._decode(quick=True)
@@ -131,4 +136,5 @@ class WhisperListener(EndpointedListener["WhisperListener.Config"]):
         return self._decode_samples(samples, quick)
 
     def _decode_samples(self, samples: np.ndarray, quick: bool) -> str:
-        return plain_words(self.recognizer(samples, RATE, quick))
+        with self._one_decode:
+            return plain_words(self.recognizer(samples, RATE, quick))
