@@ -43,10 +43,11 @@ PREFS = {
 }
 
 
-REPLY_SECONDS = 200
+REPLY_SECONDS = 300
 """How long one remote call may wait for Firefox's answer. Why so long: with both cores
 saturated (two test workers, or CPU hogs beside them), about one Firefox start in ten answered
-nothing for 150-165 s right after the page's first sound, and then went on. The page's thread
+nothing for 150-165 s right after the page's first sound, and then went on (beside two CPU
+hogs and two test workers, once more than 200 s). The page's thread
 waits there on the audio server thread of Firefox's main process (AudioIPC), which waits on
 the lock of its PulseAudio client's main loop: Firefox's stall, not the page's (Chromium shows none). The
 module's budget (budgets.FIREFOX) covers one."""
