@@ -83,9 +83,10 @@ def test_a_model_folder_that_is_not_one_is_a_one_line_error(tmp_path: Path) -> N
 
 
 def test_a_pause_starts_the_final_decode_before_the_end_of_speech(tmp_path: Path) -> None:
-    """Two sentences a second apart: each final comes from the decode started at the pause,
-    and hears the sentence as the decode at the end (speculate 0) does, within a word (the
-    two decode the same speech with less or more trailing silence)."""
+    """Two sentences a second apart: each final comes from the decode started at the pause
+    (none with speculate 0), and hears its sentence. The early and the late decode differ
+    now and then by a word ("lovely today" / "lovely to me", either way round between runs),
+    so the bar is the sentence's own words, as the word error test's is."""
     from mimika.pipeline.audio import read_wav, write_wav
 
     parts = []
@@ -97,8 +98,6 @@ def test_a_pause_starts_the_final_decode_before_the_end_of_speech(tmp_path: Path
     ahead, used = finals(path)
     at_end, unused = finals(path, speculate=0)
     assert used == 2 and unused == 0
-    for early, late, said in zip(ahead, at_end, SENTENCES, strict=False):
-        assert word_errors(words(said), words(early)) <= word_errors(words(said), words(late)) + 1, (
-            early,
-            late,
-        )
+    assert len(ahead) == len(at_end) == 2
+    for early, said in zip(ahead, SENTENCES, strict=False):
+        assert word_errors(words(said), words(early)) <= 2, (early, at_end)
