@@ -175,11 +175,13 @@ def words_start_at_closures(ref: Reference) -> list[Event]:
         if isinstance(event, Word) and id(event) in moved:
             event = dataclasses.replace(event, start=moved[id(event)])
         out.append(event)
-    for i, event in enumerate(out):  # a word ends where the next one now starts, at the latest
+    next_start = float("inf")  # a word ends where the next one now starts, at the latest
+    for i in reversed(range(len(out))):
+        event = out[i]
         if isinstance(event, Word):
-            later = [e.start for e in out[i + 1 :] if isinstance(e, Word) and e.start >= event.start]
-            if later and event.end > min(later):
-                out[i] = dataclasses.replace(event, end=min(later))
+            if event.end > next_start >= event.start:
+                out[i] = dataclasses.replace(event, end=next_start)
+            next_start = min(next_start, event.start)
     return out
 
 
@@ -189,13 +191,17 @@ ONSET_SEARCH_SECONDS = 0.08
 
 def after_pauses(events: tuple[Event, ...]) -> set[int]:
     """Indexes of the words that open the speech or follow PAUSE_SECONDS of pause."""
-    sounds = [e for e in events if isinstance(e, Phoneme) and e.symbol.strip("_:")]
+    sounds = sorted(
+        (e for e in events if isinstance(e, Phoneme) and e.symbol.strip("_:")), key=lambda p: p.start
+    )
+    words = sorted((e.start, i) for i, e in enumerate(events) if isinstance(e, Word))
     out: set[int] = set()
-    for i, event in enumerate(events):
-        if not isinstance(event, Word):
-            continue
-        before = [p.end for p in sounds if p.start < event.start - 1e-6]
-        if not before or event.start - max(before) >= PAUSE_SECONDS:
+    k, spoken_until = 0, None  # the latest end of a sound that starts before the word
+    for start, i in words:
+        while k < len(sounds) and sounds[k].start < start - 1e-6:
+            spoken_until = sounds[k].end if spoken_until is None else max(spoken_until, sounds[k].end)
+            k += 1
+        if spoken_until is None or start - spoken_until >= PAUSE_SECONDS:
             out.add(i)
     return out
 

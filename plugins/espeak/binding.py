@@ -215,8 +215,8 @@ class Espeak:
             return
         status = self.lib.espeak_SetVoiceByName(name.encode("utf-8"))
         base, plus, variant = name.partition("+")
-        spoken_by = self.voice_for_language(base)
-        if status != 0 and spoken_by is not None:  # "en-gb" is a language; its voice is "gmw/en"
+        if status != 0 and (spoken_by := self.voice_for_language(base)) is not None:
+            # "en-gb" is a language, not a voice name; the voice that speaks it is "gmw/en"
             status = self.lib.espeak_SetVoiceByName(f"{spoken_by}{plus}{variant}".encode())
         if status != 0:
             self._voice = None

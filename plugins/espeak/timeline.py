@@ -202,8 +202,7 @@ class Timeline:
         # the text's words from the reported one's start to the next reported one (the first
         # may run past the reported span: espeak reports "п'ять" as "п")
         until = max(next_first, last + 1)
-        tokens = [m.span() for m in WORD_PATTERN.finditer(self.text.text, first, until) if m.start() <= last]
-        tokens += [m.span() for m in WORD_PATTERN.finditer(self.text.text, first, until) if m.start() > last]
+        tokens = [m.span() for m in WORD_PATTERN.finditer(self.text.text, first, until)]
         if not tokens:  # "%" is a word espeak speaks; a lone space (after "them.") is not
             reported = self.text.text[first : last + 1]
             if not reported.strip():

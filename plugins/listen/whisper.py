@@ -79,8 +79,8 @@ class WhisperListener(EndpointedListener["WhisperListener.Config"]):
         self.finals_ahead = 0
         """How many final transcripts were decoded ahead of the end of speech."""
         self._one_decode = threading.Lock()
-        """One decode at a time: two at once share the cores, and CTranslate2's sums then
-        come out in another order, so a transcript would depend on the machine's timing."""
+        """One decode at a time (a partial and the decode ahead): two at once share the cores
+        and slow each other, and a fresh-clone run saw the word error rate move with them."""
 
     def recognize(self, frame: np.ndarray, captured: float) -> None:
         self._recent.append((self._stream_samples, frame))
@@ -89,11 +89,7 @@ class WhisperListener(EndpointedListener["WhisperListener.Config"]):
         super().recognize(frame, captured)
         if not self.in_utterance() or self.config.speculate <= 0:
             return
-        noise = self._pause_rng.integers(-3, 4, len(frame))
-        speaking = self._pause_vad.is_speech(
-            np.clip(frame.astype(np.int32) + noise, -32768, 32767).astype("<i2").tobytes()
-        )
-        if speaking:
+        if self._pause_vad.is_speech(self._dithered(frame, self._pause_rng)):
             self._paused, self._ahead = 0, None  # more speech: a decode ahead is stale
             return
         self._paused += 1
