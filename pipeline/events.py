@@ -7,6 +7,7 @@ stage can keep them without copying.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
@@ -97,6 +98,13 @@ class Viseme:
 
 
 Event = Phoneme | Word | Sentence | Mark | Emotion | Viseme
+
+
+def shift(event: Event, seconds: float) -> Event:
+    """`event` moved `seconds` later (onto a session's timeline, or after a lead-in)."""
+    names = {f.name for f in dataclasses.fields(event)}
+    changes = {k: getattr(event, k) + seconds for k in ("start", "end") if k in names}
+    return dataclasses.replace(event, **changes)
 
 
 def events_end(events: Iterable[Event]) -> float:

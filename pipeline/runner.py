@@ -15,9 +15,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import cast
 
+import numpy as np
+
 from .audio import concat_chunks
 from .errors import ConfigError
-from .events import AudioChunk, Event, events_end
+from .events import AudioChunk, Event, Phoneme, Viseme, events_end, shift
 from .plugins import Registry, load_registry
 from .profile import STAGE_SECTIONS, Profile, load_profile
 from .scene import AudioTrack, Scene
@@ -117,19 +119,42 @@ def synthesize_all(synthesizer: Synthesizer, text: MarkedText) -> tuple[list[Aud
     return chunks, events
 
 
+def with_lead_in(
+    chunks: list[AudioChunk], events: list[Event], lead_in: float, fps: float
+) -> tuple[list[AudioChunk], list[Event], float]:
+    """The audio and events later by whole frames of silence when the first sound comes
+    sooner than `lead_in` (the mapper's Mapper.lead_in): the mouth moves before its sound,
+    and a render that starts with the sound would cut the first consonant's shape."""
+    sounds = [e.start for e in events if isinstance(e, (Phoneme, Viseme))]
+    if not sounds or lead_in <= min(sounds):
+        return chunks, events, 0.0
+    frames = math.ceil((lead_in - min(sounds)) * fps - 1e-9)
+    rate = chunks[0].sample_rate if chunks else 0
+    seconds = round(frames / fps * rate) / rate if rate else frames / fps
+    moved = [shift(e, seconds) for e in events]
+    if not chunks:
+        return chunks, moved, seconds
+    pad = round(seconds * rate)
+    silence = AudioChunk(np.zeros(pad, np.float32), 0, rate)
+    later = [AudioChunk(c.samples, c.start_sample + pad, c.sample_rate) for c in chunks]
+    return [silence, *later], moved, seconds
+
+
 def run_offline(pipeline: Pipeline, text: MarkedText, progress: Progress | None = None) -> RunResult:
     """Synthesize, map, and render every frame at media time frame / fps."""
     seconds: dict[str, float] = {}
     started = time.perf_counter()
     chunks, events = synthesize_all(pipeline.synthesizer, text)
     seconds["synthesize"] = time.perf_counter() - started
+    fps = float(getattr(pipeline.renderer.config, "fps", 30.0))
+    chunks, events, lead_in = with_lead_in(chunks, events, pipeline.mapper.lead_in, fps)
     sample_rate = chunks[0].sample_rate if chunks else pipeline.synthesizer.sample_rate
     samples = concat_chunks(chunks)
     # Without audio (a silent transcription), its own length if it knows one, else the events' end.
     duration = (
         len(samples) / sample_rate
         if chunks
-        else getattr(pipeline.synthesizer, "duration", events_end(events))
+        else getattr(pipeline.synthesizer, "duration", events_end(events) - lead_in) + lead_in
     )
     if duration <= 0:
         raise ConfigError("nothing to render: the synthesizer produced no audio and no events")
@@ -140,11 +165,10 @@ def run_offline(pipeline: Pipeline, text: MarkedText, progress: Progress | None 
         sink.write(chunk)
 
     started = time.perf_counter()
-    track = pipeline.mapper.map(events, duration)
+    track = pipeline.mapper.map(events, duration, chunks)
     pipeline.animator.bind(track)
     seconds["map"] = time.perf_counter() - started
 
-    fps = float(getattr(pipeline.renderer.config, "fps", 30.0))
     frames = max(1, math.ceil(duration * fps - 1e-9))
     audio = AudioTrack(samples, sample_rate) if chunks else None
     scene = Scene(parts=pipeline.animator.topology(), duration=frames / fps, audio=audio)

@@ -100,6 +100,9 @@ class Mapper(Stage[ConfigT]):
     """Timed events in, a FaceTrack out; incremental, so live events can keep arriving."""
 
     kind = "mapper"
+    lead_in: float = 0.0
+    """Seconds the face moves before the first sound it maps (its mouth leads the sound):
+    an offline render starts with this much silence when the first sound comes sooner."""
 
     def __init__(self, config: ConfigT | None = None, context: BuildContext | None = None) -> None:
         super().__init__(config, context)
@@ -113,13 +116,19 @@ class Mapper(Stage[ConfigT]):
     def feed(self, event: Event) -> None:
         """Take one event; keys may be written to the track later, once context is known."""
 
+    def hear(self, chunk: AudioChunk) -> None:
+        """Audio the face is heard with, on the events' timeline, before the events it
+        sounds under are finished; a mapper that follows the voice's level reads it."""
+
     def finish(self, end_time: float) -> None:
         """The utterance ended at `end_time`: write what is still pending."""
 
     def advance(self, until: float) -> None:
         """Write time-driven keys (idle life) up to `until`; called on a schedule when live."""
 
-    def map(self, events: Iterable[Event], end_time: float) -> FaceTrack:
+    def map(self, events: Iterable[Event], end_time: float, audio: Iterable[AudioChunk] = ()) -> FaceTrack:
+        for chunk in audio:
+            self.hear(chunk)
         for event in events:
             self.feed(event)
         self.finish(end_time)

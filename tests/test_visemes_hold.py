@@ -12,7 +12,10 @@ from hypothesis import strategies as st
 from mimika.pipeline.channels import VISEMES
 from mimika.plugins.visemes.coarticulation import (
     INDEX,
+    MIN_CLOSED,
+    MIN_VOWEL,
     PROTECTED,
+    VOWELS,
     Segment,
     closure_windows,
     constrain,
@@ -67,8 +70,15 @@ def test_every_shape_shows_and_every_closure_holds(pairs: list[tuple[str, float]
                 assert column[inside].max() >= 1.0 - table[seg.viseme].deformability - 0.02, seg
     for w in windows:
         held = weights[(times >= w.start) & (times <= w.end), INDEX[w.viseme]]
-        assert w.end - w.start >= CLOSURE_TIME - 1e-9, w
+        k = next(i for i, seg in enumerate(segments) if seg is w.segment)
+        beside = [segments[j] for j in (k - 1, k + 1) if 0 <= j < len(segments)]
+        yields = any(b.viseme in VOWELS and b.duration >= MIN_VOWEL for b in beside)  # fast speech
+        assert w.end - w.start >= (MIN_CLOSED if yields else CLOSURE_TIME) - 1e-9, w
         assert held.min() >= CLOSURE - 1e-9, w
+    for seg in segments:  # however fast, a vowel of MIN_VOWEL shows at its centre
+        if seg.viseme in VOWELS and seg.duration >= MIN_VOWEL:
+            centre = int(np.argmin(np.abs(times - seg.centre)))
+            assert weights[centre, INDEX[seg.viseme]] >= 0.5, seg
     for a, b in itertools.pairwise(windows):  # different closures never overlap
         assert a.viseme == b.viseme or a.end < b.start, (a, b)
 

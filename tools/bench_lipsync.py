@@ -29,6 +29,7 @@ camera on the mouth (renders are cached by content in --cache and reused). Measu
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import importlib.util
 import statistics
@@ -47,10 +48,11 @@ from mimika.pipeline.audio import concat_chunks
 from mimika.pipeline.channels import ALL_CHANNELS, VISEMES
 from mimika.pipeline.events import AudioChunk, Phoneme
 from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.runner import with_lead_in
 from mimika.pipeline.scene import AudioTrack, Scene
 from mimika.pipeline.track import FaceTrack
 from mimika.pipeline.visemes import phoneme_to_visemes
-from mimika.plugins.visemes.coarticulation import is_consonant
+from mimika.plugins.visemes.coarticulation import VOWELS, is_consonant
 from mimika.plugins.visemes.mapper import VisemeMapper, transparent_kind
 from mimika.plugins.visemes.stream import split_glide
 
@@ -64,8 +66,19 @@ CRF = 8
 CAMERA = {"distance": 0.2, "target": (0.0, -0.072, 0.05)}
 VISIBLE, PP_CLOSED, FF_CLOSED, ROUNDED = 0.5, 0.95, 0.9, 0.6
 MIN_CLOSED_S = 0.04
-SHIFTS_MS = (-100.0, -40.0, 40.0, 100.0)
+SHIFTS_MS = (-200.0, -100.0, -40.0, 40.0, 100.0, 200.0)
 SHIFT_TOLERANCE_MS = 5.0
+WRONG_MS = 20.0
+"""An av_sync answer farther than this from the truth, at confidence >= 0.5, is a lie."""
+FAST_RATE = 230
+MIN_VOWEL_S = 0.03
+VOLUMES = (50, 100, 200)
+"""espeak's volume (100 is its default) for the jaw-loudness pass: -6, 0, +6 dB."""
+ONSET_CLASSES = ("PP", "FF", "TH", "DD", "kk", "CH", "SS", "nn", "RR")
+STOPS = "pbtdkg"
+"""espeak symbols of stops and affricates (p, t, tS, dZ ...): their event marks the release."""
+CLOSURE_DROP_DB = 12.0
+"""A stop's closure: the stretch before its release this far below the sound before it."""
 IDX = {v: i for i, v in enumerate(VISEMES)}
 
 
@@ -125,30 +138,38 @@ class Clip:
     duration: float
     track: FaceTrack
     lead: float
+    own_leads: dict[str, float] = field(default_factory=dict)
+    """Each viseme's lead beyond `lead` (dominance.yaml `lead`)."""
     grid: np.ndarray = field(default_factory=lambda: np.zeros(0))
     weights: np.ndarray = field(default_factory=lambda: np.zeros((0, 15)))
     """Viseme weights sampled every millisecond on `grid`."""
 
+    def lead_of(self, viseme: str) -> float:
+        return self.lead + self.own_leads.get(viseme, 0.0)
 
-def speak(entry: Entry, mapper_config: dict, synthesizer: str = "espeak") -> Clip:
+
+def speak(entry: Entry, mapper_config: dict, synthesizer: str = "espeak", volume: int = 100) -> Clip:
+    """The entry spoken, mapped as `mimika render` maps it (with its lead-in of silence)."""
     registry = load_registry()
     synth_cls = registry.get("synthesizer", synthesizer).factory
     if synthesizer == "piper":
         synth = synth_cls(synth_cls.Config(rate=entry.rate / 170))
     else:
-        synth = synth_cls(synth_cls.Config(voice=entry.voice, rate=entry.rate))
+        synth = synth_cls(synth_cls.Config(voice=entry.voice, rate=entry.rate, volume=volume))
     items = list(synth.synthesize(entry.text))
     synth.close()
     chunks = [i for i in items if isinstance(i, AudioChunk)]
     events = sorted((i for i in items if not isinstance(i, AudioChunk)), key=lambda e: e.start)
+    mapper = VisemeMapper(VisemeMapper.Config(**{**QUIET, **mapper_config}))
+    chunks, events, _ = with_lead_in(chunks, events, mapper.lead_in, FPS)
     rate = chunks[0].sample_rate
     audio = concat_chunks(chunks)
     duration = len(audio) / rate
-    mapper = VisemeMapper(VisemeMapper.Config(**{**QUIET, **mapper_config}))
-    track = mapper.map(events, duration)
+    track = mapper.map(events, duration, chunks)
     clip = Clip(
         entry, [e for e in events if isinstance(e, Phoneme)], audio, rate, duration, track, mapper.config.lead
     )
+    clip.own_leads = {v: d.lead for v, d in mapper.visemes.table.items()}
     clip.grid = np.arange(0.0, duration, 0.001)
     idx = [track.index[v] for v in VISEMES]
     clip.weights = np.array([track.sample(t)[idx] for t in clip.grid])
@@ -163,16 +184,21 @@ class Ref:
     symbol: str
     weak: bool
     """A documented exception: /h/, or a schwa between consonants."""
+    part: int = 0
+    """Which of its phoneme's shapes (a glide has two)."""
+    whole: tuple[float, float] = (0.0, 0.0)
+    """Its phoneme's span."""
 
 
 def reference(phonemes: list[Phoneme]) -> list[Ref]:
     """The phonemes as the table maps them (glides split as the mapper splits them), silence left out."""
-    parts: list[tuple[Phoneme, str, float, float, str]] = []
+    parts: list[tuple[Phoneme, str, float, float, str, int]] = []
     for p in phonemes:
-        for viseme, a, b in split_glide(phoneme_to_visemes(p.symbol, p.alphabet), p.start, p.end) or []:
-            parts.append((p, viseme, a, b, transparent_kind(p.symbol, p.alphabet)))
+        glide = split_glide(phoneme_to_visemes(p.symbol, p.alphabet), p.start, p.end) or []
+        for k, (viseme, a, b) in enumerate(glide):
+            parts.append((p, viseme, a, b, transparent_kind(p.symbol, p.alphabet), k))
     out = []
-    for i, (p, viseme, a, b, kind) in enumerate(parts):
+    for i, (p, viseme, a, b, kind, k) in enumerate(parts):
         weak = kind == "h"
         if kind == "schwa" and 0 < i < len(parts) - 1:
             prev, nxt = parts[i - 1], parts[i + 1]
@@ -184,7 +210,7 @@ def reference(phonemes: list[Phoneme]) -> list[Ref]:
                 and prev[0] is not p
             )
         if viseme != "sil" and b > a:
-            out.append(Ref(viseme, a, b, p.symbol, weak))
+            out.append(Ref(viseme, a, b, p.symbol, weak, k, (p.start, p.end)))
     return out
 
 
@@ -207,15 +233,16 @@ def argmax_sequence(clip: Clip) -> list[str]:
 
 
 def span(clip: Clip, ref: Ref, widen: float = 0.0) -> slice:
-    lo = np.searchsorted(clip.grid, ref.start - clip.lead - widen)
-    hi = np.searchsorted(clip.grid, ref.end - clip.lead + widen, side="right")
+    lead = clip.lead_of(ref.viseme)
+    lo = np.searchsorted(clip.grid, ref.start - lead - widen)
+    hi = np.searchsorted(clip.grid, ref.end - lead + widen, side="right")
     return slice(int(lo), int(max(hi, lo + 1)))
 
 
 def closed_run(clip: Clip, ref: Ref, level: float) -> tuple[float, float]:
     """(seconds, off-centre seconds) of the run of `level` or more nearest the phoneme's centre."""
     closed = clip.weights[:, IDX[ref.viseme]] >= level
-    centre = 0.5 * (ref.start + ref.end) - clip.lead
+    centre = 0.5 * (ref.start + ref.end) - clip.lead_of(ref.viseme)
     s = span(clip, ref, 0.03)
     hits = np.nonzero(closed[s])[0] + s.start
     if len(hits) == 0:
@@ -343,7 +370,14 @@ class Result:
     confidence: float = 0.0
     sync_error: str = ""
     shift_errors_ms: list[float] = field(default_factory=list)
+    shift_confidences: list[float] = field(default_factory=list)
     missed: list[str] = field(default_factory=list)
+    vowels_fast: list[bool] = field(default_factory=list)
+    """Fast speech: each vowel of MIN_VOWEL_S or more reaching 0.5 on a 30 fps frame."""
+    first: tuple[str, float] | None = None
+    """The utterance's first sound, when a consonant: (viseme, its best weight on a frame)."""
+    onsets: list[tuple[str, float]] = field(default_factory=list)
+    """(viseme class, ms its shape reaches half its peak before the acoustic event)."""
 
 
 def measure(clip: Clip, cal: Calibration, cache: Path) -> Result:
@@ -369,15 +403,95 @@ def measure(clip: Clip, cal: Calibration, cache: Path) -> Result:
                 float((clip.weights[s, IDX["ou"]] + clip.weights[s, IDX["oh"]]).max()) >= ROUNDED
             )
     for r in closures(refs):
+        r = dataclasses.replace(r, start=acoustic_start(clip, r))  # a stop closes before its release
         level = PP_CLOSED if r.viseme == "PP" else FF_CLOSED
-        frames30 = [i for i in frames_in(r, clip.lead, FPS) if 0 <= i < len(lumas)]
+        frames30 = [i for i in frames_in(r, clip.lead_of(r.viseme), FPS) if 0 <= i < len(lumas)]
         pixel = any(cal.distance(lumas[i], r.viseme) <= cal.threshold[r.viseme] for i in frames30)
-        t60 = frames_in(r, clip.lead, 60.0) / 60.0
+        t60 = frames_in(r, clip.lead_of(r.viseme), 60.0) / 60.0
         track60 = any(clip.track.value(r.viseme, t) >= level for t in t60)
         seconds, off = closed_run(clip, r, level)
         (res.pp if r.viseme == "PP" else res.ff).append((pixel, track60, seconds, off, r.symbol))
+    if clip.entry.rate >= FAST_RATE:
+        res.vowels_fast = vowels_shown(clip)
+    res.first = first_consonant(clip, refs)
+    res.onsets = [(r.viseme, onset_lead_ms(clip, r)) for r in onset_refs(refs)]
     sync(res, path)
     return res
+
+
+def onset_refs(refs: list[Ref]) -> list[Ref]:
+    """The consonants whose onset can be seen: not the second of a run of one shape ("six
+    slippery": the mouth is already there)."""
+    return [
+        r
+        for i, r in enumerate(refs)
+        if r.viseme in ONSET_CLASSES
+        and not r.weak
+        and not (i and refs[i - 1].viseme == r.viseme and abs(refs[i - 1].end - r.start) < 1e-9)
+    ]
+
+
+def frame_peak(clip: Clip, viseme: str, start: float, end: float) -> float:
+    """Best weight of `viseme` on the 30 fps frames of [start, end] shifted by the lead,
+    widened to one frame period about its centre (a 30 ms sound falls between frames)."""
+    centre, half = 0.5 * (start + end) - clip.lead_of(viseme), max(0.5 * (end - start), 0.5 / FPS)
+    frames = np.arange(np.ceil((centre - half) * FPS - 1e-9), np.floor((centre + half) * FPS + 1e-9) + 1)
+    return max((clip.track.value(viseme, f / FPS) for f in frames if f >= 0), default=0.0)
+
+
+def vowels_shown(clip: Clip) -> list[bool]:
+    """Per vowel of MIN_VOWEL_S or more (its first shape, for a glide): shown on a frame."""
+    return [
+        frame_peak(clip, r.viseme, *r.whole) >= VISIBLE
+        for r in reference(clip.phonemes)
+        if r.viseme in VOWELS and not r.weak and r.part == 0 and r.whole[1] - r.whole[0] >= MIN_VOWEL_S
+    ]
+
+
+def first_consonant(clip: Clip, refs: list[Ref]) -> tuple[str, float] | None:
+    """The first sound's viseme, when a consonant, and its best weight on the frames from
+    the first up to the end of its sound (half a frame more, as frame_peak widens)."""
+    if not refs or refs[0].weak or refs[0].viseme in VOWELS:
+        return None
+    last = int(np.floor((refs[0].end - clip.lead_of(refs[0].viseme) + 0.5 / FPS) * FPS + 1e-9))
+    return refs[0].viseme, max(clip.track.value(refs[0].viseme, f / FPS) for f in range(max(last, 0) + 1))
+
+
+def is_stop(symbol: str) -> bool:
+    return symbol.lstrip("'\",%=ˈˌ")[:1] in STOPS
+
+
+def acoustic_start(clip: Clip, r: Ref) -> float:
+    """Where the sound of a phoneme starts: its event, or for a stop after sound, where its
+    closure silences the sound before the release that espeak's event marks."""
+    if not is_stop(r.symbol):
+        return r.start
+    times = r.start - 0.005 - np.arange(0.0, 0.12 + 1e-9, 0.0025)  # windows that end before the burst
+    level = levels_db(clip.audio, clip.rate, times, 0.01)
+    quiet = level < level.max() - CLOSURE_DROP_DB
+    if not quiet[0] or quiet.all():  # released from sound, or from a pause: the event it is
+        return r.start
+    return float(times[int(np.argmin(quiet)) - 1])
+
+
+def levels_db(audio: np.ndarray, rate: int, times: np.ndarray, width: float) -> np.ndarray:
+    """RMS level (dBFS) of `width` seconds of audio about each time."""
+    energy = np.concatenate([[0.0], np.cumsum(audio.astype(np.float64) ** 2)])
+    lo = np.clip(np.round((times - 0.5 * width) * rate).astype(int), 0, len(audio))
+    hi = np.clip(np.round((times + 0.5 * width) * rate).astype(int), 0, len(audio))
+    mean = (energy[hi] - energy[lo]) / np.maximum(hi - lo, 1)
+    return 10.0 * np.log10(np.maximum(mean, 1e-12))
+
+
+def onset_lead_ms(clip: Clip, r: Ref) -> float:
+    """How long before its acoustic event a consonant's shape reaches half its peak (ms)."""
+    k = IDX[r.viseme]
+    s = span(clip, r, 0.03)
+    i = s.start + int(np.argmax(clip.weights[s, k]))
+    half = 0.5 * clip.weights[i, k]
+    while i > 0 and half <= clip.weights[i - 1, k] <= clip.weights[i, k] + 1e-6:  # its own rise only
+        i -= 1
+    return 1000.0 * (acoustic_start(clip, r) - clip.grid[i])
 
 
 def sync(res: Result, path: Path) -> None:
@@ -394,11 +508,49 @@ def sync(res: Result, path: Path) -> None:
         n = round(abs(shift_ms) * rate / 1000)
         moved = np.concatenate([np.zeros(n, audio.dtype), audio])[: len(audio)] if shift_ms > 0 else audio[n:]
         try:
-            got, _, _, _ = av_sync.measure_signals(mouth, moved, rate, fps, motion=motion)
+            got, _, confidence, _ = av_sync.measure_signals(mouth, moved, rate, fps, motion=motion)
         except av_sync.SyncError:
             res.shift_errors_ms.append(float("inf"))
+            res.shift_confidences.append(0.0)
             continue
         res.shift_errors_ms.append(abs(-got - res.lead_ms - shift_ms))
+        res.shift_confidences.append(confidence)
+
+
+# ---------------------------------------------------------------- jaw and loudness
+
+
+@dataclass
+class JawLoudness:
+    correlation: float
+    vowels: int
+    mean_jaw: dict[int, float]
+    """Per espeak volume: the mean jaw opening (ARKit jawOpen) at its vowels."""
+
+
+def jaw_loudness(entries: list[Entry], config: dict) -> JawLoudness:
+    """Each sentence at VOLUMES: the jaw opening at each open vowel's centre against the
+    audio's level there (50 ms RMS, dB); Pearson's r over all of them."""
+    rig = _stage("animator", "nurbs", model="head", tessellation=8).rig
+    jaw = rig.index["jawOpen"]
+    pairs: list[tuple[int, float, float]] = []
+    for entry in entries:
+        if entry.rate >= FAST_RATE:
+            continue
+        for volume in VOLUMES:
+            clip = speak(entry, config, volume=volume)
+            for r in reference(clip.phonemes):
+                if r.viseme not in VOWELS or r.weak or r.part or r.whole[1] - r.whole[0] < 0.04:
+                    continue
+                centre = 0.5 * (r.start + r.end)
+                values = clip.track.sample(centre - clip.lead_of(r.viseme))
+                opening = rig.arkit_weights(dict(zip(clip.track.channels, values.tolist(), strict=True)))[jaw]
+                level = levels_db(clip.audio, clip.rate, np.array([centre]), 0.05)[0]
+                pairs.append((volume, float(opening), float(level)))
+    data = np.array([(o, lv) for _, o, lv in pairs])
+    r = float(np.corrcoef(data[:, 0], data[:, 1])[0, 1]) if len(data) > 2 else float("nan")
+    means = {v: float(np.mean([o for vol, o, _ in pairs if vol == v])) for v in VOLUMES}
+    return JawLoudness(r, len(pairs), means)
 
 
 # ---------------------------------------------------------------- report
@@ -408,12 +560,61 @@ def pct(hits: int, total: int) -> str:
     return f"{100.0 * hits / total:5.1f}% ({hits}/{total})" if total else "  -"
 
 
-def table(results: list[Result], seconds: float) -> str:
+def lipsync2_rows(results: list[Result], jaw: JawLoudness | None) -> list[tuple[str, str, str]]:
+    fast = [v for r in results for v in r.vowels_fast]
+    firsts = [r.first for r in results if r.first is not None]
+    first_ok = sum(w >= (PP_CLOSED if v == "PP" else VISIBLE) for v, w in firsts)
+    onsets: dict[str, list[float]] = {}
+    for r in results:
+        for viseme, lead in r.onsets:
+            onsets.setdefault(viseme, []).append(lead)
+    every = [x for xs in onsets.values() for x in xs]
+    rows = []
+    if jaw is not None:
+        means = ", ".join(f"{v}: {m:.2f}" for v, m in jaw.mean_jaw.items())
+        rows.append(
+            (
+                "jaw opening vs loudness, open vowels (r)",
+                f"{jaw.correlation:.2f} over {jaw.vowels} vowels at volumes {'/'.join(map(str, VOLUMES))}"
+                f" (mean jawOpen {means})",
+                ">= 0.6",
+            )
+        )
+    rows += [
+        (
+            f"vowels >= {MIN_VOWEL_S * 1000:.0f} ms shown at >= {FAST_RATE} wpm (frame >= 0.5)",
+            pct(sum(fast), len(fast)),
+            "100%",
+        ),
+        (
+            "first consonant on the first frames (>= 0.5, PP >= 0.95)",
+            pct(first_ok, len(firsts))
+            + "; weakest "
+            + ", ".join(f"{v} {w:.2f}" for v, w in sorted(firsts, key=lambda f: f[1])[:3]),
+            "100%",
+        ),
+        (
+            "consonant onsets lead, ms (median by class)",
+            " ".join(f"{v} {statistics.median(xs):+.0f}" for v, xs in onsets.items() if xs),
+            "median 20..40 each",
+        ),
+        (
+            "consonants leading 0..60 ms",
+            pct(sum(0.0 <= x <= 60.0 for x in every), len(every))
+            + f"; late {sum(x < 0 for x in every)}, earliest {max(every, default=0):+.0f}, latest {min(every, default=0):+.0f}",
+            "100%, none late",
+        ),
+    ]
+    return rows
+
+
+def table(results: list[Result], seconds: float, jaw: JawLoudness | None = None) -> str:
     pp = [c for r in results for c in r.pp]
     ff = [c for r in results for c in r.ff]
     rounded = [h for r in results for h in r.rounded]
     leads = [r.lead_ms for r in results if not r.sync_error]
     shifts = [e for r in results for e in r.shift_errors_ms]
+    confident = [(e, c) for r in results for e, c in zip(r.shift_errors_ms, r.shift_confidences, strict=True)]
     edit = sum(r.edit for r in results) / max(1, sum(r.ref_len for r in results))
     edit_all = sum(r.edit_all for r in results) / max(1, sum(r.ref_len_all for r in results))
     in_range = sum(0.0 <= x <= 60.0 for x in leads)
@@ -453,12 +654,18 @@ def table(results: list[Result], seconds: float) -> str:
             "100%",
         ),
         (
-            "av_sync recovers +-40/+-100 ms shifts within 5 ms",
+            "av_sync recovers +-40/100/200 ms shifts within 5 ms",
             pct(sum(e <= SHIFT_TOLERANCE_MS for e in shifts), len(shifts))
             + f"; {sum(e == float('inf') for e in shifts)} refused, worst answer off by "
             + f"{max([e for e in shifts if e != float('inf')], default=0.0):.1f} ms",
             "100%",
         ),
+        (
+            f"av_sync answers > {WRONG_MS:.0f} ms off at confidence >= 0.5",
+            f"{sum(e > WRONG_MS and e != float('inf') and c >= 0.5 for e, c in confident)} of {len(confident)}",
+            "0",
+        ),
+        *lipsync2_rows(results, jaw),
     ]
     width = max(len(r[0]) for r in rows)
     lines = [
@@ -525,7 +732,8 @@ def main(argv: list[str] | None = None) -> int:
         results.append(measure(speak(entry, config, args.synthesizer), cal, args.cache))
         if args.per_clip:
             print(per_clip(results[-1]), flush=True)
-    print(table(results, time.perf_counter() - started))
+    jaw = jaw_loudness(entries, config) if args.synthesizer == "espeak" else None
+    print(table(results, time.perf_counter() - started, jaw))
     return 0
 
 

@@ -2,8 +2,8 @@
 # optionally voice (espeak voice, default en-us), rate (words a minute, default 170),
 # quick: true (part of --quick). Together they cover every English phoneme class:
 # bilabials, labiodentals, dentals, alveolars, postalveolars, velars, /r/ /l/ /w/ /j/ /h/,
-# every vowel and diphthong; numbers, questions, long words, fast speech (rate 230),
-# and Ukrainian.
+# every vowel and diphthong; numbers, questions, long words, utterances that open on a
+# consonant, fast speech (rates 230 and 260), and Ukrainian.
 sentences:
   # bilabials and labiodentals
   - {text: "Peter Piper picked a peck of pickled peppers.", quick: true}
@@ -36,6 +36,11 @@ sentences:
   - {text: "Father calls the dog across the hot lawn."}
   - {text: "See the keen bee feed in the green field."}
   - {text: "Put the book on the wooden hook, could you?"}
+  - {text: "Who knew the blue moon would move?"}
+  - {text: "Food, shoes and blue soup."}
+  # utterances that open on a consonant
+  - {text: "Go home, Joe."}
+  - {text: "Is it raining in Boston today?"}
   # numbers
   - {text: "The train leaves at 7:45 from platform 12.", quick: true}
   - {text: "In 1999 there were 365 days and 52 weeks."}
@@ -56,6 +61,12 @@ sentences:
   - {text: "Think about those three things before we move on.", rate: 230}
   - {text: "How now brown cow, we were wondering what would work.", rate: 230}
   - {text: "Good morning everybody, it is wonderful to see so many familiar faces.", rate: 230}
+  # fast speech (260 words a minute)
+  - {text: "Peter Piper picked a peck of pickled peppers.", rate: 260}
+  - {text: "My brother Bob moved five big boxes of vivid paintings from the basement.", rate: 260}
+  - {text: "Think about those three things before we move on.", rate: 260}
+  - {text: "How now brown cow, we were wondering what would work.", rate: 260}
+  - {text: "Good morning everybody, it is wonderful to see so many familiar faces.", rate: 260}
   # Ukrainian (espeak voice uk)
   - {text: "Доброго ранку всім.", voice: uk, quick: true}
   - {text: "Мій брат переніс п'ять великих коробок.", voice: uk}

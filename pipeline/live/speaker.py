@@ -16,9 +16,9 @@ import time
 from typing import TYPE_CHECKING
 
 from ..errors import ConfigError, MimikaError, StageError
-from ..events import AudioChunk, Emotion, Event, Word
+from ..events import AudioChunk, Emotion, Event, Word, shift
 from ..limits import limit
-from .synthesis import UtteranceFailed, shift, synthesis_stream
+from .synthesis import UtteranceFailed, synthesis_stream
 from .utterance import Utterance
 
 if TYPE_CHECKING:
@@ -90,16 +90,18 @@ class SpeechWorker:
                         if not len(item.samples):
                             break
                     if isinstance(item, AudioChunk):
+                        heard = offset is not None
                         if offset is None:
-                            offset = self._place(utterance, pending, gen)
+                            offset = self._place(utterance, pending, gen, item)
+                        placed = AudioChunk(item.samples, item.start_sample + offset, item.sample_rate)
+                        if heard:
+                            self._hear(placed, gen)
                         if not self._wait_for_room(gen):
                             return
                         with self.driver._lock:
                             if gen != self.driver._gen:
                                 return
-                            self.driver._out.write(
-                                AudioChunk(item.samples, item.start_sample + offset, item.sample_rate)
-                            )
+                            self.driver._out.write(placed)
                         if utterance.first_write_at is None:
                             utterance.first_write_at = time.monotonic()
                         end = max(end, item.end_sample)
@@ -130,17 +132,27 @@ class SpeechWorker:
                 self.driver._callbacks.emit("error", utterance, failure)
                 self.driver._end(utterance, "failed", failure)
 
-    def _place(self, utterance: Utterance, pending: list[Event], gen: int) -> int:
+    def _place(
+        self, utterance: Utterance, pending: list[Event], gen: int, first: AudioChunk | None = None
+    ) -> int:
         """Put the utterance on the timeline (where its audio starts, returned) and feed the
-        events that came before its first audio."""
+        events that came before its first audio, after the mapper has heard that audio
+        (`first`, in utterance time): offline, the mapper hears all audio before any event."""
         with self.driver._lock:
             offset = self.driver._out.next_free()
             utterance.start_sample = offset
             self.driver._out.hold(offset)
         self.driver._cues.wake()
+        if first is not None:
+            self._hear(AudioChunk(first.samples, first.start_sample + offset, first.sample_rate), gen)
         for event in pending:
             self._feed(event, offset, utterance, gen)
         return offset
+
+    def _hear(self, chunk: AudioChunk, gen: int) -> None:
+        with self.driver._mapper_lock:
+            if gen == self.driver._gen:
+                self.driver.mapper.hear(chunk)
 
     def _wait_for_room(self, gen: int) -> bool:
         while not self.driver._stop.is_set() and gen == self.driver._gen:

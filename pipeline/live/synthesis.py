@@ -1,7 +1,5 @@
 """One utterance's synthesis stream as the live driver reads it, its errors sorted by whose they are.
 
-(And `shift`, which moves its events from the utterance's time to the session's.)
-
 A ConfigError or StageError that the synthesizer raises is about this text (only markers,
 nothing it can say): it comes out as UtteranceFailed, and only this utterance fails.
 Audio at a rate other than the session's is the synthesizer misconfigured for every
@@ -10,7 +8,6 @@ utterance: a plain StageError, which stops the driver (as anything else it raise
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Generator
 
 from ..errors import ConfigError, MimikaError, StageError
@@ -25,13 +22,6 @@ class UtteranceFailed(Exception):
     def __init__(self, error: MimikaError) -> None:
         super().__init__(str(error))
         self.error = error
-
-
-def shift(event: Event, seconds: float) -> Event:
-    """`event` moved `seconds` later: from the utterance's own time onto the session timeline."""
-    names = {f.name for f in dataclasses.fields(event)}
-    changes = {k: getattr(event, k) + seconds for k in ("start", "end") if k in names}
-    return dataclasses.replace(event, **changes)
 
 
 def synthesis_stream(

@@ -48,6 +48,13 @@ TARGET_EDGE = 0.25
 """A deformability floor is full over the middle half of its segment, eased to its edges."""
 WEAK_FACTOR = 0.2
 """Dominance of a weak segment (/h/, schwa between consonants) relative to its viseme's."""
+MIN_SHOWN = 0.035
+"""Every segment's floor is full over at least this long about its centre: longer than a
+30 fps frame period, so a frame samples every shape however short its sound."""
+MIN_VOWEL = 0.03
+"""Vowels this long or longer show however fast the speech (closures yield to them)."""
+MIN_CLOSED = 0.04
+"""Fast speech: a closure shortens to no less than this (a 30 fps frame still sees it)."""
 WINDOW_GAP = 0.01
 """Two different closures back to back keep this much time between them to move."""
 REACH_FACTOR = 3.0
@@ -91,6 +98,11 @@ class Dominance:
     exponent: float
     deformability: float = 0.5
     """0: always reaches its target; 1: may take its neighbours' shape entirely."""
+    quiet: float = 1.0
+    loud: float = 1.0
+    """The least and most the voice's level scales this viseme's weight (1, 1: not at all)."""
+    lead: float = 0.0
+    """Seconds this viseme leads its sound beyond the mapper's `lead` (negative: less)."""
 
 
 @lru_cache(maxsize=1)
@@ -114,6 +126,14 @@ def transparent_symbols() -> dict[str, dict[str, frozenset[str]]]:
         kind: {alphabet: frozenset(str(s) for s in symbols) for alphabet, symbols in by_alphabet.items()}
         for kind, by_alphabet in raw["transparent"].items()
     }
+
+
+@lru_cache(maxsize=1)
+def stop_symbols() -> dict[str, frozenset[str]]:
+    """alphabet -> the symbols of stops and affricates, from dominance.yaml's `stops`."""
+    with open(Path(__file__).parent / "dominance.yaml", encoding="utf-8") as handle:
+        raw = yaml.safe_load(handle)
+    return {alphabet: frozenset(str(s) for s in symbols) for alphabet, symbols in raw["stops"].items()}
 
 
 def with_overrides(overrides: dict[str, dict[str, float]]) -> dict[str, Dominance]:
@@ -236,7 +256,31 @@ def closure_windows(segments: Sequence[Segment], closure_time: float) -> list[Wi
         if w.start < w.segment.earliest:
             w.start = w.segment.earliest
             w.end = max(w.end, w.start + closure_time)
+    _yield_to_vowels(out, segments)
     return out
+
+
+def shown_span(seg: Segment) -> tuple[float, float]:
+    """Where a segment's floor is full: the middle of its segment, at least MIN_SHOWN long."""
+    half = max((0.5 - TARGET_EDGE) * seg.duration, 0.5 * MIN_SHOWN)
+    return seg.centre - half, seg.centre + half
+
+
+def _yield_to_vowels(windows: list[Window], segments: Sequence[Segment]) -> None:
+    """Fast speech: where the closures either side of a vowel of MIN_VOWEL or more leave it
+    less than MIN_SHOWN (plus half a RAMP each side) to show, they shorten, to MIN_CLOSED
+    at the least ("My brother" at 230 words a minute: the aI between m and b)."""
+    by_segment = {id(w.segment): w for w in windows}
+    for i, seg in enumerate(segments):
+        if seg.viseme not in VOWELS or seg.weak or seg.duration < MIN_VOWEL:
+            continue
+        before = by_segment.get(id(segments[i - 1])) if i > 0 else None
+        after = by_segment.get(id(segments[i + 1])) if i + 1 < len(segments) else None
+        lo, hi = seg.centre - 0.5 * MIN_SHOWN - 0.5 * RAMP, seg.centre + 0.5 * MIN_SHOWN + 0.5 * RAMP
+        if before is not None and before.end > lo:
+            before.end = max(lo, before.start + MIN_CLOSED)
+        if after is not None and after.start < hi:
+            after.start = min(hi, after.end - MIN_CLOSED)
 
 
 def _ease(x: np.ndarray) -> np.ndarray:
@@ -272,10 +316,12 @@ def constrain(
         level = 1.0 - table[seg.viseme].deformability
         if seg.weak or seg.viseme == "sil" or seg.viseme in PROTECTED or level <= 0 or seg.duration <= 0:
             continue
-        inside = (times > seg.start) & (times < seg.end)
-        if inside.any():
-            x = np.minimum(times - seg.start, seg.end - times) / (TARGET_EDGE * seg.duration)
-            _raise(weights, INDEX[seg.viseme], np.where(inside, level * _ease(x), 0.0))
+        lo, hi = shown_span(seg)
+        edge = TARGET_EDGE * seg.duration
+        near = (times > lo - edge) & (times < hi + edge)
+        if near.any():
+            x = (edge - np.maximum(lo - times, times - hi)) / edge
+            _raise(weights, INDEX[seg.viseme], np.where(near, level * _ease(x), 0.0))
     windows = closure_windows(segments, closure_time)
     for w in windows:
         distance = np.maximum(w.start - times, times - w.end)

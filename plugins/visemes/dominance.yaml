@@ -10,23 +10,27 @@
 # phoneme's shape is lost however short (coarticulation blends shapes, never deletes
 # them). PP and FF are not deformable: they reach the mapper's `closure` over at least
 # its `closure_time`.
-default: {magnitude: 0.6, before: 1.0, after: 1.0, exponent: 1.0, deformability: 0.4}
+#
+# quiet, loud: the least and most the voice's level scales the viseme (the mapper's
+# `loudness`): open vowels open wider when the voice is loud, less when it is soft;
+# closures and consonants keep their shape (1, 1).
+default: {magnitude: 0.6, before: 1.0, after: 1.0, exponent: 1.0, deformability: 0.4, quiet: 1.0, loud: 1.0}
 visemes:
   sil: {magnitude: 0.5, deformability: 1.0}
   PP: {magnitude: 1.0, before: 1.5, after: 1.5, exponent: 1.5, deformability: 0.0}
   FF: {magnitude: 1.0, before: 1.5, after: 1.5, exponent: 1.5, deformability: 0.0}
   TH: {magnitude: 0.7, deformability: 0.35}
-  DD: {magnitude: 0.45, deformability: 0.4}
+  DD: {magnitude: 0.45, deformability: 0.4, lead: 0.015}
   kk: {magnitude: 0.35, deformability: 0.4}
   CH: {magnitude: 0.8, deformability: 0.3}
   SS: {magnitude: 0.6, deformability: 0.35}
   nn: {magnitude: 0.45, deformability: 0.4}
   RR: {magnitude: 0.6, deformability: 0.35}
-  aa: {magnitude: 0.6, deformability: 0.35}
-  E: {magnitude: 0.55, deformability: 0.35}
-  ih: {magnitude: 0.55, deformability: 0.35}
-  oh: {magnitude: 0.7, deformability: 0.3}
-  ou: {magnitude: 0.8, deformability: 0.25}
+  aa: {magnitude: 0.6, deformability: 0.35, quiet: 0.5, loud: 1.6}
+  E: {magnitude: 0.55, deformability: 0.35, quiet: 0.6, loud: 1.5}
+  ih: {magnitude: 0.55, deformability: 0.35, quiet: 0.7, loud: 1.4}
+  oh: {magnitude: 0.7, deformability: 0.3, quiet: 0.6, loud: 1.5}
+  ou: {magnitude: 0.8, deformability: 0.25, quiet: 0.75, loud: 1.4}
 
 # The documented exceptions to "every phoneme shows": phonemes phonetics gives their
 # neighbours' shape. /h/ is breath through the mouth of the next vowel; a schwa between
@@ -39,3 +43,13 @@ transparent:
     ipa: [ə, ɐ, ᵻ]
     arpabet: [AH0, AX]
     xsampa: ["@", "6"]
+
+# Stops and affricates: espeak's event for one marks its release, and the closure before
+# it is the quiet end of the phoneme before. The mapper starts a stop's shape where the
+# heard audio falls quiet before its event (at most 60 ms early; not into a pause,
+# whose silence says nothing of where the closure starts).
+stops:
+  espeak: [p, b, t, d, k, g, t2, d2, t#, tS, dZ, "c", J]
+  ipa: [p, b, t, d, k, g, c, ɟ, q, ɢ, ʔ, tʃ, dʒ, ʧ, ʤ, ts, dz]
+  arpabet: [P, B, T, D, K, G, CH, JH]
+  xsampa: [p, b, t, d, k, g, c, J\, q, tS, dZ]

@@ -18,6 +18,7 @@ from pydantic import Field, NonNegativeFloat, PositiveFloat, field_validator
 from mimika.pipeline.api import (
     ALL_CHANNELS,
     VISEMES,
+    AudioChunk,
     BuildContext,
     Emotion,
     Event,
@@ -32,10 +33,10 @@ from mimika.pipeline.api import (
 )
 from mimika.pipeline.api import visemes as sets
 
-from .coarticulation import transparent_symbols, with_overrides
+from .coarticulation import stop_symbols, transparent_symbols, with_overrides
 from .emotion import EmotionWriter
 from .idle import IdleLife, IdleSettings
-from .stream import VisemeStream
+from .stream import STOP_HOLD, VisemeStream, Voicing
 
 log = logging.getLogger(__name__)
 
@@ -61,6 +62,15 @@ def transparent_kind(symbol: str, alphabet: str) -> str:
     return ""
 
 
+def segment_kind(symbol: str, alphabet: str) -> str:
+    """transparent_kind(), or "stop" for a stop or affricate (dominance.yaml's `stops`)."""
+    kind = transparent_kind(symbol, alphabet)
+    if kind:
+        return kind
+    bare = symbol.strip().lstrip("'\",=%ˈˌ").rstrip("ːˑ:")
+    return "stop" if bare in stop_symbols().get(sets.normalize_alphabet(alphabet), frozenset()) else ""
+
+
 class DominanceChange(StageConfig):
     """A profile's change to one viseme's dominance (see dominance.yaml)."""
 
@@ -69,6 +79,9 @@ class DominanceChange(StageConfig):
     after: PositiveFloat | None = Field(None, le=10.0)
     exponent: float | None = Field(None, ge=0.5, le=3.0)
     deformability: float | None = Field(None, ge=0.0, le=1.0)
+    quiet: float | None = Field(None, ge=0.2, le=1.0)
+    loud: float | None = Field(None, ge=1.0, le=2.0)
+    lead: float | None = Field(None, ge=-0.05, le=0.05)
 
 
 class VisemeMapper(Mapper["VisemeMapper.Config"]):
@@ -80,10 +93,11 @@ class VisemeMapper(Mapper["VisemeMapper.Config"]):
         """Dominance width before a segment: its shape starts to show this early (s)."""
         release: PositiveFloat = Field(0.06, le=0.3)
         """Dominance width after a segment (s)."""
-        lead: NonNegativeFloat = Field(0.047, le=0.1)
-        """The mouth reaches each shape this much before its sound (s). Measured on rendered
-        MP4s (tools/bench_lipsync.py) the mouth then leads by 0-60 ms, median ~30: carry-over
-        is longer than anticipation, so the opening's centre lags the shifted segments."""
+        lead: NonNegativeFloat = Field(0.03, le=0.1)
+        """The mouth moves to each shape this much before its sound (s), each viseme also by
+        its own `lead` in dominance.yaml. With stops starting at their closure, consonants'
+        shapes then reach half their peak 26-40 ms (medians by class) before the acoustic
+        event (tools/bench_lipsync.py)."""
         transition: PositiveFloat = Field(0.08, le=0.5)
         """Linear model: time to morph from one viseme state to the next (s)."""
         closure: float = Field(0.97, ge=0.0, le=1.0)
@@ -91,6 +105,13 @@ class VisemeMapper(Mapper["VisemeMapper.Config"]):
         closure_time: NonNegativeFloat = Field(0.045, le=0.2)
         """PP and FF hold `closure` at least this long, centred on their sound (s): a
         33 ms /p/ still shows a closed frame at 30 fps."""
+        loudness: NonNegativeFloat = Field(0.06, le=0.2)
+        """How much the voice's level opens the mouth: open vowels open this share more per
+        dB above `loudness_reference` (less below), within their bounds in dominance.yaml
+        (`quiet`, `loud`); closures stay shut however loud. 0: the visemes alone."""
+        loudness_reference: float = Field(-18.0, ge=-60.0, le=0.0)
+        """dBFS of a vowel at which the mouth opens as its viseme says (espeak's at volume
+        100, and Piper's, measure -18 in the median)."""
         step: PositiveFloat = Field(0.01, le=0.05)
         """Sampling step of the viseme curves before redundant keys are dropped (s)."""
         emotion_ramp: NonNegativeFloat = 0.25
@@ -141,7 +162,9 @@ class VisemeMapper(Mapper["VisemeMapper.Config"]):
             c.step,
             c.transition,
             table,
+            Voicing(c.loudness, c.loudness_reference) if c.loudness > 0 else None,
         )
+        self.lead_in = c.lead + c.anticipation + STOP_HOLD
         release = c.emotion_ramp if c.emotion_release is None else c.emotion_release
         self.emotions = EmotionWriter(self.track, c.emotion_ramp, release)
         idle = IdleSettings(
@@ -155,6 +178,10 @@ class VisemeMapper(Mapper["VisemeMapper.Config"]):
 
     def new_track(self) -> FaceTrack:
         return FaceTrack(ALL_CHANNELS, defaults={"sil": 1.0})
+
+    def hear(self, chunk: AudioChunk) -> None:
+        if self.visemes.voicing is not None:
+            self.visemes.voicing.loudness.hear(chunk)
 
     def feed(self, event: Event) -> None:
         self.track.finished = False
@@ -179,7 +206,7 @@ class VisemeMapper(Mapper["VisemeMapper.Config"]):
                 self._bad_alphabets.add(alphabet)
                 log.warning("phoneme alphabet '%s' unknown; its symbols are read as IPA", alphabet)
             alphabet = "ipa"
-        self._add(sets.phoneme_to_visemes(symbol, alphabet), start, end, transparent_kind(symbol, alphabet))
+        self._add(sets.phoneme_to_visemes(symbol, alphabet), start, end, segment_kind(symbol, alphabet))
 
     def _add(self, visemes: tuple[str, ...], start: float, end: float, kind: str = "") -> None:
         self.visemes.add(visemes, start, end, kind)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -17,7 +18,9 @@ import numpy as np
 from mimika.pipeline.api import VISEMES, FaceTrack
 
 from .coarticulation import (
+    MIN_SHOWN,
     RAMP,
+    VOWELS,
     Dominance,
     Segment,
     closure_windows,
@@ -30,6 +33,7 @@ from .coarticulation import (
     reach,
     simplify,
 )
+from .loudness import Loudness
 
 GAP = 0.03
 """A silence shorter than this between phonemes is closed up rather than shown."""
@@ -39,6 +43,34 @@ TOLERANCE = 1e-3
 """Keys are dropped where linear interpolation of the rest stays this close."""
 GLIDE_FIRST = 0.6
 """Share of a glide's (diphthong's) time its first shape gets."""
+GLIDE_MIN = 0.06
+"""A glide shorter than this shows its first shape only (fast speech: "My" at 230 wpm)."""
+STOP_DROP_DB = 12.0
+"""A stop's closure: the audio before its release this far below the sound before that."""
+STOP_REACH = 0.12
+STOP_HOLD = 0.06
+"""A stop's shape starts at most this long before its release (its closure, or in a pause)."""
+MIN_KEPT = 0.01
+"""The segment before a stop keeps at least this long of its own (a vowel, MIN_SHOWN)."""
+
+
+@dataclass
+class Voicing:
+    """How the voice's level scales the open visemes (VisemeMapper.Config.loudness)."""
+
+    per_db: float
+    reference_db: float
+    loudness: Loudness = field(default_factory=Loudness)
+
+    def apply(self, weights: np.ndarray, times: np.ndarray, lead: float, table: dict[str, Dominance]) -> None:
+        """Scale, in place, each viseme with bounds by the level of the sound it shapes
+        (heard `lead` later); where no audio was heard the visemes stay as they are."""
+        levels = self.loudness.levels_db(times + lead)
+        gain = np.where(np.isnan(levels), 1.0, 1.0 + self.per_db * (levels - self.reference_db))
+        for k, name in enumerate(VISEMES):
+            bounds = table[name]
+            if bounds.quiet < 1.0 or bounds.loud > 1.0:
+                weights[:, k] *= np.clip(gain, bounds.quiet, bounds.loud)
 
 
 def split_glide(visemes: tuple[str, ...], start: float, end: float) -> list[tuple[str, float, float]]:
@@ -46,6 +78,8 @@ def split_glide(visemes: tuple[str, ...], start: float, end: float) -> list[tupl
     n = len(visemes)
     if n == 0:
         return []
+    if n > 1 and end - start < GLIDE_MIN:  # too fast to glide: its nucleus shows, whole
+        return [(visemes[0], start, end)]
     shares = [1.0] if n == 1 else [GLIDE_FIRST] + [(1 - GLIDE_FIRST) / (n - 1)] * (n - 1)
     out, t = [], start
     for i, (viseme, share) in enumerate(zip(visemes, shares, strict=True)):
@@ -68,8 +102,10 @@ class VisemeStream:
         step: float,
         transition: float,
         table: dict[str, Dominance] | None = None,
+        voicing: Voicing | None = None,
     ) -> None:
         self.track = track
+        self.voicing = voicing
         self.mode = mode
         self.anticipation = anticipation
         self.release = release
@@ -79,6 +115,9 @@ class VisemeStream:
         self.step = step
         self.transition = transition
         self.table = table or dominance_table()
+        extras = [d.lead for d in self.table.values()]
+        self.most_lead, self.least_lead = lead + max(0.0, *extras), lead + min(0.0, *extras)
+        """The mapper's lead with each viseme's own (dominance.yaml `lead`): its range."""
         self.reach = reach(anticipation, release) if mode == "dominance" else 0.5 * transition
         self._frozen: list[Segment] = []
         self._pending: list[Segment] = []
@@ -102,7 +141,7 @@ class VisemeStream:
     def add(self, visemes: tuple[str, ...], start: float, end: float, kind: str = "") -> None:
         """One phoneme's visemes (a glide's several, a modifier's none) over [start, end];
         `kind` "h" or "schwa" marks a phoneme that may take its neighbours' shape."""
-        floor = self._written + self.lead if self._written > -math.inf else 0.0
+        floor = self._written + self.most_lead if self._written > -math.inf else 0.0
         start = max(start, self._last_end, floor)
         if end <= start:
             return
@@ -112,6 +151,8 @@ class VisemeStream:
                 self._pending[-1].end = start
             else:
                 self._pending.append(Segment("sil", self._last_end, start))
+        if kind == "stop":
+            start = self._closure_start(start, floor)
         if not visemes:
             if self._pending and self._pending[-1].end == start:
                 self._pending[-1].end = end
@@ -123,6 +164,20 @@ class VisemeStream:
             for viseme, a, b in split_glide(visemes, start, end):
                 self._pending.append(Segment(viseme, a, b, kind, weak=kind == "h", earliest=earliest))
         self._last_end = end
+
+    def _closure_start(self, release: float, floor: float) -> float:
+        """Where a stop's shape starts: its closure, the quiet the heard audio falls into
+        before the release its event marks, taken from the segment before it."""
+        if self.voicing is None or not self._pending or self._pending[-1].end != release:
+            return release
+        before = self._pending[-1]
+        quiet = self.voicing.loudness.quiet_before(release, STOP_DROP_DB, STOP_REACH)
+        kept = min(before.duration, MIN_SHOWN) if before.viseme in VOWELS else MIN_KEPT
+        start = max(release - min(quiet, STOP_HOLD), before.start + kept, floor)
+        if start < release:
+            before.end = start
+            self._last_end = start
+        return min(start, release)
 
     def _weaken_schwa(self, following: str, start: float) -> None:
         """The last segment, a schwa, is weak when it sits between consonants, `following` the next."""
@@ -144,7 +199,7 @@ class VisemeStream:
         # past the last sound's tail every weight has settled on silence, which the track
         # holds; stopping there lets the next utterance anticipate its first sound
         sounding = [s.end for s in self._frozen if s.viseme != "sil"]
-        settled = sounding[-1] - self.lead + self.reach + self.step if sounding else self._last_end
+        settled = sounding[-1] - self.least_lead + self.reach + self.step if sounding else self._last_end
         self._write(min(max(self._last_end, end_time), settled))
 
     def _settle(self, horizon: float, final: bool) -> None:
@@ -157,7 +212,7 @@ class VisemeStream:
         self._frozen.extend(rest[:count])
         self._pending = rest[count:]
         if self._frozen and not final:
-            limit = self._frozen[-1].end - self.lead - self.reach
+            limit = self._frozen[-1].end - self.most_lead - self.reach
             if limit - self._written >= BATCH:
                 self._write(limit)
 
@@ -170,16 +225,15 @@ class VisemeStream:
             return
         first = math.floor(start / self.step) + 1
         grid = np.arange(first, math.floor(limit / self.step + 1e-9) + 1) * self.step
-        shifted = [
-            dataclasses.replace(s, start=s.start - self.lead, end=s.end - self.lead) for s in self._frozen
-        ]
+        shifted = [self._shifted(s) for s in self._frozen]
         extra = []
         for w in closure_windows(shifted, self.closure_time):  # exact closed spans and ramp ends
             extra += [w.start - RAMP, w.start, w.segment.centre, w.end, w.end + RAMP]
         if self.mode == "linear":
             for s in self._frozen:
                 ramp = min(0.5 * self.transition, 0.5 * s.duration)
-                extra += [s.start + ramp - self.lead, s.end - ramp - self.lead]
+                lead = self.lead + self.table[s.viseme].lead
+                extra += [s.start + ramp - lead, s.end - ramp - lead]
         extra.append(limit)
         extra_arr = np.asarray([t for t in extra if start < t <= limit])
         times = np.unique(np.concatenate((grid[grid > start], extra_arr)))
@@ -191,6 +245,8 @@ class VisemeStream:
         else:
             weights = linear_weights(shifted, times, self.transition)
         weights = constrain(weights, shifted, times, self.closure, self.closure_time, self.table)
+        if self.voicing is not None:
+            self.voicing.apply(weights, times, self.lead, self.table)
         time_list = times.tolist()
         # a channel still at the value of its last key needs no key in this batch
         still = np.abs(weights - self._held).max(axis=0) <= TOLERANCE
@@ -209,12 +265,22 @@ class VisemeStream:
         self._held[~still] = weights[-1, ~still]
         self._skipped = still
         self._written = float(times[-1])
+        if self.voicing is not None:
+            self.voicing.loudness.forget_before(self._written + self.lead)
         self._prune()
+
+    def _shifted(self, segment: Segment) -> Segment:
+        """The segment as the mouth shows it: earlier by the lead and its viseme's own."""
+        lead = self.lead + self.table[segment.viseme].lead
+        return dataclasses.replace(segment, start=segment.start - lead, end=segment.end - lead)
 
     def _prune(self) -> None:
         """Drop frozen segments that can no longer shape any unwritten time (keep the last)."""
         cut = 0
-        while cut + 1 < len(self._frozen) and self._frozen[cut].end - self.lead + self.reach < self._written:
+        while (
+            cut + 1 < len(self._frozen)
+            and self._frozen[cut].end - self.least_lead + self.reach < self._written
+        ):
             cut += 1
         if cut:
             del self._frozen[:cut]
