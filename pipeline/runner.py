@@ -147,7 +147,9 @@ def run_offline(pipeline: Pipeline, text: MarkedText, progress: Progress | None 
     chunks, events = synthesize_all(pipeline.synthesizer, text)
     seconds["synthesize"] = time.perf_counter() - started
     fps = float(getattr(pipeline.renderer.config, "fps", 30.0))
-    chunks, events, lead_in = with_lead_in(chunks, events, pipeline.mapper.lead_in, fps)
+    lead_in = 0.0
+    if pipeline.synthesizer.timing == "exact":  # a user's recording keeps its own timeline
+        chunks, events, lead_in = with_lead_in(chunks, events, pipeline.mapper.lead_in, fps)
     sample_rate = chunks[0].sample_rate if chunks else pipeline.synthesizer.sample_rate
     samples = concat_chunks(chunks)
     # Without audio (a silent transcription), its own length if it knows one, else the events' end.

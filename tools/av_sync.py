@@ -171,8 +171,54 @@ def motion_signal(lumas: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarr
     return np.abs(np.diff(region, axis=0)).mean(axis=(1, 2))
 
 
+OPENING = {
+    "sil": 0.0, "PP": 0.0, "FF": 0.05, "TH": 0.16, "DD": 0.2, "kk": 0.26, "CH": 0.14, "SS": 0.06,
+    "nn": 0.15, "RR": 0.14, "aa": 0.55, "E": 0.3, "ih": 0.2, "oh": 0.38, "ou": 0.12,
+}  # fmt: skip
+"""How open a mouth is for each viseme (the jaw of plugins/nurbs/recipes.yaml's shapes):
+the phonemes of the audio predict the mouth's opening over time."""
+PHONEME_WEIGHT = 2.0
+"""The phoneme cue counts this many times a loudness cue: a closure or a rounded vowel is
+told by what was said, which loudness cannot tell (rounded speech is loud and small)."""
+HEARD_WEIGHT = 1.0
+"""The weight of phones a recognizer heard (10 ms frames, boundaries a frame or two off)."""
+SPREAD_S = 0.02
+"""The predicted opening is smoothed over this much either side: the mouth moves between shapes."""
+
+Timed = tuple[float, float, str]
+"""(start s, end s, viseme) of one sound of the audio."""
+
+
+def openings(phonemes: list[Timed], fps: float, frames: int, shifts: np.ndarray) -> np.ndarray:
+    """The opening the phonemes predict about each frame's time + shift: (len(shifts), frames)."""
+    step = 0.001
+    end = frames / fps + float(np.abs(shifts).max()) + 1.0
+    grid = np.zeros(int(end / step) + 1)
+    for start, stop, viseme in phonemes:
+        grid[max(0, round(start / step)) : max(0, round(stop / step))] = OPENING.get(viseme, 0.2)
+    cumsum = np.concatenate([[0.0], np.cumsum(grid)])
+    centres = np.arange(frames)[None, :] / fps + shifts[:, None]
+    half = 0.5 / fps + SPREAD_S
+    lo = np.clip(np.round((centres - half) / step).astype(int), 0, len(grid))
+    hi = np.clip(np.round((centres + half) / step).astype(int), 0, len(grid))
+    return (cumsum[hi] - cumsum[lo]) / np.maximum(hi - lo, 1)
+
+
+def _cue(
+    signal: np.ndarray, expected: np.ndarray, fps: float, n: int, weight: float
+) -> tuple[np.ndarray, np.ndarray]:
+    curves, weights = window_curves(signal[:n], expected[:, :n], fps)
+    return curves, weights * weight
+
+
 def best_offset(
-    mouth: np.ndarray, audio: np.ndarray, rate: int, fps: float, motion: np.ndarray | None = None
+    mouth: np.ndarray,
+    audio: np.ndarray,
+    rate: int,
+    fps: float,
+    motion: np.ndarray | None = None,
+    phonemes: list[Timed] | None = None,
+    phoneme_weight: float = PHONEME_WEIGHT,
 ) -> tuple[float, float, float, int]:
     """(shift s, peak correlation, confidence, windows): the envelope at t + shift matches
     the mouth at t, so the sound comes `shift` after the picture.
@@ -180,22 +226,22 @@ def best_offset(
     Two cues, averaged window by window: the mouth's opening against loudness, and (with
     `motion`) how much the mouth moves between frames against how much the loudness
     changes. Opening alone misreads rounded speech ("Who knew the blue moon"), where
-    the mouth is small while the sound is loud; movement sees the rounding come and go."""
+    the mouth is small while the sound is loud; movement sees the rounding come and go.
+    With `phonemes` (the audio's own, known or heard), two more: the opening they predict
+    against the mouth's, and its change against the mouth's movement, PHONEME_WEIGHT each."""
     shifts = np.arange(-MAX_LAG_S, MAX_LAG_S + 1e-9, STEP_S)
     env = envelopes(audio, rate, fps, len(mouth), shifts)
-    if motion is None:
-        curves, weights = window_curves(mouth, env, fps)
-    else:
-        n = min(len(motion), len(mouth) - 1)
-        opening, w_open = window_curves(mouth[:n], env[:, :n], fps)
-        moving, w_move = window_curves(motion[:n], np.abs(np.diff(env, axis=1))[:, :n], fps)
-        weights = w_open + w_move
-        curves = np.divide(
-            opening * w_open[:, None] + moving * w_move[:, None],
-            weights[:, None],
-            out=np.zeros_like(opening),
-            where=weights[:, None] > 0,
-        )
+    n = len(mouth) if motion is None else min(len(motion), len(mouth) - 1)
+    cues = [_cue(mouth, env, fps, n, 1.0)]
+    if motion is not None:
+        cues.append(_cue(motion, np.abs(np.diff(env, axis=1)), fps, n, 1.0))
+    loud = len(cues)
+    if phonemes:
+        predicted = openings(phonemes, fps, len(mouth), shifts)
+        cues.append(_cue(mouth, predicted, fps, n, phoneme_weight))
+        if motion is not None:
+            cues.append(_cue(motion, np.abs(np.diff(predicted, axis=1)), fps, n, phoneme_weight))
+    curves, weights = _blend(cues)
     if weights.sum() <= 0:
         raise SyncError("the mouth never moves")
     mean = (curves * weights[:, None]).sum(axis=0) / weights.sum()
@@ -211,7 +257,21 @@ def best_offset(
     confidence = min(agreement, margin / MARGIN_FULL, float(mean[best]) / PEAK_FULL, 1.0)
     if best in (0, len(mean) - 1):  # still rising at the end of the range: the peak is beyond it
         confidence = 0.0
-    return float(shifts[best]), float(mean[best]), max(0.0, confidence), int((weights > 0).sum())
+    loud_curves, loud_weights = _blend(cues[:loud])  # the correlation reported: loudness's
+    peak = float((loud_curves[:, best] * loud_weights).sum() / max(loud_weights.sum(), 1e-12))
+    return float(shifts[best]), peak, max(0.0, confidence), int((weights > 0).sum())
+
+
+def _blend(cues: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    """The cues' curves averaged window by window by their weights, and the windows' weights."""
+    weights = sum(w for _, w in cues)
+    curves = np.divide(
+        sum(c * w[:, None] for c, w in cues),
+        weights[:, None],
+        out=np.zeros_like(cues[0][0]),
+        where=weights[:, None] > 0,
+    )
+    return curves, weights
 
 
 def _window_sums(image: np.ndarray, size: int) -> np.ndarray:
@@ -306,10 +366,13 @@ def measure_signals(
     fps: float,
     min_confidence: float = MIN_CONFIDENCE,
     motion: np.ndarray | None = None,
+    phonemes: list[Timed] | None = None,
+    phoneme_weight: float = PHONEME_WEIGHT,
 ) -> tuple[float, float, float, int]:
-    """(offset ms, correlation, confidence, windows) of a mouth signal against its audio;
-    SyncError when the confidence is below `min_confidence`."""
-    shift, peak, confidence, windows = best_offset(mouth, audio, rate, fps, motion)
+    """(offset ms, correlation, confidence, windows) of a mouth signal against its audio
+    (and the audio's phonemes, where known); SyncError when the confidence is below
+    `min_confidence`."""
+    shift, peak, confidence, windows = best_offset(mouth, audio, rate, fps, motion, phonemes, phoneme_weight)
     if confidence < min_confidence:
         raise SyncError(
             f"no reliable offset: confidence {confidence:.2f} < {min_confidence:.2f} "
@@ -322,12 +385,16 @@ def measure(
     path: Path,
     region: tuple[float, float, float, float] | None = None,
     min_confidence: float = MIN_CONFIDENCE,
+    listen: bool = True,
 ) -> SyncResult:
     lumas, fps, audio, rate = load(path)
     box = mouth_box(lumas, region)
     mouth = mouth_signal(lumas, box)
     motion = motion_signal(lumas, box)
-    offset_ms, peak, confidence, windows = measure_signals(mouth, audio, rate, fps, min_confidence, motion)
+    phonemes = heard_phonemes(audio, rate) if listen else None
+    offset_ms, peak, confidence, windows = measure_signals(
+        mouth, audio, rate, fps, min_confidence, motion, phonemes, HEARD_WEIGHT
+    )
     x, y, bw, bh = box
     return SyncResult(
         offset_ms=offset_ms,
@@ -338,6 +405,26 @@ def measure(
         confidence=confidence,
         windows=windows,
     )
+
+
+def heard_phonemes(audio: np.ndarray, rate: int) -> list[Timed] | None:
+    """The audio's phones as pocketsphinx hears them (Mimika's align plugin), as visemes;
+    None where it is not installed or hears nothing."""
+    try:
+        from mimika.pipeline.visemes import phoneme_to_visemes
+        from mimika.plugins.align.aligner import recognize_phones
+        from mimika.plugins.align.decode import resample
+    except ImportError:
+        return None
+    try:
+        found = recognize_phones(resample(audio.astype(np.float32), rate, 16000), "en")
+    except Exception:  # no recognizer here (its models missing): the loudness cues alone
+        return None
+    out = []
+    for event in found.events:
+        visemes = phoneme_to_visemes(event.symbol, event.alphabet) or ("sil",)
+        out.append((event.start, event.end, visemes[0]))
+    return out or None
 
 
 def _pair(text: str | None, flag: str) -> tuple[float, float] | None:

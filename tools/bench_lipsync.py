@@ -415,7 +415,7 @@ def measure(clip: Clip, cal: Calibration, cache: Path) -> Result:
         res.vowels_fast = vowels_shown(clip)
     res.first = first_consonant(clip, refs)
     res.onsets = [(r.viseme, onset_lead_ms(clip, r)) for r in onset_refs(refs)]
-    sync(res, path)
+    sync(res, path, refs)
     return res
 
 
@@ -494,12 +494,17 @@ def onset_lead_ms(clip: Clip, r: Ref) -> float:
     return 1000.0 * (acoustic_start(clip, r) - clip.grid[i])
 
 
-def sync(res: Result, path: Path) -> None:
+def sync(res: Result, path: Path, refs: list[Ref]) -> None:
+    """av_sync on the MP4, told the audio's phonemes (the transcript is known here), and on
+    copies with the audio (and so its phonemes) shifted."""
     lumas, fps, audio, rate = av_sync.load(path)
     box = av_sync.find_mouth(lumas)
     mouth, motion = av_sync.mouth_signal(lumas, box), av_sync.motion_signal(lumas, box)
+    said = [(r.start, r.end, r.viseme) for r in refs]
     try:
-        offset, _, res.confidence, _ = av_sync.measure_signals(mouth, audio, rate, fps, motion=motion)
+        offset, _, res.confidence, _ = av_sync.measure_signals(
+            mouth, audio, rate, fps, motion=motion, phonemes=said
+        )
     except av_sync.SyncError as exc:
         res.sync_error = str(exc)
         return
@@ -507,8 +512,11 @@ def sync(res: Result, path: Path) -> None:
     for shift_ms in SHIFTS_MS:  # the sound later by shift_ms: the mouth leads by that much more
         n = round(abs(shift_ms) * rate / 1000)
         moved = np.concatenate([np.zeros(n, audio.dtype), audio])[: len(audio)] if shift_ms > 0 else audio[n:]
+        later = [(a + shift_ms / 1000, b + shift_ms / 1000, v) for a, b, v in said]
         try:
-            got, _, confidence, _ = av_sync.measure_signals(mouth, moved, rate, fps, motion=motion)
+            got, _, confidence, _ = av_sync.measure_signals(
+                mouth, moved, rate, fps, motion=motion, phonemes=later
+            )
         except av_sync.SyncError:
             res.shift_errors_ms.append(float("inf"))
             res.shift_confidences.append(0.0)
