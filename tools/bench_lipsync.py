@@ -36,6 +36,7 @@ import statistics
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -137,15 +138,11 @@ class Clip:
     rate: int
     duration: float
     track: FaceTrack
-    lead: float
-    own_leads: dict[str, float] = field(default_factory=dict)
-    """Each viseme's lead beyond `lead` (dominance.yaml `lead`)."""
+    lead_of: Callable[[str], float]
+    """How far the mouth leads each viseme's sound (the mapper's VisemeStream.lead_of)."""
     grid: np.ndarray = field(default_factory=lambda: np.zeros(0))
     weights: np.ndarray = field(default_factory=lambda: np.zeros((0, 15)))
     """Viseme weights sampled every millisecond on `grid`."""
-
-    def lead_of(self, viseme: str) -> float:
-        return self.lead + self.own_leads.get(viseme, 0.0)
 
 
 def speak(entry: Entry, mapper_config: dict, synthesizer: str = "espeak", volume: int = 100) -> Clip:
@@ -167,9 +164,14 @@ def speak(entry: Entry, mapper_config: dict, synthesizer: str = "espeak", volume
     duration = len(audio) / rate
     track = mapper.map(events, duration, chunks)
     clip = Clip(
-        entry, [e for e in events if isinstance(e, Phoneme)], audio, rate, duration, track, mapper.config.lead
+        entry,
+        [e for e in events if isinstance(e, Phoneme)],
+        audio,
+        rate,
+        duration,
+        track,
+        mapper.visemes.lead_of,
     )
-    clip.own_leads = {v: d.lead for v, d in mapper.visemes.table.items()}
     clip.grid = np.arange(0.0, duration, 0.001)
     idx = [track.index[v] for v in VISEMES]
     clip.weights = np.array([track.sample(t)[idx] for t in clip.grid])
@@ -412,7 +414,7 @@ def measure(clip: Clip, cal: Calibration, cache: Path) -> Result:
         seconds, off = closed_run(clip, r, level)
         (res.pp if r.viseme == "PP" else res.ff).append((pixel, track60, seconds, off, r.symbol))
     if clip.entry.rate >= FAST_RATE:
-        res.vowels_fast = vowels_shown(clip)
+        res.vowels_fast = vowels_shown(clip, refs)
     res.first = first_consonant(clip, refs)
     res.onsets = [(r.viseme, onset_lead_ms(clip, r)) for r in onset_refs(refs)]
     sync(res, path, refs)
@@ -439,11 +441,11 @@ def frame_peak(clip: Clip, viseme: str, start: float, end: float) -> float:
     return max((clip.track.value(viseme, f / FPS) for f in frames if f >= 0), default=0.0)
 
 
-def vowels_shown(clip: Clip) -> list[bool]:
+def vowels_shown(clip: Clip, refs: list[Ref]) -> list[bool]:
     """Per vowel of MIN_VOWEL_S or more (its first shape, for a glide): shown on a frame."""
     return [
         frame_peak(clip, r.viseme, *r.whole) >= VISIBLE
-        for r in reference(clip.phonemes)
+        for r in refs
         if r.viseme in VOWELS and not r.weak and r.part == 0 and r.whole[1] - r.whole[0] >= MIN_VOWEL_S
     ]
 

@@ -90,12 +90,13 @@ class SpeechWorker:
                         if not len(item.samples):
                             break
                     if isinstance(item, AudioChunk):
-                        heard = offset is not None
                         if offset is None:
-                            offset = self._place(utterance, pending, gen, item)
+                            offset = self._place(utterance)
                         placed = AudioChunk(item.samples, item.start_sample + offset, item.sample_rate)
-                        if heard:
-                            self._hear(placed, gen)
+                        self._hear(placed, gen)  # before the events it sounds under, as offline
+                        for event in pending:  # those that came before the first audio
+                            self._feed(event, offset, utterance, gen)
+                        pending.clear()
                         if not self._wait_for_room(gen):
                             return
                         with self.driver._lock:
@@ -118,8 +119,9 @@ class SpeechWorker:
             if gen != self.driver._gen:
                 return
             if offset is None and failure is None:
-                offset = self._place(utterance, pending, gen)
+                offset = self._place(utterance)
                 for event in pending:
+                    self._feed(event, offset, utterance, gen)
                     end = max(end, math.ceil(event.end * self.driver.sample_rate))
             if offset is not None:  # what was written plays out, the face settles after it
                 utterance.end_sample = offset + end
@@ -132,21 +134,13 @@ class SpeechWorker:
                 self.driver._callbacks.emit("error", utterance, failure)
                 self.driver._end(utterance, "failed", failure)
 
-    def _place(
-        self, utterance: Utterance, pending: list[Event], gen: int, first: AudioChunk | None = None
-    ) -> int:
-        """Put the utterance on the timeline (where its audio starts, returned) and feed the
-        events that came before its first audio, after the mapper has heard that audio
-        (`first`, in utterance time): offline, the mapper hears all audio before any event."""
+    def _place(self, utterance: Utterance) -> int:
+        """Put the utterance on the timeline: where its audio starts, returned."""
         with self.driver._lock:
             offset = self.driver._out.next_free()
             utterance.start_sample = offset
             self.driver._out.hold(offset)
         self.driver._cues.wake()
-        if first is not None:
-            self._hear(AudioChunk(first.samples, first.start_sample + offset, first.sample_rate), gen)
-        for event in pending:
-            self._feed(event, offset, utterance, gen)
         return offset
 
     def _hear(self, chunk: AudioChunk, gen: int) -> None:

@@ -106,9 +106,15 @@ class Dominance:
 
 
 @lru_cache(maxsize=1)
-def dominance_table() -> dict[str, Dominance]:
+def _dominance_yaml() -> dict:
+    """dominance.yaml, read once for the three tables below."""
     with open(Path(__file__).parent / "dominance.yaml", encoding="utf-8") as handle:
-        raw = yaml.safe_load(handle)
+        return yaml.safe_load(handle)
+
+
+@lru_cache(maxsize=1)
+def dominance_table() -> dict[str, Dominance]:
+    raw = _dominance_yaml()
     default = raw["default"]
     table = {}
     for name in VISEMES:
@@ -120,8 +126,7 @@ def dominance_table() -> dict[str, Dominance]:
 @lru_cache(maxsize=1)
 def transparent_symbols() -> dict[str, dict[str, frozenset[str]]]:
     """kind ("h", "schwa") -> alphabet -> symbols, from dominance.yaml's `transparent`."""
-    with open(Path(__file__).parent / "dominance.yaml", encoding="utf-8") as handle:
-        raw = yaml.safe_load(handle)
+    raw = _dominance_yaml()
     return {
         kind: {alphabet: frozenset(str(s) for s in symbols) for alphabet, symbols in by_alphabet.items()}
         for kind, by_alphabet in raw["transparent"].items()
@@ -131,9 +136,8 @@ def transparent_symbols() -> dict[str, dict[str, frozenset[str]]]:
 @lru_cache(maxsize=1)
 def stop_symbols() -> dict[str, frozenset[str]]:
     """alphabet -> the symbols of stops and affricates, from dominance.yaml's `stops`."""
-    with open(Path(__file__).parent / "dominance.yaml", encoding="utf-8") as handle:
-        raw = yaml.safe_load(handle)
-    return {alphabet: frozenset(str(s) for s in symbols) for alphabet, symbols in raw["stops"].items()}
+    stops = _dominance_yaml()["stops"]
+    return {alphabet: frozenset(str(s) for s in symbols) for alphabet, symbols in stops.items()}
 
 
 def with_overrides(overrides: dict[str, dict[str, float]]) -> dict[str, Dominance]:

@@ -3,7 +3,7 @@
 Chunks arrive as the synthesizer makes them (live) or all at once (offline); either way
 the energy is summed into fixed FRAME-second bins by absolute sample index, so the two
 paths give the same levels. A level is the RMS over SMOOTH seconds centred on a time,
-in dB below full scale; where no audio was heard it is unknown (None), and the jaw then
+in dB below full scale; where no audio was heard it is unknown (NaN), and the jaw then
 opens as its viseme alone says.
 """
 
@@ -68,8 +68,8 @@ class Loudness:
     def quiet_before(self, time: float, drop_db: float, reach: float) -> float:
         """Seconds of quiet just before `time`: bins more than `drop_db` below the loudest of
         the `reach` seconds before it (a stop's closure before its release); 0 when all
-        of it is quiet (a pause, whose silence says nothing of a closure), 0 where the audio
-        there was not heard."""
+        of it is silent (a pause, which says nothing of where a closure starts) or where the
+        audio there was not heard."""
         if not self._rate:
             return 0.0
         end = math.floor(time / FRAME) - self._first

@@ -47,6 +47,11 @@ EVENT_SLACK = 0.5
 """Events may come this much out of time order (a word's emotion after its first phonemes)."""
 
 
+def _bare(symbol: str) -> str:
+    """The symbol without its stress and length marks."""
+    return symbol.strip().lstrip("'\",=%ˈˌ").rstrip("ːˑ:")
+
+
 def transparent_kind(symbol: str, alphabet: str) -> str:
     """ "h" or "schwa" for the phonemes that may take their neighbours' shape (dominance.yaml's
     `transparent`), else "". Stress and length marks do not count."""
@@ -54,7 +59,7 @@ def transparent_kind(symbol: str, alphabet: str) -> str:
         alphabet = sets.normalize_alphabet(alphabet)
     except ValueError:
         alphabet = "ipa"
-    bare = symbol.strip().lstrip("'\",=%ˈˌ").rstrip("ːˑ:")
+    bare = _bare(symbol)
     for kind, by_alphabet in transparent_symbols().items():
         symbols = by_alphabet.get(alphabet, frozenset())
         if symbol in symbols or bare in symbols:
@@ -67,8 +72,9 @@ def segment_kind(symbol: str, alphabet: str) -> str:
     kind = transparent_kind(symbol, alphabet)
     if kind:
         return kind
-    bare = symbol.strip().lstrip("'\",=%ˈˌ").rstrip("ːˑ:")
-    return "stop" if bare in stop_symbols().get(sets.normalize_alphabet(alphabet), frozenset()) else ""
+    return (
+        "stop" if _bare(symbol) in stop_symbols().get(sets.normalize_alphabet(alphabet), frozenset()) else ""
+    )
 
 
 class DominanceChange(StageConfig):

@@ -49,7 +49,7 @@ STOP_DROP_DB = 12.0
 """A stop's closure: the audio before its release this far below the sound before that."""
 STOP_REACH = 0.12
 STOP_HOLD = 0.06
-"""A stop's shape starts at most this long before its release (its closure, or in a pause)."""
+"""A stop's shape starts at most this long before its release (its closure, never a pause)."""
 MIN_KEPT = 0.01
 """The segment before a stop keeps at least this long of its own (a vowel, MIN_SHOWN)."""
 
@@ -232,7 +232,7 @@ class VisemeStream:
         if self.mode == "linear":
             for s in self._frozen:
                 ramp = min(0.5 * self.transition, 0.5 * s.duration)
-                lead = self.lead + self.table[s.viseme].lead
+                lead = self.lead_of(s.viseme)
                 extra += [s.start + ramp - lead, s.end - ramp - lead]
         extra.append(limit)
         extra_arr = np.asarray([t for t in extra if start < t <= limit])
@@ -269,9 +269,13 @@ class VisemeStream:
             self.voicing.loudness.forget_before(self._written + self.lead)
         self._prune()
 
+    def lead_of(self, viseme: str) -> float:
+        """How far the mouth leads a viseme's sound: the lead and the viseme's own."""
+        return self.lead + self.table[viseme].lead
+
     def _shifted(self, segment: Segment) -> Segment:
-        """The segment as the mouth shows it: earlier by the lead and its viseme's own."""
-        lead = self.lead + self.table[segment.viseme].lead
+        """The segment as the mouth shows it: earlier by its viseme's lead."""
+        lead = self.lead_of(segment.viseme)
         return dataclasses.replace(segment, start=segment.start - lead, end=segment.end - lead)
 
     def _prune(self) -> None:
