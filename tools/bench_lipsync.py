@@ -32,6 +32,7 @@ import argparse
 import dataclasses
 import hashlib
 import importlib.util
+import itertools
 import statistics
 import sys
 import tempfile
@@ -54,7 +55,7 @@ from mimika.pipeline.scene import AudioTrack, Scene
 from mimika.pipeline.track import FaceTrack
 from mimika.pipeline.visemes import phoneme_to_visemes
 from mimika.plugins.visemes.coarticulation import VOWELS, is_consonant
-from mimika.plugins.visemes.mapper import VisemeMapper, transparent_kind
+from mimika.plugins.visemes.mapper import VisemeMapper, segment_kind
 from mimika.plugins.visemes.stream import split_glide
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -76,8 +77,6 @@ MIN_VOWEL_S = 0.03
 VOLUMES = (50, 100, 200)
 """espeak's volume (100 is its default) for the jaw-loudness pass: -6, 0, +6 dB."""
 ONSET_CLASSES = ("PP", "FF", "TH", "DD", "kk", "CH", "SS", "nn", "RR")
-STOPS = "pbtdkg"
-"""espeak symbols of stops and affricates (p, t, tS, dZ ...): their event marks the release."""
 CLOSURE_DROP_DB = 12.0
 """A stop's closure: the stretch before its release this far below the sound before it."""
 IDX = {v: i for i, v in enumerate(VISEMES)}
@@ -190,6 +189,10 @@ class Ref:
     """Which of its phoneme's shapes (a glide has two)."""
     whole: tuple[float, float] = (0.0, 0.0)
     """Its phoneme's span."""
+    stop: bool = False
+    """A stop or affricate (the mapper's dominance.yaml `stops`): its event marks the release."""
+    after: float = -1.0
+    """Where the phoneme before it starts (-1: none); a stop's closure lies in that one's time."""
 
 
 def reference(phonemes: list[Phoneme]) -> list[Ref]:
@@ -198,7 +201,8 @@ def reference(phonemes: list[Phoneme]) -> list[Ref]:
     for p in phonemes:
         glide = split_glide(phoneme_to_visemes(p.symbol, p.alphabet), p.start, p.end) or []
         for k, (viseme, a, b) in enumerate(glide):
-            parts.append((p, viseme, a, b, transparent_kind(p.symbol, p.alphabet), k))
+            parts.append((p, viseme, a, b, segment_kind(p.symbol, p.alphabet), k))
+    before = {id(b): a.start for a, b in itertools.pairwise(phonemes) if abs(a.end - b.start) < 1e-9}
     out = []
     for i, (p, viseme, a, b, kind, k) in enumerate(parts):
         weak = kind == "h"
@@ -212,7 +216,8 @@ def reference(phonemes: list[Phoneme]) -> list[Ref]:
                 and prev[0] is not p
             )
         if viseme != "sil" and b > a:
-            out.append(Ref(viseme, a, b, p.symbol, weak, k, (p.start, p.end)))
+            after = before.get(id(p), -1.0)
+            out.append(Ref(viseme, a, b, p.symbol, weak, k, (p.start, p.end), kind == "stop", after))
     return out
 
 
@@ -223,7 +228,7 @@ def closures(refs: list[Ref]) -> list[Ref]:
         if r.viseme not in ("PP", "FF"):
             continue
         if out and out[-1].viseme == r.viseme and abs(out[-1].end - r.start) < 1e-9:
-            out[-1] = Ref(r.viseme, out[-1].start, r.end, out[-1].symbol + r.symbol, False)
+            out[-1] = dataclasses.replace(out[-1], end=r.end, symbol=out[-1].symbol + r.symbol)
         else:
             out.append(r)
     return out
@@ -422,15 +427,23 @@ def measure(clip: Clip, cal: Calibration, cache: Path) -> Result:
 
 
 def onset_refs(refs: list[Ref]) -> list[Ref]:
-    """The consonants whose onset can be seen: not the second of a run of one shape ("six
-    slippery": the mouth is already there)."""
+    """The consonants whose onset can be seen: not the second of a run of one shape, weak
+    ones between taking that shape ("six slippery", "circumstances": the mouth is already there)."""
     return [
         r
         for i, r in enumerate(refs)
-        if r.viseme in ONSET_CLASSES
-        and not r.weak
-        and not (i and refs[i - 1].viseme == r.viseme and abs(refs[i - 1].end - r.start) < 1e-9)
+        if r.viseme in ONSET_CLASSES and not r.weak and not _same_before(refs, i)
     ]
+
+
+def _same_before(refs: list[Ref], i: int) -> bool:
+    """Whether the sound before refs[i], past weak ones and with no pause, has its shape."""
+    j = i - 1
+    while j >= 0 and abs(refs[j].end - refs[j + 1].start) < 1e-9:
+        if not refs[j].weak:
+            return refs[j].viseme == refs[i].viseme
+        j -= 1
+    return False
 
 
 def frame_peak(clip: Clip, viseme: str, start: float, end: float) -> float:
@@ -459,16 +472,16 @@ def first_consonant(clip: Clip, refs: list[Ref]) -> tuple[str, float] | None:
     return refs[0].viseme, max(clip.track.value(refs[0].viseme, f / FPS) for f in range(max(last, 0) + 1))
 
 
-def is_stop(symbol: str) -> bool:
-    return symbol.lstrip("'\",%=ˈˌ")[:1] in STOPS
-
-
 def acoustic_start(clip: Clip, r: Ref) -> float:
     """Where the sound of a phoneme starts: its event, or for a stop after sound, where its
-    closure silences the sound before the release that espeak's event marks."""
-    if not is_stop(r.symbol):
+    closure silences the sound of the phoneme before (a vowel, or a quieter /v/ or /f/:
+    the loudest of that one's time is the reference) before the release espeak's event marks."""
+    if not r.stop or r.after < 0:
         return r.start
-    times = r.start - 0.005 - np.arange(0.0, 0.12 + 1e-9, 0.0025)  # windows that end before the burst
+    back = min(0.12, r.start - 0.01 - r.after)  # windows inside the phoneme before
+    times = r.start - 0.005 - np.arange(0.0, back + 1e-9, 0.0025)  # windows that end before the burst
+    if len(times) < 2:
+        return r.start
     level = levels_db(clip.audio, clip.rate, times, 0.01)
     quiet = level < level.max() - CLOSURE_DROP_DB
     if not quiet[0] or quiet.all():  # released from sound, or from a pause: the event it is

@@ -316,7 +316,10 @@ def constrain(
     """Every segment shows: its viseme keeps 1 - deformability at its centre, and PP/FF
     reach `closure` over their windows (last, so a closure wins over any neighbour)."""
     table = table or dominance_table()
-    for seg in segments:
+    floors = []
+    # vowels' floors last among the deformable: where a consonant's floor (led further,
+    # DD's own lead) overlaps a fast vowel's, the vowel keeps its shape
+    for seg in sorted(segments, key=lambda s: s.viseme in VOWELS):
         level = 1.0 - table[seg.viseme].deformability
         if seg.weak or seg.viseme == "sil" or seg.viseme in PROTECTED or level <= 0 or seg.duration <= 0:
             continue
@@ -325,7 +328,14 @@ def constrain(
         near = (times > lo - edge) & (times < hi + edge)
         if near.any():
             x = (edge - np.maximum(lo - times, times - hi)) / edge
-            _raise(weights, INDEX[seg.viseme], np.where(near, level * _ease(x), 0.0))
+            full = (times >= lo) & (times <= hi)
+            floors.append((INDEX[seg.viseme], np.where(near, level * _ease(x), 0.0), full))
+    # the eased edges first, then the full spans: a neighbour's edge never pulls a shape
+    # from where it is full ("Good" at 260 wpm: the /g/'s 17 ms against the vowel's edge)
+    for channel, floor, full in floors:
+        _raise(weights, channel, np.where(full, 0.0, floor))
+    for channel, floor, full in floors:
+        _raise(weights, channel, np.where(full, floor, 0.0))
     windows = closure_windows(segments, closure_time)
     for w in windows:
         distance = np.maximum(w.start - times, times - w.end)

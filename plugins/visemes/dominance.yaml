@@ -46,10 +46,11 @@ transparent:
 
 # Stops and affricates: espeak's event for one marks its release, and the closure before
 # it is the quiet end of the phoneme before. The mapper starts a stop's shape where the
-# heard audio falls quiet before its event (at most 60 ms early; not into a pause,
-# whose silence says nothing of where the closure starts).
+# heard audio falls quiet, against the loudest of the phoneme before, before its event
+# (at most 60 ms early; not into a pause, whose silence says nothing of where the closure
+# starts). espeak's dental (t[, Ukrainian) and palatalized (t;, Russian) stops count.
 stops:
-  espeak: [p, b, t, d, k, g, t2, d2, t#, tS, dZ, "c", J]
+  espeak: [p, b, t, d, k, g, t2, d2, t#, "t[", "d[", "t;", "d;", "k;", "g;", tS, dZ, ts, dz, pF, "c", J]
   ipa: [p, b, t, d, k, g, c, ɟ, q, ɢ, ʔ, tʃ, dʒ, ʧ, ʤ, ts, dz]
   arpabet: [P, B, T, D, K, G, CH, JH]
   xsampa: [p, b, t, d, k, g, c, J\, q, tS, dZ]

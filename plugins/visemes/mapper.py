@@ -111,7 +111,7 @@ class VisemeMapper(Mapper["VisemeMapper.Config"]):
         closure_time: NonNegativeFloat = Field(0.045, le=0.2)
         """PP and FF hold `closure` at least this long, centred on their sound (s): a
         33 ms /p/ still shows a closed frame at 30 fps."""
-        loudness: NonNegativeFloat = Field(0.06, le=0.2)
+        loudness: NonNegativeFloat = Field(0.07, le=0.2)
         """How much the voice's level opens the mouth: open vowels open this share more per
         dB above `loudness_reference` (less below), within their bounds in dominance.yaml
         (`quiet`, `loud`); closures stay shut however loud. 0: the visemes alone."""

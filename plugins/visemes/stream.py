@@ -31,9 +31,10 @@ from .coarticulation import (
     join_equal,
     linear_weights,
     reach,
+    shown_span,
     simplify,
 )
-from .loudness import Loudness
+from .loudness import FRAME, Loudness
 
 GAP = 0.03
 """A silence shorter than this between phonemes is closed up rather than shown."""
@@ -45,8 +46,11 @@ GLIDE_FIRST = 0.6
 """Share of a glide's (diphthong's) time its first shape gets."""
 GLIDE_MIN = 0.06
 """A glide shorter than this shows its first shape only (fast speech: "My" at 230 wpm)."""
+SHOWN = 0.5
+"""A viseme at this weight shows on the face (the lip-sync bench's `visible`)."""
 STOP_DROP_DB = 12.0
-"""A stop's closure: the audio before its release this far below the sound before that."""
+"""A stop's closure: the audio before its release this far below the loudest of the
+segment before it."""
 STOP_REACH = 0.12
 STOP_HOLD = 0.06
 """A stop's shape starts at most this long before its release (its closure, never a pause)."""
@@ -64,13 +68,16 @@ class Voicing:
 
     def apply(self, weights: np.ndarray, times: np.ndarray, lead: float, table: dict[str, Dominance]) -> None:
         """Scale, in place, each viseme with bounds by the level of the sound it shapes
-        (heard `lead` later); where no audio was heard the visemes stay as they are."""
+        (heard `lead` later); where no audio was heard the visemes stay as they are. A soft
+        voice never takes a shape below SHOWN that reached it (a fast, quiet vowel)."""
         levels = self.loudness.levels_db(times + lead)
         gain = np.where(np.isnan(levels), 1.0, 1.0 + self.per_db * (levels - self.reference_db))
         for k, name in enumerate(VISEMES):
             bounds = table[name]
             if bounds.quiet < 1.0 or bounds.loud > 1.0:
-                weights[:, k] *= np.clip(gain, bounds.quiet, bounds.loud)
+                column = weights[:, k]
+                scaled = column * np.clip(gain, bounds.quiet, bounds.loud)
+                weights[:, k] = np.maximum(scaled, np.minimum(column, SHOWN))
 
 
 def split_glide(visemes: tuple[str, ...], start: float, end: float) -> list[tuple[str, float, float]]:
@@ -122,6 +129,8 @@ class VisemeStream:
         self._frozen: list[Segment] = []
         self._pending: list[Segment] = []
         self._last_end = 0.0
+        self._last_event_start = 0.0
+        """Where the last phoneme's event started (a stop's segment starts before it)."""
         self._written = -math.inf
         """Keys are written for times up to and including this."""
         self._held = np.zeros(len(VISEMES))
@@ -151,6 +160,7 @@ class VisemeStream:
                 self._pending[-1].end = start
             else:
                 self._pending.append(Segment("sil", self._last_end, start))
+        event_start = start
         if kind == "stop":
             start = self._closure_start(start, floor)
         if not visemes:
@@ -164,6 +174,7 @@ class VisemeStream:
             for viseme, a, b in split_glide(visemes, start, end):
                 self._pending.append(Segment(viseme, a, b, kind, weak=kind == "h", earliest=earliest))
         self._last_end = end
+        self._last_event_start = event_start
 
     def _closure_start(self, release: float, floor: float) -> float:
         """Where a stop's shape starts: its closure, the quiet the heard audio falls into
@@ -171,7 +182,11 @@ class VisemeStream:
         if self.voicing is None or not self._pending or self._pending[-1].end != release:
             return release
         before = self._pending[-1]
-        quiet = self.voicing.loudness.quiet_before(release, STOP_DROP_DB, STOP_REACH)
+        # against the loudest of the phoneme before's own sound (from its event, not from
+        # where its own closure began): after a quiet /v/, or a /d/'s voice bar, the closure
+        # is the silence after it, not the /v/ as well
+        reach = min(STOP_REACH, release - self._last_event_start - FRAME)  # its whole bins
+        quiet = self.voicing.loudness.quiet_before(release, STOP_DROP_DB, reach)
         kept = min(before.duration, MIN_SHOWN) if before.viseme in VOWELS else MIN_KEPT
         start = max(release - min(quiet, STOP_HOLD), before.start + kept, floor)
         if start < release:
@@ -229,6 +244,9 @@ class VisemeStream:
         extra = []
         for w in closure_windows(shifted, self.closure_time):  # exact closed spans and ramp ends
             extra += [w.start - RAMP, w.start, w.segment.centre, w.end, w.end + RAMP]
+        for s in shifted:  # the ends of each full floor: a 35 ms span, not the grid's 20 ms of it
+            if not s.weak and s.viseme != "sil":
+                extra += shown_span(s)
         if self.mode == "linear":
             for s in self._frozen:
                 ramp = min(0.5 * self.transition, 0.5 * s.duration)
