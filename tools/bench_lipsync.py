@@ -502,6 +502,7 @@ def onset_lead_ms(clip: Clip, r: Ref) -> float:
     """How long before its acoustic event a consonant's shape reaches half its peak (ms)."""
     k = IDX[r.viseme]
     s = span(clip, r, 0.03)
+    s = slice(s.start, span(clip, r).stop)  # its peak before its own end (not the next /l/'s)
     i = s.start + int(np.argmax(clip.weights[s, k]))
     half = 0.5 * clip.weights[i, k]
     while i > 0 and half <= clip.weights[i - 1, k] <= clip.weights[i, k] + 1e-6:  # its own rise only

@@ -74,6 +74,8 @@ class Segment:
     """Takes its neighbours' shape (an /h/, or a schwa found between consonants)."""
     earliest: float = -math.inf
     """No constraint reaches before this (the media start, or keys already written)."""
+    offglide: bool = False
+    """A glide's later shape (the ou of aU): the nucleus before it carries the vowel."""
 
     @property
     def duration(self) -> float:
@@ -265,9 +267,13 @@ def closure_windows(segments: Sequence[Segment], closure_time: float) -> list[Wi
 
 
 def shown_span(seg: Segment) -> tuple[float, float]:
-    """Where a segment's floor is full: the middle of its segment, at least MIN_SHOWN long."""
+    """Where a segment's floor is full: the middle of its segment, at least MIN_SHOWN long,
+    and for a stop from just after its closure on (the tongue is there while it is silent)."""
     half = max((0.5 - TARGET_EDGE) * seg.duration, 0.5 * MIN_SHOWN)
-    return seg.centre - half, seg.centre + half
+    lo = seg.centre - half
+    if seg.kind == "stop":  # held from its closure (where its segment starts) through its release
+        lo = min(lo, seg.start + min(TARGET_EDGE * seg.duration, RAMP))
+    return lo, seg.centre + half
 
 
 def _yield_to_vowels(windows: list[Window], segments: Sequence[Segment]) -> None:

@@ -171,8 +171,10 @@ class VisemeStream:
         else:
             self._weaken_schwa(visemes[0], start)
             earliest = max(self._written, 0.0)
-            for viseme, a, b in split_glide(visemes, start, end):
-                self._pending.append(Segment(viseme, a, b, kind, weak=kind == "h", earliest=earliest))
+            for part, (viseme, a, b) in enumerate(split_glide(visemes, start, end)):
+                self._pending.append(
+                    Segment(viseme, a, b, kind, weak=kind == "h", earliest=earliest, offglide=part > 0)
+                )
         self._last_end = end
         self._last_event_start = event_start
 
@@ -187,7 +189,8 @@ class VisemeStream:
         # is the silence after it, not the /v/ as well
         reach = min(STOP_REACH, release - self._last_event_start - FRAME)  # its whole bins
         quiet = self.voicing.loudness.quiet_before(release, STOP_DROP_DB, reach)
-        kept = min(before.duration, MIN_SHOWN) if before.viseme in VOWELS else MIN_KEPT
+        vowel = before.viseme in VOWELS and not before.offglide  # an offglide's time may close
+        kept = min(before.duration, MIN_SHOWN) if vowel else MIN_KEPT
         start = max(release - min(quiet, STOP_HOLD), before.start + kept, floor)
         if start < release:
             before.end = start
