@@ -1,6 +1,6 @@
 """Lip-sync benchmark: does every speech shape show, every closure close, the mouth lead?
 
-    .venv/bin/python tools/bench_lipsync.py            # tools/lipsync_corpus.yaml, all 53
+    .venv/bin/python tools/bench_lipsync.py            # tools/lipsync_corpus.yaml, all 62
     .venv/bin/python tools/bench_lipsync.py --quick    # the entries marked quick
     .venv/bin/python tools/bench_lipsync.py --set lead=0.04 --per-clip
     .venv/bin/python tools/bench_lipsync.py --synthesizer piper   # the English entries in Piper's voice
@@ -22,7 +22,7 @@ camera on the mouth (renders are cached by content in --cache and reused). Measu
 - round: rounded vowels and glides (the ou/oh parts of aU, oU, w, u:, OI, ...) reaching
   ou + oh >= 0.6;
 - lead: how far the mouth moves before the sound (ms, tools/av_sync.py on the MP4),
-  and whether av_sync recovers the audio shifted by +-40 and +-100 ms within 5 ms (the
+  and whether av_sync recovers the audio shifted by +-40, +-100 and +-200 ms within 5 ms (the
   decoded audio is shifted in memory, the picture kept).
 """
 
