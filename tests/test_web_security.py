@@ -6,6 +6,7 @@ Chromium for the cross-site page (another origin's script must not drive the fac
 from __future__ import annotations
 
 import asyncio
+import gzip
 import http.client
 import http.server
 import socket
@@ -29,13 +30,15 @@ def server():
         process.stop()
 
 
-def get(url: str, path: str, headers: dict[str, str] | None = None) -> tuple[int, bytes, dict[str, str]]:
+def get(
+    url: str, path: str, headers: dict[str, str] | None = None, method: str = "GET"
+) -> tuple[int, bytes, dict[str, str]]:
     """One raw request: `path` goes on the request line exactly as given (no client cleanup)."""
     parts = urlsplit(url)
     connection = http.client.HTTPConnection(parts.hostname, parts.port, timeout=20)
     try:
         connection.putrequest(
-            "GET", path, skip_host=bool(headers and "Host" in headers), skip_accept_encoding=True
+            method, path, skip_host=bool(headers and "Host" in headers), skip_accept_encoding=True
         )
         for key, value in (headers or {}).items():
             connection.putheader(key, value)
@@ -150,3 +153,79 @@ def test_the_token_guards_the_page_and_the_websocket() -> None:
         assert asyncio.run(handshake(f"{url}?token=wrong-token-00", f"http://127.0.0.1:{port}")) == 401
     finally:
         process.stop()
+
+
+def test_only_get_and_head_are_answered_and_head_has_no_body(server) -> None:
+    for method in ("DELETE", "POST", "PUT", "OPTIONS", "PATCH"):
+        status, body, headers = get(server.url, "/", method=method)
+        assert status == 405 and headers["Allow"] == "GET, HEAD" and b"<canvas" not in body, method
+    status, body, headers = get(server.url, "/model.bin", method="HEAD")
+    full = get(server.url, "/model.bin")[1]
+    assert status == 200 and body == b"" and int(headers["Content-Length"]) == len(full)
+
+
+def test_a_second_visit_revalidates_instead_of_downloading_the_model(server) -> None:
+    status, body, headers = get(server.url, "/model.bin")
+    assert status == 200 and headers["Cache-Control"] == "no-cache" and headers["ETag"]
+    status, body, again = get(server.url, "/model.bin", {"If-None-Match": headers["ETag"]})
+    assert status == 304 and body == b"" and again["ETag"] == headers["ETag"]
+    assert get(server.url, "/model.bin", {"If-None-Match": '"some-other-version"'})[0] == 200
+
+
+def test_the_first_load_is_gzipped_and_under_a_megabyte(server) -> None:
+    """Every file the page loads, as a browser asks for it (Accept-Encoding: gzip)."""
+    total = 0
+    for name in (
+        "",
+        "app.js",
+        "face.js",
+        "worklet.js",
+        "decoder.js",
+        "page.css",
+        "shaders.json",
+        "model.bin",
+        "favicon.svg",
+    ):
+        status, body, headers = get(server.url, "/" + name, {"Accept-Encoding": "gzip, deflate, br"})
+        assert status == 200, name
+        if headers.get("Content-Encoding") == "gzip":
+            plain = get(server.url, "/" + name)[1]
+            assert gzip.decompress(body) == plain and len(body) < len(plain), name
+            assert headers["ETag"] != get(server.url, "/" + name)[2]["ETag"], name  # another body
+        total += len(body)
+    assert get(server.url, "/model.bin", {"Accept-Encoding": "gzip"})[2]["Content-Encoding"] == "gzip"
+    assert total <= 1_000_000, total
+
+
+def test_the_favicon_is_served_and_the_page_links_it(server) -> None:
+    status, body, headers = get(server.url, "/favicon.svg")
+    assert status == 200 and headers["Content-Type"] == "image/svg+xml" and body.startswith(b"<svg")
+    assert get(server.url, "/favicon.ico")[0] == 200  # asked for by browsers on their own
+    assert b'rel="icon" href="favicon.svg"' in get(server.url, "/")[1]
+
+
+def test_the_page_may_connect_only_to_its_own_server(server) -> None:
+    port = urlsplit(server.url).port
+    policy = get(server.url, "/")[2]["Content-Security-Policy"]
+    connect = next(p for p in policy.split(";") if p.strip().startswith("connect-src")).split()[1:]
+    assert connect == ["'self'", f"ws://127.0.0.1:{port}", f"wss://127.0.0.1:{port}"], policy
+    odd = get(server.url, "/", {"Host": "localhost:1 ws://evil.example"})[2]  # no host name: no socket
+    assert (
+        "evil" not in odd["Content-Security-Policy"]
+        and "default-src 'none'" in odd["Content-Security-Policy"]
+    )
+
+
+def test_refused_hosts_and_origins_are_logged_once_each() -> None:
+    process = ServeProcess("-p", "assistant-headless", "--web")
+    try:
+        port = urlsplit(process.url).port
+        for _ in range(3):
+            assert asyncio.run(handshake(process.url, "http://evil.example")) == 403
+            assert get(process.url, "/", {"Host": f"rebound.example:{port}"})[0] == 403
+        assert asyncio.run(handshake(process.url, "http://other.example")) == 403
+    finally:
+        _, log = process.stop()
+    assert log.count("origin http://evil.example") == 1, log
+    assert log.count("origin http://other.example") == 1, log
+    assert log.count(f"host rebound.example:{port}") == 1, log

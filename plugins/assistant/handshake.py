@@ -31,6 +31,8 @@ def is_loopback(host: str) -> bool:
 
 
 DEFAULT_PORTS = {"http": 80, "https": 443, "ws": 80, "wss": 443}
+MAX_LOGGED = 100
+"""Distinct refused origins logged (once each); beyond this a flood logs nothing more."""
 
 
 def normal_origin(value: str) -> str | None:
@@ -90,6 +92,8 @@ class Handshake:
 
     def __init__(self, origins: frozenset[str], token: str | None, web: Any) -> None:
         self.origins, self.token, self.web = origins, token, web
+        self._refused: set[str] = set()
+        """Origins refused so far: each is logged once, not on every reconnect."""
 
     def check(self, connection: ServerConnection, request: Request) -> Response | None:
         """The handshake: a web page's Origin must be allowed, then the token must match.
@@ -110,7 +114,9 @@ class Handshake:
         if self.web is not None and self.web.page_origin(origin, request):
             return None
         shown = origin[:100]
-        log.info("refused a connection from origin %s", shown)
+        if shown not in self._refused and len(self._refused) < MAX_LOGGED:
+            self._refused.add(shown)
+            log.warning("refused a connection from origin %s (logged once)", shown)
         hint = f"start the server with --allow-origin {shown} to let its pages connect"
         return connection.respond(HTTPStatus.FORBIDDEN, f"origin {shown} is not allowed; {hint}\n")
 

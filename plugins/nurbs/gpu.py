@@ -16,7 +16,10 @@ add sparse vertex deltas.
 
 Layout: b"MIMK", uint32 version, uint32 header bytes, the header (UTF-8 JSON), then the
 arrays, each 8-byte aligned, at the offsets the header gives ({"offset", "dtype",
-"shape"}, or {"offset", "bytes", "png": true} for a texture).
+"shape"}, or {"offset", "bytes", "png": true} for a texture). Since version 2 the target
+deltas are int16 with a "scale" (value = step x scale), ascending indices their "steps",
+other indices uint16 where they fit, and a skin part carries only its weights
+("net_weights"): its points are its slice of skin_base.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from .primitives import PIVOT, lid_net
 log = logging.getLogger(__name__)
 
 MAGIC = b"MIMK"
-VERSION = 1
+VERSION = 2
 LID_STEP_DEGREES = 2.0
 """Spacing of the eyelid net table: a lid's net is smooth in its margin angle, so linear
 interpolation between 2-degree samples is within a few micrometres of the rebuilt net."""
@@ -58,6 +61,33 @@ class _Blob:
         offset = self._align()
         self.data.extend(array.astype(array.dtype.newbyteorder("<"), copy=False).tobytes())
         return {"offset": offset, "dtype": dtype, "shape": list(array.shape)}
+
+    def quantized(self, values: np.ndarray) -> dict[str, Any]:
+        """Small deltas as int16 steps of `scale` (a target's largest over 32767: well under
+        a micrometre for a face), half the bytes of float32, and they gzip better."""
+        values = np.asarray(values, np.float64)
+        largest = float(np.abs(values).max()) if values.size else 0.0
+        scale = largest / 32767.0 if largest > 0 else 1.0
+        entry = self.array(np.round(values / scale), "<i2")
+        entry["scale"] = scale
+        return entry
+
+    def indices(self, values: np.ndarray) -> dict[str, Any]:
+        """Indices as uint16 where they all fit (the page reads them back as uint32)."""
+        values = np.asarray(values)
+        small = not values.size or int(values.max()) < 65536
+        return self.array(values, "<u2" if small else "<u4")
+
+    def ascending(self, values: np.ndarray) -> dict[str, Any]:
+        """Ascending indices (a sparse target's rows) as their steps, mostly 1: a byte each
+        where every step fits one, and gzip takes the rest (the page sums them back)."""
+        values = np.asarray(values, np.int64)
+        steps = np.diff(values, prepend=0)
+        if values.size and (steps.min() < 0 or steps.max() >= 65536):
+            return self.indices(values)
+        entry = self.array(steps, "<u1" if not values.size or steps.max() < 256 else "<u2")
+        entry["steps"] = True
+        return entry
 
     def png(self, image: np.ndarray) -> dict[str, Any]:
         out = io.BytesIO()
@@ -133,17 +163,20 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
         if part.kind == "mesh":
             entry["positions"] = blob.array(part.control.reshape(-1, 3), "<f4")
             entry["normals"] = blob.array(part.arrays["normals"], "<f4")
-            entry["indices"] = blob.array(topo.indices.reshape(-1), "<u4")
+            entry["indices"] = blob.indices(topo.indices.reshape(-1))
             parts.append(entry)
             continue
         tess = animator._tess[part.name]
         nu, nv = tess.nu, tess.nv
         entry["grid"] = [nu, nv]
         entry["net_shape"] = [tess.n, tess.m]
-        net = np.concatenate(
-            [tess.base_points * tess.base_weights[..., None], tess.base_weights[..., None]], -1
-        )
-        entry["net"] = blob.array(net, "<f4")
+        if part.kind in ("head", "skin"):  # its points are in skin_base: its weights suffice
+            entry["net_weights"] = blob.array(tess.base_weights, "<f4")
+        else:
+            net = np.concatenate(
+                [tess.base_points * tess.base_weights[..., None], tess.base_weights[..., None]], -1
+            )
+            entry["net"] = blob.array(net, "<f4")
         entry["basis_u"] = blob.array(sparse_basis(tess.buu[:nu], tess.buu[nu:]), "<f4")
         entry["basis_v"] = blob.array(sparse_basis(tess.bvv[:nv], tess.bvv[nv:]), "<f4")
         entry["closed_u"] = bool(tess.closed_u)
@@ -267,14 +300,14 @@ class FrameLayout:
             index, values = _sparse(delta)
             entry: dict[str, Any] = {
                 "name": name,
-                "index": blob.array(index, "<u4"),
-                "delta": blob.array(values, "<f4"),
+                "index": blob.ascending(index),
+                "delta": blob.quantized(values),
             }
             moved = {}
             for part, mesh_delta in meshes.items():
                 mi, mv = _sparse(mesh_delta)
                 if len(mi):
-                    moved[part] = {"index": blob.array(mi, "<u4"), "delta": blob.array(mv, "<f4")}
+                    moved[part] = {"index": blob.ascending(mi), "delta": blob.quantized(mv)}
             if moved:
                 entry["meshes"] = moved
             out.append(entry)

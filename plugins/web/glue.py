@@ -31,7 +31,7 @@ from .export import export_model
 from .renderer import WebRenderer
 from .shaders import page_shaders
 from .sink import WebSink
-from .site import SECURITY_HEADERS, Site
+from .site import SECURITY_HEADERS, Site, content_security_policy
 
 try:  # the kernel's send queue is read where the platform can tell it (Linux, not Windows)
     import fcntl
@@ -41,6 +41,8 @@ except ImportError:  # pragma: no cover
 
 log = logging.getLogger(__name__)
 
+MAX_LOGGED = 100
+"""Distinct refused hosts logged (once each); beyond this a flood logs nothing more."""
 MAX_VIEWER_UNREAD = 1024 * 1024
 """Bytes waiting to go to one viewer before it is dropped (about 20 s of frames and audio);
 the MIMIKA_MAX_VIEWER_UNREAD environment variable sets another."""
@@ -82,6 +84,7 @@ class WebSide:
         self.site = Site(
             export_model(animator, renderer.config, shading), page_shaders(shading), renderer.config.title
         )
+        self._refused_hosts: set[str] = set()
         self.viewers: set[Any] = set()
         self.loop: asyncio.AbstractEventLoop | None = None
         self.dropped = 0
@@ -115,9 +118,22 @@ class WebSide:
             return refused
         host = _header(request, "Host")
         if host is None or (self.loopback_only and not _loopback_host(host)):
+            shown = (host or "(none)")[:100]
+            if shown not in self._refused_hosts and len(self._refused_hosts) < MAX_LOGGED:
+                self._refused_hosts.add(shown)
+                log.warning("refused a page request for host %s (bound to loopback; logged once)", shown)
             return _response(HTTPStatus.FORBIDDEN, b"this server answers only to a loopback host name\n")
-        status, body, kind = self.site.lookup(request.path)
-        return _response(status, body, kind)
+        answer = self.site.answer(
+            request.method,
+            request.path,
+            _header(request, "Accept-Encoding") or "",
+            _header(request, "If-None-Match") or "",
+        )
+        headers = dict(answer.headers)
+        if answer.status in (HTTPStatus.OK, HTTPStatus.NOT_MODIFIED):  # a page file: its own server only
+            headers["Content-Security-Policy"] = content_security_policy(host)
+        body = b"" if request.method == "HEAD" else answer.body
+        return _response(answer.status, body, headers, length=len(answer.body))
 
     def watch(self, connection: Any) -> None:
         self.viewers.add(connection)
@@ -184,6 +200,11 @@ def _header(request: Request, name: str) -> str | None:
         return None
 
 
-def _response(status: HTTPStatus, body: bytes, kind: str = "text/plain; charset=utf-8") -> Response:
-    headers = Headers({"Content-Type": kind, "Content-Length": str(len(body)), **SECURITY_HEADERS})
-    return Response(status.value, status.phrase, headers, body)
+def _response(
+    status: HTTPStatus, body: bytes, headers: dict[str, str] | None = None, length: int | None = None
+) -> Response:
+    """`length`: the Content-Length (a HEAD answer's is its GET's, with no body)."""
+    fields = {"Content-Type": "text/plain; charset=utf-8", **SECURITY_HEADERS, **(headers or {})}
+    if status != HTTPStatus.NOT_MODIFIED:
+        fields["Content-Length"] = str(len(body) if length is None else length)
+    return Response(status.value, status.phrase, Headers(fields), body)

@@ -3,7 +3,7 @@
 // the GL renderer's own shaders (served at /shaders.json, converted to GLSL ES 3.00).
 "use strict";
 
-const DTYPES = {"<f4": Float32Array, "<u4": Uint32Array, "<u1": Uint8Array, "<i2": Int16Array};
+const DTYPES = {"<f4": Float32Array, "<u4": Uint32Array, "<u1": Uint8Array, "<i2": Int16Array, "<u2": Uint16Array};
 
 export function parseModel(buffer) {
   const bytes = new Uint8Array(buffer);
@@ -18,7 +18,17 @@ export function parseModel(buffer) {
     if (spec.png) return new Blob([bytes.subarray(base + spec.offset, base + spec.offset + spec.bytes)], {type: "image/png"});
     const type = DTYPES[spec.dtype];
     const count = spec.shape.reduce((a, b) => a * b, 1);
-    return new type(buffer, base + spec.offset, count);
+    const stored = new type(buffer, base + spec.offset, count);
+    // compact on the wire (plugins/nurbs/gpu.py), as the drawing code reads them here:
+    // int16 steps of a scale are floats, uint16 indices are uint32
+    if (spec.scale !== undefined) return Float32Array.from(stored, (v) => v * spec.scale);
+    if (spec.steps) {
+      const out = new Uint32Array(count);
+      for (let i = 0, sum = 0; i < count; i++) out[i] = sum += stored[i];
+      return out;
+    }
+    if (spec.dtype === "<u2") return Uint32Array.from(stored);
+    return stored;
   };
   return header;
 }
@@ -185,9 +195,19 @@ export class Face {
     const [nu, nv] = p.grid, [n, m] = p.net_shape;
     part.grid = p.grid;
     part.netShape = p.net_shape;
-    part.baseNet = model.array(p.net);
-    part.weights = new Float32Array(n * m);
-    for (let i = 0; i < n * m; i++) part.weights[i] = part.baseNet[i * 4 + 3];
+    if (p.net_weights) {  // a skin part: its points are its slice of the skin vector
+      part.weights = model.array(p.net_weights);
+      part.baseNet = new Float32Array(n * m * 4);
+      for (let i = 0, off = p.skin_offset * 3; i < n * m; i++) {
+        const w = part.weights[i];
+        for (let c = 0; c < 3; c++) part.baseNet[i * 4 + c] = this.skinBase[off + i * 3 + c] * w;
+        part.baseNet[i * 4 + 3] = w;
+      }
+    } else {
+      part.baseNet = model.array(p.net);
+      part.weights = new Float32Array(n * m);
+      for (let i = 0; i < n * m; i++) part.weights[i] = part.baseNet[i * 4 + 3];
+    }
     part.netData = new Float32Array(part.baseNet);
     part.net = this.floatTexture(part.netData, m, n);
     part.basisU = this.basisTexture(model.array(p.basis_u), p.basis_u.shape);
