@@ -35,7 +35,7 @@ def _assistant(profile: str, overrides: tuple[str, ...], registry: Any) -> Any:
 def responder_options(fallback: str | None):
     """The options that choose and set up a responder, shared by chat and serve; without
     them the profile's `responder:` section chooses, else `fallback` (None: no responder)."""
-    otherwise = f", else {fallback}" if fallback else ", else none"
+    otherwise = f", else {fallback}" if fallback else ", else none (with --web: rules)"
 
     def decorate(function):
         for option in reversed(
@@ -248,6 +248,11 @@ def serve(
         registry, choice["responder"], choice["rules_path"], choice["command"], choice["timeout"],
         choice["responder_settings"], chosen,
     )  # fmt: skip
+    if web and answerer is None:  # the page's chat box answers: the demo rules, unless chosen
+        answerer = build_responder(registry, "rules")
+        click.echo(
+            "mimika serve: the page's chat is answered by the demo rules (--responder to choose)", err=True
+        )
     try:
         assistant = _assistant(profile, overrides, registry)
         try:

@@ -16,7 +16,7 @@ const FADE_SECONDS = 0.02;
 const stats = window.mimika = {
   frames: [],          // per drawn frame: {drawn, heard, at} (media seconds, performance ms)
   drawn: 0, late: 0, bytes: {frames: 0, audio: 0, text: 0}, messages: 0,
-  state: "loading", words: [], fades: [], errors: [], audioRunning: false,
+  state: "loading", words: [], fades: [], errors: [], audioRunning: false, history: [], emotions: [],
 };
 
 class Timeline {
@@ -271,12 +271,39 @@ function receive(data) {
     fade(m);
   } else if (m.type === "emotion") {
     $("emotion").value = m.name;
+    stats.emotions.push({name: m.name, intensity: m.intensity});
   } else if (m.type === "error") {
     stats.errors.push(m);
     $("log").textContent = `error: ${m.message}`;
-  } else if (m.type === "replied" || m.type === "queued") {
-    if (m.text) $("log").textContent = m.text;
+  } else if (m.type === "queued") {  // a sentence of the face's answer to a chat, as it is queued
+    // its emotion markers are shown on the face, not in the words
+    const words = (m.text || "").replace(/\[[^\]]*\]/g, "").replace(/\s+/g, " ").trim();
+    if (words && typeof m.ref === "string" && m.ref.startsWith("chat-")) remember("face", words, m.ref);
+    else if (m.text) $("log").textContent = m.text;
   }
+}
+
+const HISTORY = 50;  // chat lines kept on the page
+
+let chats = 0;
+
+function remember(who, text, ref) {  // the chat so far: what you sent and what the face answered
+  const history = $("history");
+  const last = history.lastElementChild;
+  if (ref && last && last.dataset.ref === ref) {  // the next sentence of the same answer
+    last.textContent += " " + text;
+    stats.history[stats.history.length - 1].text = last.textContent;
+    return;
+  }
+  const line = document.createElement("li");
+  line.className = who;
+  line.textContent = text;
+  if (ref) line.dataset.ref = ref;
+  history.hidden = false;
+  history.appendChild(line);
+  while (history.children.length > HISTORY) history.firstChild.remove();
+  history.scrollTop = history.scrollHeight;
+  stats.history.push({who, text});
 }
 
 function addWord(m) {
@@ -377,9 +404,17 @@ function setUp() {
   stats.autoplay = params.has("autoplay");
   $("start").onclick = () => { stats.autoplay = true; startAudio(); };
   $("say-form").onsubmit = (e) => { e.preventDefault(); startAudio(); send({type: "say", text: $("say-text").value}); };
-  $("chat-form").onsubmit = (e) => { e.preventDefault(); startAudio(); send({type: "chat", text: $("chat-text").value}); $("chat-text").value = ""; };
+  $("chat-form").onsubmit = (e) => {
+    e.preventDefault(); startAudio();
+    const text = $("chat-text").value.trim();
+    if (!text) return;
+    const ref = `chat-${++chats}`;
+    send({type: "chat", text, ref}); remember("you", text); $("chat-text").value = "";
+  };
   $("interrupt").onclick = () => send({type: "interrupt"});
-  $("emotion").onchange = () => send({type: "emotion", name: $("emotion").value, intensity: Number($("intensity").value) / 100});
+  const setEmotion = () => send({type: "emotion", name: $("emotion").value, intensity: Number($("intensity").value) / 100});
+  $("emotion").onchange = setEmotion;
+  $("intensity").onchange = setEmotion;  // the slider alone sets the emotion shown at its new strength
   window.mimikaSend = send;
   window.mimikaAudioContext = () => audio && audio.context;
   window.mimikaPose = (values) => { still = values ? Float32Array.from(values) : null; stats.drawnStill = stats.drawn; };
