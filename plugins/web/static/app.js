@@ -9,7 +9,10 @@ const fixedSize = params.get("size") ? Number(params.get("size")) : null;  // te
 const withToken = (path) => token ? `${path}?token=${encodeURIComponent(token)}` : path;
 const $ = (id) => document.getElementById(id);
 const PLAYOUT_DELAY = 0.25;  // seconds the page starts out behind the server's clock: room for a busy main thread
-const MAX_DELAY = 1.0;
+const MAX_DELAY = 10.0;  // late audio grows the delay as far as it needs; this only bounds a runaway
+const CALM_REPORTS = 5;  // the worklet's slack reports (2 s each) that must all have room to spare ...
+const CALM_SLACK = 0.3;  // ... this much (s), before the delay shrinks back ...
+const KEPT_SLACK = 0.2;  // ... to leave this much
 const EVENT_MARGIN = 0.08;  // a caption should reach the page this long before its word is heard
 const FADE_SECONDS = 0.02;
 
@@ -17,12 +20,16 @@ const stats = window.mimika = {
   frames: [],          // per drawn frame: {drawn, heard, at} (media seconds, performance ms)
   drawn: 0, late: 0, bytes: {frames: 0, audio: 0, text: 0}, messages: 0,
   state: "loading", words: [], fades: [], errors: [], audioRunning: false, history: [], emotions: [],
+  resyncs: [],         // the playout's changes of delay: {kind: "grow" | "shrink", by, delay, at}
 };
 
 class Timeline {
   // Media time on the page: the server's clock estimate minus the playout delay; with audio,
   // the AudioContext's clock (currentTime corrected by the output latency) rules.
-  constructor() { this.serverMinusPerf = null; this.audio = null; this.rate = 0; this.offset = null; this.delay = PLAYOUT_DELAY; }
+  constructor() {
+    this.serverMinusPerf = null; this.audio = null; this.rate = 0; this.offset = null;
+    this.delay = PLAYOUT_DELAY;  // how far behind the server the page plays (from the next silence)
+  }
 
   observe(serverClock) {  // a message stamped with the server's clock at send: transit only delays it
     const estimate = serverClock - performance.now() / 1000;
@@ -53,19 +60,46 @@ class Timeline {
     // an event for media `time` reached the page with less than EVENT_MARGIN to spare (a
     // main thread that ran late: messages wait behind drawing under load): play further
     // behind the server from the next silence on, as a jitter buffer grows
-    const heard = this.heard();
-    if (heard === null || time - heard >= EVENT_MARGIN) return;
-    this.delay = Math.min(MAX_DELAY, this.delay + (EVENT_MARGIN - (time - heard)) + 0.05);
+    // against the timeline wanted (not yet in effect while sound plays): a burst of late
+    // words grows the delay once, by the latest's lateness
+    const now = this.serverNow();
+    if (now === null || time - (now - this.delay) >= EVENT_MARGIN) return;
+    this.delay = Math.min(MAX_DELAY, this.delay + (EVENT_MARGIN - (time - (now - this.delay))) + 0.05);
     stats.delay = this.delay;
   }
 
   anchor() {  // where the worklet's frames stand on the media timeline
     if (!this.audio || this.serverMinusPerf === null) return;
     const offset = Math.round((this.serverNow() - this.delay - this.contextHeard()) * this.rate);
-    if (this.offset === null || (Math.abs(offset - this.offset) > 0.005 * this.rate && !this.audio.audible)) {
+    // moving back (a longer delay) waits for silence; moving ahead (shorter) for nothing
+    // queued either, so that it skips no sound
+    const ahead = this.offset !== null && offset > this.offset;
+    const quiet = !this.audio.audible && !(ahead && this.audio.last && this.audio.last.queued);
+    if (this.offset === null || (Math.abs(offset - this.offset) > 0.005 * this.rate && quiet)) {
       this.offset = offset;
       this.audio.node.port.postMessage({type: "offset", offset});
     }
+  }
+
+  resynced(offset, by) {  // the worklet played late audio by starting it `by` samples later
+    this.offset = offset;
+    // the worklet now plays this far behind the server: the wanted delay is at least that
+    const playing = this.serverNow() - this.contextHeard() - offset / this.rate;
+    this.delay = Math.min(MAX_DELAY, Math.max(this.delay, playing));
+    this.slacks = [];
+    stats.delay = this.delay;
+    stats.resyncs.push({kind: "grow", by: by / this.rate, delay: this.delay, at: performance.now()});
+  }
+
+  slack(samples) {  // the least time to spare of the chunks of the last 2 s: shrink once calm
+    this.slacks = [...(this.slacks || []), samples / this.rate].slice(-CALM_REPORTS);
+    const least = Math.min(...this.slacks);
+    if (this.slacks.length < CALM_REPORTS || least <= CALM_SLACK || this.delay <= PLAYOUT_DELAY) return;
+    const delay = Math.max(PLAYOUT_DELAY, this.delay - (least - KEPT_SLACK));
+    stats.resyncs.push({kind: "shrink", by: delay - this.delay, delay, at: performance.now()});
+    this.delay = delay;
+    this.slacks = [];
+    stats.delay = this.delay;
   }
 }
 
@@ -81,7 +115,10 @@ class Audio {
     this.node = new AudioWorkletNode(context, "mimika-player", {outputChannelCount: [1]});
     this.node.connect(context.destination);
     this.node.port.onmessage = (e) => {
-      if (e.data.kind === "faded") return this.onFaded && this.onFaded(e.data);
+      const kind = e.data.kind;
+      if (kind === "faded") return this.onFaded && this.onFaded(e.data);
+      if (kind === "resync") return timeline.resynced(e.data.offset, e.data.by);
+      if (kind === "slack") return timeline.slack(e.data.samples);
       this.audible = e.data.audible;
       this.last = e.data;
     };
@@ -417,6 +454,7 @@ function setUp() {
   $("intensity").onchange = setEmotion;  // the slider alone sets the emotion shown at its new strength
   window.mimikaSend = send;
   window.mimikaAudioContext = () => audio && audio.context;
+  window.mimikaAudioLast = () => audio && audio.last;  // the worklet's latest report (tests)
   window.mimikaPose = (values) => { still = values ? Float32Array.from(values) : null; stats.drawnStill = stats.drawn; };
   load().then(connect).catch((error) => {
     stats.errors.push({message: String(error)});

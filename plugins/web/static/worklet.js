@@ -2,7 +2,17 @@
 // AudioContext's clock. Output frame f plays media sample f + offset; the main thread
 // sets the offset (where the page's media timeline stands against the server's) and
 // hears back, every few render quanta, which media sample went out at which frame.
+//
+// Audio that comes after its time is played, not dropped (a busy machine: docs/web.md,
+// "Playout"): the worklet moves its own offset back so the late chunk plays now (at once
+// when sound is playing, after RESYNC_MARGIN from silence), and says so ("resync", by
+// how many samples); the main thread plays that much further behind the server from then
+// on. Every SLACK_SECONDS it reports the least time to spare a chunk came with, by which
+// the main thread shrinks the delay again once the machine calms.
 "use strict";
+
+const RESYNC_MARGIN = 0.05;  // seconds of room a resync from silence leaves for the next chunks
+const SLACK_SECONDS = 2;
 
 class MimikaPlayer extends AudioWorkletProcessor {
   constructor() {
@@ -11,7 +21,11 @@ class MimikaPlayer extends AudioWorkletProcessor {
     this.offset = null;    // media sample = context frame + offset
     this.fade = null;      // {from, length}: a linear ramp to silence from media sample `from`
     this.silentFrom = Infinity;  // media samples at or after this are muted (after a fade)
+    this.played = -Infinity;  // the media sample after the last one played
     this.quanta = 0;
+    this.slack = Infinity;  // least samples to spare of the chunks that came since the last report
+    this.received = 0;  // samples given to it, and played (of those: a late one dropped is missing)
+    this.heard = 0;
     this.port.onmessage = (event) => this.receive(event.data);
   }
 
@@ -20,16 +34,23 @@ class MimikaPlayer extends AudioWorkletProcessor {
       message.port.onmessage = (event) => this.receive(event.data);
     } else if (message.type === "audio") {
       const chunk = {start: message.start, samples: message.samples};
+      this.received += chunk.samples.length;
       if (chunk.start >= this.silentFrom) this.silentFrom = Infinity;  // new speech after a fade
       let i = this.chunks.length;
       while (i > 0 && this.chunks[i - 1].start > chunk.start) i--;
       this.chunks.splice(i, 0, chunk);
+      if (this.offset !== null) {
+        this.slack = Math.min(this.slack, chunk.start - (currentFrame + this.offset));
+        this.keepLate();
+      }
     } else if (message.type === "clear") {  // a new connection: nothing queued is still wanted
       this.chunks = [];
+      this.played = -Infinity;  // its media timeline starts again
       this.fade = null;
       this.silentFrom = Infinity;
     } else if (message.type === "offset") {
       this.offset = message.offset;
+      this.keepLate();
     } else if (message.type === "fade") {
       // fade from what is playing now over `length` samples, drop what is queued after it
       const now = currentFrame + (this.offset ?? 0);
@@ -41,6 +62,19 @@ class MimikaPlayer extends AudioWorkletProcessor {
       this.port.postMessage({kind: "faded", frame: currentFrame, from: from - (this.offset ?? 0),
         end: this.silentFrom - (this.offset ?? 0)});
     }
+  }
+
+  keepLate() {
+    // the first chunk not yet played through starts before the sample going out now: play it
+    const now = currentFrame + this.offset;
+    const late = this.chunks.find((c) => c.start + c.samples.length > this.played && c.start < this.silentFrom);
+    if (!late || late.start >= now) return;
+    const from = Math.max(late.start, this.played);  // never play a sample twice
+    const target = this.audible ? from : from - Math.round(RESYNC_MARGIN * sampleRate);
+    if (target >= now) return;
+    const offset = target - currentFrame;
+    this.port.postMessage({kind: "resync", frame: currentFrame, offset, by: this.offset - offset});
+    this.offset = offset;
   }
 
   process(inputs, outputs) {
@@ -56,7 +90,7 @@ class MimikaPlayer extends AudioWorkletProcessor {
     let audible = false;
     for (const chunk of this.chunks) {
       if (chunk.start >= last) break;
-      const lo = Math.max(chunk.start, first);
+      const lo = Math.max(chunk.start, first, this.played);
       const hi = Math.min(chunk.start + chunk.samples.length, last, this.silentFrom);
       for (let s = lo; s < hi; s++) {
         let v = chunk.samples[s - chunk.start];
@@ -64,13 +98,19 @@ class MimikaPlayer extends AudioWorkletProcessor {
         out[s - first] = v;
         audible = true;
       }
+      if (hi > lo) { this.played = hi; this.heard += hi - lo; }
     }
     for (let c = 1; c < outputs[0].length; c++) outputs[0][c].set(out);
     if (++this.quanta % 4 === 0 || audible !== this.audible) {
       // frame -> media sample actually played, and whether it held sound
-      this.port.postMessage({kind: "played", frame: currentFrame, sample: first, audible, queued: this.chunks.length});
+      this.port.postMessage({kind: "played", frame: currentFrame, sample: first, audible, queued: this.chunks.length,
+        received: this.received, heard: this.heard});
     }
     this.audible = audible;
+    if (this.quanta % Math.round(SLACK_SECONDS * sampleRate / frames) === 0 && this.slack !== Infinity) {
+      this.port.postMessage({kind: "slack", samples: this.slack});
+      this.slack = Infinity;
+    }
     return true;
   }
 }

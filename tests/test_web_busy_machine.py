@@ -1,0 +1,119 @@
+"""Speech survives a busy machine: with two CPU hogs beside a real `mimika serve --web` and
+headless Chromium on this 2-core machine, every utterance is heard (late audio is played,
+the playout delay grows as far as it must: worklet.js) and the face keeps to the heard
+sample. The resyncs the page made are its `mimika.resyncs` (docs/web.md, "Playout")."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from serve_process import ServeProcess
+from web_browser import Browser, need_chromium, wait_drawn
+
+pytestmark = [pytest.mark.timeout(300), pytest.mark.slow]
+
+SENTENCES = [
+    "The first sentence goes out while the machine is busy.",
+    "A second one follows it, with no pause to catch up.",
+    "And the third one ends the test.",
+]
+HOG = "import time\nend = time.monotonic() + 280\nwhile time.monotonic() < end:\n    pass\n"
+
+
+@pytest.fixture
+def hogs():
+    started = [subprocess.Popen([sys.executable, "-c", HOG]) for _ in range(2)]
+    try:
+        yield
+    finally:
+        for hog in started:
+            hog.kill()
+            hog.wait(10)
+
+
+def test_every_utterance_is_heard_under_two_cpu_hogs(hogs) -> None:
+    need_chromium()
+    server = ServeProcess("-p", "assistant-headless", "--web", timeout=120)
+    browser = Browser()
+    try:
+        browser.open(server.url.replace("ws://", "http://") + "?size=160&autoplay")
+        wait_drawn(browser)
+        browser.wait(lambda: browser.stats("state") == "connected", 120, "the connection")
+        heard = []
+        for text in SENTENCES:
+            browser.js(
+                "mimika.frames = []; mimika.words = []; mimikaSend({type: 'say', text: arguments[0]})", text
+            )
+            words = browser.wait(lambda t=text: len(browser.stats("words")) >= len(t.split()) and browser.stats("words"),
+                                 120, "every word's caption")  # fmt: skip
+            end = words[-1]["end"]
+            browser.wait(lambda e=end: (browser.js("return window.mimika.frames.at(-1)") or {}).get("heard", 0) > e,
+                         120, "the last word to be heard")  # fmt: skip
+            audible = [f for f in browser.stats("frames") if f["audible"]]
+            heard.append((text, audible))
+        for text, audible in heard:
+            assert len(audible) >= 5, f"{text!r}: only {len(audible)} frames drawn while it was heard"
+        offsets = np.abs([f["drawn"] - f["heard"] for _, audible in heard for f in audible])
+        p95 = float(np.percentile(offsets, 95))
+        resyncs = browser.stats("resyncs")
+        print(f"drawn - heard p95 {p95 * 1000:.1f} ms over {len(offsets)} frames; resyncs {resyncs}")
+        assert p95 <= 0.020, f"drawn minus heard: p95 {p95 * 1000:.1f} ms; resyncs {resyncs}"
+    finally:
+        browser.close()
+        server.stop()
+
+
+def test_audio_that_comes_late_is_played_not_dropped() -> None:
+    """The page's main thread stalls for 3 s while speech arrives (a long task: a busy
+    laptop): the PCM it hands the worklet comes after its time, later than the 1 s the
+    delay used to stop growing at. All of it is played, the delay grows by about the
+    stall, and the face follows the sample heard."""
+    need_chromium()
+    server = ServeProcess("-p", "assistant-headless", "--web", "--set", "audio.codec=pcm")
+    browser = Browser()
+    try:
+        browser.open(server.url.replace("ws://", "http://") + "?size=160&autoplay")
+        wait_drawn(browser)
+        browser.wait(lambda: browser.stats("state") == "connected", 60, "the connection")
+        say_and_hear(browser, "Hello there, this is a first sentence to warm up.")
+        before = browser.js("return window.mimikaAudioLast()")
+        delay = browser.stats("delay") or 0.25
+        browser.js(
+            "mimika.frames = []; mimika.words = []; mimikaSend({type: 'say', text: arguments[0]})", STALLED
+        )
+        browser.wait(lambda: browser.stats("words"), 30, "the first word")
+        browser.js("const t = performance.now(); while (performance.now() - t < 3000) {}")  # the stall
+        say_and_hear(browser, None)
+        after = browser.js("return window.mimikaAudioLast()")
+        received, heard = after["received"] - before["received"], after["heard"] - before["heard"]
+        resyncs = browser.stats("resyncs")
+        assert heard >= 0.99 * received, f"played {heard} of {received} samples; resyncs {resyncs}"
+        assert any(r["kind"] == "grow" for r in resyncs), resyncs  # the worklet kept late audio
+        assert 1.0 <= browser.stats("delay") - delay <= 5.0, resyncs  # about the stall, not without bound
+        audible = [f for f in browser.stats("frames") if f["audible"]]
+        offsets = np.abs([f["drawn"] - f["heard"] for f in audible])
+        assert len(audible) >= 10 and float(np.percentile(offsets, 95)) <= 0.020, offsets
+    finally:
+        browser.close()
+        server.stop()
+
+
+STALLED = "This sentence reaches a page whose main thread is stalled, and every word of it is heard."
+
+
+def say_and_hear(browser: Browser, text: str | None) -> None:
+    """Say `text` (None: what was said already) and wait until its last word has been heard."""
+    if text is not None:
+        browser.js("mimika.words = []; mimikaSend({type: 'say', text: arguments[0]})", text)
+        count = len(text.split())
+    else:
+        count = len(STALLED.split())
+    words = browser.wait(
+        lambda: len(browser.stats("words")) >= count and browser.stats("words"), 60, "the captions"
+    )
+    end = words[-1]["end"]
+    browser.wait(lambda: (browser.js("return window.mimika.frames.at(-1)") or {}).get("heard", 0) > end + 0.2,
+                 60, "the last word to be heard")  # fmt: skip
