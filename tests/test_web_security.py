@@ -139,18 +139,33 @@ def test_another_sites_page_in_a_browser_cannot_drive_the_face(server) -> None:
         other.shutdown()
 
 
-def test_the_token_guards_the_page_and_the_websocket() -> None:
+def test_the_token_guards_the_model_and_the_websocket_and_the_page_with_it_draws() -> None:
+    """The page's code is the package's, public (it loads, then asks for the token); the model,
+    the shaders and the socket, what shows and drives this face, need the token."""
     process = ServeProcess("-p", "assistant-headless", "--web", "--token", TOKEN)
     try:
         url = process.url
-        assert get(url, "/")[0] == 401
-        assert get(url, "/model.bin")[0] == 401
-        assert get(url, f"/model.bin?token={TOKEN}")[0] == 200
-        assert get(url, "/", {"Authorization": f"Bearer {TOKEN}"})[0] == 200
+        for name in ("", "app.js", "mimika-face.js", "face.js", "page.css"):
+            assert get(url, "/" + name)[0] == 200, name
+        for name in ("model.bin", "shaders.json"):
+            assert get(url, "/" + name)[0] == 401, name
+            assert get(url, f"/{name}?token={TOKEN}")[0] == 200, name
+            assert get(url, "/" + name, {"Authorization": f"Bearer {TOKEN}"})[0] == 200, name
+            assert get(url, f"/{name}?token=wrong-token-00")[0] == 401, name
         port = urlsplit(url).port
         assert asyncio.run(handshake(url, f"http://127.0.0.1:{port}")) == 401
         assert asyncio.run(handshake(f"{url}?token={TOKEN}", f"http://127.0.0.1:{port}")) == 101
         assert asyncio.run(handshake(f"{url}?token=wrong-token-00", f"http://127.0.0.1:{port}")) == 401
+        need_chromium()
+        browser = Browser()
+        try:  # the page as the README shows it, http://HOST:PORT/?token=...
+            browser.open(url.replace("ws://", "http://") + f"?token={TOKEN}&size=96")
+            browser.wait(lambda: browser.stats("state") == "connected", 60, "the page to connect with its token")
+            browser.open(url.replace("ws://", "http://") + "?size=96")
+            failed = browser.wait(lambda: browser.stats("state") == "failed" and browser.stats("errors"), 60, "the refusal")
+            assert "token" in failed[0]["message"], failed
+        finally:
+            browser.close()
     finally:
         process.stop()
 

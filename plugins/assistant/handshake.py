@@ -100,7 +100,12 @@ class Handshake:
         With --web, a plain HTTP request is a page request (the token rules apply too)."""
         web = self.web
         if web is not None and web.is_page_request(request):
-            return web.http(request, self._authorize(connection, request))
+            try:
+                origin = normal_origin(request.headers.get("Origin") or "")
+            except MultipleValuesError:
+                origin = None
+            allowed = origin if origin is not None and origin in self.origins else None
+            return web.http(request, self._authorize(connection, request), allowed)
         refused = self._check_origin(connection, request)
         return refused if refused is not None else self._authorize(connection, request)
 

@@ -112,9 +112,12 @@ class WebSide:
             return False
         return origin.lower() in (f"http://{host}".lower(), f"https://{host}".lower())
 
-    def http(self, request: Request, refused: Response | None) -> Response:
-        """The answer to a page request; `refused` is the token check's refusal, if any."""
-        if refused is not None:
+    def http(self, request: Request, refused: Response | None, allowed_origin: str | None = None) -> Response:
+        """The answer to a page request; `refused` is the token check's refusal, if any (the
+        page's code is public: it loads, then asks for the token). `allowed_origin`: the
+        request's Origin where --allow-origin names it, whose page may fetch the files too
+        (the module that embeds the face)."""
+        if refused is not None and not self.site.is_public(request.path):
             return refused
         host = _header(request, "Host")
         if host is None or (self.loopback_only and not _loopback_host(host)):
@@ -132,6 +135,9 @@ class WebSide:
         headers = dict(answer.headers)
         if answer.status in (HTTPStatus.OK, HTTPStatus.NOT_MODIFIED):  # a page file: its own server only
             headers["Content-Security-Policy"] = content_security_policy(host)
+            if allowed_origin is not None:  # CORS for that page alone
+                headers["Access-Control-Allow-Origin"] = allowed_origin
+            headers["Vary"] = "Accept-Encoding, Origin"
         body = b"" if request.method == "HEAD" else answer.body
         return _response(answer.status, body, headers, length=len(answer.body))
 

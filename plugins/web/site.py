@@ -21,13 +21,16 @@ from urllib.parse import urlsplit
 PAGE_FILES = {
     "index.html": "text/html; charset=utf-8",
     "app.js": "text/javascript; charset=utf-8",
+    "mimika-face.js": "text/javascript; charset=utf-8",
     "face.js": "text/javascript; charset=utf-8",
     "worklet.js": "text/javascript; charset=utf-8",
     "decoder.js": "text/javascript; charset=utf-8",
     "page.css": "text/css; charset=utf-8",
     "favicon.svg": "image/svg+xml",
 }
-"""The shipped page: plain WebGL2 JavaScript and an AudioWorklet, no build step."""
+"""The shipped page: plain WebGL2 JavaScript and an AudioWorklet, no build step. These are
+the package's own code, public: the token guards the model, the shaders and the socket
+(what shows or drives this server's face), so a page loads and then asks for it."""
 
 ALIASES = {"": "index.html", "favicon.ico": "favicon.svg"}
 """Names browsers ask for on their own."""
@@ -103,6 +106,11 @@ class Site:
         files["model.bin"] = (model, "application/octet-stream")
         files["shaders.json"] = (json.dumps(shaders).encode(), "application/json")
         self.files = {name: page_file(body, kind) for name, (body, kind) in files.items()}
+
+    def is_public(self, target: str) -> bool:
+        """A file of the page's code (no token needed), not the server's model or shaders."""
+        name = urlsplit(target).path[1:]
+        return ALIASES.get(name, name) in PAGE_FILES
 
     def answer(self, method: str, target: str, accept_encoding: str = "", if_none_match: str = "") -> Answer:
         """The answer to `method target` (such as `GET /face.js?token=...`): GET and HEAD

@@ -416,6 +416,15 @@ export class Face {
     gl.texSubImage2D(gl.TEXTURE_2D, 0, 0, 0, m, n, gl.RGBA, gl.FLOAT, part.netData);
   }
 
+  setOrbit(orbit) { this.orbit = orbit; }  // {yaw, pitch (degrees, added), zoom (2: twice as close)}
+
+  orbited(camera) {
+    const o = this.orbit;
+    if (!o) return camera;
+    return {...camera, yaw: camera.yaw + o.yaw, pitch: Math.max(-80, Math.min(80, camera.pitch + o.pitch)),
+      distance: camera.distance / Math.max(0.2, Math.min(5, o.zoom))};
+  }
+
   draw(width, height) {
     const gl = this.gl, view = this.view, lights = view.lights;
     gl.viewport(0, 0, width, height);
@@ -426,7 +435,8 @@ export class Face {
     gl.enable(gl.DEPTH_TEST);
     gl.frontFace(gl.CCW);
     if (view.cull_back_faces) gl.enable(gl.CULL_FACE); else gl.disable(gl.CULL_FACE);
-    const viewM = viewMatrix(view.camera), proj = projection(view.camera, width / height);
+    const camera = this.orbited(view.camera);
+    const viewM = viewMatrix(camera), proj = projection(camera, width / height);
     const identity = new Float32Array([1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
     for (const program of this.programs) {
       gl.useProgram(program);
