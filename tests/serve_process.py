@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import http.client
 import os
 import re
 import signal
 import subprocess
 import sys
 import time
+from urllib.parse import urlsplit
 
 from conftest import ROOT
 
@@ -50,3 +52,22 @@ class ServeProcess:
             self.process.kill()
             _, err = self.process.communicate()
         return self.process.returncode, "".join(self.log) + err
+
+
+def get(
+    url: str, path: str, headers: dict[str, str] | None = None, method: str = "GET"
+) -> tuple[int, bytes, dict[str, str]]:
+    """One raw request: `path` goes on the request line exactly as given (no client cleanup)."""
+    parts = urlsplit(url)
+    connection = http.client.HTTPConnection(parts.hostname, parts.port, timeout=20)
+    try:
+        connection.putrequest(
+            method, path, skip_host=bool(headers and "Host" in headers), skip_accept_encoding=True
+        )
+        for key, value in (headers or {}).items():
+            connection.putheader(key, value)
+        connection.endheaders()
+        response = connection.getresponse()
+        return response.status, response.read(), dict(response.getheaders())
+    finally:
+        connection.close()

@@ -11,11 +11,9 @@ import threading
 
 import budgets
 import pytest
-from serve_process import ServeProcess
-from test_web_security import get
-from web_browser import Browser, need_chromium, wait_drawn
-
 from conftest import ROOT
+from serve_process import ServeProcess, get
+from web_browser import Browser, need_chromium
 
 pytestmark = budgets.BROWSER
 
@@ -47,7 +45,10 @@ def test_only_the_allowed_origin_gets_cors_headers(sites) -> None:
         headers = get(server.url, "/" + name, {"Origin": origin})[2]
         assert headers["Access-Control-Allow-Origin"] == origin, name
         assert "Origin" in headers["Vary"], name
-        assert "Access-Control-Allow-Origin" not in get(server.url, "/" + name, {"Origin": "http://evil.example"})[2]
+        assert (
+            "Access-Control-Allow-Origin"
+            not in get(server.url, "/" + name, {"Origin": "http://evil.example"})[2]
+        )
 
 
 def test_a_page_on_another_origin_embeds_the_face_speaks_and_gets_its_events(sites) -> None:
@@ -89,7 +90,8 @@ def test_a_page_on_an_origin_not_allowed_cannot_load_the_module(sites) -> None:
         browser.open(server.url.replace("ws://", "http://") + "nothing-here")  # the server's own origin
         browser.open("data:text/html,<p>other</p>")
         result = browser.js(
-            "return import(arguments[0]).then(() => 'loaded', (e) => 'refused: ' + e)", server.url.replace("ws://", "http://") + "mimika-face.js"
+            "return import(arguments[0]).then(() => 'loaded', (e) => 'refused: ' + e)",
+            server.url.replace("ws://", "http://") + "mimika-face.js",
         )
         assert result.startswith("refused"), result
     finally:

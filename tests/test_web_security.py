@@ -15,7 +15,7 @@ from urllib.parse import urlsplit
 
 import pytest
 import websockets
-from serve_process import ServeProcess
+from serve_process import ServeProcess, get
 from web_browser import Browser, need_chromium
 
 TOKEN = "s3cret-token-123"
@@ -28,25 +28,6 @@ def server():
         yield process
     finally:
         process.stop()
-
-
-def get(
-    url: str, path: str, headers: dict[str, str] | None = None, method: str = "GET"
-) -> tuple[int, bytes, dict[str, str]]:
-    """One raw request: `path` goes on the request line exactly as given (no client cleanup)."""
-    parts = urlsplit(url)
-    connection = http.client.HTTPConnection(parts.hostname, parts.port, timeout=20)
-    try:
-        connection.putrequest(
-            method, path, skip_host=bool(headers and "Host" in headers), skip_accept_encoding=True
-        )
-        for key, value in (headers or {}).items():
-            connection.putheader(key, value)
-        connection.endheaders()
-        response = connection.getresponse()
-        return response.status, response.read(), dict(response.getheaders())
-    finally:
-        connection.close()
 
 
 def test_the_page_and_the_model_are_served_on_the_websocket_port(server) -> None:
@@ -160,9 +141,13 @@ def test_the_token_guards_the_model_and_the_websocket_and_the_page_with_it_draws
         browser = Browser()
         try:  # the page as the README shows it, http://HOST:PORT/?token=...
             browser.open(url.replace("ws://", "http://") + f"?token={TOKEN}&size=96")
-            browser.wait(lambda: browser.stats("state") == "connected", 60, "the page to connect with its token")
+            browser.wait(
+                lambda: browser.stats("state") == "connected", 60, "the page to connect with its token"
+            )
             browser.open(url.replace("ws://", "http://") + "?size=96")
-            failed = browser.wait(lambda: browser.stats("state") == "failed" and browser.stats("errors"), 60, "the refusal")
+            failed = browser.wait(
+                lambda: browser.stats("state") == "failed" and browser.stats("errors"), 60, "the refusal"
+            )
             assert "token" in failed[0]["message"], failed
         finally:
             browser.close()
