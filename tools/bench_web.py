@@ -1,9 +1,14 @@
-"""The face in a web page, measured: bytes on the wire, the page's frame rate, viewers per server.
+"""The face in a web page, measured: the page's load, bytes on the wire, frame rate, viewers per server.
 
     python tools/bench_web.py                      # all three, about 4 minutes here
     python tools/bench_web.py --only wire --seconds 60
     python tools/bench_web.py --only fps --size 640
     python tools/bench_web.py --only viewers --viewers 1,25,50,100
+    python tools/bench_web.py --only load          # first and later visits' bytes, first frame
+
+load: headless Chromium opens the page three times in one profile; the browser's resource
+timing gives the bytes on the wire (gzipped, and 304s once its cache holds the files) and
+the page the milliseconds from navigation to its first frame.
 
 wire: a real `mimika serve --web` speaks `--seconds` of text while a program watches it
 as a page does, its audio as PCM and then as Opus; every message is counted with its WebSocket header. The baseline, in the
@@ -218,6 +223,37 @@ def fps(size: int, windows: int) -> None:
               f"median {statistics.median(rates):.1f} frames/s (windows of 2 s: {', '.join(f'{r:.1f}' for r in rates)})")  # fmt: skip
 
 
+def first_load(visits: int) -> None:
+    """The page's own resource timing: bytes on the wire (transferSize: headers and the
+    gzipped bodies) at the first visit and at each visit after it in the same browser (its
+    HTTP cache revalidates by ETag: 304s), and the milliseconds to the first frame drawn."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from web_browser import Browser, wait_drawn
+
+    server = Server("-p", "assistant-headless")
+    browser = Browser()
+    try:
+        url = server.url.replace("ws://", "http://") + "?size=320"
+        for visit in range(1 + visits):
+            browser.open(url)
+            wait_drawn(browser, frames=1)
+            entries = browser.js(
+                "const nav = performance.getEntriesByType('navigation')[0];"
+                "return [nav, ...performance.getEntriesByType('resource')].map(e => ["
+                "e.name.split('/').pop().split('?')[0] || '/', e.transferSize, e.encodedBodySize, e.decodedBodySize])"
+            )
+            wire = sum(e[1] for e in entries)
+            model = next((e for e in entries if e[0] == "model.bin"), None)
+            first = browser.stats("firstFrameMs")
+            label = "first visit" if visit == 0 else f"visit {visit + 1}"
+            model_text = f"model.bin {model[1]} B on the wire ({model[3]} B decoded)" if model else "no model fetch"
+            print(f"load: {label}: {wire} B on the wire over {len(entries)} files ({model_text}); "
+                  f"first frame drawn at {first:.0f} ms after navigation")  # fmt: skip
+    finally:
+        browser.close()
+        server.stop()
+
+
 class RawViewer:
     """A viewer as cheap as a client can be: the handshake and `watch` by hand, then the
     byte stream walked frame header by frame header, counting face frames (so that one
@@ -324,7 +360,8 @@ def viewers(counts: list[int], window: float) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--only", choices=["wire", "fps", "viewers"], action="append")
+    parser.add_argument("--only", choices=["wire", "fps", "viewers", "load"], action="append")
+    parser.add_argument("--visits", type=int, default=2, help="visits after the first, for the load figure")
     parser.add_argument("--seconds", type=float, default=60.0, help="speech for the wire figure")
     parser.add_argument(
         "--codec", choices=["pcm", "opus"], action="append", help="the page's audio (both by default)"
@@ -334,7 +371,9 @@ def main() -> None:
     parser.add_argument("--viewers", default="1,50,100,200", help="viewer counts for the load test")
     parser.add_argument("--window", type=float, default=10.0, help="seconds per viewer count")
     args = parser.parse_args()
-    chosen = args.only or ["wire", "fps", "viewers"]
+    chosen = args.only or ["load", "wire", "fps", "viewers"]
+    if "load" in chosen:
+        first_load(args.visits)
     if "wire" in chosen:
         for codec in args.codec or ["pcm", "opus"]:
             wire(args.seconds, codec)

@@ -340,7 +340,7 @@ export class MimikaFace extends EventTarget {
     const ease = stats.drawn < 10 ? 0.3 : 0.05;  // milliseconds of this thread per frame
     stats.poseMs = (stats.poseMs || 0) + (posed - began - (stats.poseMs || 0)) * ease;
     stats.drawMs = (stats.drawMs || 0) + (performance.now() - posed - (stats.drawMs || 0)) * ease;
-    stats.drawn++;
+    if (stats.drawn++ === 0) stats.firstFrameMs = performance.now();  // from the navigation
     // what is heard once the frame is drawn, from what the worklet says it played: the frame
     // was posed for `shown`, so their difference is how far the face is from the sound
     const after = timeline.heard();
