@@ -52,7 +52,7 @@ def need_chromium() -> None:
 class Browser:
     """One headless Chromium with a fresh profile; `page(url)` opens a tab on it."""
 
-    def __init__(self, width: int = 800, height: int = 900) -> None:
+    def __init__(self, width: int = 800, height: int = 900, flags: tuple[str, ...] = ()) -> None:
         need_chromium()
         from selenium import webdriver
         from selenium.webdriver.chrome.service import Service
@@ -60,7 +60,7 @@ class Browser:
         self.profile = tempfile.mkdtemp(prefix="mimika-chromium-")
         options = webdriver.ChromeOptions()
         options.binary_location = CHROMIUM or ""
-        for flag in (*FLAGS, f"--user-data-dir={self.profile}", f"--window-size={width},{height}"):
+        for flag in (*FLAGS, *flags, f"--user-data-dir={self.profile}", f"--window-size={width},{height}"):
             options.add_argument(flag)
         options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
         self.driver = webdriver.Chrome(service=Service(DRIVER or ""), options=options)

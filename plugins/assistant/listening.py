@@ -58,8 +58,11 @@ class VoiceInput:
         on_turn: Callable[[str], None],
         on_barge_in: Callable[[], None] | None = None,
         on_event: Callable[[Any], None] | None = None,
+        source: Any = None,
     ) -> None:
-        self.assistant, self.listener = assistant, listener
+        """`source`: where the audio comes from instead of the listener's own (a page's
+        microphone: page_mic.py)."""
+        self.assistant, self.listener, self.source = assistant, listener, source
         self.on_turn, self.on_barge_in = on_turn, on_barge_in or assistant.interrupt
         self.on_event = on_event or (lambda event: None)
         self.ended = threading.Event()
@@ -68,7 +71,7 @@ class VoiceInput:
 
     def start(self) -> VoiceInput:
         sink = getattr(getattr(self.assistant, "driver", None), "sink", None)
-        self.listener.start(self._event, sink)
+        self.listener.start(self._event, sink, self.source)
         return self
 
     def close(self) -> None:

@@ -98,10 +98,13 @@ class Watch:
 
 @dataclass(frozen=True)
 class Listen:
-    """Turn the server's microphone on (`on`, the default) or off: heard words are chat turns."""
+    """Turn the microphone on (`on`, the default) or off: heard words are chat turns.
+    `source` "server": the server's own; "page": this client's, sent as binary frames
+    (page_mic.py)."""
 
     on: bool = True
     ref: Any = None
+    source: str = "server"
 
 
 ClientMessage = Say | Interrupt | Cancel | SetEmotion | Ping | Chat | Watch | Listen
@@ -113,7 +116,7 @@ _FIELDS: dict[str, set[str]] = {
     "ping": set(),
     "chat": {"text"},
     "watch": set(),
-    "listen": {"on"},
+    "listen": {"on", "source"},
 }
 
 
@@ -160,7 +163,12 @@ def parse_message(raw: str | bytes, limits: Limits) -> ClientMessage:
         on = data.get("on", True)
         if not isinstance(on, bool):
             raise ProtocolError("bad_field", "listen: on: must be true or false", ref)
-        return Listen(on, ref)
+        source = data.get("source", "server")
+        if source not in ("server", "page"):
+            raise ProtocolError(
+                "bad_field", f'listen: source: {_shown(source)} is not "server" or "page"', ref
+            )
+        return Listen(on, ref, source)
     if kind == "chat":
         text = data.get("text")
         if not isinstance(text, str) or not text.strip():

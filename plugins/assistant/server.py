@@ -136,6 +136,7 @@ class AssistantServer:
                         "max_message_bytes": self.options.limits.max_message_bytes,
                         "max_queue": self.options.limits.max_queue,
                         "responder": self.responder is not None,
+                        "listener": self.voice is not None,
                         "web": self.options.web is not None,
                     }
                 )
@@ -150,11 +151,16 @@ class AssistantServer:
             self.clients.discard(connection)
             if self.options.web is not None:
                 self.options.web.forget(connection)
+            if self.voice is not None and self.voice.hears(connection):  # its microphone went with it
+                self.voice.listen(False)
 
     def _answer(self, raw: str | bytes, connection: ServerConnection) -> dict[str, Any] | None:
         """What to send back to the sender alone; never raises."""
         ref = None
         try:
+            if isinstance(raw, bytes) and self.voice is not None and self.voice.hears(connection):
+                refused = self.voice.page_audio(raw)  # the page's microphone (page_mic.py)
+                return None if refused is None else error_event("binary", refused)
             message = parse_message(raw, self.options.limits)
             ref = message.ref
             if isinstance(message, Chat):
@@ -164,7 +170,7 @@ class AssistantServer:
                 if self.voice is None:
                     hint = "start the server with --listen, or give its profile a listener: section"
                     raise ProtocolError("no_listener", f"listen: this server has no microphone; {hint}", ref)
-                self.voice.listen(message.on, ref)
+                self.voice.listen(message.on, ref, connection if message.source == "page" else None)
                 return None
             if isinstance(message, Watch):
                 if self.options.web is None:

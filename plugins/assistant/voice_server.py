@@ -18,6 +18,7 @@ from typing import Any
 import websockets
 
 from .listening import VoiceInput, listen_message
+from .page_mic import PageMicrophone
 from .protocol import Chat, ProtocolError, encode
 
 log = logging.getLogger(__name__)
@@ -37,30 +38,49 @@ class ServerVoice:
     def __init__(self, server: Any, make_listener: Callable[[], Any]) -> None:
         self.server, self.make_listener = server, make_listener
         self.voice: VoiceInput | None = None
+        self.microphone: PageMicrophone | None = None
+        """The page whose microphone is heard (listen with source "page"), else the server's."""
         self.everyone = _Everyone(server)
 
     @property
     def on(self) -> bool:
         return self.voice is not None and not self.voice.ended.is_set()
 
-    def listen(self, on: bool, ref: Any = None) -> None:
-        """Start or stop listening (on the server's loop); everyone hears of it."""
-        if on and not self.on:
+    def listen(self, on: bool, ref: Any = None, page: Any = None) -> None:
+        """Start or stop listening (on the server's loop); everyone hears of it. `page`: the
+        connection whose own microphone to hear (its binary frames), else the server's."""
+        if on and not (self.on and self._heard_from(page)):
             if self.server.responder is None:
                 hint = "start the server with --responder (echo, rules, openai ...)"
                 raise ProtocolError("no_responder", f"listen: heard words need a responder; {hint}", ref)
             self.close()
             listener = self.make_listener()
-            self.voice = VoiceInput(self.server.assistant, listener, self._turn, self._barge_in, self._event)
+            self.microphone = PageMicrophone(page) if page is not None else None
+            self.voice = VoiceInput(
+                self.server.assistant, listener, self._turn, self._barge_in, self._event, self.microphone
+            )
             self.voice.start()
         elif not on:
             self.close()
-        self._broadcast({"type": "listening", "on": self.on, "mono": time.monotonic()})
+        self._broadcast({"type": "listening", "on": self.on, "source": "page" if self.microphone else "server",
+                         "mono": time.monotonic()})  # fmt: skip
+
+    def _heard_from(self, page: Any) -> bool:
+        return (self.microphone.connection if self.microphone is not None else None) is page
+
+    def hears(self, connection: Any) -> bool:
+        """Whether this connection's microphone is the one being heard."""
+        return self.on and self.microphone is not None and self.microphone.connection is connection
+
+    def page_audio(self, data: bytes) -> str | None:
+        """A binary frame of the page's microphone; the reason it was refused, else None."""
+        return self.microphone.push(data, time.monotonic()) if self.microphone is not None else None
 
     def close(self) -> None:
         voice, self.voice = self.voice, None
         if voice is not None:
             voice.close()
+        self.microphone = None
 
     # --- from the listener's thread ----------------------------------------------------
     def _barge_in(self) -> None:

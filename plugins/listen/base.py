@@ -106,12 +106,16 @@ class Listener(ABC, Generic[ConfigT]):
         """The input ended: finish any utterance in progress."""
 
     # --- running ----------------------------------------------------------------------------
-    def start(self, on_event: EventCallback, sink: Any = None) -> None:
+    def start(self, on_event: EventCallback, sink: Any = None, source: Source | None = None) -> None:
         """Open the source and listen in a thread; `sink` is the live sink Mimika speaks
-        through (its writes are watched for barge-in gating), or None."""
+        through (its writes are watched for barge-in gating), or None. `source`: audio from
+        elsewhere instead of the section's (anything with read() of blocks of 16 kHz int16
+        `samples` and their `captured` time, and close(): a web page's microphone)."""
         cfg = cast(ListenerConfig, self.config)
         path = self.context.resolve(cfg.path) if cfg.path else None
-        self.source = open_source(cfg.source, path, cfg.device, cfg.server, cfg.realtime, "listener")
+        self.source = source or open_source(
+            cfg.source, path, cfg.device, cfg.server, cfg.realtime, "listener"
+        )
         if sink is not None:
             self.reference = OutputReference(sink)
         if sink is not None:

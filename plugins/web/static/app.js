@@ -14,14 +14,30 @@ const face = new MimikaFace($("face"), {
   autoplay: params.has("autoplay"),  // tests: stands in for the click a person gives
 });
 const stats = window.mimika = face.stats;
-let captions = [], utterances = [], chats = 0;
+let captions = [], utterances = [], chats = 0, heardTurn = null;
 
 face.addEventListener("state", ({detail}) => {
   const el = $("state");
   el.dataset.state = detail.state;
   el.textContent = detail.text;
 });
-face.addEventListener("ready", ({detail}) => { $("chat-box").hidden = !detail.responder; });
+face.addEventListener("ready", ({detail}) => {
+  $("chat-box").hidden = !detail.responder;
+  $("talk").hidden = !(detail.responder && detail.listener);  // the page's microphone: a listener hears it
+});
+face.addEventListener("listening", ({detail}) => {
+  const mine = detail.on && detail.source === "page" && face.mic;
+  $("talk").textContent = mine ? "Stop talking" : "Talk";
+  $("talk").setAttribute("aria-pressed", mine ? "true" : "false");
+  if (!detail.on && face.mic) face.microphone(false);
+});
+face.addEventListener("partial", ({detail}) => { $("log").textContent = `hearing: ${detail.text}`; });
+face.addEventListener("transcript", ({detail}) => {
+  $("log").textContent = "";
+  remember("you", detail.text, null);
+  heardTurn = `heard-${++chats}`;  // its answer's sentences come with no ref: they join this
+});
+face.addEventListener("barge_in", () => { $("log").textContent = "(you spoke over the face: it stopped)"; });
 face.addEventListener("audio", () => {
   $("start").hidden = true;
   if (stats.state === "connected") $("state").textContent = "connected";
@@ -34,7 +50,9 @@ face.addEventListener("queued", ({detail}) => {
   // a sentence of the face's answer to a chat: its emotion markers are shown on the face,
   // not in the words
   const words = (detail.text || "").replace(/\[[^\]]*\]/g, "").replace(/\s+/g, " ").trim();
-  if (words && typeof detail.ref === "string" && detail.ref.startsWith("chat-")) remember("face", words, detail.ref);
+  // a chat turn of this page's, or of what the microphone heard (sent to everyone, no ref)
+  const ref = typeof detail.ref === "string" && detail.ref.startsWith("chat-") ? detail.ref : detail.ref == null ? heardTurn : null;
+  if (words && ref) remember("face", words, ref);
   else if (detail.text) $("log").textContent = detail.text;
 });
 face.onframe = showCaption;
@@ -105,6 +123,7 @@ function setUp() {
     face.chat(text, ref); remember("you", text, null); $("chat-text").value = "";
   };
   $("interrupt").onclick = () => face.interrupt();
+  $("talk").onclick = () => face.microphone(!face.mic).catch((error) => { $("log").textContent = `microphone: ${error.message}`; });
   const setEmotion = () => face.setEmotion($("emotion").value, Number($("intensity").value) / 100);
   $("emotion").onchange = setEmotion;
   $("intensity").onchange = setEmotion;  // the slider alone sets the emotion shown at its new strength

@@ -246,7 +246,42 @@ export class MimikaFace extends EventTarget {
   chat(text, ref) { this.startAudio(); return this.send({type: "chat", text, ref}); }
   interrupt() { return this.send({type: "interrupt"}); }
   setEmotion(name, intensity = 1) { return this.send({type: "emotion", name, intensity}); }
-  listen(on = true) { return this.send({type: "listen", on}); }
+  listen(on = true) { return this.send({type: "listen", on}); }  // the server's microphone
+
+  async microphone(on = true) {
+    // this page's microphone for the server's listener: 16 kHz int16 over the WebSocket
+    // (binary kind 4, after the page's playout delay as float32: page_mic.py)
+    if (!on) {
+      const mic = this.mic;
+      this.mic = null;
+      if (mic) { mic.stream.getTracks().forEach((t) => t.stop()); mic.context.close(); }
+      return this.send({type: "listen", on: false});
+    }
+    if (this.mic) return true;
+    const stream = await navigator.mediaDevices.getUserMedia({audio: {echoCancellation: true, noiseSuppression: true, channelCount: 1}});
+    const context = new AudioContext();
+    await context.audioWorklet.addModule(this.url("worklet.js"));
+    const node = new AudioWorkletNode(context, "mimika-mic", {numberOfOutputs: 0});
+    context.createMediaStreamSource(stream).connect(node);
+    node.port.onmessage = (e) => {
+      const socket = this.socket;
+      if (!socket || socket.readyState !== WebSocket.OPEN) return;
+      const frame = new ArrayBuffer(8 + e.data.byteLength), view = new DataView(frame);
+      view.setUint8(0, 4);
+      view.setFloat32(4, this.playoutDelay(), true);
+      new Uint8Array(frame, 8).set(new Uint8Array(e.data));
+      socket.send(frame);
+      this.stats.micBytes = (this.stats.micBytes || 0) + frame.byteLength;
+    };
+    if (context.state !== "running") await context.resume();
+    this.mic = {stream, context, node};
+    return this.send({type: "listen", on: true, source: "page"});
+  }
+
+  playoutDelay() {  // how far behind the server what this page plays is heard (s)
+    const now = this.timeline.serverNow(), heard = this.timeline.heard();
+    return now !== null && heard !== null ? Math.max(0, Math.min(10, now - heard)) : this.timeline.delay;
+  }
 
   camera({yaw, pitch, zoom} = {}) {
     // orbit about the head (degrees) and zoom (2: twice as close); {} resets the view
@@ -285,6 +320,7 @@ export class MimikaFace extends EventTarget {
 
   close() {
     this.closed = true;
+    if (this.mic) this.microphone(false);
     if (this.socket) this.socket.close();
     if (this.audio && this.audio.context) this.audio.context.close();
   }

@@ -116,3 +116,46 @@ class MimikaPlayer extends AudioWorkletProcessor {
 }
 
 registerProcessor("mimika-player", MimikaPlayer);
+
+// The page's microphone for the server's listener: the input taken to 16 kHz (a box
+// filter over each output sample's span, then linear steps: speech has little above
+// 8 kHz) and posted as int16 in 20 ms pieces, which the page sends as binary frames.
+const MIC_RATE = 16000;
+const MIC_PIECE = 320;
+
+class MimikaMicrophone extends AudioWorkletProcessor {
+  constructor() {
+    super();
+    this.step = sampleRate / MIC_RATE;  // input samples per output sample
+    this.at = 0;  // position of the next output sample in the input since the last piece
+    this.tail = new Float32Array(0);
+    this.piece = new Int16Array(MIC_PIECE);
+    this.filled = 0;
+  }
+
+  process(inputs) {
+    const input = inputs[0] && inputs[0][0];
+    if (!input) return true;
+    const data = new Float32Array(this.tail.length + input.length);
+    data.set(this.tail); data.set(input, this.tail.length);
+    const half = Math.max(0, Math.floor(this.step / 2));
+    let at = this.at;
+    while (at + half + 1 < data.length) {
+      const centre = Math.floor(at);
+      let sum = 0, n = 0;
+      for (let k = Math.max(0, centre - half); k <= centre + half; k++) { sum += data[k]; n++; }
+      this.piece[this.filled++] = Math.max(-32768, Math.min(32767, Math.round(sum / n * 32767)));
+      if (this.filled === MIC_PIECE) {
+        this.port.postMessage(this.piece.slice().buffer);
+        this.filled = 0;
+      }
+      at += this.step;
+    }
+    const keep = Math.max(0, Math.floor(at) - half);
+    this.tail = data.slice(keep);
+    this.at = at - keep;
+    return true;
+  }
+}
+
+registerProcessor("mimika-mic", MimikaMicrophone);
