@@ -5,6 +5,10 @@
     python tools/bench_web.py --only fps --size 640
     python tools/bench_web.py --only viewers --viewers 1,25,50,100
     python tools/bench_web.py --only load          # first and later visits' bytes, first frame
+    python tools/bench_web.py --only sync --hogs 2 # speech and face under two CPU hogs
+
+sync: headless Chromium speaks sentences with two CPU hogs beside it and the server: the
+utterances heard, the face's drawn minus heard media time over the audible frames, resyncs.
 
 load: headless Chromium opens the page three times in one profile; the browser's resource
 timing gives the bytes on the wire (gzipped, and 304s once its cache holds the files) and
@@ -246,12 +250,63 @@ def first_load(visits: int) -> None:
             model = next((e for e in entries if e[0] == "model.bin"), None)
             first = browser.stats("firstFrameMs")
             label = "first visit" if visit == 0 else f"visit {visit + 1}"
-            model_text = f"model.bin {model[1]} B on the wire ({model[3]} B decoded)" if model else "no model fetch"
+            model_text = (
+                f"model.bin {model[1]} B on the wire ({model[3]} B decoded)" if model else "no model fetch"
+            )
             print(f"load: {label}: {wire} B on the wire over {len(entries)} files ({model_text}); "
                   f"first frame drawn at {first:.0f} ms after navigation")  # fmt: skip
     finally:
         browser.close()
         server.stop()
+
+
+HOG = "import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n"
+
+
+def sync_under_load(hogs: int, sentences: int, codec: str) -> None:
+    """headless Chromium plays `sentences` sentences with `hogs` CPU hogs beside the server
+    and the browser: utterances heard (frames drawn while each was audible), drawn minus
+    heard media time over the audible frames (p50, p95, max), and the page's resyncs."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from web_browser import Browser, wait_drawn
+
+    started = [subprocess.Popen([sys.executable, "-c", HOG.format(seconds=600)]) for _ in range(hogs)]
+    server = Server("-p", "assistant-headless", "--set", f"audio.codec={codec}")
+    browser = Browser()
+    try:
+        browser.open(server.url.replace("ws://", "http://") + "?size=320&autoplay")
+        wait_drawn(browser)
+        browser.wait(lambda: browser.stats("state") == "connected", 120, "the connection")
+        heard, offsets = 0, []
+        texts = [t.strip() + "." for t in TEXT.split(".") if t.strip()][:sentences]
+        for text in texts:
+            browser.js(
+                "mimika.frames = []; mimika.words = []; mimikaSend({type: 'say', text: arguments[0]})", text
+            )
+            count = len(re.sub(r"\[[^\]]*\]", "", text).split())
+            words = browser.wait(
+                lambda c=count: len(browser.stats("words")) >= c and browser.stats("words"), 120
+            )
+            end = words[-1]["end"]
+            browser.wait(
+                lambda e=end: (browser.js("return window.mimika.frames.at(-1)") or {}).get("heard", 0) > e,
+                120,
+            )
+            audible = [f["drawn"] - f["heard"] for f in browser.stats("frames") if f["audible"]]
+            heard += len(audible) >= 3
+            offsets += audible
+        resyncs = browser.stats("resyncs") or []
+        load = os.getloadavg()[0]
+    finally:
+        browser.close()
+        server.stop()
+        for hog in started:
+            hog.kill()
+    ms = sorted(abs(x) * 1000 for x in offsets)
+    p95 = ms[min(len(ms) - 1, int(0.95 * len(ms)))] if ms else float("nan")
+    print(f"sync: {hogs} CPU hogs, load {load:.1f}, {codec}: {heard}/{len(texts)} utterances heard; "
+          f"drawn - heard over {len(ms)} audible frames: p50 {statistics.median(ms) if ms else float('nan'):.1f}, "
+          f"p95 {p95:.1f}, max {max(ms, default=float('nan')):.1f} ms; {len(resyncs)} resyncs")  # fmt: skip
 
 
 class RawViewer:
@@ -360,7 +415,9 @@ def viewers(counts: list[int], window: float) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--only", choices=["wire", "fps", "viewers", "load"], action="append")
+    parser.add_argument("--only", choices=["wire", "fps", "viewers", "load", "sync"], action="append")
+    parser.add_argument("--hogs", type=int, default=2, help="CPU hogs beside the page, for the sync figure")
+    parser.add_argument("--sentences", type=int, default=6, help="sentences spoken, for the sync figure")
     parser.add_argument("--visits", type=int, default=2, help="visits after the first, for the load figure")
     parser.add_argument("--seconds", type=float, default=60.0, help="speech for the wire figure")
     parser.add_argument(
@@ -371,9 +428,12 @@ def main() -> None:
     parser.add_argument("--viewers", default="1,50,100,200", help="viewer counts for the load test")
     parser.add_argument("--window", type=float, default=10.0, help="seconds per viewer count")
     args = parser.parse_args()
-    chosen = args.only or ["load", "wire", "fps", "viewers"]
+    chosen = args.only or ["load", "sync", "wire", "fps", "viewers"]
     if "load" in chosen:
         first_load(args.visits)
+    if "sync" in chosen:
+        for codec in args.codec or ["pcm", "opus"]:
+            sync_under_load(args.hogs, args.sentences, codec)
     if "wire" in chosen:
         for codec in args.codec or ["pcm", "opus"]:
             wire(args.seconds, codec)
