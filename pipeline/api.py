@@ -36,7 +36,7 @@ from .plugins import Deferred, Registry, command_registry, did_you_mean, lazy_at
 if TYPE_CHECKING:  # each loaded on first use, below
     from . import visemes
     from .audio import concat_chunks, read_wav, wav_info, write_wav
-    from .capabilities import Aligned, Aligner, GpuFace, Page, Phonemizer, Recognizer, Shading
+    from .capabilities import Aligned, Aligner, GpuFace, Page, Phonemizer, Recognizer, Shading, VoiceChoice
     from .channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
     from .cli.inputs import read_optional_text
     from .cli.lazy import LazyCommand
@@ -117,6 +117,7 @@ _LAZY: dict[str, str] = {
     "Phonemizer": ".capabilities",
     "Recognizer": ".capabilities",
     "Shading": ".capabilities",
+    "VoiceChoice": ".capabilities",
     "ALL_CHANNELS": ".channels",
     "EXPRESSIONS": ".channels",
     "VISEMES": ".channels",
@@ -308,6 +309,7 @@ __all__ = [
     "TranscriptFormat",
     "Utterance",
     "ViewConfig",
+    "VoiceChoice",
     "Viseme",
     "WallClock",
     "Word",

@@ -275,3 +275,24 @@ def test_chat_without_a_responder_is_an_error():
     server = AssistantServer(assistant=None, options=ServerOptions())  # a chat never reaches the face
     reply = server._answer('{"type": "chat", "text": "hi", "ref": 1}', connection=None)
     assert reply is not None and reply["code"] == "no_responder" and reply["ref"] == 1
+
+
+def test_ready_offers_the_voices_and_voice_switches_them(server):
+    from websockets.sync.client import connect
+
+    with connect(server.url) as ws:
+        ready = json.loads(ws.recv(timeout=30))
+        assert ready["voice"] == "en-us" and "en-gb" in ready["voices"] and "uk" in ready["voices"]
+        replies = []
+        for message in (
+            {"type": "voice", "name": "en-gb", "ref": 1},
+            {"type": "voice", "name": "xx-none", "ref": 2},
+            {"type": "voice", "name": "", "ref": 3},
+            {"type": "voice", "name": "en-us", "ref": 4},
+        ):
+            ws.send(json.dumps(message))
+            replies.append(json.loads(ws.recv(timeout=30)))
+    assert replies[0] == {"type": "voice", "name": "en-gb", "ref": 1}
+    assert replies[1]["type"] == "error" and replies[1]["code"] == "failed" and "xx-none" in replies[1]["message"]
+    assert replies[2]["code"] == "bad_field"
+    assert replies[3]["name"] == "en-us"

@@ -90,6 +90,14 @@ class Chat:
 
 
 @dataclass(frozen=True)
+class Voice:
+    """Speak the utterances to come in another of the synthesizer's voices (`ready` lists them)."""
+
+    name: str
+    ref: Any = None
+
+
+@dataclass(frozen=True)
 class Watch:
     """A web page (`serve --web`) asks for the face's frames and audio as binary frames."""
 
@@ -107,7 +115,7 @@ class Listen:
     source: str = "server"
 
 
-ClientMessage = Say | Interrupt | Cancel | SetEmotion | Ping | Chat | Watch | Listen
+ClientMessage = Say | Interrupt | Cancel | SetEmotion | Ping | Chat | Watch | Listen | Voice
 _FIELDS: dict[str, set[str]] = {
     "say": {"text"},
     "interrupt": set(),
@@ -116,6 +124,7 @@ _FIELDS: dict[str, set[str]] = {
     "ping": set(),
     "chat": {"text"},
     "watch": set(),
+    "voice": {"name"},
     "listen": {"on", "source"},
 }
 
@@ -159,6 +168,11 @@ def parse_message(raw: str | bytes, limits: Limits) -> ClientMessage:
         return Ping(ref)
     if kind == "watch":
         return Watch(ref)
+    if kind == "voice":
+        name = data.get("name")
+        if not isinstance(name, str) or not name.strip() or len(name) > 100:
+            raise ProtocolError("bad_field", "voice: name: required, a voice as `ready` lists them", ref)
+        return Voice(name.strip(), ref)
     if kind == "listen":
         on = data.get("on", True)
         if not isinstance(on, bool):

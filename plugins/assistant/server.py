@@ -21,7 +21,7 @@ from typing import Any
 import websockets
 from websockets.asyncio.server import ServerConnection, serve
 
-from mimika.pipeline.api import ConfigError, MimikaError
+from mimika.pipeline.api import ConfigError, MimikaError, VoiceChoice
 
 from .chat_turns import ChatTurns
 from .events import AssistantEvent, event_to_message
@@ -37,6 +37,7 @@ from .protocol import (
     ProtocolError,
     Say,
     SetEmotion,
+    Voice,
     Watch,
     encode,
     error_event,
@@ -137,6 +138,7 @@ class AssistantServer:
                         "max_queue": self.options.limits.max_queue,
                         "responder": self.responder is not None,
                         "listener": self.voice is not None,
+                        **self._voice_offer(),
                         "web": self.options.web is not None,
                     }
                 )
@@ -211,9 +213,27 @@ class AssistantServer:
         if isinstance(message, SetEmotion):
             assistant.set_emotion(message.name, message.intensity)
             return None
+        if isinstance(message, Voice):
+            synthesizer = self._voices()
+            if synthesizer is None:
+                raise ProtocolError("no_voices", "voice: this server's synthesizer has one voice", message.ref)
+            synthesizer.use_voice(message.name)  # a ConfigError for an unknown one: `failed`
+            return with_ref({"type": "voice", "name": synthesizer.current_voice()}, message.ref)
         if isinstance(message, Ping):
             return with_ref({"type": "pong", "clock": assistant.now(), "time": time.time()}, message.ref)
         raise ProtocolError("bad_type", f"unhandled message {type(message).__name__}")
+
+    def _voice_offer(self) -> dict[str, Any]:
+        synthesizer = self._voices()
+        if synthesizer is None:
+            return {}
+        return {"voices": synthesizer.voice_names(), "voice": synthesizer.current_voice()}
+
+    def _voices(self) -> VoiceChoice | None:
+        """The synthesizer, where its voice can be chosen (the page's voice picker)."""
+        pipeline = getattr(self.assistant, "pipeline", None)
+        synthesizer = getattr(pipeline, "synthesizer", None)
+        return synthesizer if isinstance(synthesizer, VoiceChoice) else None
 
     # --- running ----------------------------------------------------------------------
 

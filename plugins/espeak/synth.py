@@ -171,6 +171,22 @@ class EspeakSynthesizer(Synthesizer["EspeakSynthesizer.Config"]):
         with binding.LOCK:
             return self.engine.voices()
 
+    # --- VoiceChoice (pipeline/capabilities.py): the page's voice picker ---------------------
+
+    def voice_names(self) -> list[str]:
+        """Each voice by its first language, as `mimika voices` lists them (en-us, uk ...)."""
+        names = {v.languages[0] if v.languages else v.identifier for v in self.voices()}
+        return sorted(names)
+
+    def current_voice(self) -> str:
+        return self.config.voice
+
+    def use_voice(self, name: str) -> None:
+        config = self.Config.model_validate({**self.config.model_dump(), "voice": name})  # checks the name
+        with binding.LOCK:
+            self.engine.set_voice(config.voice)
+        self.config = config  # the next utterance's synthesis reads it
+
 
 _DONE = object()
 _EMPTY_SSML = SsmlText("", ())

@@ -24,7 +24,11 @@ face.addEventListener("state", ({detail}) => {
 face.addEventListener("ready", ({detail}) => {
   $("chat-box").hidden = !detail.responder;
   $("talk").hidden = !(detail.responder && detail.listener);  // the page's microphone: a listener hears it
+  const voices = detail.voices || [];
+  $("voice").replaceChildren(...voices.map((name) => new Option(name, name, false, name === detail.voice)));
+  $("voice-pick").hidden = !voices.length;  // a synthesizer whose voice can be chosen (espeak)
 });
+face.addEventListener("voice", ({detail}) => { stats.voice = detail.name; $("voice").value = detail.name; });
 face.addEventListener("listening", ({detail}) => {
   const mine = detail.on && detail.source === "page" && face.mic;
   $("talk").textContent = mine ? "Stop talking" : "Talk";
@@ -127,6 +131,7 @@ function setUp() {
   const setEmotion = () => face.setEmotion($("emotion").value, Number($("intensity").value) / 100);
   $("emotion").onchange = setEmotion;
   $("intensity").onchange = setEmotion;  // the slider alone sets the emotion shown at its new strength
+  $("voice").onchange = () => face.setVoice($("voice").value);
   orbitWithTheMouse();
   // for tests and the console
   window.mimikaFace = face;

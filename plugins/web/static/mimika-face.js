@@ -246,6 +246,7 @@ export class MimikaFace extends EventTarget {
   chat(text, ref) { this.startAudio(); return this.send({type: "chat", text, ref}); }
   interrupt() { return this.send({type: "interrupt"}); }
   setEmotion(name, intensity = 1) { return this.send({type: "emotion", name, intensity}); }
+  setVoice(name) { return this.send({type: "voice", name}); }  // one of `ready`'s voices
   listen(on = true) { return this.send({type: "listen", on}); }  // the server's microphone
 
   async microphone(on = true) {
