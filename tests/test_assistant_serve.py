@@ -293,6 +293,10 @@ def test_ready_offers_the_voices_and_voice_switches_them(server):
             ws.send(json.dumps(message))
             replies.append(json.loads(ws.recv(timeout=30)))
     assert replies[0] == {"type": "voice", "name": "en-gb", "ref": 1}
-    assert replies[1]["type"] == "error" and replies[1]["code"] == "failed" and "xx-none" in replies[1]["message"]
+    assert (
+        replies[1]["type"] == "error"
+        and replies[1]["code"] == "failed"
+        and "xx-none" in replies[1]["message"]
+    )
     assert replies[2]["code"] == "bad_field"
     assert replies[3]["name"] == "en-us"

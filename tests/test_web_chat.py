@@ -80,8 +80,14 @@ def test_the_voice_picker_offers_the_synthesizers_voices_and_switches(page: Brow
     offered = page.js("return [...document.getElementById('voice').options].map(o => o.value)")
     assert "en-us" in offered and "en-gb" in offered and "uk" in offered, offered
     assert page.js("return document.getElementById('voice').value") == "en-us"
-    page.js("const v = document.getElementById('voice'); v.value = 'en-gb'; v.dispatchEvent(new Event('change'));")
+    page.js(
+        "const v = document.getElementById('voice'); v.value = 'en-gb'; v.dispatchEvent(new Event('change'));"
+    )
     page.wait(lambda: page.stats("voice") == "en-gb", 30, "the server to take the voice")
-    page.js("mimikaSend({type: 'interrupt'}); mimika.words = []; mimikaSend({type: 'say', text: 'Good evening.'})")
-    words = page.wait(lambda: [w["text"] for w in page.stats("words")][-2:] == ["Good", "evening"], 60, "its words")
+    page.js(
+        "mimikaSend({type: 'interrupt'}); mimika.words = []; mimikaSend({type: 'say', text: 'Good evening.'})"
+    )
+    words = page.wait(
+        lambda: [w["text"] for w in page.stats("words")][-2:] == ["Good", "evening"], 60, "its words"
+    )
     assert words

@@ -216,7 +216,9 @@ class AssistantServer:
         if isinstance(message, Voice):
             synthesizer = self._voices()
             if synthesizer is None:
-                raise ProtocolError("no_voices", "voice: this server's synthesizer has one voice", message.ref)
+                raise ProtocolError(
+                    "no_voices", "voice: this server's synthesizer has one voice", message.ref
+                )
             synthesizer.use_voice(message.name)  # a ConfigError for an unknown one: `failed`
             return with_ref({"type": "voice", "name": synthesizer.current_voice()}, message.ref)
         if isinstance(message, Ping):
