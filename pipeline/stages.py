@@ -165,8 +165,16 @@ class Renderer(Stage[ConfigT]):
     @abstractmethod
     def open(self, scene: Scene) -> None: ...
 
+    needs_mesh: ClassVar[bool] = True
+    """False: it poses the face itself (the web page tessellates on its GPU), so the live
+    render loop calls draw_pose(time) and the animator tessellates nothing for it."""
+
     @abstractmethod
     def draw(self, mesh: Mesh, time: float) -> None: ...
+
+    def draw_pose(self, time: float) -> None:
+        """The frame at `time` without a mesh (a renderer with needs_mesh False)."""
+        raise NotImplementedError(f"{type(self).__name__} draws meshes (needs_mesh)")
 
     def abort(self) -> None:
         """The run failed: discard partial output (never leave it under the final name)."""

@@ -111,7 +111,10 @@ class FrameLoop:
             on_frame(now)
             drawn = now + self.compensation
             if renderer is not None and self.animator is not None:
-                renderer.draw(self.animator.mesh_at(drawn), drawn)
+                if getattr(renderer, "needs_mesh", True):
+                    renderer.draw(self.animator.mesh_at(drawn), drawn)
+                else:  # it poses the face itself: no tessellation here for nothing
+                    renderer.draw_pose(drawn)
                 swap = getattr(renderer, "last_swap_time", None) or time.monotonic()
                 if getattr(renderer, "should_close", False):
                     stop.set()

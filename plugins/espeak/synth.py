@@ -11,6 +11,7 @@ iterator early stops the synthesis.
 
 from __future__ import annotations
 
+import difflib
 import queue
 import re
 import threading
@@ -99,6 +100,7 @@ class EspeakSynthesizer(Synthesizer["EspeakSynthesizer.Config"]):
         check_not_consuming("espeak voice check")
         with binding.LOCK:
             self.engine.set_voice(cfg.voice)  # validates the voice now, so `mimika check` catches it
+            self._voices = self.engine.voices()  # for the voice picker, read without the lock
 
     def synthesize(self, text: MarkedText | str) -> Iterator[AudioChunk | Event]:
         """Check the text now (errors raise here), then stream chunks and events lazily."""
@@ -173,19 +175,25 @@ class EspeakSynthesizer(Synthesizer["EspeakSynthesizer.Config"]):
 
     # --- VoiceChoice (pipeline/capabilities.py): the page's voice picker ---------------------
 
+    # These never take binding.LOCK, which a synthesis holds to its end: the server's event
+    # loop asks them between utterances and during them alike.
+
     def voice_names(self) -> list[str]:
         """Each voice by its first language, as `mimika voices` lists them (en-us, uk ...)."""
-        names = {v.languages[0] if v.languages else v.identifier for v in self.voices()}
-        return sorted(names)
+        return sorted({v.languages[0] if v.languages else v.identifier for v in self._voices})
 
     def current_voice(self) -> str:
         return self.config.voice
 
     def use_voice(self, name: str) -> None:
-        config = self.Config.model_validate({**self.config.model_dump(), "voice": name})  # checks the name
-        with binding.LOCK:
-            self.engine.set_voice(config.voice)
-        self.config = config  # the next utterance's synthesis reads it
+        """The voice's name is checked here (a +variant where the next utterance is spoken)."""
+        base = name.partition("+")[0].lower()
+        known = {n.lower() for v in self._voices for n in (*v.languages, v.identifier)}
+        if base not in known:
+            close = difflib.get_close_matches(base, sorted(known), n=5, cutoff=0.5)
+            hint = f"; close matches: {', '.join(close)}" if close else ""
+            raise ConfigError(f"espeak has no voice '{name}'{hint} (`mimika voices` lists them all)")
+        self.config = self.Config.model_validate({**self.config.model_dump(), "voice": name})
 
 
 _DONE = object()

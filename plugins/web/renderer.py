@@ -74,9 +74,13 @@ class WebRenderer(Renderer["WebRenderer.Config"]):
     def open(self, scene: Scene) -> None:
         self.frames_sent = 0
 
+    needs_mesh = False  # the page tessellates on its GPU: the live loop calls draw_pose
+
     def draw(self, mesh: Mesh, time: float) -> None:
-        """Called in the render loop's thread, just after the animator posed `time` there,
-        so the animator is not shared with another thread."""
+        self.draw_pose(time)
+
+    def draw_pose(self, time: float) -> None:
+        """Called in the render loop's thread, so the animator is not shared with another."""
         if self.publish is None or self.animator is None or self.clock is None:
             return
         ahead = time + self.config.lead
