@@ -91,3 +91,18 @@ def test_the_voice_picker_offers_the_synthesizers_voices_and_switches(page: Brow
         lambda: [w["text"] for w in page.stats("words")][-2:] == ["Good", "evening"], 60, "its words"
     )
     assert words
+
+
+def test_the_view_picker_turns_the_camera(page: Browser) -> None:
+    def view(name: str):
+        page.js(
+            "const s = document.getElementById('view'); s.value = arguments[0]; s.dispatchEvent(new Event('change'));",
+            name,
+        )
+        drawn = page.stats("drawn")
+        page.wait(lambda: page.stats("drawn") > drawn + 3, 30, "frames in the new view")
+        return page.canvas().astype(float)
+
+    head, profile, back = view("head"), view("profile"), view("head")
+    assert abs(head - profile).mean() > 5.0, "the profile view looks like the front one"
+    assert abs(head - back).mean() < abs(head - profile).mean() / 3, "the head view did not come back"

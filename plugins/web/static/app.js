@@ -6,6 +6,9 @@ import {MimikaFace} from "./mimika-face.js";
 const params = new URLSearchParams(location.search);
 const $ = (id) => document.getElementById(id);
 const HISTORY = 50;  // chat lines kept on the page
+const VIEWS = {  // the View picker's cameras, from the profile's (a bust view waits for the bust: issue 26)
+  head: {}, face: {zoom: 1.5}, "three-quarter": {yaw: -35}, profile: {yaw: -90},
+};
 
 const face = new MimikaFace($("face"), {
   server: location.href,
@@ -132,6 +135,7 @@ function setUp() {
   $("emotion").onchange = setEmotion;
   $("intensity").onchange = setEmotion;  // the slider alone sets the emotion shown at its new strength
   $("voice").onchange = () => face.setVoice($("voice").value);
+  $("view").onchange = () => face.camera(VIEWS[$("view").value]);
   orbitWithTheMouse();
   // for tests and the console
   window.mimikaFace = face;
