@@ -63,12 +63,14 @@ def test_the_intensity_slider_alone_sets_the_emotions_strength(page: Browser) ->
     page.js(
         "const s = document.getElementById('intensity'); s.value = '30';s.dispatchEvent(new Event('change'));"
     )
-    last = page.wait(
-        lambda: (e := page.stats("emotions")[-1]) and abs(e["intensity"] - 0.3) < 1e-6 and e,
+    # (a reply still being spoken may set its own markers' emotions meanwhile: look for this one)
+    page.wait(
+        lambda: any(
+            e["name"] == "sadness" and abs(e["intensity"] - 0.3) < 1e-6 for e in page.stats("emotions")
+        ),
         30,
-        "the new intensity",
+        "sadness at the slider's 30%",
     )
-    assert last["name"] == "sadness"
 
 
 def test_the_page_loads_without_console_errors(page: Browser) -> None:

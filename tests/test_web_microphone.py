@@ -7,17 +7,24 @@ A real server and headless Chromium."""
 from __future__ import annotations
 
 import budgets
+import numpy as np
 from serve_process import ServeProcess
 from test_listen_wav import PHRASES
 from virtual_mic import espeak_wav
 from web_browser import Browser, need_chromium, wait_drawn
+
+from mimika.pipeline.audio import read_wav, write_wav
 
 pytestmark = budgets.MICROPHONE
 
 
 def test_the_page_talks_to_the_face_through_its_own_microphone(tmp_path) -> None:
     need_chromium()
-    wav = espeak_wav(tmp_path / "hello.wav", "Hello.")
+    # "Hello." after 4 s of silence: the fake device plays the file from when the page opens
+    # it, and a loaded page takes a while more to start its worklet (it missed the word)
+    samples, rate = read_wav(espeak_wav(tmp_path / "said.wav", "Hello."))
+    wav = tmp_path / "hello.wav"
+    write_wav(wav, np.concatenate([np.zeros(4 * rate, np.float32), samples]), rate)
     phrases = "[" + ", ".join(PHRASES) + "]"
     server = ServeProcess(
         "-p", "assistant-headless", "--web",

@@ -32,11 +32,13 @@ face.addEventListener("ready", ({detail}) => {
   $("voice-pick").hidden = !voices.length;  // a synthesizer whose voice can be chosen (espeak)
 });
 face.addEventListener("voice", ({detail}) => { stats.voice = detail.name; $("voice").value = detail.name; });
+function showTalk() {
+  $("talk").textContent = face.mic ? "Stop talking" : "Talk";
+  $("talk").setAttribute("aria-pressed", face.mic ? "true" : "false");
+}
 face.addEventListener("listening", ({detail}) => {
-  const mine = detail.on && detail.source === "page" && face.mic;
-  $("talk").textContent = mine ? "Stop talking" : "Talk";
-  $("talk").setAttribute("aria-pressed", mine ? "true" : "false");
-  if (!detail.on && face.mic) face.microphone(false);
+  // the server stopped hearing this page (it ended, or another microphone took over)
+  if (face.mic && !(detail.on && detail.source === "page")) face.microphone(false).then(showTalk);
 });
 face.addEventListener("partial", ({detail}) => { $("log").textContent = `hearing: ${detail.text}`; });
 face.addEventListener("transcript", ({detail}) => {
@@ -130,7 +132,7 @@ function setUp() {
     face.chat(text, ref); remember("you", text, null); $("chat-text").value = "";
   };
   $("interrupt").onclick = () => face.interrupt();
-  $("talk").onclick = () => face.microphone(!face.mic).catch((error) => { $("log").textContent = `microphone: ${error.message}`; });
+  $("talk").onclick = () => face.microphone(!face.mic).then(showTalk, (error) => { $("log").textContent = `microphone: ${error.message}`; });
   const setEmotion = () => face.setEmotion($("emotion").value, Number($("intensity").value) / 100);
   $("emotion").onchange = setEmotion;
   $("intensity").onchange = setEmotion;  // the slider alone sets the emotion shown at its new strength

@@ -260,6 +260,8 @@ export class MimikaFace extends EventTarget {
     }
     if (this.mic) return true;
     const stream = await navigator.mediaDevices.getUserMedia({audio: {echoCancellation: true, noiseSuppression: true, channelCount: 1}});
+    // the server listens before the first piece comes (a piece before it would be refused)
+    if (!this.send({type: "listen", on: true, source: "page"})) throw new Error("not connected to the server");
     const context = new AudioContext();
     await context.audioWorklet.addModule(this.url("worklet.js"));
     const node = new AudioWorkletNode(context, "mimika-mic", {numberOfOutputs: 0});
@@ -276,7 +278,7 @@ export class MimikaFace extends EventTarget {
     };
     if (context.state !== "running") await context.resume();
     this.mic = {stream, context, node};
-    return this.send({type: "listen", on: true, source: "page"});
+    return true;
   }
 
   playoutDelay() {  // how far behind the server what this page plays is heard (s)
