@@ -37,6 +37,7 @@ if TYPE_CHECKING:  # each loaded on first use, below
     from . import visemes
     from .audio import concat_chunks, read_wav, wav_info, write_wav
     from .capabilities import Aligned, Aligner, GpuFace, Page, Phonemizer, Recognizer, Shading, VoiceChoice
+    from .capture import CAPTURE_RATE, CaptureBlock, CaptureSource
     from .channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
     from .cli.inputs import read_optional_text
     from .cli.lazy import LazyCommand
@@ -118,6 +119,9 @@ _LAZY: dict[str, str] = {
     "Recognizer": ".capabilities",
     "Shading": ".capabilities",
     "VoiceChoice": ".capabilities",
+    "CAPTURE_RATE": ".capture",
+    "CaptureBlock": ".capture",
+    "CaptureSource": ".capture",
     "ALL_CHANNELS": ".channels",
     "EXPRESSIONS": ".channels",
     "VISEMES": ".channels",
@@ -231,6 +235,7 @@ def __getattr__(name: str) -> object:
 
 __all__ = [
     "ALL_CHANNELS",
+    "CAPTURE_RATE",
     "DEFAULT_SAMPLE_RATE",
     "ENV_PREFIX",
     "EXPRESSIONS",
@@ -247,6 +252,8 @@ __all__ = [
     "Break",
     "BuildContext",
     "CameraConfig",
+    "CaptureBlock",
+    "CaptureSource",
     "Clock",
     "ConfigError",
     "ConfigT",

@@ -16,7 +16,15 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
-from mimika.pipeline.api import BuildContext, ConfigError, PluginError, Profile, Registry, validate_section
+from mimika.pipeline.api import (
+    BuildContext,
+    CaptureSource,
+    ConfigError,
+    PluginError,
+    Profile,
+    Registry,
+    validate_section,
+)
 
 log = logging.getLogger(__name__)
 
@@ -58,7 +66,7 @@ class VoiceInput:
         on_turn: Callable[[str], None],
         on_barge_in: Callable[[], None] | None = None,
         on_event: Callable[[Any], None] | None = None,
-        source: Any = None,
+        source: CaptureSource | None = None,
     ) -> None:
         """`source`: where the audio comes from instead of the listener's own (a page's
         microphone: page_mic.py)."""

@@ -15,12 +15,12 @@ from __future__ import annotations
 import contextlib
 import queue
 import struct
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-RATE = 16000
+from mimika.pipeline.api import CAPTURE_RATE, CaptureBlock, CaptureSource
+
 KIND = 4
 HEADER = struct.Struct("<B3xf")
 MAX_DELAY = 10.0
@@ -28,22 +28,16 @@ MAX_QUEUED = 3000
 """Blocks (of one message each, 20 ms) held for a recognizer that fell behind: 60 s."""
 
 
-@dataclass(frozen=True)
-class CapturedBlock:
-    samples: np.ndarray
-    """int16, mono, at RATE."""
-    captured: float
-    """Monotonic time (the server's) its first sample was heard at the page, less the delay."""
-
-
-class PageMicrophone:
-    """A listener's source fed by one page's binary frames; the listener's thread reads."""
+class PageMicrophone(CaptureSource):
+    """A listener's source fed by one page's binary frames; the listener's thread reads.
+    A block's `captured` is the server's monotonic time it was heard at the page, less
+    the page's delay."""
 
     name = "page"
 
     def __init__(self, connection: Any) -> None:
         self.connection = connection
-        self._blocks: queue.Queue[CapturedBlock | None] = queue.Queue(MAX_QUEUED)
+        self._blocks: queue.Queue[CaptureBlock | None] = queue.Queue(MAX_QUEUED)
         self._closed = False
         self.dropped = 0
 
@@ -57,14 +51,14 @@ class PageMicrophone:
         if self._closed:
             return None
         samples = np.frombuffer(data, "<i2", offset=HEADER.size).astype(np.int16)
-        block = CapturedBlock(samples, arrived - len(samples) / RATE - delay)
+        block = CaptureBlock(samples, arrived - len(samples) / CAPTURE_RATE - delay)
         try:
             self._blocks.put_nowait(block)
         except queue.Full:
             self.dropped += 1
         return None
 
-    def read(self) -> CapturedBlock | None:
+    def read(self) -> CaptureBlock | None:
         block = self._blocks.get()
         return None if self._closed else block
 

@@ -109,8 +109,7 @@ class Listener(ABC, Generic[ConfigT]):
     def start(self, on_event: EventCallback, sink: Any = None, source: Source | None = None) -> None:
         """Open the source and listen in a thread; `sink` is the live sink Mimika speaks
         through (its writes are watched for barge-in gating), or None. `source`: audio from
-        elsewhere instead of the section's (anything with read() of blocks of 16 kHz int16
-        `samples` and their `captured` time, and close(): a web page's microphone)."""
+        elsewhere instead of the section's (a web page's microphone)."""
         cfg = cast(ListenerConfig, self.config)
         path = self.context.resolve(cfg.path) if cfg.path else None
         self.source = source or open_source(
