@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 from serve_process import ServeProcess
-from web_browser import Browser, need_chromium, wait_drawn
+from web_browser import Browser, need_chromium, wait_drawn, wait_heard
 
 pytestmark = [pytest.mark.timeout(300), pytest.mark.slow]
 
@@ -51,8 +51,7 @@ def test_every_utterance_is_heard_under_two_cpu_hogs(hogs) -> None:
             words = browser.wait(lambda t=text: len(browser.stats("words")) >= len(t.split()) and browser.stats("words"),
                                  120, "every word's caption")  # fmt: skip
             end = words[-1]["end"]
-            browser.wait(lambda e=end: (browser.js("return window.mimika.frames.at(-1)") or {}).get("heard", 0) > e,
-                         120, "the last word to be heard")  # fmt: skip
+            wait_heard(browser, end, 120, "the last word to be heard")
             after = browser.js("return window.mimikaAudioLast()")
             received, heard = after["received"] - before["received"], after["heard"] - before["heard"]
             # heard, if not every sample: with a third hog here 4-6% of a first sentence went
@@ -128,5 +127,4 @@ def say_and_hear(browser: Browser, text: str | None) -> None:
         lambda: len(browser.stats("words")) >= count and browser.stats("words"), 60, "the captions"
     )
     end = words[-1]["end"]
-    browser.wait(lambda: (browser.js("return window.mimika.frames.at(-1)") or {}).get("heard", 0) > end + 0.2,
-                 60, "the last word to be heard")  # fmt: skip
+    wait_heard(browser, end + 0.2, 60, "the last word to be heard")

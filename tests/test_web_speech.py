@@ -15,7 +15,7 @@ import budgets
 import numpy as np
 import pytest
 from serve_process import ServeProcess
-from web_browser import Browser, need_chromium, wait_drawn
+from web_browser import Browser, need_chromium, wait_drawn, wait_heard
 
 pytestmark = budgets.BROWSER
 
@@ -60,8 +60,7 @@ def warm_up(browser: Browser) -> None:
     say(browser, "Hello there, this is a first sentence to warm up.")
     browser.wait(lambda: len(browser.stats("words")) >= 9, 40, "the warm-up's words")
     end = browser.stats("words")[-1]["end"]
-    browser.wait(lambda: (browser.js("return window.mimika.frames.at(-1)") or {}).get("heard", 0) > end + 0.3,
-                 40, "the warm-up to be heard")  # fmt: skip
+    wait_heard(browser, end + 0.3, 40, "the warm-up to be heard")
 
 
 def say(browser: Browser, text: str) -> None:
@@ -74,8 +73,7 @@ def test_speech_plays_in_sync_and_captions_arrive_with_their_words(page: Browser
     page.wait(lambda: page.stats("audioRunning"), 30, "the AudioContext to run")
     page.wait(lambda: len(page.stats("words")) >= len(WORDS), 40, "every word's caption")
     heard_end = page.stats("words")[-1]["end"]
-    page.wait(lambda: (page.js("return window.mimika.frames.at(-1)") or {}).get("heard", 0) > heard_end, 40,
-              "the last word to be heard")  # fmt: skip
+    wait_heard(page, heard_end, 40, "the last word to be heard")
     frames = [f for f in page.stats("frames") if f["audible"]]
     assert len(frames) >= 10, f"only {len(frames)} frames drawn while speech was heard"
     offsets = np.array([f["drawn"] - f["heard"] for f in frames])

@@ -107,6 +107,15 @@ def wait_drawn(browser: Browser, frames: int = 3) -> None:
     browser.wait(lambda: browser.stats("drawn") >= start + frames, what="frames to be drawn")
 
 
+def wait_heard(
+    browser: Browser, time: float, timeout: float = 60.0, what: str = "the speech to be heard"
+) -> None:
+    """The page has drawn a frame once media `time` (s) was heard (the worklet's report)."""
+    browser.wait(
+        lambda: (browser.js("return window.mimika.frames.at(-1)") or {}).get("heard", 0) > time, timeout, what
+    )
+
+
 def offline_image(
     profile: str, overrides: list[str], weights: dict[str, float], size: int
 ) -> tuple[np.ndarray, list[float]]:

@@ -268,7 +268,7 @@ def sync_under_load(hogs: int, sentences: int, codec: str) -> None:
     and the browser: utterances heard (frames drawn while each was audible), drawn minus
     heard media time over the audible frames (p50, p95, max), and the page's resyncs."""
     sys.path.insert(0, str(ROOT / "tests"))
-    from web_browser import Browser, wait_drawn
+    from web_browser import Browser, wait_drawn, wait_heard
 
     started = [subprocess.Popen([sys.executable, "-c", HOG.format(seconds=600)]) for _ in range(hogs)]
     server = Server("-p", "assistant-headless", "--set", f"audio.codec={codec}")
@@ -288,10 +288,7 @@ def sync_under_load(hogs: int, sentences: int, codec: str) -> None:
                 lambda c=count: len(browser.stats("words")) >= c and browser.stats("words"), 120
             )
             end = words[-1]["end"]
-            browser.wait(
-                lambda e=end: (browser.js("return window.mimika.frames.at(-1)") or {}).get("heard", 0) > e,
-                120,
-            )
+            wait_heard(browser, end, 120)
             audible = [f["drawn"] - f["heard"] for f in browser.stats("frames") if f["audible"]]
             heard += len(audible) >= 3
             offsets += audible
