@@ -36,7 +36,17 @@ from .plugins import Deferred, Registry, command_registry, did_you_mean, lazy_at
 if TYPE_CHECKING:  # each loaded on first use, below
     from . import visemes
     from .audio import concat_chunks, read_wav, wav_info, write_wav
-    from .capabilities import Aligned, Aligner, GpuFace, Page, Phonemizer, Recognizer, Shading, VoiceChoice
+    from .capabilities import (
+        Aligned,
+        Aligner,
+        GpuFace,
+        Page,
+        Phonemizer,
+        Recognizer,
+        ScreenDetail,
+        Shading,
+        VoiceChoice,
+    )
     from .capture import CAPTURE_RATE, CaptureBlock, CaptureSource
     from .channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
     from .cli.inputs import read_optional_text
@@ -103,7 +113,7 @@ if TYPE_CHECKING:  # each loaded on first use, below
         pick_writer,
         write_transcript,
     )
-    from .view import CameraConfig, LightConfig, LightsConfig, ViewConfig
+    from .view import CameraConfig, LightConfig, LightsConfig, ViewConfig, pixel_size
 
 _LAZY: dict[str, str] = {
     "visemes": "",
@@ -117,6 +127,7 @@ _LAZY: dict[str, str] = {
     "Page": ".capabilities",
     "Phonemizer": ".capabilities",
     "Recognizer": ".capabilities",
+    "ScreenDetail": ".capabilities",
     "Shading": ".capabilities",
     "VoiceChoice": ".capabilities",
     "CAPTURE_RATE": ".capture",
@@ -218,6 +229,7 @@ _LAZY: dict[str, str] = {
     "LightConfig": ".view",
     "LightsConfig": ".view",
     "ViewConfig": ".view",
+    "pixel_size": ".view",
 }
 """Each lazily loaded name and its module ("" for a module of the framework itself)."""
 
@@ -300,6 +312,7 @@ __all__ = [
     "Registry",
     "Renderer",
     "Scene",
+    "ScreenDetail",
     "Sentence",
     "Shading",
     "SpeakPiece",
@@ -352,6 +365,7 @@ __all__ = [
     "parse_marked_text",
     "pick_format",
     "pick_writer",
+    "pixel_size",
     "read_limited",
     "read_optional_text",
     "read_wav",

@@ -104,6 +104,14 @@ class VoiceChoice(Protocol):
         ...
 
 
+@runtime_checkable
+class ScreenDetail(Protocol):
+    """An animator that fits its triangles to the picture: told how large a pixel is at the
+    face before its topology is asked for, it draws no detail smaller than the screen shows."""
+
+    def set_pixel_size(self, metres: float) -> None: ...
+
+
 class Page(Protocol):
     """A page the assistant's server serves beside its protocol, and its viewers."""
 

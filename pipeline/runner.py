@@ -27,6 +27,7 @@ from .signals import Interrupted
 from .stages import Animator, AudioSink, BuildContext, Mapper, Renderer, Stage, Synthesizer
 from .text import MarkedText
 from .transcript import Transcript
+from .view import fit_detail
 
 log = logging.getLogger(__name__)
 
@@ -173,6 +174,7 @@ def run_offline(pipeline: Pipeline, text: MarkedText, progress: Progress | None 
 
     frames = max(1, math.ceil(duration * fps - 1e-9))
     audio = AudioTrack(samples, sample_rate) if chunks else None
+    fit_detail(pipeline.animator, pipeline.renderer)
     scene = Scene(parts=pipeline.animator.topology(), duration=frames / fps, audio=audio)
     started = time.perf_counter()
     pipeline.renderer.open(scene)

@@ -4,6 +4,7 @@ too (its Config subclasses ViewConfig)."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Literal
 
@@ -85,3 +86,18 @@ class ViewConfig(Renderer.Config):
     @classmethod
     def _size_in_range(cls, value: tuple[int, int]) -> tuple[int, int]:
         return _check_size(value)
+
+
+def pixel_size(view: ViewConfig) -> float:
+    """Metres a pixel spans at the camera's target: what the eye can tell apart there."""
+    camera = view.camera
+    return 2.0 * camera.distance * math.tan(math.radians(camera.fov) / 2.0) / view.size[1]
+
+
+def fit_detail(animator: object, renderer: Renderer) -> None:
+    """Tell an animator that fits its triangles to the picture (ScreenDetail) how large the
+    renderer's pixels are, before the scene takes its topology."""
+    from .capabilities import ScreenDetail
+
+    if isinstance(animator, ScreenDetail) and isinstance(renderer.config, ViewConfig):
+        animator.set_pixel_size(pixel_size(renderer.config))

@@ -42,8 +42,9 @@ def model() -> HeadModel:
 @pytest.fixture(scope="module")
 def animator() -> NurbsAnimator:
     return NurbsAnimator(
-        NurbsAnimator.Config(model="ict", tessellation=48), BuildContext(registry=load_registry())
-    )
+        NurbsAnimator.Config(model="ict", tessellation=48, detail="uniform"),
+        BuildContext(registry=load_registry()),
+    )  # the paper's grid (tests/test_nurbs_detail.py has the adaptive one)
 
 
 def track_with(values: dict[str, float], at: float = 1.0) -> FaceTrack:
@@ -181,7 +182,7 @@ def test_identities_change_the_face_and_keep_the_targets_working() -> None:
     registry = load_registry()
 
     def face(identity: object, weights: dict[str, float]) -> np.ndarray:
-        config = NurbsAnimator.Config(model="ict", tessellation=24, identity=identity)
+        config = NurbsAnimator.Config(model="ict", tessellation=24, identity=identity, detail="uniform")
         return posed(NurbsAnimator(config, BuildContext(registry=registry)), weights)["face"][:, :3]
 
     base, seeded, again = face(None, {}), face({"seed": 3}, {}), face({"seed": 3}, {})

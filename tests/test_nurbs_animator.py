@@ -23,8 +23,9 @@ from mimika.plugins.nurbs.blend import midpoint_blend_reference
 @pytest.fixture(scope="module")
 def animator() -> NurbsAnimator:
     return NurbsAnimator(
-        NurbsAnimator.Config(model="classic", tessellation=48), BuildContext(registry=load_registry())
-    )
+        NurbsAnimator.Config(model="classic", tessellation=48, detail="uniform"),
+        BuildContext(registry=load_registry()),
+    )  # the paper's grid (tests/test_nurbs_detail.py has the adaptive one)
 
 
 def track_with(values: dict[str, float], at: float = 1.0) -> FaceTrack:
@@ -66,14 +67,14 @@ def test_mesh_matches_topology(animator: NurbsAnimator) -> None:
 
 
 def test_without_a_track_the_pose_is_neutral() -> None:
-    a = NurbsAnimator(NurbsAnimator.Config(model="classic", tessellation=32))
+    a = NurbsAnimator(NurbsAnimator.Config(model="classic", tessellation=32, detail="uniform"))
     want = a.model.head.surface().tessellator(32, 32).evaluate()
     np.testing.assert_array_equal(a.mesh_at(3.0).vertices[0], want)
     np.testing.assert_array_equal(a.mesh_at(3.0).model, np.eye(4, dtype=np.float32))
 
 
 def test_visemes_from_the_track_open_and_close_the_mouth() -> None:
-    a = NurbsAnimator(NurbsAnimator.Config(model="classic", tessellation=64))
+    a = NurbsAnimator(NurbsAnimator.Config(model="classic", tessellation=64, detail="uniform"))
     a.bind(track_with({"aa": 1.0}))
     closed_at_start = lip_opening(a, a.mesh_at(0.0))
     assert lip_opening(a, a.mesh_at(1.0)) > closed_at_start + 0.012
@@ -100,7 +101,9 @@ def test_closure_keeps_the_lips_of_pp_under_a_smile(animator: NurbsAnimator) -> 
 
 
 def test_midpoint_blending_follows_definition_3() -> None:
-    a = NurbsAnimator(NurbsAnimator.Config(model="classic", tessellation=16, blend="midpoint"))
+    a = NurbsAnimator(
+        NurbsAnimator.Config(model="classic", tessellation=16, blend="midpoint", detail="uniform")
+    )
     weights = {"aa": 0.7, "ou": 0.2, "joy": 0.6}
     got = a.pose(weights).reshape(-1, 3)
     base = a.base.reshape(-1, 3)
@@ -199,7 +202,10 @@ def test_a_third_party_head_registers_through_the_hook(tmp_path: Path) -> None:
     plugin.mimika_face_models = mimika_face_models
     registry = load_registry(extra_plugins=[("myheads", plugin)])
     assert registry.get("face_model", "other").plugin == "myheads"
-    a = NurbsAnimator(NurbsAnimator.Config(model="other", tessellation=16), BuildContext(registry=registry))
+    a = NurbsAnimator(
+        NurbsAnimator.Config(model="other", tessellation=16, detail="uniform"),
+        BuildContext(registry=registry),
+    )
     assert a.topology()[0].vertex_count == 256
 
 

@@ -63,9 +63,18 @@ def floor_seconds(frames: int, folder: Path) -> float:
     return time.perf_counter() - started
 
 
-def main_job(model: str, text: str, folder: Path, tessellation: int | None) -> tuple[float, int]:
-    """Wall seconds and frames for the default profile's render of `text` with `model`."""
+def head_spec(spec: str) -> tuple[str, str | None]:
+    """'ict' or 'ict:uniform': a model, and the animator's detail if given."""
+    model, _, detail = spec.partition(":")
+    return model, detail or None
+
+
+def main_job(spec: str, text: str, folder: Path, tessellation: int | None) -> tuple[float, int]:
+    """Wall seconds and frames for the default profile's render of `text` with head `spec`."""
+    model, detail = head_spec(spec)
     overrides = [f"animator.model={model}", f"renderer.path={folder / (model + '.mp4')}"]
+    if detail:
+        overrides.append(f"animator.detail={detail}")
     if tessellation:
         overrides.append(f"animator.tessellation={tessellation}")
     pipeline = build_pipeline("default", overrides)
@@ -77,10 +86,10 @@ def main_job(model: str, text: str, folder: Path, tessellation: int | None) -> t
     return time.perf_counter() - started, result.frames
 
 
-def animator(model: str, tessellation: int, seconds: float) -> NurbsAnimator:
-    a = NurbsAnimator(
-        NurbsAnimator.Config(model=model, tessellation=tessellation), BuildContext(registry=load_registry())
-    )
+def animator(spec: str, tessellation: int, seconds: float) -> NurbsAnimator:
+    model, detail = head_spec(spec)
+    config = NurbsAnimator.Config(model=model, tessellation=tessellation, detail=detail or "adaptive")
+    a = NurbsAnimator(config, BuildContext(registry=load_registry()))
     a.bind(speech_like_track(seconds))
     return a
 
@@ -147,21 +156,21 @@ def skin_tessellation(models: list[str], tessellation: int, frames: int = 300) -
     jobs = []
     for model in models:
         a = animator(model, tessellation, 1.0)
-        sizes = {p.name: p.vertex_count for p in a.topology()}
         skins = [p for p in a.model.parts if p.kind in ("head", "skin")]
         rng = np.random.default_rng(0)
         work = []
         for part in skins:
-            side = round(np.sqrt(sizes[part.name]))
-            tess = part.surface().tessellator(side, side)
+            tess = a._tess[part.name]  # the animator's: an adaptive part's finest grid
             net = part.control + rng.normal(0.0, 1e-4, part.control.shape)  # a posed net
-            work.append((tess, net, np.empty((tess.vertex_count, 6), np.float32)))
+            work.append((tess, net, np.empty((tess.vertex_count, 6), np.float32), a.drawn_rows(part.name)))
         jobs.append((model, work, []))
     for _ in range(frames):
         for _, work, times in jobs:
             started = time.perf_counter()
-            for tess, net, out in work:
+            for tess, net, out, rows in work:
                 tess.evaluate(net, out=out)
+                if rows is not None:  # and the rows drawn taken out of it
+                    np.take(out, rows, axis=0)
             times.append(1000 * (time.perf_counter() - started))
     return {model: statistics.median(times) for model, _, times in jobs}
 
@@ -229,8 +238,11 @@ def main() -> None:
     )
     parser.add_argument("--seconds", type=float, default=40.0, help="about this much speech in the main job")
     parser.add_argument("--runs", type=int, default=3)
-    parser.add_argument("--models", nargs="+", default=["classic", "ict"])
-    parser.add_argument("--tessellation", type=int, default=80, help="the default profile's")
+    parser.add_argument(
+        "--models", nargs="+", default=["classic", "ict:uniform", "ict"],
+        help="heads, each a model with an optional :uniform or :adaptive detail",
+    )  # fmt: skip
+    parser.add_argument("--tessellation", type=int, default=64, help="the default profile's")
     parser.add_argument("--split-frames", type=int, default=150)
     parser.add_argument("--window", action="store_true", help="also time the window under Xvfb")
     parser.add_argument("--window-seconds", type=float, default=10.0)

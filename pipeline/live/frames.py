@@ -20,6 +20,7 @@ from ..clock import Clock
 from ..errors import StageError
 from ..scene import Scene
 from ..stages import Animator, Renderer
+from ..view import fit_detail
 from .config import LiveConfig
 
 log = logging.getLogger(__name__)
@@ -48,6 +49,7 @@ class FrameLoop:
         if renderer is None or animator is None:
             return
         try:
+            fit_detail(animator, renderer)
             renderer.open(Scene(parts=animator.topology(), duration=None))
         except StageError as exc:
             raise StageError(f"{exc}; {NULL_RENDERER_HINT}") from None

@@ -23,14 +23,18 @@ from mimika.pipeline.api import (
     VISEMES,
     Animator,
     BuildContext,
+    CameraConfig,
     ConfigError,
     FaceTrack,
     Mesh,
     PartTopology,
     StageConfig,
+    ViewConfig,
+    pixel_size,
 )
 
 from .blend import midpoint_blend, weighted_pose
+from .detail import DetailTree, detail_tree, fixed_vertices, grid_side
 from .model import HeadModel, Part, builtin_model_paths, load_model
 from .primitives import PIVOT, lid_net, rotation
 from .rig import RECIPES, ArkitRig, apply_identity, identity_coefficients
@@ -39,6 +43,9 @@ from .texture import photo_texture
 from .topology import part_topologies
 
 _ACTIVE = 1e-4
+PORTRAIT_PIXEL = pixel_size(ViewConfig(camera=CameraConfig(distance=0.58)))
+"""Metres a pixel spans at the face in the default profile's portrait (640 x 640, 0.58 m
+away, 30 degrees): the adaptive tolerance's unit until a renderer says otherwise."""
 
 
 class IdentitySeed(StageConfig):
@@ -52,7 +59,16 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         model: str = "head"
         """A face model registered through `mimika_face_models`, or a path to a .npz file."""
         tessellation: int = Field(96, ge=4, le=1024)
-        """Vertices per side of the head's uniform tessellation."""
+        """Vertices per side of the head's uniform tessellation (with `detail: adaptive`, the
+        finest grid is the next 2^k + 1 up)."""
+        detail: Literal["adaptive", "uniform"] = "adaptive"
+        """adaptive: a skin surface's triangles are merged where the surface is flat enough
+        in every pose (plugins/nurbs/detail.py); uniform: the paper's grid, every cell drawn."""
+        tolerance: float = Field(1.0, gt=0.0)
+        """adaptive: the largest gap left between the surface and its triangles, in pixels of
+        the renderer's view (or of a 640 x 640 portrait for a renderer without one)."""
+        angle_tolerance: float = Field(5.0, gt=0.0)
+        """adaptive: the largest angle, in degrees, between a normal and the interpolated one."""
         blend: Literal["weighted", "midpoint"] = "weighted"
         texture: str | None = None
         """A frontal photo to map onto the face instead of the built-in skin texture."""
@@ -82,7 +98,7 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         if self.model.info.get("rig") == "arkit":
             recipes = self.context.resolve(cfg.recipes) if cfg.recipes else RECIPES
             self.rig = ArkitRig(self.model, recipes)
-        size = _skin_size(head, cfg.tessellation)
+        size = self._grid_side(head)
         self._head_tess = head.surface().tessellator(size, size)
         self._sizes: dict[str, tuple[int, int]] = {head.name: (size, size)}
         self._tess = {head.name: self._head_tess}
@@ -93,7 +109,7 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
                 self._sizes[part.name] = (part.control.shape[0], 1)
                 continue
             if part.kind == "skin":
-                skin = _skin_size(part, cfg.tessellation)
+                skin = self._grid_side(part)
                 self._sizes[part.name] = (skin, skin)
                 self._tess[part.name] = part.surface().tessellator(skin, skin)
                 continue
@@ -114,11 +130,53 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         self._values: np.ndarray | None = None
         self._gpu_layout: Any = None
         """plugins/nurbs/gpu.py's FrameLayout, once the web renderer asks for frames."""
-        photo = None
+        self._photo = None
         if cfg.texture:
-            photo = photo_texture(self.context.resolve(cfg.texture), self._head_tess.evaluate()[:, :3])
-        self._topology = part_topologies(self.model, self._sizes, photo)
+            self._photo = photo_texture(self.context.resolve(cfg.texture), self._head_tess.evaluate()[:, :3])
         self._welds, self._weld_frames = weld_seams(self.model, self.rig, self._sizes, self._tess)
+        self._detail: dict[str, DetailTree] = {}
+        if cfg.detail == "adaptive":
+            welded = {slot: weld.vertex for slot, _, weld in self._welds}
+            for slot, part in enumerate(self.model.parts):
+                if part.kind in ("head", "skin"):
+                    tess = self._tess[part.name]
+                    forced = fixed_vertices(tess, part.texture, welded.get(slot))
+                    self._detail[part.name] = detail_tree(self._extreme_poses(slot), forced)
+        self._pixel_size = PORTRAIT_PIXEL
+        self._topology: tuple[PartTopology, ...] | None = None
+        self._drawn: dict[str, np.ndarray] = {}
+        """Per adaptive part, the rows of its grid that its triangles use (what mesh_at gives)."""
+        self._grids = {
+            name: np.empty((self._tess[name].vertex_count, 6), np.float32) for name in self._detail
+        }
+        """Per adaptive part, its whole grid, evaluated and welded before the drawn rows are taken."""
+
+    def _grid_side(self, part: Part) -> int:
+        side = _skin_size(part, self.config.tessellation)
+        return grid_side(side) if self.config.detail == "adaptive" else side
+
+    def _extreme_poses(self, slot: int) -> np.ndarray:
+        """(P, vertices, 6) of skin part `slot` in its neutral pose and with each target at
+        full weight: where the adaptive triangulation must hold."""
+        part = self.model.parts[slot]
+        tess = self._tess[part.name]
+        if self.rig is not None:
+            rig = self.rig
+            skin = [p.name for p in rig.skin].index(part.name)
+            arkit = np.eye(len(rig.names) + 1, len(rig.names))  # each target, then none
+
+            def net(k: int) -> np.ndarray:
+                return rig.net(rig.skin_pose(arkit[k]), skin)  # a view of the rig's buffer
+
+            count = len(arkit)
+        else:
+            deltas = np.vstack([self.viseme_deltas, self.emotion_deltas, np.zeros((1, self.base.size))])
+
+            def net(k: int) -> np.ndarray:
+                return self.base + deltas[k].reshape(self.shape)
+
+            count = len(deltas)
+        return np.stack([tess.evaluate(net(k)).copy() for k in range(count)])
 
     # -- set-up ------------------------------------------------------------------------
 
@@ -170,7 +228,25 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         self._values = np.empty(len(track.channels))
 
     def topology(self) -> tuple[PartTopology, ...]:
+        if self._topology is None:
+            cfg = self.config
+            distance = cfg.tolerance * self._pixel_size
+            angle = np.radians(cfg.angle_tolerance)
+            indices = {name: tree.triangles(distance, angle) for name, tree in self._detail.items()}
+            self._topology, self._drawn = part_topologies(self.model, self._sizes, self._photo, indices)
         return self._topology
+
+    def drawn_rows(self, name: str) -> np.ndarray | None:
+        """For a part drawn adaptively, the rows of its grid that are its vertices."""
+        self.topology()
+        return self._drawn.get(name)
+
+    # --- ScreenDetail (pipeline/capabilities.py) ---------------------------------------
+    def set_pixel_size(self, metres: float) -> None:
+        """The size of a pixel at the face, from the renderer's view: the tolerance's unit."""
+        if metres > 0 and metres != self._pixel_size:
+            self._pixel_size = metres
+            self._topology = None
 
     # --- GpuFace (pipeline/capabilities.py): the face for the web page ---------------------
     def gpu_model(self, view: dict[str, Any], occlusion: list[np.ndarray] | None) -> bytes:
@@ -238,6 +314,7 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         return midpoint_blend(stacked).reshape(self.shape)
 
     def mesh_at(self, time: float) -> Mesh:
+        self.topology()  # which rows of an adaptive part's grid are drawn
         weights = self.weights_at(time)
         if self.rig is not None:
             return self._rigged_mesh(weights, time)
@@ -247,8 +324,8 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         vertices = []
         for part in self.model.parts:
             if part.kind == "head":
-                tess = self._tess[part.name]
-                out = tess.evaluate(self.pose(weights), out=np.empty((tess.vertex_count, 6), np.float32))
+                grid = self._tess[part.name].evaluate(self.pose(weights), out=self._grid(part.name))
+                out = self._drawn_rows(part.name, grid)
             elif part.kind == "eye":
                 out = self._moved(part, gaze, partial(self._eye_net, part, *gaze))
             elif part.kind == "lid":
@@ -273,10 +350,9 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         vertices, skin = [], 0
         for part in self.model.parts:
             if part.kind in ("head", "skin"):
-                tess = self._tess[part.name]
                 net = rig.net(pose, skin)
                 skin += 1
-                vertices.append(tess.evaluate(net, out=np.empty((tess.vertex_count, 6), np.float32)))
+                vertices.append(self._tess[part.name].evaluate(net, out=self._grid(part.name)))
             elif part.kind == "mesh":
                 vertices.append(rig.mesh_vertices(part, arkit))
             elif part.kind == "eye":
@@ -287,7 +363,18 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         for (slot, _, weld), (base, rows, frames) in zip(self._welds, self._weld_frames, strict=True):
             frame = base + lids[rows] @ frames if len(rows) else base
             weld.apply_frame(vertices[slot], frame.reshape(-1, 3, 3))
+        vertices = [self._drawn_rows(p.name, v) for p, v in zip(self.model.parts, vertices, strict=True)]
         return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
+
+    def _grid(self, name: str) -> np.ndarray:
+        """Where a skin part's grid is evaluated: the animator's own for an adaptive part (only
+        its drawn rows leave), a new array otherwise (it is the frame's)."""
+        grid = self._grids.get(name)
+        return grid if grid is not None else np.empty((self._tess[name].vertex_count, 6), np.float32)
+
+    def _drawn_rows(self, name: str, grid: np.ndarray) -> np.ndarray:
+        rows = self._drawn.get(name)
+        return grid if rows is None else np.take(grid, rows, axis=0)
 
     def _moved(self, part: Part, pose: object, net: Callable[[], np.ndarray]) -> np.ndarray:
         """The part's vertices at `pose` (gaze, lid margin, jaw angle), evaluated only when it

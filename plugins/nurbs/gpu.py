@@ -18,8 +18,9 @@ Layout: b"MIMK", uint32 version, uint32 header bytes, the header (UTF-8 JSON), t
 arrays, each 8-byte aligned, at the offsets the header gives ({"offset", "dtype",
 "shape"}, or {"offset", "bytes", "png": true} for a texture). Since version 2 the target
 deltas are int16 with a "scale" (value = step x scale), ascending indices their "steps",
-other indices uint16 where they fit, and a skin part carries only its weights
-("net_weights"): its points are its slice of skin_base.
+other indices uint16 where they fit (or, for a skin part's own triangles, int16 steps from
+one to the next), and a skin part carries only its weights ("net_weights"): its points are
+its slice of skin_base.
 """
 
 from __future__ import annotations
@@ -86,6 +87,17 @@ class _Blob:
         if values.size and (steps.min() < 0 or steps.max() >= 65536):
             return self.indices(values)
         entry = self.array(steps, "<u1" if not values.size or steps.max() < 256 else "<u2")
+        entry["steps"] = True
+        return entry
+
+    def differences(self, values: np.ndarray) -> dict[str, Any]:
+        """Indices that wander little from one to the next (an adaptive grid's triangles, in
+        grid order) as int16 steps: gzip takes a third of their bytes (the page sums them)."""
+        values = np.asarray(values, np.int64)
+        steps = np.diff(values, prepend=0)
+        if values.size and (steps.min() < -32768 or steps.max() > 32767):
+            return self.indices(values)
+        entry = self.array(steps, "<i2")
         entry["steps"] = True
         return entry
 
@@ -158,8 +170,13 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
         if topo.texture is not None:
             entry["texture"] = blob.png(np.asarray(topo.texture))
             entry["channels"] = channels
+        drawn = animator.drawn_rows(part.name)  # an adaptive part's vertices: rows of its grid
         if occlusion is not None and len(occlusion[slot]):
-            entry["occlusion"] = blob.array(np.round(np.clip(occlusion[slot], 0, 1) * 255), "<u1")
+            values = occlusion[slot]
+            if drawn is not None:  # the page evaluates the whole grid
+                values = np.zeros(animator._tess[part.name].vertex_count, np.float32)
+                values[drawn] = occlusion[slot]
+            entry["occlusion"] = blob.array(np.round(np.clip(values, 0, 1) * 255), "<u1")
         if part.kind == "mesh":
             entry["positions"] = blob.array(part.control.reshape(-1, 3), "<f4")
             entry["normals"] = blob.array(part.arrays["normals"], "<f4")
@@ -182,21 +199,24 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
         entry["closed_u"] = bool(tess.closed_u)
         if tess._fix_dst is not None:
             entry["normal_from"] = blob.array(np.stack([tess._fix_dst, tess._fix_src], 1), "<u4")
-        bits = kept_triangles(topo.indices, nu, nv)
+        indices, uv = topo.indices, topo.uv
+        if drawn is not None:
+            indices, uv = drawn[indices.astype(np.int64)], _grid_uv(nu, nv)
+        bits = kept_triangles(indices, nu, nv)
         if bits is not None:
             entry["kept"] = blob.array(bits, "<u1")
         else:
-            entry["indices"] = blob.array(topo.indices.reshape(-1), "<u4")
-        if not np.array_equal(topo.uv, _grid_uv(nu, nv)):
-            entry["uv"] = blob.array(topo.uv, "<f4")
+            entry["indices"] = blob.differences(indices.reshape(-1))
+        if not np.array_equal(uv, _grid_uv(nu, nv)):
+            entry["uv"] = blob.array(uv, "<f4")
         if slot in welds:
             _, other, weld = welds[slot]
             entry["weld"] = {
                 "other": skin_slots[other],  # the part whose posed net the seam follows
-                "vertex": blob.array(weld.vertex, "<u4"),
+                "vertex": blob.indices(weld.vertex),
                 "weight": blob.array(weld.weight.reshape(-1), "<f4"),
-                "index": blob.array(weld.index, "<u4"),
-                "basis": blob.array(weld.basis, "<f4"),
+                "index": blob.indices(weld.index),
+                "basis": blob.quantized(weld.basis),  # values of at most 1: steps of 3e-5
                 "sign": float(weld.sign),
             }
         if part.kind in ("head", "skin"):

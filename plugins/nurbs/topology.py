@@ -14,11 +14,17 @@ from .surface import grid_indices, grid_uv
 
 
 def part_topologies(
-    model: HeadModel, sizes: dict[str, tuple[int, int]], photo: tuple[np.ndarray, np.ndarray] | None
-) -> tuple[PartTopology, ...]:
+    model: HeadModel,
+    sizes: dict[str, tuple[int, int]],
+    photo: tuple[np.ndarray, np.ndarray] | None,
+    triangles: dict[str, np.ndarray] | None = None,
+) -> tuple[tuple[PartTopology, ...], dict[str, np.ndarray]]:
     """What the renderer draws of each part: triangles (those a trimming texture cuts away
-    dropped), uv, texture and material; `photo` is the head's (texture, uv) from a photo."""
+    dropped), uv, texture and material; `photo` is the head's (texture, uv) from a photo;
+    `triangles` replaces a grid's cells by a part's own (an adaptive triangulation): that
+    part then has only the grid vertices its triangles use, whose grid rows `drawn` gives."""
     parts = []
+    drawn: dict[str, np.ndarray] = {}
     for part in model.parts:
         nu, nv = sizes[part.name]
         if part.kind == "mesh":
@@ -37,10 +43,16 @@ def part_topologies(
         texture = part.texture
         if part.kind == "head" and photo is not None:
             texture, uv = photo
+        own = (triangles or {}).get(part.name)
+        if own is None:
+            indices = _untrimmed_triangles(grid_indices(nu, nv), uv, texture)
+        else:
+            rows, indices = compact(_inside_trim(own, uv, texture, nu))
+            drawn[part.name], uv = rows, uv[rows]
         parts.append(
             PartTopology(
                 name=part.name,
-                indices=_untrimmed_triangles(grid_indices(nu, nv), uv, texture),
+                indices=indices,
                 uv=uv,
                 texture=texture,
                 color=_rgb(part.color),
@@ -48,7 +60,33 @@ def part_topologies(
                 shininess=part.shininess,
             )
         )
-    return tuple(parts)
+    return tuple(parts), drawn
+
+
+def compact(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(the vertex rows used, the triangles renumbered into them)."""
+    rows, inverse = np.unique(triangles, return_inverse=True)
+    return rows.astype(np.int64), inverse.reshape(triangles.shape).astype(np.uint32)
+
+
+def _inside_trim(triangles: np.ndarray, uv: np.ndarray, texture: np.ndarray | None, cells: int) -> np.ndarray:
+    """Drop the triangles whose texel box (grown by a grid cell) holds no kept texel of an
+    RGBA texture: an adaptive triangle may be many cells wide, so its corners alone do not
+    tell whether it covers some of the surface."""
+    if texture is None or texture.ndim != 3 or texture.shape[2] != 4:
+        return triangles
+    kept = texture[..., 3] >= 128
+    h, w = kept.shape
+    table = np.zeros((h + 1, w + 1), np.int64)
+    table[1:, 1:] = np.cumsum(np.cumsum(kept, axis=0), axis=1)
+    corners = uv[triangles.astype(np.int64)]  # (T, 3, 2)
+    cell = 1.0 / max(cells - 1, 1)
+    c0 = np.clip(np.floor((corners[..., 0].min(1) - cell) * w).astype(int), 0, w)
+    c1 = np.clip(np.ceil((corners[..., 0].max(1) + cell) * w).astype(int), 0, w)
+    r0 = np.clip(np.floor((1.0 - corners[..., 1].max(1) - cell) * h).astype(int), 0, h)
+    r1 = np.clip(np.ceil((1.0 - corners[..., 1].min(1) + cell) * h).astype(int), 0, h)
+    count = table[r1, c1] - table[r0, c1] - table[r1, c0] + table[r0, c0]
+    return triangles[count > 0]
 
 
 def _untrimmed_triangles(indices: np.ndarray, uv: np.ndarray, texture: np.ndarray | None) -> np.ndarray:

@@ -20,7 +20,8 @@ export function parseModel(buffer) {
     const count = spec.shape.reduce((a, b) => a * b, 1);
     const stored = new type(buffer, base + spec.offset, count);
     // compact on the wire (plugins/nurbs/gpu.py), as the drawing code reads them here:
-    // int16 steps of a scale are floats, uint16 indices are uint32
+    // int16 steps of a scale are floats, uint16 indices are uint32, steps (unsigned, or
+    // int16 where they go back) are summed
     if (spec.scale !== undefined) return Float32Array.from(stored, (v) => v * spec.scale);
     if (spec.steps) {
       const out = new Uint32Array(count);
