@@ -136,3 +136,29 @@ def test_the_default_picture_stays_within_the_guard_of_the_reference() -> None:
     worst = max(found, key=lambda d: d.mean)
     assert worst.mean <= BAR, f"{worst.label} yaw {worst.yaw}: {worst.mean:.3f}/255"
     assert all(d.pixels > 50_000 for d in found)  # the head fills the frame
+
+
+def nearest_gap(points: np.ndarray, others: np.ndarray) -> np.ndarray:
+    return np.sqrt(((points[:, None, :3] - others[None, :, :3]) ** 2).sum(-1)).min(1)
+
+
+def test_the_decimated_teeth_follow_the_jaw_as_the_originals_do() -> None:
+    """Each reduced vertex moves by the mean of the original vertices collapsed into it: posed
+    with the jaw open, the decimated teeth and gums keep as close to the posed originals as
+    they are in the neutral pose, with under a third of the triangles."""
+    adaptive, whole = fitted(tessellation=48), fitted(tessellation=48, detail="uniform")
+    names = [p.name for p in adaptive.topology()]
+    neutral = dict(zip(names, whole.mesh_at(0.0).vertices, strict=True))
+    for animator in (adaptive, whole):
+        animator.bind(pose_track({"aa": 1.0}))
+    reduced = dict(zip(names, adaptive.mesh_at(SETTLE_S).vertices, strict=True))
+    original = dict(zip(names, whole.mesh_at(SETTLE_S).vertices, strict=True))
+    for name in ("teeth", "gums"):
+        ours = {p.name: p for p in adaptive.topology()}[name]
+        theirs = {p.name: p for p in whole.topology()}[name]
+        assert len(ours.indices) <= 0.31 * len(theirs.indices)
+        rest = adaptive.mesh_neutral(name)
+        assert np.median(np.linalg.norm(reduced[name][:, :3] - rest[:, :3], axis=1)) > 1e-3  # it moved
+        before = np.percentile(nearest_gap(rest, neutral[name]), 90)
+        after = np.percentile(nearest_gap(reduced[name], original[name]), 90)
+        assert after < before + 3e-4, (name, before, after)

@@ -34,6 +34,7 @@ from mimika.pipeline.api import (
 )
 
 from .blend import midpoint_blend, weighted_pose
+from .decimate import Reduction, decimate
 from .detail import DetailTree, detail_tree, fixed_vertices, grid_side
 from .model import HeadModel, Part, builtin_model_paths, load_model
 from .primitives import PIVOT, lid_net, rotation
@@ -67,8 +68,12 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         tolerance: float = Field(1.0, gt=0.0)
         """adaptive: the largest gap left between the surface and its triangles, in pixels of
         the renderer's view (or of a 640 x 640 portrait for a renderer without one)."""
-        angle_tolerance: float = Field(5.0, gt=0.0)
+        angle_tolerance: float = Field(4.0, gt=0.0)
         """adaptive: the largest angle, in degrees, between a normal and the interpolated one."""
+        mesh_share: float = Field(0.3, gt=0.0, le=1.0)
+        """adaptive: the share of a mesh part's triangles drawn (the fitted head's teeth and
+        gums) in the default portrait, more for larger pixels' worth of face, fewer for smaller
+        (plugins/nurbs/decimate.py); 1 draws them whole."""
         blend: Literal["weighted", "midpoint"] = "weighted"
         texture: str | None = None
         """A frontal photo to map onto the face instead of the built-in skin texture."""
@@ -144,6 +149,8 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
                     self._detail[part.name] = detail_tree(self._extreme_poses(slot), forced)
         self._pixel_size = PORTRAIT_PIXEL
         self._topology: tuple[PartTopology, ...] | None = None
+        self._reduced: dict[str, Reduction] = {}
+        """Per mesh part drawn decimated, how (plugins/nurbs/decimate.py)."""
         self._drawn: dict[str, np.ndarray] = {}
         """Per adaptive part, the rows of its grid that its triangles use (what mesh_at gives)."""
         self._grids = {
@@ -233,8 +240,37 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
             distance = cfg.tolerance * self._pixel_size
             angle = np.radians(cfg.angle_tolerance)
             indices = {name: tree.triangles(distance, angle) for name, tree in self._detail.items()}
-            self._topology, self._drawn = part_topologies(self.model, self._sizes, self._photo, indices)
+            self._reduced = {}
+            if cfg.detail == "adaptive" and self.rig is not None:  # only a rigged model has meshes
+                share = min(1.0, cfg.mesh_share * (PORTRAIT_PIXEL / self._pixel_size) ** 2)
+                for part in self.model.parts:
+                    if part.kind == "mesh":
+                        arrays, deltas = part.arrays, self.rig.mesh_deltas[part.name]
+                        reduction = decimate(
+                            part.control, arrays["normals"], arrays["triangles"], deltas, share
+                        )
+                        if reduction is not None:
+                            self._reduced[part.name] = reduction
+            self._topology, self._drawn = part_topologies(
+                self.model, self._sizes, self._photo, indices, self._reduced
+            )
         return self._topology
+
+    def mesh_neutral(self, name: str) -> np.ndarray:
+        """(N, 6) a mesh part's neutral vertices as drawn (its decimation's, if it has one)."""
+        self.topology()
+        reduction = self._reduced.get(name)
+        if reduction is not None:
+            return reduction.neutral
+        part = self.model.part(name)
+        return np.concatenate([part.control.reshape(-1, 3), part.arrays["normals"]], axis=1)
+
+    def mesh_deltas(self, name: str) -> np.ndarray:
+        """(targets, N * 3) a rigged mesh part's target deltas, as drawn."""
+        assert self.rig is not None, "only a rigged model has mesh parts with targets"
+        self.topology()
+        reduction = self._reduced.get(name)
+        return self.rig.mesh_deltas[name] if reduction is None else reduction.target_deltas
 
     def drawn_rows(self, name: str) -> np.ndarray | None:
         """For a part drawn adaptively, the rows of its grid that are its vertices."""
@@ -354,7 +390,7 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
                 skin += 1
                 vertices.append(self._tess[part.name].evaluate(net, out=self._grid(part.name)))
             elif part.kind == "mesh":
-                vertices.append(rig.mesh_vertices(part, arkit))
+                vertices.append(rig.mesh_vertices(part, arkit, self._reduced.get(part.name)))
             elif part.kind == "eye":
                 turn = rig.eye_turn(arkit, "L" if part.params["centre"][0] > 0 else "R")
                 vertices.append(self._moved(part, turn, partial(self._eye_net, part, *turn)))

@@ -139,12 +139,12 @@ def detail_tree(poses: np.ndarray, forced: np.ndarray) -> DetailTree:
 
 def fixed_vertices(tess: Tessellator, texture: np.ndarray | None, welded: np.ndarray | None) -> np.ndarray:
     """(nu * nv,) bool: the vertices of a tessellator's grid whose triangles stay as fine as
-    the grid: its border (seams with other surfaces, a closed direction's join), its poles,
-    the vertices next to a trimming edge of an RGBA texture, and those a weld moves."""
+    the grid: its border where the trimming keeps it (seams with other surfaces, a closed
+    direction's join), its poles, and the vertices a weld moves."""
     nu, nv = tess.nu, tess.nv
-    fixed = np.zeros((nu, nv), bool)
-    fixed[[0, -1], :] = fixed[:, [0, -1]] = True
-    fixed = fixed.ravel()
+    border = np.zeros((nu, nv), bool)
+    border[[0, -1], :] = border[:, [0, -1]] = True
+    fixed = border.ravel()
     if texture is not None and texture.ndim == 3 and texture.shape[2] == 4:
         fixed &= _kept(texture[..., 3] >= 128, nu, nv)  # a border the trimming hides is free
     if tess._fix_dst is not None:

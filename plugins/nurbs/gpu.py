@@ -177,9 +177,10 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
                 values = np.zeros(animator._tess[part.name].vertex_count, np.float32)
                 values[drawn] = occlusion[slot]
             entry["occlusion"] = blob.array(np.round(np.clip(values, 0, 1) * 255), "<u1")
-        if part.kind == "mesh":
-            entry["positions"] = blob.array(part.control.reshape(-1, 3), "<f4")
-            entry["normals"] = blob.array(part.arrays["normals"], "<f4")
+        if part.kind == "mesh":  # as the animator draws it (decimated, plugins/nurbs/decimate.py)
+            neutral = animator.mesh_neutral(part.name)
+            entry["positions"] = blob.array(neutral[:, :3], "<f4")
+            entry["normals"] = blob.array(neutral[:, 3:], "<f4")
             entry["indices"] = blob.indices(topo.indices.reshape(-1))
             parts.append(entry)
             continue
@@ -278,8 +279,9 @@ class FrameLayout:
         if self.rig is not None:
             rig = self.rig
             self.skin_base = rig.base.reshape(-1, 3)
+            mesh_deltas = {part: animator.mesh_deltas(part) for part in rig.mesh_deltas}
             for k, name in enumerate(rig.names):
-                meshes = {part: deltas[k] for part, deltas in rig.mesh_deltas.items()}
+                meshes = {part: deltas[k] for part, deltas in mesh_deltas.items()}
                 self.targets.append((name, rig.deltas[k], meshes))
             self.threshold = 1e-4  # the rig applies only weights above this
         else:

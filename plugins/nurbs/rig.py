@@ -19,6 +19,7 @@ import yaml
 
 from mimika.pipeline.api import EXPRESSIONS, VISEMES, ConfigError
 
+from .decimate import Reduction
 from .model import HeadModel, Part
 
 RECIPES = Path(__file__).resolve().parent / "recipes.yaml"
@@ -181,16 +182,19 @@ class ArkitRig:
         part = self.skin[k]
         return pose[3 * self.offsets[k] : 3 * self.offsets[k + 1]].reshape(part.control.shape)
 
-    def mesh_vertices(self, part: Part, arkit: np.ndarray) -> np.ndarray:
-        """(N, 6) float32: the mesh's posed positions and its neutral normals."""
-        base = part.control.reshape(-1, 3)
-        out = np.empty((len(base), 6), np.float32)
+    def mesh_vertices(self, part: Part, arkit: np.ndarray, reduction: Reduction | None = None) -> np.ndarray:
+        """(N, 6) float32: the mesh's posed positions and its neutral normals (of its
+        decimation, where one is given: its deltas are the decimation's own)."""
+        if reduction is not None:
+            neutral, deltas = reduction.neutral, reduction.target_deltas
+        else:
+            neutral = np.concatenate([part.control.reshape(-1, 3), part.arrays["normals"]], axis=1)
+            deltas = self.mesh_deltas[part.name]
+        out = np.array(neutral, np.float32)
         active = np.flatnonzero(arkit > 1e-4)
-        pos = base.reshape(-1).astype(np.float32)
         if active.size:
-            pos = pos + arkit[active].astype(np.float32) @ self.mesh_deltas[part.name][active]
-        out[:, :3] = pos.reshape(-1, 3)
-        out[:, 3:] = part.arrays["normals"]
+            moved = arkit[active].astype(np.float32) @ deltas[active]
+            out[:, :3] += moved.reshape(-1, 3)
         return out
 
 

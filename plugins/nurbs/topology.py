@@ -9,6 +9,7 @@ import numpy as np
 
 from mimika.pipeline.api import PartTopology
 
+from .decimate import Reduction
 from .model import HeadModel
 from .surface import grid_indices, grid_uv
 
@@ -18,20 +19,27 @@ def part_topologies(
     sizes: dict[str, tuple[int, int]],
     photo: tuple[np.ndarray, np.ndarray] | None,
     triangles: dict[str, np.ndarray] | None = None,
+    reduced: dict[str, Reduction] | None = None,
 ) -> tuple[tuple[PartTopology, ...], dict[str, np.ndarray]]:
     """What the renderer draws of each part: triangles (those a trimming texture cuts away
     dropped), uv, texture and material; `photo` is the head's (texture, uv) from a photo;
     `triangles` replaces a grid's cells by a part's own (an adaptive triangulation): that
-    part then has only the grid vertices its triangles use, whose grid rows `drawn` gives."""
+    part then has only the grid vertices its triangles use, whose grid rows `drawn` gives;
+    `reduced` replaces a mesh part by its decimation."""
     parts = []
     drawn: dict[str, np.ndarray] = {}
     for part in model.parts:
         nu, nv = sizes[part.name]
+        own = (triangles or {}).get(part.name)
         if part.kind == "mesh":
+            reduction = (reduced or {}).get(part.name)
+            indices = part.arrays["triangles"].astype(np.uint32)
+            if reduction is not None:
+                indices, nu = reduction.triangles, len(reduction.neutral)
             parts.append(
                 PartTopology(
                     name=part.name,
-                    indices=part.arrays["triangles"].astype(np.uint32),
+                    indices=indices,
                     uv=np.zeros((nu, 2), np.float32),
                     color=_rgb(part.color),
                     specular=part.specular,
@@ -43,7 +51,6 @@ def part_topologies(
         texture = part.texture
         if part.kind == "head" and photo is not None:
             texture, uv = photo
-        own = (triangles or {}).get(part.name)
         if own is None:
             indices = _untrimmed_triangles(grid_indices(nu, nv), uv, texture)
         else:
