@@ -36,6 +36,7 @@ from .plugins import Deferred, Registry, command_registry, did_you_mean, lazy_at
 if TYPE_CHECKING:  # each loaded on first use, below
     from . import visemes
     from .audio import concat_chunks, read_wav, wav_info, write_wav
+    from .cache import CACHE_ENV, digest, load_arrays, save_arrays
     from .capabilities import (
         Aligned,
         Aligner,
@@ -229,6 +230,10 @@ _LAZY: dict[str, str] = {
     "LightConfig": ".view",
     "LightsConfig": ".view",
     "ViewConfig": ".view",
+    "CACHE_ENV": ".cache",
+    "digest": ".cache",
+    "load_arrays": ".cache",
+    "save_arrays": ".cache",
     "pixel_size": ".view",
 }
 """Each lazily loaded name and its module ("" for a module of the framework itself)."""
@@ -247,6 +252,7 @@ def __getattr__(name: str) -> object:
 
 __all__ = [
     "ALL_CHANNELS",
+    "CACHE_ENV",
     "CAPTURE_RATE",
     "DEFAULT_SAMPLE_RATE",
     "ENV_PREFIX",
@@ -348,6 +354,7 @@ __all__ = [
     "concat_chunks",
     "confine_audio",
     "did_you_mean",
+    "digest",
     "events_end",
     "fade_ramp",
     "hold_signals_in",
@@ -355,6 +362,7 @@ __all__ = [
     "known_emotion_names",
     "lazy_attributes",
     "limit",
+    "load_arrays",
     "load_json_line",
     "load_profile",
     "load_registry",
@@ -370,6 +378,7 @@ __all__ = [
     "read_optional_text",
     "read_wav",
     "run_offline",
+    "save_arrays",
     "signals_deferred",
     "speakable_text",
     "speech_pieces",

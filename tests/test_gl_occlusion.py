@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mimika.pipeline.api import CACHE_ENV
 from mimika.pipeline.scene import Mesh
 from mimika.plugins.gl import occlusion
 from mimika.plugins.gl.camera import CameraConfig, ViewConfig
@@ -16,7 +17,7 @@ ROWS = 32
 
 @pytest.fixture(autouse=True)
 def _private_cache(tmp_path, monkeypatch):
-    monkeypatch.setenv(occlusion.CACHE_ENV, str(tmp_path / "cache"))
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path / "cache"))
     occlusion._CACHE.clear()
 
 

@@ -162,3 +162,25 @@ def test_the_decimated_teeth_follow_the_jaw_as_the_originals_do() -> None:
         before = np.percentile(nearest_gap(rest, neutral[name]), 90)
         after = np.percentile(nearest_gap(reduced[name], original[name]), 90)
         assert after < before + 3e-4, (name, before, after)
+
+
+def test_a_warm_start_loads_the_seams_and_the_detail_it_computed_before(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The welds and the error trees come back from the set-up cache as they were made, and a
+    torn entry is computed again rather than trusted."""
+    monkeypatch.setenv("MIMIKA_CACHE_DIR", str(tmp_path))
+    cold = fitted(tessellation=32)
+    (entry,) = (tmp_path / "nurbs-setup").glob("*.npz")
+    warm = fitted(tessellation=32)
+    for (_, _, a), (_, _, b) in zip(cold._welds, warm._welds, strict=True):
+        np.testing.assert_array_equal(a.basis, b.basis)
+        np.testing.assert_array_equal(a.vertex, b.vertex)
+    assert [len(p.indices) for p in cold.topology()] == [len(p.indices) for p in warm.topology()]
+    cold.bind(pose_track({"aa": 1.0}))
+    warm.bind(pose_track({"aa": 1.0}))
+    for a, b in zip(cold.mesh_at(SETTLE_S).vertices, warm.mesh_at(SETTLE_S).vertices, strict=True):
+        np.testing.assert_array_equal(a, b)
+    entry.write_bytes(entry.read_bytes()[:100])  # torn
+    again = fitted(tessellation=32)
+    assert [len(p.indices) for p in again.topology()] == [len(p.indices) for p in cold.topology()]

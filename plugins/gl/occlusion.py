@@ -7,23 +7,20 @@ occlusion is 1 - the cosine-weighted share of the directions above its tangent p
 which it is lit: 0 on open skin, up to about 0.9 deep in the nostrils and the mouth. A posed
 face reuses the occlusion of the pose it was baked from (the first frame a scene draws,
 normally the neutral face: cavities move little with expression). A bake is kept by a
-digest of the mesh, in the process and on disk (`cache_folder()`), so a model bakes once
+digest of the mesh, in the process and on disk (pipeline/cache.py), so a model bakes once
 per machine (about 1 s on llvmpipe for the fitted head), not once per run.
 """
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import math
-import os
-import tempfile
 from collections.abc import Sequence
-from pathlib import Path
-from typing import Any, cast
 
 import moderngl
 import numpy as np
+
+from mimika.pipeline.api import load_arrays, save_arrays
 
 from . import shaders
 from .camera import gl_bytes, look_at
@@ -35,7 +32,7 @@ BIAS_TEXELS = 1.5
 divided by the cosine to the direction (a slanted surface's own depth varies within a texel)."""
 
 _CACHE: dict[str, list[np.ndarray]] = {}
-CACHE_ENV = "MIMIKA_CACHE_DIR"
+CACHE_KIND = "occlusion"
 
 DEPTH_VERTEX = """
 #version 330
@@ -166,25 +163,16 @@ def bake(
     ]
 
 
-def cache_folder() -> Path | None:
-    """Where bakes are kept between runs: $MIMIKA_CACHE_DIR, else $XDG_CACHE_HOME/mimika or
-    ~/.cache/mimika, under occlusion/; None when MIMIKA_CACHE_DIR is empty (no disk cache)."""
-    root = os.environ.get(CACHE_ENV)
-    if root is not None:
-        return Path(root) / "occlusion" if root else None
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "mimika" / "occlusion"
-
-
 def cached(key: str) -> list[np.ndarray] | None:
     """A bake of this mesh from earlier in this process, or from the disk cache."""
     found = _CACHE.get(key)
-    folder = cache_folder()
-    if found is None and folder is not None:
+    if found is None:
+        arrays = load_arrays(CACHE_KIND, key)
+        if arrays is None:
+            return None
         try:
-            with np.load(folder / f"{key}.npz") as data:
-                found = [data[f"part{k}"] for k in range(len(data.files))]
-        except (OSError, ValueError, KeyError):  # absent, unreadable or torn: bake again
+            found = [arrays[f"part{k}"] for k in range(len(arrays))]
+        except KeyError:  # not one of ours: bake again
             return None
         _CACHE[key] = found
     return found
@@ -193,16 +181,4 @@ def cached(key: str) -> list[np.ndarray] | None:
 def remember(key: str, occlusion: list[np.ndarray]) -> None:
     """Keep a bake for this process and, where the cache folder is writable, for later runs."""
     _CACHE[key] = occlusion
-    folder = cache_folder()
-    if folder is None:
-        return
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        handle, name = tempfile.mkstemp(dir=folder, suffix=".npz.part")
-        with os.fdopen(handle, "wb") as out:
-            arrays = {f"part{k}": values for k, values in enumerate(occlusion)}
-            np.savez(out, **cast("dict[str, Any]", arrays))  # savez's stub reads ** as allow_pickle
-        os.replace(name, folder / f"{key}.npz")
-    except OSError:  # a read-only home: the bake is simply done again next run
-        with contextlib.suppress(OSError, UnboundLocalError):
-            os.unlink(name)
+    save_arrays(CACHE_KIND, key, {f"part{k}": values for k, values in enumerate(occlusion)})

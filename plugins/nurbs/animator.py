@@ -40,6 +40,7 @@ from .model import HeadModel, Part, builtin_model_paths, load_model
 from .primitives import PIVOT, lid_net, rotation
 from .rig import RECIPES, ArkitRig, apply_identity, identity_coefficients
 from .seams import weld_seams
+from .setup import load_setup, save_setup, setup_key
 from .texture import photo_texture
 from .topology import part_topologies
 
@@ -138,15 +139,26 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         self._photo = None
         if cfg.texture:
             self._photo = photo_texture(self.context.resolve(cfg.texture), self._head_tess.evaluate()[:, :3])
-        self._welds, self._weld_frames = weld_seams(self.model, self.rig, self._sizes, self._tess)
-        self._detail: dict[str, DetailTree] = {}
-        if cfg.detail == "adaptive":
+        targets = (
+            [self.rig.base, self.rig.deltas]
+            if self.rig is not None
+            else [self.viseme_deltas, self.emotion_deltas]
+        )
+        key = setup_key(self.model, self._sizes, targets, cfg.detail)
+        kept = load_setup(key)
+        self._welds, self._weld_frames = weld_seams(
+            self.model, self.rig, self._sizes, self._tess, kept[0] if kept else None
+        )
+        self._detail: dict[str, DetailTree] = kept[1] if kept else {}
+        if cfg.detail == "adaptive" and kept is None:
             welded = {slot: weld.vertex for slot, _, weld in self._welds}
             for slot, part in enumerate(self.model.parts):
                 if part.kind in ("head", "skin"):
                     tess = self._tess[part.name]
                     forced = fixed_vertices(tess, part.texture, welded.get(slot))
                     self._detail[part.name] = detail_tree(self._extreme_poses(slot), forced)
+        if kept is None:
+            save_setup(key, [weld for _, _, weld in self._welds], self._detail)
         self._pixel_size = PORTRAIT_PIXEL
         self._topology: tuple[PartTopology, ...] | None = None
         self._reduced: dict[str, Reduction] = {}

@@ -170,3 +170,9 @@ def _kept(kept: np.ndarray, nu: int, nv: int) -> np.ndarray:
     cols1, rows1 = np.meshgrid(c1, r1, indexing="ij")
     count = table[rows1, cols1] - table[rows0, cols1] - table[rows1, cols0] + table[rows0, cols0]
     return (count > 0).ravel()
+
+
+def tree_from_errors(distance: np.ndarray, angle: np.ndarray) -> DetailTree:
+    """A tree whose errors were computed before (the animator's set-up cache)."""
+    side = round(np.sqrt(len(distance)))
+    return DetailTree(side, _levels(side), np.asarray(distance, np.float64), np.asarray(angle, np.float64))

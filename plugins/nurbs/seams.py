@@ -15,33 +15,41 @@ from .weld import Weld, make_weld
 
 
 def weld_seams(
-    model: HeadModel, rig: ArkitRig | None, sizes: dict[str, tuple[int, int]], tess: dict[str, Any]
+    model: HeadModel,
+    rig: ArkitRig | None,
+    sizes: dict[str, tuple[int, int]],
+    tess: dict[str, Any],
+    known: list[Weld] | None = None,
 ) -> tuple[list[tuple[int, int, Weld]], list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
     """(part slot, the other part's skin index, weld) for each seam the model names in info
     "welds" (pairs of skin part names, welded both ways). Each weld's frames (the other
     surface's point and tangents at its rows) are kept for the neutral net and per target
     that moves the other surface there: a pose's frame is their weighted sum (eq. 11 again),
-    where gathering the posed net each frame cost 1-2 ms."""
+    where gathering the posed net each frame cost 1-2 ms. `known`: the welds, in this order,
+    made before for the same nets and sizes."""
     if rig is None:
         return [], []
     slot = {p.name: k for k, p in enumerate(model.parts)}
     skin = {p.name: k for k, p in enumerate(rig.skin)}
-    welds = []
+    welds: list[tuple[int, int, Weld]] = []
     frames = []
     for pair in model.info.get("welds", []):
         for a, b in (pair, pair[::-1]):
             pa, pb = model.part(a), model.part(b)
             if pa.texture is None or pb.texture is None or pa.texture.shape[-1] != 4:
                 continue
-            nu, nv = sizes[a]
-            neutral = tess[a].evaluate()
-            grid = neutral[:, :3].reshape(nu, nv, 3)
-            edge = float(np.median(np.linalg.norm(np.diff(grid, axis=0), axis=2)))
-            texel = edge * (nu - 1) / pa.texture.shape[1]
-            weld = make_weld(
-                neutral, grid_uv(nu, nv), pa.texture[..., 3], texel,
-                Grid(pb.knots_u, pb.knots_v), pb.control, pb.texture[..., 3],
-            )  # fmt: skip
+            if known is not None:  # made on an earlier run (the animator's set-up cache)
+                weld = known[len(welds)]
+            else:
+                nu, nv = sizes[a]
+                neutral = tess[a].evaluate()
+                grid = neutral[:, :3].reshape(nu, nv, 3)
+                edge = float(np.median(np.linalg.norm(np.diff(grid, axis=0), axis=2)))
+                texel = edge * (nu - 1) / pa.texture.shape[1]
+                weld = make_weld(
+                    neutral, grid_uv(nu, nv), pa.texture[..., 3], texel,
+                    Grid(pb.knots_u, pb.knots_v), pb.control, pb.texture[..., 3],
+                )  # fmt: skip
             welds.append((slot[a], skin[b], weld))
             frames.append(_frames(rig, weld, skin[b]))
     return welds, frames
