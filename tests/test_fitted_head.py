@@ -308,19 +308,32 @@ def test_blink_shuts_the_eyes() -> None:
     assert max(int(t.sum()) for t in tiles[1:]) < 3
 
 
-def test_the_lips_shut_for_pp_and_part_for_aa() -> None:
-    """Close up on the mouth: at PP no pixel of the mouth's inside (dark red, r > 1.8 g) or of
-    a tooth (bluish white, b > 0.85 r) shows between the lips; at aa thousands do."""
+def test_the_lips_shut_for_pp_and_part_for_aa(model: HeadModel, tmp_path: Path) -> None:
+    """Close up on the mouth, its inside, teeth and gums drawn pure green (the lips are red
+    too): at PP no green pixel shows between the lips; at aa thousands do."""
+    from dataclasses import replace
+
     from mimika.plugins.gl.camera import CameraConfig, ViewConfig
     from mimika.plugins.gl.contact import Pose, contact_sheet
+    from mimika.plugins.nurbs.model import save_model
 
-    config = NurbsAnimator.Config(model="ict", tessellation=96)
+    green = (0.0, 1.0, 0.0)
+    marked = []
+    for part in model.parts:
+        if part.name in ("mouth", "teeth", "gums"):
+            texture = None if part.texture is None else part.texture.copy()
+            if texture is not None:
+                texture[..., :3] = (0, 255, 0)
+            part = replace(part, color=green, texture=texture)
+        marked.append(part)
+    save_model(replace(model, parts=marked), tmp_path / "marked.npz")
+    config = NurbsAnimator.Config(model=str(tmp_path / "marked.npz"), tessellation=96)
     animator = NurbsAnimator(config, BuildContext(registry=load_registry()))
     view = ViewConfig(camera=CameraConfig(distance=0.14, target=(0.0, -0.045, 0.06)), samples=0)
     poses = [Pose("aa", {"aa": 1.0}), Pose("PP", {"PP": 1.0}), Pose("PP, joy", {"PP": 1.0, "joy": 1.0})]
     sheet = np.asarray(contact_sheet(animator, poses, tile=256, columns=3, view=view)).astype(int)[:256]
     r, g, b = sheet[..., 0], sheet[..., 1], sheet[..., 2]
-    inside = ((r > 1.8 * g) & (r > 40)) | ((b > 0.85 * r) & (r > 120))
+    inside = (g > 1.5 * r + 10) & (g > 1.5 * b + 10)
     opened, shut, smiling = inside[:, :256], inside[:, 256:512], inside[:, 512:]
     assert opened.sum() > 3000
     assert shut.sum() < 5 and smiling.sum() < 5

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import json
 import pickle
 import sys
 import time
@@ -76,6 +77,19 @@ class SkinPart:
     """Test texels where the untrimmed fit folded over (cut away by the mask)."""
 
 
+def _landmark_vertices(path: Path) -> list[int]:
+    """ICT's own landmark vertex indices (its vertex_indices.json, beside the npz)."""
+    try:
+        indices = json.loads(path.read_text())["idx_to_landmark_verts"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise SystemExit(f"fit_head: error: '{path}' has no ICT landmarks: {exc}") from None
+    if len(indices) != 68:
+        raise SystemExit(
+            f"fit_head: error: '{path}': idx_to_landmark_verts has {len(indices)} points, not 68"
+        )
+    return [int(i) for i in indices]
+
+
 class Ict:
     """The arrays of the ICT npz, positions moved into the model's frame (metres)."""
 
@@ -102,6 +116,8 @@ class Ict:
         eyes_cm = np.array([self.neutral_cm[s].mean(0) for s in sclera])
         self.offset = EYE_TARGET - np.array([0.0, *(eyes_cm.mean(0)[1:] * UNIT)])
         self.neutral = self.neutral_cm * UNIT + self.offset
+        self.landmarks = self.neutral[_landmark_vertices(path.with_name("vertex_indices.json"))]
+        """ICT's 68 Multi-PIE landmarks on the neutral face (68, 3), model frame."""
 
     def material_polygons(self, name: str) -> np.ndarray:
         return np.flatnonzero(self.face_material == self.materials.index(name))

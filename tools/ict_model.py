@@ -18,9 +18,9 @@ from mimika.plugins.nurbs.fitting import evaluate
 from mimika.plugins.nurbs.model import HeadModel, Part, Target
 from mimika.plugins.nurbs.primitives import SPHERE_KNOTS, sphere_net
 from tools.authoring.authoring import paint_texture, smoothstep
+from tools.hair import hair_parts
+from tools.skin_albedo import SKIN, face_albedo
 
-SKIN = np.array([0.86, 0.66, 0.56])
-LIPS = np.array([0.74, 0.42, 0.40])
 BROW = np.array([0.30, 0.21, 0.15])
 MOUTH_INSIDE = np.array([0.42, 0.16, 0.15])
 TOOTH = np.array([0.93, 0.91, 0.85])
@@ -32,6 +32,8 @@ NOSTRIL_BOX = (0.38, 0.50, 0.62, 0.61)
 """(u0, v0, u1, v1) of the face chart holding both nostrils."""
 SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]), np.array([0.03, 0.03, 0.03])
 IRIS_RADIUS = 0.006
+SKULL_FROM_Y = 0.03
+"""The skin above this height is the skull the hair's shells are centred on."""
 NECK_CUT = -0.165
 """y below which the skin is cut away: ICT's neck ends in ragged chart edges at the shoulders,
 and between -0.19 and -0.16 the face and back-of-head charts zigzag into each other over the
@@ -54,17 +56,52 @@ def _gauss(u: np.ndarray, v: np.ndarray, cu: float, cv: float, su: float, sv: fl
     return np.exp(-(((u - cu) / su) ** 2 + ((v - cv) / sv) ** 2))
 
 
-def face_colour(mask: np.ndarray):
-    """Skin with lips round the mouth hole and brows above the eyes, in the face chart's (u, v)."""
+def face_colour(landmarks: np.ndarray):
+    """The skin (tools/skin_albedo.py: lips, flush) with brows above the eyes, in the face
+    chart's (u, v)."""
+    skin = face_albedo(landmarks)
 
     def colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        lips = np.clip(2.2 * _gauss(u, v, 0.5, 0.436, 0.08, 0.028), 0, 1) ** 1.2
         brows = sum(_gauss(u, v, c, 0.775, 0.075, 0.014) for c in (0.31, 0.69))
-        rgb = SKIN * (1 - lips[..., None]) + LIPS * lips[..., None]
+        rgb = skin(points, normals, u, v)
         rgb = rgb * (1 - 0.8 * brows[..., None]) + BROW * 0.8 * brows[..., None]
         return rgb
 
     return colour
+
+
+def hair_on(skin: list[Part], count: int) -> list[Part]:
+    """tools/hair.py's styles over the neutral skin, each control point moved by an identity
+    as the skin's nearest control point is (so a larger skull does not come through)."""
+    points = []
+    for part in skin:
+        tess = part.surface().tessellate(256, 256)
+        alpha = np.asarray(Image.fromarray(part.texture[..., 3]).resize((256, 256)))
+        points.append(tess.points[np.transpose(alpha[::-1]) > 127])
+    cloud = np.concatenate(points)
+    centre, _ = fit_sphere(cloud[cloud[:, 1] > SKULL_FROM_Y])
+    styles = hair_parts(cloud, centre)
+    nets = np.concatenate([p.control.reshape(-1, 3) for p in skin])
+    shapes = [p.arrays.get("identities") for p in skin]
+    for style in styles:
+        if count:
+            flat = style.control.reshape(-1, 3)
+            nearest = np.argmin(((flat[:, None] - nets[None]) ** 2).sum(-1), axis=1)
+            stacked = np.concatenate([np.asarray(s, np.float32) for s in shapes if s is not None], axis=1)
+            style.arrays["identities"] = stacked[:, nearest].astype(np.float16)
+    return styles
+
+
+def sample_points(landmarks: np.ndarray) -> dict[str, list[float]]:
+    """Named points of the neutral face where its colours are measured (tools/lip_contrast.py):
+    the middle of each lip's vermilion and of each cheek, from ICT's landmarks."""
+    points = {
+        "upper lip": (landmarks[51] + landmarks[62]) / 2,
+        "lower lip": (landmarks[57] + landmarks[66]) / 2,
+        "left cheek": (landmarks[14] + landmarks[35]) / 2,
+        "right cheek": (landmarks[2] + landmarks[31]) / 2,
+    }
+    return {name: [float(x) for x in p] for name, p in points.items()}
 
 
 def skin_part(part, kind: str, colour, texture_size: int) -> Part:
@@ -83,7 +120,7 @@ def skin_part(part, kind: str, colour, texture_size: int) -> Part:
         color=tuple(SKIN),
         specular=0.15,
         shininess=20.0,
-        params={"tessellation": TESSELLATION[part.name]},
+        params={"tessellation": TESSELLATION[part.name], "skin_tone": part.name != "mouth"},
     )
     rgb = paint_texture(result, texture_size, colour)
     tess = result.surface().tessellate(texture_size, texture_size)
@@ -295,7 +332,7 @@ def vertex_normals(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
 def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = None) -> HeadModel:
     kinds = {"face": "head", "scalp": "skin", "mouth": "skin"}
     colours = {
-        "face": face_colour(None),
+        "face": face_colour(ict.landmarks),
         "scalp": lambda p, n, u, v: np.broadcast_to(SKIN, p.shape),
         "mouth": lambda p, n, u, v: np.broadcast_to(MOUTH_INSIDE, p.shape),
     }
@@ -309,6 +346,7 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
         sclera = ict.material_vertices(f"M_Sclera{side}")
         eye.arrays["identities"] = ict.identities[:count, sclera].mean(axis=1).astype(np.float32)
     parts += eyes
+    parts += hair_on([p for p in parts[: len(skin)] if p.params.get("skin_tone")], count)
     meshes = {}
     for name, material, color, spec, shine in MESHES:
         part, vertices = mesh_part(ict, name, material, color, spec, shine)
@@ -334,5 +372,8 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
         "identities": count,
         "fit_mm": {s.name: float(np.sqrt(np.mean(s.error**2)) * 1000) for s in skin},
         "welds": [["face", "scalp"]],
+        "samples": sample_points(ict.landmarks),
+        "skin_rgb": [float(c) for c in SKIN],
+        "hair": "short",
     }
     return HeadModel("ict", parts, model_targets, {}, info)

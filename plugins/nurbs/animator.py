@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import Field
@@ -36,6 +36,7 @@ from mimika.pipeline.api import (
 from .blend import midpoint_blend, weighted_pose
 from .decimate import Reduction, decimate
 from .detail import DetailTree, detail_tree, fixed_vertices, grid_side
+from .looks import dress
 from .model import HeadModel, Part, builtin_model_paths, load_model
 from .primitives import PIVOT, lid_net, rotation
 from .rig import RECIPES, ArkitRig, apply_identity, identity_coefficients
@@ -48,6 +49,9 @@ _ACTIVE = 1e-4
 PORTRAIT_PIXEL = pixel_size(ViewConfig(camera=CameraConfig(distance=0.58)))
 """Metres a pixel spans at the face in the default profile's portrait (640 x 640, 0.58 m
 away, 30 degrees): the adaptive tolerance's unit until a renderer says otherwise."""
+
+
+Unit = Annotated[float, Field(ge=0.0, le=1.0)]
 
 
 class IdentitySeed(StageConfig):
@@ -82,6 +86,15 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         identity: list[float] | IdentitySeed | None = None
         """For models with identity shapes (model: ict): ICT identity coefficients, or
         `{seed: N}` for a random plausible face."""
+        hair: str | None = None
+        """A hair style the model offers (the fitted head: short, long), "none" for none; unset,
+        the model's own (plugins/nurbs/looks.py)."""
+        hair_color: str | tuple[Unit, Unit, Unit] | None = None
+        """A name of looks.HAIR_COLOURS (black, dark brown, brown, auburn, blond, grey) or
+        [r, g, b] in 0..1; unset, the model's, or one drawn with an identity's seed."""
+        skin: str | tuple[Unit, Unit, Unit] | None = None
+        """A skin tone of looks.SKIN_TONES (porcelain, fair, medium, olive, tan, brown, deep) or
+        [r, g, b] in 0..1; unset, the model's, or one drawn with an identity's seed."""
         recipes: str | None = None
         """For ARKit-rigged models (model: ict): a YAML table of visemes and emotions as ARKit
         weights, instead of the built-in plugins/nurbs/recipes.yaml."""
@@ -96,6 +109,8 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
             spec = cfg.identity.seed if isinstance(cfg.identity, IdentitySeed) else cfg.identity
             count = int(self.model.info.get("identities", 0))
             self.model = apply_identity(self.model, identity_coefficients(spec, count, cfg.model))
+        seed = cfg.identity.seed if isinstance(cfg.identity, IdentitySeed) else None
+        self.model = dress(self.model, cfg.hair, cfg.hair_color, cfg.skin, seed)
         head = self.model.head
         self.head = head
         self.base = head.control.astype(np.float64)
@@ -121,6 +136,8 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
                 continue
             e = cfg.eye_tessellation
             grid = (e, e * 2 // 3 + 1) if part.kind in ("eye", "static") else (max(8, e // 2), max(6, e // 3))
+            if "grid" in part.params:  # a static part that says how finely it is drawn (hair)
+                grid = (int(part.params["grid"][0]), int(part.params["grid"][1]))
             self._sizes[part.name] = grid
             self._tess[part.name] = part.surface().tessellator(*grid)
         self._static = {

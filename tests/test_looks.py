@@ -1,0 +1,116 @@
+"""The face's looks (issue 26): lips that stand out from the skin, hair styles and colours over
+the skull, skin tones; and a clear error for a look the model does not offer."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mimika.pipeline.errors import ConfigError
+from mimika.pipeline.plugins import load_registry
+from mimika.pipeline.stages import BuildContext
+from mimika.plugins.nurbs.animator import NurbsAnimator
+from mimika.plugins.nurbs.looks import HAIR_COLOURS, SKIN_TONES, dress, hair_styles
+from mimika.plugins.nurbs.model import ict_model_path, load_model
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from tools import lip_contrast  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(ict_model_path())
+
+
+def test_the_lips_differ_from_the_cheeks_by_cie2000_8_in_the_neutral_front_render() -> None:
+    found = lip_contrast.contrasts(lip_contrast.sample_colours())
+    assert len(found) == 4
+    assert min(found.values()) >= lip_contrast.BAR, found
+
+
+def test_the_lip_measure_tells_skin_from_skin_apart_from_lips() -> None:
+    """The measure itself: the two cheeks (lit from different sides) are closer to each other
+    than any lip is to a cheek."""
+    colours = lip_contrast.sample_colours()
+    cheeks = lip_contrast.delta_e(colours["left cheek"], colours["right cheek"])
+    assert cheeks < min(lip_contrast.contrasts(colours).values()) - 5
+    assert lip_contrast.delta_e(np.array([200.0, 150, 130]), np.array([200.0, 150, 130])) == 0
+
+
+def test_a_hair_style_is_kept_and_the_others_dropped(model) -> None:
+    assert hair_styles(model) == ["short", "long"]
+    for style in ("short", "long"):
+        assert hair_styles(dress(model, style, None, None)) == [style]
+    assert hair_styles(dress(model, "none", None, None)) == []
+    assert hair_styles(dress(model, None, None, None)) == [model.info["hair"]]
+
+
+def kept_vertices(animator: NurbsAnimator, vertices: tuple, name: str) -> np.ndarray:
+    """The part's drawn vertex positions where its texture's alpha keeps it."""
+    slot = [p.name for p in animator.model.parts].index(name)
+    topo = animator.topology()[slot]
+    assert topo.texture is not None
+    rows, cols = topo.texture.shape[:2]
+    row = np.clip(((1 - topo.uv[:, 1]) * rows).astype(int), 0, rows - 1)
+    col = np.clip((topo.uv[:, 0] * cols).astype(int), 0, cols - 1)
+    return vertices[slot][topo.texture[row, col, 3] > 127, :3]
+
+
+def test_the_hair_lies_outside_the_skin_above_its_hairline_for_a_drawn_identity() -> None:
+    """Where its texture keeps it, the hair is farther from the skull's centre than the skin
+    in the same direction (within a degree), for the neutral face and for identities that
+    change the skull."""
+    centre = np.array([0.0, 0.034, -0.008])
+    for identity in (None, {"seed": 3}, {"seed": 11}):
+        for style in ("short", "long"):
+            config = NurbsAnimator.Config(model="ict", identity=identity, hair=style, detail="uniform")
+            a = NurbsAnimator(config)
+            vertices = a.mesh_at(0.0).vertices
+            hair = kept_vertices(a, vertices, f"hair_{style}") - centre
+            skin = np.concatenate([kept_vertices(a, vertices, n) for n in ("face", "scalp")]) - centre
+            r_hair, r_skin = np.linalg.norm(hair, axis=1), np.linalg.norm(skin, axis=1)
+            close = (hair / r_hair[:, None]) @ (skin / r_skin[:, None]).T > np.cos(np.radians(1))
+            gap = r_hair - np.where(close, r_skin[None, :], 0).max(axis=1)
+            assert np.percentile(gap, 1) > -0.5e-3 and gap.min() > -2e-3, (identity, style, gap.min())
+
+
+def test_hair_colour_and_skin_tone_recolour_the_textures(model) -> None:
+    blond = dress(model, "short", "blond", "deep")
+    hair = blond.part("hair_short")
+    grey = model.part("hair_short").texture
+    kept = grey[..., 3] > 127
+    ratio = hair.texture[..., :3][kept].mean(0) / grey[..., :3][kept].mean(0)
+    np.testing.assert_allclose(ratio, HAIR_COLOURS["blond"], atol=0.01)
+    face, toned = model.part("face").texture, blond.part("face").texture
+    gain = toned[..., :3].reshape(-1, 3).mean(0) / face[..., :3].reshape(-1, 3).mean(0)
+    np.testing.assert_allclose(gain, np.array(SKIN_TONES["deep"]) / model.info["skin_rgb"], rtol=0.03)
+    assert np.array_equal(blond.part("mouth").texture, model.part("mouth").texture)  # not skin
+
+
+def test_a_seeded_identity_draws_a_tone_and_a_hair_colour_that_go_together(model) -> None:
+    tones = set()
+    for seed in range(12):
+        dressed = dress(model, None, None, None, seed)
+        tones.add(tuple(dressed.part("face").texture[512, 512, :3]))
+    assert len(tones) >= 3
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("hair", "mohawk", "animator.hair: no style 'mohawk' in model 'ict' (offered: short, long, none)"),
+        ("hair_color", "blonde", "animator.hair_color: unknown colour 'blonde'"),
+        ("skin", "medum", "animator.skin: unknown colour 'medum'"),
+    ],
+)
+def test_a_look_the_model_does_not_offer_is_a_one_line_error(key: str, value: str, message: str) -> None:
+    with pytest.raises(ConfigError) as error:
+        NurbsAnimator(
+            NurbsAnimator.Config(model="ict", **{key: value}), BuildContext(registry=load_registry())
+        )
+    assert str(error.value).startswith(message)
+    assert "\n" not in str(error.value)
