@@ -114,3 +114,48 @@ def test_a_look_the_model_does_not_offer_is_a_one_line_error(key: str, value: st
         )
     assert str(error.value).startswith(message)
     assert "\n" not in str(error.value)
+
+
+def test_the_bust_stays_still_while_the_head_turns_and_the_neck_stays_in_its_collar() -> None:
+    """Under the head's matrix the bust's vertices land where they were at rest, and with the
+    head turned as far as the idle motion turns it (and more) every neck vertex below the
+    collar's top is inside the garment: no crack opens."""
+    from mimika.plugins.gl.contact import SETTLE_S, pose_track
+
+    a = NurbsAnimator(NurbsAnimator.Config(model="ict", detail="uniform"))
+    slot = [p.name for p in a.model.parts].index("bust")
+    rest = a.mesh_at(0.0).vertices[slot][:, :3]
+    for turn in (
+        {"head_yaw": 0.06, "head_pitch": 0.04, "head_roll": 0.03},
+        {"head_yaw": -0.08, "head_pitch": -0.05},
+    ):
+        a.bind(pose_track(turn))
+        mesh = a.mesh_at(SETTLE_S)
+        matrix = np.asarray(mesh.model, np.float64)
+        assert not np.allclose(matrix, np.eye(4))
+
+        def world(points: np.ndarray, matrix: np.ndarray = matrix) -> np.ndarray:
+            return points @ matrix[:3, :3].T + matrix[:3, 3]
+
+        bust = world(mesh.vertices[slot][:, :3])
+        np.testing.assert_allclose(bust, rest, atol=2e-6)
+        neck = world(np.concatenate([kept_vertices(a, mesh.vertices, n) for n in ("face", "scalp")]))
+        neck = neck[neck[:, 1] < -0.158]  # below the collar's rim, which turns in to the neck
+        axis = np.array([0.0, np.median(bust[:, 2])])
+
+        def polar(p: np.ndarray, axis: np.ndarray = axis) -> tuple[np.ndarray, np.ndarray]:
+            d = p[:, [0, 2]] - axis
+            return np.arctan2(d[:, 0], d[:, 1]), np.linalg.norm(d, axis=1)
+
+        (a_neck, r_neck), (a_bust, r_bust) = polar(neck), polar(bust)
+        near = (np.abs(np.angle(np.exp(1j * (a_neck[:, None] - a_bust[None])))) < np.radians(4)) & (
+            np.abs(neck[:, 1, None] - bust[None, :, 1]) < 0.005
+        )
+        assert near.any(axis=1).all()
+        outside = r_neck - np.where(near, r_bust[None], np.inf).min(axis=1)
+        assert outside.max() < 0, (turn, outside.max())
+
+
+def test_bust_false_draws_the_head_alone(model) -> None:
+    assert "bust" in [p.name for p in dress(model, None, None, None).parts]
+    assert "bust" not in [p.name for p in dress(model, None, None, None, bust=False).parts]

@@ -18,6 +18,7 @@ from mimika.plugins.nurbs.fitting import evaluate
 from mimika.plugins.nurbs.model import HeadModel, Part, Target
 from mimika.plugins.nurbs.primitives import SPHERE_KNOTS, sphere_net
 from tools.authoring.authoring import paint_texture, smoothstep
+from tools.bust import COLLAR_TOP, bust_part
 from tools.hair import hair_parts
 from tools.skin_albedo import SKIN, face_albedo
 
@@ -73,12 +74,9 @@ def face_colour(landmarks: np.ndarray):
 def hair_on(skin: list[Part], count: int) -> list[Part]:
     """tools/hair.py's styles over the neutral skin, each control point moved by an identity
     as the skin's nearest control point is (so a larger skull does not come through)."""
-    points = []
-    for part in skin:
-        tess = part.surface().tessellate(256, 256)
-        alpha = np.asarray(Image.fromarray(part.texture[..., 3]).resize((256, 256)))
-        points.append(tess.points[np.transpose(alpha[::-1]) > 127])
-    cloud = np.concatenate(points)
+    cloud = np.concatenate(
+        [part.surface().tessellate(256, 256).points[kept_texels(part, 256)] for part in skin]
+    )
     centre, _ = fit_sphere(cloud[cloud[:, 1] > SKULL_FROM_Y])
     styles = hair_parts(cloud, centre)
     nets = np.concatenate([p.control.reshape(-1, 3) for p in skin])
@@ -90,6 +88,28 @@ def hair_on(skin: list[Part], count: int) -> list[Part]:
             stacked = np.concatenate([np.asarray(s, np.float32) for s in shapes if s is not None], axis=1)
             style.arrays["identities"] = stacked[:, nearest].astype(np.float16)
     return styles
+
+
+def kept_texels(part: Part, size: int) -> np.ndarray:
+    """(size, size) [u, v] mask of where the part's trimming alpha keeps its surface."""
+    alpha = np.asarray(Image.fromarray(part.texture[..., 3]).resize((size, size)))
+    return np.transpose(alpha[::-1]) > 127
+
+
+def neck_cloud(skin: list[Part], seeds: int = 24) -> np.ndarray:
+    """The skin's points where the bust's collar rises round the neck, for the neutral face
+    and for identities drawn by seed as the animator draws them (the collar clears them all)."""
+    clouds = []
+    for seed in [None, *range(seeds)]:
+        for part in skin:
+            shapes = part.arrays.get("identities")
+            control = part.control
+            if seed is not None and shapes is not None and len(shapes):
+                c = np.random.default_rng(seed).standard_normal(len(shapes))
+                control = control + np.tensordot(c, shapes.astype(np.float64), axes=1).reshape(control.shape)
+            points = part.surface(control).tessellate(160, 160).points[kept_texels(part, 160)]
+            clouds.append(points[(points[:, 1] > NECK_CUT) & (points[:, 1] < COLLAR_TOP[1] + 0.004)])
+    return np.concatenate(clouds)
 
 
 def sample_points(landmarks: np.ndarray) -> dict[str, list[float]]:
@@ -347,6 +367,7 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
         eye.arrays["identities"] = ict.identities[:count, sclera].mean(axis=1).astype(np.float32)
     parts += eyes
     parts += hair_on([p for p in parts[: len(skin)] if p.params.get("skin_tone")], count)
+    parts.append(bust_part(neck_cloud([p for p in parts[: len(skin)] if p.params.get("skin_tone")])))
     meshes = {}
     for name, material, color, spec, shine in MESHES:
         part, vertices = mesh_part(ict, name, material, color, spec, shine)

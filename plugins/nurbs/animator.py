@@ -46,6 +46,7 @@ from .texture import photo_texture
 from .topology import part_topologies
 
 _ACTIVE = 1e-4
+_IDENTITY = np.eye(4, dtype=np.float32)
 PORTRAIT_PIXEL = pixel_size(ViewConfig(camera=CameraConfig(distance=0.58)))
 """Metres a pixel spans at the face in the default profile's portrait (640 x 640, 0.58 m
 away, 30 degrees): the adaptive tolerance's unit until a renderer says otherwise."""
@@ -95,6 +96,8 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         skin: str | tuple[Unit, Unit, Unit] | None = None
         """A skin tone of looks.SKIN_TONES (porcelain, fair, medium, olive, tan, brown, deep) or
         [r, g, b] in 0..1; unset, the model's, or one drawn with an identity's seed."""
+        bust: bool = True
+        """Draw the shoulders and garment where the model has them (the fitted head)."""
         recipes: str | None = None
         """For ARKit-rigged models (model: ict): a YAML table of visemes and emotions as ARKit
         weights, instead of the built-in plugins/nurbs/recipes.yaml."""
@@ -110,7 +113,9 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
             count = int(self.model.info.get("identities", 0))
             self.model = apply_identity(self.model, identity_coefficients(spec, count, cfg.model))
         seed = cfg.identity.seed if isinstance(cfg.identity, IdentitySeed) else None
-        self.model = dress(self.model, cfg.hair, cfg.hair_color, cfg.skin, seed)
+        self.model = dress(self.model, cfg.hair, cfg.hair_color, cfg.skin, seed, cfg.bust)
+        self._body = [k for k, p in enumerate(self.model.parts) if p.params.get("body")]
+        """Slots of the parts that do not turn with the head (the bust)."""
         head = self.model.head
         self.head = head
         self.base = head.control.astype(np.float64)
@@ -402,7 +407,7 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
             else:
                 out = self._static[part.name]
             vertices.append(out)
-        return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
+        return self._posed_mesh(vertices, head_matrix(weights), time)
 
     def _rigged_mesh(self, weights: dict[str, float], time: float) -> Mesh:
         """ARKit-rigged model: skin nets and meshes from the ARKit weights, each eye turned by
@@ -429,7 +434,21 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
             frame = base + lids[rows] @ frames if len(rows) else base
             weld.apply_frame(vertices[slot], frame.reshape(-1, 3, 3))
         vertices = [self._drawn_rows(p.name, v) for p, v in zip(self.model.parts, vertices, strict=True)]
-        return Mesh(tuple(vertices), model=head_matrix(weights), time=time)
+        return self._posed_mesh(vertices, head_matrix(weights), time)
+
+    def _posed_mesh(self, vertices: list[np.ndarray], model: np.ndarray, time: float) -> Mesh:
+        """The frame's mesh; the body's parts (a bust) under the inverse of the head's matrix,
+        so that they stay where they are while the head sways and turns on the neck."""
+        if self._body and not np.array_equal(model, _IDENTITY):
+            inverse = np.linalg.inv(model.astype(np.float64))
+            turn, shift = inverse[:3, :3].T.astype(np.float32), inverse[:3, 3].astype(np.float32)
+            for slot in self._body:
+                rest = vertices[slot]
+                still = np.empty_like(rest)
+                still[:, :3] = rest[:, :3] @ turn + shift
+                still[:, 3:] = rest[:, 3:] @ turn
+                vertices[slot] = still
+        return Mesh(tuple(vertices), model=model, time=time)
 
     def _grid(self, name: str) -> np.ndarray:
         """Where a skin part's grid is evaluated: the animator's own for an adaptive part (only

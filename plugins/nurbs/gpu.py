@@ -305,7 +305,8 @@ class FrameLayout:
         self._values = np.zeros(len(self.slots), np.float32)
 
     def transform_of(self, part: Any) -> dict[str, Any] | None:
-        """How the page moves a part rigidly (eyes by gaze, the jaw by its angle); None: not."""
+        """How the page moves a part rigidly (eyes by gaze, the jaw by its angle), or keeps it
+        still while the head turns (the bust); None: with the head."""
         if part.kind == "eye":
             centre = [float(c) for c in part.params["centre"]]
             return {"type": "eye", "centre": centre, "slot": self.slots.index(f"eye:{part.name}:x")}
@@ -314,6 +315,8 @@ class FrameLayout:
             return {"type": "jaw", "hinge": [float(c) for c in hinge]}
         if part.kind == "lid":
             return {"type": "lid", "slot": self.slots.index(f"lid:{part.name}")}
+        if part.params.get("body"):  # drawn without the head's matrix (the bust)
+            return {"type": "body"}
         return None
 
     def export_targets(self, blob: Any) -> list[dict[str, Any]]:

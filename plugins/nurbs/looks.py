@@ -1,4 +1,4 @@
-"""What a face model is dressed in: its hair style and colour and its skin tone.
+"""What a face model is dressed in: its hair style and colour, its skin tone, and a bust or none.
 
 A model offers hair styles as parts of kind "static" with params {"hair": style} (the fitted
 head's come from tools/hair.py); the animator keeps the one asked for and drops the others.
@@ -62,10 +62,12 @@ def dress(
     hair_color: Colour | None,
     skin: Colour | None,
     seed: int | None = None,
+    bust: bool = True,
 ) -> HeadModel:
     """The model with one hair style (None: the model's default, "none": bald), the hair in
     its colour and the skin in its tone. `seed`: a drawn identity's, which picks the tone and
-    the hair colour that are not named."""
+    the hair colour that are not named. `bust`: False drops the body's parts (params
+    {"body": true})."""
     styles = hair_styles(model)
     style = hair or str(model.info.get("hair", styles[0] if styles else "none"))
     if style != "none" and style not in styles:
@@ -84,6 +86,8 @@ def dress(
     own_tone = model.info.get("skin_rgb")
     parts = []
     for part in model.parts:
+        if part.params.get("body") and not bust:
+            continue
         if "hair" in part.params:
             if part.params["hair"] == style:
                 parts.append(_coloured_hair(part, strands or part.color))

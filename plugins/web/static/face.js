@@ -459,6 +459,9 @@ export class Face {
       gl.uniform1f(u.u_specular, part.spec.specular);
       gl.uniform1f(u.u_shininess, part.spec.shininess);
       gl.uniform3fv(u.u_color, part.spec.color);
+      // the bust stays still while the head sways and turns on it
+      const still = part.transform && part.transform.type === "body";
+      gl.uniformMatrix4fv(u.u_model, false, still ? identity : this.headMatrix || identity);
       if (part.texture) {
         gl.activeTexture(gl.TEXTURE0);
         gl.bindTexture(gl.TEXTURE_2D, part.texture);
