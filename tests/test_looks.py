@@ -159,3 +159,13 @@ def test_the_bust_stays_still_while_the_head_turns_and_the_neck_stays_in_its_col
 def test_bust_false_draws_the_head_alone(model) -> None:
     assert "bust" in [p.name for p in dress(model, None, None, None).parts]
     assert "bust" not in [p.name for p in dress(model, None, None, None, bust=False).parts]
+
+
+def test_the_brows_take_the_hair_colour(model) -> None:
+    brows = model.part("face").arrays["brows"] > 200
+    assert brows.sum() > 2000
+    blond = dress(model, None, "blond", None).part("face").texture[..., :3][brows].mean(0)
+    black = dress(model, None, "black", None).part("face").texture[..., :3][brows].mean(0)
+    skin = dress(model, None, "black", None).part("face").texture[..., :3][~brows].mean(0)
+    assert blond.mean() > black.mean() + 60
+    assert black.mean() < skin.mean() - 80

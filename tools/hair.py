@@ -219,3 +219,40 @@ def hair_parts(skin_points: np.ndarray, centre: np.ndarray) -> list[Part]:
         )
         parts.append(part)
     return parts
+
+
+def brow_mask(size: int, seed: int = 5) -> np.ndarray:
+    """(size, size) uint8 coverage of the brows in the face chart (rows from v = 1 down, as
+    its texture): an arch over each eye, thick at the nose and thin at the tail, made of short
+    slanted strokes. The animator paints it in the hair colour (plugins/nurbs/looks.py)."""
+    rng = np.random.default_rng(seed)
+    v, u = np.mgrid[0:size, 0:size]
+    u, v = (u + 0.5) / size, 1.0 - (v + 0.5) / size
+    coverage = np.zeros((size, size))
+    strokes = np.asarray(
+        Image.fromarray(np.uint8(255 * rng.random((size // 6, size // 3)))).resize(
+            (size, size), Image.BILINEAR
+        )
+    )
+    for centre, outward in BROWS:
+        s = (u - centre) * outward / BROW_HALF_LENGTH  # -1 at the nose end, 1 at the tail
+        arch = BROW_V + 0.012 * (1 - ((s - 0.25) / 1.25) ** 2) - 0.008
+        half = 0.019 - 0.010 * (s + 1) / 2
+        # strokes slant outward and up: sample the stroke field along a sheared axis
+        shear = np.clip((v - arch) / 0.02 + s * 0.5, -1, 1)
+        grain = (
+            strokes[
+                np.clip(((shear + 1) / 2 * (size - 1)).astype(int), 0, size - 1), np.arange(size)[None, :]
+            ]
+            / 255
+        )
+        along = smoothstep(1.0, 0.75, np.abs(s)) * (s > -1.05)
+        across = smoothstep(half, half * 0.35, np.abs(v - arch))
+        coverage = np.maximum(coverage, along * across * (0.55 + 0.45 * grain))
+    return np.round(255 * np.clip(coverage, 0, 1)).astype(np.uint8)
+
+
+BROWS = ((0.31, -1.0), (0.69, 1.0))
+"""(u of each brow's middle, the direction of its tail in u) in the face chart."""
+BROW_V = 0.775
+BROW_HALF_LENGTH = 0.078

@@ -19,10 +19,9 @@ from mimika.plugins.nurbs.model import HeadModel, Part, Target
 from mimika.plugins.nurbs.primitives import SPHERE_KNOTS, sphere_net
 from tools.authoring.authoring import paint_texture, smoothstep
 from tools.bust import COLLAR_TOP, bust_part
-from tools.hair import hair_parts
+from tools.hair import brow_mask, hair_parts
 from tools.skin_albedo import SKIN, face_albedo
 
-BROW = np.array([0.30, 0.21, 0.15])
 MOUTH_INSIDE = np.array([0.42, 0.16, 0.15])
 TOOTH = np.array([0.93, 0.91, 0.85])
 GUMS = np.array([0.72, 0.36, 0.36])
@@ -53,22 +52,10 @@ MESHES = (
 )
 
 
-def _gauss(u: np.ndarray, v: np.ndarray, cu: float, cv: float, su: float, sv: float) -> np.ndarray:
-    return np.exp(-(((u - cu) / su) ** 2 + ((v - cv) / sv) ** 2))
-
-
 def face_colour(landmarks: np.ndarray):
-    """The skin (tools/skin_albedo.py: lips, flush) with brows above the eyes, in the face
-    chart's (u, v)."""
-    skin = face_albedo(landmarks)
-
-    def colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-        brows = sum(_gauss(u, v, c, 0.775, 0.075, 0.014) for c in (0.31, 0.69))
-        rgb = skin(points, normals, u, v)
-        rgb = rgb * (1 - 0.8 * brows[..., None]) + BROW * 0.8 * brows[..., None]
-        return rgb
-
-    return colour
+    """The skin (tools/skin_albedo.py: lips, flush), in the face chart's (u, v); the brows
+    are a mask beside it (tools/hair.py's brow_mask), painted in the hair's colour."""
+    return face_albedo(landmarks)
 
 
 def hair_on(skin: list[Part], count: int) -> list[Part]:
@@ -157,6 +144,8 @@ def skin_part(part, kind: str, colour, texture_size: int) -> Part:
         rgb = _lash_lines(rgb, alpha)
         rgb = _dark_nostrils(rgb, off_scan(part.chart, fit, texture_size, NOSTRIL_BOX))
     result.texture = np.dstack([rgb, smooth_alpha(kept, heights)])
+    if part.name == "face":
+        result.arrays["brows"] = brow_mask(texture_size)
     return result
 
 

@@ -5,7 +5,8 @@ head's come from tools/hair.py); the animator keeps the one asked for and drops 
 A hair part's texture holds grey strands, multiplied here by the hair colour; the skin's
 textures (parts with params {"skin_tone": true}) are scaled channel by channel from the
 model's own tone (info "skin_rgb") to the one asked for, so the lips, flush and shading
-painted into them keep their proportions. A face drawn by seed gets a tone and a hair colour
+painted into them keep their proportions; brows (a part's arrays "brows") are painted over
+the skin in the hair's colour. A face drawn by seed gets a tone and a hair colour
 drawn with it, unless they are named.
 """
 
@@ -49,6 +50,12 @@ PLAUSIBLE_HAIR: dict[str, tuple[str, ...]] = {
 }
 """Hair colours a face of each tone is drawn with, by seed."""
 
+BROW_FALLBACK = (0.23, 0.15, 0.10)
+"""The brows' colour on a model that has brows but no hair styles."""
+BROW_OPACITY = 0.9
+BROW_SHADE = 0.85
+"""Brows are a little darker than the hair on the head."""
+
 Colour = str | tuple[float, float, float]
 
 
@@ -84,6 +91,7 @@ def dress(
         hair_color = str(rng.choice(PLAUSIBLE_HAIR[tone_name or "fair"]))
     strands = _rgb("animator.hair_color", hair_color, HAIR_COLOURS) if hair_color is not None else None
     own_tone = model.info.get("skin_rgb")
+    own_hair = next((p.color for p in model.parts if "hair" in p.params), BROW_FALLBACK)
     parts = []
     for part in model.parts:
         if part.params.get("body") and not bust:
@@ -94,6 +102,8 @@ def dress(
             continue
         if tone is not None and own_tone and part.params.get("skin_tone") and part.texture is not None:
             part = _toned(part, np.asarray(tone) / np.asarray(own_tone))
+        if "brows" in part.arrays and part.texture is not None:
+            part = _browed(part, strands or own_hair)
         parts.append(part)
     return replace(model, parts=parts)
 
@@ -119,6 +129,16 @@ def _coloured_hair(part: Part, colour: tuple[float, float, float]) -> Part:
     rgb = np.round(texture[..., :3].astype(np.float32) * np.asarray(colour, np.float32))
     coloured = np.dstack([np.clip(rgb, 0, 255).astype(np.uint8), texture[..., 3:]])
     return replace(part, texture=coloured, color=colour)
+
+
+def _browed(part: Part, colour: tuple[float, float, float]) -> Part:
+    """The brows (params arrays "brows": coverage in the texture's layout) painted in a shade
+    of the hair colour over the skin."""
+    assert part.texture is not None
+    cover = part.arrays["brows"].astype(np.float32)[..., None] / 255 * BROW_OPACITY
+    brow = np.asarray(colour, np.float32) * 255 * BROW_SHADE
+    rgb = part.texture[..., :3] * (1 - cover) + brow * cover
+    return replace(part, texture=np.dstack([np.round(rgb).astype(np.uint8), part.texture[..., 3:]]))
 
 
 def _toned(part: Part, gain: np.ndarray) -> Part:
