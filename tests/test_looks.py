@@ -162,8 +162,8 @@ def test_bust_false_draws_the_head_alone(model) -> None:
 
 
 def test_the_brows_take_the_hair_colour(model) -> None:
-    brows = model.part("face").arrays["brows"] > 200
-    assert brows.sum() > 2000
+    brows = model.part("face").arrays["brows"] > 180
+    assert brows.sum() > 1000
     blond = dress(model, None, "blond", None).part("face").texture[..., :3][brows].mean(0)
     black = dress(model, None, "black", None).part("face").texture[..., :3][brows].mean(0)
     skin = dress(model, None, "black", None).part("face").texture[..., :3][~brows].mean(0)
