@@ -115,16 +115,20 @@ def detail_tree(poses: np.ndarray, forced: np.ndarray) -> DetailTree:
     levels = _levels(side)
     distance = np.zeros(side * side)
     angle = np.zeros(side * side)
-    points, normals = poses[..., :3].astype(np.float64), poses[..., 3:6].astype(np.float64)
+    # float32 and one square root or arccos per vertex after the max over poses: the set-up
+    # gathers (poses x vertices) arrays at every level, and memory traffic is its cost
+    # (vertex, pose, xyz) so that a vertex's poses are gathered as one contiguous row
+    points = np.ascontiguousarray(poses[..., :3].transpose(1, 0, 2), dtype=np.float32)
+    normals = np.ascontiguousarray(poses[..., 3:6].transpose(1, 0, 2), dtype=np.float32)
     for depth in range(len(levels) - 1, -1, -1):
         level = levels[depth]
         a, b, c, m = level.a, level.b, level.c, level.m
-        chord = 0.5 * (points[:, a] + points[:, b])
-        own_distance = np.linalg.norm(points[:, m] - chord, axis=-1).max(axis=0)
-        mean = normals[:, a] + normals[:, b]
-        mean /= np.maximum(np.linalg.norm(mean, axis=-1, keepdims=True), 1e-12)
-        cosine = np.clip(np.einsum("pij,pij->pi", mean, normals[:, m]), -1.0, 1.0)
-        own_angle = np.arccos(cosine).max(axis=0)
+        gap = points[m] - 0.5 * (points[a] + points[b])
+        own_distance = np.sqrt(np.einsum("ipj,ipj->ip", gap, gap).max(axis=1)).astype(np.float64)
+        mean = normals[a] + normals[b]
+        length = np.sqrt(np.einsum("ipj,ipj->ip", mean, mean))
+        cosine = np.einsum("ipj,ipj->ip", mean, normals[m]) / np.maximum(length, 1e-12)
+        own_angle = np.arccos(np.clip(cosine.min(axis=1), -1.0, 1.0)).astype(np.float64)
         if depth == len(levels) - 1:
             hard = forced[a] | forced[b] | forced[c] | forced[m]
             own_distance = np.where(hard, np.inf, own_distance)

@@ -14,7 +14,7 @@ from .model import HeadModel
 from .weld import Weld
 
 KIND = "nurbs-setup"
-VERSION = 1
+VERSION = 2
 """Raised when what is kept (or how it is computed) changes: older entries are ignored."""
 
 
