@@ -105,6 +105,7 @@ def test_the_view_picker_turns_the_camera(page: Browser) -> None:
         page.wait(lambda: page.stats("drawn") > drawn + 3, 30, "frames in the new view")
         return page.canvas().astype(float)
 
-    head, profile, back = view("head"), view("profile"), view("head")
+    head, profile, bust, back = view("head"), view("profile"), view("bust"), view("head")
     assert abs(head - profile).mean() > 5.0, "the profile view looks like the front one"
     assert abs(head - back).mean() < abs(head - profile).mean() / 3, "the head view did not come back"
+    assert abs(head - bust).mean() > 5.0, "the bust view (head and shoulders) looks like the head one"

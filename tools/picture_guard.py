@@ -7,7 +7,7 @@ Renders the neutral face, every viseme and every emotion at 640x640, front and
 three-quarter, with the profile's animator and with the reference (the same animator with
 the paper's uniform tessellation at 120), in the video renderer's settings, and prints the
 mean absolute difference over the head (the pixels that are not background in either
-picture), in 1/255 steps, per pose and at worst. The bar: at most 1.2 on every pose.
+picture; hair and bust left off, being drawn the same in both), in 1/255 steps, per pose and at worst. The bar: at most 1.2 on every pose.
 """
 
 from __future__ import annotations
@@ -34,6 +34,8 @@ from mimika.plugins.nurbs.animator import NurbsAnimator  # noqa: E402
 BAR = 1.2
 """Mean absolute difference over the head, in 1/255, that the default picture may reach."""
 REFERENCE = {"detail": "uniform", "tessellation": 120}
+BARE = ("animator.hair=none", "animator.bust=false")
+"""What the guard measures: the tessellated face, without the static parts around it."""
 THREE_QUARTER = 35.0
 
 
@@ -78,8 +80,9 @@ def labels() -> list[tuple[str, float]]:
 
 
 def differences(profile: str = "default", overrides: tuple[str, ...] = ()) -> list[Difference]:
-    """The profile's face against the reference, pose by pose."""
-    config, view = profile_parts(profile, list(overrides))
+    """The profile's face against the reference, pose by pose: the face alone (no hair, no
+    bust: drawn the same in both, they would only dilute the mean)."""
+    config, view = profile_parts(profile, [*BARE, *overrides])
     reference = config.model_copy(update=REFERENCE)
     background = np.round(np.asarray(view.background) * 255).astype(np.int16)
     result = []

@@ -6,8 +6,8 @@ import {MimikaFace} from "./mimika-face.js";
 const params = new URLSearchParams(location.search);
 const $ = (id) => document.getElementById(id);
 const HISTORY = 50;  // chat lines kept on the page
-const VIEWS = {  // the View picker's cameras, from the profile's (a bust view waits for the bust: issue 26)
-  head: {}, face: {zoom: 1.5}, "three-quarter": {yaw: -35}, profile: {yaw: -90},
+const VIEWS = {  // the View picker's cameras, from the profile's
+  head: {}, face: {zoom: 1.5}, "three-quarter": {yaw: -35}, profile: {yaw: -90}, bust: {zoom: 0.7, lift: -0.08},
 };
 
 const face = new MimikaFace($("face"), {

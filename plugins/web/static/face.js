@@ -417,13 +417,15 @@ export class Face {
     gl.texSubImage2D(gl.TEXTURE_2D, 0, 0, 0, m, n, gl.RGBA, gl.FLOAT, part.netData);
   }
 
-  setOrbit(orbit) { this.orbit = orbit; }  // {yaw, pitch (degrees, added), zoom (2: twice as close)}
+  setOrbit(orbit) { this.orbit = orbit; }  // {yaw, pitch (degrees, added), zoom (2: twice as close), lift (m)}
 
   orbited(camera) {
     const o = this.orbit;
     if (!o) return camera;
+    const [x, y, z] = camera.target;
     return {...camera, yaw: camera.yaw + o.yaw, pitch: Math.max(-80, Math.min(80, camera.pitch + o.pitch)),
-      distance: camera.distance / Math.max(0.2, Math.min(5, o.zoom))};
+      distance: camera.distance / Math.max(0.2, Math.min(5, o.zoom)),
+      target: [x, y + Math.max(-0.5, Math.min(0.5, o.lift || 0)), z]};
   }
 
   draw(width, height) {

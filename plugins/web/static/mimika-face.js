@@ -286,9 +286,10 @@ export class MimikaFace extends EventTarget {
     return now !== null && heard !== null ? Math.max(0, Math.min(10, now - heard)) : this.timeline.delay;
   }
 
-  camera({yaw, pitch, zoom} = {}) {
-    // orbit about the head (degrees) and zoom (2: twice as close); {} resets the view
-    this.orbit = {yaw: yaw ?? 0, pitch: pitch ?? 0, zoom: zoom ?? 1};
+  camera({yaw, pitch, zoom, lift} = {}) {
+    // orbit about the head (degrees), zoom (2: twice as close) and lift the view's centre
+    // (metres, negative: down to the shoulders); {} resets the view
+    this.orbit = {yaw: yaw ?? 0, pitch: pitch ?? 0, zoom: zoom ?? 1, lift: lift ?? 0};
     if (this.face && this.face.setOrbit) this.face.setOrbit(this.orbit);
   }
 
