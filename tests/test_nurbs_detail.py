@@ -184,3 +184,14 @@ def test_a_warm_start_loads_the_seams_and_the_detail_it_computed_before(
     entry.write_bytes(entry.read_bytes()[:100])  # torn
     again = fitted(tessellation=32)
     assert [len(p.indices) for p in again.topology()] == [len(p.indices) for p in cold.topology()]
+
+
+def test_a_thumbnail_decimates_the_teeth_to_a_few_triangles_and_poses_them() -> None:
+    """At a 64x64 picture's pixel size the simplification drops some vertices altogether:
+    they count for no cluster, and the few triangles left pose with finite vertices."""
+    a = fitted(tessellation=32)
+    a.set_pixel_size(a._pixel_size * 10)
+    sizes = {p.name: len(p.indices) for p in a.topology()}
+    assert 0 < sizes["teeth"] < 200 and 0 < sizes["gums"] < 200
+    a.bind(pose_track({"aa": 1.0}))
+    assert all(np.isfinite(v).all() for v in a.mesh_at(SETTLE_S).vertices)

@@ -53,10 +53,14 @@ def decimate(
 
 
 def _cluster_means(values: np.ndarray, cluster: np.ndarray, count: int) -> np.ndarray:
-    """(K, count * 3) means over each cluster of (K, N * 3) per-vertex values."""
+    """(K, count * 3) means over each cluster of (K, N * 3) per-vertex values; a vertex the
+    simplification dropped altogether (cluster -1: no triangle of the result kept it) counts
+    for none."""
     k = len(values)
+    kept = cluster >= 0
+    per_vertex = np.asarray(values, np.float64).reshape(k, -1, 3).transpose(1, 0, 2)[kept]
     summed = np.zeros((count, k, 3))  # clusters first: add.at gathers along the first axis
-    np.add.at(summed, cluster, np.asarray(values, np.float64).reshape(k, -1, 3).transpose(1, 0, 2))
+    np.add.at(summed, cluster[kept], per_vertex)
     summed = summed.transpose(1, 0, 2)
-    counts = np.maximum(np.bincount(cluster, minlength=count), 1)
+    counts = np.maximum(np.bincount(cluster[kept], minlength=count), 1)
     return (summed / counts[None, :, None]).reshape(k, -1)
