@@ -23,8 +23,10 @@ from tools.hair import brow_mask, hair_parts
 from tools.skin_albedo import SKIN, face_albedo
 
 MOUTH_INSIDE = np.array([0.42, 0.16, 0.15])
+MOUTH_DARK_FROM_M, MOUTH_DARK_AT_M = 0.008, 0.045
+"""Depths behind the lips' front over which the mouth's lining darkens."""
 TOOTH = np.array([0.93, 0.91, 0.85])
-GUMS = np.array([0.72, 0.36, 0.36])
+GUMS = np.array([0.60, 0.28, 0.29])
 LASH = np.array([0.08, 0.06, 0.05])
 NOSTRIL = np.array([0.16, 0.08, 0.07])
 NOSTRIL_DEEP = NOSTRIL * 0.7
@@ -56,6 +58,17 @@ def face_colour(landmarks: np.ndarray):
     """The skin (tools/skin_albedo.py: lips, flush), in the face chart's (u, v); the brows
     are a mask beside it (tools/hair.py's brow_mask), painted in the hair's colour."""
     return face_albedo(landmarks)
+
+
+def mouth_colour(lip_front_z: float):
+    """The mouth's lining, darker the deeper it lies behind the lips (light reaches little of
+    it; the occlusion baked with the mouth shut cannot tell depths apart)."""
+
+    def colour(points: np.ndarray, normals: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+        depth = smoothstep(MOUTH_DARK_FROM_M, MOUTH_DARK_AT_M, lip_front_z - points[..., 2])
+        return MOUTH_INSIDE * (1.0 - 0.65 * depth[..., None])
+
+    return colour
 
 
 def hair_on(skin: list[Part], count: int) -> list[Part]:
@@ -343,7 +356,7 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
     colours = {
         "face": face_colour(ict.landmarks),
         "scalp": lambda p, n, u, v: np.broadcast_to(SKIN, p.shape),
-        "mouth": lambda p, n, u, v: np.broadcast_to(MOUTH_INSIDE, p.shape),
+        "mouth": mouth_colour(float(ict.landmarks[48:60, 2].max())),
     }
     sizes = {"face": 1024, "scalp": 256, "mouth": 128}
     parts = [skin_part(s, kinds[s.name], colours[s.name], sizes[s.name]) for s in skin]
