@@ -13,10 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from mimika.plugins.nurbs.basis import clamped_uniform_knots
 from mimika.plugins.nurbs.model import Part
 from tools.authoring.authoring import smoothstep
-from tools.authoring.shaping import fit_open, fit_periodic, smax
+from tools.authoring.shaping import closed_static_part, fit_closed, smax
 
 NET = (24, 12)
 """Control points round the body and down."""
@@ -106,22 +105,11 @@ def bust_part(neck_points: np.ndarray) -> Part:
     the neutral face and of the identities it must clear)."""
     centre_xz = np.array([0.0, float(np.median(neck_points[:, 2]))])
     n, m = NET
-    su, sv = 4 * n, 6 * m
-    u, v = np.meshgrid(np.arange(su) / su, np.linspace(0, 1, sv), indexing="ij")
     table, heights = skin_table(neck_points, centre_xz)
-    points = body_points(table, heights, centre_xz, u, v)
-    rows = np.stack([fit_periodic(u[:, j], points[:, j], n, 3) for j in range(sv)], 1)
-    net = np.stack([fit_open(v[0], rows[i], m, 3) for i in range(n)])
-    return Part(
+    net = fit_closed(lambda u, v: body_points(table, heights, centre_xz, u, v), NET, (4, 6))
+    return closed_static_part(
         "bust",
-        "static",
         net,
-        np.ones((n, m)),
-        np.linspace(0.0, 1.0, n + 1),
-        clamped_uniform_knots(m, 3),
-        3,
-        3,
-        closed_u=True,
         color=GARMENT,
         specular=0.05,
         shininess=8.0,

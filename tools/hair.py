@@ -18,10 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image, ImageFilter
 
-from mimika.plugins.nurbs.basis import clamped_uniform_knots
 from mimika.plugins.nurbs.model import Part
 from tools.authoring.authoring import smoothstep
-from tools.authoring.shaping import fit_open, fit_periodic
+from tools.authoring.shaping import closed_static_part, fit_closed
 
 NET = (28, 16)
 """Control points round the head and from the crown down."""
@@ -161,13 +160,8 @@ def _reach(table: np.ndarray, centre: np.ndarray, start: float) -> np.ndarray:
 
 
 def shell_net(style: Style, table: np.ndarray, centre: np.ndarray) -> np.ndarray:
-    """Control points (NET) fitted to the shell: round each row periodically, then down."""
-    n, m = NET
-    su, sv = 4 * n, 4 * m
-    u, v = np.meshgrid(np.arange(su) / su, np.linspace(0, 1, sv), indexing="ij")
-    points = shell_points(style, table, centre, u, v)
-    rows = np.stack([fit_periodic(u[:, j], points[:, j], n, 3) for j in range(sv)], 1)  # (n, sv, 3)
-    return np.stack([fit_open(v[0], rows[i], m, 3) for i in range(n)])  # (n, m, 3)
+    """Control points (NET) fitted to the shell."""
+    return fit_closed(lambda u, v: shell_points(style, table, centre, u, v), NET)
 
 
 def strand_texture(style: Style, table: np.ndarray, centre: np.ndarray, seed: int = 7) -> np.ndarray:
@@ -201,16 +195,9 @@ def hair_parts(skin_points: np.ndarray, centre: np.ndarray) -> list[Part]:
     parts = []
     for style in STYLES:
         net = shell_net(style, table, centre)
-        part = Part(
+        part = closed_static_part(
             f"hair_{style.name}",
-            "static",
             net,
-            np.ones((n, m)),
-            np.linspace(0.0, 1.0, n + 1),
-            clamped_uniform_knots(m, 3),
-            3,
-            3,
-            closed_u=True,
             texture=strand_texture(style, table, centre),
             color=DEFAULT_COLOUR,
             specular=0.12,

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mimika.plugins.nurbs.basis import basis_matrices, clamped_uniform_knots, periodic_knots
+from mimika.plugins.nurbs.model import Part
 
 Field = Callable[[np.ndarray], np.ndarray]
 
@@ -163,3 +164,32 @@ def _solve(
             x[k] = v
         return x
     return np.linalg.solve(a, rhs)
+
+
+# -- closed surfaces round a vertical axis (hair, a bust) ------------------------------
+
+
+def fit_closed(
+    shape: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    net: tuple[int, int],
+    samples: tuple[int, int] = (4, 4),
+) -> np.ndarray:
+    """Control points (n, m, 3) of a bicubic surface closed in u (periodic) and clamped in v,
+    fitted to shape(u, v) -> points sampled `samples` times per control point: round each
+    row, then down each column (the tensor-product least squares)."""
+    n, m = net
+    su, sv = samples[0] * n, samples[1] * m
+    u, v = np.meshgrid(np.arange(su) / su, np.linspace(0, 1, sv), indexing="ij")
+    points = shape(u, v)
+    rows = np.stack([fit_periodic(u[:, j], points[:, j], n, 3) for j in range(sv)], 1)  # (n, sv, 3)
+    return np.stack([fit_open(v[0], rows[i], m, 3) for i in range(n)])
+
+
+def closed_static_part(name: str, net: np.ndarray, **fields: object) -> Part:
+    """A part of kind "static" for a net from fit_closed (uniform weights, uniform periodic
+    knots round, clamped down); `fields`: Part's texture, colour, material and params."""
+    n, m = net.shape[:2]
+    return Part(
+        name, "static", net, np.ones((n, m)), np.linspace(0.0, 1.0, n + 1), clamped_uniform_knots(m, 3),
+        3, 3, closed_u=True, **fields,  # type: ignore[arg-type]
+    )  # fmt: skip
