@@ -95,6 +95,10 @@ class WhisperListener(EndpointedListener["WhisperListener.Config"]):
         self._paused += 1
         if self._ahead is None and self._paused == max(1, round(self.config.speculate * RATE / FRAME)):
             audio = np.concatenate(self._heard) if self._heard else np.zeros(0, np.int16)
+            # the pause the endpointer would have kept after the last word, so that the decode
+            # ahead hears what the final decode would (cut 80 ms after it, "noon" was "whom it")
+            tail = np.zeros(round(self.config.silence * RATE), np.int16)
+            audio = np.concatenate([audio, tail])
             self._ahead = self._executor.submit(
                 self._decode_samples, audio.astype(np.float32) / 32768.0, False
             )
