@@ -22,7 +22,8 @@ second of the face (weights), of the audio (16-bit PCM) and in all, and the rati
 
 fps: headless Chromium (SwiftShader WebGL2, this machine's CPU) draws the page at
 `--size` pixels while the face speaks; the median of the frames drawn per second over
-several windows, per head.
+several windows, per head, and what the page measures of a frame (mimika.poseMs, drawMs:
+the weights and tessellation, and the draw calls; SwiftShader finishes a frame later).
 
 viewers: N programs watch one face that speaks without a pause (a bounded load test on
 loopback, `--window` seconds per N): the frames each got per second (the server sends 60),
@@ -220,11 +221,13 @@ def fps(size: int, windows: int) -> None:
                 "return d ? g.getParameter(d.UNMASKED_RENDERER_WEBGL) : g.getParameter(g.RENDERER)"
             )
             name = browser.js("return window.mimika.slots.length")
+            pose, draw = browser.stats("poseMs"), browser.stats("drawMs")
         finally:
             browser.close()
             server.stop()
         print(f"fps: {model} head ({name} numbers a frame), {size}x{size}, {renderer}: "
-              f"median {statistics.median(rates):.1f} frames/s (windows of 2 s: {', '.join(f'{r:.1f}' for r in rates)})")  # fmt: skip
+              f"median {statistics.median(rates):.1f} frames/s (windows of 2 s: {', '.join(f'{r:.1f}' for r in rates)}); "
+              f"in the page, pose {pose:.1f} ms and draw {draw:.1f} ms a frame")  # fmt: skip
 
 
 def first_load(visits: int) -> None:

@@ -379,7 +379,8 @@ export class Face {
     gl.useProgram(program);
     gl.enable(gl.RASTERIZER_DISCARD);
     for (const part of this.parts) {
-      if (!part.net) continue;
+      if (!part.net || (part.kind === "static" && part.tessellated)) continue;  // hair, bust: once
+      part.tessellated = true;
       const units = [[part.net, "u_net", 1], [part.basisU, "u_basis_u", 2], [part.basisV, "u_basis_v", 3]];
       if (part.weld) {
         const other = this.parts.find((q) => q.spec === this.model.parts[part.weld.other]);
