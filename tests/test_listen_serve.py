@@ -47,7 +47,10 @@ def test_listen_message_hears_and_answers(tmp_path):
             queued = receive_until(ws, "queued", seen)
             assert queued["text"].startswith("[joy 60%] Hello!")
             receive_until(ws, "replied", seen)
-            started = receive_until(ws, "started", seen)
+            # the first utterance may start before the reply is complete (a busy machine)
+            started = next((m for m in seen if m["type"] == "started"), None) or receive_until(
+                ws, "started", seen
+            )
             assert started["id"] == queued["id"]
             # the other client saw the same
             theirs: list[dict] = []
