@@ -67,6 +67,7 @@ class WhisperListener(EndpointedListener["WhisperListener.Config"]):
         self._pause_vad = Vad(cfg.vad, RATE, FRAME / RATE)
         """Its own VAD on the decoder's thread (the capture thread has the other)."""
         self._pause_rng = np.random.default_rng(2)
+        self._ahead_rng = np.random.default_rng(3)
         window = int((cfg.silence + 0.2) * RATE / FRAME) + 1
         self._recent: collections.deque[tuple[int, np.ndarray]] = collections.deque(maxlen=window)
         """(stream sample, frame) of the last frames: where an utterance begins, before the
@@ -97,8 +98,9 @@ class WhisperListener(EndpointedListener["WhisperListener.Config"]):
             audio = np.concatenate(self._heard) if self._heard else np.zeros(0, np.int16)
             # the pause the endpointer would have kept after the last word, so that the decode
             # ahead hears what the final decode would (cut 80 ms after it, "noon" was "whom it")
+            # dithered, as the endpointer's speech is: on exact zeros Whisper invents words
             tail = np.zeros(round(self.config.silence * RATE), np.int16)
-            audio = np.concatenate([audio, tail])
+            audio = np.frombuffer(self._dithered(np.concatenate([audio, tail]), self._ahead_rng), "<i2")
             self._ahead = self._executor.submit(
                 self._decode_samples, audio.astype(np.float32) / 32768.0, False
             )
