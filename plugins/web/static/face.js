@@ -215,7 +215,7 @@ export class Face {
     part.basisV = this.basisTexture(model.array(p.basis_v), p.basis_v.shape);
     part.ku = p.basis_u.shape[1];
     part.kv = p.basis_v.shape[1];
-    const count = nu * nv, grid = new Float32Array(count * 4);
+    const full = nu * nv, grid = new Float32Array(full * 4);
     for (let i = 0; i < nu; i++) {
       for (let j = 0; j < nv; j++) {
         const row = p.closed_u && i === nu - 1 ? 0 : i, v = (i * nv + j) * 4;
@@ -231,11 +231,29 @@ export class Face {
         grid[dst * 4 + 3] = grid[src * 4 + 1];
       }
     }
+    let indices;
+    if (p.kept) {
+      const bits = model.array(p.kept), list = [];
+      for (let i = 0; i < nu - 1; i++) for (let j = 0; j < nv - 1; j++) {
+        const a = i * nv + j, cell = (i * (nv - 1) + j) * 2;
+        if (bits[cell >> 3] >> (cell & 7) & 1) list.push(a, a + nv, a + nv + 1);
+        if (bits[(cell + 1) >> 3] >> ((cell + 1) & 7) & 1) list.push(a, a + nv + 1, a + 1);
+      }
+      indices = new Uint32Array(list);
+    } else indices = model.array(p.indices);
+    // only the grid vertices the triangles use are evaluated (an adaptive part draws a
+    // fraction of its grid): `used` lists them, and the triangles are renumbered into it
+    const used = this.usedVertices(indices, full), count = used.length;
+    const gather = (array, size) => {
+      const out = new Float32Array(count * size);
+      used.forEach((v, k) => { for (let c = 0; c < size; c++) out[k * size + c] = array[v * size + c]; });
+      return out;
+    };
     // the tessellation pass reads the grid and weld attributes and writes position and normal
     // into part.vertices, which the draw pass reads as plugins/gl's in_position and in_normal
     part.tessellation = gl.createVertexArray();
     gl.bindVertexArray(part.tessellation);
-    attribute(this.tessellate, "a_grid", grid, 4);
+    attribute(this.tessellate, "a_grid", gather(grid, 4), 4);
     part.count = count;
     part.vertices = gl.createBuffer();
     gl.bindBuffer(gl.ARRAY_BUFFER, part.vertices);
@@ -251,14 +269,14 @@ export class Face {
     }
     let uv = p.uv ? model.array(p.uv) : null;
     if (!uv) {
-      uv = new Float32Array(count * 2);
+      uv = new Float32Array(full * 2);
       for (let i = 0; i < nu; i++) for (let j = 0; j < nv; j++) {
         uv[(i * nv + j) * 2] = i / (nu - 1);
         uv[(i * nv + j) * 2 + 1] = j / (nv - 1);
       }
     }
-    attribute(part.program, "in_uv", uv, 2);
-    const weld = new Float32Array(count * 2).fill(-1);  // (row in the weld table, weight)
+    attribute(part.program, "in_uv", gather(uv, 2), 2);
+    const weld = new Float32Array(full * 2).fill(-1);  // (row in the weld table, weight)
     if (p.weld) {
       const w = p.weld, rows = model.array(w.vertex), weight = model.array(w.weight);
       const index = model.array(w.index), basis = model.array(w.basis), k = rows.length;
@@ -272,19 +290,9 @@ export class Face {
       part.weld = {table: this.floatTexture(table, 16, k), other: w.other, sign: w.sign};
     }
     gl.bindVertexArray(part.tessellation);
-    attribute(this.tessellate, "a_weld", weld, 2);
+    attribute(this.tessellate, "a_weld", gather(weld, 2), 2);
     gl.bindVertexArray(part.vao);
-    this.occlusion(part, p, count, attribute);
-    let indices;
-    if (p.kept) {
-      const bits = model.array(p.kept), list = [];
-      for (let i = 0; i < nu - 1; i++) for (let j = 0; j < nv - 1; j++) {
-        const a = i * nv + j, cell = (i * (nv - 1) + j) * 2;
-        if (bits[cell >> 3] >> (cell & 7) & 1) list.push(a, a + nv, a + nv + 1);
-        if (bits[(cell + 1) >> 3] >> ((cell + 1) & 7) & 1) list.push(a, a + nv + 1, a + 1);
-      }
-      indices = new Uint32Array(list);
-    } else indices = model.array(p.indices);
+    this.occlusion(part, p, full, attribute, (values) => gather(values, 1));
     this.indices(part, indices);
     if (p.transform && p.transform.type === "lid") {
       const table = p.transform, lid = p.lid_table;
@@ -293,10 +301,18 @@ export class Face {
     this.parts.push(part);
   }
 
-  occlusion(part, p, count, attribute) {  // the GL renderers' baked occlusion, 0..1 per vertex
+  occlusion(part, p, count, attribute, select = (values) => values) {  // the GL renderers' baked occlusion, 0..1 per vertex
     const values = new Float32Array(count);
     if (p.occlusion) this.model.array(p.occlusion).forEach((v, i) => { values[i] = v / 255; });
-    attribute(part.program, "in_occlusion", values, 1);
+    attribute(part.program, "in_occlusion", select(values), 1);
+  }
+
+  usedVertices(indices, count) {  // the vertices the triangles use, ascending; renumbers `indices` in place
+    const slot = new Int32Array(count).fill(-1), used = [];
+    for (const v of indices) if (slot[v] < 0) slot[v] = 1;
+    for (let v = 0; v < count; v++) if (slot[v] > 0) { slot[v] = used.length; used.push(v); }
+    for (let k = 0; k < indices.length; k++) indices[k] = slot[indices[k]];
+    return used;
   }
 
   indices(part, indices) {
