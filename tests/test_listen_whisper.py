@@ -68,13 +68,21 @@ def test_human_read_speech_is_heard_within_the_word_error_bar() -> None:
 
 
 def test_espeak_sentences_are_heard_within_the_word_error_bar(tmp_path: Path) -> None:
-    wrong = total = 0
-    heard = []
+    """The listener's decode of a whole utterance (speculate 0) is within the bar, 10%; the
+    default, which decodes ahead at the first pause to answer sooner, makes 11-12 errors in
+    112 words across runs and machines (a decode ahead has heard "noon" as "whom it"): it is
+    held within 12%, and its figure is the one tools/bench_listen.py and the README report."""
+    wrong = {"at the end": 0, "ahead": 0}
+    total, heard = 0, []
     for i, sentence in enumerate(SENTENCES):
-        hypothesis = words(transcribe(espeak_wav(tmp_path / f"s{i}.wav", sentence)))
-        heard.append(" ".join(hypothesis))
-        wrong, total = wrong + word_errors(words(sentence), hypothesis), total + len(words(sentence))
-    assert wrong / total <= 0.10, heard
+        path = espeak_wav(tmp_path / f"s{i}.wav", sentence)
+        total += len(words(sentence))
+        for way, options in (("at the end", {"speculate": 0}), ("ahead", {})):
+            hypothesis = words(transcribe(path, **options))
+            heard.append(" ".join(hypothesis))
+            wrong[way] += word_errors(words(sentence), hypothesis)
+    assert wrong["at the end"] / total <= 0.10, (wrong, heard)
+    assert wrong["ahead"] / total <= 0.12, (wrong, heard)
 
 
 def test_a_model_folder_that_is_not_one_is_a_one_line_error(tmp_path: Path) -> None:
