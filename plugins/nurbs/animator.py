@@ -39,7 +39,7 @@ from .detail import DetailTree, detail_tree, fixed_vertices, grid_side
 from .looks import dress
 from .model import HeadModel, Part, builtin_model_paths, load_model
 from .primitives import PIVOT, lid_net, rotation
-from .rig import RECIPES, ArkitRig, apply_identity, identity_coefficients
+from .rig import RECIPES, ArkitRig, apply_identity, identity_coefficients, neutral_mesh
 from .seams import weld_seams
 from .setup import load_setup, save_setup, setup_key
 from .texture import photo_texture
@@ -296,8 +296,7 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         reduction = self._reduced.get(name)
         if reduction is not None:
             return reduction.neutral
-        part = self.model.part(name)
-        return np.concatenate([part.control.reshape(-1, 3), part.arrays["normals"]], axis=1)
+        return neutral_mesh(self.model.part(name))
 
     def mesh_deltas(self, name: str) -> np.ndarray:
         """(targets, N * 3) a rigged mesh part's target deltas, as drawn."""

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .fast import Tessellator
+from .topology import kept_in_boxes
 
 
 def grid_side(vertices: int) -> int:
@@ -162,8 +163,6 @@ def _kept(kept: np.ndarray, nu: int, nv: int) -> np.ndarray:
     """Grid vertices with a kept texel within a cell of them (u runs along the texture's
     columns, v up its rows, as in grid_uv)."""
     h, w = kept.shape
-    table = np.zeros((h + 1, w + 1), np.int64)
-    table[1:, 1:] = np.cumsum(np.cumsum(kept, axis=0), axis=1)
     u = np.linspace(0.0, 1.0, nu)
     v = np.linspace(0.0, 1.0, nv)
     c0 = np.clip(np.floor((u - 1.0 / (nu - 1)) * w).astype(int) - 1, 0, w)
@@ -172,8 +171,7 @@ def _kept(kept: np.ndarray, nu: int, nv: int) -> np.ndarray:
     r1 = np.clip(np.ceil((1.0 - v + 1.0 / (nv - 1)) * h).astype(int) + 1, 0, h)
     cols0, rows0 = np.meshgrid(c0, r0, indexing="ij")
     cols1, rows1 = np.meshgrid(c1, r1, indexing="ij")
-    count = table[rows1, cols1] - table[rows0, cols1] - table[rows1, cols0] + table[rows0, cols0]
-    return (count > 0).ravel()
+    return kept_in_boxes(kept, rows0, rows1, cols0, cols1).ravel()
 
 
 def tree_from_errors(distance: np.ndarray, angle: np.ndarray) -> DetailTree:

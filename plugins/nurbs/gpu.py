@@ -173,7 +173,7 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
         drawn = animator.drawn_rows(part.name)  # an adaptive part's vertices: rows of its grid
         if occlusion is not None and len(occlusion[slot]):
             values = occlusion[slot]
-            if drawn is not None:  # the page evaluates the whole grid
+            if drawn is not None:  # the page's vertices are grid rows (it keeps those its triangles use)
                 values = np.zeros(animator._tess[part.name].vertex_count, np.float32)
                 values[drawn] = occlusion[slot]
             entry["occlusion"] = blob.array(np.round(np.clip(values, 0, 1) * 255), "<u1")

@@ -126,9 +126,8 @@ def _coloured_hair(part: Part, colour: tuple[float, float, float]) -> Part:
     texture = part.texture
     if texture is None:
         return replace(part, color=colour)
-    rgb = np.round(texture[..., :3].astype(np.float32) * np.asarray(colour, np.float32))
-    coloured = np.dstack([np.clip(rgb, 0, 255).astype(np.uint8), texture[..., 3:]])
-    return replace(part, texture=coloured, color=colour)
+    rgb = texture[..., :3].astype(np.float32) * np.asarray(colour, np.float32)
+    return replace(part, texture=_with_rgb(texture, rgb), color=colour)
 
 
 def _browed(part: Part, colour: tuple[float, float, float]) -> Part:
@@ -138,10 +137,14 @@ def _browed(part: Part, colour: tuple[float, float, float]) -> Part:
     cover = part.arrays["brows"].astype(np.float32)[..., None] / 255 * BROW_OPACITY
     brow = np.asarray(colour, np.float32) * 255 * BROW_SHADE
     rgb = part.texture[..., :3] * (1 - cover) + brow * cover
-    return replace(part, texture=np.dstack([np.round(rgb).astype(np.uint8), part.texture[..., 3:]]))
+    return replace(part, texture=_with_rgb(part.texture, rgb))
 
 
 def _toned(part: Part, gain: np.ndarray) -> Part:
     assert part.texture is not None
-    rgb = np.clip(np.round(part.texture[..., :3] * gain.astype(np.float32)), 0, 255).astype(np.uint8)
-    return replace(part, texture=np.dstack([rgb, part.texture[..., 3:]]))
+    return replace(part, texture=_with_rgb(part.texture, part.texture[..., :3] * gain.astype(np.float32)))
+
+
+def _with_rgb(texture: np.ndarray, rgb: np.ndarray) -> np.ndarray:
+    """The texture with new colours (0..255, rounded and clipped) and its own alpha, if any."""
+    return np.dstack([np.clip(np.round(rgb), 0, 255).astype(np.uint8), texture[..., 3:]])

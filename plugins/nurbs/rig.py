@@ -23,6 +23,8 @@ from .decimate import Reduction
 from .model import HeadModel, Part
 
 RECIPES = Path(__file__).resolve().parent / "recipes.yaml"
+
+
 SKIN_KINDS = ("head", "skin")
 GAZE_FULL = 0.44  # radians of gaze at which eyeLook* reaches 1 (about 25 degrees)
 _YIELD = ("mouth", "jaw")  # channels an emotion gives up to a lip closure
@@ -30,6 +32,11 @@ BLINK_REACH = 1.3
 """eyeBlink's displacement is scaled by this: the fitted lid margins (trimmed where the fit
 folded) stop about a millimetre short of meeting at ICT's own blink; past it the upper lid
 tucks behind the lower one and the eye is shut."""
+
+
+def neutral_mesh(part: Part) -> np.ndarray:
+    """(N, 6) a mesh part's neutral positions and normals."""
+    return np.concatenate([part.control.reshape(-1, 3), part.arrays["normals"]], axis=1)
 
 
 def load_recipes(path: Path, arkit: list[str]) -> tuple[dict[str, dict[str, float]], tuple[str, ...]]:
@@ -188,8 +195,7 @@ class ArkitRig:
         if reduction is not None:
             neutral, deltas = reduction.neutral, reduction.target_deltas
         else:
-            neutral = np.concatenate([part.control.reshape(-1, 3), part.arrays["normals"]], axis=1)
-            deltas = self.mesh_deltas[part.name]
+            neutral, deltas = neutral_mesh(part), self.mesh_deltas[part.name]
         out = np.array(neutral, np.float32)
         active = np.flatnonzero(arkit > 1e-4)
         if active.size:

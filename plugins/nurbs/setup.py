@@ -28,8 +28,8 @@ def setup_key(
         if part.kind in ("head", "skin"):
             texture = part.texture
             masked = texture is not None and texture.ndim == 3 and texture.shape[2] == 4
-            parts += [part.name, part.control, part.weights, part.knots_u, part.knots_v]
-            parts.append(texture[..., 3] if texture is not None and masked else None)
+            alpha = texture[..., 3] if texture is not None and masked else None  # (None: mypy)
+            parts += [part.name, part.control, part.weights, part.knots_u, part.knots_v, alpha]
     return digest(*parts, *targets)
 
 

@@ -84,16 +84,24 @@ def _inside_trim(triangles: np.ndarray, uv: np.ndarray, texture: np.ndarray | No
         return triangles
     kept = texture[..., 3] >= 128
     h, w = kept.shape
-    table = np.zeros((h + 1, w + 1), np.int64)
-    table[1:, 1:] = np.cumsum(np.cumsum(kept, axis=0), axis=1)
     corners = uv[triangles.astype(np.int64)]  # (T, 3, 2)
     cell = 1.0 / max(cells - 1, 1)
     c0 = np.clip(np.floor((corners[..., 0].min(1) - cell) * w).astype(int), 0, w)
     c1 = np.clip(np.ceil((corners[..., 0].max(1) + cell) * w).astype(int), 0, w)
     r0 = np.clip(np.floor((1.0 - corners[..., 1].max(1) - cell) * h).astype(int), 0, h)
     r1 = np.clip(np.ceil((1.0 - corners[..., 1].min(1) + cell) * h).astype(int), 0, h)
-    count = table[r1, c1] - table[r0, c1] - table[r1, c0] + table[r0, c0]
-    return triangles[count > 0]
+    return triangles[kept_in_boxes(kept, r0, r1, c0, c1)]
+
+
+def kept_in_boxes(
+    kept: np.ndarray, rows0: np.ndarray, rows1: np.ndarray, cols0: np.ndarray, cols1: np.ndarray
+) -> np.ndarray:
+    """Whether each texel box [rows0, rows1) x [cols0, cols1) of a trimming mask holds a kept
+    texel, from one summed-area table of the mask."""
+    h, w = kept.shape
+    table = np.zeros((h + 1, w + 1), np.int64)
+    table[1:, 1:] = np.cumsum(np.cumsum(kept, axis=0), axis=1)
+    return table[rows1, cols1] - table[rows0, cols1] - table[rows1, cols0] + table[rows0, cols0] > 0
 
 
 def _untrimmed_triangles(indices: np.ndarray, uv: np.ndarray, texture: np.ndarray | None) -> np.ndarray:
