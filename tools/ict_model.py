@@ -20,7 +20,7 @@ from mimika.plugins.nurbs.primitives import SPHERE_KNOTS, sphere_net
 from tools.authoring.authoring import paint_texture, smoothstep
 from tools.bust import COLLAR_TOP, bust_part
 from tools.hair import brow_mask, hair_parts
-from tools.skin_albedo import SKIN, face_albedo
+from tools.skin_albedo import OUTER_LIP, SKIN, face_albedo
 
 MOUTH_INSIDE = np.array([0.42, 0.16, 0.15])
 MOUTH_DARK_FROM_M, MOUTH_DARK_AT_M = 0.008, 0.045
@@ -54,12 +54,6 @@ MESHES = (
 )
 
 
-def face_colour(landmarks: np.ndarray):
-    """The skin (tools/skin_albedo.py: lips, flush), in the face chart's (u, v); the brows
-    are a mask beside it (tools/hair.py's brow_mask), painted in the hair's colour."""
-    return face_albedo(landmarks)
-
-
 def mouth_colour(lip_front_z: float):
     """The mouth's lining, darker the deeper it lies behind the lips (light reaches little of
     it; the occlusion baked with the mouth shut cannot tell depths apart)."""
@@ -80,13 +74,13 @@ def hair_on(skin: list[Part], count: int) -> list[Part]:
     centre, _ = fit_sphere(cloud[cloud[:, 1] > SKULL_FROM_Y])
     styles = hair_parts(cloud, centre)
     nets = np.concatenate([p.control.reshape(-1, 3) for p in skin])
-    shapes = [p.arrays.get("identities") for p in skin]
+    if not count:
+        return styles
+    shapes = np.concatenate([np.asarray(p.arrays["identities"], np.float32) for p in skin], axis=1)
     for style in styles:
-        if count:
-            flat = style.control.reshape(-1, 3)
-            nearest = np.argmin(((flat[:, None] - nets[None]) ** 2).sum(-1), axis=1)
-            stacked = np.concatenate([np.asarray(s, np.float32) for s in shapes if s is not None], axis=1)
-            style.arrays["identities"] = stacked[:, nearest].astype(np.float16)
+        flat = style.control.reshape(-1, 3)
+        nearest = np.argmin(((flat[:, None] - nets[None]) ** 2).sum(-1), axis=1)
+        style.arrays["identities"] = shapes[:, nearest].astype(np.float16)
     return styles
 
 
@@ -354,9 +348,9 @@ def vertex_normals(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
 def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = None) -> HeadModel:
     kinds = {"face": "head", "scalp": "skin", "mouth": "skin"}
     colours = {
-        "face": face_colour(ict.landmarks),
+        "face": face_albedo(ict.landmarks),  # the brows are a mask beside it (tools/hair.py)
         "scalp": lambda p, n, u, v: np.broadcast_to(SKIN, p.shape),
-        "mouth": mouth_colour(float(ict.landmarks[48:60, 2].max())),
+        "mouth": mouth_colour(float(ict.landmarks[OUTER_LIP, 2].max())),
     }
     sizes = {"face": 1024, "scalp": 256, "mouth": 128}
     parts = [skin_part(s, kinds[s.name], colours[s.name], sizes[s.name]) for s in skin]
@@ -368,8 +362,9 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
         sclera = ict.material_vertices(f"M_Sclera{side}")
         eye.arrays["identities"] = ict.identities[:count, sclera].mean(axis=1).astype(np.float32)
     parts += eyes
-    parts += hair_on([p for p in parts[: len(skin)] if p.params.get("skin_tone")], count)
-    parts.append(bust_part(neck_cloud([p for p in parts[: len(skin)] if p.params.get("skin_tone")])))
+    skin_parts = [p for p in parts[: len(skin)] if p.params.get("skin_tone")]  # face and scalp
+    parts += hair_on(skin_parts, count)
+    parts.append(bust_part(neck_cloud(skin_parts)))
     meshes = {}
     for name, material, color, spec, shine in MESHES:
         part, vertices = mesh_part(ict, name, material, color, spec, shine)
