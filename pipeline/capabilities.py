@@ -12,6 +12,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
 if TYPE_CHECKING:
+    from collections.abc import Mapping
+
     import numpy as np
 
     from .events import Event
@@ -86,6 +88,25 @@ class GpuFace(Protocol):
 
     def weights_at(self, time: float) -> dict[str, float]:
         """The track's channel weights at `time`, as the animator poses them."""
+        ...
+
+
+@runtime_checkable
+class LookChoice(Protocol):
+    """An animator that can be dressed otherwise (the web page's identity and hair pickers).
+    Every look of one model is posed by the same frame numbers, so each viewer may draw its
+    own while one animator drives them all."""
+
+    def look_options(self) -> dict[str, list[str]]:
+        """Each choice (such as "identity", "hair") and the values it takes."""
+        ...
+
+    def current_look(self) -> dict[str, str]:
+        """The value of each choice this animator is dressed in."""
+        ...
+
+    def dressed(self, look: Mapping[str, str]) -> GpuFace:
+        """Another animator of the same model in `look` (choices it does not name as now)."""
         ...
 
 

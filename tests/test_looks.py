@@ -169,3 +169,21 @@ def test_the_brows_take_the_hair_colour(model) -> None:
     skin = dress(model, None, "black", None).part("face").texture[..., :3][~brows].mean(0)
     assert blond.mean() > black.mean() + 60
     assert black.mean() < skin.mean() - 80
+
+
+def test_another_look_is_the_same_model_dressed_otherwise_and_posed_by_the_same_frames() -> None:
+    """What the page's Face and Hair pickers ask for (LookChoice): a drawn identity without
+    hair is another rest shape, the same frame layout, and a look not offered is one line."""
+    animator = NurbsAnimator(NurbsAnimator.Config(model="ict"), BuildContext(registry=load_registry()))
+    assert animator.current_look() == {"identity": "model", "hair": "short"}
+    assert animator.look_options()["hair"] == ["short", "long", "none"]
+    other = animator.dressed({"identity": "seed 2", "hair": "none"})
+    assert other.current_look() == {"identity": "seed 2", "hair": "none"}
+    assert not hair_styles(other.model) and hair_styles(animator.model) == ["short"]
+    weights = {"aa": 0.7, "joy": 0.5, "head_yaw": 0.1}
+    assert np.array_equal(animator.gpu_frame(weights), other.gpu_frame(weights))
+    assert not np.allclose(animator.model.head.control, other.model.head.control)
+    for look, named in (({"hair": "mohawk"}, "'mohawk'"), ({"eyes": "green"}, "'eyes'")):
+        with pytest.raises(ConfigError, match=named) as error:
+            animator.dressed(look)
+        assert "\n" not in str(error.value)

@@ -60,3 +60,46 @@ def test_the_page_draws_the_face_as_the_gl_renderer_does(served, pose, tmp_path:
     assert found["mean"] <= MEAN_TOLERANCE and found["far"] <= FAR_TOLERANCE, (found, tmp_path)
     background = offline[5, 5].astype(int)
     assert (abs(page.astype(int) - background).max(axis=2) > 40).mean() > 0.1, "no face on the page"
+
+
+def test_the_page_draws_the_face_in_another_look_as_the_gl_renderer_does(served, tmp_path: Path) -> None:
+    """The Face and Hair pickers: the server builds the model in that look, the page swaps
+    it in, and the same frame numbers pose it as the GL renderer poses that profile."""
+    name, _, server, browser = served
+    if name == "classic":
+        browser.open(server.url.replace("ws://", "http://") + f"?size={SIZE}")
+        browser.wait(
+            lambda: browser.value("window.mimikaFace && mimikaFace.looks !== undefined"),
+            what="the ready message",
+        )
+        assert browser.value("mimikaFace.looks") == {}, "the classic head offers no looks"
+        assert browser.value("document.getElementById('hair-pick').hidden")
+        return
+    look = {"identity": "seed 3", "hair": "long"}
+    overrides = ["renderer.use=web", "audio.use=web", "animator.identity={seed: 3}", "animator.hair=long"]
+    offline, values = offline_image("assistant-headless", overrides, POSES["viseme"], SIZE)
+    browser.open(server.url.replace("ws://", "http://") + f"?size={SIZE}")
+    wait_drawn(browser)
+    browser.wait(lambda: browser.value("mimikaFace.looks && mimikaFace.looks.hair"), what="the offered looks")
+    assert "seed 3" in browser.value("mimikaFace.looks.identity")
+    assert not browser.value("document.getElementById('hair-pick').hidden")
+    browser.js(
+        "mimikaFace.setLook(arguments[0]).catch((e) => mimika.errors.push({message: String(e)}))", look
+    )
+    browser.wait(
+        lambda: browser.stats("look") == look or browser.stats("errors"), 120, "the face in its new look"
+    )
+    assert browser.stats("errors") == []
+    browser.js("mimikaPose(arguments[0])", values)
+    wait_drawn(browser)
+    page = browser.canvas()
+    found = compare(page, offline)
+    save_side_by_side(page, offline, str(tmp_path / "look.png"))
+    assert found["mean"] <= MEAN_TOLERANCE and found["far"] <= FAR_TOLERANCE, (found, tmp_path)
+    # a look the server does not offer: one line naming it, and the face as it was
+    browser.js("mimikaFace.setLook({hair: 'mohawk'}).catch((e) => { window.lookError = String(e); })")
+    browser.wait(lambda: browser.value("window.lookError"), 30, "the refused look")
+    assert "mohawk" in browser.value("window.lookError") and "offered: short, long, none" in browser.value(
+        "window.lookError"
+    )
+    assert browser.stats("look") == look

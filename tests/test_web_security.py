@@ -172,6 +172,20 @@ def test_a_second_visit_revalidates_instead_of_downloading_the_model(server) -> 
     assert get(server.url, "/model.bin", {"If-None-Match": '"some-other-version"'})[0] == 200
 
 
+def test_the_model_in_another_look_is_built_once_and_a_look_not_offered_is_refused(server) -> None:
+    """`/model.bin?hair=none` (the page's Hair picker): another model, built once and then
+    revalidated like the profile's; a look the animator does not offer is a one-line 400."""
+    plain = get(server.url, "/model.bin")[2]["ETag"]
+    status, body, headers = get(server.url, "/model.bin?hair=none")
+    assert status == 200 and body[:4] == b"MIMK" and headers["ETag"] != plain
+    assert len(body) < len(get(server.url, "/model.bin")[1]), "no hair: a smaller model"
+    assert get(server.url, "/model.bin?hair=none", {"If-None-Match": headers["ETag"]})[0] == 304
+    assert get(server.url, "/model.bin?hair=short")[2]["ETag"] == plain, "the profile's own look"
+    for query, named in (("hair=mohawk", "'mohawk'"), ("identity=seed%2099", "'seed 99'")):
+        status, body, _ = get(server.url, f"/model.bin?{query}")
+        assert status == 400 and named.encode() in body and body.count(b"\n") == 1, body
+
+
 def test_the_first_load_is_gzipped_and_under_a_megabyte(server) -> None:
     """Every file the page loads, as a browser asks for it (Accept-Encoding: gzip)."""
     total = 0

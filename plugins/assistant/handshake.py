@@ -95,7 +95,7 @@ class Handshake:
         self._refused: set[str] = set()
         """Origins refused so far: each is logged once, not on every reconnect."""
 
-    def check(self, connection: ServerConnection, request: Request) -> Response | None:
+    async def check(self, connection: ServerConnection, request: Request) -> Response | None:
         """The handshake: a web page's Origin must be allowed, then the token must match.
         With --web, a plain HTTP request is a page request (the token rules apply too)."""
         web = self.web
@@ -105,7 +105,7 @@ class Handshake:
             except MultipleValuesError:
                 origin = None
             allowed = origin if origin is not None and origin in self.origins else None
-            return web.http(request, self._authorize(connection, request), allowed)
+            return await web.http(request, self._authorize(connection, request), allowed)
         refused = self._check_origin(connection, request)
         return refused if refused is not None else self._authorize(connection, request)
 

@@ -140,6 +140,7 @@ class AssistantServer:
                         "listener": self.voice is not None,
                         **self._voice_offer(),
                         "web": self.options.web is not None,
+                        **(self.options.web.look_offer() if self.options.web is not None else {}),
                     }
                 )
             )

@@ -10,7 +10,7 @@ tessellator straight into the renderer's float32 layout.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import partial
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -36,7 +36,7 @@ from mimika.pipeline.api import (
 from .blend import midpoint_blend, weighted_pose
 from .decimate import Reduction, decimate
 from .detail import DetailTree, detail_tree, fixed_vertices, grid_side
-from .looks import dress
+from .looks import OWN_FACE, PROFILE_FACE, chosen_seed, chosen_style, dress, look_options
 from .model import HeadModel, Part, builtin_model_paths, load_model
 from .primitives import PIVOT, lid_net, rotation
 from .rig import RECIPES, ArkitRig, apply_identity, identity_coefficients, neutral_mesh
@@ -108,6 +108,8 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         super().__init__(config, context)
         cfg = self.config
         self.model = resolve_model(cfg.model, self.context)
+        self._looks = look_options(self.model, self._identity_name())
+        self._look = {"identity": self._identity_name(), "hair": chosen_style(self.model, cfg.hair)}
         if cfg.identity is not None:
             spec = cfg.identity.seed if isinstance(cfg.identity, IdentitySeed) else cfg.identity
             count = int(self.model.info.get("identities", 0))
@@ -316,6 +318,41 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         if metres > 0 and metres != self._pixel_size:
             self._pixel_size = metres
             self._topology = None
+
+    # --- LookChoice (pipeline/capabilities.py): the page's identity and hair pickers ---------
+    def look_options(self) -> dict[str, list[str]]:
+        return {name: list(values) for name, values in self._looks.items()}
+
+    def current_look(self) -> dict[str, str]:
+        return {name: self._look[name] for name in self._looks}
+
+    def dressed(self, look: Mapping[str, str]) -> NurbsAnimator:
+        """This animator's model in `look`; its tone and hair colour drawn with a drawn
+        identity's seed unless the profile names them, its detail fitted to the same screen."""
+        update: dict[str, Any] = {}
+        for name, value in look.items():
+            if name not in self._looks:
+                offered = ", ".join(self._looks) or "nothing"
+                raise ConfigError(f"look: no choice {name[:40]!r} here (offered: {offered})")
+            if value not in self._looks[name]:
+                offered = ", ".join(self._looks[name])
+                raise ConfigError(f"look {name}: {value[:40]!r} is not offered (offered: {offered})")
+            if value == self._look[name]:
+                continue
+            if name == "hair":
+                update["hair"] = value
+            else:
+                seed = chosen_seed(value)
+                update["identity"] = None if seed is None else IdentitySeed(seed=seed)
+        other = NurbsAnimator(self.config.model_copy(update=update), self.context)
+        other.set_pixel_size(self._pixel_size)
+        return other
+
+    def _identity_name(self) -> str:
+        identity = self.config.identity
+        if identity is None:
+            return OWN_FACE
+        return f"seed {identity.seed}" if isinstance(identity, IdentitySeed) else PROFILE_FACE
 
     # --- GpuFace (pipeline/capabilities.py): the face for the web page ---------------------
     def gpu_model(self, view: dict[str, Any], occlusion: list[np.ndarray] | None) -> bytes:

@@ -58,9 +58,38 @@ BROW_SHADE = 0.85
 
 Colour = str | tuple[float, float, float]
 
+IDENTITY_SEEDS = range(1, 7)
+"""The drawn identities a picker offers (docs/ict-identities.png shows them, with their
+drawn tones and hair colours): "seed 1" ... "seed 6", beside the model's own face."""
+OWN_FACE = "model"
+PROFILE_FACE = "profile"
+"""A profile's own identity coefficients (a list), which no seed names."""
+
 
 def hair_styles(model: HeadModel) -> list[str]:
     return [str(p.params["hair"]) for p in model.parts if "hair" in p.params]
+
+
+def chosen_style(model: HeadModel, hair: str | None) -> str:
+    """The hair style `animator.hair` asks for: named, or the model's default, or none."""
+    styles = hair_styles(model)
+    return hair or str(model.info.get("hair", styles[0] if styles else "none"))
+
+
+def look_options(model: HeadModel, identity: str) -> dict[str, list[str]]:
+    """The choices a picker offers for `model` (undressed), `identity` being the current one."""
+    options: dict[str, list[str]] = {}
+    if int(model.info.get("identities", 0)):
+        seeds = [f"seed {n}" for n in IDENTITY_SEEDS]
+        options["identity"] = [OWN_FACE, *([identity] if identity not in (OWN_FACE, *seeds) else []), *seeds]
+    if styles := hair_styles(model):
+        options["hair"] = [*styles, "none"]
+    return options
+
+
+def chosen_seed(value: str) -> int | None:
+    """The seed an identity picker's value names; None for the model's own face."""
+    return None if value == OWN_FACE else int(value.removeprefix("seed "))
 
 
 def dress(
@@ -76,7 +105,7 @@ def dress(
     the hair colour that are not named. `bust`: False drops the body's parts (params
     {"body": true})."""
     styles = hair_styles(model)
-    style = hair or str(model.info.get("hair", styles[0] if styles else "none"))
+    style = chosen_style(model, hair)
     if style != "none" and style not in styles:
         offered = ", ".join([*styles, "none"])
         raise ConfigError(

@@ -18,20 +18,22 @@ import logging
 import os
 import struct
 import time
+from collections import OrderedDict
 from http import HTTPStatus
 from typing import Any
+from urllib.parse import parse_qs, urlsplit
 
 import websockets
 from websockets.datastructures import Headers, MultipleValuesError
 from websockets.http11 import Request, Response
 
-from mimika.pipeline.api import ConfigError
+from mimika.pipeline.api import ConfigError, LookChoice
 
 from .export import export_model
 from .renderer import WebRenderer
 from .shaders import page_shaders
 from .sink import WebSink
-from .site import SECURITY_HEADERS, Site, content_security_policy
+from .site import SECURITY_HEADERS, PageFile, Site, content_security_policy, page_file
 
 try:  # the kernel's send queue is read where the platform can tell it (Linux, not Windows)
     import fcntl
@@ -43,6 +45,9 @@ log = logging.getLogger(__name__)
 
 MAX_LOGGED = 100
 """Distinct refused hosts logged (once each); beyond this a flood logs nothing more."""
+MAX_LOOKS = 8
+"""Models of other looks (the page's identity and hair pickers) kept built, about 2 MB each;
+the one asked for longest ago goes first."""
 MAX_VIEWER_UNREAD = 1024 * 1024
 """Bytes waiting to go to one viewer before it is dropped (about 20 s of frames and audio);
 the MIMIKA_MAX_VIEWER_UNREAD environment variable sets another."""
@@ -84,6 +89,9 @@ class WebSide:
         self.site = Site(
             export_model(animator, renderer.config, shading), page_shaders(shading), renderer.config.title
         )
+        self.looks = animator if isinstance(animator, LookChoice) and animator.look_options() else None
+        """The animator, where the page may ask for its face in another look."""
+        self._look_models: OrderedDict[tuple[tuple[str, str], ...], asyncio.Future[PageFile]] = OrderedDict()
         self._refused_hosts: set[str] = set()
         self.viewers: set[Any] = set()
         self.loop: asyncio.AbstractEventLoop | None = None
@@ -112,7 +120,15 @@ class WebSide:
             return False
         return origin.lower() in (f"http://{host}".lower(), f"https://{host}".lower())
 
-    def http(self, request: Request, refused: Response | None, allowed_origin: str | None = None) -> Response:
+    def look_offer(self) -> dict[str, Any]:
+        """For `ready`: the looks the page may ask the model in, and the one it is in now."""
+        if self.looks is None:
+            return {}
+        return {"looks": self.looks.look_options(), "look": self.looks.current_look()}
+
+    async def http(
+        self, request: Request, refused: Response | None, allowed_origin: str | None = None
+    ) -> Response:
         """The answer to a page request; `refused` is the token check's refusal, if any (the
         page's code is public: it loads, then asks for the token). `allowed_origin`: the
         request's Origin where --allow-origin names it, whose page may fetch the files too
@@ -126,11 +142,16 @@ class WebSide:
                 self._refused_hosts.add(shown)
                 log.warning("refused a page request for host %s (bound to loopback; logged once)", shown)
             return _response(HTTPStatus.FORBIDDEN, b"this server answers only to a loopback host name\n")
+        try:
+            model = await self._look_model(request.path)
+        except ConfigError as error:
+            return _response(HTTPStatus.BAD_REQUEST, f"{error}\n".encode())
         answer = self.site.answer(
             request.method,
             request.path,
             _header(request, "Accept-Encoding") or "",
             _header(request, "If-None-Match") or "",
+            model,
         )
         headers = dict(answer.headers)
         if answer.status in (HTTPStatus.OK, HTTPStatus.NOT_MODIFIED):  # a page file: its own server only
@@ -140,6 +161,40 @@ class WebSide:
             headers["Vary"] = "Accept-Encoding, Origin"
         body = b"" if request.method == "HEAD" else answer.body
         return _response(answer.status, body, headers, length=len(answer.body))
+
+    async def _look_model(self, target: str) -> PageFile | None:
+        """`/model.bin?identity=seed 3&hair=long`: the model in that look, built once in a
+        worker thread (a second or three) while the server goes on; None for the model as the
+        profile dresses it (no look asked for, or the one it is in)."""
+        split = urlsplit(target)
+        if self.looks is None or split.path != "/model.bin":
+            return None
+        current = self.looks.current_look()
+        asked = {name: values[-1] for name, values in parse_qs(split.query).items() if name in current}
+        look = {**current, **asked}
+        if look == current:
+            return None
+        key = tuple(sorted(look.items()))
+        future = self._look_models.get(key)
+        if future is None:
+            future = asyncio.get_running_loop().run_in_executor(None, self._build_look, look)
+            self._look_models[key] = future
+            while len(self._look_models) > MAX_LOOKS:
+                self._look_models.popitem(last=False)
+        self._look_models.move_to_end(key)
+        try:
+            return await asyncio.shield(future)
+        except Exception:
+            if self._look_models.get(key) is future:  # asked again, it is built again
+                del self._look_models[key]
+            raise
+
+    def _build_look(self, look: dict[str, str]) -> PageFile:
+        assert self.looks is not None
+        animator = self.looks.dressed(look)
+        model = export_model(animator, self.renderer.config, self.renderer.shading)
+        log.info("web: built the model in look %s (%d bytes)", look, len(model))
+        return page_file(model, "application/octet-stream")
 
     def watch(self, connection: Any) -> None:
         self.viewers.add(connection)

@@ -112,9 +112,17 @@ class Site:
         name = urlsplit(target).path[1:]
         return ALIASES.get(name, name) in PAGE_FILES
 
-    def answer(self, method: str, target: str, accept_encoding: str = "", if_none_match: str = "") -> Answer:
+    def answer(
+        self,
+        method: str,
+        target: str,
+        accept_encoding: str = "",
+        if_none_match: str = "",
+        model: PageFile | None = None,
+    ) -> Answer:
         """The answer to `method target` (such as `GET /face.js?token=...`): GET and HEAD
-        only, a 304 where the browser holds this version, gzip where the browser takes it."""
+        only, a 304 where the browser holds this version, gzip where the browser takes it.
+        `model`: the model binary of another look (the page's pickers), for this request's."""
         if method not in METHODS:
             return _plain(
                 HTTPStatus.METHOD_NOT_ALLOWED,
@@ -124,6 +132,8 @@ class Site:
         path = urlsplit(target).path
         name = path[1:] if path.startswith("/") else None
         found = self.files.get(ALIASES.get(name, name)) if name is not None else None
+        if model is not None and name == "model.bin":
+            found = model
         if found is None:
             return _plain(HTTPStatus.NOT_FOUND, "not found\n")
         headers = {"Content-Type": found.kind, "Cache-Control": "no-cache", "Vary": "Accept-Encoding"}

@@ -30,6 +30,11 @@ face.addEventListener("ready", ({detail}) => {
   const voices = detail.voices || [];
   $("voice").replaceChildren(...voices.map((name) => new Option(name, name, false, name === detail.voice)));
   $("voice-pick").hidden = !voices.length;  // a synthesizer whose voice can be chosen (espeak)
+  for (const choice of ["identity", "hair"]) {  // the looks the animator offers (the fitted head)
+    const values = (detail.looks || {})[choice] || [];
+    $(choice).replaceChildren(...values.map((name) => new Option(name, name, false, name === face.look[choice])));
+    $(`${choice}-pick`).hidden = !values.length;
+  }
 });
 face.addEventListener("voice", ({detail}) => { stats.voice = detail.name; $("voice").value = detail.name; });
 function showTalk() {
@@ -138,6 +143,15 @@ function setUp() {
   $("intensity").onchange = setEmotion;  // the slider alone sets the emotion shown at its new strength
   $("voice").onchange = () => face.setVoice($("voice").value);
   $("view").onchange = () => face.camera(VIEWS[$("view").value]);
+  for (const choice of ["identity", "hair"]) {
+    $(choice).onchange = () => {
+      $("log").textContent = `dressing the face (${choice}: ${$(choice).value})…`;
+      face.setLook({[choice]: $(choice).value}).then(
+        () => { $("log").textContent = ""; },
+        (error) => { $("log").textContent = error.message; $(choice).value = face.look[choice]; },
+      );
+    };
+  }
   orbitWithTheMouse();
   // for tests and the console
   window.mimikaFace = face;

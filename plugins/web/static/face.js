@@ -89,6 +89,7 @@ export class Face {
   constructor(gl, model, shaders) {
     this.gl = gl;
     this.model = model;
+    this.made = [];  // [kind, object] of every GL object it makes, for dispose()
     this.view = model.view;
     if (!gl.getExtension("EXT_color_buffer_float")) { /* not needed: float textures are only read */ }
     // NURBS parts are tessellated once a frame by transform feedback (one evaluation per
@@ -113,16 +114,23 @@ export class Face {
     this.values = new Float32Array(this.slots.length);
   }
 
+  own(kind, object) { this.made.push([kind, object]); return object; }
+
+  dispose() {  // its GL objects, once another face has replaced it (another look)
+    for (const [kind, object] of this.made) this.gl[`delete${kind}`](object);
+    this.made = [];
+  }
+
   program(vs, fs, varyings) {
     const gl = this.gl;
     const compile = (type, source) => {
-      const shader = gl.createShader(type);
+      const shader = this.own("Shader", gl.createShader(type));
       gl.shaderSource(shader, source);
       gl.compileShader(shader);
       if (!gl.getShaderParameter(shader, gl.COMPILE_STATUS)) throw new Error("shader: " + gl.getShaderInfoLog(shader));
       return shader;
     };
-    const program = gl.createProgram();
+    const program = this.own("Program", gl.createProgram());
     gl.attachShader(program, compile(gl.VERTEX_SHADER, vs));
     gl.attachShader(program, compile(gl.FRAGMENT_SHADER, fs));
     if (varyings) gl.transformFeedbackVaryings(program, varyings, gl.INTERLEAVED_ATTRIBS);
@@ -137,7 +145,7 @@ export class Face {
   }
 
   floatTexture(data, width, height) {
-    const gl = this.gl, texture = gl.createTexture();
+    const gl = this.gl, texture = this.own("Texture", gl.createTexture());
     gl.bindTexture(gl.TEXTURE_2D, texture);
     gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
     gl.texImage2D(gl.TEXTURE_2D, 0, gl.RGBA32F, width, height, 0, gl.RGBA, gl.FLOAT, data);
@@ -154,12 +162,12 @@ export class Face {
   async part(p) {
     const gl = this.gl, model = this.model;
     const part = {spec: p, name: p.name, kind: p.kind, transform: p.transform};
-    part.vao = gl.createVertexArray();
+    part.vao = this.own("VertexArray", gl.createVertexArray());
     gl.bindVertexArray(part.vao);
     const attribute = (program, name, data, size) => {
       const location = gl.getAttribLocation(program, name);
       if (location < 0) return null;
-      const buffer = gl.createBuffer();
+      const buffer = this.own("Buffer", gl.createBuffer());
       gl.bindBuffer(gl.ARRAY_BUFFER, buffer);
       gl.bufferData(gl.ARRAY_BUFFER, data, gl.STATIC_DRAW);
       gl.enableVertexAttribArray(location);
@@ -168,7 +176,7 @@ export class Face {
     };
     if (p.texture) {
       const image = await createImageBitmap(model.array(p.texture), {premultiplyAlpha: "none", colorSpaceConversion: "none", imageOrientation: "flipY"});
-      part.texture = gl.createTexture();
+      part.texture = this.own("Texture", gl.createTexture());
       gl.bindTexture(gl.TEXTURE_2D, part.texture);
       gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
       const format = p.channels === 4 ? gl.RGBA : gl.RGB;
@@ -251,14 +259,14 @@ export class Face {
     };
     // the tessellation pass reads the grid and weld attributes and writes position and normal
     // into part.vertices, which the draw pass reads as plugins/gl's in_position and in_normal
-    part.tessellation = gl.createVertexArray();
+    part.tessellation = this.own("VertexArray", gl.createVertexArray());
     gl.bindVertexArray(part.tessellation);
     attribute(this.tessellate, "a_grid", gather(grid, 4), 4);
     part.count = count;
-    part.vertices = gl.createBuffer();
+    part.vertices = this.own("Buffer", gl.createBuffer());
     gl.bindBuffer(gl.ARRAY_BUFFER, part.vertices);
     gl.bufferData(gl.ARRAY_BUFFER, count * 24, gl.DYNAMIC_COPY);
-    part.feedback = gl.createTransformFeedback();
+    part.feedback = this.own("TransformFeedback", gl.createTransformFeedback());
     gl.bindVertexArray(part.vao);
     gl.bindBuffer(gl.ARRAY_BUFFER, part.vertices);
     for (const [name, offset] of [["in_position", 0], ["in_normal", 12]]) {
@@ -318,7 +326,7 @@ export class Face {
   indices(part, indices) {
     const gl = this.gl;
     gl.bindVertexArray(part.vao);
-    part.indexBuffer = gl.createBuffer();
+    part.indexBuffer = this.own("Buffer", gl.createBuffer());
     gl.bindBuffer(gl.ELEMENT_ARRAY_BUFFER, part.indexBuffer);
     gl.bufferData(gl.ELEMENT_ARRAY_BUFFER, indices, gl.STATIC_DRAW);
     part.indexCount = indices.length;

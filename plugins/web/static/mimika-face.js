@@ -332,22 +332,48 @@ export class MimikaFace extends EventTarget {
   // --- the model, the drawing ------------------------------------------------------------
 
   async load() {
-    const {Face, parseModel} = await import(this.url("face.js"));
+    this.faceModule = await import(this.url("face.js"));
     const [modelResponse, shaderResponse] = await Promise.all([fetch(this.url("model.bin")), fetch(this.url("shaders.json"))]);
     if (!modelResponse.ok || !shaderResponse.ok) {
       const status = modelResponse.ok ? shaderResponse.status : modelResponse.status;
       throw new Error(status === 401 ? "the server needs its token (?token=...)" : `model: HTTP ${status}`);
     }
-    const model = parseModel(await modelResponse.arrayBuffer());
     const gl = this.canvas.getContext("webgl2", {antialias: false, alpha: false, preserveDrawingBuffer: true});
     if (!gl) throw new Error("this browser has no WebGL2");
-    this.face = new Face(gl, model, await shaderResponse.json());
-    await this.face.ready;
+    this.shaders = await shaderResponse.json();
+    this.face = await this.built(gl, await modelResponse.arrayBuffer());
     this.stats.missingUniforms = this.face.missingUniforms();
+    requestAnimationFrame(() => this.draw());
+  }
+
+  async built(gl, buffer) {  // a Face of a model binary, its textures decoded, in the current view
+    const model = this.faceModule.parseModel(buffer);
+    const face = new this.faceModule.Face(gl, model, this.shaders);
+    await face.ready;
     this.stats.slots = model.frame;
     this.stats.modelBytes = model.byteLength;
-    this.face.pose(new Float32Array(model.frame.length));
-    requestAnimationFrame(() => this.draw());
+    face.pose(new Float32Array(model.frame.length));
+    if (face.setOrbit) face.setOrbit(this.orbit);
+    return face;
+  }
+
+  async setLook(look) {
+    // the face in another of `ready`'s looks ({identity, hair}: the choices not named stay as
+    // they are); the server builds that model (a few seconds the first time), this page keeps
+    // drawing the last face until the new one is ready; resolves with the look, emits "look"
+    const wanted = {...this.look, ...look}, url = new URL(this.url("model.bin"));
+    for (const [name, value] of Object.entries(wanted)) url.searchParams.set(name, value);
+    const response = await fetch(url);
+    if (!response.ok) throw new Error(`look: HTTP ${response.status}: ${(await response.text()).trim()}`);
+    const face = await this.built(this.face.gl, await response.arrayBuffer());
+    if (face.slots.length !== this.face.slots.length) { face.dispose(); throw new Error("look: another model's frames"); }
+    const old = this.face;
+    this.face = face;
+    old.dispose();
+    this.look = wanted;
+    this.stats.look = wanted;
+    this.emit("look", wanted);
+    return wanted;
   }
 
   resize() {
@@ -434,6 +460,8 @@ export class MimikaFace extends EventTarget {
       if (timeline.audio) { timeline.offset = null; timeline.anchor(); }
       this.send({type: "watch"});
       this.responder = Boolean(m.responder);
+      this.looks = m.looks || {};  // the choices setLook() takes, and the server's own look
+      if (!this.look) this.look = {...(m.look || {})};
       this.setState("connected", this.audio && this.audio.context ? "connected" : "connected: click to hear the face");
     } else if (m.type === "started" || m.type === "word") {
       timeline.late(m.time);
