@@ -29,6 +29,10 @@ class PartTopology:
     color: tuple[float, float, float] = (0.8, 0.8, 0.8)
     specular: float = 0.2
     shininess: float = 24.0
+    occludes: bool = True
+    """Whether it shades the other parts in a baked ambient occlusion. The lash cards do not:
+    their strands are finer than the bake's depth maps (a millimetre a texel), so their
+    shadow would only flicker over the lids and eyes with the vertex density."""
 
     @property
     def vertex_count(self) -> int:

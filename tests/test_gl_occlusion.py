@@ -33,7 +33,7 @@ def bake(parts, mesh) -> list[np.ndarray]:
     offscreen = Offscreen(parts, ViewConfig(size=(32, 32), camera=CameraConfig(distance=0.6)))
     try:
         offscreen.image(mesh)
-        key = occlusion.mesh_key([p.indices for p in parts], mesh.vertices)
+        key = occlusion.parts_key(parts, mesh.vertices)
         found = occlusion.cached(key)
         assert found is not None
         return found
@@ -55,19 +55,30 @@ def test_a_convex_surface_is_open_and_a_crevice_darkens():
     assert lone.max() < 0.05  # a sphere alone occludes nothing of itself
 
 
+def test_a_part_that_does_not_occlude_is_shaded_but_shades_nothing():
+    """The lash cards' way: their strands are finer than the bake's maps."""
+    from dataclasses import replace
+
+    parts, mesh = two_spheres()
+    head, ball = bake((parts[0], replace(parts[1], occludes=False)), mesh)
+    front = mesh.vertices[0][:, 5] > 0.95
+    assert head[front].max() < 0.05  # the ball no longer covers the head's sky
+    assert ball[mesh.vertices[1][:, 5] < -0.95].mean() > 0.3  # the head still covers the ball's
+
+
 def test_a_bake_is_kept_on_disk_and_read_back(tmp_path):
     parts, mesh = two_spheres()
     first = bake(parts, mesh)
     assert list((tmp_path / "cache" / "occlusion").glob("*.npz"))
     occlusion._CACHE.clear()
-    key = occlusion.mesh_key([p.indices for p in parts], mesh.vertices)
+    key = occlusion.parts_key(parts, mesh.vertices)
     again = occlusion.cached(key)
     assert again is not None and all(np.array_equal(a, b) for a, b in zip(first, again, strict=True))
 
 
 def test_a_torn_cache_file_is_baked_again(tmp_path):
     parts, mesh = two_spheres()
-    key = occlusion.mesh_key([p.indices for p in parts], mesh.vertices)
+    key = occlusion.parts_key(parts, mesh.vertices)
     folder = tmp_path / "cache" / "occlusion"
     folder.mkdir(parents=True)
     (folder / f"{key}.npz").write_bytes(b"not a zip")

@@ -187,3 +187,23 @@ def test_another_look_is_the_same_model_dressed_otherwise_and_posed_by_the_same_
         with pytest.raises(ConfigError, match=named) as error:
             animator.dressed(look)
         assert "\n" not in str(error.value)
+
+
+def test_the_lashes_are_strands_on_icts_cards_that_close_with_the_lids() -> None:
+    """The lash cards are drawn through a strand alpha (neither opaque bands nor nothing), stay
+    whole (a textured mesh is not decimated), and come down with the upper lids in a blink."""
+    from mimika.plugins.gl.contact import SETTLE_S, pose_track
+
+    a = NurbsAnimator(NurbsAnimator.Config(model="ict"))
+    slot = [p.name for p in a.model.parts].index("lashes")
+    topo, part = a.topology()[slot], a.model.parts[slot]
+    assert topo.texture is not None and topo.texture.shape[-1] == 4 and not topo.occludes
+    assert 0.03 < (topo.texture[..., 3] > 127).mean() < 0.4
+    assert len(topo.indices) == len(part.arrays["triangles"])
+    strands = kept_vertices(a, a.mesh_at(0.0).vertices, "lashes")
+    assert len(strands) > 100
+    rest = a.mesh_at(0.0).vertices[slot][:, :3]
+    a.bind(pose_track({"blink": 1.0}))
+    shut = a.mesh_at(SETTLE_S).vertices[slot][:, :3]
+    upper = rest[:, 1] > np.median(rest[:, 1])
+    assert (rest[upper, 1] - shut[upper, 1]).mean() > 3e-3  # the upper lashes come down with the lid

@@ -3,10 +3,10 @@
 Parts, in drawing order: the three fitted skin surfaces (face of kind "head", scalp
 and mouth of kind "skin", each with an RGBA texture whose alpha is the trimming
 mask), the eyeballs (exact rational spheres placed and sized from ICT's scleras),
-and ICT's own meshes of teeth and of gums with tongue (kind "mesh", moved by the
-blendshapes' own vertex deltas, so the lower teeth follow jawOpen exactly). ICT's
-lash cards need an alpha texture; drawn opaque they read as black bands, so the
-lashes are a dark line painted along the lid margins instead.
+and ICT's own meshes of teeth, of gums with tongue and of lash cards (kind "mesh", moved by
+the blendshapes' own vertex deltas, so the lower teeth follow jawOpen exactly and the lashes
+close with the lids). The lash cards are drawn through a strand alpha (tools/lashes.py);
+a dark line painted along the lid margins is their roots' shadow.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from mimika.plugins.nurbs.primitives import SPHERE_KNOTS, sphere_net
 from tools.authoring.authoring import paint_texture, smoothstep
 from tools.bust import COLLAR_TOP, bust_part
 from tools.hair import brow_mask, hair_parts
+from tools.lashes import lash_part
 from tools.skin_albedo import OUTER_LIP, SKIN, face_albedo
 
 MOUTH_INSIDE = np.array([0.42, 0.16, 0.15])
@@ -371,6 +372,10 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
         part.arrays["identities"] = ict.identities[:count, vertices].astype(np.float16)
         parts.append(part)
         meshes[name] = vertices
+    lashes, vertices = lash_part(ict, np.array([eye.params["centre"] for eye in eyes]))
+    lashes.arrays["identities"] = ict.identities[:count, vertices].astype(np.float16)
+    parts.append(lashes)
+    meshes["lashes"] = vertices
     offsets = np.cumsum([0] + [s.fit.net.shape[0] * s.fit.net.shape[1] for s in skin])
     model_targets = {}
     for e, name in enumerate(ict.expression_names):

@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import moderngl
 import numpy as np
 
-from mimika.pipeline.api import load_arrays, save_arrays
+from mimika.pipeline.api import PartTopology, load_arrays, save_arrays
 
 from . import shaders
 from .camera import gl_bytes, look_at
@@ -54,6 +54,12 @@ def sphere_directions(count: int) -> np.ndarray:
     r = np.sqrt(np.maximum(0.0, 1.0 - z * z))
     phi = k * math.pi * (3.0 - math.sqrt(5.0))
     return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
+def parts_key(parts: Sequence[PartTopology], vertices: Sequence[np.ndarray]) -> str:
+    """The bake's key for these parts in this pose: what casts the shadows, and where."""
+    none = np.zeros((0, 3), np.uint32)
+    return mesh_key([np.asarray(p.indices) if p.occludes else none for p in parts], vertices)
 
 
 def mesh_key(indices: Sequence[np.ndarray], vertices: Sequence[np.ndarray]) -> str:

@@ -268,12 +268,14 @@ class GLScene:
         """Per-vertex ambient occlusion of this mesh (the first drawn), or of an equal mesh
         baked earlier in this process, into each part's occlusion buffer."""
         self.occlusion_baked = True
-        indices = [np.asarray(p.topology.indices) for p in self.parts]
-        key = occlusion.mesh_key(indices, mesh.vertices)
+        key = occlusion.parts_key([p.topology for p in self.parts], mesh.vertices)
         baked = occlusion.cached(key)
         if baked is None:
+            none = np.zeros((0, 3), np.uint32)
             draws = [
                 (p.vertices, p.uv, p.whole_indices, p.edge_indices, p.texture if p.trim_program else None)
+                if p.topology.occludes
+                else (p.vertices, p.uv, none, none, None)  # shaded, shading nothing
                 for p in self.parts
             ]
             baked = occlusion.bake(self.ctx, draws, mesh.vertices)

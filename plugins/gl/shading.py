@@ -36,7 +36,7 @@ class GlslShading:
         about a second once."""
         from .offscreen import Offscreen
 
-        key = occlusion.mesh_key([np.asarray(p.indices) for p in parts], mesh.vertices)
+        key = occlusion.parts_key(parts, mesh.vertices)
         if occlusion.cached(key) is None:  # drawing the mesh once bakes it (and caches it)
             offscreen = Offscreen(parts, view.model_copy(update={"occlusion": True}))
             try:

@@ -280,7 +280,7 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
             if cfg.detail == "adaptive" and self.rig is not None:  # only a rigged model has meshes
                 share = min(1.0, cfg.mesh_share * (PORTRAIT_PIXEL / self._pixel_size) ** 2)
                 for part in self.model.parts:
-                    if part.kind == "mesh":
+                    if part.kind == "mesh" and "uv" not in part.arrays:  # a decimation keeps no uv
                         arrays, deltas = part.arrays, self.rig.mesh_deltas[part.name]
                         reduction = decimate(
                             part.control, arrays["normals"], arrays["triangles"], deltas, share

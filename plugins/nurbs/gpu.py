@@ -182,6 +182,8 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
             entry["positions"] = blob.array(neutral[:, :3], "<f4")
             entry["normals"] = blob.array(neutral[:, 3:], "<f4")
             entry["indices"] = blob.indices(topo.indices.reshape(-1))
+            if topo.texture is not None:  # a textured mesh's own uv (the lash cards)
+                entry["uv"] = blob.array(topo.uv, "<f4")
             parts.append(entry)
             continue
         tess = animator._tess[part.name]

@@ -36,11 +36,14 @@ def part_topologies(
             indices = part.arrays["triangles"].astype(np.uint32)
             if reduction is not None:
                 indices, nu = reduction.triangles, len(reduction.neutral)
+            uv = part.arrays.get("uv")  # a textured mesh (the lash cards) is never decimated
             parts.append(
                 PartTopology(
                     name=part.name,
                     indices=indices,
-                    uv=np.zeros((nu, 2), np.float32),
+                    uv=np.zeros((nu, 2), np.float32) if uv is None else uv,
+                    texture=part.texture,
+                    occludes=bool(part.params.get("occludes", True)),
                     color=_rgb(part.color),
                     specular=part.specular,
                     shininess=part.shininess,

@@ -194,8 +194,11 @@ export class Face {
       part.positions = new Float32Array(part.base);
       part.positionBuffer = attribute(part.program, "in_position", part.positions, 3);
       attribute(part.program, "in_normal", model.array(p.normals), 3);
-      const uv = gl.getAttribLocation(part.program, "in_uv");
-      if (uv >= 0) gl.vertexAttrib2f(uv, 0, 0);
+      if (p.uv) attribute(part.program, "in_uv", model.array(p.uv), 2);  // a textured mesh (the lashes)
+      else {
+        const uv = gl.getAttribLocation(part.program, "in_uv");
+        if (uv >= 0) gl.vertexAttrib2f(uv, 0, 0);
+      }
       this.occlusion(part, p, part.base.length / 3, attribute);
       this.indices(part, model.array(p.indices));
       this.parts.push(part);
