@@ -15,11 +15,9 @@ import io
 import budgets
 import numpy as np
 import pytest
-from pulse_server import PulseServer, require_pulse
 from serve_process import ServeProcess
 from web_browser import compare, offline_image
-from web_firefox import Firefox, need_firefox
-from xvfb_server import xvfb
+from web_firefox import Firefox, firefox_with_sound
 
 pytestmark = budgets.FIREFOX
 
@@ -29,14 +27,9 @@ SIZE = 320
 @pytest.fixture(scope="module", params=["pcm", "opus"])
 def firefox(request):
     """Firefox on the page, its audio sent as 16-bit PCM or as Opus (decoded in a worker)."""
-    need_firefox()
-    require_pulse()
-    with xvfb() as display:
-        pulse = PulseServer().start()
-        server = ServeProcess("-p", "assistant-headless", "--web", "--set", f"audio.codec={request.param}")
-        browser = None
-        try:
-            browser = Firefox(display=display)
+    server = ServeProcess("-p", "assistant-headless", "--web", "--set", f"audio.codec={request.param}")
+    try:
+        with firefox_with_sound() as browser:
             browser.open(server.url.replace("ws://", "http://") + f"?size={SIZE}&autoplay")
             browser.wait(lambda: browser.js("window.mimika && mimika.drawn > 3 && mimika.state === 'connected'"),
                          90, "the face and the connection")  # fmt: skip
@@ -47,11 +40,8 @@ def firefox(request):
             browser.wait(lambda: browser.js(f"mimika.frames.length > 0 && mimika.frames.at(-1).heard > {end + 0.3}"),
                          40, "the warm-up to be heard")  # fmt: skip
             yield browser
-        finally:
-            if browser is not None:
-                browser.close()
-            server.stop()
-            pulse.stop()
+    finally:
+        server.stop()
 
 
 def test_firefox_draws_the_face_as_the_gl_renderer_does(firefox: Firefox) -> None:

@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import base64
 import io
+import json
+import re
 import shutil
 import tempfile
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from ci import missing as absent
@@ -72,6 +74,10 @@ class Browser:
     def js(self, script: str, *args: Any) -> Any:
         return self.driver.execute_script(script, *args)
 
+    def value(self, expression: str) -> Any:
+        """The value of a script expression, as web_firefox.Firefox.value gives it."""
+        return self.js(f"return {expression}")
+
     def wait(self, condition: Callable[[], Any], timeout: float = 60.0, what: str = "the page") -> Any:
         """Poll until `condition()` is truthy; fails with the page's state and console."""
         script = "return window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn}"
@@ -80,7 +86,7 @@ class Browser:
         )
 
     def stats(self, key: str) -> Any:
-        return self.js(f"return window.mimika && window.mimika.{key}")
+        return self.value(f"window.mimika && window.mimika.{key}")
 
     def console(self) -> list[str]:
         return [entry["message"] for entry in self.driver.get_log("browser")]
@@ -100,20 +106,58 @@ class Browser:
             shutil.rmtree(self.profile, ignore_errors=True)
 
 
-def wait_drawn(browser: Browser, frames: int = 3) -> None:
+class Page(Protocol):
+    """What the helpers below ask of a browser on the page: Browser here, or web_firefox.Firefox."""
+
+    def open(self, url: str) -> None: ...
+
+    def value(self, expression: str) -> Any: ...
+
+    def stats(self, key: str) -> Any: ...
+
+    def wait(self, condition: Callable[[], Any], timeout: float = 60.0, what: str = "the page") -> Any: ...
+
+
+def wait_drawn(browser: Page, frames: int = 3) -> None:
     """The face is drawn: the model loaded and `frames` more frames drawn after now."""
     browser.wait(lambda: browser.stats("drawn"), what="the first drawn frame")
     start = browser.stats("drawn")
     browser.wait(lambda: browser.stats("drawn") >= start + frames, what="frames to be drawn")
 
 
+def open_page(browser: Page, url: str, size: int) -> None:
+    """The page of the server at ws `url`, `size` pixels, autoplaying: drawn and connected."""
+    browser.open(url.replace("ws://", "http://") + f"?size={size}&autoplay")
+    wait_drawn(browser)
+    browser.wait(lambda: browser.stats("state") == "connected", 120, "the connection")
+
+
 def wait_heard(
-    browser: Browser, time: float, timeout: float = 60.0, what: str = "the speech to be heard"
+    browser: Page, time: float, timeout: float = 60.0, what: str = "the speech to be heard"
 ) -> None:
     """The page has drawn a frame once media `time` (s) was heard (the worklet's report)."""
-    browser.wait(
-        lambda: (browser.js("return window.mimika.frames.at(-1)") or {}).get("heard", 0) > time, timeout, what
-    )
+    browser.wait(lambda: (browser.stats("frames.at(-1)") or {}).get("heard", 0) > time, timeout, what)
+
+
+def hear_each(browser: Page, texts: list[str], timeout: float = 120.0) -> list[dict[str, Any]]:
+    """Say each text in turn and wait until its last word is heard. For each: the samples the
+    page's worklet was given and played meanwhile (`received`, `heard`) and the frames drawn
+    while speech was audible (`audible`: the page's mimika.frames, media times in seconds)."""
+    said = []
+    for text in texts:
+        before = browser.value("window.mimikaAudioLast()") or {"received": 0, "heard": 0}
+        browser.value(
+            f"void (mimika.frames = [], mimika.words = [], mimikaSend({{type: 'say', text: {json.dumps(text)}}}))"
+        )
+        count = len(re.sub(r"\[[^\]]*\]", "", text).split())  # the words, not the emotion markers
+        words = browser.wait(lambda c=count: len(browser.stats("words")) >= c and browser.stats("words"),
+                             timeout, "every word's caption")  # fmt: skip
+        wait_heard(browser, words[-1]["end"], timeout, "the last word to be heard")
+        after = browser.value("window.mimikaAudioLast()")
+        frames = browser.stats("frames")
+        said.append({"received": after["received"] - before["received"], "heard": after["heard"] - before["heard"],
+                     "audible": [f for f in frames if f["audible"]]})  # fmt: skip
+    return said
 
 
 def offline_image(

@@ -8,6 +8,7 @@ Debian's firefox-esr).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import os
 import re
@@ -16,12 +17,14 @@ import subprocess
 import tempfile
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import websockets
 from ci import missing
+from pulse_server import PulseServer, require_pulse
 from waiting import wait_until
+from xvfb_server import xvfb
 
 FIREFOX = shutil.which("firefox-esr") or shutil.which("firefox")
 
@@ -132,6 +135,11 @@ class Firefox:
         value = result["result"].get("value")
         return None if value is None else json.loads(value)
 
+    value = js  # the name web_browser.Browser gives it, for code that drives either browser
+
+    def stats(self, key: str) -> Any:
+        return self.js(f"window.mimika && window.mimika.{key}")
+
     def wait(self, condition: Callable[[], Any], timeout: float = 60.0, what: str = "the page") -> Any:
         script = "window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn}"
         return wait_until(condition, timeout, what, lambda: str(self.js(script)))
@@ -148,3 +156,22 @@ class Firefox:
             except subprocess.TimeoutExpired:
                 self.process.kill()
             shutil.rmtree(self.profile, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def firefox_with_sound() -> Iterator[Firefox]:
+    """Firefox in a private Xvfb (headless Firefox finds no GL driver here; under X it draws
+    WebGL2 through Mesa's llvmpipe) with a private PulseAudio null sink as its sound card
+    (Firefox's AudioContext runs only on an audio device)."""
+    need_firefox()
+    require_pulse()
+    with xvfb() as display:
+        pulse = PulseServer().start()
+        try:
+            browser = Firefox(display=display)
+            try:
+                yield browser
+            finally:
+                browser.close()
+        finally:
+            pulse.stop()

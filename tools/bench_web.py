@@ -6,9 +6,12 @@
     python tools/bench_web.py --only viewers --viewers 1,25,50,100
     python tools/bench_web.py --only load          # first and later visits' bytes, first frame
     python tools/bench_web.py --only sync --hogs 2 # speech and face under two CPU hogs
+    python tools/bench_web.py --only sync --hogs 2 --browser firefox
 
-sync: headless Chromium speaks sentences with two CPU hogs beside it and the server: the
-utterances heard, the face's drawn minus heard media time over the audible frames, resyncs.
+sync: headless Chromium (or, with `--browser firefox`, Firefox in a private Xvfb with a
+private PulseAudio null sink, as tests/test_web_firefox.py runs it) speaks sentences with two
+CPU hogs beside it and the server: the utterances heard, the face's drawn minus heard media
+time over the audible frames, resyncs.
 
 load: headless Chromium opens the page three times in one profile; the browser's resource
 timing gives the bytes on the wire (gzipped, and 304s once its cache holds the files) and
@@ -37,6 +40,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import base64
+import contextlib
 import json
 import os
 import re
@@ -263,48 +267,31 @@ def first_load(visits: int) -> None:
         server.stop()
 
 
-HOG = "import time\nend = time.monotonic() + {seconds}\nwhile time.monotonic() < end:\n    pass\n"
-
-
-def sync_under_load(hogs: int, sentences: int, codec: str) -> None:
-    """headless Chromium plays `sentences` sentences with `hogs` CPU hogs beside the server
-    and the browser: utterances heard (frames drawn while each was audible), drawn minus
-    heard media time over the audible frames (p50, p95, max), and the page's resyncs."""
+def sync_under_load(hogs: int, sentences: int, codec: str, browser_name: str) -> None:
+    """The browser (headless Chromium, or Firefox in a private Xvfb and PulseAudio) plays
+    `sentences` sentences with `hogs` CPU hogs beside the server and itself: utterances heard
+    (frames drawn while each was audible), drawn minus heard media time over the audible
+    frames (p50, p95, max), and the page's resyncs."""
     sys.path.insert(0, str(ROOT / "tests"))
-    from web_browser import Browser, wait_drawn, wait_heard
+    from cpu_hogs import cpu_hogs
+    from web_browser import Browser, hear_each, open_page
+    from web_firefox import firefox_with_sound
 
-    started = [subprocess.Popen([sys.executable, "-c", HOG.format(seconds=600)]) for _ in range(hogs)]
-    server = Server("-p", "assistant-headless", "--set", f"audio.codec={codec}")
-    browser = Browser()
-    try:
-        browser.open(server.url.replace("ws://", "http://") + "?size=320&autoplay")
-        wait_drawn(browser)
-        browser.wait(lambda: browser.stats("state") == "connected", 120, "the connection")
-        heard, offsets = 0, []
-        texts = [t.strip() + "." for t in TEXT.split(".") if t.strip()][:sentences]
-        for text in texts:
-            browser.js(
-                "mimika.frames = []; mimika.words = []; mimikaSend({type: 'say', text: arguments[0]})", text
-            )
-            count = len(re.sub(r"\[[^\]]*\]", "", text).split())
-            words = browser.wait(
-                lambda c=count: len(browser.stats("words")) >= c and browser.stats("words"), 120
-            )
-            end = words[-1]["end"]
-            wait_heard(browser, end, 120)
-            audible = [f["drawn"] - f["heard"] for f in browser.stats("frames") if f["audible"]]
-            heard += len(audible) >= 3
-            offsets += audible
-        resyncs = browser.stats("resyncs") or []
-        load = os.getloadavg()[0]
-    finally:
-        browser.close()
-        server.stop()
-        for hog in started:
-            hog.kill()
-    ms = sorted(abs(x) * 1000 for x in offsets)
+    texts = [t.strip() + "." for t in TEXT.split(".") if t.strip()][:sentences]
+    with cpu_hogs(hogs):
+        server = Server("-p", "assistant-headless", "--set", f"audio.codec={codec}")
+        try:
+            opened = firefox_with_sound() if browser_name == "firefox" else contextlib.closing(Browser())
+            with opened as browser:
+                open_page(browser, server.url, 320)
+                said, resyncs = hear_each(browser, texts), browser.stats("resyncs") or []
+                load = os.getloadavg()[0]
+        finally:
+            server.stop()
+    heard = sum(len(one["audible"]) >= 3 for one in said)
+    ms = sorted(abs(f["drawn"] - f["heard"]) * 1000 for one in said for f in one["audible"])
     p95 = ms[min(len(ms) - 1, int(0.95 * len(ms)))] if ms else float("nan")
-    print(f"sync: {hogs} CPU hogs, load {load:.1f}, {codec}: {heard}/{len(texts)} utterances heard; "
+    print(f"sync: {browser_name}, {hogs} CPU hogs, load {load:.1f}, {codec}: {heard}/{len(texts)} utterances heard; "
           f"drawn - heard over {len(ms)} audible frames: p50 {statistics.median(ms) if ms else float('nan'):.1f}, "
           f"p95 {p95:.1f}, max {max(ms, default=float('nan')):.1f} ms; {len(resyncs)} resyncs")  # fmt: skip
 
@@ -417,6 +404,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", choices=["wire", "fps", "viewers", "load", "sync"], action="append")
     parser.add_argument("--hogs", type=int, default=2, help="CPU hogs beside the page, for the sync figure")
+    parser.add_argument(
+        "--browser",
+        choices=["chromium", "firefox"],
+        default="chromium",
+        help="the page's browser, for the sync figure",
+    )
     parser.add_argument("--sentences", type=int, default=6, help="sentences spoken, for the sync figure")
     parser.add_argument("--visits", type=int, default=2, help="visits after the first, for the load figure")
     parser.add_argument("--seconds", type=float, default=60.0, help="speech for the wire figure")
@@ -433,7 +426,7 @@ def main() -> None:
         first_load(args.visits)
     if "sync" in chosen:
         for codec in args.codec or ["pcm", "opus"]:
-            sync_under_load(args.hogs, args.sentences, codec)
+            sync_under_load(args.hogs, args.sentences, codec, args.browser)
     if "wire" in chosen:
         for codec in args.codec or ["pcm", "opus"]:
             wire(args.seconds, codec)
