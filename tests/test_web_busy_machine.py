@@ -1,26 +1,27 @@
 """Speech survives a busy machine: with two CPU hogs beside a real `mimika serve --web` and
-the browser on this 2-core machine (headless Chromium; Firefox in a private Xvfb and
-PulseAudio, tests/web_firefox.py), every utterance is heard (late audio is played, the
+headless Chromium on this 2-core machine (Firefox's is in tests/test_web_firefox.py, on its
+warm page), every utterance is heard (late audio is played, the
 playout delay grows as far as it must: worklet.js) and the face keeps to the heard sample.
 The resyncs the page made are its `mimika.resyncs` (docs/web.md, "Playout")."""
 
 from __future__ import annotations
 
-import budgets
 import numpy as np
 import pytest
 from cpu_hogs import cpu_hogs
 from serve_process import ServeProcess
-from web_browser import Browser, hear_each, need_chromium, open_page, wait_drawn, wait_heard
-from web_firefox import firefox_with_sound
+from web_browser import (
+    BUSY_SENTENCES,
+    Browser,
+    assert_every_utterance_heard,
+    hear_each,
+    need_chromium,
+    open_page,
+    wait_drawn,
+    wait_heard,
+)
 
-pytestmark = budgets.FIREFOX  # the longest here: Firefox's; Chromium's tests take about a minute
-
-SENTENCES = [
-    "The first sentence goes out while the machine is busy.",
-    "A second one follows it, with no pause to catch up.",
-    "And the third one ends the test.",
-]
+pytestmark = [pytest.mark.timeout(300), pytest.mark.slow]
 
 
 @pytest.fixture
@@ -29,27 +30,13 @@ def hogs():
         yield
 
 
-def assert_every_utterance_heard(said: list[dict]) -> np.ndarray:
-    """Each sentence heard, if not every sample: with a third hog here 4-6% of a first
-    sentence went missing in Chromium, beside a second suite up to 20% (the stall test below
-    holds all of it); docs/web.md, "Playout". The drawn minus heard offsets (s) of the
-    audible frames, which must be a few."""
-    for text, one in zip(SENTENCES, said, strict=True):
-        assert one["received"] > 0 and one["heard"] >= 0.75 * one["received"], (
-            f"{text!r}: played {one['heard']} of {one['received']} samples"
-        )
-    offsets = np.abs([f["drawn"] - f["heard"] for one in said for f in one["audible"]])
-    assert len(offsets) >= 6, f"only {len(offsets)} frames drawn while the three sentences were heard"
-    return offsets
-
-
 def test_every_utterance_is_heard_under_two_cpu_hogs(hogs) -> None:
     need_chromium()
     server = ServeProcess("-p", "assistant-headless", "--web", timeout=120)
     browser = Browser()
     try:
         open_page(browser, server.url, 160)
-        said, resyncs = hear_each(browser, SENTENCES), browser.stats("resyncs")
+        said, resyncs = hear_each(browser, BUSY_SENTENCES), browser.stats("resyncs")
     finally:
         browser.close()
         server.stop()
@@ -60,23 +47,6 @@ def test_every_utterance_is_heard_under_two_cpu_hogs(hogs) -> None:
     median = float(np.median(offsets))
     print(f"drawn - heard median {median * 1000:.1f} ms over {len(offsets)} frames; resyncs {resyncs}")
     assert median <= 0.020, f"drawn minus heard: median {median * 1000:.1f} ms; resyncs {resyncs}"
-
-
-def test_firefox_hears_every_utterance_in_sync_under_two_cpu_hogs(hogs) -> None:
-    """The same in Firefox, and the face keeps to the heard sample within 20 ms at p95."""
-    server = ServeProcess("-p", "assistant-headless", "--web", timeout=120)
-    try:
-        with firefox_with_sound() as browser:
-            open_page(browser, server.url, 160)
-            said, resyncs = hear_each(browser, SENTENCES), browser.stats("resyncs")
-    finally:
-        server.stop()
-    offsets = assert_every_utterance_heard(said)
-    p50, p95 = np.percentile(offsets, [50, 95])
-    print(
-        f"drawn - heard p50 {p50 * 1000:.1f}, p95 {p95 * 1000:.1f} ms over {len(offsets)} frames; resyncs {resyncs}"
-    )
-    assert p95 <= 0.020, f"drawn minus heard: p95 {p95 * 1000:.1f} ms; resyncs {resyncs}"
 
 
 def test_audio_that_comes_late_is_played_not_dropped() -> None:

@@ -1,5 +1,6 @@
 """The page in Firefox too: it draws the face as the GL renderer does, plays speech in sync on
-its audio clock, shows the captions and fades on an interrupt.
+its audio clock, shows the captions, fades on an interrupt, and hears every sentence in sync
+beside two CPU hogs.
 
 Real parts: `mimika serve --web`, Debian's firefox-esr over WebDriver BiDi, in a private
 Xvfb (headless Firefox finds no GL driver here; under X it draws WebGL2 through Mesa's
@@ -15,8 +16,9 @@ import io
 import budgets
 import numpy as np
 import pytest
+from cpu_hogs import cpu_hogs
 from serve_process import ServeProcess
-from web_browser import compare, offline_image
+from web_browser import BUSY_SENTENCES, assert_every_utterance_heard, compare, hear_each, offline_image
 from web_firefox import Firefox, firefox_with_sound
 
 pytestmark = budgets.FIREFOX
@@ -87,3 +89,17 @@ def test_firefox_plays_speech_in_sync_with_captions_and_fades_on_interrupt(firef
     # The 20 ms fade begins with the next render quantum: 20.0 ms measured alone (docs/web.md);
     # Firefox's audio thread under Xvfb on a loaded 2-core machine (the full suite) took 37 ms once.
     assert 0.0 <= fade["startsAfter"] <= fade["silentAfter"] <= 0.050, fade
+
+
+def test_firefox_hears_every_utterance_in_sync_under_two_cpu_hogs(firefox: Firefox) -> None:
+    """Beside two CPU hogs (on the page already warm: a fresh Firefox's first sound is the
+    stall REPLY_SECONDS describes, which hogs would only lengthen), every sentence is heard
+    and the face keeps to the heard sample within 20 ms at p95."""
+    with cpu_hogs(2, seconds=300):
+        said, resyncs = hear_each(firefox, BUSY_SENTENCES), firefox.stats("resyncs")
+    offsets = assert_every_utterance_heard(said)
+    p50, p95 = np.percentile(offsets, [50, 95])
+    print(
+        f"drawn - heard p50 {p50 * 1000:.1f}, p95 {p95 * 1000:.1f} ms over {len(offsets)} frames; resyncs {resyncs}"
+    )
+    assert p95 <= 0.020, f"drawn minus heard: p95 {p95 * 1000:.1f} ms; resyncs {resyncs}"

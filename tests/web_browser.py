@@ -203,3 +203,25 @@ def save_side_by_side(page: np.ndarray, offline: np.ndarray, path: str) -> None:
 
     diff = np.clip(np.abs(page.astype(np.int16) - offline.astype(np.int16)) * 4, 0, 255).astype(np.uint8)
     Image.fromarray(np.concatenate([page, offline, diff], axis=1)).save(path)
+
+
+BUSY_SENTENCES = [
+    "The first sentence goes out while the machine is busy.",
+    "A second one follows it, with no pause to catch up.",
+    "And the third one ends the test.",
+]
+"""What the busy-machine tests say beside two CPU hogs, in either browser."""
+
+
+def assert_every_utterance_heard(said: list[dict]) -> np.ndarray:
+    """Each sentence heard, if not every sample: with a third hog here 4-6% of a first
+    sentence went missing in Chromium, beside a second suite up to 20% (the stall test below
+    holds all of it); docs/web.md, "Playout". The drawn minus heard offsets (s) of the
+    audible frames, which must be a few."""
+    for text, one in zip(BUSY_SENTENCES, said, strict=True):
+        assert one["received"] > 0 and one["heard"] >= 0.75 * one["received"], (
+            f"{text!r}: played {one['heard']} of {one['received']} samples"
+        )
+    offsets = np.abs([f["drawn"] - f["heard"] for one in said for f in one["audible"]])
+    assert len(offsets) >= 6, f"only {len(offsets)} frames drawn while the three sentences were heard"
+    return offsets
