@@ -66,10 +66,10 @@ def test_the_model_file_is_small_and_carries_the_licence(model: HeadModel) -> No
     assert path.stat().st_size < 6e6
     licence = (path.parent / "ICT-LICENSE").read_text()
     assert "MIT" in licence and "Permission is hereby granted" in licence
-    assert {"face", "scalp", "mouth", "eye_left", "eye_right", "teeth", "gums"} <= {
+    assert {"face", "scalp", "mouth", "eye_left", "eye_right", "teeth", "gums", "lashes"} <= {
         p.name for p in model.parts
     }
-    assert len([t for t in model.targets.values() if t.kind == "arkit"]) == 53
+    assert len([t for t in model.targets.values() if t.kind == "arkit"]) == 53 + 2  # ICT's and the tongue's
 
 
 def test_skin_textures_trim_the_eyes_and_mouth(model: HeadModel) -> None:

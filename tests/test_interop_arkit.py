@@ -31,10 +31,11 @@ def test_names_map_to_ict():
     assert ict_names("mouthSmile_L") == ("mouthSmile_L",)  # already ICT's
     assert ict_names("BrowInnerUp") == ("browInnerUp_L", "browInnerUp_R")  # one-sided in ARKit
     assert ict_names("cheekPuff") == ("cheekPuff_L", "cheekPuff_R")
-    assert ict_names("TongueOut") == ict_names("_neutral") == ict_names("Frown") == ()
+    assert ict_names("TongueOut") == ("tongueOut",)  # the tongue target ICT lacks (tools/tongue.py)
+    assert ict_names("_neutral") == ict_names("Frown") == ()
     arkit52 = {n for n in (DATA / "take.csv").read_text().splitlines()[0].split(",")[2:54]}
     mapped = {t for n in arkit52 for t in ict_names(n)}
-    assert mapped == set(ICT_CHANNELS)  # every one of the head's 53 targets is reachable
+    assert mapped == set(ICT_CHANNELS)  # every one of the head's 54 ARKit targets is reachable
 
 
 def test_livelink_take():
@@ -47,7 +48,7 @@ def test_livelink_take():
     peak = int(np.argmax(curves.weights["jawOpen"]))
     assert curves.weights["jawOpen"][peak] == 1.0 and curves.times[peak] == pytest.approx(0.6055, abs=1e-3)
     assert np.all(curves.weights["browInnerUp_R"] == 0.25)  # BrowInnerUp sets both sides
-    assert "HeadYaw" not in curves.weights and len(curves.weights) == 53
+    assert "HeadYaw" not in curves.weights and len(curves.weights) == 54
     assert read_livelink(DATA / "take.csv", fps=120.0).duration < curves.duration  # a told rate wins
     with pytest.raises(ConfigError, match=r"take\.csv:2: frame 48 at 30 fps"):
         read_livelink(DATA / "take.csv", fps=30.0)

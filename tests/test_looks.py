@@ -207,3 +207,31 @@ def test_the_lashes_are_strands_on_icts_cards_that_close_with_the_lids() -> None
     shut = a.mesh_at(SETTLE_S).vertices[slot][:, :3]
     upper = rest[:, 1] > np.median(rest[:, 1])
     assert (rest[upper, 1] - shut[upper, 1]).mean() > 3e-3  # the upper lashes come down with the lid
+
+
+def test_the_tongue_comes_between_the_teeth_for_th_and_up_to_the_ridge_for_d() -> None:
+    """ICT has no tongue shapes; tools/tongue.py's tongueOut and tongueUp move the tongue's
+    front (mesh "gums"). Against the lower incisors (which go down with the jaw): for TH the
+    tip is over their edge and in front of them, for DD it is well above their edge and
+    behind them, and in neither does any of it pass the lips' front."""
+    from mimika.plugins.gl.contact import SETTLE_S, pose_track
+
+    a = NurbsAnimator(NurbsAnimator.Config(model="ict", detail="uniform"))
+    assert {"tongueOut", "tongueUp"} <= set(a.rig.names)
+    names = [p.name for p in a.model.parts]
+    gums, teeth, face = names.index("gums"), names.index("teeth"), names.index("face")
+    tongue = a.model.targets["tongueOut"].meshes["gums"][0]
+    lower = a.model.targets["jawOpen"].meshes["teeth"][0]  # the lower teeth: they move with the jaw
+    lips_front = a.mesh_at(0.0).vertices[face][:, 2].max()
+    for viseme in ("TH", "DD"):
+        a.bind(pose_track({viseme: 1.0}))
+        posed = a.mesh_at(SETTLE_S).vertices
+        moved, incisors = posed[gums][:, :3], posed[teeth][lower, :3]
+        incisors = incisors[np.abs(incisors[:, 0]) < 0.006]
+        tip = moved[tongue][np.argmax(moved[tongue, 2])]
+        edge, front = incisors[:, 1].max(), incisors[:, 2].max()
+        if viseme == "TH":
+            assert tip[1] > edge and tip[2] > front, (tip, edge, front)
+        else:
+            assert tip[1] > edge + 4e-3 and tip[2] < front, (tip, edge, front)
+        assert moved[:, 2].max() < lips_front, viseme

@@ -22,6 +22,7 @@ from tools.bust import COLLAR_TOP, bust_part
 from tools.hair import brow_mask, hair_parts
 from tools.lashes import lash_part
 from tools.skin_albedo import OUTER_LIP, SKIN, face_albedo
+from tools.tongue import tongue_targets
 
 MOUTH_INSIDE = np.array([0.42, 0.16, 0.15])
 MOUTH_DARK_FROM_M, MOUTH_DARK_AT_M = 0.008, 0.045
@@ -387,6 +388,8 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
             moved = np.flatnonzero(np.linalg.norm(d, axis=1) > 1e-5)
             t.meshes[mesh_name] = (moved, d[moved].astype(np.float32))
         model_targets[name] = t
+    for t in tongue_targets(ict, meshes["gums"], meshes["teeth"]):  # ICT has no tongue shapes
+        model_targets[t.name] = t
     info = {
         "rig": "arkit",
         "skin": [s.name for s in skin],

@@ -1,11 +1,11 @@
 """ARKit blendshape curves read from other tools (Live Link Face, MediaPipe), in ICT's names.
 
-The fitted head (`animator.model: ict`) has the 53 ARKit channels under ICT's names
-(`eyeBlink_L`, `jawOpen`, `browInnerUp_R` ...), and a FaceTrack channel with such a name
-drives the face directly. Both readers give `Curves`: one row of weights per frame.
+The fitted head (`animator.model: ict`) has ICT's 53 ARKit channels under ICT's names
+(`eyeBlink_L`, `jawOpen`, `browInnerUp_R` ...) and ARKit's `tongueOut` (tools/tongue.py),
+and a FaceTrack channel with such a name drives the face directly. Both readers give `Curves`: one row of weights per frame.
 Name policy (docs/interop.md): `EyeBlinkLeft`/`eyeBlinkLeft` -> `eyeBlink_L`; ARKit's
-one-sided `browInnerUp` and `cheekPuff` set both of ICT's sides; `tongueOut` and
-MediaPipe's `_neutral` have no target and are dropped; any other name is dropped with one
+one-sided `browInnerUp` and `cheekPuff` set both of ICT's sides; MediaPipe's `_neutral`
+has no target and is dropped; any other name is dropped with one
 warning per file. A weight must be a finite number in 0..1 (up to 0.001 outside is
 rounding and is clipped); times must not go backwards.
 """
@@ -36,11 +36,12 @@ ICT_CHANNELS: tuple[str, ...] = (
     "mouthFrown_L", "mouthFrown_R", "mouthFunnel", "mouthLeft", "mouthLowerDown_L", "mouthLowerDown_R",
     "mouthPress_L", "mouthPress_R", "mouthPucker", "mouthRight", "mouthRollLower", "mouthRollUpper",
     "mouthShrugLower", "mouthShrugUpper", "mouthSmile_L", "mouthSmile_R", "mouthStretch_L",
-    "mouthStretch_R", "mouthUpperUp_L", "mouthUpperUp_R", "noseSneer_L", "noseSneer_R",
+    "mouthStretch_R", "mouthUpperUp_L", "mouthUpperUp_R", "noseSneer_L", "noseSneer_R", "tongueOut",
 )  # fmt: skip
-"""The fitted head's 53 ARKit targets, in ICT's names (plugins/nurbs/models/ict.npz)."""
+"""The fitted head's ARKit targets, in ICT's names (plugins/nurbs/models/ict.npz): ICT's 53 and
+the tongueOut it lacks (tools/tongue.py; its tongueUp is no ARKit name)."""
 
-DROPPED = frozenset({"tongueOut", "_neutral"})
+DROPPED = frozenset({"_neutral"})
 """ARKit/MediaPipe names the head has no target for: dropped without a warning."""
 
 WEIGHT_SLACK = 1e-3

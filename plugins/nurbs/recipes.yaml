@@ -1,5 +1,6 @@
-# Visemes and emotions as weights over the 53 ARKit channels (ICT's names: _L/_R for
-# Left/Right; a name without a side, such as mouthSmile, sets both sides).
+# Visemes and emotions as weights over the ARKit channels (ICT's 53 names: _L/_R for
+# Left/Right; a name without a side, such as mouthSmile, sets both sides), and the two
+# tongue targets tools/tongue.py adds: tongueOut (ARKit's) and tongueUp (the tip to the ridge).
 # The nurbs animator turns the mapper's viseme and emotion weights into ARKit weights
 # with this table, for models whose targets are ARKit channels (model: ict). How a
 # sound is formed (and which FACS action units an emotion shows) is noted beside each.
@@ -9,12 +10,12 @@ visemes:
   sil: {}
   PP: {jawOpen: 0.12, mouthClose: 0.12, mouthPress: 0.35}            # p b m: lips pressed shut
   FF: {mouthRollLower: 0.6, mouthUpperUp: 0.2, jawOpen: 0.05}          # f v: lower lip under the upper teeth
-  TH: {jawOpen: 0.16, mouthUpperUp: 0.1, mouthStretch: 0.1}           # th: tongue between the teeth
-  DD: {jawOpen: 0.2, mouthStretch: 0.15, mouthUpperUp: 0.08}          # t d: tongue on the ridge, jaw a little open
+  TH: {jawOpen: 0.16, mouthUpperUp: 0.1, mouthStretch: 0.1, tongueOut: 0.8}  # th: tongue between the teeth
+  DD: {jawOpen: 0.2, mouthStretch: 0.15, mouthUpperUp: 0.08, tongueUp: 1.0}  # t d: tongue on the ridge, jaw a little open
   kk: {jawOpen: 0.26, mouthStretch: 0.2}                              # k g: back of the tongue up
   CH: {jawOpen: 0.14, mouthFunnel: 0.55, mouthPucker: 0.15}           # ch j sh: lips pushed out, teeth near
   SS: {jawOpen: 0.06, mouthStretch: 0.35, mouthSmile: 0.15}           # s z: teeth close, lips spread
-  nn: {jawOpen: 0.15, mouthUpperUp: 0.1, mouthStretch: 0.1}           # n l: like d, softer
+  nn: {jawOpen: 0.15, mouthUpperUp: 0.1, mouthStretch: 0.1, tongueUp: 0.9}  # n l: like d, softer
   RR: {jawOpen: 0.14, mouthFunnel: 0.3, mouthPucker: 0.35}            # r: lips rounded a little
   aa: {jawOpen: 0.55, mouthLowerDown: 0.25, mouthUpperUp: 0.1}        # a: jaw wide open
   E: {jawOpen: 0.3, mouthStretch: 0.35, mouthSmile: 0.15, mouthLowerDown: 0.2}  # e: open and spread

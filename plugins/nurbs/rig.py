@@ -1,6 +1,7 @@
 """ARKit-channel rig for a fitted head (model: ict): channel weights -> posed skin nets and meshes.
 
-The model's targets are the 53 ARKit blendshapes, each a sparse displacement of the
+The model's targets are ICT's 53 ARKit blendshapes (and tools/tongue.py's tongueOut and
+tongueUp), each a sparse displacement of the
 skin surfaces' control points (their nets concatenated in part order) plus vertex
 deltas of the mesh parts (teeth, gums, lashes). The mapper's visemes and emotions
 become ARKit weights through a recipe table (recipes.yaml); ARKit channels in the
@@ -120,7 +121,7 @@ class ArkitRig:
         }
 
     def arkit_weights(self, weights: dict[str, float]) -> np.ndarray:
-        """The 53 ARKit weights (0..1) for the track's channel values."""
+        """The ARKit weights (0..1) for the track's channel values."""
         cw = np.array([weights.get(c, 0.0) for c in self.channels])
         closure = min(1.0, sum(weights.get(c, 0.0) for c in self.closures))
         speech = (cw * ~self.emotion_rows) @ self.mix
