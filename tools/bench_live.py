@@ -2,6 +2,7 @@
 
     python tools/bench_live.py --private-pulse                   # 60 s session
     python tools/bench_live.py --private-pulse --seconds 600     # the 10-minute session
+    python tools/bench_live.py --private-pulse --seconds 120 --hogs 2   # beside two CPU hogs
 
 - latency: from say() to the first sample written to the sink, and to the first
   sample heard (its DAC time), for utterances said while idle (median of --utterances).
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import tempfile
@@ -251,9 +253,22 @@ def main() -> int:
     parser.add_argument(
         "--set", action="append", default=[], metavar="SECTION.KEY=VALUE", help="profile override"
     )
+    parser.add_argument("--hogs", type=int, default=0, help="CPU hogs spinning beside the whole run")
     parser.add_argument("--json", type=Path, help="also write the figures here")
     parser.add_argument("--keep", type=Path, help="keep the frame and block logs in this folder")
     args = parser.parse_args()
+    from cpu_hogs import cpu_hogs
+
+    with cpu_hogs(args.hogs, seconds=args.seconds + 600):
+        print(f"{args.hogs} CPU hogs; load {os.getloadavg()[0]:.1f}", flush=True)
+        figures = measure(args)
+        print(f"load at the end {os.getloadavg()[0]:.1f}", flush=True)
+    if args.json:
+        args.json.write_text(json.dumps(figures, indent=2))
+    return 0
+
+
+def measure(args: argparse.Namespace) -> dict:
     server = None
     if args.private_pulse:
         from pulse_server import PulseServer
@@ -299,9 +314,7 @@ def main() -> int:
     finally:
         if server is not None:
             server.stop()
-    if args.json:
-        args.json.write_text(json.dumps(figures, indent=2))
-    return 0
+    return figures
 
 
 if __name__ == "__main__":
