@@ -50,6 +50,10 @@ TESSELLATION = {"face": 1.4, "scalp": 0.8, "mouth": 0.3}
 """Vertices per side of each skin part, times the animator's `tessellation`. The scalp is flat
 but holds thin strips between the face chart's edges (below the earlobes, over the throat):
 at 0.45 its triangles were a centimetre wide there and the strips showed as slits."""
+MESH_MOVES_M = {"lashes": 1e-4}
+"""A mesh vertex moved less than this by a target is not moved by it (the lashes: a tenth of a
+millimetre, a quarter of a portrait's pixel; their 684 vertices a target would otherwise
+cost the page's model 170 kB)."""
 MESHES = (
     ("teeth", "M_Teeth", TOOTH, 0.35, 40.0),
     ("gums", "M_GumsTongue", GUMS, 0.25, 24.0),
@@ -385,7 +389,7 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
         t = Target(name, "arkit", index.astype(np.int64), delta)
         for mesh_name, vertices in meshes.items():
             d = ict.expressions[e][vertices]
-            moved = np.flatnonzero(np.linalg.norm(d, axis=1) > 1e-5)
+            moved = np.flatnonzero(np.linalg.norm(d, axis=1) > MESH_MOVES_M.get(mesh_name, 1e-5))
             t.meshes[mesh_name] = (moved, d[moved].astype(np.float32))
         model_targets[name] = t
     for t in tongue_targets(ict, meshes["gums"], meshes["teeth"]):  # ICT has no tongue shapes

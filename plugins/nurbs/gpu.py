@@ -179,9 +179,9 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
             entry["occlusion"] = blob.array(np.round(np.clip(values, 0, 1) * 255), "<u1")
         if part.kind == "mesh":  # as the animator draws it (decimated, plugins/nurbs/decimate.py)
             neutral = animator.mesh_neutral(part.name)
-            entry["positions"] = blob.array(neutral[:, :3], "<f4")
-            entry["normals"] = blob.array(neutral[:, 3:], "<f4")
-            entry["indices"] = blob.indices(topo.indices.reshape(-1))
+            entry["positions"] = blob.quantized(neutral[:, :3])  # steps of a few micrometres
+            entry["normals"] = blob.quantized(neutral[:, 3:])
+            entry["indices"] = blob.differences(topo.indices.reshape(-1))
             if topo.texture is not None:  # a textured mesh's own uv (the lash cards)
                 entry["uv"] = blob.array(topo.uv, "<f4")
             parts.append(entry)
