@@ -257,7 +257,7 @@ def fit_targets(ict: Ict, parts: list[SkinPart]) -> dict[str, list[tuple[np.ndar
         for part in parts:
             assert part.fit is not None
             delta = ict.expressions[e][part.chart.vertex].astype(np.float64)
-            out[name].append(fit_displacement(part.chart, part.fit, delta, TARGET_TOLERANCE))
+            out[name].append(fit_displacement(part.chart, part.fit, delta, TARGET_TOLERANCE, metric=True))
     return out
 
 

@@ -74,6 +74,56 @@ def _d2_adjoint(parts: list[np.ndarray], shape: tuple[int, ...]) -> np.ndarray:
     return out
 
 
+def greville_steps(knots: np.ndarray, count: int) -> np.ndarray:
+    """(count - 1,) spacings of a cubic's control points in parameter (their Greville
+    abscissae's steps) over their mean: 1 where knots are even, under 1 where they bunch."""
+    greville = np.array([knots[i + 1 : i + DEGREE + 1].mean() for i in range(count)])
+    steps = np.diff(greville)
+    return steps / steps.mean()
+
+
+def _d2_metric(c: np.ndarray, ru: np.ndarray, rv: np.ndarray) -> list[np.ndarray]:
+    """`_d2` as divided differences over the control points' spacings (ru, rv: greville_steps):
+    a net bends as much per unit of parameter where knots bunch as where they are even."""
+    qu = 0.5 * (ru[:-1] + ru[1:])
+    qv = 0.5 * (rv[:-1] + rv[1:])
+    du = np.diff(c, axis=0) / ru[:, None, None]
+    dv = np.diff(c, axis=1) / rv[None, :, None]
+    return [
+        np.diff(du, axis=0) / qu[:, None, None],
+        np.diff(dv, axis=1) / qv[None, :, None],
+        np.diff(du, axis=1) / rv[None, :, None],
+    ]
+
+
+def _d2_metric_adjoint(
+    parts: list[np.ndarray], ru: np.ndarray, rv: np.ndarray, shape: tuple[int, ...]
+) -> np.ndarray:
+    qu = 0.5 * (ru[:-1] + ru[1:])
+    qv = 0.5 * (rv[:-1] + rv[1:])
+
+    def diff_t(r: np.ndarray, axis: int) -> np.ndarray:
+        pad = [(0, 0)] * r.ndim
+        pad[axis] = (1, 1)
+        return -np.diff(np.pad(r, pad), axis=axis)
+
+    out = diff_t(diff_t(parts[0] / qu[:, None, None], 0) / ru[:, None, None], 0)
+    out += diff_t(diff_t(parts[1] / qv[None, :, None], 1) / rv[None, :, None], 1)
+    out += 2.0 * diff_t(diff_t(parts[2] / rv[None, :, None], 1) / ru[:, None, None], 0)
+    assert out.shape == shape
+    return out
+
+
+def _metric_scale(ru: np.ndarray, rv: np.ndarray) -> np.ndarray:
+    """(n, m) about how much more the metric D2 weighs each control point than `_d2` does
+    (for the preconditioner): the inverse square of its nearest spacing, squared."""
+
+    def near(r: np.ndarray) -> np.ndarray:
+        return 1.0 / np.minimum(np.r_[r[0], r], np.r_[r, r[-1]]) ** 2
+
+    return (0.5 * (near(ru)[:, None] + near(rv)[None, :])) ** 2
+
+
 def solve(
     grid: Grid,
     index: np.ndarray,
@@ -84,25 +134,38 @@ def solve(
     iterations: int = 400,
     weights: np.ndarray | None = None,
     free: np.ndarray | None = None,
+    metric: bool = False,
 ) -> np.ndarray:
     """Control net (n, m, C) minimising sum w |A c - x|^2 + smooth * |D2 c|^2, by preconditioned CG.
 
-    `free` (n*m,) bool: only those control points change (the others keep `start`)."""
+    `free` (n*m,) bool: only those control points change (the others keep `start`).
+    `metric`: D2 over the control points' spacing in parameter, not their count, so rows of
+    bunched knots cannot bend more sharply than the rest (a fitted face's targets: their
+    index-space smoothing let the cheeks crease along the knots bunched for the nostrils)."""
     n, m = grid.shape
     size = n * m
     w = np.ones(len(targets)) if weights is None else weights
     wv = value * w[:, None]
     flat_index = index.ravel()
+    ru, rv = greville_steps(grid.knots_u, n), greville_steps(grid.knots_v, m)
+
+    def regulariser(c: np.ndarray) -> np.ndarray:
+        shape = (n, m, c.shape[-1])
+        if metric:
+            return _d2_metric_adjoint(_d2_metric(c, ru, rv), ru, rv, shape)
+        return _d2_adjoint(_d2(c), shape)
 
     def normal(c: np.ndarray) -> np.ndarray:
         flat = c.reshape(size, -1)
         ac = np.einsum("kj,kjc->kc", value, flat[index])
         out = _scatter(flat_index, wv, ac, size)
-        reg = _d2_adjoint(_d2(c.reshape(n, m, -1)), (n, m, flat.shape[1])).reshape(size, -1)
+        reg = regulariser(c.reshape(n, m, -1)).reshape(size, -1)
         return out + smooth * reg
 
     rhs = _scatter(flat_index, wv, targets, size)
-    diag = np.bincount(flat_index, weights=(wv * value).ravel(), minlength=size) + smooth * 20.0
+    diag = np.bincount(flat_index, weights=(wv * value).ravel(), minlength=size) + smooth * 20.0 * (
+        _metric_scale(ru, rv).ravel() if metric else 1.0
+    )
     inv = 1.0 / diag[:, None]
     if free is not None:
         inv = inv * free[:, None]

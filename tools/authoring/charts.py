@@ -262,6 +262,7 @@ def fit_displacement(
     tolerance: float,
     moved_threshold: float = 1e-4,
     smooth: float = 1e-2,
+    metric: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """The sparsest control displacement (flat indices, (k, 3) deltas) reproducing the vertex
     displacements `delta` (K, 3) within `tolerance` RMS over the vertices it moves (more than
@@ -281,7 +282,7 @@ def fit_displacement(
     free = np.zeros(n * m, bool)
     centre_moved = (np.linalg.norm(centre_delta, axis=1) > moved_threshold) & (sample[len(delta) :] > 0)
     free[np.unique(index[np.r_[moved, centre_moved]].ravel())] = True
-    solve_free = partial(_solve_free, fit.grid, index, value, delta_all, lam, weights=sample)
+    solve_free = partial(_solve_free, fit.grid, index, value, delta_all, lam, weights=sample, metric=metric)
     full = solve_free(np.zeros((n, m, 3)), free, 200)
     size = np.linalg.norm(full.reshape(-1, 3), axis=1)
     thresholds = np.geomspace(2e-5, 2e-2, 24)
@@ -331,13 +332,14 @@ def _solve_free(
     free: np.ndarray,
     iterations: int,
     weights: np.ndarray,
+    metric: bool = False,
 ) -> np.ndarray:
     """Least squares over the free control points only, on the rows they touch (the others
     cannot change), which makes a local target's refit cheap."""
     rows = np.any(free[index], axis=1)
     return solve(
         grid, index[rows], value[rows], delta[rows], lam, start, iterations=iterations, free=free,
-        weights=weights[rows],
+        weights=weights[rows], metric=metric,
     )  # fmt: skip
 
 
