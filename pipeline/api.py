@@ -48,6 +48,7 @@ if TYPE_CHECKING:  # each loaded on first use, below
         ScreenDetail,
         Shading,
         VoiceChoice,
+        check_look,
     )
     from .capture import CAPTURE_RATE, CaptureBlock, CaptureSource
     from .channels import ALL_CHANNELS, EXPRESSIONS, VISEMES
@@ -133,6 +134,7 @@ _LAZY: dict[str, str] = {
     "ScreenDetail": ".capabilities",
     "Shading": ".capabilities",
     "VoiceChoice": ".capabilities",
+    "check_look": ".capabilities",
     "CAPTURE_RATE": ".capture",
     "CaptureBlock": ".capture",
     "CaptureSource": ".capture",
@@ -348,6 +350,7 @@ __all__ = [
     "break_seconds",
     "build_pipeline",
     "canonical_emotion",
+    "check_look",
     "check_media_seconds",
     "check_output_file",
     "check_regular_file",

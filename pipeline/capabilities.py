@@ -110,6 +110,21 @@ class LookChoice(Protocol):
         ...
 
 
+def check_look(options: Mapping[str, list[str]], look: Mapping[str, str]) -> None:
+    """A one-line ConfigError where `look` names a choice or a value that `options` (a
+    LookChoice's look_options()) does not offer."""
+    from .errors import ConfigError
+
+    for name, value in look.items():
+        if name not in options:
+            offered = ", ".join(options) or "nothing"
+            raise ConfigError(f"look: no choice {name[:40]!r} here (offered: {offered})")
+        if value not in options[name]:
+            raise ConfigError(
+                f"look {name}: {value[:40]!r} is not offered (offered: {', '.join(options[name])})"
+            )
+
+
 @runtime_checkable
 class VoiceChoice(Protocol):
     """A synthesizer whose voice can change between utterances (the web page's voice picker)."""

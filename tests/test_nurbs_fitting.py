@@ -4,7 +4,6 @@ bunch for the nostrils (issue 26, item 7; tools/crease.py measures it)."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -38,12 +37,12 @@ def test_greville_steps_are_even_on_even_knots_and_smaller_where_knots_bunch() -
     assert steps[len(steps) // 2] < 0.5 * steps.max()
 
 
-def test_no_viseme_or_emotion_creases_the_cheeks() -> None:
+def test_no_viseme_or_emotion_creases_the_cheeks(monkeypatch: pytest.MonkeyPatch) -> None:
     """The sharpest bend of the cheeks' normals in any pose (tools/crease.py, tessellation
     120): was 53 deg/mm (fear) with the targets smoothed over the control points' count;
     about 7 in the neutral face and in most poses now, 17 at most (ou)."""
-    sys.path.insert(0, str(ROOT / "tools"))
-    from crease import measure
+    monkeypatch.syspath_prepend(str(ROOT))
+    from tools.crease import measure
 
     rows = measure(120)
     worst = max(rows, key=lambda r: r[1])

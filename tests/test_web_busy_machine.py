@@ -40,7 +40,7 @@ def test_every_utterance_is_heard_under_two_cpu_hogs(hogs) -> None:
     finally:
         browser.close()
         server.stop()
-    offsets = assert_every_utterance_heard(said)
+    offsets = assert_every_utterance_heard(BUSY_SENTENCES, said)
     # the face keeps to the heard sample on the frames the loaded page found time to draw:
     # the median (p95 is tools/bench_web.py --only sync's figure: 3.5 ms under two hogs;
     # beside a second suite as well, a starved page drew frames seconds behind at times)

@@ -97,7 +97,7 @@ def test_firefox_hears_every_utterance_in_sync_under_two_cpu_hogs(firefox: Firef
     and the face keeps to the heard sample within 20 ms at p95."""
     with cpu_hogs(2, seconds=300):
         said, resyncs = hear_each(firefox, BUSY_SENTENCES), firefox.stats("resyncs")
-    offsets = assert_every_utterance_heard(said)
+    offsets = assert_every_utterance_heard(BUSY_SENTENCES, said)
     p50, p95 = np.percentile(offsets, [50, 95])
     print(
         f"drawn - heard p50 {p50 * 1000:.1f}, p95 {p95 * 1000:.1f} ms over {len(offsets)} frames; resyncs {resyncs}"

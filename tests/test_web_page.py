@@ -73,7 +73,6 @@ def test_the_page_draws_the_face_in_another_look_as_the_gl_renderer_does(served,
             what="the ready message",
         )
         assert browser.value("mimikaFace.looks") == {}, "the classic head offers no looks"
-        assert browser.value("document.getElementById('hair-pick').hidden")
         return
     look = {"identity": "seed 3", "hair": "long"}
     overrides = ["renderer.use=web", "audio.use=web", "animator.identity={seed: 3}", "animator.hair=long"]

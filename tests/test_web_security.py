@@ -172,9 +172,10 @@ def test_a_second_visit_revalidates_instead_of_downloading_the_model(server) -> 
     assert get(server.url, "/model.bin", {"If-None-Match": '"some-other-version"'})[0] == 200
 
 
-def test_the_model_in_another_look_is_built_once_and_a_look_not_offered_is_refused(server) -> None:
-    """`/model.bin?hair=none` (the page's Hair picker): another model, built once and then
-    revalidated like the profile's; a look the animator does not offer is a one-line 400."""
+def test_the_model_in_another_look_is_served_and_a_look_not_offered_is_refused(server) -> None:
+    """`/model.bin?hair=none` (the page's Hair picker): another model, revalidated like the
+    profile's; a look the animator does not offer is a one-line 400, another site's page may
+    not set one building, and no other method builds one."""
     plain = get(server.url, "/model.bin")[2]["ETag"]
     status, body, headers = get(server.url, "/model.bin?hair=none")
     assert status == 200 and body[:4] == b"MIMK" and headers["ETag"] != plain
@@ -184,6 +185,9 @@ def test_the_model_in_another_look_is_built_once_and_a_look_not_offered_is_refus
     for query, named in (("hair=mohawk", "'mohawk'"), ("identity=seed%2099", "'seed 99'")):
         status, body, _ = get(server.url, f"/model.bin?{query}")
         assert status == 400 and named.encode() in body and body.count(b"\n") == 1, body
+    cross = get(server.url, "/model.bin?hair=long", {"Sec-Fetch-Site": "cross-site"})
+    assert cross[0] == 403 and b"MIMK" not in cross[1]
+    assert get(server.url, "/model.bin?hair=long", method="POST")[0] == 405
 
 
 def test_the_first_load_is_gzipped_and_under_a_megabyte(server) -> None:

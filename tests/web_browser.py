@@ -213,15 +213,15 @@ BUSY_SENTENCES = [
 """What the busy-machine tests say beside two CPU hogs, in either browser."""
 
 
-def assert_every_utterance_heard(said: list[dict]) -> np.ndarray:
-    """Each sentence heard, if not every sample: with a third hog here 4-6% of a first
-    sentence went missing in Chromium, beside a second suite up to 20% (the stall test below
-    holds all of it); docs/web.md, "Playout". The drawn minus heard offsets (s) of the
-    audible frames, which must be a few."""
-    for text, one in zip(BUSY_SENTENCES, said, strict=True):
+def assert_every_utterance_heard(texts: list[str], said: list[dict]) -> np.ndarray:
+    """Each of `texts` heard (`said`: hear_each's), if not every sample: with a third hog here
+    4-6% of a first sentence went missing in Chromium, beside a second suite up to 20%
+    (test_web_busy_machine.py's stall test holds all of it); docs/web.md, "Playout". The
+    drawn minus heard offsets (s) of the audible frames, which must be a few."""
+    for text, one in zip(texts, said, strict=True):
         assert one["received"] > 0 and one["heard"] >= 0.75 * one["received"], (
             f"{text!r}: played {one['heard']} of {one['received']} samples"
         )
     offsets = np.abs([f["drawn"] - f["heard"] for one in said for f in one["audible"]])
-    assert len(offsets) >= 6, f"only {len(offsets)} frames drawn while the three sentences were heard"
+    assert len(offsets) >= 6, f"only {len(offsets)} frames drawn while the {len(texts)} sentences were heard"
     return offsets

@@ -52,8 +52,8 @@ but holds thin strips between the face chart's edges (below the earlobes, over t
 at 0.45 its triangles were a centimetre wide there and the strips showed as slits."""
 MESH_MOVES_M = {"lashes": 1e-4}
 """A mesh vertex moved less than this by a target is not moved by it (the lashes: a tenth of a
-millimetre, a quarter of a portrait's pixel; their 684 vertices a target would otherwise
-cost the page's model 170 kB)."""
+millimetre, a quarter of a portrait's pixel; a threshold of 0.01 mm had cost the page's
+model 170 kB of lash deltas)."""
 MESHES = (
     ("teeth", "M_Teeth", TOOTH, 0.35, 40.0),
     ("gums", "M_GumsTongue", GUMS, 0.25, 24.0),

@@ -276,6 +276,8 @@ class AssistantServer:
                 self._unsubscribe()
             if self.voice is not None:
                 self.voice.close()
+            if self.options.web is not None:
+                self.options.web.close()
             self.turns.close()
 
     def stop(self) -> None:

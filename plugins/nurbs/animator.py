@@ -30,6 +30,7 @@ from mimika.pipeline.api import (
     PartTopology,
     StageConfig,
     ViewConfig,
+    check_look,
     pixel_size,
 )
 
@@ -329,14 +330,9 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
     def dressed(self, look: Mapping[str, str]) -> NurbsAnimator:
         """This animator's model in `look`; its tone and hair colour drawn with a drawn
         identity's seed unless the profile names them, its detail fitted to the same screen."""
+        check_look(self._looks, look)
         update: dict[str, Any] = {}
         for name, value in look.items():
-            if name not in self._looks:
-                offered = ", ".join(self._looks) or "nothing"
-                raise ConfigError(f"look: no choice {name[:40]!r} here (offered: {offered})")
-            if value not in self._looks[name]:
-                offered = ", ".join(self._looks[name])
-                raise ConfigError(f"look {name}: {value[:40]!r} is not offered (offered: {offered})")
             if value == self._look[name]:
                 continue
             if name == "hair":

@@ -76,15 +76,18 @@ def _d2_adjoint(parts: list[np.ndarray], shape: tuple[int, ...]) -> np.ndarray:
 
 def greville_steps(knots: np.ndarray, count: int) -> np.ndarray:
     """(count - 1,) spacings of a cubic's control points in parameter (their Greville
-    abscissae's steps) over their mean: 1 where knots are even, under 1 where they bunch."""
+    abscissae's steps) over their mean: the same all along where knots are even (but at the
+    clamped ends, a third and two thirds of the next), smaller where they bunch."""
     greville = np.array([knots[i + 1 : i + DEGREE + 1].mean() for i in range(count)])
     steps = np.diff(greville)
     return steps / steps.mean()
 
 
 def _d2_metric(c: np.ndarray, ru: np.ndarray, rv: np.ndarray) -> list[np.ndarray]:
-    """`_d2` as divided differences over the control points' spacings (ru, rv: greville_steps):
-    a net bends as much per unit of parameter where knots bunch as where they are even."""
+    """`_d2` as divided differences over the control points' spacings (ru, rv: greville_steps),
+    so a bend costs by its sharpness per unit of parameter, not per control point: rows of
+    bunched knots cannot bend more sharply than the rest for the same cost (the terms are not
+    weighed by the area a point spans, so bunched rows count a little more in all)."""
     qu = 0.5 * (ru[:-1] + ru[1:])
     qv = 0.5 * (rv[:-1] + rv[1:])
     du = np.diff(c, axis=0) / ru[:, None, None]

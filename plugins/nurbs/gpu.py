@@ -64,8 +64,9 @@ class _Blob:
         return {"offset": offset, "dtype": dtype, "shape": list(array.shape)}
 
     def quantized(self, values: np.ndarray) -> dict[str, Any]:
-        """Small deltas as int16 steps of `scale` (a target's largest over 32767: well under
-        a micrometre for a face), half the bytes of float32, and they gzip better."""
+        """Values as int16 steps of `scale` (their largest over 32767: under a micrometre for
+        a target's deltas, a few for a mesh's positions), half the bytes of float32, and
+        they gzip better."""
         values = np.asarray(values, np.float64)
         largest = float(np.abs(values).max()) if values.size else 0.0
         scale = largest / 32767.0 if largest > 0 else 1.0

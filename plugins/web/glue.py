@@ -18,10 +18,8 @@ import logging
 import os
 import struct
 import time
-from collections import OrderedDict
 from http import HTTPStatus
 from typing import Any
-from urllib.parse import parse_qs, urlsplit
 
 import websockets
 from websockets.datastructures import Headers, MultipleValuesError
@@ -30,10 +28,11 @@ from websockets.http11 import Request, Response
 from mimika.pipeline.api import ConfigError, LookChoice
 
 from .export import export_model
+from .looks import LookBusy, LookModels
 from .renderer import WebRenderer
 from .shaders import page_shaders
 from .sink import WebSink
-from .site import SECURITY_HEADERS, PageFile, Site, content_security_policy, page_file
+from .site import METHODS, SECURITY_HEADERS, PageFile, Site, content_security_policy
 
 try:  # the kernel's send queue is read where the platform can tell it (Linux, not Windows)
     import fcntl
@@ -45,9 +44,6 @@ log = logging.getLogger(__name__)
 
 MAX_LOGGED = 100
 """Distinct refused hosts logged (once each); beyond this a flood logs nothing more."""
-MAX_LOOKS = 8
-"""Models of other looks (the page's identity and hair pickers) kept built, about 2 MB each;
-the one asked for longest ago goes first."""
 MAX_VIEWER_UNREAD = 1024 * 1024
 """Bytes waiting to go to one viewer before it is dropped (about 20 s of frames and audio);
 the MIMIKA_MAX_VIEWER_UNREAD environment variable sets another."""
@@ -89,9 +85,12 @@ class WebSide:
         self.site = Site(
             export_model(animator, renderer.config, shading), page_shaders(shading), renderer.config.title
         )
-        self.looks = animator if isinstance(animator, LookChoice) and animator.look_options() else None
-        """The animator, where the page may ask for its face in another look."""
-        self._look_models: OrderedDict[tuple[tuple[str, str], ...], asyncio.Future[PageFile]] = OrderedDict()
+        self.looks = (
+            LookModels(animator, lambda other: export_model(other, renderer.config, shading))
+            if isinstance(animator, LookChoice) and animator.look_options()
+            else None
+        )
+        """Where the page may ask for the face in another look (its Face and Hair pickers)."""
         self._refused_hosts: set[str] = set()
         self.viewers: set[Any] = set()
         self.loop: asyncio.AbstractEventLoop | None = None
@@ -122,9 +121,7 @@ class WebSide:
 
     def look_offer(self) -> dict[str, Any]:
         """For `ready`: the looks the page may ask the model in, and the one it is in now."""
-        if self.looks is None:
-            return {}
-        return {"looks": self.looks.look_options(), "look": self.looks.current_look()}
+        return {} if self.looks is None else self.looks.offer()
 
     async def http(
         self, request: Request, refused: Response | None, allowed_origin: str | None = None
@@ -142,10 +139,17 @@ class WebSide:
                 self._refused_hosts.add(shown)
                 log.warning("refused a page request for host %s (bound to loopback; logged once)", shown)
             return _response(HTTPStatus.FORBIDDEN, b"this server answers only to a loopback host name\n")
-        try:
-            model = await self._look_model(request.path)
-        except ConfigError as error:
-            return _response(HTTPStatus.BAD_REQUEST, f"{error}\n".encode())
+        model = None
+        if self.looks is not None and request.method in METHODS:
+            try:
+                look = self.looks.asked(request.path)
+            except ConfigError as error:
+                return _response(HTTPStatus.BAD_REQUEST, f"{error}\n".encode())
+            if look is not None:
+                answered = await self._look_model(request, look, allowed_origin)
+                if isinstance(answered, Response):
+                    return answered
+                model = answered
         answer = self.site.answer(
             request.method,
             request.path,
@@ -162,39 +166,32 @@ class WebSide:
         body = b"" if request.method == "HEAD" else answer.body
         return _response(answer.status, body, headers, length=len(answer.body))
 
-    async def _look_model(self, target: str) -> PageFile | None:
-        """`/model.bin?identity=seed 3&hair=long`: the model in that look, built once in a
-        worker thread (a second or three) while the server goes on; None for the model as the
-        profile dresses it (no look asked for, or the one it is in)."""
-        split = urlsplit(target)
-        if self.looks is None or split.path != "/model.bin":
-            return None
-        current = self.looks.current_look()
-        asked = {name: values[-1] for name, values in parse_qs(split.query).items() if name in current}
-        look = {**current, **asked}
-        if look == current:
-            return None
-        key = tuple(sorted(look.items()))
-        future = self._look_models.get(key)
-        if future is None:
-            future = asyncio.get_running_loop().run_in_executor(None, self._build_look, look)
-            self._look_models[key] = future
-            while len(self._look_models) > MAX_LOOKS:
-                self._look_models.popitem(last=False)
-        self._look_models.move_to_end(key)
-        try:
-            return await asyncio.shield(future)
-        except Exception:
-            if self._look_models.get(key) is future:  # asked again, it is built again
-                del self._look_models[key]
-            raise
-
-    def _build_look(self, look: dict[str, str]) -> PageFile:
+    async def _look_model(
+        self, request: Request, look: dict[str, str], allowed_origin: str | None
+    ) -> PageFile | Response:
+        """The model in another look, or why not: another site's page may not set a build
+        going (an <img> on any site reaches a loopback server), one still building is a 503
+        to retry, a build that failed a 500 (its error is logged)."""
         assert self.looks is not None
-        animator = self.looks.dressed(look)
-        model = export_model(animator, self.renderer.config, self.renderer.shading)
-        log.info("web: built the model in look %s (%d bytes)", look, len(model))
-        return page_file(model, "application/octet-stream")
+        if _header(request, "Sec-Fetch-Site") == "cross-site" and allowed_origin is None:
+            return _response(
+                HTTPStatus.FORBIDDEN, b"look: only this server's pages (and --allow-origin's) ask for one\n"
+            )
+        try:
+            return await self.looks.model(look)
+        except LookBusy:
+            busy = b"look: still being built, ask again in a moment\n"
+            return _response(HTTPStatus.SERVICE_UNAVAILABLE, busy, {"Retry-After": "2"})
+        except Exception as error:
+            return _response(
+                HTTPStatus.INTERNAL_SERVER_ERROR,
+                f"look: could not build it ({type(error).__name__})\n".encode(),
+            )
+
+    def close(self) -> None:
+        """The server stops: no look is built any more."""
+        if self.looks is not None:
+            self.looks.close()
 
     def watch(self, connection: Any) -> None:
         self.viewers.add(connection)

@@ -349,22 +349,46 @@ export class MimikaFace extends EventTarget {
   async built(gl, buffer) {  // a Face of a model binary, its textures decoded, in the current view
     const model = this.faceModule.parseModel(buffer);
     const face = new this.faceModule.Face(gl, model, this.shaders);
-    await face.ready;
-    this.stats.slots = model.frame;
-    this.stats.modelBytes = model.byteLength;
+    try {
+      await face.ready;
+    } catch (error) {
+      face.dispose();
+      throw error;
+    }
     face.pose(new Float32Array(model.frame.length));
     if (face.setOrbit) face.setOrbit(this.orbit);
+    this.stats.slots = model.frame;
+    this.stats.modelBytes = model.byteLength;
     return face;
   }
 
-  async setLook(look) {
+  setLook(look) {
     // the face in another of `ready`'s looks ({identity, hair}: the choices not named stay as
-    // they are); the server builds that model (a few seconds the first time), this page keeps
-    // drawing the last face until the new one is ready; resolves with the look, emits "look"
-    const wanted = {...this.look, ...look}, url = new URL(this.url("model.bin"));
+    // they are); the server builds that model (seconds the first time: a 503 while it does,
+    // asked again), this page keeps drawing the last face until the new one is ready. Calls
+    // take turns, each on top of the last one asked for; resolves with the look, emits "look"
+    const wanted = {...(this.wantedLook || this.look), ...look};
+    this.wantedLook = wanted;
+    const turn = (this.lookTurn || Promise.resolve()).catch(() => {}).then(() => this.dress(wanted));
+    this.lookTurn = turn;
+    return turn;
+  }
+
+  async dress(wanted) {
+    if (this.wantedLook !== wanted) return this.look;  // a later call asks for another: skip this one
+    const url = new URL(this.url("model.bin"));
     for (const [name, value] of Object.entries(wanted)) url.searchParams.set(name, value);
-    const response = await fetch(url);
-    if (!response.ok) throw new Error(`look: HTTP ${response.status}: ${(await response.text()).trim()}`);
+    let response;
+    for (let attempt = 0; ; attempt++) {
+      response = await fetch(url);
+      if (response.status !== 503 || attempt >= 20) break;
+      const wait = Number(response.headers.get("Retry-After")) || 2;
+      await new Promise((done) => setTimeout(done, 1000 * wait));
+    }
+    if (!response.ok) {
+      if (this.wantedLook === wanted) this.wantedLook = null;
+      throw new Error(`look: HTTP ${response.status}: ${(await response.text()).trim()}`);
+    }
     const face = await this.built(this.face.gl, await response.arrayBuffer());
     if (face.slots.length !== this.face.slots.length) { face.dispose(); throw new Error("look: another model's frames"); }
     const old = this.face;
@@ -460,8 +484,11 @@ export class MimikaFace extends EventTarget {
       if (timeline.audio) { timeline.offset = null; timeline.anchor(); }
       this.send({type: "watch"});
       this.responder = Boolean(m.responder);
-      this.looks = m.looks || {};  // the choices setLook() takes, and the server's own look
-      if (!this.look) this.look = {...(m.look || {})};
+      // the choices setLook() takes; this page's look where this server offers it (a page
+      // that reconnects keeps its face), else the server's own
+      this.looks = m.looks || {};
+      const kept = Object.entries(this.look || {}).filter(([name, value]) => (this.looks[name] || []).includes(value));
+      this.look = {...(m.look || {}), ...Object.fromEntries(kept)};
       this.setState("connected", this.audio && this.audio.context ? "connected" : "connected: click to hear the face");
     } else if (m.type === "started" || m.type === "word") {
       timeline.late(m.time);
