@@ -16,6 +16,7 @@ import logging
 from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
+from functools import partial
 from urllib.parse import parse_qs, urlsplit
 
 from mimika.pipeline.api import GpuFace, LookChoice, check_look
@@ -67,7 +68,7 @@ class LookModels:
         future = self._models.get(key)
         if future is None:
             future = asyncio.get_running_loop().run_in_executor(self._builder, self._build, look)
-            future.add_done_callback(lambda done, key=key: self._forget_failed(key, done))
+            future.add_done_callback(partial(self._forget_failed, key))
             self._models[key] = future
             while len(self._models) > MAX_LOOKS:
                 self._models.popitem(last=False)
