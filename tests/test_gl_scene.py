@@ -170,3 +170,29 @@ def test_an_eye_gets_a_cornea_highlight():
     assert 1 <= glint.sum() < 0.01 * glint.size
     rows, cols = np.nonzero(glint)
     assert cols.mean() > 80 and rows.mean() < 80  # toward the key light, up and to the right
+
+
+def test_eyes_and_teeth_are_shaded_per_fragment_and_light_like_the_rest() -> None:
+    """The eyeballs get the cornea's shader and the teeth theirs (lit per fragment: their
+    decimated mesh speckled lit per vertex); a trimmed part keeps the discarding one. A tooth
+    sphere lit per fragment is about as bright as the same sphere lit per vertex."""
+    from mimika.plugins.gl.scene import fragment_shading
+
+    sphere = uv_sphere_topology(24, 24)
+    assert fragment_shading(dataclasses.replace(sphere, name="eye_left")) == "eye"
+    assert fragment_shading(dataclasses.replace(sphere, name="teeth")) == "tooth"
+    assert fragment_shading(sphere) == "surface"
+    trimmed = dataclasses.replace(sphere, name="teeth", texture=np.zeros((4, 4, 4), np.uint8))
+    assert fragment_shading(trimmed) == "surface"
+    config = ViewConfig(size=(96, 96), camera=CameraConfig(distance=0.6))
+    images = {}
+    for name in ("head", "teeth"):
+        offscreen = Offscreen((dataclasses.replace(sphere, name=name),), config)
+        try:
+            images[name] = offscreen.image(sphere_mesh(24, 24)).astype(float)
+        finally:
+            offscreen.release()
+    lit = images["head"].max(-1) > 60
+    assert lit.mean() > 0.2
+    ratio = images["teeth"][lit].mean() / images["head"][lit].mean()
+    assert 0.8 < ratio < 1.25, ratio

@@ -40,9 +40,18 @@ def light_uniforms(lights: LightsConfig) -> dict[str, float | tuple[float, ...]]
     return values
 
 
-def is_eye(part: PartTopology) -> bool:
-    """Eyeballs (parts named eye*, untrimmed) get the per-fragment cornea shader."""
-    return part.name.startswith("eye") and texture_channels(part) != 4
+def fragment_shading(part: PartTopology) -> str:
+    """Which fragment shader draws the part: "eye" for eyeballs (named eye*, untrimmed: the
+    cornea's highlight), "tooth" for the teeth (lit per fragment), else "surface"."""
+    if texture_channels(part) == 4:
+        return "surface"
+    if part.name.startswith("eye"):
+        return "eye"
+    return "tooth" if part.name == "teeth" else "surface"
+
+
+FRAGMENT_SHADERS = {"eye": shaders.EYE_FRAGMENT, "tooth": shaders.TOOTH_FRAGMENT}
+"""The per-fragment shaders beside the plain one, by fragment_shading's name."""
 
 
 def _uniform(program: moderngl.Program, name: str) -> moderngl.Uniform:
@@ -210,16 +219,16 @@ class GLScene:
             if trimmed
             else None
         )
-        self.eye_program = (
-            ctx.program(vertex_shader=shaders.SURFACE_VERTEX, fragment_shader=shaders.EYE_FRAGMENT)
-            if any(is_eye(p) for p in parts)
-            else None
-        )
-        self.programs = [p for p in (self.program, self.trim_program, self.eye_program) if p is not None]
+        special = {
+            name: ctx.program(vertex_shader=shaders.SURFACE_VERTEX, fragment_shader=source)
+            for name, source in FRAGMENT_SHADERS.items()
+            if any(fragment_shading(p) == name for p in parts)
+        }
+        self.programs = [p for p in (self.program, self.trim_program, *special.values()) if p is not None]
         self.parts = [
             _Part(
                 ctx,
-                self.eye_program if is_eye(part) and self.eye_program is not None else self.program,
+                special.get(fragment_shading(part), self.program),
                 part,
                 self.trim_program if texture_channels(part) == 4 else None,
             )

@@ -8,7 +8,8 @@ terminator (red furthest: a cheap stand-in for light scattered under the skin), 
 highlight raised at grazing angles by Schlick's Fresnel term, and a baked ambient occlusion
 per vertex (`in_occlusion`, 0 open .. 1 enclosed; a renderer that does not bake it leaves
 the attribute unset, which reads as 0). The eyes are shaded per fragment: the cornea's
-highlight is a few pixels across and needs the normal at every pixel.
+highlight is a few pixels across and needs the normal at every pixel; so are the teeth,
+whose decimated mesh speckled when lit per vertex.
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ out vec3 v_normal;
 out vec2 v_uv;
 out vec3 v_diffuse;  // linear light that multiplies the albedo
 out vec3 v_specular;  // linear light added over it
+out float v_open;  // 1 - the baked occlusion, as the light takes it (the teeth light per fragment)
 void main() {
     vec4 view_pos = u_view * (u_model * vec4(in_position, 1.0));
     vec3 n = normalize(mat3(u_view) * (mat3(u_model) * in_normal));
@@ -57,6 +59,7 @@ void main() {
     vec3 rim = u_rim_color * (edge * edge * edge * behind) * open;
     v_diffuse = diffuse + 0.5 * rim;
     v_specular = highlight * open * u_key_color + 0.5 * rim;
+    v_open = open;
     v_pos = view_pos.xyz;
     v_normal = n;
     v_uv = in_uv;
@@ -89,6 +92,43 @@ void main() {
 
 TRIMMED_FRAGMENT = SURFACE_FRAGMENT.replace("#version 330\n", "#version 330\n#define TRIMMED\n", 1)
 """The same shading for parts whose RGBA texture trims them (kept apart: see GLScene)."""
+
+TOOTH_FRAGMENT = """
+#version 330
+uniform vec3 u_color;
+uniform bool u_textured;
+uniform sampler2D u_texture;
+uniform float u_specular;
+uniform float u_shininess;
+uniform vec3 u_key_dir;
+uniform vec3 u_key_color;
+uniform vec3 u_fill_dir;
+uniform vec3 u_fill_color;
+uniform float u_ambient;
+in vec3 v_pos;
+in vec3 v_normal;
+in vec2 v_uv;
+in float v_open;
+out vec4 f_color;
+
+// The teeth, lit per fragment from the interpolated normal: their mesh is decimated, and
+// lit per vertex its few, sharply turned normals showed as grey speckle. Enamel scatters
+// light, so the terminator is soft (wrapped half-way round); the baked occlusion (v_open)
+// darkens the back teeth and the gaps, as on the skin; a small wet highlight.
+void main() {
+    vec3 n = normalize(v_normal);
+    vec3 v = normalize(-v_pos);
+    float key = clamp((dot(n, u_key_dir) + 0.5) / 1.5, 0.0, 1.0);
+    float fill = clamp((dot(n, u_fill_dir) + 0.5) / 1.5, 0.0, 1.0);
+    float sky = 0.75 + 0.25 * n.y;
+    vec3 diffuse = (u_ambient * sky + fill * u_fill_color) * v_open + key * u_key_color * (0.3 + 0.7 * v_open);
+    vec3 h = normalize(u_key_dir + v);
+    float highlight = u_specular * pow(max(dot(n, h), 0.0), u_shininess) * v_open;
+    vec3 base = u_textured ? texture(u_texture, v_uv).rgb : u_color;
+    f_color = vec4(sqrt(clamp(base * base * diffuse + highlight * u_key_color, 0.0, 1.0)), 1.0);
+}
+"""
+"""The teeth's shading (GLScene gives it to the part named "teeth")."""
 
 EYE_FRAGMENT = """
 #version 330

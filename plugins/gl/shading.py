@@ -20,6 +20,7 @@ class GlslShading:
             "surface_fragment": shaders.SURFACE_FRAGMENT,
             "trimmed_fragment": shaders.TRIMMED_FRAGMENT,
             "eye_fragment": shaders.EYE_FRAGMENT,
+            "tooth_fragment": shaders.TOOTH_FRAGMENT,
             "fxaa_fragment": shaders.FXAA_FRAGMENT,
             "screen_vertex": shaders.SCREEN_VERTEX,
         }

@@ -100,6 +100,7 @@ export class Face {
       surface: this.program(shaders.surface_vertex, shaders.fragment),
       trimmed: this.program(shaders.surface_vertex, shaders.trimmed_fragment),
       eye: this.program(shaders.surface_vertex, shaders.eye_fragment),
+      tooth: this.program(shaders.surface_vertex, shaders.tooth_fragment),
     };
     this.programs = Object.values(this.drawPrograms);
     this.slots = model.frame;
