@@ -12,8 +12,9 @@ cheek bends by a few degrees per millimetre at most; a crease is a line of many 
 
 Measured (tessellation 240): with the targets fitted under a smoothness counted in control
 points, fear 53, SS 27, ou 26, E 25, oh 21, CH 14 deg/mm against 7.2 in the neutral face; with
-the smoothness over the control points' spacing (plugins/nurbs/fitting.py, `metric`), ou 17.3,
-disgust 17.1, oh 10.7 and every other pose 5.8-7.9, the neutral's 7.2 being the skin's own fit.
+the smoothness over the control points' spacing (plugins/nurbs/fitting.py, `metric`) and three
+times its weight on the face (tools/fit_head.py target_smoothness), disgust 14.6, ou 12.7 and
+every other pose 5.2-7.2, the neutral's 7.2 being the skin's own fit.
 """
 
 from __future__ import annotations

@@ -249,6 +249,14 @@ def print_fit_table(parts: list[SkinPart]) -> None:
         print(f"{p.name}: {p.folded} of {p.mask.size // 4} fold-test texels folded before trimming; cut away")
 
 
+def target_smoothness(target: str, part: str) -> float:
+    """The smoothness weight of a target's fit on a skin part: three times the skin's on the
+    face, where it keeps the cheeks from creasing (ou, disgust: tools/crease.py), but the skin's
+    for the lids (at three times they stop short of shutting) and inside the mouth (mouthClose
+    missed its 0.5 mm there)."""
+    return 3e-2 if part == "face" and not target.startswith("eye") else 1e-2
+
+
 def fit_targets(ict: Ict, parts: list[SkinPart]) -> dict[str, list[tuple[np.ndarray, np.ndarray, float]]]:
     """Per ARKit name, per skin part: (flat indices, deltas, RMS) of the sparsest good target."""
     out = {}
@@ -257,7 +265,10 @@ def fit_targets(ict: Ict, parts: list[SkinPart]) -> dict[str, list[tuple[np.ndar
         for part in parts:
             assert part.fit is not None
             delta = ict.expressions[e][part.chart.vertex].astype(np.float64)
-            out[name].append(fit_displacement(part.chart, part.fit, delta, TARGET_TOLERANCE, metric=True))
+            smooth = target_smoothness(name, part.name)
+            out[name].append(
+                fit_displacement(part.chart, part.fit, delta, TARGET_TOLERANCE, smooth=smooth, metric=True)
+            )
     return out
 
 
