@@ -38,6 +38,18 @@ class PartTopology:
     def vertex_count(self) -> int:
         return len(self.uv)
 
+    @property
+    def shading(self) -> str:
+        """Which fragment shader draws it, one rule for every renderer (GL and the page):
+        "trimmed" where its RGBA texture's alpha trims it, "eye" for an eyeball (named eye*:
+        the cornea's highlight per fragment), "tooth" for the teeth (lit per fragment: their
+        decimated mesh speckled lit per vertex), else "surface"."""
+        if self.texture is not None and np.shape(self.texture)[-1] == 4:
+            return "trimmed"
+        if self.name.startswith("eye"):
+            return "eye"
+        return "tooth" if self.name == "teeth" else "surface"
+
 
 @dataclass
 class Mesh:

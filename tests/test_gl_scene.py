@@ -176,14 +176,12 @@ def test_eyes_and_teeth_are_shaded_per_fragment_and_light_like_the_rest() -> Non
     """The eyeballs get the cornea's shader and the teeth theirs (lit per fragment: their
     decimated mesh speckled lit per vertex); a trimmed part keeps the discarding one. A tooth
     sphere lit per fragment is about as bright as the same sphere lit per vertex."""
-    from mimika.plugins.gl.scene import fragment_shading
-
     sphere = uv_sphere_topology(24, 24)
-    assert fragment_shading(dataclasses.replace(sphere, name="eye_left")) == "eye"
-    assert fragment_shading(dataclasses.replace(sphere, name="teeth")) == "tooth"
-    assert fragment_shading(sphere) == "surface"
+    assert dataclasses.replace(sphere, name="eye_left").shading == "eye"
+    assert dataclasses.replace(sphere, name="teeth").shading == "tooth"
+    assert sphere.shading == "surface"
     trimmed = dataclasses.replace(sphere, name="teeth", texture=np.zeros((4, 4, 4), np.uint8))
-    assert fragment_shading(trimmed) == "surface"
+    assert trimmed.shading == "trimmed"
     config = ViewConfig(size=(96, 96), camera=CameraConfig(distance=0.6))
     images = {}
     for name in ("head", "teeth"):

@@ -40,18 +40,9 @@ def light_uniforms(lights: LightsConfig) -> dict[str, float | tuple[float, ...]]
     return values
 
 
-def fragment_shading(part: PartTopology) -> str:
-    """Which fragment shader draws the part: "eye" for eyeballs (named eye*, untrimmed: the
-    cornea's highlight), "tooth" for the teeth (lit per fragment), else "surface"."""
-    if texture_channels(part) == 4:
-        return "surface"
-    if part.name.startswith("eye"):
-        return "eye"
-    return "tooth" if part.name == "teeth" else "surface"
-
-
 FRAGMENT_SHADERS = {"eye": shaders.EYE_FRAGMENT, "tooth": shaders.TOOTH_FRAGMENT}
-"""The per-fragment shaders beside the plain one, by fragment_shading's name."""
+"""The per-fragment shaders beside the plain one, by PartTopology.shading's name (a trimmed
+part's triangles take the plain program, and those at its cuts the discarding one)."""
 
 
 def _uniform(program: moderngl.Program, name: str) -> moderngl.Uniform:
@@ -222,13 +213,13 @@ class GLScene:
         special = {
             name: ctx.program(vertex_shader=shaders.SURFACE_VERTEX, fragment_shader=source)
             for name, source in FRAGMENT_SHADERS.items()
-            if any(fragment_shading(p) == name for p in parts)
+            if any(p.shading == name for p in parts)
         }
         self.programs = [p for p in (self.program, self.trim_program, *special.values()) if p is not None]
         self.parts = [
             _Part(
                 ctx,
-                special.get(fragment_shading(part), self.program),
+                special.get(part.shading, self.program),
                 part,
                 self.trim_program if texture_channels(part) == 4 else None,
             )

@@ -109,8 +109,9 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         super().__init__(config, context)
         cfg = self.config
         self.model = resolve_model(cfg.model, self.context)
-        self._looks = look_options(self.model, self._identity_name())
-        self._look = {"identity": self._identity_name(), "hair": chosen_style(self.model, cfg.hair)}
+        identity = self._identity_name()
+        self._looks = look_options(self.model, identity)
+        self._look = {"identity": identity, "hair": chosen_style(self.model, cfg.hair)}
         if cfg.identity is not None:
             spec = cfg.identity.seed if isinstance(cfg.identity, IdentitySeed) else cfg.identity
             count = int(self.model.info.get("identities", 0))

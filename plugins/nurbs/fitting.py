@@ -60,16 +60,17 @@ def _d2(c: np.ndarray) -> list[np.ndarray]:
     return [np.diff(c, 2, axis=0), np.diff(c, 2, axis=1), np.diff(np.diff(c, axis=0), axis=1)]
 
 
+def _diff_t(r: np.ndarray, axis: int) -> np.ndarray:
+    """The adjoint of np.diff along `axis`."""
+    pad = [(0, 0)] * r.ndim
+    pad[axis] = (1, 1)
+    return -np.diff(np.pad(r, pad), axis=axis)
+
+
 def _d2_adjoint(parts: list[np.ndarray], shape: tuple[int, ...]) -> np.ndarray:
     """Sum of D^T r for the three difference operators of `_d2` (weights 1, 1, 2)."""
-
-    def diff_t(r: np.ndarray, axis: int) -> np.ndarray:
-        pad = [(0, 0)] * r.ndim
-        pad[axis] = (1, 1)
-        return -np.diff(np.pad(r, pad), axis=axis)
-
-    out = diff_t(diff_t(parts[0], 0), 0) + diff_t(diff_t(parts[1], 1), 1)
-    out += 2.0 * diff_t(diff_t(parts[2], 1), 0)
+    out = _diff_t(_diff_t(parts[0], 0), 0) + _diff_t(_diff_t(parts[1], 1), 1)
+    out += 2.0 * _diff_t(_diff_t(parts[2], 1), 0)
     assert out.shape == shape
     return out
 
@@ -104,15 +105,9 @@ def _d2_metric_adjoint(
 ) -> np.ndarray:
     qu = 0.5 * (ru[:-1] + ru[1:])
     qv = 0.5 * (rv[:-1] + rv[1:])
-
-    def diff_t(r: np.ndarray, axis: int) -> np.ndarray:
-        pad = [(0, 0)] * r.ndim
-        pad[axis] = (1, 1)
-        return -np.diff(np.pad(r, pad), axis=axis)
-
-    out = diff_t(diff_t(parts[0] / qu[:, None, None], 0) / ru[:, None, None], 0)
-    out += diff_t(diff_t(parts[1] / qv[None, :, None], 1) / rv[None, :, None], 1)
-    out += 2.0 * diff_t(diff_t(parts[2] / rv[None, :, None], 1) / ru[:, None, None], 0)
+    out = _diff_t(_diff_t(parts[0] / qu[:, None, None], 0) / ru[:, None, None], 0)
+    out += _diff_t(_diff_t(parts[1] / qv[None, :, None], 1) / rv[None, :, None], 1)
+    out += 2.0 * _diff_t(_diff_t(parts[2] / rv[None, :, None], 1) / ru[:, None, None], 0)
     assert out.shape == shape
     return out
 

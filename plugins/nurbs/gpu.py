@@ -164,15 +164,7 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
             "specular": float(topo.specular),
             "shininess": float(topo.shininess),
             "transform": layout.transform_of(part),
-            # as plugins/gl's GLScene picks its program (fragment_shading): eyeballs (eye*,
-            # untrimmed) the cornea shader, the teeth theirs, a trimming alpha the discarding one
-            "shader": "trimmed"
-            if channels == 4
-            else "eye"
-            if part.name.startswith("eye")
-            else "tooth"
-            if part.name == "teeth"
-            else "surface",
+            "shader": topo.shading,  # the program plugins/gl's GLScene draws it with
         }
         if topo.texture is not None:
             entry["texture"] = blob.png(np.asarray(topo.texture))

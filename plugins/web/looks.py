@@ -43,7 +43,6 @@ class LookModels:
         self.current = animator.current_look()
         self._models: OrderedDict[tuple[tuple[str, str], ...], asyncio.Future[PageFile]] = OrderedDict()
         self._builder = ThreadPoolExecutor(1, thread_name_prefix="mimika-look")
-        self.built = 0
 
     def offer(self) -> dict[str, object]:
         """For `ready`: the choices and the look the profile's model is in."""
@@ -83,7 +82,6 @@ class LookModels:
 
     def _build(self, look: dict[str, str]) -> PageFile:
         model = self.export(self.animator.dressed(look))
-        self.built += 1
         log.info("web: built the model in look %s (%d bytes)", look, len(model))
         return page_file(model, "application/octet-stream")
 
