@@ -14,8 +14,8 @@ BROWSER = [pytest.mark.timeout(180), pytest.mark.slow]
 """Chromium or Firefox driving the page: start, model download, WebGL on a software rasterizer."""
 
 FIREFOX = [pytest.mark.timeout(400), pytest.mark.slow]
-"""Firefox, whose first sound can hold its page for minutes on a saturated machine
-(tests/web_firefox.py REPLY_SECONDS)."""
+"""Firefox, whose first sound can hold its page for minutes on a saturated machine: a start
+given up after a minute for another (tests/web_firefox.py FIRST_SOUND_SECONDS, STARTS)."""
 
 MICROPHONE = [pytest.mark.timeout(180), pytest.mark.slow]
 """Speech played into a virtual microphone and recognized, or spoken at a terminal."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import base64
 import io
+import time
 
 import budgets
 import numpy as np
@@ -19,11 +20,29 @@ import pytest
 from cpu_hogs import cpu_hogs
 from serve_process import ServeProcess
 from web_browser import BUSY_SENTENCES, assert_every_utterance_heard, compare, hear_each, offline_image
-from web_firefox import Firefox, firefox_with_sound
+from web_firefox import FIRST_SOUND_SECONDS, Firefox, warm_firefox
 
 pytestmark = budgets.FIREFOX
 
 SIZE = 320
+
+
+def warm_up(browser: Firefox, url: str) -> None:
+    """The page drawn and connected, and one sentence heard (from it the page learns how far
+    behind the server to play), all within FIRST_SOUND_SECONDS."""
+    deadline = time.monotonic() + FIRST_SOUND_SECONDS
+
+    def left() -> float:
+        return max(1.0, deadline - time.monotonic())
+
+    browser.open(url.replace("ws://", "http://") + f"?size={SIZE}&autoplay")
+    browser.wait(lambda: browser.js("window.mimika && mimika.drawn > 3 && mimika.state === 'connected'"),
+                 left(), "the face and the connection")  # fmt: skip
+    browser.js("mimikaSend({type: 'say', text: 'Hello there, this is a first sentence to warm up.'})")
+    browser.wait(lambda: browser.js("mimika.words.length") >= 9, left(), "the warm-up's words")
+    end = browser.js("mimika.words.at(-1).end")
+    browser.wait(lambda: browser.js(f"mimika.frames.length > 0 && mimika.frames.at(-1).heard > {end + 0.3}"),
+                 left(), "the warm-up to be heard")  # fmt: skip
 
 
 @pytest.fixture(scope="module", params=["pcm", "opus"])
@@ -31,16 +50,7 @@ def firefox(request):
     """Firefox on the page, its audio sent as 16-bit PCM or as Opus (decoded in a worker)."""
     server = ServeProcess("-p", "assistant-headless", "--web", "--set", f"audio.codec={request.param}")
     try:
-        with firefox_with_sound() as browser:
-            browser.open(server.url.replace("ws://", "http://") + f"?size={SIZE}&autoplay")
-            browser.wait(lambda: browser.js("window.mimika && mimika.drawn > 3 && mimika.state === 'connected'"),
-                         90, "the face and the connection")  # fmt: skip
-            # one sentence heard first: the page learns how far behind the server to play
-            browser.js("mimikaSend({type: 'say', text: 'Hello there, this is a first sentence to warm up.'})")
-            browser.wait(lambda: browser.js("mimika.words.length") >= 9, 40, "the warm-up's words")
-            end = browser.js("mimika.words.at(-1).end")
-            browser.wait(lambda: browser.js(f"mimika.frames.length > 0 && mimika.frames.at(-1).heard > {end + 0.3}"),
-                         40, "the warm-up to be heard")  # fmt: skip
+        with warm_firefox(lambda browser: warm_up(browser, server.url)) as browser:
             yield browser
     finally:
         server.stop()
@@ -93,7 +103,7 @@ def test_firefox_plays_speech_in_sync_with_captions_and_fades_on_interrupt(firef
 
 def test_firefox_hears_every_utterance_in_sync_under_two_cpu_hogs(firefox: Firefox) -> None:
     """Beside two CPU hogs (on the page already warm: a fresh Firefox's first sound is the
-    stall REPLY_SECONDS describes, which hogs would only lengthen), every sentence is heard
+    stall FIRST_SOUND_SECONDS describes, which hogs would only lengthen), every sentence is heard
     and the face keeps to the heard sample within 20 ms at p95."""
     with cpu_hogs(2, seconds=300):
         said, resyncs = hear_each(firefox, BUSY_SENTENCES), firefox.stats("resyncs")

@@ -46,14 +46,23 @@ PREFS = {
 }
 
 
-REPLY_SECONDS = 300
-"""How long one remote call may wait for Firefox's answer. Why so long: with both cores
-saturated (two test workers, or CPU hogs beside them), about one Firefox start in ten answered
-nothing for 150-165 s right after the page's first sound, and then went on (beside two CPU
-hogs and two test workers, once more than 200 s). The page's thread
-waits there on the audio server thread of Firefox's main process (AudioIPC), which waits on
-the lock of its PulseAudio client's main loop: Firefox's stall, not the page's (Chromium shows none). The
-module's budget (budgets.FIREFOX) covers one."""
+REPLY_SECONDS = 120
+"""How long one remote call may wait for Firefox's answer once its first sound is behind it."""
+
+FIRST_SOUND_SECONDS = 60
+"""How long a fresh Firefox may take from its start to its first sound heard before it is
+given up for another (`warm_firefox`). Why: with both cores saturated (two test workers, or
+CPU hogs beside them), about one Firefox start in ten answers nothing right after the page's
+first sound, for 150 s to more than 300 s. The page's thread waits there on the audio server
+thread of Firefox's main process (AudioIPC), which waits on the lock of its PulseAudio
+client's main loop: Firefox's stall, not the page's (Chromium shows none), and only at a
+start's first sound. A start takes 10-25 s to its first sound on a loaded 2-core machine."""
+
+FIRST_REPLY_SECONDS = 45
+"""How long one remote call may wait for a fresh Firefox's answer, before its first sound."""
+
+STARTS = 3
+"""Fresh starts `warm_firefox` tries: three stalls in a row is about one in a thousand."""
 
 
 def need_firefox() -> None:
@@ -99,6 +108,7 @@ class Firefox:
             websockets.connect(url.rstrip("/") + "/session", max_size=2**24)
         )
         self.next_id = 0
+        self.reply_seconds: float = REPLY_SECONDS
         self.call("session.new", {"capabilities": {}})
         self.context = self.call("browsingContext.getTree", {})["contexts"][0]["context"]
 
@@ -109,7 +119,7 @@ class Firefox:
         async def roundtrip() -> Any:
             await self.ws.send(json.dumps({"id": ident, "method": method, "params": params}))
             while True:
-                message = json.loads(await asyncio.wait_for(self.ws.recv(), REPLY_SECONDS))
+                message = json.loads(await asyncio.wait_for(self.ws.recv(), self.reply_seconds))
                 if message.get("id") == ident:
                     if message.get("type") == "error":
                         raise AssertionError(f"{method}: {message.get('error')}: {message.get('message')}")
@@ -175,3 +185,26 @@ def firefox_with_sound() -> Iterator[Firefox]:
                 browser.close()
         finally:
             pulse.stop()
+
+
+@contextlib.contextmanager
+def warm_firefox(warm_up: Callable[[Firefox], None]) -> Iterator[Firefox]:
+    """`firefox_with_sound` past its first sound (`warm_up` opens the page and plays one,
+    within FIRST_SOUND_SECONDS): a start that stalls there is closed and a fresh one begun, up to
+    STARTS (the stall is Firefox's, at a start's first sound only: FIRST_SOUND_SECONDS)."""
+    for start in range(1, STARTS + 1):
+        with contextlib.ExitStack() as stack:
+            browser = stack.enter_context(firefox_with_sound())
+            browser.reply_seconds = FIRST_REPLY_SECONDS
+            began = time.monotonic()
+            try:
+                warm_up(browser)
+            except (TimeoutError, AssertionError) as stall:
+                if start == STARTS:
+                    raise
+                print(f"Firefox start {start} stalled before its first sound ({stall!r} after "
+                      f"{time.monotonic() - began:.0f} s); starting a fresh one")  # fmt: skip
+                continue
+            browser.reply_seconds = REPLY_SECONDS
+            yield browser
+            return
