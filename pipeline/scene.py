@@ -33,6 +33,10 @@ class PartTopology:
     """Whether it shades the other parts in a baked ambient occlusion. The lash cards do not:
     their strands are finer than the bake's depth maps (a millimetre a texel), so their
     shadow would only flicker over the lids and eyes with the vertex density."""
+    still: bool = False
+    """Whether it stands still in the world in every frame (a bust, while the head sways on
+    it): a renderer may draw it once per view and keep its pixels (GLScene's still layer).
+    Its vertices still come every frame, under the inverse of the frame's model matrix."""
 
     @property
     def vertex_count(self) -> int:

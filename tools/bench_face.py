@@ -10,7 +10,9 @@
   load for all), and the medians are compared: main job / floor;
 - per-frame split: each stage alone, the heads taking turns frame by frame: pose (track
   weights -> control nets), tessellate (the rest of mesh_at: surfaces, welds, meshes),
-  draw (until the rasterizer is done), read back, encode (x264 and its RGB -> YUV);
+  draw (until the rasterizer is done), read back, encode (x264 and its RGB -> YUV); and
+  beside it, on the frames between, "draw, every part" (the still layer off: the bust drawn
+  in every frame as well, plugins/gl/still.py), the baseline of the layer's saving;
 - tessellate is the whole posed face's tessellation (the issue's bar: <= 1 ms, or within
   2x of the classic head's);
 - --window: the window renderer under Xvfb, paced at 60 Hz as the live loop is: fps and
@@ -106,6 +108,7 @@ def pose_only(a: NurbsAnimator, t: float) -> None:
 def split(models: list[str], tessellation: int, frames: int) -> dict[str, dict[str, float]]:
     """Median ms of each stage alone per head; the heads take turns frame by frame."""
     stages = ("pose", "tessellate", "draw", "read back", "encode")
+    baseline = "draw, every part"
     rows: list[tuple[NurbsAnimator, Offscreen, av.CodecContext, dict[str, list[float]]]] = []
     for model in models:
         a = animator(model, tessellation, frames / FPS + 1)
@@ -116,7 +119,7 @@ def split(models: list[str], tessellation: int, frames: int) -> dict[str, dict[s
         codec.time_base = Fraction(1, FPS)
         codec.options = {"preset": "ultrafast", "tune": "animation", "crf": "20"}
         offscreen.image(a.mesh_at(0.0))  # bakes the occlusion once, before the timing
-        rows.append((a, offscreen, codec, {s: [] for s in stages}))
+        rows.append((a, offscreen, codec, {s: [] for s in (*stages, baseline)}))
     for i in range(frames):
         t = i / FPS
         for a, offscreen, codec, times in rows:
@@ -139,14 +142,31 @@ def split(models: list[str], tessellation: int, frames: int) -> dict[str, dict[s
             pose = t1 - t0
             for stage, dt in zip(stages, (pose, t2 - t1 - pose, t3 - t2, t4 - t3, t5 - t4), strict=True):
                 times[stage].append(1000 * dt)
+            times[baseline].append(1000 * draw_every_part(offscreen, mesh))
     result: dict[str, dict[str, float]] = {}
     for model, (a, offscreen, codec, times) in zip(models, rows, strict=True):
         codec.encode(None)
         offscreen.release()
-        result[model] = {s: statistics.median(v[5:]) for s, v in times.items()}
+        result[model] = {s: statistics.median(v[5:]) for s, v in times.items() if v}
         result[model]["vertices"] = sum(p.vertex_count for p in a.topology())
         result[model]["triangles"] = sum(len(p.indices) for p in a.topology())
     return result
+
+
+def draw_every_part(offscreen: Offscreen, mesh) -> float:
+    """Seconds to draw `mesh` with the still layer off (every part drawn, the bust too),
+    until the rasterizer is done (a head with no still part: its plain draw again)."""
+    scene = offscreen.scene
+    still, scene.still = scene.still, [False] * len(scene.still)
+    try:
+        t0 = time.perf_counter()
+        offscreen.render(mesh)
+        assert offscreen.ctx is not None
+        with offscreen.ctx:
+            offscreen.targets[0].read(viewport=(0, 0, 1, 1))
+        return time.perf_counter() - t0
+    finally:
+        scene.still = still
 
 
 def skin_tessellation(models: list[str], tessellation: int, frames: int = 300) -> dict[str, float]:
@@ -225,10 +245,12 @@ def window(models: list[str], seconds: float, profile: str = "assistant") -> dic
 def print_split(models: list[str], tessellation: int, frames: int) -> None:
     print(f"per-frame split, each stage alone, median ms ({frames} frames, heads taking turns):")
     for model, row in split(models, tessellation, frames).items():
-        stages = ", ".join(f"{k} {v:.2f}" for k, v in row.items() if k not in ("vertices", "triangles"))
-        total = sum(v for k, v in row.items() if k not in ("vertices", "triangles"))
+        extra = ("vertices", "triangles", "draw, every part")
+        stages = ", ".join(f"{k} {v:.2f}" for k, v in row.items() if k not in extra)
+        total = sum(v for k, v in row.items() if k not in extra)
         print(
-            f"  {model:8s} {stages}; sum {total:.2f} ({row['vertices']:.0f} vertices, {row['triangles']:.0f} triangles)"
+            f"  {model:8s} {stages}; sum {total:.2f} ({row['vertices']:.0f} vertices, {row['triangles']:.0f} triangles); "
+            f"draw, every part (the still layer off) {row['draw, every part']:.2f}"
         )
 
 

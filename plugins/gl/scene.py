@@ -20,6 +20,7 @@ from mimika.pipeline.api import VERTEX_FLOATS, ConfigError, Mesh, PartTopology, 
 
 from . import occlusion, shaders
 from .camera import CameraConfig, LightsConfig, ViewConfig, gl_bytes, projection_matrix, view_matrix
+from .still import StillLayer, can_hold
 
 _BACKGROUND_QUAD = np.array([-1, -1, 1, -1, -1, 1, 1, 1], dtype=np.float32)
 
@@ -229,6 +230,10 @@ class GLScene:
         """Per part, the vertex rows its triangles use (a trimmed surface's others are cut away)."""
         self.occlusion_baked = not config.occlusion
         """False until the first frame drawn has baked the per-vertex occlusion."""
+        self.still = [part.topology.still for part in self.parts]
+        self._still_layer: StillLayer | None = None
+        self._view = 0
+        """Counts changes of camera, lights and background: each makes the still layer stale."""
         self.size = size
         self.camera = config.camera
         self.set_lights(config.lights)
@@ -247,6 +252,7 @@ class GLScene:
 
     def set_camera(self, camera: CameraConfig, size: tuple[int, int] | None = None) -> None:
         """New view or new frame size (a resized window)."""
+        self._view += 1
         self.camera = camera
         if size is not None:
             self.size = size
@@ -259,6 +265,7 @@ class GLScene:
             _uniform(program, "u_proj").write(gl_bytes(proj))
 
     def set_lights(self, lights: LightsConfig) -> None:
+        self._view += 1
         for name, value in light_uniforms(lights).items():
             for program in self.programs:
                 if name in program:  # the eye shader reads the key and fill only per fragment
@@ -296,25 +303,50 @@ class GLScene:
         )
         texture.repeat_x = texture.repeat_y = False
         self._background = (program, quad, vao, texture)
+        self._view += 1
 
     def draw(self, mesh: Mesh) -> None:
-        """Clear the bound framebuffer and draw `mesh` into it."""
+        """Clear the bound framebuffer and draw `mesh` into it; where parts stand still
+        (PartTopology.still) and the framebuffer is one of ours, start instead from the still
+        layer, drawn once per view, and draw only the parts that move."""
         if len(mesh.vertices) != len(self.parts):
             raise StageError(f"mesh has {len(mesh.vertices)} parts, the scene has {len(self.parts)}")
         ctx = self.ctx
+        target = ctx.fbo
         if not self.occlusion_baked:
             for part, vertices in zip(self.parts, mesh.vertices, strict=True):
                 part.write(vertices)
-            framebuffer = ctx.fbo  # the bake draws into its own; draw on into the caller's
-            self._bake_occlusion(mesh)
-            framebuffer.use()
-        ctx.front_face = "cw" if self.flip_y else "ccw"
+            self._bake_occlusion(mesh)  # into a framebuffer of its own
+            target.use()
+        if not any(self.still) or not can_hold(ctx, target):
+            self._clear()
+            self._draw_parts(mesh, [True] * len(self.parts))
+            return
+        layer = self._still_layer
+        if layer is None or not layer.fits(target, self._view):
+            if layer is not None:
+                layer.release()
+            layer = self._still_layer = StillLayer(ctx, target, self._view)
+            layer.fbo.use()
+            self._clear()
+            self._draw_parts(mesh, self.still)
+        layer.copy_into(target)
+        self._draw_parts(mesh, [not still for still in self.still])
+
+    def _clear(self) -> None:
+        """The bound framebuffer cleared to the background colour, and the image drawn if any."""
+        ctx = self.ctx
         r, g, b = self.config.background
         ctx.clear(r, g, b, 1.0, depth=1.0)
         if self._background is not None:
             ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
             self._background[3].use(0)
             self._background[2].render(moderngl.TRIANGLE_STRIP)
+
+    def _draw_parts(self, mesh: Mesh, which: list[bool]) -> None:
+        """The parts flagged in `which`, with this frame's vertices and model matrix."""
+        ctx = self.ctx
+        ctx.front_face = "cw" if self.flip_y else "ccw"
         ctx.enable(moderngl.DEPTH_TEST)
         if self.config.cull_back_faces:
             ctx.enable(moderngl.CULL_FACE)
@@ -322,14 +354,16 @@ class GLScene:
             ctx.disable(moderngl.CULL_FACE)
         for program in self.programs:
             _uniform(program, "u_model").write(gl_bytes(np.asarray(mesh.model)))
-        for part, vertices in zip(self.parts, mesh.vertices, strict=True):
-            part.write(vertices)
+        drawn = [part for part, wanted in zip(self.parts, which, strict=True) if wanted]
+        for part, vertices, wanted in zip(self.parts, mesh.vertices, which, strict=True):
+            if wanted:
+                part.write(vertices)
         # everything opaque first, then the triangles at cuts (their shader discards, so
         # llvmpipe tests their depth late): most of them then lie behind what is drawn
-        for part in self.parts:
+        for part in drawn:
             if part.vao is not None:
                 self._draw(part, part.program, part.vao)
-        for part in self.parts:
+        for part in drawn:
             if part.edge_vao is not None and part.trim_program is not None:
                 self._draw(part, part.trim_program, part.edge_vao)
 
@@ -350,6 +384,9 @@ class GLScene:
         for part in self.parts:
             part.release()
         self.parts = []
+        if self._still_layer is not None:
+            self._still_layer.release()
+            self._still_layer = None
         if self._background is not None:
             for obj in self._background:
                 obj.release()
