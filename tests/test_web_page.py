@@ -83,12 +83,18 @@ def test_the_page_draws_the_face_in_another_look_as_the_gl_renderer_does(served,
     assert "seed 3" in browser.value("mimikaFace.looks.identity")
     assert not browser.value("document.getElementById('hair-pick').hidden")
     browser.js(
-        "mimikaFace.setLook(arguments[0]).catch((e) => mimika.errors.push({message: String(e)}))", look
+        "window.oldFace = mimikaFace.face;"
+        "mimikaFace.setLook(arguments[0]).catch((e) => mimika.errors.push({message: String(e)}))",
+        look,
     )
     browser.wait(
         lambda: browser.stats("look") == look or browser.stats("errors"), 120, "the face in its new look"
     )
     assert browser.stats("errors") == []
+    # another face, the same compiled programs (no shader compiled again for a look)
+    assert browser.value(
+        "mimikaFace.face !== oldFace && mimikaFace.face.programs.every((p, i) => p === oldFace.programs[i])"
+    )
     browser.js("mimikaPose(arguments[0])", values)
     wait_drawn(browser)
     page = browser.canvas()

@@ -85,11 +85,14 @@ export function projection(camera, aspect) {
 }
 
 // --- the head --------------------------------------------------------------------------
+const PROGRAMS = new WeakMap();  // per GL context, its compiled programs by their source
+// (every draw sets every uniform it reads, so faces on one context can share them)
+
 export class Face {
   constructor(gl, model, shaders) {
     this.gl = gl;
     this.model = model;
-    this.made = [];  // [kind, object] of every GL object it makes, for dispose()
+    this.made = [];  // [kind, object] of every GL object it makes (programs are shared), for dispose()
     this.view = model.view;
     if (!gl.getExtension("EXT_color_buffer_float")) { /* not needed: float textures are only read */ }
     // NURBS parts are tessellated once a frame by transform feedback (one evaluation per
@@ -122,26 +125,32 @@ export class Face {
     this.made = [];
   }
 
-  program(vs, fs, varyings) {
+  program(vs, fs, varyings) {  // compiled once per GL context: another look's face reuses them
     const gl = this.gl;
+    let programs = PROGRAMS.get(gl);
+    if (!programs) PROGRAMS.set(gl, (programs = new Map()));
+    const key = [vs, fs, varyings || ""].join("\u0000");
+    if (programs.has(key)) return programs.get(key);
     const compile = (type, source) => {
-      const shader = this.own("Shader", gl.createShader(type));
+      const shader = gl.createShader(type);
       gl.shaderSource(shader, source);
       gl.compileShader(shader);
       if (!gl.getShaderParameter(shader, gl.COMPILE_STATUS)) throw new Error("shader: " + gl.getShaderInfoLog(shader));
       return shader;
     };
-    const program = this.own("Program", gl.createProgram());
-    gl.attachShader(program, compile(gl.VERTEX_SHADER, vs));
-    gl.attachShader(program, compile(gl.FRAGMENT_SHADER, fs));
+    const program = gl.createProgram();
+    const shaders = [compile(gl.VERTEX_SHADER, vs), compile(gl.FRAGMENT_SHADER, fs)];
+    for (const shader of shaders) gl.attachShader(program, shader);
     if (varyings) gl.transformFeedbackVaryings(program, varyings, gl.INTERLEAVED_ATTRIBS);
     gl.linkProgram(program);
+    for (const shader of shaders) gl.deleteShader(shader);  // freed with the program
     if (!gl.getProgramParameter(program, gl.LINK_STATUS)) throw new Error("link: " + gl.getProgramInfoLog(program));
     program.uniforms = {};
     for (let i = 0; i < gl.getProgramParameter(program, gl.ACTIVE_UNIFORMS); i++) {
       const name = gl.getActiveUniform(program, i).name;
       program.uniforms[name] = gl.getUniformLocation(program, name);
     }
+    programs.set(key, program);
     return program;
   }
 
