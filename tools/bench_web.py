@@ -7,6 +7,7 @@
     python tools/bench_web.py --only load          # first and later visits' bytes, first frame
     python tools/bench_web.py --only sync --hogs 2 # speech and face under two CPU hogs
     python tools/bench_web.py --only sync --hogs 2 --browser firefox
+    python tools/bench_web.py --only look          # the Face and Hair pickers while it speaks
 
 sync: headless Chromium (or, with `--browser firefox`, Firefox in a private Xvfb with a
 private PulseAudio null sink, as tests/test_web_firefox.py runs it) speaks sentences with two
@@ -41,6 +42,7 @@ import argparse
 import asyncio
 import base64
 import contextlib
+import itertools
 import json
 import os
 import re
@@ -234,6 +236,53 @@ def fps(size: int, windows: int) -> None:
               f"in the page, pose {pose:.1f} ms and draw {draw:.1f} ms a frame")  # fmt: skip
 
 
+LOOKS = [
+    {"identity": "seed 2", "hair": "long"},
+    {"identity": "seed 4", "hair": "none"},
+    {"identity": "seed 2", "hair": "long"},
+]
+"""Looks the page switches to while it speaks: two new ones, then the first again (built then)."""
+
+
+def look_switch(size: int) -> None:
+    """The page switches look (mimika-face's setLook, as the pickers do) while the face speaks:
+    seconds from the call to the new face (the server's build, unless it built that look
+    before, the download and the page's set-up), and the longest gap between drawn frames
+    meanwhile, beside the median gap (what a viewer sees stall)."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    from web_browser import Browser, wait_drawn
+
+    server = Server("-p", "assistant-headless")
+    browser = Browser()
+    rows = []
+    try:
+        browser.open(server.url.replace("ws://", "http://") + f"?size={size}&autoplay")
+        wait_drawn(browser)
+        browser.wait(lambda: browser.stats("state") == "connected", 60, "the connection")
+        for look in LOOKS:
+            browser.js("mimikaSend({type: 'interrupt'}); mimikaSend({type: 'say', text: arguments[0]})", TEXT)
+            browser.wait(lambda: browser.stats("audioRunning"), 30, "audio")
+            time.sleep(1.0)
+            browser.js(
+                "window.lookDone = null; mimika.frames = []; const t0 = performance.now();"
+                "mimikaFace.setLook(arguments[0]).then(() => { window.lookDone = performance.now() - t0; },"
+                " (e) => { window.lookDone = -1; mimika.errors.push({message: String(e)}); })",
+                look,
+            )
+            took = browser.wait(lambda: browser.value("window.lookDone"), 120, "the new look")
+            time.sleep(0.5)
+            at = [f["at"] for f in browser.stats("frames")]
+            gaps = [b - a for a, b in itertools.pairwise(at)] or [float("nan")]
+            rows.append((look, took / 1000, max(gaps), statistics.median(gaps), browser.stats("errors")))
+    finally:
+        browser.close()
+        server.stop()
+    for look, took, worst, median, errors in rows:
+        print(f"look: {look['identity']}, hair {look['hair']}: the new face after {took:.2f} s; "
+              f"longest gap between frames meanwhile {worst:.0f} ms (median {median:.0f} ms)"
+              + (f"; errors {errors}" if errors else ""))  # fmt: skip
+
+
 def first_load(visits: int) -> None:
     """The page's own resource timing: bytes on the wire (transferSize: headers and the
     gzipped bodies) at the first visit and at each visit after it in the same browser (its
@@ -402,7 +451,7 @@ def viewers(counts: list[int], window: float) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--only", choices=["wire", "fps", "viewers", "load", "sync"], action="append")
+    parser.add_argument("--only", choices=["wire", "fps", "viewers", "load", "sync", "look"], action="append")
     parser.add_argument("--hogs", type=int, default=2, help="CPU hogs beside the page, for the sync figure")
     parser.add_argument(
         "--browser",
@@ -416,12 +465,12 @@ def main() -> None:
     parser.add_argument(
         "--codec", choices=["pcm", "opus"], action="append", help="the page's audio (both by default)"
     )
-    parser.add_argument("--size", type=int, default=640, help="canvas side for the fps figure")
+    parser.add_argument("--size", type=int, default=640, help="canvas side for the fps and look figures")
     parser.add_argument("--windows", type=int, default=5, help="2-second windows for the fps median")
     parser.add_argument("--viewers", default="1,50,100,200", help="viewer counts for the load test")
     parser.add_argument("--window", type=float, default=10.0, help="seconds per viewer count")
     args = parser.parse_args()
-    chosen = args.only or ["load", "sync", "wire", "fps", "viewers"]
+    chosen = args.only or ["load", "sync", "wire", "fps", "look", "viewers"]
     if "load" in chosen:
         first_load(args.visits)
     if "sync" in chosen:
@@ -432,6 +481,8 @@ def main() -> None:
             wire(args.seconds, codec)
     if "fps" in chosen:
         fps(args.size, args.windows)
+    if "look" in chosen:
+        look_switch(args.size)
     if "viewers" in chosen:
         viewers([int(n) for n in args.viewers.split(",")], args.window)
 
