@@ -40,12 +40,13 @@ def test_greville_steps_are_even_on_even_knots_and_smaller_where_knots_bunch() -
 def test_no_viseme_or_emotion_creases_the_cheeks(monkeypatch: pytest.MonkeyPatch) -> None:
     """The sharpest bend of the cheeks' normals in any pose (tools/crease.py, tessellation
     120): was 53 deg/mm (fear) with the targets smoothed over the control points' count;
-    about 7 in the neutral face and in most poses now, 15 at most (disgust)."""
+    4 in the neutral face, under 8 in most poses now, 9.8 at most (disgust: its targets fitted
+    smoother still, tools/fit_head.py SMOOTHER)."""
     monkeypatch.syspath_prepend(str(ROOT))
     from tools.crease import measure
 
     rows = measure(120)
     worst = max(rows, key=lambda r: r[1])
-    assert worst[1] < 20.0, worst
+    assert worst[1] < 12.0, worst
     neutral = next(r for r in rows if r[0] == "neutral")
     assert sum(r[1] > 2 * neutral[1] for r in rows) <= 3, rows

@@ -14,7 +14,8 @@ Measured (tessellation 240): with the targets fitted under a smoothness counted 
 points, fear 53, SS 27, ou 26, E 25, oh 21, CH 14 deg/mm against 7.2 in the neutral face; with
 the smoothness over the control points' spacing (plugins/nurbs/fitting.py, `metric`) and three
 times its weight on the face (tools/fit_head.py target_smoothness), disgust 14.6, ou 12.7 and
-every other pose 5.2-7.2, the neutral's 7.2 being the skin's own fit.
+every other pose 5.2-7.2, the neutral's 7.2 being the skin's own fit; with disgust's and ou's
+targets smoother still (tools/fit_head.py SMOOTHER), disgust 10.6, ou 6.0, the rest 5.2-7.3.
 """
 
 from __future__ import annotations

@@ -250,11 +250,19 @@ def print_fit_table(parts: list[SkinPart]) -> None:
 
 
 def target_smoothness(target: str, part: str) -> float:
-    """The smoothness weight of a target's fit on a skin part: three times the skin's on the
-    face, where it keeps the cheeks from creasing (ou, disgust: tools/crease.py), but the skin's
-    for the lids (at three times they stop short of shutting) and inside the mouth (mouthClose
-    missed its 0.5 mm there)."""
-    return 3e-2 if part == "face" and not target.startswith("eye") else 1e-2
+    """The smoothness weight of a target's fit on a skin part: the skin's for the lids (more
+    stops them short of shutting) and inside the mouth (mouthClose missed its 0.5 mm there);
+    three times it on the rest of the face, where it keeps the cheeks from creasing
+    (tools/crease.py), and more for the targets that pull the cheeks most (SMOOTHER)."""
+    if part != "face" or target.startswith("eye"):
+        return 1e-2
+    return next((weight for prefix, weight in SMOOTHER.items() if target.startswith(prefix)), 3e-2)
+
+
+SMOOTHER = {"noseSneer": 2e-1, "mouthUpperUp": 2e-1, "mouthPucker": 1e-1, "mouthFunnel": 1e-1}
+"""Targets fitted smoother still: disgust's (noseSneer, mouthUpperUp) and ou's (mouthPucker,
+mouthFunnel) left a crease at three times the skin's weight (tools/crease.py: disgust 14.6
+-> 10.6, ou 12.7 -> 6.0 deg/mm); noseSneer's fit is then 0.499 mm RMS, at the bar."""
 
 
 def fit_targets(ict: Ict, parts: list[SkinPart]) -> dict[str, list[tuple[np.ndarray, np.ndarray, float]]]:
