@@ -12,7 +12,7 @@ import pytest
 from ci import missing
 from conftest import ROOT
 from speech import SENTENCES, word_errors
-from virtual_mic import espeak_wav
+from virtual_mic import fresh_espeak_wavs
 
 from mimika.pipeline.api import ConfigError, load_registry
 
@@ -74,8 +74,7 @@ def test_espeak_sentences_are_heard_within_the_word_error_bar(tmp_path: Path) ->
     held within 12%, and its figure is the one tools/bench_listen.py and the README report."""
     wrong = {"at the end": 0, "ahead": 0}
     total, heard = 0, []
-    for i, sentence in enumerate(SENTENCES):
-        path = espeak_wav(tmp_path / f"s{i}.wav", sentence)
+    for sentence, path in zip(SENTENCES, fresh_espeak_wavs(tmp_path, SENTENCES), strict=True):
         total += len(words(sentence))
         for way, options in (("at the end", {"speculate": 0}), ("ahead", {})):
             hypothesis = words(transcribe(path, **options))
@@ -98,8 +97,8 @@ def test_a_pause_starts_the_final_decode_before_the_end_of_speech(tmp_path: Path
     from mimika.pipeline.audio import read_wav, write_wav
 
     parts = []
-    for i, sentence in enumerate(SENTENCES[:2]):
-        samples, rate = read_wav(espeak_wav(tmp_path / f"s{i}.wav", sentence))
+    for spoken in fresh_espeak_wavs(tmp_path, SENTENCES[:2]):
+        samples, rate = read_wav(spoken)
         parts += [samples, np.zeros(rate, np.float32)]
     path = tmp_path / "two.wav"
     write_wav(path, np.concatenate(parts), rate)

@@ -6,9 +6,11 @@ sink it plays to, attenuated as a loudspeaker heard across a room would be."""
 from __future__ import annotations
 
 import io
+import json
 import os
 import shutil
 import subprocess
+import sys
 import threading
 from pathlib import Path
 from typing import IO
@@ -167,3 +169,22 @@ def espeak_wav(path: Path, text: str, voice: str = "en-us+f2", rate: int = 150) 
         pipeline.close()
     write_wav(path, concat_chunks(chunks), chunks[0].sample_rate)
     return path
+
+
+def fresh_espeak_wavs(folder: Path, texts: list[str], voice: str = "en-us+f2", rate: int = 150) -> list[Path]:
+    """`espeak_wav` of each text (folder/s0.wav, s1.wav, ...) in a process of its own, for
+    audio that does not depend on what ran before. Why: libespeak-ng keeps synthesis state in
+    statics that the synthesizer's reload clears only when nothing else in the process holds
+    the library (plugins/espeak/binding.py reload); in a test worker, after another test's
+    synthesis with its pipeline still open, the same sentences came out otherwise, and
+    Whisper made 14 errors in them instead of 10."""
+    paths = [folder / f"s{i}.wav" for i in range(len(texts))]
+    jobs = json.dumps([[str(path), text] for path, text in zip(paths, texts, strict=True)])
+    script = (
+        "import json, sys\nfrom pathlib import Path\nfrom virtual_mic import espeak_wav\n"
+        f"for path, text in json.loads(sys.argv[1]):\n    espeak_wav(Path(path), text, {voice!r}, {rate})\n"
+    )
+    here = str(Path(__file__).resolve().parent)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [here, os.environ.get("PYTHONPATH")]))}
+    subprocess.run([sys.executable, "-c", script, jobs], env=env, check=True, timeout=120)
+    return paths
