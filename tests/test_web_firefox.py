@@ -19,7 +19,14 @@ import numpy as np
 import pytest
 from cpu_hogs import cpu_hogs
 from serve_process import ServeProcess
-from web_browser import BUSY_SENTENCES, assert_every_utterance_heard, compare, hear_each, offline_image
+from web_browser import (
+    BUSY_SENTENCES,
+    assert_every_utterance_heard,
+    compare,
+    hear_each,
+    offline_image,
+    wait_heard,
+)
 from web_firefox import FIRST_SOUND_SECONDS, Firefox, warm_firefox
 
 pytestmark = budgets.FIREFOX
@@ -41,8 +48,7 @@ def warm_up(browser: Firefox, url: str) -> None:
     browser.js("mimikaSend({type: 'say', text: 'Hello there, this is a first sentence to warm up.'})")
     browser.wait(lambda: browser.js("mimika.words.length") >= 9, left(), "the warm-up's words")
     end = browser.js("mimika.words.at(-1).end")
-    browser.wait(lambda: browser.js(f"mimika.frames.length > 0 && mimika.frames.at(-1).heard > {end + 0.3}"),
-                 left(), "the warm-up to be heard")  # fmt: skip
+    wait_heard(browser, end + 0.3, left(), "the warm-up to be heard")
 
 
 @pytest.fixture(scope="module", params=["pcm", "opus"])

@@ -108,7 +108,6 @@ def pose_only(a: NurbsAnimator, t: float) -> None:
 def split(models: list[str], tessellation: int, frames: int) -> dict[str, dict[str, float]]:
     """Median ms of each stage alone per head; the heads take turns frame by frame."""
     stages = ("pose", "tessellate", "draw", "read back", "encode")
-    baseline = "draw, every part"
     rows: list[tuple[NurbsAnimator, Offscreen, av.CodecContext, dict[str, list[float]]]] = []
     for model in models:
         a = animator(model, tessellation, frames / FPS + 1)
@@ -119,7 +118,7 @@ def split(models: list[str], tessellation: int, frames: int) -> dict[str, dict[s
         codec.time_base = Fraction(1, FPS)
         codec.options = {"preset": "ultrafast", "tune": "animation", "crf": "20"}
         offscreen.image(a.mesh_at(0.0))  # bakes the occlusion once, before the timing
-        rows.append((a, offscreen, codec, {s: [] for s in (*stages, baseline)}))
+        rows.append((a, offscreen, codec, {s: [] for s in (*stages, EVERY_PART)}))
     for i in range(frames):
         t = i / FPS
         for a, offscreen, codec, times in rows:
@@ -128,10 +127,7 @@ def split(models: list[str], tessellation: int, frames: int) -> dict[str, dict[s
             t1 = time.perf_counter()
             mesh = a.mesh_at(t)  # poses again: tessellate is mesh_at less the pose
             t2 = time.perf_counter()
-            offscreen.render(mesh)
-            assert offscreen.ctx is not None
-            with offscreen.ctx:  # one pixel read waits for the rasterizer threads (glFinish does not)
-                offscreen.targets[0].read(viewport=(0, 0, 1, 1))
+            draw_and_wait(offscreen, mesh)
             t3 = time.perf_counter()
             frame = av.VideoFrame(SIZE[0], SIZE[1], "rgb24")
             offscreen.read_into(frame.planes[0])
@@ -142,28 +138,38 @@ def split(models: list[str], tessellation: int, frames: int) -> dict[str, dict[s
             pose = t1 - t0
             for stage, dt in zip(stages, (pose, t2 - t1 - pose, t3 - t2, t4 - t3, t5 - t4), strict=True):
                 times[stage].append(1000 * dt)
-            times[baseline].append(1000 * draw_every_part(offscreen, mesh))
+            times[EVERY_PART].append(1000 * draw_every_part(offscreen, mesh))
     result: dict[str, dict[str, float]] = {}
     for model, (a, offscreen, codec, times) in zip(models, rows, strict=True):
         codec.encode(None)
         offscreen.release()
-        result[model] = {s: statistics.median(v[5:]) for s, v in times.items() if v}
+        result[model] = {s: statistics.median(v[5:]) for s, v in times.items()}
         result[model]["vertices"] = sum(p.vertex_count for p in a.topology())
         result[model]["triangles"] = sum(len(p.indices) for p in a.topology())
     return result
 
 
+EVERY_PART = "draw, every part"
+"""The split's baseline of the still layer's saving: the draw with the layer off."""
+
+
+def draw_and_wait(offscreen: Offscreen, mesh) -> None:
+    """Draw `mesh` and wait until the rasterizer is done: a one-pixel read waits for its
+    threads (glFinish does not)."""
+    offscreen.render(mesh)
+    assert offscreen.ctx is not None
+    with offscreen.ctx:
+        offscreen.targets[0].read(viewport=(0, 0, 1, 1))
+
+
 def draw_every_part(offscreen: Offscreen, mesh) -> float:
-    """Seconds to draw `mesh` with the still layer off (every part drawn, the bust too),
-    until the rasterizer is done (a head with no still part: its plain draw again)."""
+    """Seconds of `draw_and_wait` with the still layer off (every part drawn, the bust too;
+    a head with no still part: its plain draw again)."""
     scene = offscreen.scene
     still, scene.still = scene.still, [False] * len(scene.still)
     try:
         t0 = time.perf_counter()
-        offscreen.render(mesh)
-        assert offscreen.ctx is not None
-        with offscreen.ctx:
-            offscreen.targets[0].read(viewport=(0, 0, 1, 1))
+        draw_and_wait(offscreen, mesh)
         return time.perf_counter() - t0
     finally:
         scene.still = still
@@ -245,12 +251,12 @@ def window(models: list[str], seconds: float, profile: str = "assistant") -> dic
 def print_split(models: list[str], tessellation: int, frames: int) -> None:
     print(f"per-frame split, each stage alone, median ms ({frames} frames, heads taking turns):")
     for model, row in split(models, tessellation, frames).items():
-        extra = ("vertices", "triangles", "draw, every part")
+        extra = ("vertices", "triangles", EVERY_PART)
         stages = ", ".join(f"{k} {v:.2f}" for k, v in row.items() if k not in extra)
         total = sum(v for k, v in row.items() if k not in extra)
         print(
             f"  {model:8s} {stages}; sum {total:.2f} ({row['vertices']:.0f} vertices, {row['triangles']:.0f} triangles); "
-            f"draw, every part (the still layer off) {row['draw, every part']:.2f}"
+            f"{EVERY_PART} (the still layer off) {row[EVERY_PART]:.2f}"
         )
 
 

@@ -250,15 +250,13 @@ def look_switch(size: int) -> None:
     before, the download and the page's set-up), and the longest gap between drawn frames
     meanwhile, beside the median gap (what a viewer sees stall)."""
     sys.path.insert(0, str(ROOT / "tests"))
-    from web_browser import Browser, wait_drawn
+    from web_browser import Browser, open_page
 
     server = Server("-p", "assistant-headless")
     browser = Browser()
     rows = []
     try:
-        browser.open(server.url.replace("ws://", "http://") + f"?size={size}&autoplay")
-        wait_drawn(browser)
-        browser.wait(lambda: browser.stats("state") == "connected", 60, "the connection")
+        open_page(browser, server.url, size)
         for look in LOOKS:
             browser.js("mimikaSend({type: 'interrupt'}); mimikaSend({type: 'say', text: arguments[0]})", TEXT)
             browser.wait(lambda: browser.stats("audioRunning"), 30, "audio")
