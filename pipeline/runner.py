@@ -18,6 +18,7 @@ from typing import cast
 import numpy as np
 
 from .audio import concat_chunks
+from .blas import limit_blas_threads
 from .errors import ConfigError
 from .events import AudioChunk, Event, Phoneme, Viseme, events_end, shift
 from .plugins import Registry, load_registry
@@ -59,6 +60,7 @@ def build_pipeline(
     base_dir: Path | None = None,
 ) -> Pipeline:
     """A fresh plugin manager (unless `registry` is given), a validated profile, built stages."""
+    limit_blas_threads()
     registry = registry or load_registry()
     profile = load_profile(profile_name, registry, overrides)
     context = BuildContext(registry=registry, base_dir=base_dir or Path.cwd())

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 
 from mimika.pipeline.audio import read_wav
@@ -72,3 +76,28 @@ def test_user_mistakes_end_in_one_line(tmp_path, mimika):
         result = mimika(*args, cwd=tmp_path)
         assert result.returncode == 2, (args, result.stderr)
         assert message in result.stderr and result.stderr.count("\n") == 1, result.stderr
+
+
+BLAS_THREADS_AFTER_BUILD = """
+from threadpoolctl import threadpool_info
+from mimika.pipeline.runner import build_pipeline
+build_pipeline("tone").close()
+print(",".join(str(pool["num_threads"]) for pool in threadpool_info() if pool["user_api"] == "blas"))
+"""
+
+
+def test_a_pipeline_runs_on_one_blas_thread_unless_the_user_chose(tmp_path):
+    """OpenBLAS's idle threads spin between the small products of every frame (pipeline/blas.py):
+    a built pipeline leaves one, and a number the user set in the environment stands."""
+
+    def threads(**env: str) -> str:
+        clean = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}
+        command = [sys.executable, "-c", BLAS_THREADS_AFTER_BUILD]
+        done = subprocess.run(
+            command, env={**clean, **env}, capture_output=True, text=True, timeout=25, cwd=tmp_path
+        )
+        assert done.returncode == 0, done.stderr
+        return done.stdout.strip()
+
+    assert threads() == "1"
+    assert threads(OPENBLAS_NUM_THREADS="2") == "2"
