@@ -155,12 +155,9 @@ EVERY_PART = "draw, every part"
 
 
 def draw_and_wait(offscreen: Offscreen, mesh) -> None:
-    """Draw `mesh` and wait until the rasterizer is done: a one-pixel read waits for its
-    threads (glFinish does not)."""
+    """Draw `mesh` and wait until the rasterizer is done with it."""
     offscreen.render(mesh)
-    assert offscreen.ctx is not None
-    with offscreen.ctx:
-        offscreen.targets[0].read(viewport=(0, 0, 1, 1))
+    offscreen.finish()
 
 
 def draw_every_part(offscreen: Offscreen, mesh) -> float:

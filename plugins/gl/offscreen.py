@@ -42,12 +42,10 @@ class Offscreen:
         parts: tuple[PartTopology, ...],
         config: ViewConfig,
         ctx: moderngl.Context | None = None,
-        slots: int = 1,
         moving: bool = False,
     ):
-        """`slots` > 1 keeps that many finished frames, so that one can be read while the
-        next is still being rasterized (llvmpipe rasterizes in its own threads). `moving`:
-        frames of a video (antialias None leaves FXAA off for them on a software rasterizer)."""
+        """`moving`: frames of a video (antialias None leaves FXAA off for them on a software
+        rasterizer)."""
         ctx_ = ctx or create_headless_context()
         self.ctx: moderngl.Context | None = ctx_  # None once released
         self._own_ctx = ctx is None
@@ -58,22 +56,19 @@ class Offscreen:
             self.release()
             raise ConfigError(f"renderer.size: {w}x{h} is larger than this OpenGL allows ({limit} a side)")
         self.samples = effective_samples(ctx_, config.samples)
-        self.targets = [
-            ctx_.framebuffer(
-                color_attachments=[ctx_.renderbuffer(self.size, 4)],
-                depth_attachment=ctx_.depth_renderbuffer(self.size),
-            )
-            for _ in range(slots)
-        ]
+        self.target: moderngl.Framebuffer | None = ctx_.framebuffer(
+            color_attachments=[ctx_.renderbuffer(self.size, 4)],
+            depth_attachment=ctx_.depth_renderbuffer(self.size),
+        )
         self.msaa = MsaaTarget(ctx_, self.size, self.samples) if self.samples else None
         antialias = config.antialias or ("none" if moving and is_software(ctx_) else "fxaa")
         self.fxaa = FxaaTarget(ctx_, self.size) if antialias == "fxaa" and not self.samples else None
         self.scene = GLScene(ctx_, parts, config, self.size, flip_y=True)
 
-    def render(self, mesh: Mesh, slot: int = 0) -> None:
-        """Draw `mesh`; the result waits in target `slot` until read. Returns once the
-        triangles are queued: rasterizing goes on beside the caller until a read needs it."""
-        target = self.targets[slot]
+    def render(self, mesh: Mesh) -> None:
+        """Draw `mesh`; the result waits in the target until read. Returns once the triangles
+        are queued: rasterizing goes on beside the caller until a read needs it."""
+        target = self._target()
         with self._context():  # several contexts may live in one thread: bind this one
             if self.msaa is not None:
                 assert self.msaa.fbo is not None  # released only with this Offscreen
@@ -100,16 +95,27 @@ class Offscreen:
         assert self.ctx is not None, "used after release()"
         return self.ctx
 
+    def _target(self) -> moderngl.Framebuffer:
+        assert self.target is not None, "used after release()"
+        return self.target
+
     def set_camera(self, camera: CameraConfig) -> None:
         with self._context():
             self.scene.set_camera(camera)
 
-    def read_into(self, out: np.ndarray | memoryview | Buffer, components: int = 3, slot: int = 0) -> None:
-        """Copy the render in `slot` into `out` (h*w*components bytes, rows top first): an
-        array, a memoryview, a PyAV plane, anything writable with the buffer protocol."""
+    def finish(self) -> None:
+        """Wait until the rasterizer is done with the last render: a one-pixel read waits
+        for llvmpipe's threads (glFinish does not). For timing a draw alone."""
+        with self._context():
+            self._target().read(viewport=(0, 0, 1, 1))
+
+    def read_into(self, out: np.ndarray | memoryview | Buffer, components: int = 3) -> None:
+        """Copy the last render into `out` (h*w*components bytes, rows top first): an array,
+        a memoryview, a PyAV plane, anything writable with the buffer protocol. Waits for
+        the rasterizer to finish it."""
         try:
             with self._context():
-                self.targets[slot].read_into(out, components=components, alignment=1)
+                self._target().read_into(out, components=components, alignment=1)
         except Exception as exc:  # moderngl reports a short buffer as a plain Error
             raise StageError(f"reading the rendered frame failed: {exc}") from None
 
@@ -129,11 +135,12 @@ class Offscreen:
                     if obj is not None:
                         obj.release()
                         setattr(self, name, None)
-                for target in getattr(self, "targets", ()):
+                target = getattr(self, "target", None)
+                if target is not None:
                     for attachment in (*target.color_attachments, target.depth_attachment):
                         attachment.release()
                     target.release()
-                self.targets = []
+                    self.target = None
         if self._own_ctx and self.ctx is not None:
             self.ctx.release()
             self.ctx = None

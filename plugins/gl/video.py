@@ -55,9 +55,9 @@ class VideoRenderer(Renderer["VideoRenderer.Config"]):
             raise ConfigError(f"renderer.size: {w}x{h} must be even on both sides for yuv420p video")
         self.expected_frames = int(scene.duration * config.fps + 1e-6) if scene.duration else 0
         self.drawn = 0
-        self.offscreen: Offscreen | None = Offscreen(scene.parts, config, slots=2, moving=True)
-        self.pending: int | None = None
-        """The slot of the frame drawn last and not yet read: read during the next draw."""
+        self.offscreen: Offscreen | None = Offscreen(scene.parts, config, moving=True)
+        self.pending = False
+        """The frame drawn last is not read yet: the next draw reads it first."""
         settings = EncoderSettings(
             size=(w, h),
             fps=frame_rate(config.fps),
@@ -75,29 +75,30 @@ class VideoRenderer(Renderer["VideoRenderer.Config"]):
             raise
 
     def draw(self, mesh: Mesh, time: float) -> None:
-        """Queue this frame's triangles, then read the previous frame, which the rasterizer
-        threads finished meanwhile: drawing, posing and reading overlap."""
-        slot = self.drawn % 2
+        """Read the previous frame, which the rasterizer threads drew while the caller posed
+        this one, then queue this frame's triangles and return: its rasterizing overlaps the
+        next pose. (Queued first, the read waited for both: llvmpipe's read of one target
+        finishes everything queued. Measured: 12.9 against 14.5 ms a frame.)"""
         assert self.offscreen is not None, "draw() after close()"
-        self.offscreen.render(mesh, slot)
         self._send_pending()
-        self.pending = slot
+        self.offscreen.render(mesh)
+        self.pending = True
         self.drawn += 1
 
     def _send_pending(self) -> None:
-        if self.pending is None:
+        if not self.pending:
             return
         assert self.offscreen is not None  # a pending frame is read before the release
         w, h = self.config.size
         frame = av.VideoFrame(w, h, "rgb24")
         plane = frame.planes[0]
         if plane.line_size == w * 3:
-            self.offscreen.read_into(plane, slot=self.pending)  # straight into the frame PyAV encodes
+            self.offscreen.read_into(plane)  # straight into the frame PyAV encodes
         else:
             image = np.empty((h, w, 3), dtype=np.uint8)
-            self.offscreen.read_into(image, slot=self.pending)
+            self.offscreen.read_into(image)
             frame = av.VideoFrame.from_ndarray(image, format="rgb24")
-        self.pending = None
+        self.pending = False
         assert self.encoder is not None, "a frame drawn after close()"
         self.encoder.put(frame)
 
