@@ -36,6 +36,7 @@ from .plugins import Deferred, Registry, command_registry, did_you_mean, lazy_at
 if TYPE_CHECKING:  # each loaded on first use, below
     from . import visemes
     from .audio import concat_chunks, read_wav, wav_info, write_wav
+    from .blas import limit_blas_threads
     from .cache import CACHE_ENV, digest, load_arrays, save_arrays
     from .capabilities import (
         Aligned,
@@ -124,6 +125,7 @@ _LAZY: dict[str, str] = {
     "read_wav": ".audio",
     "wav_info": ".audio",
     "write_wav": ".audio",
+    "limit_blas_threads": ".blas",
     "Aligned": ".capabilities",
     "Aligner": ".capabilities",
     "GpuFace": ".capabilities",
@@ -368,6 +370,7 @@ __all__ = [
     "known_emotion_names",
     "lazy_attributes",
     "limit",
+    "limit_blas_threads",
     "load_arrays",
     "load_json_line",
     "load_profile",

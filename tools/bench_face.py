@@ -41,7 +41,6 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tools")]
 from bench_main_job import speech_text  # noqa: E402
 from bench_render import speech_like_track, start_xvfb  # noqa: E402
 
-from mimika.pipeline.blas import limit_blas_threads  # noqa: E402
 from mimika.pipeline.plugins import load_registry  # noqa: E402
 from mimika.pipeline.runner import build_pipeline, run_offline  # noqa: E402
 from mimika.pipeline.scene import Scene  # noqa: E402
@@ -275,7 +274,6 @@ def main() -> None:
     parser.add_argument("--no-main-job", action="store_true", help="only the split (and window)")
     parser.add_argument("--no-split", action="store_true", help="no per-frame split")
     args = parser.parse_args()
-    limit_blas_threads()  # as build_pipeline does: the split and the window time what the job runs
     print(f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}; {SIZE[0]}x{SIZE[1]} at {FPS} fps")
     if not args.no_main_job:
         text = speech_text(args.seconds)

@@ -31,6 +31,7 @@ from mimika.pipeline.api import (
     StageConfig,
     ViewConfig,
     check_look,
+    limit_blas_threads,
     pixel_size,
 )
 
@@ -107,6 +108,7 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         self, config: NurbsAnimator.Config | None = None, context: BuildContext | None = None
     ) -> None:
         super().__init__(config, context)
+        limit_blas_threads()  # its per-frame products are small: a second BLAS thread only spins
         cfg = self.config
         self.model = resolve_model(cfg.model, self.context)
         identity = self._identity_name()

@@ -15,8 +15,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .blas import one_blas_thread
-
 
 class Tessellator:
     """Evaluates one surface at fixed uniform parameters for any pose of its control net."""
@@ -114,13 +112,12 @@ class Tessellator:
             out = np.empty((nu * nv, 6), self.dtype)
         # contract v (one GEMM), then u for the point, its u- and v-derivatives (batched per component)
         c = self.components
-        with one_blas_thread():
-            np.matmul(self.bvv, self._h, out=self._t)
-            t = self._t.reshape(2 * nv, c, n)
-            np.copyto(self._t0, t[:nv].transpose(1, 2, 0))
-            np.copyto(self._t1, t[nv:].transpose(1, 2, 0))
-            np.matmul(self.buu, self._t0, out=self._ssu)
-            np.matmul(self.bu, self._t1, out=self._sv)
+        np.matmul(self.bvv, self._h, out=self._t)
+        t = self._t.reshape(2 * nv, c, n)
+        np.copyto(self._t0, t[:nv].transpose(1, 2, 0))
+        np.copyto(self._t1, t[nv:].transpose(1, 2, 0))
+        np.matmul(self.buu, self._t0, out=self._ssu)
+        np.matmul(self.bu, self._t1, out=self._sv)
         s, su, sv = self._ssu[:, :nu], self._ssu[:, nu:], self._sv
         tmp, length = self._tmp, self._len
         if self.rational:
