@@ -33,6 +33,10 @@ class PartTopology:
     """Whether it shades the other parts in a baked ambient occlusion. The lash cards do not:
     their strands are finer than the bake's depth maps (a millimetre a texel), so their
     shadow would only flicker over the lids and eyes with the vertex density."""
+    occlusion: np.ndarray | None = field(default=None, repr=False)
+    """float32 (N,) its own ambient occlusion per vertex (0 open .. 1 enclosed), which a
+    renderer uses instead of one it bakes: the teeth's is their depth behind the lips, since
+    a bake sees them inside a mouth shut (every tooth enclosed alike)."""
     still: bool = False
     """Whether it stands still in the world in every frame (a bust, while the head sways on
     it): a renderer may draw it once per view and keep its pixels (GLScene's still layer).

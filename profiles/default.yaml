@@ -3,7 +3,7 @@ synthesizer: {use: espeak, voice: en-us, rate: 170}
 mapper: {use: visemes, coarticulation: dominance}
 # Tessellation 64: the fitted face from a 129 x 129 grid and the scalp from 65 x 65 (their shares
 # of 64, 1.4 and 0.8, rounded up to 2^k + 1), drawn adaptively: triangles merged while within a
-# pixel and 4 degrees of the surface in every pose, the teeth and gums decimated to 30%
+# pixel and 4 degrees of the surface in every pose, the teeth and gums decimated to 40%
 # (animator.detail, mesh_share; tools/picture_guard.py holds the picture to the reference).
 animator: {use: nurbs, model: head, tessellation: 64}
 # A portrait: the face and the top of the neck fill the frame, as in a video call.

@@ -100,3 +100,28 @@ def test_occlusion_darkens_the_drawn_crevice():
     shaded, plain = images
     assert (shaded.sum(axis=2) <= plain.sum(axis=2) + 3).all()  # occlusion only darkens
     assert (plain.sum(axis=2) - shaded.sum(axis=2)).max() > 30  # and darkens the crevice
+
+
+def test_a_part_with_its_own_occlusion_keeps_it():
+    """The teeth's way (PartTopology.occlusion): the renderer and the page's export shade it
+    with its own instead of the bake's, which stays in the cache as baked."""
+    from dataclasses import replace
+
+    from mimika.plugins.gl.shading import GlslShading
+
+    parts, mesh = two_spheres()
+    own = np.linspace(0.0, 0.75, ROWS * ROWS, dtype=np.float32)
+    parts = (parts[0], replace(parts[1], occlusion=own))
+    offscreen = Offscreen(parts, ViewConfig(size=(32, 32), camera=CameraConfig(distance=0.6)))
+    try:
+        offscreen.image(mesh)
+        assert offscreen.ctx is not None
+        with offscreen.ctx:
+            drawn = [np.frombuffer(p.occlusion.read(), np.float32) for p in offscreen.scene.parts]
+    finally:
+        offscreen.release()
+    head, ball = occlusion.cached(occlusion.parts_key(parts, mesh.vertices))
+    assert np.array_equal(drawn[1], own) and not np.allclose(ball, own)
+    assert np.array_equal(drawn[0], head) and head[mesh.vertices[0][:, 5] > 0.95].mean() > 0.3
+    shipped = GlslShading().bake_occlusion(parts, mesh, ViewConfig(size=(64, 64)))
+    assert np.array_equal(shipped[1], own) and np.array_equal(shipped[0], head)

@@ -145,7 +145,7 @@ def nearest_gap(points: np.ndarray, others: np.ndarray) -> np.ndarray:
 def test_the_decimated_teeth_follow_the_jaw_as_the_originals_do() -> None:
     """Each reduced vertex moves by the mean of the original vertices collapsed into it: posed
     with the jaw open, the decimated teeth and gums keep as close to the posed originals as
-    they are in the neutral pose, with under a third of the triangles."""
+    they are in the neutral pose, with the share of the triangles the default asks for."""
     adaptive, whole = fitted(tessellation=48), fitted(tessellation=48, detail="uniform")
     names = [p.name for p in adaptive.topology()]
     neutral = dict(zip(names, whole.mesh_at(0.0).vertices, strict=True))
@@ -156,7 +156,7 @@ def test_the_decimated_teeth_follow_the_jaw_as_the_originals_do() -> None:
     for name in ("teeth", "gums"):
         ours = {p.name: p for p in adaptive.topology()}[name]
         theirs = {p.name: p for p in whole.topology()}[name]
-        assert len(ours.indices) <= 0.31 * len(theirs.indices)
+        assert len(ours.indices) <= (adaptive.config.mesh_share + 0.01) * len(theirs.indices)
         rest = adaptive.mesh_neutral(name)
         assert np.median(np.linalg.norm(reduced[name][:, :3] - rest[:, :3], axis=1)) > 1e-3  # it moved
         before = np.percentile(nearest_gap(rest, neutral[name]), 90)

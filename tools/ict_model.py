@@ -58,6 +58,16 @@ MESHES = (
     ("teeth", "M_Teeth", TOOTH, 0.35, 40.0),
     ("gums", "M_GumsTongue", GUMS, 0.25, 24.0),
 )
+CAVITY_M = (0.010, 0.025)
+"""Depth behind the lips' front over which the teeth, gums and tongue go from open (the
+incisors' faces) to enclosed (the molars): their own occlusion (PartTopology.occlusion). The
+renderer's bake sees them inside a mouth shut, every tooth enclosed alike, so the side teeth
+showed as bright as the front ones, white wedges in the corners of a mouth half open."""
+
+
+def mouth_depth_occlusion(points: np.ndarray, lip_front_z: float) -> np.ndarray:
+    """(N,) float32 occlusion of mouth meshes' vertices from their depth behind the lips."""
+    return (0.75 * smoothstep(*CAVITY_M, lip_front_z - points[:, 2])).astype(np.float32)
 
 
 def mouth_colour(lip_front_z: float):
@@ -372,8 +382,10 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
     parts += hair_on(skin_parts, count)
     parts.append(bust_part(neck_cloud(skin_parts)))
     meshes = {}
+    lip_front = float(ict.landmarks[OUTER_LIP, 2].max())
     for name, material, color, spec, shine in MESHES:
         part, vertices = mesh_part(ict, name, material, color, spec, shine)
+        part.arrays["occlusion"] = mouth_depth_occlusion(part.control[:, 0, :], lip_front)
         part.arrays["identities"] = ict.identities[:count, vertices].astype(np.float16)
         parts.append(part)
         meshes[name] = vertices

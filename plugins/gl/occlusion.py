@@ -169,6 +169,14 @@ def bake(
     ]
 
 
+def own_or_baked(parts: Sequence[PartTopology], baked: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """Each part's own occlusion where it has one (PartTopology.occlusion), else the bake's."""
+    return [
+        baked_k if part.occlusion is None else np.asarray(part.occlusion, np.float32)
+        for part, baked_k in zip(parts, baked, strict=True)
+    ]
+
+
 def cached(key: str) -> list[np.ndarray] | None:
     """A bake of this mesh from earlier in this process, or from the disk cache."""
     found = _CACHE.get(key)

@@ -287,7 +287,8 @@ class GLScene:
             ]
             baked = occlusion.bake(self.ctx, draws, mesh.vertices)
             occlusion.remember(key, baked)
-        for part, values in zip(self.parts, baked, strict=True):
+        topologies = [p.topology for p in self.parts]
+        for part, values in zip(self.parts, occlusion.own_or_baked(topologies, baked), strict=True):
             if len(values):
                 part.occlusion.write(np.ascontiguousarray(values, dtype=np.float32))
 

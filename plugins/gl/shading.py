@@ -47,4 +47,4 @@ class GlslShading:
         baked = occlusion.cached(key)
         if baked is None:
             raise RuntimeError("the scene did not bake occlusion")
-        return [np.asarray(values, np.float32) for values in baked]
+        return [np.asarray(values, np.float32) for values in occlusion.own_or_baked(parts, baked)]

@@ -78,10 +78,12 @@ class NurbsAnimator(Animator["NurbsAnimator.Config"]):
         the renderer's view (or of a 640 x 640 portrait for a renderer without one)."""
         angle_tolerance: float = Field(4.0, gt=0.0)
         """adaptive: the largest angle, in degrees, between a normal and the interpolated one."""
-        mesh_share: float = Field(0.3, gt=0.0, le=1.0)
+        mesh_share: float = Field(0.4, gt=0.0, le=1.0)
         """adaptive: the share of a mesh part's triangles drawn (the fitted head's teeth and
         gums) in the default portrait, more for larger pixels' worth of face, fewer for smaller
-        (plugins/nurbs/decimate.py); 1 draws them whole."""
+        (plugins/nurbs/decimate.py); 1 draws them whole. At 0.3 the front teeth, lit as open
+        since they have their own occlusion, differed from the whole mesh's by 1.21/255 in
+        disgust (tools/picture_guard.py; 1.11 at 0.4)."""
         blend: Literal["weighted", "midpoint"] = "weighted"
         texture: str | None = None
         """A frontal photo to map onto the face instead of the built-in skin texture."""

@@ -29,6 +29,11 @@ class Reduction:
     target_deltas: np.ndarray
     """(K, M * 3) float32: each target's deltas for the reduced vertices (their clusters' means)."""
 
+    def cluster_means(self, values: np.ndarray) -> np.ndarray:
+        """(M, ...) per reduced vertex, the mean of the original vertices' (N, ...) `values`
+        over its cluster (a part's own occlusion, say)."""
+        return cluster_means(values, self.cluster, len(self.neutral))
+
 
 def decimate(
     points: np.ndarray, normals: np.ndarray, triangles: np.ndarray, deltas: np.ndarray, share: float
@@ -45,22 +50,23 @@ def decimate(
     merged, reduced, cluster = fast_simplification.replay_simplification(points, faces, collapses)
     cluster = np.asarray(cluster, np.int64)
     count = len(merged)
-    mean_normals = _cluster_means(np.asarray(normals).reshape(1, -1), cluster, count).reshape(-1, 3)
+    mean_normals = cluster_means(np.asarray(normals).reshape(-1, 3), cluster, count)
     mean_normals /= np.maximum(np.linalg.norm(mean_normals, axis=1, keepdims=True), 1e-12)
     neutral = np.concatenate([np.asarray(merged, np.float64), mean_normals], axis=1).astype(np.float32)
-    moved = _cluster_means(deltas, cluster, count).astype(np.float32)
+    k = len(deltas)  # (K, N * 3) -> (N, K, 3): vertices first
+    per_vertex = np.asarray(deltas).reshape(k, -1, 3).transpose(1, 0, 2)
+    moved = cluster_means(per_vertex, cluster, count).transpose(1, 0, 2).reshape(k, -1).astype(np.float32)
     return Reduction(np.asarray(reduced, np.uint32).reshape(-1, 3), neutral, cluster, moved)
 
 
-def _cluster_means(values: np.ndarray, cluster: np.ndarray, count: int) -> np.ndarray:
-    """(K, count * 3) means over each cluster of (K, N * 3) per-vertex values; a vertex the
+def cluster_means(values: np.ndarray, cluster: np.ndarray, count: int) -> np.ndarray:
+    """(count, ...) means over each cluster of (N, ...) per-vertex values; a vertex the
     simplification dropped altogether (cluster -1: no triangle of the result kept it) counts
     for none."""
-    k = len(values)
+    values = np.asarray(values, np.float64)
     kept = cluster >= 0
-    per_vertex = np.asarray(values, np.float64).reshape(k, -1, 3).transpose(1, 0, 2)[kept]
-    summed = np.zeros((count, k, 3))  # clusters first: add.at gathers along the first axis
-    np.add.at(summed, cluster[kept], per_vertex)
-    summed = summed.transpose(1, 0, 2)
+    flat = values.reshape(len(values), -1)[kept]
+    summed = np.zeros((count, flat.shape[1]))  # add.at gathers along the first axis
+    np.add.at(summed, cluster[kept], flat)
     counts = np.maximum(np.bincount(cluster[kept], minlength=count), 1)
-    return (summed / counts[None, :, None]).reshape(k, -1)
+    return (summed / counts[:, None]).reshape((count, *values.shape[1:]))

@@ -37,6 +37,9 @@ def part_topologies(
             if reduction is not None:
                 indices, nu = reduction.triangles, len(reduction.neutral)
             uv = part.arrays.get("uv")  # a textured mesh (the lash cards) is never decimated
+            own_occlusion = part.arrays.get("occlusion")  # the teeth's: their depth behind the lips
+            if own_occlusion is not None and reduction is not None:
+                own_occlusion = reduction.cluster_means(own_occlusion)
             parts.append(
                 PartTopology(
                     name=part.name,
@@ -44,6 +47,7 @@ def part_topologies(
                     uv=np.zeros((nu, 2), np.float32) if uv is None else uv,
                     texture=part.texture,
                     occludes=bool(part.params.get("occludes", True)),
+                    occlusion=None if own_occlusion is None else np.asarray(own_occlusion, np.float32),
                     still=bool(part.params.get("body", False)),
                     color=_rgb(part.color),
                     specular=part.specular,
