@@ -37,6 +37,9 @@ class PartTopology:
     """float32 (N,) its own ambient occlusion per vertex (0 open .. 1 enclosed), which a
     renderer uses instead of one it bakes: the teeth's is their depth behind the lips, since
     a bake sees them inside a mouth shut (every tooth enclosed alike)."""
+    strands: bool = False
+    """Whether its RGBA texture's alpha is strands thinner than a pixel (the lashes): a
+    renderer may blend their coverage at the edges rather than only test the alpha."""
     still: bool = False
     """Whether it stands still in the world in every frame (a bust, while the head sways on
     it): a renderer may draw it once per view and keep its pixels (GLScene's still layer).

@@ -50,6 +50,29 @@ def test_an_rgba_texture_trims_the_part_where_its_alpha_is_zero():
     assert image[44, 32].max() <= 3  # the trimmed half shows the background (culled inside)
 
 
+def test_strands_blend_their_coverage_over_what_lies_behind():
+    """PartTopology.strands (the lashes): alpha is how much of a pixel the strands cover, blended
+    over the parts behind (drawn first whatever the order) and hiding none of them; a trimmed
+    surface with the same alpha is cut away there."""
+    texture = np.zeros((8, 16, 4), np.uint8)
+    texture[..., 3] = 80  # under 1/2: an alpha test drops it all; 80 * 1.5 / 255 of each pixel covered
+    small = dataclasses.replace(uv_sphere_topology(ROWS, ROWS, name="veil"), texture=texture)
+    head = uv_sphere_topology(ROWS, ROWS, color=(0.9, 0.1, 0.1))
+    mesh = sphere_mesh(ROWS, ROWS)
+    veil = mesh.vertices[0].copy()
+    veil[:, :3] *= 1.2  # round the head, in front of it
+    both = type(mesh)(vertices=(veil, mesh.vertices[0]))
+    alone = render((head,), mesh, background=(0, 0, 0))
+    trimmed = render((small, head), both, background=(0, 0, 0))
+    blended = render((dataclasses.replace(small, strands=True), head), both, background=(0, 0, 0))
+    assert np.abs(trimmed - alone).max() <= 3  # cut away: the head as if alone
+    centre = blended[32, 32]
+    assert alone[32, 32, 0] > 60 and 0.4 < centre[0] / alone[32, 32, 0] < 0.75  # darkened, seen through
+    rim = (alone.max(axis=2) == 0) & (trimmed.max(axis=2) == 0) & (blended.max(axis=2) > 0)
+    assert rim.sum() > 20  # round the head, over the background: the veil alone
+    assert 0 < blended[rim].max() < 0.6 * 255  # faint there, as its coverage is
+
+
 def test_only_triangles_near_a_cut_go_to_the_discarding_shader():
     from mimika.plugins.gl.scene import near_trim
 

@@ -68,6 +68,7 @@ class _Part:
         program: moderngl.Program,
         part: PartTopology,
         trim_program: moderngl.Program | None = None,
+        strands_program: moderngl.Program | None = None,
     ) -> None:
         self.topology = part
         self.program = program
@@ -78,13 +79,25 @@ class _Part:
         self.occlusion = ctx.buffer(reserve=max(n, 1) * 4)  # baked at the first draw; 0 until then
         self.occlusion.clear()
         indices = np.ascontiguousarray(part.indices, dtype=np.uint32).reshape(-1, 3)
+        self.buffers: list[moderngl.Buffer] = []
+        strands = part.strands and strands_program is not None and trim_program is not None
         edge = np.zeros(len(indices), bool)
         if texture_channels(part) == 4 and trim_program is not None:
-            edge = near_trim(np.asarray(part.texture)[..., 3], np.asarray(part.uv), indices)
-        self.buffers: list[moderngl.Buffer] = []
+            edge = (
+                np.ones(len(indices), bool)
+                if strands
+                else near_trim(np.asarray(part.texture)[..., 3], np.asarray(part.uv), indices)
+            )
         self.whole_indices, self.edge_indices = indices[~edge], indices[edge]
         self.vao = self._vao(ctx, program, indices[~edge])
-        self.edge_vao = self._vao(ctx, trim_program, indices[edge]) if trim_program is not None else None
+        self.edge_vao = None
+        self.strands_vao = None
+        """Strands are drawn blended, every triangle, after everything else (STRANDS_FRAGMENT)."""
+        if strands:
+            assert strands_program is not None  # in `strands`
+            self.strands_vao = self._vao(ctx, strands_program, indices)
+        elif trim_program is not None:
+            self.edge_vao = self._vao(ctx, trim_program, indices[edge])
         self._written: np.ndarray | None = None
         self.texture: moderngl.Texture | None = None
         if part.texture is not None:
@@ -133,6 +146,7 @@ class _Part:
         for obj in (
             self.vao,
             self.edge_vao,
+            self.strands_vao,
             self.vertices,
             self.uv,
             self.occlusion,
@@ -216,13 +230,23 @@ class GLScene:
             for name, source in FRAGMENT_SHADERS.items()
             if any(p.shading == name for p in parts)
         }
-        self.programs = [p for p in (self.program, self.trim_program, *special.values()) if p is not None]
+        self.strands_program = (
+            ctx.program(vertex_shader=shaders.SURFACE_VERTEX, fragment_shader=shaders.STRANDS_FRAGMENT)
+            if trimmed and any(p.strands for p in parts)
+            else None
+        )
+        self.programs = [
+            p
+            for p in (self.program, self.trim_program, self.strands_program, *special.values())
+            if p is not None
+        ]
         self.parts = [
             _Part(
                 ctx,
                 special.get(part.shading, self.program),
                 part,
                 self.trim_program if texture_channels(part) == 4 else None,
+                self.strands_program,
             )
             for part in parts
         ]
@@ -367,6 +391,16 @@ class GLScene:
         for part in drawn:
             if part.edge_vao is not None and part.trim_program is not None:
                 self._draw(part, part.trim_program, part.edge_vao)
+        strands = [part for part in drawn if part.strands_vao is not None]
+        if strands and self.strands_program is not None:  # over everything, hiding nothing
+            ctx.enable(moderngl.BLEND)
+            ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+            ctx.fbo.depth_mask = False
+            for part in strands:
+                assert part.strands_vao is not None  # filtered above
+                self._draw(part, self.strands_program, part.strands_vao)
+            ctx.fbo.depth_mask = True
+            ctx.disable(moderngl.BLEND)
 
     def _draw(self, part: _Part, program: moderngl.Program, vao: moderngl.VertexArray) -> None:
         topo = part.topology

@@ -93,6 +93,30 @@ void main() {
 TRIMMED_FRAGMENT = SURFACE_FRAGMENT.replace("#version 330\n", "#version 330\n#define TRIMMED\n", 1)
 """The same shading for parts whose RGBA texture trims them (kept apart: see GLScene)."""
 
+STRANDS_FRAGMENT = """
+#version 330
+uniform vec3 u_color;
+uniform bool u_textured;
+uniform sampler2D u_texture;
+in vec2 v_uv;
+in vec3 v_diffuse;
+in vec3 v_specular;
+out vec4 f_color;
+
+// Strands thinner than a pixel (PartTopology.strands: the lashes), blended over what is
+// drawn: the mip level's alpha is how much of the pixel they cover (raised by half: the
+// strands' colour is dark and a lash line reads bolder than its hairs). Alpha-tested, as
+// trimmed surfaces are, they broke into scattered dots.
+void main() {
+    vec4 texel = texture(u_texture, v_uv);
+    float cover = min(1.0, 1.5 * texel.a);
+    if (cover < 0.02) discard;
+    vec3 base = u_textured ? texel.rgb : u_color;
+    f_color = vec4(sqrt(clamp(base * base * v_diffuse + v_specular, 0.0, 1.0)), cover);
+}
+"""
+"""The lashes' shading (GLScene draws it last, blended, writing no depth)."""
+
 TOOTH_FRAGMENT = """
 #version 330
 uniform vec3 u_color;

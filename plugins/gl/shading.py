@@ -21,6 +21,7 @@ class GlslShading:
             "trimmed_fragment": shaders.TRIMMED_FRAGMENT,
             "eye_fragment": shaders.EYE_FRAGMENT,
             "tooth_fragment": shaders.TOOTH_FRAGMENT,
+            "strands_fragment": shaders.STRANDS_FRAGMENT,
             "fxaa_fragment": shaders.FXAA_FRAGMENT,
             "screen_vertex": shaders.SCREEN_VERTEX,
         }

@@ -17,10 +17,10 @@ add sparse vertex deltas.
 Layout: b"MIMK", uint32 version, uint32 header bytes, the header (UTF-8 JSON), then the
 arrays, each 8-byte aligned, at the offsets the header gives ({"offset", "dtype",
 "shape"}, or {"offset", "bytes", "png": true} for a texture). Since version 2 the target
-deltas are int16 with a "scale" (value = step x scale), ascending indices their "steps",
-other indices uint16 where they fit (or, for a skin part's own triangles, int16 steps from
-one to the next), and a skin part carries only its weights ("net_weights"): its points are
-its slice of skin_base.
+deltas are int16 with a "scale" (value = step x scale; since version 3 skin_base too),
+ascending indices their "steps", other indices uint16 where they fit (or, for a skin part's
+own triangles, int16 steps from one to the next), and a skin part carries only its weights
+("net_weights"): its points are its slice of skin_base.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ from .primitives import PIVOT, lid_net
 log = logging.getLogger(__name__)
 
 MAGIC = b"MIMK"
-VERSION = 2
+VERSION = 3
 LID_STEP_DEGREES = 2.0
 """Spacing of the eyelid net table: a lid's net is smooth in its margin angle, so linear
 interpolation between 2-degree samples is within a few micrometres of the rebuilt net."""
@@ -166,6 +166,8 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
             "transform": layout.transform_of(part),
             "shader": topo.shading,  # the program plugins/gl's GLScene draws it with
         }
+        if topo.strands:  # drawn last, blended, as GLScene draws the lashes
+            entry["strands"] = True
         if topo.texture is not None:
             entry["texture"] = blob.png(np.asarray(topo.texture))
             entry["channels"] = channels
@@ -232,7 +234,7 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
         "version": VERSION,
         "name": animator.model.name,
         "parts": parts,
-        "skin_base": blob.array(layout.skin_base, "<f4"),
+        "skin_base": blob.quantized(layout.skin_base),  # steps of 8 micrometres: 40 kB less
         "targets": layout.export_targets(blob),
         "frame": layout.slots,
         "threshold": layout.threshold,

@@ -47,6 +47,7 @@ def part_topologies(
                     uv=np.zeros((nu, 2), np.float32) if uv is None else uv,
                     texture=part.texture,
                     occludes=bool(part.params.get("occludes", True)),
+                    strands=bool(part.params.get("strands", False)),
                     occlusion=None if own_occlusion is None else np.asarray(own_occlusion, np.float32),
                     still=bool(part.params.get("body", False)),
                     color=_rgb(part.color),

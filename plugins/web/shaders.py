@@ -116,7 +116,7 @@ TESSELLATE_FRAGMENT = ES_HEADER + "out vec4 f_color;\nvoid main() { f_color = ve
 
 def page_shaders(shading: Shading) -> dict[str, str]:
     """What the page compiles: the tessellation pass, the shading's (plugins/gl's) vertex
-    shader and its fragment shaders (plain, trimmed, the eyeballs', the teeth's)."""
+    shader and its fragment shaders (plain, trimmed, the eyeballs', the teeth's, the lashes')."""
     gl = shading.sources()
     return {
         "tessellate_vertex": tessellate_vertex(),
@@ -126,4 +126,5 @@ def page_shaders(shading: Shading) -> dict[str, str]:
         "trimmed_fragment": to_es(gl["trimmed_fragment"]),
         "eye_fragment": to_es(gl["eye_fragment"]),
         "tooth_fragment": to_es(gl["tooth_fragment"]),
+        "strands_fragment": to_es(gl["strands_fragment"]),
     }

@@ -104,6 +104,7 @@ export class Face {
       trimmed: this.program(shaders.surface_vertex, shaders.trimmed_fragment),
       eye: this.program(shaders.surface_vertex, shaders.eye_fragment),
       tooth: this.program(shaders.surface_vertex, shaders.tooth_fragment),
+      strands: this.program(shaders.surface_vertex, shaders.strands_fragment),
     };
     this.programs = Object.values(this.drawPrograms);
     this.slots = model.frame;
@@ -198,7 +199,8 @@ export class Face {
       gl.bindVertexArray(part.vao);
     }
     part.trimmed = p.channels === 4;
-    part.program = this.drawPrograms[p.shader] || this.drawPrograms.surface;
+    part.strands = Boolean(p.strands);  // the lashes: drawn last, blended, writing no depth
+    part.program = part.strands ? this.drawPrograms.strands : this.drawPrograms[p.shader] || this.drawPrograms.surface;
     if (p.kind === "mesh") {
       part.base = model.array(p.positions);
       part.positions = new Float32Array(part.base);
@@ -490,9 +492,16 @@ export class Face {
         if (Array.isArray(value)) gl.uniform3fv(u[name], value); else gl.uniform1f(u[name], value);
       }
     }
-    // opaque parts first, then the trimmed ones (their shader discards), as the GL scene does
-    const order = [...this.parts.filter((p) => !p.trimmed), ...this.parts.filter((p) => p.trimmed)];
+    // opaque parts first, then the trimmed ones (their shader discards), then the strands
+    // blended over everything, as the GL scene does
+    const solid = this.parts.filter((p) => !p.strands);
+    const order = [...solid.filter((p) => !p.trimmed), ...solid.filter((p) => p.trimmed), ...this.parts.filter((p) => p.strands)];
     for (const part of order) {
+      if (part.strands) {
+        gl.enable(gl.BLEND);
+        gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
+        gl.depthMask(false);
+      }
       const program = part.program, u = program.uniforms;
       gl.useProgram(program);
       gl.bindVertexArray(part.vao);
@@ -513,6 +522,8 @@ export class Face {
       }
       gl.drawElements(gl.TRIANGLES, part.indexCount, gl.UNSIGNED_INT, 0);
     }
+    gl.disable(gl.BLEND);
+    gl.depthMask(true);
     gl.bindVertexArray(null);
   }
 
