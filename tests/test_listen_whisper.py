@@ -68,10 +68,10 @@ def test_human_read_speech_is_heard_within_the_word_error_bar() -> None:
 
 
 def test_espeak_sentences_are_heard_within_the_word_error_bar(tmp_path: Path) -> None:
-    """The listener's decode of a whole utterance (speculate 0) is within the bar, 10%; the
-    default, which decodes ahead at the first pause to answer sooner, makes 11-12 errors in
-    112 words across runs and machines (a decode ahead has heard "noon" as "whom it"): it is
-    held within 12%, and its figure is the one tools/bench_listen.py and the README report."""
+    """The listener's decode of a whole utterance (speculate 0) is within the bar, 10% (11 of
+    112 words); the default, which decodes ahead at the first pause to answer sooner, makes 13
+    (a decode ahead has heard "noon" as "whom it"): it is held within 12%, and its figure is
+    the one the README reports. Both are the same in every process (whisper_model.log_mel)."""
     wrong = {"at the end": 0, "ahead": 0}
     total, heard = 0, []
     for sentence, path in zip(SENTENCES, fresh_espeak_wavs(tmp_path, SENTENCES), strict=True):

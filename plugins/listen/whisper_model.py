@@ -114,7 +114,7 @@ class WhisperRecognizer:
     def _window(self, samples: np.ndarray, quick: bool) -> str:
         if len(samples) < RATE // 10:
             return ""
-        features = self.model.feature_extractor(np.asarray(samples, dtype=np.float32))
+        features = log_mel(self.model.feature_extractor, samples)
         tokens = min(224, 16 + round(TOKENS_PER_SECOND * len(samples) / RATE))
         text = self._decode(features, min(3000, max(MIN_FRAMES, features.shape[1] + TAIL_FRAMES)), tokens)
         if compression_ratio(text) > MAX_COMPRESSION and not quick:
@@ -133,6 +133,21 @@ class WhisperRecognizer:
             suppress_tokens=[-1],
         )
         return self.tokenizer.decode(result[0].sequences_ids[0]).strip()
+
+
+def log_mel(extractor: Any, samples: np.ndarray) -> np.ndarray:
+    """faster-whisper's log-Mel features with the filter bank applied in float64: in float32
+    the product's last bits follow the BLAS library's threads and the arrays' alignment, and
+    Whisper's greedy decode of the same audio then changed by a word or two between processes
+    (the word error test's 10 and 12 in 112)."""
+    waveform = np.pad(np.asarray(samples, dtype=np.float32), (0, 160))
+    window = np.hanning(extractor.n_fft + 1)[:-1].astype(np.float32)
+    stft = extractor.stft(waveform, extractor.n_fft, extractor.hop_length, window=window, return_complex=True)
+    magnitudes = np.abs(stft.astype(np.complex64)[..., :-1]).astype(np.float64) ** 2
+    mel = (np.asarray(extractor.mel_filters, np.float64) @ magnitudes).astype(np.float32)
+    log_spec = np.log10(np.clip(mel, 1e-10, None))
+    log_spec = np.maximum(log_spec, log_spec.max() - 8.0)
+    return (log_spec + 4.0) / 4.0
 
 
 def compression_ratio(text: str) -> float:
