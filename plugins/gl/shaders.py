@@ -67,8 +67,7 @@ void main() {
 }
 """
 
-SURFACE_FRAGMENT = """
-#version 330
+LIT_FRAGMENT_INPUTS = """
 uniform vec3 u_color;
 uniform bool u_textured;
 uniform sampler2D u_texture;
@@ -76,7 +75,13 @@ in vec2 v_uv;
 in vec3 v_diffuse;
 in vec3 v_specular;
 out vec4 f_color;
+"""
+"""What a fragment shader lit by the vertex shader's light takes (the plain, trimmed and strands ones)."""
 
+SURFACE_FRAGMENT = (
+    "#version 330\n"
+    + LIT_FRAGMENT_INPUTS
+    + """
 // Per-fragment work is what a software rasterizer (llvmpipe) pays for: one texture read
 // and the vertex shader's light (gamma 2, square and sqrt, instead of 2.2).
 void main() {
@@ -89,20 +94,15 @@ void main() {
     f_color = vec4(sqrt(clamp(base * base * v_diffuse + v_specular, 0.0, 1.0)), 1.0);
 }
 """
+)
 
 TRIMMED_FRAGMENT = SURFACE_FRAGMENT.replace("#version 330\n", "#version 330\n#define TRIMMED\n", 1)
 """The same shading for parts whose RGBA texture trims them (kept apart: see GLScene)."""
 
-STRANDS_FRAGMENT = """
-#version 330
-uniform vec3 u_color;
-uniform bool u_textured;
-uniform sampler2D u_texture;
-in vec2 v_uv;
-in vec3 v_diffuse;
-in vec3 v_specular;
-out vec4 f_color;
-
+STRANDS_FRAGMENT = (
+    "#version 330\n"
+    + LIT_FRAGMENT_INPUTS
+    + """
 // Strands thinner than a pixel (PartTopology.strands: the lashes), blended over what is
 // drawn: the mip level's alpha is how much of the pixel they cover (raised by half: the
 // strands' colour is dark and a lash line reads bolder than its hairs). Alpha-tested, as
@@ -115,6 +115,7 @@ void main() {
     f_color = vec4(sqrt(clamp(base * base * v_diffuse + v_specular, 0.0, 1.0)), cover);
 }
 """
+)
 """The lashes' shading (GLScene draws it last, blended, writing no depth)."""
 
 TOOTH_FRAGMENT = """
