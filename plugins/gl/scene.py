@@ -393,14 +393,17 @@ class GLScene:
                 self._draw(part, part.trim_program, part.edge_vao)
         strands = [part for part in drawn if part.strands_vao is not None]
         if strands and self.strands_program is not None:  # over everything, hiding nothing
-            ctx.enable(moderngl.BLEND)
-            ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
-            ctx.fbo.depth_mask = False
-            for part in strands:
-                assert part.strands_vao is not None  # filtered above
-                self._draw(part, self.strands_program, part.strands_vao)
-            ctx.fbo.depth_mask = True
-            ctx.disable(moderngl.BLEND)
+            target = ctx.fbo
+            ctx.enable(moderngl.BLEND)  # the colour blended, the target's alpha kept
+            ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE
+            target.depth_mask = False  # kept by the framebuffer: restored whatever happens
+            try:
+                for part in strands:
+                    assert part.strands_vao is not None  # filtered above
+                    self._draw(part, self.strands_program, part.strands_vao)
+            finally:
+                target.depth_mask = True
+                ctx.disable(moderngl.BLEND)
 
     def _draw(self, part: _Part, program: moderngl.Program, vao: moderngl.VertexArray) -> None:
         topo = part.topology

@@ -136,10 +136,11 @@ class WhisperRecognizer:
 
 
 def log_mel(extractor: Any, samples: np.ndarray) -> np.ndarray:
-    """faster-whisper's log-Mel features with the filter bank applied in float64: in float32
-    the product's last bits follow the BLAS library's threads and the arrays' alignment, and
-    Whisper's greedy decode of the same audio then changed by a word or two between processes
-    (the word error test's 10 and 12 in 112)."""
+    """faster-whisper's log-Mel features with the power spectrum and the filter bank in
+    float64: in float32 the product's last bits follow the BLAS library's threads and the
+    arrays' alignment, and Whisper's greedy decode of the same audio then changed by a word
+    or two between processes (the word error test's 10 and 12 in 112). Such last bits move
+    the decode either way (squared in float32 and summed in float64: 14 and 12)."""
     waveform = np.pad(np.asarray(samples, dtype=np.float32), (0, 160))
     window = np.hanning(extractor.n_fft + 1)[:-1].astype(np.float32)
     stft = extractor.stft(waveform, extractor.n_fft, extractor.hop_length, window=window, return_complex=True)

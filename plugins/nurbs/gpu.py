@@ -166,7 +166,7 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
             "transform": layout.transform_of(part),
             "shader": topo.shading,  # the program plugins/gl's GLScene draws it with
         }
-        if topo.strands:  # drawn last, blended, as GLScene draws the lashes
+        if topo.strands and channels == 4:  # drawn last, blended, as GLScene draws the lashes
             entry["strands"] = True
         if topo.texture is not None:
             entry["texture"] = blob.png(np.asarray(topo.texture))
