@@ -395,7 +395,8 @@ class GLScene:
         if strands and self.strands_program is not None:  # over everything, hiding nothing
             target = ctx.fbo
             ctx.enable(moderngl.BLEND)  # the colour blended, the target's alpha kept
-            ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE
+            # colour and alpha apart (moderngl takes four; its stub declares two)
+            ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE  # type: ignore[assignment]
             target.depth_mask = False  # kept by the framebuffer: restored whatever happens
             try:
                 for part in strands:
