@@ -39,7 +39,7 @@ class PartTopology:
     a bake sees them inside a mouth shut (every tooth enclosed alike)."""
     strands: bool = False
     """Whether its RGBA texture's alpha is strands thinner than a pixel (the lashes): a
-    renderer may blend their coverage at the edges rather than only test the alpha."""
+    renderer may draw the part blended by that alpha, as coverage, rather than test it."""
     still: bool = False
     """Whether it stands still in the world in every frame (a bust, while the head sways on
     it): a renderer may draw it once per view and keep its pixels (GLScene's still layer).

@@ -363,10 +363,11 @@ def vertex_normals(points: np.ndarray, tris: np.ndarray) -> np.ndarray:
 
 def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = None) -> HeadModel:
     kinds = {"face": "head", "scalp": "skin", "mouth": "skin"}
+    lip_front = float(ict.landmarks[OUTER_LIP, 2].max())  # the mouth's lining and meshes darken behind it
     colours = {
         "face": face_albedo(ict.landmarks),  # the brows are a mask beside it (tools/hair.py)
         "scalp": lambda p, n, u, v: np.broadcast_to(SKIN, p.shape),
-        "mouth": mouth_colour(float(ict.landmarks[OUTER_LIP, 2].max())),
+        "mouth": mouth_colour(lip_front),
     }
     sizes = {"face": 1024, "scalp": 256, "mouth": 128}
     parts = [skin_part(s, kinds[s.name], colours[s.name], sizes[s.name]) for s in skin]
@@ -382,7 +383,6 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
     parts += hair_on(skin_parts, count)
     parts.append(bust_part(neck_cloud(skin_parts)))
     meshes = {}
-    lip_front = float(ict.landmarks[OUTER_LIP, 2].max())
     for name, material, color, spec, shine in MESHES:
         part, vertices = mesh_part(ict, name, material, color, spec, shine)
         part.arrays["occlusion"] = mouth_depth_occlusion(part.control[:, 0, :], lip_front)

@@ -81,13 +81,9 @@ class _Part:
         indices = np.ascontiguousarray(part.indices, dtype=np.uint32).reshape(-1, 3)
         self.buffers: list[moderngl.Buffer] = []
         strands = part.strands and strands_program is not None and trim_program is not None
-        edge = np.zeros(len(indices), bool)
-        if texture_channels(part) == 4 and trim_program is not None:
-            edge = (
-                np.ones(len(indices), bool)
-                if strands
-                else near_trim(np.asarray(part.texture)[..., 3], np.asarray(part.uv), indices)
-            )
+        edge = np.full(len(indices), strands)  # strands: every triangle blended, none opaque
+        if texture_channels(part) == 4 and trim_program is not None and not strands:
+            edge = near_trim(np.asarray(part.texture)[..., 3], np.asarray(part.uv), indices)
         self.whole_indices, self.edge_indices = indices[~edge], indices[edge]
         self.vao = self._vao(ctx, program, indices[~edge])
         self.edge_vao = None
