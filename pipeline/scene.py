@@ -40,6 +40,10 @@ class PartTopology:
     strands: bool = False
     """Whether its RGBA texture's alpha is strands thinner than a pixel (the lashes): a
     renderer may draw the part blended by that alpha, as coverage, rather than test it."""
+    shell: bool = False
+    """Whether it lies over other parts, as hair over the scalp: a renderer draws it before
+    the other opaque parts, so that the pixels it hides fail the depth test before they are
+    shaded (a software rasterizer pays for every fragment it shades)."""
     still: bool = False
     """Whether it stands still in the world in every frame (a bust, while the head sways on
     it): a renderer may draw it once per view and keep its pixels (GLScene's still layer).

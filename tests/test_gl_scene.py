@@ -73,6 +73,19 @@ def test_strands_blend_their_coverage_over_what_lies_behind():
     assert 0 < blended[rim].max() < 0.6 * 255  # faint there, as its coverage is
 
 
+def test_a_shell_is_drawn_before_the_parts_it_covers():
+    """PartTopology.shell (hair over the scalp) goes first, whatever the parts' order: where
+    the two lie at the same depth, the depth test (less) keeps the one drawn first."""
+    mesh = sphere_mesh(ROWS, ROWS)
+    both = type(mesh)(vertices=(mesh.vertices[0], mesh.vertices[0].copy()))
+    red = uv_sphere_topology(ROWS, ROWS, color=(0.9, 0.1, 0.1))
+    blue = uv_sphere_topology(ROWS, ROWS, name="hair", color=(0.1, 0.1, 0.9))
+    plain = render((red, blue), both, background=(0, 0, 0))[32, 32]
+    shell = render((red, dataclasses.replace(blue, shell=True)), both, background=(0, 0, 0))[32, 32]
+    assert plain[0] > plain[2] + 40  # in order: the first part drawn wins the tie
+    assert shell[2] > shell[0] + 40  # the shell went first
+
+
 def test_only_triangles_near_a_cut_go_to_the_discarding_shader():
     from mimika.plugins.gl.scene import near_trim
 

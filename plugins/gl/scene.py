@@ -376,11 +376,13 @@ class GLScene:
         for program in self.programs:
             _uniform(program, "u_model").write(gl_bytes(np.asarray(mesh.model)))
         drawn = [part for part, wanted in zip(self.parts, which, strict=True) if wanted]
+        drawn.sort(key=lambda part: not part.topology.shell)  # shells first, the rest in order
         for part, vertices, wanted in zip(self.parts, mesh.vertices, which, strict=True):
             if wanted:
                 part.write(vertices)
-        # everything opaque first, then the triangles at cuts (their shader discards, so
-        # llvmpipe tests their depth late): most of them then lie behind what is drawn
+        # everything opaque first (shells before what they cover), then the triangles at cuts
+        # (their shader discards, so llvmpipe tests their depth late): most of them then lie
+        # behind what is drawn
         for part in drawn:
             if part.vao is not None:
                 self._draw(part, part.program, part.vao)

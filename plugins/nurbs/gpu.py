@@ -166,6 +166,8 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
             "transform": layout.transform_of(part),
             "shader": topo.shading,  # the program plugins/gl's GLScene draws it with
         }
+        if topo.shell:  # drawn before what it covers, as GLScene does
+            entry["shell"] = True
         if topo.strands and channels == 4:  # drawn last, blended, as GLScene draws the lashes
             entry["strands"] = True
         if topo.texture is not None:

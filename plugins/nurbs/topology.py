@@ -71,6 +71,7 @@ def part_topologies(
                 indices=indices,
                 uv=uv,
                 texture=texture,
+                shell="hair" in part.params,
                 still=bool(part.params.get("body", False)),
                 color=_rgb(part.color),
                 specular=part.specular,

@@ -199,6 +199,7 @@ export class Face {
       gl.bindVertexArray(part.vao);
     }
     part.trimmed = p.channels === 4;
+    part.shell = Boolean(p.shell);  // hair: drawn before the scalp it hides
     part.strands = Boolean(p.strands);  // the lashes: drawn last, blended, writing no depth
     part.program = part.strands ? this.drawPrograms.strands : this.drawPrograms[p.shader] || this.drawPrograms.surface;
     if (p.kind === "mesh") {
@@ -493,8 +494,8 @@ export class Face {
       }
     }
     // opaque parts first, then the trimmed ones (their shader discards), then the strands
-    // blended over everything, as the GL scene does
-    const solid = this.parts.filter((p) => !p.strands);
+    // blended over everything, as the GL scene does; shells before what they cover
+    const solid = this.parts.filter((p) => !p.strands).sort((a, b) => b.shell - a.shell);
     const order = [...solid.filter((p) => !p.trimmed), ...solid.filter((p) => p.trimmed), ...this.parts.filter((p) => p.strands)];
     for (const part of order) {
       if (part.strands) {
