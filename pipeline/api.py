@@ -75,7 +75,7 @@ if TYPE_CHECKING:  # each loaded on first use, below
     from .profile import STAGE_SECTIONS, Profile, load_profile, validate_section
     from .recording import write_recording
     from .runner import Pipeline, build_pipeline, run_offline, synthesize_all
-    from .scene import VERTEX_FLOATS, AudioTrack, Mesh, PartTopology, Scene
+    from .scene import VERTEX_FLOATS, AudioTrack, Mesh, PartTopology, Scene, near_alpha
     from .signals import Terminated, hold_signals_in, signals_deferred, terminate_cleanly
     from .sinks import PacedSink, PlacedSink, PlaybackBuffer, fade_ramp
     from .stages import (
@@ -181,6 +181,7 @@ _LAZY: dict[str, str] = {
     "Mesh": ".scene",
     "PartTopology": ".scene",
     "Scene": ".scene",
+    "near_alpha": ".scene",
     "VERTEX_FLOATS": ".scene",
     "Terminated": ".signals",
     "hold_signals_in": ".signals",
@@ -378,6 +379,7 @@ __all__ = [
     "load_transcript",
     "marker_events",
     "match_word_groups",
+    "near_alpha",
     "one_line",
     "parse_marked_text",
     "pick_format",

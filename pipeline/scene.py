@@ -15,6 +15,23 @@ VERTEX_FLOATS = 6
 """Per-frame vertex layout: position xyz, unit normal xyz, float32, interleaved."""
 
 
+def near_alpha(alpha: np.ndarray, uv: np.ndarray, indices: np.ndarray, below: int) -> np.ndarray:
+    """(T,) bool: the triangles whose texel box (grown by one texel, for bilinear reads)
+    holds a texel of `alpha` (uint8, rows from v = 1 down) under `below`: those at a trimming
+    cut (128) or, for strands, short of full coverage (255). A summed-area table counts the
+    texels of every box at once."""
+    h, w = alpha.shape
+    table = np.zeros((h + 1, w + 1), np.int64)
+    table[1:, 1:] = np.cumsum(np.cumsum(alpha < below, axis=0), axis=1)
+    tri = uv[indices]  # (T, 3, 2)
+    c0 = np.clip(np.floor(tri[..., 0].min(1) * w).astype(int) - 1, 0, w)
+    c1 = np.clip(np.ceil(tri[..., 0].max(1) * w).astype(int) + 1, 0, w)
+    r0 = np.clip(np.floor((1.0 - tri[..., 1].max(1)) * h).astype(int) - 1, 0, h)
+    r1 = np.clip(np.ceil((1.0 - tri[..., 1].min(1)) * h).astype(int) + 1, 0, h)
+    count = table[r1, c1] - table[r0, c1] - table[r1, c0] + table[r0, c0]
+    return count > 0
+
+
 @dataclass(frozen=True)
 class PartTopology:
     """One surface of the model (the head, an eye, ...), fixed for the run."""
@@ -38,8 +55,10 @@ class PartTopology:
     renderer uses instead of one it bakes: the teeth's is their depth behind the lips, since
     a bake sees them inside a mouth shut (every tooth enclosed alike)."""
     strands: bool = False
-    """Whether its RGBA texture's alpha is strands thinner than a pixel (the lashes): a
-    renderer may draw the part blended by that alpha, as coverage, rather than test it."""
+    """Whether its RGBA texture's alpha is the coverage of strands thinner than a pixel (the
+    lashes, the thinning hair at a hairline) rather than a trimming mask: a renderer may blend
+    the triangles short of full coverage by that alpha and draw the others opaque
+    (`near_alpha(..., 255)` tells them apart)."""
     shell: bool = False
     """Whether it lies over other parts, as hair over the scalp: a renderer draws it before
     the other opaque parts, so that the pixels it hides fail the depth test before they are

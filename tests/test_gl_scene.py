@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from mimika.pipeline.api import near_alpha
 from mimika.pipeline.errors import ConfigError
 from mimika.plugins.gl.camera import CameraConfig, LightConfig, LightsConfig, ViewConfig
 from mimika.plugins.gl.offscreen import Offscreen
@@ -73,6 +74,29 @@ def test_strands_blend_their_coverage_over_what_lies_behind():
     assert 0 < blended[rim].max() < 0.6 * 255  # faint there, as its coverage is
 
 
+def test_strands_at_full_coverage_are_drawn_opaque():
+    """A strands part (the hair at its hairline) where its alpha is full hides what lies
+    behind as a plain surface does, other strands too, and blends only where it thins."""
+    texture = np.full((8, 16, 4), 200, np.uint8)
+    texture[4:, :, 3] = 255  # the image's bottom rows (v near 0, the sphere's upper half): full
+    texture[:4, :, 3] = 80
+    veil = dataclasses.replace(uv_sphere_topology(ROWS, ROWS, name="hair"), texture=texture, strands=True)
+    plain = dataclasses.replace(veil, texture=texture[..., :3].copy(), strands=False)
+    lashes = np.zeros((8, 16, 4), np.uint8)
+    lashes[..., 2:] = (250, 80)  # blue strands behind the veil, in front of the head
+    inner = dataclasses.replace(uv_sphere_topology(ROWS, ROWS, name="lashes"), texture=lashes, strands=True)
+    head = uv_sphere_topology(ROWS, ROWS, color=(0.9, 0.1, 0.1))
+    mesh = sphere_mesh(ROWS, ROWS)
+    front, middle = mesh.vertices[0].copy(), mesh.vertices[0].copy()
+    front[:, :3] *= 1.2
+    middle[:, :3] *= 1.1
+    layers = type(mesh)(vertices=(front, middle, mesh.vertices[0]))
+    blended = render((veil, inner, head), layers, background=(0, 0, 0))
+    opaque = render((plain, inner, head), layers, background=(0, 0, 0))
+    assert np.abs(blended[8, 32] - opaque[8, 32]).max() <= 2  # full coverage (the cap): as the plain veil
+    assert blended[44, 32, 1] < opaque[44, 32, 1] - 30  # thin: what lies behind shows through
+
+
 def test_a_shell_is_drawn_before_the_parts_it_covers():
     """PartTopology.shell (hair over the scalp) goes first, whatever the parts' order: where
     the two lie at the same depth, the depth test (less) keeps the one drawn first."""
@@ -87,14 +111,17 @@ def test_a_shell_is_drawn_before_the_parts_it_covers():
 
 
 def test_only_triangles_near_a_cut_go_to_the_discarding_shader():
-    from mimika.plugins.gl.scene import near_trim
-
     alpha = np.full((16, 16), 255, np.uint8)
     alpha[:, :4] = 0  # u < 1/4 cut away
     alpha[:, 4] = 100  # below 1/2: trimmed too
-    uv = np.array([[0.05, 0.1], [0.2, 0.1], [0.1, 0.3], [0.6, 0.1], [0.9, 0.1], [0.7, 0.4], [0.34, 0.5]])
+    alpha[:, 12] = 200  # kept, but short of full coverage
+    uv = np.array([[0.05, 0.1], [0.2, 0.1], [0.1, 0.3], [0.6, 0.1], [0.7, 0.1], [0.65, 0.4], [0.34, 0.5]])
     triangles = np.array([[0, 1, 2], [3, 4, 5], [3, 5, 6]])
-    assert near_trim(alpha, uv, triangles).tolist() == [True, False, True]
+    assert near_alpha(alpha, uv, triangles, 128).tolist() == [True, False, True]
+    inner = np.array([[0.4, 0.1], [0.6, 0.1], [0.5, 0.3]])  # columns 6-9, grown 5-10: full
+    far = np.array([[0.8, 0.1], [0.9, 0.1], [0.85, 0.3]])  # grown, it reaches column 12
+    both = np.concatenate([inner, far])
+    assert near_alpha(alpha, both, np.array([[0, 1, 2], [3, 4, 5]]), 255).tolist() == [False, True]
 
 
 def test_a_trimmed_part_draws_the_same_split_in_two():

@@ -30,6 +30,10 @@ RISE_M = 0.03
 """Height above the hairline over which the hair grows from its edge to its full thickness."""
 FRAY_M = 0.003
 """How unevenly the strands end at the hairline."""
+FRINGE_M = 0.008
+"""How far below the hairline the longest thinning strands reach (the shortest: 40% of it)."""
+FULL_M = 0.0015
+"""How far above the hairline the hair covers the skin fully."""
 BINS_DEG = 3.0
 CURTAIN_CLEARS_Y = -0.10
 """Long hair hangs clear of the skin above this height (the ears, the jaw)."""
@@ -166,7 +170,9 @@ def shell_net(style: Style, table: np.ndarray, centre: np.ndarray) -> np.ndarray
 
 def strand_texture(style: Style, table: np.ndarray, centre: np.ndarray, seed: int = 7) -> np.ndarray:
     """RGBA (rows v from 1 down to 0, as paint_texture's): grey strands brighter at their
-    middle, alpha 1 above the hairline with a frayed edge, 0 below it."""
+    middle; alpha the strands' coverage of the skin (the part is drawn as strands): full
+    above the frayed hairline, thinning below it in wisps of uneven length to nothing, so the
+    hair does not end in a cut edge."""
     width, height = TEXTURE
     rng = np.random.default_rng(seed)
     u = (np.arange(width) + 0.5) / width
@@ -175,7 +181,10 @@ def strand_texture(style: Style, table: np.ndarray, centre: np.ndarray, seed: in
     points = shell_points(style, table, centre, uu, vv)
     fray = np.convolve(rng.random(width + 4), np.ones(5) / 5, mode="valid")  # strand ends, uneven
     above = points[..., 1] - hairline(style, np.pi - 2 * np.pi * uu) + FRAY_M * fray[None, :]
-    alpha = np.clip(0.5 + above / 0.002, 0, 1)
+    reach = FRINGE_M * (0.4 + 0.6 * np.convolve(rng.random(width + 1), np.ones(2) / 2, mode="valid"))
+    thinning = np.clip((above + reach[None, :]) / (reach[None, :] + FULL_M), 0, 1) ** 1.5
+    wisps = 0.55 + 0.45 * rng.random((height, width))  # strands, not a gradient
+    alpha = np.where(above >= FULL_M, 1.0, thinning * wisps)
     streaks = np.repeat(rng.random((1, width * 2)), height, axis=0)
     streaks = np.asarray(
         Image.fromarray(np.uint8(255 * streaks)).resize((width, height)).filter(ImageFilter.GaussianBlur(0.6))
@@ -202,7 +211,7 @@ def hair_parts(skin_points: np.ndarray, centre: np.ndarray) -> list[Part]:
             color=DEFAULT_COLOUR,
             specular=0.12,
             shininess=14.0,
-            params={"hair": style.name, "grid": [2 * n, 3 * m // 2]},
+            params={"hair": style.name, "strands": True, "grid": [2 * n, 3 * m // 2]},
         )
         parts.append(part)
     return parts

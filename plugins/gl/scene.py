@@ -16,7 +16,7 @@ import moderngl
 import numpy as np
 from PIL import Image
 
-from mimika.pipeline.api import VERTEX_FLOATS, ConfigError, Mesh, PartTopology, StageError
+from mimika.pipeline.api import VERTEX_FLOATS, ConfigError, Mesh, PartTopology, StageError, near_alpha
 
 from . import occlusion, shaders
 from .camera import CameraConfig, LightsConfig, ViewConfig, gl_bytes, projection_matrix, view_matrix
@@ -81,17 +81,20 @@ class _Part:
         indices = np.ascontiguousarray(part.indices, dtype=np.uint32).reshape(-1, 3)
         self.buffers: list[moderngl.Buffer] = []
         strands = part.strands and strands_program is not None and trim_program is not None
-        edge = np.full(len(indices), strands)  # strands: every triangle blended, none opaque
-        if texture_channels(part) == 4 and trim_program is not None and not strands:
-            edge = near_trim(np.asarray(part.texture)[..., 3], np.asarray(part.uv), indices)
+        edge = np.zeros(len(indices), bool)
+        if texture_channels(part) == 4 and trim_program is not None:
+            # strands: the triangles short of full coverage are blended, the others opaque
+            edge = near_alpha(
+                np.asarray(part.texture)[..., 3], np.asarray(part.uv), indices, 255 if strands else 128
+            )
         self.whole_indices, self.edge_indices = indices[~edge], indices[edge]
         self.vao = self._vao(ctx, program, indices[~edge])
         self.edge_vao = None
         self.strands_vao = None
-        """Strands are drawn blended, every triangle, after everything else (STRANDS_FRAGMENT)."""
+        """Strands short of full coverage are drawn blended after everything else (STRANDS_FRAGMENT)."""
         if strands:
             assert strands_program is not None  # in `strands`
-            self.strands_vao = self._vao(ctx, strands_program, indices)
+            self.strands_vao = self._vao(ctx, strands_program, indices[edge])
         elif trim_program is not None:
             self.edge_vao = self._vao(ctx, trim_program, indices[edge])
         self._written: np.ndarray | None = None
@@ -151,22 +154,6 @@ class _Part:
         ):
             if obj is not None:
                 obj.release()
-
-
-def near_trim(alpha: np.ndarray, uv: np.ndarray, indices: np.ndarray) -> np.ndarray:
-    """(T,) bool: triangles whose texel box (grown by one texel, for bilinear reads) holds a
-    trimmed texel (alpha < 1/2); the others can be drawn without the discarding shader.
-    A summed-area table counts the trimmed texels of every box at once."""
-    h, w = alpha.shape
-    table = np.zeros((h + 1, w + 1), np.int64)
-    table[1:, 1:] = np.cumsum(np.cumsum(alpha < 128, axis=0), axis=1)
-    tri = uv[indices]  # (T, 3, 2)
-    c0 = np.clip(np.floor(tri[..., 0].min(1) * w).astype(int) - 1, 0, w)
-    c1 = np.clip(np.ceil(tri[..., 0].max(1) * w).astype(int) + 1, 0, w)
-    r0 = np.clip(np.floor((1.0 - tri[..., 1].max(1)) * h).astype(int) - 1, 0, h)
-    r1 = np.clip(np.ceil((1.0 - tri[..., 1].min(1)) * h).astype(int) + 1, 0, h)
-    count = table[r1, c1] - table[r0, c1] - table[r1, c0] + table[r0, c0]
-    return count > 0
 
 
 def texture_channels(part: PartTopology) -> int:

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
-from mimika.pipeline.api import ConfigError
+from mimika.pipeline.api import ConfigError, PartTopology, near_alpha
 
 from .primitives import PIVOT, lid_net
 
@@ -124,9 +124,10 @@ def sparse_basis(b: np.ndarray, db: np.ndarray) -> np.ndarray:
     return out
 
 
-def kept_triangles(indices: np.ndarray, nu: int, nv: int) -> np.ndarray | None:
+def kept_triangles(indices: np.ndarray, nu: int, nv: int) -> tuple[np.ndarray | None, np.ndarray]:
     """A bit per triangle of the full nu x nv grid (two per cell, in grid order) for the
-    triangles `indices` keeps; None when `indices` is not a subset of that grid."""
+    triangles `indices` keeps, and those triangles in the order the page builds them from the
+    bits; (None, `indices`) when `indices` is not a subset of that grid."""
     i, j = np.meshgrid(np.arange(nu - 1), np.arange(nv - 1), indexing="ij")
     a = (i * nv + j).ravel()
     full = np.stack([np.stack([a, a + nv, a + nv + 1], 1), np.stack([a, a + nv + 1, a + 1], 1)], 1)
@@ -138,7 +139,16 @@ def kept_triangles(indices: np.ndarray, nu: int, nv: int) -> np.ndarray | None:
 
     given = np.asarray(indices, np.int64).reshape(-1, 3)
     mask = np.isin(keys(full), keys(given))
-    return np.packbits(mask, bitorder="little") if int(mask.sum()) == len(given) else None
+    if int(mask.sum()) != len(given):
+        return None, given
+    return np.packbits(mask, bitorder="little"), full[mask]
+
+
+def blended_bits(topo: PartTopology, triangles: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """For a strands part: a bit per triangle, in the page's order, for those short of full
+    coverage (blended, as GLScene blends them; the others are drawn opaque)."""
+    alpha = np.asarray(topo.texture)[..., 3]
+    return np.packbits(near_alpha(alpha, uv, triangles, 255), bitorder="little")
 
 
 def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] | None) -> bytes:
@@ -168,7 +178,8 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
         }
         if topo.shell:  # drawn before what it covers, as GLScene does
             entry["shell"] = True
-        if topo.strands and channels == 4:  # drawn last, blended, as GLScene draws the lashes
+        strands = topo.strands and channels == 4
+        if strands:  # short of full coverage blended over the rest, as GLScene draws them
             entry["strands"] = True
         if topo.texture is not None:
             entry["texture"] = blob.png(np.asarray(topo.texture))
@@ -187,6 +198,8 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
             entry["indices"] = blob.differences(topo.indices.reshape(-1))
             if topo.texture is not None:  # a textured mesh's own uv (the lash cards)
                 entry["uv"] = blob.array(topo.uv, "<f4")
+            if strands:
+                entry["blended"] = blob.array(blended_bits(topo, topo.indices.reshape(-1, 3), topo.uv), "<u1")
             parts.append(entry)
             continue
         tess = animator._tess[part.name]
@@ -208,13 +221,15 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
         indices, uv = topo.indices, topo.uv
         if drawn is not None:
             indices, uv = drawn[indices.astype(np.int64)], _grid_uv(nu, nv)
-        bits = kept_triangles(indices, nu, nv)
+        bits, triangles = kept_triangles(indices, nu, nv)
         if bits is not None:
             entry["kept"] = blob.array(bits, "<u1")
         else:
             entry["indices"] = blob.differences(indices.reshape(-1))
         if not np.array_equal(uv, _grid_uv(nu, nv)):
             entry["uv"] = blob.array(uv, "<f4")
+        if strands:
+            entry["blended"] = blob.array(blended_bits(topo, triangles, uv), "<u1")
         if slot in welds:
             _, other, weld = welds[slot]
             entry["weld"] = {

@@ -72,6 +72,7 @@ def part_topologies(
                 uv=uv,
                 texture=texture,
                 shell="hair" in part.params,
+                strands=bool(part.params.get("strands", False)),
                 still=bool(part.params.get("body", False)),
                 color=_rgb(part.color),
                 specular=part.specular,

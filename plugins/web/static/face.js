@@ -213,7 +213,7 @@ export class Face {
         if (uv >= 0) gl.vertexAttrib2f(uv, 0, 0);
       }
       this.occlusion(part, p, part.base.length / 3, attribute);
-      this.indices(part, model.array(p.indices));
+      this.indices(part, this.opaqueFirst(part, p, model.array(p.indices)));
       this.parts.push(part);
       return;
     }
@@ -265,6 +265,7 @@ export class Face {
       }
       indices = new Uint32Array(list);
     } else indices = model.array(p.indices);
+    indices = this.opaqueFirst(part, p, indices);
     // only the grid vertices the triangles use are evaluated (an adaptive part draws a
     // fraction of its grid): `used` lists them, and the triangles are renumbered into it
     const used = this.usedVertices(indices, full), count = used.length;
@@ -337,6 +338,20 @@ export class Face {
     for (let v = 0; v < count; v++) if (slot[v] > 0) { slot[v] = used.length; used.push(v); }
     for (let k = 0; k < indices.length; k++) indices[k] = slot[indices[k]];
     return used;
+  }
+
+  // a strands part's triangles at full coverage first (drawn opaque), then those it blends
+  // (p.blended: a bit each); without the bits every triangle is blended
+  opaqueFirst(part, p, indices) {
+    part.opaqueCount = 0;
+    if (!part.strands || !p.blended) return indices;
+    const bits = this.model.array(p.blended), opaque = [], blended = [];
+    for (let t = 0; t < indices.length / 3; t++) {
+      const into = bits[t >> 3] >> (t & 7) & 1 ? blended : opaque;
+      into.push(indices[3 * t], indices[3 * t + 1], indices[3 * t + 2]);
+    }
+    part.opaqueCount = opaque.length;
+    return new Uint32Array([...opaque, ...blended]);
   }
 
   indices(part, indices) {
@@ -494,11 +509,17 @@ export class Face {
       }
     }
     // opaque parts first, then the trimmed ones (their shader discards), then the strands
-    // blended over everything, as the GL scene does; shells before what they cover
-    const solid = this.parts.filter((p) => !p.strands).sort((a, b) => b.shell - a.shell);
-    const order = [...solid.filter((p) => !p.trimmed), ...solid.filter((p) => p.trimmed), ...this.parts.filter((p) => p.strands)];
-    for (const part of order) {
-      if (part.strands) {
+    // short of full coverage blended over everything, as the GL scene does; shells before
+    // what they cover. A draw: [part, first index, index count, blended]
+    const solid = this.parts.filter((p) => !p.strands || p.opaqueCount).sort((a, b) => b.shell - a.shell);
+    const opaque = (p) => [p, 0, p.strands ? p.opaqueCount : p.indexCount, false];
+    const draws = [
+      ...solid.filter((p) => !p.trimmed).map(opaque),
+      ...solid.filter((p) => p.trimmed).map(opaque),
+      ...this.parts.filter((p) => p.strands && p.indexCount > p.opaqueCount).map((p) => [p, p.opaqueCount, p.indexCount - p.opaqueCount, true]),
+    ];
+    for (const [part, first, count, blended] of draws) {
+      if (blended) {
         gl.enable(gl.BLEND);
         gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
         gl.depthMask(false);
@@ -521,7 +542,7 @@ export class Face {
         gl.uniform1i(u.u_textured, 0);
         gl.uniform1i(u.u_texture, 0);
       }
-      gl.drawElements(gl.TRIANGLES, part.indexCount, gl.UNSIGNED_INT, 0);
+      gl.drawElements(gl.TRIANGLES, count, gl.UNSIGNED_INT, 4 * first);
     }
     gl.disable(gl.BLEND);
     gl.depthMask(true);
