@@ -157,7 +157,8 @@ class _Part:
 
 
 def texture_channels(part: PartTopology) -> int:
-    """4 for an RGBA texture (its alpha a trimming mask), else 3 (or 0 without a texture)."""
+    """4 for an RGBA texture (its alpha a trimming mask, or a strands part's coverage), else 3
+    (or 0 without a texture)."""
     if part.texture is None:
         return 0
     return 4 if np.shape(part.texture)[-1] == 4 else 3

@@ -103,10 +103,10 @@ STRANDS_FRAGMENT = (
     "#version 330\n"
     + LIT_FRAGMENT_INPUTS
     + """
-// Strands thinner than a pixel (PartTopology.strands: the lashes), blended over what is
-// drawn: the mip level's alpha is how much of the pixel they cover (raised by half: the
-// strands' colour is dark and a lash line reads bolder than its hairs). Alpha-tested, as
-// trimmed surfaces are, they broke into scattered dots.
+// Strands thinner than a pixel (PartTopology.strands: the lashes, the hair where it thins at
+// its hairline), blended over what is drawn: the mip level's alpha is how much of the pixel
+// they cover (raised by half: the strands' colour is dark and a lash line reads bolder than
+// its hairs). Alpha-tested, as trimmed surfaces are, they broke into scattered dots.
 void main() {
     vec4 texel = texture(u_texture, v_uv);
     float cover = min(1.0, 1.5 * texel.a);

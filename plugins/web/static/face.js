@@ -200,7 +200,7 @@ export class Face {
     }
     part.trimmed = p.channels === 4;
     part.shell = Boolean(p.shell);  // hair: drawn before the scalp it hides
-    part.strands = Boolean(p.strands);  // the lashes: drawn last, blended, writing no depth
+    part.strands = Boolean(p.strands);  // the lashes, the hairline: short of full coverage blended last, writing no depth
     part.program = part.strands ? this.drawPrograms.strands : this.drawPrograms[p.shader] || this.drawPrograms.surface;
     if (p.kind === "mesh") {
       part.base = model.array(p.positions);
