@@ -203,7 +203,7 @@ def test_the_lashes_are_strands_on_icts_cards_that_close_with_the_lids() -> None
     assert 0.03 < (topo.texture[..., 3] > 127).mean() < 0.4
     assert len(topo.indices) == len(part.arrays["triangles"])
     strands = kept_vertices(a, a.mesh_at(0.0).vertices, "lashes")
-    assert len(strands) > 100
+    assert len(strands) > 0.1 * topo.vertex_count  # a tenth of the cards' vertices lie on a strand
     rest = a.mesh_at(0.0).vertices[slot][:, :3]
     a.bind(pose_track({"blink": 1.0}))
     shut = a.mesh_at(SETTLE_S).vertices[slot][:, :3]

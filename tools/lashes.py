@@ -28,6 +28,8 @@ LOWER = (14, (0.35, 0.7), 1.6)
 """Per card (three layers along each lid): strands, their reach as shares of the card, and
 their width at the root in texels (a texel is about 0.12 mm of lid); the lower lashes are
 fewer, shorter and finer, as a person's are."""
+CORNER_REACH = 0.35
+"""A strand's reach at a card's ends, as a share of its reach mid-card."""
 TIP_WIDTH_PX = 0.8
 CARD_ROWS = 6
 """ICT's cards are 19 x 6 vertices: 6 rows from the lid to the tips, 19 columns along it."""
@@ -70,8 +72,13 @@ def strand_texture(
         (u0, v0), (u1, v1) = uv[card].min(0), uv[card].max(0)
         strands, (shortest, longest), root_width = UPPER if on_top else LOWER
         for _ in range(strands):
-            u = rng.uniform(u0 + 0.01 * (u1 - u0), u1 - 0.01 * (u1 - u0))
-            reach = rng.uniform(shortest, longest)
+            along = rng.uniform(0.01, 0.99)
+            u = u0 + along * (u1 - u0)
+            # shorter towards the card's ends: at the lid's corners a card runs on past the
+            # eye, and lashes of full length there splayed out as loose wisps
+            reach = rng.uniform(shortest, longest) * (
+                CORNER_REACH + (1 - CORNER_REACH) * np.sin(np.pi * along) ** 0.5
+            )
             bend = rng.normal(0.0, 0.015)
             points = []
             steps = 8
