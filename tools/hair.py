@@ -125,6 +125,20 @@ def hairline(style: Style, azimuth: np.ndarray) -> np.ndarray:
     return np.interp(degrees, *zip(*style.hairline, strict=True))
 
 
+def from_hairline(style: Style, azimuth: np.ndarray, height: np.ndarray, across: np.ndarray) -> np.ndarray:
+    """Distance over the head from each point (azimuth, height, horizontal radius) to the
+    nearest point of the hairline, round the head as well as up: where the hairline runs
+    steeply (the temples), the hair beside it is as thin as the hair above a level one; a
+    thickness by height alone stood a thick slab off the temple, open to the background."""
+    samples = np.radians(np.arange(-180.0, 180.0, 1.0))
+    line = hairline(style, samples)
+    nearest = np.full(np.shape(azimuth), np.inf)
+    for a, h in zip(samples, line, strict=True):
+        turn = np.angle(np.exp(1j * (azimuth - a)))  # wrapped to (-pi, pi]
+        nearest = np.minimum(nearest, np.hypot(across * turn, height - h))
+    return nearest
+
+
 def shell_points(
     style: Style, table: np.ndarray, centre: np.ndarray, u: np.ndarray, v: np.ndarray
 ) -> np.ndarray:
@@ -134,8 +148,10 @@ def shell_points(
     polar = np.radians(style.reach_deg) * v
     direction = _direction(azimuth, polar)
     skin = _lookup(table, azimuth, polar)
-    above = centre[1] + skin * direction[..., 1] - hairline(style, azimuth)
-    radius = skin + style.edge_m + (style.crown_m - style.edge_m) * smoothstep(0.0, RISE_M, above)
+    height = centre[1] + skin * direction[..., 1]
+    across = skin * np.sin(polar)  # the horizontal radius there: arc length per radian of azimuth
+    inside = np.where(height > hairline(style, azimuth), from_hairline(style, azimuth, height, across), 0.0)
+    radius = skin + style.edge_m + (style.crown_m - style.edge_m) * smoothstep(0.0, RISE_M, inside)
     if style.curtain_from_deg < 180:  # below it, hang straight, clear of the ears and the jaw
         start = np.radians(style.curtain_from_deg)
         reach = _reach(table, centre, start) + style.crown_m * 0.6
