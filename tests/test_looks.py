@@ -75,7 +75,8 @@ def test_the_hair_lies_outside_the_skin_above_its_hairline_for_a_drawn_identity(
             r_hair, r_skin = np.linalg.norm(hair, axis=1), np.linalg.norm(skin, axis=1)
             close = (hair / r_hair[:, None]) @ (skin / r_skin[:, None]).T > np.cos(np.radians(1))
             gap = r_hair - np.where(close, r_skin[None, :], 0).max(axis=1)
-            assert np.percentile(gap, 1) > -0.5e-3 and gap.min() > -2e-3, (identity, style, gap.min())
+            # nowhere through it: the skin once showed as a bare patch over the long style's hairline
+            assert np.percentile(gap, 1) > 1e-3 and gap.min() > 0, (identity, style, gap.min())
             shells = [topo.name for topo in a.topology() if topo.shell]
             assert shells == [f"hair_{style}"]  # drawn before the scalp it hides
 
