@@ -75,7 +75,8 @@ class PartTopology:
     @property
     def shading(self) -> str:
         """Which fragment shader draws it, one rule for every renderer (GL and the page):
-        "trimmed" where its RGBA texture's alpha trims it, "eye" for an eyeball (named eye*:
+        "trimmed" where it has an RGBA texture (its alpha trims it, or for strands is their
+        coverage), "eye" for an eyeball (named eye*:
         the cornea's highlight per fragment), "tooth" for the teeth (lit per fragment: their
         decimated mesh speckled lit per vertex), else "surface"."""
         if self.texture is not None and np.shape(self.texture)[-1] == 4:

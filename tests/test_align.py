@@ -351,6 +351,7 @@ def test_render_speaks_a_recording_in_one_step(mimika, tmp_path, spoken):
     assert f"{truth.samples.size / truth.rate:.2f} s" in result.stdout + result.stderr
 
 
+@pytest.mark.timeout(120)  # 9 s on a quiet machine; over 30 s with its cores shared three ways
 def test_a_recording_pocketsphinx_cannot_align_falls_back_to_espeak_dtw():
     """PocketSphinx finds no path through two minutes in one piece; espeak+DTW times it."""
     import yaml

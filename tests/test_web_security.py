@@ -11,6 +11,7 @@ import http.client
 import http.server
 import socket
 import threading
+import time
 from urllib.parse import urlsplit
 
 import pytest
@@ -172,12 +173,24 @@ def test_a_second_visit_revalidates_instead_of_downloading_the_model(server) -> 
     assert get(server.url, "/model.bin", {"If-None-Match": '"some-other-version"'})[0] == 200
 
 
+def get_look(url: str, path: str, headers: dict[str, str] | None = None) -> tuple[int, bytes, dict[str, str]]:
+    """`get`, asking again after a 503 as the page does (mimika-face.js): a look still being
+    built after LOOK_WAIT_S (a busy machine) is "retry", and the build goes on meanwhile."""
+    for _ in range(10):
+        status, body, answer = get(url, path, headers)
+        if status != 503:
+            break
+        time.sleep(float(answer.get("Retry-After", 2)))
+    return status, body, answer
+
+
+@pytest.mark.timeout(120)  # a look's build takes seconds, more on a busy machine
 def test_the_model_in_another_look_is_served_and_a_look_not_offered_is_refused(server) -> None:
     """`/model.bin?hair=none` (the page's Hair picker): another model, revalidated like the
     profile's; a look the animator does not offer is a one-line 400, another site's page may
     not set one building, and no other method builds one."""
     plain = get(server.url, "/model.bin")[2]["ETag"]
-    status, body, headers = get(server.url, "/model.bin?hair=none")
+    status, body, headers = get_look(server.url, "/model.bin?hair=none")
     assert status == 200 and body[:4] == b"MIMK" and headers["ETag"] != plain
     assert len(body) < len(get(server.url, "/model.bin")[1]), "no hair: a smaller model"
     assert get(server.url, "/model.bin?hair=none", {"If-None-Match": headers["ETag"]})[0] == 304

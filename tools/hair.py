@@ -1,5 +1,6 @@
 """Hair for the fitted head (issue 26): one NURBS shell per style over the skull, its hairline
-and strands in an RGBA texture whose alpha trims it, as the skin's does.
+and strands in an RGBA texture whose alpha is the strands' coverage (the part is drawn as
+strands: opaque where the coverage is full, blended where the hair thins at its hairline).
 
 A shell is a bicubic surface closed round the head (u: azimuth, seen from above clockwise so
 that its normal points out) from a pole on the crown (v = 0) down to the style's lowest

@@ -60,7 +60,9 @@ class _Part:
 
     A part with a trimming mask (RGBA texture) is split in two draws: the triangles whose
     texels are all kept go with the plain program (early depth test), only those near a
-    cut with the discarding one (`trim_program`)."""
+    cut with the discarding one (`trim_program`). A strands part's alpha is coverage: its
+    fully covered triangles go with the plain program, the others with the blending one
+    (`strands_program`), drawn after everything else."""
 
     def __init__(
         self,

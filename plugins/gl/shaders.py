@@ -116,7 +116,8 @@ void main() {
 }
 """
 )
-"""The lashes' shading (GLScene draws it last, blended, writing no depth)."""
+"""The shading of strands short of full coverage, the lashes and the hairline (GLScene draws
+them last, blended, writing no depth)."""
 
 TOOTH_FRAGMENT = """
 #version 330

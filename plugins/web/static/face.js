@@ -516,7 +516,8 @@ export class Face {
     const draws = [
       ...solid.filter((p) => !p.trimmed).map(opaque),
       ...solid.filter((p) => p.trimmed).map(opaque),
-      ...this.parts.filter((p) => p.strands && p.indexCount > p.opaqueCount).map((p) => [p, p.opaqueCount, p.indexCount - p.opaqueCount, true]),
+      ...this.parts.filter((p) => p.strands && p.indexCount > p.opaqueCount).sort((a, b) => b.shell - a.shell)
+        .map((p) => [p, p.opaqueCount, p.indexCount - p.opaqueCount, true]),
     ];
     for (const [part, first, count, blended] of draws) {
       if (blended) {
