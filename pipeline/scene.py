@@ -76,9 +76,9 @@ class PartTopology:
     def shading(self) -> str:
         """Which fragment shader draws it, one rule for every renderer (GL and the page):
         "trimmed" where it has an RGBA texture (its alpha trims it, or for strands is their
-        coverage), "eye" for an eyeball (named eye*:
-        the cornea's highlight per fragment), "tooth" for the teeth (lit per fragment: their
-        decimated mesh speckled lit per vertex), else "surface"."""
+        coverage), "eye" for an eyeball (named eye*: the cornea's highlight per fragment),
+        "tooth" for the teeth (lit per fragment: their decimated mesh speckled lit per
+        vertex), else "surface"."""
         if self.texture is not None and np.shape(self.texture)[-1] == 4:
             return "trimmed"
         if self.name.startswith("eye"):

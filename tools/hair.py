@@ -28,7 +28,8 @@ NET = (28, 16)
 TEXTURE = (512, 256)
 """Texels round the head (u) and down (v)."""
 RISE_M = 0.03
-"""Height above the hairline over which the hair grows from its edge to its full thickness."""
+"""Distance from the hairline (over the head, round it as well as up: from_hairline) over
+which the hair grows from its edge to its full thickness."""
 FRAY_M = 0.003
 """How unevenly the strands end at the hairline."""
 FRINGE_M = 0.008

@@ -341,9 +341,10 @@ export class Face {
   }
 
   // a strands part's triangles at full coverage first (drawn opaque), then those it blends
-  // (p.blended: a bit each); without the bits every triangle is blended
+  // (p.blended: a bit each); without the bits every triangle is blended. `opaqueCount`: the
+  // indices drawn opaque (every one of another part's)
   opaqueFirst(part, p, indices) {
-    part.opaqueCount = 0;
+    part.opaqueCount = part.strands ? 0 : indices.length;
     if (!part.strands || !p.blended) return indices;
     const bits = this.model.array(p.blended), opaque = [], blended = [];
     for (let t = 0; t < indices.length / 3; t++) {
@@ -511,12 +512,13 @@ export class Face {
     // opaque parts first, then the trimmed ones (their shader discards), then the strands
     // short of full coverage blended over everything, as the GL scene does; shells before
     // what they cover. A draw: [part, first index, index count, blended]
-    const solid = this.parts.filter((p) => !p.strands || p.opaqueCount).sort((a, b) => b.shell - a.shell);
-    const opaque = (p) => [p, 0, p.strands ? p.opaqueCount : p.indexCount, false];
+    const shellsFirst = (a, b) => b.shell - a.shell;
+    const solid = this.parts.filter((p) => p.opaqueCount).sort(shellsFirst);
+    const opaque = (p) => [p, 0, p.opaqueCount, false];
     const draws = [
       ...solid.filter((p) => !p.trimmed).map(opaque),
       ...solid.filter((p) => p.trimmed).map(opaque),
-      ...this.parts.filter((p) => p.strands && p.indexCount > p.opaqueCount).sort((a, b) => b.shell - a.shell)
+      ...this.parts.filter((p) => p.indexCount > p.opaqueCount).sort(shellsFirst)
         .map((p) => [p, p.opaqueCount, p.indexCount - p.opaqueCount, true]),
     ];
     for (const [part, first, count, blended] of draws) {
