@@ -98,7 +98,11 @@ def test_speaking_over_mimika_interrupts_it(mic, tmp_path):
     barge = session.listener.barge_ins[0]
     finished = next(e for e in session.events if isinstance(e, UtteranceFinished))
     assert finished.state == "cancelled", "the reply was not interrupted"
-    after_onset = [round(b.onset - onset, 2) for b in session.listener.barge_ins]
+    # one barge-in over the story; one raised after the first transcript is over Mimika's reply
+    # to it (the recognizer ended the utterance at a pause and the user went on speaking)
+    first_final = session.finals[0].mono if session.finals else float("inf")
+    over_story = [b for b in session.listener.barge_ins if b.mono < first_final]
+    after_onset = [round(b.onset - onset, 2) for b in over_story]
     assert len(after_onset) == 1, (
         f"barge-ins at {after_onset} s from the user's onset (speech ends at {end - onset:.2f} s); "
         f"chat {session.lines}; events {[(type(e).__name__, round(e.time, 2)) for e in session.events if hasattr(e, 'time')]}"

@@ -526,7 +526,10 @@ export class MimikaFace extends EventTarget {
         record.startsAfter = done.from / audio.rate - record.contextNow;
         record.heardSilentAfter = done.end / audio.rate - record.contextHeard;
       };
-      audio.send({type: "fade", length: Math.ceil(FADE_SECONDS * audio.rate)});
+      // silent FADE_SECONDS after the message reached the page, however late the audio
+      // thread gets it (worklet.js shortens the ramp by the delay)
+      const length = Math.ceil(FADE_SECONDS * audio.rate);
+      audio.send({type: "fade", length, until: Math.round(record.contextNow * audio.rate) + length});
     }
     if (heard !== null) this.frames.dropAfter(heard);
   }

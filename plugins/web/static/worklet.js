@@ -13,6 +13,7 @@
 
 const RESYNC_MARGIN = 0.05;  // seconds of room a resync from silence leaves for the next chunks
 const SLACK_SECONDS = 2;
+const MIN_FADE_SECONDS = 0.005;  // an interrupt's shortest ramp to silence
 
 class MimikaPlayer extends AudioWorkletProcessor {
   constructor() {
@@ -52,11 +53,16 @@ class MimikaPlayer extends AudioWorkletProcessor {
       this.offset = message.offset;
       this.keepLate();
     } else if (message.type === "fade") {
-      // fade from what is playing now over `length` samples, drop what is queued after it
+      // fade from what is playing now, drop what is queued after it. The ramp ends at the
+      // context frame the page asked for (`until`), however late a busy main thread got the
+      // message here, and is never shorter than MIN_FADE_SECONDS (a click)
       const now = currentFrame + (this.offset ?? 0);
       const from = Math.max(now, message.from ?? now);
-      this.fade = {from, length: message.length};
-      this.silentFrom = from + message.length;
+      const shortest = Math.round(MIN_FADE_SECONDS * sampleRate);
+      const asked = message.until === undefined ? message.length : message.until + (this.offset ?? 0) - from;
+      const length = Math.max(shortest, Math.min(message.length, asked));
+      this.fade = {from, length};
+      this.silentFrom = from + length;
       this.chunks = this.chunks.filter((c) => c.start < this.silentFrom);
       // where the fade starts and ends as context frames (the page measures what is heard)
       this.port.postMessage({kind: "faded", frame: currentFrame, from: from - (this.offset ?? 0),
