@@ -63,6 +63,10 @@ class PartTopology:
     """Whether it lies over other parts, as hair over the scalp: a renderer draws it before
     the other opaque parts, so that the pixels it hides fail the depth test before they are
     shaded (a software rasterizer pays for every fragment it shades)."""
+    two_sided: bool = False
+    """Whether its inside shows (a long style's curtain of hair, seen past the cheeks from the
+    front): a renderer that culls back faces draws them too, after the opaque parts, lit from
+    the inside and shaded by the surface round it (the shaders' u_inside)."""
     still: bool = False
     """Whether it stands still in the world in every frame (a bust, while the head sways on
     it): a renderer may draw it once per view and keep its pixels (GLScene's still layer).

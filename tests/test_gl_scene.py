@@ -51,6 +51,21 @@ def test_an_rgba_texture_trims_the_part_where_its_alpha_is_zero():
     assert image[44, 32].max() <= 3  # the trimmed half shows the background (culled inside)
 
 
+def test_a_two_sided_part_shows_its_inside_lit_from_within():
+    """Through a cut, a two-sided part (PartTopology.two_sided: a long style's curtain) shows
+    its far inside where a one-sided one shows the background, shaded by the surface round it
+    (darker than the outside facing the same way)."""
+    texture = np.full((8, 16, 4), 200, np.uint8)
+    texture[:, 4:12, 3] = 0  # the half that faces the camera cut away
+    sphere = dataclasses.replace(uv_sphere_topology(ROWS, ROWS), texture=texture[..., :3].copy())
+    part = dataclasses.replace(sphere, texture=texture, two_sided=True)
+    inside = render((part,), background=(0, 0, 0))[32, 22:43].sum(-1)
+    one_sided = render((dataclasses.replace(part, two_sided=False),), background=(0, 0, 0))[32, 22:43]
+    outside = render((sphere,), background=(0, 0, 0))[32, 22:43].sum(-1)
+    assert one_sided.max() <= 3 and inside.min() > 150  # the inside shows through the cut
+    assert (inside < outside - 100).all(), (inside, outside)
+
+
 def test_strands_blend_their_coverage_over_what_lies_behind():
     """PartTopology.strands (the lashes): alpha is how much of a pixel the strands cover, blended
     over the parts behind (drawn first whatever the order) and hiding none of them; a trimmed

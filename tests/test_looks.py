@@ -79,6 +79,9 @@ def test_the_hair_lies_outside_the_skin_above_its_hairline_for_a_drawn_identity(
             assert np.percentile(gap, 1) > 1e-3 and gap.min() > 0, (identity, style, gap.min())
             shells = [topo.name for topo in a.topology() if topo.shell]
             assert shells == [f"hair_{style}"]  # drawn before the scalp it hides
+            # the long curtain's inside shows past the cheeks, the collar's past the neck
+            two_sided = [topo.name for topo in a.topology() if topo.two_sided]
+            assert two_sided == (["hair_long"] if style == "long" else []) + ["bust"], two_sided
 
 
 def test_hair_colour_and_skin_tone_recolour_the_textures(model) -> None:

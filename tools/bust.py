@@ -6,7 +6,8 @@ little wider than the widest neck of the identities (the skin, cut at NECK_CUT, 
 it), then the shoulders widen into a rounded-square section down to the chest. It is a part
 of kind "static" with params {"body": true}: the animator keeps it still while the head
 sways and turns on the neck inside the collar (plugins/nurbs/animator.py), and the web page
-draws it without the head's matrix.
+draws it without the head's matrix. It is two-sided: past the neck, the collar's far side
+shows its inside, where a one-sided surface showed the background through.
 """
 
 from __future__ import annotations
@@ -113,5 +114,5 @@ def bust_part(neck_points: np.ndarray) -> Part:
         color=GARMENT,
         specular=0.05,
         shininess=8.0,
-        params={"body": True, "grid": [2 * n, 2 * m]},
+        params={"body": True, "two_sided": True, "grid": [2 * n, 2 * m]},
     )

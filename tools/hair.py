@@ -6,7 +6,8 @@ A shell is a bicubic surface closed round the head (u: azimuth, seen from above 
 that its normal points out) from a pole on the crown (v = 0) down to the style's lowest
 reach. It lies at the skin plus the style's thickness along rays from the skull's centre,
 where the skull is star-shaped, so the fit has no folds; a long style hangs as a curtain of
-the horizontal radius it had at the ears. The texture's RGB is a grey strand pattern: the
+the horizontal radius it had at the ears, two-sided (past the cheeks, a front view sees the
+inside of the hair behind the head). The texture's RGB is a grey strand pattern: the
 animator multiplies it by the hair colour (animator.hair_color), so one model serves every
 colour. Styles are parts of kind "static" with params {"hair": style}; the animator keeps the
 one animator.hair names (plugins/nurbs/hair.py).
@@ -229,7 +230,12 @@ def hair_parts(skin_points: np.ndarray, centre: np.ndarray) -> list[Part]:
             color=DEFAULT_COLOUR,
             specular=0.12,
             shininess=14.0,
-            params={"hair": style.name, "strands": True, "grid": [2 * n, 3 * m // 2]},
+            params={
+                "hair": style.name,
+                "strands": True,
+                "two_sided": style.curtain_from_deg < 180,  # the curtain's inside shows past the cheeks
+                "grid": [2 * n, 3 * m // 2],
+            },
         )
         parts.append(part)
     return parts

@@ -379,6 +379,10 @@ class GLScene:
         for part in drawn:
             if part.edge_vao is not None and part.trim_program is not None:
                 self._draw(part, part.trim_program, part.edge_vao)
+        # insides where they show: after what hides most of them, so those pixels fail the
+        # depth test before they are shaded
+        insides = [part for part in drawn if part.topology.two_sided] if self.config.cull_back_faces else []
+        self._draw_insides(insides, blended=False)
         strands = [part for part in drawn if part.strands_vao is not None]
         if strands and self.strands_program is not None:  # over everything, hiding nothing
             target = ctx.fbo
@@ -387,6 +391,7 @@ class GLScene:
             ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE  # type: ignore[assignment]
             target.depth_mask = False  # kept by the framebuffer: restored whatever happens
             try:
+                self._draw_insides([part for part in strands if part in insides], blended=True)
                 for part in strands:
                     assert part.strands_vao is not None  # filtered above
                     self._draw(part, self.strands_program, part.strands_vao)
@@ -394,8 +399,30 @@ class GLScene:
                 target.depth_mask = True
                 ctx.disable(moderngl.BLEND)
 
-    def _draw(self, part: _Part, program: moderngl.Program, vao: moderngl.VertexArray) -> None:
+    def _draw_insides(self, parts: list[_Part], blended: bool) -> None:
+        """The back faces of two-sided parts (PartTopology.two_sided), lit from the inside:
+        their opaque and trimmed triangles, or (`blended`) their strands short of full cover."""
+        if not parts:
+            return
+        self.ctx.cull_face = "front"
+        try:
+            for part in parts:
+                draws = (
+                    [(self.strands_program, part.strands_vao)]
+                    if blended
+                    else [(part.program, part.vao), (part.trim_program, part.edge_vao)]
+                )
+                for program, vao in draws:
+                    if program is not None and vao is not None:
+                        self._draw(part, program, vao, inside=True)
+        finally:
+            self.ctx.cull_face = "back"
+
+    def _draw(
+        self, part: _Part, program: moderngl.Program, vao: moderngl.VertexArray, inside: bool = False
+    ) -> None:
         topo = part.topology
+        _uniform(program, "u_inside").value = 1.0 if inside else 0.0
         _uniform(program, "u_specular").value = topo.specular
         _uniform(program, "u_shininess").value = topo.shininess
         if part.texture is not None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 SURFACE_VERTEX = """
 #version 330
+const float INSIDE_SHADE = 0.6;  // how much of the open sky a two-sided part's inside loses
 uniform mat4 u_model;
 uniform mat4 u_view;
 uniform mat4 u_proj;
@@ -28,6 +29,7 @@ uniform vec3 u_fill_color;
 uniform vec3 u_rim_dir;
 uniform vec3 u_rim_color;
 uniform float u_ambient;
+uniform float u_inside;  // 1 drawing a two-sided part's back faces (PartTopology.two_sided)
 in vec3 in_position;
 in vec3 in_normal;
 in vec2 in_uv;
@@ -40,9 +42,11 @@ out vec3 v_specular;  // linear light added over it
 out float v_open;  // 1 - the baked occlusion, as the light takes it (the teeth light per fragment)
 void main() {
     vec4 view_pos = u_view * (u_model * vec4(in_position, 1.0));
-    vec3 n = normalize(mat3(u_view) * (mat3(u_model) * in_normal));
+    // a back face is lit from the inside, shaded by the surface round it (the bake sees the outside)
+    vec3 n = normalize(mat3(u_view) * (mat3(u_model) * in_normal)) * (1.0 - 2.0 * u_inside);
     vec3 v = normalize(-view_pos.xyz);
-    float open = 1.0 - clamp(in_occlusion, 0.0, 0.75);  // a mouth baked shut still shows its teeth open
+    // a mouth baked shut still shows its teeth open
+    float open = (1.0 - clamp(in_occlusion, 0.0, 0.75)) * (1.0 - INSIDE_SHADE * u_inside);
     const vec3 wrap = vec3(0.3, 0.14, 0.1);  // diffuse wraps past the terminator, red furthest
     vec3 key = clamp((vec3(dot(n, u_key_dir)) + wrap) / (1.0 + wrap), 0.0, 1.0);
     float fill = max(dot(n, u_fill_dir), 0.0);

@@ -178,6 +178,8 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
         }
         if topo.shell:  # drawn before what it covers, as GLScene does
             entry["shell"] = True
+        if topo.two_sided:  # its back faces drawn too, lit from the inside
+            entry["two_sided"] = True
         strands = topo.strands and channels == 4
         if strands:  # short of full coverage blended over the rest, as GLScene draws them
             entry["strands"] = True

@@ -201,6 +201,7 @@ export class Face {
     part.trimmed = p.channels === 4;
     part.shell = Boolean(p.shell);  // hair: drawn before the scalp it hides
     part.strands = Boolean(p.strands);  // the lashes, the hairline: short of full coverage blended last, writing no depth
+    part.twoSided = Boolean(p.two_sided);  // a long style's curtain, the collar: their insides show
     part.program = part.strands ? this.drawPrograms.strands : this.drawPrograms[p.shader] || this.drawPrograms.surface;
     if (p.kind === "mesh") {
       part.base = model.array(p.positions);
@@ -509,27 +510,33 @@ export class Face {
         if (Array.isArray(value)) gl.uniform3fv(u[name], value); else gl.uniform1f(u[name], value);
       }
     }
-    // opaque parts first, then the trimmed ones (their shader discards), then the strands
-    // short of full coverage blended over everything, as the GL scene does; shells before
-    // what they cover. A draw: [part, first index, index count, blended]
+    // opaque parts first, then the trimmed ones (their shader discards), then the insides of
+    // two-sided parts (back faces, lit from the inside), then the strands short of full
+    // coverage blended over everything (an inside before its outside), as the GL scene does;
+    // shells before what they cover. A draw: [part, first index, index count, blended, inside]
     const shellsFirst = (a, b) => b.shell - a.shell;
     const solid = this.parts.filter((p) => p.opaqueCount).sort(shellsFirst);
-    const opaque = (p) => [p, 0, p.opaqueCount, false];
+    const opaque = (inside) => (p) => [p, 0, p.opaqueCount, false, inside];
+    const thin = this.parts.filter((p) => p.indexCount > p.opaqueCount).sort(shellsFirst);
+    const blend = (inside) => (p) => [p, p.opaqueCount, p.indexCount - p.opaqueCount, true, inside];
+    const insides = (parts) => (view.cull_back_faces ? parts.filter((p) => p.twoSided) : []);
     const draws = [
-      ...solid.filter((p) => !p.trimmed).map(opaque),
-      ...solid.filter((p) => p.trimmed).map(opaque),
-      ...this.parts.filter((p) => p.indexCount > p.opaqueCount).sort(shellsFirst)
-        .map((p) => [p, p.opaqueCount, p.indexCount - p.opaqueCount, true]),
+      ...solid.filter((p) => !p.trimmed).map(opaque(false)),
+      ...solid.filter((p) => p.trimmed).map(opaque(false)),
+      ...insides(solid).map(opaque(true)),
+      ...thin.flatMap((p) => [...insides([p]).map(blend(true)), blend(false)(p)]),
     ];
-    for (const [part, first, count, blended] of draws) {
+    for (const [part, first, count, blended, inside] of draws) {
       if (blended) {
         gl.enable(gl.BLEND);
         gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
         gl.depthMask(false);
       }
+      gl.cullFace(inside ? gl.FRONT : gl.BACK);
       const program = part.program, u = program.uniforms;
       gl.useProgram(program);
       gl.bindVertexArray(part.vao);
+      gl.uniform1f(u.u_inside, inside ? 1 : 0);
       gl.uniform1f(u.u_specular, part.spec.specular);
       gl.uniform1f(u.u_shininess, part.spec.shininess);
       gl.uniform3fv(u.u_color, part.spec.color);
@@ -549,13 +556,14 @@ export class Face {
     }
     gl.disable(gl.BLEND);
     gl.depthMask(true);
+    gl.cullFace(gl.BACK);
     gl.bindVertexArray(null);
   }
 
   // uniforms the GL shaders declare that this page does not set (a change in plugins/gl)
   missingUniforms() {
     const known = new Set(["u_view", "u_proj", "u_model", "u_specular", "u_shininess", "u_color", "u_texture",
-      "u_textured", "u_net", "u_basis_u", "u_basis_v", "u_ku", "u_kv", "u_part", "u_weld", "u_weld_net",
+      "u_textured", "u_inside", "u_net", "u_basis_u", "u_basis_v", "u_ku", "u_kv", "u_part", "u_weld", "u_weld_net",
       "u_weld_m", "u_weld_sign", ...Object.keys(this.view.lights)]);
     const all = [...this.programs, this.tessellate].flatMap((p) => Object.keys(p.uniforms));
     return [...new Set(all)].filter((n) => !known.has(n));
