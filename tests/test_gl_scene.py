@@ -272,3 +272,23 @@ def test_eyes_and_teeth_are_shaded_per_fragment_and_light_like_the_rest() -> Non
     assert lit.mean() > 0.2
     ratio = images["teeth"][lit].mean() / images["head"][lit].mean()
     assert 0.8 < ratio < 1.25, ratio
+
+
+def test_teeth_deep_in_the_mouth_are_in_shadow() -> None:
+    """The teeth's own occlusion shades all their light (the molars', 0.75, to a fifth of it in
+    linear light): lit as the skin is, with a floor of the key light, the side teeth stood out
+    as bright grey wedges in the mouth's corners."""
+    sphere = uv_sphere_topology(24, 24, name="teeth")
+    config = ViewConfig(size=(96, 96), camera=CameraConfig(distance=0.6), background=(0, 0, 0))
+    images = {}
+    for occlusion in (0.0, 0.75):
+        own = np.full(sphere.vertex_count, occlusion, np.float32)
+        offscreen = Offscreen((dataclasses.replace(sphere, occlusion=own),), config)
+        try:
+            images[occlusion] = offscreen.image(sphere_mesh(24, 24)).astype(float)
+        finally:
+            offscreen.release()
+    lit = images[0.0].max(-1) > 60
+    assert lit.mean() > 0.2
+    ratio = images[0.75][lit].mean() / images[0.0][lit].mean()
+    assert 0.3 < ratio < 0.5, ratio  # sqrt(0.2) = 0.45 on the screen
