@@ -59,6 +59,10 @@ class PartTopology:
     lashes, the thinning hair at a hairline) rather than a trimming mask: a renderer may blend
     the triangles short of full coverage by that alpha and draw the others opaque
     (`near_alpha(..., 255)` tells them apart)."""
+    cards: bool = False
+    """Whether its triangles are cards carrying strands (the lashes): their normals are the
+    cards', not the strands', so a renderer lights them without the rim light and the
+    Fresnel rise, which a card seen edge-on caught as a grey sheen over dark lashes."""
     shell: bool = False
     """Whether it lies over other parts, as hair over the scalp: a renderer draws it before
     the other opaque parts, so that the pixels it hides fail the depth test before they are

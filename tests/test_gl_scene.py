@@ -292,3 +292,19 @@ def test_teeth_deep_in_the_mouth_are_in_shadow() -> None:
     assert lit.mean() > 0.2
     ratio = images[0.75][lit].mean() / images[0.0][lit].mean()
     assert 0.3 < ratio < 0.5, ratio  # sqrt(0.2) = 0.45 on the screen
+
+
+def test_cards_take_no_rim_light() -> None:
+    """PartTopology.cards (the lash cards): their normals are the cards', so they get no rim
+    light; a dark sphere's edge, where the rim lifts a surface, stays dark as cards."""
+    sphere = uv_sphere_topology(ROWS, ROWS, color=(0.05, 0.05, 0.05))
+    plain = render((sphere,), background=(0, 0, 0), antialias="none").sum(-1)
+    cards = render((dataclasses.replace(sphere, cards=True),), background=(0, 0, 0), antialias="none").sum(-1)
+    ys, xs = np.mgrid[: SIZE[1], : SIZE[0]]
+    drawn = plain > 0
+    centre = np.array([ys[drawn].mean(), xs[drawn].mean()])
+    radius = np.hypot(ys - centre[0], xs - centre[1])
+    edge = drawn & (radius > np.percentile(radius[drawn], 85))  # the outer ring, seen edge-on
+    middle = drawn & (radius < np.percentile(radius[drawn], 30))
+    assert plain[edge].mean() > cards[edge].mean() + 20, (plain[edge].mean(), cards[edge].mean())
+    assert abs(plain[middle].mean() - cards[middle].mean()) < 3  # facing the camera: no rim to take off

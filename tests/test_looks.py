@@ -82,6 +82,7 @@ def test_the_hair_lies_outside_the_skin_above_its_hairline_for_a_drawn_identity(
             # the long curtain's inside shows past the cheeks, the collar's past the neck
             two_sided = [topo.name for topo in a.topology() if topo.two_sided]
             assert two_sided == (["hair_long"] if style == "long" else []) + ["bust"], two_sided
+            assert [topo.name for topo in a.topology() if topo.cards] == ["lashes"]  # lit without the rim
 
 
 def test_hair_colour_and_skin_tone_recolour_the_textures(model) -> None:

@@ -144,7 +144,7 @@ def lash_part(ict, eye_centres: np.ndarray) -> tuple[Part, np.ndarray]:
     both = np.concatenate([tris, tris[:, ::-1]])
     part = Part(
         "lashes", "mesh", points[:, None, :], np.ones((len(points), 1)), np.zeros(0), np.zeros(0), 1, 1,
-        color=LASH, specular=0.05, shininess=12.0, params={"occludes": False, "strands": True},
+        color=LASH, specular=0.05, shininess=12.0, params={"occludes": False, "strands": True, "cards": True},
         arrays={"triangles": both.astype(np.int32), "normals": normals.astype(np.float32),
                 "uv": uv.astype(np.float32)},
     )  # fmt: skip

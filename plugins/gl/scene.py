@@ -423,6 +423,8 @@ class GLScene:
     ) -> None:
         topo = part.topology
         _uniform(program, "u_inside").value = 1.0 if inside else 0.0
+        if "u_cards" in program:  # the teeth's and eyes' own light has no rim to take off
+            _uniform(program, "u_cards").value = 1.0 if topo.cards else 0.0
         _uniform(program, "u_specular").value = topo.specular
         _uniform(program, "u_shininess").value = topo.shininess
         if part.texture is not None:

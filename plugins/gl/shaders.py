@@ -30,6 +30,7 @@ uniform vec3 u_rim_dir;
 uniform vec3 u_rim_color;
 uniform float u_ambient;
 uniform float u_inside;  // 1 drawing a two-sided part's back faces (PartTopology.two_sided)
+uniform float u_cards;  // 1 for cards carrying strands (PartTopology.cards): no rim, no Fresnel rise
 in vec3 in_position;
 in vec3 in_normal;
 in vec2 in_uv;
@@ -55,12 +56,12 @@ void main() {
         + (key * u_key_color) * (0.3 + 0.7 * open);
     float ndv = max(dot(n, v), 0.0);
     vec3 h = normalize(u_key_dir + v);
-    float fresnel = pow(1.0 - max(dot(v, h), 0.0), 5.0);
+    float fresnel = pow(1.0 - max(dot(v, h), 0.0), 5.0) * (1.0 - u_cards);
     float lit = dot(n, u_key_dir) > 0.0 ? 1.0 : 0.0;
     float highlight = lit * u_specular * (1.0 + 4.0 * fresnel) * pow(max(dot(n, h), 0.0), u_shininess);
     float edge = 1.0 - ndv;
     float behind = 0.5 + 0.5 * max(dot(n, u_rim_dir), 0.0);
-    vec3 rim = u_rim_color * (edge * edge * edge * behind) * open;
+    vec3 rim = u_rim_color * (edge * edge * edge * behind) * open * (1.0 - u_cards);
     v_diffuse = diffuse + 0.5 * rim;
     v_specular = highlight * open * u_key_color + 0.5 * rim;
     v_open = open;

@@ -180,6 +180,8 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
             entry["shell"] = True
         if topo.two_sided:  # its back faces drawn too, lit from the inside
             entry["two_sided"] = True
+        if topo.cards:  # lit without the rim light (the lashes)
+            entry["cards"] = True
         strands = topo.strands and channels == 4
         if strands:  # short of full coverage blended over the rest, as GLScene draws them
             entry["strands"] = True

@@ -48,6 +48,7 @@ def part_topologies(
                     texture=part.texture,
                     occludes=bool(part.params.get("occludes", True)),
                     strands=bool(part.params.get("strands", False)),
+                    cards=bool(part.params.get("cards", False)),
                     two_sided=bool(part.params.get("two_sided", False)),
                     occlusion=None if own_occlusion is None else np.asarray(own_occlusion, np.float32),
                     still=bool(part.params.get("body", False)),

@@ -202,6 +202,7 @@ export class Face {
     part.shell = Boolean(p.shell);  // hair: drawn before the scalp it hides
     part.strands = Boolean(p.strands);  // the lashes, the hairline: short of full coverage blended last, writing no depth
     part.twoSided = Boolean(p.two_sided);  // a long style's curtain, the collar: their insides show
+    part.cards = Boolean(p.cards);  // the lash cards: lit without the rim light
     part.program = part.strands ? this.drawPrograms.strands : this.drawPrograms[p.shader] || this.drawPrograms.surface;
     if (p.kind === "mesh") {
       part.base = model.array(p.positions);
@@ -537,6 +538,7 @@ export class Face {
       gl.useProgram(program);
       gl.bindVertexArray(part.vao);
       gl.uniform1f(u.u_inside, inside ? 1 : 0);
+      gl.uniform1f(u.u_cards, part.cards ? 1 : 0);
       gl.uniform1f(u.u_specular, part.spec.specular);
       gl.uniform1f(u.u_shininess, part.spec.shininess);
       gl.uniform3fv(u.u_color, part.spec.color);
@@ -563,7 +565,7 @@ export class Face {
   // uniforms the GL shaders declare that this page does not set (a change in plugins/gl)
   missingUniforms() {
     const known = new Set(["u_view", "u_proj", "u_model", "u_specular", "u_shininess", "u_color", "u_texture",
-      "u_textured", "u_inside", "u_net", "u_basis_u", "u_basis_v", "u_ku", "u_kv", "u_part", "u_weld", "u_weld_net",
+      "u_textured", "u_inside", "u_cards", "u_net", "u_basis_u", "u_basis_v", "u_ku", "u_kv", "u_part", "u_weld", "u_weld_net",
       "u_weld_m", "u_weld_sign", ...Object.keys(this.view.lights)]);
     const all = [...this.programs, this.tessellate].flatMap((p) => Object.keys(p.uniforms));
     return [...new Set(all)].filter((n) => !known.has(n));
