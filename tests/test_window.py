@@ -7,12 +7,16 @@ import ctypes
 import os
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
 import pytest
 from xvfb_server import xvfb
 
+from mimika.pipeline.clock import WallClock
+from mimika.pipeline.live.config import LiveConfig
+from mimika.pipeline.live.frames import FrameLoop
 from mimika.pipeline.scene import Scene
 from mimika.plugins.gl.camera import CameraConfig
 from mimika.plugins.gl.offscreen import Offscreen
@@ -87,6 +91,42 @@ def test_screenshot_matches_the_offscreen_frame(display, samples):
     # positions mirror with it, so edge pixels may differ a little; nothing else may
     assert np.mean(diff > 8) < (0.005 if samples == 0 else 0.02), f"{np.mean(diff > 8):.4f} of pixels differ"
     assert diff.mean() < 1.0
+
+
+class _Sphere:
+    """The smallest animator the live loop draws: one sphere, the same at every time."""
+
+    def topology(self):
+        return (uv_sphere_topology(ROWS, ROWS),)
+
+    def mesh_at(self, time_):
+        return sphere_mesh(ROWS, ROWS)
+
+
+@pytest.mark.parametrize("overlap", [True, False])
+def test_the_live_loop_gives_each_frame_the_swap_that_showed_it(display, overlap):
+    """With overlap a frame is swapped at the start of the next draw (swap_lag 1): the live
+    loop's frame log pairs every frame with its own swap, not the one that came after its
+    draw, and the compensation poses each frame about a period ahead to match."""
+    renderer = open_window(overlap=overlap)
+    drawn, swaps = [], []
+    draw, swap = renderer.draw, renderer._swap
+    renderer.draw = lambda mesh, t: (drawn.append(t), draw(mesh, t))  # type: ignore[method-assign]
+    renderer._swap = lambda: (swap(), swaps.append(renderer.last_swap_time))  # type: ignore[method-assign]
+    loop = FrameLoop(renderer, _Sphere(), LiveConfig(fps=60, frame_log="unused"), threading.Event())
+    clock = WallClock()
+    clock.start()
+    try:
+        assert renderer.swap_lag == (1 if overlap else 0)
+        loop.run(clock, lambda now: None, lambda: False, until=lambda: loop.frames >= 40)
+    finally:
+        renderer.close()
+    logged = loop.frame_log
+    assert len(logged) == 40 - renderer.swap_lag and len(swaps) == len(logged)
+    assert [media for media, _, _ in logged] == drawn[: len(logged)]
+    assert [swap for _, swap, _ in logged] == swaps  # the k-th frame drawn is the k-th shown
+    period = 1 / 60
+    assert (loop.compensation > 0.5 * period) == overlap, loop.compensation
 
 
 def _xlib():

@@ -16,7 +16,9 @@
 - tessellate is the whole posed face's tessellation (the issue's bar: <= 1 ms, or within
   2x of the classic head's);
 - --window: the window renderer under Xvfb, paced at 60 Hz as the live loop is: fps and
-  p99 of pose + draw + swap per frame.
+  p99 of pose + draw + swap per frame, and p99 of the time between swaps (what a viewer
+  sees), with each frame swapped at the next draw (`renderer.overlap`, the default: its
+  rasterizing overlaps the wait and the next pose) and, the baseline, at the end of its own.
 Each figure is a median; these machines differ 2-3x, so only the ratios travel.
 """
 
@@ -198,20 +200,23 @@ def skin_tessellation(models: list[str], tessellation: int, frames: int = 300) -
     return {model: statistics.median(times) for model, _, times in jobs}
 
 
-def window(models: list[str], seconds: float, profile: str = "assistant") -> dict[str, dict[str, float]]:
-    """fps and p99 of pose + draw + swap per frame, paced at 60 Hz under Xvfb, per head, with
-    the live profile's animator and window settings (its tessellation, size and camera)."""
+def window(
+    models: list[str], seconds: float, profile: str = "assistant"
+) -> dict[tuple[str, bool], dict[str, float]]:
+    """fps and p99 of pose + draw + swap per frame and of the time between swaps, paced at 60
+    Hz under Xvfb, per head and with renderer.overlap on and off, with the live profile's
+    animator and window settings (its tessellation, size and camera)."""
     from mimika.pipeline.profile import load_profile
     from mimika.plugins.gl.window import WindowRenderer
 
     server, _ = start_xvfb()
     result = {}
     try:
-        for model in models:
+        for model, overlap in [(m, o) for m in models for o in (True, False)]:
             stages = load_profile(
                 profile,
                 load_registry(),
-                [f"animator.model={model}", "renderer.vsync=false"],
+                [f"animator.model={model}", "renderer.vsync=false", f"renderer.overlap={overlap}"],
                 ["animator", "renderer"],
             ).stages
             a = animator(model, stages["animator"].config.tessellation, seconds + 1)
@@ -220,23 +225,26 @@ def window(models: list[str], seconds: float, profile: str = "assistant") -> dic
             renderer = WindowRenderer(config)
             renderer.open(Scene(parts=a.topology()))
             renderer.draw(a.mesh_at(0.0), 0.0)  # the occlusion bake, before the timing
-            period, work = 1 / 60, []
+            period, work, swaps = 1 / 60, [], []
             start = deadline = time.perf_counter()
             for i in range(round(seconds * 60)):
                 t0 = time.perf_counter()
                 renderer.draw(a.mesh_at(i * period), i * period)
                 work.append(1000 * (time.perf_counter() - t0))
+                swaps.append(renderer.last_swap_time)
                 deadline += period
                 pause = deadline - time.perf_counter()
                 if pause > 0:
                     time.sleep(pause)
             elapsed = time.perf_counter() - start
             renderer.close()
-            result[model] = {
+            between = 1000 * np.diff(swaps[2:])
+            result[model, overlap] = {
                 "fps": len(work) / elapsed,
                 "median": float(np.median(work)),
                 "p99": float(np.percentile(work, 99)),
                 "over": sum(w > 1000 / 60 for w in work) / len(work),
+                "swap_p99": float(np.percentile(between, 99)),
             }
     finally:
         if server is not None:
@@ -310,10 +318,12 @@ def main() -> None:
             )
         )
     if args.window:
-        for model, row in window(args.models, args.window_seconds).items():
+        for (model, overlap), row in window(args.models, args.window_seconds).items():
+            swapped = "at the next draw (overlap)" if overlap else "in its own draw"
             print(
-                f"window (profile assistant), {model}: {row['fps']:.1f} fps, pose + draw + swap median "
-                f"{row['median']:.2f} ms, p99 {row['p99']:.2f} ms, {100 * row['over']:.1f}% of frames over 16.7 ms"
+                f"window (profile assistant), {model}, each frame swapped {swapped}: {row['fps']:.1f} fps, "
+                f"pose + draw + swap median {row['median']:.2f} ms, p99 {row['p99']:.2f} ms, "
+                f"{100 * row['over']:.1f}% of frames over 16.7 ms; between swaps p99 {row['swap_p99']:.2f} ms"
             )
     print(f"load average now {os.getloadavg()[0]:.2f}")
 

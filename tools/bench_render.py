@@ -187,7 +187,7 @@ def bench_window(name, parts, mesh_at, size, samples, seconds, runs) -> None:
                     time.sleep(pause)
             elapsed = time.perf_counter() - start
             renderer.close()
-            intervals = np.diff(swaps) * 1000
+            intervals = np.diff(swaps[2:]) * 1000  # with overlap, the first draw swaps nothing
             print(
                 f"window {size[0]}x{size[1]} on {display}, {name}, samples={samples}, run {run + 1}: "
                 f"{len(work) / elapsed:.1f} fps; pose+draw+swap median {np.median(work):.2f} ms, "

@@ -13,6 +13,7 @@ import json
 import logging
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from pathlib import Path
 
@@ -104,6 +105,11 @@ class FrameLoop:
         fps = self.config.fps or float(getattr(getattr(renderer, "config", None), "fps", 0) or 60.0)
         period = 1.0 / fps
         measured = self.config.compensation is None
+        # a renderer that swaps a frame a draw or more later (WindowRenderer.swap_lag): the
+        # swap after a draw belongs to the frame drawn that many draws before
+        lag = int(getattr(renderer, "swap_lag", 0) or 0) if renderer is not None else 0
+        unshown: deque[tuple[float, float]] = deque()
+        """(clock sampled, media time drawn) of the frames whose swap is still to come."""
         next_frame = time.monotonic()
         while not stop.is_set() and not failed():
             if until is not None and until():
@@ -122,12 +128,9 @@ class FrameLoop:
                     stop.set()
             else:
                 swap = time.monotonic()
-            if measured:
-                latency = swap - sampled + self.config.display_latency
-                self.compensation += (latency - self.compensation) * (0.3 if self.frames < 10 else 0.05)
-            if self.record_frames:  # what is heard at the swap: only the sync log needs it
-                heard = media_at(swap) if media_at is not None else clock.now()
-                self.frame_log.append((drawn, swap, heard))
+            unshown.append((sampled, drawn))
+            if len(unshown) > lag:
+                self._shown(*unshown.popleft(), swap, measured, media_at, clock)
             self.frames += 1
             next_frame += period
             delay = next_frame - time.monotonic()
@@ -135,6 +138,24 @@ class FrameLoop:
                 stop.wait(delay)
             elif delay < -period:
                 next_frame = time.monotonic()
+
+    def _shown(
+        self,
+        sampled: float,
+        drawn: float,
+        swap: float,
+        measured: bool,
+        media_at: Callable[[float], float] | None,
+        clock: Clock,
+    ) -> None:
+        """A frame reached the screen at `swap`: the compensation follows the time from its
+        clock reading to then, and the sync log records it."""
+        if measured:
+            latency = swap - sampled + self.config.display_latency
+            self.compensation += (latency - self.compensation) * (0.3 if self.frames < 10 else 0.05)
+        if self.record_frames:  # what is heard at the swap: only the sync log needs it
+            heard = media_at(swap) if media_at is not None else clock.now()
+            self.frame_log.append((drawn, swap, heard))
 
     def close(self) -> None:
         """Close the renderer; a failure there is logged, not raised (the session is over)."""

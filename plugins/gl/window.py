@@ -3,6 +3,13 @@
 The live driver calls draw(mesh, t) in its loop; the swap is where the frame becomes
 visible, so `last_swap_time` (time.monotonic() right after it) is what a sync log
 compares with the audio clock.
+
+With `overlap` (the default) a frame is swapped onto the screen at the start of the next
+draw, not at the end of its own: on a software rasterizer (llvmpipe) the swap waits for
+every pixel, and this way the rasterizer's threads draw the frame while the live loop
+sleeps until the next one is due and poses it, instead of the loop waiting for them. A
+frame then shows one draw later (`swap_lag`), which the live loop's measured compensation
+poses ahead for, as it does for the swap's own time.
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ from mimika.pipeline.api import Mesh, Renderer, Scene, StageError
 
 from .camera import ViewConfig
 from .context import release_current_egl
+from .offscreen import gl_flush
 from .scene import GLScene
 from .targets import MsaaTarget, effective_samples
 
@@ -33,9 +41,15 @@ class WindowRenderer(Renderer["WindowRenderer.Config"]):
         fullscreen: bool = False
         backend: str = "pyglet"
         """moderngl-window backend (pyglet, glfw, sdl2, ...), if installed."""
+        overlap: bool = True
+        """Swap each frame at the start of the next draw, so that rasterizing it overlaps the
+        wait for the next frame and its pose (see the module's docstring)."""
 
     should_close: bool = False
     last_swap_time: float = 0.0
+    swap_lag: int = 0
+    """How many draws later than its own a frame's swap comes (1 with `overlap`): the swap
+    `last_swap_time` gives after a draw showed the frame drawn that many draws before."""
 
     def open(self, scene: Scene) -> None:
         config: WindowRenderer.Config = self.config
@@ -49,6 +63,9 @@ class WindowRenderer(Renderer["WindowRenderer.Config"]):
         self.scene: GLScene | None = GLScene(self.ctx, scene.parts, config, size, flip_y=False)
         self.should_close = False
         self.frames = 0
+        self.swap_lag = 1 if config.overlap else 0
+        self._unshown = False
+        """A frame is drawn and waits for its swap (overlap)."""
 
     def _resized(self, width: int, height: int) -> None:
         if width > 0 and height > 0:
@@ -69,6 +86,8 @@ class WindowRenderer(Renderer["WindowRenderer.Config"]):
         window = self.window
         window._window.switch_to()  # an offscreen context may have been bound since
         assert self.scene is not None, "draw() after close()"
+        if self._unshown:
+            self._swap()  # the frame drawn last time, rasterized meanwhile
         if self.msaa is not None:
             assert self.msaa.fbo is not None  # released only in close()
             self.msaa.fbo.use()
@@ -77,9 +96,18 @@ class WindowRenderer(Renderer["WindowRenderer.Config"]):
         else:
             window.use()
             self.scene.draw(mesh)
+        self.frames += 1
+        if self.swap_lag:
+            gl_flush()  # the rasterizer's threads start on it now
+            self._unshown = True
+        else:
+            self._swap()
+
+    def _swap(self) -> None:
+        window = self.window
         window.swap_buffers()  # also dispatches events: Esc, close button, resize
         self.last_swap_time = time.monotonic()
-        self.frames += 1
+        self._unshown = False
         if window.is_closing:
             self.should_close = True
 
