@@ -102,6 +102,8 @@ def test_speaking_over_mimika_interrupts_it(mic, tmp_path):
     # to it (the recognizer ended the utterance at a pause and the user went on speaking)
     first_final = session.finals[0].mono if session.finals else float("inf")
     over_story = [b for b in session.listener.barge_ins if b.mono < first_final]
+    # and every barge-in came while Mimika spoke (the chat counts only those)
+    assert session.chat.voice is not None and session.chat.voice.barge_ins == len(session.listener.barge_ins)
     after_onset = [round(b.onset - onset, 2) for b in over_story]
     assert len(after_onset) == 1, (
         f"barge-ins at {after_onset} s from the user's onset (speech ends at {end - onset:.2f} s); "

@@ -55,6 +55,10 @@ def test_the_chat_box_answers_and_keeps_the_conversation(page: Browser) -> None:
 
 
 def test_the_intensity_slider_alone_sets_the_emotions_strength(page: Browser) -> None:
+    # a reply of the tests before, still being spoken on a busy machine, would set the Emotion
+    # picker to its markers' emotions (as it should) and the slider would set that one: stop it
+    page.js("mimikaSend({type: 'interrupt'})")
+    page.wait(lambda: page.js("const f = mimika.frames.at(-1); return f && !f.audible"), 30, "silence")
     page.js(
         "const e = document.getElementById('emotion'); e.value = 'sadness';"
         "e.dispatchEvent(new Event('change'));"
@@ -63,7 +67,6 @@ def test_the_intensity_slider_alone_sets_the_emotions_strength(page: Browser) ->
     page.js(
         "const s = document.getElementById('intensity'); s.value = '30';s.dispatchEvent(new Event('change'));"
     )
-    # (a reply still being spoken may set its own markers' emotions meanwhile: look for this one)
     page.wait(
         lambda: any(
             e["name"] == "sadness" and abs(e["intensity"] - 0.3) < 1e-6 for e in page.stats("emotions")

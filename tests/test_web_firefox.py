@@ -100,11 +100,14 @@ def test_firefox_plays_speech_in_sync_with_captions_and_fades_on_interrupt(firef
     )
     firefox.wait(lambda: firefox.js("mimika.frames.length > 0 && mimika.frames.at(-1).audible"), 30, "speech")
     firefox.js("(mimika.fades = [], mimikaSend({type: 'interrupt'}))")
-    fade = firefox.wait(lambda: firefox.js("mimika.fades.length && mimika.fades[0].silentAfter !== undefined && mimika.fades[0]"),
+    fade = firefox.wait(lambda: firefox.js("mimika.fades.length && mimika.fades[0].silentAt !== undefined && mimika.fades[0]"),
                         10, "the fade")  # fmt: skip
-    # The 20 ms fade begins with the next render quantum: 20.0 ms measured alone (docs/web.md);
-    # Firefox's audio thread under Xvfb on a loaded 2-core machine (the full suite) took 37 ms once.
-    assert 0.0 <= fade["startsAfter"] <= fade["silentAfter"] <= 0.050, fade
+    # The ramp ends 20 ms after the message reached the page, shortened by the time it took to
+    # reach the audio thread (never below 5 ms): silent within 20 ms, measured by the first
+    # render quantum played silent, unless the message took over 15 ms (under Xvfb on a loaded
+    # 2-core machine, the full suite, Firefox's audio thread took 37 ms once)
+    assert fade["startsAfter"] >= 0.0 and fade["silentAfter"] - fade["startsAfter"] >= 0.005 - 1e-4, fade
+    assert fade["silentAt"] <= max(0.020, fade["startsAfter"] + 0.005) + 0.010, fade
 
 
 def test_firefox_hears_every_utterance_in_sync_under_two_cpu_hogs(firefox: Firefox) -> None:

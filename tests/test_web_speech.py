@@ -104,10 +104,14 @@ def test_an_interrupt_fades_within_30_ms_of_reaching_the_page(page: Browser) -> 
     page.js("window.mimika.fades = []; mimikaSend({type: 'interrupt'})")
     fade = page.wait(lambda: (page.stats("fades") or [{}])[0].get("silentAfter") is not None and page.stats("fades")[0],
                      10, "the fade")  # fmt: skip
-    # the page's output is silent within 30 ms; the device plays it its output latency later
-    # (headless Chromium's fake output reports 32 ms; docs/web.md)
-    assert fade["silentAfter"] <= 0.030, fade
-    assert 0.0 <= fade["startsAfter"] <= fade["silentAfter"]
+    # the page's output is silent within 30 ms (the worklet's ramp ends 20 ms after the message
+    # reached the page, shortened by the time it took to reach the audio thread, never below
+    # 5 ms), measured by the first render quantum it played silent; the device plays it its
+    # output latency later (headless Chromium's fake output reports 32 ms; docs/web.md)
+    quantum = fade["quantum"]
+    assert fade["silentAfter"] - 1e-3 <= fade["silentAt"] <= fade["silentAfter"] + quantum + 1e-3, fade
+    assert fade["silentAt"] <= 0.030, fade
+    assert fade["startsAfter"] >= 0.0 and fade["silentAfter"] - fade["startsAfter"] >= 0.005 - 1e-4, fade
     assert fade["heardSilentAfter"] == pytest.approx(fade["silentAfter"] + fade["outputLatency"], abs=1e-3)
     page.wait(lambda: page.js("const f = window.mimika.frames.at(-1); return f && !f.audible"), 5,
               "silence after the fade")  # fmt: skip

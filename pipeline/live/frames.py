@@ -154,7 +154,8 @@ class FrameLoop:
             latency = swap - sampled + self.config.display_latency
             self.compensation += (latency - self.compensation) * (0.3 if self.frames < 10 else 0.05)
         if self.record_frames:  # what is heard at the swap: only the sync log needs it
-            heard = media_at(swap) if media_at is not None else clock.now()
+            # a clock without media_at is read now, a draw after the swap with overlap: back to the swap
+            heard = media_at(swap) if media_at is not None else clock.now() - (time.monotonic() - swap)
             self.frame_log.append((drawn, swap, heard))
 
     def close(self) -> None:

@@ -391,9 +391,10 @@ class GLScene:
             ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ZERO, moderngl.ONE  # type: ignore[assignment]
             target.depth_mask = False  # kept by the framebuffer: restored whatever happens
             try:
-                self._draw_insides([part for part in strands if part in insides], blended=True)
-                for part in strands:
+                for part in strands:  # a two-sided part's inside before its outside, as the page does
                     assert part.strands_vao is not None  # filtered above
+                    if part in insides:
+                        self._draw_insides([part], blended=True)
                     self._draw(part, self.strands_program, part.strands_vao)
             finally:
                 target.depth_mask = True
@@ -423,7 +424,7 @@ class GLScene:
     ) -> None:
         topo = part.topology
         _uniform(program, "u_inside").value = 1.0 if inside else 0.0
-        if "u_cards" in program:  # the teeth's and eyes' own light has no rim to take off
+        if "u_cards" in program:  # the teeth's own light has no rim to take off
             _uniform(program, "u_cards").value = 1.0 if topo.cards else 0.0
         _uniform(program, "u_specular").value = topo.specular
         _uniform(program, "u_shininess").value = topo.shininess

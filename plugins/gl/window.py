@@ -9,7 +9,8 @@ draw, not at the end of its own: on a software rasterizer (llvmpipe) the swap wa
 every pixel, and this way the rasterizer's threads draw the frame while the live loop
 sleeps until the next one is due and poses it, instead of the loop waiting for them. A
 frame then shows one draw later (`swap_lag`), which the live loop's measured compensation
-poses ahead for, as it does for the swap's own time.
+poses ahead for, as it does for the swap's own time (a fixed `live.compensation` must
+include that period).
 """
 
 from __future__ import annotations

@@ -114,6 +114,7 @@ class Audio {
       if (kind === "faded") return this.onFaded && this.onFaded(e.data);
       if (kind === "resync") return this.timeline.resynced(e.data.offset, e.data.by);
       if (kind === "slack") return this.timeline.slack(e.data.samples);
+      if (this.audible && !e.data.audible && this.onSilent) this.onSilent(e.data);  // sound to silence
       this.audible = e.data.audible;
       this.last = e.data;
     };
@@ -525,6 +526,12 @@ export class MimikaFace extends EventTarget {
         record.silentAfter = done.end / audio.rate - record.contextNow;
         record.startsAfter = done.from / audio.rate - record.contextNow;
         record.heardSilentAfter = done.end / audio.rate - record.contextHeard;
+      };
+      // and measured: the first render quantum (128 frames) the worklet played silent after it
+      record.quantum = 128 / audio.rate;
+      audio.onSilent = (played) => {
+        record.silentAt = played.frame / audio.rate - record.contextNow;
+        audio.onSilent = null;
       };
       // silent FADE_SECONDS after the message reached the page, however late the audio
       // thread gets it (worklet.js shortens the ramp by the delay)

@@ -56,17 +56,17 @@ class MimikaPlayer extends AudioWorkletProcessor {
       // fade from what is playing now, drop what is queued after it. The ramp ends at the
       // context frame the page asked for (`until`), however late a busy main thread got the
       // message here, and is never shorter than MIN_FADE_SECONDS (a click)
-      const now = currentFrame + (this.offset ?? 0);
+      const offset = this.offset ?? 0;  // media sample = context frame + offset
+      const now = currentFrame + offset;
       const from = Math.max(now, message.from ?? now);
       const shortest = Math.round(MIN_FADE_SECONDS * sampleRate);
-      const asked = message.until === undefined ? message.length : message.until + (this.offset ?? 0) - from;
+      const asked = message.until === undefined ? message.length : message.until + offset - from;
       const length = Math.max(shortest, Math.min(message.length, asked));
       this.fade = {from, length};
       this.silentFrom = from + length;
       this.chunks = this.chunks.filter((c) => c.start < this.silentFrom);
       // where the fade starts and ends as context frames (the page measures what is heard)
-      this.port.postMessage({kind: "faded", frame: currentFrame, from: from - (this.offset ?? 0),
-        end: this.silentFrom - (this.offset ?? 0)});
+      this.port.postMessage({kind: "faded", frame: currentFrame, from: from - offset, end: this.silentFrom - offset});
     }
   }
 
