@@ -23,6 +23,13 @@ onmessage = (event) => {
   if (m.type === "port") {
     worklet = m.port;
     rate = m.rate;
+  } else if (m.type === "fade") {
+    // an interrupt: what is still being decoded was sent before it, so it is dropped, and the
+    // fence tells the worklet that decoded audio after it is new speech (audio decoded before
+    // it, reaching the worklet after the page's fade, is the faded utterance's)
+    if (decoder) decoder.reset();
+    decoder = null;
+    if (worklet) worklet.postMessage({type: "fence"});
   } else if (m.type === "packet") {
     if (m.first || !decoder) fresh();
     decoder.decode(new EncodedAudioChunk({type: "key", timestamp: Math.round(m.time * 1e6), data: m.data}));

@@ -537,6 +537,8 @@ export class MimikaFace extends EventTarget {
       // thread gets it (worklet.js shortens the ramp by the delay)
       const length = Math.ceil(FADE_SECONDS * audio.rate);
       audio.send({type: "fade", length, until: Math.round(record.contextNow * audio.rate) + length});
+      // Opus: the decoder drops what it still holds and fences what it decoded before
+      if (audio.decoder) audio.decoder.postMessage({type: "fade"});
     }
     if (heard !== null) this.frames.dropAfter(heard);
   }

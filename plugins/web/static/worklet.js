@@ -21,6 +21,8 @@ class MimikaPlayer extends AudioWorkletProcessor {
     this.chunks = [];      // {start, samples: Float32Array}, sorted by start
     this.offset = null;    // media sample = context frame + offset
     this.fade = null;      // {from, length}: a linear ramp to silence from media sample `from`
+    this.decoding = false;  // Opus: decoded audio comes from the decoder's port, after its own queue
+    this.fenced = true;    // false from a fade until the decoder's fence (what it decoded before is stale)
     this.silentFrom = Infinity;  // media samples at or after this are muted (after a fade)
     this.played = -Infinity;  // the media sample after the last one played
     this.quanta = 0;
@@ -33,10 +35,18 @@ class MimikaPlayer extends AudioWorkletProcessor {
   receive(message) {
     if (message.type === "port") {  // decoded Opus comes straight from the decoding worker
       message.port.onmessage = (event) => this.receive(event.data);
+      this.decoding = true;
+    } else if (message.type === "fence") {  // the decoder dropped what it had when the fade came
+      this.fenced = true;
     } else if (message.type === "audio") {
       const chunk = {start: message.start, samples: message.samples};
+      if (chunk.start >= this.silentFrom) {
+        // new speech after a fade; from the decoder, only after its fence: audio decoded
+        // before it is the faded utterance's, which the page's fade overtook on its way here
+        if (!this.fenced) return;
+        this.silentFrom = Infinity;
+      }
       this.received += chunk.samples.length;
-      if (chunk.start >= this.silentFrom) this.silentFrom = Infinity;  // new speech after a fade
       let i = this.chunks.length;
       while (i > 0 && this.chunks[i - 1].start > chunk.start) i--;
       this.chunks.splice(i, 0, chunk);
@@ -49,6 +59,7 @@ class MimikaPlayer extends AudioWorkletProcessor {
       this.played = -Infinity;  // its media timeline starts again
       this.fade = null;
       this.silentFrom = Infinity;
+      this.fenced = true;
     } else if (message.type === "offset") {
       this.offset = message.offset;
       this.keepLate();
@@ -64,6 +75,7 @@ class MimikaPlayer extends AudioWorkletProcessor {
       const length = Math.max(shortest, Math.min(message.length, asked));
       this.fade = {from, length};
       this.silentFrom = from + length;
+      this.fenced = !this.decoding;  // Opus: the decoder's fence is still to come
       this.chunks = this.chunks.filter((c) => c.start < this.silentFrom);
       // where the fade starts and ends as context frames (the page measures what is heard)
       this.port.postMessage({kind: "faded", frame: currentFrame, from: from - offset, end: this.silentFrom - offset});
