@@ -115,6 +115,10 @@ def test_an_interrupt_fades_within_30_ms_of_reaching_the_page(page: Browser) -> 
     assert fade["heardSilentAfter"] == pytest.approx(fade["silentAfter"] + fade["outputLatency"], abs=1e-3)
     page.wait(lambda: page.js("const f = window.mimika.frames.at(-1); return f && !f.audible"), 5,
               "silence after the fade")  # fmt: skip
+    # and speech after it is heard aloud (the fade's ramp, left in place, once played it as zeros)
+    page.js("window.mimika.peak = 0")
+    say(page, "Now I speak again.")
+    page.wait(lambda: page.stats("peak") > 0.05, 30, f"sound after the interrupt (peak {page.stats('peak')})")
 
 
 def test_without_a_click_the_page_asks_for_one_and_the_click_starts_the_sound() -> None:

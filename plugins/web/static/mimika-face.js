@@ -117,6 +117,7 @@ class Audio {
       if (this.audible && !e.data.audible && this.onSilent) this.onSilent(e.data);  // sound to silence
       this.audible = e.data.audible;
       this.last = e.data;
+      this.stats.peak = Math.max(this.stats.peak, e.data.peak);
     };
     this.context = context;
     if (context.state !== "running") await context.resume();
@@ -193,6 +194,7 @@ function newStats() {
     frames: [],          // per drawn frame: {drawn, heard, at} (media seconds, performance ms)
     drawn: 0, late: 0, bytes: {frames: 0, audio: 0, text: 0}, messages: 0,
     state: "loading", words: [], fades: [], errors: [], audioRunning: false, history: [], emotions: [],
+    peak: 0,             // the loudest sample the worklet played (a test sets it back to 0)
     resyncs: [],         // the playout's changes of delay: {kind: "grow" | "shrink", by, delay, at}
   };
 }

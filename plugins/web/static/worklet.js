@@ -27,6 +27,7 @@ class MimikaPlayer extends AudioWorkletProcessor {
     this.played = -Infinity;  // the media sample after the last one played
     this.quanta = 0;
     this.slack = Infinity;  // least samples to spare of the chunks that came since the last report
+    this.peak = 0;  // the loudest sample played since the last "played" report
     this.received = 0;  // samples given to it, and played (of those: a late one dropped is missing)
     this.heard = 0;
     this.port.onmessage = (event) => this.receive(event.data);
@@ -45,6 +46,7 @@ class MimikaPlayer extends AudioWorkletProcessor {
         // before it is the faded utterance's, which the page's fade overtook on its way here
         if (!this.fenced) return;
         this.silentFrom = Infinity;
+        this.fade = null;  // its ramp is over: left in place it silenced every later sample
       }
       this.received += chunk.samples.length;
       let i = this.chunks.length;
@@ -105,7 +107,7 @@ class MimikaPlayer extends AudioWorkletProcessor {
     while (this.chunks.length && this.chunks[0].start + this.chunks[0].samples.length <= first) {
       this.chunks.shift();
     }
-    let audible = false;
+    let audible = false, peak = this.peak;
     for (const chunk of this.chunks) {
       if (chunk.start >= last) break;
       const lo = Math.max(chunk.start, first, this.played);
@@ -114,15 +116,19 @@ class MimikaPlayer extends AudioWorkletProcessor {
         let v = chunk.samples[s - chunk.start];
         if (this.fade && s >= this.fade.from) v *= Math.max(0, 1 - (s - this.fade.from + 1) / this.fade.length);
         out[s - first] = v;
+        peak = Math.max(peak, Math.abs(v));
         audible = true;
       }
       if (hi > lo) { this.played = hi; this.heard += hi - lo; }
     }
     for (let c = 1; c < outputs[0].length; c++) outputs[0][c].set(out);
+    this.peak = peak;
     if (++this.quanta % 4 === 0 || audible !== this.audible) {
-      // frame -> media sample actually played, and whether it held sound
+      // frame -> media sample actually played, whether it held sound, and the loudest sample
+      // played since the last report
       this.port.postMessage({kind: "played", frame: currentFrame, sample: first, audible, queued: this.chunks.length,
-        received: this.received, heard: this.heard});
+        received: this.received, heard: this.heard, peak});
+      this.peak = 0;
     }
     this.audible = audible;
     if (this.quanta % Math.round(SLACK_SECONDS * sampleRate / frames) === 0 && this.slack !== Infinity) {
