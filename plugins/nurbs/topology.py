@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import cast
+from typing import Any, cast
 
 import numpy as np
 
 from mimika.pipeline.api import PartTopology
 
 from .decimate import Reduction
-from .model import HeadModel
+from .model import HeadModel, Part
 from .surface import grid_indices, grid_uv
 
 
@@ -46,15 +46,8 @@ def part_topologies(
                     indices=indices,
                     uv=np.zeros((nu, 2), np.float32) if uv is None else uv,
                     texture=part.texture,
-                    occludes=bool(part.params.get("occludes", True)),
-                    strands=bool(part.params.get("strands", False)),
-                    cards=bool(part.params.get("cards", False)),
-                    two_sided=bool(part.params.get("two_sided", False)),
                     occlusion=None if own_occlusion is None else np.asarray(own_occlusion, np.float32),
-                    still=bool(part.params.get("body", False)),
-                    color=_rgb(part.color),
-                    specular=part.specular,
-                    shininess=part.shininess,
+                    **_drawing(part),
                 )
             )
             continue
@@ -73,16 +66,27 @@ def part_topologies(
                 indices=indices,
                 uv=uv,
                 texture=texture,
-                shell="hair" in part.params,
-                strands=bool(part.params.get("strands", False)),
-                two_sided=bool(part.params.get("two_sided", False)),
-                still=bool(part.params.get("body", False)),
-                color=_rgb(part.color),
-                specular=part.specular,
-                shininess=part.shininess,
+                **_drawing(part),
             )
         )
     return tuple(parts), drawn
+
+
+def _drawing(part: Part) -> dict[str, Any]:
+    """How renderers draw a part, from its params and material: the same for every kind (a
+    mesh part's flags and a surface's were read apart, and one of them missed `cards`)."""
+    params = part.params
+    return {
+        "occludes": bool(params.get("occludes", True)),
+        "strands": bool(params.get("strands", False)),
+        "cards": bool(params.get("cards", False)),
+        "two_sided": bool(params.get("two_sided", False)),
+        "shell": "hair" in params,
+        "still": bool(params.get("body", False)),
+        "color": _rgb(part.color),
+        "specular": part.specular,
+        "shininess": part.shininess,
+    }
 
 
 def compact(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
