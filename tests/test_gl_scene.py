@@ -51,7 +51,7 @@ def test_an_rgba_texture_trims_the_part_where_its_alpha_is_zero():
     assert image[44, 32].max() <= 3  # the trimmed half shows the background (culled inside)
 
 
-def test_a_two_sided_part_shows_its_inside_lit_from_within():
+def test_a_two_sided_part_shows_its_inside_through_a_cut():
     """Through a cut, a two-sided part (PartTopology.two_sided: a long style's curtain) shows
     its far inside where a one-sided one shows the background, shaded by the surface round it
     (darker than the outside facing the same way)."""
