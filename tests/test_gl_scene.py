@@ -275,9 +275,11 @@ def test_eyes_and_teeth_are_shaded_per_fragment_and_light_like_the_rest() -> Non
 
 
 def test_teeth_deep_in_the_mouth_are_in_shadow() -> None:
-    """The teeth's own occlusion shades all their light (the molars', 0.75, to a fifth of it in
-    linear light): lit as the skin is, with a floor of the key light, the side teeth stood out
-    as bright grey wedges in the mouth's corners."""
+    """The teeth's own occlusion shades all their light (the molars', 0.75, to an eighth of
+    it in linear light), warmed by the mouth's red and no longer following their normals:
+    lit as the skin is, with a floor of the key light, the side teeth stood out as bright
+    grey wedges in the mouth's corners, and their cusps, lit by their own normals, as
+    crumpled paper."""
     sphere = uv_sphere_topology(24, 24, name="teeth")
     config = ViewConfig(size=(96, 96), camera=CameraConfig(distance=0.6), background=(0, 0, 0))
     images = {}
@@ -288,10 +290,18 @@ def test_teeth_deep_in_the_mouth_are_in_shadow() -> None:
             images[occlusion] = offscreen.image(sphere_mesh(24, 24)).astype(float)
         finally:
             offscreen.release()
-    lit = images[0.0].max(-1) > 60
+    open_, deep = images[0.0], images[0.75]
+    lit = open_.max(-1) > 60
     assert lit.mean() > 0.2
-    ratio = images[0.75][lit].mean() / images[0.0][lit].mean()
-    assert 0.3 < ratio < 0.5, ratio  # sqrt(0.2) = 0.45 on the screen
+    ratio = deep[lit].mean() / open_[lit].mean()
+    assert 0.22 < ratio < 0.4, ratio  # sqrt(0.12) = 0.35 on the screen, less in green and blue
+    red, blue = deep[lit][:, 0].mean(), deep[lit][:, 2].mean()
+    assert red > 1.1 * blue, (red, blue)  # the mouth's bounce: warm, not grey
+    # across the ball the open tooth follows its normal (lit side to shadow side), the deep
+    # one hardly at all
+    brightness = {k: im[lit].mean(-1) for k, im in images.items()}
+    spread = {k: np.percentile(b, 95) / np.percentile(b, 5) for k, b in brightness.items()}
+    assert spread[0.75] - 1 < 0.3 * (spread[0.0] - 1), spread  # measured 0.06 against 0.73
 
 
 def test_cards_take_no_rim_light() -> None:

@@ -146,17 +146,21 @@ out vec4 f_color;
 // lit per vertex its few, sharply turned normals showed as grey speckle. Enamel scatters
 // light, so the terminator is soft (wrapped half-way round); a small wet highlight. Their
 // own occlusion (v_open: 1 at the incisors' faces, 0.25 at the molars, their depth behind
-// the lips) shades every light, the key down to a fifth: lit as the skin is (a floor of 0.3
-// of the key), the side teeth stood out as bright grey wedges in the mouth's corners, where
-// the cheeks leave them in shadow.
+// the lips) shades every light, the key down to an eighth: lit as the skin is (a floor of
+// 0.3 of the key), the side teeth stood out as bright grey wedges in the mouth's corners,
+// where the cheeks leave them in shadow. There the light is the mouth's, bounced off its
+// red inside, and it does not follow the cusps: the normal turns towards the eye as the
+// tooth goes deeper (the molars' cusps, lit by their own normals, read as crumpled paper).
 void main() {
-    float shade = 0.2 + 0.8 * smoothstep(0.25, 1.0, v_open);
-    vec3 n = normalize(v_normal);
+    float front = smoothstep(0.25, 1.0, v_open);  // 1 at the incisors' faces, 0 at the molars
+    float shade = 0.12 + 0.88 * front;
     vec3 v = normalize(-v_pos);
+    vec3 n = normalize(mix(v, normalize(v_normal), 0.2 + 0.8 * front));
     float key = clamp((dot(n, u_key_dir) + 0.5) / 1.5, 0.0, 1.0);
     float fill = clamp((dot(n, u_fill_dir) + 0.5) / 1.5, 0.0, 1.0);
     float sky = 0.75 + 0.25 * n.y;
-    vec3 diffuse = (u_ambient * sky + fill * u_fill_color + key * u_key_color) * shade;
+    vec3 bounce = mix(vec3(1.0, 0.85, 0.78), vec3(1.0), front);
+    vec3 diffuse = (u_ambient * sky + fill * u_fill_color + key * u_key_color) * shade * bounce;
     vec3 h = normalize(u_key_dir + v);
     float highlight = u_specular * pow(max(dot(n, h), 0.0), u_shininess) * shade;
     vec3 base = u_textured ? texture(u_texture, v_uv).rgb : u_color;
