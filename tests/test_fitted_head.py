@@ -23,9 +23,12 @@ from mimika.plugins.nurbs.animator import NurbsAnimator
 from mimika.plugins.nurbs.model import HeadModel, ict_model_path, load_model
 from mimika.plugins.nurbs.rig import RECIPES, ArkitRig, load_recipes
 
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from tools.mouth_trim import CLOSING_HALF, close_rows, component  # noqa: E402
+
 pytestmark = budgets.RENDER
 
-ROOT = Path(__file__).resolve().parents[1]
 NPZ = ROOT.parent / "shared" / "ict-facekit" / "ict_face_model.npz"
 
 
@@ -80,6 +83,19 @@ def test_skin_textures_trim_the_eyes_and_mouth(model: HeadModel) -> None:
     column = alpha[:, w // 2]
     assert np.any(column[int(h * 0.5) : int(h * 0.62)] == 0)
     assert 0.02 < np.mean(alpha == 0) < 0.2
+
+
+def test_the_mouth_opening_is_trimmed_without_notches(model: HeadModel) -> None:
+    """Closing the mouth opening along its rows trims nothing more (tools/mouth_trim.py): the
+    fold-by-fold trim had left a notch of kept surface reaching into it, which folded up as a
+    fin in front of the lower incisors in oh (92 texels of the shipped texture)."""
+    alpha = model.head.texture[..., 3]
+    h, w = alpha.shape
+    trimmed = alpha < 128
+    below = trimmed[int(h * 0.5) : int(h * 0.62), w // 2]
+    opening = component(trimmed, (int(h * 0.5) + int(np.argmax(below)), w // 2))
+    assert 1000 < opening.sum() < 0.01 * alpha.size
+    assert not np.any(close_rows(opening, round(CLOSING_HALF * w)) & ~trimmed)
 
 
 def test_every_recipe_names_real_channels_and_all_visemes_and_emotions_have_one(model: HeadModel) -> None:

@@ -21,6 +21,7 @@ from tools.authoring.authoring import paint_texture, smoothstep
 from tools.bust import COLLAR_TOP, bust_part
 from tools.hair import brow_mask, hair_parts
 from tools.lashes import lash_part
+from tools.mouth_trim import close_mouth_opening
 from tools.skin_albedo import OUTER_LIP, SKIN, face_albedo
 from tools.tongue import tongue_targets
 
@@ -134,8 +135,9 @@ def sample_points(landmarks: np.ndarray) -> dict[str, list[float]]:
     return {name: [float(x) for x in p] for name, p in points.items()}
 
 
-def skin_part(part, kind: str, colour, texture_size: int) -> Part:
-    """A fitted chart as a Part, with an RGBA texture: alpha 0 where the mask trims."""
+def skin_part(part, kind: str, colour, texture_size: int, mouth: np.ndarray | None = None) -> Part:
+    """A fitted chart as a Part, with an RGBA texture: alpha 0 where the mask trims. `mouth`, a
+    point between the lips: the opening there is trimmed without notches (tools/mouth_trim.py)."""
     fit = part.fit
     n, m = fit.grid.shape
     result = Part(
@@ -156,6 +158,8 @@ def skin_part(part, kind: str, colour, texture_size: int) -> Part:
     tess = result.surface().tessellate(texture_size, texture_size)
     heights = np.transpose(tess.points[..., 1])[::-1]
     kept = _resize_mask(part.mask, texture_size)
+    if mouth is not None:
+        kept = close_mouth_opening(kept, np.transpose(tess.points, (1, 0, 2))[::-1], mouth)
     alpha = kept & (heights > NECK_CUT - NECK_RAMP)
     if part.name == "face":  # the scalp's chart edges (cut around the ears) would read as cavities
         ao = cavity_occlusion(tess.points, tess.normals)
@@ -370,7 +374,11 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
         "mouth": mouth_colour(lip_front),
     }
     sizes = {"face": 1024, "scalp": 256, "mouth": 128}
-    parts = [skin_part(s, kinds[s.name], colours[s.name], sizes[s.name]) for s in skin]
+    mouth = (ict.landmarks[62] + ict.landmarks[66]) / 2  # between the inner lips' middles
+    parts = [
+        skin_part(s, kinds[s.name], colours[s.name], sizes[s.name], mouth if s.name == "face" else None)
+        for s in skin
+    ]
     count = 0 if identities is None else len(identities[0])
     for part, ids in zip(parts, identities or [], strict=False):
         part.arrays["identities"] = ids
