@@ -1,13 +1,14 @@
 """The page's model lists a grid part's triangles as bits in grid order, and a strands part's
 "blended" bits follow the order the page builds its triangles in (plugins/web/static/face.js
-reads both), so the page blends the triangles GLScene blends."""
+reads both), so the page blends the triangles GLScene blends; a trimmed part's "edge" bits
+mark, in the same order, the triangles it draws with the discarding shader."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from mimika.pipeline.api import PartTopology, near_alpha
-from mimika.plugins.nurbs.gpu import blended_bits, kept_triangles
+from mimika.plugins.nurbs.gpu import blended_bits, edge_bits, kept_triangles
 
 NU, NV = 5, 4
 
@@ -61,3 +62,18 @@ def test_blended_bits_mark_the_triangles_short_of_full_coverage_in_the_page_orde
     expected = near_alpha(texture[..., 3], uv, triangles, 255)
     assert np.array_equal(bits.astype(bool), expected)
     assert 0 < expected.sum() < len(expected)  # some blended, some opaque
+
+
+def test_edge_bits_mark_a_trimmed_parts_triangles_near_a_cut_in_the_page_order() -> None:
+    """The page draws those with the discarding shader and the rest with the plain one, as
+    GLScene does: the plain one's pixels cost a software rasterizer half as much."""
+    u, v = np.meshgrid(np.linspace(0, 1, NU), np.linspace(0, 1, NV), indexing="ij")
+    uv = np.stack([u.ravel(), v.ravel()], 1).astype(np.float32)
+    texture = np.full((16, 16, 4), 255, np.uint8)
+    texture[:4, :4, 3] = 0  # an opening in one corner
+    part = PartTopology(name="face", indices=grid_triangles(NU, NV), uv=uv, texture=texture)
+    _, triangles = kept_triangles(grid_triangles(NU, NV)[::-1], NU, NV)
+    bits = np.unpackbits(edge_bits(part, triangles, uv), bitorder="little")[: len(triangles)]
+    expected = near_alpha(texture[..., 3], uv, triangles, 128)
+    assert np.array_equal(bits.astype(bool), expected)
+    assert 0 < expected.sum() < len(expected)  # some near the cut, most not

@@ -151,6 +151,13 @@ def blended_bits(topo: PartTopology, triangles: np.ndarray, uv: np.ndarray) -> n
     return np.packbits(near_alpha(alpha, uv, triangles, 255), bitorder="little")
 
 
+def edge_bits(topo: PartTopology, triangles: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """For a trimmed part: a bit per triangle, in the page's order, for those near a cut (drawn
+    with the discarding shader, as GLScene draws them; the others with the plain one)."""
+    alpha = np.asarray(topo.texture)[..., 3]
+    return np.packbits(near_alpha(alpha, uv, triangles, 128), bitorder="little")
+
+
 def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] | None) -> bytes:
     """The animator's model as the page's binary, `view` (camera, lights, background) in its
     header. Needs weighted blending: midpoint blending does not pose linearly."""
@@ -204,6 +211,8 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
                 entry["uv"] = blob.array(topo.uv, "<f4")
             if strands:
                 entry["blended"] = blob.array(blended_bits(topo, topo.indices.reshape(-1, 3), topo.uv), "<u1")
+            elif channels == 4:
+                entry["edge"] = blob.array(edge_bits(topo, topo.indices.reshape(-1, 3), topo.uv), "<u1")
             parts.append(entry)
             continue
         tess = animator._tess[part.name]
@@ -234,6 +243,8 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
             entry["uv"] = blob.array(uv, "<f4")
         if strands:
             entry["blended"] = blob.array(blended_bits(topo, triangles, uv), "<u1")
+        elif channels == 4:
+            entry["edge"] = blob.array(edge_bits(topo, triangles, uv), "<u1")
         if slot in welds:
             _, other, weld = welds[slot]
             entry["weld"] = {

@@ -86,6 +86,7 @@ export function projection(camera, aspect) {
 
 // --- the head --------------------------------------------------------------------------
 const PROGRAMS = new WeakMap();  // per GL context, its compiled programs by their source
+const DRAW_INPUTS = ["in_position", "in_normal", "in_uv", "in_occlusion"];  // plugins/gl's vertex inputs
 // (every draw sets every uniform it reads, so faces on one context can share them)
 
 export class Face {
@@ -115,7 +116,7 @@ export class Face {
       meshes: Object.fromEntries(Object.entries(t.meshes || {}).map(([k, v]) => [k, {index: model.array(v.index), delta: model.array(v.delta)}])),
     }));
     this.parts = [];
-    this.ready = Promise.all(model.parts.map((p) => this.part(p)));
+    this.ready = Promise.all(model.parts.map((p, order) => this.part(p, order)));
     this.values = new Float32Array(this.slots.length);
   }
 
@@ -143,6 +144,9 @@ export class Face {
     const shaders = [compile(gl.VERTEX_SHADER, vs), compile(gl.FRAGMENT_SHADER, fs)];
     for (const shader of shaders) gl.attachShader(program, shader);
     if (varyings) gl.transformFeedbackVaryings(program, varyings, gl.INTERLEAVED_ATTRIBS);
+    // one place for each vertex input in every drawing program, so that a part's one vertex
+    // array serves the plain program (its triangles off a cut) and the discarding one
+    DRAW_INPUTS.forEach((name, location) => gl.bindAttribLocation(program, location, name));
     gl.linkProgram(program);
     for (const shader of shaders) gl.deleteShader(shader);  // freed with the program
     if (!gl.getProgramParameter(program, gl.LINK_STATUS)) throw new Error("link: " + gl.getProgramInfoLog(program));
@@ -170,9 +174,9 @@ export class Face {
     return this.floatTexture(data, k, rows);
   }
 
-  async part(p) {
+  async part(p, order) {
     const gl = this.gl, model = this.model;
-    const part = {spec: p, name: p.name, kind: p.kind, transform: p.transform};
+    const part = {spec: p, name: p.name, kind: p.kind, transform: p.transform, order};
     part.vao = this.own("VertexArray", gl.createVertexArray());
     gl.bindVertexArray(part.vao);
     const attribute = (program, name, data, size) => {
@@ -204,6 +208,9 @@ export class Face {
     part.twoSided = Boolean(p.two_sided);  // a long style's curtain, the collar: their insides show
     part.cards = Boolean(p.cards);  // the lash cards: lit without the rim light
     part.program = part.strands ? this.drawPrograms.strands : this.drawPrograms[p.shader] || this.drawPrograms.surface;
+    // the triangles off a cut (a trimmed part's away from its openings, a strands part's at
+    // full coverage) are drawn with the plain program, whose depth is tested before shading
+    part.wholeProgram = part.trimmed ? this.drawPrograms.surface : part.program;
     if (p.kind === "mesh") {
       part.base = model.array(p.positions);
       part.positions = new Float32Array(part.base);
@@ -342,19 +349,23 @@ export class Face {
     return used;
   }
 
-  // a strands part's triangles at full coverage first (drawn opaque), then those it blends
-  // (p.blended: a bit each); without the bits every triangle is blended. `opaqueCount`: the
-  // indices drawn opaque (every one of another part's)
+  // a part's triangles in the order it draws them: those off a cut first (`wholeCount`, the
+  // plain program), then a trimmed part's near a cut (p.edge: a bit each; the discarding
+  // program) or a strands part's short of full coverage (p.blended; blended, last). Without
+  // the bits every triangle of a strands part is blended. `opaqueCount`: the indices drawn
+  // opaque, whole or near a cut
   opaqueFirst(part, p, indices) {
-    part.opaqueCount = part.strands ? 0 : indices.length;
-    if (!part.strands || !p.blended) return indices;
-    const bits = this.model.array(p.blended), opaque = [], blended = [];
+    part.opaqueCount = part.wholeCount = part.strands ? 0 : indices.length;
+    const flagged = part.strands ? p.blended : part.trimmed ? p.edge : null;
+    if (!flagged) return indices;
+    const bits = this.model.array(flagged), whole = [], rest = [];
     for (let t = 0; t < indices.length / 3; t++) {
-      const into = bits[t >> 3] >> (t & 7) & 1 ? blended : opaque;
+      const into = bits[t >> 3] >> (t & 7) & 1 ? rest : whole;
       into.push(indices[3 * t], indices[3 * t + 1], indices[3 * t + 2]);
     }
-    part.opaqueCount = opaque.length;
-    return new Uint32Array([...opaque, ...blended]);
+    part.wholeCount = whole.length;
+    part.opaqueCount = part.strands ? whole.length : indices.length;
+    return new Uint32Array([...whole, ...rest]);
   }
 
   indices(part, indices) {
@@ -511,30 +522,34 @@ export class Face {
         if (Array.isArray(value)) gl.uniform3fv(u[name], value); else gl.uniform1f(u[name], value);
       }
     }
-    // opaque parts first, then the trimmed ones (their shader discards), then the insides of
-    // two-sided parts (back faces, lit from the inside), then the strands short of full
-    // coverage blended over everything (an inside before its outside), as the GL scene does;
-    // shells before what they cover. A draw: [part, first index, index count, blended, inside]
-    const shellsFirst = (a, b) => b.shell - a.shell;
-    const solid = this.parts.filter((p) => p.opaqueCount).sort(shellsFirst);
-    const opaque = (inside) => (p) => [p, 0, p.opaqueCount, false, inside];
-    const thin = this.parts.filter((p) => p.indexCount > p.opaqueCount).sort(shellsFirst);
-    const blend = (inside) => (p) => [p, p.opaqueCount, p.indexCount - p.opaqueCount, true, inside];
+    // every part's triangles off a cut first (the plain program, which neither reads the
+    // trimming alpha nor discards: a software rasterizer shades its pixels for half the cost
+    // of the discarding one's, after their depth test), then those near a cut, then the
+    // insides of two-sided parts (back faces, lit from the inside), then the strands short of
+    // full coverage blended over everything (an inside before its outside), as the GL scene
+    // does; shells before what they cover, the rest in the model's order. A draw: [part,
+    // first index, index count, program, blended, inside]
+    const order = (a, b) => b.shell - a.shell || a.order - b.order;
+    const solid = this.parts.filter((p) => p.opaqueCount).sort(order);
+    const whole = (inside) => (p) => [p, 0, p.wholeCount, p.wholeProgram, false, inside];
+    const edge = (inside) => (p) => [p, p.wholeCount, p.opaqueCount - p.wholeCount, p.program, false, inside];
+    const thin = this.parts.filter((p) => p.indexCount > p.opaqueCount).sort(order);
+    const blend = (inside) => (p) => [p, p.opaqueCount, p.indexCount - p.opaqueCount, p.program, true, inside];
     const insides = (parts) => (view.cull_back_faces ? parts.filter((p) => p.twoSided) : []);
     const draws = [
-      ...solid.filter((p) => !p.trimmed).map(opaque(false)),
-      ...solid.filter((p) => p.trimmed).map(opaque(false)),
-      ...insides(solid).map(opaque(true)),
+      ...solid.map(whole(false)),
+      ...solid.map(edge(false)),
+      ...insides(solid).flatMap((p) => [whole(true)(p), edge(true)(p)]),
       ...thin.flatMap((p) => [...insides([p]).map(blend(true)), blend(false)(p)]),
-    ];
-    for (const [part, first, count, blended, inside] of draws) {
+    ].filter(([, , count]) => count > 0);
+    for (const [part, first, count, program, blended, inside] of draws) {
       if (blended) {
         gl.enable(gl.BLEND);
         gl.blendFunc(gl.SRC_ALPHA, gl.ONE_MINUS_SRC_ALPHA);
         gl.depthMask(false);
       }
       gl.cullFace(inside ? gl.FRONT : gl.BACK);
-      const program = part.program, u = program.uniforms;
+      const u = program.uniforms;
       gl.useProgram(program);
       gl.bindVertexArray(part.vao);
       gl.uniform1f(u.u_inside, inside ? 1 : 0);
