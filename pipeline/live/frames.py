@@ -1,9 +1,10 @@
 """The live render loop: draw the face at the media time being heard, frame after frame.
 
 Its own piece because it is the part that owns the window: it opens and closes the
-renderer, paces frames at `fps`, and measures the compensation (time from reading the
-clock to the buffer swap, plus `display_latency`) by which the pose drawn is ahead of
-the clock, so that the pose is the one heard when the frame shows. The driver
+renderer, paces frames at `fps`, poses each frame before it is due, and measures the
+compensation (time from the frame's draw to its buffer swap, plus `display_latency`) by
+which the pose drawn is ahead of the clock, so that the pose is the one heard when the
+frame shows. The driver
 (pipeline/live/driver.py) gives it the clock and a per-frame callback for its bookkeeping.
 """
 
@@ -28,6 +29,10 @@ log = logging.getLogger(__name__)
 
 NULL_RENDERER_HINT = "set renderer.use: null to run without a window"
 
+STALE_AFTER = 0.002
+"""Seconds late (or the pose's own time, if longer) after which a frame posed ahead is posed
+again before it is drawn: held up by another thread or a busy machine, it shows late."""
+
 
 class FrameLoop:
     """Opens the renderer, draws `animator.mesh_at(clock.now() + compensation)` at `fps`."""
@@ -39,6 +44,8 @@ class FrameLoop:
         self.stop = stop
         """Set to end the loop; the loop sets it when the window asks to close."""
         self.compensation = config.compensation if config.compensation is not None else 0.0
+        self.pose_seconds = 0.0
+        """How long a pose takes (a running mean): a frame posed again late is posed this far ahead."""
         self.frames = 0
         self.frame_log: list[tuple[float, float, float]] = []
         """(media time drawn, swap time, media time heard at the swap) per frame."""
@@ -114,15 +121,25 @@ class FrameLoop:
         while not stop.is_set() and not failed():
             if until is not None and until():
                 break
+            on_frame(clock.now())
+            # the next frame is posed before it is due, for the media time heard when it will
+            # show: the pose's time (ms, several more when the machine is busy, and the mapper's
+            # bookkeeping before it) is slack before the frame, not a delay between the clock
+            # read for the pose and the swap; only the draw's time to the swap is predicted
+            now = time.monotonic()
+            due = max(next_frame, now)
+            drawn = clock.now() + (due - now) + self.compensation
+            draw = self._posed(drawn)
+            delay = due - time.monotonic()
+            if delay > 0 and stop.wait(delay):
+                break
+            if time.monotonic() - due > max(STALE_AFTER, self.pose_seconds):
+                drawn = clock.now() + self.pose_seconds + self.compensation  # posed again, for now
+                draw = self._posed(drawn)
             sampled = time.monotonic()
-            now = clock.now()
-            on_frame(now)
-            drawn = now + self.compensation
-            if renderer is not None and self.animator is not None:
-                if getattr(renderer, "needs_mesh", True):
-                    renderer.draw(self.animator.mesh_at(drawn), drawn)
-                else:  # it poses the face itself: no tessellation here for nothing
-                    renderer.draw_pose(drawn)
+            if draw is not None:
+                draw()
+                assert renderer is not None  # _posed gives no draw without one
                 swap = getattr(renderer, "last_swap_time", None) or time.monotonic()
                 if getattr(renderer, "should_close", False):
                     stop.set()
@@ -133,11 +150,21 @@ class FrameLoop:
                 self._shown(*unshown.popleft(), swap, measured, media_at, clock)
             self.frames += 1
             next_frame += period
-            delay = next_frame - time.monotonic()
-            if delay > 0:
-                stop.wait(delay)
-            elif delay < -period:
+            if next_frame < time.monotonic() - period:  # fell more than a frame behind: start afresh
                 next_frame = time.monotonic()
+
+    def _posed(self, drawn: float) -> Callable[[], None] | None:
+        """The frame for media time `drawn`, posed now, as the call that draws it (None
+        without a renderer and an animator)."""
+        renderer, animator = self.renderer, self.animator
+        if renderer is None or animator is None:
+            return None
+        if getattr(renderer, "needs_mesh", True):
+            start = time.monotonic()
+            mesh = animator.mesh_at(drawn)
+            self.pose_seconds += (time.monotonic() - start - self.pose_seconds) * 0.1
+            return lambda: renderer.draw(mesh, drawn)
+        return lambda: renderer.draw_pose(drawn)  # it poses the face itself: no tessellation here
 
     def _shown(
         self,
