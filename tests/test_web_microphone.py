@@ -20,11 +20,12 @@ pytestmark = budgets.MICROPHONE
 
 def test_the_page_talks_to_the_face_through_its_own_microphone(tmp_path) -> None:
     need_chromium()
-    # "Hello." after 4 s of silence: the fake device plays the file from when the page opens
-    # it, and a loaded page takes a while more to start its worklet (it missed the word)
+    # "Hello." after 8 s of silence: the fake device plays the file from when the page opens
+    # it, and a loaded page takes a while more to start its worklet (after 4 s it missed the
+    # word's start beside the whole suite, and PocketSphinx heard "goodbye")
     samples, rate = read_wav(espeak_wav(tmp_path / "said.wav", "Hello."))
     wav = tmp_path / "hello.wav"
-    write_wav(wav, np.concatenate([np.zeros(4 * rate, np.float32), samples]), rate)
+    write_wav(wav, np.concatenate([np.zeros(8 * rate, np.float32), samples]), rate)
     phrases = "[" + ", ".join(PHRASES) + "]"
     server = ServeProcess(
         "-p", "assistant-headless", "--web",
