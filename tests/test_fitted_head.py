@@ -25,7 +25,8 @@ from mimika.plugins.nurbs.rig import RECIPES, ArkitRig, load_recipes
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from tools.mouth_trim import CLOSING_HALF, close_rows, component  # noqa: E402
+from tools.flood import flood  # noqa: E402
+from tools.mouth_trim import CLOSING_HALF, close_rows  # noqa: E402
 
 pytestmark = budgets.RENDER
 
@@ -93,7 +94,9 @@ def test_the_mouth_opening_is_trimmed_without_notches(model: HeadModel) -> None:
     h, w = alpha.shape
     trimmed = alpha < 128
     below = trimmed[int(h * 0.5) : int(h * 0.62), w // 2]
-    opening = component(trimmed, (int(h * 0.5) + int(np.argmax(below)), w // 2))
+    seed = np.zeros_like(trimmed)
+    seed[int(h * 0.5) + int(np.argmax(below)), w // 2] = True
+    opening = flood(trimmed, seed)
     assert 1000 < opening.sum() < 0.01 * alpha.size
     assert not np.any(close_rows(opening, round(CLOSING_HALF * w)) & ~trimmed)
 

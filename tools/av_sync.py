@@ -29,6 +29,9 @@ from pathlib import Path
 import av
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from flood import flood
+
 DOWNSAMPLE = 2
 MAX_LAG_S = 0.25
 """Offsets searched: +-0.25 s. Farther, a syllable rhythm (4-6 a second) repeats the peak."""
@@ -297,18 +300,9 @@ def find_mouth(lumas: np.ndarray) -> tuple[int, int, int, int]:
     x0, y0 = max(0, x - size // 2), max(0, y - size // 2)
     x1, y1 = min(w, x0 + 2 * size), min(h, y0 + 2 * size)
     mask = spread >= MOUTH_SPREAD * spread[y : y + size, x : x + size].max()
-    grown = np.zeros_like(mask)
-    grown[y : y + size, x : x + size] = mask[y : y + size, x : x + size]
-    while True:  # flood the changing area from the window (4-neighbour dilation inside the mask)
-        more = grown.copy()
-        more[1:] |= grown[:-1]
-        more[:-1] |= grown[1:]
-        more[:, 1:] |= grown[:, :-1]
-        more[:, :-1] |= grown[:, 1:]
-        more &= mask
-        if (more == grown).all():
-            break
-        grown = more
+    window = np.zeros_like(mask)
+    window[y : y + size, x : x + size] = True
+    grown = flood(mask, window)  # the changing area connected to the window
     ys, xs = np.nonzero(grown)
     if len(ys):
         x0, y0 = min(x0, int(xs.min())), min(y0, int(ys.min()))

@@ -15,25 +15,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from tools.flood import flood
+
 CLOSING_HALF = 15 / 1024
 """Half the closing's line, as a share of the texture's width: notches up to twice as wide are
 filled (the fin's was 15 texels of 1024)."""
-
-
-def component(mask: np.ndarray, seed: tuple[int, int]) -> np.ndarray:
-    """The 4-connected part of `mask` that holds `seed`."""
-    part = np.zeros_like(mask)
-    part[seed] = True
-    while True:
-        grown = part.copy()
-        grown[1:] |= part[:-1]
-        grown[:-1] |= part[1:]
-        grown[:, 1:] |= part[:, :-1]
-        grown[:, :-1] |= part[:, 1:]
-        grown &= mask
-        if np.array_equal(grown, part):
-            return part
-        part = grown
 
 
 def close_rows(mask: np.ndarray, half: int) -> np.ndarray:
@@ -58,6 +44,8 @@ def close_mouth_opening(kept: np.ndarray, points: np.ndarray, mouth: np.ndarray)
     distance = np.linalg.norm(points - mouth, axis=-1)
     distance[kept] = np.inf
     seed = np.unravel_index(int(np.argmin(distance)), distance.shape)
-    opening = component(trimmed, (int(seed[0]), int(seed[1])))
+    start = np.zeros_like(trimmed)
+    start[seed] = True
+    opening = flood(trimmed, start)
     half = round(CLOSING_HALF * kept.shape[1])
     return kept & ~close_rows(opening, half)
