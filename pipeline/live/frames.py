@@ -29,9 +29,11 @@ log = logging.getLogger(__name__)
 
 NULL_RENDERER_HINT = "set renderer.use: null to run without a window"
 
-STALE_AFTER = 0.002
-"""Seconds late (or the pose's own time, if longer) after which a frame posed ahead is posed
-again before it is drawn: held up by another thread or a busy machine, it shows late."""
+STALE_AFTER = 0.25
+"""Periods late (or the pose's own time, if longer) after which a frame posed ahead is posed
+again before it is drawn: held up by another thread or a busy machine, it would show late.
+Not sooner: on a busy machine most frames start a little late, and posing each twice would
+make it busier."""
 
 
 class FrameLoop:
@@ -133,7 +135,7 @@ class FrameLoop:
             delay = due - time.monotonic()
             if delay > 0 and stop.wait(delay):
                 break
-            if time.monotonic() - due > max(STALE_AFTER, self.pose_seconds):
+            if time.monotonic() - due > max(STALE_AFTER * period, self.pose_seconds):
                 drawn = clock.now() + self.pose_seconds + self.compensation  # posed again, for now
                 draw = self._posed(drawn)
             sampled = time.monotonic()
