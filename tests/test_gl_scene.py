@@ -295,8 +295,8 @@ def test_teeth_deep_in_the_mouth_are_in_shadow() -> None:
     assert lit.mean() > 0.2
     ratio = deep[lit].mean() / open_[lit].mean()
     assert 0.22 < ratio < 0.4, ratio  # sqrt(0.12) = 0.35 on the screen, less in green and blue
-    red, blue = deep[lit][:, 0].mean(), deep[lit][:, 2].mean()
-    assert red > 1.1 * blue, (red, blue)  # the mouth's bounce: warm, not grey
+    warmth = {k: im[lit][:, 0].mean() / im[lit][:, 2].mean() for k, im in images.items()}
+    assert warmth[0.75] > 1.1 * warmth[0.0], warmth  # the mouth's bounce: warmer than the open tooth
     # across the ball the open tooth follows its normal (lit side to shadow side), the deep
     # one hardly at all
     brightness = {k: im[lit].mean(-1) for k, im in images.items()}

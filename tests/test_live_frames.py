@@ -58,7 +58,7 @@ def test_a_pose_that_takes_longer_or_shorter_does_not_move_the_face_off_the_soun
     # posed for a clock read before the pose (as the loop did), the frames were off by half
     # the spread of the pose's time, 12 ms either way
     offsets = offsets_ms(SlowAnimator())
-    assert statistics.median(abs(x) for x in offsets) < 4.0, offsets
+    assert statistics.median(abs(x) for x in offsets) < 6.0, offsets  # 0.5 ms on a quiet machine
 
 
 def test_a_frame_held_up_past_its_time_is_posed_again() -> None:

@@ -100,8 +100,13 @@ def test_firefox_plays_speech_in_sync_with_captions_and_fades_on_interrupt(firef
     )
     firefox.wait(lambda: firefox.js("mimika.frames.length > 0 && mimika.frames.at(-1).audible"), 30, "speech")
     firefox.js("(mimika.fades = [], mimikaSend({type: 'interrupt'}))")
-    fade = firefox.wait(lambda: firefox.js("mimika.fades.length && mimika.fades[0].silentAt !== undefined && mimika.fades[0]"),
-                        10, "the fade")  # fmt: skip
+    fade = firefox.wait(
+        lambda: firefox.js(
+            "mimika.fades.length && mimika.fades[0].silentAt !== undefined && mimika.fades[0]"
+        ),
+        30,
+        "the fade",
+    )  # fmt: skip (10 s once ran out beside the whole suite)
     # The ramp ends 20 ms after the message reached the page, shortened by the time it took to
     # reach the audio thread (never below 5 ms): silent within 20 ms, measured by the first
     # render quantum played silent, unless the message took over 15 ms (under Xvfb on a loaded

@@ -4,8 +4,9 @@ Synthesis runs in a worker thread and streams into the sink's bounded buffer; th
 sink is the clock. Each utterance is placed on one session timeline at the sample
 where its audio starts in the sink, and its events are shifted there before the
 mapper sees them, so the mapper, the track and the animator only ever know media
-time. The render loop draws `animator.mesh_at(clock.now() + compensation)`, where
-compensation is the measured time from reading the clock to the buffer swap.
+time. The render loop poses each frame before it is due for the media time heard when it
+will show (`clock.now()` plus the time to the frame plus the compensation, the measured
+time from the draw to the buffer swap), and draws it when it is due.
 
 Its parts are the package's other modules (see pipeline/live/__init__.py): the speech
 worker (speaker.py) streams each utterance onto the timeline, the frame loop (frames.py)

@@ -37,7 +37,8 @@ make it busier."""
 
 
 class FrameLoop:
-    """Opens the renderer, draws `animator.mesh_at(clock.now() + compensation)` at `fps`."""
+    """Opens the renderer and draws at `fps` the face posed for the media time heard when each
+    frame shows: `animator.mesh_at(clock.now() + time to the frame + compensation)`."""
 
     def __init__(
         self, renderer: Renderer | None, animator: Animator | None, config: LiveConfig, stop: threading.Event
@@ -47,6 +48,8 @@ class FrameLoop:
         """Set to end the loop; the loop sets it when the window asks to close."""
         self.compensation = config.compensation if config.compensation is not None else 0.0
         self.pose_seconds = 0.0
+        self.period = 1.0 / 60.0
+        """Seconds between frames (set by run())."""
         """How long a pose takes (a running mean): a frame posed again late is posed this far ahead."""
         self.frames = 0
         self.frame_log: list[tuple[float, float, float]] = []
@@ -112,13 +115,13 @@ class FrameLoop:
         renderer, stop = self.renderer, self.stop
         media_at = getattr(clock, "media_at", None)
         fps = self.config.fps or float(getattr(getattr(renderer, "config", None), "fps", 0) or 60.0)
-        period = 1.0 / fps
+        period = self.period = 1.0 / fps
         measured = self.config.compensation is None
         # a renderer that swaps a frame a draw or more later (WindowRenderer.swap_lag): the
         # swap after a draw belongs to the frame drawn that many draws before
         lag = int(getattr(renderer, "swap_lag", 0) or 0) if renderer is not None else 0
         unshown: deque[tuple[float, float]] = deque()
-        """(clock sampled, media time drawn) of the frames whose swap is still to come."""
+        """(draw started, media time drawn) of the frames whose swap is still to come."""
         next_frame = time.monotonic()
         while not stop.is_set() and not failed():
             if until is not None and until():
@@ -129,16 +132,21 @@ class FrameLoop:
             # bookkeeping before it) is slack before the frame, not a delay between the clock
             # read for the pose and the swap; only the draw's time to the swap is predicted
             now = time.monotonic()
-            due = max(next_frame, now)
+            # due when the pose is done at the soonest: a loop running behind draws a pose
+            # ready, not the clock's reading before it
+            due = max(next_frame, now + self.pose_seconds)
             drawn = clock.now() + (due - now) + self.compensation
             draw = self._posed(drawn)
             delay = due - time.monotonic()
             if delay > 0 and stop.wait(delay):
                 break
-            if time.monotonic() - due > max(STALE_AFTER * period, self.pose_seconds):
+            if draw is not None and time.monotonic() - due > max(STALE_AFTER * period, self.pose_seconds):
                 drawn = clock.now() + self.pose_seconds + self.compensation  # posed again, for now
                 draw = self._posed(drawn)
             sampled = time.monotonic()
+            if draw is not None and not getattr(renderer, "needs_mesh", True):
+                drawn = clock.now() + self.compensation  # it poses the face itself, when drawing
+                draw = self._posed(drawn)
             if draw is not None:
                 draw()
                 assert renderer is not None  # _posed gives no draw without one
@@ -164,7 +172,8 @@ class FrameLoop:
         if getattr(renderer, "needs_mesh", True):
             start = time.monotonic()
             mesh = animator.mesh_at(drawn)
-            self.pose_seconds += (time.monotonic() - start - self.pose_seconds) * 0.1
+            took = min(time.monotonic() - start, self.period)  # a stall is not a pose's time
+            self.pose_seconds += (took - self.pose_seconds) * 0.1
             return lambda: renderer.draw(mesh, drawn)
         return lambda: renderer.draw_pose(drawn)  # it poses the face itself: no tessellation here
 
@@ -178,7 +187,7 @@ class FrameLoop:
         clock: Clock,
     ) -> None:
         """A frame reached the screen at `swap`: the compensation follows the time from its
-        clock reading to then, and the sync log records it."""
+        draw to then, and the sync log records it."""
         if measured:
             latency = swap - sampled + self.config.display_latency
             self.compensation += (latency - self.compensation) * (0.3 if self.frames < 10 else 0.05)

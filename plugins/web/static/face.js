@@ -357,7 +357,10 @@ export class Face {
   opaqueFirst(part, p, indices) {
     part.opaqueCount = part.wholeCount = part.strands ? 0 : indices.length;
     const flagged = part.strands ? p.blended : part.trimmed ? p.edge : null;
-    if (!flagged) return indices;
+    if (!flagged) {  // a trimmed part without its bits: every triangle through the discarding shader
+      if (part.trimmed && !part.strands) part.wholeCount = 0;
+      return indices;
+    }
     const bits = this.model.array(flagged), whole = [], rest = [];
     for (let t = 0; t < indices.length / 3; t++) {
       const into = bits[t >> 3] >> (t & 7) & 1 ? rest : whole;
