@@ -20,7 +20,7 @@ from pathlib import Path
 
 from ..clock import Clock
 from ..errors import StageError
-from ..scene import Scene
+from ..scene import Mesh, Scene
 from ..stages import Animator, Renderer
 from ..view import fit_detail
 from .config import LiveConfig
@@ -48,9 +48,9 @@ class FrameLoop:
         """Set to end the loop; the loop sets it when the window asks to close."""
         self.compensation = config.compensation if config.compensation is not None else 0.0
         self.pose_seconds = 0.0
+        """How long a pose takes (a running mean): a frame posed again late is posed this far ahead."""
         self.period = 1.0 / 60.0
         """Seconds between frames (set by run())."""
-        """How long a pose takes (a running mean): a frame posed again late is posed this far ahead."""
         self.frames = 0
         self.frame_log: list[tuple[float, float, float]] = []
         """(media time drawn, swap time, media time heard at the swap) per frame."""
@@ -120,6 +120,9 @@ class FrameLoop:
         # a renderer that swaps a frame a draw or more later (WindowRenderer.swap_lag): the
         # swap after a draw belongs to the frame drawn that many draws before
         lag = int(getattr(renderer, "swap_lag", 0) or 0) if renderer is not None else 0
+        # a renderer that poses the face itself (draw_pose) is given the clock at its draw
+        drawing = renderer is not None and self.animator is not None
+        ahead = drawing and bool(getattr(renderer, "needs_mesh", True))
         unshown: deque[tuple[float, float]] = deque()
         """(draw started, media time drawn) of the frames whose swap is still to come."""
         next_frame = time.monotonic()
@@ -136,20 +139,21 @@ class FrameLoop:
             # ready, not the clock's reading before it
             due = max(next_frame, now + self.pose_seconds)
             drawn = clock.now() + (due - now) + self.compensation
-            draw = self._posed(drawn)
+            mesh = self._posed(drawn) if ahead else None
             delay = due - time.monotonic()
             if delay > 0 and stop.wait(delay):
                 break
-            if draw is not None and time.monotonic() - due > max(STALE_AFTER * period, self.pose_seconds):
+            if ahead and time.monotonic() - due > max(STALE_AFTER * period, self.pose_seconds):
                 drawn = clock.now() + self.pose_seconds + self.compensation  # posed again, for now
-                draw = self._posed(drawn)
+                mesh = self._posed(drawn)
             sampled = time.monotonic()
-            if draw is not None and not getattr(renderer, "needs_mesh", True):
-                drawn = clock.now() + self.compensation  # it poses the face itself, when drawing
-                draw = self._posed(drawn)
-            if draw is not None:
-                draw()
-                assert renderer is not None  # _posed gives no draw without one
+            if drawing:
+                assert renderer is not None  # in `drawing`
+                if mesh is not None:
+                    renderer.draw(mesh, drawn)
+                else:  # it poses the face itself: no tessellation here for nothing
+                    drawn = clock.now() + self.compensation
+                    renderer.draw_pose(drawn)
                 swap = getattr(renderer, "last_swap_time", None) or time.monotonic()
                 if getattr(renderer, "should_close", False):
                     stop.set()
@@ -163,19 +167,14 @@ class FrameLoop:
             if next_frame < time.monotonic() - period:  # fell more than a frame behind: start afresh
                 next_frame = time.monotonic()
 
-    def _posed(self, drawn: float) -> Callable[[], None] | None:
-        """The frame for media time `drawn`, posed now, as the call that draws it (None
-        without a renderer and an animator)."""
-        renderer, animator = self.renderer, self.animator
-        if renderer is None or animator is None:
-            return None
-        if getattr(renderer, "needs_mesh", True):
-            start = time.monotonic()
-            mesh = animator.mesh_at(drawn)
-            took = min(time.monotonic() - start, self.period)  # a stall is not a pose's time
-            self.pose_seconds += (took - self.pose_seconds) * 0.1
-            return lambda: renderer.draw(mesh, drawn)
-        return lambda: renderer.draw_pose(drawn)  # it poses the face itself: no tessellation here
+    def _posed(self, drawn: float) -> Mesh:
+        """The face for media time `drawn`, posed now; how long that took joins pose_seconds."""
+        assert self.animator is not None  # only a loop with an animator poses ahead
+        start = time.monotonic()
+        mesh = self.animator.mesh_at(drawn)
+        took = min(time.monotonic() - start, self.period)  # a stall is not a pose's time
+        self.pose_seconds += (took - self.pose_seconds) * 0.1
+        return mesh
 
     def _shown(
         self,
