@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from mimika.pipeline.api import PartTopology, near_alpha
-from mimika.plugins.nurbs.gpu import blended_bits, edge_bits, kept_triangles
+from mimika.plugins.nurbs.gpu import apart_bits, kept_triangles
 
 NU, NV = 5, 4
 
@@ -58,7 +58,7 @@ def test_blended_bits_mark_the_triangles_short_of_full_coverage_in_the_page_orde
     texture[:, 12:, 3] = 90  # u > 3/4 thins out
     part = PartTopology(name="hair", indices=grid_triangles(NU, NV), uv=uv, texture=texture, strands=True)
     _, triangles = kept_triangles(grid_triangles(NU, NV)[::-1], NU, NV)  # sent in another order
-    bits = np.unpackbits(blended_bits(part, triangles, uv), bitorder="little")[: len(triangles)]
+    bits = np.unpackbits(apart_bits(part, triangles, uv, strands=True), bitorder="little")[: len(triangles)]
     expected = near_alpha(texture[..., 3], uv, triangles, 255)
     assert np.array_equal(bits.astype(bool), expected)
     assert 0 < expected.sum() < len(expected)  # some blended, some opaque
@@ -73,7 +73,7 @@ def test_edge_bits_mark_a_trimmed_parts_triangles_near_a_cut_in_the_page_order()
     texture[:4, :4, 3] = 0  # an opening in one corner
     part = PartTopology(name="face", indices=grid_triangles(NU, NV), uv=uv, texture=texture)
     _, triangles = kept_triangles(grid_triangles(NU, NV)[::-1], NU, NV)
-    bits = np.unpackbits(edge_bits(part, triangles, uv), bitorder="little")[: len(triangles)]
+    bits = np.unpackbits(apart_bits(part, triangles, uv, strands=False), bitorder="little")[: len(triangles)]
     expected = near_alpha(texture[..., 3], uv, triangles, 128)
     assert np.array_equal(bits.astype(bool), expected)
     assert 0 < expected.sum() < len(expected)  # some near the cut, most not

@@ -144,18 +144,12 @@ def kept_triangles(indices: np.ndarray, nu: int, nv: int) -> tuple[np.ndarray | 
     return np.packbits(mask, bitorder="little"), full[mask]
 
 
-def blended_bits(topo: PartTopology, triangles: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """For a strands part: a bit per triangle, in the page's order, for those short of full
-    coverage (blended, as GLScene blends them; the others are drawn opaque)."""
+def apart_bits(topo: PartTopology, triangles: np.ndarray, uv: np.ndarray, strands: bool) -> np.ndarray:
+    """For a part with a trimming alpha: a bit per triangle, in the page's order, for those
+    GLScene draws apart: a strands part's short of full coverage (blended; the others opaque),
+    another's near a cut (the discarding shader; the others the plain one)."""
     alpha = np.asarray(topo.texture)[..., 3]
-    return np.packbits(near_alpha(alpha, uv, triangles, 255), bitorder="little")
-
-
-def edge_bits(topo: PartTopology, triangles: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """For a trimmed part: a bit per triangle, in the page's order, for those near a cut (drawn
-    with the discarding shader, as GLScene draws them; the others with the plain one)."""
-    alpha = np.asarray(topo.texture)[..., 3]
-    return np.packbits(near_alpha(alpha, uv, triangles, 128), bitorder="little")
+    return np.packbits(near_alpha(alpha, uv, triangles, 255 if strands else 128), bitorder="little")
 
 
 def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] | None) -> bytes:
@@ -209,10 +203,9 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
             entry["indices"] = blob.differences(topo.indices.reshape(-1))
             if topo.texture is not None:  # a textured mesh's own uv (the lash cards)
                 entry["uv"] = blob.array(topo.uv, "<f4")
-            if strands:
-                entry["blended"] = blob.array(blended_bits(topo, topo.indices.reshape(-1, 3), topo.uv), "<u1")
-            elif channels == 4:
-                entry["edge"] = blob.array(edge_bits(topo, topo.indices.reshape(-1, 3), topo.uv), "<u1")
+            if channels == 4:
+                bits = apart_bits(topo, topo.indices.reshape(-1, 3), topo.uv, strands)
+                entry["blended" if strands else "edge"] = blob.array(bits, "<u1")
             parts.append(entry)
             continue
         tess = animator._tess[part.name]
@@ -241,10 +234,10 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
             entry["indices"] = blob.differences(indices.reshape(-1))
         if not np.array_equal(uv, _grid_uv(nu, nv)):
             entry["uv"] = blob.array(uv, "<f4")
-        if strands:
-            entry["blended"] = blob.array(blended_bits(topo, triangles, uv), "<u1")
-        elif channels == 4:
-            entry["edge"] = blob.array(edge_bits(topo, triangles, uv), "<u1")
+        if channels == 4:
+            entry["blended" if strands else "edge"] = blob.array(
+                apart_bits(topo, triangles, uv, strands), "<u1"
+            )
         if slot in welds:
             _, other, weld = welds[slot]
             entry["weld"] = {
