@@ -156,10 +156,11 @@ def skin_part(part, kind: str, colour, texture_size: int, mouth: np.ndarray | No
     )
     rgb = paint_texture(result, texture_size, colour)
     tess = result.surface().tessellate(texture_size, texture_size)
-    heights = np.transpose(tess.points[..., 1])[::-1]
+    points = np.transpose(tess.points, (1, 0, 2))[::-1]  # in the texture's layout: rows from v = 1
+    heights = points[..., 1]
     kept = _resize_mask(part.mask, texture_size)
     if mouth is not None:
-        kept = close_mouth_opening(kept, np.transpose(tess.points, (1, 0, 2))[::-1], mouth)
+        kept = close_mouth_opening(kept, points, mouth)
     alpha = kept & (heights > NECK_CUT - NECK_RAMP)
     if part.name == "face":  # the scalp's chart edges (cut around the ears) would read as cavities
         ao = cavity_occlusion(tess.points, tess.normals)

@@ -358,7 +358,7 @@ export class Face {
     part.opaqueCount = part.wholeCount = part.strands ? 0 : indices.length;
     const flagged = part.strands ? p.blended : part.trimmed ? p.edge : null;
     if (!flagged) {  // a trimmed part without its bits: every triangle through the discarding shader
-      if (part.trimmed && !part.strands) part.wholeCount = 0;
+      if (part.trimmed) part.wholeCount = 0;
       return indices;
     }
     const bits = this.model.array(flagged), whole = [], rest = [];
