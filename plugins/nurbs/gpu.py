@@ -204,8 +204,8 @@ def gpu_model(animator: Any, view: dict[str, Any], occlusion: list[np.ndarray] |
             if topo.texture is not None:  # a textured mesh's own uv (the lash cards)
                 entry["uv"] = blob.array(topo.uv, "<f4")
             if channels == 4:
-                bits = apart_bits(topo, topo.indices.reshape(-1, 3), topo.uv, strands)
-                entry["blended" if strands else "edge"] = blob.array(bits, "<u1")
+                apart = apart_bits(topo, topo.indices.reshape(-1, 3), topo.uv, strands)
+                entry["blended" if strands else "edge"] = blob.array(apart, "<u1")
             parts.append(entry)
             continue
         tess = animator._tess[part.name]
