@@ -19,6 +19,7 @@ from mimika.plugins.nurbs.model import HeadModel, Part, Target
 from mimika.plugins.nurbs.primitives import SPHERE_KNOTS, sphere_net
 from tools.authoring.authoring import paint_texture, smoothstep
 from tools.bust import COLLAR_TOP, bust_part
+from tools.cover_trim import covered
 from tools.hair import brow_mask, hair_parts
 from tools.lashes import lash_part
 from tools.mouth_trim import close_mouth_opening
@@ -38,6 +39,10 @@ NOSTRIL_BOX = (0.38, 0.50, 0.62, 0.61)
 SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]), np.array([0.03, 0.03, 0.03])
 IRIS_RADIUS = 0.006
 SKULL_FROM_Y = 0.03
+COVERED_BY = {"scalp": "face"}
+"""A skin part trimmed where another's kept surface lies over or under it (tools/cover_trim.py)."""
+COVER_GRID = 512
+"""The grid the covering face is sampled on: texels of about 0.5 mm, finer than the scalp's."""
 """The skin above this height is the skull the hair's shells are centred on."""
 NECK_CUT = -0.165
 """y below which the skin is cut away: ICT's neck ends in ragged chart edges at the shoulders,
@@ -135,9 +140,13 @@ def sample_points(landmarks: np.ndarray) -> dict[str, list[float]]:
     return {name: [float(x) for x in p] for name, p in points.items()}
 
 
-def skin_part(part, kind: str, colour, texture_size: int, mouth: np.ndarray | None = None) -> Part:
+def skin_part(
+    part, kind: str, colour, texture_size: int, mouth: np.ndarray | None = None, cover: Part | None = None
+) -> Part:
     """A fitted chart as a Part, with an RGBA texture: alpha 0 where the mask trims. `mouth`, a
-    point between the lips: the opening there is trimmed without notches (tools/mouth_trim.py)."""
+    point between the lips: the opening there is trimmed without notches (tools/mouth_trim.py).
+    `cover`, a part built before it: trimmed where that one's kept surface lies over or under
+    it (tools/cover_trim.py)."""
     fit = part.fit
     n, m = fit.grid.shape
     result = Part(
@@ -161,6 +170,9 @@ def skin_part(part, kind: str, colour, texture_size: int, mouth: np.ndarray | No
     kept = _resize_mask(part.mask, texture_size)
     if mouth is not None:
         kept = close_mouth_opening(kept, points, mouth)
+    if cover is not None:
+        cover_points = cover.surface().tessellate(COVER_GRID, COVER_GRID).points
+        kept &= ~covered(kept, points, kept_texels(cover, COVER_GRID), cover_points)
     alpha = kept & (heights > NECK_CUT - NECK_RAMP)
     if part.name == "face":  # the scalp's chart edges (cut around the ears) would read as cavities
         ao = cavity_occlusion(tess.points, tess.normals)
@@ -376,10 +388,13 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
     }
     sizes = {"face": 1024, "scalp": 256, "mouth": 128}
     mouth = (ict.landmarks[62] + ict.landmarks[66]) / 2  # between the inner lips' middles
-    parts = [
-        skin_part(s, kinds[s.name], colours[s.name], sizes[s.name], mouth if s.name == "face" else None)
-        for s in skin
-    ]
+    built: dict[str, Part] = {}
+    for s in skin:  # the face before the scalp it covers
+        cover = built.get(COVERED_BY.get(s.name, ""))
+        built[s.name] = skin_part(
+            s, kinds[s.name], colours[s.name], sizes[s.name], mouth if s.name == "face" else None, cover
+        )
+    parts = list(built.values())
     count = 0 if identities is None else len(identities[0])
     for part, ids in zip(parts, identities or [], strict=False):
         part.arrays["identities"] = ids
