@@ -13,6 +13,9 @@ from tools.cover_trim import MARGIN, covered, eroded, nearest  # noqa: E402
 
 SIDE = 64
 SPAN_M = 0.064  # texels 1 mm apart
+UP = np.broadcast_to(np.array([0.0, 0.0, 1.0]), (SIDE, SIDE, 3))
+BELOW = np.array([0.032, 0.032, -0.1])
+"""The centre the sheets face away from."""
 
 
 def sheet(x0: float, z: float) -> np.ndarray:
@@ -32,20 +35,25 @@ def test_nearest_finds_the_nearest_within_reach_and_nothing_beyond() -> None:
     assert np.array_equal(found[within], np.argmin(distance, axis=1)[within])
 
 
-def test_a_sheet_is_trimmed_over_and_under_the_cover_but_not_beyond_its_edge() -> None:
+def test_a_sheet_is_trimmed_in_front_of_the_cover_but_not_beyond_its_edge_nor_behind_it() -> None:
     cover = sheet(0.0, 0.0)  # kept over its first half in x: its edge at x = 32 mm
     cover_kept = np.zeros((SIDE, SIDE), bool)
     cover_kept[: SIDE // 2] = True
-    for z in (0.002, -0.002):  # 2 mm over it, 2 mm under it
+    kept = np.ones((SIDE, SIDE), bool)
+    for z in (0.002, -0.0002):  # 2 mm in front of it, crossing it
         trimmed = sheet(0.016, z)  # from x = 16 mm: its first 16 columns' texels lie on the cover
-        kept = np.ones((SIDE, SIDE), bool)
-        out = covered(kept, trimmed, cover_kept, cover)
+        out = covered(kept, trimmed, cover_kept, cover, UP, BELOW)
         x = trimmed[..., 0]
         inside = x < 0.032 - (MARGIN + 0.5) * SPAN_M / SIDE
-        assert np.all(out[inside & (trimmed[..., 1] > 0.004) & (trimmed[..., 1] < 0.06)])
+        y = trimmed[..., 1] / (SPAN_M / SIDE)  # in texels: the cover's border is an edge too
+        assert np.all(out[inside & (y > MARGIN + 0.5) & (y < SIDE - MARGIN - 1.5)])
         assert not np.any(out[x >= 0.032 - MARGIN * SPAN_M / SIDE])  # the margin, and beyond the edge
-    far = covered(np.ones((SIDE, SIDE), bool), sheet(0.016, 0.01), cover_kept, cover)
-    assert not far.any()  # 10 mm off: another surface, not the cover's
+    assert not covered(kept, sheet(0.016, -0.002), cover_kept, cover, UP, BELOW).any()  # hidden behind it
+    assert not covered(
+        kept, sheet(0.016, 0.01), cover_kept, cover, UP, BELOW
+    ).any()  # 10 mm off: another surface
+    facing = covered(kept, sheet(0.016, 0.002), cover_kept, cover, -UP, BELOW)
+    assert not facing.any()  # the cover faces the centre (the back of an ear, the head behind it)
 
 
 def test_eroded_counts_the_border_as_an_edge() -> None:

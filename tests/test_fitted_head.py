@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from tools.cover_trim import covered  # noqa: E402
 from tools.flood import flood  # noqa: E402
-from tools.ict_model import COVER_GRID, kept_texels  # noqa: E402
+from tools.ict_model import COVER_GRID, kept_texels, skull_centre  # noqa: E402
 from tools.mouth_trim import CLOSING_HALF, close_rows  # noqa: E402
 
 pytestmark = budgets.RENDER
@@ -103,18 +103,18 @@ def test_the_mouth_opening_is_trimmed_without_notches(model: HeadModel) -> None:
     assert not np.any(close_rows(opening, round(CLOSING_HALF * w)) & ~trimmed)
 
 
-def test_the_scalp_is_trimmed_where_the_face_covers_it(model: HeadModel) -> None:
-    """Where the face's kept surface lies over or under the scalp, the scalp is trimmed
+def test_the_scalp_is_trimmed_where_it_stands_out_through_the_face(model: HeadModel) -> None:
+    """Where the scalp stands out in front of the face's kept surface, it is trimmed
     (tools/cover_trim.py): fitted apart, the two crossed along the face's border, and a wedge
-    of scalp stood out through the cheek below each ear (590 texels of the old texture)."""
+    of scalp stood out through the cheek below each ear (91 texels of the old texture)."""
     scalp, face = model.part("scalp"), model.head
     size = scalp.texture.shape[0]
     kept = kept_texels(scalp, size)
-    face_points = face.surface().tessellate(COVER_GRID, COVER_GRID).points
-    left = covered(
-        kept, scalp.surface().tessellate(size, size).points, kept_texels(face, COVER_GRID), face_points
-    )
-    assert left.sum() <= 20  # the smoothed alpha's 1/2 level is the mask to a texel
+    over, face_kept = face.surface().tessellate(COVER_GRID, COVER_GRID), kept_texels(face, COVER_GRID)
+    under = scalp.surface().tessellate(size, size).points
+    centre = skull_centre(np.concatenate([under[kept], over.points[face_kept]]))
+    left = covered(kept, under, face_kept, over.points, over.normals, centre)
+    assert left.sum() <= 9  # the smoothed alpha's 1/2 level is the mask to a texel
     assert kept.sum() > 0.5 * kept.size  # the back of the head is still there
 
 

@@ -93,8 +93,7 @@ def hair_on(skin: list[Part], count: int) -> list[Part]:
     cloud = np.concatenate(
         [part.surface().tessellate(256, 256).points[kept_texels(part, 256)] for part in skin]
     )
-    centre, _ = fit_sphere(cloud[cloud[:, 1] > SKULL_FROM_Y])
-    styles = hair_parts(cloud, centre)
+    styles = hair_parts(cloud, skull_centre(cloud))
     nets = np.concatenate([p.control.reshape(-1, 3) for p in skin])
     if not count:
         return styles
@@ -171,8 +170,9 @@ def skin_part(
     if mouth is not None:
         kept = close_mouth_opening(kept, points, mouth)
     if cover is not None:
-        cover_points = cover.surface().tessellate(COVER_GRID, COVER_GRID).points
-        kept &= ~covered(kept, points, kept_texels(cover, COVER_GRID), cover_points)
+        over, cover_kept = cover.surface().tessellate(COVER_GRID, COVER_GRID), kept_texels(cover, COVER_GRID)
+        centre = skull_centre(np.concatenate([points[kept], over.points[cover_kept]]))
+        kept &= ~covered(kept, points, cover_kept, over.points, over.normals, centre)
     alpha = kept & (heights > NECK_CUT - NECK_RAMP)
     if part.name == "face":  # the scalp's chart edges (cut around the ears) would read as cavities
         ao = cavity_occlusion(tess.points, tess.normals)
@@ -303,6 +303,11 @@ def _resize_mask(mask: np.ndarray, size: int) -> np.ndarray:
     step = mask.shape[0] / size
     idx = (np.arange(size) * step + step / 2).astype(int)
     return mask[np.ix_(idx, idx)]
+
+
+def skull_centre(cloud: np.ndarray) -> np.ndarray:
+    """The centre of a sphere fitted to the skin's points above SKULL_FROM_Y: the crown's."""
+    return fit_sphere(cloud[cloud[:, 1] > SKULL_FROM_Y])[0]
 
 
 def fit_sphere(points: np.ndarray) -> tuple[np.ndarray, float]:
