@@ -23,6 +23,9 @@ MEAN_TOLERANCE = 0.5
 FAR_TOLERANCE = 0.002
 """Share of pixels off by more than 24 in some channel: measured 0.005% to 0.006% (edges
 that SwiftShader and llvmpipe rasterize a pixel apart)."""
+BLOCK_TOLERANCE = 8.0
+"""Mean difference in the worst 16-pixel square: measured 1.0-5.6; with the eyes left
+unturned by the gaze 15.5 (fitted head) and 83 (classic), under both tolerances above."""
 
 POSES = {
     "neutral": {},
@@ -58,6 +61,7 @@ def test_the_page_draws_the_face_as_the_gl_renderer_does(served, pose, tmp_path:
     found = compare(page, offline)
     save_side_by_side(page, offline, str(tmp_path / f"{name}-{pose}.png"))
     assert found["mean"] <= MEAN_TOLERANCE and found["far"] <= FAR_TOLERANCE, (found, tmp_path)
+    assert found["block"] <= BLOCK_TOLERANCE, (found, tmp_path)
     background = offline[5, 5].astype(int)
     assert (abs(page.astype(int) - background).max(axis=2) > 40).mean() > 0.1, "no face on the page"
 

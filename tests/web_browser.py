@@ -192,10 +192,22 @@ def offline_image(
     return image, values
 
 
+BLOCK = 16
+"""Pixels a side of the squares whose worst mean difference `compare` reports."""
+
+
 def compare(page: np.ndarray, offline: np.ndarray) -> dict[str, float]:
-    """Mean absolute difference (0-255), and the share of pixels off by more than 24 in a channel."""
+    """Mean absolute difference (0-255), the share of pixels off by more than 24 in a channel,
+    and the mean difference in the worst BLOCK-pixel square (a small part drawn wrong, an eye
+    looking the other way, is lost in the whole picture's mean)."""
     diff = np.abs(page.astype(np.int16) - offline.astype(np.int16))
-    return {"mean": float(diff.mean()), "far": float((diff.max(axis=2) > 24).mean())}
+    h, w = (diff.shape[0] // BLOCK) * BLOCK, (diff.shape[1] // BLOCK) * BLOCK
+    blocks = diff[:h, :w].reshape(h // BLOCK, BLOCK, w // BLOCK, BLOCK, -1).mean(axis=(1, 3, 4))
+    return {
+        "mean": float(diff.mean()),
+        "far": float((diff.max(axis=2) > 24).mean()),
+        "block": float(blocks.max()),
+    }
 
 
 def save_side_by_side(page: np.ndarray, offline: np.ndarray, path: str) -> None:

@@ -53,6 +53,17 @@ function rotation(axis, angle) {  // 3x3 row-major, Rodrigues, as plugins/nurbs/
 function mul3(a, b) {
   return a.map((row) => [0, 1, 2].map((j) => row[0] * b[0][j] + row[1] * b[1][j] + row[2] * b[2][j]));
 }
+function mul4(a, b) {  // column-major 4x4 product a b
+  const out = new Float32Array(16);
+  for (let c = 0; c < 4; c++) {
+    for (let r = 0; r < 4; r++) {
+      let sum = 0;
+      for (let k = 0; k < 4; k++) sum += a[k * 4 + r] * b[c * 4 + k];
+      out[c * 4 + r] = sum;
+    }
+  }
+  return out;
+}
 function about(r, centre) {  // rotate by r about centre: column-major mat4
   const t = [0, 1, 2].map((i) => centre[i] - (r[i][0] * centre[0] + r[i][1] * centre[1] + r[i][2] * centre[2]));
   return new Float32Array([r[0][0], r[1][0], r[2][0], 0, r[0][1], r[1][1], r[2][1], 0,
@@ -332,6 +343,9 @@ export class Face {
       const table = p.transform, lid = p.lid_table;
       part.lid = {first: lid.first, step: lid.step, nets: model.array(lid.nets), count: lid.nets.shape[0], slot: table.slot};
     }
+    // a net that no frame changes (the eyes: only turned by the gaze) is tessellated once, at
+    // rest, and its turn is drawn with the head's
+    part.fixedNet = p.skin_offset === undefined && !part.lid && !part.weld;
     this.parts.push(part);
   }
 
@@ -451,7 +465,7 @@ export class Face {
     gl.useProgram(program);
     gl.enable(gl.RASTERIZER_DISCARD);
     for (const part of this.parts) {
-      if (!part.net || (part.kind === "static" && part.tessellated)) continue;  // hair, bust: once
+      if (!part.net || ((part.kind === "static" || part.fixedNet) && part.tessellated)) continue;  // hair, bust, eyes: once
       part.tessellated = true;
       const units = [[part.net, "u_net", 1], [part.basisU, "u_basis_u", 2], [part.basisV, "u_basis_v", 3]];
       if (part.weld) {
@@ -470,7 +484,7 @@ export class Face {
       }
       gl.uniform1i(u.u_ku, part.ku);
       gl.uniform1i(u.u_kv, part.kv);
-      gl.uniformMatrix4fv(u.u_part, false, part.matrix || identity);
+      gl.uniformMatrix4fv(u.u_part, false, (!part.fixedNet && part.matrix) || identity);
       gl.bindVertexArray(part.tessellation);
       gl.bindTransformFeedback(gl.TRANSFORM_FEEDBACK, part.feedback);
       gl.bindBufferBase(gl.TRANSFORM_FEEDBACK_BUFFER, 0, part.vertices);
@@ -562,7 +576,9 @@ export class Face {
       gl.uniform3fv(u.u_color, part.spec.color);
       // the bust stays still while the head sways and turns on it
       const still = part.transform && part.transform.type === "body";
-      gl.uniformMatrix4fv(u.u_model, false, still ? identity : this.headMatrix || identity);
+      const head = this.headMatrix || identity;
+      const turned = part.fixedNet && part.matrix ? mul4(head, part.matrix) : head;
+      gl.uniformMatrix4fv(u.u_model, false, still ? identity : turned);
       if (part.texture) {
         gl.activeTexture(gl.TEXTURE0);
         gl.bindTexture(gl.TEXTURE_2D, part.texture);
