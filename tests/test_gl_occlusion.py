@@ -125,3 +125,29 @@ def test_a_part_with_its_own_occlusion_keeps_it():
     assert np.array_equal(drawn[0], head) and head[mesh.vertices[0][:, 5] > 0.95].mean() > 0.3
     shipped = GlslShading().bake_occlusion(parts, mesh, ViewConfig(size=(64, 64)))
     assert np.array_equal(shipped[1], own) and np.array_equal(shipped[0], head)
+
+
+def grid(side: int, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """A flat grid's points and its triangles (two a cell)."""
+    x, y = np.meshgrid(np.arange(side) * spacing, np.arange(side) * spacing, indexing="ij")
+    points = np.stack([x.ravel(), y.ravel(), np.zeros(side * side)], 1)
+    i = np.arange(side - 1)[:, None] * side + np.arange(side - 1)[None, :]
+    a, b, c, d = i.ravel(), i.ravel() + side, i.ravel() + 1, i.ravel() + side + 1
+    return points, np.concatenate([np.stack([a, b, c], 1), np.stack([c, b, d], 1)])
+
+
+def test_smoothing_takes_the_bakes_steps_out_and_keeps_a_cavitys_rim():
+    """The bake's noise (steps of a twentieth between neighbours, which long triangles drew as
+    streaks down the neck) is averaged away; a cavity's rim (a jump of 0.5) and values across
+    a long edge are not averaged with it."""
+    points, triangles = grid(24, 1e-3)
+    rng = np.random.default_rng(3)
+    noisy = 0.3 + 0.05 * rng.integers(-1, 2, len(points))
+    flat = occlusion.smoothed(noisy, points, triangles)
+    assert np.std(flat) < 0.4 * np.std(noisy) and abs(flat.mean() - noisy.mean()) < 0.01
+    rim = np.where(points[:, 0] < 0.012, 0.3, 0.8)
+    kept = occlusion.smoothed(rim, points, triangles)
+    assert np.abs(kept - rim).max() < 0.05
+    far, far_triangles = grid(6, 1e-2)  # 10 mm apart: another place on the surface
+    spread = np.where(np.arange(len(far)) % 2 == 0, 0.3, 0.4)
+    assert np.abs(occlusion.smoothed(spread, far, far_triangles) - spread).max() < 1e-3

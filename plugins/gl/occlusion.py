@@ -27,6 +27,19 @@ from .camera import gl_bytes, look_at
 
 DIRECTIONS = 40
 MAP_SIDE = 256
+SMOOTHING_ROUNDS = 8
+SMOOTHING_REACH_M = 3e-3
+SMOOTHING_STEP = 0.25
+"""Each round moves a vertex's occlusion half way to its neighbours' mean along the
+triangles' edges, an edge's pull weighed by exp(-(length / reach)^2 - (difference / step)^2).
+Each direction lights a vertex or not by the one texel of its map that it falls in, so
+near an occluder neighbours differ by steps of a twentieth; where the triangles are long
+(the neck, merged by the adaptive tessellation, under the chin and the collar) the steps
+read as streaks down it. The reach keeps the long edges out (averaged along them, the eye
+sockets lost their shade) and the step a cavity's rim (the nostrils paled). What is left
+above the collar is the occlusion's own steep rise drawn across long triangles."""
+BAKE_VERSION = b"2"
+"""Part of a bake's key: a change to what a bake gives for the same mesh bakes it again."""
 BIAS_TEXELS = 1.5
 """How far behind the map's surface a vertex may lie and still count as lit, in texels,
 divided by the cosine to the direction (a slanted surface's own depth varies within a texel)."""
@@ -63,8 +76,10 @@ def parts_key(parts: Sequence[PartTopology], vertices: Sequence[np.ndarray]) -> 
 
 
 def mesh_key(indices: Sequence[np.ndarray], vertices: Sequence[np.ndarray]) -> str:
-    """A digest of the mesh's triangles and positions: the same mesh bakes once per process."""
+    """A digest of the mesh's triangles and positions (and of BAKE_VERSION): the same mesh
+    bakes once per process."""
     digest = hashlib.blake2b(digest_size=16)
+    digest.update(BAKE_VERSION)
     for tri, vert in zip(indices, vertices, strict=True):
         digest.update(np.ascontiguousarray(tri).tobytes())
         digest.update(np.ascontiguousarray(vert[:, :3]).tobytes())
@@ -165,8 +180,35 @@ def bake(
             lit[i][facing] += cosine[facing] * seen
             weight[i][facing] += cosine[facing]
     return [
-        (1.0 - lit_k / np.maximum(w, 1e-9)).astype(np.float32) for lit_k, w in zip(lit, weight, strict=True)
+        smoothed(1.0 - lit_k / np.maximum(w, 1e-9), p, np.concatenate([whole, near_cut])).astype(np.float32)
+        for lit_k, w, p, (_, _, whole, near_cut, _) in zip(lit, weight, points, draws, strict=True)
     ]
+
+
+def smoothed(
+    values: np.ndarray,
+    points: np.ndarray,
+    triangles: np.ndarray,
+    rounds: int = SMOOTHING_ROUNDS,
+    reach: float = SMOOTHING_REACH_M,
+    step: float = SMOOTHING_STEP,
+) -> np.ndarray:
+    """Per-vertex `values` moved `rounds` times half way to their neighbours' mean along the
+    edges of `triangles` (T, 3), each edge's pull weakened by its length and by the difference
+    across it (SMOOTHING_REACH_M, SMOOTHING_STEP): a far or very different neighbour does not
+    pull; a vertex on no triangle keeps its value."""
+    tri = np.asarray(triangles, np.int64).reshape(-1, 3)
+    if not len(tri):
+        return values
+    start, end = tri.ravel(), np.roll(tri, -1, axis=1).ravel()
+    n = len(values)
+    near = np.exp(-((np.linalg.norm(points[start] - points[end], axis=1) / reach) ** 2))
+    count = np.maximum(np.bincount(start, minlength=n) + np.bincount(end, minlength=n), 1)
+    for _ in range(rounds):
+        difference = values[end] - values[start]
+        pull = near * np.exp(-((difference / step) ** 2)) * difference  # towards the edge's other end
+        values = values + 0.5 * (np.bincount(start, pull, n) - np.bincount(end, pull, n)) / count
+    return values
 
 
 def own_or_baked(parts: Sequence[PartTopology], baked: Sequence[np.ndarray]) -> list[np.ndarray]:
