@@ -1,4 +1,4 @@
-"""tools/cover_trim.py: a surface trimmed where another's kept surface lies over or under it."""
+"""tools/cover_trim.py: a surface trimmed where it stands out in front of another's kept surface."""
 
 from __future__ import annotations
 
@@ -52,7 +52,7 @@ def test_a_sheet_is_trimmed_in_front_of_the_cover_but_not_beyond_its_edge_nor_be
     assert not covered(
         kept, sheet(0.016, 0.01), cover_kept, cover, UP, BELOW
     ).any()  # 10 mm off: another surface
-    facing = covered(kept, sheet(0.016, 0.002), cover_kept, cover, -UP, BELOW)
+    facing = covered(kept, sheet(0.016, -0.002), cover_kept, cover, -UP, BELOW)  # in front of it, but
     assert not facing.any()  # the cover faces the centre (the back of an ear, the head behind it)
 
 

@@ -39,11 +39,12 @@ NOSTRIL_BOX = (0.38, 0.50, 0.62, 0.61)
 SCLERA, IRIS, PUPIL = np.array([0.94, 0.93, 0.9]), np.array([0.30, 0.42, 0.55]), np.array([0.03, 0.03, 0.03])
 IRIS_RADIUS = 0.006
 SKULL_FROM_Y = 0.03
+"""The skin above this height is the skull the hair's shells are centred on."""
 COVERED_BY = {"scalp": "face"}
-"""A skin part trimmed where another's kept surface lies over or under it (tools/cover_trim.py)."""
+"""A skin part trimmed where it stands out in front of (or crosses) another's kept surface
+(tools/cover_trim.py); the other is built first."""
 COVER_GRID = 512
 """The grid the covering face is sampled on: texels of about 0.5 mm, finer than the scalp's."""
-"""The skin above this height is the skull the hair's shells are centred on."""
 NECK_CUT = -0.165
 """y below which the skin is cut away: ICT's neck ends in ragged chart edges at the shoulders,
 and between -0.19 and -0.16 the face and back-of-head charts zigzag into each other over the
@@ -144,8 +145,8 @@ def skin_part(
 ) -> Part:
     """A fitted chart as a Part, with an RGBA texture: alpha 0 where the mask trims. `mouth`, a
     point between the lips: the opening there is trimmed without notches (tools/mouth_trim.py).
-    `cover`, a part built before it: trimmed where that one's kept surface lies over or under
-    it (tools/cover_trim.py)."""
+    `cover`, a part built before it: trimmed where it stands out in front of (or crosses) that
+    one's kept surface (tools/cover_trim.py)."""
     fit = part.fit
     n, m = fit.grid.shape
     result = Part(
@@ -395,7 +396,9 @@ def build_model(ict, skin, targets: dict, identities: list[np.ndarray] | None = 
     mouth = (ict.landmarks[62] + ict.landmarks[66]) / 2  # between the inner lips' middles
     built: dict[str, Part] = {}
     for s in skin:  # the face before the scalp it covers
+        assert s.name not in built, f"two skin charts named {s.name}"
         cover = built.get(COVERED_BY.get(s.name, ""))
+        assert cover is not None or s.name not in COVERED_BY, f"{s.name} before {COVERED_BY[s.name]}"
         built[s.name] = skin_part(
             s, kinds[s.name], colours[s.name], sizes[s.name], mouth if s.name == "face" else None, cover
         )

@@ -4,7 +4,9 @@ The whole mesh (every part, trimmed openings left open) is drawn into a depth ma
 each of `count` directions spread evenly over the sphere (orthographic, fitted round the
 mesh); a vertex is lit from a direction when nothing in that map lies in front of it. Its
 occlusion is 1 - the cosine-weighted share of the directions above its tangent plane from
-which it is lit: 0 on open skin, up to about 0.9 deep in the nostrils and the mouth. A posed
+which it is lit: 0 on open skin, up to about 0.9 deep in the nostrils and the mouth; then
+smoothed along the surface (`smoothed`: each direction's map gives a vertex's neighbours
+steps of a twentieth, which streaked the neck along long triangles). A posed
 face reuses the occlusion of the pose it was baked from (the first frame a scene draws,
 normally the neutral face: cavities move little with expression). A bake is kept by a
 digest of the mesh, in the process and on disk (pipeline/cache.py), so a model bakes once

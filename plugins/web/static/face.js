@@ -343,8 +343,8 @@ export class Face {
       const table = p.transform, lid = p.lid_table;
       part.lid = {first: lid.first, step: lid.step, nets: model.array(lid.nets), count: lid.nets.shape[0], slot: table.slot};
     }
-    // a net that no frame changes (the eyes: only turned by the gaze) is tessellated once, at
-    // rest, and its turn is drawn with the head's
+    // a net that no frame changes (the eyes, turned only by the gaze; the classic head's lower
+    // teeth, by the jaw) is tessellated once, at rest, and its turn is drawn with the head's
     part.fixedNet = p.skin_offset === undefined && !part.lid && !part.weld;
     this.parts.push(part);
   }
