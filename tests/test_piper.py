@@ -122,11 +122,12 @@ def test_markers_breaks_and_prosody(synth: PiperSynthesizer) -> None:
         and abs(p.end - p.start - 0.4) < 1e-3
     ]
     assert not audio[round(pause.start * rate) : round(pause.end * rate)].any()  # the break is silence
-    _, plain = speak(synth, "Slowly now.")
-    plain_words = {w.text: w for w in plain if isinstance(w, Word)}
-    assert words["Slowly"].end - words["Slowly"].start > 1.5 * (
-        plain_words["Slowly"].end - plain_words["Slowly"].start
-    )
+    # x-slow against plain, with Piper's duration noise off (noise_w_scale 0): with it, the
+    # word's length drawn anew each time, "Slowly" took 1.47-1.80 times its plain length
+    steady = PiperSynthesizer(PiperSynthesizer.Config(noise_w_scale=0.0))
+    slow = {w.text: w for w in speak(steady, text)[1] if isinstance(w, Word)}
+    plain = {w.text: w for w in speak(steady, "Slowly now.")[1] if isinstance(w, Word)}
+    assert slow["Slowly"].end - slow["Slowly"].start > 1.5 * (plain["Slowly"].end - plain["Slowly"].start)
 
 
 def test_rate_speeds_the_voice(synth: PiperSynthesizer) -> None:
