@@ -80,7 +80,10 @@ class Browser:
 
     def wait(self, condition: Callable[[], Any], timeout: float = 60.0, what: str = "the page") -> Any:
         """Poll until `condition()` is truthy; fails with the page's state and console."""
-        script = "return window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn}"
+        script = (
+            "return window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn,"
+            " fades: mimika.fades}"
+        )
         return wait_until(
             condition, timeout, what, lambda: f"{self.js(script)}; console: {self.console()[-10:]}"
         )

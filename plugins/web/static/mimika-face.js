@@ -111,7 +111,10 @@ class Audio {
     this.node.connect(context.destination);
     this.node.port.onmessage = (e) => {
       const kind = e.data.kind;
-      if (kind === "faded") return this.onFaded && this.onFaded(e.data);
+      if (kind === "faded") {
+        if (e.data.idle && this.onSilent) this.onSilent(e.data);  // silent from the fade on
+        return this.onFaded && this.onFaded(e.data);
+      }
       if (kind === "resync") return this.timeline.resynced(e.data.offset, e.data.by);
       if (kind === "slack") return this.timeline.slack(e.data.samples);
       if (this.audible && !e.data.audible && this.onSilent) this.onSilent(e.data);  // sound to silence

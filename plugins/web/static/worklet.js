@@ -79,8 +79,11 @@ class MimikaPlayer extends AudioWorkletProcessor {
       this.silentFrom = from + length;
       this.fenced = !this.decoding;  // Opus: the decoder's fence is still to come
       this.chunks = this.chunks.filter((c) => c.start < this.silentFrom);
-      // where the fade starts and ends as context frames (the page measures what is heard)
-      this.port.postMessage({kind: "faded", frame: currentFrame, from: from - offset, end: this.silentFrom - offset});
+      // where the fade starts and ends as context frames (the page measures what is heard), and
+      // whether anything was left to fade: a stream starved when the fade came plays nothing
+      // more, so no sound turns to silence after it
+      const idle = !this.audible && !this.chunks.some((c) => c.start + c.samples.length > Math.max(now, this.played));
+      this.port.postMessage({kind: "faded", frame: currentFrame, from: from - offset, end: this.silentFrom - offset, idle});
     }
   }
 
