@@ -64,6 +64,13 @@ def test_a_page_on_another_origin_embeds_the_face_speaks_and_gets_its_events(sit
         finished = browser.wait(lambda: any(e["type"] == "finished" for e in browser.js("return window.events")), 60,
                                 "the utterance to finish")  # fmt: skip
         assert finished
+
+        def spoken_words() -> list[str]:
+            return [e["detail"]["text"] for e in browser.js("return window.events") if e["type"] == "spoken"]
+
+        # "finished" is the server's (its clock); "spoken" the page's, as it hears each word,
+        # which on a loaded machine comes later: once, only "Hello" had been heard by then
+        browser.wait(lambda: len(spoken_words()) >= 4, 30, "every word to be heard")
         events = browser.js("return window.events")
         types = [e["type"] for e in events]
         assert types.index("ready") < types.index("started") < types.index("finished"), types
