@@ -61,8 +61,10 @@ start's first sound. A start takes 10-25 s to its first sound on a loaded 2-core
 FIRST_REPLY_SECONDS = 45
 """How long one remote call may wait for a fresh Firefox's answer, before its first sound."""
 
-STARTS = 3
-"""Fresh starts `warm_firefox` tries: three stalls in a row is about one in a thousand."""
+STARTS = 5
+"""Fresh starts `warm_firefox` tries. Three stalled in a row once, in a fresh clone's suite
+beside two CPU hogs with SIGINT ignored (each given up after 48 s): the stall is likelier
+than one start in ten there."""
 
 
 def need_firefox() -> None:
