@@ -25,9 +25,8 @@ from mimika.plugins.nurbs.rig import RECIPES, ArkitRig, load_recipes
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from tools.cover_trim import covered  # noqa: E402
 from tools.flood import flood  # noqa: E402
-from tools.ict_model import COVER_GRID, kept_texels, skull_centre  # noqa: E402
+from tools.ict_model import kept_texels, standing_out  # noqa: E402
 from tools.mouth_trim import CLOSING_HALF, close_rows  # noqa: E402
 
 pytestmark = budgets.RENDER
@@ -110,10 +109,7 @@ def test_the_scalp_is_trimmed_where_it_stands_out_through_the_face(model: HeadMo
     scalp, face = model.part("scalp"), model.head
     size = scalp.texture.shape[0]
     kept = kept_texels(scalp, size)
-    over, face_kept = face.surface().tessellate(COVER_GRID, COVER_GRID), kept_texels(face, COVER_GRID)
-    under = scalp.surface().tessellate(size, size).points
-    centre = skull_centre(np.concatenate([under[kept], over.points[face_kept]]))
-    left = covered(kept, under, face_kept, over.points, over.normals, centre)
+    left = standing_out(kept, scalp.surface().tessellate(size, size).points, face)
     assert left.sum() <= 9  # the smoothed alpha's 1/2 level is the mask to a texel
     assert kept.sum() > 0.5 * kept.size  # the back of the head is still there
 

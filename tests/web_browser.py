@@ -51,6 +51,13 @@ def need_chromium() -> None:
         absent(f"the web page tests need {', '.join(missing)} (run tools/system_deps.sh)")
 
 
+PAGE_STATE = (
+    "window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn, fades: mimika.fades}"
+)
+"""What a page wait that runs out prints of the page (an expression; the Chromium and the
+Firefox drivers' waits both)."""
+
+
 class Browser:
     """One headless Chromium with a fresh profile; `page(url)` opens a tab on it."""
 
@@ -80,12 +87,11 @@ class Browser:
 
     def wait(self, condition: Callable[[], Any], timeout: float = 60.0, what: str = "the page") -> Any:
         """Poll until `condition()` is truthy; fails with the page's state and console."""
-        script = (
-            "return window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn,"
-            " fades: mimika.fades}"
-        )
         return wait_until(
-            condition, timeout, what, lambda: f"{self.js(script)}; console: {self.console()[-10:]}"
+            condition,
+            timeout,
+            what,
+            lambda: f"{self.js('return ' + PAGE_STATE)}; console: {self.console()[-10:]}",
         )
 
     def stats(self, key: str) -> Any:

@@ -24,6 +24,7 @@ import websockets
 from ci import missing
 from pulse_server import PulseServer, require_pulse
 from waiting import wait_until
+from web_browser import PAGE_STATE
 from xvfb_server import xvfb
 
 FIREFOX = shutil.which("firefox-esr") or shutil.which("firefox")
@@ -153,8 +154,7 @@ class Firefox:
         return self.js(f"window.mimika && window.mimika.{key}")
 
     def wait(self, condition: Callable[[], Any], timeout: float = 60.0, what: str = "the page") -> Any:
-        script = "window.mimika && {state: mimika.state, errors: mimika.errors, drawn: mimika.drawn}"
-        return wait_until(condition, timeout, what, lambda: str(self.js(script)))
+        return wait_until(condition, timeout, what, lambda: str(self.js(PAGE_STATE)))
 
     def close(self) -> None:
         try:

@@ -171,9 +171,7 @@ def skin_part(
     if mouth is not None:
         kept = close_mouth_opening(kept, points, mouth)
     if cover is not None:
-        over, cover_kept = cover.surface().tessellate(COVER_GRID, COVER_GRID), kept_texels(cover, COVER_GRID)
-        centre = skull_centre(np.concatenate([points[kept], over.points[cover_kept]]))
-        kept &= ~covered(kept, points, cover_kept, over.points, over.normals, centre)
+        kept &= ~standing_out(kept, points, cover)
     alpha = kept & (heights > NECK_CUT - NECK_RAMP)
     if part.name == "face":  # the scalp's chart edges (cut around the ears) would read as cavities
         ao = cavity_occlusion(tess.points, tess.normals)
@@ -304,6 +302,14 @@ def _resize_mask(mask: np.ndarray, size: int) -> np.ndarray:
     step = mask.shape[0] / size
     idx = (np.arange(size) * step + step / 2).astype(int)
     return mask[np.ix_(idx, idx)]
+
+
+def standing_out(kept: np.ndarray, points: np.ndarray, cover: Part) -> np.ndarray:
+    """The texels of `kept` (`points`, its surface at each texel) that stand out in front of
+    (or cross) the kept surface of `cover`, sampled on COVER_GRID (tools/cover_trim.py)."""
+    over, cover_kept = cover.surface().tessellate(COVER_GRID, COVER_GRID), kept_texels(cover, COVER_GRID)
+    centre = skull_centre(np.concatenate([points[kept], over.points[cover_kept]]))
+    return covered(kept, points, cover_kept, over.points, over.normals, centre)
 
 
 def skull_centre(cloud: np.ndarray) -> np.ndarray:
